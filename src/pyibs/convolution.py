@@ -1,0 +1,144 @@
+"""Discrete Duhamel convolution in the index convention named by ``delay``.
+
+delay 1 (the paper's Cauchy product, Eq. 2):  ``y[k] = Σ_{i=0}^{k-1} h[k-1-i] f[i] dt``
+delay 0 (instantaneous form):                 ``y[k] = Σ_{i=0}^{k}   h[k-i]   f[i] dt``
+
+Both are the full linear convolution ``c = h * f`` read as ``y[k] = dt c[k - delay]``.
+The kernel :func:`convolve_arrays` works on stacked arrays (several outputs, inputs and
+load cases at once) and picks direct or FFT evaluation by size; the two paths agree to
+round-off.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Literal
+
+import numpy as np
+from scipy import fft as sfft
+
+from . import _validation as v
+from .signals import ImpulseResponse
+
+__all__ = ["convolve", "convolve_arrays"]
+
+#: Below this product of IRF and force lengths the direct sum is cheaper than FFTs.
+DIRECT_MAX_WORK = 2**17
+
+
+def convolve_arrays(
+    h: np.ndarray,
+    f: np.ndarray,
+    n_steps: int,
+    *,
+    dt: float = 1.0,
+    delay: int = 1,
+    method: Literal["auto", "direct", "fft"] = "auto",
+) -> np.ndarray:
+    """Stacked discrete convolution, the kernel under :func:`convolve`.
+
+    Parameters
+    ----------
+    h : ndarray, shape (n_out, n_in, n_h)
+        IRF samples.
+    f : ndarray, shape (n_in, n_cases, n_f)
+        Force samples of ``n_cases`` independent load cases.
+    n_steps : int
+        Number of response samples to return.
+    dt : float
+        Step in s (multiplies the sum).
+    delay : {0, 1}
+        Index convention.
+    method : {"auto", "direct", "fft"}
+        Evaluation path.
+
+    Returns
+    -------
+    ndarray, shape (n_out, n_cases, n_steps)
+        ``y[k]`` for ``k = 0 .. n_steps-1``; terms that would need ``h`` or ``f`` beyond
+        their stored length are zero.
+    """
+    n_out, n_in, _n_h = h.shape
+    n_cases = f.shape[1]
+    # only samples that can reach y[n_steps-1] matter
+    n_need = max(n_steps - delay, 0)
+    h = h[:, :, :n_need]
+    f = f[:, :, :n_need]
+    out = np.zeros((n_out, n_cases, n_steps))
+    if n_need == 0 or h.shape[2] == 0 or f.shape[2] == 0:
+        return out
+    lh, lf = h.shape[2], f.shape[2]
+    if method == "auto":
+        method = "direct" if lh * lf <= DIRECT_MAX_WORK else "fft"
+    if method == "direct":
+        c = np.zeros((n_out, n_cases, lh + lf - 1))
+        for o in range(n_out):
+            for i in range(n_in):
+                if not h[o, i].any():
+                    continue
+                for j in range(n_cases):
+                    c[o, j] += np.convolve(h[o, i], f[i, j])
+    elif method == "fft":
+        n_fft = sfft.next_fast_len(lh + lf - 1, real=True)
+        hf = sfft.rfft(h, n_fft, axis=-1)
+        ff = sfft.rfft(f, n_fft, axis=-1)
+        c = sfft.irfft(np.einsum("oiw,icw->ocw", hf, ff), n_fft, axis=-1)
+    else:
+        raise ValueError(f"method={method!r} must be one of ('auto', 'direct', 'fft')")
+    n_copy = min(n_steps - delay, c.shape[2])
+    out[:, :, delay : delay + n_copy] = c[:, :, :n_copy] * dt
+    return out
+
+
+def convolve(
+    irf: ImpulseResponse,
+    forces: Mapping[str, np.ndarray],
+    n_steps: int | None = None,
+    *,
+    method: Literal["auto", "direct", "fft"] = "auto",
+) -> dict[str, np.ndarray]:
+    """Response of a structure to forces, in the IRF's own index convention.
+
+    Parameters
+    ----------
+    irf : ImpulseResponse
+        IRF matrix (any number of outputs and inputs).
+    forces : dict[str, array_like]
+        Force samples ``f[0..]`` in N per input label; inputs not named carry no force.
+        Forces shorter than ``n_steps`` are zero-padded, longer ones are cut.
+    n_steps : int, optional
+        Response samples to return; default ``irf.n_samples``. At most
+        ``irf.n_samples + irf.delay`` (the last sample the stored IRF fully determines).
+    method : {"auto", "direct", "fft"}
+        Evaluation path; "auto" picks by size.
+
+    Returns
+    -------
+    dict[str, ndarray]
+        ``{output label: y[0 .. n_steps-1]}`` in the IRF's quantity.
+    """
+    limit = irf.n_samples + irf.delay
+    n = irf.n_samples if n_steps is None else v.positive_int("n_steps", n_steps)
+    if n > limit:
+        raise ValueError(
+            f"n_steps={n} exceeds what the IRF of {irf.n_samples} samples determines "
+            f"({limit} with delay={irf.delay})"
+        )
+    f = force_matrix(forces, irf.inputs, n)
+    y = convolve_arrays(irf.data, f[:, None, :], n, dt=irf.dt, delay=irf.delay, method=method)
+    return {lab: y[k, 0] for k, lab in enumerate(irf.outputs)}
+
+
+def force_matrix(forces: Mapping[str, np.ndarray], labels, n: int) -> np.ndarray:
+    """Stack a ``{label: samples}`` mapping into ``(len(labels), n)``, zero-padded or cut."""
+    if not isinstance(forces, Mapping):
+        raise ValueError(f"forces must be a mapping {{label: samples}}, got {type(forces)}")
+    pos = {lab: k for k, lab in enumerate(labels)}
+    out = np.zeros((len(labels), n))
+    for lab, samples in forces.items():
+        if lab not in pos:
+            raise ValueError(f"forces names DOF {lab!r}, which is not one of {tuple(labels)}")
+        arr = v.finite_array(f"forces[{lab!r}]", samples, ndim=1)
+        m = min(arr.size, n)
+        out[pos[lab], :m] = arr[:m]
+    return out

@@ -1,0 +1,201 @@
+"""Finite-element bars (linear elements, axial DOFs) and their primal assembly.
+
+A :class:`FEModel` holds mass, damping and stiffness matrices in its own coordinates and
+an observation matrix that maps them onto labelled DOFs, so that an assembled model
+(whose coordinates merge interface DOFs) still answers at every part's labels.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+
+from .. import _validation as v
+from .materials import Rod
+
+__all__ = ["FEModel", "bar", "foam_stiffness", "primal_assembly"]
+
+
+@dataclass(frozen=True, eq=False)
+class FEModel:
+    """Linear structural model ``M q̈ + C q̇ + K q = Pᵀ f`` observed as ``y = P q``.
+
+    Parameters
+    ----------
+    M, C, K : ndarray, shape (n, n)
+        Mass (kg), damping (N·s/m) and stiffness (N/m) matrices.
+    labels : tuple of str
+        Labelled DOFs at which forces act and responses are read.
+    observe : ndarray, shape (len(labels), n), optional
+        ``P``; identity by default (each coordinate is a labelled DOF).
+    """
+
+    M: np.ndarray
+    C: np.ndarray
+    K: np.ndarray
+    labels: tuple[str, ...]
+    observe: np.ndarray | None = None
+
+    def __post_init__(self):
+        n = np.asarray(self.M).shape[0]
+        set_ = object.__setattr__
+        for name in ("M", "C", "K"):
+            arr = v.finite_array(name, getattr(self, name), ndim=2)
+            if arr.shape != (n, n):
+                raise ValueError(f"{name} must be ({n}, {n}), got {arr.shape}")
+            set_(self, name, v.readonly(arr))
+        obs = np.eye(n) if self.observe is None else v.finite_array("observe", self.observe)
+        set_(self, "labels", v.labels("labels", self.labels, obs.shape[0]))
+        if obs.shape[1] != n:
+            raise ValueError(f"observe must have {n} columns, got shape {obs.shape}")
+        set_(self, "observe", v.readonly(obs))
+
+    @property
+    def n_coords(self) -> int:
+        return self.M.shape[0]
+
+    def index(self, labels: Sequence[str]) -> list[int]:
+        pos = {lab: k for k, lab in enumerate(self.labels)}
+        missing = [lab for lab in labels if lab not in pos]
+        if missing:
+            raise ValueError(f"DOF label(s) {missing} not in the model; known: {self.labels}")
+        return [pos[lab] for lab in labels]
+
+
+def foam_stiffness(rod: Rod, f_rigid: float) -> float:
+    """Distributed support stiffness (N/m per m) giving a rigid-body frequency ``f_rigid``.
+
+    A rigid rod on a uniform elastic bed of stiffness ``k'`` per unit length oscillates
+    at ``ω² = k' / (ρ A)``.
+    """
+    v.positive("f_rigid", f_rigid)
+    return rod.material.rho * rod.area * (2 * np.pi * f_rigid) ** 2
+
+
+def bar(
+    name: str,
+    rod: Rod,
+    n_elements: int,
+    *,
+    mass: Literal["lumped", "consistent"] = "lumped",
+    rayleigh: tuple[float, float] = (0.0, 0.0),
+    support: float = 0.0,
+    springs: Mapping[str, float] | None = None,
+) -> FEModel:
+    """Axial finite-element model of a rod with linear two-node elements.
+
+    Parameters
+    ----------
+    name : str
+        Substructure name; the end nodes are labelled ``f"{name}:1"`` and
+        ``f"{name}:2"``, interior nodes ``f"{name}:n<k>"`` (k = 1 .. n_elements-1).
+    rod : Rod
+        Material, length and cross-section.
+    n_elements : int
+        Number of equal elements.
+    mass : {"lumped", "consistent"}
+        Mass matrix formulation.
+    rayleigh : (alpha, beta)
+        Damping ``C = α M + β K`` with α in 1/s and β in s.
+    support : float
+        Distributed grounding stiffness in N/m per m of rod (a foam bed, see
+        :func:`foam_stiffness`), integrated with the same shape functions as the mass.
+    springs : dict[str, float], optional
+        Grounding springs in N/m at labelled nodes.
+    """
+    n_el = v.positive_int("n_elements", n_elements)
+    v.choice("mass", mass, ("lumped", "consistent"))
+    alpha, beta = (float(x) for x in rayleigh)
+    if alpha < 0 or beta < 0:
+        raise ValueError(f"rayleigh={rayleigh!r} coefficients must be >= 0")
+    if support < 0:
+        raise ValueError(f"support={support!r} must be >= 0")
+    le = rod.length / n_el
+    ea = rod.material.E * rod.area
+    rho_a = rod.material.rho * rod.area
+    shape = (
+        np.array([[0.5, 0.0], [0.0, 0.5]])
+        if mass == "lumped"
+        else np.array([[2.0, 1.0], [1.0, 2.0]]) / 6.0
+    )
+    k_el = ea / le * np.array([[1.0, -1.0], [-1.0, 1.0]]) + support * le * shape
+    m_el = rho_a * le * shape
+    n = n_el + 1
+    M = np.zeros((n, n))
+    K = np.zeros((n, n))
+    for e in range(n_el):
+        sl = slice(e, e + 2)
+        M[sl, sl] += m_el
+        K[sl, sl] += k_el
+    labels = [f"{name}:1", *(f"{name}:n{k}" for k in range(1, n_el)), f"{name}:2"]
+    for lab, k in (springs or {}).items():
+        if lab not in labels:
+            raise ValueError(f"springs names {lab!r}, not a node of {name!r}")
+        K[labels.index(lab), labels.index(lab)] += float(k)
+    return FEModel(M, alpha * M + beta * K, K, tuple(labels))
+
+
+def primal_assembly(models: Sequence[FEModel], interface: Sequence[tuple]) -> FEModel:
+    """Assemble models by merging paired DOFs and removing grounded ones.
+
+    ``interface`` uses the IBS convention (``(a, b)`` ties a to b, ``(a, None)`` grounds
+    a). The result observes every label of every part, so it answers at the same DOFs
+    as the coupled IRFs. Only pairs between labelled DOFs that are coordinates of their
+    model (identity observation) are supported.
+    """
+    labels = [lab for m in models for lab in m.labels]
+    n_total = sum(m.n_coords for m in models)
+    obs = np.zeros((len(labels), n_total))
+    r = c = 0
+    for m in models:
+        obs[r : r + len(m.labels), c : c + m.n_coords] = m.observe
+        r, c = r + len(m.labels), c + m.n_coords
+    block = {k: _block_diag([getattr(m, k) for m in models]) for k in ("M", "C", "K")}
+    # union-find over coordinates; "ground" is an extra root
+    parent = list(range(n_total + 1))
+
+    def find(i):
+        while parent[i] != i:
+            parent[i] = parent[parent[i]]
+            i = parent[i]
+        return i
+
+    def coord(lab):
+        if lab not in labels:
+            raise ValueError(f"interface names unknown DOF {lab!r}")
+        row = obs[labels.index(lab)]
+        (nz,) = np.nonzero(row)
+        if nz.size != 1 or row[nz[0]] != 1.0:
+            raise ValueError(f"DOF {lab!r} is not a coordinate of its model")
+        return int(nz[0])
+
+    for a, b in interface:
+        lo, hi = sorted((find(coord(a)), find(n_total if b is None else coord(b))))
+        if lo != hi:
+            # the ground (index n_total) stays a root; otherwise the smaller index wins
+            if hi == n_total:
+                parent[lo] = hi
+            else:
+                parent[hi] = lo
+    roots = sorted({find(i) for i in range(n_total)} - {find(n_total)})
+    col = {root: k for k, root in enumerate(roots)}
+    L = np.zeros((n_total, len(roots)))
+    for i in range(n_total):
+        root = find(i)
+        if root in col:
+            L[i, col[root]] = 1.0
+    mats = {k: L.T @ block[k] @ L for k in block}
+    return FEModel(mats["M"], mats["C"], mats["K"], tuple(labels), obs @ L)
+
+
+def _block_diag(mats):
+    n = sum(m.shape[0] for m in mats)
+    out = np.zeros((n, n))
+    k = 0
+    for m in mats:
+        out[k : k + m.shape[0], k : k + m.shape[0]] = m
+        k += m.shape[0]
+    return out

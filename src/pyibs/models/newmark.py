@@ -1,0 +1,125 @@
+"""Newmark (average acceleration) responses and IRFs of finite-element models.
+
+The IRF uses the shifted-force Dirac: the Newmark run is driven by ``f_N[1] = 1/dt``
+(zero elsewhere, so the initial acceleration is zero) and ``h[j] = y_N[j+1]``. A load
+``f[k]`` is then reproduced exactly by the paper's convolution (delay 1) when the Newmark
+reference is driven with ``f_N[k] = f[k-1]``: both are the same linear recursion. With this
+convention even displacement IRFs have ``h[0] > 0``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+import scipy.linalg as sla
+
+from .. import _validation as v
+from ..signals import ImpulseResponse, Quantity
+from .fe import FEModel
+
+__all__ = ["newmark_irf", "newmark_response", "newmark_run"]
+
+BETA, GAMMA = 0.25, 0.5  # average acceleration: unconditionally stable, no numerical damping
+
+
+def newmark_run(model: FEModel, loads: np.ndarray, dt: float) -> dict[str, np.ndarray]:
+    """Integrate ``M a + C v + K d = Pᵀ f_N`` from rest with average acceleration.
+
+    Parameters
+    ----------
+    model : FEModel
+    loads : ndarray, shape (n_labels, n_cases, n_steps)
+        Newmark load samples ``f_N[n]`` at the model's labelled DOFs, several cases at
+        once; ``f_N[0]`` must be zero (the run starts at rest with zero acceleration).
+    dt : float
+        Step in s.
+
+    Returns
+    -------
+    dict with "displacement", "velocity", "acceleration" of shape
+    (n_labels, n_cases, n_steps), observed at the labelled DOFs.
+    """
+    _n_lab, n_cases, n_steps = loads.shape
+    if np.any(loads[:, :, 0] != 0):
+        raise ValueError("loads at step 0 must be zero: the run starts at rest")
+    M, C, K, P = model.M, model.C, model.K, model.observe
+    lu = sla.lu_factor(M + GAMMA * dt * C + BETA * dt**2 * K)
+    p = np.einsum("lq,lcn->nqc", P, loads)  # generalized loads, time first
+    n_q = model.n_coords
+    d = np.zeros((n_steps, n_q, n_cases))
+    vel = np.zeros_like(d)
+    acc = np.zeros_like(d)
+    for n in range(n_steps - 1):
+        d_pred = d[n] + dt * vel[n] + (0.5 - BETA) * dt**2 * acc[n]
+        v_pred = vel[n] + (1 - GAMMA) * dt * acc[n]
+        acc[n + 1] = sla.lu_solve(lu, p[n + 1] - C @ v_pred - K @ d_pred, check_finite=False)
+        d[n + 1] = d_pred + BETA * dt**2 * acc[n + 1]
+        vel[n + 1] = v_pred + GAMMA * dt * acc[n + 1]
+    return {
+        q: np.einsum("lq,nqc->lcn", P, arr)
+        for q, arr in (("displacement", d), ("velocity", vel), ("acceleration", acc))
+    }
+
+
+def newmark_irf(
+    model: FEModel,
+    dt: float,
+    n_samples: int,
+    quantity: Quantity,
+    dofs: Sequence[str] | None = None,
+) -> ImpulseResponse:
+    """Delay-1 IRF matrix of an FE model at the given DOFs by Newmark integration.
+
+    Parameters
+    ----------
+    model : FEModel
+    dt : float
+        Step in s.
+    n_samples : int
+        IRF length.
+    quantity : {"displacement", "velocity", "acceleration"}
+    dofs : sequence of str, optional
+        Labelled DOFs for inputs and outputs (square matrix); default: every label
+        ending in ":1" or ":2" (the rod ends).
+    """
+    dt = v.positive("dt", dt)
+    n = v.positive_int("n_samples", n_samples)
+    v.choice("quantity", quantity, v.QUANTITIES)
+    dofs = tuple(dofs) if dofs is not None else _ports(model)
+    idx = model.index(dofs)
+    loads = np.zeros((len(model.labels), len(dofs), n + 1))
+    loads[idx, np.arange(len(dofs)), 1] = 1.0 / dt
+    y = newmark_run(model, loads, dt)[quantity]
+    return ImpulseResponse(y[idx][:, :, 1:], dt, dofs, dofs, quantity, delay=1)
+
+
+def newmark_response(
+    model: FEModel,
+    forces: Mapping[str, np.ndarray],
+    dt: float,
+    n_steps: int,
+    quantity: Quantity,
+) -> dict[str, np.ndarray]:
+    """Newmark response to ``f[k]``, aligned with the delay-1 convolution.
+
+    The run is driven with ``f_N[k] = f[k-1]``. Returns ``{label: y[0 .. n_steps-1]}`` for
+    every labelled DOF of the model.
+    """
+    dt = v.positive("dt", dt)
+    n = v.positive_int("n_steps", n_steps)
+    v.choice("quantity", quantity, v.QUANTITIES)
+    loads = np.zeros((len(model.labels), 1, n))
+    for lab, f in forces.items():
+        (k,) = model.index([lab])
+        arr = v.finite_array(f"forces[{lab!r}]", f, ndim=1)[: n - 1]
+        loads[k, 0, 1 : 1 + arr.size] = arr
+    y = newmark_run(model, loads, dt)[quantity]
+    return {lab: y[k, 0] for k, lab in enumerate(model.labels)}
+
+
+def _ports(model: FEModel) -> tuple[str, ...]:
+    ports = tuple(lab for lab in model.labels if lab.endswith((":1", ":2")))
+    if not ports:
+        raise ValueError("the model has no end DOFs ':1'/':2'; pass dofs explicitly")
+    return ports
