@@ -164,27 +164,46 @@ class ImpulseResponse:
 
     # -- building matrices ----------------------------------------------------------------
     @classmethod
-    def from_columns(cls, columns: Sequence[ImpulseResponse]) -> ImpulseResponse:
-        """Join IRFs that share outputs, dt, quantity and delay along the input axis.
+    def from_blocks(cls, blocks: Sequence[ImpulseResponse]) -> ImpulseResponse:
+        """Build one matrix from IRFs that each provide some of its entries.
 
-        Outputs of later columns are reordered to the first column's order.
+        The outputs and inputs of the result are the union of the blocks' labels in
+        order of appearance; every entry must be given by exactly one block. Blocks must
+        share ``dt``, quantity and delay; the result has the shortest block's length.
+        Typical use: a column measured in two series (a laser vibrometer sees one rod
+        end per series), or columns from tests with the hammer at different DOFs.
         """
-        cols = list(columns)
-        if not cols:
-            raise ValueError("columns must hold at least one ImpulseResponse")
-        first = cols[0]
-        blocks = []
-        for i, col in enumerate(cols):
-            _same_kind(f"columns[{i}]", col, first)
-            if set(col.outputs) != set(first.outputs):
+        blocks = list(blocks)
+        if not blocks:
+            raise ValueError("blocks must hold at least one ImpulseResponse")
+        first = blocks[0]
+        for i, blk in enumerate(blocks):
+            _same_kind(f"blocks[{i}]", blk, first)
+        outs = tuple(dict.fromkeys(lab for b in blocks for lab in b.outputs))
+        ins = tuple(dict.fromkeys(lab for b in blocks for lab in b.inputs))
+        n = min(b.n_samples for b in blocks)
+        data = np.zeros((len(outs), len(ins), n))
+        given = np.zeros((len(outs), len(ins)), dtype=int)
+        for blk in blocks:
+            ro = _indices("outputs", blk.outputs, outs)
+            ci = _indices("inputs", blk.inputs, ins)
+            data[np.ix_(ro, ci)] = blk.data[:, :, :n]
+            given[np.ix_(ro, ci)] += 1
+        if np.any(given != 1):
+            bad = [(outs[r], ins[c], int(given[r, c])) for r, c in np.argwhere(given != 1)]
+            raise ValueError(f"blocks give entries (output, input, times) {bad}; need exactly 1")
+        return first._replace(data=data, outputs=outs, inputs=ins)
+
+    @classmethod
+    def from_columns(cls, columns: Sequence[ImpulseResponse]) -> ImpulseResponse:
+        """Join IRFs that share their outputs along the input axis (see :meth:`from_blocks`)."""
+        columns = list(columns)
+        for i, col in enumerate(columns[1:], start=1):
+            if set(col.outputs) != set(columns[0].outputs):
                 raise ValueError(
-                    f"columns[{i}] has outputs {col.outputs}, expected {first.outputs}"
+                    f"columns[{i}] has outputs {col.outputs}, expected {columns[0].outputs}"
                 )
-            blocks.append(col.select(outputs=first.outputs).data)
-        n = min(b.shape[2] for b in blocks)
-        data = np.concatenate([b[:, :, :n] for b in blocks], axis=1)
-        inputs = tuple(lab for col in cols for lab in col.inputs)
-        return first._replace(data=data, inputs=inputs)
+        return cls.from_blocks(columns)
 
     def completed_by_symmetry(self, mirror: Mapping[str, str]) -> ImpulseResponse:
         """Fill a square matrix from measured columns using a geometric symmetry.
