@@ -1,0 +1,244 @@
+"""IBS coupling: truth is the directly assembled finite-element model (Newmark)."""
+
+import numpy as np
+import pytest
+
+from conftest import DT, hertz_pulse
+from pyibs import ImpulseResponse, InstabilityWarning, assemble_irf, boolean_matrices, couple
+from pyibs.models import (
+    EN_AW_7075,
+    POM_SUSTARIN_C,
+    Rod,
+    bar,
+    newmark_irf,
+    newmark_response,
+    primal_assembly,
+)
+
+QUANTITIES = ("displacement", "velocity", "acceleration")
+N = 1200
+
+
+def rel_err(a, b):
+    return np.abs(a - b).max() / np.abs(b).max()
+
+
+def worst(coupled, reference, labels):
+    return max(rel_err(coupled.responses[lab], reference[lab]) for lab in labels)
+
+
+def test_boolean_matrices_of_the_paper_rods(rods):
+    s1, s2 = (newmark_irf(r, DT, 8, "velocity") for r in rods)
+    b1, b2 = boolean_matrices([s1, s2], [("S1:2", "S2:1")])
+    np.testing.assert_array_equal(b1, [[0.0, 1.0]])
+    np.testing.assert_array_equal(b2, [[-1.0, 0.0]])
+
+
+@pytest.mark.parametrize("quantity", QUANTITIES)
+def test_two_rods_equal_the_assembled_newmark_model(rods, quantity):
+    interface = [("S1:2", "S2:1")]
+    parts = [newmark_irf(r, DT, N, quantity) for r in rods]
+    force = {"S1:1": hertz_pulse(N, 18)}
+    result = couple(parts, interface, force)
+    reference = newmark_response(primal_assembly(rods, interface), force, DT, N, quantity)
+    assert result.stable and not result.shifted and result.n_valid == N
+    assert worst(result, reference, ["S1:1", "S1:2", "S2:1", "S2:2"]) < 1e-9
+    # compatibility holds at every step and the interface force is not trivial
+    np.testing.assert_allclose(
+        result.responses["S1:2"],
+        result.responses["S2:1"],
+        atol=1e-9 * np.abs(reference["S1:2"]).max(),
+    )
+    assert np.abs(result.interface_forces).max() > 10.0
+
+
+@pytest.mark.parametrize("quantity", QUANTITIES)
+def test_chain_of_three_parts_with_two_loads(quantity):
+    models = [
+        bar("A", Rod(EN_AW_7075, 0.3), 8, rayleigh=(1.0, 1e-8)),
+        bar("B", Rod(POM_SUSTARIN_C, 0.2), 10, mass="consistent", rayleigh=(1.0, 1e-7)),
+        bar("C", Rod(EN_AW_7075, 0.45), 12, rayleigh=(1.0, 1e-8)),
+    ]
+    interface = [("A:2", "B:1"), ("C:1", "B:2")]
+    parts = [newmark_irf(m, DT, N, quantity) for m in models]
+    forces = {"A:1": hertz_pulse(N, 20), "C:2": hertz_pulse(N, 40, peak=-60.0, start=150)}
+    result = couple(parts, interface, forces)
+    reference = newmark_response(primal_assembly(models, interface), forces, DT, N, quantity)
+    labels = [lab for p in parts for lab in p.outputs]
+    assert worst(result, reference, labels) < 1e-9
+    assert result.interface_forces.shape == (2, N)
+
+
+@pytest.mark.parametrize("quantity", QUANTITIES)
+def test_grounded_interface_dof(rods, quantity):
+    interface = [("S1:2", "S2:1"), ("S2:2", None)]
+    parts = [newmark_irf(r, DT, N, quantity) for r in rods]
+    force = {"S1:1": hertz_pulse(N, 25)}
+    result = couple(parts, interface, force)
+    reference = newmark_response(primal_assembly(rods, interface), force, DT, N, quantity)
+    assert worst(result, reference, ["S1:1", "S1:2", "S2:1"]) < 1e-9
+    assert np.abs(result.responses["S2:2"]).max() < 1e-9 * np.abs(reference["S1:1"]).max()
+
+
+@pytest.mark.parametrize("quantity", QUANTITIES)
+def test_multi_dof_interface_closes_a_ring(rods, quantity):
+    interface = [("S1:2", "S2:1"), ("S2:2", "S1:1")]
+    s1, s2 = rods
+    dofs = ("S2:1", "S2:n12", "S2:2")
+    parts = [newmark_irf(s1, DT, N, quantity), newmark_irf(s2, DT, N, quantity, dofs=dofs)]
+    force = {"S2:n12": hertz_pulse(N, 15)}
+    result = couple(parts, interface, force)
+    reference = newmark_response(primal_assembly(rods, interface), force, DT, N, quantity)
+    assert worst(result, reference, ["S1:1", "S1:2", "S2:n12"]) < 1e-9
+
+
+@pytest.mark.parametrize("quantity", QUANTITIES)
+def test_assemble_irf_equals_the_assembled_model_irf(rods, quantity):
+    interface = [("S1:2", "S2:1")]
+    n = 600
+    parts = [newmark_irf(r, DT, n, quantity) for r in rods]
+    assembled = assemble_irf(parts, interface, n)
+    labels = ("S1:1", "S1:2", "S2:1", "S2:2")
+    truth = newmark_irf(primal_assembly(rods, interface), DT, n, quantity, dofs=labels)
+    assert assembled.outputs == labels and assembled.delay == 1
+    assert rel_err(assembled.data, truth.data) < 1e-9
+
+
+def test_long_horizon_rigid_body_drift_is_not_divergence(rods):
+    # a sustained force drives the free-free assembly away: displacement grows ~ t²
+    interface = [("S1:2", "S2:1")]
+    n = 6000
+    parts = [newmark_irf(r, DT, n, "displacement") for r in rods]
+    force = {"S1:1": np.full(n, 5.0)}
+    result = couple(parts, interface, force)
+    reference = newmark_response(primal_assembly(rods, interface), force, DT, n, "displacement")
+    assert result.stable
+    assert reference["S2:2"][-1] > 50 * reference["S2:2"][n // 10]
+    assert worst(result, reference, ["S1:1", "S2:2"]) < 1e-9
+
+
+def _zero_lead(irf):
+    """The same IRF sampled one step later, so that h[0] = 0 (Rixen's displacement case)."""
+    data = np.concatenate([np.zeros((*irf.data.shape[:2], 1)), irf.data], axis=2)
+    return ImpulseResponse(data, irf.dt, irf.outputs, irf.inputs, irf.quantity)
+
+
+def test_shift_rule_triggers_when_interface_h0_is_not_positive(rods):
+    interface = [("S1:2", "S2:1")]
+    parts = [newmark_irf(r, DT, 500, "displacement") for r in rods]
+    force = {"S1:1": hertz_pulse(500, 18)}
+    plain = couple(parts, interface, force, 400)
+    assert not plain.shifted and plain.offset == 0
+
+    delayed = [_zero_lead(p) for p in parts]
+    shifted = couple(delayed, interface, force, 400)
+    assert shifted.shifted
+    # shifting h'[j] = h[j+1] recovers the original IRFs: same numbers, one sample later
+    for lab in plain.responses:
+        np.testing.assert_array_equal(shifted.responses[lab], plain.responses[lab])
+    np.testing.assert_allclose(shifted.time, plain.time + DT)
+    with pytest.raises(ValueError, match="singular"):
+        couple(delayed, interface, force, 400, shift=False)
+    assert couple(parts, interface, force, 400, shift=True).shifted
+
+
+def test_shift_rule_ignores_non_interface_dofs(rods):
+    parts = [newmark_irf(r, DT, 300, "velocity") for r in rods]
+    data = parts[0].data.copy()
+    data[0, 0, 0] = -1.0  # S1:1 is loaded but not on the interface
+    parts[0] = ImpulseResponse(data, DT, parts[0].outputs, parts[0].inputs, "velocity")
+    result = couple(parts, [("S1:2", "S2:1")], {"S1:1": hertz_pulse(300, 10)})
+    assert not result.shifted
+
+
+def _perturbed(parts, scale):
+    data = parts[1].data.copy()
+    data[0, 0, 0] *= scale  # S2:1 driving point, on the interface
+    return [parts[0], ImpulseResponse(data, DT, parts[1].outputs, parts[1].inputs, "velocity")]
+
+
+def test_a_diverging_coupling_is_flagged_and_stays_finite(rods):
+    parts = [newmark_irf(r, DT, 800, "velocity") for r in rods]
+    h_a = parts[0].entry("S1:2", "S1:2")[0]
+    h_b = parts[1].entry("S2:1", "S2:1")[0]
+    bad = _perturbed(parts, -(h_a / h_b) * 0.995)  # Σ B H[0] Bᵀ tiny but positive
+    with pytest.warns(InstabilityWarning, match="diverged at step"):
+        result = couple(bad, [("S1:2", "S2:1")], {"S1:1": hertz_pulse(800, 18)}, shift=False)
+    assert not result.stable and 0 < result.n_valid < 800
+    for arr in (*result.responses.values(), result.interface_forces, result.gaps):
+        assert np.all(np.isfinite(arr))
+        assert np.all(arr[..., result.n_valid :] == 0.0)
+
+
+def test_non_positive_multiplier_matrix_warns_before_coupling(rods):
+    parts = [newmark_irf(r, DT, 400, "velocity") for r in rods]
+    h_a = parts[0].entry("S1:2", "S1:2")[0]
+    h_b = parts[1].entry("S2:1", "S2:1")[0]
+    bad = _perturbed(parts, -2.0 * h_a / h_b)  # the paper's "∞": negative after the shift
+    with pytest.warns(InstabilityWarning) as record:
+        result = couple(bad, [("S1:2", "S2:1")], {"S1:1": hertz_pulse(400, 18)}, shift=False)
+    messages = " ".join(str(w.message) for w in record)
+    assert "not positive definite" in messages and "diverged" in messages
+    assert not result.stable
+
+
+def test_gaps_are_the_predicted_gaps(rods):
+    parts = [newmark_irf(r, DT, 300, "velocity") for r in rods]
+    result = couple(parts, [("S1:2", "S2:1")], {"S1:1": hertz_pulse(300, 18)})
+    y0 = parts[0].entry("S1:2", "S1:2")[0] + parts[1].entry("S2:1", "S2:1")[0]
+    # the multiplier closes the predicted gap: Y[0] λ dt = −g
+    np.testing.assert_allclose(result.gaps, -y0 * result.interface_forces * DT, rtol=1e-10)
+
+
+class TestBadInput:
+    @pytest.fixture
+    def parts(self, rods):
+        return [newmark_irf(r, DT, 200, "velocity") for r in rods]
+
+    def test_mismatched_dt(self, parts, rods):
+        other = newmark_irf(rods[1], 2 * DT, 200, "velocity")
+        with pytest.raises(ValueError, match=r"substructures\[1\] has dt="):
+            couple([parts[0], other], [("S1:2", "S2:1")], {})
+
+    def test_mismatched_quantity_and_delay(self, parts, rods):
+        other = newmark_irf(rods[1], DT, 200, "acceleration")
+        with pytest.raises(ValueError, match="quantity='acceleration'"):
+            couple([parts[0], other], [("S1:2", "S2:1")], {})
+        with pytest.raises(ValueError, match="delay=0"):
+            couple([parts[0], parts[1].with_delay(0)], [("S1:2", "S2:1")], {})
+
+    def test_unknown_labels(self, parts):
+        with pytest.raises(ValueError, match="'S3:1'"):
+            couple(parts, [("S1:2", "S3:1")], {})
+        with pytest.raises(ValueError, match="'S9:1'"):
+            couple(parts, [("S1:2", "S2:1")], {"S9:1": [1.0]})
+
+    def test_duplicate_labels_across_parts(self, parts):
+        with pytest.raises(ValueError, match="'S1:1' appears in"):
+            couple([parts[0], parts[0]], [("S1:2", "S1:1")], {})
+
+    def test_inconsistent_pairs(self, parts):
+        with pytest.raises(ValueError, match="given twice"):
+            couple(parts, [("S1:2", "S2:1"), ("S2:1", "S1:2")], {})
+        with pytest.raises(ValueError, match="inconsistent"):
+            couple(parts, [("S1:2", "S2:1"), ("S1:2", None), ("S2:1", None)], {})
+        with pytest.raises(ValueError, match="itself"):
+            couple(parts, [("S1:2", "S1:2")], {})
+
+    def test_non_square_irf(self, parts):
+        column = parts[0].select(inputs=["S1:1"])
+        with pytest.raises(ValueError, match="must be square"):
+            couple([column, parts[1]], [("S1:2", "S2:1")], {})
+
+    def test_nan_force_and_too_many_steps(self, parts):
+        with pytest.raises(ValueError, match=r"forces\['S1:1'\] contains 1 non-finite"):
+            couple(parts, [("S1:2", "S2:1")], {"S1:1": [0.0, np.nan]})
+        with pytest.raises(ValueError, match="n_steps=201"):
+            couple(parts, [("S1:2", "S2:1")], {}, n_steps=201)
+        with pytest.raises(ValueError, match="method='magic'"):
+            couple(parts, [("S1:2", "S2:1")], {}, method="magic")
+
+    def test_short_forces_are_zero_padded(self, parts):
+        short = couple(parts, [("S1:2", "S2:1")], {"S1:1": [1.0, 2.0]})
+        padded = couple(parts, [("S1:2", "S2:1")], {"S1:1": np.r_[1.0, 2.0, np.zeros(198)]})
+        np.testing.assert_array_equal(short.responses["S2:2"], padded.responses["S2:2"])

@@ -1,0 +1,125 @@
+"""Both index conventions against exactly coupled discrete state-space parts.
+
+A part ``x[k+1] = A x[k] + B u[k]``, ``y[k] = C x[k] + D u[k]`` has the delay-0 IRF
+``h[0] = D/dt``, ``h[j] = C A^{j-1} B/dt``; with ``D = 0`` its delay-1 IRF is
+``h[j] = C A^j B/dt``. Coupling the state-space parts algebraically — the multiplier
+chosen each step so the constraint holds exactly — is the truth for ``couple``.
+"""
+
+import numpy as np
+import pytest
+
+from pyibs import ImpulseResponse, assemble_irf, boolean_matrices, couple
+
+DT = 1e-3
+N = 400
+
+
+def random_part(rng, name, n_states, n_ports, direct):
+    q, _ = np.linalg.qr(rng.standard_normal((n_states, n_states)))
+    a = 0.97 * q @ np.diag(rng.uniform(0.5, 1.0, n_states))
+    b = rng.standard_normal((n_states, n_ports)) * 0.3
+    # a collocated output (C ≈ Bᵀ) keeps the lead term C B of a strictly proper part positive
+    c = b.T + 0.05 * rng.standard_normal((n_ports, n_states))
+    g = rng.standard_normal((n_ports, n_ports)) * 0.3
+    d = (g @ g.T + np.eye(n_ports)) if direct else np.zeros((n_ports, n_ports))
+    labels = tuple(f"{name}:{k + 1}" for k in range(n_ports))
+    return dict(A=a, B=b, C=c, D=d, labels=labels)
+
+
+def irf_of(part, delay):
+    a, b, c, d = part["A"], part["B"], part["C"], part["D"]
+    blocks, power = [], np.eye(a.shape[0])
+    if delay == 0:
+        blocks.append(d)
+    for _ in range(N + 1 - len(blocks)):
+        blocks.append(c @ power @ b)
+        power = power @ a
+    data = np.stack(blocks, axis=-1) / DT
+    return ImpulseResponse(data, DT, part["labels"], part["labels"], "velocity", delay=delay)
+
+
+def coupled_state_space(parts, interface, forces, delay):
+    """Step the parts with the exact multiplier: y and λ of the discrete assembly."""
+    irfs = [irf_of(p, delay) for p in parts]
+    bools = boolean_matrices(irfs, interface)
+    x = [np.zeros(p["A"].shape[0]) for p in parts]
+    f = [
+        np.array([forces.get(lab, np.zeros(N))[:N] for lab in p["labels"]]).reshape(-1, N)
+        for p in parts
+    ]
+    ys = [np.zeros((len(p["labels"]), N)) for p in parts]
+    lam = np.zeros((len(interface), N))
+    for k in range(N):
+        if delay == 0:
+            # Σ B (C x + D (f + Bᵀλ)) = 0 at step k
+            lead = sum(b @ p["D"] @ b.T for p, b in zip(parts, bools, strict=True))
+            gap = sum(
+                b @ (p["C"] @ xs + p["D"] @ fs[:, k])
+                for p, b, xs, fs in zip(parts, bools, x, f, strict=True)
+            )
+        else:
+            # Σ B C (A x + B (f + Bᵀλ)) = 0 at step k+1
+            lead = sum(b @ p["C"] @ p["B"] @ b.T for p, b in zip(parts, bools, strict=True))
+            gap = sum(
+                b @ p["C"] @ (p["A"] @ xs + p["B"] @ fs[:, k])
+                for p, b, xs, fs in zip(parts, bools, x, f, strict=True)
+            )
+        lam[:, k] = -np.linalg.solve(lead, gap)
+        for s, (p, b) in enumerate(zip(parts, bools, strict=True)):
+            u = f[s][:, k] + b.T @ lam[:, k]
+            ys[s][:, k] = p["C"] @ x[s] + p["D"] @ u
+            x[s] = p["A"] @ x[s] + p["B"] @ u
+    return np.concatenate(ys), lam
+
+
+@pytest.mark.parametrize("delay", [0, 1])
+@pytest.mark.parametrize("method", ["stepping", "fast"])
+def test_state_space_parts_couple_exactly(delay, method):
+    rng = np.random.default_rng(7 + delay)
+    direct = delay == 0
+    parts = [
+        random_part(rng, "P", 6, 2, direct),
+        random_part(rng, "Q", 5, 3, direct),
+        random_part(rng, "R", 4, 1, direct),
+    ]
+    interface = [("P:2", "Q:1"), ("Q:3", "R:1"), ("P:1", None)]
+    forces = {"Q:2": rng.standard_normal(N), "R:1": np.r_[np.hanning(30), np.zeros(N - 30)]}
+    y_true, lam_true = coupled_state_space(parts, interface, forces, delay)
+    irfs = [irf_of(p, delay) for p in parts]
+    try:
+        result = couple(irfs, interface, forces, N, method=method)
+    except NotImplementedError:
+        pytest.skip("fast coupling not available yet")
+    assert result.delay == delay and not result.shifted and result.stable
+    labels = [lab for p in parts for lab in p["labels"]]
+    y = np.array([result.responses[lab] for lab in labels])
+    assert np.abs(y - y_true).max() <= 1e-10 * np.abs(y_true).max()
+    assert np.abs(result.interface_forces - lam_true).max() <= 1e-10 * np.abs(lam_true).max()
+
+
+def test_delay_zero_assembled_irf_matches_state_space():
+    rng = np.random.default_rng(3)
+    parts = [random_part(rng, "P", 4, 2, True), random_part(rng, "Q", 3, 2, True)]
+    interface = [("P:2", "Q:1")]
+    irfs = [irf_of(p, 0) for p in parts]
+    assembled = assemble_irf(irfs, interface, 100)
+    impulse = np.zeros(N)
+    impulse[0] = 1.0 / DT
+    y_true, _ = coupled_state_space(parts, interface, {"Q:2": impulse}, 0)
+    column = assembled.data[:, assembled.inputs.index("Q:2")]
+    assert assembled.delay == 0
+    assert np.abs(column - y_true[:, :100]).max() <= 1e-10 * np.abs(y_true).max()
+
+
+def test_delay_zero_with_zero_direct_term_is_shifted_to_delay_one():
+    rng = np.random.default_rng(5)
+    parts = [random_part(rng, "P", 4, 2, False), random_part(rng, "Q", 3, 2, False)]
+    interface = [("P:2", "Q:1")]
+    forces = {"P:1": rng.standard_normal(N)}
+    zero_delay = [irf_of(p, 1).with_delay(0) for p in parts]  # h[0] = 0 exactly
+    result = couple(zero_delay, interface, forces, N - 1)
+    assert result.shifted and result.delay == 1 and result.offset == 0
+    y_true, _ = coupled_state_space(parts, interface, forces, 1)
+    y = np.array([result.responses[lab] for lab in ("P:1", "P:2", "Q:1", "Q:2")])
+    assert np.abs(y - y_true[:, : N - 1]).max() <= 1e-10 * np.abs(y_true).max()

@@ -1,0 +1,73 @@
+import numpy as np
+import pytest
+
+from conftest import DT
+from pyibs.models import EN_AW_7075, POM_SUSTARIN_C, Rod, bar, foam_stiffness, newmark_irf
+
+# the paper's Table "expected dynamics" (t in ms, f1 in kHz), printed to 3 significant digits
+PAPER_TABLE = {
+    ("pom", 0.3): (0.214, 0.427, 2.34),
+    ("pom", 0.6): (0.427, 0.855, 1.17),
+    ("pom", 0.9): (0.641, 1.28, 0.781),
+    ("alu", 0.3): (0.060, 0.119, 8.39),
+    ("alu", 0.6): (0.119, 0.238, 4.20),
+    ("alu", 0.9): (0.179, 0.357, 2.80),
+}
+
+
+def test_wave_speeds_of_the_paper():
+    assert round(EN_AW_7075.c) == 5036
+    assert round(POM_SUSTARIN_C.c) == 1404
+
+
+@pytest.mark.parametrize(("key", "printed"), PAPER_TABLE.items())
+def test_material_table_reproduces_the_paper(key, printed):
+    material = POM_SUSTARIN_C if key[0] == "pom" else EN_AW_7075
+    rod = Rod(material, key[1])
+    t_travel, t_return, f1 = printed
+    assert f"{rod.t_travel * 1e3:.3f}" == f"{t_travel:.3f}"
+    assert float(f"{rod.t_return * 1e3:.3g}") == t_return
+    # f1 printed to 3 significant digits, either from the exact c/(2ℓ) or, as the paper
+    # did for POM 900 mm, from the rounded t_return
+    exact = float(f"{rod.f1 / 1e3:.3g}")
+    from_rounded = float(f"{1.0 / t_return:.3g}")
+    assert f1 in (exact, from_rounded)
+
+
+def test_pom_900_mm_first_frequency_is_780_hz():
+    rod = Rod(POM_SUSTARIN_C, 0.9)
+    assert rod.f1 == pytest.approx(780.0, abs=0.1)
+    assert f"{1e-3 / float(f'{rod.t_return:.3g}'):.3g}" == "0.781"
+
+
+def test_fe_bar_converges_to_the_rod_frequency():
+    rod = Rod(EN_AW_7075, 0.6)
+    model = bar("R", rod, 60, mass="consistent")
+    eig = np.sort(np.linalg.eigvals(np.linalg.solve(model.M, model.K)).real)
+    f = np.sqrt(np.clip(eig, 0, None)) / (2 * np.pi)
+    assert f[0] < 1e-3 * rod.f1  # rigid-body mode of the free-free bar
+    assert f[1] == pytest.approx(rod.f1, rel=1e-3)
+
+
+def test_foam_support_sets_the_rigid_body_frequency():
+    rod = Rod(POM_SUSTARIN_C, 0.3)
+    model = bar("R", rod, 20, support=foam_stiffness(rod, 10.0))
+    eig = np.sort(np.linalg.eigvals(np.linalg.solve(model.M, model.K)).real)
+    assert np.sqrt(eig[0]) / (2 * np.pi) == pytest.approx(10.0, rel=1e-9)
+
+
+def test_newmark_irfs_start_positive_and_are_reciprocal():
+    model = bar("R", Rod(EN_AW_7075, 0.3), 10, rayleigh=(1.0, 1e-8))
+    for quantity in ("displacement", "velocity", "acceleration"):
+        h = newmark_irf(model, DT, 200, quantity)
+        assert h.entry("R:1", "R:1")[0] > 0
+        np.testing.assert_allclose(h.data[0, 1], h.data[1, 0], rtol=1e-10, atol=1e-14)
+
+
+def test_bad_model_input():
+    with pytest.raises(ValueError, match="n_elements=0"):
+        bar("R", Rod(EN_AW_7075, 0.3), 0)
+    with pytest.raises(ValueError, match="mass='diagonal'"):
+        bar("R", Rod(EN_AW_7075, 0.3), 3, mass="diagonal")
+    with pytest.raises(ValueError, match="length=-1"):
+        Rod(EN_AW_7075, -1)
