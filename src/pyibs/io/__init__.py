@@ -1,0 +1,114 @@
+"""File formats: measured impact series in, IRFs and coupled results out.
+
+``read(path, **options)`` and ``write(obj, path, **options)`` choose the format by the
+file suffix; the options are those of the format's own function:
+
+======================  ===================  ==========================================
+suffix                  functions            holds
+======================  ===================  ==========================================
+``.npz``                read_native /        ImpactTest, ImpulseResponse, Coupled —
+                        write_native         lossless, versioned (native.py)
+``.uff .unv .uf``       read_uff /           ImpactTest(s) as UFF 58 / 58b time records
+                        write_uff            (needs ``pyibs[uff]``)
+``.csv``                read_csv /           ImpactTest, ImpulseResponse, Coupled as a
+                        write_csv            time column plus named channels
+``.mat``                read_mat /           the three containers, MAT v5; v7.3 read
+                        write_mat            through h5py (``pyibs[hdf5]``)
+(dictionaries)          to_sep005 /          ImpactTest ↔ SEP-005 channel dicts
+                        from_sep005
+======================  ===================  ==========================================
+
+Every writer is atomic: the file appears complete or not at all, and a failed write
+leaves an existing file untouched. Readers raise ``FileNotFoundError`` for a missing
+file and ``ValueError`` naming the file and the problem for bad content.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from .csvfile import read_csv, write_csv
+from .mat import read_mat, write_mat
+from .native import FORMAT_VERSION, read_native, write_native
+from .sep005 import from_sep005, to_sep005
+from .uff import read_uff, read_uff_series, write_uff
+
+__all__ = [
+    "FORMAT_VERSION",
+    "SUFFIXES",
+    "from_sep005",
+    "read",
+    "read_csv",
+    "read_mat",
+    "read_native",
+    "read_uff",
+    "read_uff_series",
+    "to_sep005",
+    "write",
+    "write_csv",
+    "write_mat",
+    "write_native",
+    "write_uff",
+]
+
+_READERS = {
+    ".npz": read_native,
+    ".uff": read_uff,
+    ".unv": read_uff,
+    ".uf": read_uff,
+    ".csv": read_csv,
+    ".mat": read_mat,
+}
+_WRITERS = {
+    ".npz": write_native,
+    ".uff": write_uff,
+    ".unv": write_uff,
+    ".uf": write_uff,
+    ".csv": write_csv,
+    ".mat": write_mat,
+}
+#: File suffixes that :func:`read` and :func:`write` know.
+SUFFIXES = tuple(_READERS)
+
+
+def _suffix(path) -> str:
+    suffix = Path(path).suffix.lower()
+    if suffix not in _READERS:
+        raise ValueError(
+            f"cannot tell the format of {str(path)!r} from its suffix {suffix!r}; "
+            f"known suffixes are {SUFFIXES}"
+        )
+    return suffix
+
+
+def read(path, **options):
+    """Read a file, choosing the format by its suffix (table in the module docstring).
+
+    Parameters
+    ----------
+    path : str or path-like
+    **options
+        Passed to the format's reader (e.g. ``force=`` for UFF and CSV).
+
+    Returns
+    -------
+    ImpactTest, ImpulseResponse or Coupled
+    """
+    return _READERS[_suffix(path)](path, **options)
+
+
+def write(obj, path, **options) -> Path:
+    """Write ``obj`` to ``path`` atomically, choosing the format by the suffix.
+
+    Parameters
+    ----------
+    obj : ImpactTest, ImpulseResponse or Coupled (UFF: ImpactTest or a list of them)
+    path : str or path-like
+    **options
+        Passed to the format's writer (e.g. ``binary=True`` for UFF 58b).
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    return _WRITERS[_suffix(path)](obj, path, **options)

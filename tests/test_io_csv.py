@@ -1,0 +1,187 @@
+"""CSV files (pyibs.io.csvfile): the documented header convention, round trips, errors."""
+
+import csv
+
+import numpy as np
+import pytest
+
+from pyibs import io
+from pyibs.signals import Coupled, ImpactTest, ImpulseResponse
+
+FS = 51_200.0
+
+
+def series(n_impacts=2, n=40, seed=5):
+    rng = np.random.default_rng(seed)
+    return ImpactTest(
+        rng.uniform(0, 80, (n_impacts, n)),
+        rng.normal(0, 1e-3, (n_impacts, 2, n)),
+        FS,
+        ("S1:1", "S1:2"),
+        "S1:1",
+        "velocity",
+    )
+
+
+def irf(delay, seed=6):
+    rng = np.random.default_rng(seed)
+    data = rng.normal(size=(2, 3, 30))
+    if delay == 0:
+        data[:, :, 0] = 0.5
+    return ImpulseResponse(
+        data, 1 / FS, ("A:1", "A:2"), ("A:1", "A:2", "A:3"), "acceleration", delay
+    )
+
+
+def coupled(seed=8):
+    rng = np.random.default_rng(seed)
+    n = 25
+    return Coupled(
+        {lab: rng.normal(size=n) for lab in ("S1:1", "S1:2", "S2:1")},
+        rng.normal(size=(2, n)),
+        rng.normal(size=(2, n)),
+        1 / FS,
+        "displacement",
+        1,
+        (("S1:2", "S2:1"), ("S2:1", None)),
+        True,
+        False,
+        17,
+        "stepping",
+        1,
+    )
+
+
+def test_impact_test_header_follows_the_convention_and_round_trips_exactly(tmp_path):
+    test = series()
+    path = io.write(test, tmp_path / "t.csv")
+    lines = path.read_text().splitlines()
+    assert lines[0].startswith("# pyibs {")
+    assert lines[1] == "impact,time [s],S1:1 force [N],S1:1 [m/s],S1:2 [m/s]"
+    back = io.read(path)
+    assert back.fs == test.fs and back.outputs == test.outputs and back.input == "S1:1"
+    assert np.array_equal(back.forces, test.forces)
+    assert np.array_equal(back.responses, test.responses)
+    # an ordinary CSV reader sees the documented columns
+    rows = list(csv.reader(lines[1:]))
+    assert len(rows) == 1 + 2 * 40 and float(rows[41][0]) == 1.0 and float(rows[2][1]) == 1 / FS
+
+
+@pytest.mark.parametrize("delay", [0, 1])
+def test_irf_round_trip_is_exact(tmp_path, delay):
+    h = irf(delay)
+    back = io.read(io.write(h, tmp_path / "h.csv"))
+    assert (back.outputs, back.inputs, back.delay, back.quantity) == (
+        h.outputs,
+        h.inputs,
+        delay,
+        "acceleration",
+    )
+    assert back.dt == h.dt and np.array_equal(back.data, h.data)
+    header = (tmp_path / "h.csv").read_text().splitlines()[1]
+    assert header.split(",")[1] == "A:1<-A:1 [(m/s^2)/(N*s)]"
+
+
+def test_coupled_result_round_trips_with_its_metadata(tmp_path):
+    c = coupled()
+    path = io.write(c, tmp_path / "c.csv")
+    header = path.read_text().splitlines()[1].split(",")
+    assert header[0] == "time [s]" and header[4] == "lambda S1:2|S2:1 [N]"
+    assert header[5] == "lambda S2:1|ground [N]" and header[-1] == "gap S2:1|ground [m]"
+    back = io.read(path)
+    assert back.interface == c.interface and back.labels == c.labels
+    assert (back.shifted, back.stable, back.n_valid, back.method, back.offset) == (
+        True,
+        False,
+        17,
+        "stepping",
+        1,
+    )
+    assert all(np.array_equal(back.responses[k], c.responses[k]) for k in c.labels)
+    assert np.array_equal(back.interface_forces, c.interface_forces)
+    assert np.array_equal(back.gaps, c.gaps)
+
+
+def test_foreign_csv_with_units_and_no_metadata(tmp_path):
+    n = 20
+    t = np.arange(n) / 1000.0
+    f = np.hanning(n)  # kN
+    v = np.sin(t * 50)  # mm/s
+    path = tmp_path / "export.csv"
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["time [s]", "P1 force [kN]", "P2 [mm/s]", "P3 [mm/s]"])
+        for k in range(n):
+            w.writerow([repr(float(x)) for x in (t[k], f[k], v[k], 2 * v[k])])
+    test = io.read(path)
+    assert test.input == "P1" and test.outputs == ("P2", "P3") and test.n_impacts == 1
+    assert test.quantity == "velocity" and test.fs == pytest.approx(1000.0, rel=1e-12)
+    assert test.units == {"force": "kN", "response": "mm/s"}
+    np.testing.assert_allclose(test.forces[0], f * 1e3, rtol=1e-15)
+    np.testing.assert_allclose(test.responses[0, 1], 2e-3 * v, rtol=1e-15)
+
+
+def write_rows(path, header, rows):
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(header)
+        w.writerows(rows)
+
+
+def test_force_column_by_unit_or_by_name(tmp_path):
+    rows = [[k * 0.01, k, 2 * k, 3 * k] for k in range(5)]
+    path = tmp_path / "a.csv"
+    write_rows(path, ["time [s]", "hammer [N]", "S1:2 [m]", "S1:3 [m]"], rows)
+    test = io.read(path)
+    assert test.input == "hammer" and test.quantity == "displacement"
+    write_rows(path, ["time [s]", "S1:1 [N]", "S1:2 [N]", "S1:3 [m]"], rows)
+    with pytest.raises(ValueError, match=r"a\.csv'?: cannot tell the force column.*force="):
+        io.read(path)
+    with pytest.raises(ValueError, match="response columns must share one motion quantity"):
+        io.read(path, force="S1:1")
+
+
+@pytest.mark.parametrize(
+    ("header", "rows", "match"),
+    [
+        (["t [s]", "F force [N]", "x [m]"], [[0, 1, 2], [1, 1, 2]], "exactly one 'time"),
+        (["time [s]", "F force [N]", "x [m]"], [[0, 1, 2], [1, 1, 2], [3, 1, 2]], "not evenly"),
+        (["time [s]", "F force [N]", "x [ft]"], [[0, 1, 2], [1, 1, 2]], "unknown unit 'ft'"),
+        (["time [s]", "F force [N]", "x"], [[0, 1, 2], [1, 1, 2]], r"'x' has no \[unit\]"),
+        (["time [s]", "F force [N]", "x [m]"], [[0, 1, "oops"], [1, 1, 2]], "cannot read"),
+        (["time [h]", "F force [N]", "x [m]"], [[0, 1, 2], [1, 1, 2]], "time unit 'h'"),
+        (["time [s]", "F force [m]", "x [m]"], [[0, 1, 2], [1, 1, 2]], "has a displacement"),
+        (["time [s]", "F force [N]", "x [m]"], [[0, 1, 2]], "at least 2 rows"),
+    ],
+)
+def test_bad_csv_content_names_the_file_and_problem(tmp_path, header, rows, match):
+    path = tmp_path / "bad.csv"
+    write_rows(path, header, rows)
+    with pytest.raises(ValueError, match=match) as err:
+        io.read(path)
+    assert "bad.csv" in str(err.value)
+
+
+def test_impact_column_must_form_equal_blocks(tmp_path):
+    path = tmp_path / "imp.csv"
+    rows = [[0, 0.0, 1, 2], [0, 0.1, 1, 2], [1, 0.0, 1, 2], [0, 0.2, 1, 2]]
+    write_rows(path, ["impact", "time [s]", "F force [N]", "x [m]"], rows)
+    with pytest.raises(ValueError, match="contiguous blocks"):
+        io.read(path)
+    rows = [[0, 0.0, 1, 2], [0, 0.1, 1, 2], [1, 0.0, 1, 2], [1, 0.2, 1, 2]]
+    write_rows(path, ["impact", "time [s]", "F force [N]", "x [m]"], rows)
+    with pytest.raises(ValueError, match="do not share one time column"):
+        io.read(path)
+
+
+def test_quantity_keyword_checks_the_units(tmp_path):
+    path = io.write(series(), tmp_path / "t.csv")
+    with pytest.raises(ValueError, match="quantity='displacement' but the units say velocity"):
+        io.read(path, quantity="displacement")
+
+
+def test_container_errors_name_the_file(tmp_path):
+    path = tmp_path / "nan.csv"
+    write_rows(path, ["time [s]", "F force [N]", "x [m]"], [[0, 1, 2], [1, "nan", 2]])
+    with pytest.raises(ValueError, match=r"nan\.csv'?: forces contains 1 non-finite"):
+        io.read(path)

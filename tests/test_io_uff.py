@@ -1,0 +1,276 @@
+"""UFF 58 / 58b impact records (pyibs.io.uff), read and written through pyuff.
+
+Files are written both by pyibs and directly by pyuff (as an analyser would), so the
+reader is checked against records that pyibs's writer did not produce.
+"""
+
+import sys
+import warnings
+
+import numpy as np
+import pytest
+import pyuff
+
+from pyibs import io
+from pyibs.signals import ImpactTest
+
+FS = 102_400.0  # the paper's sampling frequency, Hz
+DT_6 = float(f"{1 / FS:.5e}")  # the increment as UFF stores it (6 significant digits)
+
+
+def series(n_impacts=3, n=64, outputs=("S1:1", "S1:2"), input="S1:1", seed=3, **kw):
+    rng = np.random.default_rng(seed)
+    forces = rng.uniform(0.0, 100.0, (n_impacts, n))
+    responses = rng.normal(0.0, 1e-3, (n_impacts, len(outputs), n))
+    return ImpactTest(forces, responses, FS, outputs, input, kw.pop("quantity", "velocity"), **kw)
+
+
+def pyuff_write(path, dsets):
+    """Write data sets with pyuff directly, the way an analyser export would look."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ResourceWarning)  # pyuff leaves handles to the GC
+        pyuff.UFF(str(path)).write_sets(dsets, mode="add")
+
+
+def record(node, direction, data, *, spec, unit, binary=0, func_type=1, **extra):
+    """One data set 58 as pyuff.prepare_58 builds it (Testlab-like: entity NONE)."""
+    fields = dict(
+        binary=binary,
+        func_type=func_type,
+        rsp_node=node,
+        rsp_dir=direction,
+        ref_node=1,
+        ref_dir=3,
+        data=np.asarray(data),
+        x=np.arange(len(data)) / FS,
+        abscissa_spacing=1,
+        abscissa_spec_data_type=17,
+        ordinate_spec_data_type=spec,
+        orddenom_spec_data_type=0,
+        ordinate_axis_units_lab=unit,
+    )
+    fields.update(extra)
+    return pyuff.prepare_58(**fields)
+
+
+def analyser_file(path, binary=0, n_impacts=3, n=50, seed=11, force_spec=13, force_unit="N"):
+    """Force at node 1 +Z, velocities in mm/s at nodes 1 and 2 +Z; impacts in file order."""
+    rng = np.random.default_rng(seed)
+    truth_f = rng.uniform(0, 50, (n_impacts, n))
+    truth_v = rng.normal(0, 2.0, (n_impacts, 2, n))  # mm/s
+    dsets = []
+    for i in range(n_impacts):
+        dsets.append(
+            record(1, 3, truth_f[i], spec=force_spec, unit=force_unit, binary=binary, id1="Hammer")
+        )
+        for k, node in enumerate((1, 2)):
+            dsets.append(record(node, 3, truth_v[i, k], spec=11, unit="mm/s", binary=binary))
+    pyuff_write(path, dsets)
+    return truth_f, truth_v * 1e-3
+
+
+def test_ascii_round_trip_to_twelve_digits(tmp_path):
+    test = series(units={"response": "mm/s"})
+    path = io.write(test, tmp_path / "s1.uff")
+    back = io.read(path)
+    assert back.outputs == test.outputs and back.input == test.input
+    assert back.quantity == "velocity" and back.units == {"force": "N", "response": "m/s"}
+    assert back.fs == FS  # exact: the pyibs ID line 5 carries repr(fs)
+    np.testing.assert_allclose(back.forces, test.forces, rtol=5e-12, atol=0)
+    np.testing.assert_allclose(back.responses, test.responses, rtol=5e-12, atol=0)
+    assert not np.array_equal(back.responses, test.responses)  # text, not bits
+
+
+def test_binary_58b_round_trip_is_bit_exact(tmp_path):
+    test = series(quantity="acceleration", outputs=("S2:1", "S2:2-RX"), input="S2:1")
+    path = io.write(test, tmp_path / "s2.uff", binary=True)
+    assert b"58b" in path.read_bytes()[:40]
+    back = io.read(path)
+    assert np.array_equal(back.forces, test.forces)
+    assert np.array_equal(back.responses, test.responses)
+    assert back.outputs == ("S2:1", "S2:2-RX") and back.quantity == "acceleration"
+
+
+def test_records_carry_dof_units_and_grouping_as_documented(tmp_path):
+    path = io.write(series(n_impacts=2), tmp_path / "s.uff")
+    sets = pyuff.UFF(str(path)).read_sets()
+    assert len(sets) == 2 * 3
+    first = sets[0]
+    assert (first["rsp_ent_name"], first["rsp_node"], first["rsp_dir"]) == ("S1", 1, 0)
+    assert (first["ordinate_spec_data_type"], first["ordinate_axis_units_lab"]) == (13, "N")
+    assert [s["load_case_id"] for s in sets] == [1, 1, 1, 2, 2, 2]
+    assert [s["ordinate_spec_data_type"] for s in sets[:3]] == [13, 11, 11]
+    assert all(s["func_type"] == 1 and s["ref_node"] == 1 for s in sets)
+    assert sets[1]["abscissa_inc"] == DT_6
+
+
+@pytest.mark.parametrize("binary", [0, 1], ids=["58", "58b"])
+def test_reads_an_analyser_style_file_written_by_pyuff(tmp_path, binary):
+    path = tmp_path / "testlab.unv"
+    truth_f, truth_v = analyser_file(path, binary=binary)
+    test = io.read(path, rename={"1+Z": "S1:1", "2+Z": "S1:2"})
+    assert test.input == "S1:1" and test.outputs == ("S1:1", "S1:2")
+    assert test.n_impacts == 3 and test.quantity == "velocity"
+    assert test.units == {"force": "N", "response": "mm/s"}  # display units of the file
+    assert test.fs == pytest.approx(FS, rel=5e-6) and test.fs != FS  # 6 digits in the file
+    rtol = 0 if binary else 5e-12
+    np.testing.assert_allclose(test.forces, truth_f, rtol=rtol, atol=0)
+    np.testing.assert_allclose(test.responses, truth_v, rtol=rtol + 1e-15, atol=0)
+    assert io.read_uff(path, fs=FS).fs == FS
+    # default labels: node and direction
+    assert io.read(path).outputs == ("1+Z", "2+Z")
+
+
+def test_force_selection_by_node_direction_name_or_callable(tmp_path):
+    path = tmp_path / "general.uff"
+    # force record of general type, no unit: the file does not say it is a force
+    truth_f, _ = analyser_file(path, force_spec=1, force_unit="NONE")
+    with pytest.raises(ValueError, match="no record is a force with force=None"):
+        io.read(path)
+    for force in ((1, 3), "Hammer", lambda d: d["id1"] == "Hammer"):
+        test = io.read_uff(path, force=force, impact_key="sequence")
+        np.testing.assert_allclose(test.forces, truth_f, rtol=5e-12)
+        assert test.input == "1+Z" and test.n_impacts == 3
+
+
+def test_series_with_two_force_dofs(tmp_path):
+    a = series(input="S1:1", seed=1)
+    b = series(input="S1:2", n_impacts=2, seed=2)
+    path = io.write([a, b], tmp_path / "roving.uff", binary=True)
+    tests = io.read_uff_series(path)
+    assert [t.input for t in tests] == ["S1:1", "S1:2"] and tests[1].n_impacts == 2
+    assert np.array_equal(tests[1].responses, b.responses)
+    with pytest.raises(ValueError, match=r"holds 2 impact series .*'S1:1'.*'S1:2'.*input="):
+        io.read(path)
+    assert np.array_equal(io.read(path, input="S1:2").forces, b.forces)
+    with pytest.raises(ValueError, match="input='S9:9' is not a force DOF"):
+        io.read(path, input="S9:9")
+
+
+def test_frf_record_is_refused_naming_the_data_set(tmp_path):
+    path = tmp_path / "mixed.uff"
+    analyser_file(path, n_impacts=1)
+    frf = np.exp(1j * np.linspace(0, 3, 20))
+    pyuff_write(
+        path,
+        [
+            pyuff.prepare_58(
+                func_type=4,
+                rsp_node=2,
+                rsp_dir=3,
+                ref_node=1,
+                ref_dir=3,
+                data=frf,
+                x=np.arange(20.0),
+                id1="FRF 2/1",
+                abscissa_spacing=1,
+                abscissa_spec_data_type=18,
+                ordinate_spec_data_type=12,
+                orddenom_spec_data_type=13,
+            )
+        ],
+    )
+    with pytest.raises(ValueError, match=r"mixed\.uff.*data set #4 .*'FRF 2/1'.*function type 4"):
+        io.read(path)
+
+
+def test_uneven_abscissa_is_accepted_when_evenly_spaced(tmp_path):
+    path = tmp_path / "uneven.uff"
+    n = 400
+    x = np.arange(n) / FS
+    f, v = np.hanning(n), np.sin(np.arange(n) / 9)
+    pyuff_write(
+        path,
+        [
+            record(1, 3, f, spec=13, unit="N", abscissa_spacing=0, x=x),
+            record(2, 3, v, spec=8, unit="mm", abscissa_spacing=0, x=x),
+        ],
+    )
+    test = io.read(path)
+    assert test.quantity == "displacement" and test.fs == pytest.approx(FS, rel=5e-6)
+    np.testing.assert_allclose(test.responses[0, 0], v * 1e-3, rtol=5e-12, atol=1e-18)
+    x_bad = x.copy()
+    x_bad[200:] += 0.5 / FS
+    pyuff_write(path, [record(3, 3, f, spec=13, unit="N", abscissa_spacing=0, x=x_bad)])
+    with pytest.raises(ValueError, match=r"data set #3 .*not evenly spaced"):
+        io.read(path)
+
+
+@pytest.mark.parametrize(
+    ("spec", "unit", "match"),
+    [
+        (11, "furlong/fortnight", "unknown ordinate unit 'furlong/fortnight'"),
+        (12, "mm/s", "unit 'mm/s' is a velocity, the specific data type a acceleration"),
+    ],
+)
+def test_unit_problems_name_the_data_set(tmp_path, spec, unit, match):
+    path = tmp_path / "units.uff"
+    pyuff_write(
+        path,
+        [
+            record(1, 3, np.ones(8), spec=13, unit="N"),
+            record(2, 3, np.ones(8), spec=spec, unit=unit),
+        ],
+    )
+    with pytest.raises(ValueError, match=r"data set #2 .*" + match):
+        io.read(path)
+
+
+def test_quantity_from_keyword_when_the_file_does_not_say(tmp_path):
+    path = tmp_path / "q.uff"
+    pyuff_write(
+        path,
+        [
+            record(1, 3, np.ones(8), spec=13, unit="N"),
+            record(2, 3, np.ones(8), spec=1, unit="NONE"),
+        ],
+    )
+    with pytest.raises(ValueError, match="does not say the response quantity; pass quantity="):
+        io.read(path)
+    assert io.read(path, quantity="acceleration").quantity == "acceleration"
+
+
+def test_grouping_failures_are_explained(tmp_path):
+    path = tmp_path / "g.uff"
+    ones = np.ones(8)
+    resp, frc = record(2, 3, ones, spec=11, unit="m/s"), record(1, 3, ones, spec=13, unit="N")
+    pyuff_write(path, [resp, frc, frc])  # all load case 0 and version 0
+    match = r"cannot group.*load_case: impact 0 has 2 force.*sequence: .*before any force"
+    with pytest.raises(ValueError, match=match):
+        io.read(path)
+    with pytest.raises(ValueError, match="impact_key='run' must be one of"):
+        io.read(path, impact_key="run")
+
+
+def test_bad_files_and_labels(tmp_path):
+    junk = tmp_path / "junk.uff"
+    junk.write_text("this is not a universal file\n")
+    with pytest.raises(ValueError, match=r"junk\.uff.*holds no UFF data set 58"):
+        io.read(junk)
+    with pytest.raises(ValueError, match="DOF label 'tip end' cannot be written to UFF"):
+        io.write(series(outputs=("tip end", "S1:2")), tmp_path / "x.uff")
+    with pytest.raises(ValueError, match="at least 2 samples"):
+        io.write(series(n=1), tmp_path / "x.uff")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["junk.uff"]
+
+
+def test_missing_pyuff_gives_an_install_hint(tmp_path, monkeypatch):
+    path = io.write(series(), tmp_path / "s.uff")
+    monkeypatch.setitem(sys.modules, "pyuff", None)
+    with pytest.raises(ImportError, match=r'pip install "pyibs\[uff\]"'):
+        io.read(path)
+
+
+def test_series_of_one_input_split_by_outputs_and_quantity(tmp_path):
+    # a laser sees one rod end per series: same hammer DOF, different outputs/quantity
+    end1 = series(outputs=("S1:1",), seed=1)
+    end2 = series(outputs=("S1:2",), n_impacts=2, seed=2, quantity="displacement")
+    path = io.write([end1, end2], tmp_path / "laser.uff", binary=True)
+    back = io.read_uff_series(path)
+    assert [(t.outputs, t.quantity, t.n_impacts) for t in back] == [
+        (("S1:1",), "velocity", 3),
+        (("S1:2",), "displacement", 2),
+    ]
+    assert np.array_equal(back[1].responses, end2.responses)
+    with pytest.raises(ValueError, match="holds 2 impact series"):
+        io.read(path, input="S1:1")
