@@ -12,6 +12,7 @@ round-off.
 from __future__ import annotations
 
 from collections.abc import Mapping
+from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
@@ -20,7 +21,7 @@ from scipy import fft as sfft
 from . import _validation as v
 from .signals import ImpulseResponse
 
-__all__ = ["convolve", "convolve_arrays"]
+__all__ = ["BackConvolution", "back_convolution", "convolve", "convolve_arrays"]
 
 #: Below this product of IRF and force lengths the direct sum is cheaper than FFTs.
 DIRECT_MAX_WORK = 2**17
@@ -142,3 +143,90 @@ def force_matrix(forces: Mapping[str, np.ndarray], labels, n: int) -> np.ndarray
         m = min(arr.size, n)
         out[pos[lab], :m] = arr[:m]
     return out
+
+
+# -- back-convolution (METHOD.md §3) ------------------------------------------------------
+
+
+@dataclass(frozen=True, eq=False)
+class BackConvolution:
+    """Identified IRF convolved with the measured forces, against the measured responses.
+
+    Attributes
+    ----------
+    predicted : ndarray, shape (n_impacts, n_outputs, n_steps)
+        ``y_bc[k]``: the IRF column of the test's input convolved with each force.
+    measured : ndarray, shape (n_impacts, n_outputs, n_steps)
+        The measured responses in the same window.
+    error : ndarray, shape (n_impacts, n_outputs, n_steps)
+        ``(y_bc − y) / max_k |y|``: the error normalised to the highest magnitude of the
+        measured response within the window (the paper's relative error).
+    outputs : tuple of str
+    dt : float
+        Step in s.
+    """
+
+    predicted: np.ndarray
+    measured: np.ndarray
+    error: np.ndarray
+    outputs: tuple[str, ...]
+    dt: float
+
+    def __post_init__(self):
+        for name in ("predicted", "measured", "error"):
+            object.__setattr__(self, name, v.readonly(np.asarray(getattr(self, name), float)))
+
+    @property
+    def n_steps(self) -> int:
+        return self.error.shape[2]
+
+    @property
+    def time(self) -> np.ndarray:
+        return np.arange(self.n_steps) * self.dt
+
+    @property
+    def peak_error(self) -> np.ndarray:
+        """``max_k |error|`` per impact and output, shape (n_impacts, n_outputs)."""
+        return np.abs(self.error).max(axis=2)
+
+    @property
+    def summary(self) -> dict[str, float]:
+        """The summary figure per output: mean over impacts of :attr:`peak_error`."""
+        return dict(zip(self.outputs, self.peak_error.mean(axis=0).tolist(), strict=True))
+
+
+def back_convolution(irf: ImpulseResponse, test, *, n_steps: int | None = None) -> BackConvolution:
+    """Convolve an identified IRF with each measured force and compare with the response.
+
+    Parameters
+    ----------
+    irf : ImpulseResponse
+        Must contain the test's outputs and its input (e.g. from
+        :func:`pyibs.estimate_irf` on the same test).
+    test : ImpactTest
+        Aligned, force-windowed records.
+    n_steps : int, optional
+        Window length in samples; default ``min(test.n_samples, irf.n_samples +
+        irf.delay)``, the part of the records that the stored IRF fully determines.
+
+    Returns
+    -------
+    BackConvolution
+    """
+    limit = min(test.n_samples, irf.n_samples + irf.delay)
+    n = limit if n_steps is None else v.positive_int("n_steps", n_steps)
+    if n > limit:
+        raise ValueError(
+            f"n_steps={n} exceeds min(record length {test.n_samples}, IRF length "
+            f"{irf.n_samples} + delay {irf.delay}) = {limit}"
+        )
+    if irf.dt != test.dt:
+        raise ValueError(f"irf has dt={irf.dt!r} but the test dt={test.dt!r}")
+    h = irf.select(outputs=test.outputs, inputs=(test.input,)).data
+    y_bc = convolve_arrays(h, test.forces[None, :, :], n, dt=irf.dt, delay=irf.delay)
+    y_bc = np.moveaxis(y_bc, 1, 0)  # (n_impacts, n_outputs, n)
+    meas = test.responses[:, :, :n]
+    scale = np.abs(meas).max(axis=2, keepdims=True)
+    if np.any(scale == 0):
+        raise ValueError("a measured response is zero throughout the window")
+    return BackConvolution(y_bc, meas, (y_bc - meas) / scale, test.outputs, irf.dt)

@@ -1,0 +1,446 @@
+"""IRF identification from impact records, in the time and the frequency domain.
+
+Time domain (the paper's estimator, ``METHOD.md`` §3). For impact i with a windowed
+force of ``M_i`` samples (index of its last non-zero sample + 1), the least-squares
+problem ``ȳ_i = F_i h̄ dt`` is averaged over impacts: ``R = Σ F_iᵀF_i``,
+``b = Σ F_iᵀ ȳ_i``, ``h = R⁻¹ b / dt``. ``F_i`` is never formed:
+
+- ``R`` is symmetric and banded with half-bandwidth ``max M_i − 1``. In the *full* form
+  (rows ``y[delay] … y[delay + Q + M_i − 2]``, every product of the force with the IRF
+  is observed) its entry ``R[j, j+d]`` is the force autocorrelation at lag d, so R is
+  Toeplitz. In the *truncated* (square) form (rows ``y[delay] … y[delay + Q − 1]``,
+  OpenIRF's form for delay 0) ``R[j, j+d] = Σ_{n ≤ Q−1−j−d} f[n] f[n+d]`` loses the
+  products that fall beyond the last row, which cumulative sums give in O(Q·M).
+- ``b[j] = Σ_n f[n] ỹ[n + j]`` is a cross-correlation with ``ỹ[m] = y[delay + m]``
+  (zero beyond the last row), evaluated by FFT for long records.
+- ``R`` is factored once by banded Cholesky (``scipy.linalg.cholesky_banded``) and all
+  outputs are solved together: O(Q·M²) work, O(Q·M) memory.
+
+Frequency domain (the paper's comparison): records of length L are zero-padded to
+``2L − 1``, ``S_FF = Σ F̄F``, ``S_FY = Σ F̄Y``, ``H1 = S_FY / S_FF``,
+``g = IFFT(H1)``; delay 1 returns ``h[j] = g[j+1] / dt``, delay 0 ``h[j] = g[j] / dt``.
+``index="paper"`` returns ``h[j] = g[j] / dt`` labelled delay 1, the paper's literal
+reading (one sample early).
+"""
+
+from __future__ import annotations
+
+import contextlib
+from typing import Literal
+
+import numpy as np
+import scipy.linalg as sla
+from numpy.lib.stride_tricks import sliding_window_view
+from scipy import fft as sfft
+
+from . import _validation as v
+from .convolution import DIRECT_MAX_WORK
+from .signals import ImpactTest, ImpulseResponse
+
+
+def _one_blas_thread():
+    """Run the banded solves on one BLAS thread when threadpoolctl is installed.
+
+    On a loaded 2-core machine multithreaded OpenBLAS made the banded Cholesky 5–35×
+    slower (measured with ``benchmarks/bench_estimation.py``); threadpoolctl is optional
+    (it comes with the ``test`` extra), so without it the solve runs as configured.
+    """
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:  # pragma: no cover - depends on the environment
+        return contextlib.nullcontext()
+    return threadpool_limits(limits=1, user_api="blas")
+
+
+__all__ = [
+    "deconvolve_arrays",
+    "estimate_frf",
+    "estimate_irf",
+    "force_lengths",
+    "h1_deconvolve_arrays",
+    "normal_equations",
+]
+
+Method = Literal["time", "frequency"]
+Form = Literal["full", "truncated"]
+Index = Literal["correct", "paper"]
+Estimator = Literal["H1", "H2", "Hv"]
+
+
+def force_lengths(forces: np.ndarray) -> np.ndarray:
+    """``M_i``: index of the last non-zero sample + 1 of each force (0 if all zero).
+
+    Parameters
+    ----------
+    forces : ndarray, shape (n_impacts, n_samples)
+
+    Returns
+    -------
+    ndarray of int, shape (n_impacts,)
+    """
+    nz = forces != 0
+    n = forces.shape[1]
+    return np.where(nz.any(axis=1), n - np.argmax(nz[:, ::-1], axis=1), 0)
+
+
+def _check_time_records(m: np.ndarray, n_rec: int, q: int, form: str, delay: int) -> None:
+    zero = np.flatnonzero(m == 0)
+    if zero.size:
+        raise ValueError(f"the force of impact(s) {zero.tolist()} is zero everywhere")
+    long = np.flatnonzero(2 * m > n_rec)
+    if long.size:
+        i = int(long[0])
+        raise ValueError(
+            f"the force of impact {i} is non-zero up to sample {int(m[i]) - 1} of a "
+            f"{n_rec}-sample record: it was not windowed; apply pyibs.force_window first"
+        )
+    need = q + int(m.max()) - 1 + delay if form == "full" else q + delay
+    if n_rec < need:
+        rows = (
+            f"Q + M − 1 + delay = {q} + {int(m.max())} − 1 + {delay}"
+            if form == "full"
+            else f"Q + delay = {q} + {delay}"
+        )
+        raise ValueError(
+            f"records of {n_rec} samples are too short for n_samples={q} with "
+            f"form={form!r}, delay={delay}: the rows need {rows} = {need} samples"
+        )
+
+
+def _banded_normal(f: np.ndarray, m: np.ndarray, q: int, form: str) -> np.ndarray:
+    """Upper banded storage ``ab[u + j − k, k] = R[j, k]`` of ``R = Σ F_iᵀF_i``."""
+    m_used = np.minimum(m, q) if form == "truncated" else m
+    u = int(min(m_used.max(), q) - 1)
+    ab = np.zeros((u + 1, q))
+    if form == "full":
+        acf = np.zeros(u + 1)
+        for fi, mi in zip(f, m_used, strict=True):
+            r = np.correlate(fi[:mi], fi[:mi], mode="full")[mi - 1 :]
+            n = min(mi, u + 1)
+            acf[:n] += r[:n]
+        ab[:] = acf[::-1, None]
+    else:
+        # R[k−d, k] sums the products f[n] f[n+d] up to n = Q − 1 − k: all of them except
+        # in the last max M_i − 1 columns, which take partial sums (never differences of
+        # sums: the last entries are small and must keep their relative accuracy)
+        n_end = int(m_used.max()) - 1
+        total = np.zeros(u + 1)
+        end = np.zeros((u + 1, n_end))
+        for fi, mi in zip(f, m_used, strict=True):
+            fi = fi[:mi]
+            prod = np.zeros((u + 1, mi))
+            for d in range(min(u, mi - 1) + 1):
+                prod[d, : mi - d] = fi[: mi - d] * fi[d:]
+            csum = np.cumsum(prod, axis=1)
+            total += csum[:, -1]
+            end += csum[::-1][:, np.minimum(np.arange(n_end)[::-1], mi - 1)]
+        ab[:, : q - n_end] = total[::-1, None]
+        ab[:, q - n_end :] = end
+    for d in range(1, u + 1):  # entries above the matrix corner are not referenced
+        ab[u - d, :d] = 0.0
+    return ab
+
+
+def _cross_correlation(f, y, m, q, form, delay) -> np.ndarray:
+    """``b[o, j] = Σ_i Σ_n f_i[n] ỹ_i[o, n + j]`` for ``j < q``."""
+    n_out = y.shape[1]
+    n_rows = q + int(m.max()) - 1 if form == "full" else q
+    m_max = int(min(m.max(), n_rows))
+    b = np.zeros((n_out, q))
+    if q * m_max <= DIRECT_MAX_WORK:
+        for fi, yi, mi in zip(f, y, m, strict=True):
+            mi = min(int(mi), n_rows)
+            rows = np.zeros((n_out, q + mi - 1))
+            n = min(n_rows, q + mi - 1)
+            rows[:, :n] = yi[:, delay : delay + n]
+            b += sliding_window_view(rows, mi, axis=1) @ fi[:mi]
+        return b
+    n_fft = sfft.next_fast_len(q + m_max - 1, real=True)
+    acc = np.zeros((n_out, n_fft // 2 + 1), dtype=complex)
+    for fi, yi, mi in zip(f, y, m, strict=True):
+        mi = min(int(mi), n_rows)
+        n = min(n_rows, q + mi - 1)
+        spec_f = sfft.rfft(fi[:mi], n_fft)
+        acc += np.conj(spec_f) * sfft.rfft(yi[:, delay : delay + n], n_fft, axis=-1)
+    return sfft.irfft(acc, n_fft, axis=-1)[:, :q]
+
+
+def normal_equations(
+    forces: np.ndarray,
+    responses: np.ndarray,
+    n_samples: int,
+    *,
+    form: Form = "full",
+    delay: int = 1,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Banded normal matrix and right-hand sides of the time-domain least squares.
+
+    Parameters
+    ----------
+    forces : ndarray, shape (n_impacts, n_rec)
+        Windowed forces in N.
+    responses : ndarray, shape (n_impacts, n_outputs, n_rec)
+    n_samples : int
+        IRF length Q.
+    form : {"full", "truncated"}
+    delay : {0, 1}
+
+    Returns
+    -------
+    ab : ndarray, shape (max M_i, Q)
+        ``R = Σ F_iᵀF_i`` in upper banded storage (``scipy.linalg.cholesky_banded``).
+    rhs : ndarray, shape (n_outputs, Q)
+        ``b = Σ F_iᵀ ȳ_i`` per output.
+    """
+    q = v.positive_int("n_samples", n_samples)
+    v.choice("form", form, ("full", "truncated"))
+    if isinstance(delay, bool) or delay not in (0, 1):
+        raise ValueError(f"delay={delay!r} must be 0 or 1")
+    f = np.asarray(forces, dtype=float)
+    y = np.asarray(responses, dtype=float)
+    if f.ndim != 2 or y.ndim != 3 or y.shape[0] != f.shape[0] or y.shape[2] != f.shape[1]:
+        raise ValueError(
+            f"forces of shape {f.shape} and responses of shape {y.shape} must be "
+            "(n_impacts, n_rec) and (n_impacts, n_outputs, n_rec)"
+        )
+    m = force_lengths(f)
+    _check_time_records(m, f.shape[1], q, form, delay)
+    return _banded_normal(f, m, q, form), _cross_correlation(f, y, m, q, form, delay)
+
+
+def _solve_banded_spd(ab: np.ndarray, rhs: np.ndarray, alpha: float) -> np.ndarray:
+    if alpha:
+        ab = ab.copy()
+        ab[-1] += alpha * ab[-1].mean()
+    try:
+        chol = sla.cholesky_banded(ab, lower=False, check_finite=False)
+    except np.linalg.LinAlgError as exc:
+        raise ValueError(
+            "the normal matrix Σ FᵀF is not positive definite (a truncated form needs "
+            "f[0] ≠ 0 in some impact, i.e. forces aligned without pre-trigger zeros); "
+            "try regularization > 0"
+        ) from exc
+    return sla.cho_solve_banded((chol, False), rhs.T, check_finite=False).T
+
+
+def deconvolve_arrays(
+    forces: np.ndarray,
+    responses: np.ndarray,
+    n_samples: int,
+    *,
+    dt: float = 1.0,
+    form: Form = "full",
+    delay: int = 1,
+    regularization: float = 0.0,
+) -> np.ndarray:
+    """Time-domain least-squares IRF, the kernel under :func:`estimate_irf`.
+
+    Parameters
+    ----------
+    forces : ndarray, shape (n_impacts, n_rec)
+        Windowed forces in N.
+    responses : ndarray, shape (n_impacts, n_outputs, n_rec)
+    n_samples : int
+        IRF length Q.
+    dt : float
+        Sampling interval in s.
+    form : {"full", "truncated"}
+    delay : {0, 1}
+    regularization : float
+        Tikhonov weight α ≥ 0: ``α · mean(diag R)`` is added to the diagonal of R.
+
+    Returns
+    -------
+    ndarray, shape (n_outputs, Q)
+        ``h[o, j]`` in response units per N per s.
+    """
+    # One BLAS thread: the banded factorisation works on blocks about the band width, too
+    # small to share; multithreaded OpenBLAS measured 5–35× slower on a 2-core machine
+    # (the more so when other processes load it). The limit costs about 0.5 ms.
+    with _one_blas_thread():
+        ab, rhs = normal_equations(forces, responses, n_samples, form=form, delay=delay)
+        return _solve_banded_spd(ab, rhs, regularization) / dt
+
+
+def h1_deconvolve_arrays(
+    forces: np.ndarray,
+    responses: np.ndarray,
+    n_samples: int,
+    *,
+    dt: float = 1.0,
+    delay: int = 1,
+    index: Index = "correct",
+    regularization: float = 0.0,
+) -> np.ndarray:
+    """Frequency-domain IRF ``IFFT(H1)``, the kernel under :func:`estimate_irf`.
+
+    Parameters
+    ----------
+    forces : ndarray, shape (n_impacts, L)
+    responses : ndarray, shape (n_impacts, n_outputs, L)
+    n_samples : int
+        IRF length Q ≤ 2L − 1 − delay.
+    dt : float
+        Sampling interval in s.
+    delay : {0, 1}
+        With ``g = IFFT(H1)`` over ``2L − 1`` points: ``h[j] = g[j + delay] / dt``.
+    index : {"correct", "paper"}
+        "paper": ``h[j] = g[j] / dt`` whatever ``delay`` (to be labelled delay 1).
+    regularization : float
+        α ≥ 0: ``α · mean(S_FF)`` is added to ``S_FF`` (the analogue of the time-domain
+        term, by Parseval).
+
+    Returns
+    -------
+    ndarray, shape (n_outputs, Q)
+    """
+    n_rec = forces.shape[1]
+    n_fft = 2 * n_rec - 1
+    shift = 0 if index == "paper" else delay
+    q = v.positive_int("n_samples", n_samples)
+    if q + shift > n_fft:
+        raise ValueError(
+            f"n_samples={q} exceeds the {n_fft - shift} samples of IFFT(H1) from "
+            f"{n_rec}-sample records"
+        )
+    n_out = responses.shape[1]
+    s_ff = np.zeros(n_fft // 2 + 1)
+    s_fy = np.zeros((n_out, n_fft // 2 + 1), dtype=complex)
+    for fi, yi in zip(forces, responses, strict=True):  # one impact at a time: O(L) memory
+        spec_f = sfft.rfft(fi, n_fft)
+        s_ff += spec_f.real**2 + spec_f.imag**2
+        s_fy += np.conj(spec_f) * sfft.rfft(yi, n_fft, axis=-1)
+    if regularization:
+        s_ff = s_ff + regularization * s_ff.mean()
+    if np.any(s_ff == 0):
+        raise ValueError("S_FF is zero at some frequency: the forces do not excite it")
+    g = sfft.irfft(s_fy / s_ff, n_fft, axis=-1)
+    return g[:, shift : shift + q] / dt
+
+
+def estimate_irf(
+    test: ImpactTest,
+    n_samples: int,
+    *,
+    method: Method = "time",
+    form: Form = "full",
+    delay: int = 1,
+    index: Index = "correct",
+    regularization: float | None = None,
+    n_averages: int | None = None,
+) -> ImpulseResponse:
+    """Identify the IRF column of the hammer DOF from impact records.
+
+    Parameters
+    ----------
+    test : ImpactTest
+        Aligned records; for ``method="time"`` with windowed forces (see
+        :func:`pyibs.force_window`). Bandwidth limiting belongs before alignment.
+    n_samples : int
+        IRF length Q.
+    method : {"time", "frequency"}
+        Least-squares deconvolution averaged over impacts, or ``IFFT(H1)`` of
+        zero-padded records (see the module docstring).
+    form : {"full", "truncated"}
+        Time domain only. "full" (the paper's): for impact i the rows
+        ``y[delay] … y[delay + Q + M_i − 2]``, so the records need
+        ``Q + M_i − 1 + delay`` samples. "truncated": the square form with rows
+        ``y[delay] … y[delay + Q − 1]``; with ``delay=0`` it is OpenIRF 0.6's
+        ``calculate_IRF`` estimator, with ``delay=1`` the same square form for the
+        Cauchy product. The truncated form is exact on noise-free data whatever the
+        true IRF length; the full form uses more rows but its last samples absorb the
+        part of the IRF beyond Q (truncation bias at the IRF's end).
+    delay : {0, 1}
+        Index convention of the result (``DESIGN.md``); 1 is the paper's.
+    index : {"correct", "paper"}
+        Frequency domain only: "paper" returns ``IFFT(H1)[j] / dt`` labelled delay 1
+        (requires ``delay=1``), the paper's literal reading.
+    regularization : float, optional
+        Dimensionless Tikhonov weight α ≥ 0, relative to the mean of the normal
+        matrix's diagonal (time) or of ``S_FF`` (frequency). Default none.
+    n_averages : int, optional
+        Use only the first ``n_averages`` impacts (the paper's averaging study).
+
+    Returns
+    -------
+    ImpulseResponse
+        Shape ``(n_outputs, 1, Q)``, outputs ``test.outputs``, input ``test.input``,
+        ``dt = 1 / fs``.
+    """
+    q = v.positive_int("n_samples", n_samples)
+    v.choice("method", method, ("time", "frequency"))
+    v.choice("form", form, ("full", "truncated"))
+    v.choice("index", index, ("correct", "paper"))
+    if isinstance(delay, bool) or delay not in (0, 1):
+        raise ValueError(f"delay={delay!r} must be 0 or 1")
+    alpha = 0.0 if regularization is None else float(regularization)
+    if not np.isfinite(alpha) or alpha < 0:
+        raise ValueError(f"regularization={regularization!r} must be a number >= 0")
+    if n_averages is not None:
+        test = test.first(n_averages)
+    if method == "time":
+        if index != "correct":
+            raise ValueError(f"index={index!r} applies to method='frequency' only")
+        h = deconvolve_arrays(
+            test.forces,
+            test.responses,
+            q,
+            dt=test.dt,
+            form=form,
+            delay=delay,
+            regularization=alpha,
+        )
+    else:
+        if form != "full":
+            raise ValueError(f"form={form!r} applies to method='time' only")
+        if index == "paper" and delay != 1:
+            raise ValueError(f"index='paper' labels the IRF delay 1, got delay={delay}")
+        if not np.abs(test.forces).max(axis=1).all():
+            raise ValueError("a force of the test is zero everywhere")
+        h = h1_deconvolve_arrays(
+            test.forces,
+            test.responses,
+            q,
+            dt=test.dt,
+            delay=delay,
+            index=index,
+            regularization=alpha,
+        )
+    return ImpulseResponse(
+        h[:, None, :], test.dt, test.outputs, (test.input,), test.quantity, delay=delay
+    )
+
+
+def estimate_frf(
+    test: ImpactTest, *, estimator: Estimator = "H1", n_fft: int | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """Frequency response functions of the hammer DOF, averaged over impacts (for plots).
+
+    Parameters
+    ----------
+    test : ImpactTest
+    estimator : {"H1", "H2", "Hv"}
+        ``H1 = S_FY / S_FF`` (noise on the response), ``H2 = S_YY / S_YF`` (noise on the
+        force), ``Hv = H1 · sqrt(|H2| / |H1|)`` (their geometric mean, phase of H1).
+    n_fft : int, optional
+        FFT length (records zero-padded or cut); default the record length.
+
+    Returns
+    -------
+    freqs : ndarray, shape (n_freqs,)
+        Frequencies in Hz, ``0 … fs/2``.
+    frf : ndarray, complex, shape (n_outputs, n_freqs)
+        In response units per N (e.g. m/N).
+    """
+    v.choice("estimator", estimator, ("H1", "H2", "Hv"))
+    n = test.n_samples if n_fft is None else v.positive_int("n_fft", n_fft)
+    spec_f = sfft.rfft(test.forces, n, axis=-1)[:, None, :]
+    spec_y = sfft.rfft(test.responses, n, axis=-1)
+    s_ff = (np.abs(spec_f) ** 2).sum(axis=0)
+    s_fy = (np.conj(spec_f) * spec_y).sum(axis=0)
+    s_yy = (np.abs(spec_y) ** 2).sum(axis=0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        h1 = s_fy / s_ff
+        h2 = s_yy / np.conj(s_fy)
+        frf = {"H1": h1, "H2": h2, "Hv": h1 * np.sqrt(np.abs(h2) / np.abs(h1))}[estimator]
+    return sfft.rfftfreq(n, test.dt), frf
