@@ -1,0 +1,33 @@
+"""Virtual hammer-test laboratory: the paper's experiment, simulated from physics.
+
+The paper's measured data are not reachable, so pyibs generates realistic impact
+measurements of its experiment (METHOD.md §5) from stated physics and assumptions:
+
+- :mod:`~pyibs.lab.rod`: the truth, longitudinal modes of the continuous free-free
+  rod on a foam bed with material and foam damping;
+- :mod:`~pyibs.lab.hammer`: Hertz contact pulses per tip and material, their exact
+  spectra, impact-to-impact scatter and double impacts;
+- :mod:`~pyibs.lab.acquisition`: anti-alias filter, band-limited noise, range limits;
+- :mod:`~pyibs.lab.experiment`: the route from the continuous force to the samples
+  (exact, never pyibs's own discrete convolution) and the measurement series.
+
+Public API
+    LabConfig            settings with documented defaults
+    RodScenario          one rod × material × tip under a config
+    measure_rod          the three series of one rod → {quantity: [ImpactTest, ...]}
+    paper_experiment     S1, S2, S0 for one material × tip → PaperExperiment
+    PaperExperiment      material, tip, rods, series
+"""
+
+from .config import CONTACT_TIME_RANGES, LabConfig, RodScenario
+from .experiment import PAPER_RODS, PaperExperiment, measure_rod, paper_experiment
+
+__all__ = [
+    "CONTACT_TIME_RANGES",
+    "PAPER_RODS",
+    "LabConfig",
+    "PaperExperiment",
+    "RodScenario",
+    "measure_rod",
+    "paper_experiment",
+]
