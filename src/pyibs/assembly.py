@@ -24,8 +24,9 @@ from typing import Literal
 import numpy as np
 
 from . import _validation as v
-from ._volterra import DivergenceGuard, VolterraSolution, solve_stepping
+from ._volterra import DivergenceGuard, VolterraSolution, solve_fast, solve_stepping
 from .convolution import convolve_arrays, force_matrix
+from .joints import Joint
 from .signals import Coupled, ImpulseResponse
 
 __all__ = [
@@ -36,8 +37,14 @@ __all__ = [
     "interface_kernel",
 ]
 
-Pair = tuple[str, "str | None"]
+Pair = tuple[str, "str | None"]  # or (a, b, Joint) for a weakened pair, see pyibs.joints
 Method = Literal["auto", "stepping", "fast"]
+
+#: ``method="auto"`` uses :func:`~pyibs._volterra.solve_fast` from this many steps on.
+#: Measured with the setup of ``benchmarks/bench_couple.py`` (2 cores, ``couple`` wall
+#: time): fast is ahead from 128 steps for 1 pair, 256 for 3, 384 for 12, and 1.5–3.5×
+#: faster at 1024.
+FAST_MIN_STEPS = 256
 
 #: Condition number of ``Σ B H[0] Bᵀ`` above which it counts as singular.
 SINGULAR_CONDITION = 1e12
@@ -54,6 +61,7 @@ class _System:
     parts: tuple[ImpulseResponse, ...]
     pairs: tuple[Pair, ...]
     booleans: tuple[np.ndarray, ...]  # B^(s), (n_pairs, n_dofs(s))
+    joints: tuple[Joint | None, ...]  # per pair; None is rigid
     shifted: bool
     offset: int
 
@@ -93,7 +101,7 @@ def boolean_matrices(
                     f"substructures[{s}]; labels must be unique across a coupling"
                 )
             owner[lab] = (s, k)
-    pairs = _pairs(interface, owner)
+    pairs, _ = _pairs(interface, owner)
     mats = [np.zeros((len(pairs), p.n_inputs)) for p in substructures]
     for r, (a, b) in enumerate(pairs):
         s, k = owner[a]
@@ -110,20 +118,26 @@ def boolean_matrices(
     return mats
 
 
-def _pairs(interface, owner) -> tuple[Pair, ...]:
+def _pairs(interface, owner) -> tuple[tuple[Pair, ...], tuple[Joint | None, ...]]:
+    """Validated ``(a, b)`` pairs and the joint of each (None for a rigid pair)."""
     try:
-        pairs = [tuple(p) for p in interface]
+        entries = [tuple(p) for p in interface]
     except TypeError as exc:
         raise ValueError(
             f"interface must be a sequence of (a, b) pairs, got {interface!r}"
         ) from exc
-    if not pairs:
+    if not entries:
         raise ValueError("interface must hold at least one pair")
     seen: set[frozenset] = set()
-    for pair in pairs:
-        if len(pair) != 2:
-            raise ValueError(f"interface pair {pair!r} must have two entries (a, b or None)")
-        a, b = pair
+    pairs, joints = [], []
+    for pair in entries:
+        if len(pair) not in (2, 3) or (len(pair) == 3 and not isinstance(pair[2], Joint)):
+            raise ValueError(
+                f"interface pair {pair!r} must be (a, b or None) or (a, b or None, Joint)"
+            )
+        a, b = pair[:2]
+        pairs.append((a, b))
+        joints.append(pair[2] if len(pair) == 3 else None)
         for lab in (a, b) if b is not None else (a,):
             if lab not in owner:
                 raise ValueError(
@@ -135,7 +149,7 @@ def _pairs(interface, owner) -> tuple[Pair, ...]:
         if key in seen:
             raise ValueError(f"interface pair {pair!r} is given twice")
         seen.add(key)
-    return tuple(pairs)  # type: ignore[return-value]
+    return tuple(pairs), tuple(joints)
 
 
 def _system(substructures, interface, shift) -> _System:
@@ -167,7 +181,7 @@ def _system(substructures, interface, shift) -> _System:
                 "all parts of one coupling must share the index convention"
             )
     booleans = tuple(boolean_matrices(parts, interface))
-    pairs = _pairs(interface, {lab: 0 for p in parts for lab in p.inputs})
+    pairs, joints = _pairs(interface, {lab: 0 for p in parts for lab in p.inputs})
     if shift == "auto":
         shift = bool(np.any(_driving_points(parts, pairs) <= 0))
     elif not isinstance(shift, bool):
@@ -181,7 +195,7 @@ def _system(substructures, interface, shift) -> _System:
         else:
             # a delay-0 IRF without its direct term is a delay-1 IRF at the same time
             parts = tuple(p.shifted(1)._replace(delay=1) for p in parts)
-    return _System(parts, pairs, booleans, bool(shift), offset)
+    return _System(parts, pairs, booleans, joints, bool(shift), offset)
 
 
 def _driving_points(parts, pairs) -> np.ndarray:
@@ -198,20 +212,29 @@ def _driving_points(parts, pairs) -> np.ndarray:
 def interface_kernel(system_parts, booleans, n: int) -> np.ndarray:
     """``Y[j] = Σ_s B^(s) H^(s)[j] B^(s)ᵀ`` for j < n, shape (n, p, p)."""
     return sum(
-        np.einsum("pa,abj,qb->jpq", b, part.data[:, :, :n], b)
+        np.einsum("pa,abj,qb->jpq", b, part.data[:, :, :n], b, optimize=True)
         for part, b in zip(system_parts, booleans, strict=True)
     )
 
 
+def _kernel(system: _System, n: int) -> np.ndarray:
+    """The Volterra kernel of a system: parts' interface kernel plus joint compliances."""
+    y = interface_kernel(system.parts, system.booleans, n)
+    for r, joint in enumerate(system.joints):
+        if joint is not None:
+            y[:, r, r] += joint.kernel(system.parts[0].quantity, system.dt, n)
+    return y
+
+
 # ------------------------------------------------------------------------------ kernel
 def _solver(method: str, n_steps: int, n_pairs: int):
+    """The Volterra solver for ``method``, with the name :attr:`Coupled.method` reports."""
     if method == "auto":
-        method = "stepping"
-    if method == "stepping":
-        return "stepping", solve_stepping
-    if method == "fast":
-        raise NotImplementedError("method='fast' arrives with the fast-coupling issue")
-    raise ValueError(f"method={method!r} must be one of ('auto', 'stepping', 'fast')")
+        method = "fast" if n_steps >= FAST_MIN_STEPS else "stepping"
+    solvers = {"stepping": solve_stepping, "fast": solve_fast}
+    if method not in solvers:
+        raise ValueError(f"method={method!r} must be one of ('auto', 'stepping', 'fast')")
+    return method, solvers[method]
 
 
 def _multiplier_matrix(y0: np.ndarray, pairs) -> None:
@@ -248,7 +271,7 @@ def _solve(system: _System, forces: np.ndarray, n_lambda: int, n_resp: int, meth
         for p, f in zip(system.parts, f_parts, strict=True)
     ]
     g0 = sum(np.einsum("pa,acn->ncp", b, us) for b, us in zip(system.booleans, u, strict=True))
-    y = interface_kernel(system.parts, system.booleans, n_lambda)
+    y = _kernel(system, n_lambda)
     _multiplier_matrix(y[0], system.pairs)
     rhs = np.ascontiguousarray(-g0[d : d + n_lambda].transpose(0, 2, 1)) / dt  # (n, p, c)
     guard = DivergenceGuard(floor=float(np.abs(forces).max()))
@@ -273,6 +296,7 @@ def couple(
     *,
     method: Method = "auto",
     shift: Literal["auto"] | bool = "auto",
+    check: bool = False,
 ) -> Coupled:
     """Couple substructure IRFs with interface forces (Impulse-Based Substructuring).
 
@@ -282,9 +306,10 @@ def couple(
         Square IRF matrices (outputs == inputs) of one quantity, ``dt`` and ``delay``; DOF
         labels unique across all parts. The quantity is also the one in which
         compatibility is enforced.
-    interface : sequence of (str, str | None)
+    interface : sequence of (str, str | None) or (str, str | None, Joint)
         Pairs ``(a, b)`` meaning ``y_a − y_b = 0`` (force ``+λ`` on a, ``−λ`` on b);
-        ``(a, None)`` grounds a.
+        ``(a, None)`` grounds a. A third entry, a :class:`pyibs.joints.Joint`, weakens the
+        pair to a spring and/or dashpot between a and b (or the ground).
     forces : dict[str, array_like]
         External force samples ``f[0..]`` in N per DOF label; shorter ones are
         zero-padded to ``n_steps``.
@@ -296,6 +321,9 @@ def couple(
     shift : "auto" or bool
         The one-sample shift rule: "auto" shifts all IRFs back one sample when any
         interface driving-point ``H[0]`` is ≤ 0.
+    check : bool
+        Run :func:`pyibs.stability.check_stability` first and warn with
+        :class:`InstabilityWarning` when it predicts divergence within ``n_steps``.
 
     Returns
     -------
@@ -312,6 +340,16 @@ def couple(
             f"n_steps={n} is longer than the IRFs allow ({limit} samples"
             f"{' after the shift' if system.shifted else ''})"
         )
+    if check:
+        from .stability import check_stability  # the diagnostic builds on this module
+
+        verdict = check_stability(substructures, interface, n, shift=shift)
+        if not verdict.stable:
+            warnings.warn(
+                f"the coupling is predicted to diverge: {verdict}",
+                InstabilityWarning,
+                stacklevel=2,
+            )
     f = force_matrix(forces, system.labels, n + system.delay)
     name, sol, resp = _solve(system, f[:, None, :], n, n, method)
     if not sol.stable:

@@ -3,14 +3,25 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
+import time
 from collections.abc import Sequence
+from pathlib import Path
 
+from . import cli_commands
 from ._version import __version__
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse that reports bad input in one line and exit status 2."""
+
+    def error(self, message):  # pragma: no cover - exercised through main()
+        self.exit(2, f"pyibs: error: {message}\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="pyibs",
         description=(
             "Experimental Impulse-Based Substructuring: identify impulse response "
@@ -18,17 +29,123 @@ def build_parser() -> argparse.ArgumentParser:
         ),
     )
     parser.add_argument("--version", action="version", version=f"pyibs {__version__}")
-    parser.add_subparsers(dest="command", metavar="COMMAND")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    demo = sub.add_parser(
+        "demo",
+        help="run the virtual laboratory and the paper's study; write report and figures",
+        description=(
+            "Simulate the paper's hammer tests, run the study (both index conventions), "
+            "print the result tables and write report.md, results.json and figures/."
+        ),
+    )
+    demo.add_argument("--out", default="pyibs-demo", help="output folder (default: %(default)s)")
+    demo.add_argument("--quick", action="store_true", help="reduced grid, short records")
+    demo.add_argument("--seed", type=int, default=0, help="laboratory seed (default: 0)")
+    demo.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        help="processes (default: 1 with --quick, else the CPU count, at most 4)",
+    )
+    demo.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    cli_commands.add_commands(sub)  # run, identify, couple, plot, config, lab export
     return parser
+
+
+def _demo(args) -> int:
+    from rich.console import Console
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeElapsedColumn,
+    )
+    from rich.table import Table as RichTable
+
+    from .lab import LabConfig
+    from .report import tables, write_report
+    from .study import StudyConfig, run_paper_study
+
+    if args.seed < 0:
+        return _fail(f"--seed={args.seed} must be >= 0")
+    workers = args.workers
+    if workers is None:
+        workers = 1 if args.quick else max(1, min(os.cpu_count() or 1, 4))
+    if workers < 1:
+        return _fail(f"--workers={workers} must be >= 1")
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        return _fail(f"--out={args.out} exists and is not a folder")
+    config = StudyConfig.quick() if args.quick else StudyConfig()
+    lab = LabConfig(duration=0.1) if args.quick else None
+
+    console = Console(stderr=False)
+    t0 = time.perf_counter()
+    columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
+               TimeElapsedColumn())  # fmt: skip
+    with Progress(*columns, console=console, transient=True) as bar:
+        task = bar.add_task("study", total=None)
+
+        def progress(done, total, label):
+            bar.update(task, completed=done, total=total, description=label[:48])
+
+        result = run_paper_study(
+            config, seed=args.seed, lab_config=lab, workers=workers, progress=progress
+        )
+    t_study = time.perf_counter() - t0
+    recs = result.records()
+    for tab in tables(recs).values():
+        rt = RichTable(title=tab.title, title_style="bold", show_lines=False)
+        for k, h in enumerate(tab.header):
+            rt.add_column(_abbreviate(h), overflow="fold", no_wrap=k == 0)
+        for row in tab.rows:
+            rt.add_row(*row)
+        console.print(rt)
+        for note in tab.notes:
+            console.print(note, style="dim")
+    written = write_report(result, out, figures=not args.no_figures, workers=workers)
+    total = time.perf_counter() - t0
+    console.print(
+        f"{len(recs)} cases; study {t_study:.1f} s, total {total:.1f} s; "
+        f"wrote {len(written)} files to {out}/ (report.md, results.json, figures/)"
+    )
+    return 0
+
+
+#: Shorter column names for the terminal (report.md keeps the full ones).
+_SHORT = (("freq. (paper idx)", "freq(p)"), ("aluminium", "Al"), ("pom", "POM"),
+          ("original", "orig."), ("reduced", "red."), ("delay ", "d"))  # fmt: skip
+
+
+def _abbreviate(text: str) -> str:
+    for long, short in _SHORT:
+        text = text.replace(long, short)
+    return text
+
+
+def _fail(message: str) -> int:
+    print(f"pyibs: error: {message}", file=sys.stderr)
+    return 2
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # argparse: --help, --version or a one-line error
+        return int(exc.code or 0)
     if args.command is None:
         parser.print_help()
         return 0
-    return 0  # pragma: no cover - subcommands arrive with later features
+    if hasattr(args, "func"):  # the sub-commands of pyibs.cli_commands
+        return args.func(args)
+    if args.command == "demo":
+        try:
+            return _demo(args)
+        except (ValueError, OSError) as exc:
+            return _fail(str(exc).splitlines()[0] if str(exc) else type(exc).__name__)
+    return _fail(f"unknown command {args.command!r}")  # pragma: no cover
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -34,7 +34,9 @@ from numpy.lib.stride_tricks import sliding_window_view
 from scipy import fft as sfft
 
 from . import _validation as v
+from ._tls import noise_columns, tls_solve
 from .convolution import DIRECT_MAX_WORK
+from .regularization import RegularizationChoice, Rule, choose_alpha, residual_norms
 from .signals import ImpactTest, ImpulseResponse
 
 
@@ -53,18 +55,21 @@ def _one_blas_thread():
 
 
 __all__ = [
+    "choose_regularization",
     "deconvolve_arrays",
     "estimate_frf",
     "estimate_irf",
     "force_lengths",
     "h1_deconvolve_arrays",
     "normal_equations",
+    "tls_deconvolve_arrays",
 ]
 
 Method = Literal["time", "frequency"]
 Form = Literal["full", "truncated"]
 Index = Literal["correct", "paper"]
 Estimator = Literal["H1", "H2", "Hv"]
+TimeEstimator = Literal["ls", "tls"]
 
 
 def force_lengths(forces: np.ndarray) -> np.ndarray:
@@ -231,7 +236,8 @@ def deconvolve_arrays(
     dt: float = 1.0,
     form: Form = "full",
     delay: int = 1,
-    regularization: float = 0.0,
+    regularization: float | Rule = 0.0,
+    seed: int | None = 0,
 ) -> np.ndarray:
     """Time-domain least-squares IRF, the kernel under :func:`estimate_irf`.
 
@@ -246,20 +252,117 @@ def deconvolve_arrays(
         Sampling interval in s.
     form : {"full", "truncated"}
     delay : {0, 1}
-    regularization : float
-        Tikhonov weight α ≥ 0: ``α · mean(diag R)`` is added to the diagonal of R.
+    regularization : float or {"gcv", "lcurve"}
+        Tikhonov weight α ≥ 0: ``α · mean(diag R)`` is added to the diagonal of R; or
+        the rule that chooses α per output (:mod:`pyibs.regularization`).
+    seed : int, optional
+        Seed of the Hutchinson trace probes (GCV with Q > 2048 only).
 
     Returns
     -------
     ndarray, shape (n_outputs, Q)
         ``h[o, j]`` in response units per N per s.
     """
+    if isinstance(regularization, str):
+        return _tikhonov(forces, responses, n_samples, form, delay, regularization, seed)[0] / dt
     # One BLAS thread: the banded factorisation works on blocks about the band width, too
     # small to share; multithreaded OpenBLAS measured 5–35× slower on a 2-core machine
     # (the more so when other processes load it). The limit costs about 0.5 ms.
     with _one_blas_thread():
         ab, rhs = normal_equations(forces, responses, n_samples, form=form, delay=delay)
         return _solve_banded_spd(ab, rhs, regularization) / dt
+
+
+def _tikhonov(forces, responses, n_samples, form, delay, rule, seed, alphas=None):
+    v.choice("regularization", rule, ("gcv", "lcurve"))
+    with _one_blas_thread():
+        ab, rhs = normal_equations(forces, responses, n_samples, form=form, delay=delay)
+        yy, n_rows = residual_norms(
+            np.asarray(responses, float), force_lengths(np.asarray(forces)), ab.shape[1],
+            form, delay,
+        )  # fmt: skip
+        return choose_alpha(ab, rhs, yy, n_rows, rule=rule, alphas=alphas, seed=seed)
+
+
+def choose_regularization(
+    test: ImpactTest,
+    n_samples: int,
+    *,
+    rule: Rule = "gcv",
+    form: Form = "full",
+    delay: int = 1,
+    alphas=None,
+    seed: int | None = 0,
+) -> RegularizationChoice:
+    """The Tikhonov weight α per output that ``estimate_irf(regularization=rule)`` uses.
+
+    Parameters
+    ----------
+    test : ImpactTest
+        Aligned, force-windowed records.
+    n_samples, form, delay
+        As for :func:`estimate_irf`.
+    rule : {"gcv", "lcurve"}
+    alphas : array_like, optional
+        Grid of α (default :data:`pyibs.regularization.ALPHAS`).
+    seed : int, optional
+        Seed of the Hutchinson trace probes (Q > 2048).
+
+    Returns
+    -------
+    RegularizationChoice
+    """
+    return _tikhonov(test.forces, test.responses, n_samples, form, delay, rule, seed, alphas)[1]
+
+
+def tls_deconvolve_arrays(
+    forces: np.ndarray,
+    responses: np.ndarray,
+    n_samples: int,
+    noise_ratio,
+    *,
+    dt: float = 1.0,
+    form: Form = "full",
+    delay: int = 1,
+) -> np.ndarray:
+    """Time-domain total least squares IRF: noise on the force and on the response.
+
+    The time-domain counterpart of the Hv estimator. Least squares treats the force as
+    exact; force noise of variance σ_f² then adds ``σ_f² D`` to ``E[R]`` (D diagonal,
+    ``D_jj`` the windowed force samples in column j: ``Σ_i M_i`` in the full form) and
+    shrinks the IRF where the force spectrum is weak. With the response noise
+    ``σ_y = noise_ratio · σ_f`` the generalised TLS estimate is ``(R − μD) h dt = b``
+    with μ (the estimate of σ_f²) the smallest root of the secular equation
+    ``ȳᵀȳ − μ κ n − bᵀ(R − μD)⁻¹b = 0``, ``κ = noise_ratio²``, n rows; found by
+    safeguarded Newton steps with one banded Cholesky each. Exact data give μ = 0:
+    the least-squares estimate.
+
+    Parameters
+    ----------
+    forces, responses, n_samples, dt, form, delay
+        As for :func:`deconvolve_arrays`.
+    noise_ratio : float or array_like, shape (n_outputs,)
+        ``σ_y / σ_f`` per output in response units per N (e.g. from
+        :func:`pyibs.bandwidth.pretrigger_noise`).
+
+    Returns
+    -------
+    ndarray, shape (n_outputs, Q)
+    """
+    with _one_blas_thread():
+        ab, rhs = normal_equations(forces, responses, n_samples, form=form, delay=delay)
+        f = np.asarray(forces, float)
+        m = force_lengths(f)
+        yy, n_rows = residual_norms(np.asarray(responses, float), m, ab.shape[1], form, delay)
+        ratio = np.broadcast_to(np.asarray(noise_ratio, dtype=float), yy.shape)
+        if not np.all(np.isfinite(ratio)) or np.any(ratio <= 0):
+            raise ValueError(f"noise_ratio={noise_ratio!r} must be positive (σ_y / σ_f)")
+        d = noise_columns(np.minimum(m, ab.shape[1]) if form == "truncated" else m,
+                           ab.shape[1], form)  # fmt: skip
+        h = np.empty_like(rhs)
+        for o in range(rhs.shape[0]):
+            h[o] = tls_solve(ab, rhs[o], d, yy[o], n_rows * ratio[o] ** 2)[0]
+    return h / dt
 
 
 def h1_deconvolve_arrays(
@@ -326,8 +429,12 @@ def estimate_irf(
     form: Form = "full",
     delay: int = 1,
     index: Index = "correct",
-    regularization: float | None = None,
+    regularization: float | Rule | None = None,
     n_averages: int | None = None,
+    estimator: TimeEstimator = "ls",
+    noise_ratio=None,
+    exponential_window: float | None = None,
+    seed: int | None = 0,
 ) -> ImpulseResponse:
     """Identify the IRF column of the hammer DOF from impact records.
 
@@ -355,11 +462,28 @@ def estimate_irf(
     index : {"correct", "paper"}
         Frequency domain only: "paper" returns ``IFFT(H1)[j] / dt`` labelled delay 1
         (requires ``delay=1``), the paper's literal reading.
-    regularization : float, optional
+    regularization : float or {"gcv", "lcurve"}, optional
         Dimensionless Tikhonov weight α ≥ 0, relative to the mean of the normal
-        matrix's diagonal (time) or of ``S_FF`` (frequency). Default none.
+        matrix's diagonal (time) or of ``S_FF`` (frequency). Time domain: "gcv" or
+        "lcurve" choose α per output from the data (:mod:`pyibs.regularization`;
+        :func:`choose_regularization` tells which). Default none.
     n_averages : int, optional
         Use only the first ``n_averages`` impacts (the paper's averaging study).
+    estimator : {"ls", "tls"}
+        Time domain: least squares (the paper's) or total least squares with noise on
+        force and response (:func:`tls_deconvolve_arrays`; needs ``noise_ratio``).
+    noise_ratio : float or array_like, optional
+        ``σ_y / σ_f`` per output for ``estimator="tls"``, in response units per N.
+    exponential_window : float, optional
+        Time constant τ in s of ``w[n] = exp(−n dt / τ)`` applied to forces and
+        responses from the first sample; the estimate of the windowed data,
+        ``a^(j+delay) h[j]`` with ``a = exp(−dt/τ)``, is divided by that factor (for
+        ``index="paper"`` by ``a^j``), which undoes the window exactly for the
+        convolution model. It makes a record that has not decayed decay, so that the
+        frequency domain's missing response tail leaks less; noise late in the IRF is
+        amplified by ``exp(t/τ)``.
+    seed : int, optional
+        Seed of the Hutchinson trace probes of GCV (Q > 2048).
 
     Returns
     -------
@@ -371,25 +495,35 @@ def estimate_irf(
     v.choice("method", method, ("time", "frequency"))
     v.choice("form", form, ("full", "truncated"))
     v.choice("index", index, ("correct", "paper"))
+    v.choice("estimator", estimator, ("ls", "tls"))
     if isinstance(delay, bool) or delay not in (0, 1):
         raise ValueError(f"delay={delay!r} must be 0 or 1")
-    alpha = 0.0 if regularization is None else float(regularization)
-    if not np.isfinite(alpha) or alpha < 0:
-        raise ValueError(f"regularization={regularization!r} must be a number >= 0")
+    alpha = _alpha(regularization, method)
+    if estimator == "tls" and (method != "time" or alpha != 0.0 or noise_ratio is None):
+        raise ValueError(
+            f"estimator='tls' needs method='time', no regularization and a noise_ratio; "
+            f"got method={method!r}, regularization={regularization!r}, "
+            f"noise_ratio={noise_ratio!r}"
+        )
     if n_averages is not None:
         test = test.first(n_averages)
+    forces, responses = test.forces, test.responses
+    if exponential_window is not None:
+        tau = v.positive("exponential_window", exponential_window)
+        w = np.exp(-np.arange(test.n_samples) * test.dt / tau)
+        forces, responses = forces * w, responses * w
     if method == "time":
         if index != "correct":
             raise ValueError(f"index={index!r} applies to method='frequency' only")
-        h = deconvolve_arrays(
-            test.forces,
-            test.responses,
-            q,
-            dt=test.dt,
-            form=form,
-            delay=delay,
-            regularization=alpha,
-        )
+        if estimator == "tls":
+            h = tls_deconvolve_arrays(
+                forces, responses, q, noise_ratio, dt=test.dt, form=form, delay=delay
+            )
+        else:
+            h = deconvolve_arrays(
+                forces, responses, q, dt=test.dt, form=form, delay=delay,
+                regularization=alpha, seed=seed,
+            )  # fmt: skip
     else:
         if form != "full":
             raise ValueError(f"form={form!r} applies to method='time' only")
@@ -398,17 +532,27 @@ def estimate_irf(
         if not np.abs(test.forces).max(axis=1).all():
             raise ValueError("a force of the test is zero everywhere")
         h = h1_deconvolve_arrays(
-            test.forces,
-            test.responses,
-            q,
-            dt=test.dt,
-            delay=delay,
-            index=index,
+            forces, responses, q, dt=test.dt, delay=delay, index=index,
             regularization=alpha,
-        )
+        )  # fmt: skip
+    if exponential_window is not None:
+        shift = 0 if index == "paper" else delay
+        h = h * np.exp((np.arange(q) + shift) * test.dt / tau)
     return ImpulseResponse(
         h[:, None, :], test.dt, test.outputs, (test.input,), test.quantity, delay=delay
     )
+
+
+def _alpha(regularization, method: str):
+    if isinstance(regularization, str):
+        v.choice("regularization", regularization, ("gcv", "lcurve"))
+        if method != "time":
+            raise ValueError(f"regularization={regularization!r} applies to method='time' only")
+        return regularization
+    alpha = 0.0 if regularization is None else float(regularization)
+    if not np.isfinite(alpha) or alpha < 0:
+        raise ValueError(f"regularization={regularization!r} must be a number >= 0")
+    return alpha
 
 
 def estimate_frf(

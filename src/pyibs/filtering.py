@@ -1,10 +1,23 @@
 """Bandwidth limiting of impact records: zero-phase low-pass filtering and downsampling.
 
-The filter is exactly the one of ``scipy.signal.decimate(x, q, ftype="iir",
-zero_phase=True)``: an 8th-order Chebyshev type I low-pass with 0.05 dB passband ripple
-and its corner at ``0.8 / q`` of the old Nyquist frequency (80 % of the new Nyquist
-frequency), as second-order sections, run forward and backward (``sosfiltfilt``). The
-paper applies it in one stage, also for factors above 13 (``METHOD.md`` §4).
+Three designs share the corner ``0.8 / q`` of the old Nyquist frequency (80 % of the new
+Nyquist frequency) and a zero-phase application (``design=`` on every function):
+
+- ``"cheby1"`` (default, the paper's): exactly ``scipy.signal.decimate(x, q,
+  ftype="iir", zero_phase=True)``, an 8th-order Chebyshev type I low-pass with 0.05 dB
+  passband ripple up to the corner, as second-order sections run forward and backward
+  (``sosfiltfilt``); the paper applies it in one stage, also for factors above 13
+  (``METHOD.md`` §4). Zero-phase gain: 0.1 dB ripple in the passband, ≥ 45 dB down
+  from the new Nyquist frequency ``1 / q`` on (66 dB for q = 2, 46 dB for q = 15).
+- ``"butter"``: 8th-order Butterworth with its −3 dB point at the corner, forward and
+  backward: maximally flat, no ripple, a gentler edge (−6 dB at the corner, ≥ 31 dB down
+  from the new Nyquist frequency on) and the least ringing of the three.
+- ``"fir"``: linear-phase FIR by the Kaiser window method (``scipy.signal.firwin``),
+  passband edge at the corner, stopband edge at the new Nyquist frequency, 60 dB
+  ripple/attenuation (``kaiserord``: ``≈ 36 q`` taps, odd), applied **once** and centred
+  (symmetric taps, so the phase is exactly zero) with odd-reflection padding of the
+  edges. Passband ripple ≤ 0.02 dB, ≥ 59 dB down from the new Nyquist frequency on:
+  the least aliasing of the three, at the cost of pre- and post-ringing.
 
 Bandwidth limiting acts on the raw records *with* their pre-trigger, before trigger
 alignment and the force window (a filtered force is nowhere exactly zero).
@@ -13,6 +26,7 @@ alignment and the force window (a filtered force is nowhere exactly zero).
 from __future__ import annotations
 
 import warnings
+from typing import Literal
 
 import numpy as np
 from scipy import signal
@@ -26,14 +40,24 @@ __all__ = [
     "decimation_filter",
     "downsample",
     "downsample_array",
+    "filter_design",
     "lowpass",
     "lowpass_array",
+    "zero_phase_response",
 ]
+
+Design = Literal["cheby1", "butter", "fir"]
+DESIGNS: tuple[str, ...] = ("cheby1", "butter", "fir")
 
 #: Chebyshev type I order and passband ripple in dB of ``scipy.signal.decimate``.
 FILTER_ORDER, RIPPLE_DB = 8, 0.05
 #: Corner frequency as a fraction of the new Nyquist frequency.
 CORNER_SHARE = 0.8
+#: Butterworth order (the Chebyshev's, for a like-for-like comparison).
+BUTTER_ORDER = 8
+#: Kaiser FIR: ripple and stopband attenuation in dB; the stopband starts at the new
+#: Nyquist frequency, so the transition band is ``(1 − CORNER_SHARE) / q``.
+FIR_ATTENUATION_DB = 60.0
 
 
 class BandwidthWarning(UserWarning):
@@ -66,20 +90,87 @@ def cutoff_frequency(fs: float, factor: int) -> float:
 
 
 def decimation_filter(factor: int) -> np.ndarray:
-    """Second-order sections of the anti-aliasing filter for ``factor`` (≥ 2).
+    """Second-order sections of the paper's anti-aliasing filter for ``factor`` (≥ 2).
 
     Returns
     -------
     ndarray, shape (4, 6)
         ``scipy.signal.cheby1(8, 0.05, 0.8 / factor, output="sos")``.
     """
+    return filter_design(factor, "cheby1")
+
+
+def _design(design) -> str:
+    return v.choice("design", design, DESIGNS)
+
+
+def filter_design(factor: int, design: Design = "cheby1") -> np.ndarray:
+    """Coefficients of the low-pass of ``design`` for ``factor`` (≥ 2).
+
+    Parameters
+    ----------
+    factor : int
+        Downsampling factor q; the corner is ``0.8 / q`` of the Nyquist frequency.
+    design : {"cheby1", "butter", "fir"}
+        See the module docstring.
+
+    Returns
+    -------
+    ndarray
+        Second-order sections, shape (4, 6), for the IIR designs; the odd-length,
+        symmetric FIR taps (unit DC gain) for ``"fir"``.
+    """
     q = _factor(factor)
+    design = _design(design)
     if q < 2:
         raise ValueError(f"factor={factor!r} needs no filter; use a factor >= 2")
-    return signal.cheby1(FILTER_ORDER, RIPPLE_DB, CORNER_SHARE / q, output="sos")
+    corner = CORNER_SHARE / q
+    if design == "cheby1":
+        return signal.cheby1(FILTER_ORDER, RIPPLE_DB, corner, output="sos")
+    if design == "butter":
+        return signal.butter(BUTTER_ORDER, corner, output="sos")
+    n_taps, beta = signal.kaiserord(FIR_ATTENUATION_DB, (1 - CORNER_SHARE) / q)
+    n_taps += 1 - n_taps % 2  # odd: a centred symmetric filter has an integer delay
+    return signal.firwin(n_taps, (1 + CORNER_SHARE) / (2 * q), window=("kaiser", beta))
 
 
-def lowpass_array(x, factor: int, axis: int = -1) -> np.ndarray:
+def zero_phase_response(factor: int, freqs, *, design: Design = "cheby1") -> np.ndarray:
+    """Real gain of the zero-phase application of ``design`` at ``freqs``.
+
+    Parameters
+    ----------
+    factor : int
+        Factor q ≥ 2.
+    freqs : array_like
+        Frequencies as fractions of the Nyquist frequency (0 … 1).
+    design : {"cheby1", "butter", "fir"}
+
+    Returns
+    -------
+    ndarray
+        ``|H|²`` for the forward-backward IIR designs, the (real, possibly negative)
+        amplitude response of the centred FIR; same shape as ``freqs``.
+    """
+    coef = filter_design(factor, design)
+    w = np.pi * np.asarray(freqs, dtype=float)
+    if design == "fir":
+        half = (coef.size - 1) // 2
+        _, h = signal.freqz(coef, worN=w)
+        return (h * np.exp(1j * w * half)).real  # centred: remove the linear phase
+    _, h = signal.sosfreqz(coef, worN=w)
+    return np.abs(h) ** 2
+
+
+def _fir_zero_phase(x: np.ndarray, taps: np.ndarray, axis: int) -> np.ndarray:
+    half = (taps.size - 1) // 2
+    x = np.moveaxis(x, axis, -1)
+    pad = [(0, 0)] * (x.ndim - 1) + [(half, half)]
+    xp = np.pad(x, pad, mode="reflect", reflect_type="odd")
+    y = signal.oaconvolve(xp, taps.reshape((1,) * (x.ndim - 1) + (-1,)), mode="valid", axes=-1)
+    return np.moveaxis(y, -1, axis)
+
+
+def lowpass_array(x, factor: int, axis: int = -1, *, design: Design = "cheby1") -> np.ndarray:
     """Zero-phase anti-aliasing low-pass of ``x`` along ``axis``, no samples removed.
 
     Parameters
@@ -91,6 +182,8 @@ def lowpass_array(x, factor: int, axis: int = -1) -> np.ndarray:
         Nyquist frequency); ``factor=1`` returns a copy of ``x`` unfiltered.
     axis : int
         Time axis.
+    design : {"cheby1", "butter", "fir"}
+        Filter design (module docstring); "cheby1" is ``scipy.signal.decimate``'s.
 
     Returns
     -------
@@ -98,17 +191,22 @@ def lowpass_array(x, factor: int, axis: int = -1) -> np.ndarray:
         Filtered samples, same shape as ``x``.
     """
     q = _factor(factor)
+    design = _design(design)
     x = v.finite_array("x", x)
     if q == 1:
         return x.copy()
-    return signal.sosfiltfilt(decimation_filter(q), x, axis=axis)
+    coef = filter_design(q, design)
+    if design == "fir":
+        return _fir_zero_phase(x, coef, axis)
+    return signal.sosfiltfilt(coef, x, axis=axis)
 
 
-def downsample_array(x, factor: int, axis: int = -1) -> np.ndarray:
-    """``scipy.signal.decimate(x, factor, ftype="iir", zero_phase=True, axis=axis)``.
+def downsample_array(x, factor: int, axis: int = -1, *, design: Design = "cheby1") -> np.ndarray:
+    """:func:`lowpass_array`, then every ``factor``-th sample from the first.
 
-    One stage: :func:`lowpass_array`, then every ``factor``-th sample from the first.
-    An output sample ``m`` is at the input sample ``m · factor``.
+    With ``design="cheby1"`` this is ``scipy.signal.decimate(x, factor, ftype="iir",
+    zero_phase=True, axis=axis)``, in one stage. An output sample ``m`` is at the input
+    sample ``m · factor``.
 
     Returns
     -------
@@ -116,7 +214,7 @@ def downsample_array(x, factor: int, axis: int = -1) -> np.ndarray:
         ``ceil(n / factor)`` samples along ``axis``.
     """
     q = _factor(factor)
-    y = lowpass_array(x, q, axis=axis)
+    y = lowpass_array(x, q, axis=axis, design=design)
     sl = [slice(None)] * y.ndim
     sl[axis] = slice(None, None, q)
     return y[tuple(sl)]
@@ -136,61 +234,94 @@ def _check_bandwidth(fs: float, q: int, keep_above: float | None) -> None:
         )
 
 
-def lowpass(test: ImpactTest, factor: int, *, keep_above: float | None = None) -> ImpactTest:
+def _resolve(test: ImpactTest, factor) -> int:
+    if isinstance(factor, str):
+        if factor != "auto":
+            raise ValueError(f"factor={factor!r} must be an integer >= 1 or 'auto'")
+        from .bandwidth import choose_factor  # the rule sits above this module
+
+        return choose_factor(test).factor
+    return _factor(factor)
+
+
+def lowpass(
+    test: ImpactTest,
+    factor: int | Literal["auto"],
+    *,
+    keep_above: float | None = None,
+    design: Design = "cheby1",
+) -> ImpactTest:
     """Low-pass forces and responses with the filter of :func:`downsample`, keeping ``fs``.
 
     Parameters
     ----------
     test : ImpactTest
         Raw records (with pre-trigger, before the force window).
-    factor : int
+    factor : int or "auto"
         Factor whose anti-aliasing filter is applied (corner ``0.8 fs / (2 factor)`` Hz);
-        1 returns ``test`` unchanged.
+        1 returns ``test`` unchanged. "auto": the factor of
+        :func:`pyibs.bandwidth.choose_factor` on this test alone, with its defaults; to
+        learn the factor, or to share one factor between the tests of several
+        substructures, use :func:`pyibs.bandwidth.limit_bandwidth`.
     keep_above : float, optional
         Frequency in Hz that should survive; a :class:`BandwidthWarning` is issued when
         ``fs / (2 factor)`` falls below it (e.g. the first eigenfrequency).
+    design : {"cheby1", "butter", "fir"}
+        Low-pass design (module docstring); "cheby1" is the paper's.
 
     Returns
     -------
     ImpactTest
         Same sampling frequency and length.
     """
-    q = _factor(factor)
+    design = _design(design)
+    q = _resolve(test, factor)
     _check_bandwidth(test.fs, q, keep_above)
     if q == 1:
         return test
     return test.replace(
-        forces=lowpass_array(test.forces, q), responses=lowpass_array(test.responses, q)
+        forces=lowpass_array(test.forces, q, design=design),
+        responses=lowpass_array(test.responses, q, design=design),
     )
 
 
-def downsample(test: ImpactTest, factor: int, *, keep_above: float | None = None) -> ImpactTest:
+def downsample(
+    test: ImpactTest,
+    factor: int | Literal["auto"],
+    *,
+    keep_above: float | None = None,
+    design: Design = "cheby1",
+) -> ImpactTest:
     """Anti-aliased, zero-phase downsampling of forces and responses by ``factor``.
 
-    Exactly ``scipy.signal.decimate(x, factor, ftype="iir", zero_phase=True)`` on every
-    record, in one stage.
+    With the default design exactly ``scipy.signal.decimate(x, factor, ftype="iir",
+    zero_phase=True)`` on every record, in one stage.
 
     Parameters
     ----------
     test : ImpactTest
         Raw records (with pre-trigger, before the force window).
-    factor : int
-        Integer factor ≥ 1; 1 returns ``test`` unchanged.
+    factor : int or "auto"
+        Integer factor ≥ 1; 1 returns ``test`` unchanged. "auto": see :func:`lowpass`
+        (the chosen factor is ``round(test.fs / result.fs)``).
     keep_above : float, optional
         Frequency in Hz that should survive; a :class:`BandwidthWarning` is issued when
         the new Nyquist frequency ``fs / (2 factor)`` falls below it.
+    design : {"cheby1", "butter", "fir"}
+        Low-pass design (module docstring); "cheby1" is the paper's.
 
     Returns
     -------
     ImpactTest
         Sampling frequency ``fs / factor``, ``ceil(n_samples / factor)`` samples.
     """
-    q = _factor(factor)
+    design = _design(design)
+    q = _resolve(test, factor)
     _check_bandwidth(test.fs, q, keep_above)
     if q == 1:
         return test
     return test.replace(
-        forces=downsample_array(test.forces, q),
-        responses=downsample_array(test.responses, q),
+        forces=downsample_array(test.forces, q, design=design),
+        responses=downsample_array(test.responses, q, design=design),
         fs=test.fs / q,
     )

@@ -142,28 +142,28 @@ def primal_assembly(models: Sequence[FEModel], interface: Sequence[tuple]) -> FE
     """Assemble models by merging paired DOFs and removing grounded ones.
 
     ``interface`` uses the IBS convention (``(a, b)`` ties a to b, ``(a, None)`` grounds
-    a). The result observes every label of every part, so it answers at the same DOFs
-    as the coupled IRFs. Only pairs between labelled DOFs that are coordinates of their
-    model (identity observation) are supported.
+    a). A pair with a third entry, a :class:`pyibs.joints.Joint`, is not merged: its
+    spring and dashpot become elements between a and b (or the ground); a series joint
+    gets an internal massless node between its spring and its dashpot. The result
+    observes every label of every part, so it answers at the same DOFs as the coupled
+    IRFs. Pairs must name labelled DOFs that are coordinates of their model.
     """
     labels = [lab for m in models for lab in m.labels]
-    n_total = sum(m.n_coords for m in models)
+    rigid = [pair[:2] for pair in interface if len(pair) == 2]
+    joints = [pair for pair in interface if len(pair) == 3]
+    n_parts = sum(m.n_coords for m in models)
+    n_inner = sum(1 for *_, j in joints if j.arrangement == "series" and _both(j))
+    n_total = n_parts + n_inner
     obs = np.zeros((len(labels), n_total))
     r = c = 0
     for m in models:
         obs[r : r + len(m.labels), c : c + m.n_coords] = m.observe
         r, c = r + len(m.labels), c + m.n_coords
-    block = {k: _block_diag([getattr(m, k) for m in models]) for k in ("M", "C", "K")}
-    # union-find over coordinates; "ground" is an extra root
-    parent = list(range(n_total + 1))
-
-    def find(i):
-        while parent[i] != i:
-            parent[i] = parent[parent[i]]
-            i = parent[i]
-        return i
+    block = {k: _block_diag([getattr(m, k) for m in models], n_total) for k in ("M", "C", "K")}
 
     def coord(lab):
+        if lab is None:
+            return None
         if lab not in labels:
             raise ValueError(f"interface names unknown DOF {lab!r}")
         row = obs[labels.index(lab)]
@@ -172,27 +172,63 @@ def primal_assembly(models: Sequence[FEModel], interface: Sequence[tuple]) -> FE
             raise ValueError(f"DOF {lab!r} is not a coordinate of its model")
         return int(nz[0])
 
-    for a, b in interface:
-        lo, hi = sorted((find(coord(a)), find(n_total if b is None else coord(b))))
-        if lo != hi:
-            # the ground (index n_total) stays a root; otherwise the smaller index wins
-            if hi == n_total:
-                parent[lo] = hi
-            else:
-                parent[hi] = lo
-    roots = sorted({find(i) for i in range(n_total)} - {find(n_total)})
-    col = {root: k for k, root in enumerate(roots)}
-    L = np.zeros((n_total, len(roots)))
-    for i in range(n_total):
-        root = find(i)
-        if root in col:
-            L[i, col[root]] = 1.0
+    inner = iter(range(n_parts, n_total))
+    for a, b, joint in joints:
+        ia, ib = coord(a), coord(b)
+        if _both(joint) and joint.arrangement == "series":
+            im = next(inner)
+            _element(block["K"], ia, im, joint.stiffness)
+            _element(block["C"], im, ib, joint.damping)
+        else:
+            _element(block["K"], ia, ib, joint.stiffness or 0.0)
+            _element(block["C"], ia, ib, joint.damping or 0.0)
+    L = _localisation(n_total, [(coord(a), coord(b)) for a, b in rigid])
     mats = {k: L.T @ block[k] @ L for k in block}
     return FEModel(mats["M"], mats["C"], mats["K"], tuple(labels), obs @ L)
 
 
-def _block_diag(mats):
-    n = sum(m.shape[0] for m in mats)
+def _both(joint) -> bool:
+    return joint.stiffness is not None and joint.damping is not None
+
+
+def _element(mat: np.ndarray, i: int, j: int | None, value: float) -> None:
+    """Add a two-node element of coefficient ``value`` between coordinates i and j."""
+    mat[i, i] += value
+    if j is not None:
+        mat[j, j] += value
+        mat[i, j] -= value
+        mat[j, i] -= value
+
+
+def _localisation(n: int, pairs: Sequence[tuple[int, int | None]]) -> np.ndarray:
+    """Boolean matrix L (n × n_kept): merged coordinates share a column, grounded ones
+    have none (union-find with the ground as an extra root)."""
+    parent = list(range(n + 1))
+
+    def find(i):
+        while parent[i] != i:
+            parent[i] = parent[parent[i]]
+            i = parent[i]
+        return i
+
+    for a, b in pairs:
+        lo, hi = sorted((find(a), find(n if b is None else b)))
+        if lo != hi:
+            # the ground (index n) stays a root; otherwise the smaller index wins
+            if hi == n:
+                parent[lo] = hi
+            else:
+                parent[hi] = lo
+    roots = sorted({find(i) for i in range(n)} - {find(n)})
+    col = {root: k for k, root in enumerate(roots)}
+    L = np.zeros((n, len(roots)))
+    for i in range(n):
+        if find(i) in col:
+            L[i, col[find(i)]] = 1.0
+    return L
+
+
+def _block_diag(mats, n: int):
     out = np.zeros((n, n))
     k = 0
     for m in mats:

@@ -1,0 +1,577 @@
+"""Job files: the settings of a coupling job, parsed and validated from TOML.
+
+See :mod:`pyibs.job` for the pipeline and :data:`EXAMPLE` for every key.
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import MappingProxyType
+from typing import Literal
+
+import numpy as np
+
+from . import io as pio
+from .joints import Joint
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover - Python 3.10
+    import tomli as tomllib
+
+_QUANTITIES = ("displacement", "velocity", "acceleration")
+#: Output formats of the coupled result and their suffixes.
+FORMATS = {"npz": ".npz", "csv": ".csv", "mat": ".mat"}
+
+
+# ------------------------------------------------------------------------ settings
+@dataclass(frozen=True, eq=False)
+class Records:
+    """Measurement files of one substructure (or of the reference) and how to read them.
+
+    ``force`` selects the hammer channel (a DOF label or column name, see the format's
+    reader), ``responses`` the response DOFs kept (default all), ``dofs`` renames labels
+    read from the files, ``quantity`` is passed where the files do not tell it, ``read``
+    holds extra keyword options of the reader (e.g. ``impact_key`` for UFF).
+    """
+
+    files: tuple[Path, ...]
+    force: str | None = None
+    responses: tuple[str, ...] | None = None
+    dofs: Mapping[str, str] = field(default_factory=dict)
+    quantity: str | None = None
+    read: Mapping[str, object] = field(default_factory=dict)
+
+
+@dataclass(frozen=True, eq=False)
+class Substructure:
+    """A measured part: its name, records and the symmetry completing its IRF matrix."""
+
+    name: str
+    records: Records
+    symmetry: Mapping[str, str] | None = None
+
+
+@dataclass(frozen=True)
+class Preprocess:
+    """Record processing, applied to every series (parts, reference and load).
+
+    Order: double impacts out (``"exclude"``), crop to the trigger + ``record_length`` +
+    ``filter_margin`` (s), bandwidth, :func:`~pyibs.preprocess.align_to_trigger`,
+    :func:`~pyibs.preprocess.force_window`, crop to ``record_length``.
+    """
+
+    double_impacts: Literal["exclude", "keep"] = "exclude"
+    trigger_level: float = 0.05
+    pretrigger: int = 0
+    window_threshold: float = 0.01
+    window_padding: int = 2
+    record_length: float | None = None
+    filter_margin: float = 0.02
+
+
+@dataclass(frozen=True)
+class Bandwidth:
+    """``mode`` "original", "downsample" or "lowpass" by an integer ``factor``."""
+
+    mode: Literal["original", "downsample", "lowpass"] = "original"
+    factor: int = 1
+
+
+@dataclass(frozen=True)
+class IRFSettings:
+    """Estimator options of :func:`pyibs.estimate_irf`; length ``n_samples`` or ``duration``.
+
+    ``n_samples="auto"``: the longest IRF every row of the records determines (time
+    domain, full form: ``N − M + 1 − delay`` for records of N samples and forces of at
+    most M; otherwise ``N − delay``).
+    """
+
+    method: Literal["time", "frequency"] = "time"
+    form: Literal["full", "truncated"] = "full"
+    n_samples: int | Literal["auto"] = "auto"
+    duration: float | None = None
+    regularization: float | None = None
+    n_averages: int | None = None
+
+
+@dataclass(frozen=True)
+class InterfacePair:
+    """``y_a − y_b = 0`` (``b`` None grounds ``a``), optionally weakened by a joint."""
+
+    a: str
+    b: str | None = None
+    joint: Joint | None = None
+
+    def entry(self) -> tuple:
+        return (self.a, self.b) if self.joint is None else (self.a, self.b, self.joint)
+
+
+@dataclass(frozen=True, eq=False)
+class Load:
+    """The external force at ``dof``: the reference impact's force, or from a file."""
+
+    dof: str
+    source: Literal["reference", "file"] = "reference"
+    file: Path | None = None
+    impact: int = 0
+    process: bool = True
+    read: Mapping[str, object] = field(default_factory=dict)
+
+
+@dataclass(frozen=True, eq=False)
+class Reference:
+    """The assembled structure measured: ``compare`` maps coupled DOF → reference DOF."""
+
+    records: Records
+    compare: Mapping[str, str]
+    impact: int | Literal["first clean"] = "first clean"
+    t_return: float | None = None
+    time_tolerance: float | None = None
+
+
+@dataclass(frozen=True)
+class CouplingSettings:
+    """Steps (``n_steps`` or ``duration`` in s; default all) and :func:`pyibs.couple` options."""
+
+    n_steps: int | None = None
+    duration: float | None = None
+    method: Literal["auto", "stepping", "fast"] = "auto"
+    shift: Literal["auto"] | bool = "auto"
+
+
+@dataclass(frozen=True, eq=False)
+class Output:
+    """Output folder and what goes into it (``formats`` of the coupled result)."""
+
+    folder: Path
+    figures: bool = True
+    formats: tuple[str, ...] = ("npz",)
+    irfs: bool = True
+
+
+@dataclass(frozen=True, eq=False)
+class Job:
+    """A validated coupling job (see :data:`EXAMPLE` for every setting)."""
+
+    name: str
+    quantity: str
+    delay: int
+    substructures: tuple[Substructure, ...]
+    interface: tuple[InterfacePair, ...]
+    load: Load
+    output: Output
+    preprocess: Preprocess = Preprocess()
+    bandwidth: Bandwidth = Bandwidth()
+    irf: IRFSettings = IRFSettings()
+    coupling: CouplingSettings = CouplingSettings()
+    reference: Reference | None = None
+    source: Path | None = None
+
+
+# ------------------------------------------------------------------------- parsing
+class _Section:
+    """One TOML table: typed access by key, then a check that no unknown key is left."""
+
+    def __init__(self, data, where: str, source: str):
+        if not isinstance(data, dict):
+            raise ValueError(f"{source}: {where} must be a table, got {data!r}")
+        self.data, self.where, self.source = dict(data), where, source
+        self.known: list[str] = []
+
+    def key(self, name: str) -> str:
+        return f"{self.where}.{name}" if self.where else name
+
+    def fail(self, name: str, message: str):
+        raise ValueError(f"{self.source}: {self.key(name)} {message}")
+
+    def get(self, name, default=None, kind=None, *, choices=None, required=False):
+        self.known.append(name)
+        if name not in self.data:
+            if required:
+                self.fail(name, "is required")
+            return default
+        val = self.data.pop(name)
+        if kind is not None and not _is(val, kind):
+            self.fail(name, f"= {val!r} must be {_KIND_NAMES.get(kind, kind)}")
+        if choices is not None and val not in choices:
+            self.fail(name, f"= {val!r} must be one of {tuple(choices)}")
+        return val
+
+    def positive(self, name, default=None, *, integer=False, zero=False):
+        kind = "int" if integer else "number"
+        val = self.get(name, default, kind)
+        if val is not None and not (val > 0 or (zero and val == 0)):
+            self.fail(name, f"= {val!r} must be {'>= 0' if zero else '> 0'}")
+        return val
+
+    def labels(self, name, default=None, *, required=False):
+        val = self.get(name, default, "labels", required=required)
+        return None if val is None else tuple(val)
+
+    def mapping(self, name, default=None):
+        val = self.get(name, default, "map")
+        return None if val is None else MappingProxyType(dict(val))
+
+    def table(self, name, *, required=False):
+        val = self.get(name, None, required=required)
+        return None if val is None else _Section(val, self.key(name), self.source)
+
+    def done(self):
+        if self.data:
+            bad = sorted(self.data)[0]
+            raise ValueError(
+                f"{self.source}: unknown key {self.key(bad)!r}; "
+                f"{self.where or 'the top level'} takes {', '.join(self.known)}"
+            )
+
+
+_KIND_NAMES = {
+    "str": "a string",
+    "int": "an integer",
+    "number": "a number",
+    "bool": "true or false",
+    "labels": "a list of strings",
+    "map": "a table of strings",
+    "table": "a table",
+}
+
+
+def _is(val, kind) -> bool:
+    if kind == "str":
+        return isinstance(val, str) and bool(val)
+    if kind == "int":
+        return isinstance(val, int) and not isinstance(val, bool)
+    if kind == "number":
+        return isinstance(val, (int, float)) and not isinstance(val, bool) and np.isfinite(val)
+    if kind == "bool":
+        return isinstance(val, bool)
+    if kind == "labels":
+        return isinstance(val, list) and all(isinstance(x, str) and x for x in val)
+    if kind == "map":
+        return isinstance(val, dict) and all(isinstance(x, str) for x in val.values())
+    return isinstance(val, kind)
+
+
+def load_job(path, *, check_files: bool = True) -> Job:
+    """Read and validate a job file.
+
+    Parameters
+    ----------
+    path : str or path-like
+        TOML file; relative paths inside it are relative to its folder.
+    check_files : bool
+        Require every measurement file to exist (FileNotFoundError naming the key).
+
+    Returns
+    -------
+    Job
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise FileNotFoundError(f"job file {str(p)!r} does not exist")
+    try:
+        data = tomllib.loads(p.read_text(encoding="utf-8"))
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise ValueError(f"{str(p)!r} is not a valid TOML file: {exc}") from exc
+    return parse_job(data, base=p.parent, source=str(p), check_files=check_files, path=p)
+
+
+def _file(sec: _Section, name: str, value, base: Path, check: bool) -> Path:
+    if not isinstance(value, str) or not value:
+        sec.fail(name, f"= {value!r} must be a file path")
+    p = (base / value).resolve() if not Path(value).is_absolute() else Path(value)
+    if check and not p.is_file():
+        raise FileNotFoundError(f"{sec.source}: {sec.key(name)} = {value!r}: no file {str(p)!r}")
+    return p
+
+
+def _records(sec: _Section, base: Path, check: bool) -> Records:
+    files = sec.labels("files", required=True)
+    if not files:
+        sec.fail("files", "must name at least one file")
+    paths = tuple(_file(sec, f"files[{k}]", f, base, check) for k, f in enumerate(files))
+    for p in paths:
+        if p.suffix.lower() not in pio.SUFFIXES:
+            sec.fail("files", f"holds {p.name!r}, whose suffix is not one of {pio.SUFFIXES}")
+    read = sec.get("read", {}, dict)
+    return Records(
+        files=paths,
+        force=sec.get("force", None, "str"),
+        responses=sec.labels("responses"),
+        dofs=sec.mapping("dofs", {}),
+        quantity=sec.get("quantity", None, "str", choices=_QUANTITIES),
+        read=MappingProxyType(dict(read)),
+    )
+
+
+def parse_job(
+    data: Mapping,
+    *,
+    base=".",
+    source: str = "job",
+    check_files: bool = True,
+    path=None,
+) -> Job:
+    """Validate the dictionary of a job file (as :func:`tomllib.loads` returns it).
+
+    ``base`` is the folder relative paths refer to; ``source`` names the file in errors.
+    """
+    base = Path(base)
+    top = _Section(data, "", source)
+    ck = check_files
+
+    job = top.table("job") or _Section({}, "job", source)
+    name = job.get("name", Path(path).stem if path else "job", "str")
+    quantity = job.get("quantity", None, "str", choices=_QUANTITIES, required=True)
+    delay = job.get("delay", 1, "int", choices=(0, 1))
+    job.done()
+
+    pre = top.table("preprocess") or _Section({}, "preprocess", source)
+    preprocess = Preprocess(
+        double_impacts=pre.get("double_impacts", "exclude", "str", choices=("exclude", "keep")),
+        trigger_level=pre.positive("trigger_level", 0.05),
+        pretrigger=pre.positive("pretrigger", 0, integer=True, zero=True),
+        window_threshold=pre.positive("window_threshold", 0.01),
+        window_padding=pre.positive("window_padding", 2, integer=True, zero=True),
+        record_length=pre.positive("record_length"),
+        filter_margin=pre.positive("filter_margin", 0.02, zero=True),
+    )
+    for key in ("trigger_level", "window_threshold"):
+        if getattr(preprocess, key) > 1:
+            pre.fail(key, f"= {getattr(preprocess, key)!r} must be in (0, 1]")
+    pre.done()
+
+    bw = top.table("bandwidth") or _Section({}, "bandwidth", source)
+    mode = bw.get("mode", "original", "str", choices=("original", "downsample", "lowpass"))
+    factor = bw.get("factor", 1)
+    if factor == "auto":
+        bw.fail(
+            "factor",
+            '= "auto" is not available yet: pyibs.filtering has no automatic bandwidth '
+            "selection; give an integer factor >= 1",
+        )
+    if not _is(factor, "int") or factor < 1:
+        bw.fail("factor", f"= {factor!r} must be an integer >= 1")
+    if mode == "original" and factor != 1:
+        bw.fail("factor", f'= {factor} needs mode = "downsample" or "lowpass"')
+    bw.done()
+
+    irf_sec = top.table("irf") or _Section({}, "irf", source)
+    n_samples = irf_sec.get("n_samples", "auto")
+    if n_samples != "auto" and (not _is(n_samples, "int") or n_samples < 1):
+        irf_sec.fail("n_samples", f'= {n_samples!r} must be "auto" or an integer >= 1')
+    irf = IRFSettings(
+        method=irf_sec.get("method", "time", "str", choices=("time", "frequency")),
+        form=irf_sec.get("form", "full", "str", choices=("full", "truncated")),
+        n_samples=n_samples,
+        duration=irf_sec.positive("duration"),
+        regularization=irf_sec.positive("regularization", None, zero=True),
+        n_averages=irf_sec.positive("n_averages", integer=True),
+    )
+    if irf.duration is not None and "n_samples" in data.get("irf", {}):
+        irf_sec.fail("duration", "and irf.n_samples exclude each other")
+    if irf.method == "frequency" and irf.form != "full":
+        irf_sec.fail("form", '= "truncated" applies to method = "time" only')
+    irf_sec.done()
+
+    subs = top.get("substructure", None, list, required=True)
+    if not subs:
+        top.fail("substructure", "must list at least one [[substructure]]")
+    substructures = []
+    for k, raw in enumerate(subs):
+        sec = _Section(raw, f"substructure[{k}]", source)
+        sub_name = sec.get("name", None, "str", required=True)
+        recs = _records(sec, base, ck)
+        substructures.append(Substructure(sub_name, recs, sec.mapping("symmetry")))
+        sec.done()
+    names = [s.name for s in substructures]
+    if len(set(names)) != len(names):
+        top.fail("substructure", f"names {names} must be unique")
+
+    pairs = top.get("interface", None, list, required=True)
+    if not pairs:
+        top.fail("interface", "must list at least one [[interface]] pair")
+    interface = []
+    for k, raw in enumerate(pairs):
+        sec = _Section(raw, f"interface[{k}]", source)
+        a = sec.get("a", None, "str", required=True)
+        b = sec.get("b", None, "str")
+        jt = sec.table("joint")
+        joint = None
+        if jt is not None:
+            try:
+                joint = Joint(
+                    stiffness=jt.positive("stiffness"),
+                    damping=jt.positive("damping"),
+                    arrangement=jt.get("arrangement", "parallel", "str"),
+                )
+            except ValueError as exc:
+                raise ValueError(f"{source}: {jt.where}: {exc}") from exc
+            jt.done()
+        interface.append(InterfacePair(a, b, joint))
+        sec.done()
+
+    ref = None
+    rs = top.table("reference")
+    if rs is not None:
+        compare = rs.mapping("compare")
+        if not compare:
+            rs.fail("compare", 'is required: { "<coupled DOF>" = "<reference DOF>", ... }')
+        impact = rs.get("impact", "first clean")
+        if impact != "first clean" and (not _is(impact, "int") or impact < 0):
+            rs.fail("impact", f'= {impact!r} must be "first clean" or an index >= 0')
+        ref = Reference(
+            records=_records(rs, base, ck),
+            compare=compare,
+            impact=impact,
+            t_return=rs.positive("t_return"),
+            time_tolerance=rs.positive("time_tolerance"),
+        )
+        rs.done()
+
+    ls = top.table("load", required=True)
+    src = ls.get("source", "file" if "file" in ls.data else "reference", "str",
+                 choices=("reference", "file"))  # fmt: skip
+    load_file = ls.get("file", None, "str")
+    if src == "file" and load_file is None:
+        ls.fail("file", 'is required with source = "file"')
+    if src == "reference" and load_file is not None:
+        ls.fail("file", 'is given but source = "reference"')
+    if src == "reference" and ref is None:
+        ls.fail("source", '= "reference" needs a [reference] table')
+    if src == "reference" and "impact" in ls.data:
+        ls.fail("impact", "selects the impact of a load file; set reference.impact instead")
+    load = Load(
+        dof=ls.get("dof", None, "str", required=True),
+        source=src,
+        file=None if load_file is None else _file(ls, "file", load_file, base, ck),
+        impact=ls.positive("impact", 0, integer=True, zero=True),
+        process=ls.get("process", True, "bool"),
+        read=MappingProxyType(dict(ls.get("read", {}, dict))),
+    )
+    ls.done()
+
+    cs = top.table("coupling") or _Section({}, "coupling", source)
+    coupling = CouplingSettings(
+        n_steps=cs.positive("n_steps", integer=True),
+        duration=cs.positive("duration"),
+        method=cs.get("method", "auto", "str", choices=("auto", "stepping", "fast")),
+        shift=cs.get("shift", "auto", choices=("auto", True, False)),
+    )
+    if coupling.n_steps is not None and coupling.duration is not None:
+        cs.fail("duration", "and coupling.n_steps exclude each other")
+    cs.done()
+
+    os_ = top.table("output") or _Section({}, "output", source)
+    folder = os_.get("folder", "results", "str")
+    formats = os_.labels("formats", ["npz"])
+    for fmt in formats:
+        if fmt not in FORMATS:
+            os_.fail("formats", f"holds {fmt!r}; formats are {tuple(FORMATS)}")
+    output = Output(
+        folder=(base / folder).resolve() if not Path(folder).is_absolute() else Path(folder),
+        figures=os_.get("figures", True, "bool"),
+        formats=formats,
+        irfs=os_.get("irfs", True, "bool"),
+    )
+    os_.done()
+    top.done()
+    return Job(
+        name=name,
+        quantity=quantity,
+        delay=delay,
+        substructures=tuple(substructures),
+        interface=tuple(interface),
+        load=load,
+        output=output,
+        preprocess=preprocess,
+        bandwidth=Bandwidth(mode, factor),
+        irf=irf,
+        coupling=coupling,
+        reference=ref,
+        source=None if path is None else Path(path).resolve(),
+    )
+
+
+#: The commented job template printed by ``pyibs config --example``.
+EXAMPLE = """\
+# pyibs job: couple measured substructures by Impulse-Based Substructuring (IBS).
+# Paths are relative to this file. Run with:  pyibs run job.toml
+# Every key below is optional unless marked "required"; the values shown are defaults
+# or examples. Unknown keys are errors.
+
+[job]
+name = "rods S1 + S2"
+quantity = "velocity"        # required: displacement | velocity | acceleration
+delay = 1                    # index convention: 1 (the paper's Cauchy product) or 0
+
+[preprocess]
+double_impacts = "exclude"   # exclude | keep   (detected on the raw records)
+trigger_level = 0.05         # align: trigger at |f| >= level * peak, per impact
+pretrigger = 0               # samples kept before the trigger
+window_threshold = 0.01      # force window: impulse ends below threshold * peak ...
+window_padding = 2           # ... plus this many samples
+record_length = 0.05         # s of record after the trigger to use (default: all)
+filter_margin = 0.02         # s filtered beyond record_length (edge transient)
+
+[bandwidth]
+mode = "original"            # original | downsample | lowpass
+factor = 1                   # integer >= 1 (scipy.signal.decimate's filter)
+
+[irf]
+method = "time"              # time (least squares, averaged) | frequency (IFFT of H1)
+form = "full"                # full | truncated (time domain)
+n_samples = "auto"           # integer, or "auto": the longest the records determine
+# duration = 0.02            # instead of n_samples: IRF length in s
+# regularization = 0.0       # Tikhonov weight, relative
+# n_averages = 10            # use only the first impacts of each series
+
+[[substructure]]
+name = "S1"                  # required
+files = ["S1_velocity_1.csv", "S1_velocity_2.csv"]   # required: one series per file
+# force = "S1:1"             # the force channel (DOF label or column name)
+# responses = ["S1:1", "S1:2"]   # response DOFs to use (default: all in the files)
+# dofs = { "12+Z" = "S1:1" }     # rename DOF labels read from the files
+# quantity = "velocity"      # where the files do not tell it
+# read = { impact_key = "sequence" }   # extra options of the format's reader
+symmetry = { "S1:1" = "S1:2", "S1:2" = "S1:1" }      # complete the IRF matrix
+
+[[substructure]]
+name = "S2"
+files = ["S2_velocity_1.csv", "S2_velocity_2.csv"]
+symmetry = { "S2:1" = "S2:2", "S2:2" = "S2:1" }
+
+[[interface]]                # required, one table per pair: y_a - y_b = 0
+a = "S1:2"
+b = "S2:1"                   # omit b to ground a
+# joint = { stiffness = 1e9, damping = 20.0, arrangement = "parallel" }   # N/m, N*s/m
+
+[load]                       # required
+dof = "S1:1"                 # required: where the force acts on the coupled structure
+source = "reference"         # reference: the force of the reference impact | file
+# file = "hammer.csv"        # source = "file": an impact record or a time + force CSV
+# impact = 0                 # which impact of that file
+# process = true             # process the file's force like the parts' records
+
+[reference]                  # optional: the assembled structure, measured
+files = ["S0_velocity_1.csv", "S0_velocity_2.csv"]
+compare = { "S1:1" = "S0:1", "S2:2" = "S0:2" }   # required: coupled DOF = reference DOF
+impact = "first clean"       # or an impact index of the series
+# t_return = 3.5e-4          # s, wave-return time: peak time tolerance 10 % of it
+# time_tolerance = 3.5e-5    # s, or the tolerance itself (default: 2 samples)
+
+[coupling]
+duration = 0.002             # s (default: as long as the IRFs allow); or n_steps = 205
+method = "auto"              # auto | stepping | fast
+shift = "auto"               # the one-sample shift rule: auto | true | false
+
+[output]
+folder = "results"           # created; previous results are replaced only on success
+figures = true               # report figures (PNG)
+formats = ["npz"]            # coupled result as npz (native), csv and/or mat
+irfs = true                  # the substructure IRFs as irf_<name>.npz
+"""

@@ -1,0 +1,243 @@
+"""Outputs of a coupling job: result files, ``results.json``, ``report.md``, figures.
+
+The figures are composed from :mod:`pyibs.plotting` panels and the files written with
+:mod:`pyibs.io` and :mod:`pyibs.report`'s JSON and text writers, the functions the
+demo's report uses. :func:`write_outputs` stages every file in a temporary folder
+inside the output folder and moves them into place only when all are complete.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from . import io as pio
+from . import plotting
+from ._version import __version__
+from .filtering import cutoff_frequency
+from .io._common import IRF_UNITS
+from .report import Table, to_markdown, write_json, write_text
+from .signals import SI_UNITS
+
+__all__ = ["figures", "records", "report_markdown", "write_outputs"]
+
+_EXT = {"npz": ".npz", "csv": ".csv", "mat": ".mat"}
+
+
+def _pair(a: str, b: str | None) -> str:
+    return f"{a} – {b or 'ground'}"
+
+
+def figures(result) -> dict:
+    """``{file name: Figure}``: coupled vs reference, interface forces, IRFs,
+    back-convolution and IRF spectra (FRFs) with the filter corner."""
+    job, res = result.job, result.coupled
+    q, unit = job.quantity, SI_UNITS[job.quantity]
+    out = {}
+    comps = result.comparisons
+    if comps:
+        fig, axes = plotting.grid(len(comps), 1, width=7.0, height=2.6)
+        for ax, c in zip(axes[:, 0], comps, strict=True):
+            plotting.responses(
+                c.time, c.reference, {f"IBS {c.score.symbol}": (c.time, c.prediction)},
+                ax=ax, ylabel=f"{q} in {unit}", reference_label="reference",
+                title=f"{c.dof} (coupled) vs {c.reference_dof} (reference, impact "
+                f"{c.reference_impact})", peak_times=c.score.reference_peak_times,
+            )  # fmt: skip
+            ax.legend(fontsize=7)
+        out["coupled_vs_reference.png"] = fig
+    fig, axes = plotting.grid(1, 1, width=7.0, height=2.6)
+    lam = {_pair(a, b): (res.time, res.interface_forces[r]) for r, (a, b) in
+           enumerate(res.interface)}  # fmt: skip
+    ax = plotting.responses(res.time, None, lam, ax=axes[0, 0], ylabel="λ in N",
+                            title="interface forces")  # fmt: skip
+    ax.legend(fontsize=7)
+    out["interface_force.png"] = fig
+
+    irfs = result.irfs
+    n_show = 2 * res.n_steps  # the start of the IRFs: what the coupling window uses
+    fig, axes = plotting.grid(2, len(irfs), width=4.6, height=2.6)
+    for col, (name, h) in enumerate(irfs.items()):
+        m = min(h.n_samples, n_show)
+        i = h.inputs[0]
+        lines = {f"{o} ← {i}": (h.time[:m], h.entry(o, i)[:m]) for o in h.outputs}
+        ax = plotting.responses(
+            h.time,
+            None,
+            lines,
+            ax=axes[0, col],
+            ylabel=f"h in {IRF_UNITS[q]}",
+            title=f"IRFs of {name}",
+        )
+        ax.legend(fontsize=6)
+        _spectra(job, name, h, axes[1, col])
+    out["irfs.png"] = fig
+
+    fig, axes = plotting.grid(1, len(irfs), width=4.6, height=2.6)
+    for col, (name, bcs) in enumerate(result.back_convolutions.items()):
+        bc = bcs[0]
+        drive = result.tests[name][0].input
+        k = bc.outputs.index(drive) if drive in bc.outputs else 0
+        m = min(bc.n_steps, n_show)
+        plotting.back_convolution(
+            bc.time[:m], bc.measured[0, k, :m], {"IRF ∗ force": bc.predicted[0, k, :m]},
+            ax=axes[0, col], ylabel=f"{q} in {unit}",
+            title=f"{name} {bc.outputs[k]}: back-convolution, error "
+            f"{bc.summary[bc.outputs[k]]:.2%}",
+        )  # fmt: skip
+        axes[0, col].legend(fontsize=7)
+    out["back_convolution.png"] = fig
+    return out
+
+
+def _spectra(job, name, h, ax) -> None:
+    n_fft = 1 << int(np.ceil(np.log2(max(h.n_samples, 2))))
+    freqs = np.fft.rfftfreq(n_fft, h.dt)
+    i = h.inputs[0]
+    spec = {f"{o} ← {i}": np.fft.rfft(h.entry(o, i), n_fft) for o in h.outputs}
+    bw = job.bandwidth
+    cutoffs = {}
+    if bw.mode != "original":
+        fs_raw = h.fs * bw.factor if bw.mode == "downsample" else h.fs
+        cutoffs = {bw.factor: cutoff_frequency(fs_raw, bw.factor)}
+    plotting.irf_spectra(freqs, spec, cutoffs, ax=ax, title=f"FRFs of {name} (IRF spectra)")
+    ax.legend(fontsize=6)
+
+
+def _f(x) -> str:
+    return "–" if x is None or not np.isfinite(x) else f"{x:.3g}"
+
+
+def records(result) -> dict:
+    """The JSON content of ``results.json``."""
+    res = result.coupled
+    comps = []
+    for c in result.comparisons:
+        s = c.score
+        comps.append({
+            "dof": c.dof, "reference_dof": c.reference_dof,
+            "reference_impact": c.reference_impact, "coupling": c.coupling,
+            "outcome": s.outcome, "symbol": s.symbol, "peaks": s.peaks,
+            "peaks_15": s.peaks_15, "n_reference_peaks": s.n_reference_peaks,
+            "initial_peak_wrong": s.initial_peak_wrong,
+            "initial_peak_error": s.initial_peak_error, "diverged_at_s": s.diverged_at,
+            "force_ratio": s.force_ratio, "coupling_rule": s.coupling_rule,
+            "error_rms": s.error_rms, "error_max": s.error_max,
+        })  # fmt: skip
+    coupling = {
+        "interface": [list(p) for p in res.interface],
+        "load_dof": result.job.load.dof,
+        "load_source": result.job.load.source,
+        "n_couplings": len(result.couplings),
+        "max_interface_force_N": [float(np.abs(x).max()) for x in res.interface_forces],
+        "max_load_N": float(np.abs(result.force).max()),
+    }
+    meta = {"pyibs_version": __version__, **result.info}
+    return {"meta": meta, "coupling": coupling, "comparisons": comps}
+
+
+def report_markdown(result, files, figure_names) -> str:
+    """``report.md``: settings, substructures, coupling, validation, files, figures."""
+    job, info, res = result.job, result.info, result.coupled
+    parts = [f"# pyibs job: {job.name}", ""]
+    parts += [
+        f"Job file `{info['job_file']}`; pyibs {__version__}. Coupled quantity "
+        f"**{job.quantity}**, index convention delay {job.delay}, fs = {info['fs']:.6g} Hz "
+        f"({job.bandwidth.mode}{'' if job.bandwidth.factor == 1 else f' ×{job.bandwidth.factor}'}"
+        f"), IRFs {job.irf.method} domain.",
+        "",
+    ]
+    rows = []
+    for name, p in info["substructures"].items():
+        kept = sum(len(k) for k in p["impacts_kept"])
+        bc = max(v for s in p["back_convolution"] for v in s.values())
+        rows.append((name, str(len(p["files"])), f"{kept} of {sum(p['n_impacts_raw'])}",
+                     str(p["n_samples"]), ", ".join(p["dofs"]), f"{bc:.2%}"))  # fmt: skip
+    parts.append(to_markdown(Table(
+        "Substructures", ("name", "files", "impacts used", "IRF samples", "DOFs",
+                          "back-convolution error (worst series)"), tuple(rows),
+    )))  # fmt: skip
+    pairs = ", ".join(_pair(a, b) for a, b in res.interface)
+    parts += [
+        "## Coupling",
+        "",
+        f"Interface {pairs}; load at {job.load.dof} ({job.load.source}); "
+        f"{info['n_steps']} steps of {info['dt']:.6g} s ({info['n_steps'] * info['dt']:.4g} s); "
+        f"method {res.method}; shifted: {res.shifted}; stable: {res.stable} "
+        f"({res.n_valid} valid steps).",
+        "",
+    ]
+    if result.comparisons:
+        rows = tuple(
+            (c.dof, c.reference_dof, str(c.reference_impact), c.score.symbol,
+             f"{c.score.peaks} of {c.score.n_reference_peaks}", _f(c.score.error_rms),
+             _f(c.score.error_max))
+            for c in result.comparisons
+        )  # fmt: skip
+        parts.append(to_markdown(Table(
+            "Validation against the reference",
+            ("coupled DOF", "reference DOF", "impact", "score", "peaks ±10 %",
+             "error (rms)", "error (max)"), rows,
+        )))  # fmt: skip
+        parts += [
+            "Scores as in the study (`pyibs.metrics.score`): ∞ unstable, × coupling issue, "
+            "O no peak, ✓ per consecutive reference peak predicted within ±10 % in amplitude "
+            f"and {_f(result.info['time_tolerance_s'])} s in time; ¹ initial peak wrong. "
+            "Errors are relative to the reference's rms and maximum.",
+            "",
+        ]
+    parts += ["## Files", ""] + [f"- `{f}`" for f in files] + [""]
+    if figure_names:
+        parts += ["## Figures", ""] + [f"![{f}](figures/{f})" for f in figure_names] + [""]
+    return "\n".join(parts)
+
+
+def write_outputs(result) -> dict[str, Path]:
+    """Write every output of a job; files appear only when all of them are complete.
+
+    Returns ``{relative name: final path}``.
+    """
+    job = result.job
+    out = Path(job.output.folder)
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"output.folder {str(out)!r} exists and is not a folder")
+    out.mkdir(parents=True, exist_ok=True)
+    stage = Path(tempfile.mkdtemp(prefix=".pyibs-stage-", dir=out))
+    try:
+        names: list[str] = []
+
+        def put(rel: str, writer) -> None:
+            writer(stage / rel)
+            names.append(rel)
+
+        for fmt in job.output.formats:
+            for k, c in enumerate(result.couplings):
+                stem = "coupled" if k == 0 else f"coupled_{k + 1}"
+                put(stem + _EXT[fmt], lambda p, c=c: pio.write(c, p))
+        if job.output.irfs:
+            for name, h in result.irfs.items():
+                put(f"irf_{name}.npz", lambda p, h=h: pio.write(h, p))
+        figure_names = []
+        if job.output.figures:
+            (stage / "figures").mkdir()
+            for name, fig in figures(result).items():
+                put(f"figures/{name}", lambda p, fig=fig: plotting.save(fig, p))
+                figure_names.append(name)
+        if job.source is not None:
+            put("job.toml", lambda p: shutil.copyfile(job.source, p))
+        final = [*names, "results.json", "report.md"]
+        put("results.json", lambda p: write_json(p, {**records(result), "files": final}))
+        put("report.md", lambda p: write_text(p, report_markdown(result, final, figure_names)))
+        written = {}
+        for rel in names:  # the commit: one rename per file, nothing left to fail
+            dest = out / rel
+            dest.parent.mkdir(parents=True, exist_ok=True)
+            os.replace(stage / rel, dest)
+            written[rel] = dest
+        return written
+    finally:
+        shutil.rmtree(stage, ignore_errors=True)

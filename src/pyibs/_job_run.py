@@ -1,0 +1,567 @@
+"""Running a coupling job: read, process, identify, couple, validate (see :mod:`pyibs.job`)."""
+
+from __future__ import annotations
+
+import dataclasses
+import inspect
+import time as _time
+import warnings
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import MappingProxyType
+
+import numpy as np
+
+from . import io as pio
+from . import metrics
+from ._job_config import Bandwidth, IRFSettings, Job, Preprocess, Records
+from .assembly import couple
+from .convolution import back_convolution, convolve
+from .estimation import estimate_irf, force_lengths
+from .filtering import downsample, lowpass
+from .preprocess import align_to_trigger, detect_double_impact, exclude_impacts, force_window
+from .signals import Coupled, ImpactTest, ImpulseResponse
+
+Progress = Callable[[int, int, str], None]
+
+
+# ------------------------------------------------------------------------- reading
+_SERIES_READERS = {
+    ".npz": pio.read_native,
+    ".csv": pio.read_csv,
+    ".mat": pio.read_mat,
+    ".uff": pio.read_uff_series,
+    ".unv": pio.read_uff_series,
+    ".uf": pio.read_uff_series,
+}
+
+
+def read_records(records: Records, *, what: str = "records") -> list[tuple[Path, ImpactTest]]:
+    """Read every file of ``records`` into impact series (a UFF file may hold several).
+
+    ``force``, ``quantity`` and ``dofs`` (as ``rename``) go to the readers that take
+    them; otherwise the labels are renamed afterwards and the force DOF is checked.
+    ``responses`` then keeps the listed outputs of each series.
+
+    Returns
+    -------
+    list of (path, ImpactTest)
+    """
+    out = []
+    for path in records.files:
+        where = f"{what} file {str(path)!r}"
+        reader = _SERIES_READERS.get(path.suffix.lower())
+        if reader is None:
+            raise ValueError(f"{where}: suffix {path.suffix!r} is not one of {pio.SUFFIXES}")
+        params = inspect.signature(reader).parameters
+        opts = dict(records.read)
+        unknown = [k for k in opts if k not in params or k == "path"]
+        if unknown:
+            known = [k for k in params if k != "path"]
+            raise ValueError(
+                f"{where}: read option {unknown[0]!r} is not known to {reader.__name__}, "
+                f"which takes {known}"
+            )
+        for key, val in (("force", records.force), ("quantity", records.quantity)):
+            if val is not None and key in params:
+                opts.setdefault(key, val)
+        if records.dofs and "rename" in params:
+            opts["rename"] = dict(records.dofs)
+        got = reader(path, **opts)
+        for test in got if isinstance(got, list) else [got]:
+            if not isinstance(test, ImpactTest):
+                raise ValueError(f"{where} holds a {type(test).__name__}, not impact records")
+            if records.dofs and "rename" not in params:
+                test = _rename(test, records.dofs)
+            wrong = records.force is not None and test.input != records.force
+            if wrong and "force" not in params:
+                raise ValueError(
+                    f"{where}: the force is at {test.input!r}, force = {records.force!r}"
+                )
+            if records.responses is not None:
+                keep = [o for o in test.outputs if o in records.responses]
+                if not keep:
+                    raise ValueError(
+                        f"{where}: none of responses {list(records.responses)} is among "
+                        f"its outputs {list(test.outputs)}"
+                    )
+                test = test.select(outputs=keep)
+            out.append((path, test))
+    return out
+
+
+def _rename(test: ImpactTest, dofs: Mapping[str, str]) -> ImpactTest:
+    return test.replace(
+        outputs=tuple(dofs.get(o, o) for o in test.outputs), input=dofs.get(test.input, test.input)
+    )
+
+
+# ---------------------------------------------------------------------- processing
+def preprocess_test(
+    test: ImpactTest, preprocess: Preprocess | None = None, bandwidth: Bandwidth | None = None
+) -> tuple[ImpactTest, np.ndarray]:
+    """Process one raw series as :class:`Preprocess` describes.
+
+    Returns
+    -------
+    test : ImpactTest
+        Aligned, force-windowed records (at ``fs / factor`` when downsampled).
+    kept : ndarray of int
+        Index in the raw series of each impact kept.
+    """
+    preprocess = Preprocess() if preprocess is None else preprocess
+    bandwidth = Bandwidth() if bandwidth is None else bandwidth
+    kept = np.arange(test.n_impacts)
+    if preprocess.double_impacts == "exclude":
+        mask = detect_double_impact(test, warn=False)
+        if mask.any():
+            test, kept = exclude_impacts(test, mask), kept[~mask]
+    level = preprocess.trigger_level
+    if preprocess.record_length is not None:
+        # filter only what is used plus a margin: the zero-phase filter's edge transient
+        # stays out of the record kept
+        f = np.abs(test.forces)
+        trig = np.argmax(f >= level * f.max(axis=1, keepdims=True), axis=1)
+        n = int(
+            trig.max() + round((preprocess.record_length + preprocess.filter_margin) * test.fs)
+        )
+        if n < test.n_samples:
+            test = test.replace(forces=test.forces[:, :n], responses=test.responses[:, :, :n])
+    if bandwidth.mode == "downsample":
+        test = downsample(test, bandwidth.factor)
+    elif bandwidth.mode == "lowpass":
+        test = lowpass(test, bandwidth.factor)
+    test = align_to_trigger(test, level=level, pretrigger=preprocess.pretrigger)
+    test = force_window(
+        test, threshold=preprocess.window_threshold, padding=preprocess.window_padding
+    )
+    if preprocess.record_length is not None:
+        n = round(preprocess.record_length * test.fs)
+        test = test.replace(forces=test.forces[:, :n], responses=test.responses[:, :, :n])
+    return test, kept
+
+
+def irf_length(test: ImpactTest, irf: IRFSettings | None = None, delay: int = 1) -> int:
+    """IRF samples Q to estimate from a processed series (see :class:`IRFSettings`)."""
+    irf = IRFSettings() if irf is None else irf
+    if irf.duration is not None:
+        return max(round(irf.duration * test.fs), 1)
+    if irf.n_samples != "auto":
+        return int(irf.n_samples)
+    n = test.n_samples
+    if irf.method == "time" and irf.form == "full":
+        return max(n - int(force_lengths(test.forces).max()) + 1 - delay, 1)
+    return max(n - delay, 1)
+
+
+def identify(
+    tests,
+    *,
+    irf: IRFSettings | None = None,
+    delay: int = 1,
+    symmetry: Mapping[str, str] | None = None,
+    name: str = "substructure",
+) -> ImpulseResponse:
+    """The square IRF matrix of one substructure from its processed series.
+
+    One column block per series (:func:`pyibs.estimate_irf`), joined with
+    :meth:`ImpulseResponse.from_blocks` and, with ``symmetry`` (DOF → mirror DOF),
+    completed by :meth:`ImpulseResponse.completed_by_symmetry`.
+    """
+    irf = IRFSettings() if irf is None else irf
+    columns = []
+    for k, test in enumerate(tests):
+        n_avg = None if irf.n_averages is None else min(irf.n_averages, test.n_impacts)
+        try:
+            columns.append(
+                estimate_irf(
+                    test,
+                    irf_length(test, irf, delay),
+                    method=irf.method,
+                    form=irf.form,
+                    delay=delay,
+                    regularization=irf.regularization,
+                    n_averages=n_avg,
+                )
+            )
+        except ValueError as exc:
+            raise ValueError(f"{name}, series {k} (input {test.input!r}): {exc}") from exc
+    try:
+        h = ImpulseResponse.from_blocks(columns)
+        if symmetry:
+            h = h.completed_by_symmetry(symmetry)
+    except ValueError as exc:
+        raise ValueError(f"{name}: {exc}") from exc
+    if set(h.outputs) != set(h.inputs):
+        raise ValueError(
+            f"{name}: the IRF has outputs {list(h.outputs)} and inputs {list(h.inputs)}; "
+            "coupling needs a square matrix: hit every DOF or give a symmetry"
+        )
+    return h.select(outputs=h.inputs)
+
+
+# ---------------------------------------------------------------------------- run
+@dataclass(frozen=True, eq=False)
+class Comparison:
+    """A coupled response against the reference measurement at one DOF.
+
+    ``prediction`` and ``reference`` share ``time`` (s); ``coupling`` indexes
+    :attr:`JobResult.couplings` (the coupling with this reference impact's force).
+    """
+
+    dof: str
+    reference_dof: str
+    time: np.ndarray
+    prediction: np.ndarray
+    reference: np.ndarray
+    score: metrics.Score
+    coupling: int
+    reference_impact: int
+    time_tolerance: float
+
+
+@dataclass(frozen=True, eq=False)
+class JobResult:
+    """Everything :func:`run_job` computed, and the files it wrote.
+
+    Attributes
+    ----------
+    job : Job
+    irfs : dict[str, ImpulseResponse]
+        Square IRF matrix per substructure name.
+    tests : dict[str, tuple of ImpactTest]
+        Processed series per substructure name.
+    coupled : Coupled
+        The main coupling (with the load of the first comparison).
+    force : ndarray
+        Its load in N at ``job.load.dof``.
+    couplings, forces : tuples
+        Every coupling (one per distinct load) and its force, main first.
+    comparisons : tuple of Comparison
+    back_convolutions : dict[str, tuple of BackConvolution]
+        Per substructure and series, the IRF convolved with the measured forces.
+    info : dict
+        Sizes, impacts kept, timings (JSON-ready).
+    written : dict[str, Path]
+        Output files by name (empty when nothing was written).
+    """
+
+    job: Job
+    irfs: Mapping[str, ImpulseResponse]
+    tests: Mapping[str, tuple[ImpactTest, ...]]
+    coupled: Coupled
+    force: np.ndarray
+    couplings: tuple[Coupled, ...]
+    forces: tuple[np.ndarray, ...]
+    comparisons: tuple[Comparison, ...]
+    back_convolutions: Mapping[str, tuple]
+    info: Mapping[str, object]
+    written: Mapping[str, Path] = field(default_factory=dict)
+
+
+def _in(where: str, fn, *args, **kw):
+    """Call ``fn``; a ValueError is re-raised with ``where`` in front."""
+    try:
+        return fn(*args, **kw)
+    except ValueError as exc:
+        raise ValueError(f"{where}: {exc}") from exc
+
+
+def _series(records, job: Job, what: str):
+    out = []
+    for path, raw in read_records(records, what=what):
+        where = f"{what} file {str(path)!r}"
+        if raw.quantity != job.quantity:
+            raise ValueError(
+                f"{where} holds {raw.quantity} records; the job couples {job.quantity}"
+            )
+        test, kept = _in(where, preprocess_test, raw, job.preprocess, job.bandwidth)
+        out.append((path, raw, test, kept))
+    return out
+
+
+def _impact_position(job: Job, path: Path, kept: np.ndarray) -> int:
+    want = job.reference.impact
+    if want == "first clean":
+        return 0
+    hits = np.flatnonzero(kept == want)
+    if not hits.size:
+        raise ValueError(
+            f"reference.impact = {want} is not among the impacts kept from {str(path)!r} "
+            f"(raw indices {kept.tolist()}; double impacts are excluded)"
+        )
+    return int(hits[0])
+
+
+def read_force(
+    path,
+    *,
+    impact: int = 0,
+    process: bool = False,
+    preprocess: Preprocess | None = None,
+    bandwidth: Bandwidth | None = None,
+    read: Mapping[str, object] | None = None,
+    what: str = "load file",
+) -> tuple[np.ndarray, float]:
+    """A force record: impact ``impact`` of an impact-test file, or a time + force CSV.
+
+    With ``process`` it goes through :func:`preprocess_test` (double impacts kept: the
+    impact is chosen). Returns the force samples in N and the sampling frequency in Hz.
+    """
+    p = Path(path)
+    where = f"{what} {str(p)!r}"
+    if not p.is_file():
+        raise FileNotFoundError(f"{where} does not exist")
+    test = _force_only_csv(p) if p.suffix.lower() == ".csv" else None
+    if test is None:
+        test = _in(where, pio.read, p, **dict(read or {}))
+        if not isinstance(test, ImpactTest):
+            raise ValueError(f"{where} holds a {type(test).__name__}, not a force record")
+    if not 0 <= impact < test.n_impacts:
+        raise ValueError(f"impact = {impact} but {where} holds {test.n_impacts} impact(s)")
+    test = test.select([impact])
+    if process:
+        keep = dataclasses.replace(preprocess or Preprocess(), double_impacts="keep")
+        test, _ = _in(where, preprocess_test, test, keep, bandwidth)
+    return np.array(test.forces[0]), test.fs
+
+
+def _load_from_file(job: Job, fs: float) -> np.ndarray:
+    load = job.load
+    force, fs_load = read_force(
+        load.file, impact=load.impact, process=load.process, preprocess=job.preprocess,
+        bandwidth=job.bandwidth, read=load.read, what="load.file",
+    )  # fmt: skip
+    if abs(fs_load - fs) > 1e-9 * fs:
+        raise ValueError(
+            f"load.file {str(load.file)!r} is sampled at {fs_load!r} Hz, the IRFs at {fs!r} Hz"
+        )
+    return force
+
+
+def _force_only_csv(path: Path) -> ImpactTest | None:
+    """A CSV of ``time [s]`` and one force column (``[N]``, ``[kN]`` …), or None."""
+    import csv
+
+    from .io._common import UNITS, even_spacing
+
+    lines = [ln for ln in path.read_text(encoding="utf-8").splitlines() if ln.strip()]
+    lines = [ln for ln in lines if not ln.startswith("#")]
+    if len(lines) < 3:
+        return None
+    names = [n.strip() for n in next(csv.reader([lines[0]]))]
+    if len(names) != 2 or not names[0].lower().startswith("time"):
+        return None
+    unit = names[1].rsplit("[", 1)[-1].rstrip("]").strip() if "[" in names[1] else "N"
+    if UNITS.get(unit, ("",))[0] != "force":
+        return None
+    table = np.loadtxt(lines[1:], delimiter=",", ndmin=2)
+    dt = even_spacing(table[:, 0], where=f"load file {str(path)!r}")
+    f = table[:, 1] * UNITS[unit][1]
+    label = names[1].split("[")[0].strip() or "force"
+    return ImpactTest(f[None], np.zeros((1, 1, f.size)), 1.0 / dt, ("_",), label, "velocity")
+
+
+def _steps(job: Job, parts, ref_tests) -> tuple[int, int]:
+    """Steps requested and steps used (room kept for the shift rule and the reference)."""
+    dt = parts[0].dt
+    limit = min(p.n_samples for p in parts) - 1
+    if ref_tests:
+        limit = min(limit, *(t.n_samples - 1 for t in ref_tests))
+    c = job.coupling
+    want = c.n_steps or (round(c.duration / dt) if c.duration else limit)
+    if limit < 1:
+        raise ValueError(f"the IRFs ({limit + 1} samples) are too short to couple")
+    return want, min(want, limit)
+
+
+def _couple(job: Job, parts, force, n) -> Coupled:
+    interface = [p.entry() for p in job.interface]
+    with np.errstate(over="ignore", invalid="ignore"):
+        return couple(
+            parts,
+            interface,
+            {job.load.dof: force},
+            n,
+            method=job.coupling.method,
+            shift=job.coupling.shift,
+        )
+
+
+def run_job(job: Job, *, progress: Progress | None = None, write: bool = True) -> JobResult:
+    """Identify, couple, validate and (with ``write``) write the outputs of a job.
+
+    Parameters
+    ----------
+    job : Job
+        From :func:`load_job` or :func:`parse_job`.
+    progress : callable, optional
+        ``progress(done, total, description)`` after each step (files, IRFs, couplings,
+        outputs).
+    write : bool
+        Write the outputs into ``job.output.folder``: all files are staged in a
+        temporary folder and moved into place only once every one is complete, so a
+        failed run leaves previous outputs untouched.
+
+    Returns
+    -------
+    JobResult
+    """
+    t_start = _time.perf_counter()
+    n_ref = len(job.reference.records.files) if job.reference else 0
+    total = sum(len(s.records.files) for s in job.substructures) + n_ref + 2
+    done = [0]
+
+    def tick(label: str) -> None:
+        done[0] += 1
+        if progress is not None:
+            progress(done[0], total, label)
+
+    irfs, tests, bconv, info_parts = {}, {}, {}, {}
+    t0 = _time.perf_counter()
+    for sub in job.substructures:
+        what = f"substructure {sub.name!r}"
+        series = _series(sub.records, job, what)
+        for path, _, _, _ in series:
+            tick(f"{sub.name}: {path.name}")
+        h = identify([s[2] for s in series], irf=job.irf, delay=job.delay,
+                     symmetry=sub.symmetry, name=what)  # fmt: skip
+        irfs[sub.name] = h
+        tests[sub.name] = tuple(s[2] for s in series)
+        info_parts[sub.name] = {
+            "files": [str(s[0]) for s in series],
+            "impacts_kept": [s[3].tolist() for s in series],
+            "n_impacts_raw": [s[1].n_impacts for s in series],
+            "fs": h.fs,
+            "n_samples": h.n_samples,
+            "dofs": list(h.inputs),
+        }
+    t_identify = _time.perf_counter() - t0
+
+    parts = list(irfs.values())
+    ref_series = _series(job.reference.records, job, "reference") if job.reference else []
+    for path, *_ in ref_series:
+        tick(f"reference: {path.name}")
+    ref_tests = [s[2] for s in ref_series]
+    for path, _, test, _ in ref_series:
+        if abs(test.fs - parts[0].fs) > 1e-9 * parts[0].fs:
+            raise ValueError(
+                f"reference file {str(path)!r} is sampled at {test.fs!r} Hz after processing, "
+                f"the IRFs at {parts[0].fs!r} Hz"
+            )
+    want, n = _steps(job, parts, ref_tests)
+    for name, h in irfs.items():
+        # over twice the coupling window: the part of the records the prediction uses
+        bconv[name] = tuple(
+            back_convolution(h, t, n_steps=min(2 * n + 1, t.n_samples, h.n_samples + h.delay))
+            for t in tests[name]
+        )
+        info_parts[name]["back_convolution"] = [b.summary for b in bconv[name]]
+
+    t0 = _time.perf_counter()
+    couplings: list[Coupled] = []
+    forces: list[np.ndarray] = []
+    keys: dict[object, int] = {}
+
+    def coupling_for(key, force) -> int:
+        if key not in keys:
+            keys[key] = len(couplings)
+            couplings.append(_in("coupling", _couple, job, parts, force, n))
+            forces.append(np.asarray(force))
+        return keys[key]
+
+    if job.load.source == "file":
+        coupling_for("file", _load_from_file(job, parts[0].fs))
+    comparisons = []
+    if job.reference is not None:
+        for dof, ref_dof in job.reference.compare.items():
+            found = [s for s in ref_series if ref_dof in s[2].outputs]
+            if not found:
+                raise ValueError(
+                    f"reference.compare: no reference file measures {ref_dof!r}; they measure "
+                    f"{sorted({o for s in ref_series for o in s[2].outputs})}"
+                )
+            path, _, ref_test, kept = found[0]
+            j = _impact_position(job, path, kept)
+            key = "file" if job.load.source == "file" else str(path)
+            k = coupling_for(key, ref_test.forces[j])
+            comparisons.append(_compare(job, dof, ref_dof, ref_test, j, int(kept[j]),
+                                        couplings[k], forces[k], k, irfs))  # fmt: skip
+    tick("coupling")
+    t_couple = _time.perf_counter() - t0
+
+    main = couplings[0]
+    info = {
+        "pyibs_job": job.name,
+        "job_file": None if job.source is None else str(job.source),
+        "quantity": job.quantity,
+        "delay": job.delay,
+        "fs": parts[0].fs,
+        "dt": parts[0].dt,
+        "n_steps_requested": want,
+        "n_steps": n,
+        "time_tolerance_s": comparisons[0].time_tolerance if comparisons else None,
+        "shifted": main.shifted,
+        "stable": main.stable,
+        "n_valid": main.n_valid,
+        "method": main.method,
+        "substructures": info_parts,
+        "timings_s": {"identify": t_identify, "couple": t_couple},
+    }
+    result = JobResult(
+        job=job,
+        irfs=MappingProxyType(irfs),
+        tests=MappingProxyType(tests),
+        coupled=main,
+        force=forces[0],
+        couplings=tuple(couplings),
+        forces=tuple(forces),
+        comparisons=tuple(comparisons),
+        back_convolutions=MappingProxyType(bconv),
+        info=info,
+    )
+    if not write:
+        tick("done")
+        return result
+    from ._job_report import write_outputs  # figures and files: a leaf of the job
+
+    info["timings_s"]["total_before_writing"] = _time.perf_counter() - t_start
+    written = write_outputs(result)
+    tick("outputs")
+    return JobResult(**{**result.__dict__, "written": MappingProxyType(written)})
+
+
+def _compare(job, dof, ref_dof, ref_test, j, raw_index, res, force, k, irfs) -> Comparison:
+    n, off, dt = res.n_steps, res.offset, res.dt
+    if dof not in res.responses:
+        raise ValueError(f"reference.compare names {dof!r}, not a coupled DOF: {res.labels}")
+    reference = np.array(ref_test.responses[j, ref_test.outputs.index(ref_dof)][off : off + n])
+    prediction = np.array(res.response(dof))
+    ref = job.reference
+    if ref.time_tolerance is not None:
+        tol = ref.time_tolerance
+    elif ref.t_return is not None:
+        tol = metrics.time_tolerance(ref.t_return, dt)
+    else:
+        tol = metrics.TIME_TOLERANCE_SAMPLES * dt
+    uncoupled = None
+    if dof == job.load.dof:
+        part = next(h for h in irfs.values() if dof in h.inputs)
+        uncoupled = convolve(part, {dof: force}, n + off)[dof][off:]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # a diverged prediction
+        sc = _in(
+            f"reference.compare {dof!r} = {ref_dof!r}",
+            metrics.score,
+            reference,
+            prediction,
+            dt,
+            time_tol=tol,
+            quantity=job.quantity,
+            interface_force=res.interface_forces,
+            applied_force=force,
+            uncoupled=uncoupled,
+            n_valid=res.n_valid,
+        )
+    return Comparison(dof, ref_dof, res.time, prediction, reference, sc, k, raw_index, tol)

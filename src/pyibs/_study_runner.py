@@ -1,0 +1,419 @@
+"""The machinery under :mod:`pyibs.study`: cached processing, estimation and coupling
+of one (material, tip) group, and the figure diagnostics computed where the data live.
+
+Private: :func:`pyibs.study.run_study` and :func:`pyibs.study.run_paper_study` are the
+entry points.
+"""
+
+from __future__ import annotations
+
+import time as _time
+import warnings
+
+import numpy as np
+
+from . import metrics
+from .assembly import InstabilityWarning, couple
+from .convolution import back_convolution, convolve
+from .estimation import estimate_irf
+from .filtering import cutoff_frequency, downsample, lowpass
+from .preprocess import align_to_trigger, detect_double_impact, force_window
+from .signals import Coupled, ImpactTest, ImpulseResponse
+from .study import (
+    CROP_MARGIN,
+    INTERFACE,
+    TRIGGER_LEVEL,
+    WINDOW_THRESHOLD,
+    Case,
+    CaseResult,
+    StudyConfig,
+    Traces,
+    mirror,
+)
+
+
+# --------------------------------------------------------------------------- runner
+class Runner:
+    """Caches of processed records and IRFs shared by the cases (set-up reused)."""
+
+    def __init__(self, experiments, config: StudyConfig):
+        self.experiments = experiments
+        self.config = config
+        self.clean: dict[tuple, np.ndarray] = {}
+        self.tests: dict[tuple, ImpactTest] = {}
+        self.irfs: dict[tuple, ImpulseResponse] = {}
+        self.irf_time: dict[tuple, float] = {}
+        self.frequency: dict[tuple, ImpulseResponse] = {}
+
+    # -- records ------------------------------------------------------------------
+    def _raw(self, mat, tip, rod, q) -> list[ImpactTest]:
+        return list(self.experiments[(mat, tip)].series[rod][q])
+
+    def _clean_mask(self, mat, tip, rod, q, k, raw: ImpactTest) -> np.ndarray:
+        key = (mat, tip, rod, q, k)
+        if key not in self.clean:
+            self.clean[key] = detect_double_impact(raw, warn=False)
+        return self.clean[key]
+
+    def _clean(self, mat, tip, rod, q, k, crop: bool) -> ImpactTest:
+        """Raw series k without its double impacts; for time-domain use cut to
+        [first trigger − :data:`CROP_MARGIN`, last trigger + IRF duration +
+        :data:`CROP_MARGIN`] (cut before filtering: cheaper, and the zero-phase filter's
+        edge transients stay outside the samples used)."""
+        key = (mat, tip, rod, q, k, crop)
+        if key not in self.tests:
+            raw = self._raw(mat, tip, rod, q)[k]
+            mask = self._clean_mask(mat, tip, rod, q, k, raw)
+            trig = _trigger(raw.forces[~mask])
+            a, b = 0, raw.n_samples
+            if crop:
+                a = max(0, int(trig.min()) - round(CROP_MARGIN * raw.fs))
+                b = min(
+                    b, int(trig.max()) + round((self.config.irf_duration + CROP_MARGIN) * raw.fs)
+                )
+            keep = ~mask
+            test = raw.replace(forces=raw.forces[keep, a:b], responses=raw.responses[keep, :, a:b])
+            if not crop:  # full records serve one frequency-domain estimate: not kept
+                return test
+            self.tests[key] = test
+        return self.tests[key]
+
+    def processed(self, mat, tip, rod, q, k, domain, bw, factor) -> ImpactTest:
+        """Series k of a rod: double impacts out, bandwidth, alignment, force window."""
+        crop = domain == "time"
+        key = (mat, tip, rod, q, k, crop, bw, factor)
+        if key in self.tests:
+            return self.tests[key]
+        test = self._clean(mat, tip, rod, q, k, crop)
+        if bw == "downsample":
+            test = downsample(test, factor)
+        elif bw == "lowpass":
+            test = lowpass(test, factor)
+        test = force_window(
+            align_to_trigger(test, level=TRIGGER_LEVEL), threshold=WINDOW_THRESHOLD
+        )
+        if crop:
+            n50 = round(self.config.irf_duration * test.fs)
+            test = test.replace(forces=test.forces[:, :n50], responses=test.responses[:, :, :n50])
+            self.tests[key] = test
+        return test
+
+    # -- IRFs ---------------------------------------------------------------------
+    def irf(self, case: Case, rod: str) -> ImpulseResponse:
+        c = case
+        key = (c.material, c.tip, rod, c.quantity, c.domain, c.bandwidth, c.factor, c.n_avg,
+               c.delay)  # fmt: skip
+        if key in self.irfs:
+            return self.irfs[key]
+        t0 = _time.perf_counter()
+        columns = []
+        n_series = len(self._raw(c.material, c.tip, rod, c.quantity))
+        for k in range(n_series):
+            if c.domain != "time":
+                columns.append(self._frequency_column(c, rod, k))
+                continue
+            test = self.processed(c.material, c.tip, rod, c.quantity, k, c.domain, c.bandwidth,
+                                  c.factor)  # fmt: skip
+            n50 = round(self.config.irf_duration * test.fs)
+            m = int(_force_length(test.forces).max())
+            q = max(n50 - m + 1 - c.delay, 1)  # the full form needs Q + M - 1 + delay rows
+            n_avg = None if c.n_avg is None else min(c.n_avg, test.n_impacts)
+            columns.append(estimate_irf(test, q, method="time", delay=c.delay, n_averages=n_avg))
+        irf = ImpulseResponse.from_blocks(columns).completed_by_symmetry(mirror(rod))
+        self.irf_time[key] = _time.perf_counter() - t0
+        self.irfs[key] = irf
+        return irf
+
+    def _frequency_column(self, c: Case, rod: str, k: int) -> ImpulseResponse:
+        """A frequency-domain IRF column, all three index readings from one ``IFFT(H1)``.
+
+        With ``g = IFFT(H1)`` (see :mod:`pyibs.estimation`) the delay-0 estimate is
+        ``g[j]/dt``, the correct delay-1 one ``g[j+1]/dt`` and the paper's literal one
+        ``g[j]/dt`` labelled delay 1; so one delay-0 estimate of one more sample gives
+        all of them exactly (``tests/test_study.py`` checks this against
+        :func:`pyibs.estimate_irf`). The full-record series is processed here and not
+        kept (it is the study's largest array).
+        """
+        base_key = (c.material, c.tip, rod, c.quantity, k)
+        q = round(self.config.irf_duration * self._raw(c.material, c.tip, rod, c.quantity)[k].fs)
+        if base_key not in self.frequency:
+            test = self.processed(c.material, c.tip, rod, c.quantity, k, c.domain, "original", 1)
+            self.frequency[base_key] = estimate_irf(test, q + 1, method="frequency", delay=0)
+        h0 = self.frequency[base_key]
+        if c.delay == 0:
+            return h0.truncated(q)
+        if c.domain == "frequency":
+            return h0.shifted(1)._replace(delay=1)
+        return h0.truncated(q)._replace(delay=1)
+
+    # -- reference ------------------------------------------------------------------
+    def reference(self, case: Case, output: str, bw: str, factor: int):
+        """(force, response, series test, impact index) of the reference impact at ``output``."""
+        c = case
+        series = self._raw(c.material, c.tip, "S0", c.quantity)
+        for k, raw in enumerate(series):
+            if output in raw.outputs:
+                test = self.processed(c.material, c.tip, "S0", c.quantity, k, "time", bw, factor)
+                mask = self._clean_mask(c.material, c.tip, "S0", c.quantity, k, raw)
+                clean = np.flatnonzero(~mask)
+                raw_index = int(clean[0]) if clean.size else 0
+                j = test.outputs.index(output)
+                return test.forces[0], test.responses[0, j], test, raw_index
+        raise ValueError(f"no S0 series of {c.quantity!r} measures {output!r}")
+
+    # -- one case -------------------------------------------------------------------
+    def run(self, case: Case) -> CaseResult:
+        c = case
+        t_case = _time.perf_counter()
+        parts = [self.irf(c, "S1"), self.irf(c, "S2")]
+        f_drive, y_drive, ref_test, ref_index = self.reference(c, "S0:1", c.bandwidth, c.factor)
+        f_far, y_far, _, _ = self.reference(c, "S0:2", c.bandwidth, c.factor)
+        dt = parts[0].dt
+        n = round(self.config.windows[c.material] / dt)
+        n = min(n, parts[0].n_samples - 1, y_drive.size - 1)
+        t0 = _time.perf_counter()
+        res = _couple(parts, f_drive, n)
+        res_far = res if f_far is f_drive else _couple(parts, f_far, n)
+        ibs_time = _time.perf_counter() - t0
+        off = res.offset
+        drive_ref = y_drive[off : off + n]
+        far_ref = y_far[off : off + n]
+        drive = res.response("S1:1")
+        far = res_far.response("S2:2")
+        uncoupled = convolve(parts[0], {"S1:1": f_drive}, n + off)["S1:1"][off:]
+        rod0 = self.experiments[(c.material, c.tip)].rods["S0"]
+        score = metrics.score(
+            drive_ref,
+            drive,
+            dt,
+            time_tol=metrics.time_tolerance(rod0.t_return, dt),
+            quantity=c.quantity,
+            interface_force=res.interface_forces[0],
+            applied_force=f_drive,
+            uncoupled=uncoupled,
+            n_valid=res.n_valid,
+        )
+        raw_drive = self._unfiltered(c, ref_test, off, n)
+        # errors as the score takes them: the prediction is zero after a divergence
+        stop = n if score.diverged_at is None else round(score.diverged_at / dt)
+        drive_z, far_z = _cut(drive, stop), _cut(far, stop)
+        errors = {
+            "error_rms": score.error_rms,
+            "error_max": score.error_max,
+            "far_error_rms": _safe_error(metrics.rms_error, far_z, far_ref),
+            "error_rms_unfiltered": _safe_error(metrics.rms_error, drive_z, raw_drive),
+            "error_max_unfiltered": _safe_error(metrics.max_error, drive_z, raw_drive),
+        }
+        irf_time = sum(self.irf_time[k] for k in self._keys(c))
+        timings = {
+            "irf_time_s": irf_time,
+            "ibs_time_s": ibs_time,
+            "run_time_s": _time.perf_counter() - t_case,
+        }
+        info = {
+            "n_avg": self._n_avg(c),
+            "fs": 1.0 / dt,
+            "n_steps": n,
+            "shifted": res.shifted,
+            "stable": res.stable,
+            "reference_impact": ref_index,
+            "h0_drive": float(parts[0].entry("S1:1", "S1:1")[0]),
+        }
+        gap = res.response("S1:2") - res.response("S2:1")
+        tr = Traces(
+            time=(np.arange(n) + off) * dt,
+            force=np.asarray(f_drive[:n]),
+            drive_ref=drive_ref,
+            drive_ibs=drive,
+            far_ref=far_ref,
+            far_ibs=far,
+            interface_force=res.interface_forces[0],
+            gap=gap,
+            drive_raw=raw_drive,
+        )
+        return CaseResult(c, score, errors, timings, info, tr)
+
+    def _keys(self, c: Case):
+        for rod in ("S1", "S2"):
+            yield (c.material, c.tip, rod, c.quantity, c.domain, c.bandwidth, c.factor,
+                   c.n_avg, c.delay)  # fmt: skip
+
+    def _n_avg(self, c: Case) -> int:
+        """Impacts averaged per series (smallest over the parts' series)."""
+        counts = []
+        for rod in ("S1", "S2"):
+            for k, raw in enumerate(self._raw(c.material, c.tip, rod, c.quantity)):
+                n = int((~self._clean_mask(c.material, c.tip, rod, c.quantity, k, raw)).sum())
+                counts.append(n if c.n_avg is None else min(c.n_avg, n))
+        return int(min(counts))
+
+    def _unfiltered(self, c: Case, ref_test: ImpactTest, off: int, n: int) -> np.ndarray:
+        """The unfiltered driving-point reference at the case's sample times."""
+        if c.bandwidth == "original":
+            return ref_test.responses[0, ref_test.outputs.index("S0:1")][off : off + n]
+        _, y_raw, raw_test, _ = self.reference(c, "S0:1", "original", 1)
+        dt_case = 1.0 / ref_test.fs
+        # both records start at their own trigger; the filtered trigger may move by a
+        # fraction of the coarse step, the residual is below one coarse sample
+        t = (np.arange(n) + off) * dt_case
+        t_raw = np.arange(y_raw.size) / raw_test.fs
+        return np.interp(t, t_raw, y_raw)
+
+
+def _trigger(forces: np.ndarray) -> np.ndarray:
+    """Trigger sample per impact, the rule of :func:`pyibs.preprocess.align_to_trigger`."""
+    f = np.abs(forces)
+    return np.argmax(f >= TRIGGER_LEVEL * f.max(axis=1, keepdims=True), axis=1)
+
+
+def _force_length(forces: np.ndarray) -> np.ndarray:
+    """Index of the last non-zero force sample + 1, per impact (the estimator's ``M_i``)."""
+    nz = forces != 0
+    return forces.shape[1] - np.argmax(nz[:, ::-1], axis=1)
+
+
+def _couple(parts, force, n) -> Coupled:
+    with warnings.catch_warnings(), np.errstate(all="ignore"):
+        warnings.simplefilter("ignore", InstabilityWarning)
+        return couple(parts, INTERFACE, {"S1:1": force}, n)
+
+
+def _cut(y: np.ndarray, stop: int) -> np.ndarray:
+    out = np.where(np.isfinite(y), y, 0.0)
+    out[stop:] = 0.0
+    return out
+
+
+def _safe_error(fn, pred, ref) -> float:
+    pred = np.where(np.isfinite(pred), pred, 0.0)
+    if np.abs(ref).max(initial=0.0) == 0:
+        return float("nan")
+    return fn(pred, ref)
+
+
+def group_results(runner: Runner, group, config: StudyConfig, report) -> tuple[list, dict]:
+    results = []
+    for case in config.cases(group):
+        results.append(runner.run(case))
+        report(case.label)
+    return results, diagnostics(runner, group, results)
+
+
+def lab_group(group, seed, lab_config, config, queue):
+    """One (material, tip) group: laboratory, then its cases (runs in a worker)."""
+    from .lab import paper_experiment  # the laboratory is only needed here
+
+    with single_threaded():
+        t0 = _time.perf_counter()
+        exp = paper_experiment(*group, seed=seed, config=lab_config)
+        lab_time = _time.perf_counter() - t0
+        if queue is not None:
+            queue.put(("lab", f"laboratory {group[0]} {group[1]}"))
+        runner = Runner({group: exp}, config)
+
+        def report(label):
+            if queue is not None:
+                queue.put(("case", label))
+
+        results, diags = group_results(runner, group, config, report)
+    return results, diags, lab_time
+
+
+def single_threaded():
+    """BLAS limited to one thread while the study runs, when threadpoolctl is installed
+    (the ``test`` extra brings it; else nothing changes): the study's many small banded
+    factorisations run several times faster so on a busy machine (threads spin-wait).
+    The parallel runner also sets the thread variables for its worker processes."""
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:  # pragma: no cover - optional
+        import contextlib
+
+        return contextlib.nullcontext()
+    return threadpool_limits(limits=1)
+
+
+# ---------------------------------------------------------------------- diagnostics
+#: IRF samples shown by the ``H[0]`` diagnosis.
+N_START = 6
+
+
+def diagnostics(runner: Runner, group, results) -> dict:
+    """Figure data of one group, computed where its IRFs and records live."""
+    mat, tip = group
+    cfg = runner.config
+    out: dict = {"irf_start": {}, "spectra": {}, "backconv": {}, "drift": {}}
+    rod0 = runner.experiments[group].rods
+    out["f1"] = {name: float(r.f1) for name, r in rod0.items()}
+    variants = [(dom, d) for dom in cfg.domains for d in cfg.delays
+                if dom != "frequency-paper" or d == 1]  # fmt: skip
+    for q in cfg.quantities:
+        start = {}
+        for dom, d in variants:
+            h = runner.irf(Case(mat, tip, q, dom, delay=d), "S1")
+            start[f"{dom} delay {d}"] = (h.time[:N_START], h.entry("S1:1", "S1:1")[:N_START])
+        out["irf_start"][q] = start
+        if "time" in cfg.domains:
+            out["spectra"][q] = _spectra(runner, mat, tip, q)
+            out["backconv"][q] = _backconv(runner, mat, tip, q)
+    for r in results:
+        c = r.case
+        plain = (c.domain, c.bandwidth, c.n_avg) == ("time", "original", None)
+        if plain and c.quantity != "displacement" and "displacement" in cfg.quantities:
+            out["drift"][(c.quantity, c.delay)] = _drift(runner, r)
+    return out
+
+
+def _spectra(runner, mat, tip, q) -> dict:
+    h = runner.irf(Case(mat, tip, q, "time", delay=1), "S1").entry("S1:1", "S1:1")
+    dt = runner.irf(Case(mat, tip, q, "time", delay=1), "S1").dt
+    n_fft = 1 << int(np.ceil(np.log2(max(h.size, 2))))
+    spec = np.fft.rfft(h, n_fft)
+    freqs = np.fft.rfftfreq(n_fft, dt)
+    keep = max(1, freqs.size // 2048)  # at most ~2k points for the figure
+    factors = runner.config.factors.get(mat, ())
+    return {
+        "freqs": freqs[::keep],
+        "spectrum": np.abs(spec[::keep]),
+        "cutoffs": {int(f): cutoff_frequency(1.0 / dt, f) for f in factors},
+    }
+
+
+def _backconv(runner, mat, tip, q) -> dict:
+    """Back-convolution of the S1 driving point, series 0, first impact."""
+    test = runner.processed(mat, tip, "S1", q, 0, "time", "original", 1)
+    n = min(round(runner.config.windows[mat] * 2 / test.dt), test.n_samples)
+    traces, errors = {}, {}
+    for dom in [d for d in ("time", "frequency") if d in runner.config.domains]:
+        irf = runner.irf(Case(mat, tip, q, dom, delay=1), "S1")
+        bc = back_convolution(irf, test.select(outputs=("S1:1",)), n_steps=min(n, irf.n_samples))
+        traces[dom] = bc.predicted[0, 0]
+        errors[dom] = float(bc.summary["S1:1"])
+    m = min(t.size for t in traces.values())
+    return {
+        "time": np.arange(m) * test.dt,
+        "measured": test.responses[0, test.outputs.index("S1:1"), :m],
+        "predicted": {k: t[:m] for k, t in traces.items()},
+        "errors": errors,
+    }
+
+
+def _drift(runner, r: CaseResult) -> tuple[np.ndarray, np.ndarray]:
+    """Interface gap in displacement when the coupling enforced velocity or acceleration.
+
+    The coupling's interface forces λ (and the applied force) are applied to the
+    parts' *displacement* IRFs of the same tip and convention: compatibility in the
+    coupled quantity does not make the estimated displacements compatible.
+    """
+    c, tr = r.case, r.traces
+    off = round(tr.time[0] / (tr.time[1] - tr.time[0])) if tr.time.size > 1 else 0
+    hd = [
+        runner.irf(Case(c.material, c.tip, "displacement", delay=c.delay), s) for s in ("S1", "S2")
+    ]
+    n = min(tr.time.size, hd[0].n_samples)
+    lam = np.r_[np.zeros(off), tr.interface_force][:n]
+    u1 = convolve(hd[0], {"S1:1": tr.force[:n], "S1:2": lam}, n)
+    u2 = convolve(hd[1], {"S2:1": -lam}, n)
+    scale = np.abs(u1["S1:1"]).max()
+    gap = (u1["S1:2"] - u2["S2:1"]) / (scale if scale > 0 else 1.0)
+    return np.arange(n) * hd[0].dt, gap

@@ -1,0 +1,171 @@
+"""The laboratory's measurements as files a test engineer could have recorded.
+
+:func:`export_experiment` writes every series of a :class:`~pyibs.lab.PaperExperiment`
+(raw records: pre-trigger included, neither aligned nor windowed) in one of the formats
+of :mod:`pyibs.io`, one file per series, and a ``job.toml`` that couples S1 and S2 the
+way the paper's study does (:mod:`pyibs.study`, time-domain IRFs, original bandwidth)
+and validates against S0. ``pyibs lab export`` is the command line for it.
+
+File names: ``<rod>_<quantity>_<series>.<ext>``, e.g. ``S1_velocity_1.uff`` (laser at
+end 1), ``S1_velocity_2.uff`` (laser at end 2), ``S1_acceleration_1.uff`` (both ends).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Literal
+
+from .. import io as pio
+from .experiment import PaperExperiment
+
+__all__ = ["FORMATS", "export_experiment", "job_toml"]
+
+#: ``--format`` name → file suffix.
+FORMATS = {"native": ".npz", "uff": ".uff", "csv": ".csv", "mat": ".mat"}
+Format = Literal["native", "uff", "csv", "mat"]
+_QUANTITIES = ("displacement", "velocity", "acceleration")
+
+
+def export_experiment(
+    experiment: PaperExperiment,
+    folder,
+    *,
+    format: Format = "native",
+    quantities: Sequence[str] = _QUANTITIES,
+    binary: bool = False,
+    record_length: float | None = None,
+) -> dict[str, Path]:
+    """Write the experiment's series and a coupling job per quantity into ``folder``.
+
+    Parameters
+    ----------
+    experiment : PaperExperiment
+        From :func:`pyibs.lab.paper_experiment`.
+    folder : str or path-like
+        Created if missing; files of the same names are replaced (atomically each).
+    format : {"native", "uff", "csv", "mat"}
+    quantities : sequence of str
+        Which recorded quantities to write.
+    binary : bool
+        UFF only: binary 58b (float64 exact) instead of ASCII 58.
+    record_length : float, optional
+        Record after the trigger, in s, that the jobs use for the IRFs; default the
+        study's :data:`pyibs.study.IRF_DURATION`.
+
+    Returns
+    -------
+    dict[str, Path]
+        Written files by name; ``job.toml`` (one quantity) or ``job_<quantity>.toml``.
+    """
+    if format not in FORMATS:
+        raise ValueError(f"format={format!r} must be one of {tuple(FORMATS)}")
+    quantities = tuple(quantities)
+    for q in quantities:
+        if q not in _QUANTITIES:
+            raise ValueError(f"quantities holds {q!r}; quantities are {_QUANTITIES}")
+    if not quantities:
+        raise ValueError("quantities must name at least one quantity")
+    out = Path(folder)
+    out.mkdir(parents=True, exist_ok=True)
+    ext = FORMATS[format]
+    options = {"binary": binary} if format == "uff" else {}
+    written: dict[str, Path] = {}
+    files: dict[tuple[str, str], list[str]] = {}
+    for rod, by_quantity in experiment.series.items():
+        for q in quantities:
+            for k, test in enumerate(by_quantity[q]):
+                name = f"{rod}_{q}_{k + 1}{ext}"
+                written[name] = pio.write(test, out / name, **options)
+                files.setdefault((rod, q), []).append(name)
+    for q in quantities:
+        name = "job.toml" if len(quantities) == 1 else f"job_{q}.toml"
+        text = job_toml(experiment, q, files, record_length=record_length)
+        written[name] = _write_text(out / name, text)
+    return written
+
+
+def _write_text(path: Path, text: str) -> Path:
+    from ..io._common import atomic_write
+
+    return atomic_write(path, lambda tmp: tmp.write_text(text, encoding="utf-8"))
+
+
+def _list(names: Sequence[str]) -> str:
+    return "[" + ", ".join(f'"{n}"' for n in names) + "]"
+
+
+def job_toml(
+    experiment: PaperExperiment,
+    quantity: str,
+    files: dict[tuple[str, str], list[str]],
+    *,
+    record_length: float | None = None,
+) -> str:
+    """A job file coupling S1 and S2 at ``("S1:2", "S2:1")``, validated against S0.
+
+    The settings are the study's for one case (time-domain IRFs, delay 1, original
+    bandwidth): :data:`~pyibs.study.TRIGGER_LEVEL`, :data:`~pyibs.study.WINDOW_THRESHOLD`,
+    :data:`~pyibs.study.CROP_MARGIN`, the material's window :data:`~pyibs.study.WINDOWS`
+    and the force of the first clean impact of the S0 series.
+    """
+    from .. import study
+
+    rec = study.IRF_DURATION if record_length is None else float(record_length)
+    t_return = experiment.rods["S0"].t_return
+    window = study.WINDOWS[experiment.material]
+    return f"""\
+# pyibs job written by `pyibs lab export`: the virtual laboratory's {experiment.material}
+# rods, {experiment.tip} tip, seed {experiment.seed}; {quantity} coupling as in the study.
+# Run with:  pyibs run {"job.toml"}
+
+[job]
+name = "{experiment.material} {experiment.tip} {quantity}"
+quantity = "{quantity}"
+delay = 1
+
+[preprocess]
+double_impacts = "exclude"
+trigger_level = {study.TRIGGER_LEVEL!r}
+window_threshold = {study.WINDOW_THRESHOLD!r}
+record_length = {rec!r}
+filter_margin = {study.CROP_MARGIN!r}
+
+[bandwidth]
+mode = "original"
+
+[irf]
+method = "time"
+n_samples = "auto"
+
+[[substructure]]
+name = "S1"
+files = {_list(files[("S1", quantity)])}
+symmetry = {{ "S1:1" = "S1:2", "S1:2" = "S1:1" }}
+
+[[substructure]]
+name = "S2"
+files = {_list(files[("S2", quantity)])}
+symmetry = {{ "S2:1" = "S2:2", "S2:2" = "S2:1" }}
+
+[[interface]]
+a = "S1:2"
+b = "S2:1"
+
+[load]
+dof = "S1:1"
+source = "reference"
+
+[reference]
+files = {_list(files[("S0", quantity)])}
+compare = {{ "S1:1" = "S0:1", "S2:2" = "S0:2" }}
+impact = "first clean"
+t_return = {t_return!r}
+
+[coupling]
+duration = {window!r}
+
+[output]
+folder = "results-{quantity}"
+formats = ["npz"]
+"""

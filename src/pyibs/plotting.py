@@ -1,0 +1,295 @@
+"""Figures of the study (matplotlib, a leaf module).
+
+Every function draws on the axes it is given (``ax=None`` makes a new
+:class:`matplotlib.figure.Figure` with one axes) and returns them; nothing calls
+``pyplot``, nothing changes global style, so no display is ever needed and importing
+this module has no side effect. :func:`save` writes a figure atomically.
+
+Times are plotted in ms; values in SI units as given (the axis label names the unit).
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure
+
+
+def _file_mode() -> int:
+    """Permissions of a new file under the current umask (mkstemp alone gives 0600)."""
+    mask = os.umask(0)
+    os.umask(mask)
+    return 0o666 & ~mask
+
+
+__all__ = [
+    "REFERENCE_YLIM",
+    "back_convolution",
+    "cost_vs_factor",
+    "gap_drift",
+    "grid",
+    "irf_spectra",
+    "irf_start",
+    "responses",
+    "save",
+]
+
+#: Y range of response panels as a multiple of the reference's range: like the paper,
+#: diverging predictions are clipped so that their start stays readable.
+REFERENCE_YLIM = 1.5
+_MS = 1e3
+
+
+def _axes(ax: Axes | None) -> Axes:
+    if ax is not None:
+        return ax
+    return Figure(figsize=(6.0, 3.5), layout="constrained").add_subplot()
+
+
+def grid(n_rows: int, n_cols: int, *, width: float = 4.0, height: float = 2.4, **kw):
+    """A new figure with an ``n_rows × n_cols`` array of axes (always 2-D).
+
+    Returns
+    -------
+    fig : Figure
+    axes : ndarray of Axes, shape (n_rows, n_cols)
+    """
+    fig = Figure(figsize=(width * n_cols, height * n_rows), layout="constrained")
+    axes = fig.subplots(n_rows, n_cols, squeeze=False, **kw)
+    return fig, axes
+
+
+def responses(
+    time: np.ndarray,
+    reference: np.ndarray | None,
+    predictions: Mapping[str, tuple[np.ndarray, np.ndarray]],
+    *,
+    ax: Axes | None = None,
+    ylabel: str = "",
+    title: str = "",
+    reference_label: str = "measured",
+    peak_times: Sequence[float] = (),
+) -> Axes:
+    """Measured response against predictions, clipped to the reference's range.
+
+    Parameters
+    ----------
+    time : ndarray, shape (n,)
+        Time of the reference samples in s.
+    reference : ndarray, shape (n,) or None
+        Measured response (black); None draws the predictions only.
+    predictions : dict[str, (time, values)]
+        Label → sample times in s and values.
+    peak_times : sequence of float
+        Reference peak times in s, marked with dots.
+    """
+    ax = _axes(ax)
+    if reference is not None:
+        ax.plot(time * _MS, reference, color="black", lw=1.6, label=reference_label)
+    for label, (t, y) in predictions.items():
+        ax.plot(np.asarray(t) * _MS, y, lw=1.0, label=label)
+    if reference is not None and np.abs(reference).max() > 0:
+        lo, hi = float(np.min(reference)), float(np.max(reference))
+        pad = 0.5 * (REFERENCE_YLIM - 1.0) * max(hi - lo, 1e-300)
+        ax.set_ylim(lo - pad, hi + pad)
+        if len(peak_times):
+            idx = np.clip(np.searchsorted(time, peak_times), 0, time.size - 1)
+            ax.plot(time[idx] * _MS, reference[idx], "o", ms=3, color="black")
+    ax.set_xlabel("time in ms")
+    ax.set_ylabel(ylabel)
+    if title:
+        ax.set_title(title, fontsize=9)
+    ax.grid(alpha=0.3)
+    return ax
+
+
+def irf_spectra(
+    freqs: np.ndarray,
+    spectra: Mapping[str, np.ndarray],
+    cutoffs: Mapping[int, float],
+    *,
+    ax: Axes | None = None,
+    ylabel: str = "|H| (dB re max)",
+    title: str = "",
+    marks: Mapping[str, float] | None = None,
+) -> Axes:
+    """Magnitude spectra of IRFs with the filter corner of each downsampling factor.
+
+    Parameters
+    ----------
+    freqs : ndarray, shape (m,)
+        Frequencies in Hz.
+    spectra : dict[str, ndarray]
+        Label → complex or magnitude spectrum, shape (m,); shown in dB re its maximum.
+    cutoffs : dict[int, float]
+        Downsampling factor → corner frequency in Hz (dashed vertical lines).
+    marks : dict[str, float], optional
+        Label → frequency in Hz (dotted lines, e.g. first eigenfrequencies).
+    """
+    ax = _axes(ax)
+    for label, spec in spectra.items():
+        mag = np.abs(spec)
+        db = 20 * np.log10(np.maximum(mag / max(mag.max(), 1e-300), 1e-12))
+        ax.plot(freqs / 1e3, db, lw=0.9, label=label)
+    for q, fc in cutoffs.items():
+        ax.axvline(fc / 1e3, ls="--", lw=0.7, color="grey")
+        ax.text(
+            fc / 1e3,
+            1.0,
+            f"×{q}",
+            rotation=90,
+            va="top",
+            ha="right",
+            fontsize=7,
+            transform=ax.get_xaxis_transform(),
+        )
+    for label, f in (marks or {}).items():
+        ax.axvline(f / 1e3, ls=":", lw=0.9, color="black")
+        ax.text(
+            f / 1e3,
+            0.02,
+            label,
+            rotation=90,
+            va="bottom",
+            ha="left",
+            fontsize=7,
+            transform=ax.get_xaxis_transform(),
+        )
+    ax.set_ylim(-100, 5)
+    ax.set_xlabel("frequency in kHz")
+    ax.set_ylabel(ylabel)
+    if title:
+        ax.set_title(title, fontsize=9)
+    ax.grid(alpha=0.3)
+    return ax
+
+
+def irf_start(
+    irfs: Mapping[str, tuple[np.ndarray, np.ndarray]],
+    *,
+    ax: Axes | None = None,
+    ylabel: str = "h",
+    title: str = "",
+) -> Axes:
+    """The first samples of several IRFs as stems (the paper's ``H[0]`` diagnosis).
+
+    Parameters
+    ----------
+    irfs : dict[str, (time, h)]
+        Label → the time in s at which each sample acts (``ImpulseResponse.time``) and
+        the samples.
+    """
+    ax = _axes(ax)
+    n = max(len(irfs), 1)
+    for k, (label, (t, h)) in enumerate(irfs.items()):
+        t = np.asarray(t, float)
+        step = t[1] - t[0] if t.size > 1 else 1.0
+        x = (t + (k - (n - 1) / 2) * 0.12 * step) * _MS
+        markers, stems, _base = ax.stem(x, h, label=label, basefmt=" ")
+        color = f"C{k}"
+        markers.set_color(color)
+        stems.set_color(color)
+    ax.axhline(0.0, color="black", lw=0.6)
+    ax.set_xlabel("time in ms")
+    ax.set_ylabel(ylabel)
+    if title:
+        ax.set_title(title, fontsize=9)
+    ax.grid(alpha=0.3)
+    return ax
+
+
+def back_convolution(
+    time: np.ndarray,
+    measured: np.ndarray,
+    predicted: Mapping[str, np.ndarray],
+    *,
+    ax: Axes | None = None,
+    ylabel: str = "",
+    title: str = "",
+) -> Axes:
+    """A measured response against IRFs convolved with its force (back-convolution)."""
+    ax = _axes(ax)
+    ax.plot(time * _MS, measured, color="black", lw=1.6, label="measured")
+    for label, y in predicted.items():
+        ax.plot(time * _MS, y, lw=1.0, label=label)
+    ax.set_xlabel("time in ms")
+    ax.set_ylabel(ylabel)
+    if title:
+        ax.set_title(title, fontsize=9)
+    ax.grid(alpha=0.3)
+    return ax
+
+
+def cost_vs_factor(
+    factors: Sequence[int],
+    costs: Mapping[str, Sequence[float]],
+    *,
+    ax: Axes | None = None,
+    title: str = "",
+) -> Axes:
+    """Computation time against the downsampling factor, normalised to factor 1.
+
+    Parameters
+    ----------
+    factors : sequence of int
+        Downsampling factors (1 = original bandwidth), ascending.
+    costs : dict[str, sequence of float]
+        Label → time in s per factor.
+    """
+    ax = _axes(ax)
+    for label, c in costs.items():
+        c = np.asarray(c, float)
+        ax.plot(factors, c / c[0], "o-", label=label)
+    ax.set_xlabel("downsampling factor")
+    ax.set_ylabel("time / time at factor 1")
+    ax.set_yscale("log")
+    if title:
+        ax.set_title(title, fontsize=9)
+    ax.grid(alpha=0.3, which="both")
+    return ax
+
+
+def gap_drift(
+    traces: Mapping[str, tuple[np.ndarray, np.ndarray]],
+    *,
+    ax: Axes | None = None,
+    title: str = "",
+) -> Axes:
+    """Interface displacement gap over time, relative to the driving-point displacement.
+
+    Parameters
+    ----------
+    traces : dict[str, (time, gap)]
+        Label → time in s and ``(u_a − u_b) / max |u_drive|`` (dimensionless).
+    """
+    ax = _axes(ax)
+    for label, (t, g) in traces.items():
+        ax.plot(np.asarray(t) * _MS, g, lw=1.0, label=label)
+    ax.axhline(0.0, color="black", lw=0.6)
+    ax.set_xlabel("time in ms")
+    ax.set_ylabel("gap / max |u driving point|")
+    if title:
+        ax.set_title(title, fontsize=9)
+    ax.grid(alpha=0.3)
+    return ax
+
+
+def save(fig: Figure, path: str | os.PathLike, *, dpi: int = 90) -> Path:
+    """Write ``fig`` as PNG to ``path`` atomically (temporary file, then ``os.replace``)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=".png")
+    os.close(fd)
+    try:
+        fig.savefig(tmp, dpi=dpi, format="png")
+        os.chmod(tmp, _file_mode())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path

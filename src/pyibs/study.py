@@ -1,0 +1,446 @@
+"""The paper's study as a parameter sweep: laboratory records → IRFs → IBS → scores.
+
+For every case (material × tip × quantity × IRF domain × bandwidth × averages × index
+convention) the pipeline of ``DESIGN.md`` runs on the virtual laboratory's records:
+
+1. per rod and series: reject double impacts (on the raw records), limit the bandwidth
+   if the case asks (``lowpass`` or ``downsample``, on the raw records with pre-trigger),
+   align to the trigger (pre-trigger removed) and force-window;
+2. estimate the IRF column of each substructure (S1, S2) from its series, join the
+   series (a laser sees one rod end per series) and complete the symmetric 2×2 matrix;
+3. couple S1 and S2 at ``("S1:2", "S2:1")`` for the material's window with the force of
+   the reference impact of the S0 series, processed like the parts;
+4. score the driving point S1:1 against the reference's S0:1 (:func:`pyibs.metrics.score`)
+   and report errors at the far end (S2:2 against S0:2) and against the unfiltered
+   reference.
+
+Processed records and IRFs are cached by the keys they depend on, so cases sharing them
+(e.g. the two frequency-domain index variants share the processed records; the IRF is
+estimated once per delay) compute them once. The runner never prints; it reports
+through an optional ``progress(done, total, description)`` callback.
+"""
+
+from __future__ import annotations
+
+import time as _time
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+
+from . import _validation as v
+from . import metrics
+
+__all__ = [
+    "AVERAGES",
+    "CROP_MARGIN",
+    "IRF_DURATION",
+    "PAPER_FACTORS",
+    "REFERENCE_IMPACT",
+    "TRIGGER_LEVEL",
+    "WINDOWS",
+    "WINDOW_THRESHOLD",
+    "Case",
+    "CaseResult",
+    "StudyConfig",
+    "StudyResult",
+    "run_paper_study",
+    "run_study",
+]
+
+Domain = Literal["time", "frequency", "frequency-paper"]
+Bandwidth = Literal["original", "downsample", "lowpass"]
+Progress = Callable[[int, int, str], None]
+
+#: The paper's downsampling factors per material (``METHOD.md`` §4).
+PAPER_FACTORS = {"aluminium": (2, 3, 4, 5), "pom": (2, 3, 4, 5, 7, 10, 15)}
+#: IBS window per material in s: the paper's 2 ms (aluminium) and 8 ms (POM).
+WINDOWS = {"aluminium": 2e-3, "pom": 8e-3}
+#: The paper's averaging study (aluminium accelerations).
+AVERAGES = (1, 3, 5, 10, 20)
+#: Record length used by time-domain IRFs in s (the paper's 50 ms).
+IRF_DURATION = 0.05
+#: Trigger level relative to the force peak (:func:`pyibs.preprocess.align_to_trigger`).
+TRIGGER_LEVEL = 0.05
+#: Force-window threshold relative to the peak (:func:`pyibs.preprocess.force_window`).
+WINDOW_THRESHOLD = 0.01
+#: Record kept before the first trigger and beyond the last trigger + IRF duration when
+#: a time-domain variant is cut before filtering, in s: the zero-phase filter's edge
+#: transients (a few ms at the lowest corner, 2.7 kHz) stay out of the 50 ms used.
+CROP_MARGIN = 0.01
+#: The reference impact: the first impact of the S0 series that is not a double impact.
+REFERENCE_IMPACT = "first clean"
+#: The paper's interface: S1's end 2 to S2's end 1.
+INTERFACE = (("S1:2", "S2:1"),)
+QUANTITIES = ("displacement", "velocity", "acceleration")
+DOMAINS: tuple[Domain, ...] = ("time", "frequency", "frequency-paper")
+
+
+def mirror(rod: str) -> dict[str, str]:
+    """The symmetry of a rod's two end DOFs: ``{"S1:1": "S1:2", "S1:2": "S1:1"}``."""
+    return {f"{rod}:1": f"{rod}:2", f"{rod}:2": f"{rod}:1"}
+
+
+@dataclass(frozen=True)
+class Case:
+    """One coupling of the study.
+
+    ``factor`` is 1 for the original bandwidth; ``n_avg`` None averages all clean
+    impacts; ``delay`` 1 is the paper's convention, 0 the instantaneous one.
+    """
+
+    material: str
+    tip: str
+    quantity: str
+    domain: Domain = "time"
+    bandwidth: Bandwidth = "original"
+    factor: int = 1
+    n_avg: int | None = None
+    delay: int = 1
+
+    @property
+    def label(self) -> str:
+        bw = "" if self.bandwidth == "original" else f" {self.bandwidth}×{self.factor}"
+        avg = "" if self.n_avg is None else f" n_avg={self.n_avg}"
+        return (
+            f"{self.material} {self.tip} {self.quantity[0]} {self.domain}{bw}{avg} "
+            f"delay {self.delay}"
+        )
+
+
+@dataclass(frozen=True)
+class StudyConfig:
+    """The grid of the study and its processing lengths (defaults: the paper's).
+
+    Parameters
+    ----------
+    materials, tips, quantities, domains, delays : tuples
+        The axes of the full-bandwidth grid.
+    bandwidths : tuple of {"downsample", "lowpass"}
+        Bandwidth variants, run with time-domain IRFs.
+    factors : dict[str, tuple of int]
+        Downsampling factors per material.
+    averages : tuple of int
+        ``n_avg`` of the averaging variant (time domain, original bandwidth).
+    average_materials, average_quantities : tuples
+        Where the averaging variant runs (the paper: aluminium accelerations).
+    windows : dict[str, float]
+        IBS window per material in s.
+    irf_duration : float
+        Record length of time-domain IRFs in s.
+    """
+
+    materials: tuple[str, ...] = ("aluminium", "pom")
+    tips: tuple[str, ...] = ("vinyl", "steel")
+    quantities: tuple[str, ...] = QUANTITIES
+    domains: tuple[Domain, ...] = DOMAINS
+    delays: tuple[int, ...] = (1, 0)
+    bandwidths: tuple[str, ...] = ("downsample", "lowpass")
+    factors: Mapping[str, tuple[int, ...]] = field(default_factory=lambda: dict(PAPER_FACTORS))
+    averages: tuple[int, ...] = AVERAGES
+    average_materials: tuple[str, ...] = ("aluminium",)
+    average_quantities: tuple[str, ...] = ("acceleration",)
+    windows: Mapping[str, float] = field(default_factory=lambda: dict(WINDOWS))
+    irf_duration: float = IRF_DURATION
+
+    def __post_init__(self):
+        for d in self.delays:
+            if d not in (0, 1):
+                raise ValueError(f"delays={self.delays!r} must hold 0 and/or 1")
+        for dom in self.domains:
+            if dom not in DOMAINS:
+                raise ValueError(f"domains={self.domains!r}: {dom!r} not one of {DOMAINS}")
+        for bw in self.bandwidths:
+            if bw not in ("downsample", "lowpass"):
+                raise ValueError(f"bandwidths={self.bandwidths!r}: {bw!r} is not a variant")
+        for mat in self.materials:
+            if mat not in self.windows:
+                raise ValueError(f"windows has no entry for material {mat!r}")
+
+    @classmethod
+    def quick(cls) -> StudyConfig:
+        """A reduced grid for tests and ``pyibs demo --quick`` (a few seconds)."""
+        return cls(
+            tips=("steel",),
+            domains=("time", "frequency"),
+            factors={"aluminium": (2,), "pom": (5,)},
+            bandwidths=("downsample",),
+            averages=(1, 5),
+            irf_duration=0.02,
+        )
+
+    def groups(self) -> list[tuple[str, str]]:
+        """The (material, tip) pairs: independent experiments, caches and workers."""
+        return [(m, t) for m in self.materials for t in self.tips]
+
+    def cases(self, group: tuple[str, str] | None = None) -> list[Case]:
+        """Every case of the grid (or of one (material, tip) group), cache-friendly order."""
+        groups = self.groups() if group is None else [group]
+        return [
+            c for mat, tip in groups for q in self.quantities for c in self._cases(mat, tip, q)
+        ]
+
+    def _cases(self, mat: str, tip: str, q: str) -> list[Case]:
+        out: list[Case] = []
+        for dom in self.domains:
+            # the paper's literal index reading is a delay-1 matter; read with delay 0
+            # it is the correct delay-0 estimate, so it runs with delay 1 only
+            delays = [d for d in self.delays if dom != "frequency-paper" or d == 1]
+            out += [Case(mat, tip, q, dom, delay=d) for d in delays]
+        for bw in self.bandwidths:
+            for f in self.factors.get(mat, ()):
+                out += [Case(mat, tip, q, "time", bw, f, delay=d) for d in self.delays]
+        if mat in self.average_materials and q in self.average_quantities:
+            for n in self.averages:
+                out += [Case(mat, tip, q, n_avg=n, delay=d) for d in self.delays]
+        return out
+
+
+@dataclass(frozen=True, eq=False)
+class Traces:
+    """Time histories of one case for the figures (window samples, SI units).
+
+    ``time`` is the reference's time base in s; predictions are on ``time`` too (a
+    shifted coupling is re-indexed onto it).
+    """
+
+    time: np.ndarray
+    force: np.ndarray  # applied force f[0 .. n-1] in N (not re-indexed)
+    drive_ref: np.ndarray
+    drive_ibs: np.ndarray
+    far_ref: np.ndarray
+    far_ibs: np.ndarray
+    interface_force: np.ndarray
+    gap: np.ndarray  # interface gap in the coupled quantity
+    drive_raw: np.ndarray  # unfiltered reference on the reference's time base
+
+
+@dataclass(frozen=True, eq=False)
+class CaseResult:
+    """Score, error figures, timings and traces of one case."""
+
+    case: Case
+    score: metrics.Score
+    errors: Mapping[str, float]
+    timings: Mapping[str, float]
+    info: Mapping[str, object]
+    traces: Traces
+
+    def record(self) -> dict:
+        """The JSON record of ``results.json``."""
+        c, s = self.case, self.score
+        return {
+            "material": c.material,
+            "tip": c.tip,
+            "quantity": c.quantity,
+            "domain": c.domain,
+            "bandwidth": c.bandwidth,
+            "factor": c.factor,
+            "n_avg": self.info["n_avg"],
+            "n_avg_requested": c.n_avg,
+            "n_avg_all": c.n_avg is None,
+            "averaging": c.n_avg is not None,
+            "delay": c.delay,
+            "outcome": s.outcome,
+            "symbol": s.symbol,
+            "peaks": s.peaks,
+            "peaks_15": s.peaks_15,
+            "n_reference_peaks": s.n_reference_peaks,
+            "initial_peak_wrong": s.initial_peak_wrong,
+            "initial_peak_error": _finite(s.initial_peak_error),
+            "diverged_at_s": s.diverged_at,
+            "coupling_rule": s.coupling_rule,
+            "force_ratio": _finite(s.force_ratio),
+            **{k: _finite(v) for k, v in self.errors.items()},
+            **{k: float(v) for k, v in self.timings.items()},
+            **{k: v for k, v in self.info.items() if k != "n_avg"},
+        }
+
+
+def _finite(x) -> float | None:
+    x = float(x)
+    return x if np.isfinite(x) else None
+
+
+@dataclass(frozen=True, eq=False)
+class StudyResult:
+    """All case results, the per-group diagnostics the figures need, and timings.
+
+    ``diagnostics[(material, tip)]`` holds, for the S1 driving point: ``"irf_start"``
+    (first IRF samples per variant), ``"spectra"`` (time-domain IRF spectra and filter
+    corners), ``"backconv"`` (back-convolution traces and errors), ``"drift"`` (the
+    displacement gap at the interface when coupling in velocity or acceleration).
+    """
+
+    config: StudyConfig
+    results: tuple[CaseResult, ...]
+    diagnostics: Mapping[tuple[str, str], dict]
+    meta: Mapping[str, object]
+
+    def records(self) -> list[dict]:
+        return [r.record() for r in self.results]
+
+    def find(self, **kw) -> list[CaseResult]:
+        """Results whose case matches every given field (``n_avg`` as in the case)."""
+        return [r for r in self.results if all(getattr(r.case, k) == v for k, v in kw.items())]
+
+
+def run_study(
+    experiments: Mapping[tuple[str, str], object],
+    config: StudyConfig | None = None,
+    *,
+    progress: Progress | None = None,
+) -> StudyResult:
+    """Run every case of ``config`` on given laboratory experiments, in this process.
+
+    Parameters
+    ----------
+    experiments : dict[(material, tip), PaperExperiment]
+        From :func:`pyibs.lab.paper_experiment`; each has ``.rods`` and
+        ``.series[rod][quantity]`` (lists of raw :class:`~pyibs.ImpactTest`).
+    config : StudyConfig, optional
+        The grid; default the paper's.
+    progress : callable, optional
+        ``progress(done, total, description)`` after each case.
+
+    Returns
+    -------
+    StudyResult
+    """
+    from ._study_runner import Runner, group_results, single_threaded
+
+    config = StudyConfig() if config is None else config
+    missing = [g for g in config.groups() if g not in experiments]
+    if missing:
+        raise ValueError(f"experiments lacks (material, tip) {missing}")
+    total = len(config.cases())
+    done = [0]
+
+    def report(label):
+        done[0] += 1
+        if progress is not None:
+            progress(done[0], total, label)
+
+    t0 = _time.perf_counter()
+    results, diags = [], {}
+    with single_threaded():
+        for group in config.groups():
+            runner = Runner({group: experiments[group]}, config)
+            res, diags[group] = group_results(runner, group, config, report)
+            results += res
+    meta = {"n_cases": total, "study_time_s": _time.perf_counter() - t0}
+    return StudyResult(config, tuple(results), diags, meta)
+
+
+def run_paper_study(
+    config: StudyConfig | None = None,
+    *,
+    seed: int = 0,
+    lab_config=None,
+    workers: int = 1,
+    progress: Progress | None = None,
+) -> StudyResult:
+    """Laboratory and study together: :func:`pyibs.lab.paper_experiment` per group.
+
+    Parameters
+    ----------
+    config : StudyConfig, optional
+        The grid; default the paper's.
+    seed : int
+        Seed of the laboratory (every group derives its records from it).
+    lab_config : pyibs.lab.LabConfig, optional
+        Laboratory settings; default the paper's experiment.
+    workers : int
+        Processes; the (material, tip) groups are independent and run in parallel when
+        ``workers > 1`` (each worker single-threaded in BLAS, so that two small
+        factorisations do not fight over the cores).
+    progress : callable, optional
+        ``progress(done, total, description)`` after each laboratory run and case.
+
+    Returns
+    -------
+    StudyResult
+        ``meta`` holds the laboratory and study wall times.
+    """
+    import multiprocessing as mp
+    import os
+    from concurrent.futures import ProcessPoolExecutor
+
+    from ._study_runner import lab_group
+
+    config = StudyConfig() if config is None else config
+    workers = v.positive_int("workers", workers)
+    groups = config.groups()
+    total = len(config.cases()) + len(groups)
+    t0 = _time.perf_counter()
+    done = 0
+    outputs: dict[tuple, tuple] = {}
+
+    def tick(label):
+        nonlocal done
+        done += 1
+        if progress is not None:
+            progress(done, total, label)
+
+    if workers == 1 or len(groups) == 1:
+        for group in groups:
+            outputs[group] = lab_group(group, seed, lab_config, config, _Ticker(tick))
+    else:
+        ctx = mp.get_context("spawn")
+        saved = {k: os.environ.get(k) for k in _THREAD_VARS}
+        os.environ.update(dict.fromkeys(_THREAD_VARS, "1"))  # inherited by the workers
+        try:
+            with (
+                ctx.Manager() as manager,
+                ProcessPoolExecutor(min(workers, len(groups)), mp_context=ctx) as pool,
+            ):
+                queue = manager.Queue()
+                # longest first (most cases), so that the workers finish together
+                order = sorted(groups, key=lambda g: -len(config.cases(g)))
+                futures = {
+                    pool.submit(lab_group, g, seed, lab_config, config, queue): g for g in order
+                }
+                pending = set(futures)
+                while pending:
+                    while not queue.empty():
+                        tick(queue.get()[1])
+                    finished = {f for f in pending if f.done()}
+                    for f in finished:
+                        outputs[futures[f]] = f.result()
+                    pending -= finished
+                    if pending:
+                        _time.sleep(0.05)
+                while not queue.empty():
+                    tick(queue.get()[1])
+        finally:
+            for k, val in saved.items():
+                if val is None:
+                    os.environ.pop(k, None)
+                else:
+                    os.environ[k] = val
+    results, diags = [], {}
+    for g in groups:
+        res, diags[g], _ = outputs[g]
+        results += res
+    meta = {
+        "n_cases": len(results),
+        "wall_time_s": _time.perf_counter() - t0,
+        "lab_time_s": {f"{g[0]} {g[1]}": outputs[g][2] for g in groups},
+        "workers": min(workers, len(groups)),
+        "seed": seed,
+    }
+    return StudyResult(config, tuple(results), diags, meta)
+
+
+class _Ticker:
+    """The in-process stand-in for the workers' progress queue."""
+
+    def __init__(self, tick):
+        self.tick = tick
+
+    def put(self, item):
+        self.tick(item[1])
+
+
+_THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")

@@ -1,0 +1,160 @@
+"""The sub-commands in-process, and the acceptance check: lab export → pyibs run
+reproduces the study's coupled result (the same case through the Python API)."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from pyibs import io as pio
+from pyibs.cli import main
+from pyibs.lab import LabConfig, paper_experiment
+from pyibs.study import StudyConfig, run_study
+
+LAB = ["--material", "aluminium", "--tip", "steel", "--seed", "1", "--duration", "0.08",
+       "--impacts", "4", "--quantity", "velocity", "--record-length", "0.02"]  # fmt: skip
+#: Agreement with the in-memory study, relative to the response maximum. Native, MAT and
+#: CSV (17 significant digits) store float64 exactly; ASCII UFF 58 keeps 12 significant
+#: digits per value (relative 5e-12), which the coupling carries as ~1e-11.
+TOLERANCE = {"native": 1e-12, "mat": 1e-12, "csv": 1e-12, "uff": 1e-9}
+
+
+@pytest.fixture(scope="module")
+def study_case():
+    """The same case through the Python API: the study's runner, time domain, delay 1."""
+    exp = paper_experiment(
+        "aluminium", "steel", seed=1, config=LabConfig(duration=0.08, n_impacts=4)
+    )
+    config = StudyConfig(materials=("aluminium",), tips=("steel",), quantities=("velocity",),
+                         domains=("time",), delays=(1,), bandwidths=(), averages=(),
+                         irf_duration=0.02)  # fmt: skip
+    (case,) = run_study({("aluminium", "steel"): exp}, config).results
+    return case
+
+
+@pytest.fixture(scope="module")
+def exports(tmp_path_factory):
+    return tmp_path_factory.mktemp("exports")
+
+
+def _rel(a, b) -> float:
+    return float(np.abs(np.asarray(a) - b).max() / np.abs(b).max())
+
+
+@pytest.mark.parametrize("fmt", ["native", "mat", "csv", "uff"])
+def test_export_then_run_reproduces_the_api(fmt, exports, study_case, capsys):
+    out = exports / fmt
+    assert main(["lab", "export", "--out", str(out), "--format", fmt, "--quiet", *LAB]) == 0
+    assert sorted(p.name for p in out.iterdir()) == sorted(
+        [f"S{r}_velocity_{k}{pio_suffix(fmt)}" for r in (0, 1, 2) for k in (1, 2)] + ["job.toml"]
+    )
+    assert main(["run", str(out / "job.toml"), "--no-figures"]) == 0
+    printed = capsys.readouterr().out
+    assert "S1:1 vs S0:1" in printed and "wrote" in printed
+    res = out / "results-velocity"
+    drive = pio.read(res / "coupled.npz")
+    far = pio.read(res / "coupled_2.npz")
+    tr = study_case.traces
+    tol = TOLERANCE[fmt]
+    assert _rel(drive.response("S1:1"), tr.drive_ibs) <= tol
+    assert _rel(far.response("S2:2"), tr.far_ibs) <= tol
+    assert _rel(drive.interface_forces[0], tr.interface_force) <= tol
+    record = json.loads((res / "results.json").read_text(encoding="utf-8"))
+    assert record["comparisons"][0]["symbol"] == study_case.score.symbol
+    assert record["meta"]["n_steps"] == tr.time.size
+
+
+def pio_suffix(fmt: str) -> str:
+    return {"native": ".npz", "mat": ".mat", "csv": ".csv", "uff": ".uff"}[fmt]
+
+
+@pytest.fixture(scope="module")
+def native(tmp_path_factory):
+    out = tmp_path_factory.mktemp("native")
+    assert main(["lab", "export", "--out", str(out), "--format", "native", "-q", *LAB]) == 0
+    return out
+
+
+def test_identify_couple_plot(native, tmp_path, capsys):
+    sym = {"S1": ["--symmetry", "S1:1=S1:2", "--symmetry", "S1:2=S1:1"],
+           "S2": ["--symmetry", "S2:1=S2:2", "--symmetry", "S2:2=S2:1"]}  # fmt: skip
+    for rod, ext in (("S1", ".npz"), ("S2", ".csv")):
+        files = [str(native / f"{rod}_velocity_{k}.npz") for k in (1, 2)]
+        args = ["identify", *files, *sym[rod], "--record-length", "0.02", "--out",
+                str(tmp_path / f"h{rod}{ext}")]  # fmt: skip
+        assert main(args) == 0
+    assert "IRF 2×2×" in capsys.readouterr().out
+    h1 = pio.read(tmp_path / "hS1.npz")
+    assert h1.inputs == h1.outputs == ("S1:1", "S1:2")
+    args = ["couple", str(tmp_path / "hS1.npz"), str(tmp_path / "hS2.csv"), "--pair", "S1:2",
+            "S2:1", "--load", f"S1:1={native / 'S0_velocity_1.npz'}", "--process",
+            "--n-steps", "100", "--out", str(tmp_path / "c.mat"), "-q"]  # fmt: skip
+    assert main(args) == 0
+    c = pio.read(tmp_path / "c.mat")
+    assert c.n_steps == 100 and c.interface == (("S1:2", "S2:1"),)
+    np.testing.assert_allclose(c.response("S1:2"), c.response("S2:1"), atol=1e-9)
+    for f in ("c.mat", "hS1.npz"):
+        assert main(["plot", str(tmp_path / f), "-q"]) == 0
+        assert (tmp_path / f).with_suffix(".png").stat().st_size > 1000
+    assert main(["plot", str(native / "S1_velocity_1.npz"), "--out", str(tmp_path / "t.png")]) == 0
+    assert (tmp_path / "t.png").exists()
+
+
+def test_config(native, capsys):
+    assert main(["config", "--example"]) == 0
+    text = capsys.readouterr().out
+    assert text.startswith("# pyibs job") and "[[substructure]]" in text
+    assert main(["config", "--check", str(native / "job.toml")]) == 0
+    assert "ok" in capsys.readouterr().out
+    assert main(["config"]) == 2  # one of --example / --check is required
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["run", "missing.toml"], "job file 'missing.toml' does not exist"),
+        (["plot", "nothing.npz"], "does not exist"),
+        (["identify", "x.txt", "--out", "h.npz"], "suffix '.txt'"),
+        (
+            ["identify", "S1_velocity_1.npz", "--out", "h.npz", "--factor", "auto"],
+            "not available yet",
+        ),
+        (
+            [
+                "couple",
+                "S1_velocity_1.npz",
+                "--pair",
+                "a",
+                "b",
+                "--load",
+                "a=f.csv",
+                "--out",
+                "c.npz",
+            ],
+            "not an ImpulseResponse",
+        ),
+    ],
+)
+def test_bad_input_exits_1_with_one_line(native, monkeypatch, capsys, argv, message):
+    monkeypatch.chdir(native)
+    assert main(argv) == 1
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("pyibs: error:") and message in err and "\n" not in err
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [["run"], ["lab"], ["lab", "export", "--out", "x"], ["identify", "f.npz"], ["nope"]],
+)
+def test_usage_errors_exit_2(argv, capsys):
+    assert main(argv) == 2
+    assert capsys.readouterr().err.startswith("pyibs: error:")
+
+
+def test_run_bad_job_exits_1(tmp_path, capsys):
+    p = tmp_path / "job.toml"
+    p.write_text('[job]\nquantity = "velocity"\nfoo = 1\n', encoding="utf-8")
+    assert main(["run", str(p)]) == 1
+    assert "unknown key 'job.foo'" in capsys.readouterr().err

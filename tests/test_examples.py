@@ -1,0 +1,29 @@
+"""The example scripts run in the suite (quick settings) and say what they claim."""
+
+from __future__ import annotations
+
+import runpy
+from pathlib import Path
+
+import pytest
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+
+
+def _main(name: str):
+    return runpy.run_path(str(EXAMPLES / name))["main"]
+
+
+def test_couple_rods(capsys):
+    out = _main("couple_rods.py")(["--quick"])
+    assert out["coupled"].stable
+    assert out["score"].peaks >= 3  # the paper's aluminium / steel velocity case couples
+    assert "driving point S1:1 vs S0:1" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("fmt", ["uff", "mat"])
+def test_from_files_tutorial(fmt, capsys):
+    """The tutorial (docs/tutorial.md): exported files through a job = the Python API."""
+    out = _main("from_files.py")(["--quick", "--format", fmt])
+    assert out["difference"] <= (1e-9 if fmt == "uff" else 1e-12)
+    assert "vs Python API" in capsys.readouterr().out

@@ -1,0 +1,234 @@
+"""Job files: parsing (every error message), running, and atomic outputs."""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+import pytest
+
+import pyibs.job as pj
+from pyibs import io as pio
+from pyibs.lab import LabConfig, paper_experiment
+from pyibs.lab.export import export_experiment
+
+GOOD = """
+[job]
+quantity = "velocity"
+[[substructure]]
+name = "S1"
+files = ["a.npz"]
+[[interface]]
+a = "S1:2"
+[load]
+dof = "S1:1"
+source = "file"
+file = "f.csv"
+"""
+
+
+@pytest.fixture(scope="module")
+def exported(tmp_path_factory):
+    """The laboratory's velocity series (short records, 3 impacts) as native files."""
+    exp = paper_experiment(
+        "aluminium", "steel", seed=2, config=LabConfig(duration=0.08, n_impacts=3)
+    )
+    folder = tmp_path_factory.mktemp("lab")
+    export_experiment(exp, folder, format="native", quantities=("velocity",), record_length=0.02)
+    return folder
+
+
+def _write(tmp_path, text, name="job.toml"):
+    p = tmp_path / name
+    p.write_text(text, encoding="utf-8")
+    return p
+
+
+def test_example_parses_and_documents_every_key(tmp_path):
+    job = pj.load_job(_write(tmp_path, pj.EXAMPLE), check_files=False)
+    assert [s.name for s in job.substructures] == ["S1", "S2"]
+    assert job.interface[0].entry() == ("S1:2", "S2:1")
+    assert job.reference.compare == {"S1:1": "S0:1", "S2:2": "S0:2"}
+    assert job.output.folder == (tmp_path / "results").resolve()
+    for cls in (pj.Preprocess, pj.Bandwidth, pj.IRFSettings, pj.CouplingSettings):
+        for name in cls.__dataclass_fields__:
+            assert f"{name} =" in pj.EXAMPLE, name
+
+
+def test_minimal_job_defaults(tmp_path):
+    job = pj.load_job(_write(tmp_path, GOOD), check_files=False)
+    assert job.name == "job" and job.delay == 1 and job.irf.n_samples == "auto"
+    assert job.load.source == "file" and job.load.file == (tmp_path / "f.csv").resolve()
+    assert job.interface[0].b is None and job.reference is None
+
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        (("[job]", "[job]\nspeed = 1"), "unknown key 'job.speed'"),
+        (('quantity = "velocity"', 'quantity = "strain"'), "job.quantity = 'strain' must be one"),
+        (('quantity = "velocity"', ""), "job.quantity is required"),
+        (
+            ("[job]", '[bandwidth]\nfactor = "auto"\n[job]'),
+            'bandwidth.factor = "auto" is not available yet',
+        ),
+        (("[job]", "[bandwidth]\nfactor = 2\n[job]"), "bandwidth.factor = 2 needs mode"),
+        (("[job]", "[irf]\nn_samples = -3\n[job]"), "irf.n_samples = -3 must be"),
+        (("[job]", '[irf]\nmethod = "frequency"\nform = "truncated"\n[job]'), "irf.form"),
+        (
+            ("[job]", "[preprocess]\ntrigger_level = 2.0\n[job]"),
+            "preprocess.trigger_level = 2.0 must be in (0, 1]",
+        ),
+        (('files = ["a.npz"]', 'files = ["a.xyz"]'), "substructure[0].files holds 'a.xyz'"),
+        (('files = ["a.npz"]', "files = []"), "substructure[0].files must name at least one"),
+        (('name = "S1"', 'name = "S1"\ncolour = "red"'), "unknown key 'substructure[0].colour'"),
+        (
+            ('a = "S1:2"', 'a = "S1:2"\njoint = { stiffness = -1.0 }'),
+            "interface[0].joint.stiffness = -1.0 must be > 0",
+        ),
+        (
+            ('a = "S1:2"', 'a = "S1:2"\njoint = { arrangement = "parallel" }'),
+            "Joint needs a stiffness",
+        ),
+        (('[[interface]]\na = "S1:2"', ""), "interface is required"),
+        (('file = "f.csv"', ""), 'load.file is required with source = "file"'),
+        (
+            ('source = "file"', 'source = "reference"'),
+            'load.file is given but source = "reference"',
+        ),
+        (('dof = "S1:1"', "dof = 3"), "load.dof = 3 must be a string"),
+        (("[load]", '[output]\nformats = ["xlsx"]\n[load]'), "output.formats holds 'xlsx'"),
+        (
+            ("[load]", "[coupling]\nn_steps = 5\nduration = 0.1\n[load]"),
+            "coupling.duration and coupling.n_steps",
+        ),
+        (("[load]", '[reference]\nfiles = ["r.npz"]\n[load]'), "reference.compare is required"),
+        (("[load]", "[oops]\n[load]"), "unknown key 'oops'"),
+    ],
+)
+def test_bad_job_names_the_key(tmp_path, change, message):
+    old, new = change
+    assert old in GOOD
+    with pytest.raises(ValueError) as info:
+        pj.load_job(_write(tmp_path, GOOD.replace(old, new, 1)), check_files=False)
+    assert message in str(info.value)
+    assert "job.toml" in str(info.value)
+
+
+def test_missing_file_names_key_and_path(tmp_path):
+    with pytest.raises(
+        FileNotFoundError, match=r"substructure\[0\].files\[0\] = 'a.npz': no file .*a.npz"
+    ):
+        pj.load_job(_write(tmp_path, GOOD))
+    with pytest.raises(FileNotFoundError, match="job file"):
+        pj.load_job(tmp_path / "none.toml")
+    with pytest.raises(ValueError, match="not a valid TOML"):
+        pj.load_job(_write(tmp_path, "[job\n"))
+
+
+def _lab_job(folder, extra=""):
+    text = (folder / "job.toml").read_text(encoding="utf-8")
+    return text.replace('formats = ["npz"]', 'formats = ["npz", "csv"]') + extra
+
+
+def test_run_job_writes_everything(exported, tmp_path):
+    job = pj.load_job(_write(exported, _lab_job(exported), "job_a.toml"))
+    job = pj.Job(**{**job.__dict__, "output": pj.Output(tmp_path / "out")})
+    calls = []
+    res = pj.run_job(job, progress=lambda d, t, label: calls.append((d, t)))
+    assert calls[-1][0] == calls[-1][1] == len(calls)
+    assert {"coupled.npz", "irf_S1.npz", "results.json", "report.md", "job.toml"} <= set(
+        res.written
+    )
+    assert "figures/coupled_vs_reference.png" in res.written
+    back = pio.read(tmp_path / "out" / "coupled.npz")
+    np.testing.assert_array_equal(back.response("S1:1"), res.coupled.response("S1:1"))
+    assert not [p for p in (tmp_path / "out").iterdir() if p.name.startswith(".pyibs-stage")]
+    # physics: momentum enters at S1:1 only, so the interface force is the reaction of
+    # S2 and the two sides of the interface move together (compatibility in velocity)
+    c = res.coupled
+    np.testing.assert_allclose(c.response("S1:2"), c.response("S2:1"), atol=1e-9)
+    assert [x.dof for x in res.comparisons] == ["S1:1", "S2:2"]
+    assert res.comparisons[0].score.peaks >= 3
+
+
+def test_failed_run_keeps_previous_outputs(exported, tmp_path, monkeypatch):
+    job = pj.load_job(exported / "job.toml")
+    job = pj.Job(**{**job.__dict__, "output": pj.Output(tmp_path / "out")})
+    first = pj.run_job(job)
+    before = {n: p.read_bytes() for n, p in first.written.items()}
+    mtimes = {n: os.stat(p).st_mtime_ns for n, p in first.written.items()}
+
+    import pyibs._job_report as jr
+
+    calls = []
+
+    def broken(fig, path, **kw):
+        calls.append(path)
+        if len(calls) == 2:  # mid-run: one figure written, the next fails
+            raise OSError("disk full (injected)")
+        return jr.plotting.__dict__["_real_save"](fig, path, **kw)
+
+    monkeypatch.setitem(jr.plotting.__dict__, "_real_save", jr.plotting.save)
+    monkeypatch.setattr(jr.plotting, "save", broken)
+    with pytest.raises(OSError, match="injected"):
+        pj.run_job(job)
+    assert len(calls) == 2
+    for name, p in first.written.items():
+        assert p.read_bytes() == before[name] and os.stat(p).st_mtime_ns == mtimes[name]
+    assert not [p for p in (tmp_path / "out").iterdir() if p.name.startswith(".")]
+
+
+def test_force_file_joint_and_no_reference(exported, tmp_path):
+    """A time + force CSV as the load, a stiff joint, no reference: the joint's coupling
+    approaches the rigid one as its stiffness grows (truth by construction)."""
+    ref = pio.read(exported / "S0_velocity_1.npz")
+    force, fs = pj.read_force(exported / "S0_velocity_1.npz", impact=1)
+    np.testing.assert_array_equal(force, ref.forces[1])
+    t = np.arange(force.size) / fs
+    csv = tmp_path / "hammer.csv"
+    np.savetxt(csv, np.c_[t, force / 1e3], delimiter=",", header="time [s],hammer [kN]",
+               comments="", fmt="%.17g")  # fmt: skip
+    base = (exported / "job.toml").read_text(encoding="utf-8")
+    base = (
+        base[: base.index("[load]")]
+        + f"""
+[load]
+dof = "S1:1"
+file = "{csv.as_posix()}"
+impact = 0
+[coupling]
+n_steps = 150
+[output]
+folder = "{(tmp_path / "o").as_posix()}"
+figures = false
+"""
+    )
+    out = {}
+    for label, joint in (("rigid", ""), ("joint", "joint = { stiffness = 1e12 }\n")):
+        text = base.replace('b = "S2:1"\n', 'b = "S2:1"\n' + joint)
+        job = pj.load_job(_write(exported, text, f"job_{label}.toml"))
+        assert job.reference is None and job.load.source == "file"
+        out[label] = pj.run_job(job, write=False).coupled
+    rigid, soft = out["rigid"].response("S1:1"), out["joint"].response("S1:1")
+    assert out["rigid"].n_steps == 150
+    assert np.abs(soft - rigid).max() < 1e-2 * np.abs(rigid).max()
+    assert np.abs(soft - rigid).max() > 0
+
+
+def test_reader_options_and_label_errors(exported, tmp_path):
+    rec = pj.Records((exported / "S1_velocity_1.npz",), dofs={"S1:1": "A:1"})
+    ((_, t),) = pj.read_records(rec)
+    assert t.input == "A:1" and t.outputs == ("A:1",)
+    bad = pj.Records((exported / "S1_velocity_1.npz",), read={"impact_key": "sequence"})
+    with pytest.raises(ValueError, match="read option 'impact_key' is not known to read_native"):
+        pj.read_records(bad)
+    wrong = pj.Records((exported / "S1_velocity_1.npz",), force="S1:2")
+    with pytest.raises(ValueError, match="the force is at 'S1:1', force = 'S1:2'"):
+        pj.read_records(wrong)
+    none = pj.Records((exported / "S1_velocity_1.npz",), responses=("S9:1",))
+    with pytest.raises(ValueError, match="none of responses"):
+        pj.read_records(none)
+    test, _ = pj.preprocess_test(t)
+    with pytest.raises(ValueError, match="coupling needs a square matrix"):
+        pj.identify([test.replace(outputs=("A:2",))])

@@ -1,0 +1,202 @@
+"""Scoring on constructed signals whose peaks, divergence and coupling are known."""
+
+import numpy as np
+import pytest
+
+from pyibs import metrics as m
+
+DT = 1e-5
+N = 400  # 4 ms window
+T_RETURN = 0.5e-3  # peak spacing of the constructed "assembled structure", s
+TOL = m.time_tolerance(T_RETURN, DT)
+
+
+def pulse_train(n=N, heights=None, shift=0.0, width=2.5e-5):
+    """Alternating Gaussian pulses, one every T_RETURN/2 from 0.2 ms: known extrema."""
+    t = np.arange(n) * DT
+    centres = 0.2e-3 + np.arange(8) * T_RETURN / 2
+    heights = np.ones(8) if heights is None else np.asarray(heights, float)
+    y = np.zeros(n)
+    for k, (c, h) in enumerate(zip(centres, heights, strict=True)):
+        y += (-1) ** k * h * np.exp(-0.5 * ((t - c - shift) / width) ** 2)
+    return y
+
+
+def force(n=N, peak=100.0):
+    f = np.zeros(n)
+    f[:10] = peak * np.sin(np.pi * (np.arange(10) + 0.5) / 10)
+    return f
+
+
+def coupled_lambda(n=N):
+    return 0.8 * force(n)  # a transmitted interface force of the same order as applied
+
+
+def test_reference_peaks_are_the_constructed_pulses():
+    ref = pulse_train()
+    ext = m.find_extrema(ref, m.PEAK_PROMINENCE * np.ptp(ref))
+    assert len(ext) == 8
+    expected = np.round((0.2e-3 + np.arange(8) * T_RETURN / 2) / DT).astype(int)
+    np.testing.assert_array_equal(ext.indices, expected)
+    np.testing.assert_array_equal(ext.kinds, [1, -1] * 4)
+
+
+def test_exact_prediction_predicts_every_peak():
+    ref = pulse_train()
+    s = m.score(
+        ref, ref, DT, time_tol=TOL, interface_force=coupled_lambda(), applied_force=force()
+    )
+    assert (s.outcome, s.peaks, s.peaks_15, s.n_reference_peaks) == ("peaks", 8, 8, 8)
+    assert not s.initial_peak_wrong
+    assert s.error_rms == 0 and s.error_max == 0
+    assert s.symbol == "✓✓✓✓+"
+
+
+def test_amplitude_tolerance_ends_the_count_at_the_first_miss():
+    ref = pulse_train()
+    heights = np.ones(8)
+    heights[2] = 1.12  # 12 % off: outside ±10 %, inside ±15 %
+    heights[5] = 1.3  # outside both
+    s = m.score(ref, pulse_train(heights=heights), DT, time_tol=TOL)
+    assert s.peaks == 2
+    assert s.peaks_15 == 5
+    assert s.matched == (True, True, False, True, True, False, True, True)
+
+
+def test_time_tolerance_is_enforced():
+    ref = pulse_train()
+    late = pulse_train(shift=2 * TOL)
+    s = m.score(ref, late, DT, time_tol=TOL)
+    assert (s.outcome, s.peaks) == ("none", 0)
+    assert s.initial_peak_wrong
+    assert s.symbol == "O¹"
+    near = m.score(ref, pulse_train(shift=0.5 * TOL), DT, time_tol=TOL)
+    assert near.peaks == 8
+
+
+def test_divergence_before_the_first_peak_is_unstable():
+    ref = pulse_train()
+    t = np.arange(N) * DT
+    pred = ref + 1e-3 * np.exp(t / 1.5e-5) * np.sin(2 * np.pi * 2e4 * t)
+    s = m.score(ref, pred, DT, time_tol=TOL)
+    assert s.outcome == "unstable"
+    assert s.diverged_at is not None and s.diverged_at < 0.2e-3
+    assert s.symbol == "∞"
+
+
+def test_a_stopped_coupling_before_the_first_peak_is_unstable():
+    ref = pulse_train()
+    pred = ref.copy()
+    pred[5:] = 0.0
+    assert m.score(ref, pred, DT, time_tol=TOL, n_valid=5).outcome == "unstable"
+
+
+def test_later_divergence_only_ends_the_count():
+    ref = pulse_train()
+    t = np.arange(N) * DT
+    onset = 0.2e-3 + 3.5 * T_RETURN / 2  # between the 4th and 5th peak
+    pred = ref + np.where(t > onset, 1e-3 * np.exp((t - onset) / 1e-5), 0.0)
+    s = m.score(ref, pred, DT, time_tol=TOL)
+    assert (s.outcome, s.peaks) == ("peaks", 4)
+    assert s.diverged_at == pytest.approx(onset, abs=0.2e-3)
+
+
+def test_interface_force_far_below_the_applied_force_is_a_coupling_issue():
+    ref = pulse_train()
+    s = m.score(ref, ref, DT, time_tol=TOL, interface_force=0.01 * force(), applied_force=force())
+    assert s.outcome == "coupling" and s.coupling_rule == "interface force"
+    assert s.force_ratio == pytest.approx(0.01)
+    assert s.symbol == "×"
+
+
+def test_a_response_that_stays_the_unassembled_part_is_a_coupling_issue():
+    # the unassembled short part returns its wave twice as often
+    t = np.arange(N) * DT
+    ref = pulse_train()
+    part = np.sin(2 * np.pi * t / (T_RETURN / 2)) * np.exp(-t / 2e-3)
+    s = m.score(
+        ref,
+        part,
+        DT,
+        time_tol=TOL,
+        interface_force=coupled_lambda(),
+        applied_force=force(),
+        uncoupled=part,
+    )
+    assert s.outcome == "coupling" and s.coupling_rule == "unassembled response"
+    # the same prediction without the unassembled response to compare with is scored
+    assert m.score(ref, part, DT, time_tol=TOL).outcome in ("none", "peaks")
+
+
+def test_wrong_initial_peak_is_flagged():
+    heights = np.ones(8)
+    heights[0] = 1.6
+    s = m.score(pulse_train(), pulse_train(heights=heights), DT, time_tol=TOL)
+    assert s.initial_peak_wrong and s.peaks == 0 and s.outcome == "none"
+    assert s.initial_peak_error == pytest.approx(0.6, rel=1e-6)
+
+
+def staircase(step_scale=1.0, n=N):
+    """Driving-point displacement of a free rod: a step at every wave return."""
+    t = np.arange(n) * DT
+    y = np.zeros(n)
+    for k in range(7):
+        h = (1.0 if k == 0 else 2.0) * (step_scale if k >= 3 else 1.0)
+        y += h * 0.5 * (1 + np.tanh((t - 0.1e-3 - k * T_RETURN) / 2e-5))
+    return y
+
+
+def test_displacement_staircase_is_scored_on_its_steps():
+    ref = staircase()
+    assert len(m.find_extrema(ref, m.PEAK_PROMINENCE * ref.max())) == 0
+    s = m.score(ref, ref, DT, time_tol=TOL, quantity="displacement")
+    assert s.n_reference_peaks >= 6 and s.peaks == s.n_reference_peaks
+    wrong = m.score(ref, staircase(1.3), DT, time_tol=TOL, quantity="displacement")
+    assert 0 < wrong.peaks < s.peaks
+
+
+def test_errors_and_tolerance_helpers():
+    ref = np.array([0.0, 1.0, -2.0, 1.0])
+    assert m.rms_error(ref, ref) == 0
+    assert m.rms_error(2 * ref, ref) == pytest.approx(1.0)
+    assert m.max_error(ref + 0.2, ref) == pytest.approx(0.1)
+    assert m.time_tolerance(1e-3, 1e-5) == pytest.approx(1e-4)
+    assert m.time_tolerance(1e-4, 1e-5) == pytest.approx(2e-5)
+    assert m.symbol("peaks", 2, True) == "✓✓¹"
+    assert m.symbol("unstable", 0, True) == "∞"
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"quantity": "jerk"}, "quantity"),
+        ({"time_tol": -1.0}, "time_tol"),
+    ],
+)
+def test_bad_arguments_name_themselves(kwargs, match):
+    ref = pulse_train()
+    opts = {"time_tol": TOL} | kwargs
+    with pytest.raises(ValueError, match=match):
+        m.score(ref, ref, DT, **opts)
+
+
+def test_zero_reference_and_shape_mismatch_are_refused():
+    with pytest.raises(ValueError, match="reference is zero"):
+        m.score(np.zeros(10), np.zeros(10), DT, time_tol=TOL)
+    with pytest.raises(ValueError, match="shape"):
+        m.score(np.ones(10), np.ones(9), DT, time_tol=TOL)
+
+
+def test_rests_near_zero_are_not_peaks():
+    """Driving-point velocity: one pulse per wave return, rest (≈ 0 with ripple) between."""
+    t = np.arange(N) * DT
+    ref = sum(
+        h * np.exp(-0.5 * ((t - c) / 3e-5) ** 2)
+        for h, c in zip([0.5, 1, 1, 1, 1, 1, 1], 0.1e-3 + np.arange(7) * T_RETURN / 2, strict=True)
+    )
+    ref = ref + 0.01 * np.sin(2 * np.pi * 4e4 * t)  # ripple on the rests, 1 % of the pulses
+    s = m.score(ref, ref, DT, time_tol=TOL, quantity="velocity")
+    assert s.n_reference_peaks == 7 and s.peaks == 7
+    # a small ripple next to a predicted peak does not stand in for it
+    pred = ref + 0.03 * np.sin(2 * np.pi * 1.5e5 * t)
+    assert m.score(ref, pred, DT, time_tol=TOL, quantity="velocity").peaks == 7
