@@ -87,10 +87,7 @@ def test_state_space_parts_couple_exactly(delay, method):
     forces = {"Q:2": rng.standard_normal(N), "R:1": np.r_[np.hanning(30), np.zeros(N - 30)]}
     y_true, lam_true = coupled_state_space(parts, interface, forces, delay)
     irfs = [irf_of(p, delay) for p in parts]
-    try:
-        result = couple(irfs, interface, forces, N, method=method)
-    except NotImplementedError:
-        pytest.skip("fast coupling not available yet")
+    result = couple(irfs, interface, forces, N, method=method)
     assert result.delay == delay and not result.shifted and result.stable
     labels = [lab for p in parts for lab in p["labels"]]
     y = np.array([result.responses[lab] for lab in labels])

@@ -1,0 +1,84 @@
+"""Noise-free round trip of both conventions: simulate hammer tests on discrete
+state-space parts, estimate their IRFs, couple, compare with the exact assembly.
+
+The records come from the state-space recursion itself, never from pyibs's
+convolution, so estimation and coupling are checked on data they did not generate.
+"""
+
+import numpy as np
+import pytest
+from test_delay import DT, N, coupled_state_space, random_part
+
+from pyibs import ImpulseResponse, couple
+from pyibs.estimation import estimate_irf
+from pyibs.signals import ImpactTest
+
+N_RECORD = 1500
+Q = 300
+N_STEPS = 250
+CASES = [
+    ("time", "full", 0),
+    ("time", "truncated", 0),
+    ("frequency", "full", 0),
+    ("time", "full", 1),
+    ("frequency", "full", 1),
+]
+
+
+def simulate(part, port, forces):
+    """Responses of all ports to impacts at ``port`` by the state-space recursion."""
+    a, b, c, d = part["A"], part["B"], part["C"], part["D"]
+    out = np.zeros((forces.shape[0], len(part["labels"]), N_RECORD))
+    for i, f in enumerate(forces):
+        x = np.zeros(a.shape[0])
+        for k in range(N_RECORD):
+            u = np.zeros(len(part["labels"]))
+            u[port] = f[k]
+            out[i, :, k] = c @ x + d @ u
+            x = a @ x + b @ u
+    return out
+
+
+def hammer_forces(rng, n_impacts):
+    forces = np.zeros((n_impacts, N_RECORD))
+    for i in range(n_impacts):
+        m = int(rng.integers(12, 25))
+        forces[i, :m] = rng.uniform(50, 150) * np.sin(np.pi * (np.arange(m) + 0.5) / m) ** 1.5
+        forces[i, :m] *= 1 + 0.2 * rng.standard_normal(m)  # rough pulses condition R well
+    return forces
+
+
+def identified(part, rng, method, form, delay):
+    columns = []
+    for port, label in enumerate(part["labels"]):
+        forces = hammer_forces(rng, 3)
+        test = ImpactTest(
+            forces, simulate(part, port, forces), 1 / DT, part["labels"], label, "velocity"
+        )
+        columns.append(estimate_irf(test, Q, method=method, form=form, delay=delay))
+    return ImpulseResponse.from_columns(columns)
+
+
+@pytest.mark.parametrize(("method", "form", "delay"), CASES)
+def test_estimated_parts_couple_like_the_exact_assembly(method, form, delay):
+    rng = np.random.default_rng(11)
+    shrink = 0.9  # fast decay: the records hold the whole response
+    parts = []
+    for name, states, ports in (("P", 5, 2), ("Q", 4, 2)):
+        part = random_part(rng, name, states, ports, direct=delay == 0)
+        part["A"] = shrink * part["A"]
+        parts.append(part)
+    irfs = [identified(p, rng, method, form, delay) for p in parts]
+    assert all(irf.delay == delay for irf in irfs)
+    interface = [("P:2", "Q:1")]
+    load = np.zeros(N)  # the exact assembly runs N steps
+    load[:30] = np.hanning(30) * 80.0
+    forces = {"P:1": load}
+    y_true, lam_true = coupled_state_space(parts, interface, forces, delay)
+    result = couple(irfs, interface, forces, N_STEPS)
+    assert result.stable and not result.shifted
+    y = np.array([result.responses[lab] for lab in ("P:1", "P:2", "Q:1", "Q:2")])
+    scale = np.abs(y_true[:, :N_STEPS]).max()
+    assert np.abs(y - y_true[:, :N_STEPS]).max() <= 1e-8 * scale
+    lam_err = np.abs(result.interface_forces - lam_true[:, :N_STEPS]).max()
+    assert lam_err <= 1e-8 * np.abs(lam_true).max()
