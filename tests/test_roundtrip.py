@@ -7,11 +7,11 @@ convolution, so estimation and coupling are checked on data they did not generat
 
 import numpy as np
 import pytest
-from test_delay import DT, N, coupled_state_space, random_part
 
 from pyibs import ImpulseResponse, couple
 from pyibs.estimation import estimate_irf
 from pyibs.signals import ImpactTest
+from test_delay import DT, N, coupled_state_space, random_part
 
 N_RECORD = 1500
 Q = 300
