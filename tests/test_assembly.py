@@ -3,7 +3,6 @@
 import numpy as np
 import pytest
 
-from conftest import DT, hertz_pulse
 from pyibs import ImpulseResponse, InstabilityWarning, assemble_irf, boolean_matrices, couple
 from pyibs.models import (
     EN_AW_7075,
@@ -14,6 +13,8 @@ from pyibs.models import (
     newmark_response,
     primal_assembly,
 )
+
+from conftest import DT, hertz_pulse
 
 QUANTITIES = ("displacement", "velocity", "acceleration")
 N = 1200

@@ -11,11 +11,12 @@ import os
 import numpy as np
 import pytest
 
-from conftest import DT, hertz_pulse
 from pyibs import couple, io
 from pyibs.io import _common, native
 from pyibs.models import newmark_irf, newmark_response
 from pyibs.signals import Coupled, ImpactTest, ImpulseResponse
+
+from conftest import DT, hertz_pulse
 
 N = 96
 

@@ -2,11 +2,12 @@
 
 import numpy as np
 import pytest
-from conftest import DT, hertz_pulse
 
 from pyibs import couple
 from pyibs.joints import Joint
 from pyibs.models import newmark_irf, newmark_response, primal_assembly
+
+from conftest import DT, hertz_pulse
 
 N = 1000
 JOINTS = {

@@ -1,8 +1,9 @@
 import numpy as np
 import pytest
 
-from conftest import DT
 from pyibs.models import EN_AW_7075, POM_SUSTARIN_C, Rod, bar, foam_stiffness, newmark_irf
+
+from conftest import DT
 
 # the paper's Table "expected dynamics" (t in ms, f1 in kHz), printed to 3 significant digits
 PAPER_TABLE = {

@@ -11,6 +11,7 @@ import pytest
 from pyibs import ImpulseResponse, couple
 from pyibs.estimation import estimate_irf
 from pyibs.signals import ImpactTest
+
 from test_delay import DT, N, coupled_state_space, random_part
 
 N_RECORD = 1500

@@ -2,11 +2,12 @@
 
 import numpy as np
 import pytest
-from conftest import DT, hertz_pulse
 
 from pyibs import ImpulseResponse, InstabilityWarning, couple
 from pyibs.models import newmark_irf
 from pyibs.stability import check_stability
+
+from conftest import DT, hertz_pulse
 
 
 def grounded(kernel, n=400):
