@@ -5,8 +5,9 @@ each), velocity Newmark IRFs at dt = 1/102.4 kHz, coupled at 3 interface pairs; 
 pair (the same bars) and 12 pairs (bars of 12 elements, 13 DOFs each). A Hann force of
 20 samples on the first bar's free end. Every method solves the same coupling; the
 table reports wall times of ``couple`` (uncoupled responses and final responses by FFT
-convolution included), their ratios, the fitted time exponent of ``fast`` between
-2^15 and 2^17 steps, and peak traced memory (tracemalloc) of the fast call.
+convolution included), their ratios, the time spent inside the fast Volterra solver
+alone ("solver s", best run), fitted time exponents of ``fast`` (whole call and solver)
+between 2^15 and 2^17 steps, and peak traced memory (tracemalloc) of the fast call.
 
 The plain loop is the paper's algorithm written directly in numpy: per step, the
 history sum of every part is one ``einsum`` over the whole history of full-DOF IRF
@@ -24,6 +25,7 @@ import tracemalloc
 import numpy as np
 import scipy.linalg as sla
 
+import pyibs.assembly
 from pyibs import couple
 from pyibs.assembly import boolean_matrices
 from pyibs.models import EN_AW_7075, Rod, bar, newmark_irf
@@ -89,17 +91,25 @@ def timed(fn):
     return time.perf_counter() - t0, out
 
 
-def best_of(fn, repeat: int, budget: float = 3.0):
-    """Best wall time of up to ``repeat`` runs (fewer once ``budget`` s are spent), and
-    the first run's output. The machine is shared, so the best run is the fair one."""
-    best, out = timed(fn)
-    spent = best
-    for _ in range(repeat - 1):
-        if spent > budget:
-            break
-        t, _ = timed(fn)
-        best, spent = min(best, t), spent + t
-    return best, out
+#: seconds spent inside the fast solver by each call of ``couple`` (see :func:`main`)
+SOLVER_TIMES: list[float] = []
+
+
+def _timed_solve_fast(y, r, guard, _inner=pyibs.assembly.solve_fast):
+    t0 = time.perf_counter()
+    out = _inner(y, r, guard)
+    SOLVER_TIMES.append(time.perf_counter() - t0)
+    return out
+
+
+def fast_once(go, row) -> object:
+    """One timed ``fast`` call; keeps the best whole-call and solver times in ``row``."""
+    SOLVER_TIMES.clear()
+    t, out = timed(lambda: go("fast"))
+    row["fast"] = min(row.get("fast", np.inf), t)
+    row["solver"] = min(row.get("solver", np.inf), SOLVER_TIMES[-1])
+    row["spent"] = row.get("spent", 0.0) + t
+    return out
 
 
 def peak_memory(fn) -> float:
@@ -116,10 +126,14 @@ def rel(a, b) -> float:
     return float(np.max(np.abs(a - b)) / np.max(np.abs(b)))
 
 
-def run(pair_counts, exponents, repeat: int):
+def run(pair_counts, exponents, repeat: int, budget: float = 3.0):
+    """All rows. The fast runs are repeated round-robin over K (best of ``repeat``, fewer
+    once ``budget`` s are spent on a row): the machine is shared, and a burst of load
+    then spoils one round of every K rather than every round of one K."""
     rows = []
     for n_pairs in pair_counts:
         parts, interface, forces = setup(n_pairs, 2 ** max(exponents))
+        block = []
         for e in exponents:
             k = 2**e
             sub = [p.truncated(k) for p in parts]
@@ -127,8 +141,8 @@ def run(pair_counts, exponents, repeat: int):
             def go(method, sub=sub, interface=interface, forces=forces):
                 return couple(sub, interface, forces, method=method)
 
-            t_fast, fast = best_of(lambda go=go: go("fast"), repeat)
-            row = {"K": k, "pairs": n_pairs, "fast": t_fast, "plain": None, "stepping": None}
+            row = {"K": k, "pairs": n_pairs, "plain": None, "stepping": None, "go": go}
+            fast = fast_once(go, row)
             if k <= STEPPING_MAX:
                 row["stepping"], step = timed(lambda go=go: go("stepping"))
                 row["err"] = rel(fast.interface_forces, step.interface_forces)
@@ -140,13 +154,19 @@ def run(pair_counts, exponents, repeat: int):
                 )
                 row["err_plain"] = rel(lam, fast.interface_forces)
             row["mem"] = peak_memory(lambda go=go: go("fast"))
-            rows.append(row)
+            block.append(row)
+        for _ in range(repeat - 1):
+            for row in block:
+                if row["spent"] < budget:
+                    fast_once(row["go"], row)
+        for row in block:
             print_row(row, flush=True)
+        rows += block
     return rows
 
 
 HEADER = (
-    f"{'K':>7} {'pairs':>5} {'plain s':>9} {'stepping s':>10} {'fast s':>8} "
+    f"{'K':>7} {'pairs':>5} {'plain s':>9} {'stepping s':>10} {'fast s':>8} {'solver s':>8} "
     f"{'plain/fast':>10} {'step/fast':>9} {'fast MiB':>8} {'|Δλ| fast-step':>14}"
 )
 
@@ -159,15 +179,15 @@ def print_row(row, flush=False):
     plain, step, fast = row["plain"], row["stepping"], row["fast"]
     print(
         f"{row['K']:>7} {row['pairs']:>5} {fmt(plain, '9.3f')} {fmt(step, '10.3f')} "
-        f"{fast:8.3f} {fmt(plain and plain / fast, '10.1f')} "
+        f"{fast:8.3f} {row['solver']:8.3f} {fmt(plain and plain / fast, '10.1f')} "
         f"{fmt(step and step / fast, '9.1f')} {row['mem']:8.1f} "
         f"{fmt(row.get('err'), '14.1e')}",
         flush=flush,
     )
 
 
-def exponent(rows, n_pairs, lo=2**15, hi=2**17) -> float | None:
-    pts = [(r["K"], r["fast"]) for r in rows if r["pairs"] == n_pairs and lo <= r["K"] <= hi]
+def exponent(rows, n_pairs, key="fast", lo=2**15, hi=2**17) -> float | None:
+    pts = [(r["K"], r[key]) for r in rows if r["pairs"] == n_pairs and lo <= r["K"] <= hi]
     if len(pts) < 2:
         return None
     k, t = np.log(np.array(pts)).T
@@ -178,7 +198,7 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--pairs", type=int, nargs="+", default=[1, 3, 12])
     parser.add_argument("--max-exponent", type=int, default=max(EXPONENTS))
-    parser.add_argument("--repeat", type=int, default=5, help="best of N for fast")
+    parser.add_argument("--repeat", type=int, default=7, help="best of N for fast")
     args = parser.parse_args(argv)
     exps = [e for e in EXPONENTS if e <= args.max_exponent]
     print(
@@ -187,11 +207,18 @@ def main(argv=None) -> int:
         "(fewer beyond 3 s)"
     )
     print(HEADER)
-    rows = run(args.pairs, exps, args.repeat)
+    pyibs.assembly.solve_fast = _timed_solve_fast  # times the solver inside ``couple``
+    try:
+        rows = run(args.pairs, exps, args.repeat)
+    finally:
+        pyibs.assembly.solve_fast = _timed_solve_fast.__defaults__[0]
     for n_pairs in args.pairs:
-        ex = exponent(rows, n_pairs)
+        ex, ex_solver = exponent(rows, n_pairs), exponent(rows, n_pairs, "solver")
         if ex is not None:
-            print(f"fitted time exponent of fast, 2^15..2^17 steps, {n_pairs} pairs: {ex:.2f}")
+            print(
+                f"fitted time exponent of fast, 2^15..2^17 steps, {n_pairs} pairs: {ex:.2f} "
+                f"(whole couple call), {ex_solver:.2f} (solver alone)"
+            )
         errs = [r["err_plain"] for r in rows if r["pairs"] == n_pairs and "err_plain" in r]
         if errs:
             print(f"max |λ_plain − λ_fast| / max |λ|, {n_pairs} pairs: {max(errs):.1e}")

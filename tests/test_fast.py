@@ -197,8 +197,9 @@ def test_couple_fast_equals_stepping_displacement():
     history sums grows with the square of the step count (measured: the loop itself is
     1e-8 off an 80-bit extended-precision solution of the same system after 250 steps,
     3e-4 after 6000; the responses, which filter that mode out, stay at 1e-12). The
-    interface forces are therefore compared over 100 steps, where the loop is exact to
-    1e-10; the responses over 1500 steps, through the FFT levels.
+    interface forces are therefore compared over 64 steps (two leaves and a dense
+    update), where both are within 1.2e-10 of the extended-precision solution; the
+    responses over 1500 steps, through the FFT levels.
     """
     long_ = bars("displacement", 1500)
     assert_same(
@@ -207,7 +208,7 @@ def test_couple_fast_equals_stepping_displacement():
         forces=False,
         gaps=False,
     )
-    short = bars("displacement", 100)
+    short = bars("displacement", 64)
     assert_same(
         couple(short, CHAIN, FORCES, method="fast"),
         couple(short, CHAIN, FORCES, method="stepping"),

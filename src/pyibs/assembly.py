@@ -265,24 +265,25 @@ def _solve(system: _System, forces: np.ndarray, n_lambda: int, n_resp: int, meth
     name, solver = _solver(method, n_lambda, len(system.pairs))
     splits = np.cumsum([p.n_inputs for p in system.parts])[:-1]
     f_parts = np.split(forces, splits, axis=0)
-    n_u = max(n_lambda + d, n_resp)
-    u = [
-        convolve_arrays(p.data, f, n_u, dt=dt, delay=d)
-        for p, f in zip(system.parts, f_parts, strict=True)
-    ]
-    g0 = sum(np.einsum("pa,acn->ncp", b, us) for b, us in zip(system.booleans, u, strict=True))
+    # the gap of the uncoupled parts needs only their interface rows B H
+    g0 = sum(
+        convolve_arrays(np.einsum("pa,abn->pbn", b, p.data), f, n_lambda + d, dt=dt, delay=d)
+        for p, b, f in zip(system.parts, system.booleans, f_parts, strict=True)
+    )  # (p, c, n)
     y = _kernel(system, n_lambda)
     _multiplier_matrix(y[0], system.pairs)
-    rhs = np.ascontiguousarray(-g0[d : d + n_lambda].transpose(0, 2, 1)) / dt  # (n, p, c)
+    rhs = np.ascontiguousarray(-g0[:, :, d : d + n_lambda].transpose(2, 0, 1)) / dt  # (n, p, c)
     guard = DivergenceGuard(floor=float(np.abs(forces).max()))
     sol: VolterraSolution = solver(y, rhs, guard)
     lam = sol.x.transpose(1, 2, 0)  # (p, c, n)
+    # each part answers its external and interface forces together: one convolution
+    n_load = max(forces.shape[2], n_lambda)
     responses = []
-    for part, b, us in zip(system.parts, system.booleans, u, strict=True):
-        load = np.einsum("pa,pcn->acn", b, lam)
-        responses.append(
-            us[:, :, :n_resp] + convolve_arrays(part.data, load, n_resp, dt=dt, delay=d)
-        )
+    for part, b, f in zip(system.parts, system.booleans, f_parts, strict=True):
+        load = np.zeros((part.n_inputs, forces.shape[1], n_load))
+        load[:, :, : f.shape[2]] = f
+        load[:, :, :n_lambda] += np.einsum("pa,pcn->acn", b, lam)
+        responses.append(convolve_arrays(part.data, load, n_resp, dt=dt, delay=d))
     resp = np.concatenate(responses, axis=0)
     return name, sol, resp
 
