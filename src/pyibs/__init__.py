@@ -1,24 +1,44 @@
 """pyibs — experimental Impulse-Based Substructuring in the time domain.
 
-API map (each stage a module; data flow one way, see DESIGN.md)
+API map (one module per pipeline stage; data flow one way, see docs/conventions.md)
 
 Containers (pyibs.signals)
+    ImpactTest          force and response records of a series of hammer impacts
     ImpulseResponse     IRF matrix with DOF labels, dt, quantity and index ``delay``
     Coupled             coupled responses, interface forces, gaps, stability verdict
 
+Preprocessing (pyibs.preprocess)
+    align_to_trigger, force_window, exclude_impacts
+    detect_double_impact, detect_clipping, DoubleImpactWarning, ClippingWarning
+
+Bandwidth (pyibs.filtering, pyibs.bandwidth)
+    downsample, lowpass, cutoff_frequency, BandwidthWarning   scipy-decimate filters
+    choose_factor, limit_bandwidth, BandwidthChoice           the factor from the data
+
+Identification (pyibs.estimation)
+    estimate_irf        time-domain banded least squares or frequency-domain H1
+    estimate_frf        H1 / H2 / Hv frequency response functions
+    choose_regularization   Tikhonov weight by GCV or L-curve
+
 Convolution (pyibs.convolution)
     convolve            response of an IRF matrix to forces, in the IRF's convention
+    back_convolution, BackConvolution   identified IRF against the measured responses
 
-Coupling (pyibs.assembly)
-    couple              IBS: dual assembly with Lagrange multipliers, step by step
+Coupling (pyibs.assembly, pyibs.joints, pyibs.stability)
+    couple              IBS: dual assembly with Lagrange multipliers ("stepping" / "fast")
     assemble_irf        IRF matrix of the assembled structure by IBS
     boolean_matrices    interface pairs → signed Boolean matrices
+    Joint               spring / dashpot in a pair: weakened compatibility
+    check_stability, StabilityVerdict   will the coupling diverge? (before coupling)
     InstabilityWarning  the coupling is expected to diverge, or did
 
-Numerical substructures (pyibs.models)
-    Material, Rod, EN_AW_7075, POM_SUSTARIN_C   the paper's materials and rod quantities
-    bar, FEModel, primal_assembly, foam_stiffness   finite-element rods
-    newmark_irf, newmark_response               Newmark IRFs and reference responses
+Subpackages and modules imported on demand
+    pyibs.models        materials, FE bars, Newmark IRFs and reference responses
+    pyibs.lab           the virtual hammer-test laboratory of the paper's experiment
+    pyibs.study         the paper's study, scoring (pyibs.metrics) and report
+    pyibs.io            read / write: native .npz, UFF 58/58b, CSV, MAT, SEP-005
+    pyibs.job           TOML job files: files → IRFs → coupling → report
+    pyibs.plotting      matplotlib figures (leaf module)
 
 Conventions: SI units; time is the last axis; ``delay=1`` is the paper's Cauchy product
 ``y[k] = Σ_{i<k} h[k-1-i] f[i] dt``, ``delay=0`` the instantaneous form; interface pairs
@@ -27,16 +47,53 @@ Conventions: SI units; time is the last axis; ``delay=1`` is the paper's Cauchy 
 
 from ._version import __version__
 from .assembly import InstabilityWarning, assemble_irf, boolean_matrices, couple
-from .convolution import convolve
-from .signals import Coupled, ImpulseResponse
+from .bandwidth import BandwidthChoice, choose_factor, limit_bandwidth
+from .convolution import BackConvolution, back_convolution, convolve
+from .estimation import choose_regularization, estimate_frf, estimate_irf
+from .filtering import BandwidthWarning, cutoff_frequency, downsample, lowpass
+from .joints import Joint
+from .preprocess import (
+    ClippingWarning,
+    DoubleImpactWarning,
+    align_to_trigger,
+    detect_clipping,
+    detect_double_impact,
+    exclude_impacts,
+    force_window,
+)
+from .signals import Coupled, ImpactTest, ImpulseResponse
+from .stability import StabilityVerdict, check_stability
 
 __all__ = [
+    "BackConvolution",
+    "BandwidthChoice",
+    "BandwidthWarning",
+    "ClippingWarning",
     "Coupled",
+    "DoubleImpactWarning",
+    "ImpactTest",
     "ImpulseResponse",
     "InstabilityWarning",
+    "Joint",
+    "StabilityVerdict",
     "__version__",
+    "align_to_trigger",
     "assemble_irf",
+    "back_convolution",
     "boolean_matrices",
+    "check_stability",
+    "choose_factor",
+    "choose_regularization",
     "convolve",
     "couple",
+    "cutoff_frequency",
+    "detect_clipping",
+    "detect_double_impact",
+    "downsample",
+    "estimate_frf",
+    "estimate_irf",
+    "exclude_impacts",
+    "force_window",
+    "limit_bandwidth",
+    "lowpass",
 ]
