@@ -29,7 +29,7 @@ def study_case():
     )
     config = StudyConfig(materials=("aluminium",), tips=("steel",), quantities=("velocity",),
                          domains=("time",), delays=(1,), bandwidths=(), averages=(),
-                         irf_duration=0.02)  # fmt: skip
+                         variants=(), irf_duration=0.02)  # fmt: skip
     (case,) = run_study({("aluminium", "steel"): exp}, config).results
     return case
 

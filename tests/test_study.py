@@ -9,7 +9,7 @@ from pyibs import report
 from pyibs._study_runner import Runner
 from pyibs.estimation import estimate_irf
 from pyibs.lab import LabConfig, paper_experiment
-from pyibs.study import Case, StudyConfig, run_paper_study, run_study
+from pyibs.study import VARIANTS, Case, StudyConfig, run_paper_study, run_study
 
 LAB = LabConfig(duration=0.1)
 OUTCOMES = {"unstable", "coupling", "none", "peaks"}
@@ -29,7 +29,8 @@ def test_paper_grid_has_the_papers_cases():
     cases = StudyConfig().cases()
     # per tip, aluminium: 3 quantities × (2 time + 2 frequency + 1 paper-literal) + 2
     # bandwidth variants × 4 factors × 3 × 2 delays + 5 n_avg × 2 delays; POM 7 factors
-    assert len(cases) == 2 * (15 + 48 + 10) + 2 * (15 + 84)
+    # + the extended variants: 4 groups × 3 quantities × 3 variants × 2 delays
+    assert len(cases) == 2 * (15 + 48 + 10) + 2 * (15 + 84) + 4 * 3 * 3 * 2
     assert len(set(cases)) == len(cases)
     assert {c.delay for c in cases} == {0, 1}
     assert not [c for c in cases if c.domain == "frequency-paper" and c.delay == 0]
@@ -58,7 +59,7 @@ def test_quick_study_records_are_complete_and_valid_json(quick, tmp_path):
     for rec in loaded:
         assert set(rec) >= FIELDS
         assert rec["outcome"] in OUTCOMES
-        assert rec["bandwidth"] in {"original", "downsample", "lowpass"}
+        assert rec["bandwidth"] in {"original", "downsample", "lowpass", "auto"}
         assert rec["delay"] in (0, 1)
         assert 0 <= rec["peaks"] <= rec["peaks_15"] <= rec["n_reference_peaks"]
         scored = rec["outcome"] not in ("unstable", "coupling")
@@ -90,6 +91,7 @@ def test_study_is_deterministic_for_a_seed():
         domains=("time",),
         bandwidths=(),
         averages=(),
+        variants=(),
         irf_duration=0.02,
     )
     a = run_paper_study(cfg, lab_config=LAB, seed=5).records()
@@ -160,3 +162,89 @@ def test_plotting_panels_return_their_axes_and_save_atomically(tmp_path):
     assert path.read_bytes()[:4] == b"\x89PNG" and [p.name for p in path.parent.iterdir()] == [
         "f.png"
     ]
+
+
+# -- the extended variants (beyond the paper) -----------------------------------------
+
+
+def test_quick_study_records_the_extended_variants(quick, tmp_path):
+    from pyibs import _study_variants as sv
+
+    cfg = StudyConfig.quick()
+    path = report.write_json(tmp_path / "r.json", {"cases": quick.records()})
+    loaded = json.loads(path.read_text())["cases"]
+    ext = [r for r in loaded if r["extended"]]
+    assert {r["variant"] for r in ext} == set(VARIANTS)
+    assert len(ext) == len(cfg.groups()) * len(cfg.quantities) * len(VARIANTS) * len(cfg.delays)
+    for r in ext:
+        assert (r["bandwidth"], r["domain"], r["n_avg_all"]) == ("auto", "time", True)
+        assert r["factor"] in (1, *cfg.factors[r["material"]])
+        assert r["auto_reason"].startswith(f"factor {r['factor']}:")
+        assert (r["interface"] == "joint") == (r["variant"] == "auto+joint")
+        assert (r["regularization"] == "gcv") == (r["variant"] == "auto+gcv")
+        assert ("joint_stiffness" in r) == (r["variant"] == "auto+joint")
+        assert r["outcome"] in OUTCOMES
+    # one factor per material × tip × quantity × delay, shared by the three variants
+    factors = {}
+    for r in ext:
+        factors.setdefault((r["material"], r["tip"], r["quantity"], r["delay"]), set()).add(
+            r["factor"]
+        )
+    assert all(len(f) == 1 for f in factors.values())
+    # every case, the paper's grid included, carries the verdict taken before coupling
+    for r in loaded:
+        assert isinstance(r["predicted_stable"], bool)
+        assert r["stability_growth"] >= 1.0  # max |X| / |X[0]| includes X[0]
+        assert (r["predicted_diverges_at_s"] is None) == r["verdict_stable"]
+        growing = r["stability_growth"] > sv.GROWTH_LIMIT
+        assert r["predicted_stable"] == (r["verdict_stable"] and not growing)
+    assert not [r for r in loaded if not r["extended"] and r["variant"] != "paper"]
+
+
+def test_auto_variant_equals_the_grid_case_at_its_factor(quick):
+    """The automatic factor only picks a case; IRFs and coupling are the grid's."""
+    recs = quick.records()
+    for r in [r for r in recs if r["variant"] == "auto"]:
+        bw = "original" if r["factor"] == 1 else "downsample"
+        same = ("material", "tip", "quantity", "delay")
+        grid = [g for g in recs if not g["extended"] and g["domain"] == "time"
+                and g["n_avg_all"] and g["bandwidth"] == bw and g["factor"] == r["factor"]
+                and all(g[k] == r[k] for k in same)]  # fmt: skip
+        assert len(grid) == 1
+        for key in ("peaks", "peaks_15", "outcome", "error_rms", "predicted_stable", "h0_drive"):
+            assert r[key] == grid[0][key], key
+
+
+def test_joint_follows_its_stated_rule(quick):
+    from pyibs import _study_variants as sv
+    from pyibs.filtering import cutoff_frequency
+    from pyibs.models.materials import MATERIALS
+
+    area = np.pi * LAB.diameter**2 / 4
+    for r in [r for r in quick.records() if r["variant"] == "auto+joint"]:
+        fs = r["fs"]
+        f_c = cutoff_frequency(fs * r["factor"], r["factor"])
+        k0 = r["joint_stiffness"] * sv.JOINT_STEP ** r["joint_steps"]
+        # the stiffest joint: transmission corner JOINT_RATIO × the filter corner on the
+        # trapezoidal frequency axis, for the rods' series impedance
+        mat = MATERIALS[r["material"]]
+        z_eq = mat.rho * area * mat.c / 2  # S1 and S2: the same impedance ρAc
+        assert k0 == pytest.approx(sv.JOINT_RATIO * sv.warped(f_c, fs) * z_eq, rel=1e-3)
+        assert 0 <= r["joint_steps"] <= sv.JOINT_MAX_STEPS
+        assert r["joint_corner_hz"] < fs / 2
+
+
+def test_quick_report_has_the_variant_and_stability_tables(quick):
+    recs = quick.records()
+    tabs = report.tables(recs)
+    assert {"variants_delay1", "variants_delay0", "stability"} <= set(tabs)
+    var = tabs["variants_delay1"]
+    assert var.header[2:] == tuple(h for _, h in report.VARIANT_COLUMNS)
+    assert len(var.rows) == 2 * 3 + 1 and var.rows[-1][0] == "total"
+    assert all(c != "–" for row in var.rows[:-1] for c in row[2:])
+    # the paper's tables are built from the paper's grid alone
+    assert all("auto" not in c for row in tabs["reduced_delay1"].rows for c in row)
+    text = report.report_markdown(quick, tabs, [])
+    assert "## Beyond the paper" in text and "### Acceptance figures" in text
+    assert text.count("**Beyond the paper: oracle factor") == 2
+    assert "Stability diagnostic (check_stability" in text

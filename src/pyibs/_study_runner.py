@@ -12,6 +12,7 @@ import warnings
 
 import numpy as np
 
+from . import _study_variants as variants
 from . import metrics
 from .assembly import InstabilityWarning, couple
 from .convolution import back_convolution, convolve
@@ -44,6 +45,7 @@ class Runner:
         self.irfs: dict[tuple, ImpulseResponse] = {}
         self.irf_time: dict[tuple, float] = {}
         self.frequency: dict[tuple, ImpulseResponse] = {}
+        self.choices: dict[tuple, object] = {}  # automatic bandwidth (_study_variants)
 
     # -- records ------------------------------------------------------------------
     def _raw(self, mat, tip, rod, q) -> list[ImpactTest]:
@@ -101,8 +103,7 @@ class Runner:
     # -- IRFs ---------------------------------------------------------------------
     def irf(self, case: Case, rod: str) -> ImpulseResponse:
         c = case
-        key = (c.material, c.tip, rod, c.quantity, c.domain, c.bandwidth, c.factor, c.n_avg,
-               c.delay)  # fmt: skip
+        key = _irf_key(c, rod)
         if key in self.irfs:
             return self.irfs[key]
         t0 = _time.perf_counter()
@@ -118,7 +119,9 @@ class Runner:
             m = int(_force_length(test.forces).max())
             q = max(n50 - m + 1 - c.delay, 1)  # the full form needs Q + M - 1 + delay rows
             n_avg = None if c.n_avg is None else min(c.n_avg, test.n_impacts)
-            columns.append(estimate_irf(test, q, method="time", delay=c.delay, n_averages=n_avg))
+            reg = None if c.regularization == "none" else c.regularization
+            columns.append(estimate_irf(test, q, method="time", delay=c.delay, n_averages=n_avg,
+                                        regularization=reg))  # fmt: skip
         irf = ImpulseResponse.from_blocks(columns).completed_by_symmetry(mirror(rod))
         self.irf_time[key] = _time.perf_counter() - t0
         self.irfs[key] = irf
@@ -163,17 +166,30 @@ class Runner:
 
     # -- one case -------------------------------------------------------------------
     def run(self, case: Case) -> CaseResult:
-        c = case
         t_case = _time.perf_counter()
+        c, choice = variants.effective_case(self, case)  # "auto": the chosen factor
         parts = [self.irf(c, "S1"), self.irf(c, "S2")]
         f_drive, y_drive, ref_test, ref_index = self.reference(c, "S0:1", c.bandwidth, c.factor)
         f_far, y_far, _, _ = self.reference(c, "S0:2", c.bandwidth, c.factor)
         dt = parts[0].dt
         n = round(self.config.windows[c.material] / dt)
         n = min(n, parts[0].n_samples - 1, y_drive.size - 1)
+        extra: dict = {}
+        interface = INTERFACE
+        if case.interface == "joint":
+            interface, extra = variants.joint_interface(self, case, parts, n, choice)
+        if choice is not None:
+            extra |= {"factor": choice.factor, "auto_reason": choice.reason,
+                      "auto_min_factor_force": choice.min_factor_force,
+                      "auto_min_factor_noise": choice.min_factor_noise,
+                      "auto_max_factor_eigen": choice.max_factor_eigen}  # fmt: skip
+        # the verdict from the IRFs alone, before coupling (issue: predict instability)
         t0 = _time.perf_counter()
-        res = _couple(parts, f_drive, n)
-        res_far = res if f_far is f_drive else _couple(parts, f_far, n)
+        extra |= variants.stability_info(variants.verdict(parts, interface, n), dt)
+        check_time = _time.perf_counter() - t0
+        t0 = _time.perf_counter()
+        res = _couple(parts, f_drive, n, interface)
+        res_far = res if f_far is f_drive else _couple(parts, f_far, n, interface)
         ibs_time = _time.perf_counter() - t0
         off = res.offset
         drive_ref = y_drive[off : off + n]
@@ -208,6 +224,7 @@ class Runner:
         timings = {
             "irf_time_s": irf_time,
             "ibs_time_s": ibs_time,
+            "check_time_s": check_time,
             "run_time_s": _time.perf_counter() - t_case,
         }
         info = {
@@ -218,6 +235,7 @@ class Runner:
             "stable": res.stable,
             "reference_impact": ref_index,
             "h0_drive": float(parts[0].entry("S1:1", "S1:1")[0]),
+            **extra,
         }
         gap = res.response("S1:2") - res.response("S2:1")
         tr = Traces(
@@ -231,12 +249,11 @@ class Runner:
             gap=gap,
             drive_raw=raw_drive,
         )
-        return CaseResult(c, score, errors, timings, info, tr)
+        return CaseResult(case, score, errors, timings, info, tr)
 
     def _keys(self, c: Case):
         for rod in ("S1", "S2"):
-            yield (c.material, c.tip, rod, c.quantity, c.domain, c.bandwidth, c.factor,
-                   c.n_avg, c.delay)  # fmt: skip
+            yield _irf_key(c, rod)
 
     def _n_avg(self, c: Case) -> int:
         """Impacts averaged per series (smallest over the parts' series)."""
@@ -260,6 +277,11 @@ class Runner:
         return np.interp(t, t_raw, y_raw)
 
 
+def _irf_key(c: Case, rod: str) -> tuple:
+    return (c.material, c.tip, rod, c.quantity, c.domain, c.bandwidth, c.factor, c.n_avg,
+            c.delay, c.regularization)  # fmt: skip
+
+
 def _trigger(forces: np.ndarray) -> np.ndarray:
     """Trigger sample per impact, the rule of :func:`pyibs.preprocess.align_to_trigger`."""
     f = np.abs(forces)
@@ -272,10 +294,10 @@ def _force_length(forces: np.ndarray) -> np.ndarray:
     return forces.shape[1] - np.argmax(nz[:, ::-1], axis=1)
 
 
-def _couple(parts, force, n) -> Coupled:
+def _couple(parts, force, n, interface=INTERFACE) -> Coupled:
     with warnings.catch_warnings(), np.errstate(all="ignore"):
         warnings.simplefilter("ignore", InstabilityWarning)
-        return couple(parts, INTERFACE, {"S1:1": force}, n)
+        return couple(parts, interface, {"S1:1": force}, n, check=False)
 
 
 def _cut(y: np.ndarray, stop: int) -> np.ndarray:

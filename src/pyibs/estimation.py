@@ -17,7 +17,9 @@ problem ``ȳ_i = F_i h̄ dt`` is averaged over impacts: ``R = Σ F_iᵀF_i``,
   outputs are solved together: O(Q·M²) work, O(Q·M) memory.
 
 Frequency domain (the paper's comparison): records of length L are zero-padded to
-``2L − 1``, ``S_FF = Σ F̄F``, ``S_FY = Σ F̄Y``, ``H1 = S_FY / S_FF``,
+the linear-convolution length ``2L − 1``, rounded up to the next fast FFT length
+(:func:`scipy.fft.next_fast_len`; any length ≥ 2L − 1 is free of wrap-around),
+``S_FF = Σ F̄F``, ``S_FY = Σ F̄Y``, ``H1 = S_FY / S_FF``,
 ``g = IFFT(H1)``; delay 1 returns ``h[j] = g[j+1] / dt``, delay 0 ``h[j] = g[j] / dt``.
 ``index="paper"`` returns ``h[j] = g[j] / dt`` labelled delay 1, the paper's literal
 reading (one sample early).
@@ -386,7 +388,8 @@ def h1_deconvolve_arrays(
     dt : float
         Sampling interval in s.
     delay : {0, 1}
-        With ``g = IFFT(H1)`` over ``2L − 1`` points: ``h[j] = g[j + delay] / dt``.
+        With ``g = IFFT(H1)`` over ``next_fast_len(2L − 1)`` points:
+        ``h[j] = g[j + delay] / dt``.
     index : {"correct", "paper"}
         "paper": ``h[j] = g[j] / dt`` whatever ``delay`` (to be labelled delay 1).
     regularization : float
@@ -398,14 +401,17 @@ def h1_deconvolve_arrays(
     ndarray, shape (n_outputs, Q)
     """
     n_rec = forces.shape[1]
-    n_fft = 2 * n_rec - 1
+    n_lin = 2 * n_rec - 1  # the linear-convolution length
     shift = 0 if index == "paper" else delay
     q = v.positive_int("n_samples", n_samples)
-    if q + shift > n_fft:
+    if q + shift > n_lin:
         raise ValueError(
-            f"n_samples={q} exceeds the {n_fft - shift} samples of IFFT(H1) from "
+            f"n_samples={q} exceeds the {n_lin - shift} samples of IFFT(H1) from "
             f"{n_rec}-sample records"
         )
+    # any length ≥ 2L − 1 leaves the linear convolution un-aliased; 2L − 1 itself is often
+    # slow (prime for L = 122 880: Bluestein, 10× the time of the next 5-smooth length)
+    n_fft = sfft.next_fast_len(n_lin, real=True)
     n_out = responses.shape[1]
     s_ff = np.zeros(n_fft // 2 + 1)
     s_fy = np.zeros((n_out, n_fft // 2 + 1), dtype=complex)

@@ -37,6 +37,14 @@ from .report_tables import (
     to_markdown,
     unfiltered_table,
 )
+from .report_variants import (
+    VARIANT_COLUMNS,
+    acceptance,
+    oracle,
+    stability_confusion,
+    stability_table,
+    variants_table,
+)
 
 
 def _file_mode() -> int:
@@ -50,19 +58,25 @@ __all__ = [
     "HINDSIGHT",
     "PAPER_FULL",
     "PAPER_REDUCED",
+    "VARIANT_COLUMNS",
     "Table",
+    "acceptance",
     "averaging_table",
     "best_reduced",
     "delay_table",
     "full_bandwidth_table",
+    "oracle",
     "paper_comparison",
     "paper_reduced_comparison",
     "reduced_bandwidth_table",
     "report_markdown",
     "scoring_rules",
+    "stability_confusion",
+    "stability_table",
     "tables",
     "to_markdown",
     "unfiltered_table",
+    "variants_table",
     "write_json",
     "write_report",
     "write_text",
@@ -140,6 +154,8 @@ def scoring_rules() -> str:
 def tables(records: Sequence[dict]) -> dict[str, Table]:
     """Every table of the report by name (empty tables are left out)."""
     out = {}
+    extended = [r for r in records if r.get("extended")]
+    records = [r for r in records if not r.get("extended")]  # the paper's grid
     delays = sorted({r["delay"] for r in records}, reverse=True)
     for d in delays:
         out[f"full_delay{d}"] = full_bandwidth_table(records, d)
@@ -150,6 +166,12 @@ def tables(records: Sequence[dict]) -> dict[str, Table]:
         out["averaging"] = averaging_table(records)
     if len(delays) > 1:
         out["delays"] = delay_table(records)
+    if extended:
+        every = records + extended
+        for d in sorted({r["delay"] for r in extended}, reverse=True):
+            out[f"variants_delay{d}"] = variants_table(every, d)
+    if any(r.get("predicted_stable") is not None for r in records + extended):
+        out["stability"] = stability_table(records + extended)
     return out
 
 
@@ -257,7 +279,8 @@ def _findings(records: Sequence[dict]) -> str:
 
 def report_markdown(result, tabs: dict[str, Table], figures: Sequence[str]) -> str:
     """The text of ``report.md``."""
-    recs = result.records()
+    every = result.records()
+    recs = [r for r in every if not r.get("extended")]  # the paper's grid
     meta = result.meta
     cmp_table, diffs = paper_comparison(recs)
     parts = [
@@ -341,11 +364,46 @@ def report_markdown(result, tabs: dict[str, Table], figures: Sequence[str]) -> s
             _explanation(recs),
             "",
         ]
+    parts += _beyond(every, tabs)
     if figures:
         parts += ["## Figures", ""]
         parts += [f"![{f}](figures/{f})" for f in figures]
         parts.append("")
     return "\n".join(parts)
+
+
+def _beyond(every: Sequence[dict], tabs: dict[str, Table]) -> list[str]:
+    """The section on the extended variants and the stability diagnostic."""
+    keys = [k for k in ("variants_delay1", "variants_delay0", "stability") if k in tabs]
+    if not keys:
+        return []
+    from . import _study_variants as sv
+    from .bandwidth import EIGEN_MARGIN
+
+    parts = [
+        "## Beyond the paper: automatic bandwidth, weakened interface, regularised IRFs",
+        "",
+        "Rules fixed before the study ran, none of them reading the reference rod S0: the "
+        "factor from the parts' records (`pyibs.bandwidth.choose_factor`: force spectrum, "
+        "noise floor, first eigenfrequency, then `check_stability` of the IRFs at each "
+        "candidate), among the same candidates as the hindsight column; the joint a spring "
+        "whose wave-transmission corner `ω_j = k (Z₁+Z₂)/(Z₁Z₂)` (`Z = ρAc` of the rods) "
+        f"lies at {sv.JOINT_RATIO:g}× the low-pass corner of the chosen factor on the "
+        "trapezoidal rule's frequency axis `2 fs tan(πf/fs)` (|T| = 0.89 at the corner), "
+        f"made {sv.JOINT_STEP:g}× softer (at most {sv.JOINT_MAX_STEPS} times, its corner ≥ "
+        f"{EIGEN_MARGIN:g}× the data's first eigenfrequency) while the coupling is "
+        "predicted to diverge; the regularised IRFs Tikhonov with the weight from GCV. "
+        "'Predicted to diverge': `check_stability`'s verdict, or its growth of the "
+        f"reciprocal series above {sv.GROWTH_LIMIT:g} (the score's divergence factor; the "
+        "verdict's guard alone lets a ×1000 rise within a 2 ms window pass). Every case "
+        "of the study, the paper's grid included, records the verdict taken before it "
+        "couples.",
+        "",
+    ]
+    for k in keys:
+        parts += [to_markdown(tabs[k]), ""]
+    parts += ["### Acceptance figures", "", *acceptance(every), ""]
+    return parts
 
 
 def write_report(result, out_dir, *, figures: bool = True, workers: int = 1) -> dict[str, Path]:

@@ -78,7 +78,7 @@ def bandwidth_grids(result) -> dict:
         fig, axes = plotting.grid(len(qs), len(cfg.bandwidths), width=4.8, height=2.6)
         for row, q in zip(axes, qs, strict=True):
             cands = result.find(material=mat, tip=tip, quantity=q, domain="time", n_avg=None)
-            cands = [r for r in cands if r.case.bandwidth != "original"]
+            cands = [r for r in cands if r.case.bandwidth != "original" and not r.case.extended]
             if not cands:
                 continue
             best = max(cands, key=lambda r: (r.score.peaks, r.score.peaks_15, -r.score.error_rms))
@@ -195,9 +195,65 @@ def drifts(result) -> dict:
     return {"displacement_drift.png": fig}
 
 
+def stability(result) -> dict:
+    """Growth of the reciprocal series (before coupling) against the observed outcome."""
+    from ._study_variants import GROWTH_LIMIT
+
+    recs = [r for r in result.records() if r.get("stability_growth") is not None]
+    if not recs:
+        return {}
+    fig, axes = plotting.grid(1, 1, width=7.0, height=2.8)
+    ax = axes[0, 0]
+    rng = np.random.default_rng(0)  # vertical jitter of the strips only
+    for row, (label, observed) in enumerate((("not diverged", False), ("diverged", True))):
+        for ext, marker in ((False, "o"), (True, "^")):
+            sel = [r for r in recs if (r["diverged_at_s"] is not None) == observed
+                   and bool(r.get("extended")) == ext]  # fmt: skip
+            if not sel:
+                continue
+            g = np.array([r["stability_growth"] for r in sel])
+            kind = "extended" if ext else "paper grid"
+            y = row + 0.25 * rng.uniform(-1, 1, g.size)
+            ax.scatter(g, y, s=10, marker=marker, alpha=0.6, label=f"{label}, {kind}")
+    ax.axvline(GROWTH_LIMIT, color="k", lw=0.8, ls="--")
+    ax.set_xscale("log")
+    ax.set_yticks([0, 1], ["not diverged", "diverged"])
+    ax.set_xlabel("growth max|X| / |X[0]| of the reciprocal series over the window")
+    ax.set_title(f"check_stability before coupling (dashed: growth limit {GROWTH_LIMIT:g})")
+    ax.legend(fontsize=6, loc="center right")
+    return {"stability.png": fig}
+
+
+def variants(result) -> dict:
+    """Correct driving-point peaks: oracle factor vs the extended variants, per case."""
+    from .report_variants import VARIANT_COLUMNS, _rows
+
+    recs = result.records()
+    delays = sorted({r["delay"] for r in recs if r.get("extended")}, reverse=True)
+    if not delays:
+        return {}
+    fig, axes = plotting.grid(len(delays), 1, width=9.0, height=2.8)
+    for ax, d in zip(axes[:, 0], delays, strict=True):
+        rows = list(_rows(recs, d))
+        x = np.arange(len(rows))
+        width = 0.8 / len(VARIANT_COLUMNS)
+        for j, (_, head) in enumerate(VARIANT_COLUMNS):
+            peaks = [0 if rs[j] is None else rs[j]["peaks"] for _, _, rs in rows]
+            ax.bar(x + (j - 1.5) * width, peaks, width, label=head)
+        short = {"aluminium": "Al", "pom": "POM"}
+        names = [f"{short.get(g.split()[0], g.split()[0])} {g.split()[-1]}\n{q[:3]}"
+                 for g, q, _ in rows]  # fmt: skip
+        ax.set_xticks(x, names, fontsize=7)
+        ax.axhline(2, color="k", lw=0.6, ls=":")
+        ax.set_ylabel("correct peaks")
+        ax.set_title(f"{_CONV[d]}: consecutive driving-point peaks within ±10 %")
+        ax.legend(fontsize=6, ncol=4)
+    return {"variants.png": fig}
+
+
 #: The figure makers, most expensive first (the report renders them side by side).
 MAKERS = ("case_grids", "bandwidth_grids", "spectra", "back_convolutions", "irf_starts",
-          "drifts", "costs")  # fmt: skip
+          "drifts", "costs", "stability", "variants")  # fmt: skip
 
 
 def all_figures(result) -> dict:

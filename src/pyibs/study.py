@@ -39,6 +39,7 @@ __all__ = [
     "PAPER_FACTORS",
     "REFERENCE_IMPACT",
     "TRIGGER_LEVEL",
+    "VARIANTS",
     "WINDOWS",
     "WINDOW_THRESHOLD",
     "Case",
@@ -50,7 +51,9 @@ __all__ = [
 ]
 
 Domain = Literal["time", "frequency", "frequency-paper"]
-Bandwidth = Literal["original", "downsample", "lowpass"]
+Bandwidth = Literal["original", "downsample", "lowpass", "auto"]
+InterfaceLaw = Literal["rigid", "joint"]
+IrfRegularization = Literal["none", "gcv"]
 Progress = Callable[[int, int, str], None]
 
 #: The paper's downsampling factors per material (``METHOD.md`` §4).
@@ -75,6 +78,14 @@ REFERENCE_IMPACT = "first clean"
 INTERFACE = (("S1:2", "S2:1"),)
 QUANTITIES = ("displacement", "velocity", "acceleration")
 DOMAINS: tuple[Domain, ...] = ("time", "frequency", "frequency-paper")
+#: The extended variants (beyond the paper, :mod:`pyibs._study_variants`): the factor
+#: chosen from the data (:func:`pyibs.bandwidth.choose_factor`), then with a joint at the
+#: interface, or with Tikhonov-regularised IRFs (GCV).
+VARIANTS = {
+    "auto": ("rigid", "none"),
+    "auto+joint": ("joint", "none"),
+    "auto+gcv": ("rigid", "gcv"),
+}
 
 
 def mirror(rod: str) -> dict[str, str]:
@@ -86,8 +97,11 @@ def mirror(rod: str) -> dict[str, str]:
 class Case:
     """One coupling of the study.
 
-    ``factor`` is 1 for the original bandwidth; ``n_avg`` None averages all clean
-    impacts; ``delay`` 1 is the paper's convention, 0 the instantaneous one.
+    ``factor`` is 1 for the original bandwidth and 0 for ``bandwidth="auto"`` (chosen from
+    the data when the case runs; its record holds the chosen one); ``n_avg`` None averages
+    all clean impacts; ``delay`` 1 is the paper's convention, 0 the instantaneous one;
+    ``interface`` "joint" couples through the data-derived joint, ``regularization``
+    "gcv" estimates Tikhonov-regularised IRFs (both :mod:`pyibs._study_variants`).
     """
 
     material: str
@@ -98,13 +112,37 @@ class Case:
     factor: int = 1
     n_avg: int | None = None
     delay: int = 1
+    interface: InterfaceLaw = "rigid"
+    regularization: IrfRegularization = "none"
+
+    @property
+    def extended(self) -> bool:
+        """A variant beyond the paper (automatic bandwidth, joint, regularised IRFs)."""
+        return (
+            self.bandwidth == "auto" or self.interface != "rigid" or self.regularization != "none"
+        )
+
+    @property
+    def variant(self) -> str:
+        """The variant's name: "paper", or a key of :data:`VARIANTS`."""
+        if not self.extended:
+            return "paper"
+        for name, law in VARIANTS.items():
+            if law == (self.interface, self.regularization) and self.bandwidth == "auto":
+                return name
+        return f"{self.bandwidth}+{self.interface}+{self.regularization}"
 
     @property
     def label(self) -> str:
-        bw = "" if self.bandwidth == "original" else f" {self.bandwidth}×{self.factor}"
+        if self.bandwidth == "auto":
+            bw = " auto"
+        else:
+            bw = "" if self.bandwidth == "original" else f" {self.bandwidth}×{self.factor}"
         avg = "" if self.n_avg is None else f" n_avg={self.n_avg}"
+        law = "" if self.interface == "rigid" else f" {self.interface}"
+        reg = "" if self.regularization == "none" else f" {self.regularization}"
         return (
-            f"{self.material} {self.tip} {self.quantity[0]} {self.domain}{bw}{avg} "
+            f"{self.material} {self.tip} {self.quantity[0]} {self.domain}{bw}{law}{reg}{avg} "
             f"delay {self.delay}"
         )
 
@@ -129,6 +167,10 @@ class StudyConfig:
         IBS window per material in s.
     irf_duration : float
         Record length of time-domain IRFs in s.
+    variants : tuple of str
+        Extended variants (keys of :data:`VARIANTS`), run with time-domain IRFs for
+        every material × tip × quantity × delay; the automatic factor is chosen among
+        ``(1, *factors[material])``, the candidates the hindsight choice had.
     """
 
     materials: tuple[str, ...] = ("aluminium", "pom")
@@ -143,6 +185,7 @@ class StudyConfig:
     average_quantities: tuple[str, ...] = ("acceleration",)
     windows: Mapping[str, float] = field(default_factory=lambda: dict(WINDOWS))
     irf_duration: float = IRF_DURATION
+    variants: tuple[str, ...] = tuple(VARIANTS)
 
     def __post_init__(self):
         for d in self.delays:
@@ -154,6 +197,11 @@ class StudyConfig:
         for bw in self.bandwidths:
             if bw not in ("downsample", "lowpass"):
                 raise ValueError(f"bandwidths={self.bandwidths!r}: {bw!r} is not a variant")
+        for var in self.variants:
+            if var not in VARIANTS:
+                raise ValueError(
+                    f"variants={self.variants!r}: {var!r} not one of {tuple(VARIANTS)}"
+                )
         for mat in self.materials:
             if mat not in self.windows:
                 raise ValueError(f"windows has no entry for material {mat!r}")
@@ -194,6 +242,10 @@ class StudyConfig:
         if mat in self.average_materials and q in self.average_quantities:
             for n in self.averages:
                 out += [Case(mat, tip, q, n_avg=n, delay=d) for d in self.delays]
+        for var in self.variants:
+            law, reg = VARIANTS[var]
+            out += [Case(mat, tip, q, "time", "auto", 0, delay=d, interface=law,
+                         regularization=reg) for d in self.delays]  # fmt: skip
         return out
 
 
@@ -242,6 +294,10 @@ class CaseResult:
             "n_avg_all": c.n_avg is None,
             "averaging": c.n_avg is not None,
             "delay": c.delay,
+            "variant": c.variant,
+            "extended": c.extended,
+            "interface": c.interface,
+            "regularization": c.regularization,
             "outcome": s.outcome,
             "symbol": s.symbol,
             "peaks": s.peaks,

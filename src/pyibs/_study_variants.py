@@ -1,0 +1,206 @@
+"""The study's extended variants: the factor chosen from the data, a data-derived joint,
+regularised IRFs, and the stability verdict every case records before it couples.
+
+None of the rules below looks at the reference rod S0: they read the substructures'
+raw records (bandwidth), their estimated IRFs (stability verdicts) and the parts'
+stated physics (material, cross-section: what a user knows of the rods).
+
+**Predicted stable** (:func:`predicted_stable`): :func:`pyibs.check_stability` over the
+material's window says stable *and* its ``growth`` (``max |X| / |X[0]|`` of the reciprocal
+series) is at most :data:`GROWTH_LIMIT`, the score's own divergence factor
+(``metrics.DIVERGENCE_FACTOR``): the multipliers are the gap history filtered by X, so
+an X amplified that much is what the score calls a divergence. (The verdict alone
+applies the coupling's guard, growth 10⁴ against the first half of the history, which
+lets a ×1000 rise over a short window pass.)
+
+**Automatic bandwidth** ("auto"). :func:`pyibs.bandwidth.choose_factor` on every series
+of S1 and S2 of the quantity (double impacts removed, with their pre-trigger, before any
+filtering), candidates ``(1, *StudyConfig.factors[material])`` — the same set the
+hindsight choice of the paper's method picks from — ``duration`` the IRF record length,
+and as stability criterion :func:`predicted_stable` for the (least-squares, time-domain)
+IRFs at each candidate, in the case's index convention. One factor per material × tip ×
+quantity × convention; the joint and the regularised variants use it too, so each
+differs from "auto" in one thing only.
+
+**Joint** ("auto+joint"). A spring of stiffness k between S1:2 and S2:1. Physics: a spring
+between two rods of impedances ``Z_s = ρ_s A_s c_s`` transmits a harmonic wave with
+``|T| = 1/√(1 + (ω/ω_j)²)``, ``ω_j = k / Z_eq``, ``Z_eq = Z₁Z₂/(Z₁ + Z₂)``: transparent well
+below ``ω_j``, compliant above. The coupling is discrete (trapezoidal rule, see
+:mod:`pyibs.joints`), whose compliance at frequency f equals the analog one at
+``ω̃ = 2 fs tan(π f / fs)``; so ``|T| = 1/√(1 + (ω̃/ω̃_j)²)`` at the sampled frequencies.
+Rule: ``ω̃_j = JOINT_RATIO · ω̃(f_c)`` with ``f_c`` the low-pass corner of the chosen factor
+(``|T(f_c)| = 0.89``, ``|T(f_c/2)| ≥ 0.97``): the joint gives way above the band the
+measurements keep, where the IRFs carry filter roll-off and noise. When the coupling
+with it is not :func:`predicted_stable`, k is divided by :data:`JOINT_STEP` (at most
+:data:`JOINT_MAX_STEPS` times) while the joint's corner stays at or above
+``EIGEN_MARGIN · f1`` (``f1`` the first eigenfrequency the bandwidth rule found in the
+data): the stiffest joint predicted stable, else the most compliant one allowed.
+
+**Regularised IRFs** ("auto+gcv"). The time-domain IRFs at the chosen factor with
+``estimate_irf(..., regularization="gcv")`` (Tikhonov, weight by generalised
+cross-validation per output).
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+
+from . import metrics
+from .bandwidth import EIGEN_MARGIN, BandwidthChoice, choose_factor
+from .filtering import cutoff_frequency
+from .joints import Joint
+from .stability import StabilityVerdict, check_stability
+from .study import INTERFACE, Case
+
+__all__ = [
+    "GROWTH_LIMIT",
+    "JOINT_MAX_STEPS",
+    "JOINT_RATIO",
+    "JOINT_STEP",
+    "auto_choice",
+    "effective_case",
+    "joint_interface",
+    "predicted_stable",
+    "stability_info",
+    "verdict",
+]
+
+#: The joint's corner on the trapezoidal frequency axis as a multiple of the low-pass corner's.
+JOINT_RATIO = 2.0
+#: Largest growth of the reciprocal series still predicted stable (the score's factor).
+GROWTH_LIMIT = metrics.DIVERGENCE_FACTOR
+#: Division of the stiffness per step when the joint is predicted unstable.
+JOINT_STEP = 2.0
+#: Most steps of :data:`JOINT_STEP`.
+JOINT_MAX_STEPS = 4
+
+
+def _factor_case(case: Case, factor: int) -> Case:
+    """The paper-grid case of this material × tip × quantity × delay at ``factor``."""
+    bw = "original" if factor == 1 else "downsample"
+    return Case(case.material, case.tip, case.quantity, "time", bw, factor, case.n_avg,
+                case.delay, "rigid", case.regularization)  # fmt: skip
+
+
+def window_steps(runner, material: str, irfs) -> int:
+    """Coupling steps of the material's window for IRFs ``irfs`` (as the runner cuts)."""
+    n = round(runner.config.windows[material] / irfs[0].dt)
+    return max(1, min(n, irfs[0].n_samples - 1))
+
+
+def verdict(parts, interface, n: int) -> StabilityVerdict | None:
+    """:func:`pyibs.check_stability`, None where the kernel cannot be inverted."""
+    try:
+        with warnings.catch_warnings(), np.errstate(all="ignore"):
+            warnings.simplefilter("ignore")
+            return check_stability(parts, interface, n)
+    except (ValueError, np.linalg.LinAlgError):
+        return None
+
+
+def predicted_stable(v: StabilityVerdict | None) -> bool:
+    """The study's reading of a verdict (module docstring); None (no verdict) is False."""
+    return v is not None and v.stable and v.growth <= GROWTH_LIMIT
+
+
+def auto_choice(runner, case: Case) -> BandwidthChoice:
+    """The automatic factor of the case's material × tip × quantity × delay (cached)."""
+    mat, tip, q, d = case.material, case.tip, case.quantity, case.delay
+    key = ("auto", mat, tip, q, d)
+    if key in runner.choices:
+        return runner.choices[key]
+    tests = []
+    for rod in ("S1", "S2"):
+        for k in range(len(runner._raw(mat, tip, rod, q))):
+            tests.append(runner._clean(mat, tip, rod, q, k, True))
+    plain = Case(mat, tip, q, "time", "original", 1, delay=d)
+
+    def stable(factor: int):
+        c = _factor_case(plain, factor)
+        parts = [runner.irf(c, "S1"), runner.irf(c, "S2")]
+        return predicted_stable(verdict(parts, INTERFACE, window_steps(runner, mat, parts)))
+
+    candidates = (1, *runner.config.factors.get(mat, ()))
+    choice = choose_factor(
+        tests, candidates=candidates, duration=runner.config.irf_duration, stability=stable
+    )
+    runner.choices[key] = choice
+    return choice
+
+
+def effective_case(runner, case: Case) -> tuple[Case, BandwidthChoice | None]:
+    """The case whose records and IRFs a case uses: an "auto" case at its chosen factor."""
+    if case.bandwidth != "auto":
+        return case, None
+    choice = auto_choice(runner, case)
+    return _factor_case(case, choice.factor), choice
+
+
+def _impedance(rod) -> float:
+    return float(rod.material.rho * rod.area * rod.material.c)
+
+
+def warped(f: float, fs: float) -> float:
+    """The trapezoidal rule's frequency axis ``ω̃ = 2 fs tan(π f / fs)`` in rad/s at ``f`` Hz:
+    the discrete joint's compliance at frequency f is exactly the analog one at ω̃."""
+    return float(2 * fs * np.tan(np.pi * f / fs))
+
+
+def joint_interface(runner, case: Case, parts, n: int, choice: BandwidthChoice | None):
+    """The interface of a joint case by the rule of the module docstring, and its info."""
+    rods = runner.experiments[(case.material, case.tip)].rods
+    z1, z2 = _impedance(rods["S1"]), _impedance(rods["S2"])
+    z_eq = z1 * z2 / (z1 + z2)
+    fs_raw = runner._raw(case.material, case.tip, "S1", case.quantity)[0].fs
+    factor = 1 if choice is None else choice.factor
+    fs = fs_raw / factor
+    k0 = JOINT_RATIO * warped(cutoff_frequency(fs_raw, factor), fs) * z_eq
+    f_min = 0.0
+    if choice is not None and choice.first_eigenfrequency is not None:
+        f_min = EIGEN_MARGIN * choice.first_eigenfrequency
+    ladder = [k0 / JOINT_STEP**i for i in range(JOINT_MAX_STEPS + 1)]
+    ladder = [k for k in ladder if _corner(k, z_eq, fs) >= f_min] or [k0]
+    chosen, steps, stable = ladder[-1], len(ladder) - 1, False
+    for i, k in enumerate(ladder):
+        v = verdict(parts, _with_joint(k), n)
+        if predicted_stable(v):
+            chosen, steps, stable = k, i, True
+            break
+    info = {
+        "joint_stiffness": float(chosen),
+        "joint_corner_hz": _corner(chosen, z_eq, fs),
+        "joint_steps": int(steps),
+        "joint_predicted_stable": bool(stable),
+    }
+    return _with_joint(chosen), info
+
+
+def _corner(k: float, z_eq: float, fs: float) -> float:
+    """Frequency in Hz where the discrete joint transmits ``1/√2`` (``ω̃ = k / Z_eq``)."""
+    return float(fs / np.pi * np.arctan(k / z_eq / (2 * fs)))
+
+
+def _with_joint(k: float):
+    (a, b), = INTERFACE  # fmt: skip
+    return ((a, b, Joint(stiffness=k)),)
+
+
+def stability_info(v: StabilityVerdict | None, dt: float) -> dict:
+    """The verdict's fields of a case record.
+
+    ``predicted_stable`` is :func:`predicted_stable` (the study's reading: guard and
+    growth), ``verdict_stable`` the verdict's own ``stable`` (the guard alone); both None
+    where no verdict could be made.
+    """
+    if v is None:
+        return dict.fromkeys(("predicted_stable", "verdict_stable", "predicted_diverges_at_s",
+                              "stability_growth", "stability_margin"))  # fmt: skip
+    return {
+        "predicted_stable": predicted_stable(v),
+        "verdict_stable": bool(v.stable),
+        "predicted_diverges_at_s": None if v.diverges_at is None else v.diverges_at * dt,
+        "stability_growth": float(v.growth),
+        "stability_margin": float(v.margin),
+    }

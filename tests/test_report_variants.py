@@ -1,0 +1,111 @@
+"""The extended-variant tables and the stability confusion matrix on constructed records."""
+
+import pytest
+
+from pyibs import report
+from pyibs._study_variants import GROWTH_LIMIT
+
+
+def outcome(verdict_stable, growth, diverged):
+    """A record as the study writes it: the guard's verdict, the growth, the outcome."""
+    known = verdict_stable is not None
+    return {
+        "verdict_stable": verdict_stable,
+        "predicted_stable": bool(verdict_stable and growth <= GROWTH_LIMIT) if known else None,
+        "stability_growth": growth,
+        "diverged_at_s": 1e-3 if diverged else None,
+    }
+
+
+def test_confusion_matrix_counts_constructed_outcomes():
+    recs = (
+        [outcome(False, 2e4, True)] * 3  # the guard trips, it diverged: TP either rule
+        + [outcome(True, 10 * GROWTH_LIMIT, True)] * 2  # slow growth: TP by growth only
+        + [outcome(True, 1.5, True)]  # missed by both: FN
+        + [outcome(True, 2 * GROWTH_LIMIT, False)]  # growth without divergence: FP (growth)
+        + [outcome(False, 3e4, False)]  # FP either rule
+        + [outcome(True, 1.0, False)] * 4  # TN
+        + [outcome(None, None, True)]  # no verdict: not counted
+    )
+    g = report.stability_confusion(recs, "growth")
+    assert (g["tp"], g["fn"], g["fp"], g["tn"], g["n"], g["no_verdict"]) == (5, 1, 2, 4, 12, 1)
+    assert g["tpr"] == pytest.approx(5 / 6) and g["tnr"] == pytest.approx(4 / 6)
+    v = report.stability_confusion(recs, "verdict")
+    assert (v["tp"], v["fn"], v["fp"], v["tn"]) == (3, 3, 1, 5)
+    assert v["tpr"] == pytest.approx(0.5) and v["tnr"] == pytest.approx(5 / 6)
+
+
+def test_confusion_rates_are_none_without_cases_of_a_class():
+    c = report.stability_confusion([outcome(True, 1.0, False)])
+    assert c["tpr"] is None and c["tnr"] == 1.0
+    with pytest.raises(ValueError, match="rule='guess'"):
+        report.stability_confusion([], "guess")
+
+
+def rec(variant, factor, peaks, *, bandwidth=None, outcome="peaks", quantity="velocity",
+        delay=1, error=0.1):  # fmt: skip
+    extended = variant != "paper"
+    if bandwidth is None:
+        bandwidth = "auto" if extended else ("original" if factor == 1 else "downsample")
+    return {
+        "material": "aluminium", "tip": "steel", "quantity": quantity, "delay": delay,
+        "domain": "time", "n_avg_all": True, "bandwidth": bandwidth, "factor": factor,
+        "variant": variant, "extended": extended, "outcome": outcome, "peaks": peaks,
+        "peaks_15": peaks, "initial_peak_wrong": False, "error_rms": error,
+        "symbol": "✓" * peaks or "O", "predicted_stable": True, "verdict_stable": True,
+        "diverged_at_s": None,
+    }  # fmt: skip
+
+
+def grid():
+    return [
+        rec("paper", 1, 1),
+        rec("paper", 2, 3),
+        rec("paper", 3, 0, outcome="unstable"),
+        rec("paper", 4, 9, bandwidth="lowpass"),  # not the paper's method: ignored
+        rec("auto", 3, 0, outcome="unstable"),
+        rec("auto+joint", 3, 2),
+        rec("auto+gcv", 3, 1),
+        rec("paper", 1, 4, quantity="acceleration"),
+        rec("auto", 1, 4, quantity="acceleration"),
+        rec("auto+joint", 1, 1, quantity="acceleration"),
+        rec("auto+gcv", 1, 4, quantity="acceleration"),
+    ]
+
+
+def test_oracle_is_the_best_paper_factor_with_hindsight():
+    best = report.oracle(grid(), "aluminium", "steel", "velocity", 1)
+    assert (best["factor"], best["peaks"]) == (2, 3)
+    assert report.oracle(grid(), "aluminium", "steel", "velocity", 0) is None
+
+
+def test_variants_table_cells_and_totals():
+    tab = report.variants_table(grid(), 1)
+    rows = {r[1]: r for r in tab.rows}
+    assert rows["Velocity"][2:] == ("✓✓✓ (ds×2)", "O (ds×3)", "✓✓ (ds×3)", "✓ (ds×3)")
+    assert rows["Acceleration"][2] == "✓✓✓✓ (orig.)"
+    assert tab.rows[-1] == ("total", "correct peaks", "7", "4", "3", "5")
+    assert "Displacement" not in rows
+
+
+def test_acceptance_lines_state_the_figures():
+    lines = report.acceptance(grid())
+    assert "automatic bandwidth 4 correct peaks against the oracle factor's 7 (57%" in lines[1]
+    assert "NOT met" in lines[1]
+    assert "2 of 2 material × tip × quantity" in lines[2]
+    weak = [
+        r for r in grid() if not (r["variant"] == "auto+joint" and r["quantity"] == "velocity")
+    ]
+    assert "short of it: aluminium steel velocity (best 1: auto+gcv" in report.acceptance(weak)[2]
+
+
+def test_acceptance_says_which_criterion_set_the_automatic_factor():
+    recs = grid()
+    for r in recs:
+        if r["variant"] == "auto":  # velocity: the force rule asked for 4 (the largest)
+            r |= {"auto_min_factor_force": r["factor"] + 1, "auto_min_factor_noise": 1}
+    why = [ln for ln in report.acceptance(recs) if ln.startswith("- why")]
+    assert len(why) == 1
+    assert "largest candidate factor in 1 of 2 choices" in why[0]
+    assert "moved 2 away" in why[0]  # velocity 3 ≠ 4, acceleration 1 ≠ 2
+    assert "below the automatic factor in 1" in why[0]  # velocity: hindsight 2 < 3
