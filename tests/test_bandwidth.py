@@ -154,10 +154,66 @@ def test_stability_hook_is_asked_lazily_and_moves_the_factor():
     assert choice.factor == 2 and "stands" in choice.reason
 
 
+def test_stability_first_returns_the_factor_where_the_verdict_flips():
+    # elastic_case(0.3e-3): force bound q ≥ 2, no noise bound (q ≥ 1), eigen bound q ≤ 4
+    test = elastic_case(0.3e-3)
+    for flip in (1, 2, 3, 4):
+        asked = []
+
+        def stable_from(q, flip=flip, asked=asked):
+            asked.append(q)
+            return Verdict(q >= flip)
+
+        choice = choose_factor(test, stability=stable_from, rule="stability")
+        assert choice.factor == flip and choice.rule == "stability"
+        assert asked == list(range(1, flip + 1))  # stops at the first stable factor
+        assert choice.stability == {q: q >= flip for q in asked}
+        assert choice.min_factor_force == 2  # reported, not used
+    # the force rule, same data and callable: starts at its force bound 2
+    assert choose_factor(test, stability=lambda q: True).factor == 2
+    assert choose_factor(test, stability=lambda q: True, rule="stability").factor == 1
+
+
+def test_stability_first_respects_the_noise_and_eigenfrequency_bounds():
+    test = elastic_case(0.3e-3)  # admissible for stability-first: 1…4
+    # stable only above the eigenfrequency bound: never taken; the largest admissible
+    choice = choose_factor(test, stability=lambda q: q >= 6, rule="stability")
+    assert choice.factor == 4 and "no admissible factor predicted stable" in choice.reason
+    assert set(choice.stability) == {1, 2, 3, 4}
+    # a noise-floor bound (the noise-floor test's records: q ≥ 4, no force bound, no
+    # resonance): the search starts at 4 and the factors below are never asked about
+    h = lowpass_irf(2100.0)
+    noisy = make_test(np.ones(1), h, sigma_y=np.abs(h).max() / FS, quantity="acceleration")
+    for flip, expected in ((1, 4), (6, 6)):
+        asked = []
+
+        def stable(q, f=flip, a=asked):
+            a.append(q)
+            return q >= f
+
+        choice = choose_factor(noisy, rule="stability", stability=stable)
+        assert choice.min_factor_noise == 4 and choice.factor == expected
+        assert asked == list(range(4, expected + 1))
+    # conflicting bounds: the first eigenfrequency wins, as in the force rule
+    choice = choose_factor(elastic_case(1.0e-3), candidates=(5, 6), rule="stability",
+                           stability=lambda q: True)  # fmt: skip
+    assert choice.factor == 5 and choice.max_factor_eigen == 5
+
+
+def test_stability_first_needs_a_stability_callable():
+    test = elastic_case(0.3e-3)
+    with pytest.raises(ValueError, match="stability=None"):
+        choose_factor(test, rule="stability")
+    with pytest.raises(ValueError, match="rule"):
+        choose_factor(test, rule="oracle")
+    out, choice = limit_bandwidth([test], "auto", stability=lambda q: q >= 3, rule="stability")
+    assert choice.factor == 3 and out[0].fs == test.fs / 3
+
+
 def test_the_rule_reads_only_the_substructure_measurements():
     # no argument could carry a reference, and the hook only ever receives factors
     params = set(inspect.signature(choose_factor).parameters)
-    assert params == {"tests", "candidates", "duration", "stability"}
+    assert params == {"tests", "candidates", "duration", "stability", "rule"}
     seen = []
     choose_factor(elastic_case(0.3e-3), candidates=(2, 5), stability=lambda q: seen.append(q))
     assert seen and all(isinstance(q, int) and q in (2, 5) for q in seen)

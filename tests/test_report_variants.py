@@ -82,9 +82,9 @@ def test_oracle_is_the_best_paper_factor_with_hindsight():
 def test_variants_table_cells_and_totals():
     tab = report.variants_table(grid(), 1)
     rows = {r[1]: r for r in tab.rows}
-    assert rows["Velocity"][2:] == ("✓✓✓ (ds×2)", "O (ds×3)", "✓✓ (ds×3)", "✓ (ds×3)")
+    assert rows["Velocity"][2:] == ("✓✓✓ (ds×2)", "O (ds×3)", "✓✓ (ds×3)", "✓ (ds×3)", "–", "–")
     assert rows["Acceleration"][2] == "✓✓✓✓ (orig.)"
-    assert tab.rows[-1] == ("total", "correct peaks", "7", "4", "3", "5")
+    assert tab.rows[-1] == ("total", "correct peaks", "7", "4", "3", "5", "0", "0")
     assert "Displacement" not in rows
 
 
@@ -97,6 +97,25 @@ def test_acceptance_lines_state_the_figures():
         r for r in grid() if not (r["variant"] == "auto+joint" and r["quantity"] == "velocity")
     ]
     assert "short of it: aluminium steel velocity (best 1: auto+gcv" in report.acceptance(weak)[2]
+
+
+def test_acceptance_states_both_rules_and_the_caveat():
+    recs = [
+        *grid(),
+        rec("auto-stability", 2, 3),
+        rec("auto-stability", 1, 4, quantity="acceleration"),
+        rec("auto-stability+joint", 2, 1),
+    ]
+    tab = report.variants_table(recs, 1)
+    assert tab.header[-2:] == ("auto, stability-first", "stability-first + weakened interface")
+    assert tab.rows[-1][-2:] == ("7", "1") and tab.rows[-1][2] == "7"
+    assert any("formulated AFTER" in n for n in tab.notes)
+    lines = report.acceptance(recs)
+    assert "automatic bandwidth 4 correct peaks against the oracle factor's 7 (57%" in lines[1]
+    assert "stability-first rule 7 correct peaks against the oracle factor's 7 (100%" in lines[2]
+    assert "met)" in lines[2] and "formulated after the first rule failed" in lines[2]
+    assert lines[3].startswith("- caveat:") and "after seeing this study" in lines[3]
+    assert not any("caveat" in ln for ln in report.acceptance(grid()))
 
 
 def test_acceptance_says_which_criterion_set_the_automatic_factor():

@@ -29,8 +29,9 @@ def test_paper_grid_has_the_papers_cases():
     cases = StudyConfig().cases()
     # per tip, aluminium: 3 quantities × (2 time + 2 frequency + 1 paper-literal) + 2
     # bandwidth variants × 4 factors × 3 × 2 delays + 5 n_avg × 2 delays; POM 7 factors
-    # + the extended variants: 4 groups × 3 quantities × 3 variants × 2 delays
-    assert len(cases) == 2 * (15 + 48 + 10) + 2 * (15 + 84) + 4 * 3 * 3 * 2
+    # + the extended variants: 4 groups × 3 quantities × 5 variants × 2 delays
+    assert len(VARIANTS) == 5
+    assert len(cases) == 2 * (15 + 48 + 10) + 2 * (15 + 84) + 4 * 3 * 5 * 2
     assert len(set(cases)) == len(cases)
     assert {c.delay for c in cases} == {0, 1}
     assert not [c for c in cases if c.domain == "frequency-paper" and c.delay == 0]
@@ -180,17 +181,20 @@ def test_quick_study_records_the_extended_variants(quick, tmp_path):
         assert (r["bandwidth"], r["domain"], r["n_avg_all"]) == ("auto", "time", True)
         assert r["factor"] in (1, *cfg.factors[r["material"]])
         assert r["auto_reason"].startswith(f"factor {r['factor']}:")
-        assert (r["interface"] == "joint") == (r["variant"] == "auto+joint")
+        joint = r["variant"].endswith("+joint")
+        assert (r["interface"] == "joint") == joint == ("joint_stiffness" in r)
         assert (r["regularization"] == "gcv") == (r["variant"] == "auto+gcv")
-        assert ("joint_stiffness" in r) == (r["variant"] == "auto+joint")
+        stability_first = r["variant"].startswith("auto-stability")
+        assert r["bandwidth_rule"] == r["auto_rule"] == ("stability" if stability_first
+                                                          else "force")  # fmt: skip
         assert r["outcome"] in OUTCOMES
-    # one factor per material × tip × quantity × delay, shared by the three variants
+    # one factor per material × tip × quantity × delay × rule, shared by its variants
     factors = {}
     for r in ext:
-        factors.setdefault((r["material"], r["tip"], r["quantity"], r["delay"]), set()).add(
-            r["factor"]
-        )
+        key = (r["material"], r["tip"], r["quantity"], r["delay"], r["bandwidth_rule"])
+        factors.setdefault(key, set()).add(r["factor"])
     assert all(len(f) == 1 for f in factors.values())
+    assert {k[-1] for k in factors} == {"force", "stability"}
     # every case, the paper's grid included, carries the verdict taken before coupling
     for r in loaded:
         assert isinstance(r["predicted_stable"], bool)
@@ -204,7 +208,7 @@ def test_quick_study_records_the_extended_variants(quick, tmp_path):
 def test_auto_variant_equals_the_grid_case_at_its_factor(quick):
     """The automatic factor only picks a case; IRFs and coupling are the grid's."""
     recs = quick.records()
-    for r in [r for r in recs if r["variant"] == "auto"]:
+    for r in [r for r in recs if r["variant"] in ("auto", "auto-stability")]:
         bw = "original" if r["factor"] == 1 else "downsample"
         same = ("material", "tip", "quantity", "delay")
         grid = [g for g in recs if not g["extended"] and g["domain"] == "time"
@@ -213,6 +217,36 @@ def test_auto_variant_equals_the_grid_case_at_its_factor(quick):
         assert len(grid) == 1
         for key in ("peaks", "peaks_15", "outcome", "error_rms", "predicted_stable", "h0_drive"):
             assert r[key] == grid[0][key], key
+
+
+def test_stability_first_takes_the_smallest_factor_predicted_stable(quick):
+    """Its factors tried are the candidates from the noise bound up to the chosen one; the
+    grid's own verdicts (same IRFs, same window) say unstable below it, stable at it."""
+    recs = quick.records()
+    cfg = StudyConfig.quick()
+    seen = 0
+    for r in [r for r in recs if r["variant"] == "auto-stability"]:
+        cand = (1, *cfg.factors[r["material"]])
+        admissible = [q for q in cand if r["auto_min_factor_noise"] <= q
+                      <= r["auto_max_factor_eigen"]] or [r["auto_max_factor_eigen"]]  # fmt: skip
+        tried = r["auto_factors_checked"]
+        assert tried == admissible[: len(tried)] and r["factor"] in admissible
+
+        def grid_stable(q, r=r):
+            bw = "original" if q == 1 else "downsample"
+            same = ("material", "tip", "quantity", "delay")
+            (g,) = [g for g in recs if not g["extended"] and g["domain"] == "time"
+                    and g["n_avg_all"] and g["bandwidth"] == bw and g["factor"] == q
+                    and all(g[k] == r[k] for k in same)]  # fmt: skip
+            return g["predicted_stable"]
+
+        assert not any(grid_stable(q) for q in tried[:-1])
+        if grid_stable(r["factor"]):
+            assert tried[-1] == r["factor"]
+            seen += 1
+        else:  # none admissible predicted stable: the largest admissible
+            assert tried == admissible and r["factor"] == admissible[-1]
+    assert seen > 0
 
 
 def test_joint_follows_its_stated_rule(quick):

@@ -182,7 +182,9 @@ class Runner:
             extra |= {"factor": choice.factor, "auto_reason": choice.reason,
                       "auto_min_factor_force": choice.min_factor_force,
                       "auto_min_factor_noise": choice.min_factor_noise,
-                      "auto_max_factor_eigen": choice.max_factor_eigen}  # fmt: skip
+                      "auto_max_factor_eigen": choice.max_factor_eigen,
+                      "auto_rule": choice.rule,
+                      "auto_factors_checked": sorted(choice.stability)}  # fmt: skip
         # the verdict from the IRFs alone, before coupling (issue: predict instability)
         t0 = _time.perf_counter()
         extra |= variants.stability_info(variants.verdict(parts, interface, n), dt)
@@ -339,6 +341,16 @@ def lab_group(group, seed, lab_config, config, queue):
 
         results, diags = group_results(runner, group, config, report)
     return results, diags, lab_time
+
+
+def group_task(inputs, group, seed):
+    """One (material, tip) group as a task of :func:`pyibs.execution.run_tasks`.
+
+    ``inputs`` is ``(laboratory seed, LabConfig or None, StudyConfig)``; the task's own
+    ``seed`` is unused (the laboratory derives every record from its seed).
+    """
+    lab_seed, lab_config, config = inputs
+    return lab_group(tuple(group), lab_seed, lab_config, config, None)
 
 
 def single_threaded():

@@ -22,6 +22,18 @@ IRFs at each candidate, in the case's index convention. One factor per material 
 quantity × convention; the joint and the regularised variants use it too, so each
 differs from "auto" in one thing only.
 
+**Stability-first bandwidth** ("auto-stability"). ``choose_factor(..., rule="stability")``
+on the same records, candidates and stability criterion: the smallest candidate within
+the noise-floor and first-eigenfrequency bounds (the force-spectrum bound left out) whose
+IRFs are :func:`predicted_stable`, tried upwards from the smallest and stopping at the
+first stable one. The data analysis (force spectrum, noise floor, f1) is computed once
+per material × tip × quantity and shared by both rules and both conventions; the IRFs
+at each factor tried are the grid's cached ones. **Caveat**: this second rule was
+formulated after the first ("auto") had missed the issue's target on this laboratory
+(the force bound set the largest candidate in every case, the hindsight factors were
+mostly ≤ 3): each choice reads the parts' data only, but choosing this rule was done
+after seeing the study. "auto-stability+joint" adds the joint below at its factor.
+
 **Joint** ("auto+joint"). A spring of stiffness k between S1:2 and S2:1. Physics: a spring
 between two rods of impedances ``Z_s = ρ_s A_s c_s`` transmits a harmonic wave with
 ``|T| = 1/√(1 + (ω/ω_j)²)``, ``ω_j = k / Z_eq``, ``Z_eq = Z₁Z₂/(Z₁ + Z₂)``: transparent well
@@ -47,8 +59,8 @@ import warnings
 
 import numpy as np
 
-from . import metrics
-from .bandwidth import EIGEN_MARGIN, BandwidthChoice, choose_factor
+from . import bandwidth, metrics
+from .bandwidth import EIGEN_MARGIN, BandwidthChoice
 from .filtering import cutoff_frequency
 from .joints import Joint
 from .stability import StabilityVerdict, check_stability
@@ -105,27 +117,46 @@ def predicted_stable(v: StabilityVerdict | None) -> bool:
     return v is not None and v.stable and v.growth <= GROWTH_LIMIT
 
 
+def _limits(runner, mat: str, tip: str, q: str):
+    """:func:`pyibs.bandwidth.choose_factor`'s data analysis of every S1 and S2 series of
+    the quantity, once per material × tip × quantity (it depends on neither the rule nor
+    the index convention)."""
+    key = ("limits", mat, tip, q)
+    if key not in runner.choices:
+        tests = []
+        for rod in ("S1", "S2"):
+            for k in range(len(runner._raw(mat, tip, rod, q))):
+                tests.append(runner._clean(mat, tip, rod, q, k, True))
+        tests = bandwidth._as_tests(tests)
+        limits = bandwidth._combined_limits(tests, runner.config.irf_duration)
+        runner.choices[key] = (limits, tests[0].fs)
+    return runner.choices[key]
+
+
 def auto_choice(runner, case: Case) -> BandwidthChoice:
-    """The automatic factor of the case's material × tip × quantity × delay (cached)."""
+    """The automatic factor of the case's material × tip × quantity × delay × bandwidth
+    rule (cached)."""
     mat, tip, q, d = case.material, case.tip, case.quantity, case.delay
-    key = ("auto", mat, tip, q, d)
+    rule = case.bandwidth_rule
+    key = ("auto", mat, tip, q, d, rule)
     if key in runner.choices:
         return runner.choices[key]
-    tests = []
-    for rod in ("S1", "S2"):
-        for k in range(len(runner._raw(mat, tip, rod, q))):
-            tests.append(runner._clean(mat, tip, rod, q, k, True))
+    limits, fs = _limits(runner, mat, tip, q)
     plain = Case(mat, tip, q, "time", "original", 1, delay=d)
 
-    def stable(factor: int):
-        c = _factor_case(plain, factor)
-        parts = [runner.irf(c, "S1"), runner.irf(c, "S2")]
-        return predicted_stable(verdict(parts, INTERFACE, window_steps(runner, mat, parts)))
+    def stable(factor: int) -> bool:
+        vkey = ("stable", mat, tip, q, d, factor)  # shared by the two rules
+        if vkey not in runner.choices:
+            c = _factor_case(plain, factor)
+            parts = [runner.irf(c, "S1"), runner.irf(c, "S2")]
+            n = window_steps(runner, mat, parts)
+            runner.choices[vkey] = predicted_stable(verdict(parts, INTERFACE, n))
+        return runner.choices[vkey]
 
-    candidates = (1, *runner.config.factors.get(mat, ()))
-    choice = choose_factor(
-        tests, candidates=candidates, duration=runner.config.irf_duration, stability=stable
-    )
+    candidates = bandwidth._candidates((1, *runner.config.factors.get(mat, ())))
+    # choose_factor(tests, candidates=..., duration=irf_duration, stability=stable,
+    # rule=rule) on the cached analysis
+    choice = bandwidth._choose(limits, fs, candidates, stable, rule)
     runner.choices[key] = choice
     return choice
 

@@ -2,7 +2,8 @@
 
 The paper picked its factors by comparing coupled results with the reference
 measurement, which a real prediction cannot do. :func:`choose_factor` reads only the
-hammer tests of the substructures and combines four criteria into one documented rule.
+hammer tests of the substructures and combines four criteria into a documented rule
+(and a second rule at the end).
 All frequencies below are in Hz; ``corner(q) = 0.8 fs / (2 q)`` is the low-pass corner
 of factor q (:func:`pyibs.filtering.cutoff_frequency`).
 
@@ -46,7 +47,21 @@ empty the first eigenfrequency wins (``q_eigen``). With a stability callable the
 candidates of the interval are tried upwards from there and the first one predicted
 stable is taken; when none is, the stable candidate below ``q_eigen`` nearest to the
 rule's factor; when no candidate is predicted stable, the rule's factor stands (the
-reason says so).
+reason says so). This is ``rule="force"``, the default.
+
+**Second rule, "stability-first"** (``rule="stability"``, a stability callable required).
+The smallest candidate (1 = no filtering) in ``[q_noise, q_eigen]`` — the noise-floor and
+first-eigenfrequency bounds above, the force-spectrum bound left out — whose IRFs the
+stability callable predicts stable; the candidates are tried upwards and the search
+stops at the first stable one. When the bounds conflict the first eigenfrequency wins
+(``q_eigen`` alone); when no admissible candidate is predicted stable, the largest
+admissible one (the most filtering the bounds allow; the reason says so). It filters
+only as much as the coupling needs to stay stable, not as much as the force spectrum
+would ask for. Caveat: this rule was formulated after the force rule, on the
+laboratory study of :mod:`pyibs.study`, had been seen to filter more than the couplings
+needed (the force bound set the largest candidate in every case); it reads only the
+substructures' data per case, but the choice *between* the rules was made after seeing
+that study.
 """
 
 from __future__ import annotations
@@ -70,6 +85,8 @@ __all__ = [
     "limit_bandwidth",
     "pretrigger_noise",
 ]
+
+Rule = Literal["force", "stability"]
 
 #: Drop of the force spectrum below its low-frequency level that ends the usable band, dB.
 FORCE_DROP_DB = 20.0
@@ -128,6 +145,8 @@ class BandwidthChoice:
         Verdicts of the stability callable for the factors it was asked about.
     noise_floor : {"pretrigger", "tail"}
         Where the noise floor came from (``"tail"`` if any test lacked a pre-trigger).
+    rule : {"force", "stability"}
+        The rule that chose ``factor`` (module docstring).
     reason : str
         One human-readable sentence per criterion and the rule's conclusion.
     """
@@ -144,6 +163,7 @@ class BandwidthChoice:
     stability: dict[int, bool] = field(default_factory=dict)
     noise_floor: str = "pretrigger"
     reason: str = ""
+    rule: str = "force"
 
     def __str__(self) -> str:
         return self.reason
@@ -360,8 +380,9 @@ def choose_factor(
     candidates: Sequence[int] = CANDIDATES,
     duration: float | None = None,
     stability: Callable[[int], object] | None = None,
+    rule: Rule = "force",
 ) -> BandwidthChoice:
-    """The downsampling factor for these hammer tests, by the rule of the module docstring.
+    """The downsampling factor for these hammer tests, by a rule of the module docstring.
 
     Parameters
     ----------
@@ -375,7 +396,13 @@ def choose_factor(
         paper's 50 ms); default the whole record after the trigger.
     stability : callable, optional
         ``stability(factor) -> bool | StabilityVerdict`` for the IRFs estimated at that
-        factor; called lazily, only for factors the rule needs.
+        factor; called lazily, only for factors the rule needs (ascending). Required by
+        ``rule="stability"``.
+    rule : {"force", "stability"}
+        "force" (default): the smallest factor the force spectrum, the noise floor and
+        the first eigenfrequency admit, moved by the stability callable if given.
+        "stability": "stability-first", the smallest factor within the noise-floor and
+        first-eigenfrequency bounds predicted stable (module docstring, with its caveat).
 
     Returns
     -------
@@ -383,13 +410,31 @@ def choose_factor(
     """
     tests = _as_tests(tests)
     cand = _candidates(candidates)
-    fs = tests[0].fs
+    v.choice("rule", rule, ("force", "stability"))
+    if rule == "stability" and stability is None:
+        raise ValueError("rule='stability' needs a stability callable, got stability=None")
+    limits = _combined_limits(tests, duration)
+    return _choose(limits, tests[0].fs, cand, stability, rule)
+
+
+def _combined_limits(tests: Sequence[ImpactTest], duration: float | None) -> _Limits:
+    """The tests' limits combined (lower limits' frequencies: lowest; ``f1``: lowest).
+
+    The data-dependent, rule-independent part of :func:`choose_factor` (the study caches
+    it per material × tip × quantity)."""
     limits = [_analyse(t, duration) for t in tests]
-    f_force = min(lim.force for lim in limits)
-    f_noise = min(lim.noise for lim in limits)
     eig = [lim.eigen for lim in limits if lim.eigen is not None]
-    f1 = min(eig) if eig else None
-    floor = "tail" if any(lim.floor == "tail" for lim in limits) else "pretrigger"
+    return _Limits(
+        force=min(lim.force for lim in limits),
+        noise=min(lim.noise for lim in limits),
+        eigen=min(eig) if eig else None,
+        floor="tail" if any(lim.floor == "tail" for lim in limits) else "pretrigger",
+    )
+
+
+def _choose(limits: _Limits, fs: float, cand, stability, rule: str) -> BandwidthChoice:
+    """:func:`choose_factor` on combined limits (arguments already validated)."""
+    f_force, f_noise, f1, floor = limits.force, limits.noise, limits.eigen, limits.floor
 
     def corner(q: int) -> float:
         return cutoff_frequency(fs, q)
@@ -404,10 +449,9 @@ def choose_factor(
     else:
         ok = [q for q in cand if corner(q) >= EIGEN_MARGIN * f1]
         q_eigen = ok[-1] if ok else cand[0]
-    lo = max(q_force, q_noise)
-    window = [q for q in cand if lo <= q <= q_eigen]
     lines = [
-        f"force spectrum {FORCE_DROP_DB:g} dB down at {f_force:.4g} Hz → factor ≥ {q_force}",
+        f"force spectrum {FORCE_DROP_DB:g} dB down at {f_force:.4g} Hz → factor ≥ {q_force}"
+        + (" (not used by the stability-first rule)" if rule == "stability" else ""),
         f"{floor} noise floor reached (SNR < {NOISE_SNR_DB:g} dB) at {f_noise:.4g} Hz "
         f"→ factor ≥ {q_noise}",
         (
@@ -417,16 +461,24 @@ def choose_factor(
             f"→ factor ≤ {q_eigen}"
         ),
     ]
-    if window:
-        factor = window[0]
-        lines.append(f"smallest admissible factor: {factor}")
-    else:
-        factor = q_eigen
-        window = [q_eigen]
-        lines.append(f"limits conflict; the first eigenfrequency wins: factor {factor}")
+    lo = q_noise if rule == "stability" else max(q_force, q_noise)
+    window = [q for q in cand if lo <= q <= q_eigen]
     verdicts: dict[int, bool] = {}
-    if stability is not None:
-        factor = _with_stability(factor, window, cand, q_eigen, stability, verdicts, lines)
+    if rule == "stability":
+        if not window:
+            window = [q_eigen]
+            lines.append(f"limits conflict; the first eigenfrequency wins: factor {q_eigen}")
+        factor = _stability_first(window, stability, verdicts, lines)
+    else:
+        if window:
+            factor = window[0]
+            lines.append(f"smallest admissible factor: {factor}")
+        else:
+            factor = q_eigen
+            window = [q_eigen]
+            lines.append(f"limits conflict; the first eigenfrequency wins: factor {factor}")
+        if stability is not None:
+            factor = _with_stability(factor, window, cand, q_eigen, stability, verdicts, lines)
     lines_text = "; ".join(lines)
     return BandwidthChoice(
         factor=factor,
@@ -441,7 +493,26 @@ def choose_factor(
         stability=verdicts,
         noise_floor=floor,
         reason=f"factor {factor}: {lines_text}",
+        rule=rule,
     )
+
+
+def _stability_first(window, stability, verdicts, lines) -> int:
+    """The stability-first rule: the first admissible factor predicted stable."""
+    for q in window:
+        verdicts[q] = _verdict(stability(q))
+        if verdicts[q]:
+            unstable = [p for p in window if p < q]
+            lines.append(
+                f"stability-first: smallest admissible factor predicted stable: {q}"
+                + (f" ({', '.join(map(str, unstable))} predicted unstable)" if unstable else "")
+            )
+            return q
+    lines.append(
+        f"stability-first: no admissible factor predicted stable; the largest admissible: "
+        f"{window[-1]}"
+    )
+    return window[-1]
 
 
 def _with_stability(factor, window, cand, q_eigen, stability, verdicts, lines) -> int:
@@ -475,6 +546,7 @@ def limit_bandwidth(
     candidates: Sequence[int] = CANDIDATES,
     duration: float | None = None,
     stability: Callable[[int], object] | None = None,
+    rule: Rule = "force",
 ) -> tuple[list[ImpactTest], BandwidthChoice | None]:
     """Limit the bandwidth of several tests by one factor, chosen or given.
 
@@ -487,7 +559,8 @@ def limit_bandwidth(
     tests : sequence of ImpactTest
         Raw records of the substructures.
     factor : int or "auto"
-        "auto": :func:`choose_factor` with ``candidates``, ``duration``, ``stability``.
+        "auto": :func:`choose_factor` with ``candidates``, ``duration``, ``stability``,
+        ``rule``.
     mode : {"downsample", "lowpass"}
     design : {"cheby1", "butter", "fir"}
         See :mod:`pyibs.filtering`.
@@ -504,7 +577,7 @@ def limit_bandwidth(
     if isinstance(factor, str):
         v.choice("factor", factor, ("auto",))
         choice = choose_factor(
-            tests, candidates=candidates, duration=duration, stability=stability
+            tests, candidates=candidates, duration=duration, stability=stability, rule=rule
         )
         factor = choice.factor
     apply = downsample if mode == "downsample" else lowpass

@@ -43,9 +43,16 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--seed", type=int, default=0, help="laboratory seed (default: 0)")
     demo.add_argument(
         "--workers",
+        "--jobs",
+        dest="workers",
         type=int,
         default=None,
         help="processes (default: 1 with --quick, else the CPU count, at most 4)",
+    )
+    demo.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="run the groups on a Dask cluster (pyibs[distributed])",
     )
     demo.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     cli_commands.add_commands(sub)  # run, identify, couple, plot, config, lab export
@@ -91,7 +98,12 @@ def _demo(args) -> int:
             bar.update(task, completed=done, total=total, description=label[:48])
 
         result = run_paper_study(
-            config, seed=args.seed, lab_config=lab, workers=workers, progress=progress
+            config,
+            seed=args.seed,
+            lab_config=lab,
+            workers=workers,
+            progress=progress,
+            scheduler=args.scheduler,
         )
     t_study = time.perf_counter() - t0
     recs = result.records()

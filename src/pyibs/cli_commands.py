@@ -118,6 +118,10 @@ def _run(args) -> int:
             f"{s.n_reference_peaks} peaks, rms error {s.error_rms:.3g}",
         )
     _say(args, f"wrote {len(result.written)} files to {output.folder}")
+    if args.bootstrap:
+        from ._bootstrap_report import bootstrap_command
+
+        bootstrap_command(args, job, result, _progress, _say)
     return 0
 
 
@@ -343,6 +347,18 @@ def add_commands(sub) -> None:
     p.add_argument("job", help="job file (TOML)")
     p.add_argument("--out", help="output folder (default: output.folder of the job)")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    p.add_argument(
+        "--bootstrap",
+        type=int,
+        default=0,
+        metavar="N",
+        help="N bootstrap resamples of the impacts: bands and peak intervals",
+    )
+    p.add_argument("--seed", type=int, default=0, help="seed of the bootstrap draws (default 0)")
+    p.add_argument(
+        "--jobs", type=int, default=1, metavar="N", help="bootstrap on N local processes"
+    )
+    p.add_argument("--scheduler", metavar="ADDRESS", help="bootstrap on a Dask cluster")
     _common(p, _run)
 
     p = sub.add_parser(

@@ -378,12 +378,13 @@ def _beyond(every: Sequence[dict], tabs: dict[str, Table]) -> list[str]:
     if not keys:
         return []
     from . import _study_variants as sv
-    from .bandwidth import EIGEN_MARGIN
+    from .bandwidth import EIGEN_MARGIN, FORCE_DROP_DB
 
     parts = [
         "## Beyond the paper: automatic bandwidth, weakened interface, regularised IRFs",
         "",
-        "Rules fixed before the study ran, none of them reading the reference rod S0: the "
+        "Rules fixed before the study ran (all but the stability-first rule below), none "
+        "of them reading the reference rod S0: the "
         "factor from the parts' records (`pyibs.bandwidth.choose_factor`: force spectrum, "
         "noise floor, first eigenfrequency, then `check_stability` of the IRFs at each "
         "candidate), among the same candidates as the hindsight column; the joint a spring "
@@ -398,6 +399,18 @@ def _beyond(every: Sequence[dict], tabs: dict[str, Table]) -> list[str]:
         "verdict's guard alone lets a ×1000 rise within a 2 ms window pass). Every case "
         "of the study, the paper's grid included, records the verdict taken before it "
         "couples.",
+        "",
+        "A second bandwidth rule, **stability-first** (`choose_factor(..., "
+        "rule=\"stability\")`, columns 'auto, stability-first' and 'stability-first + "
+        "weakened interface'): the smallest candidate factor (1 = no filtering) within the "
+        "noise-floor and first-eigenfrequency bounds whose coupling is predicted stable "
+        "(the reading above), tried upwards and stopping at the first stable one; the "
+        "force-spectrum bound is not used. **Methodological caveat:** this rule was "
+        "formulated after the first rule had missed the target on this laboratory (its "
+        f"{FORCE_DROP_DB:g} dB force-spectrum bound set the largest candidate in every case "
+        "while the hindsight factors were mostly ≤ 3); each choice reads the parts' data "
+        "only, never the reference, but the rule itself was chosen after seeing this "
+        "study, so its figures below are not an independent test of it.",
         "",
     ]
     for k in keys:

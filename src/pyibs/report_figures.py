@@ -239,7 +239,7 @@ def variants(result) -> dict:
         width = 0.8 / len(VARIANT_COLUMNS)
         for j, (_, head) in enumerate(VARIANT_COLUMNS):
             peaks = [0 if rs[j] is None else rs[j]["peaks"] for _, _, rs in rows]
-            ax.bar(x + (j - 1.5) * width, peaks, width, label=head)
+            ax.bar(x + (j - (len(VARIANT_COLUMNS) - 1) / 2) * width, peaks, width, label=head)
         short = {"aluminium": "Al", "pom": "POM"}
         names = [f"{short.get(g.split()[0], g.split()[0])} {g.split()[-1]}\n{q[:3]}"
                  for g, q, _ in rows]  # fmt: skip
@@ -247,7 +247,7 @@ def variants(result) -> dict:
         ax.axhline(2, color="k", lw=0.6, ls=":")
         ax.set_ylabel("correct peaks")
         ax.set_title(f"{_CONV[d]}: consecutive driving-point peaks within ±10 %")
-        ax.legend(fontsize=6, ncol=4)
+        ax.legend(fontsize=6, ncol=3)
     return {"variants.png": fig}
 
 

@@ -6,7 +6,9 @@ Built from the case records of :meth:`pyibs.study.StudyResult.records`, like
 - :func:`variants_table`: per material × tip × quantity, the paper's method with the
   factor chosen with hindsight (the best of ``(1, *factors)`` against the reference)
   next to the automatic factor, the automatic factor with the data-derived joint, and
-  with GCV-regularised IRFs (:mod:`pyibs._study_variants`);
+  with GCV-regularised IRFs, and the factor by the second, stability-first rule, alone
+  and with the joint (:mod:`pyibs._study_variants`; that rule was formulated after the
+  first had been seen on the study, a caveat every table and acceptance list states);
 - :func:`stability_confusion` / :func:`stability_table`: the verdict of
   :func:`pyibs.check_stability`, taken before coupling, against what the coupling did;
 - :func:`acceptance`: the figures the issue asks for, each with its target.
@@ -36,7 +38,9 @@ from .bandwidth import FORCE_DROP_DB as FORCE_DROP
 from .report_tables import HINDSIGHT, QUANTITY_ROWS, Table, _groups, _pick, _rank
 
 __all__ = [
+    "CAVEAT",
     "GROWTH_LIMIT",
+    "RULES",
     "VARIANT_COLUMNS",
     "acceptance",
     "oracle",
@@ -51,6 +55,18 @@ VARIANT_COLUMNS = (
     ("auto", "auto bandwidth"),
     ("auto+joint", "auto + weakened interface"),
     ("auto+gcv", "auto + regularised IRFs"),
+    ("auto-stability", "auto, stability-first"),
+    ("auto-stability+joint", "stability-first + weakened interface"),
+)
+#: The automatic-bandwidth rules the acceptance compares with the oracle: variant → name.
+RULES = (("auto", "automatic bandwidth"), ("auto-stability", "stability-first rule"))
+#: The caveat of the stability-first rule, as the report states it.
+CAVEAT = (
+    "the stability-first rule (smallest factor within the noise-floor and first-"
+    "eigenfrequency bounds whose coupling check_stability predicts stable) was formulated "
+    "AFTER the first rule had missed the target on this laboratory: each choice reads only "
+    "the parts' data, never the reference, but the choice of the rule was made after "
+    "seeing this study, so its figures are not an independent test of it."
 )
 EXTENDED = tuple(v for v, _ in VARIANT_COLUMNS[1:])
 Rule = Literal["verdict", "growth"]
@@ -103,7 +119,8 @@ def _rows(records, delay):
 
 
 def variants_table(records: Sequence[dict], delay: int = 1) -> Table:
-    """Paper's method (oracle factor) vs auto vs auto + joint vs auto + GCV, one delay."""
+    """Paper's method (oracle factor) vs auto vs auto + joint vs auto + GCV vs
+    stability-first (alone, + joint), one delay."""
     rows, totals = [], [0] * len(VARIANT_COLUMNS)
     for group, name, recs in _rows(records, delay):
         rows.append((group, name, *[_cell(r) for r in recs]))
@@ -111,8 +128,8 @@ def variants_table(records: Sequence[dict], delay: int = 1) -> Table:
     rows.append(("total", "correct peaks", *[str(x) for x in totals]))
     conv = "the paper's (delay 1)" if delay == 1 else "instantaneous (delay 0)"
     return Table(
-        f"Beyond the paper: oracle factor vs automatic bandwidth, joint, regularised IRFs, "
-        f"{conv} convention",
+        f"Beyond the paper: oracle factor vs automatic bandwidth (force rule, stability-first "
+        f"rule), joint, regularised IRFs, {conv} convention",
         ("case", "quantity", *[h for _, h in VARIANT_COLUMNS]),
         tuple(rows),
         (
@@ -123,6 +140,7 @@ def variants_table(records: Sequence[dict], delay: int = 1) -> Table:
             "it: the factor from the parts' records (pyibs.bandwidth.choose_factor with the "
             "stability diagnostic), the joint from the rods' impedance and the filter corner, "
             "the Tikhonov weight by GCV.",
+            "stability-first columns: " + CAVEAT,
         ),
     )
 
@@ -212,17 +230,25 @@ def acceptance(records: Sequence[dict]) -> list[str]:
         f"{'met' if met else 'NOT met'}."
     )
     delays = sorted({r["delay"] for r in records if r.get("extended")}, reverse=True)
+    columns = [v for v, _ in VARIANT_COLUMNS]
+    present = {r.get("variant") for r in records}
+    rules = [(columns.index(v), v, name) for v, name in RULES if v in present]
     for d in delays:
-        tot_o = tot_a = 0
+        totals = dict.fromkeys(range(len(columns)), 0)
         for _, _, recs in _rows(records, d):
-            tot_o += 0 if recs[0] is None else recs[0]["peaks"]
-            tot_a += 0 if recs[1] is None else recs[1]["peaks"]
-        ratio = tot_a / tot_o if tot_o else float("nan")
-        lines.append(
-            f"- delay {d}: automatic bandwidth {tot_a} correct peaks against the oracle "
-            f"factor's {tot_o} ({ratio:.0%}; target ≥ 90 %: "
-            f"{'met' if ratio >= 0.9 else 'NOT met'})."
-        )
+            for j, r in enumerate(recs):
+                totals[j] += 0 if r is None else r["peaks"]
+        tot_o = totals[0]
+        for j, v, name in rules:
+            ratio = totals[j] / tot_o if tot_o else float("nan")
+            after = " (formulated after the first rule failed: see the caveat)"
+            lines.append(
+                f"- delay {d}: {name} {totals[j]} correct peaks against the oracle "
+                f"factor's {tot_o} ({ratio:.0%}; target ≥ 90 %: "
+                f"{'met' if ratio >= 0.9 else 'NOT met'}){after if v != 'auto' else ''}."
+            )
+    if "auto-stability" in present:
+        lines.append("- caveat: " + CAVEAT)
     lines += _why_auto(records)
     short = []
     n_cells = n_hindsight = 0

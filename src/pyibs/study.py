@@ -54,6 +54,7 @@ Domain = Literal["time", "frequency", "frequency-paper"]
 Bandwidth = Literal["original", "downsample", "lowpass", "auto"]
 InterfaceLaw = Literal["rigid", "joint"]
 IrfRegularization = Literal["none", "gcv"]
+BandwidthRule = Literal["force", "stability"]
 Progress = Callable[[int, int, str], None]
 
 #: The paper's downsampling factors per material (``METHOD.md`` §4).
@@ -78,13 +79,18 @@ REFERENCE_IMPACT = "first clean"
 INTERFACE = (("S1:2", "S2:1"),)
 QUANTITIES = ("displacement", "velocity", "acceleration")
 DOMAINS: tuple[Domain, ...] = ("time", "frequency", "frequency-paper")
-#: The extended variants (beyond the paper, :mod:`pyibs._study_variants`): the factor
-#: chosen from the data (:func:`pyibs.bandwidth.choose_factor`), then with a joint at the
-#: interface, or with Tikhonov-regularised IRFs (GCV).
+#: The extended variants (beyond the paper, :mod:`pyibs._study_variants`), name →
+#: (interface, IRF regularisation, bandwidth rule): the factor chosen from the data
+#: (:func:`pyibs.bandwidth.choose_factor`, its force rule), then with a joint at the
+#: interface, or with Tikhonov-regularised IRFs (GCV); and the factor by its second,
+#: "stability-first" rule (formulated after the first had been seen on this study),
+#: alone and with the joint.
 VARIANTS = {
-    "auto": ("rigid", "none"),
-    "auto+joint": ("joint", "none"),
-    "auto+gcv": ("rigid", "gcv"),
+    "auto": ("rigid", "none", "force"),
+    "auto+joint": ("joint", "none", "force"),
+    "auto+gcv": ("rigid", "gcv", "force"),
+    "auto-stability": ("rigid", "none", "stability"),
+    "auto-stability+joint": ("joint", "none", "stability"),
 }
 
 
@@ -101,7 +107,9 @@ class Case:
     the data when the case runs; its record holds the chosen one); ``n_avg`` None averages
     all clean impacts; ``delay`` 1 is the paper's convention, 0 the instantaneous one;
     ``interface`` "joint" couples through the data-derived joint, ``regularization``
-    "gcv" estimates Tikhonov-regularised IRFs (both :mod:`pyibs._study_variants`).
+    "gcv" estimates Tikhonov-regularised IRFs (both :mod:`pyibs._study_variants`);
+    ``bandwidth_rule`` is the rule of :func:`pyibs.bandwidth.choose_factor` that chooses
+    an "auto" factor ("force", or "stability" for stability-first).
     """
 
     material: str
@@ -114,6 +122,7 @@ class Case:
     delay: int = 1
     interface: InterfaceLaw = "rigid"
     regularization: IrfRegularization = "none"
+    bandwidth_rule: BandwidthRule = "force"
 
     @property
     def extended(self) -> bool:
@@ -127,15 +136,16 @@ class Case:
         """The variant's name: "paper", or a key of :data:`VARIANTS`."""
         if not self.extended:
             return "paper"
-        for name, law in VARIANTS.items():
-            if law == (self.interface, self.regularization) and self.bandwidth == "auto":
+        law = (self.interface, self.regularization, self.bandwidth_rule)
+        for name, spec in VARIANTS.items():
+            if spec == law and self.bandwidth == "auto":
                 return name
         return f"{self.bandwidth}+{self.interface}+{self.regularization}"
 
     @property
     def label(self) -> str:
         if self.bandwidth == "auto":
-            bw = " auto"
+            bw = " auto" + (" stability-first" if self.bandwidth_rule == "stability" else "")
         else:
             bw = "" if self.bandwidth == "original" else f" {self.bandwidth}×{self.factor}"
         avg = "" if self.n_avg is None else f" n_avg={self.n_avg}"
@@ -243,9 +253,10 @@ class StudyConfig:
             for n in self.averages:
                 out += [Case(mat, tip, q, n_avg=n, delay=d) for d in self.delays]
         for var in self.variants:
-            law, reg = VARIANTS[var]
+            law, reg, rule = VARIANTS[var]
             out += [Case(mat, tip, q, "time", "auto", 0, delay=d, interface=law,
-                         regularization=reg) for d in self.delays]  # fmt: skip
+                         regularization=reg, bandwidth_rule=rule)
+                    for d in self.delays]  # fmt: skip
         return out
 
 
@@ -298,6 +309,7 @@ class CaseResult:
             "extended": c.extended,
             "interface": c.interface,
             "regularization": c.regularization,
+            "bandwidth_rule": c.bandwidth_rule,
             "outcome": s.outcome,
             "symbol": s.symbol,
             "peaks": s.peaks,
@@ -396,6 +408,9 @@ def run_paper_study(
     lab_config=None,
     workers: int = 1,
     progress: Progress | None = None,
+    executor=None,
+    scheduler: str | None = None,
+    store=None,
 ) -> StudyResult:
     """Laboratory and study together: :func:`pyibs.lab.paper_experiment` per group.
 
@@ -412,18 +427,21 @@ def run_paper_study(
         ``workers > 1`` (each worker single-threaded in BLAS, so that two small
         factorisations do not fight over the cores).
     progress : callable, optional
-        ``progress(done, total, description)`` after each laboratory run and case.
+        ``progress(done, total, description)`` after each laboratory run and case (in
+        this process); with workers, a cluster or a store, after each group.
+    executor, scheduler, store
+        As :func:`pyibs.execution.run_tasks`, which runs the groups whenever
+        ``workers > 1`` or one of these is given: a ``dask.distributed.Client`` or a
+        Dask scheduler address, and a folder keeping each finished group (a rerun
+        computes only the groups missing).
 
     Returns
     -------
     StudyResult
         ``meta`` holds the laboratory and study wall times.
     """
-    import multiprocessing as mp
-    import os
-    from concurrent.futures import ProcessPoolExecutor
-
-    from ._study_runner import lab_group
+    from ._study_runner import group_task, lab_group
+    from .execution import run_tasks
 
     config = StudyConfig() if config is None else config
     workers = v.positive_int("workers", workers)
@@ -439,42 +457,28 @@ def run_paper_study(
         if progress is not None:
             progress(done, total, label)
 
-    if workers == 1 or len(groups) == 1:
+    in_process = executor is None and scheduler is None and store is None
+    if in_process and (workers == 1 or len(groups) == 1):
         for group in groups:
             outputs[group] = lab_group(group, seed, lab_config, config, _Ticker(tick))
     else:
-        ctx = mp.get_context("spawn")
-        saved = {k: os.environ.get(k) for k in _THREAD_VARS}
-        os.environ.update(dict.fromkeys(_THREAD_VARS, "1"))  # inherited by the workers
-        try:
-            with (
-                ctx.Manager() as manager,
-                ProcessPoolExecutor(min(workers, len(groups)), mp_context=ctx) as pool,
-            ):
-                queue = manager.Queue()
-                # longest first (most cases), so that the workers finish together
-                order = sorted(groups, key=lambda g: -len(config.cases(g)))
-                futures = {
-                    pool.submit(lab_group, g, seed, lab_config, config, queue): g for g in order
-                }
-                pending = set(futures)
-                while pending:
-                    while not queue.empty():
-                        tick(queue.get()[1])
-                    finished = {f for f in pending if f.done()}
-                    for f in finished:
-                        outputs[futures[f]] = f.result()
-                    pending -= finished
-                    if pending:
-                        _time.sleep(0.05)
-                while not queue.empty():
-                    tick(queue.get()[1])
-        finally:
-            for k, val in saved.items():
-                if val is None:
-                    os.environ.pop(k, None)
-                else:
-                    os.environ[k] = val
+        # longest first (most cases), so that the workers finish together
+        order = sorted(groups, key=lambda g: -len(config.cases(g)))
+
+        def group_done(p) -> None:
+            if progress is not None:
+                progress(p.done + p.failed, p.total, p.label)
+
+        sweep = run_tasks(
+            group_task, order, inputs=(seed, lab_config, config), jobs=workers,
+            executor=executor, scheduler=scheduler, store=store, progress=group_done,
+            name="pyibs.study.group", label=lambda g: f"{g[0]} {g[1]} done",
+        )  # fmt: skip
+        if sweep.failed:
+            bad = sweep.failed[0]
+            raise RuntimeError(f"study group {bad.params} failed:\n{bad.error}")
+        workers = sweep.workers or workers
+        outputs = {tuple(o.params): o.value for o in sweep.outcomes}
     results, diags = [], {}
     for g in groups:
         res, diags[g], _ = outputs[g]

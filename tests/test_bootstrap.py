@@ -1,0 +1,188 @@
+"""Bootstrap bands of a coupling job, on the virtual laboratory.
+
+Truth by construction: the full-data prediction is what the resamples scatter around,
+so the bands must contain it (nearly) everywhere in the window, and averaging more
+impacts must narrow them (the estimate's noise falls like 1/√n).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+import pyibs.bootstrap as pb
+from pyibs.cli import main
+from pyibs.job import load_job, run_job
+from pyibs.lab import LabConfig, paper_experiment
+from pyibs.lab.export import export_experiment
+
+
+@pytest.fixture(scope="module")
+def job(tmp_path_factory):
+    """The laboratory's velocity job: aluminium, steel tip, 12 impacts of 60 ms."""
+    exp = paper_experiment(
+        "aluminium", "steel", seed=3, config=LabConfig(duration=0.06, n_impacts=12)
+    )
+    folder = tmp_path_factory.mktemp("lab")
+    export_experiment(exp, folder, format="native", quantities=("velocity",), record_length=0.02)
+    return load_job(folder / "job.toml")
+
+
+def _averaging(job, n):
+    return dataclasses.replace(job, irf=dataclasses.replace(job.irf, n_averages=n))
+
+
+@pytest.fixture(scope="module")
+def few(job):
+    return pb.bootstrap(_averaging(job, 3), 40, seed=5)
+
+
+@pytest.fixture(scope="module")
+def many(job):
+    return pb.bootstrap(_averaging(job, 12), 40, seed=5)
+
+
+def test_bands_contain_the_full_data_estimate(few, many):
+    for boot in (few, many):
+        assert boot.n_failed == 0 and boot.n_stable > 0.9 * boot.n_resamples
+        for dof in boot.lower:
+            assert boot.coverage(dof) >= 0.95, dof
+            assert np.all(boot.lower[dof] <= boot.upper[dof])
+        y = boot.full.coupled.interface_forces
+        inside = (y >= boot.interface_lower) & (y <= boot.interface_upper)
+        assert inside.mean() >= 0.95
+
+
+def test_bands_narrow_as_impacts_are_added(few, many):
+    for dof in few.lower:
+        # 4× the impacts: ≈ half the width; demand a clear narrowing
+        assert many.width(dof) < 0.8 * few.width(dof), dof
+
+
+def test_peak_intervals_and_score_shares(many):
+    comps = many.full.comparisons
+    assert len(many.peaks) == sum(c.score.n_reference_peaks for c in comps) > 0
+    for p in many.peaks:
+        assert p.lower <= p.upper and p.time_lower <= p.time_upper
+        assert 0.0 <= p.matched <= 1.0
+        # the interval is of the same peak: within 10 % of the reference value
+        assert abs(p.upper - p.reference) < 0.1 * abs(p.reference)
+    for dist in many.scores.values():
+        assert sum(dist.values()) == pytest.approx(1.0)
+
+
+def test_resample_draws_depend_on_seed_and_index_only(job):
+    full = run_job(job, write=False)
+    a = pb.bootstrap(job, 5, seed=9, result=full)
+    b = pb.bootstrap(job, 5, seed=9, result=full)
+    c = pb.bootstrap(job, 5, seed=10, result=full)
+    dof = job.load.dof
+    assert np.array_equal(a.samples[dof], b.samples[dof])
+    assert not np.array_equal(a.samples[dof], c.samples[dof])
+    # the first resamples of a longer run are the same resamples
+    d = pb.bootstrap(job, 8, seed=9, result=full)
+    assert np.array_equal(d.samples[dof][:5], a.samples[dof])
+
+
+def test_process_pool_gives_the_same_bands(job):
+    full = run_job(job, write=False)
+    serial = pb.bootstrap(job, 6, seed=2, result=full)
+    pool = pb.bootstrap(job, 6, seed=2, result=full, jobs=2)
+    assert pool.info["executor"] == "processes"
+    for dof in serial.samples:
+        assert np.array_equal(serial.samples[dof], pool.samples[dof])
+
+
+def test_all_impacts_once_reproduce_the_full_data_coupling(job):
+    full = run_job(job, write=False)
+    inp = pb._inputs(full)
+    out = pb._evaluate(inp, list(full.irfs.values()), "full")
+    assert out["stable"]
+    for k, dof in enumerate(inp.labels):
+        assert np.array_equal(out["y"][k], full.coupled.response(dof))
+    assert np.array_equal(out["lam"], full.coupled.interface_forces)
+    # a prediction beyond the divergence bound counts as diverged
+    tight = dataclasses.replace(inp, bound=np.full_like(inp.bound, 1e-12))
+    assert not pb._evaluate(tight, list(full.irfs.values()), "full")["stable"]
+
+
+def test_resample_indices():
+    rng = np.random.default_rng(0)
+    picks = pb.resample_indices(rng, [3, 5])
+    assert [p.size for p in picks] == [3, 5]
+    assert all(p.min() >= 0 and p.max() < n for p, n in zip(picks, [3, 5], strict=True))
+
+
+def test_store_resumes_a_bootstrap(job, tmp_path):
+    full = run_job(job, write=False)
+    first = pb.bootstrap(job, 4, seed=1, result=full, store=tmp_path)
+    again = pb.bootstrap(job, 6, seed=1, result=full, store=tmp_path)
+    assert first.info["n_cached"] == 0 and again.info["n_cached"] == 4
+    dof = job.load.dof
+    assert np.array_equal(again.samples[dof][:4], first.samples[dof])
+
+
+def test_cli_run_with_bootstrap_writes_band_and_table(job, tmp_path, capsys):
+    out = tmp_path / "out"
+    assert main(["run", str(job.source), "--out", str(out), "--bootstrap", "6"]) == 0
+    text = capsys.readouterr().out
+    assert "bootstrap: 6 resamples" in text and "S1:1 peak 1" in text
+    assert (out / "bootstrap.json").is_file() and (out / "figures" / "coupled_band.png").is_file()
+    report = (out / "report.md").read_text(encoding="utf-8")
+    assert "## Bootstrap" in report and "bootstrap intervals" in report
+    assert "![coupled_band.png](figures/coupled_band.png)" in report
+    assert len(list((out / ".bootstrap-cases").glob("*.pkl"))) == 6
+    # run again: the section is replaced, not repeated
+    assert main(["run", str(job.source), "--out", str(out), "--bootstrap", "6", "-q"]) == 0
+    assert (out / "report.md").read_text(encoding="utf-8").count("## Bootstrap") == 1
+
+
+def test_cli_bad_bootstrap_arguments(job, tmp_path, capsys):
+    out = str(tmp_path / "o")
+    assert (
+        main(
+            [
+                "run",
+                str(job.source),
+                "--out",
+                out,
+                "--no-figures",
+                "--bootstrap",
+                "4",
+                "--jobs",
+                "0",
+            ]
+        )
+        == 1
+    )
+    assert "jobs" in capsys.readouterr().err
+
+
+def test_job_without_reference_gets_bands_but_no_peaks(job):
+    text = job.source.read_text(encoding="utf-8")
+    start, end = text.index("[load]"), text.index("[coupling]")
+    load = '[load]\ndof = "S1:1"\nsource = "file"\nfile = "S0_velocity_1.npz"\n\n'
+    path = job.source.with_name("job_without_reference.toml")
+    path.write_text(text[:start] + load + text[end:], encoding="utf-8")
+    boot = pb.bootstrap(load_job(path), 6, seed=0)
+    assert boot.full.job.reference is None and boot.peaks == () and not boot.scores
+    assert boot.coverage() >= 0.95 and boot.width() > 0
+    assert len(boot.plot().get_axes()) == len(boot.lower) + 1
+
+
+def test_figure_has_band_panels(many):
+    fig = many.plot()
+    axes = fig.get_axes()
+    assert len(axes) == 1 + sum(c.coupling == 0 for c in many.full.comparisons)
+    assert axes[0].collections  # the band
+
+
+@pytest.mark.parametrize(
+    ("kw", "message"),
+    [({"n_resamples": 0}, "n_resamples"), ({"level": 1.0}, "level=1.0 must be in")],
+)
+def test_bad_arguments(job, kw, message):
+    with pytest.raises(ValueError, match=message):
+        pb.bootstrap(job, **{"n_resamples": 3, **kw})
