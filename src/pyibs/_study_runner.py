@@ -14,6 +14,7 @@ import numpy as np
 
 from . import _study_variants as variants
 from . import metrics
+from ._threads import one_thread
 from .assembly import InstabilityWarning, couple
 from .convolution import back_convolution, convolve
 from .estimation import estimate_irf
@@ -327,7 +328,7 @@ def lab_group(group, seed, lab_config, config, queue):
     """One (material, tip) group: laboratory, then its cases (runs in a worker)."""
     from .lab import paper_experiment  # the laboratory is only needed here
 
-    with single_threaded():
+    with one_thread(None):
         t0 = _time.perf_counter()
         exp = paper_experiment(*group, seed=seed, config=lab_config)
         lab_time = _time.perf_counter() - t0
@@ -351,20 +352,6 @@ def group_task(inputs, group, seed):
     """
     lab_seed, lab_config, config = inputs
     return lab_group(tuple(group), lab_seed, lab_config, config, None)
-
-
-def single_threaded():
-    """BLAS limited to one thread while the study runs, when threadpoolctl is installed
-    (the ``test`` extra brings it; else nothing changes): the study's many small banded
-    factorisations run several times faster so on a busy machine (threads spin-wait).
-    The parallel runner also sets the thread variables for its worker processes."""
-    try:
-        from threadpoolctl import threadpool_limits
-    except ImportError:  # pragma: no cover - optional
-        import contextlib
-
-        return contextlib.nullcontext()
-    return threadpool_limits(limits=1)
 
 
 # ---------------------------------------------------------------------- diagnostics

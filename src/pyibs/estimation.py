@@ -27,7 +27,6 @@ reading (one sample early).
 
 from __future__ import annotations
 
-import contextlib
 from typing import Literal
 
 import numpy as np
@@ -36,25 +35,11 @@ from numpy.lib.stride_tricks import sliding_window_view
 from scipy import fft as sfft
 
 from . import _validation as v
+from ._threads import one_thread
 from ._tls import noise_columns, tls_solve
 from .convolution import DIRECT_MAX_WORK
 from .regularization import RegularizationChoice, Rule, choose_alpha, residual_norms
 from .signals import ImpactTest, ImpulseResponse
-
-
-def _one_blas_thread():
-    """Run the banded solves on one BLAS thread when threadpoolctl is installed.
-
-    On a loaded 2-core machine multithreaded OpenBLAS made the banded Cholesky 5–35×
-    slower (measured with ``benchmarks/bench_estimation.py``); threadpoolctl is optional
-    (it comes with the ``test`` extra), so without it the solve runs as configured.
-    """
-    try:
-        from threadpoolctl import threadpool_limits
-    except ImportError:  # pragma: no cover - depends on the environment
-        return contextlib.nullcontext()
-    return threadpool_limits(limits=1, user_api="blas")
-
 
 __all__ = [
     "choose_regularization",
@@ -270,14 +255,14 @@ def deconvolve_arrays(
     # One BLAS thread: the banded factorisation works on blocks about the band width, too
     # small to share; multithreaded OpenBLAS measured 5–35× slower on a 2-core machine
     # (the more so when other processes load it). The limit costs about 0.5 ms.
-    with _one_blas_thread():
+    with one_thread():
         ab, rhs = normal_equations(forces, responses, n_samples, form=form, delay=delay)
         return _solve_banded_spd(ab, rhs, regularization) / dt
 
 
 def _tikhonov(forces, responses, n_samples, form, delay, rule, seed, alphas=None):
     v.choice("regularization", rule, ("gcv", "lcurve"))
-    with _one_blas_thread():
+    with one_thread():
         ab, rhs = normal_equations(forces, responses, n_samples, form=form, delay=delay)
         yy, n_rows = residual_norms(
             np.asarray(responses, float), force_lengths(np.asarray(forces)), ab.shape[1],
@@ -351,7 +336,7 @@ def tls_deconvolve_arrays(
     -------
     ndarray, shape (n_outputs, Q)
     """
-    with _one_blas_thread():
+    with one_thread():
         ab, rhs = normal_equations(forces, responses, n_samples, form=form, delay=delay)
         f = np.asarray(forces, float)
         m = force_lengths(f)

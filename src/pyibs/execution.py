@@ -41,6 +41,7 @@ from typing import Any, Literal
 import numpy as np
 
 from . import _validation as v
+from ._threads import one_thread
 from ._version import __version__
 
 __all__ = [
@@ -268,20 +269,10 @@ _WORKER: dict = {}  # per worker process: the task and the inputs, set once
 _PINNED = [False]  # BLAS of this (worker) process pinned to one thread
 
 
-def _one_thread():
-    """A context with BLAS/OpenMP of this process limited to one thread (threadpoolctl;
-    without it, nothing changes here and the workers rely on :data:`THREAD_VARIABLES`)."""
-    try:
-        from threadpoolctl import threadpool_limits
-    except ImportError:  # pragma: no cover - threadpoolctl comes with the test extra
-        return contextlib.nullcontext()
-    return threadpool_limits(limits=1)
-
-
 def _pin_blas() -> None:
     """Pin BLAS/OpenMP of this process to one thread, once (worker processes only)."""
     if not _PINNED[0]:
-        _one_thread()  # not used as a context: the limit stays for the worker's life
+        one_thread(None)  # not used as a context: the limit stays for the worker's life
         _PINNED[0] = True
 
 
@@ -312,7 +303,7 @@ def _dask_call(fn: Task, inputs, params, seed: int):
 
 # ----------------------------------------------------------------------- executors
 def _serial(fn, inputs, todo, finish) -> int:
-    with _one_thread():
+    with one_thread(None):
         for i, params, seed in todo:
             finish(i, _call(fn, inputs, params, seed))
     return 1

@@ -46,7 +46,6 @@ the off-centre positions of hammer and sensor.
 
 from __future__ import annotations
 
-import contextlib
 import zlib
 from dataclasses import dataclass
 
@@ -55,6 +54,7 @@ from scipy import fft as sfft
 from scipy import special
 
 from .. import _validation as v
+from .._threads import one_thread
 from ..models.materials import Rod
 from ..signals import ImpactTest
 from . import hammer as hm
@@ -266,18 +266,6 @@ def simulate_series(
     return imp, clip(forces, cfg.force_range), clip(responses, limit)
 
 
-def _one_blas_thread():
-    """One BLAS thread for the small, wide matmuls of the laboratory (modal sums, slow
-    modes): on a loaded 2-core machine multithreaded OpenBLAS made them 3–20× slower.
-    Uses threadpoolctl when installed (the ``test`` extra brings it), else does nothing.
-    """
-    try:
-        from threadpoolctl import threadpool_limits
-    except ImportError:  # pragma: no cover - depends on the environment
-        return contextlib.nullcontext()
-    return threadpool_limits(limits=1, user_api="blas")
-
-
 def _irfft(spec: np.ndarray, grid: _Grid) -> np.ndarray:
     """Records from rfft spectra, cropped to the record length.
 
@@ -336,7 +324,7 @@ def measure_rod(
     cfg = LabConfig() if config is None else config
     seed = v.positive_int("seed", seed, minimum=0)
     scen = RodScenario(name, length, material, tip, cfg)
-    with _one_blas_thread():
+    with one_thread():
         truth = _truth(scen, _grid(cfg))
         runs = {
             series: simulate_series(scen, series, _series_rng(seed, scen, series), _shared=truth)
