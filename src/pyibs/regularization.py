@@ -31,6 +31,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from . import _validation as v
+from ._threads import one_thread
 
 __all__ = ["ALPHAS", "RegularizationChoice", "choose_alpha", "residual_norms"]
 
@@ -163,9 +164,8 @@ def choose_alpha(
     x : ndarray, shape (n_outputs, Q)
     choice : RegularizationChoice
     """
-    from .estimation import _one_blas_thread  # estimation imports this module
 
-    with _one_blas_thread():
+    with one_thread():
         return _choose_alpha(ab, rhs, yy, n_rows, rule, alphas, trace, seed)
 
 

@@ -31,6 +31,7 @@ import numpy as np
 
 from . import _validation as v
 from . import metrics
+from ._threads import one_thread
 
 __all__ = [
     "AVERAGES",
@@ -376,7 +377,7 @@ def run_study(
     -------
     StudyResult
     """
-    from ._study_runner import Runner, group_results, single_threaded
+    from ._study_runner import Runner, group_results
 
     config = StudyConfig() if config is None else config
     missing = [g for g in config.groups() if g not in experiments]
@@ -392,7 +393,7 @@ def run_study(
 
     t0 = _time.perf_counter()
     results, diags = [], {}
-    with single_threaded():
+    with one_thread(None):
         for group in config.groups():
             runner = Runner({group: experiments[group]}, config)
             res, diags[group] = group_results(runner, group, config, report)
