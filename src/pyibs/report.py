@@ -10,14 +10,13 @@ leaves a half-written result behind.
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 
 from . import metrics
+from ._files import atomic_write
 from .report_tables import (
     HINDSIGHT,
     PAPER_FULL,
@@ -45,14 +44,6 @@ from .report_variants import (
     stability_table,
     variants_table,
 )
-
-
-def _file_mode() -> int:
-    """Permissions of a new file under the current umask (mkstemp alone gives 0600)."""
-    mask = os.umask(0)
-    os.umask(mask)
-    return 0o666 & ~mask
-
 
 __all__ = [
     "HINDSIGHT",
@@ -85,18 +76,11 @@ __all__ = [
 
 # --------------------------------------------------------------------------- files
 def _atomic(path: Path, write) -> Path:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+    def writer(tmp: Path) -> None:
+        with open(tmp, "w", encoding="utf-8") as fh:
             write(fh)
-        os.chmod(tmp, _file_mode())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+
+    return atomic_write(path, writer, parents=True)
 
 
 def write_text(path, text: str) -> Path:
@@ -453,17 +437,7 @@ def write_report(result, out_dir, *, figures: bool = True, workers: int = 1) -> 
 
 
 def _atomic_bytes(path: Path, data: bytes) -> Path:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-        os.chmod(tmp, _file_mode())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+    return atomic_write(path, lambda tmp: tmp.write_bytes(data), parents=True)
 
 
 _WORKER_RESULT: list = []

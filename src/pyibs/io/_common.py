@@ -8,16 +8,23 @@ previous version.
 
 from __future__ import annotations
 
-import contextlib
 import importlib
-import os
-import secrets
-from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 
+from .._files import atomic_write
 from ..signals import SI_UNITS, Coupled, ImpactTest, ImpulseResponse
+
+# atomic_write lives in pyibs._files (figures and reports use it too)
+__all__ = [
+    "atomic_write",
+    "check_kind",
+    "even_spacing",
+    "optional_import",
+    "source_path",
+    "unit_to_si",
+]
 
 #: Container classes a file can hold, by the name stored in the files.
 KINDS = {cls.__name__: cls for cls in (ImpactTest, ImpulseResponse, Coupled)}
@@ -70,36 +77,6 @@ def check_kind(obj, allowed: tuple[type, ...], *, path, fmt: str) -> None:
         raise ValueError(
             f"cannot write {type(obj).__name__} to {str(path)!r}: the {fmt} format stores {names}"
         )
-
-
-def atomic_write(path, writer: Callable[[Path], None]) -> Path:
-    """Call ``writer(tmp)`` on a temporary file next to ``path``, then rename it to ``path``.
-
-    The temporary file keeps the suffix of ``path`` (some writers append one otherwise)
-    and is removed when ``writer`` raises; an existing ``path`` is then left untouched.
-    Returns ``path`` as a :class:`~pathlib.Path`.
-    """
-    dest = Path(path)
-    folder = dest.parent
-    if not folder.is_dir():
-        raise FileNotFoundError(f"folder {str(folder)!r} of output {str(dest)!r} does not exist")
-    # created with open(..., "x") rather than mkstemp so that the umask applies (mkstemp
-    # files are private, 0600)
-    while True:
-        tmp = folder / f".{dest.name}.{secrets.token_hex(4)}.tmp{dest.suffix}"
-        try:
-            with open(tmp, "xb"):
-                break
-        except FileExistsError:  # pragma: no cover - 32 random bits collided
-            continue
-    try:
-        writer(tmp)
-        os.replace(tmp, dest)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            tmp.unlink()
-        raise
-    return dest
 
 
 def optional_import(module: str, extra: str):
