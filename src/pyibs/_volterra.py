@@ -199,12 +199,15 @@ class _Stepper:
         x: np.ndarray,
         residual: np.ndarray,
         stop: Callable[[int], bool] | None = None,
+        close: Callable[[int, np.ndarray, np.ndarray], None] | None = None,
     ) -> int:
         """Steps ``m = 0 .. len(w)-1`` of ``Σ_{i≤m} Y[m-i] x[i] = w[m]`` in place.
 
         ``x`` and ``residual`` are C-contiguous (k, p, c) outputs. ``stop(m)``, called
         after step m, ends the run at that step, whose index is returned (``k`` when it
-        never fires): the number of valid steps.
+        never fires): the number of valid steps. ``close(m, residual[m], x[m])``, when
+        given, replaces the linear closure ``x[m] = Y[0]⁻¹ residual[m]`` (the hook of
+        :mod:`pyibs._nonlinear`'s interface laws).
         """
         k, p, c = w.shape
         n, yrow = self.n, self.yrow
@@ -223,13 +226,22 @@ class _Stepper:
                         yrow[:, (n - 1 - m + lo) * p : (n - 1) * p], x2[lo * p : m * p], out=hist
                     )
                     residual[m] -= hist
-                np.dot(self.y0inv, residual[m], out=x[m])
+                if close is None:
+                    np.dot(self.y0inv, residual[m], out=x[m])
+                else:
+                    close(m, residual[m], x[m])
                 if stop is not None and stop(m):
                     return m
         return k
 
 
-def solve_stepping(y: np.ndarray, r: np.ndarray, guard: DivergenceGuard) -> VolterraSolution:
+def solve_stepping(
+    y: np.ndarray,
+    r: np.ndarray,
+    guard: DivergenceGuard,
+    *,
+    close: Callable[[int, np.ndarray, np.ndarray], None] | None = None,
+) -> VolterraSolution:
     """Forward substitution, one step at a time (the reference, O(K²)).
 
     The history sum of step m runs over all earlier steps, in cache-sized blocks taken
@@ -243,6 +255,9 @@ def solve_stepping(y: np.ndarray, r: np.ndarray, guard: DivergenceGuard) -> Volt
         Right-hand sides.
     guard : DivergenceGuard
         Stops the substitution at the first diverging step.
+    close : callable, optional
+        ``close(m, residual[m], x[m])`` closes step m instead of the linear
+        ``x[m] = Y[0]⁻¹ residual[m]`` (see :meth:`_Stepper.run`).
     """
     n, p, c = r.shape
     x = np.zeros((n, p, c))
@@ -258,7 +273,7 @@ def solve_stepping(y: np.ndarray, r: np.ndarray, guard: DivergenceGuard) -> Volt
         return guard.step_diverged(norm, float(running[m // 2]))
 
     with _one_blas_thread():
-        n_valid = _Stepper(y).run(r, x, residual, stop)
+        n_valid = _Stepper(y).run(r, x, residual, stop, close)
     x[n_valid:] = 0.0
     residual[n_valid:] = 0.0
     return VolterraSolution(x, residual, n_valid)

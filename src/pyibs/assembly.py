@@ -18,15 +18,24 @@ from __future__ import annotations
 
 import warnings
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
 
 from . import _validation as v
+from ._interface import (  # _kernel, _system: also used by pyibs.stability
+    Pair,
+    _kernel,
+    _System,
+    _system,
+    boolean_matrices,
+    free_matrix,
+    interface_kernel,
+    with_joint_laws,
+)
+from ._nonlinear import RTOL, law_closer, solve_nonlinear
 from ._volterra import DivergenceGuard, VolterraSolution, solve_fast, solve_stepping
 from .convolution import convolve_arrays, force_matrix
-from .joints import Joint
 from .signals import Coupled, ImpulseResponse
 
 __all__ = [
@@ -37,7 +46,6 @@ __all__ = [
     "interface_kernel",
 ]
 
-Pair = tuple[str, "str | None"]  # or (a, b, Joint) for a weakened pair, see pyibs.joints
 Method = Literal["auto", "stepping", "fast"]
 
 #: ``method="auto"`` uses :func:`~pyibs._volterra.solve_fast` from this many steps on.
@@ -45,6 +53,11 @@ Method = Literal["auto", "stepping", "fast"]
 #: time): fast is ahead from 128 steps for 1 pair, 256 for 3, 384 for 12, and 1.5–3.5×
 #: faster at 1024.
 FAST_MIN_STEPS = 256
+
+#: The same for couplings with interface laws (:mod:`pyibs.laws`), whose per-step solve
+#: costs both methods alike (Python per step): fast is ahead from about 4096 steps, 2048
+#: is the midpoint of the measured crossover (``benchmarks/bench_nonlinear.py``, 2 cores).
+NONLINEAR_FAST_MIN_STEPS = 2048
 
 #: Condition number of ``Σ B H[0] Bᵀ`` above which it counts as singular.
 SINGULAR_CONDITION = 1e12
@@ -54,183 +67,12 @@ class InstabilityWarning(UserWarning):
     """The coupling is expected to diverge, or did."""
 
 
-@dataclass(frozen=True, eq=False)
-class _System:
-    """Validated parts, interface and signed Boolean matrices, ready for the kernels."""
-
-    parts: tuple[ImpulseResponse, ...]
-    pairs: tuple[Pair, ...]
-    booleans: tuple[np.ndarray, ...]  # B^(s), (n_pairs, n_dofs(s))
-    joints: tuple[Joint | None, ...]  # per pair; None is rigid
-    shifted: bool
-    offset: int
-
-    @property
-    def dt(self) -> float:
-        return self.parts[0].dt
-
-    @property
-    def delay(self) -> int:
-        return self.parts[0].delay
-
-    @property
-    def n_samples(self) -> int:
-        return min(p.n_samples for p in self.parts)
-
-    @property
-    def labels(self) -> tuple[str, ...]:
-        return tuple(lab for p in self.parts for lab in p.outputs)
-
-
-# --------------------------------------------------------------------------- interface
-def boolean_matrices(
-    substructures: Sequence[ImpulseResponse], interface: Sequence[Pair]
-) -> list[np.ndarray]:
-    """Signed Boolean matrices ``B^(s)`` of an interface, one per substructure.
-
-    Row r belongs to pair r: ``+1`` at its first DOF, ``−1`` at its second (absent for a
-    grounded DOF). For the paper's rods, ``[("S1:2", "S2:1")]`` gives ``B1 = [0 1]`` and
-    ``B2 = [-1 0]``.
-    """
-    owner: dict[str, tuple[int, int]] = {}
-    for s, part in enumerate(substructures):
-        for k, lab in enumerate(part.inputs):
-            if lab in owner:
-                raise ValueError(
-                    f"DOF label {lab!r} appears in substructures[{owner[lab][0]}] and "
-                    f"substructures[{s}]; labels must be unique across a coupling"
-                )
-            owner[lab] = (s, k)
-    pairs, _ = _pairs(interface, owner)
-    mats = [np.zeros((len(pairs), p.n_inputs)) for p in substructures]
-    for r, (a, b) in enumerate(pairs):
-        s, k = owner[a]
-        mats[s][r, k] += 1.0
-        if b is not None:
-            s, k = owner[b]
-            mats[s][r, k] -= 1.0
-    full = np.concatenate(mats, axis=1)
-    if np.linalg.matrix_rank(full) < len(pairs):
-        raise ValueError(
-            f"interface={list(pairs)} is inconsistent: its constraints are linearly "
-            "dependent (a DOF is tied to the same partner twice, or pairs form a loop)"
-        )
-    return mats
-
-
-def _pairs(interface, owner) -> tuple[tuple[Pair, ...], tuple[Joint | None, ...]]:
-    """Validated ``(a, b)`` pairs and the joint of each (None for a rigid pair)."""
-    try:
-        entries = [tuple(p) for p in interface]
-    except TypeError as exc:
-        raise ValueError(
-            f"interface must be a sequence of (a, b) pairs, got {interface!r}"
-        ) from exc
-    if not entries:
-        raise ValueError("interface must hold at least one pair")
-    seen: set[frozenset] = set()
-    pairs, joints = [], []
-    for pair in entries:
-        if len(pair) not in (2, 3) or (len(pair) == 3 and not isinstance(pair[2], Joint)):
-            raise ValueError(
-                f"interface pair {pair!r} must be (a, b or None) or (a, b or None, Joint)"
-            )
-        a, b = pair[:2]
-        pairs.append((a, b))
-        joints.append(pair[2] if len(pair) == 3 else None)
-        for lab in (a, b) if b is not None else (a,):
-            if lab not in owner:
-                raise ValueError(
-                    f"interface pair {pair!r} names unknown DOF {lab!r}; known: {tuple(owner)}"
-                )
-        if a == b:
-            raise ValueError(f"interface pair {pair!r} ties a DOF to itself")
-        key = frozenset((a, b))
-        if key in seen:
-            raise ValueError(f"interface pair {pair!r} is given twice")
-        seen.add(key)
-    return tuple(pairs), tuple(joints)
-
-
-def _system(substructures, interface, shift) -> _System:
-    parts = tuple(substructures)
-    if not parts:
-        raise ValueError("substructures must hold at least one ImpulseResponse")
-    for s, part in enumerate(parts):
-        if not isinstance(part, ImpulseResponse):
-            raise ValueError(
-                f"substructures[{s}] must be an ImpulseResponse, got {type(part).__name__}"
-            )
-        if not part.is_square:
-            raise ValueError(
-                f"substructures[{s}] must be square with identical input and output labels, "
-                f"got outputs={part.outputs}, inputs={part.inputs}"
-            )
-    ref = parts[0]
-    for s, part in enumerate(parts[1:], start=1):
-        if not np.isclose(part.dt, ref.dt, rtol=1e-12, atol=0):
-            raise ValueError(f"substructures[{s}] has dt={part.dt!r}, substructures[0] {ref.dt!r}")
-        if part.quantity != ref.quantity:
-            raise ValueError(
-                f"substructures[{s}] has quantity={part.quantity!r}, "
-                f"substructures[0] {ref.quantity!r}"
-            )
-        if part.delay != ref.delay:
-            raise ValueError(
-                f"substructures[{s}] has delay={part.delay}, substructures[0] delay={ref.delay}; "
-                "all parts of one coupling must share the index convention"
-            )
-    booleans = tuple(boolean_matrices(parts, interface))
-    pairs, joints = _pairs(interface, {lab: 0 for p in parts for lab in p.inputs})
-    if shift == "auto":
-        shift = bool(np.any(_driving_points(parts, pairs) <= 0))
-    elif not isinstance(shift, bool):
-        raise ValueError(f"shift={shift!r} must be 'auto', True or False")
-    offset = 0
-    if shift:
-        if ref.delay == 1:
-            # h'[j] = h[j+1]: the response comes out one sample early
-            parts = tuple(p.shifted(1) for p in parts)
-            offset = 1
-        else:
-            # a delay-0 IRF without its direct term is a delay-1 IRF at the same time
-            parts = tuple(p.shifted(1)._replace(delay=1) for p in parts)
-    return _System(parts, pairs, booleans, joints, bool(shift), offset)
-
-
-def _driving_points(parts, pairs) -> np.ndarray:
-    """``H[0]`` of every interface DOF at its own driving point."""
-    values = []
-    for part in parts:
-        for a, b in pairs:
-            for lab in (a, b):
-                if lab is not None and lab in part.inputs:
-                    values.append(part.entry(lab, lab)[0])
-    return np.asarray(values)
-
-
-def interface_kernel(system_parts, booleans, n: int) -> np.ndarray:
-    """``Y[j] = Σ_s B^(s) H^(s)[j] B^(s)ᵀ`` for j < n, shape (n, p, p)."""
-    return sum(
-        np.einsum("pa,abj,qb->jpq", b, part.data[:, :, :n], b, optimize=True)
-        for part, b in zip(system_parts, booleans, strict=True)
-    )
-
-
-def _kernel(system: _System, n: int) -> np.ndarray:
-    """The Volterra kernel of a system: parts' interface kernel plus joint compliances."""
-    y = interface_kernel(system.parts, system.booleans, n)
-    for r, joint in enumerate(system.joints):
-        if joint is not None:
-            y[:, r, r] += joint.kernel(system.parts[0].quantity, system.dt, n)
-    return y
-
-
 # ------------------------------------------------------------------------------ kernel
-def _solver(method: str, n_steps: int, n_pairs: int):
+def _solver(method: str, n_steps: int, n_pairs: int, *, nonlinear: bool = False):
     """The Volterra solver for ``method``, with the name :attr:`Coupled.method` reports."""
     if method == "auto":
-        method = "fast" if n_steps >= FAST_MIN_STEPS else "stepping"
+        limit = NONLINEAR_FAST_MIN_STEPS if nonlinear else FAST_MIN_STEPS
+        method = "fast" if n_steps >= limit else "stepping"
     solvers = {"stepping": solve_stepping, "fast": solve_fast}
     if method not in solvers:
         raise ValueError(f"method={method!r} must be one of ('auto', 'stepping', 'fast')")
@@ -255,14 +97,27 @@ def _multiplier_matrix(y0: np.ndarray, pairs) -> None:
         )
 
 
-def _solve(system: _System, forces: np.ndarray, n_lambda: int, n_resp: int, method: str):
+def _solve(
+    system: _System,
+    forces: np.ndarray,
+    n_lambda: int,
+    n_resp: int,
+    method: str,
+    *,
+    free: np.ndarray | None = None,
+    initial_gaps: np.ndarray | None = None,
+    law_tolerance: float = RTOL,
+):
     """Multipliers and responses for stacked load cases.
 
     ``forces`` is (n_dofs_total, n_cases, L). Returns the method name, the Volterra
     solution (λ as (n_lambda, p, n_cases)) and responses (n_dofs_total, n_cases, n_resp).
+    ``free`` (n_dofs_total, ≥ max(n_lambda + delay, n_resp)) holds free responses added
+    to the uncoupled ones; ``initial_gaps`` (p, 2) the pairs' displacement and velocity
+    gap at sample 0, read by interface laws (single load case only).
     """
     dt, d = system.dt, system.delay
-    name, solver = _solver(method, n_lambda, len(system.pairs))
+    name, solver = _solver(method, n_lambda, len(system.pairs), nonlinear=system.nonlinear)
     splits = np.cumsum([p.n_inputs for p in system.parts])[:-1]
     f_parts = np.split(forces, splits, axis=0)
     # the gap of the uncoupled parts needs only their interface rows B H
@@ -270,11 +125,31 @@ def _solve(system: _System, forces: np.ndarray, n_lambda: int, n_resp: int, meth
         convolve_arrays(np.einsum("pa,abn->pbn", b, p.data), f, n_lambda + d, dt=dt, delay=d)
         for p, b, f in zip(system.parts, system.booleans, f_parts, strict=True)
     )  # (p, c, n)
+    free_gap = None
+    if free is not None:
+        b_all = np.concatenate(system.booleans, axis=1)
+        free_gap = b_all @ free[:, : n_lambda + d]  # (p, n)
+        g0 = g0 + free_gap[:, None, :]
     y = _kernel(system, n_lambda)
-    _multiplier_matrix(y[0], system.pairs)
+    if not system.nonlinear:
+        _multiplier_matrix(y[0], system.pairs)
     rhs = np.ascontiguousarray(-g0[:, :, d : d + n_lambda].transpose(2, 0, 1)) / dt  # (n, p, c)
-    guard = DivergenceGuard(floor=float(np.abs(forces).max()))
-    sol: VolterraSolution = solver(y, rhs, guard)
+    applied = floor = float(np.abs(forces).max())
+    closer = None
+    if system.nonlinear:
+        closer = law_closer(system, y[0], free_gap, initial_gaps, applied, law_tolerance)
+    if free is not None:
+        # a start from initial conditions may have no applied force at all: the force
+        # that would close the largest free gap in one step, or the laws' largest force
+        # along the free gap, sets the scale instead
+        floor = max(floor, float(np.abs(g0).max()) / (dt * float(np.abs(y[0]).max())))
+        if closer is not None:
+            floor = max(floor, closer.free_force_scale())
+    guard = DivergenceGuard(floor=floor)
+    if closer is not None:
+        sol: VolterraSolution = solve_nonlinear(name, y, rhs, guard, closer)
+    else:
+        sol = solver(y, rhs, guard)
     lam = sol.x.transpose(1, 2, 0)  # (p, c, n)
     # each part answers its external and interface forces together: one convolution
     n_load = max(forces.shape[2], n_lambda)
@@ -285,6 +160,8 @@ def _solve(system: _System, forces: np.ndarray, n_lambda: int, n_resp: int, meth
         load[:, :, :n_lambda] += np.einsum("pa,pcn->acn", b, lam)
         responses.append(convolve_arrays(part.data, load, n_resp, dt=dt, delay=d))
     resp = np.concatenate(responses, axis=0)
+    if free is not None:
+        resp += free[:, None, :n_resp]
     return name, sol, resp
 
 
@@ -298,6 +175,9 @@ def couple(
     method: Method = "auto",
     shift: Literal["auto"] | bool = "auto",
     check: bool = False,
+    free_responses: Mapping[str, np.ndarray] | None = None,
+    initial_gaps: np.ndarray | None = None,
+    law_tolerance: float = RTOL,
 ) -> Coupled:
     """Couple substructure IRFs with interface forces (Impulse-Based Substructuring).
 
@@ -307,10 +187,12 @@ def couple(
         Square IRF matrices (outputs == inputs) of one quantity, ``dt`` and ``delay``; DOF
         labels unique across all parts. The quantity is also the one in which
         compatibility is enforced.
-    interface : sequence of (str, str | None) or (str, str | None, Joint)
+    interface : sequence of (str, str | None) or (str, str | None, Joint | InterfaceLaw)
         Pairs ``(a, b)`` meaning ``y_a − y_b = 0`` (force ``+λ`` on a, ``−λ`` on b);
         ``(a, None)`` grounds a. A third entry, a :class:`pyibs.joints.Joint`, weakens the
-        pair to a spring and/or dashpot between a and b (or the ground).
+        pair to a spring and/or dashpot between a and b (or the ground); a
+        :class:`pyibs.laws.InterfaceLaw` makes it a non-linear element
+        ``λ = law(d_a − d_b, v_a − v_b)``, solved each step (:mod:`pyibs._nonlinear`).
     forces : dict[str, array_like]
         External force samples ``f[0..]`` in N per DOF label; shorter ones are
         zero-padded to ``n_steps``.
@@ -324,7 +206,24 @@ def couple(
         interface driving-point ``H[0]`` is ≤ 0.
     check : bool
         Run :func:`pyibs.stability.check_stability` first and warn with
-        :class:`InstabilityWarning` when it predicts divergence within ``n_steps``.
+        :class:`InstabilityWarning` when it predicts divergence within ``n_steps``
+        (linear interfaces only).
+    free_responses : dict[str, array_like], optional
+        Free response ``y_free[k]`` (the coupled quantity, same sample times as the
+        results) of parts that start from initial conditions, per DOF label: added to
+        the uncoupled responses, since the IRF form starts at rest. Each needs at least
+        ``n_steps + delay`` samples (one more after a shift). See
+        :func:`pyibs.models.newmark_free_response`. Linear joints are then closed
+        per step like laws (their kernel would assume a gap at rest before sample 0).
+        The IRF form has no force at sample 0, so the result is exact while the
+        interface force vanishes at the initial state (no preloaded element).
+    initial_gaps : array_like, shape (n_pairs, 2), optional
+        Displacement (m) and velocity (m/s) gap ``y_a − y_b`` of each pair at sample 0,
+        read by interface laws when the coupled quantity does not give them (zero by
+        default: at rest). The entry of the coupled quantity comes from the free
+        responses and must agree.
+    law_tolerance : float
+        Relative tolerance of the per-step solve of interface laws.
 
     Returns
     -------
@@ -332,6 +231,12 @@ def couple(
         Responses at every DOF, interface forces, gaps and the stability verdict. A
         diverging coupling (see :class:`pyibs._volterra.DivergenceGuard`) stops, warns
         with :class:`InstabilityWarning` and returns zeros after ``n_valid``.
+
+    Raises
+    ------
+    pyibs.laws.ConvergenceError
+        An interface law's step did not converge (its ``step`` and ``residual`` say
+        where and how far).
     """
     system = _system(substructures, interface, shift)
     limit = system.n_samples
@@ -341,6 +246,8 @@ def couple(
             f"n_steps={n} is longer than the IRFs allow ({limit} samples"
             f"{' after the shift' if system.shifted else ''})"
         )
+    if check and system.nonlinear:
+        raise ValueError("check=True predicts linear couplings only; the interface has laws")
     if check:
         from .stability import check_stability  # the diagnostic builds on this module
 
@@ -352,7 +259,26 @@ def couple(
                 stacklevel=2,
             )
     f = force_matrix(forces, system.labels, n + system.delay)
-    name, sol, resp = _solve(system, f[:, None, :], n, n, method)
+    free = free_matrix(free_responses, system.labels, n + system.delay, system.offset)
+    if free is not None:
+        system = with_joint_laws(system)
+    gaps0 = None
+    if initial_gaps is not None:
+        gaps0 = v.finite_array("initial_gaps", initial_gaps, ndim=2)
+        if gaps0.shape != (len(system.pairs), 2):
+            raise ValueError(
+                f"initial_gaps must have shape ({len(system.pairs)}, 2), got {gaps0.shape}"
+            )
+    name, sol, resp = _solve(
+        system,
+        f[:, None, :],
+        n,
+        n,
+        method,
+        free=free,
+        initial_gaps=gaps0,
+        law_tolerance=law_tolerance,
+    )
     if not sol.stable:
         resp[:, :, sol.n_valid :] = 0.0
         warnings.warn(
@@ -401,6 +327,11 @@ def assemble_irf(
         Length of the assembled IRF; at most the parts' length.
     """
     system = _system(substructures, interface, shift)
+    if system.nonlinear:
+        raise ValueError(
+            "assemble_irf needs a linear interface: a non-linear law has no IRF; "
+            "use couple with the load instead"
+        )
     n = v.positive_int("n_samples", n_samples)
     if n > system.n_samples:
         raise ValueError(f"n_samples={n} is longer than the IRFs ({system.n_samples} samples)")

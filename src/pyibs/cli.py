@@ -117,6 +117,10 @@ def _demo(args) -> int:
         for note in tab.notes:
             console.print(note, style="dim")
     written = write_report(result, out, figures=not args.no_figures, workers=workers)
+    if not args.no_figures:  # hybrid contact case (pyibs.hybrid_demo), a section of its own
+        from .hybrid_demo import append_contact_section
+
+        written.update(append_contact_section(out, seed=args.seed))
     total = time.perf_counter() - t0
     console.print(
         f"{len(recs)} cases; study {t_study:.1f} s, total {total:.1f} s; "

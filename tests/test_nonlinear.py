@@ -1,0 +1,237 @@
+"""Non-linear interface laws: IBS of Newmark IRFs equals the non-linear Newmark
+integration of the assembled model with the same element (the truth), to solver
+tolerance; linear laws equal linear joints; contact separates and re-touches at the
+same samples; a conservative case keeps its energy."""
+
+import numpy as np
+import pytest
+
+from pyibs import couple
+from pyibs.joints import Joint
+from pyibs.laws import (
+    Contact,
+    ConvergenceError,
+    CubicSpring,
+    InterfaceLaw,
+    RegularisedFriction,
+)
+from pyibs.models import (
+    EN_AW_7075,
+    POM_SUSTARIN_C,
+    Rod,
+    bar,
+    newmark_free_response,
+    newmark_irf,
+    newmark_nonlinear,
+    numerical_part,
+)
+
+from conftest import DT, hertz_pulse
+
+QUANTITIES = ("displacement", "velocity", "acceleration")
+N = 800
+
+
+def rel_err(a, b):
+    return np.abs(a - b).max() / np.abs(b).max()
+
+
+@pytest.fixture(scope="module")
+def striker_setup():
+    """A rod on a grounding spring (bounces back) and a shorter striker arriving at v0."""
+    damping = (2.0, 2e-8)
+    target = bar("S1", Rod(EN_AW_7075, 0.3), 12, rayleigh=damping, springs={"S1:2": 2e6})
+    striker = bar("S2", Rod(EN_AW_7075, 0.2), 8, rayleigh=damping)
+    return target, striker
+
+
+@pytest.mark.parametrize("quantity", QUANTITIES)
+@pytest.mark.parametrize(
+    ("law", "joint"),
+    [
+        (CubicSpring(2e7), Joint(stiffness=2e7)),
+        (RegularisedFriction(0.0, damping=3e3), Joint(damping=3e3)),
+    ],
+    ids=["spring", "dashpot"],
+)
+def test_a_linear_law_equals_the_linear_joint(rods, quantity, law, joint):
+    parts = [newmark_irf(r, DT, N, quantity) for r in rods]
+    force = {"S1:1": hertz_pulse(N, 18)}
+    reference = couple(parts, [("S1:2", "S2:1", joint)], force, method="stepping")
+    tol = 1e-8 if quantity == "acceleration" else 1e-10  # as tests/test_joints.py
+    for method in ("stepping", "fast"):
+        result = couple(parts, [("S1:2", "S2:1", law)], force, method=method)
+        assert result.method == method and result.stable
+        for lab in ("S1:1", "S2:2"):
+            assert rel_err(result.responses[lab], reference.responses[lab]) < tol
+
+
+@pytest.mark.parametrize("quantity", QUANTITIES)
+@pytest.mark.parametrize("k3", [3e18, -4e17], ids=["hardening", "softening"])
+def test_cubic_spring_equals_nonlinear_newmark_of_the_assembled_model(rods, quantity, k3):
+    law = CubicSpring(2e7, k3)
+    interface = [("S1:2", "S2:1", law)]
+    parts = [newmark_irf(r, DT, N, quantity) for r in rods]
+    force = {"S1:1": hertz_pulse(N, 18)}
+    result = couple(parts, interface, force)
+    reference = newmark_nonlinear(rods, interface, force, DT, N)
+    for lab in ("S1:1", "S1:2", "S2:1", "S2:2"):
+        assert rel_err(result.responses[lab], reference.response(quantity)[lab]) < 1e-9, lab
+    assert rel_err(result.interface_forces[0], reference.interface_forces[0]) < 1e-9
+    # the cubic term matters: the linear spring alone gives a clearly different answer
+    linear = couple(parts, [("S1:2", "S2:1", Joint(stiffness=2e7))], force)
+    assert rel_err(linear.responses["S2:2"], result.responses["S2:2"]) > 0.02
+
+
+def test_fast_and_stepping_agree_with_a_law(rods):
+    law = CubicSpring(2e7, 3e18)
+    parts = [newmark_irf(r, DT, 1500, "velocity") for r in rods]
+    force = {"S1:1": hertz_pulse(1500, 18), "S2:2": hertz_pulse(1500, 30, peak=-40, start=400)}
+    a = couple(parts, [("S1:2", "S2:1", law)], force, method="stepping")
+    b = couple(parts, [("S1:2", "S2:1", law)], force, method="fast")
+    assert rel_err(b.interface_forces, a.interface_forces) < 1e-11
+    assert rel_err(b.responses["S2:2"], a.responses["S2:2"]) < 1e-11
+
+
+def _contact_intervals(lam):
+    on = np.flatnonzero(np.diff((lam < 0).astype(int)))
+    return on
+
+
+@pytest.mark.parametrize("delay", [1, 0])
+@pytest.mark.parametrize("quantity", QUANTITIES)
+def test_contact_separates_and_recontacts_as_the_assembled_integration(
+    striker_setup, quantity, delay
+):
+    target, striker = striker_setup
+    n, v0 = 600, 0.5
+    law = Contact(5e7, gap=2e-5)
+    interface = [("S2:2", "S1:1", law)]
+    if delay == 1:
+        parts = [newmark_irf(m, DT, n, quantity) for m in (target, striker)]
+    else:
+        like = newmark_irf(target, DT, n, quantity)._replace(delay=0)
+        parts = [numerical_part(m, like) for m in (target, striker)]
+    free = newmark_free_response(striker, DT, n + 1, quantity, v0=v0)
+    free = {lab: free[lab] for lab in ("S2:1", "S2:2")}
+    gaps = None if quantity == "velocity" else [[0.0, v0]]
+    result = couple(parts, interface, {}, free_responses=free, initial_gaps=gaps)
+    reference = newmark_nonlinear(
+        [target, striker], interface, {}, DT, n, initial=[None, (0.0, v0)], delay=delay
+    )
+    lam, lam_ref = result.interface_forces[0], reference.interface_forces[0]
+    edges = _contact_intervals(lam)
+    np.testing.assert_array_equal(edges, _contact_intervals(lam_ref))
+    # first contact after the clearance is crossed (≈ gap / v0), a separation, a re-contact
+    assert edges.size >= 4 and edges[0] == round(2e-5 / v0 / DT) - delay
+    assert np.all(lam <= 0) and lam.min() < -500
+    assert rel_err(lam, lam_ref) < 1e-9
+    for lab in ("S1:2", "S2:1"):
+        assert rel_err(result.responses[lab], reference.response(quantity)[lab]) < 1e-9
+
+
+def test_friction_and_mixed_pairs_equal_the_assembled_integration():
+    """Three parts: a rigid pair, a friction element and a contact to the ground (the
+    Newton path for several law pairs, rigid rows eliminated)."""
+    models = [
+        bar("A", Rod(EN_AW_7075, 0.3), 6, rayleigh=(1.0, 1e-8)),
+        bar("B", Rod(POM_SUSTARIN_C, 0.2), 6, rayleigh=(1.0, 1e-7)),
+        bar("C", Rod(EN_AW_7075, 0.25), 6, rayleigh=(1.0, 1e-8)),
+    ]
+    interface = [
+        ("A:2", "B:1"),
+        ("B:2", "C:1", RegularisedFriction(40.0, v_reg=2e-3, damping=200.0)),
+        ("C:2", None, Contact(3e7, gap=1e-6)),
+    ]
+    n = 1200
+    parts = [newmark_irf(m, DT, n, "velocity") for m in models]
+    forces = {"A:1": hertz_pulse(n, 20, peak=300.0)}
+    result = couple(parts, interface, forces)
+    reference = newmark_nonlinear(models, interface, forces, DT, n)
+    assert rel_err(result.interface_forces[1:], reference.interface_forces) < 1e-9
+    for lab in ("A:1", "B:2", "C:2"):
+        assert rel_err(result.responses[lab], reference.velocity[lab]) < 1e-9
+    assert reference.interface_forces[1].min() < -1.0  # the contact does touch
+
+
+def test_energy_of_a_conservative_case_stays_constant():
+    """Undamped bars and a cubic spring: after the load, kinetic + strain + spring energy
+    of the coupled response (velocities at every node, displacements by the trapezoidal
+    rule Newmark satisfies) stays constant — exactly (round-off) for a linear spring, to
+    the average-acceleration rule's own O(dt²) error (< 1 %) with a strong cubic term."""
+    s1, s2 = bar("S1", Rod(EN_AW_7075, 0.3), 6), bar("S2", Rod(EN_AW_7075, 0.6), 12)
+    n, pulse = 2000, 18
+    parts = [newmark_irf(m, DT, n, "velocity", dofs=m.labels) for m in (s1, s2)]
+    force = {"S1:1": hertz_pulse(n, pulse)}
+    drift = {}
+    for k3 in (0.0, 3e18):
+        law = CubicSpring(2e7, k3)
+        res = couple(parts, [("S1:2", "S2:1", law)], force)
+        total = 0.0
+        disp = {}
+        for m in (s1, s2):
+            vel = np.array([res.responses[lab] for lab in m.labels])
+            d = np.zeros_like(vel)
+            d[:, 1:] = np.cumsum(0.5 * DT * (vel[:, 1:] + vel[:, :-1]), axis=1)
+            disp[m.labels[0][:2]] = d
+            total = total + 0.5 * np.einsum("in,ij,jn->n", vel, m.M, vel)
+            total = total + 0.5 * np.einsum("in,ij,jn->n", d, m.K, d)
+        gap = disp["S1"][-1] - disp["S2"][0]
+        energy = (total + law.potential(gap))[pulse + 2 :]
+        drift[k3] = np.abs(energy - energy[0]).max() / energy[0]
+        if k3:
+            assert law.k3 * np.abs(gap).max() ** 2 > 0.5 * law.k1  # strongly non-linear
+    assert drift[0.0] < 1e-9
+    assert drift[3e18] < 1e-2
+
+
+class _Relay(InterfaceLaw):
+    """A discontinuous law: ±F with the sign of the gap (no root once the gap crosses)."""
+
+    def force(self, d, v):
+        return -50.0 * np.sign(d + 1e-7)
+
+    def jacobian(self, d, v):
+        return 0.0, 0.0
+
+
+def test_non_convergence_is_reported_with_step_and_residual(rods):
+    parts = [newmark_irf(r, DT, 300, "velocity") for r in rods]
+    with pytest.raises(ConvergenceError, match=r"step m=\d+") as info:
+        couple(parts, [("S1:2", "S2:1", _Relay())], {"S1:1": hertz_pulse(300, 18)})
+    assert info.value.step > 0 and info.value.residual > 1.0
+    assert isinstance(info.value, ValueError)
+
+
+def test_bad_laws_and_options(rods):
+    with pytest.raises(ValueError, match="k1=-1"):
+        CubicSpring(-1.0)
+    with pytest.raises(ValueError, match="gap=-1"):
+        Contact(1e6, gap=-1.0)
+    with pytest.raises(ValueError, match="friction > 0, damping > 0"):
+        RegularisedFriction(0.0)
+    with pytest.raises(NotImplementedError):
+        Contact(1e6, damping=1.0).potential(0.0)
+    parts = [newmark_irf(r, DT, 50, "velocity") for r in rods]
+    interface = [("S1:2", "S2:1", CubicSpring(1e7))]
+    with pytest.raises(ValueError, match="InterfaceLaw"):
+        couple(parts, [("S1:2", "S2:1", "spring")], {})
+    with pytest.raises(ValueError, match="check=True"):
+        couple(parts, interface, {}, check=True)
+    with pytest.raises(ValueError, match="law_tolerance"):
+        couple(parts, interface, {}, law_tolerance=0.0)
+    from pyibs import assemble_irf
+
+    with pytest.raises(ValueError, match="linear interface"):
+        assemble_irf(parts, interface, 10)
+
+
+def test_contact_law_values():
+    law = Contact(1e6, gap=1e-3, damping=10.0)
+    d = np.array([0.0, 2e-3, 2e-3, 2e-3])
+    v = np.array([0.0, 0.0, -500.0, 1.0])
+    np.testing.assert_allclose(law.force(d, v), [0.0, -1e3, 0.0, -1010.0])
+    dd, dv = law.jacobian(d, v)
+    np.testing.assert_allclose(dd, [0.0, -1e6, 0.0, -1e6])
+    np.testing.assert_allclose(dv, [0.0, -10.0, 0.0, -10.0])
+    assert law.evaluate(2e-3, 1.0) == (-1010.0, -1e6, -10.0)
