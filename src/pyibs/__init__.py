@@ -29,15 +29,21 @@ Coupling (pyibs.assembly, pyibs.joints, pyibs.stability)
     assemble_irf        IRF matrix of the assembled structure by IBS
     boolean_matrices    interface pairs → signed Boolean matrices
     Joint               spring / dashpot in a pair: weakened compatibility
+    InterfaceLaw, CubicSpring, Contact, RegularisedFriction   non-linear pair laws
+    ConvergenceError    a non-linear interface step did not converge
     check_stability, StabilityVerdict   will the coupling diverge? (before coupling)
     InstabilityWarning  the coupling is expected to diverge, or did
 
 Subpackages and modules imported on demand
-    pyibs.models        materials, FE bars, Newmark IRFs and reference responses
+    pyibs.models        materials, FE bars, Newmark IRFs and reference responses;
+                        numerical_part for hybrid coupling, non-linear Newmark reference
     pyibs.lab           the virtual hammer-test laboratory of the paper's experiment
     pyibs.study         the paper's study, scoring (pyibs.metrics) and report
     pyibs.io            read / write: native .npz, UFF 58/58b, CSV, MAT, SEP-005
     pyibs.job           TOML job files: files → IRFs → coupling → report
+    pyibs.execution     sweeps: serial, process pool or Dask, resumable store
+    pyibs.bootstrap     bootstrap bands of a job's coupled prediction
+    pyibs.hybrid_demo   the laboratory contact case: measured rod struck by a numerical one
     pyibs.plotting      matplotlib figures (leaf module)
 
 Conventions: SI units; time is the last axis; ``delay=1`` is the paper's Cauchy product
@@ -52,6 +58,7 @@ from .convolution import BackConvolution, back_convolution, convolve
 from .estimation import choose_regularization, estimate_frf, estimate_irf
 from .filtering import BandwidthWarning, cutoff_frequency, downsample, lowpass
 from .joints import Joint
+from .laws import Contact, ConvergenceError, CubicSpring, InterfaceLaw, RegularisedFriction
 from .preprocess import (
     ClippingWarning,
     DoubleImpactWarning,
@@ -69,12 +76,17 @@ __all__ = [
     "BandwidthChoice",
     "BandwidthWarning",
     "ClippingWarning",
+    "Contact",
+    "ConvergenceError",
     "Coupled",
+    "CubicSpring",
     "DoubleImpactWarning",
     "ImpactTest",
     "ImpulseResponse",
     "InstabilityWarning",
+    "InterfaceLaw",
     "Joint",
+    "RegularisedFriction",
     "StabilityVerdict",
     "__version__",
     "align_to_trigger",

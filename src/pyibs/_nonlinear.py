@@ -45,10 +45,10 @@ import numpy as np
 import scipy.linalg as sla
 
 from . import _validation as _val
+from ._threads import one_thread
 from ._volterra import (
     DivergenceGuard,
     VolterraSolution,
-    _one_blas_thread,
     _Stepper,
     leaf_steps,
     solve_fast,
@@ -411,6 +411,6 @@ def solve_nonlinear(
         raise ValueError("interface laws need a single load case")
     if method == "stepping":
         return solve_stepping(y, r, guard, close=closer)
-    with _one_blas_thread():
+    with one_thread():
         leaf = nonlinear_leaf(y, closer)
     return solve_fast(y, r, guard, leaf=leaf)

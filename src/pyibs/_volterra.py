@@ -31,7 +31,6 @@ recursions walk over it.
 
 from __future__ import annotations
 
-import contextlib
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Protocol
@@ -41,6 +40,8 @@ import scipy.linalg as sla
 from numpy.lib.stride_tricks import as_strided
 from scipy import fft as sfft
 from scipy.linalg import blas
+
+from ._threads import one_thread
 
 # BLAS triangular solves, called directly: scipy.linalg.solve_triangular's checks cost
 # more than a leaf's arithmetic
@@ -71,22 +72,6 @@ DIRECT_MAX_ROWS = 256
 #: 32–128 steps and 128 KiB–1 MiB chunks are within noise of each other).
 STEP_BLOCK = 64
 STEP_CACHE_BYTES = 2**19
-
-
-def _one_blas_thread():
-    """Both solvers on one BLAS thread when threadpoolctl is installed.
-
-    Their BLAS calls are small (one step's history product, one leaf's triangular
-    solve); on the loaded 2-core machine OpenBLAS's threads made them 2–20× slower
-    (``benchmarks/bench_couple.py``: stepping at 2^14 steps, 1 pair, 2.1 s instead of
-    0.13 s). The same guard as :mod:`pyibs.estimation`'s; without threadpoolctl the
-    solvers run as configured.
-    """
-    try:
-        from threadpoolctl import threadpool_limits
-    except ImportError:  # pragma: no cover - depends on the environment
-        return contextlib.nullcontext()
-    return threadpool_limits(limits=1, user_api="blas")
 
 
 @dataclass(frozen=True)
@@ -272,7 +257,7 @@ def solve_stepping(
         running[m] = norm if m == 0 or norm > running[m - 1] else running[m - 1]
         return guard.step_diverged(norm, float(running[m // 2]))
 
-    with _one_blas_thread():
+    with one_thread():
         n_valid = _Stepper(y).run(r, x, residual, stop, close)
     x[n_valid:] = 0.0
     residual[n_valid:] = 0.0
@@ -447,7 +432,7 @@ def solve_fast(
         Half blocks of at most this many rows (steps × p) use dense products instead of
         FFTs.
     """
-    with _one_blas_thread():
+    with one_thread():
         return _solve_fast(y, r, guard, leaf, direct_max_rows)
 
 
