@@ -195,7 +195,7 @@ def section_domains() -> float:
     print("|---|---|---|---|---|")
     print(f"| time, full form | {L_TIME} samples (50 ms) | {q} | {t_td:.3g} | {m_td:.1f} |")
     print(
-        f"| frequency, IFFT(H1), n_fft = 2L−1 | {L_FREQ} samples (1.2 s) | {q} | "
+        f"| frequency, IFFT(H1), n_fft = next_fast_len(2L−1) | {L_FREQ} samples (1.2 s) | {q} | "
         f"{t_fd:.3g} | {m_fd:.1f} |"
     )
     print(f"\nTime domain is {t_fd / t_td:.1f}× faster (the paper found it about 10× slower).")
