@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from pyibs import io as pio
+from pyibs.bandwidth import choose_factor
 from pyibs.cli import main
 from pyibs.lab import LabConfig, paper_experiment
 from pyibs.study import StudyConfig, run_study
@@ -102,6 +103,18 @@ def test_identify_couple_plot(native, tmp_path, capsys):
     assert (tmp_path / "t.png").exists()
 
 
+def test_identify_with_automatic_factor(native, tmp_path, capsys):
+    files = [str(native / f"S1_velocity_{k}.npz") for k in (1, 2)]
+    args = ["identify", *files, "--symmetry", "S1:1=S1:2", "--symmetry", "S1:2=S1:1",
+            "--bandwidth", "downsample", "--factor", "auto", "--record-length", "0.02",
+            "--out", str(tmp_path / "h.npz")]  # fmt: skip
+    assert main(args) == 0
+    raw = [pio.read(f) for f in files]
+    factor = choose_factor(raw).factor
+    assert f"bandwidth: downsample by {factor}" in capsys.readouterr().out
+    assert pio.read(tmp_path / "h.npz").fs == pytest.approx(raw[0].fs / factor)
+
+
 def test_config(native, capsys):
     assert main(["config", "--example"]) == 0
     text = capsys.readouterr().out
@@ -119,7 +132,11 @@ def test_config(native, capsys):
         (["identify", "x.txt", "--out", "h.npz"], "suffix '.txt'"),
         (
             ["identify", "S1_velocity_1.npz", "--out", "h.npz", "--factor", "auto"],
-            "not available yet",
+            "--factor auto needs --bandwidth downsample or lowpass",
+        ),
+        (
+            ["identify", "S1_velocity_1.npz", "--out", "h.npz", "--factor", "x2"],
+            "--factor 'x2' must be an integer >= 1 or 'auto'",
         ),
         (
             [

@@ -9,6 +9,7 @@ import pytest
 
 import pyibs.job as pj
 from pyibs import io as pio
+from pyibs.bandwidth import choose_factor
 from pyibs.lab import LabConfig, paper_experiment
 from pyibs.lab.export import export_experiment
 
@@ -68,10 +69,8 @@ def test_minimal_job_defaults(tmp_path):
         (("[job]", "[job]\nspeed = 1"), "unknown key 'job.speed'"),
         (('quantity = "velocity"', 'quantity = "strain"'), "job.quantity = 'strain' must be one"),
         (('quantity = "velocity"', ""), "job.quantity is required"),
-        (
-            ("[job]", '[bandwidth]\nfactor = "auto"\n[job]'),
-            'bandwidth.factor = "auto" is not available yet',
-        ),
+        (("[job]", '[bandwidth]\nfactor = "auto"\n[job]'), "bandwidth.factor = 'auto' needs mode"),
+        (("[job]", '[bandwidth]\nfactor = "fast"\n[job]'), 'must be an integer >= 1 or "auto"'),
         (("[job]", "[bandwidth]\nfactor = 2\n[job]"), "bandwidth.factor = 2 needs mode"),
         (("[job]", "[irf]\nn_samples = -3\n[job]"), "irf.n_samples = -3 must be"),
         (("[job]", '[irf]\nmethod = "frequency"\nform = "truncated"\n[job]'), "irf.form"),
@@ -150,6 +149,27 @@ def test_run_job_writes_everything(exported, tmp_path):
     np.testing.assert_allclose(c.response("S1:2"), c.response("S2:1"), atol=1e-9)
     assert [x.dof for x in res.comparisons] == ["S1:1", "S2:2"]
     assert res.comparisons[0].score.peaks >= 3
+
+
+def test_auto_bandwidth_is_chosen_from_the_substructures(exported, tmp_path):
+    """factor = "auto": one factor from the raw substructure records, never the
+    reference; every part, the load and the reference are processed with it."""
+    text = (exported / "job.toml").read_text(encoding="utf-8")
+    start = text.index("[bandwidth]")
+    end = text.index("\n[", start + 1)
+    text = text[:start] + '[bandwidth]\nmode = "downsample"\nfactor = "auto"\n' + text[end:]
+    job = pj.load_job(_write(exported, text, "job_auto.toml"))
+    res = pj.run_job(job, write=False)
+    raw = [t for sub in job.substructures for _, t in pj.read_records(sub.records)]
+    expected = choose_factor(raw).factor
+    assert res.info["bandwidth"] == {
+        "mode": "downsample",
+        "factor": expected,
+        "chosen": True,
+        "reason": choose_factor(raw).reason,
+    }
+    assert res.job.bandwidth.factor == expected
+    assert all(h.fs == pytest.approx(raw[0].fs / expected) for h in res.irfs.values())
 
 
 def test_failed_run_keeps_previous_outputs(exported, tmp_path, monkeypatch):

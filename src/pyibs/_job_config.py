@@ -75,10 +75,13 @@ class Preprocess:
 
 @dataclass(frozen=True)
 class Bandwidth:
-    """``mode`` "original", "downsample" or "lowpass" by an integer ``factor``."""
+    """``mode`` "original", "downsample" or "lowpass" by an integer ``factor``, or
+    ``factor="auto"``: :func:`pyibs.choose_factor` (its default, force-spectrum rule) on
+    the raw records of all substructures, one factor for the whole job; never the
+    reference."""
 
     mode: Literal["original", "downsample", "lowpass"] = "original"
-    factor: int = 1
+    factor: int | Literal["auto"] = 1
 
 
 @dataclass(frozen=True)
@@ -348,16 +351,10 @@ def parse_job(
     bw = top.table("bandwidth") or _Section({}, "bandwidth", source)
     mode = bw.get("mode", "original", "str", choices=("original", "downsample", "lowpass"))
     factor = bw.get("factor", 1)
-    if factor == "auto":
-        bw.fail(
-            "factor",
-            '= "auto" is not available yet: pyibs.filtering has no automatic bandwidth '
-            "selection; give an integer factor >= 1",
-        )
-    if not _is(factor, "int") or factor < 1:
-        bw.fail("factor", f"= {factor!r} must be an integer >= 1")
+    if factor != "auto" and (not _is(factor, "int") or factor < 1):
+        bw.fail("factor", f'= {factor!r} must be an integer >= 1 or "auto"')
     if mode == "original" and factor != 1:
-        bw.fail("factor", f'= {factor} needs mode = "downsample" or "lowpass"')
+        bw.fail("factor", f'= {factor!r} needs mode = "downsample" or "lowpass"')
     bw.done()
 
     irf_sec = top.table("irf") or _Section({}, "irf", source)
@@ -520,7 +517,7 @@ filter_margin = 0.02         # s filtered beyond record_length (edge transient)
 
 [bandwidth]
 mode = "original"            # original | downsample | lowpass
-factor = 1                   # integer >= 1 (scipy.signal.decimate's filter)
+factor = 1                   # integer >= 1 (scipy.signal.decimate's filter), or "auto"
 
 [irf]
 method = "time"              # time (least squares, averaged) | frequency (IFFT of H1)

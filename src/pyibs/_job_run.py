@@ -17,6 +17,7 @@ from . import io as pio
 from . import metrics
 from ._job_config import Bandwidth, IRFSettings, Job, Preprocess, Records
 from .assembly import couple
+from .bandwidth import choose_factor
 from .convolution import back_convolution, convolve
 from .estimation import estimate_irf, force_lengths
 from .filtering import downsample, lowpass
@@ -268,17 +269,39 @@ def _in(where: str, fn, *args, **kw):
         raise ValueError(f"{where}: {exc}") from exc
 
 
-def _series(records, job: Job, what: str):
-    out = []
-    for path, raw in read_records(records, what=what):
-        where = f"{what} file {str(path)!r}"
+def _read(records, job: Job, what: str) -> list[tuple[Path, ImpactTest]]:
+    read = read_records(records, what=what)
+    for path, raw in read:
         if raw.quantity != job.quantity:
             raise ValueError(
-                f"{where} holds {raw.quantity} records; the job couples {job.quantity}"
+                f"{what} file {str(path)!r} holds {raw.quantity} records; the job couples "
+                f"{job.quantity}"
             )
+    return read
+
+
+def _series(read, job: Job, what: str):
+    out = []
+    for path, raw in read:
+        where = f"{what} file {str(path)!r}"
         test, kept = _in(where, preprocess_test, raw, job.preprocess, job.bandwidth)
         out.append((path, raw, test, kept))
     return out
+
+
+def _resolve_bandwidth(job: Job, raw: Mapping[str, list]) -> tuple[Job, dict]:
+    """The job with ``bandwidth.factor = "auto"`` replaced by the chosen factor.
+
+    :func:`pyibs.choose_factor` sees the raw records of every substructure (never the
+    reference), so all parts, the load and the reference share one ``dt``.
+    """
+    bw = job.bandwidth
+    if bw.factor != "auto":
+        return job, {"mode": bw.mode, "factor": bw.factor, "chosen": False}
+    tests = [t for series in raw.values() for _, t in series]
+    choice = _in('bandwidth.factor = "auto"', choose_factor, tests)
+    info = {"mode": bw.mode, "factor": choice.factor, "chosen": True, "reason": choice.reason}
+    return dataclasses.replace(job, bandwidth=Bandwidth(bw.mode, choice.factor)), info
 
 
 def _impact_position(job: Job, path: Path, kept: np.ndarray) -> int:
@@ -420,9 +443,11 @@ def run_job(job: Job, *, progress: Progress | None = None, write: bool = True) -
 
     irfs, tests, bconv, info_parts = {}, {}, {}, {}
     t0 = _time.perf_counter()
+    raw = {s.name: _read(s.records, job, f"substructure {s.name!r}") for s in job.substructures}
+    job, info_bandwidth = _resolve_bandwidth(job, raw)
     for sub in job.substructures:
         what = f"substructure {sub.name!r}"
-        series = _series(sub.records, job, what)
+        series = _series(raw[sub.name], job, what)
         for path, _, _, _ in series:
             tick(f"{sub.name}: {path.name}")
         h = identify([s[2] for s in series], irf=job.irf, delay=job.delay,
@@ -440,7 +465,11 @@ def run_job(job: Job, *, progress: Progress | None = None, write: bool = True) -
     t_identify = _time.perf_counter() - t0
 
     parts = list(irfs.values())
-    ref_series = _series(job.reference.records, job, "reference") if job.reference else []
+    ref_series = (
+        _series(_read(job.reference.records, job, "reference"), job, "reference")
+        if job.reference
+        else []
+    )
     for path, *_ in ref_series:
         tick(f"reference: {path.name}")
     ref_tests = [s[2] for s in ref_series]
@@ -506,6 +535,7 @@ def run_job(job: Job, *, progress: Progress | None = None, write: bool = True) -
         "stable": main.stable,
         "n_valid": main.n_valid,
         "method": main.method,
+        "bandwidth": info_bandwidth,
         "substructures": info_parts,
         "timings_s": {"identify": t_identify, "couple": t_couple},
     }

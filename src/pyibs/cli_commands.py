@@ -138,10 +138,11 @@ def _identify(args) -> int:
         read_records,
     )
 
-    if args.factor == "auto":
-        raise ValueError("--factor auto is not available yet; give an integer factor >= 1")
-    factor = int(args.factor)
-    mode = args.bandwidth if factor > 1 or args.bandwidth != "original" else "original"
+    auto = args.factor == "auto"
+    if not auto and not args.factor.isdigit():
+        raise ValueError(f"--factor {args.factor!r} must be an integer >= 1 or 'auto'")
+    factor = "auto" if auto else int(args.factor)
+    mode = args.bandwidth
     if mode == "original" and factor != 1:
         raise ValueError(f"--factor {factor} needs --bandwidth downsample or lowpass")
     files = tuple(Path(f) for f in args.files)
@@ -165,6 +166,12 @@ def _identify(args) -> int:
     with _progress(args, "identify") as progress:
         tests = []
         series = read_records(records, what="input")
+        if auto:
+            from .bandwidth import choose_factor
+
+            choice = choose_factor([raw for _, raw in series])
+            factor = choice.factor
+            _say(args, f"bandwidth: {mode} by {factor} ({choice.reason})")
         for k, (path, raw) in enumerate(series):
             tests.append(preprocess_test(raw, pre, Bandwidth(mode, factor))[0])
             if progress:
@@ -387,7 +394,9 @@ def add_commands(sub) -> None:
     p.add_argument(
         "--bandwidth", choices=("original", "downsample", "lowpass"), default="original"
     )
-    p.add_argument("--factor", default="1", help="bandwidth factor (integer)")
+    p.add_argument(
+        "--factor", default="1", help="bandwidth factor: integer, or auto (from the records)"
+    )
     p.add_argument("--record-length", type=float, help="s of record after the trigger")
     p.add_argument("--keep-double-impacts", action="store_true")
     _common(p, _identify)
