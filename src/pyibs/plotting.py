@@ -93,11 +93,7 @@ def responses(
         if len(peak_times):
             idx = np.clip(np.searchsorted(time, peak_times), 0, time.size - 1)
             ax.plot(time[idx] * _MS, reference[idx], "o", ms=3, color="black")
-    ax.set_xlabel("time in ms")
-    ax.set_ylabel(ylabel)
-    if title:
-        ax.set_title(title, fontsize=9)
-    ax.grid(alpha=0.3)
+    _label(ax, "time in ms", ylabel, title)
     return ax
 
 
@@ -154,11 +150,7 @@ def irf_spectra(
             transform=ax.get_xaxis_transform(),
         )
     ax.set_ylim(-100, 5)
-    ax.set_xlabel("frequency in kHz")
-    ax.set_ylabel(ylabel)
-    if title:
-        ax.set_title(title, fontsize=9)
-    ax.grid(alpha=0.3)
+    _label(ax, "frequency in kHz", ylabel, title)
     return ax
 
 
@@ -188,11 +180,7 @@ def irf_start(
         markers.set_color(color)
         stems.set_color(color)
     ax.axhline(0.0, color="black", lw=0.6)
-    ax.set_xlabel("time in ms")
-    ax.set_ylabel(ylabel)
-    if title:
-        ax.set_title(title, fontsize=9)
-    ax.grid(alpha=0.3)
+    _label(ax, "time in ms", ylabel, title)
     return ax
 
 
@@ -210,11 +198,7 @@ def back_convolution(
     ax.plot(time * _MS, measured, color="black", lw=1.6, label="measured")
     for label, y in predicted.items():
         ax.plot(time * _MS, y, lw=1.0, label=label)
-    ax.set_xlabel("time in ms")
-    ax.set_ylabel(ylabel)
-    if title:
-        ax.set_title(title, fontsize=9)
-    ax.grid(alpha=0.3)
+    _label(ax, "time in ms", ylabel, title)
     return ax
 
 
@@ -264,14 +248,19 @@ def gap_drift(
     for label, (t, g) in traces.items():
         ax.plot(np.asarray(t) * _MS, g, lw=1.0, label=label)
     ax.axhline(0.0, color="black", lw=0.6)
-    ax.set_xlabel("time in ms")
-    ax.set_ylabel("gap / max |u driving point|")
-    if title:
-        ax.set_title(title, fontsize=9)
-    ax.grid(alpha=0.3)
+    _label(ax, "time in ms", "gap / max |u driving point|", title)
     return ax
 
 
 def save(fig: Figure, path: str | os.PathLike, *, dpi: int = 90) -> Path:
     """Write ``fig`` as PNG to ``path`` atomically (temporary file, then ``os.replace``)."""
     return atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=dpi, format="png"), parents=True)
+
+
+def _label(ax, xlabel: str, ylabel: str, title: str | None) -> None:
+    """Axis labels, an optional small title and a light grid: the look of every panel."""
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    if title:
+        ax.set_title(title, fontsize=9)
+    ax.grid(alpha=0.3)
