@@ -23,7 +23,7 @@ from typing import Literal
 import numpy as np
 
 from . import _validation as v
-from ._interface import (  # _kernel, _system: also used by pyibs.stability
+from ._interface import (
     Pair,
     _kernel,
     _System,

@@ -24,8 +24,9 @@ from typing import Literal
 import numpy as np
 
 from . import _validation as v
+from ._interface import _kernel, _system
 from ._volterra import DivergenceGuard
-from .assembly import _kernel, _solver, _system
+from .assembly import _solver
 from .signals import ImpulseResponse
 
 __all__ = ["StabilityVerdict", "check_stability"]

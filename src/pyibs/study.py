@@ -502,6 +502,3 @@ class _Ticker:
 
     def put(self, item):
         self.tick(item[1])
-
-
-_THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
