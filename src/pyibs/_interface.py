@@ -71,6 +71,13 @@ def boolean_matrices(
     grounded DOF). For the paper's rods, ``[("S1:2", "S2:1")]`` gives ``B1 = [0 1]`` and
     ``B2 = [-1 0]``.
     """
+    owner = _owners(substructures)
+    pairs, _ = _pairs(interface, owner)
+    return _booleans(substructures, pairs, owner)
+
+
+def _owners(substructures) -> dict[str, tuple[int, int]]:
+    """``{label: (part index, DOF index)}``, refusing a label used by two parts."""
     owner: dict[str, tuple[int, int]] = {}
     for s, part in enumerate(substructures):
         for k, lab in enumerate(part.inputs):
@@ -80,7 +87,10 @@ def boolean_matrices(
                     f"substructures[{s}]; labels must be unique across a coupling"
                 )
             owner[lab] = (s, k)
-    pairs, _ = _pairs(interface, owner)
+    return owner
+
+
+def _booleans(substructures, pairs, owner) -> list[np.ndarray]:
     mats = [np.zeros((len(pairs), p.n_inputs)) for p in substructures]
     for r, (a, b) in enumerate(pairs):
         s, k = owner[a]
@@ -162,8 +172,9 @@ def _system(substructures, interface, shift) -> _System:
                 f"substructures[{s}] has delay={part.delay}, substructures[0] delay={ref.delay}; "
                 "all parts of one coupling must share the index convention"
             )
-    booleans = tuple(boolean_matrices(parts, interface))
-    pairs, joints = _pairs(interface, {lab: 0 for p in parts for lab in p.inputs})
+    owner = _owners(parts)
+    pairs, joints = _pairs(interface, owner)
+    booleans = tuple(_booleans(parts, pairs, owner))
     if shift == "auto":
         shift = bool(np.any(_driving_points(parts, pairs) <= 0))
     elif not isinstance(shift, bool):
