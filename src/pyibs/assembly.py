@@ -249,9 +249,9 @@ def couple(
     if check and system.nonlinear:
         raise ValueError("check=True predicts linear couplings only; the interface has laws")
     if check:
-        from .stability import check_stability  # the diagnostic builds on this module
+        from .stability import verdict_of  # the diagnostic builds on this module
 
-        verdict = check_stability(substructures, interface, n, shift=shift)
+        verdict = verdict_of(system, n)
         if not verdict.stable:
             warnings.warn(
                 f"the coupling is predicted to diverge: {verdict}",

@@ -91,6 +91,11 @@ def check_stability(
     n = system.n_samples if n_steps is None else v.positive_int("n_steps", n_steps)
     if n > system.n_samples:
         raise ValueError(f"n_steps={n} is longer than the IRFs ({system.n_samples} samples)")
+    return verdict_of(system, n)
+
+
+def verdict_of(system, n: int) -> StabilityVerdict:
+    """The verdict for an already validated system (see :func:`check_stability`)."""
     y = _kernel(system, n)
     p = y.shape[1]
     y0inv = np.linalg.inv(y[0])
