@@ -67,3 +67,19 @@ def test_horizon_is_checked():
     parts, interface = grounded([1.0, 0.5])
     with pytest.raises(ValueError, match="n_steps=401"):
         check_stability(parts, interface, 401)
+
+
+def test_growth_limit_tightens_the_verdict():
+    # Y = (1 − z⁻¹)(1 − 0.9 z⁻¹): X = 1/Y is X[m] = Σ_{i≤m} 0.9^i, rising towards 10 —
+    # bounded, within the guard, but past a limit of 5
+    parts, interface = grounded([1.0, -1.9, 0.9])
+    lenient = check_stability(parts, interface, 200)
+    assert lenient.stable and lenient.guard_stable and 5 < lenient.growth < 10
+    strict = check_stability(parts, interface, 200, growth_limit=5.0)
+    assert not strict.stable and strict.guard_stable and strict.growth == lenient.growth
+    # X[m] = (1 − 0.9^(m+1)) / 0.1 exceeds 5 first at m = 6
+    assert strict.diverges_at == 6
+    assert "of at most 5" in str(strict)
+    assert check_stability(parts, interface, 200, growth_limit=20.0).stable
+    with pytest.raises(ValueError, match="growth_limit"):
+        check_stability(parts, interface, growth_limit=-1.0)

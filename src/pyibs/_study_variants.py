@@ -5,13 +5,14 @@ None of the rules below looks at the reference rod S0: they read the substructur
 raw records (bandwidth), their estimated IRFs (stability verdicts) and the parts'
 stated physics (material, cross-section: what a user knows of the rods).
 
-**Predicted stable** (:func:`predicted_stable`): :func:`pyibs.check_stability` over the
-material's window says stable *and* its ``growth`` (``max |X| / |X[0]|`` of the reciprocal
-series) is at most :data:`GROWTH_LIMIT`, the score's own divergence factor
-(``metrics.DIVERGENCE_FACTOR``): the multipliers are the gap history filtered by X, so
-an X amplified that much is what the score calls a divergence. (The verdict alone
-applies the coupling's guard, growth 10⁴ against the first half of the history, which
-lets a ×1000 rise over a short window pass.)
+**Predicted stable** (:func:`predicted_stable`): the verdict of
+``pyibs.check_stability(parts, interface, n, growth_limit=GROWTH_LIMIT)`` over the
+material's window: the coupling's divergence guard does not trip on the reciprocal series
+X *and* its ``growth`` (``max |X| / |X[0]|``) is at most :data:`GROWTH_LIMIT`, the score's
+own divergence factor (``metrics.DIVERGENCE_FACTOR``): the multipliers are the gap
+history filtered by X, so an X amplified that much is what the score calls a divergence.
+(The guard alone, growth 10⁴ against the first half of the history, lets a ×1000 rise over
+a short window pass; the report shows both.)
 
 **Automatic bandwidth** ("auto"). :func:`pyibs.bandwidth.choose_factor` on every series
 of S1 and S2 of the quantity (double impacts removed, with their pre-trigger, before any
@@ -107,14 +108,14 @@ def verdict(parts, interface, n: int) -> StabilityVerdict | None:
     try:
         with warnings.catch_warnings(), np.errstate(all="ignore"):
             warnings.simplefilter("ignore")
-            return check_stability(parts, interface, n)
+            return check_stability(parts, interface, n, growth_limit=GROWTH_LIMIT)
     except (ValueError, np.linalg.LinAlgError):
         return None
 
 
 def predicted_stable(v: StabilityVerdict | None) -> bool:
-    """The study's reading of a verdict (module docstring); None (no verdict) is False."""
-    return v is not None and v.stable and v.growth <= GROWTH_LIMIT
+    """The verdict (module docstring); None (no verdict) is False."""
+    return v is not None and v.stable
 
 
 def _limits(runner, mat: str, tip: str, q: str):
@@ -221,16 +222,16 @@ def _with_joint(k: float):
 def stability_info(v: StabilityVerdict | None, dt: float) -> dict:
     """The verdict's fields of a case record.
 
-    ``predicted_stable`` is :func:`predicted_stable` (the study's reading: guard and
-    growth), ``verdict_stable`` the verdict's own ``stable`` (the guard alone); both None
-    where no verdict could be made.
+    ``predicted_stable`` is :func:`predicted_stable` (the verdict with the growth limit),
+    ``verdict_stable`` the divergence guard's alone; both None where no verdict could be
+    made.
     """
     if v is None:
         return dict.fromkeys(("predicted_stable", "verdict_stable", "predicted_diverges_at_s",
                               "stability_growth", "stability_margin"))  # fmt: skip
     return {
         "predicted_stable": predicted_stable(v),
-        "verdict_stable": bool(v.stable),
+        "verdict_stable": bool(v.guard_stable),
         "predicted_diverges_at_s": None if v.diverges_at is None else v.diverges_at * dt,
         "stability_growth": float(v.growth),
         "stability_margin": float(v.margin),

@@ -18,13 +18,15 @@ A case is **observed diverged** when the score found a divergence within the win
 maximum, λ beyond that many times the applied force, or the coupling's guard). Two
 prediction rules are counted, both fixed before the study ran:
 
-- ``"verdict"``: ``StabilityVerdict.stable`` is False (the coupling's own divergence guard,
-  growth 10⁴ against the first half of the history, applied to the reciprocal series);
-- ``"growth"``: the verdict, or ``growth`` — ``max |X| / |X[0]|`` of the reciprocal series
-  over the window — above :data:`pyibs._study_variants.GROWTH_LIMIT`, the score's own
-  divergence factor (the study's :func:`~pyibs._study_variants.predicted_stable`).
-  The growth rule was added after the guard alone was seen to let a ×1000 rise over a
-  2 ms window pass; its limit is the scorer's constant, not fitted to the outcomes.
+- ``"growth"``: the verdict of ``check_stability(..., growth_limit=GROWTH_LIMIT)`` is
+  "diverges" — the guard trips, or ``growth`` (``max |X| / |X[0]|`` of the reciprocal
+  series over the window) exceeds :data:`pyibs._study_variants.GROWTH_LIMIT`, the score's
+  own divergence factor (the study's :func:`~pyibs._study_variants.predicted_stable`);
+- ``"verdict"``: the divergence guard alone (``StabilityVerdict.guard_stable``, the
+  verdict of ``check_stability`` without a growth limit: growth 10⁴ against the first
+  half of the history).
+  The growth limit was added after the guard alone was seen to let a ×1000 rise over a
+  2 ms window pass; its value is the scorer's constant, not fitted to the outcomes.
 """
 
 from __future__ import annotations
@@ -196,8 +198,8 @@ def stability_table(records: Sequence[dict]) -> Table:
     subsets = (("all cases", records),
                ("paper grid", [r for r in records if not r.get("extended")]),
                ("extended variants", [r for r in records if r.get("extended")]))  # fmt: skip
-    for rule, label in (("growth", f"verdict or growth > {GROWTH_LIMIT:g}"),
-                        ("verdict", "verdict (divergence guard)")):  # fmt: skip
+    for rule, label in (("growth", f"check_stability(growth_limit={GROWTH_LIMIT:g})"),
+                        ("verdict", "check_stability() (divergence guard alone)")):  # fmt: skip
         for name, sel in subsets:
             if not sel:
                 continue
@@ -225,8 +227,9 @@ def acceptance(records: Sequence[dict]) -> list[str]:
     met = all(x is not None and x >= 0.8 for x in (c["tpr"], c["tnr"]))
     lines.append(
         f"- stability diagnostic over {c['n']} cases: TPR {_rate(c['tpr'])}, TNR "
-        f"{_rate(c['tnr'])} (rule: verdict or growth > {GROWTH_LIMIT:g}); the guard's verdict "
-        f"alone: TPR {_rate(cv['tpr'])}, TNR {_rate(cv['tnr'])}. Target both ≥ 0.8: "
+        f"{_rate(c['tnr'])} (verdict of check_stability(growth_limit={GROWTH_LIMIT:g})); "
+        f"the divergence guard alone: TPR {_rate(cv['tpr'])}, TNR {_rate(cv['tnr'])}. "
+        "Target both ≥ 0.8: "
         f"{'met' if met else 'NOT met'}."
     )
     delays = sorted({r["delay"] for r in records if r.get("extended")}, reverse=True)

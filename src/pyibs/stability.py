@@ -11,8 +11,19 @@ Two figures come out:
   positive means the kernel is diagonally dominant, hence minimum phase, hence stable
   for every horizon. Negative proves nothing (most real kernels are).
 - ``growth`` — ``max |X|`` over the horizon divided by ``|X[0]|``; the verdict applies the
-  coupling's own :class:`~pyibs._volterra.DivergenceGuard` to ``X``, so "predicted to
-  diverge" means the same rule that would stop :func:`pyibs.couple`.
+  coupling's own :class:`~pyibs._volterra.DivergenceGuard` to ``X``, so by default
+  "predicted to diverge" means the same rule that would stop :func:`pyibs.couple`.
+
+The guard is lenient on purpose (it stops a coupling only when its multipliers have
+grown by orders of magnitude, ``DivergenceGuard``), so it misses couplings whose
+multipliers grow "only" tenfold within a short window — diverged in any practical sense.
+``growth_limit`` tightens the verdict: stable then also requires ``growth ≤
+growth_limit``, and ``diverges_at`` is the first step at which ``max |X[m]| > growth_limit
+|X[0]|``. The figure is not scale-free across quantities: a displacement kernel behaves
+like ``1/(iωZ)`` at high frequency, so even an exact displacement coupling has a reciprocal
+series that grows by 10³ (an exact velocity or acceleration coupling of Newmark rods stays
+within 3). The study (:mod:`pyibs._study_variants`) uses ``growth_limit=10``, the score's
+own divergence factor, on measured IRFs.
 """
 
 from __future__ import annotations
@@ -51,6 +62,10 @@ class StabilityVerdict:
         Horizon checked.
     shifted : bool
         Whether the shift rule applied (the verdict is for the shifted IRFs).
+    growth_limit : float or None
+        The limit on ``growth`` the verdict applied (None: the divergence guard alone).
+    guard_stable : bool
+        The divergence guard's verdict alone (``stable`` when ``growth_limit`` is None).
     """
 
     stable: bool
@@ -59,14 +74,17 @@ class StabilityVerdict:
     margin: float
     n_steps: int
     shifted: bool
+    growth_limit: float | None = None
+    guard_stable: bool = True
 
     def __str__(self) -> str:
         if self.stable:
             word = "stable" + (" for any horizon" if self.margin > 0 else "")
         else:
             word = f"diverges at step {self.diverges_at}"
+        limit = "" if self.growth_limit is None else f" of at most {self.growth_limit:.3g}"
         return (
-            f"{word} (growth {self.growth:.3g}, margin {self.margin:.3g}, "
+            f"{word} (growth {self.growth:.3g}{limit}, margin {self.margin:.3g}, "
             f"{self.n_steps} steps{', shifted' if self.shifted else ''})"
         )
 
@@ -77,6 +95,7 @@ def check_stability(
     n_steps: int | None = None,
     *,
     shift: Literal["auto"] | bool = "auto",
+    growth_limit: float | None = None,
 ) -> StabilityVerdict:
     """Predict from the IRFs whether coupling them diverges within ``n_steps``.
 
@@ -86,15 +105,20 @@ def check_stability(
         As for :func:`pyibs.couple` (joints included).
     n_steps : int, optional
         Horizon; default and maximum the IRF length.
+    growth_limit : float, optional
+        Largest ``growth`` of the reciprocal series still called stable (see the module
+        docstring); None applies the coupling's divergence guard alone.
     """
     system = _system(substructures, interface, shift)
     n = system.n_samples if n_steps is None else v.positive_int("n_steps", n_steps)
     if n > system.n_samples:
         raise ValueError(f"n_steps={n} is longer than the IRFs ({system.n_samples} samples)")
-    return verdict_of(system, n)
+    if growth_limit is not None:
+        growth_limit = v.positive("growth_limit", growth_limit)
+    return verdict_of(system, n, growth_limit)
 
 
-def verdict_of(system, n: int) -> StabilityVerdict:
+def verdict_of(system, n: int, growth_limit: float | None = None) -> StabilityVerdict:
     """The verdict for an already validated system (see :func:`check_stability`)."""
     y = _kernel(system, n)
     p = y.shape[1]
@@ -106,13 +130,19 @@ def verdict_of(system, n: int) -> StabilityVerdict:
     x0 = float(np.abs(y0inv).max())
     _, solver = _solver("auto", n, p)
     sol = solver(y, delta, DivergenceGuard(floor=x0))
-    valid = sol.x[: max(sol.n_valid, 1)]
-    growth = float(np.abs(valid).max() / x0)
+    valid = np.abs(sol.x[: max(sol.n_valid, 1)]).reshape(max(sol.n_valid, 1), -1).max(axis=1)
+    growth = float(valid.max() / x0)
+    stable, diverges_at = sol.stable, None if sol.stable else sol.n_valid
+    if growth_limit is not None and growth > growth_limit:
+        stable = False
+        diverges_at = int(np.argmax(valid > growth_limit * x0))
     return StabilityVerdict(
-        stable=sol.stable,
-        diverges_at=None if sol.stable else sol.n_valid,
+        stable=stable,
+        diverges_at=diverges_at,
         growth=growth,
         margin=margin,
         n_steps=n,
         shifted=system.shifted,
+        growth_limit=growth_limit,
+        guard_stable=sol.stable,
     )
