@@ -27,3 +27,15 @@ def test_from_files_tutorial(fmt, capsys):
     out = _main("from_files.py")(["--quick", "--format", fmt])
     assert out["difference"] <= (1e-9 if fmt == "uff" else 1e-12)
     assert "vs Python API" in capsys.readouterr().out
+
+
+def test_acceleration_limit(capsys):
+    """Noise-free laboratory: velocities couple, accelerations do not; its exact
+    receptances of S1 and S2 do assemble into S0 (aluminium)."""
+    out = _main("acceleration_limit.py")(["--quick"])
+    v, a = out["ibs"][("velocity", 0)], out["ibs"][("acceleration", 0)]
+    assert v.score.peaks == v.score.n_reference_peaks
+    assert a.score.peaks < a.score.n_reference_peaks / 2
+    assert a.errors["error_rms"] > 5 * v.errors["error_rms"]
+    assert out["fbs"]["aluminium"]["acceleration"] < 0.01
+    assert "LM-FBS" in capsys.readouterr().out

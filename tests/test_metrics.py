@@ -200,3 +200,44 @@ def test_rests_near_zero_are_not_peaks():
     # a small ripple next to a predicted peak does not stand in for it
     pred = ref + 0.03 * np.sin(2 * np.pi * 1.5e5 * t)
     assert m.score(ref, pred, DT, time_tol=TOL, quantity="velocity").peaks == 7
+
+
+def test_rigid_body_displacement_is_exact_for_a_held_force():
+    f = np.full(50, 3.0)
+    x = m.rigid_body_displacement(f, 2.0, DT, 50)
+    t = np.arange(50) * DT
+    assert np.allclose(x, 3.0 * t**2 / (2 * 2.0), rtol=1e-12, atol=0)
+    with pytest.raises(ValueError, match="mass"):
+        m.rigid_body_displacement(f, 0.0, DT, 50)
+
+
+def test_long_pulse_displacement_is_scored_in_the_elastic_frame():
+    """A free aluminium rod struck by a 0.8 ms pulse (the vinyl tip): the driving-point
+    displacement rises without interior extrema, and its straight line leaves at most
+    one; about the rigid-body motion every wave return is a feature."""
+    from pyibs import convolve
+    from pyibs.models import bar, newmark_irf
+    from pyibs.models.materials import EN_AW_7075, Rod
+
+    rod = Rod(EN_AW_7075, 0.9)
+    dt, n = 1.0 / 102_400, 205  # the study's 2 ms window
+    irf = newmark_irf(bar("S0", rod, 90), dt, n + 1, "displacement")
+    k = np.arange(n)
+    width = round(0.8e-3 / dt)
+    f = 300.0 * np.sin(np.pi * np.clip(k / width, 0, 1)) ** 1.5
+    y = convolve(irf, {"S0:1": f}, n)["S0:1"]
+    rigid = m.rigid_body_displacement(f, rod.mass, dt, n)
+    tol = m.time_tolerance(2 * rod.length / rod.material.c, dt)
+    linear = m.score(y, y, dt, time_tol=tol, quantity="displacement")
+    assert linear.n_reference_peaks <= 1
+    s = m.score(y, y, dt, time_tol=tol, quantity="displacement", rigid_body=rigid)
+    assert s.n_reference_peaks >= 5 and s.peaks == s.n_reference_peaks
+    # values are compared in the original frame: the rigid-body motion alone has no
+    # features, and a 25 % lighter assembly drifts out of the tolerance
+    alone = m.score(y, rigid, dt, time_tol=tol, quantity="displacement", rigid_body=rigid)
+    assert alone.peaks == 0
+    light = m.score(y, y + 0.25 * rigid, dt, time_tol=tol, quantity="displacement",
+                    rigid_body=rigid)  # fmt: skip
+    assert light.peaks < s.peaks
+    with pytest.raises(ValueError, match="rigid_body"):
+        m.score(y, y, dt, time_tol=tol, quantity="displacement", rigid_body=rigid[:-1])

@@ -199,7 +199,7 @@ def test_quick_study_records_the_extended_variants(quick, tmp_path):
     for r in loaded:
         assert isinstance(r["predicted_stable"], bool)
         assert r["stability_growth"] >= 1.0  # max |X| / |X[0]| includes X[0]
-        assert (r["predicted_diverges_at_s"] is None) == r["verdict_stable"]
+        assert (r["predicted_diverges_at_s"] is None) == r["predicted_stable"]
         growing = r["stability_growth"] > sv.GROWTH_LIMIT
         assert r["predicted_stable"] == (r["verdict_stable"] and not growing)
     assert not [r for r in loaded if not r["extended"] and r["variant"] != "paper"]

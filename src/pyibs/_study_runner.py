@@ -201,6 +201,9 @@ class Runner:
         far = res_far.response("S2:2")
         uncoupled = convolve(parts[0], {"S1:1": f_drive}, n + off)["S1:1"][off:]
         rod0 = self.experiments[(c.material, c.tip)].rods["S0"]
+        rigid = None
+        if c.quantity == "displacement":  # the elastic frame of displacement features
+            rigid = metrics.rigid_body_displacement(f_drive, rod0.mass, dt, off + n)[off:]
         score = metrics.score(
             drive_ref,
             drive,
@@ -211,6 +214,7 @@ class Runner:
             applied_force=f_drive,
             uncoupled=uncoupled,
             n_valid=res.n_valid,
+            rigid_body=rigid,
         )
         raw_drive = self._unfiltered(c, ref_test, off, n)
         # errors as the score takes them: the prediction is zero after a divergence

@@ -13,10 +13,18 @@ The rules, in the order they are applied by :func:`score`:
    (max − min in the window, so that an offset does not raise the bar) and whose value
    is at least :data:`PEAK_LEVEL` × max |reference| (an extremum near zero, such as the
    rest between two velocity pulses, has no meaningful relative amplitude). A
-   displacement is a staircase (each wave return adds a step) with no interior extrema,
-   so its extrema are located after removing the reference's least-squares straight
-   line (:data:`DETREND`: plateau starts and ends); velocities and accelerations are
-   used as they are. Values are always compared in the original frame.
+   displacement of a free structure is a staircase (each wave return adds a step) on
+   top of its rigid-body motion, with no interior extrema, so its features are located
+   in the elastic frame (:data:`DETREND`): the rigid-body displacement
+   ``x_rb(t) = (1/M) ∫₀ᵗ (t − τ) f(τ) dτ`` of the assembled mass M under the applied force
+   (:func:`rigid_body_displacement`) is removed from reference and prediction. Without a
+   mass the reference's least-squares straight line is removed instead, which finds the
+   plateau starts and ends of a staircase under a short impulse but not under a long one
+   (a vinyl tip's 0.8 ms pulse on aluminium spans most of the window and leaves one
+   extremum). Velocities and accelerations are used as they are. Values are always
+   compared in the original frame (as the paper reads its plots); there a displacement
+   under a long pulse is dominated by the rigid-body motion, so its peaks test the timing
+   of the elastic features and the momentum more than the size of the elastic part.
 2. **Divergence** — the first sample at which the prediction exceeds
    :data:`DIVERGENCE_FACTOR` × max |reference|, the interface force exceeds
    :data:`DIVERGENCE_FACTOR` × max |applied force|, or the coupling's divergence guard
@@ -68,6 +76,7 @@ __all__ = [
     "Score",
     "find_extrema",
     "max_error",
+    "rigid_body_displacement",
     "rms_error",
     "score",
     "symbol",
@@ -101,8 +110,9 @@ COUPLING_FORCE_RATIO = 0.2
 #: Relative RMS error against the unassembled part below which the prediction counts
 #: as "still the unassembled part" (when it is also closer to it than to the reference).
 UNCOUPLED_MATCH = 0.5
-#: How the features of each quantity are found (see the module docstring).
-DETREND = {"displacement": "linear", "velocity": "none", "acceleration": "none"}
+#: How the features of each quantity are found (see the module docstring); "rigid-body"
+#: falls back to "linear" when :func:`score` gets no ``mass``.
+DETREND = {"displacement": "rigid-body", "velocity": "none", "acceleration": "none"}
 
 Outcome = Literal["unstable", "coupling", "none", "peaks"]
 #: The paper's symbols per outcome ("peaks" repeats ✓ once per peak, 5 or more: ✓✓✓✓+).
@@ -194,8 +204,22 @@ def time_tolerance(t_return: float, dt: float) -> float:
     )
 
 
-def _trend(y: np.ndarray, mode: str) -> np.ndarray:
-    v.choice("detrend", mode, ("none", "linear"))
+def rigid_body_displacement(force: np.ndarray, mass: float, dt: float, n: int) -> np.ndarray:
+    """Displacement in m of a free rigid mass ``mass`` (kg) under ``force`` (N), samples
+    ``0 … n-1`` of step ``dt`` (s): ``x[k] = dt² Σ_{i<k} (k − i) f[i] / M``, the exact
+    motion for a force held constant over each step (zero-order hold)."""
+    f = v.finite_array("force", force, ndim=1)
+    m, dt = v.positive("mass", mass), v.positive("dt", dt)
+    f = np.concatenate([f[:n], np.zeros(max(0, n - f.size))])
+    vel = np.concatenate([[0.0], np.cumsum(f[:-1])]) * (dt / m)  # v[k] = dt Σ_{i<k} f[i]/M
+    # x[k] = dt Σ_{i<k} (v[i] + v[i+1]) / 2 is exact for piecewise-constant force
+    return np.concatenate([[0.0], np.cumsum(0.5 * (vel[:-1] + vel[1:]))]) * dt
+
+
+def _trend(y: np.ndarray, mode: str, rigid: np.ndarray | None = None) -> np.ndarray:
+    v.choice("detrend", mode, ("none", "linear", "rigid-body"))
+    if mode == "rigid-body" and rigid is not None:
+        return rigid
     if mode == "none" or y.size < 2:
         return np.zeros_like(y)
     k = np.arange(y.size)
@@ -284,6 +308,7 @@ def score(
     applied_force: np.ndarray | None = None,
     uncoupled: np.ndarray | None = None,
     n_valid: int | None = None,
+    rigid_body: np.ndarray | None = None,
 ) -> Score:
     """Score a predicted driving-point response against the measured one.
 
@@ -305,6 +330,11 @@ def score(
         Response of the unassembled driven part to the same force (coupling rule).
     n_valid : int, optional
         Valid samples of a coupling stopped by its divergence guard.
+    rigid_body : ndarray, shape (n,), optional
+        Rigid-body displacement of the assembled structure over the window (same time
+        base, e.g. :func:`rigid_body_displacement`): the frame of displacement features.
+        Without it a displacement's features are found about the reference's straight
+        line.
 
     Returns
     -------
@@ -327,7 +357,12 @@ def score(
     safe = np.where(np.isfinite(pred), pred, 0.0)
     safe[stop:] = 0.0  # nothing after a divergence is scored
 
-    trend = _trend(ref, DETREND[quantity])
+    rigid = None
+    if rigid_body is not None and DETREND[quantity] == "rigid-body":
+        rigid = v.finite_array("rigid_body", rigid_body, ndim=1)
+        if rigid.shape != ref.shape:
+            raise ValueError(f"rigid_body has shape {rigid.shape}, reference {ref.shape}")
+    trend = _trend(ref, DETREND[quantity], rigid)
     ref_range = float(np.ptp(ref - trend))
     ref_x = find_extrema(ref - trend, PEAK_PROMINENCE * ref_range)
     big = np.abs(ref[ref_x.indices]) >= PEAK_LEVEL * ref_max
