@@ -82,21 +82,28 @@ def test_oracle_is_the_best_paper_factor_with_hindsight():
 def test_variants_table_cells_and_totals():
     tab = report.variants_table(grid(), 1)
     rows = {r[1]: r for r in tab.rows}
-    assert rows["Velocity"][2:] == ("✓✓✓ (ds×2)", "O (ds×3)", "✓✓ (ds×3)", "✓ (ds×3)", "–", "–")
+    assert rows["Velocity"][2:] == ("✓✓✓ (ds×2)", "O (ds×3)", "✓✓ (ds×3)", "✓ (ds×3)",
+                                    *["–"] * 4)  # fmt: skip
     assert rows["Acceleration"][2] == "✓✓✓✓ (orig.)"
-    assert tab.rows[-1] == ("total", "correct peaks", "7", "4", "3", "5", "0", "0")
+    assert tab.rows[-1] == ("total", "correct peaks", "7", "4", "3", "5", "0", "0", "0", "0")
     assert "Displacement" not in rows
 
 
 def test_acceptance_lines_state_the_figures():
     lines = report.acceptance(grid())
-    assert "automatic bandwidth 4 correct peaks against the oracle factor's 7 (57%" in lines[1]
+    assert "automatic bandwidth 4 correct peaks against the oracle factor's 7 (57.1%" in lines[1]
     assert "NOT met" in lines[1]
-    assert "2 of 2 material × tip × quantity" in lines[2]
+    # no single variant reaches 2 peaks in both cells; the best of each cell does
+    assert "by one variant in one convention: none (target: at least one; NOT met)" in lines[2]
+    assert "best extended variant of each cell: 2 of 2." in lines[3]
     weak = [
         r for r in grid() if not (r["variant"] == "auto+joint" and r["quantity"] == "velocity")
     ]
-    assert "short of it: aluminium steel velocity (best 1: auto+gcv" in report.acceptance(weak)[2]
+    assert "short of it: aluminium steel velocity (best 1: auto+gcv" in report.acceptance(weak)[3]
+    strong = [*grid(), rec("auto-stability", 1, 2),
+              rec("auto-stability", 1, 3, quantity="acceleration")]  # fmt: skip
+    line = next(ln for ln in report.acceptance(strong) if "one convention" in ln)
+    assert "auto-stability (delay 1; fewest 2) (target: at least one; met)" in line
 
 
 def test_acceptance_states_both_rules_and_the_caveat():
@@ -107,12 +114,12 @@ def test_acceptance_states_both_rules_and_the_caveat():
         rec("auto-stability+joint", 2, 1),
     ]
     tab = report.variants_table(recs, 1)
-    assert tab.header[-2:] == ("auto, stability-first", "stability-first + weakened interface")
-    assert tab.rows[-1][-2:] == ("7", "1") and tab.rows[-1][2] == "7"
+    assert tab.header[-4:-2] == ("auto, stability-first", "stability-first + weakened interface")
+    assert tab.rows[-1][-4:-2] == ("7", "1") and tab.rows[-1][2] == "7"
     assert any("formulated AFTER" in n for n in tab.notes)
     lines = report.acceptance(recs)
-    assert "automatic bandwidth 4 correct peaks against the oracle factor's 7 (57%" in lines[1]
-    assert "stability-first rule 7 correct peaks against the oracle factor's 7 (100%" in lines[2]
+    assert "automatic bandwidth 4 correct peaks against the oracle factor's 7 (57.1%" in lines[1]
+    assert "stability-first rule 7 correct peaks against the oracle factor's 7 (100.0%" in lines[2]
     assert "met)" in lines[2] and "formulated after the first rule failed" in lines[2]
     assert lines[3].startswith("- caveat:") and "after seeing this study" in lines[3]
     assert not any("caveat" in ln for ln in report.acceptance(grid()))
@@ -128,3 +135,11 @@ def test_acceptance_says_which_criterion_set_the_automatic_factor():
     assert "largest candidate factor in 1 of 2 choices" in why[0]
     assert "moved 2 away" in why[0]  # velocity 3 ≠ 4, acceleration 1 ≠ 2
     assert "below the automatic factor in 1" in why[0]  # velocity: hindsight 2 < 3
+
+
+def test_acceptance_totals_the_whole_grid_over_both_conventions():
+    both = grid() + [dict(r, delay=0) for r in grid()]
+    lines = report.acceptance(both)
+    whole = [ln for ln in lines if "the whole grid" in ln]
+    assert len(whole) == 1
+    assert "automatic bandwidth 8 correct peaks against the oracle factor's 14 (57.1%" in whole[0]

@@ -9,7 +9,14 @@ from pyibs import report
 from pyibs._study_runner import Runner
 from pyibs.estimation import estimate_irf
 from pyibs.lab import LabConfig, paper_experiment
-from pyibs.study import VARIANTS, Case, StudyConfig, run_paper_study, run_study
+from pyibs.study import (
+    ONSET_MARGIN,
+    VARIANTS,
+    Case,
+    StudyConfig,
+    run_paper_study,
+    run_study,
+)
 
 LAB = LabConfig(duration=0.1)
 OUTCOMES = {"unstable", "coupling", "none", "peaks"}
@@ -29,9 +36,9 @@ def test_paper_grid_has_the_papers_cases():
     cases = StudyConfig().cases()
     # per tip, aluminium: 3 quantities × (2 time + 2 frequency + 1 paper-literal) + 2
     # bandwidth variants × 4 factors × 3 × 2 delays + 5 n_avg × 2 delays; POM 7 factors
-    # + the extended variants: 4 groups × 3 quantities × 5 variants × 2 delays
-    assert len(VARIANTS) == 5
-    assert len(cases) == 2 * (15 + 48 + 10) + 2 * (15 + 84) + 4 * 3 * 5 * 2
+    # + the extended variants: 4 groups × 3 quantities × 7 variants × 2 delays
+    assert len(VARIANTS) == 7
+    assert len(cases) == 2 * (15 + 48 + 10) + 2 * (15 + 84) + 4 * 3 * 7 * 2
     assert len(set(cases)) == len(cases)
     assert {c.delay for c in cases} == {0, 1}
     assert not [c for c in cases if c.domain == "frequency-paper" and c.delay == 0]
@@ -188,13 +195,16 @@ def test_quick_study_records_the_extended_variants(quick, tmp_path):
         assert r["bandwidth_rule"] == r["auto_rule"] == ("stability" if stability_first
                                                           else "force")  # fmt: skip
         assert r["outcome"] in OUTCOMES
-    # one factor per material × tip × quantity × delay × rule, shared by its variants
+    # one factor per material × tip × quantity × delay × rule × the IRFs' processing
+    # (onset, integrated: accelerations only), shared by its variants
     factors = {}
     for r in ext:
-        key = (r["material"], r["tip"], r["quantity"], r["delay"], r["bandwidth_rule"])
+        acc = r["quantity"] == "acceleration"
+        form = (acc and r["alignment"] == "onset", acc and r["form"] == "integrated")
+        key = (r["material"], r["tip"], r["quantity"], r["delay"], r["bandwidth_rule"], *form)
         factors.setdefault(key, set()).add(r["factor"])
     assert all(len(f) == 1 for f in factors.values())
-    assert {k[-1] for k in factors} == {"force", "stability"}
+    assert {k[4] for k in factors} == {"force", "stability"}
     # every case, the paper's grid included, carries the verdict taken before coupling
     for r in loaded:
         assert isinstance(r["predicted_stable"], bool)
@@ -203,6 +213,33 @@ def test_quick_study_records_the_extended_variants(quick, tmp_path):
         growing = r["stability_growth"] > sv.GROWTH_LIMIT
         assert r["predicted_stable"] == (r["verdict_stable"] and not growing)
     assert not [r for r in loaded if not r["extended"] and r["variant"] != "paper"]
+
+
+def test_onset_and_integrated_variants_act_on_accelerations_only(quick):
+    """Displacements and velocities of the onset variants are the stability-first ones;
+    accelerations keep the onset (a window longer by the margin) and, integrated, are
+    coupled as velocities (another driving-point H[0]) and scored as accelerations."""
+    recs = quick.records()
+
+    def one(variant, quantity, delay):
+        (r,) = [r for r in recs if r["variant"] == variant and r["quantity"] == quantity
+                and r["delay"] == delay and r["material"] == "aluminium"]  # fmt: skip
+        return r
+
+    for d in (0, 1):
+        for q in ("displacement", "velocity"):
+            base = one("auto-stability", q, d)
+            for v in ("auto-stability+onset", "auto-stability+onset+integrated"):
+                r = one(v, q, d)
+                assert (r["peaks"], r["error_rms"], r["n_steps"]) == (
+                    base["peaks"], base["error_rms"], base["n_steps"])  # fmt: skip
+        onset = one("auto-stability+onset", "acceleration", d)
+        integ = one("auto-stability+onset+integrated", "acceleration", d)
+        for r in (onset, integ):
+            window = round(StudyConfig.quick().windows["aluminium"] * r["fs"])
+            assert r["n_steps"] == window + round(ONSET_MARGIN * r["fs"])
+        if onset["factor"] == integ["factor"]:
+            assert integ["h0_drive"] != onset["h0_drive"]
 
 
 def test_auto_variant_equals_the_grid_case_at_its_factor(quick):

@@ -20,10 +20,12 @@ from .convolution import back_convolution, convolve
 from .estimation import estimate_irf
 from .filtering import cutoff_frequency, downsample, lowpass
 from .preprocess import align_to_trigger, detect_double_impact, force_window
+from .quantities import derivative, integrated
 from .signals import Coupled, ImpactTest, ImpulseResponse
 from .study import (
     CROP_MARGIN,
     INTERFACE,
+    ONSET_MARGIN,
     TRIGGER_LEVEL,
     WINDOW_THRESHOLD,
     Case,
@@ -58,11 +60,18 @@ class Runner:
             self.clean[key] = detect_double_impact(raw, warn=False)
         return self.clean[key]
 
-    def _clean(self, mat, tip, rod, q, k, crop: bool) -> ImpactTest:
+    def _clean(self, mat, tip, rod, q, k, crop: bool, integral: bool = False) -> ImpactTest:
         """Raw series k without its double impacts; for time-domain use cut to
         [first trigger − :data:`CROP_MARGIN`, last trigger + IRF duration +
         :data:`CROP_MARGIN`] (cut before filtering: cheaper, and the zero-phase filter's
-        edge transients stay outside the samples used)."""
+        edge transients stay outside the samples used). ``integral``: accelerations as
+        their exact running integral (:func:`pyibs.quantities.integrated`), taken from
+        the cut's start, where the rod is at rest."""
+        if integral:
+            key = (mat, tip, rod, q, k, crop, "integral")
+            if key not in self.tests:
+                self.tests[key] = integrated(self._clean(mat, tip, rod, q, k, crop))
+            return self.tests[key]
         key = (mat, tip, rod, q, k, crop)
         if key not in self.tests:
             raw = self._raw(mat, tip, rod, q)[k]
@@ -81,19 +90,24 @@ class Runner:
             self.tests[key] = test
         return self.tests[key]
 
-    def processed(self, mat, tip, rod, q, k, domain, bw, factor) -> ImpactTest:
-        """Series k of a rod: double impacts out, bandwidth, alignment, force window."""
+    def processed(self, mat, tip, rod, q, k, domain, bw, factor, onset=False,
+                  integral=False) -> ImpactTest:  # fmt: skip
+        """Series k of a rod: double impacts out, bandwidth, alignment, force window
+        (``onset``: :data:`ONSET_MARGIN` kept before the trigger;
+        ``integral``: accelerations integrated first, see :meth:`_clean`)."""
         crop = domain == "time"
-        key = (mat, tip, rod, q, k, crop, bw, factor)
+        key = (mat, tip, rod, q, k, crop, bw, factor, onset, integral)
         if key in self.tests:
             return self.tests[key]
-        test = self._clean(mat, tip, rod, q, k, crop)
+        test = self._clean(mat, tip, rod, q, k, crop, integral)
         if bw == "downsample":
             test = downsample(test, factor)
         elif bw == "lowpass":
             test = lowpass(test, factor)
+        pre = round(ONSET_MARGIN * test.fs) if onset else 0
         test = force_window(
-            align_to_trigger(test, level=TRIGGER_LEVEL), threshold=WINDOW_THRESHOLD
+            align_to_trigger(test, level=TRIGGER_LEVEL, pretrigger=pre),
+            threshold=WINDOW_THRESHOLD,
         )
         if crop:
             n50 = round(self.config.irf_duration * test.fs)
@@ -115,7 +129,7 @@ class Runner:
                 columns.append(self._frequency_column(c, rod, k))
                 continue
             test = self.processed(c.material, c.tip, rod, c.quantity, k, c.domain, c.bandwidth,
-                                  c.factor)  # fmt: skip
+                                  c.factor, c.onset, c.integrated)  # fmt: skip
             n50 = round(self.config.irf_duration * test.fs)
             m = int(_force_length(test.forces).max())
             q = max(n50 - m + 1 - c.delay, 1)  # the full form needs Q + M - 1 + delay rows
@@ -157,7 +171,8 @@ class Runner:
         series = self._raw(c.material, c.tip, "S0", c.quantity)
         for k, raw in enumerate(series):
             if output in raw.outputs:
-                test = self.processed(c.material, c.tip, "S0", c.quantity, k, "time", bw, factor)
+                test = self.processed(c.material, c.tip, "S0", c.quantity, k, "time", bw, factor,
+                                      c.onset)  # fmt: skip
                 mask = self._clean_mask(c.material, c.tip, "S0", c.quantity, k, raw)
                 clean = np.flatnonzero(~mask)
                 raw_index = int(clean[0]) if clean.size else 0
@@ -174,7 +189,16 @@ class Runner:
         f_far, y_far, _, _ = self.reference(c, "S0:2", c.bandwidth, c.factor)
         dt = parts[0].dt
         n = round(self.config.windows[c.material] / dt)
+        if c.onset:  # the same end of the window in time
+            n += round(ONSET_MARGIN / dt)
         n = min(n, parts[0].n_samples - 1, y_drive.size - 1)
+        # an integrated coupling runs INTEGRATED_TAIL steps further: the derivative's
+        # last samples read beyond the record (pyibs.quantities.derivative)
+        n_c = (
+            min(n + INTEGRATED_TAIL, parts[0].n_samples - 1, y_drive.size - 1)
+            if c.integrated
+            else n
+        )
         extra: dict = {}
         interface = INTERFACE
         if case.interface == "joint":
@@ -191,15 +215,19 @@ class Runner:
         extra |= variants.stability_info(variants.verdict(parts, interface, n), dt)
         check_time = _time.perf_counter() - t0
         t0 = _time.perf_counter()
-        res = _couple(parts, f_drive, n, interface)
-        res_far = res if f_far is f_drive else _couple(parts, f_far, n, interface)
+        res = _couple(parts, f_drive, n_c, interface)
+        res_far = res if f_far is f_drive else _couple(parts, f_far, n_c, interface)
         ibs_time = _time.perf_counter() - t0
         off = res.offset
         drive_ref = y_drive[off : off + n]
         far_ref = y_far[off : off + n]
         drive = res.response("S1:1")
         far = res_far.response("S2:2")
-        uncoupled = convolve(parts[0], {"S1:1": f_drive}, n + off)["S1:1"][off:]
+        uncoupled = convolve(parts[0], {"S1:1": f_drive}, n_c + off)["S1:1"][off:]
+        lam, n_valid = res.interface_forces[0][:n], min(res.n_valid, n)
+        if c.integrated:  # back to the measured quantity
+            drive, far, uncoupled = (derivative(np.nan_to_num(y), dt)[:n]
+                                     for y in (drive, far, uncoupled))  # fmt: skip
         rod0 = self.experiments[(c.material, c.tip)].rods["S0"]
         rigid = None
         if c.quantity == "displacement":  # the elastic frame of displacement features
@@ -210,10 +238,10 @@ class Runner:
             dt,
             time_tol=metrics.time_tolerance(rod0.t_return, dt),
             quantity=c.quantity,
-            interface_force=res.interface_forces[0],
+            interface_force=lam,
             applied_force=f_drive,
             uncoupled=uncoupled,
-            n_valid=res.n_valid,
+            n_valid=n_valid,
             rigid_body=rigid,
         )
         raw_drive = self._unfiltered(c, ref_test, off, n)
@@ -239,12 +267,12 @@ class Runner:
             "fs": 1.0 / dt,
             "n_steps": n,
             "shifted": res.shifted,
-            "stable": res.stable,
+            "stable": res.stable if n_c == n else n_valid == n,
             "reference_impact": ref_index,
             "h0_drive": float(parts[0].entry("S1:1", "S1:1")[0]),
             **extra,
         }
-        gap = res.response("S1:2") - res.response("S2:1")
+        gap = (res.response("S1:2") - res.response("S2:1"))[:n]
         tr = Traces(
             time=(np.arange(n) + off) * dt,
             force=np.asarray(f_drive[:n]),
@@ -252,7 +280,7 @@ class Runner:
             drive_ibs=drive,
             far_ref=far_ref,
             far_ibs=far,
-            interface_force=res.interface_forces[0],
+            interface_force=lam,
             gap=gap,
             drive_raw=raw_drive,
         )
@@ -286,7 +314,11 @@ class Runner:
 
 def _irf_key(c: Case, rod: str) -> tuple:
     return (c.material, c.tip, rod, c.quantity, c.domain, c.bandwidth, c.factor, c.n_avg,
-            c.delay, c.regularization)  # fmt: skip
+            c.delay, c.regularization, c.onset, c.integrated)  # fmt: skip
+
+
+#: Extra coupling steps of an integrated case (:func:`pyibs.quantities.derivative`'s edge).
+INTEGRATED_TAIL = 64
 
 
 def _trigger(forces: np.ndarray) -> np.ndarray:

@@ -49,6 +49,29 @@ with it is not :func:`predicted_stable`, k is divided by :data:`JOINT_STEP` (at 
 ``EIGEN_MARGIN · f1`` (``f1`` the first eigenfrequency the bandwidth rule found in the
 data): the stiffest joint predicted stable, else the most compliant one allowed.
 
+**Onset alignment** ("auto-stability+onset"). Every acceleration record (parts and
+reference) keeps :data:`pyibs.study.ONSET_MARGIN` before the trigger instead of starting
+at it: the IRF model assumes the rod at rest at its first sample, which an acceleration
+record cut at 5 % of the force peak is not (it follows ``df/dt`` and is near half its peak
+there; a velocity is at 5 % of its pulse, a displacement at less). The window grows by the
+margin, so it ends at the same time after the trigger; the factor is chosen by the
+stability-first rule on the onset-aligned IRFs. Displacements and velocities are
+processed as in "auto-stability" — a choice made after the study had shown onset-aligned
+delay-0 displacements diverge: the laser's displacement is the trapezoidal integral of
+its velocity samples, whose zero at the Nyquist frequency leaves delay-0 displacement
+kernels marginal, and a changed first sample tips them over.
+
+**Integrated accelerations** ("auto-stability+onset+integrated"). As above, and
+accelerations are identified and coupled in their exact integral (velocity records by
+:func:`pyibs.quantities.integrated`, from the cut record's start, at rest); the coupled
+velocities are differentiated back exactly (:func:`pyibs.quantities.derivative`) and
+scored as accelerations; displacements and velocities are coupled as they are. Why: a
+driving-point accelerance has a band-limited δ' direct term, which no causal IRF holds,
+while the velocity's is one sample (:mod:`pyibs.quantities`). **Caveat**: both variants
+were formulated after the study had shown the acceleration cells failing, from a
+noise-free laboratory diagnosis (``examples/acceleration_limit.py``) — they read the
+parts' data only, but their choice was made after seeing this study.
+
 **Regularised IRFs** ("auto+gcv"). The time-domain IRFs at the chosen factor with
 ``estimate_irf(..., regularization="gcv")`` (Tikhonov, weight by generalised
 cross-validation per output).
@@ -65,7 +88,7 @@ from .bandwidth import EIGEN_MARGIN, BandwidthChoice
 from .filtering import cutoff_frequency
 from .joints import Joint
 from .stability import StabilityVerdict, check_stability
-from .study import INTERFACE, Case
+from .study import INTERFACE, ONSET_MARGIN, Case
 
 __all__ = [
     "GROWTH_LIMIT",
@@ -94,12 +117,15 @@ def _factor_case(case: Case, factor: int) -> Case:
     """The paper-grid case of this material × tip × quantity × delay at ``factor``."""
     bw = "original" if factor == 1 else "downsample"
     return Case(case.material, case.tip, case.quantity, "time", bw, factor, case.n_avg,
-                case.delay, "rigid", case.regularization)  # fmt: skip
+                case.delay, "rigid", case.regularization, alignment=case.alignment,
+                form=case.form)  # fmt: skip
 
 
-def window_steps(runner, material: str, irfs) -> int:
+def window_steps(runner, material: str, irfs, onset: bool = False) -> int:
     """Coupling steps of the material's window for IRFs ``irfs`` (as the runner cuts)."""
     n = round(runner.config.windows[material] / irfs[0].dt)
+    if onset:
+        n += round(ONSET_MARGIN / irfs[0].dt)
     return max(1, min(n, irfs[0].n_samples - 1))
 
 
@@ -139,18 +165,20 @@ def auto_choice(runner, case: Case) -> BandwidthChoice:
     rule (cached)."""
     mat, tip, q, d = case.material, case.tip, case.quantity, case.delay
     rule = case.bandwidth_rule
-    key = ("auto", mat, tip, q, d, rule)
+    form = (case.onset, case.integrated)  # the IRFs the variant couples
+    key = ("auto", mat, tip, q, d, rule, *form)
     if key in runner.choices:
         return runner.choices[key]
     limits, fs = _limits(runner, mat, tip, q)
-    plain = Case(mat, tip, q, "time", "original", 1, delay=d)
+    plain = Case(mat, tip, q, "time", "original", 1, delay=d, alignment=case.alignment,
+                 form=case.form)  # fmt: skip
 
     def stable(factor: int) -> bool:
-        vkey = ("stable", mat, tip, q, d, factor)  # shared by the two rules
+        vkey = ("stable", mat, tip, q, d, factor, *form)  # shared by the two rules
         if vkey not in runner.choices:
             c = _factor_case(plain, factor)
             parts = [runner.irf(c, "S1"), runner.irf(c, "S2")]
-            n = window_steps(runner, mat, parts)
+            n = window_steps(runner, mat, parts, case.onset)
             runner.choices[vkey] = predicted_stable(verdict(parts, INTERFACE, n))
         return runner.choices[vkey]
 

@@ -59,6 +59,8 @@ VARIANT_COLUMNS = (
     ("auto+gcv", "auto + regularised IRFs"),
     ("auto-stability", "auto, stability-first"),
     ("auto-stability+joint", "stability-first + weakened interface"),
+    ("auto-stability+onset", "stability-first, onset-aligned"),
+    ("auto-stability+onset+integrated", "stability-first, onset, accelerations integrated"),
 )
 #: The automatic-bandwidth rules the acceptance compares with the oracle: variant → name.
 RULES = (("auto", "automatic bandwidth"), ("auto-stability", "stability-first rule"))
@@ -69,6 +71,16 @@ CAVEAT = (
     "AFTER the first rule had missed the target on this laboratory: each choice reads only "
     "the parts' data, never the reference, but the choice of the rule was made after "
     "seeing this study, so its figures are not an independent test of it."
+)
+#: The caveat of the onset and integrated variants, as the report states it.
+CAVEAT_ONSET = (
+    "the onset-aligned and integrated-acceleration variants were formulated AFTER this "
+    "study had shown the acceleration cells failing, from a diagnosis on a noise-free "
+    "laboratory (examples/acceleration_limit.py: accelerations fail there too, the "
+    "laboratory's exact receptances do assemble) and the physics of the driving point "
+    "(pyibs.quantities); that they act on accelerations only was decided after onset-"
+    "aligned delay-0 displacements had diverged. They read the parts' data only, never the "
+    "reference, but their figures are not an independent test of them."
 )
 EXTENDED = tuple(v for v, _ in VARIANT_COLUMNS[1:])
 Rule = Literal["verdict", "growth"]
@@ -143,6 +155,7 @@ def variants_table(records: Sequence[dict], delay: int = 1) -> Table:
             "stability diagnostic), the joint from the rods' impedance and the filter corner, "
             "the Tikhonov weight by GCV.",
             "stability-first columns: " + CAVEAT,
+            "onset columns: " + CAVEAT_ONSET,
         ),
     )
 
@@ -236,6 +249,7 @@ def acceptance(records: Sequence[dict]) -> list[str]:
     columns = [v for v, _ in VARIANT_COLUMNS]
     present = {r.get("variant") for r in records}
     rules = [(columns.index(v), v, name) for v, name in RULES if v in present]
+    grid = {j: [0, 0] for j, _, _ in rules}  # over both conventions: rule, oracle
     for d in delays:
         totals = dict.fromkeys(range(len(columns)), 0)
         for _, _, recs in _rows(records, d):
@@ -243,42 +257,64 @@ def acceptance(records: Sequence[dict]) -> list[str]:
                 totals[j] += 0 if r is None else r["peaks"]
         tot_o = totals[0]
         for j, v, name in rules:
-            ratio = totals[j] / tot_o if tot_o else float("nan")
-            after = " (formulated after the first rule failed: see the caveat)"
-            lines.append(
-                f"- delay {d}: {name} {totals[j]} correct peaks against the oracle "
-                f"factor's {tot_o} ({ratio:.0%}; target ≥ 90 %: "
-                f"{'met' if ratio >= 0.9 else 'NOT met'}){after if v != 'auto' else ''}."
-            )
+            grid[j][0] += totals[j]
+            grid[j][1] += tot_o
+            lines.append(_ratio_line(f"delay {d}: {name}", totals[j], tot_o, v))
+    if len(delays) > 1:
+        for j, v, name in rules:
+            lines.append(_ratio_line(f"the whole grid (both conventions): {name}", *grid[j], v))
     if "auto-stability" in present:
         lines.append("- caveat: " + CAVEAT)
+    if "auto-stability+onset" in present:
+        lines.append("- caveat: " + CAVEAT_ONSET)
     lines += _why_auto(records)
-    short = []
-    n_cells = n_hindsight = 0
-    for m, t in _groups(records):
-        for q, _ in QUANTITY_ROWS:
-            ext = [r for r in _pick(records, material=m, tip=t, quantity=q)
-                   if r.get("variant") in EXTENDED]  # fmt: skip
-            if not ext:
-                continue
-            n_cells += 1
-            best = max(ext, key=lambda r: r["peaks"])
-            hind = [oracle(records, m, t, q, d) for d in delays]
-            n_hindsight += max([best["peaks"]] + [h["peaks"] for h in hind if h]) >= 2
-            if best["peaks"] < 2:
-                short.append(f"{m} {t} {q} (best {best['peaks']}: {best['variant']} delay "
-                             f"{best['delay']})")  # fmt: skip
-    tail = " (target: all; met)."
-    if short:
-        tail = (
-            f" (target: all; NOT met); short of it: {', '.join(short)}. With the hindsight "
-            f"column as well: {n_hindsight} of {n_cells}."
-        )
-    lines.append(
-        f"- ≥ 2 correct driving-point peaks by at least one extended variant (either "
-        f"convention): {n_cells - len(short)} of {n_cells} material × tip × quantity{tail}"
-    )
+    lines += _two_peaks(records, delays)
     return lines
+
+
+def _ratio_line(what: str, peaks: int, oracle_peaks: int, variant: str) -> str:
+    ratio = peaks / oracle_peaks if oracle_peaks else float("nan")
+    after = " (formulated after the first rule failed: see the caveat)"
+    return (
+        f"- {what} {peaks} correct peaks against the oracle factor's {oracle_peaks} "
+        f"({ratio:.1%}; target ≥ 90 %: {'met' if ratio >= 0.9 else 'NOT met'})"
+        f"{after if variant != 'auto' else ''}."
+    )
+
+
+def _two_peaks(records: Sequence[dict], delays) -> list[str]:
+    """The "≥ 2 correct peaks in every material × tip × quantity" item, read two ways:
+    one variant in one convention for every cell (the issue's), and the best of all."""
+    cells = [(m, t, q) for m, t in _groups(records) for q, _ in QUANTITY_ROWS
+             if _pick(records, material=m, tip=t, quantity=q)]  # fmt: skip
+    if not cells:
+        return []
+    whole = []
+    for v in EXTENDED:
+        for d in delays:
+            peaks = []
+            for m, t, q in cells:
+                r = [r for r in _pick(records, material=m, tip=t, quantity=q)
+                     if r.get("variant") == v and r["delay"] == d]  # fmt: skip
+                peaks.append(r[0]["peaks"] if r else 0)
+            if min(peaks) >= 2:
+                whole.append(f"{v} (delay {d}; fewest {min(peaks)})")
+    short = []
+    for m, t, q in cells:
+        ext = [r for r in _pick(records, material=m, tip=t, quantity=q)
+               if r.get("variant") in EXTENDED]  # fmt: skip
+        best = max(ext, key=lambda r: r["peaks"]) if ext else None
+        if best is None or best["peaks"] < 2:
+            got = "none" if best is None else f"{best['peaks']}: {best['variant']}"
+            short.append(f"{m} {t} {q} (best {got})")
+    n = len(cells)
+    return [
+        f"- ≥ 2 correct driving-point peaks in all {n} material × tip × quantity by one "
+        f"variant in one convention: {', '.join(whole) if whole else 'none'} (target: at "
+        f"least one; {'met' if whole else 'NOT met'}).",
+        f"- ≥ 2 correct driving-point peaks by the best extended variant of each cell: "
+        f"{n - len(short)} of {n}" + (f"; short of it: {', '.join(short)}." if short else "."),
+    ]
 
 
 def _why_auto(records: Sequence[dict]) -> list[str]:

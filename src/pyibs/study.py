@@ -37,6 +37,7 @@ __all__ = [
     "AVERAGES",
     "CROP_MARGIN",
     "IRF_DURATION",
+    "ONSET_MARGIN",
     "PAPER_FACTORS",
     "REFERENCE_IMPACT",
     "TRIGGER_LEVEL",
@@ -56,6 +57,8 @@ Bandwidth = Literal["original", "downsample", "lowpass", "auto"]
 InterfaceLaw = Literal["rigid", "joint"]
 IrfRegularization = Literal["none", "gcv"]
 BandwidthRule = Literal["force", "stability"]
+Alignment = Literal["trigger", "onset"]
+Form = Literal["direct", "integrated"]
 Progress = Callable[[int, int, str], None]
 
 #: The paper's downsampling factors per material (``METHOD.md`` §4).
@@ -76,22 +79,32 @@ WINDOW_THRESHOLD = 0.01
 CROP_MARGIN = 0.01
 #: The reference impact: the first impact of the S0 series that is not a double impact.
 REFERENCE_IMPACT = "first clean"
+#: Record kept before the trigger by the "onset" alignment, in s: the trigger (5 % of the
+#: force peak) cuts into the rising edge of the impulse, where the driving-point
+#: acceleration (∝ df/dt) is already a large part of its peak (≈ 46 % for a Hertz pulse);
+#: 0.2 ms covers the rise of the softest tip's pulse to the trigger (≈ 0.04 ms) and the
+#: pre-ringing of the zero-phase filters, so every record starts at rest.
+ONSET_MARGIN = 2e-4
 #: The paper's interface: S1's end 2 to S2's end 1.
 INTERFACE = (("S1:2", "S2:1"),)
 QUANTITIES = ("displacement", "velocity", "acceleration")
 DOMAINS: tuple[Domain, ...] = ("time", "frequency", "frequency-paper")
 #: The extended variants (beyond the paper, :mod:`pyibs._study_variants`), name →
-#: (interface, IRF regularisation, bandwidth rule): the factor chosen from the data
-#: (:func:`pyibs.bandwidth.choose_factor`, its force rule), then with a joint at the
-#: interface, or with Tikhonov-regularised IRFs (GCV); and the factor by its second,
-#: "stability-first" rule (formulated after the first had been seen on this study),
-#: alone and with the joint.
+#: (interface, IRF regularisation, bandwidth rule, alignment, form): the factor chosen
+#: from the data (:func:`pyibs.bandwidth.choose_factor`, its force rule), then with a
+#: joint at the interface, or with Tikhonov-regularised IRFs (GCV); the factor by its
+#: second, "stability-first" rule (formulated after the first had been seen on this
+#: study), alone, with the joint, with records aligned at the impulse's onset, and with
+#: accelerations identified and coupled in their exact integral as well (both formulated
+#: after the study had shown the acceleration cells failing).
 VARIANTS = {
-    "auto": ("rigid", "none", "force"),
-    "auto+joint": ("joint", "none", "force"),
-    "auto+gcv": ("rigid", "gcv", "force"),
-    "auto-stability": ("rigid", "none", "stability"),
-    "auto-stability+joint": ("joint", "none", "stability"),
+    "auto": ("rigid", "none", "force", "trigger", "direct"),
+    "auto+joint": ("joint", "none", "force", "trigger", "direct"),
+    "auto+gcv": ("rigid", "gcv", "force", "trigger", "direct"),
+    "auto-stability": ("rigid", "none", "stability", "trigger", "direct"),
+    "auto-stability+joint": ("joint", "none", "stability", "trigger", "direct"),
+    "auto-stability+onset": ("rigid", "none", "stability", "onset", "direct"),
+    "auto-stability+onset+integrated": ("rigid", "none", "stability", "onset", "integrated"),
 }
 
 
@@ -110,7 +123,13 @@ class Case:
     ``interface`` "joint" couples through the data-derived joint, ``regularization``
     "gcv" estimates Tikhonov-regularised IRFs (both :mod:`pyibs._study_variants`);
     ``bandwidth_rule`` is the rule of :func:`pyibs.bandwidth.choose_factor` that chooses
-    an "auto" factor ("force", or "stability" for stability-first).
+    an "auto" factor ("force", or "stability" for stability-first); ``alignment``
+    "onset" keeps :data:`ONSET_MARGIN` before the trigger in every acceleration record
+    (the window grows by as much); ``form`` "integrated" identifies and couples
+    accelerations in their exact integral and differentiates the prediction back
+    (:mod:`pyibs.quantities`). Both act on accelerations only: at the trigger a velocity
+    is at the trigger's 5 % of its pulse, a displacement at less, so the records are at
+    rest to that order, while an acceleration, following ``df/dt``, is near half its peak.
     """
 
     material: str
@@ -124,20 +143,37 @@ class Case:
     interface: InterfaceLaw = "rigid"
     regularization: IrfRegularization = "none"
     bandwidth_rule: BandwidthRule = "force"
+    alignment: Alignment = "trigger"
+    form: Form = "direct"
 
     @property
     def extended(self) -> bool:
         """A variant beyond the paper (automatic bandwidth, joint, regularised IRFs)."""
         return (
-            self.bandwidth == "auto" or self.interface != "rigid" or self.regularization != "none"
+            self.bandwidth == "auto"
+            or self.interface != "rigid"
+            or self.regularization != "none"
+            or self.alignment != "trigger"
+            or self.form != "direct"
         )
+
+    @property
+    def onset(self) -> bool:
+        """Whether the case's records keep the impulse's onset (accelerations only)."""
+        return self.alignment == "onset" and self.quantity == "acceleration"
+
+    @property
+    def integrated(self) -> bool:
+        """Whether the case couples the integral of its records (accelerations only)."""
+        return self.form == "integrated" and self.quantity == "acceleration"
 
     @property
     def variant(self) -> str:
         """The variant's name: "paper", or a key of :data:`VARIANTS`."""
         if not self.extended:
             return "paper"
-        law = (self.interface, self.regularization, self.bandwidth_rule)
+        law = (self.interface, self.regularization, self.bandwidth_rule, self.alignment,
+               self.form)  # fmt: skip
         for name, spec in VARIANTS.items():
             if spec == law and self.bandwidth == "auto":
                 return name
@@ -152,6 +188,8 @@ class Case:
         avg = "" if self.n_avg is None else f" n_avg={self.n_avg}"
         law = "" if self.interface == "rigid" else f" {self.interface}"
         reg = "" if self.regularization == "none" else f" {self.regularization}"
+        reg += "" if self.alignment == "trigger" else f" {self.alignment}"
+        reg += "" if self.form == "direct" else f" {self.form}"
         return (
             f"{self.material} {self.tip} {self.quantity[0]} {self.domain}{bw}{law}{reg}{avg} "
             f"delay {self.delay}"
@@ -254,9 +292,9 @@ class StudyConfig:
             for n in self.averages:
                 out += [Case(mat, tip, q, n_avg=n, delay=d) for d in self.delays]
         for var in self.variants:
-            law, reg, rule = VARIANTS[var]
+            law, reg, rule, align, form = VARIANTS[var]
             out += [Case(mat, tip, q, "time", "auto", 0, delay=d, interface=law,
-                         regularization=reg, bandwidth_rule=rule)
+                         regularization=reg, bandwidth_rule=rule, alignment=align, form=form)
                     for d in self.delays]  # fmt: skip
         return out
 
@@ -311,6 +349,8 @@ class CaseResult:
             "interface": c.interface,
             "regularization": c.regularization,
             "bandwidth_rule": c.bandwidth_rule,
+            "alignment": c.alignment,
+            "form": c.form,
             "outcome": s.outcome,
             "symbol": s.symbol,
             "peaks": s.peaks,

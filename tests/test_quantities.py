@@ -1,0 +1,68 @@
+"""Exact band-limited integration and differentiation of sampled records."""
+
+import numpy as np
+import pytest
+
+from pyibs import ImpactTest
+from pyibs.quantities import derivative, integrated, running_integral
+
+DT = 1e-5
+T0, WIDTH, F0 = 5e-3, 3e-5, 8e3  # a Gaussian-windowed 8 kHz burst, band-limited below 0.4 fs
+
+
+def burst(t):
+    """Velocity-like burst and its exact derivative."""
+    env = np.exp(-(((t - T0) / WIDTH) ** 2))
+    ph = 2 * np.pi * F0 * (t - T0)
+    v = env * np.sin(ph)
+    a = env * (2 * np.pi * F0 * np.cos(ph) - 2 * (t - T0) / WIDTH**2 * np.sin(ph))
+    return v, a
+
+
+def test_running_integral_is_exact_for_band_limited_samples():
+    t = np.arange(2000) * DT
+    v, a = burst(t)
+    assert np.abs(running_integral(a, DT) - v).max() < 1e-7 * np.abs(v).max()
+    # the trapezoidal rule is not: its error is orders of magnitude larger
+    trap = np.concatenate([[0.0], np.cumsum(0.5 * (a[1:] + a[:-1]))]) * DT
+    assert np.abs(trap - v).max() > 1e-3 * np.abs(v).max()
+
+
+def test_derivative_inverts_the_integral():
+    t = np.arange(2000) * DT
+    v, a = burst(t)
+    assert np.abs(derivative(v, DT) - a).max() < 1e-4 * np.abs(a).max()
+    back = derivative(running_integral(a, DT), DT)
+    assert np.abs(back - a).max() < 1e-4 * np.abs(a).max()
+
+
+def test_integral_along_an_axis():
+    t = np.arange(1000) * DT
+    _, a = burst(t)
+    stack = np.stack([a, 2 * a])[:, None, :]
+    out = running_integral(stack, DT)
+    assert out.shape == stack.shape
+    assert np.allclose(out[1], 2 * out[0], rtol=0, atol=1e-15)
+    assert np.allclose(running_integral(stack.T, DT, axis=0).T, out, rtol=0, atol=1e-15)
+
+
+def test_integrated_test_is_a_velocity_test():
+    t = np.arange(1000) * DT
+    v, a = burst(t)
+    f = np.exp(-(((t - T0) / WIDTH) ** 2))[None]
+    test = ImpactTest(f, a[None, None], 1 / DT, ("R:1",), "R:1", "acceleration")
+    vel = integrated(test)
+    assert vel.quantity == "velocity" and vel.units["response"] == "m/s"
+    assert np.abs(vel.responses[0, 0] - v).max() < 1e-7
+    assert np.array_equal(vel.forces, test.forces)
+    with pytest.raises(ValueError, match=r"test\.quantity='velocity'"):
+        integrated(vel)
+
+
+def test_bad_arguments_name_themselves():
+    with pytest.raises(ValueError, match="band"):
+        derivative(np.zeros(8), DT, band=1.0)
+    with pytest.raises(ValueError, match="dt"):
+        running_integral(np.zeros(8), 0.0)
+    with pytest.raises(ValueError, match="y"):
+        derivative(np.full(4, np.nan), DT)
