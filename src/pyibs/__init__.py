@@ -7,9 +7,11 @@ Containers (pyibs.signals)
     ImpulseResponse     IRF matrix with DOF labels, dt, quantity and index ``delay``
     Coupled             coupled responses, interface forces, gaps, stability verdict
 
-Preprocessing (pyibs.preprocess)
+Preprocessing (pyibs.preprocess, pyibs.quantities)
     align_to_trigger, force_window, exclude_impacts
     detect_double_impact, detect_clipping, DoubleImpactWarning, ClippingWarning
+    pyibs.quantities    exact band-limited integral / derivative: couple accelerations
+                        as velocities (their direct term is causal there)
 
 Bandwidth (pyibs.filtering, pyibs.bandwidth)
     downsample, lowpass, cutoff_frequency, BandwidthWarning   scipy-decimate filters
