@@ -114,8 +114,11 @@ def scoring_rules() -> str:
         [
             f"- reference peaks: local extrema of the driving-point reference in the window "
             f"with prominence ≥ {m.PEAK_PROMINENCE:.0%} of its range and |value| ≥ "
-            f"{m.PEAK_LEVEL:.0%} of its maximum (displacements: located after removing their "
-            "least-squares line, since a free rod's displacement is a staircase)",
+            f"{m.PEAK_LEVEL:.0%} of its maximum (displacements: located after removing the "
+            "rigid-body motion of the 900 mm rod's mass under the applied force, since a free "
+            "rod's displacement is a staircase on top of it; values compared as measured — "
+            "this frame replaced the reference's least-squares line after that line had left "
+            "one extremum under the vinyl tip's 0.8 ms pulse on aluminium)",
             f"- a peak is predicted when the most extreme IBS extremum of the same kind within "
             f"the time tolerance max({m.TIME_TOLERANCE_FRACTION:.0%} of the 900 mm rod's "
             f"return time 2ℓ/c, {m.TIME_TOLERANCE_SAMPLES} samples) is within "
