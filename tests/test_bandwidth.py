@@ -200,6 +200,20 @@ def test_stability_first_respects_the_noise_and_eigenfrequency_bounds():
     assert choice.factor == 5 and choice.max_factor_eigen == 5
 
 
+def test_stability_first_falls_back_on_the_least_unstable_verdict():
+    from pyibs.stability import StabilityVerdict
+
+    test = elastic_case(0.3e-3)  # admissible for stability-first: 1…4
+    growth = {1: 50.0, 2: 3e4, 3: 1e6, 4: 2e7}  # nothing stable; 1 the least unstable
+
+    def verdict(q):
+        return StabilityVerdict(False, 3, growth[q], -1.0, 100, False, 10.0)
+
+    choice = choose_factor(test, stability=verdict, rule="stability")
+    assert choice.factor == 1 and "least unstable (smallest growth, 50)" in choice.reason
+    assert choice.stability == dict.fromkeys(growth, False)
+
+
 def test_stability_first_needs_a_stability_callable():
     test = elastic_case(0.3e-3)
     with pytest.raises(ValueError, match="stability=None"):

@@ -202,13 +202,16 @@ def test_rests_near_zero_are_not_peaks():
     assert m.score(ref, pred, DT, time_tol=TOL, quantity="velocity").peaks == 7
 
 
-def test_rigid_body_displacement_is_exact_for_a_held_force():
+def test_rigid_body_motion_is_exact_for_a_held_force():
     f = np.full(50, 3.0)
-    x = m.rigid_body_displacement(f, 2.0, DT, 50)
+    x = m.rigid_body_motion(f, 2.0, DT, 50)
     t = np.arange(50) * DT
     assert np.allclose(x, 3.0 * t**2 / (2 * 2.0), rtol=1e-12, atol=0)
+    assert np.allclose(m.rigid_body_motion(f, 2.0, DT, 50, "velocity"), 1.5 * t, rtol=1e-12)
     with pytest.raises(ValueError, match="mass"):
-        m.rigid_body_displacement(f, 0.0, DT, 50)
+        m.rigid_body_motion(f, 0.0, DT, 50)
+    with pytest.raises(ValueError, match="quantity"):
+        m.rigid_body_motion(f, 2.0, DT, 50, "acceleration")
 
 
 def test_long_pulse_displacement_is_scored_in_the_elastic_frame():
@@ -226,7 +229,7 @@ def test_long_pulse_displacement_is_scored_in_the_elastic_frame():
     width = round(0.8e-3 / dt)
     f = 300.0 * np.sin(np.pi * np.clip(k / width, 0, 1)) ** 1.5
     y = convolve(irf, {"S0:1": f}, n)["S0:1"]
-    rigid = m.rigid_body_displacement(f, rod.mass, dt, n)
+    rigid = m.rigid_body_motion(f, rod.mass, dt, n)
     tol = m.time_tolerance(2 * rod.length / rod.material.c, dt)
     linear = m.score(y, y, dt, time_tol=tol, quantity="displacement")
     assert linear.n_reference_peaks <= 1

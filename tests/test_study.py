@@ -281,8 +281,19 @@ def test_stability_first_takes_the_smallest_factor_predicted_stable(quick):
         if grid_stable(r["factor"]):
             assert tried[-1] == r["factor"]
             seen += 1
-        else:  # none admissible predicted stable: the largest admissible
-            assert tried == admissible and r["factor"] == admissible[-1]
+        else:  # none admissible predicted stable: the least unstable (smallest growth)
+            assert tried == admissible
+
+            def grid_growth(q, r=r):
+                bw = "original" if q == 1 else "downsample"
+                same = ("material", "tip", "quantity", "delay")
+                (g,) = [g for g in recs if not g["extended"] and g["domain"] == "time"
+                        and g["n_avg_all"] and g["bandwidth"] == bw and g["factor"] == q
+                        and all(g[k] == r[k] for k in same)]  # fmt: skip
+                return g["stability_growth"]
+
+            assert r["factor"] == min(admissible, key=grid_growth)
+            assert "least unstable" in r["auto_reason"]
     assert seen > 0
 
 

@@ -230,8 +230,8 @@ class Runner:
                                      for y in (drive, far, uncoupled))  # fmt: skip
         rod0 = self.experiments[(c.material, c.tip)].rods["S0"]
         rigid = None
-        if c.quantity == "displacement":  # the elastic frame of displacement features
-            rigid = metrics.rigid_body_displacement(f_drive, rod0.mass, dt, off + n)[off:]
+        if c.quantity != "acceleration":  # the elastic frame of the features
+            rigid = metrics.rigid_body_motion(f_drive, rod0.mass, dt, off + n, c.quantity)[off:]
         score = metrics.score(
             drive_ref,
             drive,

@@ -173,13 +173,14 @@ def auto_choice(runner, case: Case) -> BandwidthChoice:
     plain = Case(mat, tip, q, "time", "original", 1, delay=d, alignment=case.alignment,
                  form=case.form)  # fmt: skip
 
-    def stable(factor: int) -> bool:
+    def stable(factor: int) -> StabilityVerdict | bool:
+        """The verdict at ``factor`` (False where none could be made)."""
         vkey = ("stable", mat, tip, q, d, factor, *form)  # shared by the two rules
         if vkey not in runner.choices:
             c = _factor_case(plain, factor)
             parts = [runner.irf(c, "S1"), runner.irf(c, "S2")]
             n = window_steps(runner, mat, parts, case.onset)
-            runner.choices[vkey] = predicted_stable(verdict(parts, INTERFACE, n))
+            runner.choices[vkey] = verdict(parts, INTERFACE, n) or False
         return runner.choices[vkey]
 
     candidates = bandwidth._candidates((1, *runner.config.factors.get(mat, ())))

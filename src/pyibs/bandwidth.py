@@ -54,8 +54,12 @@ The smallest candidate (1 = no filtering) in ``[q_noise, q_eigen]`` — the nois
 first-eigenfrequency bounds above, the force-spectrum bound left out — whose IRFs the
 stability callable predicts stable; the candidates are tried upwards and the search
 stops at the first stable one. When the bounds conflict the first eigenfrequency wins
-(``q_eigen`` alone); when no admissible candidate is predicted stable, the largest
-admissible one (the most filtering the bounds allow; the reason says so). It filters
+(``q_eigen`` alone); when no admissible candidate is predicted stable, the one whose
+verdict has the smallest ``growth`` (the least unstable; a callable returning bare bools
+gets the largest admissible one, the most filtering the bounds allow; the reason says
+which). The least-growth fallback replaced "the largest admissible" after the study had
+been run on laboratory seeds 1 and 2 (where every factor of one case was predicted
+unstable and the largest diverged first). It filters
 only as much as the coupling needs to stay stable, not as much as the force spectrum
 would ask for. Caveat: this rule was formulated after the force rule, on the
 laboratory study of :mod:`pyibs.study`, had been seen to filter more than the couplings
@@ -499,8 +503,10 @@ def _choose(limits: _Limits, fs: float, cand, stability, rule: str) -> Bandwidth
 
 def _stability_first(window, stability, verdicts, lines) -> int:
     """The stability-first rule: the first admissible factor predicted stable."""
+    results = {}
     for q in window:
-        verdicts[q] = _verdict(stability(q))
+        results[q] = stability(q)
+        verdicts[q] = _verdict(results[q])
         if verdicts[q]:
             unstable = [p for p in window if p < q]
             lines.append(
@@ -508,6 +514,14 @@ def _stability_first(window, stability, verdicts, lines) -> int:
                 + (f" ({', '.join(map(str, unstable))} predicted unstable)" if unstable else "")
             )
             return q
+    growth = {q: getattr(r, "growth", None) for q, r in results.items()}
+    if all(g is not None and np.isfinite(g) for g in growth.values()):
+        q = min(window, key=lambda p: growth[p])
+        lines.append(
+            f"stability-first: no admissible factor predicted stable; the least unstable "
+            f"(smallest growth, {growth[q]:.3g}): {q}"
+        )
+        return q
     lines.append(
         f"stability-first: no admissible factor predicted stable; the largest admissible: "
         f"{window[-1]}"

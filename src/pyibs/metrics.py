@@ -14,17 +14,22 @@ The rules, in the order they are applied by :func:`score`:
    is at least :data:`PEAK_LEVEL` × max |reference| (an extremum near zero, such as the
    rest between two velocity pulses, has no meaningful relative amplitude). A
    displacement of a free structure is a staircase (each wave return adds a step) on
-   top of its rigid-body motion, with no interior extrema, so its features are located
-   in the elastic frame (:data:`DETREND`): the rigid-body displacement
-   ``x_rb(t) = (1/M) ∫₀ᵗ (t − τ) f(τ) dτ`` of the assembled mass M under the applied force
-   (:func:`rigid_body_displacement`) is removed from reference and prediction. Without a
-   mass the reference's least-squares straight line is removed instead, which finds the
-   plateau starts and ends of a staircase under a short impulse but not under a long one
-   (a vinyl tip's 0.8 ms pulse on aluminium spans most of the window and leaves one
-   extremum). Velocities and accelerations are used as they are. Values are always
-   compared in the original frame (as the paper reads its plots); there a displacement
-   under a long pulse is dominated by the rigid-body motion, so its peaks test the timing
-   of the elastic features and the momentum more than the size of the elastic part.
+   top of its rigid-body motion, with no interior extrema, and its velocity under a long
+   pulse a ramp with ripples, so their features are located in the elastic frame
+   (:data:`DETREND`): the rigid-body motion of the assembled mass M under the applied
+   force, ``v_rb(t) = (1/M) ∫₀ᵗ f`` and ``x_rb(t) = ∫₀ᵗ v_rb``
+   (:func:`rigid_body_motion`), is removed from reference and prediction. Without a mass
+   a displacement's reference least-squares straight line is removed instead, which finds
+   the plateau starts and ends of a staircase under a short impulse but not under a long
+   one (a vinyl tip's 0.8 ms pulse on aluminium spans most of the window and leaves one
+   extremum), and a velocity is used as it is. Accelerations are used as they are. Values
+   are always compared in the original frame (as the paper reads its plots); there a
+   displacement under a long pulse is dominated by the rigid-body motion, so its peaks
+   test the timing of the elastic features and the momentum more than the size of the
+   elastic part. The elastic frame replaced the straight line (displacements) and the raw
+   signal (velocities) after the study had shown what they missed: one extremum of an
+   aluminium displacement under the vinyl tip; velocity predictions within 1.2 % RMS of
+   the reference scored 0 peaks on a weak ripple of the ramp.
 2. **Divergence** — the first sample at which the prediction exceeds
    :data:`DIVERGENCE_FACTOR` × max |reference|, the interface force exceeds
    :data:`DIVERGENCE_FACTOR` × max |applied force|, or the coupling's divergence guard
@@ -76,7 +81,7 @@ __all__ = [
     "Score",
     "find_extrema",
     "max_error",
-    "rigid_body_displacement",
+    "rigid_body_motion",
     "rms_error",
     "score",
     "symbol",
@@ -110,9 +115,10 @@ COUPLING_FORCE_RATIO = 0.2
 #: Relative RMS error against the unassembled part below which the prediction counts
 #: as "still the unassembled part" (when it is also closer to it than to the reference).
 UNCOUPLED_MATCH = 0.5
-#: How the features of each quantity are found (see the module docstring); "rigid-body"
-#: falls back to "linear" when :func:`score` gets no ``mass``.
-DETREND = {"displacement": "rigid-body", "velocity": "none", "acceleration": "none"}
+#: How the features of each quantity are found (see the module docstring); without
+#: ``rigid_body`` a displacement falls back to "linear", a velocity to "none".
+DETREND = {"displacement": "rigid-body", "velocity": "rigid-body", "acceleration": "none"}
+_FALLBACK = {"displacement": "linear", "velocity": "none", "acceleration": "none"}
 
 Outcome = Literal["unstable", "coupling", "none", "peaks"]
 #: The paper's symbols per outcome ("peaks" repeats ✓ once per peak, 5 or more: ✓✓✓✓+).
@@ -204,14 +210,25 @@ def time_tolerance(t_return: float, dt: float) -> float:
     )
 
 
-def rigid_body_displacement(force: np.ndarray, mass: float, dt: float, n: int) -> np.ndarray:
-    """Displacement in m of a free rigid mass ``mass`` (kg) under ``force`` (N), samples
-    ``0 … n-1`` of step ``dt`` (s): ``x[k] = dt² Σ_{i<k} (k − i) f[i] / M``, the exact
-    motion for a force held constant over each step (zero-order hold)."""
+def rigid_body_motion(
+    force: np.ndarray, mass: float, dt: float, n: int, quantity: str = "displacement"
+) -> np.ndarray:
+    """Motion of a free rigid mass ``mass`` (kg) under ``force`` (N), samples ``0 … n-1``
+    of step ``dt`` (s), exact for a force held constant over each step (zero-order hold):
+    velocity ``v[k] = dt Σ_{i<k} f[i] / M`` in m/s, displacement
+    ``x[k] = dt² Σ_{i<k} (k − i − 1/2) f[i] / M`` in m.
+
+    Parameters
+    ----------
+    quantity : {"displacement", "velocity"}
+    """
     f = v.finite_array("force", force, ndim=1)
     m, dt = v.positive("mass", mass), v.positive("dt", dt)
+    v.choice("quantity", quantity, ("displacement", "velocity"))
     f = np.concatenate([f[:n], np.zeros(max(0, n - f.size))])
-    vel = np.concatenate([[0.0], np.cumsum(f[:-1])]) * (dt / m)  # v[k] = dt Σ_{i<k} f[i]/M
+    vel = np.concatenate([[0.0], np.cumsum(f[:-1])]) * (dt / m)
+    if quantity == "velocity":
+        return vel
     # x[k] = dt Σ_{i<k} (v[i] + v[i+1]) / 2 is exact for piecewise-constant force
     return np.concatenate([[0.0], np.cumsum(0.5 * (vel[:-1] + vel[1:]))]) * dt
 
@@ -220,7 +237,7 @@ def _trend(y: np.ndarray, mode: str, rigid: np.ndarray | None = None) -> np.ndar
     v.choice("detrend", mode, ("none", "linear", "rigid-body"))
     if mode == "rigid-body" and rigid is not None:
         return rigid
-    if mode == "none" or y.size < 2:
+    if mode != "linear" or y.size < 2:
         return np.zeros_like(y)
     k = np.arange(y.size)
     slope, intercept = np.polyfit(k, y, 1)
@@ -331,10 +348,10 @@ def score(
     n_valid : int, optional
         Valid samples of a coupling stopped by its divergence guard.
     rigid_body : ndarray, shape (n,), optional
-        Rigid-body displacement of the assembled structure over the window (same time
-        base, e.g. :func:`rigid_body_displacement`): the frame of displacement features.
-        Without it a displacement's features are found about the reference's straight
-        line.
+        Rigid-body motion of the assembled structure over the window in the scored
+        quantity (same time base, e.g. :func:`rigid_body_motion`): the frame of
+        displacement and velocity features. Without it a displacement's features are
+        found about the reference's straight line, a velocity's as it is.
 
     Returns
     -------
@@ -362,7 +379,7 @@ def score(
         rigid = v.finite_array("rigid_body", rigid_body, ndim=1)
         if rigid.shape != ref.shape:
             raise ValueError(f"rigid_body has shape {rigid.shape}, reference {ref.shape}")
-    trend = _trend(ref, DETREND[quantity], rigid)
+    trend = _trend(ref, DETREND[quantity] if rigid is not None else _FALLBACK[quantity], rigid)
     ref_range = float(np.ptp(ref - trend))
     ref_x = find_extrema(ref - trend, PEAK_PROMINENCE * ref_range)
     big = np.abs(ref[ref_x.indices]) >= PEAK_LEVEL * ref_max
