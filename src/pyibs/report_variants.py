@@ -70,7 +70,9 @@ CAVEAT = (
     "eigenfrequency bounds whose coupling check_stability predicts stable) was formulated "
     "AFTER the first rule had missed the target on this laboratory: each choice reads only "
     "the parts' data, never the reference, but the choice of the rule was made after "
-    "seeing this study, so its figures are not an independent test of it."
+    "seeing this study, so its figures are not an independent test of it; its fallback "
+    "when no factor is predicted stable (the least unstable, not the largest) was set "
+    "after runs on laboratory seeds 1 and 2, and seeds 3 and 4 were run only after that."
 )
 #: The caveat of the onset and integrated variants, as the report states it.
 CAVEAT_ONSET = (
