@@ -27,13 +27,22 @@ three possible causes, for one material and tip (aluminium, steel), in two parts
     damping has little time to act within the short study window; for a lossy one (POM,
     printed alongside) it does.
 
-Where (a) fails for accelerations on noise-free data and (b) holds, what is left is the
-discrete, causal time-domain representation of band-limited acceleration IRFs. Until the
-first reflection returns, a rod's driving-point mobility is ``1 / Z`` (Z = ρcA, its wave
-impedance): a delta in time, which band-limited and sampled is a single sample at t = 0.
-Its accelerance ``iω / Z`` is the derivative of that delta, which band-limited and
-sampled has tails on both sides of t = 0: it is not causal, and a one-sided IRF (with
-either index convention) cannot carry it.
+(c) The cure, measured on the same noise-free records: every acceleration record kept
+    from the impulse's onset (0.2 ms before the trigger — at the 5 % trigger a driving
+    point's acceleration, following df/dt, is already near half its peak, while the IRF
+    assumes rest at the first sample), and the accelerations identified and coupled as
+    their exact band-limited integral, the prediction differentiated back
+    (:mod:`pyibs.quantities`), as the study's variants "auto-stability+onset" and
+    "auto-stability+onset+integrated" do.
+
+Where (a) fails for accelerations on noise-free data and (b) holds, what is left is how
+the records are turned into IRFs, and (c) separates two causes. The record cut at the
+trigger is not at rest in acceleration. And until the first reflection returns, a rod's
+driving-point mobility is ``1 / Z`` (Z = ρcA, its wave impedance): a delta in time, which
+band-limited and sampled is a single sample at t = 0; its accelerance ``iω / Z`` is the
+derivative of that delta, which band-limited and sampled has tails on both sides of
+t = 0: it is not causal, and a one-sided IRF (with either index convention) cannot carry
+it, while its integral, the velocity, can.
 
 Run: ``python examples/acceleration_limit.py`` (``--quick`` for short records).
 """
@@ -80,8 +89,15 @@ def noise_free(**kw) -> LabConfig:
 
 
 # --------------------------------------------------------------------------- (a) IBS
+#: The cure, as the study's variants (full bandwidth here: no other factor is offered):
+#: records kept from the impulse's onset, and accelerations coupled in their exact integral.
+CURES = ("auto-stability+onset", "auto-stability+onset+integrated")
+
+
 def ibs_cases(config: LabConfig, seed: int = 0) -> dict:
-    """Time-domain IBS at full bandwidth per quantity × delay → ``{(q, delay): CaseResult}``."""
+    """Time-domain IBS at full bandwidth per quantity × delay, as the paper processes the
+    records and with each cure → ``{(q, delay): CaseResult}`` and
+    ``{(q, delay, cure): CaseResult}``."""
     exp = paper_experiment(MATERIAL, TIP, seed=seed, config=config)
     grid = study.StudyConfig(
         materials=(MATERIAL,),
@@ -90,11 +106,15 @@ def ibs_cases(config: LabConfig, seed: int = 0) -> dict:
         domains=("time",),
         delays=DELAYS,
         bandwidths=(),
+        factors={MATERIAL: ()},
         average_materials=(),
-        variants=(),
+        variants=CURES,
     )
     result = study.run_study({(MATERIAL, TIP): exp}, grid)
-    return {(r.case.quantity, r.case.delay): r for r in result.results}
+    plain = {(r.case.quantity, r.case.delay): r for r in result.results if not r.case.extended}
+    cured = {(r.case.quantity, r.case.delay, r.case.variant): r
+             for r in result.results if r.case.extended}  # fmt: skip
+    return plain, cured
 
 
 # ------------------------------------------------------------------- (b) exact coupling
@@ -160,7 +180,7 @@ def main(argv=None) -> dict:
     config = noise_free(duration=0.1, n_impacts=4) if quick else noise_free()
     console = Console()
 
-    ibs = ibs_cases(config)
+    ibs, cured = ibs_cases(config)
     table = Table(
         title=f"(a) noise-free laboratory, {MATERIAL} × {TIP}: time-domain IBS at full "
         "bandwidth, S1:1 vs S0:1",
@@ -194,7 +214,22 @@ def main(argv=None) -> dict:
         table.add_row(mat, f"{study.WINDOWS[mat] * 1e3:g} ms", *errors, f"{f1:.0f} Hz",
                       f"{ratio:.3f}")  # fmt: skip
     console.print(table)
-    return {"ibs": ibs, "fbs": fbs, "peak_ratio": peaks}
+    table = Table(
+        title="(c) the cure on the same records: onset kept, accelerations integrated",
+        caption="onset: records start 0.2 ms before the trigger (accelerations); "
+        "integrated: accelerations identified and coupled as their exact integral, the "
+        "prediction differentiated back (pyibs.quantities)",
+    )
+    for col in ("quantity", "delay", "variant", "correct peaks", "rms error"):
+        table.add_column(col, justify="left" if col in ("quantity", "variant") else "right")
+    for (q, d, var), r in cured.items():
+        if q == "acceleration":
+            table.add_row(q, str(d), var.removeprefix("auto-stability+"),
+                          f"{r.score.peaks} / {r.score.n_reference_peaks}",
+                          f"{r.errors['error_rms']:.3f}")  # fmt: skip
+    console.print(table)
+
+    return {"ibs": ibs, "cured": cured, "fbs": fbs, "peak_ratio": peaks}
 
 
 if __name__ == "__main__":

@@ -38,4 +38,8 @@ def test_acceleration_limit(capsys):
     assert a.score.peaks < a.score.n_reference_peaks / 2
     assert a.errors["error_rms"] > 5 * v.errors["error_rms"]
     assert out["fbs"]["aluminium"]["acceleration"] < 0.01
+    # the cure: onset kept and accelerations integrated (delay 0) predicts them
+    cured = out["cured"][("acceleration", 0, "auto-stability+onset+integrated")]
+    assert cured.score.peaks >= cured.score.n_reference_peaks / 2
+    assert cured.errors["error_rms"] < a.errors["error_rms"] / 5
     assert "LM-FBS" in capsys.readouterr().out
