@@ -1,5 +1,7 @@
 """The stability diagnostic predicts what the coupling then does."""
 
+import warnings
+
 import numpy as np
 import pytest
 
@@ -83,3 +85,16 @@ def test_growth_limit_tightens_the_verdict():
     assert check_stability(parts, interface, 200, growth_limit=20.0).stable
     with pytest.raises(ValueError, match="growth_limit"):
         check_stability(parts, interface, growth_limit=-1.0)
+
+
+def test_couple_check_takes_a_growth_limit():
+    parts, interface = grounded([1.0, -1.9, 0.9])  # X grows towards 10, guard-stable
+    load = {"P:2": np.ones(5)}
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        couple(parts, interface, load, check=True)
+        couple(parts, interface, load, check=20.0)
+    with pytest.warns(InstabilityWarning, match="of at most 5"):
+        couple(parts, interface, load, check=5.0)
+    with pytest.raises(ValueError, match="check"):
+        couple(parts, interface, load, check=-1.0)

@@ -174,7 +174,7 @@ def couple(
     *,
     method: Method = "auto",
     shift: Literal["auto"] | bool = "auto",
-    check: bool = False,
+    check: bool | float = False,
     free_responses: Mapping[str, np.ndarray] | None = None,
     initial_gaps: np.ndarray | None = None,
     law_tolerance: float = RTOL,
@@ -204,10 +204,12 @@ def couple(
     shift : "auto" or bool
         The one-sample shift rule: "auto" shifts all IRFs back one sample when any
         interface driving-point ``H[0]`` is ≤ 0.
-    check : bool
+    check : bool or float
         Run :func:`pyibs.stability.check_stability` first and warn with
         :class:`InstabilityWarning` when it predicts divergence within ``n_steps``
-        (linear interfaces only).
+        (linear interfaces only). A number G is its ``growth_limit``: warn also when the
+        kernel's reciprocal series grows more than G-fold (True: the divergence guard
+        alone).
     free_responses : dict[str, array_like], optional
         Free response ``y_free[k]`` (the coupled quantity, same sample times as the
         results) of parts that start from initial conditions, per DOF label: added to
@@ -248,10 +250,11 @@ def couple(
         )
     if check and system.nonlinear:
         raise ValueError("check=True predicts linear couplings only; the interface has laws")
-    if check:
+    if check is not False:
         from .stability import verdict_of  # the diagnostic builds on this module
 
-        verdict = verdict_of(system, n)
+        growth_limit = None if check is True else v.positive("check", check)
+        verdict = verdict_of(system, n, growth_limit)
         if not verdict.stable:
             warnings.warn(
                 f"the coupling is predicted to diverge: {verdict}",
