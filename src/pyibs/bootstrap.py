@@ -250,7 +250,7 @@ def _evaluate(inp: _Inputs, parts, tag: str) -> dict:
 
 def _resample(inp: _Inputs, index: int, seed: int) -> dict:
     """One bootstrap resample (a task of :func:`pyibs.execution.run_tasks`)."""
-    from ._job_run import identify
+    from ._job_steps import identify
 
     rng = np.random.default_rng(seed)
     parts = []

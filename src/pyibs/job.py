@@ -35,16 +35,8 @@ from ._job_config import (
     load_job,
     parse_job,
 )
-from ._job_run import (
-    Comparison,
-    JobResult,
-    identify,
-    irf_length,
-    preprocess_test,
-    read_force,
-    read_records,
-    run_job,
-)
+from ._job_run import Comparison, JobResult, read_force, run_job
+from ._job_steps import identify, irf_length, preprocess_test, read_records
 
 __all__ = [
     "EXAMPLE",
