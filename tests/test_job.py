@@ -252,3 +252,52 @@ def test_reader_options_and_label_errors(exported, tmp_path):
     test, _ = pj.preprocess_test(t)
     with pytest.raises(ValueError, match="coupling needs a square matrix"):
         pj.identify([test.replace(outputs=("A:2",))])
+
+
+def test_integrated_accelerations_in_a_job(tmp_path):
+    """``[irf] integrate = true``: the parts' acceleration records are identified and
+    coupled as their exact integral and the prediction is differentiated back — the
+    same numbers as the Python pipeline of those steps, and closer to the reference than
+    the accelerations coupled as they are (the laboratory's aluminium / steel case)."""
+    from pyibs import couple
+    from pyibs.quantities import TAIL, differentiated
+
+    exp = paper_experiment(
+        "aluminium", "steel", seed=2, config=LabConfig(duration=0.08, n_impacts=3)
+    )
+    export_experiment(exp, tmp_path, format="native", quantities=("acceleration",),
+                      record_length=0.02)  # fmt: skip
+    text = (tmp_path / "job.toml").read_text(encoding="utf-8")
+    text = text.replace("[preprocess]\n", "[preprocess]\npretrigger = 20\n")
+    text = text.replace("delay = 1", "delay = 0") if "delay = 1" in text else text
+    plain = pj.run_job(pj.load_job(_write(tmp_path, text, "plain.toml")), write=False)
+    text_i = text.replace("[irf]\n", "[irf]\nintegrate = true\n")
+    job = pj.load_job(_write(tmp_path, text_i, "integrated.toml"))
+    res = pj.run_job(job, write=False)
+    assert res.info["integrated"] and res.coupled.quantity == "acceleration"
+    assert all(h.quantity == "velocity" for h in res.irfs.values())
+    # the same steps by hand
+    parts = []
+    for sub in job.substructures:
+        series = [pj.preprocess_test(t, job.preprocess, job.bandwidth, integrate=True)[0]
+                  for _, t in pj.read_records(sub.records)]  # fmt: skip
+        parts.append(pj.identify(series, irf=job.irf, delay=job.delay, symmetry=sub.symmetry))
+    n = res.coupled.n_steps
+    n_c = min(n + TAIL, min(p.n_samples for p in parts) - 1)
+    by_hand = differentiated(
+        couple(parts, [p.entry() for p in job.interface], {job.load.dof: res.force}, n_c), n
+    )
+    np.testing.assert_array_equal(by_hand.response("S1:1"), res.coupled.response("S1:1"))
+    drive, drive_plain = res.comparisons[0], plain.comparisons[0]
+    assert drive.score.error_rms < 0.5 * drive_plain.score.error_rms
+    assert drive.score.peaks >= 2
+    # the bootstrap resamples the integrated records and differentiates the same way
+    from pyibs.bootstrap import bootstrap
+
+    boot = bootstrap(job, 4, seed=1, result=res)
+    assert boot.samples["S1:1"].shape == (4, n)
+    mid = np.median(boot.samples["S1:1"], axis=0)
+    assert np.abs(mid - res.coupled.response("S1:1")).max() < 0.2 * np.abs(mid).max()
+    bad = text_i.replace('quantity = "acceleration"', 'quantity = "velocity"')
+    with pytest.raises(ValueError, match=r"irf\.integrate = true needs"):
+        pj.load_job(_write(tmp_path, bad, "bad.toml"))

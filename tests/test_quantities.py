@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from pyibs import ImpactTest
-from pyibs.quantities import derivative, integrated, running_integral
+from pyibs import ImpactTest, ImpulseResponse, couple
+from pyibs.quantities import derivative, differentiated, integrated, running_integral
 
 DT = 1e-5
 T0, WIDTH, F0 = 5e-3, 3e-5, 8e3  # a Gaussian-windowed 8 kHz burst, band-limited below 0.4 fs
@@ -66,3 +66,22 @@ def test_bad_arguments_name_themselves():
         running_integral(np.zeros(8), 0.0)
     with pytest.raises(ValueError, match="y"):
         derivative(np.full(4, np.nan), DT)
+
+
+def test_differentiated_coupling_is_the_derivative_of_each_response():
+    n = 300
+    pulse = np.zeros(n)
+    pulse[:3] = [2.0, 0.5, 0.1]
+    data = np.stack([np.stack([pulse, 0.2 * pulse]), np.stack([0.2 * pulse, pulse])])
+    part = ImpulseResponse(data, DT, ["P:1", "P:2"], ["P:1", "P:2"], "velocity", delay=0)
+    t = np.arange(n) * DT
+    force = np.exp(-(((t - 1e-3) / WIDTH) ** 2))
+    res = couple([part], [("P:2", None)], {"P:1": force}, n - 1)
+    acc = differentiated(res, 200)
+    assert acc.quantity == "acceleration" and acc.n_steps == 200
+    np.testing.assert_array_equal(acc.response("P:1"), derivative(res.response("P:1"), DT)[:200])
+    np.testing.assert_array_equal(acc.interface_forces, res.interface_forces[:, :200])
+    with pytest.raises(ValueError, match="n_steps=400"):
+        differentiated(res, 400)
+    with pytest.raises(ValueError, match=r"result\.quantity='acceleration'"):
+        differentiated(acc)

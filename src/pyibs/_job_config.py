@@ -90,7 +90,9 @@ class IRFSettings:
 
     ``n_samples="auto"``: the longest IRF every row of the records determines (time
     domain, full form: ``N − M + 1 − delay`` for records of N samples and forces of at
-    most M; otherwise ``N − delay``).
+    most M; otherwise ``N − delay``). ``integrate`` (accelerations only): identify and
+    couple the parts' exact running integral (:mod:`pyibs.quantities`), the prediction
+    differentiated back to accelerations.
     """
 
     method: Literal["time", "frequency"] = "time"
@@ -99,6 +101,7 @@ class IRFSettings:
     duration: float | None = None
     regularization: float | None = None
     n_averages: int | None = None
+    integrate: bool = False
 
 
 @dataclass(frozen=True)
@@ -368,7 +371,10 @@ def parse_job(
         duration=irf_sec.positive("duration"),
         regularization=irf_sec.positive("regularization", None, zero=True),
         n_averages=irf_sec.positive("n_averages", integer=True),
+        integrate=irf_sec.get("integrate", False, "bool"),
     )
+    if irf.integrate and quantity != "acceleration":
+        irf_sec.fail("integrate", f'= true needs job.quantity = "acceleration", not {quantity!r}')
     if irf.duration is not None and "n_samples" in data.get("irf", {}):
         irf_sec.fail("duration", "and irf.n_samples exclude each other")
     if irf.method == "frequency" and irf.form != "full":
@@ -526,6 +532,7 @@ n_samples = "auto"           # integer, or "auto": the longest the records deter
 # duration = 0.02            # instead of n_samples: IRF length in s
 # regularization = 0.0       # Tikhonov weight, relative
 # n_averages = 10            # use only the first impacts of each series
+# integrate = true           # accelerations: identify and couple their exact integral
 
 [[substructure]]
 name = "S1"                  # required

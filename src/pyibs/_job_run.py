@@ -19,6 +19,7 @@ from ._job_steps import identify, preprocess_test, read_records
 from .assembly import couple
 from .bandwidth import choose_factor
 from .convolution import back_convolution, convolve
+from .quantities import TAIL, derivative, differentiated
 from .signals import Coupled, ImpactTest, ImpulseResponse
 
 Progress = Callable[[int, int, str], None]
@@ -102,11 +103,12 @@ def _read(records, job: Job, what: str) -> list[tuple[Path, ImpactTest]]:
     return read
 
 
-def _series(read, job: Job, what: str):
+def _series(read, job: Job, what: str, integrate: bool = False):
     out = []
     for path, raw in read:
         where = f"{what} file {str(path)!r}"
-        test, kept = _in(where, preprocess_test, raw, job.preprocess, job.bandwidth)
+        test, kept = _in(where, preprocess_test, raw, job.preprocess, job.bandwidth,
+                         integrate=integrate)  # fmt: skip
         out.append((path, raw, test, kept))
     return out
 
@@ -222,16 +224,22 @@ def _steps(job: Job, parts, ref_tests) -> tuple[int, int]:
 
 
 def _couple(job: Job, parts, force, n) -> Coupled:
+    """The coupling of ``n`` steps; with ``irf.integrate`` :data:`pyibs.quantities.TAIL`
+    steps more (as far as the IRFs allow), differentiated back and cut to ``n``."""
     interface = [p.entry() for p in job.interface]
+    n_c = n
+    if job.irf.integrate:
+        n_c = max(n, min(n + TAIL, min(p.n_samples for p in parts) - 1))
     with np.errstate(over="ignore", invalid="ignore"):
-        return couple(
+        res = couple(
             parts,
             interface,
             {job.load.dof: force},
-            n,
+            n_c,
             method=job.coupling.method,
             shift=job.coupling.shift,
         )
+    return differentiated(res, n) if job.irf.integrate else res
 
 
 def run_job(job: Job, *, progress: Progress | None = None, write: bool = True) -> JobResult:
@@ -269,7 +277,7 @@ def run_job(job: Job, *, progress: Progress | None = None, write: bool = True) -
     job, info_bandwidth = _resolve_bandwidth(job, raw)
     for sub in job.substructures:
         what = f"substructure {sub.name!r}"
-        series = _series(raw[sub.name], job, what)
+        series = _series(raw[sub.name], job, what, integrate=job.irf.integrate)
         for path, _, _, _ in series:
             tick(f"{sub.name}: {path.name}")
         h = identify([s[2] for s in series], irf=job.irf, delay=job.delay,
@@ -348,6 +356,7 @@ def run_job(job: Job, *, progress: Progress | None = None, write: bool = True) -
         "job_file": None if job.source is None else str(job.source),
         "quantity": job.quantity,
         "delay": job.delay,
+        "integrated": job.irf.integrate,
         "fs": parts[0].fs,
         "dt": parts[0].dt,
         "n_steps_requested": want,
@@ -400,7 +409,11 @@ def _compare(job, dof, ref_dof, ref_test, j, raw_index, res, force, k, irfs) -> 
     uncoupled = None
     if dof == job.load.dof:
         part = next(h for h in irfs.values() if dof in h.inputs)
-        uncoupled = convolve(part, {dof: force}, n + off)[dof][off:]
+        if job.irf.integrate:
+            unc = convolve(part, {dof: force}, n + off + TAIL)[dof][off:]
+            uncoupled = derivative(unc, dt)[:n]
+        else:
+            uncoupled = convolve(part, {dof: force}, n + off)[dof][off:]
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)  # a diverged prediction
         sc = _in(

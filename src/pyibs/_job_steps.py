@@ -17,6 +17,7 @@ from ._job_config import Bandwidth, IRFSettings, Preprocess, Records
 from .estimation import estimate_irf, force_lengths
 from .filtering import downsample, lowpass
 from .preprocess import align_to_trigger, detect_double_impact, exclude_impacts, force_window
+from .quantities import integrated
 from .signals import ImpactTest, ImpulseResponse
 
 # ------------------------------------------------------------------------- reading
@@ -92,9 +93,17 @@ def _rename(test: ImpactTest, dofs: Mapping[str, str]) -> ImpactTest:
 
 # ---------------------------------------------------------------------- processing
 def preprocess_test(
-    test: ImpactTest, preprocess: Preprocess | None = None, bandwidth: Bandwidth | None = None
+    test: ImpactTest,
+    preprocess: Preprocess | None = None,
+    bandwidth: Bandwidth | None = None,
+    *,
+    integrate: bool = False,
 ) -> tuple[ImpactTest, np.ndarray]:
     """Process one raw series as :class:`Preprocess` describes.
+
+    ``integrate``: accelerations are replaced by their exact running integral
+    (:func:`pyibs.quantities.integrated`) after the crop and before the bandwidth and the
+    alignment, from the record's start — which must be at rest, before the impacts.
 
     Returns
     -------
@@ -121,6 +130,8 @@ def preprocess_test(
         )
         if n < test.n_samples:
             test = test.replace(forces=test.forces[:, :n], responses=test.responses[:, :, :n])
+    if integrate:
+        test = integrated(test)
     if bandwidth.mode == "downsample":
         test = downsample(test, bandwidth.factor)
     elif bandwidth.mode == "lowpass":

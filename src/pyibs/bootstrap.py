@@ -188,6 +188,7 @@ class _Inputs:
     labels: tuple[str, ...]
     bound: np.ndarray  # per DOF then per pair: the divergence bound
     comparisons: tuple  # (dof, coupling, reference, tol, peak indices, kinds, uncoupled?)
+    integrate: bool = False  # IRFs of integrated accelerations (pyibs.quantities)
 
 
 def resample_indices(rng: np.random.Generator, counts) -> list[np.ndarray]:
@@ -210,14 +211,20 @@ def _evaluate(inp: _Inputs, parts, tag: str) -> dict:
     """Couple ``parts`` with every load, then the bands' and peaks' quantities."""
     from .assembly import InstabilityWarning, couple
     from .convolution import convolve
+    from .quantities import TAIL, derivative, differentiated
 
+    n_c = inp.n_steps
+    if inp.integrate:  # as the job couples: further, differentiated back, cut
+        n_c = max(n_c, min(n_c + TAIL, min(p.n_samples for p in parts) - 1))
     with np.errstate(over="ignore", invalid="ignore"), warnings.catch_warnings():
         warnings.simplefilter("ignore", InstabilityWarning)  # counted, not warned
         couplings = [
-            couple(parts, inp.interface, {inp.load: f}, inp.n_steps, method=inp.method,
+            couple(parts, inp.interface, {inp.load: f}, n_c, method=inp.method,
                    shift=inp.shift)
             for f in inp.forces
         ]  # fmt: skip
+    if inp.integrate:
+        couplings = [differentiated(c, inp.n_steps) for c in couplings]
     main = couplings[0]
     y = np.stack([main.response(d) for d in inp.labels])
     stack = np.concatenate([y, main.interface_forces])
@@ -235,7 +242,11 @@ def _evaluate(inp: _Inputs, parts, tag: str) -> dict:
         if load:
             part = next(h for h in parts if dof in h.inputs)
             n, off = res.n_steps, res.offset
-            uncoupled = convolve(part, {dof: inp.forces[k]}, n + off)[dof][off:]
+            if inp.integrate:
+                unc = convolve(part, {dof: inp.forces[k]}, n + off + TAIL)[dof][off:]
+                uncoupled = derivative(unc, res.dt)[:n]
+            else:
+                uncoupled = convolve(part, {dof: inp.forces[k]}, n + off)[dof][off:]
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)  # a diverged prediction
             s = metrics.score(
@@ -306,6 +317,7 @@ def _inputs(full) -> _Inputs:
         labels=labels,
         bound=bound,
         comparisons=tuple(comps),
+        integrate=job.irf.integrate,
     )
 
 

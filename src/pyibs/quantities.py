@@ -38,13 +38,16 @@ import numpy as np
 from scipy import fft as sfft
 
 from . import _validation as v
-from .signals import ImpactTest
+from .signals import Coupled, ImpactTest
 
-__all__ = ["derivative", "integrated", "running_integral"]
+__all__ = ["TAIL", "derivative", "differentiated", "integrated", "running_integral"]
 
 #: Default upper edge of the exact band of :func:`derivative` as a fraction of fs/2 (the
 #: anti-alias filters of acquisition systems pass up to 0.39–0.45 fs).
 BAND = 0.8
+#: Samples to compute beyond those kept when a result will be differentiated: the
+#: tapered inverse's response has decayed below 1e-4 of its peak within them.
+TAIL = 64
 
 
 def _box(n_fft: int) -> np.ndarray:
@@ -128,3 +131,45 @@ def integrated(test: ImpactTest) -> ImpactTest:
         raise ValueError(f"test.quantity={test.quantity!r}: only accelerations are integrated")
     vel = running_integral(test.responses, 1.0 / test.fs)
     return test.replace(responses=vel, quantity="velocity", units=None)
+
+
+def differentiated(result: Coupled, n_steps: int | None = None) -> Coupled:
+    """A coupling of integrated accelerations as the accelerations it predicts.
+
+    Responses and gaps go through :func:`derivative`, interface forces stay as they are;
+    the result keeps its first ``n_steps`` steps (default all: couple :data:`TAIL` steps
+    more than needed, so that the kept ones do not depend on the record's end). The
+    coupling must start at rest, as it does when the load's record keeps the impulse's
+    onset (``align_to_trigger(..., pretrigger=...)``).
+
+    Raises
+    ------
+    ValueError
+        When ``result.quantity`` is not "velocity", or ``n_steps`` exceeds its steps.
+    """
+    if result.quantity != "velocity":
+        raise ValueError(
+            f"result.quantity={result.quantity!r}: only velocities are differentiated"
+        )
+    n = result.n_steps if n_steps is None else v.positive_int("n_steps", n_steps)
+    if n > result.n_steps:
+        raise ValueError(f"n_steps={n} exceeds the result's {result.n_steps} steps")
+    dt = result.dt
+
+    def d(y):
+        return derivative(np.nan_to_num(y), dt)[:n]
+
+    return Coupled(
+        responses={k: d(y) for k, y in result.responses.items()},
+        interface_forces=result.interface_forces[:, :n],
+        gaps=np.array([d(g) for g in result.gaps]).reshape(-1, n),
+        dt=dt,
+        quantity="acceleration",
+        delay=result.delay,
+        interface=result.interface,
+        shifted=result.shifted,
+        stable=result.stable or result.n_valid >= n,
+        n_valid=min(result.n_valid, n),
+        method=result.method,
+        offset=result.offset,
+    )
