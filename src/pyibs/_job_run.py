@@ -18,8 +18,8 @@ from ._job_config import Bandwidth, Job, Preprocess
 from ._job_steps import identify, preprocess_test, read_records
 from .assembly import couple
 from .bandwidth import choose_factor
-from .convolution import back_convolution, convolve
-from .quantities import TAIL, derivative, differentiated
+from .convolution import back_convolution
+from .quantities import differentiated, steps_with_tail, uncoupled_response
 from .signals import Coupled, ImpactTest, ImpulseResponse
 
 Progress = Callable[[int, int, str], None]
@@ -229,7 +229,7 @@ def _couple(job: Job, parts, force, n) -> Coupled:
     interface = [p.entry() for p in job.interface]
     n_c = n
     if job.irf.integrate:
-        n_c = max(n, min(n + TAIL, min(p.n_samples for p in parts) - 1))
+        n_c = steps_with_tail(n, min(p.n_samples for p in parts) - 1)
     with np.errstate(over="ignore", invalid="ignore"):
         res = couple(
             parts,
@@ -409,11 +409,8 @@ def _compare(job, dof, ref_dof, ref_test, j, raw_index, res, force, k, irfs) -> 
     uncoupled = None
     if dof == job.load.dof:
         part = next(h for h in irfs.values() if dof in h.inputs)
-        if job.irf.integrate:
-            unc = convolve(part, {dof: force}, n + off + TAIL)[dof][off:]
-            uncoupled = derivative(unc, dt)[:n]
-        else:
-            uncoupled = convolve(part, {dof: force}, n + off)[dof][off:]
+        uncoupled = uncoupled_response(part, dof, force, n, offset=off,
+                                       integrated=job.irf.integrate)  # fmt: skip
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)  # a diverged prediction
         sc = _in(

@@ -20,7 +20,7 @@ from .convolution import back_convolution, convolve
 from .estimation import estimate_irf
 from .filtering import cutoff_frequency, downsample, lowpass
 from .preprocess import align_to_trigger, detect_double_impact, force_window
-from .quantities import derivative, integrated
+from .quantities import differentiated, integrated, steps_with_tail, uncoupled_response
 from .signals import Coupled, ImpactTest, ImpulseResponse
 from .study import (
     CROP_MARGIN,
@@ -192,13 +192,10 @@ class Runner:
         if c.onset:  # the same end of the window in time
             n += round(ONSET_MARGIN / dt)
         n = min(n, parts[0].n_samples - 1, y_drive.size - 1)
-        # an integrated coupling runs INTEGRATED_TAIL steps further: the derivative's
-        # last samples read beyond the record (pyibs.quantities.derivative)
-        n_c = (
-            min(n + INTEGRATED_TAIL, parts[0].n_samples - 1, y_drive.size - 1)
-            if c.integrated
-            else n
-        )
+        # an integrated coupling runs further: the derivative's last samples read beyond
+        # the record (pyibs.quantities.differentiated)
+        limit = min(parts[0].n_samples - 1, y_drive.size - 1)
+        n_c = steps_with_tail(n, limit) if c.integrated else n
         extra: dict = {}
         interface = INTERFACE
         if case.interface == "joint":
@@ -219,15 +216,18 @@ class Runner:
         res_far = res if f_far is f_drive else _couple(parts, f_far, n_c, interface)
         ibs_time = _time.perf_counter() - t0
         off = res.offset
+        gap = (res.response("S1:2") - res.response("S2:1"))[:n]  # in the coupled quantity
+        if c.integrated:  # back to the measured quantity
+            far_is_drive = res_far is res
+            res = differentiated(res, n)
+            res_far = res if far_is_drive else differentiated(res_far, n)
         drive_ref = y_drive[off : off + n]
         far_ref = y_far[off : off + n]
         drive = res.response("S1:1")
         far = res_far.response("S2:2")
-        uncoupled = convolve(parts[0], {"S1:1": f_drive}, n_c + off)["S1:1"][off:]
-        lam, n_valid = res.interface_forces[0][:n], min(res.n_valid, n)
-        if c.integrated:  # back to the measured quantity
-            drive, far, uncoupled = (derivative(np.nan_to_num(y), dt)[:n]
-                                     for y in (drive, far, uncoupled))  # fmt: skip
+        uncoupled = uncoupled_response(parts[0], "S1:1", f_drive, n, offset=off,
+                                       integrated=c.integrated)  # fmt: skip
+        lam, n_valid = res.interface_forces[0], res.n_valid
         rod0 = self.experiments[(c.material, c.tip)].rods["S0"]
         rigid = None
         if c.quantity != "acceleration":  # the elastic frame of the features
@@ -267,12 +267,11 @@ class Runner:
             "fs": 1.0 / dt,
             "n_steps": n,
             "shifted": res.shifted,
-            "stable": res.stable if n_c == n else n_valid == n,
+            "stable": res.stable,
             "reference_impact": ref_index,
             "h0_drive": float(parts[0].entry("S1:1", "S1:1")[0]),
             **extra,
         }
-        gap = (res.response("S1:2") - res.response("S2:1"))[:n]
         tr = Traces(
             time=(np.arange(n) + off) * dt,
             force=np.asarray(f_drive[:n]),
@@ -315,10 +314,6 @@ class Runner:
 def _irf_key(c: Case, rod: str) -> tuple:
     return (c.material, c.tip, rod, c.quantity, c.domain, c.bandwidth, c.factor, c.n_avg,
             c.delay, c.regularization, c.onset, c.integrated)  # fmt: skip
-
-
-#: Extra coupling steps of an integrated case (:func:`pyibs.quantities.derivative`'s edge).
-INTEGRATED_TAIL = 64
 
 
 def _trigger(forces: np.ndarray) -> np.ndarray:

@@ -210,12 +210,11 @@ def _peak_values(y: np.ndarray, idx: np.ndarray, kinds: np.ndarray, tol: int):
 def _evaluate(inp: _Inputs, parts, tag: str) -> dict:
     """Couple ``parts`` with every load, then the bands' and peaks' quantities."""
     from .assembly import InstabilityWarning, couple
-    from .convolution import convolve
-    from .quantities import TAIL, derivative, differentiated
+    from .quantities import differentiated, steps_with_tail, uncoupled_response
 
     n_c = inp.n_steps
     if inp.integrate:  # as the job couples: further, differentiated back, cut
-        n_c = max(n_c, min(n_c + TAIL, min(p.n_samples for p in parts) - 1))
+        n_c = steps_with_tail(n_c, min(p.n_samples for p in parts) - 1)
     with np.errstate(over="ignore", invalid="ignore"), warnings.catch_warnings():
         warnings.simplefilter("ignore", InstabilityWarning)  # counted, not warned
         couplings = [
@@ -241,12 +240,10 @@ def _evaluate(inp: _Inputs, parts, tag: str) -> dict:
         uncoupled = None
         if load:
             part = next(h for h in parts if dof in h.inputs)
-            n, off = res.n_steps, res.offset
-            if inp.integrate:
-                unc = convolve(part, {dof: inp.forces[k]}, n + off + TAIL)[dof][off:]
-                uncoupled = derivative(unc, res.dt)[:n]
-            else:
-                uncoupled = convolve(part, {dof: inp.forces[k]}, n + off)[dof][off:]
+            uncoupled = uncoupled_response(
+                part, dof, inp.forces[k], res.n_steps, offset=res.offset,
+                integrated=inp.integrate,
+            )  # fmt: skip
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)  # a diverged prediction
             s = metrics.score(

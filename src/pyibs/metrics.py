@@ -233,11 +233,9 @@ def rigid_body_motion(
     return np.concatenate([[0.0], np.cumsum(0.5 * (vel[:-1] + vel[1:]))]) * dt
 
 
-def _trend(y: np.ndarray, mode: str, rigid: np.ndarray | None = None) -> np.ndarray:
-    v.choice("detrend", mode, ("none", "linear", "rigid-body"))
-    if mode == "rigid-body" and rigid is not None:
-        return rigid
-    if mode != "linear" or y.size < 2:
+def _trend(y: np.ndarray, mode: str) -> np.ndarray:
+    v.choice("detrend", mode, ("none", "linear"))
+    if mode == "none" or y.size < 2:
         return np.zeros_like(y)
     k = np.arange(y.size)
     slope, intercept = np.polyfit(k, y, 1)
@@ -379,7 +377,7 @@ def score(
         rigid = v.finite_array("rigid_body", rigid_body, ndim=1)
         if rigid.shape != ref.shape:
             raise ValueError(f"rigid_body has shape {rigid.shape}, reference {ref.shape}")
-    trend = _trend(ref, DETREND[quantity] if rigid is not None else _FALLBACK[quantity], rigid)
+    trend = rigid if rigid is not None else _trend(ref, _FALLBACK[quantity])
     ref_range = float(np.ptp(ref - trend))
     ref_x = find_extrema(ref - trend, PEAK_PROMINENCE * ref_range)
     big = np.abs(ref[ref_x.indices]) >= PEAK_LEVEL * ref_max

@@ -38,9 +38,18 @@ import numpy as np
 from scipy import fft as sfft
 
 from . import _validation as v
-from .signals import Coupled, ImpactTest
+from .convolution import convolve
+from .signals import Coupled, ImpactTest, ImpulseResponse
 
-__all__ = ["TAIL", "derivative", "differentiated", "integrated", "running_integral"]
+__all__ = [
+    "TAIL",
+    "derivative",
+    "differentiated",
+    "integrated",
+    "running_integral",
+    "steps_with_tail",
+    "uncoupled_response",
+]
 
 #: Default upper edge of the exact band of :func:`derivative` as a fraction of fs/2 (the
 #: anti-alias filters of acquisition systems pass up to 0.39–0.45 fs).
@@ -173,3 +182,23 @@ def differentiated(result: Coupled, n_steps: int | None = None) -> Coupled:
         method=result.method,
         offset=result.offset,
     )
+
+
+def steps_with_tail(n_steps: int, limit: int) -> int:
+    """Steps to couple when ``n_steps`` are kept after :func:`differentiated`:
+    :data:`TAIL` more, but no more than ``limit`` (what the IRFs and records allow)."""
+    return max(n_steps, min(n_steps + TAIL, limit))
+
+
+def uncoupled_response(
+    part: ImpulseResponse, dof: str, force, n_steps: int, *, offset: int = 0,
+    integrated: bool = False,
+) -> np.ndarray:  # fmt: skip
+    """Response at ``dof`` of the unassembled ``part`` to ``force`` at ``dof``, on the
+    samples ``offset … offset + n_steps − 1`` a coupling with that offset reports (the
+    scorer's coupling rule compares with it). ``integrated``: the part's IRFs are of
+    integrated accelerations, so the response is computed :data:`TAIL` samples further
+    and differentiated back."""
+    extra = TAIL if integrated else 0
+    y = convolve(part, {dof: force}, n_steps + offset + extra)[dof][offset:]
+    return derivative(y, part.dt)[:n_steps] if integrated else y
