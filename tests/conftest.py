@@ -2,8 +2,12 @@
 
 from __future__ import annotations
 
+import json
+from pathlib import Path
+
 import numpy as np
 import pytest
+import tolerance
 
 from pyibs.models import EN_AW_7075, Rod, bar
 
@@ -30,3 +34,23 @@ def rods():
 @pytest.fixture
 def rng():
     return np.random.default_rng(20261214)
+
+
+# ------------------------------------------------------------------ tolerance policy
+# The one round-off policy of the suite lives in tests/tolerance.py; these hooks give
+# every test its checker and print the headroom of the tightest sites after a run.
+HEADROOM_FILE = Path(__file__).resolve().parent.parent / ".pytest_cache" / "headroom.json"
+
+
+@pytest.fixture
+def roundoff(request):
+    """A :class:`tolerance.Roundoff` checker named after the test."""
+    return tolerance.Roundoff(request.node.nodeid)
+
+
+def pytest_terminal_summary(terminalreporter):
+    if not tolerance.RECORDS:
+        return
+    HEADROOM_FILE.parent.mkdir(exist_ok=True)
+    HEADROOM_FILE.write_text(json.dumps(tolerance.RECORDS))
+    terminalreporter.write_line(tolerance.headroom_report())

@@ -10,22 +10,31 @@ from pyibs.models import (
     Rod,
     bar,
     newmark_irf,
-    newmark_response,
     primal_assembly,
 )
 
 from conftest import DT, hertz_pulse
+from tolerance import (
+    coupling_condition,
+    newmark_irf_ld,
+    newmark_response_ld,
+    rel_err,
+    roundoff_bound,
+    to_float32,
+)
 
 QUANTITIES = ("displacement", "velocity", "acceleration")
 N = 1200
 
 
-def rel_err(a, b):
-    return np.abs(a - b).max() / np.abs(b).max()
+def exact(models, quantity, n=N, **kw):
+    """Newmark IRFs of the parts, computed in extended precision (inputs exact to u)."""
+    return [newmark_irf_ld(m, DT, n, quantity, **kw) for m in models]
 
 
-def worst(coupled, reference, labels):
-    return max(rel_err(coupled.responses[lab], reference[lab]) for lab in labels)
+def truth(models, interface, forces, quantity, n=N):
+    """The assembled model's Newmark response in extended precision."""
+    return newmark_response_ld(primal_assembly(models, interface), forces, DT, n, quantity)
 
 
 def test_boolean_matrices_of_the_paper_rods(rods):
@@ -36,86 +45,97 @@ def test_boolean_matrices_of_the_paper_rods(rods):
 
 
 @pytest.mark.parametrize("quantity", QUANTITIES)
-def test_two_rods_equal_the_assembled_newmark_model(rods, quantity):
+def test_two_rods_equal_the_assembled_newmark_model(rods, quantity, roundoff):
     interface = [("S1:2", "S2:1")]
-    parts = [newmark_irf(r, DT, N, quantity) for r in rods]
     force = {"S1:1": hertz_pulse(N, 18)}
-    result = couple(parts, interface, force)
-    reference = newmark_response(primal_assembly(rods, interface), force, DT, N, quantity)
+    ref = truth(rods, interface, force, quantity)
+    labels = ["S1:1", "S1:2", "S2:1", "S2:2"]
+    result = roundoff.coupling(exact(rods, quantity), interface, force, ref, labels)
     assert result.stable and not result.shifted and result.n_valid == N
-    assert worst(result, reference, ["S1:1", "S1:2", "S2:1", "S2:2"]) < 1e-9
     # compatibility holds at every step and the interface force is not trivial
-    np.testing.assert_allclose(
-        result.responses["S1:2"],
-        result.responses["S2:1"],
-        atol=1e-9 * np.abs(reference["S1:2"]).max(),
-    )
+    gap = rel_err(result.responses["S1:2"] - result.responses["S2:1"] + ref["S1:2"], ref["S1:2"])
+    kappa = coupling_condition(exact(rods, quantity), interface, force, result)
+    roundoff.check(gap, 2 * roundoff_bound(max(kappa["S1:2"], kappa["S2:1"]), N), "gap")
     assert np.abs(result.interface_forces).max() > 10.0
+    # the library's own float64 Newmark IRFs give the same coupling (a plain smoke
+    # check: their own recursion errors are not what this test bounds)
+    parts64 = [newmark_irf(r, DT, N, quantity) for r in rods]
+    assert rel_err(couple(parts64, interface, force).responses["S2:2"], ref["S2:2"]) < 1e-6
 
 
 @pytest.mark.parametrize("quantity", QUANTITIES)
-def test_chain_of_three_parts_with_two_loads(quantity):
+def test_chain_of_three_parts_with_two_loads(quantity, roundoff):
     models = [
         bar("A", Rod(EN_AW_7075, 0.3), 8, rayleigh=(1.0, 1e-8)),
         bar("B", Rod(POM_SUSTARIN_C, 0.2), 10, mass="consistent", rayleigh=(1.0, 1e-7)),
         bar("C", Rod(EN_AW_7075, 0.45), 12, rayleigh=(1.0, 1e-8)),
     ]
     interface = [("A:2", "B:1"), ("C:1", "B:2")]
-    parts = [newmark_irf(m, DT, N, quantity) for m in models]
+    parts = exact(models, quantity)
     forces = {"A:1": hertz_pulse(N, 20), "C:2": hertz_pulse(N, 40, peak=-60.0, start=150)}
-    result = couple(parts, interface, forces)
-    reference = newmark_response(primal_assembly(models, interface), forces, DT, N, quantity)
     labels = [lab for p in parts for lab in p.outputs]
-    assert worst(result, reference, labels) < 1e-9
+    ref = truth(models, interface, forces, quantity)
+    result = roundoff.coupling(parts, interface, forces, ref, labels)
     assert result.interface_forces.shape == (2, N)
 
 
 @pytest.mark.parametrize("quantity", QUANTITIES)
-def test_grounded_interface_dof(rods, quantity):
+def test_grounded_interface_dof(rods, quantity, roundoff):
     interface = [("S1:2", "S2:1"), ("S2:2", None)]
-    parts = [newmark_irf(r, DT, N, quantity) for r in rods]
     force = {"S1:1": hertz_pulse(N, 25)}
-    result = couple(parts, interface, force)
-    reference = newmark_response(primal_assembly(rods, interface), force, DT, N, quantity)
-    assert worst(result, reference, ["S1:1", "S1:2", "S2:1"]) < 1e-9
-    assert np.abs(result.responses["S2:2"]).max() < 1e-9 * np.abs(reference["S1:1"]).max()
+    ref = truth(rods, interface, force, quantity)
+    parts = exact(rods, quantity)
+    result = roundoff.coupling(parts, interface, force, ref, ["S1:1", "S1:2", "S2:1"])
+    # the grounded DOF stays at rest to round-off of the scale of the loaded end
+    kappa = coupling_condition(parts, interface, force, result)
+    rest = np.abs(result.responses["S2:2"]).max() / np.abs(result.responses["S1:1"]).max()
+    roundoff.check(rest, roundoff_bound(kappa["S1:1"], N), "S2:2 at rest")
 
 
 @pytest.mark.parametrize("quantity", QUANTITIES)
-def test_multi_dof_interface_closes_a_ring(rods, quantity):
+def test_multi_dof_interface_closes_a_ring(rods, quantity, roundoff):
     interface = [("S1:2", "S2:1"), ("S2:2", "S1:1")]
     s1, s2 = rods
     dofs = ("S2:1", "S2:n12", "S2:2")
-    parts = [newmark_irf(s1, DT, N, quantity), newmark_irf(s2, DT, N, quantity, dofs=dofs)]
+    parts = [newmark_irf_ld(s1, DT, N, quantity), newmark_irf_ld(s2, DT, N, quantity, dofs)]
     force = {"S2:n12": hertz_pulse(N, 15)}
-    result = couple(parts, interface, force)
-    reference = newmark_response(primal_assembly(rods, interface), force, DT, N, quantity)
-    assert worst(result, reference, ["S1:1", "S1:2", "S2:n12"]) < 1e-9
+    ref = truth(rods, interface, force, quantity)
+    roundoff.coupling(parts, interface, force, ref, ["S1:1", "S1:2", "S2:n12"])
 
 
 @pytest.mark.parametrize("quantity", QUANTITIES)
-def test_assemble_irf_equals_the_assembled_model_irf(rods, quantity):
+def test_assemble_irf_equals_the_assembled_model_irf(rods, quantity, roundoff):
     interface = [("S1:2", "S2:1")]
     n = 600
-    parts = [newmark_irf(r, DT, n, quantity) for r in rods]
+    parts = exact(rods, quantity, n)
     assembled = assemble_irf(parts, interface, n)
     labels = ("S1:1", "S1:2", "S2:1", "S2:2")
-    truth = newmark_irf(primal_assembly(rods, interface), DT, n, quantity, dofs=labels)
+    model = primal_assembly(rods, interface)
+    truth_irf = newmark_irf_ld(model, DT, n, quantity, dofs=labels)
     assert assembled.outputs == labels and assembled.delay == 1
-    assert rel_err(assembled.data, truth.data) < 1e-9
+    # each column of the assembled IRF is a coupling with a unit impulse at its input
+    low = assemble_irf(to_float32(parts), interface, n)
+    worst32 = 0.0
+    for j, lab in enumerate(labels):
+        impulse = {lab: np.r_[1.0 / DT, np.zeros(n - 1)]}
+        kappa = coupling_condition(parts, interface, impulse, couple(parts, interface, impulse, n))
+        for i, out in enumerate(labels):
+            bound = roundoff_bound(kappa[out], n)
+            roundoff.check(rel_err(assembled.data[i, j], truth_irf.data[i, j]), bound, f"{out}/{lab}")
+            worst32 = max(worst32, rel_err(low.data[i, j], truth_irf.data[i, j]) / bound)
+    roundoff.fails_in_float32(worst32, 1.0)
 
 
-def test_long_horizon_rigid_body_drift_is_not_divergence(rods):
+def test_long_horizon_rigid_body_drift_is_not_divergence(rods, roundoff):
     # a sustained force drives the free-free assembly away: displacement grows ~ t²
     interface = [("S1:2", "S2:1")]
     n = 6000
-    parts = [newmark_irf(r, DT, n, "displacement") for r in rods]
     force = {"S1:1": np.full(n, 5.0)}
-    result = couple(parts, interface, force)
-    reference = newmark_response(primal_assembly(rods, interface), force, DT, n, "displacement")
+    ref = truth(rods, interface, force, "displacement", n)
+    result = roundoff.coupling(exact(rods, "displacement", n), interface, force, ref,
+                               ["S1:1", "S2:2"])
     assert result.stable
-    assert reference["S2:2"][-1] > 50 * reference["S2:2"][n // 10]
-    assert worst(result, reference, ["S1:1", "S2:2"]) < 1e-9
+    assert ref["S2:2"][-1] > 50 * ref["S2:2"][n // 10]
 
 
 def _zero_lead(irf):

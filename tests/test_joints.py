@@ -5,9 +5,10 @@ import pytest
 
 from pyibs import couple
 from pyibs.joints import Joint
-from pyibs.models import newmark_irf, newmark_response, primal_assembly
+from pyibs.models import newmark_irf, primal_assembly
 
 from conftest import DT, hertz_pulse
+from tolerance import newmark_irf_ld, newmark_response_ld
 
 N = 1000
 JOINTS = {
@@ -24,31 +25,25 @@ def rel_err(a, b):
 
 @pytest.mark.parametrize("quantity", ["displacement", "velocity", "acceleration"])
 @pytest.mark.parametrize("name", JOINTS)
-def test_joint_between_rods_equals_fe_model_with_the_element(rods, quantity, name):
+def test_joint_between_rods_equals_fe_model_with_the_element(rods, quantity, name, roundoff):
     interface = [("S1:2", "S2:1", JOINTS[name])]
-    parts = [newmark_irf(r, DT, N, quantity) for r in rods]
+    parts = [newmark_irf_ld(r, DT, N, quantity) for r in rods]
     force = {"S1:1": hertz_pulse(N, 18)}
-    result = couple(parts, interface, force, method="stepping")
-    reference = newmark_response(primal_assembly(rods, interface), force, DT, N, quantity)
-    # a spring seen in acceleration is a double trapezoidal differentiator: its kernel
-    # alternates and grows linearly, so round-off accumulates a little faster
-    tol = 1e-8 if (name == "spring" and quantity == "acceleration") else 1e-9
-    for lab in ("S1:1", "S1:2", "S2:1", "S2:2"):
-        assert rel_err(result.responses[lab], reference[lab]) < tol, lab
+    reference = newmark_response_ld(primal_assembly(rods, interface), force, DT, N, quantity)
+    labels = ("S1:1", "S1:2", "S2:1", "S2:2")
+    result = roundoff.coupling(parts, interface, force, reference, labels, method="stepping")
     # the joint really is compliant: the interface DOFs move apart
     gap = result.responses["S1:2"] - result.responses["S2:1"]
-    assert np.abs(gap).max() > 1e-3 * np.abs(reference["S1:2"]).max()
+    assert np.abs(gap).max() > 1e-3 * np.abs(reference["S1:2"].astype(float)).max()
 
 
 @pytest.mark.parametrize("quantity", ["displacement", "velocity", "acceleration"])
-def test_grounding_spring_and_mixed_pairs(rods, quantity):
+def test_grounding_spring_and_mixed_pairs(rods, quantity, roundoff):
     interface = [("S1:2", "S2:1"), ("S2:2", None, Joint(stiffness=5e6, damping=50.0))]
-    parts = [newmark_irf(r, DT, N, quantity) for r in rods]
+    parts = [newmark_irf_ld(r, DT, N, quantity) for r in rods]
     force = {"S1:1": hertz_pulse(N, 30)}
-    result = couple(parts, interface, force)
-    reference = newmark_response(primal_assembly(rods, interface), force, DT, N, quantity)
-    for lab in ("S1:1", "S2:2"):
-        assert rel_err(result.responses[lab], reference[lab]) < 1e-9
+    reference = newmark_response_ld(primal_assembly(rods, interface), force, DT, N, quantity)
+    roundoff.coupling(parts, interface, force, reference, ("S1:1", "S2:2"))
 
 
 def test_a_stiff_joint_tends_to_the_rigid_coupling(rods):

@@ -1,0 +1,336 @@
+"""The suite's one tolerance policy for results that must agree to round-off.
+
+Rule
+----
+A round-off bound is never a number read off one machine. It is
+
+    bound = √n · u · κ
+
+- ``u`` is the unit round-off of the arithmetic (2⁻⁵³ for float64);
+- ``n`` is the length of the longest recurrence or sum in the computation (the steps of
+  a coupling, the terms of a convolution, the rows of a least-squares system): the
+  *growth* that the module docstrings state (``pyibs._volterra``: forward substitution,
+  stepped or divided, is backward stable with a constant that grows with the step count;
+  ``pyibs.convolution``: direct sums and FFTs of length n);
+- ``κ`` is a condition number computed from the test's own inputs by one of the
+  functions below — the factor by which the computation can amplify relative
+  perturbations of size ``u`` in its operations into the output that is compared.
+
+Why √n and not n. The worst-case bound of a length-n recurrence is γₙ = nu/(1 − nu)
+(Higham, *Accuracy and Stability of Numerical Algorithms*, 2nd ed., §3); it assumes every
+rounding error has the worst sign. Rounding errors of independent operations behave as
+zero-mean random variables, and the probabilistic analysis of Higham & Mary (SIAM J. Sci.
+Comput. 41, 2019) gives γ̃ₙ(λ) = λ√n·u, holding with probability at least
+1 − 2 exp(−λ²(1−u)²/2): at λ = 6 the bound fails with probability below 10⁻⁷. We take
+λ = 6 (:data:`LAMBDA`). The worst-case bound is ~√n/6 times looser and could not tell a
+float32 computation from a float64 one at the step counts of this suite.
+
+Tightness. A loose bound passes everything. So every bound site also checks, once, that
+the *same computation in float32 precision* fails it: the library computes in float64
+throughout, so the check rounds the computation's inputs to float32, which is the error
+any float32 computation makes at least (:func:`to_float32`).
+
+Headroom. Every checked site records measured error ÷ bound (:class:`Roundoff`); the
+suite prints the five tightest sites at the end of a run. Kernels of different BLAS
+builds move these errors by up to ~4×, so every site keeps ≥ 10× headroom.
+
+Reference computations. Where the truth is itself computed in float64 (a Newmark run of
+the assembled model), its rounding errors are propagated by the same coupled dynamics as
+those of the computation under test; κ is taken for the computation under test and the
+factor :data:`N_COMPUTATIONS` counts both.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.signal as ss
+
+from pyibs import ImpulseResponse, InstabilityWarning, boolean_matrices, couple
+from pyibs.convolution import convolve_arrays
+from pyibs.joints import Joint
+
+U = float(np.finfo(np.float64).eps) / 2  # unit round-off of float64, 2⁻⁵³
+U32 = float(np.finfo(np.float32).eps) / 2  # of float32, 2⁻²⁴
+LAMBDA = 6.0  # Higham & Mary's λ: the bound fails with probability < 1e-7
+N_COMPUTATIONS = 2  # the computation under test and a float64 reference of it
+
+
+def roundoff_bound(kappa: float, n: int, *, computations: int = 1, u: float = U) -> float:
+    """``computations · λ √n · u · κ``: the policy's bound on a relative error."""
+    if not (math.isfinite(kappa) and kappa > 0 and n >= 1):
+        raise ValueError(f"need a finite positive condition number and n ≥ 1, got {kappa=}, {n=}")
+    return computations * LAMBDA * math.sqrt(n) * u * kappa
+
+
+def to_float32(x):
+    """``x`` rounded to float32 precision (kept as float64 for the float64 code paths)."""
+    if isinstance(x, ImpulseResponse):
+        return x._replace(data=to_float32(x.data))
+    if isinstance(x, Mapping):
+        return {k: to_float32(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return type(x)(to_float32(v) for v in x)
+    return np.asarray(x, dtype=np.float64).astype(np.float32).astype(np.float64)
+
+
+def rel_err(a, b) -> float:
+    """``max |a − b| / max |b|``: the relative error every exactness test compares."""
+    a, b = np.asarray(a), np.asarray(b)
+    return float(np.abs(a - b).max() / np.abs(b).max())
+
+
+# ---------------------------------------------------------------- condition numbers
+def _abs_conv(a: np.ndarray, b: np.ndarray, n: int, rss: bool = False) -> np.ndarray:
+    """``|a| * |b|`` for stacked sequences: a (P, Q, K), b (Q, K) -> (P, n).
+
+    With ``rss`` the root of ``a² * b²``: the spread of ``a * e`` when the entries of
+    ``e`` are independent with spreads ``b``.
+    """
+    if rss:
+        return np.sqrt(_abs_conv(np.square(a), np.square(b), n))
+    out = convolve_arrays(np.abs(a), np.abs(b)[:, None, :], n, delay=0)[:, 0, :]
+    return np.maximum(out, 0.0)  # an FFT of non-negative data may leave -1e-30
+
+
+def _inverse_first_column(y: np.ndarray) -> np.ndarray:
+    """First block column Z of T⁻¹ for the block lower-triangular Toeplitz T of ``y``.
+
+    T⁻¹ is itself block lower-triangular Toeplitz, so Z (K, p, p) describes all of it:
+    ``Σ_{i≤m} Y[m-i] Z[i] = δ_{m0} I``.
+    """
+    k, p, _ = y.shape
+    if p == 1:
+        impulse = np.zeros(k)
+        impulse[0] = 1.0
+        return ss.lfilter([1.0], y[:, 0, 0], impulse)[:, None, None]
+    z = np.zeros_like(y)
+    y0_inv = np.linalg.inv(y[0])
+    z[0] = y0_inv
+    for m in range(1, k):
+        z[m] = -y0_inv @ np.einsum("jpq,jqr->pr", y[m:0:-1], z[:m])
+    return z
+
+
+def coupling_condition(parts: Sequence[ImpulseResponse], interface, forces, result) -> dict:
+    """κ per DOF of a linear IBS coupling: rounding errors amplified into each response.
+
+    Rounding analysis of the coupling (``pyibs.assembly``): the right-hand side
+    ``r = B H * f`` and the products ``Y * λ`` of forward substitution are sums whose
+    rounding errors are at most ``γ |B H| * |f|`` and ``γ |Y| * |λ|`` (``*`` a
+    convolution, γ the policy's λ√n·u); an error ``δr`` at step i reaches the responses
+    through ``dt H Bᵀ T⁻¹`` (T the block-Toeplitz system), and the responses
+    ``y = dt H * (f + Bᵀ λ)`` add their own ``γ dt (|H| * |f| + |H Bᵀ| * |λ|)``. Errors
+    of different steps are independent, so they add in quadrature along ``H Bᵀ T⁻¹``:
+
+        |δy| ≤ γ dt [ rss(H Bᵀ T⁻¹, |B H| * |f| + |Y| * |λ|) + |H| * |f| + |H Bᵀ| * |λ| ],
+
+    with ``rss(a, b)[k] = (Σ_i a[k−i]² b[i]²)^½``. κ is the bracket's maximum over the
+    coupled steps divided by ``max |y|`` of the DOF, from the parts, the interface
+    (joints included), the loads and the multipliers of ``result`` (a
+    :class:`pyibs.Coupled`). Using ``H Bᵀ T⁻¹`` rather than ``|H Bᵀ| |T⁻¹|`` matters: the
+    multipliers of free-free displacement kernels are ill-conditioned, the responses are
+    not, and κ says so.
+    """
+    parts = list(parts)
+    pairs = [tuple(p[:2]) for p in interface]
+    booleans = boolean_matrices(parts, pairs)
+    dt, quantity = parts[0].dt, parts[0].quantity
+    n = min(result.n_valid, parts[0].n_samples)
+    y = sum(
+        np.einsum("pa,abj,qb->jpq", b, part.data[:, :, :n], b)
+        for part, b in zip(parts, booleans, strict=True)
+    )
+    for r, pair in enumerate(interface):
+        if len(pair) > 2 and isinstance(pair[2], Joint):
+            y[:, r, r] += pair[2].kernel(quantity, dt, n)
+    z = _inverse_first_column(y)
+    lam = np.abs(np.asarray(result.interface_forces)[:, :n])
+    gaps, terms = [], []
+    for part, b in zip(parts, booleans, strict=True):
+        f = np.zeros((part.n_inputs, n))
+        for k, lab in enumerate(part.inputs):
+            load = np.asarray(forces.get(lab, ()), dtype=float)[:n]
+            f[k, : load.size] = load
+        h = part.data[:, :, :n]
+        hb = np.einsum("abj,pb->apj", h, b)  # H Bᵀ, (n_dofs, p, K)
+        gaps.append(_abs_conv(np.einsum("pa,abj->pbj", np.abs(b), h), f, n))
+        terms.append((part, _conv_blocks(hb, z, n), _abs_conv(h, f, n) + _abs_conv(hb, lam, n)))
+    local = sum(gaps) + _abs_conv(y.transpose(1, 2, 0), lam, n)  # (p, K)
+    kappa = {}
+    for part, m, direct in terms:
+        total = dt * (_abs_conv(m, local, n, rss=True) + direct)
+        for k, lab in enumerate(part.outputs):
+            kappa[lab] = float(total[k].max() / np.abs(result.responses[lab][:n]).max())
+    return kappa
+
+
+def _conv_blocks(hb: np.ndarray, z: np.ndarray, n: int) -> np.ndarray:
+    """``H Bᵀ * Z``, signs kept: (n_dofs, p, K) with (K, p, p) -> (n_dofs, p, n)."""
+    p = z.shape[1]
+    out = np.zeros((hb.shape[0], p, n))
+    for q in range(p):
+        for r in range(p):
+            zr = np.ascontiguousarray(z[:, q, r])[None, None, :]
+            out[:, r, :] += convolve_arrays(hb[:, q : q + 1, :], zr, n, delay=0)[:, 0, :]
+    return out
+
+
+# ------------------------------------------------------- extended-precision references
+LD = np.longdouble
+
+
+def _inverse_ld(a: np.ndarray) -> np.ndarray:
+    """Gauss–Jordan inverse with partial pivoting in extended precision."""
+    n = a.shape[0]
+    m = np.concatenate([a.astype(LD), np.eye(n, dtype=LD)], axis=1)
+    for c in range(n):
+        p = c + int(np.argmax(np.abs(m[c:, c])))
+        m[[c, p]] = m[[p, c]]
+        m[c] /= m[c, c]
+        col = m[:, c].copy()
+        col[c] = 0
+        m -= col[:, None] * m[c][None, :]
+    return m[:, n:]
+
+
+def newmark_run_ld(model, loads: np.ndarray, dt: float) -> dict[str, np.ndarray]:
+    """:func:`pyibs.models.newmark_run` in extended precision (``np.longdouble``).
+
+    The same average-acceleration recursion from rest; the model's float64 matrices are
+    taken as exact, every operation is rounded to the 64-bit significand of x87 extended
+    precision (u = 2⁻⁶⁴), so the result is the exact answer of the float64 model to
+    ~10⁻¹⁹ κ — a reference against which float64 errors of 10⁻¹⁶ κ can be measured.
+    """
+    beta, gamma = LD(0.25), LD(0.5)
+    dt = LD(dt)
+    mass, damp, stiff = (np.asarray(x, dtype=LD) for x in (model.M, model.C, model.K))
+    obs = np.asarray(model.observe, dtype=LD)
+    inv = _inverse_ld(mass + gamma * dt * damp + beta * dt**2 * stiff)
+    p = np.einsum("lq,lcn->nqc", obs, np.asarray(loads, dtype=LD))
+    n_steps = loads.shape[2]
+    d = np.zeros((n_steps, model.n_coords, loads.shape[1]), dtype=LD)
+    vel, acc = np.zeros_like(d), np.zeros_like(d)
+    for n in range(n_steps - 1):
+        d_pred = d[n] + dt * vel[n] + (LD(0.5) - beta) * dt**2 * acc[n]
+        v_pred = vel[n] + (1 - gamma) * dt * acc[n]
+        acc[n + 1] = inv @ (p[n + 1] - damp @ v_pred - stiff @ d_pred)
+        d[n + 1] = d_pred + beta * dt**2 * acc[n + 1]
+        vel[n + 1] = v_pred + gamma * dt * acc[n + 1]
+    return {
+        q: np.einsum("lq,nqc->lcn", obs, arr)
+        for q, arr in (("displacement", d), ("velocity", vel), ("acceleration", acc))
+    }
+
+
+_IRF_CACHE: dict = {}
+
+
+def newmark_irf_ld(model, dt: float, n: int, quantity: str, dofs=None) -> ImpulseResponse:
+    """:func:`pyibs.models.newmark_irf` computed in extended precision, then rounded.
+
+    Rounded to float64, these are the exact IRFs to within u: the coupling's inputs carry
+    no error of their own, so what an exactness test measures is the coupling's.
+    Cached per model object (the suite's models live as long as the session).
+    """
+    key = (id(model), dt, n, quantity, None if dofs is None else tuple(dofs))
+    if key not in _IRF_CACHE:
+        _IRF_CACHE[key] = (model, _newmark_irf_ld(model, dt, n, quantity, dofs))
+    return _IRF_CACHE[key][1]
+
+
+def _newmark_irf_ld(model, dt: float, n: int, quantity: str, dofs=None) -> ImpulseResponse:
+    dofs = tuple(dofs) if dofs is not None else tuple(
+        lab for lab in model.labels if lab.endswith((":1", ":2"))
+    )
+    idx = model.index(dofs)
+    loads = np.zeros((len(model.labels), len(dofs), n + 1))
+    loads[idx, np.arange(len(dofs)), 1] = 1.0 / dt
+    y = newmark_run_ld(model, loads, dt)[quantity][idx][:, :, 1:]
+    return ImpulseResponse(y.astype(np.float64), dt, dofs, dofs, quantity, delay=1)
+
+
+def newmark_response_ld(model, forces, dt: float, n: int, quantity: str) -> dict:
+    """:func:`pyibs.models.newmark_response` in extended precision (kept extended)."""
+    loads = np.zeros((len(model.labels), 1, n))
+    for lab, f in forces.items():
+        (k,) = model.index([lab])
+        f = np.asarray(f, dtype=np.float64)[: n - 1]
+        loads[k, 0, 1 : 1 + f.size] = f
+    y = newmark_run_ld(model, loads, dt)[quantity]
+    return {lab: y[k, 0] for k, lab in enumerate(model.labels)}
+
+
+# ------------------------------------------------------------------------ headroom
+#: (site, what, measured error, bound) of every check this run, for the headroom report
+RECORDS: list[tuple[str, str, float, float]] = []
+
+
+@dataclass
+class Roundoff:
+    """The checker a test gets from the ``roundoff`` fixture: asserts and records."""
+
+    site: str
+
+    def check(self, err: float, bound: float, what: str = "") -> None:
+        """Assert ``err <= bound`` and record the ratio for the headroom report."""
+        RECORDS.append((self.site, what, float(err), float(bound)))
+        assert np.isfinite(err) and err <= bound, (
+            f"{what}: error {err:.3g} exceeds the round-off bound {bound:.3g}"
+        )
+
+    def fails_in_float32(self, err32: float, bound: float, what: str = "") -> None:
+        """Assert the bound is tight: the computation at float32 precision fails it."""
+        assert err32 > bound, (
+            f"{what}: the bound {bound:.3g} is loose — the computation at float32 precision "
+            f"passes it (error {err32:.3g})"
+        )
+
+    def coupling(self, parts, interface, forces, truth, labels, *, n=None, **kw):
+        """Couple ``parts`` and check every label against ``truth`` (float32 check too).
+
+        ``truth`` maps labels to reference responses of extended precision (or exact).
+        Returns the float64 :class:`pyibs.Coupled`.
+        """
+        result = couple(parts, interface, forces, n, **kw)
+        with warnings.catch_warnings():
+            # at float32 precision a marginal coupling may diverge: that fails the bound
+            warnings.simplefilter("ignore", InstabilityWarning)
+            low = couple(to_float32(parts), interface, to_float32(forces), n, **kw)
+        kappa = coupling_condition(parts, interface, forces, result)
+        steps = result.n_valid
+        looser = True
+        for lab in labels:
+            bound = roundoff_bound(kappa[lab], steps)
+            ref = np.asarray(truth[lab][:steps], dtype=np.float64)
+            self.check(rel_err(result.responses[lab][:steps], ref), bound, lab)
+            looser &= rel_err(low.responses[lab][:steps], ref) <= bound
+        assert not looser, "the bound is loose: the float32 computation passes every label"
+        return result
+
+
+def headroom_report(records=None, top: int = 5) -> str:
+    """The ``top`` tightest sites (error ÷ bound, largest first) as text lines."""
+    records = RECORDS if records is None else records
+    worst: dict[str, tuple[float, str]] = {}
+    for site, what, err, bound in records:
+        ratio = err / bound
+        if ratio >= worst.get(site, (-1.0, ""))[0]:
+            worst[site] = (ratio, what)
+    rows = sorted(worst.items(), key=lambda kv: -kv[1][0])[:top]
+    lines = [f"round-off headroom: {len(worst)} sites, the {len(rows)} tightest (bound ÷ error)"]
+    for site, (ratio, what) in rows:
+        room = "∞" if ratio == 0 else f"{1 / ratio:.3g}×"
+        lines.append(f"  {room:>10}  {site}{f' [{what}]' if what else ''}")
+    return "\n".join(lines)
+
+
+if __name__ == "__main__":  # the CI step: python tests/tolerance.py FILE
+    import json
+    import sys
+
+    print(headroom_report(json.loads(open(sys.argv[1]).read())))
