@@ -6,7 +6,8 @@ triangular-solve leaves; every result of the fast solver must equal the loop's t
 round-off, including the shift rule and the divergence guard.
 
 The comparison is ``max|a − b| / max|b|`` per signal (one DOF's response, one pair's
-interface force), ≤ 1e-9 as issue 5 demands.
+interface force), bounded by the suite's round-off policy (``tests/tolerance.py``) for
+two computations of the same system.
 """
 
 from __future__ import annotations
@@ -27,9 +28,18 @@ from pyibs._volterra import (
     stepping_leaf,
 )
 from pyibs.assembly import FAST_MIN_STEPS
+from pyibs.convolution import convolve_arrays
 from pyibs.models import EN_AW_7075, Rod, bar, newmark_irf
 
-TOL = 1e-9
+from tolerance import (
+    coupling_condition,
+    kernel_of,
+    residual_condition,
+    roundoff_bound,
+    to_float32,
+    volterra_condition,
+)
+
 DT = 1e-5  # s, about the paper's 102.4 kHz
 QUANTITIES = ("displacement", "velocity", "acceleration")
 
@@ -41,24 +51,33 @@ def rel(a, b) -> float:
     return float(np.max(np.abs(a - b)) / scale) if scale > 0 else float(np.max(np.abs(a)))
 
 
-def assert_same(fast, step, *, forces=True, gaps=True, tol=TOL):
-    """Both couplings agree per signal (responses; interface forces and gaps if asked)."""
+def assert_same(roundoff, fast, step, parts, interface, forces, *, forces_too=True):
+    """Both couplings agree per signal within the policy's bound for two computations.
+
+    Responses per DOF (grounded DOFs, which hold only round-off, are left out), and with
+    ``forces_too`` the interface forces and the gaps they close.
+    """
     assert fast.method == "fast"
     assert step.method == "stepping"
     assert (fast.stable, fast.n_valid, fast.shifted) == (step.stable, step.n_valid, step.shifted)
+    k = step.n_valid
+    kappa = coupling_condition(parts, interface, forces, step)
+    grounded = {pair[0] for pair in interface if pair[1] is None}
     for lab in step.labels:
-        if np.max(np.abs(step.responses[lab])) > 1e-12 * max(
-            np.max(np.abs(r)) for r in step.responses.values()
-        ):  # a grounded DOF only holds round-off
-            assert rel(fast.responses[lab], step.responses[lab]) < tol, lab
-    rows = []
-    if forces:
-        rows.append((fast.interface_forces, step.interface_forces))
-    if gaps:
-        rows.append((fast.gaps, step.gaps))
-    for a, b in rows:
-        for k in range(b.shape[0]):
-            assert rel(a[k], b[k]) < tol, k
+        if lab not in grounded:
+            bound = roundoff_bound(kappa[lab], k, computations=2)
+            roundoff.check(rel(fast.responses[lab][:k], step.responses[lab][:k]), bound, lab)
+    if not forces_too:
+        return
+    y = kernel_of(parts, interface, step.shifted)
+    lam = np.ascontiguousarray(step.interface_forces[:, :k].T)[:, :, None]  # (K, p, 1)
+    # the right-hand side the multipliers solve, T λ, for the size of its terms
+    r = np.einsum("pqm->mpq", convolve_arrays(y[:k].transpose(1, 2, 0), lam.transpose(1, 2, 0), k, delay=0))
+    bound = roundoff_bound(volterra_condition(y, r, lam), k, computations=2)
+    roundoff.check(rel(fast.interface_forces[:, :k], step.interface_forces[:, :k]), bound, "λ")
+    gaps = step.gaps[:, :k].T[:, :, None]
+    bound = roundoff_bound(residual_condition(y, r, lam, gaps), k, computations=2)
+    roundoff.check(rel(fast.gaps[:, :k], step.gaps[:, :k]), bound, "gaps")
 
 
 # ------------------------------------------------------------------------------ kernel
@@ -85,7 +104,7 @@ GUARD = DivergenceGuard(floor=1.0)
         (129, 2, 3, 64, 0),  # one step past a power of two of leaves
     ],
 )
-def test_kernel_fast_equals_stepping(n, p, c, leaf_size, direct_max_rows):
+def test_kernel_fast_equals_stepping(n, p, c, leaf_size, direct_max_rows, roundoff):
     rng = np.random.default_rng(n * 100 + p * 10 + c)
     y = stable_kernel(rng, n, p)
     r = rng.standard_normal((n, p, c))
@@ -93,13 +112,18 @@ def test_kernel_fast_equals_stepping(n, p, c, leaf_size, direct_max_rows):
     leaf = None if leaf_size is None else linear_leaf(y, leaf_size)
     sol = solve_fast(y, r, GUARD, leaf=leaf, direct_max_rows=direct_max_rows)
     assert ref.stable and sol.stable and sol.n_valid == n
-    assert rel(sol.x, ref.x) < 1e-12
-    assert rel(sol.residual, ref.residual) < 1e-12
+    bound = roundoff_bound(volterra_condition(y, r, ref.x), n, computations=2)
+    roundoff.check(rel(sol.x, ref.x), bound, "x")
+    low = solve_stepping(to_float32(y), to_float32(r), GUARD)
+    roundoff.fails_in_float32(rel(low.x, ref.x), bound, "x")
+    res_bound = roundoff_bound(residual_condition(y, r, ref.x, ref.residual), n, computations=2)
+    roundoff.check(rel(sol.residual, ref.residual), res_bound, "residual")
     # the residual is what each step closes: Y[0] x[m] = residual[m]
-    assert rel(np.einsum("pq,mqc->mpc", y[0], sol.x), sol.residual) < 1e-12
+    lead = np.einsum("pq,mqc->mpc", y[0], sol.x)
+    roundoff.check(rel(lead, sol.residual), res_bound, "Y[0] x = residual")
 
 
-def test_kernel_solution_solves_the_system():
+def test_kernel_solution_solves_the_system(roundoff):
     """Truth from the equations: Σ_{i≤m} Y[m-i] x[i] = r[m] (direct sum)."""
     rng = np.random.default_rng(7)
     n, p, c = 300, 2, 3
@@ -107,10 +131,14 @@ def test_kernel_solution_solves_the_system():
     r = rng.standard_normal((n, p, c))
     x = solve_fast(y, r, GUARD, leaf=linear_leaf(y, 8), direct_max_rows=0).x
     lhs = np.array([np.einsum("ipq,iqc->pc", y[m::-1], x[: m + 1]) for m in range(n)])
-    assert rel(lhs, r) < 1e-12
+    bound = roundoff_bound(residual_condition(y, r, x), n, computations=2)
+    roundoff.check(rel(lhs, r), bound)
+    low = solve_fast(to_float32(y), to_float32(r), GUARD, leaf=linear_leaf(y, 8)).x
+    low_lhs = np.array([np.einsum("ipq,iqc->pc", y[m::-1], low[: m + 1]) for m in range(n)])
+    roundoff.fails_in_float32(rel(low_lhs, r), bound)
 
 
-def test_blocked_stepping_solves_the_system():
+def test_blocked_stepping_solves_the_system(roundoff):
     """A kernel too large for the cache is stepped in blocks with chunked history sums."""
     rng = np.random.default_rng(5)
     n, p, c = 1200, 8, 2  # yrow of 600 KiB: blocks of STEP_BLOCK, two history chunks
@@ -120,11 +148,12 @@ def test_blocked_stepping_solves_the_system():
     r = rng.standard_normal((n, p, c))
     ref = solve_stepping(y, r, GUARD)
     lhs = np.array([np.einsum("ipq,iqc->pc", y[m::-1], ref.x[: m + 1]) for m in range(n)])
-    assert rel(lhs, r) < 1e-12
-    assert rel(solve_fast(y, r, GUARD).x, ref.x) < 1e-12
+    roundoff.check(rel(lhs, r), roundoff_bound(residual_condition(y, r, ref.x), n, computations=2))
+    bound = roundoff_bound(volterra_condition(y, r, ref.x), n, computations=2)
+    roundoff.check(rel(solve_fast(y, r, GUARD).x, ref.x), bound)
 
 
-def test_stepping_leaf_is_an_interchangeable_hook():
+def test_stepping_leaf_is_an_interchangeable_hook(roundoff):
     rng = np.random.default_rng(11)
     y = stable_kernel(rng, 500, 3)
     r = rng.standard_normal((500, 3, 2))
@@ -132,12 +161,13 @@ def test_stepping_leaf_is_an_interchangeable_hook():
     b = solve_fast(y, r, GUARD, leaf=linear_leaf(y, 16), direct_max_rows=0)
     assert isinstance(stepping_leaf(y, 16), SteppingLeaf)
     assert isinstance(linear_leaf(y, 16), LinearLeaf)
-    assert rel(a.x, b.x) < 1e-12
-    assert rel(a.residual, b.residual) < 1e-12
+    roundoff.check(rel(a.x, b.x), roundoff_bound(volterra_condition(y, r, b.x), 500, computations=2))
+    bound = roundoff_bound(residual_condition(y, r, b.x, b.residual), 500, computations=2)
+    roundoff.check(rel(a.residual, b.residual), bound)
 
 
 @pytest.mark.parametrize(("leaf_size", "direct_max_rows"), [(8, 0), (16, 10**6), (None, 256)])
-def test_kernel_divergence_stops_at_the_same_step(leaf_size, direct_max_rows):
+def test_kernel_divergence_stops_at_the_same_step(leaf_size, direct_max_rows, roundoff):
     """x[m] = 1.3 x[m-1] + r[m]: the guard trips in a later leaf, mid-leaf."""
     rng = np.random.default_rng(3)
     n, p, c = 400, 2, 3
@@ -152,8 +182,10 @@ def test_kernel_divergence_stops_at_the_same_step(leaf_size, direct_max_rows):
     assert 40 < ref.n_valid < n and ref.n_valid % 8 != 0
     assert sol.n_valid == ref.n_valid
     k = ref.n_valid
-    assert rel(sol.x[:k], ref.x[:k]) < 1e-12
-    assert rel(sol.residual[:k], ref.residual[:k]) < 1e-12
+    bound = roundoff_bound(volterra_condition(y, r, ref.x[:k]), k, computations=2)
+    roundoff.check(rel(sol.x[:k], ref.x[:k]), bound, "x")
+    bound = roundoff_bound(residual_condition(y, r, ref.x[:k], ref.residual[:k]), k, computations=2)
+    roundoff.check(rel(sol.residual[:k], ref.residual[:k]), bound, "residual")
     assert not sol.x[k:].any() and not sol.residual[k:].any()
     assert np.isfinite(sol.x).all() and np.isfinite(sol.residual).all()
 
@@ -181,15 +213,19 @@ FORCES = {"S1:1": 100.0 * np.hanning(40), "S3:n1": -50.0 * np.hanning(25)}
 
 
 @pytest.mark.parametrize("quantity", ["velocity", "acceleration"])
-def test_couple_fast_equals_stepping(quantity):
+def test_couple_fast_equals_stepping(quantity, roundoff):
     parts = bars(quantity, 1500)  # 4 pairs: leaves of 32 steps, FFT splits above 64
     fast = couple(parts, CHAIN, FORCES, method="fast")
     step = couple(parts, CHAIN, FORCES, method="stepping")
     assert step.stable and not step.shifted
-    assert_same(fast, step)
+    assert_same(roundoff, fast, step, parts, CHAIN, FORCES)
+    low = couple(to_float32(parts), CHAIN, to_float32(FORCES), method="fast")
+    kappa = coupling_condition(parts, CHAIN, FORCES, step)
+    bound = roundoff_bound(kappa["S3:n1"], 1500, computations=2)
+    roundoff.fails_in_float32(rel(low.responses["S3:n1"], step.responses["S3:n1"]), bound)
 
 
-def test_couple_fast_equals_stepping_displacement():
+def test_couple_fast_equals_stepping_displacement(roundoff):
     """Displacement IRFs of free-free parts (kernel growing linearly).
 
     Their multipliers are ill-conditioned in any arithmetic: the average-acceleration
@@ -202,17 +238,13 @@ def test_couple_fast_equals_stepping_displacement():
     responses over 1500 steps, through the FFT levels.
     """
     long_ = bars("displacement", 1500)
-    assert_same(
-        couple(long_, CHAIN, FORCES, method="fast"),
-        couple(long_, CHAIN, FORCES, method="stepping"),
-        forces=False,
-        gaps=False,
-    )
+    fast = couple(long_, CHAIN, FORCES, method="fast")
+    step = couple(long_, CHAIN, FORCES, method="stepping")
+    assert_same(roundoff, fast, step, long_, CHAIN, FORCES, forces_too=False)
     short = bars("displacement", 64)
-    assert_same(
-        couple(short, CHAIN, FORCES, method="fast"),
-        couple(short, CHAIN, FORCES, method="stepping"),
-    )
+    fast = couple(short, CHAIN, FORCES, method="fast")
+    step = couple(short, CHAIN, FORCES, method="stepping")
+    assert_same(roundoff, fast, step, short, CHAIN, FORCES)
 
 
 def test_couple_auto_picks_by_size():
@@ -242,18 +274,18 @@ def state_space_irf(name, n_dofs, n_states, n_samples, seed):
     return ImpulseResponse(h.transpose(1, 2, 0), 1e-4, labels, labels, "velocity", delay=0)
 
 
-def test_couple_delay0_fast_equals_stepping():
+def test_couple_delay0_fast_equals_stepping(roundoff):
     parts = [state_space_irf(f"P{s}", 3, 8, 1200, seed=s) for s in range(1, 4)]
     interface = [("P1:3", "P2:1"), ("P1:2", "P2:2"), ("P2:3", "P3:1"), ("P3:2", None)]
     forces = {"P1:1": np.hanning(30), "P3:3": np.ones(200)}
     fast = couple(parts, interface, forces, method="fast")
     step = couple(parts, interface, forces, method="stepping")
     assert step.delay == 0 and step.stable and not step.shifted
-    assert_same(fast, step)
+    assert_same(roundoff, fast, step, parts, interface, forces)
 
 
 @pytest.mark.parametrize("case", ["delay1", "delay0"])
-def test_shift_rule_same_in_both(case):
+def test_shift_rule_same_in_both(case, roundoff):
     """IRFs sampled from h(0) = 0 (H[0] = 0 at every DOF): both shift, both agree."""
     parts = bars("velocity", 1200)
     if case == "delay1":
@@ -272,10 +304,10 @@ def test_shift_rule_same_in_both(case):
     fast = couple(parts, CHAIN, FORCES, method="fast")
     step = couple(parts, CHAIN, FORCES, method="stepping")
     assert fast.shifted and step.shifted and step.stable
-    assert_same(fast, step)
+    assert_same(roundoff, fast, step, parts, CHAIN, FORCES)
 
 
-def test_divergence_same_in_both():
+def test_divergence_same_in_both(roundoff):
     """A driving-point H[0] at the interface perturbed to −½ of its partner's value."""
     parts = bars("velocity", 1500, lengths=(0.3, 0.6))
     data = parts[1].data.copy()
@@ -294,15 +326,18 @@ def test_divergence_same_in_both():
         assert np.isfinite(res.interface_forces).all() and np.isfinite(res.gaps).all()
         assert all(np.isfinite(r).all() and not r[k:].any() for r in res.responses.values())
         assert not res.interface_forces[:, k:].any()
-    assert_same(fast, step)
+    assert_same(roundoff, fast, step, parts, interface, forces)
 
 
-def test_assemble_irf_fast_equals_stepping():
+def test_assemble_irf_fast_equals_stepping(roundoff):
     parts = bars("acceleration", 700, lengths=(0.3, 0.6))
     interface = [("S1:2", "S2:1"), ("S1:n2", "S2:n1")]
     fast = assemble_irf(parts, interface, 700, method="fast")
     step = assemble_irf(parts, interface, 700, method="stepping")
     assert fast.outputs == step.outputs
-    scale = np.abs(step.data).max(axis=2)
-    err = np.abs(fast.data - step.data).max(axis=2)
-    assert np.all(err <= TOL * scale)
+    for j, lab in enumerate(step.inputs):
+        impulse = {lab: np.r_[1.0 / DT, np.zeros(699)]}
+        kappa = coupling_condition(parts, interface, impulse, couple(parts, interface, impulse))
+        for i, out in enumerate(step.outputs):
+            bound = roundoff_bound(kappa[out], 700, computations=2)
+            roundoff.check(rel(fast.data[i, j], step.data[i, j]), bound, f"{out}/{lab}")

@@ -51,6 +51,7 @@ import numpy as np
 import scipy.signal as ss
 
 from pyibs import ImpulseResponse, InstabilityWarning, boolean_matrices, couple
+from pyibs._volterra import DivergenceGuard, solve_stepping
 from pyibs.convolution import convolve_arrays
 from pyibs.joints import Joint
 
@@ -101,19 +102,20 @@ def _inverse_first_column(y: np.ndarray) -> np.ndarray:
     """First block column Z of T⁻¹ for the block lower-triangular Toeplitz T of ``y``.
 
     T⁻¹ is itself block lower-triangular Toeplitz, so Z (K, p, p) describes all of it:
-    ``Σ_{i≤m} Y[m-i] Z[i] = δ_{m0} I``.
+    ``Σ_{i≤m} Y[m-i] Z[i] = δ_{m0} I`` — solved by the library's stepping loop with the
+    identity as right-hand side (a condition estimate needs no more accuracy than that).
     """
     k, p, _ = y.shape
     if p == 1:
         impulse = np.zeros(k)
         impulse[0] = 1.0
         return ss.lfilter([1.0], y[:, 0, 0], impulse)[:, None, None]
-    z = np.zeros_like(y)
-    y0_inv = np.linalg.inv(y[0])
-    z[0] = y0_inv
-    for m in range(1, k):
-        z[m] = -y0_inv @ np.einsum("jpq,jqr->pr", y[m:0:-1], z[:m])
-    return z
+    rhs = np.zeros((k, p, p))
+    rhs[0] = np.eye(p)
+    return solve_stepping(np.ascontiguousarray(y), rhs, _NO_GUARD).x
+
+
+_NO_GUARD = DivergenceGuard(floor=1.0, growth=np.inf, hard_limit=np.inf)
 
 
 def coupling_condition(parts: Sequence[ImpulseResponse], interface, forces, result) -> dict:
@@ -136,18 +138,11 @@ def coupling_condition(parts: Sequence[ImpulseResponse], interface, forces, resu
     multipliers of free-free displacement kernels are ill-conditioned, the responses are
     not, and κ says so.
     """
-    parts = list(parts)
-    pairs = [tuple(p[:2]) for p in interface]
-    booleans = boolean_matrices(parts, pairs)
-    dt, quantity = parts[0].dt, parts[0].quantity
+    parts = _as_coupled(list(parts), result.shifted)
+    booleans = boolean_matrices(parts, [tuple(p[:2]) for p in interface])
+    dt = parts[0].dt
     n = min(result.n_valid, parts[0].n_samples)
-    y = sum(
-        np.einsum("pa,abj,qb->jpq", b, part.data[:, :, :n], b)
-        for part, b in zip(parts, booleans, strict=True)
-    )
-    for r, pair in enumerate(interface):
-        if len(pair) > 2 and isinstance(pair[2], Joint):
-            y[:, r, r] += pair[2].kernel(quantity, dt, n)
+    y = kernel_of(parts, interface)[:n]
     z = _inverse_first_column(y)
     lam = np.abs(np.asarray(result.interface_forces)[:, :n])
     gaps, terms = [], []
@@ -167,6 +162,54 @@ def coupling_condition(parts: Sequence[ImpulseResponse], interface, forces, resu
         for k, lab in enumerate(part.outputs):
             kappa[lab] = float(total[k].max() / np.abs(result.responses[lab][:n]).max())
     return kappa
+
+
+def volterra_condition(y: np.ndarray, r: np.ndarray, x: np.ndarray) -> float:
+    """κ of the solution ``x`` (K, p, c) of ``Σ_{i≤m} Y[m−i] x[i] = r[m]`` (``pyibs._volterra``).
+
+    Forward substitution, stepped or divided, has a backward error of the form
+    ``γ (|Y| * |x| + |r|)`` per step (the history sums); an error at step i reaches
+    ``x`` through T⁻¹, whose first block column Z describes it all, and errors of
+    different steps add in quadrature: ``|δx| ≤ γ rss(Z, |Y| * |x| + |r|)``. κ is that
+    over ``max |x|``.
+    """
+    k, p, c = x.shape
+    z = _inverse_first_column(y[:k])
+    yt = y[:k].transpose(1, 2, 0)
+    local = np.stack([_abs_conv(yt, x[:, :, j].T, k) for j in range(c)], axis=1)
+    local += np.abs(r[:k]).transpose(1, 2, 0)  # (p, c, K)
+    spread = np.zeros((p, c, k))
+    for j in range(c):
+        spread[:, j] = _abs_conv(z.transpose(1, 2, 0), local[:, j], k, rss=True)
+    return float(spread.max() / np.abs(x).max())
+
+
+def residual_condition(y: np.ndarray, r: np.ndarray, x: np.ndarray, scale=None) -> float:
+    """κ of ``r[m] − Σ_{i<m} Y[m−i] x[i]`` and of ``Σ_{i≤m} Y[m−i] x[i]``: the size of
+    their terms, ``max(|Y| * |x| + |r|)``, over ``max |scale|`` (default ``r``)."""
+    k, _p, c = x.shape
+    yt = y[:k].transpose(1, 2, 0)
+    terms = np.stack([_abs_conv(yt, x[:, :, j].T, k) for j in range(c)], axis=1)
+    scale = r[:k] if scale is None else scale
+    return float((terms + np.abs(r[:k]).transpose(1, 2, 0)).max() / np.abs(scale).max())
+
+
+def _as_coupled(parts, shifted: bool):
+    """The parts as the coupling uses them: shifted back one sample by the shift rule."""
+    if not shifted:
+        return parts
+    return [p.shifted(1) if p.delay == 1 else p.shifted(1)._replace(delay=1) for p in parts]
+
+
+def kernel_of(parts, interface, shifted: bool = False) -> np.ndarray:
+    """The Volterra kernel ``Y`` (K, p, p) of a linear coupling, joints included."""
+    parts = _as_coupled(parts, shifted)
+    booleans = boolean_matrices(parts, [tuple(p[:2]) for p in interface])
+    y = sum(np.einsum("pa,abj,qb->jpq", b, p.data, b) for p, b in zip(parts, booleans, strict=True))
+    for r, pair in enumerate(interface):
+        if len(pair) > 2 and isinstance(pair[2], Joint):
+            y[:, r, r] += pair[2].kernel(parts[0].quantity, parts[0].dt, y.shape[0])
+    return y
 
 
 def _conv_blocks(hb: np.ndarray, z: np.ndarray, n: int) -> np.ndarray:
