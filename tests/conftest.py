@@ -7,9 +7,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import tolerance
 
 from pyibs.models import EN_AW_7075, Rod, bar
+
+import tolerance
 
 DT = 1.0 / 102_400  # the paper's sampling interval, s
 

@@ -121,7 +121,9 @@ def test_assemble_irf_equals_the_assembled_model_irf(rods, quantity, roundoff):
         kappa = coupling_condition(parts, interface, impulse, couple(parts, interface, impulse, n))
         for i, out in enumerate(labels):
             bound = roundoff_bound(kappa[out], n)
-            roundoff.check(rel_err(assembled.data[i, j], truth_irf.data[i, j]), bound, f"{out}/{lab}")
+            roundoff.check(
+                rel_err(assembled.data[i, j], truth_irf.data[i, j]), bound, f"{out}/{lab}"
+            )
             worst32 = max(worst32, rel_err(low.data[i, j], truth_irf.data[i, j]) / bound)
     roundoff.fails_in_float32(worst32, 1.0)
 
@@ -132,8 +134,9 @@ def test_long_horizon_rigid_body_drift_is_not_divergence(rods, roundoff):
     n = 6000
     force = {"S1:1": np.full(n, 5.0)}
     ref = truth(rods, interface, force, "displacement", n)
-    result = roundoff.coupling(exact(rods, "displacement", n), interface, force, ref,
-                               ["S1:1", "S2:2"])
+    result = roundoff.coupling(
+        exact(rods, "displacement", n), interface, force, ref, ["S1:1", "S2:2"]
+    )
     assert result.stable
     assert ref["S2:2"][-1] > 50 * ref["S2:2"][n // 10]
 

@@ -51,9 +51,7 @@ def rel(a, b) -> float:
     return float(np.max(np.abs(a - b)) / scale) if scale > 0 else float(np.max(np.abs(a)))
 
 
-def assert_same(
-    roundoff, fast, step, parts, interface, forces, *, forces_too=True
-):
+def assert_same(roundoff, fast, step, parts, interface, forces, *, forces_too=True):
     """Both couplings agree per signal within the policy's bound for two computations.
 
     Responses per DOF (grounded DOFs, which hold only round-off, are left out), and with
@@ -74,7 +72,9 @@ def assert_same(
     y = kernel_of(parts, interface, step.shifted)
     lam = np.ascontiguousarray(step.interface_forces[:, :k].T)[:, :, None]  # (K, p, 1)
     # the right-hand side the multipliers solve, T λ, for the size of its terms
-    r = np.einsum("pqm->mpq", convolve_arrays(y[:k].transpose(1, 2, 0), lam.transpose(1, 2, 0), k, delay=0))
+    r = np.einsum(
+        "pqm->mpq", convolve_arrays(y[:k].transpose(1, 2, 0), lam.transpose(1, 2, 0), k, delay=0)
+    )
     bound = roundoff_bound(volterra_condition(y, r, lam), k, computations=2)
     roundoff.check(rel(fast.interface_forces[:, :k], step.interface_forces[:, :k]), bound, "λ")
     gaps = step.gaps[:, :k].T[:, :, None]
@@ -163,7 +163,9 @@ def test_stepping_leaf_is_an_interchangeable_hook(roundoff):
     b = solve_fast(y, r, GUARD, leaf=linear_leaf(y, 16), direct_max_rows=0)
     assert isinstance(stepping_leaf(y, 16), SteppingLeaf)
     assert isinstance(linear_leaf(y, 16), LinearLeaf)
-    roundoff.check(rel(a.x, b.x), roundoff_bound(volterra_condition(y, r, b.x), 500, computations=2))
+    roundoff.check(
+        rel(a.x, b.x), roundoff_bound(volterra_condition(y, r, b.x), 500, computations=2)
+    )
     bound = roundoff_bound(residual_condition(y, r, b.x, b.residual), 500, computations=2)
     roundoff.check(rel(a.residual, b.residual), bound)
 
@@ -186,7 +188,9 @@ def test_kernel_divergence_stops_at_the_same_step(leaf_size, direct_max_rows, ro
     k = ref.n_valid
     bound = roundoff_bound(volterra_condition(y, r, ref.x[:k]), k, computations=2)
     roundoff.check(rel(sol.x[:k], ref.x[:k]), bound, "x")
-    bound = roundoff_bound(residual_condition(y, r, ref.x[:k], ref.residual[:k]), k, computations=2)
+    bound = roundoff_bound(
+        residual_condition(y, r, ref.x[:k], ref.residual[:k]), k, computations=2
+    )
     roundoff.check(rel(sol.residual[:k], ref.residual[:k]), bound, "residual")
     assert not sol.x[k:].any() and not sol.residual[k:].any()
     assert np.isfinite(sol.x).all() and np.isfinite(sol.residual).all()

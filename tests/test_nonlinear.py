@@ -27,6 +27,7 @@ from pyibs.models import (
 )
 
 from conftest import DT, hertz_pulse
+from tolerance import coupling_condition, roundoff_bound, to_float32
 
 QUANTITIES = ("displacement", "velocity", "acceleration")
 N = 800
@@ -54,16 +55,28 @@ def striker_setup():
     ],
     ids=["spring", "dashpot"],
 )
-def test_a_linear_law_equals_the_linear_joint(rods, quantity, law, joint):
+def test_a_linear_law_equals_the_linear_joint(rods, quantity, law, joint, roundoff):
     parts = [newmark_irf(r, DT, N, quantity) for r in rods]
     force = {"S1:1": hertz_pulse(N, 18)}
-    reference = couple(parts, [("S1:2", "S2:1", joint)], force, method="stepping")
-    tol = 1e-8 if quantity == "acceleration" else 1e-10  # as tests/test_joints.py
+    linear = [("S1:2", "S2:1", joint)]
+    reference = couple(parts, linear, force, method="stepping")
+    kappa = coupling_condition(parts, linear, force, reference)
     for method in ("stepping", "fast"):
         result = couple(parts, [("S1:2", "S2:1", law)], force, method=method)
         assert result.method == method and result.stable
         for lab in ("S1:1", "S2:2"):
-            assert rel_err(result.responses[lab], reference.responses[lab]) < tol
+            # two computations of one linear system (the law's Newton step is exact for
+            # a linear law, so it adds rounding only)
+            bound = roundoff_bound(kappa[lab], N, computations=2)
+            err = rel_err(result.responses[lab], reference.responses[lab])
+            roundoff.check(err, bound, f"{method} {lab}")
+    low = couple(to_float32(parts), [("S1:2", "S2:1", law)], to_float32(force))
+    worst32 = max(
+        rel_err(low.responses[lab], reference.responses[lab])
+        / roundoff_bound(kappa[lab], N, computations=2)
+        for lab in ("S1:1", "S2:2")
+    )
+    roundoff.fails_in_float32(worst32, 1.0)
 
 
 @pytest.mark.parametrize("quantity", QUANTITIES)

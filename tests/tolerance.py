@@ -45,7 +45,7 @@ from __future__ import annotations
 import math
 import warnings
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 import scipy.signal as ss
@@ -205,7 +205,9 @@ def kernel_of(parts, interface, shifted: bool = False) -> np.ndarray:
     """The Volterra kernel ``Y`` (K, p, p) of a linear coupling, joints included."""
     parts = _as_coupled(parts, shifted)
     booleans = boolean_matrices(parts, [tuple(p[:2]) for p in interface])
-    y = sum(np.einsum("pa,abj,qb->jpq", b, p.data, b) for p, b in zip(parts, booleans, strict=True))
+    y = sum(
+        np.einsum("pa,abj,qb->jpq", b, p.data, b) for p, b in zip(parts, booleans, strict=True)
+    )
     for r, pair in enumerate(interface):
         if len(pair) > 2 and isinstance(pair[2], Joint):
             y[:, r, r] += pair[2].kernel(parts[0].quantity, parts[0].dt, y.shape[0])
@@ -287,8 +289,10 @@ def newmark_irf_ld(model, dt: float, n: int, quantity: str, dofs=None) -> Impuls
 
 
 def _newmark_irf_ld(model, dt: float, n: int, quantity: str, dofs=None) -> ImpulseResponse:
-    dofs = tuple(dofs) if dofs is not None else tuple(
-        lab for lab in model.labels if lab.endswith((":1", ":2"))
+    dofs = (
+        tuple(dofs)
+        if dofs is not None
+        else tuple(lab for lab in model.labels if lab.endswith((":1", ":2")))
     )
     idx = model.index(dofs)
     loads = np.zeros((len(model.labels), len(dofs), n + 1))
@@ -375,5 +379,6 @@ def headroom_report(records=None, top: int = 5) -> str:
 if __name__ == "__main__":  # the CI step: python tests/tolerance.py FILE
     import json
     import sys
+    from pathlib import Path
 
-    print(headroom_report(json.loads(open(sys.argv[1]).read())))
+    print(headroom_report(json.loads(Path(sys.argv[1]).read_text())))
