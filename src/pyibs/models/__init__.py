@@ -9,13 +9,30 @@ from .hybrid import (
     newmark_nonlinear,
     numerical_part,
 )
-from .materials import EN_AW_7075, MATERIALS, POM_SUSTARIN_C, Material, Rod
+from .materials import (
+    BRASS_CUZN37,
+    EN_AW_7075,
+    LOSS_FACTORS,
+    MATERIAL_TABLE,
+    MATERIALS,
+    PMMA,
+    POM_SUSTARIN_C,
+    STEEL,
+    Material,
+    Rod,
+    loss_factor,
+)
 from .newmark import newmark_irf, newmark_response
 
 __all__ = [
+    "BRASS_CUZN37",
     "EN_AW_7075",
+    "LOSS_FACTORS",
     "MATERIALS",
+    "MATERIAL_TABLE",
+    "PMMA",
     "POM_SUSTARIN_C",
+    "STEEL",
     "FEModel",
     "Material",
     "NonlinearRun",
@@ -23,6 +40,7 @@ __all__ = [
     "bar",
     "check_compatible",
     "foam_stiffness",
+    "loss_factor",
     "newmark_free_response",
     "newmark_irf",
     "newmark_nonlinear",

@@ -1,0 +1,361 @@
+"""Material-level rod dynamics: exact continuous receptances of a rod on a foam bed.
+
+Model
+-----
+A uniform rod (material, length ℓ, area A) vibrating axially, ``u(x)`` its displacement
+amplitude, on a viscous Winkler foam defined per unit length of rod (stiffness ``k_f``
+in N/m², damping ``c_f`` in N·s/m²). Time dependence ``e^{iωt}`` (``H(ω) = ∫ h(t)
+e^{-iωt} dt``, the transform of :mod:`pyibs.lab.rod`), so that ``s = iω`` and a
+velocity is ``iω`` times a displacement. With a complex modulus ``E*(ω)`` the wave
+equation is
+
+    E*(ω) A u'' + (ρ A ω² − k_f − iω c_f) u = 0,
+
+solved in closed form with ``z = kℓ``, ``z² = ℓ² (ρ A ω² − k_f − iω c_f) / (E* A)``.
+The end receptances (no modal truncation) are
+
+    H₁₁ = H₂₂ = −ℓ cot(z) / (E* A z),        H₂₁ = H₁₂ = −ℓ csc(z) / (E* A z).
+
+Both are even in ``z``, so the root with ``Im z ≤ 0`` is taken and cot, csc are written
+with ``q = e^{−2iz}`` (``|q| ≤ 1``): ``cot z = i (2/d − 1)``, ``csc z = 2i e^{−iz}/d``,
+``d = 1 − q = −expm1(−2iz)``. Nothing overflows however strongly the wave decays
+along the rod, and ``expm1`` keeps ``d ≈ 2iz`` exact at low frequency, where ``cot(z)/z``
+tends to the rigid body on the foam, ``−ℓ/(E* A z²) = 1/(k_f ℓ − ρAℓω² + iω c_f ℓ)``.
+
+Sign convention
+---------------
+End 1 is x = 0 (the struck end), end 2 is x = ℓ. Forces and displacements are positive
+along the rod axis from end 1 to end 2 at *both* ends, the global axis of the
+laboratory (:mod:`pyibs.lab.experiment`) in which IBS writes compatibility. In these
+coordinates the dual assembly of ``DESIGN.md`` with the pair ``("S1:2", "S2:1")``
+(``B = [0 1 −1 0]``; ``+λ`` on S1's end 2, ``−λ`` on S2's end 1) is Newton's third law,
+and LM-FBS of S1 and S2 gives the receptance of the rod of length ℓ₁ + ℓ₂ on the same
+foam, exactly.
+
+Material laws (:func:`complex_modulus`)
+---------------------------------------
+All three give ``E*(ω_ref) = E (1 + iη)`` at the reference frequency: the data-sheet
+modulus is the storage modulus there (as in :mod:`pyibs.lab.rod`, whose waves travel at
+``√(E/ρ)``), η the loss factor.
+
+``"constant_q"`` (default, causal): Kjartansson's constant-Q law
+    ``E*(ω) = E √(1 + η²) (iω / iω_ref)^{2γ}``, ``γ = arctan(η)/π``. For real ω > 0,
+    ``(iω)^{2γ} = ω^{2γ} e^{iπγ}``, so the loss tangent is ``tan(πγ) = η`` at every
+    frequency and ``|E*|`` grows as ``ω^{2γ}`` (POM, η = 0.03: +4.5 % per decade).
+    ``s^{2γ}`` is analytic in ``Re s > 0``: the law is causal (a fractional
+    derivative of order 2γ).
+``"kelvin_voigt"`` (causal): ``E (1 + iωτ)``, ``τ = η / ω_ref``; the loss tangent grows
+    in proportion to frequency.
+``"hysteretic"``: ``E (1 + iη)`` for ω > 0. Not causal (its impulse response starts before
+    the impulse), so it is accepted for real frequencies only: for frequency-domain
+    comparisons, never for IRFs (:func:`sampled_irf` refuses it).
+
+The foam (:func:`foam_per_length`)
+----------------------------------
+The laboratory's foam (:mod:`pyibs.lab.rod`) is a uniform Winkler bed that puts the rigid
+body at ``f_f`` (``LabConfig.foam_frequency``: 8.5 Hz aluminium, 10 Hz POM, the middles
+of the paper's 7–10 Hz and 8–12 Hz) with a loss factor ``η_f`` (``foam_loss_factor`` =
+0.2). Per unit length: ``k_f = ρ A (2π f_f)²`` (as :func:`pyibs.models.foam_stiffness`)
+and the viscous ``c_f = η_f ρ A (2π f_f)``, which dissipates per cycle at the rigid-body
+resonance what the loss factor does (``ζ₀ = η_f/2`` = 0.1, the lab's rigid-body damping).
+Above the rigid body a viscous bed adds ``c_f/(2ρAω)`` to the damping ratio of a mode,
+where the laboratory's modal model adds ``η_f ω_f²/(2ω²)``: the two agree at ``f_f``
+and the viscous bed damps the elastic modes more (aluminium at 2.8 kHz: ζ ≈ 3e-4).
+Rods of a material the laboratory does not hold lie on the aluminium rod's bed of the
+same cross-section (the same foam; the lab sets a rigid-body frequency per material only
+because the paper reports one per material).
+
+Everything per test (sensors, the hammer, individual foam pieces) is left out.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+from scipy import fft as sfft
+
+from .. import _validation as v
+from ..models.materials import EN_AW_7075, POM_SUSTARIN_C, Rod, loss_factor
+from ..signals import ImpulseResponse
+from .config import LabConfig
+
+__all__ = [
+    "LAWS",
+    "ReceptanceConfig",
+    "complex_modulus",
+    "foam_per_length",
+    "receptance",
+    "sampled_irf",
+]
+
+Law = Literal["constant_q", "kelvin_voigt", "hysteretic"]
+LAWS = ("constant_q", "kelvin_voigt", "hysteretic")
+
+#: The laboratory's materials by the name its config uses for their foam.
+_LAB_NAMES = {EN_AW_7075: "aluminium", POM_SUSTARIN_C: "pom"}
+
+_POWERS = {"displacement": 0, "velocity": 1, "acceleration": 2}
+
+
+@dataclass(frozen=True)
+class ReceptanceConfig:
+    """Material law and foam of :func:`receptance` (SI units).
+
+    Parameters
+    ----------
+    law : {"constant_q", "kelvin_voigt", "hysteretic"}
+        Complex-modulus law (module docstring); "hysteretic" is not causal and serves
+        frequency-domain comparisons only.
+    loss_factor : float, optional
+        Material loss factor η; None takes the material's value,
+        :func:`pyibs.models.loss_factor`.
+    reference_frequency : float, optional
+        ``f_ref`` in Hz where ``E*(ω_ref) = E (1 + iη)``; None takes
+        ``lab.loss_reference`` (1 kHz, where the laboratory states its loss factors).
+    foam_stiffness : float, optional
+        ``k_f`` in N/m per m of rod (N/m²); None derives it from ``lab``.
+    foam_damping : float, optional
+        ``c_f`` in N·s/m per m of rod (N·s/m²); None derives it from ``lab``.
+    lab : LabConfig
+        The laboratory whose foam (rigid-body frequency, foam loss factor) the
+        defaults reproduce.
+    """
+
+    law: Law = "constant_q"
+    loss_factor: float | None = None
+    reference_frequency: float | None = None
+    foam_stiffness: float | None = None
+    foam_damping: float | None = None
+    lab: LabConfig = field(default_factory=LabConfig)
+
+    def __post_init__(self):
+        v.choice("law", self.law, LAWS)
+        for name in ("loss_factor", "foam_stiffness", "foam_damping"):
+            val = getattr(self, name)
+            if val is not None and not (np.isfinite(val) and val >= 0):
+                raise ValueError(f"{name}={val!r} must be a finite number >= 0 or None")
+        if self.reference_frequency is not None:
+            v.positive("reference_frequency", self.reference_frequency)
+        if not isinstance(self.lab, LabConfig):
+            raise ValueError(f"lab must be a LabConfig, got {type(self.lab).__name__}")
+
+    @property
+    def f_ref(self) -> float:
+        """Reference frequency in Hz."""
+        ref = self.reference_frequency
+        return float(self.lab.loss_reference if ref is None else ref)
+
+    def eta(self, rod: Rod) -> float:
+        """Loss factor used for ``rod``'s material."""
+        return loss_factor(rod.material) if self.loss_factor is None else self.loss_factor
+
+
+def complex_modulus(
+    E: float,
+    eta: float,
+    omega,
+    *,
+    law: Law = "constant_q",
+    f_ref: float = 1000.0,
+) -> np.ndarray:
+    """Complex Young's modulus ``E*(ω)`` in Pa of one material law.
+
+    Parameters
+    ----------
+    E : float
+        Storage modulus in Pa at ``f_ref`` (the data-sheet modulus).
+    eta : float
+        Loss factor (loss tangent at ``f_ref``), ≥ 0.
+    omega : array_like, real or complex
+        Circular frequencies in rad/s: real and > 0, or (causal laws only) complex with
+        ``Im ω < 0``, the analytic continuation (transform of a response times
+        ``e^{−σt}`` at ``ω − iσ``).
+    law : {"constant_q", "kelvin_voigt", "hysteretic"}
+        See the module docstring.
+    f_ref : float
+        Reference frequency in Hz, ``E*(2π f_ref) = E (1 + iη)``.
+
+    Returns
+    -------
+    ndarray, complex, shape of ``omega``
+    """
+    E = v.positive("E", E)
+    eta = float(eta)
+    if not (np.isfinite(eta) and eta >= 0):
+        raise ValueError(f"eta={eta!r} must be a finite number >= 0")
+    v.choice("law", law, LAWS)
+    w_ref = 2 * np.pi * v.positive("f_ref", f_ref)
+    w = _frequencies(omega, analytic=law != "hysteretic")
+    return _MODULI[law](E, eta, w_ref, 1j * w)
+
+
+def _constant_q(E, eta, w_ref, s):
+    two_gamma = 2 * np.arctan(eta) / np.pi
+    # principal branch: (s / (i ω_ref))^{2γ} is analytic for Re s > 0
+    return E * np.hypot(1.0, eta) * (s / (1j * w_ref)) ** two_gamma
+
+
+def _kelvin_voigt(E, eta, w_ref, s):
+    return E * (1 + s * (eta / w_ref))
+
+
+def _hysteretic(E, eta, w_ref, s):
+    return np.full(s.shape, E * (1 + 1j * eta), dtype=complex)
+
+
+_MODULI = {"constant_q": _constant_q, "kelvin_voigt": _kelvin_voigt, "hysteretic": _hysteretic}
+
+
+def _frequencies(omega, *, analytic: bool) -> np.ndarray:
+    """``omega`` as a complex array, checked: real > 0, or Im < 0 where ``analytic``."""
+    w = np.asarray(omega)
+    if not np.issubdtype(w.dtype, np.number) or np.issubdtype(w.dtype, np.bool_):
+        raise ValueError(f"omega must be numeric, got dtype {w.dtype}")
+    w = w.astype(complex)
+    if not np.all(np.isfinite(w)):
+        raise ValueError("omega contains non-finite values")
+    real = (w.imag == 0) & (w.real > 0)
+    ok = real | (w.imag < 0) if analytic else real
+    if not np.all(ok):
+        bad = w.ravel()[np.flatnonzero(~ok.ravel())[0]]
+        need = "real and > 0, or complex with Im < 0" if analytic else "real and > 0"
+        raise ValueError(f"omega must be {need} (found {bad!r})")
+    return w
+
+
+def foam_per_length(rod: Rod, config: ReceptanceConfig | None = None) -> tuple[float, float]:
+    """Foam stiffness ``k_f`` (N/m²) and damping ``c_f`` (N·s/m²) per metre of ``rod``.
+
+    Explicit values in ``config`` win; otherwise they reproduce the laboratory's foam
+    (module docstring): ``k_f = ρA ω_f²``, ``c_f = η_f ρA ω_f``, ``ω_f = 2π f_f``.
+    """
+    cfg = ReceptanceConfig() if config is None else config
+    lab = cfg.lab
+    bed = rod if rod.material in _LAB_NAMES else Rod(EN_AW_7075, rod.length, rod.area)
+    rho_a = bed.material.rho * bed.area
+    w_f = 2 * np.pi * lab.foam_frequency(_LAB_NAMES[bed.material])
+    k_f = rho_a * w_f**2 if cfg.foam_stiffness is None else float(cfg.foam_stiffness)
+    c_f = lab.foam_loss_factor * rho_a * w_f if cfg.foam_damping is None else cfg.foam_damping
+    return float(k_f), float(c_f)
+
+
+def receptance(rod: Rod, omega, *, config: ReceptanceConfig | None = None) -> np.ndarray:
+    """Exact end receptances of ``rod`` on its foam (no modal truncation).
+
+    Parameters
+    ----------
+    rod : Rod
+        Material, length ℓ in m and area A in m².
+    omega : array_like, shape (n,)
+        Circular frequencies in rad/s, real and > 0; for the causal laws also complex
+        with ``Im ω < 0`` (the transform of ``h(t) e^{−σt}`` at ``ω − iσ``).
+    config : ReceptanceConfig, optional
+        Material law, loss factor and foam; defaults as documented there.
+
+    Returns
+    -------
+    ndarray, shape (n, 2, 2), complex
+        ``H[:, i, j]``, displacement in m at end i+1 per force in N at end j+1, both
+        positive along the axis from end 1 to end 2 (module docstring). Symmetric,
+        ``H[:, 0, 0] == H[:, 1, 1]``.
+    """
+    cfg = ReceptanceConfig() if config is None else config
+    if not isinstance(cfg, ReceptanceConfig):
+        raise ValueError(f"config must be a ReceptanceConfig, got {type(cfg).__name__}")
+    w = _frequencies(np.atleast_1d(omega), analytic=cfg.law != "hysteretic")
+    if w.ndim != 1:
+        raise ValueError(f"omega must be 1-D, got shape {w.shape}")
+    mat = rod.material
+    e_star = _MODULI[cfg.law](mat.E, cfg.eta(rod), 2 * np.pi * cfg.f_ref, 1j * w)
+    k_f, c_f = foam_per_length(rod, cfg)
+    return _end_receptance(rod.length, rod.area, mat.rho, e_star, k_f, c_f, 1j * w)
+
+
+def _end_receptance(ell, area, rho, e_star, k_f, c_f, s) -> np.ndarray:
+    """The closed form of the module docstring on the Laplace variables ``s``."""
+    ea = e_star * area
+    z = np.sqrt(-(ell**2) * (rho * area * s**2 + k_f + c_f * s) / ea)
+    z = np.where(z.imag > 0, -z, z)  # both entries are even in z
+    d = -np.expm1(-2j * z)  # 1 − e^{−2iz}, |e^{−2iz}| ≤ 1
+    scale = -ell / (ea * z)
+    drive = scale * 1j * (2 / d - 1)
+    cross = scale * 2j * np.exp(-1j * z) / d
+    out = np.empty((s.size, 2, 2), dtype=complex)
+    out[:, 0, 0] = out[:, 1, 1] = drive
+    out[:, 0, 1] = out[:, 1, 0] = cross
+    return out
+
+
+def sampled_irf(
+    rod: Rod,
+    fs: float,
+    n_samples: int,
+    *,
+    name: str,
+    quantity: Literal["displacement", "velocity", "acceleration"] = "velocity",
+    config: ReceptanceConfig | None = None,
+    passband: float = 0.8,
+) -> ImpulseResponse:
+    """Samples of the band-limited exact IRF matrix of ``rod`` (``delay=0``).
+
+    The continuous IRF ``h`` is low-pass filtered by a zero-phase window ``W(f)``: 1 up to
+    ``passband · fs/2``, a C^∞ taper (``e^{−1/x}`` smooth step) to 0 at fs/2; its
+    samples ``h_W(k/fs)``, k ≥ 0, are taken by one inverse FFT of ``(iω)^p H(ω) W`` on a
+    grid of period T ≥ 8 × the record. The exponential-decay trick removes the
+    periodisation: the spectrum is evaluated at ``ω − iσ`` (the transform of
+    ``h e^{−σt}``), ``σ = 30/T``, and the samples are multiplied by ``e^{σt}``, so the
+    wrapped-around response is weighted by ``e^{−σT} ≈ 1e-13``; strictly this band-limits
+    with ``W``'s kernel times ``e^{σt}``, which tends to the same δ as fs rises. The
+    kernel's pre-ringing before t = 0 (half of a band-limited jump or δ sits at t = 0)
+    is what causal discrete convolution drops.
+
+    Parameters
+    ----------
+    rod : Rod
+    fs : float
+        Sampling rate in Hz.
+    n_samples : int
+        IRF length.
+    name : str
+        Substructure name; DOFs ``f"{name}:1"``, ``f"{name}:2"``.
+    quantity : {"displacement", "velocity", "acceleration"}
+    config : ReceptanceConfig, optional
+        A causal law (not "hysteretic").
+    passband : float
+        Flat part of the window as a fraction of fs/2, in (0, 1).
+
+    Returns
+    -------
+    ImpulseResponse
+        Shape (2, 2, n_samples), ``delay=0``, in response units per N per s.
+    """
+    cfg = ReceptanceConfig() if config is None else config
+    if cfg.law == "hysteretic":
+        raise ValueError("law='hysteretic' is not causal: it has no impulse response")
+    fs = v.positive("fs", fs)
+    n = v.positive_int("n_samples", n_samples)
+    v.choice("quantity", quantity, tuple(_POWERS))
+    if not 0 < passband < 1:
+        raise ValueError(f"passband={passband!r} must lie in (0, 1)")
+    n_fft = int(sfft.next_fast_len(max(8 * n, 1024), real=True))
+    period = n_fft / fs
+    sigma = 30.0 / period
+    f = np.arange(n_fft // 2 + 1) * fs / n_fft
+    s = sigma + 2j * np.pi * f
+    spec = receptance(rod, -1j * s, config=cfg) * (s ** _POWERS[quantity])[:, None, None]
+    spec *= _window(f / (fs / 2), passband)[:, None, None]
+    h = sfft.irfft(spec, n=n_fft, axis=0)[:n] * fs
+    h *= np.exp(sigma * np.arange(n) / fs)[:, None, None]
+    labels = (f"{name}:1", f"{name}:2")
+    return ImpulseResponse(np.moveaxis(h, 0, -1), 1 / fs, labels, labels, quantity, delay=0)
+
+
+def _window(x: np.ndarray, passband: float) -> np.ndarray:
+    """1 below ``passband``, a C^∞ step down to 0 at x = 1 (x: frequency / Nyquist)."""
+    t = np.clip((x - passband) / (1 - passband), 0.0, 1.0)
+    with np.errstate(divide="ignore"):
+        a = np.where(t < 1, np.exp(-1 / np.maximum(1 - t, 1e-300)), 0.0)
+        b = np.where(t > 0, np.exp(-1 / np.maximum(t, 1e-300)), 0.0)
+    return a / (a + b)
