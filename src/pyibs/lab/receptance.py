@@ -39,7 +39,7 @@ modulus is the storage modulus there (as in :mod:`pyibs.lab.rod`, whose waves tr
 ``√(E/ρ)``), η the loss factor.
 
 ``"constant_q"`` (default, causal): Kjartansson's constant-Q law
-    ``E*(ω) = E √(1 + η²) (iω / iω_ref)^{2γ}``, ``γ = arctan(η)/π``. For real ω > 0,
+    ``E*(ω) = E √(1 + η²) (iω / ω_ref)^{2γ}``, ``γ = arctan(η)/π``. For real ω > 0,
     ``(iω)^{2γ} = ω^{2γ} e^{iπγ}``, so the loss tangent is ``tan(πγ) = η`` at every
     frequency and ``|E*|`` grows as ``ω^{2γ}`` (POM, η = 0.03: +4.5 % per decade).
     ``s^{2γ}`` is analytic in ``Re s > 0``: the law is causal (a fractional
@@ -193,8 +193,9 @@ def complex_modulus(
 
 def _constant_q(E, eta, w_ref, s):
     two_gamma = 2 * np.arctan(eta) / np.pi
-    # principal branch: (s / (i ω_ref))^{2γ} is analytic for Re s > 0
-    return E * np.hypot(1.0, eta) * (s / (1j * w_ref)) ** two_gamma
+    # principal branch: (s / ω_ref)^{2γ} is analytic for Re s > 0 and real for real s
+    # (a real kernel); at s = iω_ref it is e^{iπγ}, so E*(ω_ref) = E (1 + iη)
+    return E * np.hypot(1.0, eta) * (s / w_ref) ** two_gamma
 
 
 def _kelvin_voigt(E, eta, w_ref, s):
@@ -296,20 +297,26 @@ def sampled_irf(
     name: str,
     quantity: Literal["displacement", "velocity", "acceleration"] = "velocity",
     config: ReceptanceConfig | None = None,
-    passband: float = 0.8,
+    rolloff: float = 0.2,
+    precursor: Literal["fold", "drop"] = "fold",
 ) -> ImpulseResponse:
     """Samples of the band-limited exact IRF matrix of ``rod`` (``delay=0``).
 
-    The continuous IRF ``h`` is low-pass filtered by a zero-phase window ``W(f)``: 1 up to
-    ``passband · fs/2``, a C^∞ taper (``e^{−1/x}`` smooth step) to 0 at fs/2; its
-    samples ``h_W(k/fs)``, k ≥ 0, are taken by one inverse FFT of ``(iω)^p H(ω) W`` on a
-    grid of period T ≥ 8 × the record. The exponential-decay trick removes the
-    periodisation: the spectrum is evaluated at ``ω − iσ`` (the transform of
-    ``h e^{−σt}``), ``σ = 30/T``, and the samples are multiplied by ``e^{σt}``, so the
-    wrapped-around response is weighted by ``e^{−σT} ≈ 1e-13``; strictly this band-limits
-    with ``W``'s kernel times ``e^{σt}``, which tends to the same δ as fs rises. The
-    kernel's pre-ringing before t = 0 (half of a band-limited jump or δ sits at t = 0)
-    is what causal discrete convolution drops.
+    The continuous IRF ``h`` (of ``(iω)^p H(ω)``) is low-pass filtered by a zero-phase
+    Nyquist window ``W(f)``: 1 up to ``(1 − rolloff) fs/2``, 0 from ``(1 + rolloff) fs/2``,
+    between them a C^∞ step (``e^{−1/x}`` smooth step) with ``W(fs/2 + x) + W(fs/2 − x)
+    = 1``. By that symmetry the window's kernel sampled at ``k/fs`` is ``fs δ_k0``: a δ in
+    ``h`` (the velocity IRF's direct term ``δ/(ρcA)`` of an elastic rod) becomes exactly
+    the discrete direct term ``h[0] = fs/(ρcA)``, the rest of ``h`` is smoothed over
+    ≈ 1/(rolloff · fs) and its ripple decays faster than any power of time. The samples
+    ``h_W(k/fs)``, k ≥ 0, come from one inverse FFT of the spectrum folded onto the
+    sampling band (the part above fs/2 aliases, as sampling does).
+
+    The exponential-decay trick removes the FFT's periodisation: the spectrum is
+    evaluated at ``ω − iσ`` (the transform of ``h e^{−σt}``), ``σ = 30/T`` for a period
+    T ≥ 8 × the record, and the samples are multiplied by ``e^{σt}``; what wraps around
+    is weighted by ``e^{−σT} ≈ 1e-13``. Strictly this band-limits with ``W``'s kernel
+    times ``e^{σt}``, the same δ as fs rises (and still ``fs δ_k0`` on the samples).
 
     Parameters
     ----------
@@ -323,8 +330,8 @@ def sampled_irf(
     quantity : {"displacement", "velocity", "acceleration"}
     config : ReceptanceConfig, optional
         A causal law (not "hysteretic").
-    passband : float
-        Flat part of the window as a fraction of fs/2, in (0, 1).
+    rolloff : float
+        Half width of the window's transition as a fraction of fs/2, in (0, 1).
 
     Returns
     -------
@@ -337,25 +344,35 @@ def sampled_irf(
     fs = v.positive("fs", fs)
     n = v.positive_int("n_samples", n_samples)
     v.choice("quantity", quantity, tuple(_POWERS))
-    if not 0 < passband < 1:
-        raise ValueError(f"passband={passband!r} must lie in (0, 1)")
-    n_fft = int(sfft.next_fast_len(max(8 * n, 1024), real=True))
+    v.choice("precursor", precursor, ("fold", "drop"))
+    if not 0 < rolloff < 1:
+        raise ValueError(f"rolloff={rolloff!r} must lie in (0, 1)")
+    n_fft = int(sfft.next_fast_len(max(8 * n, 1024)))
     period = n_fft / fs
     sigma = 30.0 / period
-    f = np.arange(n_fft // 2 + 1) * fs / n_fft
+    m = np.arange(int(np.ceil(n_fft * (1 + rolloff) / 2)) + 1)
+    f = m * fs / n_fft
     s = sigma + 2j * np.pi * f
     spec = receptance(rod, -1j * s, config=cfg) * (s ** _POWERS[quantity])[:, None, None]
-    spec *= _window(f / (fs / 2), passband)[:, None, None]
-    h = sfft.irfft(spec, n=n_fft, axis=0)[:n] * fs
-    h *= np.exp(sigma * np.arange(n) / fs)[:, None, None]
+    spec *= _window(f / (fs / 2), rolloff)[:, None, None]
+    spec[0] /= 2  # x[j] = 2 Re Σ_m S_m e^{2πimj/N} / N counts the DC bin once
+    folded = np.zeros((n_fft, 2, 2), dtype=complex)
+    np.add.at(folded, m % n_fft, spec)
+    x = 2 * sfft.ifft(folded, axis=0).real * fs
+    h = x[:n] * np.exp(sigma * np.arange(n) / fs)[:, None, None]
+    if precursor == "fold":
+        # the last eighth of the period holds h_W at t < 0 (the wrapped causal part
+        # there is weighted by e^{−σ 7T/8} ≈ 4e-12)
+        k = np.arange(-(n_fft // 8), 0)
+        h[0] += np.sum(x[k] * np.exp(sigma * k / fs)[:, None, None], axis=0)
     labels = (f"{name}:1", f"{name}:2")
     return ImpulseResponse(np.moveaxis(h, 0, -1), 1 / fs, labels, labels, quantity, delay=0)
 
 
-def _window(x: np.ndarray, passband: float) -> np.ndarray:
-    """1 below ``passband``, a C^∞ step down to 0 at x = 1 (x: frequency / Nyquist)."""
-    t = np.clip((x - passband) / (1 - passband), 0.0, 1.0)
-    with np.errstate(divide="ignore"):
-        a = np.where(t < 1, np.exp(-1 / np.maximum(1 - t, 1e-300)), 0.0)
-        b = np.where(t > 0, np.exp(-1 / np.maximum(t, 1e-300)), 0.0)
+def _window(x: np.ndarray, rolloff: float) -> np.ndarray:
+    """The Nyquist window of :func:`sampled_irf` at ``x`` = frequency / (fs/2)."""
+    t = np.clip((x - (1 - rolloff)) / (2 * rolloff), 0.0, 1.0)
+    # smooth step: a/(a + b) with a = e^{−1/(1−t)}, b = e^{−1/t}; a ↔ b under t ↔ 1 − t
+    a = np.where(t < 1, np.exp(-1 / np.maximum(1 - t, 1e-300)), 0.0)
+    b = np.where(t > 0, np.exp(-1 / np.maximum(t, 1e-300)), 0.0)
     return a / (a + b)
