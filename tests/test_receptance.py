@@ -300,7 +300,8 @@ def test_ibs_of_sampled_irfs_converges_first_order(material, rates, at_last):
 def test_ibs_order_two_without_material_loss():
     """An elastic material on the viscous foam: the velocity IRF's direct term is δ
     (sampled exactly) plus a jump ``c_f/(2ρA)`` at t = 0, whose folded precursor leaves a
-    second-order defect. Measured: orders 1.99, 2.00; errors 7.5e-8 … 4.7e-9."""
+    second-order defect. Measured: orders 2.00, 2.00 (both quantities); errors 7.5e-8 …
+    4.7e-9 (driving point), 5.6e-8 … 3.5e-9 (transfer)."""
     cfg = ReceptanceConfig(loss_factor=0.0)
     err = _ibs_errors(POM_SUSTARIN_C, (409_600.0, 819_200.0, 1_638_400.0), cfg)
     orders = _orders(err)
@@ -309,7 +310,8 @@ def test_ibs_order_two_without_material_loss():
 
 def test_dropping_the_precursor_stalls_convergence():
     """Without folding (causal convolution just drops h_W at t < 0) the constant-Q POM
-    coupling error does not fall with fs: the fold is what makes it converge."""
+    coupling error does not fall with fs (measured 7.5e-3 at both rates): the fold is what
+    makes it converge."""
     rods = _rods(POM_SUSTARIN_C)
     err = []
     for fs in (102_400.0, 409_600.0):
