@@ -332,6 +332,11 @@ def sampled_irf(
         A causal law (not "hysteretic").
     rolloff : float
         Half width of the window's transition as a fraction of fs/2, in (0, 1).
+    precursor : {"fold", "drop"}
+        What becomes of ``h_W`` at t < 0 (the band-limited spread of whatever sits at
+        t = 0, which causal convolution cannot use): "fold" adds those samples to
+        ``h[0]``, keeping the IRF's integral (IBS of constant-Q rods then converges at
+        first order in 1/fs, ``docs/laboratory.md``); "drop" discards them.
 
     Returns
     -------
