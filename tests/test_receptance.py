@@ -20,7 +20,7 @@ from pyibs.lab import (
     receptance,
     sampled_irf,
 )
-from pyibs.lab.receptance import LAWS
+from pyibs.lab.continuum import LAWS
 from pyibs.lab.rod import rod_modes, rod_receptance
 from pyibs.models import EN_AW_7075, MATERIAL_TABLE, PMMA, POM_SUSTARIN_C, Rod, loss_factor
 

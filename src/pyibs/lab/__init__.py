@@ -8,7 +8,7 @@ measurements of its experiment (METHOD.md §5) from stated physics and assumptio
 - :mod:`~pyibs.lab.hammer`: Hertz contact pulses per tip and material, their exact
   spectra, impact-to-impact scatter and double impacts;
 - :mod:`~pyibs.lab.acquisition`: anti-alias filter, band-limited noise, range limits;
-- :mod:`~pyibs.lab.receptance`: material-level dynamics, the exact continuous
+- :mod:`~pyibs.lab.continuum`: material-level dynamics, the exact continuous
   receptance of a rod on its foam (complex-modulus laws, no modal truncation);
 - :mod:`~pyibs.lab.experiment`: the route from the continuous force to the samples
   (exact, never pyibs's own discrete convolution) and the measurement series.
@@ -27,14 +27,14 @@ Public API
 """
 
 from .config import CONTACT_TIME_RANGES, LabConfig, RodScenario
-from .experiment import PAPER_RODS, PaperExperiment, measure_rod, paper_experiment
-from .receptance import (
+from .continuum import (
     ReceptanceConfig,
     complex_modulus,
     foam_per_length,
     receptance,
     sampled_irf,
 )
+from .experiment import PAPER_RODS, PaperExperiment, measure_rod, paper_experiment
 
 __all__ = [
     "CONTACT_TIME_RANGES",
