@@ -229,7 +229,7 @@ def _conv_blocks(hb: np.ndarray, z: np.ndarray, n: int) -> np.ndarray:
 LD = np.longdouble
 
 
-def _inverse_ld(a: np.ndarray) -> np.ndarray:
+def inverse_ld(a: np.ndarray) -> np.ndarray:
     """Gauss–Jordan inverse with partial pivoting in extended precision."""
     n = a.shape[0]
     m = np.concatenate([a.astype(LD), np.eye(n, dtype=LD)], axis=1)
@@ -255,7 +255,7 @@ def newmark_run_ld(model, loads: np.ndarray, dt: float) -> dict[str, np.ndarray]
     dt = LD(dt)
     mass, damp, stiff = (np.asarray(x, dtype=LD) for x in (model.M, model.C, model.K))
     obs = np.asarray(model.observe, dtype=LD)
-    inv = _inverse_ld(mass + gamma * dt * damp + beta * dt**2 * stiff)
+    inv = inverse_ld(mass + gamma * dt * damp + beta * dt**2 * stiff)
     p = np.einsum("lq,lcn->nqc", obs, np.asarray(loads, dtype=LD))
     n_steps = loads.shape[2]
     d = np.zeros((n_steps, model.n_coords, loads.shape[1]), dtype=LD)
@@ -337,11 +337,12 @@ class Roundoff:
             f"passes it (error {err32:.3g})"
         )
 
-    def coupling(self, parts, interface, forces, truth, labels, *, n=None, **kw):
+    def coupling(self, parts, interface, forces, truth, labels, *, n=None, lam=None, **kw):
         """Couple ``parts`` and check every label against ``truth`` (float32 check too).
 
-        ``truth`` maps labels to reference responses of extended precision (or exact).
-        Returns the float64 :class:`pyibs.Coupled`.
+        ``truth`` maps labels to reference responses of extended precision (or exact);
+        ``lam``, if given, is the true multiplier history (n_pairs, n), checked with
+        :func:`volterra_condition`. Returns the float64 :class:`pyibs.Coupled`.
         """
         result = couple(parts, interface, forces, n, **kw)
         with warnings.catch_warnings():
@@ -350,13 +351,23 @@ class Roundoff:
             low = couple(to_float32(parts), interface, to_float32(forces), n, **kw)
         kappa = coupling_condition(parts, interface, forces, result)
         steps = result.n_valid
-        looser = True
+        worst32 = 0.0
         for lab in labels:
             bound = roundoff_bound(kappa[lab], steps)
             ref = np.asarray(truth[lab][:steps], dtype=np.float64)
             self.check(rel_err(result.responses[lab][:steps], ref), bound, lab)
-            looser &= rel_err(low.responses[lab][:steps], ref) <= bound
-        assert not looser, "the bound is loose: the float32 computation passes every label"
+            worst32 = max(worst32, rel_err(low.responses[lab][:steps], ref) / bound)
+        self.fails_in_float32(worst32, 1.0, "responses")
+        if lam is not None:
+            x = np.ascontiguousarray(result.interface_forces[:, :steps].T)[:, :, None]
+            y = kernel_of(parts, interface, result.shifted)[:steps]
+            r = np.einsum(
+                "pqm->mpq",
+                convolve_arrays(y.transpose(1, 2, 0), x.transpose(1, 2, 0), steps, delay=0),
+            )
+            bound = roundoff_bound(volterra_condition(y, r, x), steps)
+            ref = np.asarray(lam[:, :steps], dtype=np.float64)
+            self.check(rel_err(result.interface_forces[:, :steps], ref), bound, "λ")
         return result
 
 
