@@ -5,6 +5,7 @@ import warnings
 import numpy as np
 import pytest
 import scipy.linalg as sla
+from scipy import fft as sfft
 
 from pyibs.convolution import BackConvolution, back_convolution, convolve_arrays
 from pyibs.estimation import (
@@ -18,8 +19,35 @@ from pyibs.models import Rod, bar, foam_stiffness, newmark_irf
 from pyibs.models.materials import POM_SUSTARIN_C
 from pyibs.signals import ImpactTest, ImpulseResponse
 
+from tolerance import (
+    normal_condition,
+    rel_err,
+    roundoff_bound,
+    spectral_condition,
+    to_float32,
+)
+
 FS = 102_400.0
 DT = 1 / FS
+
+
+def time_bound(forces, q, *, form="full", delay=1, computations=1):
+    """The round-off policy's bound for the time-domain estimator (tests/tolerance.py)."""
+    kappa, n = normal_condition(forces, q, form=form, delay=delay)
+    return roundoff_bound(kappa, n, computations=computations)
+
+
+def frequency_bound(forces, *, computations=1):
+    """The policy's bound for the H1 estimator of ``estimate_irf(method="frequency")``."""
+    n_lin = 2 * forces.shape[1] - 1
+    kappa, n = spectral_condition(forces, sfft.next_fast_len(n_lin, real=True))
+    return roundoff_bound(kappa, n, computations=computations)
+
+
+def bound_for(method, forces, q, **kw):
+    if method == "time":
+        return time_bound(forces, q, **kw)
+    return frequency_bound(forces, computations=kw.get("computations", 1))
 
 
 def modal_irf(n: int) -> np.ndarray:
@@ -68,16 +96,20 @@ def two_output_case(seed=0, *, n_rec=900, n_true=300, delay=1, offset=0.3, n_imp
 
 @pytest.mark.parametrize("form", ["full", "truncated"])
 @pytest.mark.parametrize("delay", [0, 1])
-def test_noise_free_recovery(form, delay):
+def test_noise_free_recovery(form, delay, roundoff):
     h, test = two_output_case(1, delay=delay)
     irf = estimate_irf(test, 300, form=form, delay=delay)
     assert irf.delay == delay and irf.data.shape == (2, 1, 300)
     assert irf.outputs == test.outputs and irf.inputs == (test.input,)
     assert irf.quantity == "velocity" and irf.dt == DT
-    np.testing.assert_allclose(irf.data[:, 0], h, rtol=0, atol=1e-9 * np.abs(h).max())
+    bound = time_bound(test.forces, 300, form=form, delay=delay)
+    roundoff.check(rel_err(irf.data[:, 0], h), bound)
+    low = make_test(to_float32(test.forces), to_float32(test.responses))
+    low_irf = estimate_irf(low, 300, form=form, delay=delay)
+    roundoff.fails_in_float32(rel_err(low_irf.data[:, 0], h), bound)
 
 
-def test_full_form_truncation_bias_stays_at_the_end():
+def test_full_form_truncation_bias_stays_at_the_end(roundoff):
     # the true IRF is 3× longer than Q: the full form's rows beyond Q see the missing tail
     rng = np.random.default_rng(2)
     h = modal_irf(900)
@@ -90,21 +122,29 @@ def test_full_form_truncation_bias_stays_at_the_end():
     assert err[:m].max() < 1e-3
     # the square form sees only rows that h[:Q] determines: no bias at all
     exact = estimate_irf(test, 300, form="truncated").data[0, 0]
-    np.testing.assert_allclose(exact, h[:300], atol=1e-9 * np.abs(h).max())
+    roundoff.check(
+        np.abs(exact - h[:300]).max() / np.abs(h).max(), time_bound(f, 300, form="truncated")
+    )
 
 
 @pytest.mark.parametrize("delay", [0, 1])
-def test_frequency_domain_noise_free_and_paper_index(delay):
+def test_frequency_domain_noise_free_and_paper_index(delay, roundoff):
     h, test = two_output_case(3, delay=delay)
     irf = estimate_irf(test, 300, method="frequency", delay=delay)
     assert irf.delay == delay
-    np.testing.assert_allclose(irf.data[:, 0], h, atol=1e-9 * np.abs(h).max())
+    bound = frequency_bound(test.forces)
+    roundoff.check(rel_err(irf.data[:, 0], h), bound)
+    low = make_test(to_float32(test.forces), to_float32(test.responses))
+    low_irf = estimate_irf(low, 300, method="frequency", delay=delay)
+    roundoff.fails_in_float32(rel_err(low_irf.data[:, 0], h), bound)
     if delay == 1:
         paper = estimate_irf(test, 300, method="frequency", index="paper")
         # the literal h[j] = IFFT(H1)[j] / dt is one sample early, labelled delay 1
         assert paper.delay == 1
-        assert np.abs(paper.data[:, 0, 0]).max() < 1e-9 * np.abs(h).max()  # IFFT[0] ≈ 0
-        np.testing.assert_allclose(paper.data[:, 0, 1:], irf.data[:, 0, :-1], atol=1e-12)
+        lead = np.abs(paper.data[:, 0, 0]).max() / np.abs(h).max()  # IFFT[0] ≈ 0
+        roundoff.check(lead, bound, "IFFT[0]")
+        err = rel_err(paper.data[:, 0, 1:], irf.data[:, 0, :-1])
+        roundoff.check(err, frequency_bound(test.forces, computations=2), "paper index")
 
 
 def test_frequency_domain_recovers_the_excited_band_under_noise():
@@ -129,7 +169,7 @@ def test_frequency_domain_recovers_the_excited_band_under_noise():
 
 
 @pytest.mark.parametrize("delay", [0, 1])
-def test_full_form_equals_dense_lstsq(delay):
+def test_full_form_equals_dense_lstsq(delay, roundoff):
     rng = np.random.default_rng(5)
     q, n_rec = 40, 120
     f = hertz_forces(3, n_rec, rng)
@@ -142,7 +182,10 @@ def test_full_form_equals_dense_lstsq(delay):
         rhs.append(yi[:, delay : delay + n].T)
     ref = np.linalg.lstsq(np.vstack(rows), np.vstack(rhs), rcond=None)[0].T / DT
     est = deconvolve_arrays(f, y, q, dt=DT, form="full", delay=delay)
-    np.testing.assert_allclose(est, ref, rtol=0, atol=1e-9 * np.abs(ref).max())
+    bound = time_bound(f, q, delay=delay, computations=2)
+    roundoff.check(rel_err(est, ref), bound)
+    low = deconvolve_arrays(to_float32(f), to_float32(y), q, dt=DT, form="full", delay=delay)
+    roundoff.fails_in_float32(rel_err(low, ref), bound)
 
 
 def test_normal_matrix_is_toeplitz_in_full_form_and_not_in_truncated():
@@ -158,7 +201,7 @@ def test_normal_matrix_is_toeplitz_in_full_form_and_not_in_truncated():
     assert np.ptp(ab_trunc[u, :]) > 0  # the diagonal loses products near the end
 
 
-def test_truncated_form_equals_openirf_default():
+def test_truncated_form_equals_openirf_default(roundoff):
     openirf = pytest.importorskip("openirf")
     rng = np.random.default_rng(7)
     n_rec, q = 240, 80
@@ -175,10 +218,11 @@ def test_truncated_form_equals_openirf_default():
         exp.calculate_IRF(q * DT, extract_impulse=False, verbose=False)
     ref = np.asarray(exp.H)[:, 0, :]
     assert ref.shape == (2, q)
-    np.testing.assert_allclose(ours.data[:, 0], ref, rtol=0, atol=1e-8 * np.abs(ref).max())
+    bound = time_bound(f, q, form="truncated", delay=0, computations=2)
+    roundoff.check(rel_err(ours.data[:, 0], ref), bound)
 
 
-def test_regularization_is_tikhonov_relative_to_the_mean_diagonal():
+def test_regularization_is_tikhonov_relative_to_the_mean_diagonal(roundoff):
     rng = np.random.default_rng(8)
     q, n_rec = 30, 100
     f = hertz_forces(2, n_rec, rng)
@@ -192,9 +236,11 @@ def test_regularization_is_tikhonov_relative_to_the_mean_diagonal():
     r = sum(a.T @ a for a in rows)
     b = sum(a.T @ c for a, c in zip(rows, rhs, strict=True))
     alpha = 0.05
-    ref = np.linalg.solve(r + alpha * np.trace(r) / q * np.eye(q), b) / DT
+    regularised = r + alpha * np.trace(r) / q * np.eye(q)
+    ref = np.linalg.solve(regularised, b) / DT
     est = estimate_irf(test, q, regularization=alpha).data[0, 0]
-    np.testing.assert_allclose(est, ref, rtol=1e-10)
+    bound = roundoff_bound(np.linalg.cond(regularised), f.size, computations=2)
+    roundoff.check(rel_err(est, ref), bound)
     none = estimate_irf(test, q).data
     np.testing.assert_array_equal(estimate_irf(test, q, regularization=0.0).data, none)
     assert np.linalg.norm(est) < np.linalg.norm(none)
@@ -204,7 +250,7 @@ def test_regularization_is_tikhonov_relative_to_the_mean_diagonal():
 
 
 @pytest.mark.parametrize("method", ["time", "frequency"])
-def test_linearity_in_the_response(method):
+def test_linearity_in_the_response(method, roundoff):
     rng = np.random.default_rng(9)
     f = hertz_forces(3, 400, rng)
     y1, y2 = rng.standard_normal((2, 3, 1, 400))
@@ -212,30 +258,33 @@ def test_linearity_in_the_response(method):
         k: estimate_irf(make_test(f, y, ("S1:1",)), 100, method=method).data
         for k, y in (("1", y1), ("2", y2), ("sum", y1 - 3.0 * y2))
     }
-    scale = np.abs(est["sum"]).max()
-    np.testing.assert_allclose(est["sum"], est["1"] - 3.0 * est["2"], atol=1e-10 * scale)
+    # est["1"] − 3 est["2"] carries 1 + 3 estimates' errors, est["sum"] one more
+    bound = bound_for(method, f, 100, computations=5)
+    roundoff.check(rel_err(est["1"] - 3.0 * est["2"], est["sum"]), bound)
 
 
 @pytest.mark.parametrize("method", ["time", "frequency"])
-def test_force_scaling(method):
+def test_force_scaling(method, roundoff):
     rng = np.random.default_rng(10)
     f = hertz_forces(3, 400, rng)
     y = rng.standard_normal((3, 2, 400))
     base = estimate_irf(make_test(f, y), 100, method=method).data
     both = estimate_irf(make_test(7.5 * f, 7.5 * y), 100, method=method).data
     force_only = estimate_irf(make_test(4.0 * f, y), 100, method=method).data
-    np.testing.assert_allclose(both, base, rtol=1e-10, atol=1e-12 * np.abs(base).max())
-    np.testing.assert_allclose(force_only, base / 4.0, atol=1e-12 * np.abs(base).max())
+    bound = bound_for(method, f, 100, computations=2)
+    roundoff.check(rel_err(both, base), bound, "forces and responses scaled")
+    roundoff.check(rel_err(force_only, base / 4.0), bound, "forces scaled")
 
 
 @pytest.mark.parametrize("method", ["time", "frequency"])
-def test_averaging_identical_impacts_equals_one_impact(method):
+def test_averaging_identical_impacts_equals_one_impact(method, roundoff):
     rng = np.random.default_rng(11)
     f = hertz_forces(1, 400, rng)
     y = rng.standard_normal((1, 2, 400))
     one = estimate_irf(make_test(f, y), 120, method=method).data
     five = estimate_irf(make_test(np.repeat(f, 5, 0), np.repeat(y, 5, 0)), 120, method=method)
-    np.testing.assert_allclose(five.data, one, atol=1e-10 * np.abs(one).max())
+    five_forces = np.repeat(f, 5, 0)
+    roundoff.check(rel_err(five.data, one), bound_for(method, five_forces, 120, computations=2))
 
 
 def test_n_averages_uses_the_first_impacts():
@@ -276,18 +325,21 @@ def test_reciprocity_from_impacts_at_both_ends():
     np.testing.assert_allclose(h21, true.entry("S1:2", "S1:1"), atol=0.01 * scale)
 
 
-def test_matrix_completed_by_symmetry_and_from_blocks():
+def test_matrix_completed_by_symmetry_and_from_blocks(roundoff):
     true = newmark_irf(_pom_bar(), DT, 400, "velocity", dofs=("S1:1", "S1:2"))
     rng = np.random.default_rng(14)
     f = hertz_forces(3, 700, rng)
     test = ImpactTest(f, simulate(true.data[:, 0], f, 1), FS, ("S1:1", "S1:2"), "S1:1", "velocity")
     column = estimate_irf(test, 400)
     full = column.completed_by_symmetry({"S1:1": "S1:2", "S1:2": "S1:1"})
-    np.testing.assert_allclose(full.data, true.data, atol=1e-8 * np.abs(true.data).max())
+    bound = time_bound(f, 400)
+    roundoff.check(rel_err(full.data[:, 0], true.data[:, 0]), bound, "measured column")
+    # the completed column copies the measured one: exact where the truth is symmetric
+    np.testing.assert_array_equal(full.data[:, 1], full.data[::-1, 0])
     # a column measured in two series (one rod end each) joins by from_blocks
     parts = [estimate_irf(test.select(outputs=[o]), 400) for o in ("S1:2", "S1:1")]
     joined = ImpulseResponse.from_blocks(parts).select(outputs=("S1:1", "S1:2"))
-    np.testing.assert_allclose(joined.data, column.data, rtol=1e-12, atol=1e-20)
+    roundoff.check(rel_err(joined.data, column.data), time_bound(f, 400, computations=2), "joined")
     with pytest.raises(ValueError, match="exactly 1"):
         ImpulseResponse.from_blocks([column, column])
 
@@ -296,7 +348,7 @@ def test_matrix_completed_by_symmetry_and_from_blocks():
 
 
 @pytest.mark.parametrize("estimator", ["H1", "H2", "Hv"])
-def test_frf_estimators_agree_on_noise_free_data(estimator):
+def test_frf_estimators_agree_on_noise_free_data(estimator, roundoff):
     rng = np.random.default_rng(15)
     h = modal_irf(2000)
     f = hertz_forces(4, 4000, rng)
@@ -305,23 +357,26 @@ def test_frf_estimators_agree_on_noise_free_data(estimator):
     assert freqs.shape == (4001,) and freqs[-1] == FS / 2 and frf.shape == (1, 4001)
     # the record holds the whole response: Y/F is dt · DFT(h) · e^{-iω dt} (delay 1)
     ref = DT * np.fft.rfft(h, 8000) * np.exp(-2j * np.pi * freqs * DT)
-    np.testing.assert_allclose(frf[0], ref, atol=1e-9 * np.abs(ref).max())
+    kappa, n = spectral_condition(f, 8000)
+    roundoff.check(rel_err(frf[0], ref), roundoff_bound(kappa, n, computations=2))
 
 
-def test_back_convolution_error_normalised_to_the_measured_maximum():
+def test_back_convolution_error_normalised_to_the_measured_maximum(roundoff):
     _, test = two_output_case(16)
     irf = estimate_irf(test, 300)
     exact = back_convolution(irf, test)
     assert isinstance(exact, BackConvolution)
     assert exact.predicted.shape == (4, 2, 301) and exact.n_steps == 301
-    assert max(exact.summary.values()) < 1e-9
+    # noise-free: what is left is the estimate's round-off, convolved back
+    bound = time_bound(test.forces, 300)
+    roundoff.check(max(exact.summary.values()), bound, "noise-free")
     # a known IRF error: δ at sample 10 of output 1 adds dt · δ · f[k - 11]
     bad = irf.data.copy()
     bad[0, 0, 10] += 1.0 / DT
     res = back_convolution(irf._replace(data=bad), test, n_steps=200)
     expect = np.abs(test.forces).max(axis=1) / np.abs(test.responses[:, 0, :200]).max(axis=1)
-    np.testing.assert_allclose(res.peak_error[:, 0], expect, rtol=1e-9)
-    assert res.peak_error[:, 1].max() < 1e-9
+    roundoff.check(rel_err(res.peak_error[:, 0], expect), bound, "a known IRF error")
+    roundoff.check(res.peak_error[:, 1].max(), bound, "the output without it")
     assert set(res.summary) == {"S1:1", "S1:2"}
     with pytest.raises(ValueError, match="n_steps=400"):
         back_convolution(irf, test, n_steps=400)

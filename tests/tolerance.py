@@ -49,10 +49,12 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.signal as ss
+from scipy import fft as sfft
 
 from pyibs import ImpulseResponse, InstabilityWarning, boolean_matrices, couple
 from pyibs._volterra import DivergenceGuard, solve_stepping
 from pyibs.convolution import convolve_arrays
+from pyibs.estimation import normal_equations
 from pyibs.joints import Joint
 
 U = float(np.finfo(np.float64).eps) / 2  # unit round-off of float64, 2⁻⁵³
@@ -223,6 +225,36 @@ def _conv_blocks(hb: np.ndarray, z: np.ndarray, n: int) -> np.ndarray:
             zr = np.ascontiguousarray(z[:, q, r])[None, None, :]
             out[:, r, :] += convolve_arrays(hb[:, q : q + 1, :], zr, n, delay=0)[:, 0, :]
     return out
+
+
+def normal_condition(forces: np.ndarray, q: int, *, form="full", delay=1) -> tuple[float, int]:
+    """κ₂ of the time-domain estimator's normal matrix ``R = Σ Fᵢᵀ Fᵢ``, and its sum length.
+
+    ``pyibs.estimation`` solves the normal equations by banded Cholesky, so its forward
+    error is ``γ κ(R)`` = ``γ κ(F)²`` whatever the residual (Higham, §20.4); the sums
+    forming R and ``Fᵀ y`` run over every recorded sample, the returned ``n``.
+    """
+    forces = np.asarray(forces, dtype=np.float64)
+    zeros = np.zeros((forces.shape[0], 1, forces.shape[1]))
+    ab, _ = normal_equations(forces, zeros, q, form=form, delay=delay)
+    m = ab.shape[0]
+    r = np.zeros((q, q))
+    for d in range(m):  # upper banded storage: ab[m − 1 − d, j] = R[j − d, j]
+        j = np.arange(d, q)
+        r[j - d, j] = r[j, j - d] = ab[m - 1 - d, j]
+    return float(np.linalg.cond(r)), int(forces.size)
+
+
+def spectral_condition(forces: np.ndarray, n_fft: int) -> tuple[float, int]:
+    """κ of the frequency-domain (H1) estimator over ``n_fft`` bins, and its FFT depth.
+
+    H1 divides by the force auto-spectrum ``S_ff = Σ |Fᵢ(ω)|²``: a relative error of
+    the spectra at the bins where ``S_ff`` is smallest is amplified by
+    ``max S_ff / min S_ff`` in the IRF (normwise, through the inverse FFT). The FFT's
+    own rounding grows with its depth ``log₂ n_fft``, the returned ``n``.
+    """
+    s_ff = np.square(np.abs(sfft.rfft(np.asarray(forces, dtype=np.float64), n_fft))).sum(axis=0)
+    return float(s_ff.max() / s_ff.min()), max(1, math.ceil(math.log2(n_fft)))
 
 
 # ------------------------------------------------------- extended-precision references
