@@ -21,6 +21,7 @@ from pyibs.signals import ImpactTest, ImpulseResponse
 
 from tolerance import (
     normal_condition,
+    normal_solve_float32,
     rel_err,
     roundoff_bound,
     spectral_condition,
@@ -104,9 +105,8 @@ def test_noise_free_recovery(form, delay, roundoff):
     assert irf.quantity == "velocity" and irf.dt == DT
     bound = time_bound(test.forces, 300, form=form, delay=delay)
     roundoff.check(rel_err(irf.data[:, 0], h), bound)
-    low = make_test(to_float32(test.forces), to_float32(test.responses))
-    low_irf = estimate_irf(low, 300, form=form, delay=delay)
-    roundoff.fails_in_float32(rel_err(low_irf.data[:, 0], h), bound)
+    low = normal_solve_float32(test.forces, test.responses, 300, form=form, delay=delay, dt=DT)
+    roundoff.fails_in_float32(rel_err(low, h), bound)
 
 
 def test_full_form_truncation_bias_stays_at_the_end(roundoff):
@@ -184,7 +184,7 @@ def test_full_form_equals_dense_lstsq(delay, roundoff):
     est = deconvolve_arrays(f, y, q, dt=DT, form="full", delay=delay)
     bound = time_bound(f, q, delay=delay, computations=2)
     roundoff.check(rel_err(est, ref), bound)
-    low = deconvolve_arrays(to_float32(f), to_float32(y), q, dt=DT, form="full", delay=delay)
+    low = normal_solve_float32(f, y, q, delay=delay, dt=DT)
     roundoff.fails_in_float32(rel_err(low, ref), bound)
 
 

@@ -6,7 +6,15 @@ seeded noise.
 
 import numpy as np
 import pytest
-from tests.test_estimation import DT, hertz_forces, make_test, modal_irf, simulate
+from tests.test_estimation import (
+    DT,
+    frequency_bound,
+    hertz_forces,
+    make_test,
+    modal_irf,
+    simulate,
+    time_bound,
+)
 
 from pyibs.estimation import (
     choose_regularization,
@@ -17,6 +25,8 @@ from pyibs.estimation import (
     tls_deconvolve_arrays,
 )
 from pyibs.regularization import ALPHAS, choose_alpha, residual_norms
+
+from tolerance import normal_solve_float32, rel_err
 
 
 def rel_error(estimate, truth):
@@ -68,7 +78,8 @@ def test_gcv_hutchinson_is_seeded_and_agrees_with_the_exact_trace(noisy_case):
     np.testing.assert_array_equal(hutch.criterion, hutch2.criterion)
     assert hutch.trace == "hutchinson"
     # within one grid step (a factor 1.58) of the exact trace's choice
-    assert np.all(np.abs(np.log10(hutch.alpha / exact.alpha)) <= 0.2 + 1e-12)
+    steps = np.searchsorted(ALPHAS, hutch.alpha) - np.searchsorted(ALPHAS, exact.alpha)
+    assert np.all(np.abs(steps) <= 1)
 
 
 def test_lcurve_chooses_an_interior_alpha_that_helps(noisy_case):
@@ -85,11 +96,11 @@ def test_lcurve_chooses_an_interior_alpha_that_helps(noisy_case):
     assert np.all(rel_error(est, h) <= e_zero * (1 + 1e-6))
 
 
-def test_no_regularization_keeps_exact_recovery(noisy_case):
+def test_no_regularization_keeps_exact_recovery(noisy_case, roundoff):
     h, f, y, _ = noisy_case
     q = h.shape[1]
     est = estimate_irf(make_test(f, y), q, regularization=None)
-    np.testing.assert_allclose(est.data[:, 0], h, rtol=0, atol=1e-8 * np.abs(h).max())
+    roundoff.check(rel_err(est.data[:, 0], h), time_bound(f, q))
     with pytest.raises(ValueError, match="regularization='aic'"):
         estimate_irf(make_test(f, y), q, regularization="aic")
     with pytest.raises(ValueError, match="method='time' only"):
@@ -123,34 +134,48 @@ def test_tls_reduces_the_force_noise_bias_of_least_squares():
 
 
 @pytest.mark.parametrize("form", ["full", "truncated"])
-def test_tls_without_noise_is_least_squares(form):
+def test_tls_without_noise_is_least_squares(form, roundoff):
     h, f, y, *_ = force_noise_case(0)
     q = h.shape[1]
     ls = deconvolve_arrays(f, y, q, dt=DT, form=form)
     tls = tls_deconvolve_arrays(f, y, q, [1.0, 2.0], dt=DT, form=form)
-    np.testing.assert_allclose(tls, ls, rtol=0, atol=1e-10 * np.abs(ls).max())
+    bound = time_bound(f, q, form=form, computations=2)
+    roundoff.check(rel_err(tls, ls), bound)
+    # without noise TLS solves the least-squares normal equations: the same float32 check
+    low = normal_solve_float32(f, y, q, form=form, dt=DT)
+    roundoff.fails_in_float32(rel_err(low, ls), bound)
     with pytest.raises(ValueError, match="noise_ratio"):
         estimate_irf(make_test(f, y), q, estimator="tls")
     with pytest.raises(ValueError, match="noise_ratio"):
         tls_deconvolve_arrays(f, y, q, -1.0)
 
 
-def test_exponential_window_is_undone_exactly():
+def test_exponential_window_is_undone_exactly(roundoff):
     rng = np.random.default_rng(4)
     q = 300
+    tau = q * DT / 4
     h = np.stack([modal_irf(q), -modal_irf(q)])
     f = hertz_forces(4, 700, rng)
+    # the windowed problem is the plain one with forces × e^{−t/τ}; undoing the window
+    # multiplies the estimate's errors by up to e^{Q dt/τ} at its last sample
+    windowed = f * np.exp(-np.arange(f.shape[1]) * DT / tau)
+    growth = np.exp(q * DT / tau)
     for delay in (0, 1):
         test = make_test(f, simulate(h, f, delay))
         for kw in ({"form": "truncated"}, {"form": "full"}, {"method": "frequency"}):
             plain = estimate_irf(test, q, delay=delay, **kw).data
-            win = estimate_irf(test, q, delay=delay, exponential_window=q * DT / 4, **kw).data
-            np.testing.assert_allclose(win, plain, rtol=0, atol=1e-8 * np.abs(plain).max())
+            win = estimate_irf(test, q, delay=delay, exponential_window=tau, **kw).data
+            if "method" in kw:
+                bound = growth * frequency_bound(windowed, computations=2)
+            else:
+                bound = growth * time_bound(
+                    windowed, q, form=kw["form"], delay=delay, computations=2
+                )
+            roundoff.check(rel_err(win, plain), bound, f"delay {delay} {kw}")
     paper = estimate_irf(test, q, method="frequency", index="paper")
-    paper_w = estimate_irf(
-        test, q, method="frequency", index="paper", exponential_window=q * DT / 4
-    )
-    np.testing.assert_allclose(paper_w.data, paper.data, atol=1e-8 * np.abs(paper.data).max())
+    paper_w = estimate_irf(test, q, method="frequency", index="paper", exponential_window=tau)
+    bound = growth * frequency_bound(windowed, computations=2)
+    roundoff.check(rel_err(paper_w.data, paper.data), bound, "paper index")
 
 
 def test_exponential_window_cuts_the_truncation_bias_of_the_full_form():

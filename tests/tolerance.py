@@ -48,6 +48,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.linalg as sla
 import scipy.signal as ss
 from scipy import fft as sfft
 
@@ -227,6 +228,24 @@ def _conv_blocks(hb: np.ndarray, z: np.ndarray, n: int) -> np.ndarray:
     return out
 
 
+def convolution_condition(h: np.ndarray, f: np.ndarray, n_steps: int, *, method="direct"):
+    """κ and growth n of ``convolve_arrays(h, f, n_steps)`` (h (o, i, K), f (i, c, L)).
+
+    Direct sums err term by term: ``|δy| ≤ γ |h| * |f|`` with γ over the ``min(K, L)``
+    terms of a sum, so κ = ``max(|h| * |f|) / max |y|``. An FFT errs normwise,
+    ``‖δy‖∞ ≤ γ ‖h‖₂ ‖f‖₂`` per output and case with γ over its depth ``log₂ N``
+    (Higham, §24.1), so κ = that over ``max |y|``.
+    """
+    h, f = np.asarray(h, dtype=np.float64), np.asarray(f, dtype=np.float64)
+    y = np.abs(convolve_arrays(h, f, n_steps, delay=0, method="direct")).max()
+    if method == "direct":
+        terms = convolve_arrays(np.abs(h), np.abs(f), n_steps, delay=0, method="direct")
+        return float(terms.max() / y), min(h.shape[2], f.shape[2])
+    norms = np.linalg.norm(h, axis=2) @ np.linalg.norm(f, axis=2)  # (o, c)
+    n_fft = sfft.next_fast_len(h.shape[2] + f.shape[2] - 1, real=True)
+    return float(norms.max() / y), max(1, math.ceil(math.log2(n_fft)))
+
+
 def normal_condition(forces: np.ndarray, q: int, *, form="full", delay=1) -> tuple[float, int]:
     """κ₂ of the time-domain estimator's normal matrix ``R = Σ Fᵢᵀ Fᵢ``, and its sum length.
 
@@ -243,6 +262,20 @@ def normal_condition(forces: np.ndarray, q: int, *, form="full", delay=1) -> tup
         j = np.arange(d, q)
         r[j - d, j] = r[j, j - d] = ab[m - 1 - d, j]
     return float(np.linalg.cond(r)), int(forces.size)
+
+
+def normal_solve_float32(forces, responses, q, *, form="full", delay=1, dt=1.0) -> np.ndarray:
+    """The time-domain estimate with its normal equations rounded to float32.
+
+    The library solves ``R h dt = b`` by banded Cholesky in float64; rounding R and b to
+    float32 before the same solve (:func:`scipy.linalg.solveh_banded`) is what a float32
+    computation errs by at least. Rounding only the records would not do: the solution's
+    sensitivity to its data is κ(F), while the solve amplifies its own rounding by κ(F)².
+    """
+    ab, rhs = normal_equations(
+        np.asarray(forces), np.asarray(responses), q, form=form, delay=delay
+    )
+    return sla.solveh_banded(to_float32(ab), to_float32(rhs).T).T / dt
 
 
 def spectral_condition(forces: np.ndarray, n_fft: int) -> tuple[float, int]:
