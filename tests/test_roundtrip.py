@@ -12,7 +12,16 @@ from pyibs import ImpulseResponse, couple
 from pyibs.estimation import estimate_irf
 from pyibs.signals import ImpactTest
 
-from test_delay import DT, N, coupled_state_space, random_part
+from test_delay import DT, N, coupled_state_space, irf_of, random_part
+from tolerance import (
+    LAMBDA,
+    U,
+    coupling_condition,
+    kernel_of,
+    rel_err,
+    to_float32,
+    volterra_condition,
+)
 
 N_RECORD = 1500
 Q = 300
@@ -61,7 +70,7 @@ def identified(part, rng, method, form, delay):
 
 
 @pytest.mark.parametrize(("method", "form", "delay"), CASES)
-def test_estimated_parts_couple_like_the_exact_assembly(method, form, delay):
+def test_estimated_parts_couple_like_the_exact_assembly(method, form, delay, roundoff):
     rng = np.random.default_rng(11)
     shrink = 0.9  # fast decay: the records hold the whole response
     parts = []
@@ -71,6 +80,12 @@ def test_estimated_parts_couple_like_the_exact_assembly(method, form, delay):
         parts.append(part)
     irfs = [identified(p, rng, method, form, delay) for p in parts]
     assert all(irf.delay == delay for irf in irfs)
+    # the estimates' error against the exact IRFs (extended precision): what the coupling
+    # is handed; the estimators' own bounds are tests/test_estimation.py's
+    eps = max(
+        rel_err(irf.data, irf_of(p, delay).data[:, :, :Q])
+        for irf, p in zip(irfs, parts, strict=True)
+    )
     interface = [("P:2", "Q:1")]
     load = np.zeros(N)  # the exact assembly runs N steps
     load[:30] = np.hanning(30) * 80.0
@@ -78,8 +93,19 @@ def test_estimated_parts_couple_like_the_exact_assembly(method, form, delay):
     y_true, lam_true = coupled_state_space(parts, interface, forces, delay)
     result = couple(irfs, interface, forces, N_STEPS)
     assert result.stable and not result.shifted
-    y = np.array([result.responses[lab] for lab in ("P:1", "P:2", "Q:1", "Q:2")])
-    scale = np.abs(y_true[:, :N_STEPS]).max()
-    assert np.abs(y - y_true[:, :N_STEPS]).max() <= 1e-8 * scale
-    lam_err = np.abs(result.interface_forces - lam_true[:, :N_STEPS]).max()
-    assert lam_err <= 1e-8 * np.abs(lam_true).max()
+    # the IRFs' relative error ε enters the coupling's terms as its own rounding γ does
+    # (tolerance.coupling_condition), so the responses err by (γ + ε) κ at most
+    kappa = coupling_condition(irfs, interface, forces, result)
+    gamma = LAMBDA * np.sqrt(N_STEPS) * U + eps
+    low = couple(to_float32(irfs), interface, forces, N_STEPS)
+    worst32 = 0.0
+    for k, lab in enumerate(("P:1", "P:2", "Q:1", "Q:2")):
+        truth = y_true[k, :N_STEPS].astype(float)
+        roundoff.check(rel_err(result.responses[lab], truth), gamma * kappa[lab], lab)
+        worst32 = max(worst32, rel_err(low.responses[lab], truth) / (gamma * kappa[lab]))
+    roundoff.fails_in_float32(worst32, 1.0)
+    y = kernel_of(irfs, interface)[:N_STEPS]
+    lam = np.ascontiguousarray(result.interface_forces.T)[:, :, None]
+    r = np.einsum("ipq,iqc->ipc", y, lam)  # the size of T λ's terms is what matters
+    err = rel_err(result.interface_forces, lam_true[:, :N_STEPS].astype(float))
+    roundoff.check(err, gamma * volterra_condition(y, r, lam), "λ")
