@@ -12,7 +12,11 @@ end 1), ``S1_velocity_2.uff`` (laser at end 2), ``S1_acceleration_1.uff`` (both 
 
 from __future__ import annotations
 
+import os
+import secrets
+import shutil
 from collections.abc import Sequence
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Literal
 
@@ -43,7 +47,10 @@ def export_experiment(
     experiment : PaperExperiment
         From :func:`pyibs.lab.paper_experiment`.
     folder : str or path-like
-        Created if missing; files of the same names are replaced (atomically each).
+        Created if missing; files of the same names are replaced, other files are
+        left alone. Everything is written to a staging folder first and moved into
+        place only when every file is complete: a failed export leaves no folder (and
+        no file) behind and an existing folder as it was.
     format : {"native", "uff", "csv", "mat"}
     quantities : sequence of str
         Which recorded quantities to write.
@@ -67,22 +74,58 @@ def export_experiment(
     if not quantities:
         raise ValueError("quantities must name at least one quantity")
     out = Path(folder)
-    out.mkdir(parents=True, exist_ok=True)
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"folder {str(out)!r} exists and is not a folder")
     ext = FORMATS[format]
     options = {"binary": binary} if format == "uff" else {}
-    written: dict[str, Path] = {}
     files: dict[tuple[str, str], list[str]] = {}
-    for rod, by_quantity in experiment.series.items():
+    with _staged(out) as stage:
+        for rod, by_quantity in experiment.series.items():
+            for q in quantities:
+                for k, test in enumerate(by_quantity[q]):
+                    name = f"{rod}_{q}_{k + 1}{ext}"
+                    pio.write(test, stage / name, **options)
+                    files.setdefault((rod, q), []).append(name)
         for q in quantities:
-            for k, test in enumerate(by_quantity[q]):
-                name = f"{rod}_{q}_{k + 1}{ext}"
-                written[name] = pio.write(test, out / name, **options)
-                files.setdefault((rod, q), []).append(name)
-    for q in quantities:
-        name = "job.toml" if len(quantities) == 1 else f"job_{q}.toml"
-        text = job_toml(experiment, q, files, record_length=record_length)
-        written[name] = _write_text(out / name, text)
-    return written
+            name = "job.toml" if len(quantities) == 1 else f"job_{q}.toml"
+            text = job_toml(experiment, q, files, record_length=record_length)
+            _write_text(stage / name, text)
+        names = sorted(p.name for p in stage.iterdir())
+    return {name: out / name for name in names}
+
+
+@contextmanager
+def _staged(out: Path):
+    """A staging folder whose files land in ``out`` only when the block succeeds.
+
+    ``out`` missing: the staging folder is a hidden sibling of its first missing
+    ancestor, renamed into place at the end, so a failed export creates no folder at
+    all. ``out`` present (the user's folder): the staging folder is hidden inside it and
+    its files replace those of the same names at the end; other files are not touched.
+    On failure the staging folder is removed and nothing else has changed.
+    """
+    missing = out.absolute()
+    while not missing.parent.exists():
+        missing = missing.parent
+    fresh = not missing.exists()
+    token = secrets.token_hex(4)
+    if fresh:
+        staging = missing.parent / f".{missing.name}.{token}.tmp"
+        stage = staging.joinpath(*out.absolute().relative_to(missing).parts)
+    else:
+        staging = stage = out / f".export.{token}.tmp"
+    try:
+        stage.mkdir(parents=True)
+        yield stage
+        if fresh:
+            os.rename(staging, missing)
+        else:
+            for path in sorted(stage.iterdir()):
+                os.replace(path, out / path.name)
+            staging.rmdir()
+    except BaseException:
+        shutil.rmtree(staging, ignore_errors=True)
+        raise
 
 
 def _write_text(path: Path, text: str) -> Path:
