@@ -27,7 +27,18 @@ from pyibs.models import (
 )
 
 from conftest import DT, hertz_pulse
-from tolerance import coupling_condition, roundoff_bound, to_float32
+from tolerance import (
+    LAMBDA,
+    U,
+    coupling_condition,
+    kernel_of,
+    linearized,
+    newmark_irf_ld,
+    nonlinear_bounds,
+    roundoff_bound,
+    to_float32,
+    volterra_condition,
+)
 
 QUANTITIES = ("displacement", "velocity", "acceleration")
 N = 800
@@ -35,6 +46,20 @@ N = 800
 
 def rel_err(a, b):
     return np.abs(a - b).max() / np.abs(b).max()
+
+
+#: the iteration tolerances of both computations in the exactness tests: 10 u, where the
+#: Newton iterations of either stop only when rounding is all that is left (their
+#: defaults, 1e-12, would let a converged run differ from the exact one by more)
+LAW_TOLERANCE = NEWTON_TOLERANCE = 10 * U
+
+
+def policy(models, parts, interface, forces, result, reference, quantity, **kw):
+    """tolerance.nonlinear_bounds with both computations' iteration tolerances."""
+    return nonlinear_bounds(
+        models, parts, interface, forces, result, reference, quantity,
+        law_tolerance=LAW_TOLERANCE, newton_tolerance=NEWTON_TOLERANCE, **kw,
+    )  # fmt: skip
 
 
 @pytest.fixture(scope="module")
@@ -81,29 +106,49 @@ def test_a_linear_law_equals_the_linear_joint(rods, quantity, law, joint, roundo
 
 @pytest.mark.parametrize("quantity", QUANTITIES)
 @pytest.mark.parametrize("k3", [3e18, -4e17], ids=["hardening", "softening"])
-def test_cubic_spring_equals_nonlinear_newmark_of_the_assembled_model(rods, quantity, k3):
+def test_cubic_spring_equals_nonlinear_newmark_of_the_assembled_model(
+    rods, quantity, k3, roundoff
+):
     law = CubicSpring(2e7, k3)
     interface = [("S1:2", "S2:1", law)]
-    parts = [newmark_irf(r, DT, N, quantity) for r in rods]
+    parts = [newmark_irf_ld(r, DT, N, quantity) for r in rods]
     force = {"S1:1": hertz_pulse(N, 18)}
-    result = couple(parts, interface, force)
-    reference = newmark_nonlinear(rods, interface, force, DT, N)
+    result = couple(parts, interface, force, law_tolerance=LAW_TOLERANCE)
+    reference = newmark_nonlinear(rods, interface, force, DT, N, tolerance=NEWTON_TOLERANCE)
+    bounds = policy(rods, parts, interface, force, result, reference, quantity)
+    low = couple(to_float32(parts), interface, to_float32(force), law_tolerance=LAW_TOLERANCE)
+    worst32 = 0.0
     for lab in ("S1:1", "S1:2", "S2:1", "S2:2"):
-        assert rel_err(result.responses[lab], reference.response(quantity)[lab]) < 1e-9, lab
-    assert rel_err(result.interface_forces[0], reference.interface_forces[0]) < 1e-9
+        truth = reference.response(quantity)[lab]
+        roundoff.check(rel_err(result.responses[lab], truth), bounds[lab], lab)
+        worst32 = max(worst32, rel_err(low.responses[lab], truth) / bounds[lab])
+    roundoff.fails_in_float32(worst32, 1.0)
+    err = rel_err(result.interface_forces[0], reference.interface_forces[0])
+    roundoff.check(err, bounds["λ"][0], "λ")
     # the cubic term matters: the linear spring alone gives a clearly different answer
     linear = couple(parts, [("S1:2", "S2:1", Joint(stiffness=2e7))], force)
     assert rel_err(linear.responses["S2:2"], result.responses["S2:2"]) > 0.02
 
 
-def test_fast_and_stepping_agree_with_a_law(rods):
+def test_fast_and_stepping_agree_with_a_law(rods, roundoff):
     law = CubicSpring(2e7, 3e18)
     parts = [newmark_irf(r, DT, 1500, "velocity") for r in rods]
     force = {"S1:1": hertz_pulse(1500, 18), "S2:2": hertz_pulse(1500, 30, peak=-40, start=400)}
-    a = couple(parts, [("S1:2", "S2:1", law)], force, method="stepping")
-    b = couple(parts, [("S1:2", "S2:1", law)], force, method="fast")
-    assert rel_err(b.interface_forces, a.interface_forces) < 1e-11
-    assert rel_err(b.responses["S2:2"], a.responses["S2:2"]) < 1e-11
+    interface = [("S1:2", "S2:1", law)]
+    a = couple(parts, interface, force, method="stepping", law_tolerance=LAW_TOLERANCE)
+    b = couple(parts, interface, force, method="fast", law_tolerance=LAW_TOLERANCE)
+    # two computations of one system, each within rounding and its law tolerance of it,
+    # judged on the system linearised along the gap history (tolerance.linearized)
+    history = newmark_nonlinear(rods, interface, force, DT, 1500)
+    lin = linearized(interface, history.displacement, history.velocity)
+    gamma = 2 * LAMBDA * np.sqrt(1500) * (U + LAW_TOLERANCE)
+    kappa = coupling_condition(parts, lin, force, a)
+    roundoff.check(rel_err(b.responses["S2:2"], a.responses["S2:2"]), gamma * kappa["S2:2"])
+    y = kernel_of(parts, lin)
+    lam = np.ascontiguousarray(a.interface_forces.T)[:, :, None]
+    r = np.einsum("ipq,iqc->ipc", y, lam)
+    bound = gamma * volterra_condition(y, r, lam)
+    roundoff.check(rel_err(b.interface_forces, a.interface_forces), bound, "λ")
 
 
 def _contact_intervals(lam):

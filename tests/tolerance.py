@@ -57,9 +57,11 @@ from pyibs._volterra import DivergenceGuard, solve_stepping
 from pyibs.convolution import convolve_arrays
 from pyibs.estimation import normal_equations
 from pyibs.joints import Joint
+from pyibs.laws import InterfaceLaw
 
 U = float(np.finfo(np.float64).eps) / 2  # unit round-off of float64, 2⁻⁵³
 U32 = float(np.finfo(np.float32).eps) / 2  # of float32, 2⁻²⁴
+QUANTITIES = ("displacement", "velocity", "acceleration")
 LAMBDA = 6.0  # Higham & Mary's λ: the bound fails with probability < 1e-7
 N_COMPUTATIONS = 2  # the computation under test and a float64 reference of it
 
@@ -288,6 +290,126 @@ def spectral_condition(forces: np.ndarray, n_fft: int) -> tuple[float, int]:
     """
     s_ff = np.square(np.abs(sfft.rfft(np.asarray(forces, dtype=np.float64), n_fft))).sum(axis=0)
     return float(s_ff.max() / s_ff.min()), max(1, math.ceil(math.log2(n_fft)))
+
+
+def newmark_condition(model, loads: np.ndarray, dt: float, quantity, *, v0=None) -> dict:
+    """κ per labelled DOF of an average-acceleration Newmark run (``pyibs.models``).
+
+    Each step solves ``K_eff a = p − C v_p − K d_p`` and updates ``d, v``; its rounding
+    errors are at most ``γ`` times the sizes of those terms,
+    ``|p| + |C| |v| + |K| (|d| + dt |v|) + |K_eff| |a|``, and act as a force error at that
+    step. The model's response to a unit force at each coordinate, G, carries them to
+    the outputs; errors of different steps and coordinates add in quadrature:
+    ``|δy| ≤ γ rss(G, local)``. κ is that over ``max |y|`` per DOF.
+
+    ``loads`` are the run's Newmark loads at the labelled DOFs (n_labels, n_steps);
+    ``v0`` an initial velocity of every coordinate (m/s), as
+    :func:`pyibs.models.newmark_free_response` takes it. ``quantity`` may be a tuple:
+    then a dict per quantity is returned.
+    """
+    from pyibs.models import FEModel
+    from pyibs.models.newmark import newmark_run
+
+    n_q, n = model.n_coords, loads.shape[1]
+    coords = FEModel(model.M, model.C, model.K, tuple(f"q{i}" for i in range(n_q)))
+    # coordinate histories of the run itself (an initial velocity as the response to
+    # the impulse M v0 that starts it from rest)
+    p = (np.asarray(model.observe).T @ np.asarray(loads, dtype=float))[:, None, :]
+    if v0 is not None:
+        p = np.concatenate([np.zeros((n_q, 1, 1)), p], axis=2)
+        p[:, 0, 1] += np.asarray(model.M) @ np.broadcast_to(v0, n_q) / dt
+    run = newmark_run(coords, p, dt)
+    d, v, a = (np.abs(run[q][:, 0, -n:]) for q in QUANTITIES)
+    keff = model.M + 0.5 * dt * model.C + 0.25 * dt**2 * model.K
+    mag = np.abs
+    local = mag(p[:, 0, -n:]) + mag(model.C) @ v + mag(model.K) @ (d + dt * v) + mag(keff) @ a
+    unit = np.zeros((n_q, n_q, n + 1))
+    unit[np.arange(n_q), np.arange(n_q), 1] = 1.0
+    green = newmark_run(coords, unit, dt)
+    obs = np.asarray(model.observe)
+    out = {}
+    for q in (quantity,) if isinstance(quantity, str) else quantity:
+        g_out = np.einsum("lq,qjn->ljn", obs, green[q][:, :, 1:])
+        spread = _abs_conv(g_out, local, n, rss=True)  # (labels, n)
+        y = obs @ run[q][:, 0, -n:]
+        out[q] = {
+            lab: float(spread[k].max() / np.abs(y[k]).max()) for k, lab in enumerate(model.labels)
+        }
+    return out[quantity] if isinstance(quantity, str) else out
+
+
+def linearized(interface, displacement, velocity):
+    """``interface`` with every non-linear law replaced by its stiffest tangent.
+
+    The tangent ``(|∂λ/∂d|, |∂λ/∂v|)`` is taken at its largest over the gap history of a
+    run (``displacement``, ``velocity``: label -> samples) and becomes a
+    :class:`pyibs.joints.Joint`: the linear system whose condition numbers bound the
+    rounding of the non-linear one to first order. A law that never engages gets a
+    compliance of 1/u times the parts' (it transmits no force).
+    """
+    out = []
+    for pair in interface:
+        if len(pair) < 3 or not isinstance(pair[2], InterfaceLaw):
+            out.append(pair)
+            continue
+        a, b, law = pair
+        gd = np.asarray(displacement[a], dtype=float) - (0.0 if b is None else displacement[b])
+        gv = np.asarray(velocity[a], dtype=float) - (0.0 if b is None else velocity[b])
+        tangents = np.array([law.evaluate(float(d), float(v))[1:] for d, v in zip(gd, gv)])
+        k, c = np.abs(tangents).max(axis=0)
+        out.append((a, b, Joint(stiffness=k if k > 0 else U, damping=c if c > 0 else None)))
+    return out
+
+
+def nonlinear_bounds(models, parts, interface, forces, result, reference, quantity, *,
+                     free_loads=None, v0=None, law_tolerance, newton_tolerance):
+    """Bounds per DOF (and ``"λ"`` per pair) for IBS with laws against Newmark with laws.
+
+    Both sides are judged on the linearised system (:func:`linearized`): the coupling by
+    :func:`coupling_condition`, the Newmark reference by :func:`newmark_condition` of the
+    assembled linearised model. Each adds its rounding γ and its iteration tolerance
+    (Newton stops at a residual of ``tolerance`` relative to the step's forces: a local
+    error like rounding, of that size).
+    """
+    from pyibs.models import primal_assembly
+
+    lin = linearized(interface, reference.displacement, reference.velocity)
+    n = result.n_valid
+    gamma = LAMBDA * math.sqrt(n)
+    kappa_c = coupling_condition(parts, lin, forces, result)
+    model = primal_assembly(models, [p for p in lin if len(p) == 2 or p[1] is not None] +
+                            [p for p in lin if len(p) == 3 and p[1] is None])
+    loads = np.zeros((len(model.labels), n))
+    for lab, f in forces.items():
+        f = np.asarray(f, dtype=float)[: n - 1]
+        loads[model.labels.index(lab), 1 : 1 + f.size] = f
+    if free_loads is not None:
+        loads += free_loads
+    kappa_n = newmark_condition(model, loads, result.dt, QUANTITIES, v0=v0)
+    g_ibs, g_ref = gamma * (U + law_tolerance), gamma * (U + newton_tolerance)
+    bounds = {
+        lab: g_ibs * kappa_c[lab] + g_ref * kappa_n[quantity][lab]
+        for lab in kappa_c
+        if lab in kappa_n[quantity]
+    }
+    # multipliers: the coupling's through T⁻¹, the reference's through its gap, λ = law(gap)
+    y = kernel_of(parts, lin, result.shifted)[:n]
+    lam = np.ascontiguousarray(result.interface_forces[:, :n].T)[:, :, None]
+    r = np.einsum("ipq,iqc->ipc", y, lam)
+    lam_ibs = g_ibs * volterra_condition(y, r, lam)
+    bounds["λ"] = []
+    for k, pair in enumerate(interface):
+        bound = lam_ibs
+        if len(pair) == 3 and isinstance(pair[2], InterfaceLaw):
+            tangent = lin[k][2]
+            scale = np.abs(result.interface_forces[k, :n]).max()
+            for q, coef in (("displacement", tangent.stiffness), ("velocity", tangent.damping)):
+                for lab in pair[:2]:
+                    if lab is not None and coef:
+                        size = np.abs(reference.response(q)[lab]).max()
+                        bound += g_ref * coef * kappa_n[q][lab] * size / scale
+        bounds["λ"].append(bound)
+    return bounds
 
 
 # ------------------------------------------------------- extended-precision references
