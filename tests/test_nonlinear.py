@@ -6,7 +6,7 @@ same samples; a conservative case keeps its energy."""
 import numpy as np
 import pytest
 
-from pyibs import couple
+from pyibs import ImpulseResponse, couple
 from pyibs.joints import Joint
 from pyibs.laws import (
     Contact,
@@ -20,10 +20,8 @@ from pyibs.models import (
     POM_SUSTARIN_C,
     Rod,
     bar,
-    newmark_free_response,
     newmark_irf,
     newmark_nonlinear,
-    numerical_part,
 )
 
 from conftest import DT, hertz_pulse
@@ -31,6 +29,7 @@ from tolerance import (
     LAMBDA,
     U,
     coupling_condition,
+    free_response_ld,
     kernel_of,
     linearized,
     newmark_irf_ld,
@@ -159,36 +158,45 @@ def _contact_intervals(lam):
 @pytest.mark.parametrize("delay", [1, 0])
 @pytest.mark.parametrize("quantity", QUANTITIES)
 def test_contact_separates_and_recontacts_as_the_assembled_integration(
-    striker_setup, quantity, delay
+    striker_setup, quantity, delay, roundoff
 ):
     target, striker = striker_setup
     n, v0 = 600, 0.5
     law = Contact(5e7, gap=2e-5)
     interface = [("S2:2", "S1:1", law)]
     if delay == 1:
-        parts = [newmark_irf(m, DT, n, quantity) for m in (target, striker)]
-    else:
-        like = newmark_irf(target, DT, n, quantity)._replace(delay=0)
-        parts = [numerical_part(m, like) for m in (target, striker)]
-    free = newmark_free_response(striker, DT, n + 1, quantity, v0=v0)
+        parts = [newmark_irf_ld(m, DT, n, quantity) for m in (target, striker)]
+    else:  # numerical_part's delay-0 reading of Newmark, in extended precision
+        irfs = [newmark_irf_ld(m, DT, n + 1, quantity).truncated(n) for m in (target, striker)]
+        parts = [ImpulseResponse(h.data, DT, h.outputs, h.inputs, quantity, delay=0) for h in irfs]
+    free = free_response_ld(striker, DT, n + 1, quantity, v0=v0)
     free = {lab: free[lab] for lab in ("S2:1", "S2:2")}
     gaps = None if quantity == "velocity" else [[0.0, v0]]
-    result = couple(parts, interface, {}, free_responses=free, initial_gaps=gaps)
-    reference = newmark_nonlinear(
-        [target, striker], interface, {}, DT, n, initial=[None, (0.0, v0)], delay=delay
+    result = couple(
+        parts, interface, {}, free_responses=free, initial_gaps=gaps, law_tolerance=LAW_TOLERANCE
     )
+    reference = newmark_nonlinear(
+        [target, striker], interface, {}, DT, n, initial=[None, (0.0, v0)], delay=delay,
+        tolerance=NEWTON_TOLERANCE,
+    )  # fmt: skip
     lam, lam_ref = result.interface_forces[0], reference.interface_forces[0]
     edges = _contact_intervals(lam)
     np.testing.assert_array_equal(edges, _contact_intervals(lam_ref))
     # first contact after the clearance is crossed (≈ gap / v0), a separation, a re-contact
     assert edges.size >= 4 and edges[0] == round(2e-5 / v0 / DT) - delay
     assert np.all(lam <= 0) and lam.min() < -500
-    assert rel_err(lam, lam_ref) < 1e-9
+    v_start = np.r_[np.zeros(target.n_coords), np.full(striker.n_coords, v0)]
+    bounds = policy(
+        [target, striker], parts, interface, {}, result, reference, quantity,
+        free_responses=free, v0=v_start,
+    )  # fmt: skip
+    roundoff.check(rel_err(lam, lam_ref), bounds["λ"][0], "λ")
     for lab in ("S1:2", "S2:1"):
-        assert rel_err(result.responses[lab], reference.response(quantity)[lab]) < 1e-9
+        err = rel_err(result.responses[lab], reference.response(quantity)[lab])
+        roundoff.check(err, bounds[lab], lab)
 
 
-def test_friction_and_mixed_pairs_equal_the_assembled_integration():
+def test_friction_and_mixed_pairs_equal_the_assembled_integration(roundoff):
     """Three parts: a rigid pair, a friction element and a contact to the ground (the
     Newton path for several law pairs, rigid rows eliminated)."""
     models = [
@@ -202,30 +210,33 @@ def test_friction_and_mixed_pairs_equal_the_assembled_integration():
         ("C:2", None, Contact(3e7, gap=1e-6)),
     ]
     n = 1200
-    parts = [newmark_irf(m, DT, n, "velocity") for m in models]
+    parts = [newmark_irf_ld(m, DT, n, "velocity") for m in models]
     forces = {"A:1": hertz_pulse(n, 20, peak=300.0)}
-    result = couple(parts, interface, forces)
-    reference = newmark_nonlinear(models, interface, forces, DT, n)
-    assert rel_err(result.interface_forces[1:], reference.interface_forces) < 1e-9
+    result = couple(parts, interface, forces, law_tolerance=LAW_TOLERANCE)
+    reference = newmark_nonlinear(models, interface, forces, DT, n, tolerance=NEWTON_TOLERANCE)
+    bounds = policy(models, parts, interface, forces, result, reference, "velocity")
+    for k in (1, 2):
+        err = rel_err(result.interface_forces[k], reference.interface_forces[k - 1])
+        roundoff.check(err, bounds["λ"][k], f"λ {interface[k][:2]}")
     for lab in ("A:1", "B:2", "C:2"):
-        assert rel_err(result.responses[lab], reference.velocity[lab]) < 1e-9
+        roundoff.check(rel_err(result.responses[lab], reference.velocity[lab]), bounds[lab], lab)
     assert reference.interface_forces[1].min() < -1.0  # the contact does touch
 
 
-def test_energy_of_a_conservative_case_stays_constant():
+def test_energy_of_a_conservative_case_stays_constant(roundoff):
     """Undamped bars and a cubic spring: after the load, kinetic + strain + spring energy
     of the coupled response (velocities at every node, displacements by the trapezoidal
     rule Newmark satisfies) stays constant — exactly (round-off) for a linear spring, to
     the average-acceleration rule's own O(dt²) error (< 1 %) with a strong cubic term."""
     s1, s2 = bar("S1", Rod(EN_AW_7075, 0.3), 6), bar("S2", Rod(EN_AW_7075, 0.6), 12)
     n, pulse = 2000, 18
-    parts = [newmark_irf(m, DT, n, "velocity", dofs=m.labels) for m in (s1, s2)]
+    parts = [newmark_irf_ld(m, DT, n, "velocity", dofs=m.labels) for m in (s1, s2)]
     force = {"S1:1": hertz_pulse(n, pulse)}
-    drift = {}
+    drift, size = {}, {}
     for k3 in (0.0, 3e18):
         law = CubicSpring(2e7, k3)
-        res = couple(parts, [("S1:2", "S2:1", law)], force)
-        total = 0.0
+        res = couple(parts, [("S1:2", "S2:1", law)], force, law_tolerance=LAW_TOLERANCE)
+        total = terms = 0.0
         disp = {}
         for m in (s1, s2):
             vel = np.array([res.responses[lab] for lab in m.labels])
@@ -234,12 +245,25 @@ def test_energy_of_a_conservative_case_stays_constant():
             disp[m.labels[0][:2]] = d
             total = total + 0.5 * np.einsum("in,ij,jn->n", vel, m.M, vel)
             total = total + 0.5 * np.einsum("in,ij,jn->n", d, m.K, d)
+            # the size of the energy's terms, for its round-off (|v|ᵀ|M||v| + |d|ᵀ|K||d|)
+            terms = terms + np.einsum("in,ij,jn->n", np.abs(vel), np.abs(m.M), np.abs(vel))
+            terms = terms + np.einsum("in,ij,jn->n", np.abs(d), np.abs(m.K), np.abs(d))
         gap = disp["S1"][-1] - disp["S2"][0]
         energy = (total + law.potential(gap))[pulse + 2 :]
         drift[k3] = np.abs(energy - energy[0]).max() / energy[0]
+        size[k3] = (terms + np.abs(law.potential(gap)))[pulse + 2 :].max() / energy[0]
         if k3:
             assert law.k3 * np.abs(gap).max() ** 2 > 0.5 * law.k1  # strongly non-linear
-    assert drift[0.0] < 1e-9
+        else:
+            linear = res
+    # velocities err by their coupling bound ε (relative to each DOF's maximum), the
+    # displacements by ε plus their running sum's rounding; the energy, a quadratic form,
+    # by twice that times the size of its terms, at any two times
+    joint = [("S1:2", "S2:1", Joint(stiffness=2e7))]
+    kappa = coupling_condition(parts, joint, force, linear)
+    eps = LAMBDA * np.sqrt(n) * (U + LAW_TOLERANCE) * max(kappa.values())
+    bound = 2 * 2 * (eps + roundoff_bound(1.0, n)) * size[0.0]
+    roundoff.check(drift[0.0], bound, "linear spring")
     assert drift[3e18] < 1e-2
 
 

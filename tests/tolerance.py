@@ -123,7 +123,9 @@ def _inverse_first_column(y: np.ndarray) -> np.ndarray:
 _NO_GUARD = DivergenceGuard(floor=1.0, growth=np.inf, hard_limit=np.inf)
 
 
-def coupling_condition(parts: Sequence[ImpulseResponse], interface, forces, result) -> dict:
+def coupling_condition(
+    parts: Sequence[ImpulseResponse], interface, forces, result, free_responses=None
+) -> dict:
     """κ per DOF of a linear IBS coupling: rounding errors amplified into each response.
 
     Rounding analysis of the coupling (``pyibs.assembly``): the right-hand side
@@ -139,9 +141,10 @@ def coupling_condition(parts: Sequence[ImpulseResponse], interface, forces, resu
     with ``rss(a, b)[k] = (Σ_i a[k−i]² b[i]²)^½``. κ is the bracket's maximum over the
     coupled steps divided by ``max |y|`` of the DOF, from the parts, the interface
     (joints included), the loads and the multipliers of ``result`` (a
-    :class:`pyibs.Coupled`). Using ``H Bᵀ T⁻¹`` rather than ``|H Bᵀ| |T⁻¹|`` matters: the
-    multipliers of free-free displacement kernels are ill-conditioned, the responses are
-    not, and κ says so.
+    :class:`pyibs.Coupled`); ``free_responses`` (label -> samples) join the gap's and
+    the responses' terms as they join the coupling. Using ``H Bᵀ T⁻¹`` rather than
+    ``|H Bᵀ| |T⁻¹|`` matters: the multipliers of free-free displacement kernels are
+    ill-conditioned, the responses are not, and κ says so.
     """
     parts = _as_coupled(list(parts), result.shifted)
     booleans = boolean_matrices(parts, [tuple(p[:2]) for p in interface])
@@ -158,8 +161,13 @@ def coupling_condition(parts: Sequence[ImpulseResponse], interface, forces, resu
             f[k, : load.size] = load
         h = part.data[:, :, :n]
         hb = np.einsum("abj,pb->apj", h, b)  # H Bᵀ, (n_dofs, p, K)
-        gaps.append(_abs_conv(np.einsum("pa,abj->pbj", np.abs(b), h), f, n))
-        terms.append((part, _conv_blocks(hb, z, n), _abs_conv(h, f, n) + _abs_conv(hb, lam, n)))
+        free = np.zeros((part.n_outputs, n))
+        for k, lab in enumerate(part.outputs):
+            if free_responses is not None and lab in free_responses:
+                free[k] = np.abs(np.asarray(free_responses[lab], dtype=float)[:n])
+        gaps.append(_abs_conv(np.einsum("pa,abj->pbj", np.abs(b), h), f, n) + np.abs(b) @ free)
+        direct = _abs_conv(h, f, n) + _abs_conv(hb, lam, n) + free
+        terms.append((part, _conv_blocks(hb, z, n), direct))
     local = sum(gaps) + _abs_conv(y.transpose(1, 2, 0), lam, n)  # (p, K)
     kappa = {}
     for part, m, direct in terms:
@@ -355,36 +363,48 @@ def linearized(interface, displacement, velocity):
         a, b, law = pair
         gd = np.asarray(displacement[a], dtype=float) - (0.0 if b is None else displacement[b])
         gv = np.asarray(velocity[a], dtype=float) - (0.0 if b is None else velocity[b])
-        tangents = np.array([law.evaluate(float(d), float(v))[1:] for d, v in zip(gd, gv)])
+        tangents = np.array(
+            [law.evaluate(float(d), float(v))[1:] for d, v in zip(gd, gv, strict=True)]
+        )
         k, c = np.abs(tangents).max(axis=0)
         out.append((a, b, Joint(stiffness=k if k > 0 else U, damping=c if c > 0 else None)))
     return out
 
 
-def nonlinear_bounds(models, parts, interface, forces, result, reference, quantity, *,
-                     free_loads=None, v0=None, law_tolerance, newton_tolerance):
+def nonlinear_bounds(
+    models,
+    parts,
+    interface,
+    forces,
+    result,
+    reference,
+    quantity,
+    *,
+    free_responses=None,
+    v0=None,
+    law_tolerance,
+    newton_tolerance,
+):
     """Bounds per DOF (and ``"λ"`` per pair) for IBS with laws against Newmark with laws.
 
     Both sides are judged on the linearised system (:func:`linearized`): the coupling by
     :func:`coupling_condition`, the Newmark reference by :func:`newmark_condition` of the
     assembled linearised model. Each adds its rounding γ and its iteration tolerance
     (Newton stops at a residual of ``tolerance`` relative to the step's forces: a local
-    error like rounding, of that size).
+    error like rounding, of that size). ``v0``: the reference's initial coordinate
+    velocities, ``free_responses`` the coupling's (see :func:`coupling_condition`).
     """
     from pyibs.models import primal_assembly
 
     lin = linearized(interface, reference.displacement, reference.velocity)
     n = result.n_valid
     gamma = LAMBDA * math.sqrt(n)
-    kappa_c = coupling_condition(parts, lin, forces, result)
-    model = primal_assembly(models, [p for p in lin if len(p) == 2 or p[1] is not None] +
-                            [p for p in lin if len(p) == 3 and p[1] is None])
+    kappa_c = coupling_condition(parts, lin, forces, result, free_responses)
+    model = primal_assembly(models, lin)
     loads = np.zeros((len(model.labels), n))
     for lab, f in forces.items():
         f = np.asarray(f, dtype=float)[: n - 1]
         loads[model.labels.index(lab), 1 : 1 + f.size] = f
-    if free_loads is not None:
-        loads += free_loads
     kappa_n = newmark_condition(model, loads, result.dt, QUANTITIES, v0=v0)
     g_ibs, g_ref = gamma * (U + law_tolerance), gamma * (U + newton_tolerance)
     bounds = {
@@ -430,13 +450,15 @@ def inverse_ld(a: np.ndarray) -> np.ndarray:
     return m[:, n:]
 
 
-def newmark_run_ld(model, loads: np.ndarray, dt: float) -> dict[str, np.ndarray]:
+def newmark_run_ld(model, loads: np.ndarray, dt: float, *, v0=None) -> dict[str, np.ndarray]:
     """:func:`pyibs.models.newmark_run` in extended precision (``np.longdouble``).
 
-    The same average-acceleration recursion from rest; the model's float64 matrices are
-    taken as exact, every operation is rounded to the 64-bit significand of x87 extended
-    precision (u = 2⁻⁶⁴), so the result is the exact answer of the float64 model to
-    ~10⁻¹⁹ κ — a reference against which float64 errors of 10⁻¹⁶ κ can be measured.
+    The same average-acceleration recursion from rest (or from the coordinate velocities
+    ``v0``, with ``M a₀ = −C v0`` as :func:`pyibs.models.newmark_free_response` starts);
+    the model's float64 matrices are taken as exact, every operation is rounded to the
+    64-bit significand of x87 extended precision (u = 2⁻⁶⁴), so the result is the exact
+    answer of the float64 model to ~10⁻¹⁹ κ — a reference against which float64 errors
+    of 10⁻¹⁶ κ can be measured.
     """
     beta, gamma = LD(0.25), LD(0.5)
     dt = LD(dt)
@@ -447,6 +469,9 @@ def newmark_run_ld(model, loads: np.ndarray, dt: float) -> dict[str, np.ndarray]
     n_steps = loads.shape[2]
     d = np.zeros((n_steps, model.n_coords, loads.shape[1]), dtype=LD)
     vel, acc = np.zeros_like(d), np.zeros_like(d)
+    if v0 is not None:
+        vel[0] = np.broadcast_to(np.asarray(v0, dtype=LD), model.n_coords)[:, None]
+        acc[0] = inverse_ld(mass) @ (p[0] - damp @ vel[0])
     for n in range(n_steps - 1):
         d_pred = d[n] + dt * vel[n] + (LD(0.5) - beta) * dt**2 * acc[n]
         v_pred = vel[n] + (1 - gamma) * dt * acc[n]
@@ -457,6 +482,13 @@ def newmark_run_ld(model, loads: np.ndarray, dt: float) -> dict[str, np.ndarray]
         q: np.einsum("lq,nqc->lcn", obs, arr)
         for q, arr in (("displacement", d), ("velocity", vel), ("acceleration", acc))
     }
+
+
+def free_response_ld(model, dt: float, n: int, quantity: str, *, v0: float) -> dict:
+    """:func:`pyibs.models.newmark_free_response` (uniform ``v0``) in extended precision."""
+    loads = np.zeros((len(model.labels), 1, n))
+    y = newmark_run_ld(model, loads, dt, v0=v0)[quantity]
+    return {lab: y[k, 0].astype(np.float64) for k, lab in enumerate(model.labels)}
 
 
 _IRF_CACHE: dict = {}
