@@ -21,6 +21,17 @@ from pyibs.models import (
 from pyibs.models.newmark import newmark_run
 
 from conftest import DT, hertz_pulse
+from tolerance import (
+    U,
+    free_response_ld,
+    newmark_condition,
+    newmark_irf_ld,
+    nonlinear_bounds,
+    roundoff_bound,
+)
+
+#: both iterations converged to rounding (as in tests/test_nonlinear.py)
+TOLERANCE = 10 * U
 
 
 def rel_err(a, b):
@@ -78,7 +89,7 @@ def test_check_compatible_names_the_difference(rods):
         numerical_part(rods[0], "irf")
 
 
-def test_experimental_and_numerical_parts_in_one_coupling(rods):
+def test_experimental_and_numerical_parts_in_one_coupling(rods, roundoff):
     """An 'experimental' delay-0 IRF (here: measured without noise, i.e. the model's own
     samples as data) and a numerical part built to match it, joined by a cubic spring,
     equal the non-linear Newmark integration in the delay-0 timing."""
@@ -91,14 +102,25 @@ def test_experimental_and_numerical_parts_in_one_coupling(rods):
     numerical = numerical_part(s2, like=experimental)
     law = CubicSpring(2e7, 3e18)
     force = {"S1:1": hertz_pulse(n, 18)}
-    result = couple([experimental, numerical], [("S1:2", "S2:1", law)], force)
-    reference = newmark_nonlinear(rods, [("S1:2", "S2:1", law)], force, DT, n, delay=0)
+    interface = [("S1:2", "S2:1", law)]
+    parts = [experimental, numerical]
+    result = couple(parts, interface, force, law_tolerance=TOLERANCE)
+    reference = newmark_nonlinear(rods, interface, force, DT, n, delay=0, tolerance=TOLERANCE)
+    # the parts are float64 Newmark runs: their own error against extended precision is
+    # an input error of the coupling, which carries it like its rounding
+    exact = [newmark_irf_ld(r, DT, n + 1, "velocity").data[:, :, :n] for r in rods]
+    eps = max(rel_err(p.data, e) for p, e in zip(parts, exact, strict=True))
+    bounds = nonlinear_bounds(
+        rods, parts, interface, force, result, reference, "velocity",
+        law_tolerance=TOLERANCE + eps, newton_tolerance=TOLERANCE,
+    )  # fmt: skip
     for lab in ("S1:1", "S2:2"):
-        assert rel_err(result.responses[lab], reference.velocity[lab]) < 1e-9
+        err = rel_err(result.responses[lab], reference.velocity[lab])
+        roundoff.check(err, bounds[lab], lab)
 
 
 @pytest.mark.parametrize("quantity", ["displacement", "velocity", "acceleration"])
-def test_free_response_of_a_moving_rod_through_a_linear_joint(rods, quantity):
+def test_free_response_of_a_moving_rod_through_a_linear_joint(rods, quantity, roundoff):
     """A rod already moving (v0) pulls a rod at rest through a spring: the linear
     coupling with its free response equals the assembled Newmark from the same initial
     conditions (exact while the element force vanishes at the initial state, as the IRF
@@ -106,8 +128,8 @@ def test_free_response_of_a_moving_rod_through_a_linear_joint(rods, quantity):
     s2 = rods[1]
     n, v0 = 600, 0.3
     joint = Joint(stiffness=2e7)
-    parts = [newmark_irf(r, DT, n, quantity) for r in rods]
-    free = newmark_free_response(s2, DT, n + 1, quantity, v0=-v0)
+    parts = [newmark_irf_ld(r, DT, n, quantity) for r in rods]
+    free = free_response_ld(s2, DT, n + 1, quantity, v0=-v0)
     gaps = [[0.0, v0]] if quantity == "acceleration" else None  # y_S1:2 − y_S2:1 at t = 0
     result = couple(
         parts,
@@ -119,15 +141,34 @@ def test_free_response_of_a_moving_rod_through_a_linear_joint(rods, quantity):
     reference = newmark_nonlinear(
         rods, [("S1:2", "S2:1", joint)], {}, DT, n, initial=[None, (0.0, -v0)]
     )
+    v_start = np.r_[np.zeros(rods[0].n_coords), np.full(s2.n_coords, -v0)]
+    bounds = nonlinear_bounds(
+        rods, parts, [("S1:2", "S2:1", joint)], {}, result, reference, quantity,
+        free_responses=free, v0=v_start, law_tolerance=0.0, newton_tolerance=0.0,
+    )  # fmt: skip
     for lab in ("S1:1", "S2:2"):
-        assert rel_err(result.responses[lab], reference.response(quantity)[lab]) < 1e-9
+        err = rel_err(result.responses[lab], reference.response(quantity)[lab])
+        roundoff.check(err, bounds[lab], lab)
+    # the free response itself: the library's float64 run against extended precision
+    lib = newmark_free_response(s2, DT, n + 1, quantity, v0=-v0)
+    loads = np.zeros((len(s2.labels), n + 1))
+    kappa = newmark_condition(s2, loads, DT, quantity, v0=-v0)
+    low = free_response_ld(s2, DT, n + 1, quantity, v0=-v0, dtype=np.float32)
+    worst32 = 0.0
+    for lab in ("S2:1", "S2:2"):
+        bound = roundoff_bound(kappa[lab], n)
+        roundoff.check(rel_err(lib[lab], free[lab]), bound, f"free {lab}")
+        worst32 = max(worst32, rel_err(low[lab], free[lab]) / bound)
+    roundoff.fails_in_float32(worst32, 1.0, "free response")
     assert np.abs(result.responses["S1:1"]).max() > 1e-3 * np.abs(free["S2:2"]).max()
 
 
-def test_free_response_translates_rigidly():
+def test_free_response_translates_rigidly(roundoff):
     model = bar("R", Rod(EN_AW_7075, 0.2), 4)
     free = newmark_free_response(model, DT, 20, "displacement", v0=0.5)
-    np.testing.assert_allclose(free["R:1"], 0.5 * DT * np.arange(20), rtol=1e-12, atol=1e-18)
+    kappa = newmark_condition(model, np.zeros((len(model.labels), 20)), DT, "displacement", v0=0.5)
+    truth = 0.5 * DT * np.arange(20)
+    roundoff.check(rel_err(free["R:1"], truth), roundoff_bound(kappa["R:1"], 20))
     vel = newmark_free_response(model, DT, 5, "velocity", v0=0.5, d0=0.0)
     np.testing.assert_allclose(vel["R:2"], 0.5)
 

@@ -320,13 +320,12 @@ def newmark_condition(model, loads: np.ndarray, dt: float, quantity, *, v0=None)
 
     n_q, n = model.n_coords, loads.shape[1]
     coords = FEModel(model.M, model.C, model.K, tuple(f"q{i}" for i in range(n_q)))
-    # coordinate histories of the run itself (an initial velocity as the response to
-    # the impulse M v0 that starts it from rest)
+    # coordinate histories of the run itself
     p = (np.asarray(model.observe).T @ np.asarray(loads, dtype=float))[:, None, :]
-    if v0 is not None:
-        p = np.concatenate([np.zeros((n_q, 1, 1)), p], axis=2)
-        p[:, 0, 1] += np.asarray(model.M) @ np.broadcast_to(v0, n_q) / dt
-    run = newmark_run(coords, p, dt)
+    if v0 is None:
+        run = newmark_run(coords, p, dt)
+    else:
+        run = {q: y.astype(np.float64) for q, y in newmark_run_ld(coords, p, dt, v0=v0).items()}
     d, v, a = (np.abs(run[q][:, 0, -n:]) for q in QUANTITIES)
     keff = model.M + 0.5 * dt * model.C + 0.25 * dt**2 * model.K
     mag = np.abs
@@ -436,10 +435,10 @@ def nonlinear_bounds(
 LD = np.longdouble
 
 
-def inverse_ld(a: np.ndarray) -> np.ndarray:
-    """Gauss–Jordan inverse with partial pivoting in extended precision."""
+def inverse_ld(a: np.ndarray, dtype=LD) -> np.ndarray:
+    """Gauss–Jordan inverse with partial pivoting in extended precision (or ``dtype``)."""
     n = a.shape[0]
-    m = np.concatenate([a.astype(LD), np.eye(n, dtype=LD)], axis=1)
+    m = np.concatenate([np.asarray(a).astype(dtype), np.eye(n, dtype=dtype)], axis=1)
     for c in range(n):
         p = c + int(np.argmax(np.abs(m[c:, c])))
         m[[c, p]] = m[[p, c]]
@@ -450,7 +449,9 @@ def inverse_ld(a: np.ndarray) -> np.ndarray:
     return m[:, n:]
 
 
-def newmark_run_ld(model, loads: np.ndarray, dt: float, *, v0=None) -> dict[str, np.ndarray]:
+def newmark_run_ld(
+    model, loads: np.ndarray, dt: float, *, v0=None, dtype=LD
+) -> dict[str, np.ndarray]:
     """:func:`pyibs.models.newmark_run` in extended precision (``np.longdouble``).
 
     The same average-acceleration recursion from rest (or from the coordinate velocities
@@ -458,22 +459,23 @@ def newmark_run_ld(model, loads: np.ndarray, dt: float, *, v0=None) -> dict[str,
     the model's float64 matrices are taken as exact, every operation is rounded to the
     64-bit significand of x87 extended precision (u = 2⁻⁶⁴), so the result is the exact
     answer of the float64 model to ~10⁻¹⁹ κ — a reference against which float64 errors
-    of 10⁻¹⁶ κ can be measured.
+    of 10⁻¹⁶ κ can be measured. With ``dtype=np.float32`` it is the same computation in
+    float32, for the tightness checks of Newmark bounds.
     """
-    beta, gamma = LD(0.25), LD(0.5)
-    dt = LD(dt)
-    mass, damp, stiff = (np.asarray(x, dtype=LD) for x in (model.M, model.C, model.K))
-    obs = np.asarray(model.observe, dtype=LD)
-    inv = inverse_ld(mass + gamma * dt * damp + beta * dt**2 * stiff)
-    p = np.einsum("lq,lcn->nqc", obs, np.asarray(loads, dtype=LD))
+    beta, gamma = dtype(0.25), dtype(0.5)
+    dt = dtype(dt)
+    mass, damp, stiff = (np.asarray(x).astype(dtype) for x in (model.M, model.C, model.K))
+    obs = np.asarray(model.observe).astype(dtype)
+    inv = inverse_ld(mass + gamma * dt * damp + beta * dt**2 * stiff, dtype)
+    p = np.einsum("lq,lcn->nqc", obs, np.asarray(loads).astype(dtype))
     n_steps = loads.shape[2]
-    d = np.zeros((n_steps, model.n_coords, loads.shape[1]), dtype=LD)
+    d = np.zeros((n_steps, model.n_coords, loads.shape[1]), dtype=dtype)
     vel, acc = np.zeros_like(d), np.zeros_like(d)
     if v0 is not None:
-        vel[0] = np.broadcast_to(np.asarray(v0, dtype=LD), model.n_coords)[:, None]
-        acc[0] = inverse_ld(mass) @ (p[0] - damp @ vel[0])
+        vel[0] = np.broadcast_to(np.asarray(v0).astype(dtype), model.n_coords)[:, None]
+        acc[0] = inverse_ld(mass, dtype) @ (p[0] - damp @ vel[0])
     for n in range(n_steps - 1):
-        d_pred = d[n] + dt * vel[n] + (LD(0.5) - beta) * dt**2 * acc[n]
+        d_pred = d[n] + dt * vel[n] + (dtype(0.5) - beta) * dt**2 * acc[n]
         v_pred = vel[n] + (1 - gamma) * dt * acc[n]
         acc[n + 1] = inv @ (p[n + 1] - damp @ v_pred - stiff @ d_pred)
         d[n + 1] = d_pred + beta * dt**2 * acc[n + 1]
@@ -484,10 +486,11 @@ def newmark_run_ld(model, loads: np.ndarray, dt: float, *, v0=None) -> dict[str,
     }
 
 
-def free_response_ld(model, dt: float, n: int, quantity: str, *, v0: float) -> dict:
-    """:func:`pyibs.models.newmark_free_response` (uniform ``v0``) in extended precision."""
+def free_response_ld(model, dt: float, n: int, quantity: str, *, v0: float, dtype=LD) -> dict:
+    """:func:`pyibs.models.newmark_free_response` (uniform ``v0``) in extended precision
+    (or in ``dtype``)."""
     loads = np.zeros((len(model.labels), 1, n))
-    y = newmark_run_ld(model, loads, dt, v0=v0)[quantity]
+    y = newmark_run_ld(model, loads, dt, v0=v0, dtype=dtype)[quantity]
     return {lab: y[k, 0].astype(np.float64) for k, lab in enumerate(model.labels)}
 
 
