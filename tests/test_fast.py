@@ -313,7 +313,7 @@ def test_shift_rule_same_in_both(case, roundoff):
     assert_same(roundoff, fast, step, parts, CHAIN, FORCES)
 
 
-def test_divergence_same_in_both():
+def test_divergence_same_in_both(roundoff):
     """A driving-point H[0] at the interface perturbed to −½ of its partner's value."""
     parts = bars("velocity", 1500, lengths=(0.3, 0.6))
     data = parts[1].data.copy()
@@ -332,11 +332,7 @@ def test_divergence_same_in_both():
         assert np.isfinite(res.interface_forces).all() and np.isfinite(res.gaps).all()
         assert all(np.isfinite(r).all() and not r[k:].any() for r in res.responses.values())
         assert not res.interface_forces[:, k:].any()
-    # Not yet under the round-off policy: with a nearly singular Y[0] the fast solver's
-    # FFT updates (normwise errors) are amplified by the leaves beyond the term-by-term κ
-    # of tolerance.coupling_condition; its bound for this case is still to be derived.
-    for lab in step.labels:
-        assert rel(fast.responses[lab], step.responses[lab]) < 1e-9, lab
+    assert_same(roundoff, fast, step, parts, interface, forces)
 
 
 def test_assemble_irf_fast_equals_stepping(roundoff):

@@ -54,7 +54,7 @@ from scipy import fft as sfft
 
 from pyibs import ImpulseResponse, InstabilityWarning, boolean_matrices, couple
 from pyibs._volterra import DivergenceGuard, solve_stepping
-from pyibs.convolution import convolve_arrays
+from pyibs.convolution import DIRECT_MAX_WORK, convolve_arrays
 from pyibs.estimation import normal_equations
 from pyibs.joints import Joint
 from pyibs.laws import InterfaceLaw
@@ -153,22 +153,32 @@ def coupling_condition(
     y = kernel_of(parts, interface)[:n]
     z = _inverse_first_column(y)
     lam = np.abs(np.asarray(result.interface_forces)[:, :n])
+    horizon = result.interface_forces.shape[1]  # the steps the coupling convolved over
     gaps, terms = [], []
     for part, b in zip(parts, booleans, strict=True):
-        f = np.zeros((part.n_inputs, n))
+        f_all = np.zeros((part.n_inputs, max(horizon, n)))
         for k, lab in enumerate(part.inputs):
-            load = np.asarray(forces.get(lab, ()), dtype=float)[:n]
-            f[k, : load.size] = load
+            load = np.asarray(forces.get(lab, ()), dtype=float)[: f_all.shape[1]]
+            f_all[k, : load.size] = load
+        f = f_all[:, :n]
         h = part.data[:, :, :n]
         hb = np.einsum("abj,pb->apj", h, b)  # H Bᵀ, (n_dofs, p, K)
         free = np.zeros((part.n_outputs, n))
         for k, lab in enumerate(part.outputs):
             if free_responses is not None and lab in free_responses:
                 free[k] = np.abs(np.asarray(free_responses[lab], dtype=float)[:n])
-        gaps.append(_abs_conv(np.einsum("pa,abj->pbj", np.abs(b), h), f, n) + np.abs(b) @ free)
+        bh = np.einsum("pa,abj->pbj", b, part.data)
+        load = f_all.copy()  # the part's whole load, as the coupling convolves it
+        load[:, :n] += b.T @ lam
+        gaps.append(_abs_conv(bh, f, n) + np.abs(b) @ free + _fft_terms(bh, f_all, horizon))
         direct = _abs_conv(h, f, n) + _abs_conv(hb, lam, n) + free
+        direct += _fft_terms(part.data, load, horizon)
         terms.append((part, _conv_blocks(hb, z, n), direct))
     local = sum(gaps) + _abs_conv(y.transpose(1, 2, 0), lam, n)  # (p, K)
+    if result.method == "fast":
+        # its history sums go through FFTs of blocks: errors normwise over each block
+        norm_y = np.sqrt(np.square(y).sum(axis=(0, 2)))[:, None]
+        local = local + norm_y * np.sqrt(np.cumsum(lam**2, axis=1)).max(axis=0)
     kappa = {}
     for part, m, direct in terms:
         total = dt * (_abs_conv(m, local, n, rss=True) + direct)
@@ -225,6 +235,19 @@ def kernel_of(parts, interface, shifted: bool = False) -> np.ndarray:
         if len(pair) > 2 and isinstance(pair[2], Joint):
             y[:, r, r] += pair[2].kernel(parts[0].quantity, parts[0].dt, y.shape[0])
     return y
+
+
+def _fft_terms(h: np.ndarray, f: np.ndarray, horizon: int) -> np.ndarray:
+    """Normwise terms ``Σ_i ‖h[o, i]‖₂ ‖f[i]‖₂`` per output, where ``convolve_arrays``
+    would convolve ``h`` (o, i, K) with ``f`` (i, n) over ``horizon`` steps by FFT: its
+    rounding spreads over every output sample (Higham, §24.1). Zero where it sums
+    directly."""
+    k = min(h.shape[2], horizon)
+    if k * min(f.shape[1], horizon) <= DIRECT_MAX_WORK:
+        return np.zeros((h.shape[0], 1))
+    hn = np.sqrt(np.square(h[:, :, :k]).sum(axis=2))
+    fn = np.sqrt(np.square(f[:, :horizon]).sum(axis=1))
+    return (hn @ fn)[:, None]
 
 
 def _conv_blocks(hb: np.ndarray, z: np.ndarray, n: int) -> np.ndarray:
