@@ -16,6 +16,7 @@ from pyibs.models import (
 from conftest import DT, hertz_pulse
 from tolerance import (
     coupling_condition,
+    formula_bound,
     newmark_irf_ld,
     newmark_response_ld,
     rel_err,
@@ -206,12 +207,14 @@ def test_non_positive_multiplier_matrix_warns_before_coupling(rods):
     assert not result.stable
 
 
-def test_gaps_are_the_predicted_gaps(rods):
+def test_gaps_are_the_predicted_gaps(rods, roundoff):
     parts = [newmark_irf(r, DT, 300, "velocity") for r in rods]
     result = couple(parts, [("S1:2", "S2:1")], {"S1:1": hertz_pulse(300, 18)})
     y0 = parts[0].entry("S1:2", "S1:2")[0] + parts[1].entry("S2:1", "S2:1")[0]
-    # the multiplier closes the predicted gap: Y[0] λ dt = −g
-    np.testing.assert_allclose(result.gaps, -y0 * result.interface_forces * DT, rtol=1e-10)
+    # the multiplier closes the predicted gap: Y[0] λ dt = −g, one step of forward
+    # substitution (a division) against three products
+    err = rel_err(-y0 * result.interface_forces * DT, result.gaps)
+    roundoff.check(err, formula_bound(4, computations=2))
 
 
 class TestBadInput:

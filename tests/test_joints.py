@@ -8,7 +8,7 @@ from pyibs.joints import Joint
 from pyibs.models import newmark_irf, primal_assembly
 
 from conftest import DT, hertz_pulse
-from tolerance import newmark_irf_ld, newmark_response_ld
+from tolerance import formula_bound, newmark_irf_ld, newmark_response_ld
 
 N = 1000
 JOINTS = {
@@ -63,13 +63,18 @@ def test_a_stiff_joint_tends_to_the_rigid_coupling(rods):
     assert errors[-1] < 5e-3
 
 
-def test_a_dashpot_makes_the_leading_coefficient_positive(rods):
+def test_a_dashpot_makes_the_leading_coefficient_positive(rods, roundoff):
     """With a dashpot in velocity, Y[0] gains 1/(c dt): a second-kind equation."""
     joint = Joint(damping=100.0)
     z = joint.kernel("velocity", DT, 4)
-    np.testing.assert_allclose(z, [1 / (100.0 * DT), 0, 0, 0], rtol=1e-12)
+    # 1/(c dt): two roundings each side
+    roundoff.check(rel_err(z, [1 / (100.0 * DT), 0, 0, 0]), formula_bound(2, computations=2))
     spring = Joint(stiffness=1e6).kernel("displacement", DT, 3)
-    np.testing.assert_allclose(spring, [1 / (1e6 * DT), 0, 0], rtol=1e-12)
+    roundoff.check(rel_err(spring, [1 / (1e6 * DT), 0, 0]), formula_bound(2, computations=2))
+    low = np.float32(1) / (np.float32(1e6) * np.float32(DT))
+    roundoff.fails_in_float32(
+        rel_err(float(low), 1 / (1e6 * DT)), formula_bound(2, computations=2)
+    )
 
 
 def test_bad_joints():

@@ -5,6 +5,8 @@ import pytest
 
 from pyibs import metrics as m
 
+from tolerance import formula_bound, rel_err
+
 DT = 1e-5
 N = 400  # 4 ms window
 T_RETURN = 0.5e-3  # peak spacing of the constructed "assembled structure", s
@@ -202,12 +204,15 @@ def test_rests_near_zero_are_not_peaks():
     assert m.score(ref, pred, DT, time_tol=TOL, quantity="velocity").peaks == 7
 
 
-def test_rigid_body_motion_is_exact_for_a_held_force():
+def test_rigid_body_motion_is_exact_for_a_held_force(roundoff):
     f = np.full(50, 3.0)
     x = m.rigid_body_motion(f, 2.0, DT, 50)
     t = np.arange(50) * DT
-    assert np.allclose(x, 3.0 * t**2 / (2 * 2.0), rtol=1e-12, atol=0)
-    assert np.allclose(m.rigid_body_motion(f, 2.0, DT, 50, "velocity"), 1.5 * t, rtol=1e-12)
+    # running sums of 50 terms of one sign, twice, against a closed formula
+    bound = formula_bound(2 * 50, computations=2)
+    roundoff.check(rel_err(x, 3.0 * t**2 / (2 * 2.0)), bound, "displacement")
+    v = m.rigid_body_motion(f, 2.0, DT, 50, "velocity")
+    roundoff.check(rel_err(v, 1.5 * t), bound, "velocity")
     with pytest.raises(ValueError, match="mass"):
         m.rigid_body_motion(f, 0.0, DT, 50)
     with pytest.raises(ValueError, match="quantity"):

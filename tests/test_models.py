@@ -4,6 +4,7 @@ import pytest
 from pyibs.models import EN_AW_7075, POM_SUSTARIN_C, Rod, bar, foam_stiffness, newmark_irf
 
 from conftest import DT
+from tolerance import newmark_condition, rel_err, roundoff_bound
 
 # the paper's Table "expected dynamics" (t in ms, f1 in kHz), printed to 3 significant digits
 PAPER_TABLE = {
@@ -50,19 +51,33 @@ def test_fe_bar_converges_to_the_rod_frequency():
     assert f[1] == pytest.approx(rod.f1, rel=1e-3)
 
 
-def test_foam_support_sets_the_rigid_body_frequency():
+def test_foam_support_sets_the_rigid_body_frequency(roundoff):
     rod = Rod(POM_SUSTARIN_C, 0.3)
     model = bar("R", rod, 20, support=foam_stiffness(rod, 10.0))
     eig = np.sort(np.linalg.eigvals(np.linalg.solve(model.M, model.K)).real)
-    assert np.sqrt(eig[0]) / (2 * np.pi) == pytest.approx(10.0, rel=1e-9)
+    # an eigenvalue of M⁻¹K errs by u times the largest one (Bauer–Fike, with the
+    # condition of its eigenvectors ≈ 1): relative to the smallest, by λ_max / λ_min;
+    # the square root halves that
+    bound = roundoff_bound(eig[-1] / eig[0], model.K.shape[0]) / 2
+    roundoff.check(abs(np.sqrt(eig[0]) / (2 * np.pi) / 10.0 - 1), bound)
 
 
-def test_newmark_irfs_start_positive_and_are_reciprocal():
+def test_newmark_irfs_start_positive_and_are_reciprocal(roundoff):
     model = bar("R", Rod(EN_AW_7075, 0.3), 10, rayleigh=(1.0, 1e-8))
     for quantity in ("displacement", "velocity", "acceleration"):
         h = newmark_irf(model, DT, 200, quantity)
         assert h.entry("R:1", "R:1")[0] > 0
-        np.testing.assert_allclose(h.data[0, 1], h.data[1, 0], rtol=1e-10, atol=1e-14)
+        # h12 and h21 are two Newmark runs (unit impulses at each end) of one symmetric
+        # model: each within its Newmark bound of the exact, reciprocal answer
+        kappa = {}
+        for j, lab in enumerate(h.inputs):
+            loads = np.zeros((len(model.labels), 201))
+            loads[model.labels.index(lab), 1] = 1.0 / DT
+            kappa[j] = newmark_condition(model, loads, DT, quantity)
+        i21 = kappa[0][h.outputs[1]] * np.abs(h.data[1, 0]).max()
+        i12 = kappa[1][h.outputs[0]] * np.abs(h.data[0, 1]).max()
+        bound = roundoff_bound(max(i21, i12) / np.abs(h.data[1, 0]).max(), 200, computations=2)
+        roundoff.check(rel_err(h.data[0, 1], h.data[1, 0]), bound, quantity)
 
 
 def test_bad_model_input():

@@ -6,6 +6,8 @@ import pytest
 from pyibs import ImpactTest, ImpulseResponse, couple
 from pyibs.quantities import derivative, differentiated, integrated, running_integral
 
+from tolerance import rel_err, roundoff_bound
+
 DT = 1e-5
 T0, WIDTH, F0 = 5e-3, 3e-5, 8e3  # a Gaussian-windowed 8 kHz burst, band-limited below 0.4 fs
 
@@ -36,14 +38,20 @@ def test_derivative_inverts_the_integral():
     assert np.abs(back - a).max() < 1e-4 * np.abs(a).max()
 
 
-def test_integral_along_an_axis():
+def test_integral_along_an_axis(roundoff):
     t = np.arange(1000) * DT
     _, a = burst(t)
     stack = np.stack([a, 2 * a])[:, None, :]
     out = running_integral(stack, DT)
     assert out.shape == stack.shape
-    assert np.allclose(out[1], 2 * out[0], rtol=0, atol=1e-15)
-    assert np.allclose(running_integral(stack.T, DT, axis=0).T, out, rtol=0, atol=1e-15)
+    # doubling is exact in binary arithmetic, and so is every operation of an FFT on it
+    np.testing.assert_array_equal(out[1], 2 * out[0])
+    # the same transform along another axis (FFTs may batch it differently): its round
+    # trip errs normwise, ‖a‖₂ log₂ N, and the running sum adds n such errors
+    other = running_integral(stack.T, DT, axis=0).T
+    n_fft = 2048  # next_fast_len(2 n) for n = 1000
+    kappa = DT * (np.linalg.norm(a) * np.log2(n_fft) + np.abs(a).sum()) / np.abs(out).max()
+    roundoff.check(rel_err(other, out), roundoff_bound(kappa, a.size, computations=2))
 
 
 def test_integrated_test_is_a_velocity_test():

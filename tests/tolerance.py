@@ -73,6 +73,21 @@ def roundoff_bound(kappa: float, n: int, *, computations: int = 1, u: float = U)
     return computations * LAMBDA * math.sqrt(n) * u * kappa
 
 
+def decimal_unit(digits: int) -> float:
+    """Unit round-off of a decimal format with ``digits`` significant digits: ½·10^(1−d).
+
+    The representation error of a value written so (ASCII UFF 58 writes 12): the ``u`` of
+    the policy for a file's values.
+    """
+    return 0.5 * 10.0 ** (1 - digits)
+
+
+def formula_bound(n_ops: int, *, computations: int = 1) -> float:
+    """The bound for a closed formula of ``n_ops`` roundings and condition 1 (products,
+    quotients, sums of terms of one sign): ``computations · λ √n · u``."""
+    return roundoff_bound(1.0, n_ops, computations=computations)
+
+
 def to_float32(x):
     """``x`` rounded to float32 precision (kept as float64 for the float64 code paths)."""
     if isinstance(x, ImpulseResponse):
