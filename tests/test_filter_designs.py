@@ -14,9 +14,21 @@ from pyibs.filtering import (
 )
 from pyibs.signals import ImpactTest
 
+from tolerance import (
+    LAMBDA,
+    db_bound,
+    filter_condition,
+    formula_bound,
+    rel_err,
+    roundoff_bound,
+    to_float32,
+)
+
 # (passband ripple of the zero-phase gain in dB, its attenuation from the new Nyquist
 # frequency on in dB): the figures of the filtering module's docstring
-SPECS = {"cheby1": (0.1 + 1e-6, 45.0), "butter": (6.03, 31.0), "fir": (0.02, 59.0)}
+SPECS = {"cheby1": (0.1, 45.0), "butter": (6.03, 31.0), "fir": (0.02, 59.0)}
+#: the round-off of a gain evaluated section by section (a few dozen roundings), in dB
+GAIN_DB = db_bound(formula_bound(64))
 
 
 def db(gain):
@@ -29,35 +41,49 @@ def test_passband_and_stopband(design, factor):
     ripple, attenuation = SPECS[design]
     passband = zero_phase_response(factor, np.linspace(0, 0.8 / factor, 801), design=design)
     stopband = zero_phase_response(factor, np.linspace(1 / factor, 1, 4001), design=design)
-    assert db(passband).max() - db(passband).min() <= ripple
-    assert db(passband).max() <= 0.1 + 1e-9  # never a gain above the ripple
+    assert db(passband).max() - db(passband).min() <= ripple + 2 * GAIN_DB
+    assert db(passband).max() <= 0.1 + GAIN_DB  # never a gain above the ripple
     assert db(stopband).max() <= -attenuation
     assert zero_phase_response(factor, [0.0], design=design)[0] == pytest.approx(1.0, abs=0.012)
 
 
 @pytest.mark.parametrize("design", DESIGNS)
-def test_zero_phase_and_agreement_with_the_design(design):
+def test_zero_phase_and_agreement_with_the_design(design, roundoff):
     factor, n = 4, 4097
     x = np.zeros(n)
     x[n // 2] = 1.0
     y = lowpass_array(x, factor, design=design)
-    # zero phase: the impulse response is even about the impulse (edges far away)
-    np.testing.assert_allclose(y[n // 2 - 500 : n // 2], y[n // 2 + 500 : n // 2 : -1], atol=1e-12)
-    # and its spectrum is the documented real zero-phase gain
+    # zero phase: the impulse response is even about the impulse (edges far away): the
+    # two halves are two filterings of one impulse (forward-backward, or one FIR)
+    bound = roundoff_bound(filter_condition(y, x), n, computations=2)
+    left, right = y[n // 2 - 500 : n // 2], y[n // 2 + 500 : n // 2 : -1]
+    roundoff.check(np.abs(left - right).max() / np.abs(y).max(), bound, "even")
+    # and its spectrum is the documented real zero-phase gain: the imaginary part is the
+    # DFT of the odd part of y, whose samples are each within the bound above; they add in
+    # quadrature (λ √(n/2) of them), plus the FFT's own rounding
     w = np.fft.rfftfreq(n) * 2
     spec = np.fft.rfft(np.roll(y, -(n // 2)))
-    np.testing.assert_allclose(spec.imag, 0, atol=1e-9)
+    scale = np.abs(spec).max()
+    odd = LAMBDA * np.sqrt(n / 2) * bound * np.abs(y).max() / scale
+    fft = roundoff_bound(np.abs(y).sum() / scale, int(np.log2(n)) + 1)
+    roundoff.check(np.abs(spec.imag).max() / scale, odd + fft, "real spectrum")  # fmt: skip
     np.testing.assert_allclose(spec.real, zero_phase_response(factor, w, design=design), atol=2e-6)
 
 
-def test_a_symmetric_pulse_stays_in_place():
+def test_a_symmetric_pulse_stays_in_place(roundoff):
     n = 3001
     t = np.arange(n) - n // 2
     x = np.exp(-0.5 * (t / 20.0) ** 2)
     for design in DESIGNS:
         y = lowpass_array(np.stack([x, 3 * x]), 5, design=design, axis=1)
         assert np.argmax(y[0]) == n // 2
-        np.testing.assert_allclose(y[1], 3 * y[0], rtol=1e-12, atol=1e-14)
+        impulse = np.zeros(n)
+        impulse[n // 2] = 1.0
+        g = lowpass_array(impulse, 5, design=design)
+        bound = roundoff_bound(filter_condition(g, x), n, computations=2)
+        roundoff.check(rel_err(y[1], 3 * y[0]), bound, design)
+        low = lowpass_array(to_float32(3 * x), 5, design=design)
+        roundoff.fails_in_float32(rel_err(low, 3 * y[0]), bound, design)
 
 
 def test_cheby1_stays_scipy_decimate_and_designs_differ():
@@ -74,7 +100,8 @@ def test_cheby1_stays_scipy_decimate_and_designs_differ():
     assert all(o.shape == (2, 600) for o in outs)
     assert not np.allclose(outs[0], outs[1]) and not np.allclose(outs[0], outs[2])
     taps = filter_design(5, "fir")
-    assert taps.size % 2 == 1 and np.allclose(taps, taps[::-1])
+    assert taps.size % 2 == 1
+    np.testing.assert_array_equal(taps, taps[::-1])  # a symmetric design, exactly
     test = ImpactTest(x[:1], x[None, 1:], 1e4, ("a",), "a", "velocity")
     np.testing.assert_array_equal(
         downsample(test, 5, design="fir").forces, downsample_array(x[:1], 5, design="fir")

@@ -15,6 +15,8 @@ from pyibs.filtering import (
 )
 from pyibs.signals import ImpactTest
 
+from tolerance import db_bound, formula_bound
+
 FS = 102_400.0
 
 
@@ -52,7 +54,8 @@ def test_filter_is_the_documented_chebyshev():
     np.testing.assert_array_equal(sos, signal.cheby1(8, 0.05, 0.8 / 5, output="sos"))
     assert cutoff_frequency(FS, 5) == pytest.approx(0.8 * FS / 10)
     _, resp = signal.sosfreqz(sos, worN=[0.8 / 5 * np.pi * 0.999], fs=2 * np.pi)
-    assert abs(20 * np.log10(abs(resp[0]))) <= 0.05 + 1e-9  # corner: end of the ripple band
+    # corner: end of the ripple band, within the round-off of a gain over 4 sections
+    assert abs(20 * np.log10(abs(resp[0]))) <= 0.05 + db_bound(formula_bound(64))
 
 
 def test_lowpass_keeps_fs_and_the_passband():

@@ -88,6 +88,26 @@ def formula_bound(n_ops: int, *, computations: int = 1) -> float:
     return roundoff_bound(1.0, n_ops, computations=computations)
 
 
+def db_bound(relative: float) -> float:
+    """A relative error of a gain, ``relative``, as an error in dB: 20 log₁₀(1 + r)."""
+    return 20 * math.log10(1 + relative)
+
+
+def filter_condition(g: np.ndarray, x: np.ndarray) -> float:
+    """κ of filtering ``x`` (last axis) by a linear filter whose impulse response is ``g``.
+
+    A recursive filter's rounding at each step acts as an input error there, carried
+    to the output by the filter itself (as for Newmark, :func:`newmark_condition`), and
+    a direct (FIR) one's by its sums: either way ``|δy| ≤ γ |g| * |x|`` to first order,
+    so κ = ``max(|g| * |x|) / max |g * x|``.
+    """
+    g, x = np.atleast_2d(np.asarray(g, dtype=float)), np.atleast_2d(np.asarray(x, dtype=float))
+    n = g.shape[-1] + x.shape[-1] - 1
+    terms = convolve_arrays(np.abs(g)[:, None, :], np.abs(x)[:, None, :], n, delay=0)
+    y = convolve_arrays(g[:, None, :], x[:, None, :], n, delay=0)
+    return float(terms.max() / np.abs(y).max())
+
+
 def to_float32(x):
     """``x`` rounded to float32 precision (kept as float64 for the float64 code paths)."""
     if isinstance(x, ImpulseResponse):
