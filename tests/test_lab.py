@@ -21,6 +21,8 @@ from pyibs.lab.acquisition import second_order
 from pyibs.lab.rod import rod_receptance
 from pyibs.signals import ImpactTest
 
+from tolerance import rel_err, roundoff_bound
+
 #: Short records keep the tests fast; 50 ms hold the pre-trigger and a few wave returns.
 SHORT = LabConfig(duration=0.05, n_impacts=3)
 COMBOS = [(tip, mat) for tip in ("steel", "vinyl") for mat in ("aluminium", "pom")]
@@ -275,11 +277,16 @@ def test_clipping_at_the_range_limit():
         assert (np.abs(records) == limit).sum() > 3
 
 
-def test_laser_displacement_is_the_integral_of_the_velocity():
+def test_laser_displacement_is_the_integral_of_the_velocity(roundoff):
     out = measure_rod("S0", 0.9, "aluminium", "steel", seed=4, config=SHORT)
     for d, v in zip(out["displacement"], out["velocity"], strict=True):
         ref = integrate.cumulative_trapezoid(v.responses, dx=1 / v.fs, axis=-1, initial=0)
-        np.testing.assert_allclose(d.responses, ref, rtol=1e-9, atol=1e-15)
+        # two running sums of the same trapezoids: κ = Σ |terms| / |sum| (they cancel)
+        terms = np.cumsum(np.abs(v.responses), axis=-1) / v.fs
+        for i in range(d.responses.shape[0]):
+            kappa = terms[i].max() / np.abs(ref[i]).max()
+            bound = roundoff_bound(kappa, v.n_samples, computations=2)
+            roundoff.check(rel_err(d.responses[i], ref[i]), bound, f"impact {i}")
         assert d.units["response"] == "m"
 
 

@@ -18,6 +18,9 @@ from pyibs.study import (
     run_study,
 )
 
+from test_estimation import frequency_bound
+from tolerance import rel_err
+
 LAB = LabConfig(duration=0.1)
 OUTCOMES = {"unstable", "coupling", "none", "peaks"}
 FIELDS = {
@@ -123,18 +126,14 @@ def runner():
     ("domain", "delay", "index"),
     [("frequency", 1, "correct"), ("frequency", 0, "correct"), ("frequency-paper", 1, "paper")],
 )
-def test_shared_frequency_estimate_equals_estimate_irf(runner, domain, delay, index):
+def test_shared_frequency_estimate_equals_estimate_irf(runner, domain, delay, index, roundoff):
     """The three index readings come from one IFFT(H1); check against the estimator."""
     irf = runner.irf(Case("aluminium", "steel", "acceleration", domain, delay=delay), "S1")
     test = runner.processed("aluminium", "steel", "S1", "acceleration", 0, domain, "original", 1)
     direct = estimate_irf(test, irf.n_samples, method="frequency", delay=delay, index=index)
     assert irf.delay == direct.delay == delay
-    np.testing.assert_allclose(
-        irf.select(outputs=test.outputs, inputs=(test.input,)).data,
-        direct.data,
-        rtol=1e-10,
-        atol=1e-12 * np.abs(direct.data).max(),
-    )
+    shared = irf.select(outputs=test.outputs, inputs=(test.input,)).data
+    roundoff.check(rel_err(shared, direct.data), frequency_bound(test.forces, computations=2))
 
 
 def test_irf_matrices_are_symmetric_and_estimated_per_delay(runner):
