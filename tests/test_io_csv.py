@@ -8,6 +8,8 @@ import pytest
 from pyibs import io
 from pyibs.signals import Coupled, ImpactTest, ImpulseResponse
 
+from tolerance import formula_bound
+
 FS = 51_200.0
 
 
@@ -115,10 +117,14 @@ def test_foreign_csv_with_units_and_no_metadata(tmp_path):
             w.writerow([repr(float(x)) for x in (t[k], f[k], v[k], 2 * v[k])])
     test = io.read(path)
     assert test.input == "P1" and test.outputs == ("P2", "P3") and test.n_impacts == 1
-    assert test.quantity == "velocity" and test.fs == pytest.approx(1000.0, rel=1e-12)
+    # repr() writes each double exactly; fs comes from the n time stamps (a mean spacing:
+    # n roundings), the unit conversions round once on each side
+    assert test.quantity == "velocity"
+    assert test.fs == pytest.approx(1000.0, rel=formula_bound(n, computations=2))
     assert test.units == {"force": "kN", "response": "mm/s"}
-    np.testing.assert_allclose(test.forces[0], f * 1e3, rtol=1e-15)
-    np.testing.assert_allclose(test.responses[0, 1], 2e-3 * v, rtol=1e-15)
+    conversion = formula_bound(1, computations=2)
+    np.testing.assert_allclose(test.forces[0], f * 1e3, rtol=conversion, atol=0)
+    np.testing.assert_allclose(test.responses[0, 1], 2e-3 * v, rtol=conversion, atol=0)
 
 
 def write_rows(path, header, rows):

@@ -9,6 +9,8 @@ import scipy.io
 from pyibs import io
 from pyibs.signals import Coupled, ImpactTest, ImpulseResponse
 
+from tolerance import formula_bound
+
 FS = 51_200.0
 
 
@@ -114,7 +116,8 @@ def test_reads_an_export_written_by_scipy_with_channels_in_columns(tmp_path):
         time_axis="first",
     )
     assert test.n_impacts == 3 and test.outputs == ("P2", "P3") and test.input == "P1"
-    assert test.fs == pytest.approx(25_600.0, rel=1e-12)
+    # fs from the time vector's mean spacing: one rounding per sample
+    assert test.fs == pytest.approx(25_600.0, rel=formula_bound(n, computations=2))
     assert np.array_equal(test.forces, force.T)
     assert np.array_equal(test.responses[2, 1], acc[:, 1, 2])
 

@@ -8,6 +8,8 @@ from sdypy_sep005.sep005 import assert_sep005
 from pyibs import io
 from pyibs.signals import ImpactTest
 
+from tolerance import formula_bound
+
 FS = 102_400.0
 
 
@@ -69,9 +71,12 @@ def test_channels_from_another_tool():
         Sep005Data.model_validate(ch)
     test = io.from_sep005(channels, force="Hammer", input="S1:1")
     assert test.input == "S1:1" and test.outputs == ("Tip",) and test.n_impacts == 1
-    assert test.fs == pytest.approx(2000.0, rel=1e-12) and test.quantity == "velocity"
-    np.testing.assert_allclose(test.forces[0], 1e3 * np.hanning(n), rtol=1e-15)
-    np.testing.assert_allclose(test.responses[0, 0], 1e-3, rtol=1e-15)
+    # fs from the time stamps' mean spacing (n roundings); kN → N and mm/s → m/s round once
+    assert test.fs == pytest.approx(2000.0, rel=formula_bound(n, computations=2))
+    assert test.quantity == "velocity"
+    conversion = formula_bound(1, computations=2)
+    np.testing.assert_allclose(test.forces[0], 1e3 * np.hanning(n), rtol=conversion, atol=0)
+    np.testing.assert_allclose(test.responses[0, 0], 1e-3, rtol=conversion, atol=0)
 
 
 def test_errors_name_the_channel_or_group():

@@ -14,8 +14,15 @@ import pyuff
 from pyibs import io
 from pyibs.signals import ImpactTest
 
+from tolerance import decimal_unit, formula_bound
+
 FS = 102_400.0  # the paper's sampling frequency, Hz
 DT_6 = float(f"{1 / FS:.5e}")  # the increment as UFF stores it (6 significant digits)
+#: ASCII UFF 58 values carry 12 significant digits (pyuff's writer, pyibs.io.uff's
+#: docstring): their representation error, the u of the file
+ASCII = decimal_unit(12)
+#: one scaling (a unit conversion, 1 / increment) on each side of a comparison
+CONVERSION = formula_bound(1, computations=2)
 
 
 def series(n_impacts=3, n=64, outputs=("S1:1", "S1:2"), input="S1:1", seed=3, **kw):
@@ -76,8 +83,10 @@ def test_ascii_round_trip_to_twelve_digits(tmp_path):
     assert back.outputs == test.outputs and back.input == test.input
     assert back.quantity == "velocity" and back.units == {"force": "N", "response": "m/s"}
     assert back.fs == FS  # exact: the pyibs ID line 5 carries repr(fs)
-    np.testing.assert_allclose(back.forces, test.forces, rtol=5e-12, atol=0)
-    np.testing.assert_allclose(back.responses, test.responses, rtol=5e-12, atol=0)
+    # each value is the nearest 12-significant-digit decimal, read back as the nearest
+    # double; the mm/s → m/s conversion rounds once more
+    np.testing.assert_allclose(back.forces, test.forces, rtol=ASCII, atol=0)
+    np.testing.assert_allclose(back.responses, test.responses, rtol=ASCII + CONVERSION, atol=0)
     assert not np.array_equal(back.responses, test.responses)  # text, not bits
 
 
@@ -112,10 +121,11 @@ def test_reads_an_analyser_style_file_written_by_pyuff(tmp_path, binary):
     assert test.input == "S1:1" and test.outputs == ("S1:1", "S1:2")
     assert test.n_impacts == 3 and test.quantity == "velocity"
     assert test.units == {"force": "N", "response": "mm/s"}  # display units of the file
-    assert test.fs == pytest.approx(FS, rel=5e-6) and test.fs != FS  # 6 digits in the file
-    rtol = 0 if binary else 5e-12
+    # the increment has 6 significant digits in the file; fs = 1 / increment
+    assert test.fs == pytest.approx(FS, rel=decimal_unit(6) + CONVERSION) and test.fs != FS
+    rtol = 0 if binary else ASCII
     np.testing.assert_allclose(test.forces, truth_f, rtol=rtol, atol=0)
-    np.testing.assert_allclose(test.responses, truth_v, rtol=rtol + 1e-15, atol=0)
+    np.testing.assert_allclose(test.responses, truth_v, rtol=rtol + CONVERSION, atol=0)
     assert io.read_uff(path, fs=FS).fs == FS
     # default labels: node and direction
     assert io.read(path).outputs == ("1+Z", "2+Z")
@@ -129,7 +139,7 @@ def test_force_selection_by_node_direction_name_or_callable(tmp_path):
         io.read(path)
     for force in ((1, 3), "Hammer", lambda d: d["id1"] == "Hammer"):
         test = io.read_uff(path, force=force, impact_key="sequence")
-        np.testing.assert_allclose(test.forces, truth_f, rtol=5e-12)
+        np.testing.assert_allclose(test.forces, truth_f, rtol=ASCII, atol=0)
         assert test.input == "1+Z" and test.n_impacts == 3
 
 
@@ -187,8 +197,9 @@ def test_uneven_abscissa_is_accepted_when_evenly_spaced(tmp_path):
         ],
     )
     test = io.read(path)
-    assert test.quantity == "displacement" and test.fs == pytest.approx(FS, rel=5e-6)
-    np.testing.assert_allclose(test.responses[0, 0], v * 1e-3, rtol=5e-12, atol=1e-18)
+    assert test.quantity == "displacement"
+    assert test.fs == pytest.approx(FS, rel=decimal_unit(6) + CONVERSION)
+    np.testing.assert_allclose(test.responses[0, 0], v * 1e-3, rtol=ASCII + CONVERSION, atol=0)
     x_bad = x.copy()
     x_bad[200:] += 0.5 / FS
     pyuff_write(path, [record(3, 3, f, spec=13, unit="N", abscissa_spacing=0, x=x_bad)])
