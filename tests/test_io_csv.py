@@ -104,7 +104,7 @@ def test_coupled_result_round_trips_with_its_metadata(tmp_path):
     assert np.array_equal(back.gaps, c.gaps)
 
 
-def test_foreign_csv_with_units_and_no_metadata(tmp_path):
+def test_foreign_csv_with_units_and_no_metadata(tmp_path, roundoff):
     n = 20
     t = np.arange(n) / 1000.0
     f = np.hanning(n)  # kN
@@ -122,9 +122,10 @@ def test_foreign_csv_with_units_and_no_metadata(tmp_path):
     assert test.quantity == "velocity"
     assert test.fs == pytest.approx(1000.0, rel=formula_bound(n, computations=2))
     assert test.units == {"force": "kN", "response": "mm/s"}
-    conversion = formula_bound(1, computations=2)
-    np.testing.assert_allclose(test.forces[0], f * 1e3, rtol=conversion, atol=0)
-    np.testing.assert_allclose(test.responses[0, 1], 2e-3 * v, rtol=conversion, atol=0)
+    # the reader multiplies each exactly parsed value by its unit's scale: the same
+    # operations here give the same doubles
+    np.testing.assert_array_equal(test.forces[0], f * 1e3)
+    np.testing.assert_array_equal(test.responses[0, 1], (2 * v) * 1e-3)
 
 
 def write_rows(path, header, rows):

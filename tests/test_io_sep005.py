@@ -59,7 +59,7 @@ def test_round_trip_is_exact():
     assert np.array_equal(back.responses, test.responses)
 
 
-def test_channels_from_another_tool():
+def test_channels_from_another_tool(roundoff):
     # one impact, no group, time vector instead of fs, mm/s, the force named explicitly
     n = 50
     time = list(np.arange(n) / 2000.0)
@@ -74,9 +74,9 @@ def test_channels_from_another_tool():
     # fs from the time stamps' mean spacing (n roundings); kN → N and mm/s → m/s round once
     assert test.fs == pytest.approx(2000.0, rel=formula_bound(n, computations=2))
     assert test.quantity == "velocity"
-    conversion = formula_bound(1, computations=2)
-    np.testing.assert_allclose(test.forces[0], 1e3 * np.hanning(n), rtol=conversion, atol=0)
-    np.testing.assert_allclose(test.responses[0, 0], 1e-3, rtol=conversion, atol=0)
+    # the reader multiplies each value by its unit's scale: the same doubles here
+    np.testing.assert_array_equal(test.forces[0], np.hanning(n) * 1e3)
+    np.testing.assert_array_equal(test.responses[0, 0], np.ones(n) * 1e-3)
 
 
 def test_errors_name_the_channel_or_group():

@@ -18,11 +18,14 @@ from tolerance import decimal_unit, formula_bound
 
 FS = 102_400.0  # the paper's sampling frequency, Hz
 DT_6 = float(f"{1 / FS:.5e}")  # the increment as UFF stores it (6 significant digits)
-#: ASCII UFF 58 values carry 12 significant digits (pyuff's writer, pyibs.io.uff's
-#: docstring): their representation error, the u of the file
-ASCII = decimal_unit(12)
 #: one scaling (a unit conversion, 1 / increment) on each side of a comparison
 CONVERSION = formula_bound(1, computations=2)
+
+
+def twelve_digits(x):
+    """``x`` as ASCII UFF 58 stores it: the nearest 12-significant-digit decimal (pyuff's
+    writer, see pyibs.io.uff's docstring), read back as the nearest double."""
+    return np.vectorize(lambda v: float(f"{v:.11e}"))(np.asarray(x, dtype=float))
 
 
 def series(n_impacts=3, n=64, outputs=("S1:1", "S1:2"), input="S1:1", seed=3, **kw):
@@ -73,10 +76,10 @@ def analyser_file(path, binary=0, n_impacts=3, n=50, seed=11, force_spec=13, for
         for k, node in enumerate((1, 2)):
             dsets.append(record(node, 3, truth_v[i, k], spec=11, unit="mm/s", binary=binary))
     pyuff_write(path, dsets)
-    return truth_f, truth_v * 1e-3
+    return truth_f, truth_v  # N, mm/s as written
 
 
-def test_ascii_round_trip_to_twelve_digits(tmp_path):
+def test_ascii_round_trip_to_twelve_digits(tmp_path, roundoff):
     test = series(units={"response": "mm/s"})
     path = io.write(test, tmp_path / "s1.uff")
     back = io.read(path)
@@ -85,8 +88,9 @@ def test_ascii_round_trip_to_twelve_digits(tmp_path):
     assert back.fs == FS  # exact: the pyibs ID line 5 carries repr(fs)
     # each value is the nearest 12-significant-digit decimal, read back as the nearest
     # double; the mm/s → m/s conversion rounds once more
-    np.testing.assert_allclose(back.forces, test.forces, rtol=ASCII, atol=0)
-    np.testing.assert_allclose(back.responses, test.responses, rtol=ASCII + CONVERSION, atol=0)
+    # each value is its 12-digit decimal exactly (pyibs writes SI values)
+    np.testing.assert_array_equal(back.forces, twelve_digits(test.forces))
+    np.testing.assert_array_equal(back.responses, twelve_digits(test.responses))
     assert not np.array_equal(back.responses, test.responses)  # text, not bits
 
 
@@ -114,7 +118,7 @@ def test_records_carry_dof_units_and_grouping_as_documented(tmp_path):
 
 
 @pytest.mark.parametrize("binary", [0, 1], ids=["58", "58b"])
-def test_reads_an_analyser_style_file_written_by_pyuff(tmp_path, binary):
+def test_reads_an_analyser_style_file_written_by_pyuff(tmp_path, binary, roundoff):
     path = tmp_path / "testlab.unv"
     truth_f, truth_v = analyser_file(path, binary=binary)
     test = io.read(path, rename={"1+Z": "S1:1", "2+Z": "S1:2"})
@@ -123,15 +127,16 @@ def test_reads_an_analyser_style_file_written_by_pyuff(tmp_path, binary):
     assert test.units == {"force": "N", "response": "mm/s"}  # display units of the file
     # the increment has 6 significant digits in the file; fs = 1 / increment
     assert test.fs == pytest.approx(FS, rel=decimal_unit(6) + CONVERSION) and test.fs != FS
-    rtol = 0 if binary else ASCII
-    np.testing.assert_allclose(test.forces, truth_f, rtol=rtol, atol=0)
-    np.testing.assert_allclose(test.responses, truth_v, rtol=rtol + CONVERSION, atol=0)
+    stored = (lambda x: x) if binary else twelve_digits  # 58b holds the doubles themselves
+    np.testing.assert_array_equal(test.forces, stored(truth_f))
+    # mm/s → m/s as the reader converts: the stored value times the unit's scale
+    np.testing.assert_array_equal(test.responses, stored(truth_v) * 1e-3)
     assert io.read_uff(path, fs=FS).fs == FS
     # default labels: node and direction
     assert io.read(path).outputs == ("1+Z", "2+Z")
 
 
-def test_force_selection_by_node_direction_name_or_callable(tmp_path):
+def test_force_selection_by_node_direction_name_or_callable(tmp_path, roundoff):
     path = tmp_path / "general.uff"
     # force record of general type, no unit: the file does not say it is a force
     truth_f, _ = analyser_file(path, force_spec=1, force_unit="NONE")
@@ -139,7 +144,7 @@ def test_force_selection_by_node_direction_name_or_callable(tmp_path):
         io.read(path)
     for force in ((1, 3), "Hammer", lambda d: d["id1"] == "Hammer"):
         test = io.read_uff(path, force=force, impact_key="sequence")
-        np.testing.assert_allclose(test.forces, truth_f, rtol=ASCII, atol=0)
+        np.testing.assert_array_equal(test.forces, twelve_digits(truth_f))
         assert test.input == "1+Z" and test.n_impacts == 3
 
 
@@ -184,7 +189,7 @@ def test_frf_record_is_refused_naming_the_data_set(tmp_path):
         io.read(path)
 
 
-def test_uneven_abscissa_is_accepted_when_evenly_spaced(tmp_path):
+def test_uneven_abscissa_is_accepted_when_evenly_spaced(tmp_path, roundoff):
     path = tmp_path / "uneven.uff"
     n = 400
     x = np.arange(n) / FS
@@ -199,7 +204,7 @@ def test_uneven_abscissa_is_accepted_when_evenly_spaced(tmp_path):
     test = io.read(path)
     assert test.quantity == "displacement"
     assert test.fs == pytest.approx(FS, rel=decimal_unit(6) + CONVERSION)
-    np.testing.assert_allclose(test.responses[0, 0], v * 1e-3, rtol=ASCII + CONVERSION, atol=0)
+    np.testing.assert_array_equal(test.responses[0, 0], twelve_digits(v) * 1e-3)
     x_bad = x.copy()
     x_bad[200:] += 0.5 / FS
     pyuff_write(path, [record(3, 3, f, spec=13, unit="N", abscissa_spacing=0, x=x_bad)])

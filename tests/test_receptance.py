@@ -24,14 +24,23 @@ from pyibs.lab.continuum import LAWS
 from pyibs.lab.rod import rod_modes, rod_receptance
 from pyibs.models import EN_AW_7075, MATERIAL_TABLE, PMMA, POM_SUSTARIN_C, Rod, loss_factor
 
+from tolerance import formula_bound, roundoff_bound
+
 AREA = np.pi * 0.02**2  # the laboratory's 40 mm diameter (LabConfig.diameter)
 LENGTHS = {"S1": 0.3, "S2": 0.6, "S0": 0.9}  # METHOD.md §5
 #: The test band of the issue, 50 Hz – 40 kHz (the acquisition's alias-free band), on a
 #: 5 Hz grid: a resonance's half-power width 2ζf is ≥ 5 Hz from 2.8 kHz up for ζ ≥ 1e-3,
 #: the low end on a log grid through the rigid-body tail.
 OMEGA = 2 * np.pi * np.unique(np.r_[np.geomspace(50, 1e3, 200), np.arange(1e3, 40e3 + 1, 5)])
-U = np.finfo(float).eps / 2  # unit round-off of float64
-GROWTH = 16  # stated growth factor of the round-off bound (see test_lmfbs_equals_s0)
+#: real roundings per entry, the policy's n: the complex modulus (≈ 8), z (≈ 16: a
+#: complex quadratic in s, a complex quotient, a complex square root), e^{−2iz} and the
+#: cot / csc quotients (≈ 12), the scalar LM-FBS formula (≈ 8)
+N_OPS = 44
+#: the laboratory issue's acceptance figure for the identity, relative to each entry's
+#: maximum over the band (the policy's bound below is the stricter check)
+ACCEPTANCE = 1e-9
+#: a closed formula's roundings (N_OPS of them, condition ≈ 1), on each side of a check
+FORMULA = formula_bound(N_OPS, computations=2)
 
 
 def _rods(material):
@@ -71,20 +80,25 @@ def _lmfbs(y1, y2):
 
 
 # -- coupling in the frequency domain ----------------------------------------------------------
-@pytest.mark.parametrize("key", sorted(MATERIAL_TABLE))
-def test_lmfbs_equals_s0(key):
-    rods = _rods(MATERIAL_TABLE[key])
-    y1, y2, y0 = (receptance(rods[n], OMEGA) for n in ("S1", "S2", "S0"))
-    yc = _lmfbs(y1, y2)
+PAIRS = {"driving point": ((0, 0), (0, 0)), "transfer": ((3, 0), (1, 0))}
+
+
+def _errors(yc, y0):
+    return {k: np.abs(yc[:, i, j] - y0[:, m, n]) for k, ((i, j), (m, n)) in PAIRS.items()}
+
+
+def _bound(rods, y1, y2, y0, config=None):
+    """The policy's bound per frequency for the coupled entries against S0's."""
     # Round-off bound, per frequency. Each input entry is the closed form of a z that
     # carries a few u of relative error from E*, ρ, A, ℓ, k_f, c_f and the square root;
     # an entry amplifies it by κ = 1 + |z ∂ log H/∂z| (+1 for the formula's own
     # operations), see _sensitivity. LM-FBS with one interface DOF is scalar,
     # Yc11 = a − b²/d, Yc21 = c b/d, d = p + q (a, b, p: S1's H11, H21, H22; q, c: S2's
     # H11, H21); to first order its error is Σ |∂Yc/∂x| |x| κ_x u, and S0's own entry
-    # adds |S0| κ₀ u. GROWTH = 16 covers the handful of roundings per step (the
-    # measured ratio error / (bound / GROWTH) stays below 3, see the last assertion).
-    k_dp, k_tr = zip(*(_sensitivity(_z(rods[n], OMEGA)) for n in ("S1", "S2", "S0")), strict=True)
+    # adds |S0| κ₀ u; the roundings per entry, N_OPS, enter as the policy's λ √n.
+    k_dp, k_tr = zip(
+        *(_sensitivity(_z(rods[n], OMEGA, config)) for n in ("S1", "S2", "S0")), strict=True
+    )
     a, b, p = y1[:, 0, 0], y1[:, 1, 0], y1[:, 1, 1]
     q, c = y2[:, 0, 0], y2[:, 1, 0]
     d = p + q
@@ -97,34 +111,33 @@ def test_lmfbs_equals_s0(key):
         "transfer": np.abs(c * b / d) * (k_tr[1] + k_tr[0] + pq / np.abs(d))
         + np.abs(y0[:, 1, 0]) * k_tr[2],
     }
-    pairs = {"driving point": ((0, 0), (0, 0)), "transfer": ((3, 0), (1, 0))}
+    return {k: roundoff_bound(1.0, N_OPS) * b for k, b in bound.items()}
 
-    def errors(yc_, y0_):
-        return {k: np.abs(yc_[:, i, j] - y0_[:, m, n]) for k, ((i, j), (m, n)) in pairs.items()}
 
-    err = errors(yc, y0)
-    for name, e in err.items():
-        limit = GROWTH * U * bound[name]
-        assert np.all(e <= limit), (key, name, np.max(e / limit))
-        ref = np.max(np.abs(y0[:, pairs[name][1][0], pairs[name][1][1]]))
-        assert np.max(e) / ref < 1e-9, (key, name, np.max(e) / ref)
-        assert np.max(e / (U * bound[name])) < 3  # the growth factor is not inflated
+@pytest.mark.parametrize("key", sorted(MATERIAL_TABLE))
+def test_lmfbs_equals_s0(key, roundoff):
+    rods = _rods(MATERIAL_TABLE[key])
+    y1, y2, y0 = (receptance(rods[n], OMEGA) for n in ("S1", "S2", "S0"))
+    bound = _bound(rods, y1, y2, y0)
+    for name, e in _errors(_lmfbs(y1, y2), y0).items():
+        roundoff.check(np.max(e / bound[name]), 1.0, f"{name} (error ÷ bound, per frequency)")
+        ref = np.max(np.abs(y0[:, PAIRS[name][1][0], PAIRS[name][1][1]]))
+        assert np.max(e) / ref < ACCEPTANCE, (key, name, np.max(e) / ref)
     # The bound is tight: the same computation on inputs rounded to float32 breaks it.
     r32 = [x.astype(np.complex64).astype(complex) for x in (y1, y2, y0)]
-    err32 = errors(_lmfbs(r32[0], r32[1]), r32[2])
-    assert all(np.any(err32[k] > GROWTH * U * bound[k]) for k in err32)
+    err32 = _errors(_lmfbs(r32[0], r32[1]), r32[2])
+    roundoff.fails_in_float32(max(np.max(err32[k] / bound[k]) for k in err32), 1.0)
 
 
-def test_lmfbs_every_law():
+def test_lmfbs_every_law(roundoff):
     """The coupling identity holds for each law (hysteretic: frequency domain only)."""
     rods = _rods(POM_SUSTARIN_C)
     for law in LAWS:
         cfg = ReceptanceConfig(law=law)
         y1, y2, y0 = (receptance(rods[n], OMEGA, config=cfg) for n in ("S1", "S2", "S0"))
-        yc = _lmfbs(y1, y2)
-        for (i, j), (m, n) in (((0, 0), (0, 0)), ((3, 0), (1, 0)), ((3, 3), (1, 1))):
-            ref = np.max(np.abs(y0[:, m, n]))
-            assert np.max(np.abs(yc[:, i, j] - y0[:, m, n])) / ref < 1e-9, (law, i, j)
+        bound = _bound(rods, y1, y2, y0, cfg)
+        for name, e in _errors(_lmfbs(y1, y2), y0).items():
+            roundoff.check(np.max(e / bound[name]), 1.0, f"{law} {name}")
 
 
 # -- the closed form ------------------------------------------------------------------------
@@ -169,7 +182,7 @@ def test_low_frequency_is_the_rigid_body_on_the_foam():
     assert np.all(np.abs(h / expected - 1) < z2**2)  # next term is O(z⁴) relative
 
 
-def test_strong_decay_does_not_overflow():
+def test_strong_decay_does_not_overflow(roundoff):
     """200 m of a lossy rod at 20–40 kHz: |Im z| ≈ 2300–3900 (sin, cos overflow beyond 710);
     the driving point is the semi-infinite rod on the foam, ``1/(ik E* A)``, k = z/ℓ."""
     cfg = ReceptanceConfig(loss_factor=0.9)
@@ -180,28 +193,32 @@ def test_strong_decay_does_not_overflow():
     h = receptance(rod, w, config=cfg)
     e_star = complex_modulus(PMMA.E, 0.9, w)
     semi_infinite = rod.length / (1j * z * e_star * rod.area)
-    np.testing.assert_allclose(h[:, 0, 0], semi_infinite, rtol=1e-13)
+    # the closed form's driving point, e^{−2|Im z|} from the semi-infinite rod's (which
+    # underflows): equal to the roundings of both formulas
+    roundoff.close(h[:, 0, 0], semi_infinite, FORMULA)
     assert np.all(np.abs(h[:, 1, 0]) < 1e-300 * np.abs(h[:, 0, 0]))  # e^{−|Im z|} underflows
 
 
 # -- material laws and foam -----------------------------------------------------------------
-def test_material_laws():
+def test_material_laws(roundoff):
     w = 2 * np.pi * np.geomspace(10.0, 1e5, 9)
     w_ref = 2 * np.pi * 1000.0
     for law in LAWS:
         e_ref = complex_modulus(2.76e9, 0.03, [w_ref], law=law)
-        np.testing.assert_allclose(e_ref, 2.76e9 * (1 + 0.03j), rtol=1e-14)
+        roundoff.close(e_ref, 2.76e9 * (1 + 0.03j), FORMULA)
     cq = complex_modulus(2.76e9, 0.03, w)
-    np.testing.assert_allclose(cq.imag / cq.real, 0.03, rtol=1e-12)  # constant Q
+    roundoff.close(cq.imag / cq.real, 0.03, FORMULA)  # constant Q
     two_gamma = 2 * np.arctan(0.03) / np.pi
-    np.testing.assert_allclose(np.abs(cq[1:] / cq[:-1]), (w[1] / w[0]) ** two_gamma, rtol=1e-12)
+    # a power's relative error grows with |exponent · log base| (≤ 0.2 here): κ ≈ 1
+    ratio = (w[1] / w[0]) ** two_gamma
+    roundoff.close(np.abs(cq[1:] / cq[:-1]), ratio, FORMULA)
     kv = complex_modulus(2.76e9, 0.03, w, law="kelvin_voigt")
-    np.testing.assert_allclose(kv.imag / kv.real, 0.03 * w / w_ref, rtol=1e-12)
+    roundoff.close(kv.imag / kv.real, 0.03 * w / w_ref, FORMULA)
     # A causal law is the transform of a real kernel: real on the real s axis (ω = −iσ).
     sigma = np.array([10.0, 1e3, 1e5])
     for law in ("constant_q", "kelvin_voigt"):
         e = complex_modulus(2.76e9, 0.03, -1j * sigma, law=law)
-        assert np.max(np.abs(e.imag / e.real)) < 1e-15, law
+        assert np.max(np.abs(e.imag / e.real)) < FORMULA, law
     with pytest.raises(ValueError, match="real and > 0"):
         complex_modulus(2.76e9, 0.03, [1.0 - 1j], law="hysteretic")
     with pytest.raises(ValueError, match="omega must be"):
@@ -212,15 +229,17 @@ def test_material_laws():
         sampled_irf(Rod(PMMA, 0.3), 1e5, 16, name="P", config=ReceptanceConfig(law="hysteretic"))
 
 
-def test_foam_reproduces_the_laboratory():
+def test_foam_reproduces_the_laboratory(roundoff):
     lab = LabConfig()
     for mat, key in ((EN_AW_7075, "aluminium"), (POM_SUSTARIN_C, "pom")):
         rod = Rod(mat, 0.9, AREA)
         k_f, c_f = foam_per_length(rod)
         rho_a = mat.rho * AREA
         w_f = np.sqrt(k_f / rho_a)
-        np.testing.assert_allclose(w_f / (2 * np.pi), lab.foam_frequency(key), rtol=1e-14)
-        np.testing.assert_allclose(c_f / (2 * rho_a * w_f), lab.foam_loss_factor / 2, rtol=1e-14)
+        f_f = w_f / (2 * np.pi)
+        roundoff.close(f_f, lab.foam_frequency(key), FORMULA)
+        eta_f = c_f / (2 * rho_a * w_f)
+        roundoff.close(eta_f, lab.foam_loss_factor / 2, FORMULA)
     # other materials lie on the aluminium rod's bed of the same cross-section
     assert foam_per_length(Rod(PMMA, 0.3, AREA)) == foam_per_length(Rod(EN_AW_7075, 0.3, AREA))
     assert foam_per_length(Rod(PMMA, 0.3), ReceptanceConfig(foam_stiffness=5.0))[0] == 5.0

@@ -610,6 +610,14 @@ class Roundoff:
             f"{what}: error {err:.3g} exceeds the round-off bound {bound:.3g}"
         )
 
+    def close(self, actual, desired, bound: float, what: str = "") -> None:
+        """Elementwise relative agreement, ``max |a − d| / |d| ≤ bound``, recorded."""
+        actual, desired = np.asarray(actual), np.asarray(desired)
+        diff = np.abs(actual - desired)
+        scale = np.abs(desired)
+        err = np.divide(diff, scale, out=np.where(diff == 0, 0.0, np.inf), where=scale > 0)
+        self.check(float(err.max()), bound, what)
+
     def fails_in_float32(self, err32: float, bound: float, what: str = "") -> None:
         """Assert the bound is tight: the computation at float32 precision fails it."""
         assert err32 > bound, (
@@ -656,7 +664,7 @@ def headroom_report(records=None, top: int = 5) -> str:
     records = RECORDS if records is None else records
     worst: dict[str, tuple[float, str]] = {}
     for site, what, err, bound in records:
-        ratio = err / bound
+        ratio = err / bound if bound > 0 else (0.0 if err == 0 else math.inf)
         if ratio >= worst.get(site, (-1.0, ""))[0]:
             worst[site] = (ratio, what)
     rows = sorted(worst.items(), key=lambda kv: -kv[1][0])[:top]
