@@ -15,6 +15,8 @@ from pyibs.models import (
 
 from conftest import DT, hertz_pulse
 from tolerance import (
+    LAMBDA,
+    U,
     coupling_condition,
     formula_bound,
     newmark_irf_ld,
@@ -58,10 +60,17 @@ def test_two_rods_equal_the_assembled_newmark_model(rods, quantity, roundoff):
     kappa = coupling_condition(exact(rods, quantity), interface, force, result)
     roundoff.check(gap, 2 * roundoff_bound(max(kappa["S1:2"], kappa["S2:1"]), N), "gap")
     assert np.abs(result.interface_forces).max() > 10.0
-    # the library's own float64 Newmark IRFs give the same coupling (a plain smoke
-    # check: their own recursion errors are not what this test bounds)
+    # the library's own float64 Newmark IRFs: their error against extended precision is
+    # an input error of the coupling, which carries it as it carries its own rounding
     parts64 = [newmark_irf(r, DT, N, quantity) for r in rods]
-    assert rel_err(couple(parts64, interface, force).responses["S2:2"], ref["S2:2"]) < 1e-6
+    eps = max(rel_err(p.data, e.data) for p, e in zip(parts64, exact(rods, quantity), strict=True))
+    plain = couple(parts64, interface, force)
+    kappa = coupling_condition(parts64, interface, force, plain)
+    gamma = LAMBDA * np.sqrt(N) * U + eps
+    for lab in labels:
+        roundoff.check(
+            rel_err(plain.responses[lab], ref[lab]), gamma * kappa[lab], f"float64 {lab}"
+        )
 
 
 @pytest.mark.parametrize("quantity", QUANTITIES)

@@ -130,12 +130,14 @@ def test_a_response_that_stays_the_unassembled_part_is_a_coupling_issue():
     assert m.score(ref, part, DT, time_tol=TOL).outcome in ("none", "peaks")
 
 
-def test_wrong_initial_peak_is_flagged():
+def test_wrong_initial_peak_is_flagged(roundoff):
     heights = np.ones(8)
     heights[0] = 1.6
     s = m.score(pulse_train(), pulse_train(heights=heights), DT, time_tol=TOL)
     assert s.initial_peak_wrong and s.peaks == 0 and s.outcome == "none"
-    assert s.initial_peak_error == pytest.approx(0.6, rel=1e-6)
+    # the same sampled pulse scaled by 1.6 (neighbours' tails are e^{-50} below): the
+    # peaks' ratio minus one, a few roundings on each side
+    roundoff.close(s.initial_peak_error, 0.6, formula_bound(8, computations=2))
 
 
 def staircase(step_scale=1.0, n=N):
