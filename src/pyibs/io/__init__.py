@@ -9,7 +9,7 @@ suffix                  functions            holds
 ``.npz``                read_native /        ImpactTest, ImpulseResponse, Coupled —
                         write_native         lossless, versioned (native.py)
 ``.uff .unv .uf``       read_uff /           ImpactTest(s) as UFF 58 / 58b time records
-                        write_uff            (needs ``pyibs[uff]``)
+                        write_uff            (pyuff)
 ``.csv``                read_csv /           ImpactTest, ImpulseResponse, Coupled as a
                         write_csv            time column plus named channels
 ``.mat``                read_mat /           the three containers, MAT v5; v7.3 read
