@@ -1,43 +1,61 @@
 """The suite's one tolerance policy for results that must agree to round-off.
 
-Rule
-----
+The rule
+--------
 A round-off bound is never a number read off one machine. It is
 
-    bound = √n · u · κ
+    bound = c · λ √n · u · κ
 
-- ``u`` is the unit round-off of the arithmetic (2⁻⁵³ for float64);
-- ``n`` is the length of the longest recurrence or sum in the computation (the steps of
-  a coupling, the terms of a convolution, the rows of a least-squares system): the
-  *growth* that the module docstrings state (``pyibs._volterra``: forward substitution,
-  stepped or divided, is backward stable with a constant that grows with the step count;
-  ``pyibs.convolution``: direct sums and FFTs of length n);
-- ``κ`` is a condition number computed from the test's own inputs by one of the
-  functions below — the factor by which the computation can amplify relative
-  perturbations of size ``u`` in its operations into the output that is compared.
+- ``u`` is the unit round-off of the arithmetic (2⁻⁵³ for float64; for a decimal file
+  format of d digits its representation unit, :func:`decimal_unit`);
+- ``n`` is the growth the computation states: the length of its longest recurrence or
+  sum (the steps of a coupling or a Newmark run, the samples behind a normal matrix,
+  the depth log₂ N of an FFT, the roundings of a closed formula);
+- ``κ`` is a condition number computed from the test's own inputs by a first-order
+  rounding analysis of the computation: every operation's rounding is a local error of
+  relative size u times the size of its terms, carried to the compared output by the
+  computation's own linear response, so κ = (size of the carried local terms) /
+  (size of the output). One function per kind of computation:
+  :func:`coupling_condition` (IBS: the right-hand side, the history sums, the responses;
+  FFT convolutions and the fast solver's block updates err normwise, term-by-term sums
+  componentwise), :func:`volterra_condition` and :func:`residual_condition` (the
+  Volterra kernels), :func:`newmark_condition` (an average-acceleration run, carried by
+  the model's response to unit forces), :func:`normal_condition` and
+  :func:`spectral_condition` (the time- and frequency-domain estimators),
+  :func:`convolution_condition`, :func:`filter_condition`, :func:`formula_bound`
+  (closed formulas, κ = 1); :func:`linearized` and :func:`nonlinear_bounds` judge
+  couplings with interface laws on their stiffest tangent;
+- ``c`` counts the computations compared: two float64 computations of one answer both
+  err (``computations=2``); against an extended-precision reference only one does.
 
-Why √n and not n. The worst-case bound of a length-n recurrence is γₙ = nu/(1 − nu)
+Why λ√n and not n. The worst-case bound of a length-n recurrence is γₙ = nu/(1 − nu)
 (Higham, *Accuracy and Stability of Numerical Algorithms*, 2nd ed., §3); it assumes every
-rounding error has the worst sign. Rounding errors of independent operations behave as
-zero-mean random variables, and the probabilistic analysis of Higham & Mary (SIAM J. Sci.
-Comput. 41, 2019) gives γ̃ₙ(λ) = λ√n·u, holding with probability at least
-1 − 2 exp(−λ²(1−u)²/2): at λ = 6 the bound fails with probability below 10⁻⁷. We take
-λ = 6 (:data:`LAMBDA`). The worst-case bound is ~√n/6 times looser and could not tell a
-float32 computation from a float64 one at the step counts of this suite.
+rounding has the worst sign. Roundings of independent operations behave as zero-mean
+random variables (Higham & Mary, SIAM J. Sci. Comput. 41, 2019): γ̃ₙ(λ) = λ√n·u holds
+with probability at least 1 − 2 exp(−λ²(1−u)²/2), below 10⁻⁷ of failing at λ = 6
+(:data:`LAMBDA`). For the same reason errors of different steps, carried by a linear
+response, add in quadrature (the ``rss`` of the condition functions). The worst case
+is ~√n/6 times looser and could not tell a float32 computation from a float64 one.
 
-Tightness. A loose bound passes everything. So every bound site also checks, once, that
-the *same computation in float32 precision* fails it: the library computes in float64
-throughout, so the check rounds the computation's inputs to float32, which is the error
-any float32 computation makes at least (:func:`to_float32`).
+Extended precision. Where no formula describes the reference, it is computed in
+``np.longdouble`` (x87, u = 2⁻⁶⁴): the Newmark runs of the assembled models and the
+parts' IRFs (:func:`newmark_irf_ld`, :func:`newmark_response_ld`,
+:func:`free_response_ld`), the state-space parts of ``test_delay``. Their error is then
+three orders below the float64 one, and the bound is the computation under test's alone.
+An input that carries float64 error of its own (the library's Newmark IRFs, estimated
+IRFs) enters with its error measured against such a reference.
+
+Tightness. A loose bound passes everything, so each bound also fails, once, for the same
+computation at float32 precision (:meth:`Roundoff.fails_in_float32`). Where the library
+computes in float64 whatever it is given, the check rounds the computation's inputs to
+float32 (:func:`to_float32`), or its normal equations (:func:`normal_solve_float32`), or
+runs the same recursion in float32 (``newmark_run_ld(dtype=np.float32)``).
 
 Headroom. Every checked site records measured error ÷ bound (:class:`Roundoff`); the
-suite prints the five tightest sites at the end of a run. Kernels of different BLAS
-builds move these errors by up to ~4×, so every site keeps ≥ 10× headroom.
-
-Reference computations. Where the truth is itself computed in float64 (a Newmark run of
-the assembled model), its rounding errors are propagated by the same coupled dynamics as
-those of the computation under test; κ is taken for the computation under test and the
-factor :data:`N_COMPUTATIONS` counts both.
+suite prints the five tightest sites at the end of a run and writes them all to
+``.pytest_cache/headroom.json`` (``python tests/tolerance.py FILE`` prints them again,
+as CI does). Kernels of other BLAS builds move these errors by up to ~4×, so every site
+keeps ≥ 10× headroom here.
 """
 
 from __future__ import annotations
@@ -60,10 +78,8 @@ from pyibs.joints import Joint
 from pyibs.laws import InterfaceLaw
 
 U = float(np.finfo(np.float64).eps) / 2  # unit round-off of float64, 2⁻⁵³
-U32 = float(np.finfo(np.float32).eps) / 2  # of float32, 2⁻²⁴
 QUANTITIES = ("displacement", "velocity", "acceleration")
 LAMBDA = 6.0  # Higham & Mary's λ: the bound fails with probability < 1e-7
-N_COMPUTATIONS = 2  # the computation under test and a float64 reference of it
 
 
 def roundoff_bound(kappa: float, n: int, *, computations: int = 1, u: float = U) -> float:
