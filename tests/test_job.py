@@ -130,7 +130,7 @@ def _lab_job(folder, extra=""):
     return text.replace('formats = ["npz"]', 'formats = ["npz", "csv"]') + extra
 
 
-def test_run_job_writes_everything(exported, tmp_path):
+def test_run_job_writes_everything(exported, tmp_path, roundoff):
     job = pj.load_job(_write(exported, _lab_job(exported), "job_a.toml"))
     job = pj.Job(**{**job.__dict__, "output": pj.Output(tmp_path / "out")})
     calls = []
@@ -145,8 +145,8 @@ def test_run_job_writes_everything(exported, tmp_path):
     assert not [p for p in (tmp_path / "out").iterdir() if p.name.startswith(".pyibs-stage")]
     # physics: momentum enters at S1:1 only, so the interface force is the reaction of
     # S2 and the two sides of the interface move together (compatibility in velocity)
-    c = res.coupled
-    np.testing.assert_allclose(c.response("S1:2"), c.response("S2:1"), atol=1e-9)
+    parts = list(res.irfs.values())
+    roundoff.compatible(parts, {job.load.dof: res.force}, res.coupled, "S1:2", "S2:1")
     assert [x.dof for x in res.comparisons] == ["S1:1", "S2:2"]
     assert res.comparisons[0].score.peaks >= 3
 

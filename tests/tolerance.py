@@ -279,8 +279,10 @@ def kernel_of(parts, interface, shifted: bool = False) -> np.ndarray:
     """The Volterra kernel ``Y`` (K, p, p) of a linear coupling, joints included."""
     parts = _as_coupled(parts, shifted)
     booleans = boolean_matrices(parts, [tuple(p[:2]) for p in interface])
+    n = max(p.n_samples for p in parts)  # a shorter part's IRF is zero beyond its end
     y = sum(
-        np.einsum("pa,abj,qb->jpq", b, p.data, b) for p, b in zip(parts, booleans, strict=True)
+        np.einsum("pa,abj,qb->jpq", b, np.pad(p.data, ((0, 0), (0, 0), (0, n - p.n_samples))), b)
+        for p, b in zip(parts, booleans, strict=True)
     )
     for r, pair in enumerate(interface):
         if len(pair) > 2 and isinstance(pair[2], Joint):
@@ -640,6 +642,21 @@ class Roundoff:
             f"{what}: the bound {bound:.3g} is loose — the computation at float32 precision "
             f"passes it (error {err32:.3g})"
         )
+
+    def compatible(self, parts, forces, result, a: str, b: str) -> None:
+        """The pair ``(a, b)`` of a coupling moves together, within both responses' bounds.
+
+        ``result`` is the :class:`pyibs.Coupled` of ``parts`` under ``forces``; the gap is
+        compared with ``max |y_a|``.
+        """
+        kappa = coupling_condition(parts, result.interface, forces, result)
+        ya, yb = result.responses[a], result.responses[b]
+        scale = np.abs(ya).max()
+        n = result.n_valid
+        bound = (
+            roundoff_bound(kappa[a], n) + roundoff_bound(kappa[b], n) * np.abs(yb).max() / scale
+        )
+        self.check(float(np.abs(ya - yb).max() / scale), bound, f"{a} = {b}")
 
     def coupling(self, parts, interface, forces, truth, labels, *, n=None, lam=None, **kw):
         """Couple ``parts`` and check every label against ``truth`` (float32 check too).
