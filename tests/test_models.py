@@ -60,6 +60,10 @@ def test_foam_support_sets_the_rigid_body_frequency(roundoff):
     # the square root halves that
     bound = roundoff_bound(eig[-1] / eig[0], model.K.shape[0]) / 2
     roundoff.check(abs(np.sqrt(eig[0]) / (2 * np.pi) / 10.0 - 1), bound)
+    # LAPACK in single precision (numpy keeps float32 through solve and eigvals)
+    m32, k32 = model.M.astype(np.float32), model.K.astype(np.float32)
+    low = np.sort(np.linalg.eigvals(np.linalg.solve(m32, k32)).real)
+    roundoff.fails_in_float32(abs(np.sqrt(float(low[0])) / (2 * np.pi) / 10.0 - 1), bound)
 
 
 def test_newmark_irfs_start_positive_and_are_reciprocal(roundoff):

@@ -6,7 +6,7 @@ import pytest
 from pyibs import ImpactTest, ImpulseResponse, couple
 from pyibs.quantities import derivative, differentiated, integrated, running_integral
 
-from tolerance import rel_err, roundoff_bound
+from tolerance import rel_err, roundoff_bound, to_float32
 
 DT = 1e-5
 T0, WIDTH, F0 = 5e-3, 3e-5, 8e3  # a Gaussian-windowed 8 kHz burst, band-limited below 0.4 fs
@@ -51,7 +51,10 @@ def test_integral_along_an_axis(roundoff):
     other = running_integral(stack.T, DT, axis=0).T
     n_fft = 2048  # next_fast_len(2 n) for n = 1000
     kappa = DT * (np.linalg.norm(a) * np.log2(n_fft) + np.abs(a).sum()) / np.abs(out).max()
-    roundoff.check(rel_err(other, out), roundoff_bound(kappa, a.size, computations=2))
+    bound = roundoff_bound(kappa, a.size, computations=2)
+    roundoff.check(rel_err(other, out), bound)
+    low = running_integral(to_float32(stack), DT)
+    roundoff.fails_in_float32(rel_err(low, out), bound)
 
 
 def test_integrated_test_is_a_velocity_test():
