@@ -63,10 +63,10 @@ def overhead(client) -> list[tuple]:
 
 
 def study(client, quick: bool) -> tuple[list[tuple], int]:
-    from pyibs._study_runner import group_task
     from pyibs.execution import run_tasks
     from pyibs.lab import LabConfig
     from pyibs.study import StudyConfig
+    from pyibs.study.runner import group_task
 
     config = StudyConfig.quick() if quick else StudyConfig()
     lab = LabConfig(duration=0.1) if quick else None
@@ -105,8 +105,8 @@ def _identical(a, b) -> bool:
 
 
 def bootstrap_case(client, n: int) -> tuple[list[tuple], str]:
-    from pyibs.bootstrap import bootstrap
     from pyibs.job import load_job, run_job
+    from pyibs.job.bootstrap import bootstrap
     from pyibs.lab import LabConfig, paper_experiment
     from pyibs.lab.export import export_experiment
 
@@ -132,8 +132,8 @@ def bootstrap_case(client, n: int) -> tuple[list[tuple], str]:
             rows.append((name, boot.info["workers"], n, f"{wall:.2f}", f"{wall / n * 1e3:.1f}",
                          f"{boot.info['task_wall_s']:.2f}", f"{boot.info['task_cpu_s']:.2f}",
                          f"{boot.diverged_fraction:.1%}", same))  # fmt: skip
-        from pyibs._bootstrap_report import peak_table
-        from pyibs.report import to_markdown
+        from pyibs.job.bootstrap_report import peak_table
+        from pyibs.study.report import to_markdown
 
         table = to_markdown(peak_table(first))
     return rows, f"Full-data run (identify + couple + score): {t_full:.3f} s.\n\n{table}"

@@ -12,7 +12,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-import pyibs.bootstrap as pb
+import pyibs.job.bootstrap as pb
 from pyibs.cli import main
 from pyibs.job import load_job, run_job
 from pyibs.lab import LabConfig, paper_experiment

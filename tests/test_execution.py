@@ -240,7 +240,7 @@ def _study_records(result) -> list[dict]:
 
 
 def test_study_grid_through_the_execution_layer(tmp_path, dask_client, monkeypatch):
-    import pyibs._study_runner as runner
+    import pyibs.study.runner as runner
     from pyibs.lab import LabConfig
     from pyibs.study import StudyConfig, run_paper_study
 

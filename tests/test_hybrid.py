@@ -150,7 +150,7 @@ def test_bad_free_responses_and_initial_gaps(rods):
 def test_laboratory_contact_case(tmp_path):
     """The measured S1 struck by a numerical rod: the prediction from estimated IRFs
     matches the fully numerical reference's first contact (peak, separation)."""
-    from pyibs.hybrid_demo import run_contact_case, write_contact_section
+    from pyibs.study.contact import run_contact_case, write_contact_section
 
     result = run_contact_case(seed=0, n_steps=400)
     dt = result.time[1] - result.time[0]

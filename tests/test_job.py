@@ -179,7 +179,7 @@ def test_failed_run_keeps_previous_outputs(exported, tmp_path, monkeypatch):
     before = {n: p.read_bytes() for n, p in first.written.items()}
     mtimes = {n: os.stat(p).st_mtime_ns for n, p in first.written.items()}
 
-    import pyibs._job_report as jr
+    import pyibs.job.report as jr
 
     calls = []
 
@@ -292,7 +292,7 @@ def test_integrated_accelerations_in_a_job(tmp_path):
     assert drive.score.error_rms < 0.5 * drive_plain.score.error_rms
     assert drive.score.peaks >= 2
     # the bootstrap resamples the integrated records and differentiates the same way
-    from pyibs.bootstrap import bootstrap
+    from pyibs.job.bootstrap import bootstrap
 
     boot = bootstrap(job, 4, seed=1, result=res)
     assert boot.samples["S1:1"].shape == (4, n)

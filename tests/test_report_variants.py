@@ -2,8 +2,8 @@
 
 import pytest
 
-from pyibs import report
-from pyibs._study_variants import GROWTH_LIMIT
+from pyibs.study import report
+from pyibs.study.variants import GROWTH_LIMIT
 
 
 def outcome(verdict_stable, growth, diverged):

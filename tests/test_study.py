@@ -5,8 +5,6 @@ import json
 import numpy as np
 import pytest
 
-from pyibs import report
-from pyibs._study_runner import Runner
 from pyibs.estimation import estimate_irf
 from pyibs.lab import LabConfig, paper_experiment
 from pyibs.study import (
@@ -14,9 +12,11 @@ from pyibs.study import (
     VARIANTS,
     Case,
     StudyConfig,
+    report,
     run_paper_study,
     run_study,
 )
+from pyibs.study.runner import Runner
 
 LAB = LabConfig(duration=0.1)
 OUTCOMES = {"unstable", "coupling", "none", "peaks"}
@@ -176,7 +176,7 @@ def test_plotting_panels_return_their_axes_and_save_atomically(tmp_path):
 
 
 def test_quick_study_records_the_extended_variants(quick, tmp_path):
-    from pyibs import _study_variants as sv
+    from pyibs.study import variants as sv
 
     cfg = StudyConfig.quick()
     path = report.write_json(tmp_path / "r.json", {"cases": quick.records()})
@@ -298,9 +298,9 @@ def test_stability_first_takes_the_smallest_factor_predicted_stable(quick):
 
 
 def test_joint_follows_its_stated_rule(quick):
-    from pyibs import _study_variants as sv
     from pyibs.filtering import cutoff_frequency
     from pyibs.models.materials import MATERIALS
+    from pyibs.study import variants as sv
 
     area = np.pi * LAB.diameter**2 / 4
     for r in [r for r in quick.records() if r["variant"] == "auto+joint"]:

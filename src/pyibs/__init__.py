@@ -44,8 +44,8 @@ Subpackages and modules imported on demand
     pyibs.io            read / write: native .npz, UFF 58/58b, CSV, MAT, SEP-005
     pyibs.job           TOML job files: files → IRFs → coupling → report
     pyibs.execution     sweeps: serial, process pool or Dask, resumable store
-    pyibs.bootstrap     bootstrap bands of a job's coupled prediction
-    pyibs.hybrid_demo   the laboratory contact case: measured rod struck by a numerical one
+    pyibs.job.bootstrap     bootstrap bands of a job's coupled prediction
+    pyibs.study.contact   the laboratory contact case: measured rod struck by a numerical one
     pyibs.plotting      matplotlib figures (leaf module)
 
 Conventions: SI units; time is the last axis; ``delay=1`` is the paper's Cauchy product

@@ -83,12 +83,12 @@ import warnings
 
 import numpy as np
 
-from . import bandwidth, metrics
-from .bandwidth import EIGEN_MARGIN, BandwidthChoice
-from .filtering import cutoff_frequency
-from .joints import Joint
-from .stability import StabilityVerdict, check_stability
-from .study import INTERFACE, ONSET_MARGIN, Case
+from .. import bandwidth, metrics
+from ..bandwidth import EIGEN_MARGIN, BandwidthChoice
+from ..filtering import cutoff_frequency
+from ..joints import Joint
+from ..stability import StabilityVerdict, check_stability
+from .cases import INTERFACE, ONSET_MARGIN, Case
 
 __all__ = [
     "GROWTH_LIMIT",

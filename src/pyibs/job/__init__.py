@@ -18,7 +18,7 @@ path). Paths are relative to the job file.
 
 from __future__ import annotations
 
-from ._job_config import (
+from .config import (
     EXAMPLE,
     FORMATS,
     Bandwidth,
@@ -35,8 +35,8 @@ from ._job_config import (
     load_job,
     parse_job,
 )
-from ._job_run import Comparison, JobResult, read_force, run_job
-from ._job_steps import identify, irf_length, preprocess_test, read_records
+from .run import Comparison, JobResult, read_force, run_job
+from .steps import identify, irf_length, preprocess_test, read_records
 
 __all__ = [
     "EXAMPLE",

@@ -1,6 +1,6 @@
 """The steps of a coupling job before the coupling: read, process, identify.
 
-Each step is a function of the job's settings (:mod:`pyibs._job_config`) that
+Each step is a function of the job's settings (:mod:`pyibs.job.config`) that
 :func:`pyibs.job.run_job` chains and a user may call alone (:mod:`pyibs.job` exports them).
 """
 
@@ -12,13 +12,13 @@ from pathlib import Path
 
 import numpy as np
 
-from . import io as pio
-from ._job_config import Bandwidth, IRFSettings, Preprocess, Records
-from .estimation import estimate_irf, force_lengths
-from .filtering import downsample, lowpass
-from .preprocess import align_to_trigger, detect_double_impact, exclude_impacts, force_window
-from .quantities import integrated
-from .signals import ImpactTest, ImpulseResponse
+from .. import io as pio
+from ..estimation import estimate_irf, force_lengths
+from ..filtering import downsample, lowpass
+from ..preprocess import align_to_trigger, detect_double_impact, exclude_impacts, force_window
+from ..quantities import integrated
+from ..signals import ImpactTest, ImpulseResponse
+from .config import Bandwidth, IRFSettings, Preprocess, Records
 
 # ------------------------------------------------------------------------- reading
 _SERIES_READERS = {

@@ -12,15 +12,15 @@ from types import MappingProxyType
 
 import numpy as np
 
-from . import io as pio
-from . import metrics
-from ._job_config import Bandwidth, Job, Preprocess
-from ._job_steps import identify, preprocess_test, read_records
-from .assembly import couple
-from .bandwidth import choose_factor
-from .convolution import back_convolution
-from .quantities import differentiated, steps_with_tail, uncoupled_response
-from .signals import Coupled, ImpactTest, ImpulseResponse
+from .. import io as pio
+from .. import metrics
+from ..assembly import couple
+from ..bandwidth import choose_factor
+from ..convolution import back_convolution
+from ..quantities import differentiated, steps_with_tail, uncoupled_response
+from ..signals import Coupled, ImpactTest, ImpulseResponse
+from .config import Bandwidth, Job, Preprocess
+from .steps import identify, preprocess_test, read_records
 
 Progress = Callable[[int, int, str], None]
 
@@ -191,7 +191,7 @@ def _force_only_csv(path: Path) -> ImpactTest | None:
     """A CSV of ``time [s]`` and one force column (``[N]``, ``[kN]`` …), or None."""
     import csv
 
-    from .io._common import UNITS, even_spacing
+    from ..io._common import UNITS, even_spacing
 
     lines = [ln for ln in path.read_text(encoding="utf-8").splitlines() if ln.strip()]
     lines = [ln for ln in lines if not ln.startswith("#")]
@@ -385,7 +385,7 @@ def run_job(job: Job, *, progress: Progress | None = None, write: bool = True) -
     if not write:
         tick("done")
         return result
-    from ._job_report import write_outputs  # figures and files: a leaf of the job
+    from .report import write_outputs  # figures and files: a leaf of the job
 
     info["timings_s"]["total_before_writing"] = _time.perf_counter() - t_start
     written = write_outputs(result)

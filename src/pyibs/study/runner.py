@@ -12,17 +12,17 @@ import warnings
 
 import numpy as np
 
-from . import _study_variants as variants
-from . import metrics
-from ._threads import one_thread
-from .assembly import InstabilityWarning, couple
-from .convolution import back_convolution, convolve
-from .estimation import estimate_irf
-from .filtering import cutoff_frequency, downsample, lowpass
-from .preprocess import align_to_trigger, detect_double_impact, force_window
-from .quantities import differentiated, integrated, steps_with_tail, uncoupled_response
-from .signals import Coupled, ImpactTest, ImpulseResponse
-from .study import (
+from .. import metrics
+from .._threads import one_thread
+from ..assembly import InstabilityWarning, couple
+from ..convolution import back_convolution, convolve
+from ..estimation import estimate_irf
+from ..filtering import cutoff_frequency, downsample, lowpass
+from ..preprocess import align_to_trigger, detect_double_impact, force_window
+from ..quantities import differentiated, integrated, steps_with_tail, uncoupled_response
+from ..signals import Coupled, ImpactTest, ImpulseResponse
+from . import variants
+from .cases import (
     CROP_MARGIN,
     INTERFACE,
     ONSET_MARGIN,
@@ -357,7 +357,7 @@ def group_results(runner: Runner, group, config: StudyConfig, report) -> tuple[l
 
 def lab_group(group, seed, lab_config, config, queue):
     """One (material, tip) group: laboratory, then its cases (runs in a worker)."""
-    from .lab import paper_experiment  # the laboratory is only needed here
+    from ..lab import paper_experiment  # the laboratory is only needed here
 
     with one_thread(None):
         t0 = _time.perf_counter()

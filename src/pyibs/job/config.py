@@ -14,8 +14,8 @@ from typing import Literal
 
 import numpy as np
 
-from . import io as pio
-from .joints import Joint
+from .. import io as pio
+from ..joints import Joint
 
 if sys.version_info >= (3, 11):
     import tomllib

@@ -11,9 +11,9 @@ from pathlib import Path
 
 import numpy as np
 
-from . import plotting
-from .report import Table, to_markdown, write_json, write_text
-from .signals import SI_UNITS
+from .. import plotting
+from ..signals import SI_UNITS
+from ..study.report import Table, to_markdown, write_json, write_text
 
 __all__ = ["figure", "peak_table", "records", "report_section", "write_bootstrap"]
 

@@ -1,7 +1,7 @@
 """Outputs of a coupling job: result files, ``results.json``, ``report.md``, figures.
 
 The figures are composed from :mod:`pyibs.plotting` panels and the files written with
-:mod:`pyibs.io` and :mod:`pyibs.report`'s JSON and text writers, the functions the
+:mod:`pyibs.io` and :mod:`pyibs.study.report`'s JSON and text writers, the functions the
 demo's report uses. :func:`write_outputs` stages every file in a temporary folder
 inside the output folder and moves them into place only when all are complete.
 """
@@ -15,13 +15,13 @@ from pathlib import Path
 
 import numpy as np
 
-from . import io as pio
-from . import plotting
-from ._version import __version__
-from .filtering import cutoff_frequency
-from .io._common import IRF_UNITS
-from .report import Table, to_markdown, write_json, write_text
-from .signals import SI_UNITS
+from .. import io as pio
+from .. import plotting
+from .._version import __version__
+from ..filtering import cutoff_frequency
+from ..io._common import IRF_UNITS
+from ..signals import SI_UNITS
+from ..study.report import Table, to_markdown, write_json, write_text
 
 __all__ = ["figures", "records", "report_markdown", "write_outputs"]
 

@@ -1,37 +1,15 @@
-"""The paper's study as a parameter sweep: laboratory records → IRFs → IBS → scores.
-
-For every case (material × tip × quantity × IRF domain × bandwidth × averages × index
-convention) the pipeline of ``DESIGN.md`` runs on the virtual laboratory's records:
-
-1. per rod and series: reject double impacts (on the raw records), limit the bandwidth
-   if the case asks (``lowpass`` or ``downsample``, on the raw records with pre-trigger),
-   align to the trigger (pre-trigger removed) and force-window;
-2. estimate the IRF column of each substructure (S1, S2) from its series, join the
-   series (a laser sees one rod end per series) and complete the symmetric 2×2 matrix;
-3. couple S1 and S2 at ``("S1:2", "S2:1")`` for the material's window with the force of
-   the reference impact of the S0 series, processed like the parts;
-4. score the driving point S1:1 against the reference's S0:1 (:func:`pyibs.metrics.score`)
-   and report errors at the far end (S2:2 against S0:2) and against the unfiltered
-   reference.
-
-Processed records and IRFs are cached by the keys they depend on, so cases sharing them
-(e.g. the two frequency-domain index variants share the processed records; the IRF is
-estimated once per delay) compute them once. The runner never prints; it reports
-through an optional ``progress(done, total, description)`` callback.
-"""
+"""The study's cases and results: :class:`Case`, :class:`StudyConfig`, :class:`CaseResult`,
+:class:`StudyResult`, and the processing constants they share (see :mod:`pyibs.study`)."""
 
 from __future__ import annotations
 
-import time as _time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
 
-from . import _validation as v
-from . import metrics
-from ._threads import one_thread
+from .. import metrics
 
 __all__ = [
     "AVERAGES",
@@ -48,8 +26,6 @@ __all__ = [
     "CaseResult",
     "StudyConfig",
     "StudyResult",
-    "run_paper_study",
-    "run_study",
 ]
 
 Domain = Literal["time", "frequency", "frequency-paper"]
@@ -89,7 +65,7 @@ ONSET_MARGIN = 2e-4
 INTERFACE = (("S1:2", "S2:1"),)
 QUANTITIES = ("displacement", "velocity", "acceleration")
 DOMAINS: tuple[Domain, ...] = ("time", "frequency", "frequency-paper")
-#: The extended variants (beyond the paper, :mod:`pyibs._study_variants`), name →
+#: The extended variants (beyond the paper, :mod:`pyibs.study.variants`), name →
 #: (interface, IRF regularisation, bandwidth rule, alignment, form): the factor chosen
 #: from the data (:func:`pyibs.bandwidth.choose_factor`, its force rule), then with a
 #: joint at the interface, or with Tikhonov-regularised IRFs (GCV); the factor by its
@@ -121,7 +97,7 @@ class Case:
     the data when the case runs; its record holds the chosen one); ``n_avg`` None averages
     all clean impacts; ``delay`` 1 is the paper's convention, 0 the instantaneous one;
     ``interface`` "joint" couples through the data-derived joint, ``regularization``
-    "gcv" estimates Tikhonov-regularised IRFs (both :mod:`pyibs._study_variants`);
+    "gcv" estimates Tikhonov-regularised IRFs (both :mod:`pyibs.study.variants`);
     ``bandwidth_rule`` is the rule of :func:`pyibs.bandwidth.choose_factor` that chooses
     an "auto" factor ("force", or "stability" for stability-first); ``alignment``
     "onset" keeps :data:`ONSET_MARGIN` before the trigger in every acceleration record
@@ -393,152 +369,3 @@ class StudyResult:
     def find(self, **kw) -> list[CaseResult]:
         """Results whose case matches every given field (``n_avg`` as in the case)."""
         return [r for r in self.results if all(getattr(r.case, k) == v for k, v in kw.items())]
-
-
-def run_study(
-    experiments: Mapping[tuple[str, str], object],
-    config: StudyConfig | None = None,
-    *,
-    progress: Progress | None = None,
-) -> StudyResult:
-    """Run every case of ``config`` on given laboratory experiments, in this process.
-
-    Parameters
-    ----------
-    experiments : dict[(material, tip), PaperExperiment]
-        From :func:`pyibs.lab.paper_experiment`; each has ``.rods`` and
-        ``.series[rod][quantity]`` (lists of raw :class:`~pyibs.ImpactTest`).
-    config : StudyConfig, optional
-        The grid; default the paper's.
-    progress : callable, optional
-        ``progress(done, total, description)`` after each case.
-
-    Returns
-    -------
-    StudyResult
-    """
-    from ._study_runner import Runner, group_results
-
-    config = StudyConfig() if config is None else config
-    missing = [g for g in config.groups() if g not in experiments]
-    if missing:
-        raise ValueError(f"experiments lacks (material, tip) {missing}")
-    total = len(config.cases())
-    done = [0]
-
-    def report(label):
-        done[0] += 1
-        if progress is not None:
-            progress(done[0], total, label)
-
-    t0 = _time.perf_counter()
-    results, diags = [], {}
-    with one_thread(None):
-        for group in config.groups():
-            runner = Runner({group: experiments[group]}, config)
-            res, diags[group] = group_results(runner, group, config, report)
-            results += res
-    meta = {"n_cases": total, "study_time_s": _time.perf_counter() - t0}
-    return StudyResult(config, tuple(results), diags, meta)
-
-
-def run_paper_study(
-    config: StudyConfig | None = None,
-    *,
-    seed: int = 0,
-    lab_config=None,
-    workers: int = 1,
-    progress: Progress | None = None,
-    executor=None,
-    scheduler: str | None = None,
-    store=None,
-) -> StudyResult:
-    """Laboratory and study together: :func:`pyibs.lab.paper_experiment` per group.
-
-    Parameters
-    ----------
-    config : StudyConfig, optional
-        The grid; default the paper's.
-    seed : int
-        Seed of the laboratory (every group derives its records from it).
-    lab_config : pyibs.lab.LabConfig, optional
-        Laboratory settings; default the paper's experiment.
-    workers : int
-        Processes; the (material, tip) groups are independent and run in parallel when
-        ``workers > 1`` (each worker single-threaded in BLAS, so that two small
-        factorisations do not fight over the cores).
-    progress : callable, optional
-        ``progress(done, total, description)`` after each laboratory run and case (in
-        this process); with workers, a cluster or a store, after each group.
-    executor, scheduler, store
-        As :func:`pyibs.execution.run_tasks`, which runs the groups whenever
-        ``workers > 1`` or one of these is given: a ``dask.distributed.Client`` or a
-        Dask scheduler address, and a folder keeping each finished group (a rerun
-        computes only the groups missing).
-
-    Returns
-    -------
-    StudyResult
-        ``meta`` holds the laboratory and study wall times.
-    """
-    from ._study_runner import group_task, lab_group
-    from .execution import run_tasks
-
-    config = StudyConfig() if config is None else config
-    workers = v.positive_int("workers", workers)
-    groups = config.groups()
-    total = len(config.cases()) + len(groups)
-    t0 = _time.perf_counter()
-    done = 0
-    outputs: dict[tuple, tuple] = {}
-
-    def tick(label):
-        nonlocal done
-        done += 1
-        if progress is not None:
-            progress(done, total, label)
-
-    in_process = executor is None and scheduler is None and store is None
-    if in_process and (workers == 1 or len(groups) == 1):
-        for group in groups:
-            outputs[group] = lab_group(group, seed, lab_config, config, _Ticker(tick))
-    else:
-        # longest first (most cases), so that the workers finish together
-        order = sorted(groups, key=lambda g: -len(config.cases(g)))
-
-        def group_done(p) -> None:
-            if progress is not None:
-                progress(p.done + p.failed, p.total, p.label)
-
-        sweep = run_tasks(
-            group_task, order, inputs=(seed, lab_config, config), jobs=workers,
-            executor=executor, scheduler=scheduler, store=store, progress=group_done,
-            name="pyibs.study.group", label=lambda g: f"{g[0]} {g[1]} done",
-        )  # fmt: skip
-        if sweep.failed:
-            bad = sweep.failed[0]
-            raise RuntimeError(f"study group {bad.params} failed:\n{bad.error}")
-        workers = sweep.workers or workers
-        outputs = {tuple(o.params): o.value for o in sweep.outcomes}
-    results, diags = [], {}
-    for g in groups:
-        res, diags[g], _ = outputs[g]
-        results += res
-    meta = {
-        "n_cases": len(results),
-        "wall_time_s": _time.perf_counter() - t0,
-        "lab_time_s": {f"{g[0]} {g[1]}": outputs[g][2] for g in groups},
-        "workers": min(workers, len(groups)),
-        "seed": seed,
-    }
-    return StudyResult(config, tuple(results), diags, meta)
-
-
-class _Ticker:
-    """The in-process stand-in for the workers' progress queue."""
-
-    def __init__(self, tick):
-        self.tick = tick
-
-    def put(self, item):
-        self.tick(item[1])

@@ -9,8 +9,8 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
-from . import cli_commands
-from ._version import __version__
+from .._version import __version__
+from . import commands
 
 
 class _Parser(argparse.ArgumentParser):
@@ -55,7 +55,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="run the groups on a Dask cluster (pyibs[distributed])",
     )
     demo.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
-    cli_commands.add_commands(sub)  # run, identify, couple, plot, config, lab export
+    commands.add_commands(sub)  # run, identify, couple, plot, config, lab export
     return parser
 
 
@@ -70,9 +70,9 @@ def _demo(args) -> int:
     )
     from rich.table import Table as RichTable
 
-    from .lab import LabConfig
-    from .report import tables, write_report
-    from .study import StudyConfig, run_paper_study
+    from ..lab import LabConfig
+    from ..study import StudyConfig, run_paper_study
+    from ..study.report import tables, write_report
 
     if args.seed < 0:
         return _fail(f"--seed={args.seed} must be >= 0")
@@ -117,8 +117,8 @@ def _demo(args) -> int:
         for note in tab.notes:
             console.print(note, style="dim")
     written = write_report(result, out, figures=not args.no_figures, workers=workers)
-    if not args.no_figures:  # hybrid contact case (pyibs.hybrid_demo), a section of its own
-        from .hybrid_demo import append_contact_section
+    if not args.no_figures:  # hybrid contact case (pyibs.study.contact), a section of its own
+        from ..study.contact import append_contact_section
 
         written.update(append_contact_section(out, seed=args.seed))
     total = time.perf_counter() - t0
@@ -154,7 +154,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.command is None:
         parser.print_help()
         return 0
-    if hasattr(args, "func"):  # the sub-commands of pyibs.cli_commands
+    if hasattr(args, "func"):  # the sub-commands of pyibs.cli.commands
         return args.func(args)
     if args.command == "demo":
         try:

@@ -1,0 +1,472 @@
+"""Sub-commands ``run``, ``identify``, ``couple``, ``plot``, ``config`` and ``lab export``.
+
+Each handler parses nothing itself: it turns its arguments into library calls
+(:mod:`pyibs.job`, :mod:`pyibs.io`, :mod:`pyibs.lab.export`), writes named outputs
+and returns the exit status: 0 success, 1 bad input (one line on stderr), 2 usage
+(argparse). Long steps show a progress bar on stderr unless ``--quiet``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import sys
+import warnings
+from collections.abc import Callable
+from contextlib import contextmanager
+from pathlib import Path
+
+__all__ = ["add_commands"]
+
+_ERRORS = (ValueError, OSError, ImportError)
+
+
+def _fail(message: str) -> int:
+    print(f"pyibs: error: {message}", file=sys.stderr)
+    return 1
+
+
+def _guarded(handler: Callable) -> Callable:
+    """Run a handler; bad input becomes exit status 1 with a one-line message."""
+
+    def run(args) -> int:
+        try:
+            with warnings.catch_warnings(record=True) as caught:
+                warnings.simplefilter("always")
+                status = handler(args)
+        except _ERRORS as exc:
+            text = str(exc).strip().splitlines()
+            return _fail(text[0] if text else type(exc).__name__)
+        if not args.quiet:
+            for w in caught:
+                print(f"pyibs: warning: {w.message}", file=sys.stderr)
+        return status
+
+    return run
+
+
+def _say(args, text: str) -> None:
+    if not args.quiet:
+        print(text)
+
+
+@contextmanager
+def _progress(args, title: str):
+    """A ``progress(done, total, label)`` callback drawing a rich bar (or nothing)."""
+    if args.quiet:
+        yield None
+        return
+    from rich.console import Console
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeElapsedColumn,
+    )
+
+    columns = (
+        TextColumn("{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeElapsedColumn(),
+    )
+    with Progress(*columns, console=Console(stderr=True), transient=True) as bar:
+        task = bar.add_task(title, total=None)
+
+        def progress(done, total, label):
+            bar.update(task, completed=done, total=total, description=f"{title}: {label}"[:60])
+
+        yield progress
+
+
+def _pairs(items, name: str) -> dict[str, str]:
+    out = {}
+    for item in items or ():
+        if "=" not in item:
+            raise ValueError(f"{name} {item!r} must be A=B")
+        a, b = item.split("=", 1)
+        out[a.strip()] = b.strip()
+    return out
+
+
+# ----------------------------------------------------------------------------- run
+def _run(args) -> int:
+    from ..job import load_job, run_job
+
+    job = load_job(args.job)
+    output = job.output
+    if args.out is not None:
+        output = dataclasses.replace(output, folder=Path(args.out).resolve())
+    if args.no_figures:
+        output = dataclasses.replace(output, figures=False)
+    job = dataclasses.replace(job, output=output)
+    with _progress(args, job.name) as progress:
+        result = run_job(job, progress=progress)
+    res = result.coupled
+    _say(
+        args,
+        f"{job.name}: {res.n_steps} steps of {res.dt:.6g} s, "
+        f"{'stable' if res.stable else f'diverged at step {res.n_valid}'}"
+        f"{', shifted' if res.shifted else ''}",
+    )
+    for c in result.comparisons:
+        s = c.score
+        _say(
+            args,
+            f"  {c.dof} vs {c.reference_dof}: {s.symbol}  {s.peaks}/"
+            f"{s.n_reference_peaks} peaks, rms error {s.error_rms:.3g}",
+        )
+    _say(args, f"wrote {len(result.written)} files to {output.folder}")
+    if args.bootstrap:
+        from ..job.bootstrap_report import bootstrap_command
+
+        bootstrap_command(args, job, result, _progress, _say)
+    return 0
+
+
+# ------------------------------------------------------------------------ identify
+def _identify(args) -> int:
+    from .. import io as pio
+    from ..job import (
+        Bandwidth,
+        IRFSettings,
+        Preprocess,
+        Records,
+        identify,
+        preprocess_test,
+        read_records,
+    )
+
+    auto = args.factor == "auto"
+    if not auto and not args.factor.isdigit():
+        raise ValueError(f"--factor {args.factor!r} must be an integer >= 1 or 'auto'")
+    factor = "auto" if auto else int(args.factor)
+    mode = args.bandwidth
+    if mode == "original" and factor != 1:
+        raise ValueError(f"--factor {factor} needs --bandwidth downsample or lowpass")
+    files = tuple(Path(f) for f in args.files)
+    records = Records(
+        files,
+        force=args.force,
+        responses=tuple(args.responses) or None,
+        dofs=_pairs(args.rename, "--rename"),
+        quantity=args.quantity,
+    )
+    pre = Preprocess(
+        double_impacts="keep" if args.keep_double_impacts else "exclude",
+        record_length=args.record_length,
+    )
+    irf = IRFSettings(
+        method=args.method,
+        form=args.form,
+        n_samples=args.n_samples if args.n_samples else "auto",
+        duration=args.duration,
+    )
+    with _progress(args, "identify") as progress:
+        tests = []
+        series = read_records(records, what="input")
+        if auto:
+            from ..bandwidth import choose_factor
+
+            choice = choose_factor([raw for _, raw in series])
+            factor = choice.factor
+            _say(args, f"bandwidth: {mode} by {factor} ({choice.reason})")
+        for k, (path, raw) in enumerate(series):
+            tests.append(preprocess_test(raw, pre, Bandwidth(mode, factor))[0])
+            if progress:
+                progress(k + 1, len(series) + 1, path.name)
+        h = identify(
+            tests, irf=irf, delay=args.delay, symmetry=_pairs(args.symmetry, "--symmetry")
+        )
+    out = pio.write(h, args.out)
+    _say(
+        args,
+        f"IRF {h.n_outputs}×{h.n_inputs}×{h.n_samples} ({h.quantity}, dt {h.dt:.6g} s, "
+        f"delay {h.delay}) from {len(tests)} series → {out}",
+    )
+    return 0
+
+
+# -------------------------------------------------------------------------- couple
+def _couple(args) -> int:
+    from .. import io as pio
+    from ..assembly import couple
+    from ..job import read_force
+    from ..signals import ImpulseResponse
+
+    parts = []
+    for f in args.irfs:
+        h = pio.read(f)
+        if not isinstance(h, ImpulseResponse):
+            raise ValueError(f"{f!r} holds a {type(h).__name__}, not an ImpulseResponse")
+        parts.append(h)
+    interface = [(a, None if b == "ground" else b) for a, b in args.pair]
+    if "=" not in args.load:
+        raise ValueError(f"--load {args.load!r} must be DOF=FILE")
+    dof, path = args.load.split("=", 1)
+    force, fs = read_force(path, impact=args.impact, process=args.process)
+    if abs(fs - parts[0].fs) > 1e-9 * parts[0].fs:
+        raise ValueError(
+            f"the force {path!r} is sampled at {fs!r} Hz, the IRFs at {parts[0].fs!r}"
+        )
+    n = args.n_steps
+    if args.duration is not None:
+        n = round(args.duration / parts[0].dt)
+    res = couple(parts, interface, {dof: force}, n, method=args.method)
+    out = pio.write(res, args.out)
+    _say(
+        args,
+        f"coupled {len(parts)} parts, {res.n_steps} steps, "
+        f"{'stable' if res.stable else 'diverged'} → {out}",
+    )
+    return 0
+
+
+# ---------------------------------------------------------------------------- plot
+def _plot(args) -> int:
+    from .. import io as pio
+    from .. import plotting
+    from ..signals import SI_UNITS, Coupled, ImpactTest, ImpulseResponse
+
+    obj = pio.read(args.file)
+    fig, axes = plotting.grid(2, 1, width=7.0, height=2.8)
+    top, bottom = axes[:, 0]
+    if isinstance(obj, Coupled):
+        t = obj.time
+        plotting.responses(
+            t,
+            None,
+            {k: (t, obj.responses[k]) for k in obj.labels},
+            ax=top,
+            ylabel=f"{obj.quantity} in {SI_UNITS[obj.quantity]}",
+            title="coupled responses",
+        )
+        lam = {
+            f"{a} – {b or 'ground'}": (t, obj.interface_forces[r])
+            for r, (a, b) in enumerate(obj.interface)
+        }
+        plotting.responses(t, None, lam, ax=bottom, ylabel="λ in N", title="interface forces")
+    elif isinstance(obj, ImpulseResponse):
+        t = obj.time
+        lines = {f"{o} ← {i}": (t, obj.entry(o, i)) for i in obj.inputs for o in obj.outputs}
+        plotting.responses(t, None, lines, ax=top, ylabel="h", title="impulse responses")
+        plotting.irf_start(
+            {k: (tt[:8], y[:8]) for k, (tt, y) in lines.items()}, ax=bottom, title="first samples"
+        )
+    elif isinstance(obj, ImpactTest):
+        t = obj.time
+        plotting.responses(
+            t,
+            None,
+            {f"impact {i}": (t, f) for i, f in enumerate(obj.forces)},
+            ax=top,
+            ylabel="force in N",
+            title=f"forces at {obj.input}",
+        )
+        lines = {
+            f"{o} impact {i}": (t, obj.responses[i, k])
+            for i in range(obj.n_impacts)
+            for k, o in enumerate(obj.outputs)
+        }
+        plotting.responses(
+            t,
+            None,
+            lines,
+            ax=bottom,
+            title="responses",
+            ylabel=f"{obj.quantity} in {SI_UNITS[obj.quantity]}",
+        )
+    else:  # pragma: no cover - pyibs.io.read returns one of the three
+        raise ValueError(f"cannot plot a {type(obj).__name__}")
+    for ax in (top, bottom):
+        if len(ax.get_lines()) <= 12:
+            ax.legend(fontsize=6)
+    out = Path(args.out) if args.out else Path(args.file).with_suffix(".png")
+    plotting.save(fig, out)
+    _say(args, f"wrote {out}")
+    return 0
+
+
+# -------------------------------------------------------------------------- config
+def _config(args) -> int:
+    from ..job import EXAMPLE, load_job
+
+    if args.example:
+        sys.stdout.write(EXAMPLE)
+        return 0
+    job = load_job(args.check)
+    _say(
+        args,
+        f"{args.check}: ok — {len(job.substructures)} substructure(s), "
+        f"{len(job.interface)} interface pair(s), quantity {job.quantity}, "
+        f"output {job.output.folder}",
+    )
+    return 0
+
+
+# ----------------------------------------------------------------------- lab export
+def _lab_export(args) -> int:
+    from ..lab import LabConfig, paper_experiment
+    from ..lab.export import export_experiment
+
+    kw = {}
+    if args.duration is not None:
+        kw["duration"] = args.duration
+    if args.impacts is not None:
+        kw["n_impacts"] = args.impacts
+    config = LabConfig(**kw)
+    quantities = (
+        tuple(args.quantity) if args.quantity else ("displacement", "velocity", "acceleration")
+    )
+    with _progress(args, "laboratory") as progress:
+        if progress:
+            progress(0, 2, f"{args.material} {args.tip}")
+        exp = paper_experiment(args.material, args.tip, seed=args.seed, config=config)
+        if progress:
+            progress(1, 2, f"writing {args.format}")
+        written = export_experiment(
+            exp,
+            args.out,
+            format=args.format,
+            quantities=quantities,
+            binary=args.binary,
+            record_length=args.record_length,
+        )
+    jobs = [p for n, p in written.items() if n.endswith(".toml")]
+    _say(args, f"wrote {len(written)} files to {args.out}; next: pyibs run {jobs[0]}")
+    return 0
+
+
+# ------------------------------------------------------------------------- parsers
+def _common(p: argparse.ArgumentParser, handler) -> None:
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress bars or messages")
+    p.set_defaults(func=_guarded(handler))
+
+
+def add_commands(sub) -> None:
+    """Add the sub-parsers to ``sub`` (from ``ArgumentParser.add_subparsers``)."""
+    p = sub.add_parser(
+        "run",
+        help="run a job file: identify → couple → validate → report",
+        description="Run a TOML job (see `pyibs config --example`).",
+    )
+    p.add_argument("job", help="job file (TOML)")
+    p.add_argument("--out", help="output folder (default: output.folder of the job)")
+    p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    p.add_argument(
+        "--bootstrap",
+        type=int,
+        default=0,
+        metavar="N",
+        help="N bootstrap resamples of the impacts: bands and peak intervals",
+    )
+    p.add_argument("--seed", type=int, default=0, help="seed of the bootstrap draws (default 0)")
+    p.add_argument(
+        "--jobs", type=int, default=1, metavar="N", help="bootstrap on N local processes"
+    )
+    p.add_argument("--scheduler", metavar="ADDRESS", help="bootstrap on a Dask cluster")
+    _common(p, _run)
+
+    p = sub.add_parser(
+        "identify",
+        help="identify an IRF matrix from impact files",
+        description="Identify the IRF of one substructure from its impact "
+        "series (one or more files) and write it (suffix: .npz, .csv, .mat).",
+    )
+    p.add_argument("files", nargs="+", help="impact series (.uff .csv .mat .npz)")
+    p.add_argument("--out", required=True, help="IRF file to write")
+    p.add_argument("--force", help="the force channel (DOF label or column name)")
+    p.add_argument("--responses", nargs="*", default=[], help="response DOFs to use")
+    p.add_argument("--rename", action="append", metavar="OLD=NEW", help="rename a DOF label")
+    p.add_argument("--quantity", choices=("displacement", "velocity", "acceleration"))
+    p.add_argument(
+        "--symmetry",
+        action="append",
+        metavar="A=B",
+        help="mirror DOFs completing the matrix (repeat, both directions)",
+    )
+    p.add_argument("--method", choices=("time", "frequency"), default="time")
+    p.add_argument("--form", choices=("full", "truncated"), default="full")
+    p.add_argument("--delay", type=int, choices=(0, 1), default=1)
+    p.add_argument("--n-samples", type=int, help="IRF length (default: the longest possible)")
+    p.add_argument("--duration", type=float, help="IRF length in s")
+    p.add_argument(
+        "--bandwidth", choices=("original", "downsample", "lowpass"), default="original"
+    )
+    p.add_argument(
+        "--factor", default="1", help="bandwidth factor: integer, or auto (from the records)"
+    )
+    p.add_argument("--record-length", type=float, help="s of record after the trigger")
+    p.add_argument("--keep-double-impacts", action="store_true")
+    _common(p, _identify)
+
+    p = sub.add_parser(
+        "couple",
+        help="couple IRF files with a force",
+        description="Couple IRF matrices (files) at interface pairs under "
+        "a force and write the coupled result.",
+    )
+    p.add_argument("irfs", nargs="+", help="square IRF files of the substructures")
+    p.add_argument(
+        "--pair",
+        nargs=2,
+        action="append",
+        required=True,
+        metavar=("A", "B"),
+        help="interface pair y_A = y_B (B 'ground' grounds A); repeat",
+    )
+    p.add_argument(
+        "--load",
+        required=True,
+        metavar="DOF=FILE",
+        help="force at DOF: an impact file or a time + force CSV",
+    )
+    p.add_argument("--impact", type=int, default=0, help="impact of the force file")
+    p.add_argument("--process", action="store_true", help="align and window the force")
+    p.add_argument("--n-steps", type=int, help="steps (default: as long as the IRFs allow)")
+    p.add_argument("--duration", type=float, help="steps as a duration in s")
+    p.add_argument("--method", choices=("auto", "stepping", "fast"), default="auto")
+    p.add_argument("--out", required=True, help="coupled result file (.npz .csv .mat)")
+    _common(p, _couple)
+
+    p = sub.add_parser("plot", help="plot a pyibs file (impacts, IRF or coupled result)")
+    p.add_argument("file", help="file to plot (.npz .csv .mat .uff)")
+    p.add_argument("--out", help="PNG to write (default: FILE with suffix .png)")
+    _common(p, _plot)
+
+    p = sub.add_parser("config", help="print the job template or check a job file")
+    group = p.add_mutually_exclusive_group(required=True)
+    group.add_argument("--example", action="store_true", help="print a commented job file")
+    group.add_argument("--check", metavar="JOB", help="validate a job file")
+    _common(p, _config)
+
+    lab = sub.add_parser("lab", help="the virtual laboratory")
+    lab_sub = lab.add_subparsers(dest="lab_command", metavar="COMMAND", parser_class=type(lab))
+    lab_sub.required = True
+    p = lab_sub.add_parser(
+        "export",
+        help="write the laboratory's series as measurement files",
+        description="Simulate the paper's hammer tests and write every "
+        "series as files plus a job.toml for `pyibs run`.",
+    )
+    p.add_argument("--out", required=True, help="folder to write")
+    p.add_argument("--format", required=True, choices=("uff", "csv", "mat", "native"))
+    p.add_argument("--material", choices=("aluminium", "pom"), default="aluminium")
+    p.add_argument("--tip", choices=("steel", "vinyl"), default="steel")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--duration", type=float, help="record length in s (default 1.2)")
+    p.add_argument("--impacts", type=int, help="impacts per series (default 20)")
+    p.add_argument(
+        "--quantity",
+        action="append",
+        choices=("displacement", "velocity", "acceleration"),
+        help="quantities to write (repeat; default all)",
+    )
+    p.add_argument(
+        "--record-length",
+        type=float,
+        help="s of record after the trigger the job uses (default 0.05)",
+    )
+    p.add_argument("--binary", action="store_true", help="UFF: binary 58b")
+    _common(p, _lab_export)

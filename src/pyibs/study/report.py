@@ -1,0 +1,483 @@
+"""Tables, figures, ``results.json`` and ``report.md`` of a study.
+
+Tables are plain :class:`~pyibs.study.tables.Table` objects (built in
+:mod:`pyibs.study.tables`, re-exported here) rendered to Markdown and, by the CLI, to
+the terminal; figures come from :mod:`pyibs.study.figures`. Every file is written atomically
+(temporary file in the target folder, then ``os.replace``), so an interrupted run never
+leaves a half-written result behind.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from .. import metrics
+from .._files import atomic_write
+from .tables import (
+    HINDSIGHT,
+    PAPER_FULL,
+    PAPER_REDUCED,
+    QUANTITY_ROWS,
+    Table,
+    _one,
+    _pick,
+    _rank,
+    averaging_table,
+    best_reduced,
+    delay_table,
+    full_bandwidth_table,
+    paper_comparison,
+    paper_reduced_comparison,
+    reduced_bandwidth_table,
+    to_markdown,
+    unfiltered_table,
+)
+from .variant_tables import (
+    VARIANT_COLUMNS,
+    acceptance,
+    oracle,
+    stability_confusion,
+    stability_table,
+    variants_table,
+)
+
+__all__ = [
+    "HINDSIGHT",
+    "PAPER_FULL",
+    "PAPER_REDUCED",
+    "VARIANT_COLUMNS",
+    "Table",
+    "acceptance",
+    "averaging_table",
+    "best_reduced",
+    "delay_table",
+    "full_bandwidth_table",
+    "oracle",
+    "paper_comparison",
+    "paper_reduced_comparison",
+    "reduced_bandwidth_table",
+    "report_markdown",
+    "scoring_rules",
+    "stability_confusion",
+    "stability_table",
+    "tables",
+    "to_markdown",
+    "unfiltered_table",
+    "variants_table",
+    "write_json",
+    "write_report",
+    "write_text",
+]
+
+
+# --------------------------------------------------------------------------- files
+def _atomic(path: Path, write) -> Path:
+    def writer(tmp: Path) -> None:
+        with open(tmp, "w", encoding="utf-8") as fh:
+            write(fh)
+
+    return atomic_write(path, writer, parents=True)
+
+
+def write_text(path, text: str) -> Path:
+    """Write ``text`` to ``path`` atomically (UTF-8)."""
+    return _atomic(Path(path), lambda fh: fh.write(text))
+
+
+def write_json(path, obj) -> Path:
+    """Write ``obj`` as indented JSON atomically (NaN and infinity become null)."""
+    return _atomic(Path(path), lambda fh: json.dump(_clean(obj), fh, indent=1, allow_nan=False))
+
+
+def _clean(obj):
+    if isinstance(obj, dict):
+        return {str(k): _clean(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_clean(v) for v in obj]
+    if isinstance(obj, (np.floating, float)):
+        return float(obj) if np.isfinite(obj) else None
+    if isinstance(obj, np.integer):
+        return int(obj)
+    if isinstance(obj, np.bool_):
+        return bool(obj)
+    return obj
+
+
+def scoring_rules() -> str:
+    """The scoring constants of :mod:`pyibs.metrics`, as a Markdown list."""
+    m = metrics
+    return "\n".join(
+        [
+            f"- reference peaks: local extrema of the driving-point reference in the window "
+            f"with prominence ≥ {m.PEAK_PROMINENCE:.0%} of its range and |value| ≥ "
+            f"{m.PEAK_LEVEL:.0%} of its maximum (displacements: located after removing the "
+            "rigid-body motion of the 900 mm rod's mass under the applied force, since a free "
+            "rod's displacement is a staircase on top of it; values compared as measured — "
+            "this frame replaced the reference's least-squares line after that line had left "
+            "one extremum under the vinyl tip's 0.8 ms pulse on aluminium)",
+            f"- a peak is predicted when the most extreme IBS extremum of the same kind within "
+            f"the time tolerance max({m.TIME_TOLERANCE_FRACTION:.0%} of the 900 mm rod's "
+            f"return time 2ℓ/c, {m.TIME_TOLERANCE_SAMPLES} samples) is within "
+            f"±{m.AMPLITUDE_TOLERANCE:.0%} of the reference value (also counted at "
+            f"±{m.AMPLITUDE_TOLERANCE_WIDE:.0%}); peaks are counted consecutively from the first",
+            f"- ∞ unstable: the prediction exceeds {m.DIVERGENCE_FACTOR:g}× the reference "
+            f"maximum (or λ {m.DIVERGENCE_FACTOR:g}× the applied force, or the divergence guard "
+            "stops the coupling) before the first reference peak; a later divergence ends the "
+            "count",
+            f"- × coupling issue: max |λ| below {m.COUPLING_FORCE_RATIO:.0%} of the applied "
+            f"force, or the prediction closer to the unassembled S1's response (relative RMS "
+            f"error < {m.UNCOUPLED_MATCH:g}) than to the reference",
+            f"- ¹ initial peak wrong: the first reference peak not matched within "
+            f"±{m.INITIAL_PEAK_TOLERANCE:.0%}",
+        ]
+    )
+
+
+# --------------------------------------------------------------------------- report
+def tables(records: Sequence[dict]) -> dict[str, Table]:
+    """Every table of the report by name (empty tables are left out)."""
+    out = {}
+    extended = [r for r in records if r.get("extended")]
+    records = [r for r in records if not r.get("extended")]  # the paper's grid
+    delays = sorted({r["delay"] for r in records}, reverse=True)
+    for d in delays:
+        out[f"full_delay{d}"] = full_bandwidth_table(records, d)
+    for d in delays:
+        if any(r["bandwidth"] != "original" for r in records):
+            out[f"reduced_delay{d}"] = reduced_bandwidth_table(records, d)
+    if any(r["averaging"] for r in records):
+        out["averaging"] = averaging_table(records)
+    if len(delays) > 1:
+        out["delays"] = delay_table(records)
+    if extended:
+        every = records + extended
+        for d in sorted({r["delay"] for r in extended}, reverse=True):
+            out[f"variants_delay{d}"] = variants_table(every, d)
+    if any(r.get("predicted_stable") is not None for r in records + extended):
+        out["stability"] = stability_table(records + extended)
+    return out
+
+
+def _explanation(records: Sequence[dict]) -> str:
+    """Why the conventions differ, with the laboratory's numbers."""
+    lines = []
+    for q in ("velocity", "acceleration", "displacement"):
+        d1 = _pick(records, quantity=q, delay=1, domain="time", bandwidth="original",
+                   n_avg_all=True)  # fmt: skip
+        d0 = _pick(records, quantity=q, delay=0, domain="time", bandwidth="original",
+                   n_avg_all=True)  # fmt: skip
+        if not d1 or not d0:
+            continue
+        h1 = np.mean([r["h0_drive"] for r in d1])
+        h0 = np.mean([r["h0_drive"] for r in d0])
+        e1 = np.mean([r["error_rms"] for r in d1 if r["error_rms"] is not None] or [np.nan])
+        e0 = np.mean([r["error_rms"] for r in d0 if r["error_rms"] is not None] or [np.nan])
+        p1, p0 = sum(r["peaks"] for r in d1), sum(r["peaks"] for r in d0)
+        lines.append(
+            f"- {q} (full bandwidth, time domain): driving-point H[0], mean over material × tip, "
+            f"{h1:.3g} (delay 1) vs {h0:.3g} (delay 0); mean relative RMS error of the "
+            f"coupled driving point {e1:.3g} vs {e0:.3g}; correct peaks {p1} vs {p0}."
+        )
+    ahead = {1: [], 0: []}
+    for q in ("displacement", "velocity", "acceleration"):
+        t1 = sum(
+            r["peaks"]
+            for r in _pick(records, quantity=q, delay=1)
+            if r["domain"] != "frequency-paper"
+        )
+        t0 = sum(r["peaks"] for r in _pick(records, quantity=q, delay=0))
+        if t1 != t0:
+            ahead[1 if t1 > t0 else 0].append(f"{q} ({t1} vs {t0})")
+    lines.append(
+        "- over every case with both conventions (the paper-literal frequency index left "
+        f"out), delay 0 is ahead in correct peaks for {', '.join(ahead[0]) or 'no quantity'}"
+        f"; delay 1 for {', '.join(ahead[1]) or 'no quantity'}. A displacement has no "
+        "direct term (it follows the force only through integration), so there the "
+        "instantaneous form has nothing to add: its h[0] is only the response within the "
+        "first sample (compare the H[0] means above), and the multipliers rest on it alone."
+    )
+    return "\n".join(lines)
+
+
+def _findings(records: Sequence[dict]) -> str:
+    """The paper's main qualitative findings, each checked on this run (yes / no + numbers)."""
+    lines = []
+    for d in sorted({r["delay"] for r in records}, reverse=True):
+        full = _pick(records, bandwidth="original", n_avg_all=True, delay=d)
+        unst = [r for r in full if r["outcome"] == "unstable"]
+        pom_dv = [r for r in full if r["material"] == "pom" and r["quantity"] != "acceleration"]
+        pom_unst = [r for r in pom_dv if r["outcome"] == "unstable"]
+        lines.append(
+            f"- delay {d}, full bandwidth: {len(unst)} of {len(full)} couplings unstable "
+            f"(paper: many, POM displacement and velocity above all); POM d/v unstable in "
+            f"{len(pom_unst)} of {len(pom_dv)}."
+        )
+        wins = ties = losses = 0
+        for t in _pick(full, domain="time"):
+            for dom in ("frequency", "frequency-paper"):
+                f = _one(full, material=t["material"], tip=t["tip"], quantity=t["quantity"],
+                         domain=dom)  # fmt: skip
+                if f is None:
+                    continue
+                a, b = _rank(t)[:4], _rank(f)[:4]
+                wins, ties, losses = wins + (a > b), ties + (a == b), losses + (a < b)
+        lines.append(
+            f"- delay {d}: time-domain IRFs better than frequency-domain ones in {wins}, equal "
+            f"in {ties}, worse in {losses} comparisons (paper: time better in most cases)."
+        )
+        if d == 1:
+            better = same = worse = 0
+            for f in _pick(full, domain="frequency"):
+                p = _one(full, material=f["material"], tip=f["tip"], quantity=f["quantity"],
+                         domain="frequency-paper")  # fmt: skip
+                if p is not None:
+                    a, b = _rank(p)[:4], _rank(f)[:4]
+                    better, same, worse = better + (a > b), same + (a == b), worse + (a < b)
+            if better + same + worse:
+                lines.append(
+                    f"- delay 1: the paper's literal index reading of IFFT(H1) beats the correct "
+                    f"one in {better}, ties in {same}, loses in {worse} cases: read literally, "
+                    "H[0] is the direct term (a delay-0 sample), which the correct delay-1 "
+                    "conversion drops; see `irf_start.png`."
+                )
+        reduced = _pick(records, domain="time", n_avg_all=True, delay=d)
+        goal = []
+        for m in dict.fromkeys(r["material"] for r in reduced):
+            for q, _ in QUANTITY_ROWS:
+                tips = {r["tip"] for r in reduced if r["material"] == m}
+                best = [best_reduced(reduced, m, t, q, d) for t in tips]
+                peaks = max((b["peaks"] for b in best if b is not None), default=None)
+                if peaks is not None:
+                    goal.append((m, q, peaks))
+        if goal:
+            ok = [g for g in goal if g[2] >= 2]
+            missing = ", ".join(f"{m} {q} ({p})" for m, q, p in goal if p < 2) or "none"
+            lines.append(
+                f"- delay {d}, best reduced bandwidth (hindsight): {len(ok)} of {len(goal)} "
+                f"material × quantity reach ≥ 2 peaks for at least one tip (paper: all); "
+                f"short of it: {missing}."
+            )
+    return "\n".join(lines)
+
+
+def report_markdown(result, tabs: dict[str, Table], figures: Sequence[str]) -> str:
+    """The text of ``report.md``."""
+    every = result.records()
+    recs = [r for r in every if not r.get("extended")]  # the paper's grid
+    meta = result.meta
+    cmp_table, diffs = paper_comparison(recs)
+    parts = [
+        "# pyibs demo: the paper's study on the virtual laboratory",
+        "",
+        f"{len(recs)} couplings (cases), laboratory seed {meta.get('seed', '–')}, "
+        f"wall time {meta.get('wall_time_s', meta.get('study_time_s', float('nan'))):.1f} s "
+        f"with {meta.get('workers', 1)} worker(s). Every case: bandwidth limit (if any) on "
+        "the raw records, trigger alignment, force window, IRFs of S1 and S2 (time domain: "
+        "50 ms records; frequency domain: the full record, correct index and the paper's "
+        "literal one), symmetric 2×2 completion, IBS at S1:2–S2:1 for 2 ms (aluminium) / "
+        "8 ms (POM) with the force of the reference impact (the first clean impact of the "
+        "S0 series, processed alike); scored at the driving point S1:1 against S0:1. "
+        "All records: `results.json`. Columns 'freq.' use the correct index conversion "
+        "of IFFT(H1), 'freq. (paper idx)' the paper's literal one (its H[0] is the sample "
+        "one step later; delay 1 only).",
+        "",
+        "## Scoring rules (`pyibs.metrics`)",
+        "",
+        scoring_rules(),
+        "",
+        "## Full bandwidth",
+        "",
+    ]
+    for key in ("full_delay1", "full_delay0"):
+        if key in tabs:
+            parts += [to_markdown(tabs[key]), ""]
+    parts += ["### Against the paper", "", to_markdown(cmp_table), ""]
+    if diffs:
+        parts += [
+            f"This laboratory disagrees with the paper in {len(diffs)} of "
+            f"{len(cmp_table.rows)} full-bandwidth cells (delay 1). The laboratory is built "
+            "from physics and stated assumptions and was not tuned to the paper; the "
+            "disagreements are reported, not removed:",
+            "",
+            *[f"- {d}" for d in diffs],
+            "",
+            "The laboratory's rods are linear, their records differ from impact to impact "
+            "only by the modelled scatter (force peak, duration, trigger, gain, double "
+            "impacts, noise); whatever made the paper's couplings fail where this "
+            "laboratory's succeed, or the reverse, is not among these assumptions. "
+            "The tables show what these assumptions produce, nothing was adjusted "
+            "to approach the paper.",
+            "",
+        ]
+    parts += ["### The paper's qualitative findings, checked", "", _findings(recs), ""]
+    if "reduced_delay1" in tabs:
+        parts += ["## Reduced bandwidth", "", to_markdown(tabs["reduced_delay1"]), ""]
+        if "reduced_delay0" in tabs:
+            parts += [to_markdown(tabs["reduced_delay0"]), ""]
+        n_red, red_diffs = paper_reduced_comparison(recs)
+        if n_red:
+            parts += [
+                f"Against the paper's reduced-bandwidth column (delay 1): {n_red - len(red_diffs)}"
+                f" of {n_red} cells agree; differing:",
+                "",
+                *[f"- {d}" for d in red_diffs],
+                "",
+            ]
+        for d in (1, 0):
+            if f"reduced_delay{d}" in tabs:
+                parts += [to_markdown(unfiltered_table(recs, d)), ""]
+    if "averaging" in tabs:
+        parts += ["## Averaging", "", to_markdown(tabs["averaging"]), ""]
+    if "delays" in tabs:
+        parts += [
+            "## Delay 1 (the paper) against delay 0 (instantaneous)",
+            "",
+            to_markdown(tabs["delays"]),
+            "",
+            "Why they differ. The paper's convolution `y[k] = Σ_{i<k} h[k-1-i] f[i] dt` lets "
+            "a force act on the response only one sample later, so it cannot represent the "
+            "part of a response that follows the force without delay. At a rod's driving "
+            "point that part dominates before the first reflection: the velocity is "
+            "`f/(ρAc)` and the acceleration `(df/dt)/(ρAc)`, in phase with the force. A "
+            "delay-1 IRF has to fake it with a large `H[0]` standing for the next sample, "
+            "and IBS's multipliers, computed from `H[0]` alone, inherit the error; the "
+            "instantaneous form keeps the direct term in `h[0]` and closes the interface "
+            "gap at the same step (an implicit scheme). The numbers of this run:",
+            "",
+            _explanation(recs),
+            "",
+        ]
+    parts += _beyond(every, tabs)
+    if figures:
+        parts += ["## Figures", ""]
+        parts += [f"![{f}](figures/{f})" for f in figures]
+        parts.append("")
+    return "\n".join(parts)
+
+
+def _beyond(every: Sequence[dict], tabs: dict[str, Table]) -> list[str]:
+    """The section on the extended variants and the stability diagnostic."""
+    keys = [k for k in ("variants_delay1", "variants_delay0", "stability") if k in tabs]
+    if not keys:
+        return []
+    from ..bandwidth import EIGEN_MARGIN, FORCE_DROP_DB
+    from . import variants as sv
+
+    parts = [
+        "## Beyond the paper: automatic bandwidth, weakened interface, regularised IRFs",
+        "",
+        "Rules fixed before the study ran (all but the stability-first rule below), none "
+        "of them reading the reference rod S0: the "
+        "factor from the parts' records (`pyibs.bandwidth.choose_factor`: force spectrum, "
+        "noise floor, first eigenfrequency, then `check_stability` of the IRFs at each "
+        "candidate), among the same candidates as the hindsight column; the joint a spring "
+        "whose wave-transmission corner `ω_j = k (Z₁+Z₂)/(Z₁Z₂)` (`Z = ρAc` of the rods) "
+        f"lies at {sv.JOINT_RATIO:g}× the low-pass corner of the chosen factor on the "
+        "trapezoidal rule's frequency axis `2 fs tan(πf/fs)` (|T| = 0.89 at the corner), "
+        f"made {sv.JOINT_STEP:g}× softer (at most {sv.JOINT_MAX_STEPS} times, its corner ≥ "
+        f"{EIGEN_MARGIN:g}× the data's first eigenfrequency) while the coupling is "
+        "predicted to diverge; the regularised IRFs Tikhonov with the weight from GCV. "
+        "'Predicted to diverge': `check_stability`'s verdict, or its growth of the "
+        f"reciprocal series above {sv.GROWTH_LIMIT:g} (the score's divergence factor; the "
+        "verdict's guard alone lets a ×1000 rise within a 2 ms window pass). Every case "
+        "of the study, the paper's grid included, records the verdict taken before it "
+        "couples.",
+        "",
+        "A second bandwidth rule, **stability-first** (`choose_factor(..., "
+        "rule=\"stability\")`, columns 'auto, stability-first' and 'stability-first + "
+        "weakened interface'): the smallest candidate factor (1 = no filtering) within the "
+        "noise-floor and first-eigenfrequency bounds whose coupling is predicted stable "
+        "(the reading above), tried upwards and stopping at the first stable one; the "
+        "force-spectrum bound is not used. **Methodological caveat:** this rule was "
+        "formulated after the first rule had missed the target on this laboratory (its "
+        f"{FORCE_DROP_DB:g} dB force-spectrum bound set the largest candidate in every case "
+        "while the hindsight factors were mostly ≤ 3); each choice reads the parts' data "
+        "only, never the reference, but the rule itself was chosen after seeing this "
+        "study, so its figures below are not an independent test of it.",
+        "",
+    ]
+    for k in keys:
+        parts += [to_markdown(tabs[k]), ""]
+    parts += ["### Acceptance figures", "", *acceptance(every), ""]
+    return parts
+
+
+def write_report(result, out_dir, *, figures: bool = True, workers: int = 1) -> dict[str, Path]:
+    """Write ``results.json``, ``report.md`` and ``figures/*.png`` under ``out_dir``.
+
+    Parameters
+    ----------
+    result : pyibs.study.StudyResult
+    out_dir : path
+        Created if missing; existing files of the same names are replaced atomically.
+    figures : bool
+        Render the PNG figures.
+    workers : int
+        Processes rendering the figures (matplotlib is single-threaded; > 1 renders
+        the figure groups side by side).
+
+    Returns
+    -------
+    dict[str, Path]
+        What was written, by name.
+    """
+    out = Path(out_dir)
+    recs = result.records()
+    tabs = tables(recs)
+    written: dict[str, Path] = {}
+    if figures:
+        for name, png in _render_figures(result, workers).items():
+            written[name] = _atomic_bytes(out / "figures" / name, png)
+    names = [n for n in written if n.endswith(".png")]
+    meta = dict(result.meta)
+    written["results.json"] = write_json(out / "results.json", {"meta": meta, "cases": recs})
+    written["report.md"] = write_text(out / "report.md", report_markdown(result, tabs, names))
+    return written
+
+
+def _atomic_bytes(path: Path, data: bytes) -> Path:
+    return atomic_write(path, lambda tmp: tmp.write_bytes(data), parents=True)
+
+
+_WORKER_RESULT: list = []
+
+
+def _init_worker(result) -> None:
+    _WORKER_RESULT[:] = [result]
+
+
+def _render(maker: str, result=None) -> dict[str, bytes]:
+    import io
+
+    from . import figures as report_figures
+
+    result = _WORKER_RESULT[0] if result is None else result
+    out = {}
+    for name, fig in getattr(report_figures, maker)(result).items():
+        buf = io.BytesIO()
+        fig.savefig(buf, format="png", dpi=FIGURE_DPI)
+        out[name] = buf.getvalue()
+    return out
+
+
+#: Resolution of the PNG figures.
+FIGURE_DPI = 90
+
+
+def _render_figures(result, workers: int) -> dict[str, bytes]:
+    from .figures import MAKERS
+
+    if workers <= 1:
+        return {k: png for m in MAKERS for k, png in _render(m, result).items()}
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor
+
+    ctx = mp.get_context("spawn")
+    with ProcessPoolExecutor(workers, mp_context=ctx, initializer=_init_worker,
+                             initargs=(result,)) as pool:  # fmt: skip
+        parts = list(pool.map(_render, MAKERS))
+    return {k: png for part in parts for k, png in part.items()}
