@@ -19,8 +19,8 @@ from pyibs._volterra import (
     STEP_BLOCK,
     DivergenceGuard,
     LinearLeaf,
+    Stepper,
     SteppingLeaf,
-    _Stepper,
     linear_leaf,
     solve_fast,
     solve_stepping,
@@ -115,7 +115,7 @@ def test_blocked_stepping_solves_the_system():
     rng = np.random.default_rng(5)
     n, p, c = 1200, 8, 2  # yrow of 600 KiB: blocks of STEP_BLOCK, two history chunks
     y = stable_kernel(rng, n, p, decay=300.0)
-    stepper = _Stepper(y)
+    stepper = Stepper(y)
     assert stepper.block == STEP_BLOCK and stepper.chunk < n
     r = rng.standard_normal((n, p, c))
     ref = solve_stepping(y, r, GUARD)

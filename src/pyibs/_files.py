@@ -7,12 +7,19 @@ good one. Every writer of pyibs (formats, figures, reports) goes through here.
 from __future__ import annotations
 
 import contextlib
+import json
 import os
 import secrets
 from collections.abc import Callable
 from pathlib import Path
 
-__all__ = ["atomic_write"]
+import numpy as np
+
+__all__ = ["RESULTS_VERSION", "atomic_write", "write_json", "write_text"]
+
+#: Version of the layout of ``results.json`` (the study's and the jobs'), described by
+#: ``docs/results.schema.json``; raise it with any change of a field's meaning or type.
+RESULTS_VERSION = 1
 
 
 def atomic_write(path, writer: Callable[[Path], None], *, parents: bool = False) -> Path:
@@ -46,3 +53,35 @@ def atomic_write(path, writer: Callable[[Path], None], *, parents: bool = False)
             tmp.unlink()
         raise
     return dest
+
+
+def _atomic(path: Path, write) -> Path:
+    def writer(tmp: Path) -> None:
+        with open(tmp, "w", encoding="utf-8") as fh:
+            write(fh)
+
+    return atomic_write(path, writer, parents=True)
+
+
+def write_text(path, text: str) -> Path:
+    """Write ``text`` to ``path`` atomically (UTF-8)."""
+    return _atomic(Path(path), lambda fh: fh.write(text))
+
+
+def write_json(path, obj) -> Path:
+    """Write ``obj`` as indented JSON atomically (NaN and infinity become null)."""
+    return _atomic(Path(path), lambda fh: json.dump(_clean(obj), fh, indent=1, allow_nan=False))
+
+
+def _clean(obj):
+    if isinstance(obj, dict):
+        return {str(k): _clean(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_clean(v) for v in obj]
+    if isinstance(obj, (np.floating, float)):
+        return float(obj) if np.isfinite(obj) else None
+    if isinstance(obj, np.integer):
+        return int(obj)
+    if isinstance(obj, np.bool_):
+        return bool(obj)
+    return obj

@@ -25,7 +25,7 @@ Element = Joint | InterfaceLaw
 
 
 @dataclass(frozen=True, eq=False)
-class _System:
+class System:
     """Validated parts, interface and signed Boolean matrices, ready for the kernels."""
 
     parts: tuple[ImpulseResponse, ...]
@@ -144,7 +144,7 @@ def _pairs(interface, owner) -> tuple[tuple[Pair, ...], tuple[Element | None, ..
     return tuple(pairs), tuple(joints)
 
 
-def _system(substructures, interface, shift) -> _System:
+def build_system(substructures, interface, shift) -> System:
     parts = tuple(substructures)
     if not parts:
         raise ValueError("substructures must hold at least one ImpulseResponse")
@@ -188,7 +188,7 @@ def _system(substructures, interface, shift) -> _System:
         else:
             # a delay-0 IRF without its direct term is a delay-1 IRF at the same time
             parts = tuple(p.shifted(1)._replace(delay=1) for p in parts)
-    return _System(parts, pairs, booleans, joints, bool(shift), offset)
+    return System(parts, pairs, booleans, joints, bool(shift), offset)
 
 
 def _driving_points(parts, pairs) -> np.ndarray:
@@ -210,7 +210,7 @@ def interface_kernel(system_parts, booleans, n: int) -> np.ndarray:
     )
 
 
-def _kernel(system: _System, n: int) -> np.ndarray:
+def system_kernel(system: System, n: int) -> np.ndarray:
     """The Volterra kernel of a system: parts' interface kernel plus joint compliances."""
     y = interface_kernel(system.parts, system.booleans, n)
     for r, joint in enumerate(system.joints):
@@ -264,7 +264,7 @@ class _JointLaw(InterfaceLaw):
         return -(self.joint.stiffness or 0.0) + 0.0 * d, -(self.joint.damping or 0.0) + 0.0 * v
 
 
-def with_joint_laws(system: _System) -> _System:
+def with_joint_laws(system: System) -> System:
     """``system`` with its linear joints closed as laws (for free responses)."""
     elements = []
     for pair, joint in zip(system.pairs, system.joints, strict=True):

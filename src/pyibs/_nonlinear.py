@@ -48,8 +48,8 @@ from . import _validation as _val
 from ._threads import one_thread
 from ._volterra import (
     DivergenceGuard,
+    Stepper,
     VolterraSolution,
-    _Stepper,
     leaf_steps,
     solve_fast,
     solve_stepping,
@@ -338,7 +338,7 @@ class LawCloser:
 def law_closer(
     system, y0: np.ndarray, free_gap, initial_gaps, scale: float, rtol: float = RTOL
 ) -> LawCloser:
-    """:class:`LawCloser` of a validated coupling (``pyibs._interface._System``).
+    """:class:`LawCloser` of a validated coupling (``pyibs._interface.System``).
 
     ``free_gap`` (p, n) is the gap of the free responses or None; ``initial_gaps``
     (p, 2) the displacement and velocity gap at sample 0 or None (at rest). The entry of
@@ -380,12 +380,12 @@ class NonlinearLeaf:
     """Leaf solver of :func:`~pyibs._volterra.solve_fast` for interface laws.
 
     Steps through its steps with the blocked forward substitution of
-    :class:`~pyibs._volterra._Stepper` (history within the leaf) and closes each with
+    :class:`~pyibs._volterra.Stepper` (history within the leaf) and closes each with
     ``closer``. Leaves are closed in time order, once each; the leaf counts the steps
     it has seen to give the closer global step indices.
     """
 
-    stepper: _Stepper = field(repr=False)
+    stepper: Stepper = field(repr=False)
     size: int
     closer: LawCloser
     offset: int = 0
@@ -400,7 +400,7 @@ class NonlinearLeaf:
 def nonlinear_leaf(y: np.ndarray, closer: LawCloser, size: int | None = None) -> NonlinearLeaf:
     """:class:`NonlinearLeaf` for kernel ``y`` (K, p, p), leaves of ``size`` steps."""
     size = max(1, min(leaf_steps(y.shape[1]) if size is None else size, y.shape[0]))
-    return NonlinearLeaf(_Stepper(y[:size]), size, closer)
+    return NonlinearLeaf(Stepper(y[:size]), size, closer)
 
 
 def solve_nonlinear(

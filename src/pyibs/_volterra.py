@@ -134,7 +134,7 @@ def lead_inverse(y0: np.ndarray) -> np.ndarray:
 
 
 # ---------------------------------------------------------------------------- stepping
-class _Stepper:
+class Stepper:
     """Forward substitution over the first ``len(y)`` steps, buffers prepared once.
 
     The history sum of step m is ``[Y[m] Y[m-1] … Y[1]] @ [x[0]; …; x[m-1]]``; with
@@ -230,7 +230,7 @@ def solve_stepping(
     """Forward substitution, one step at a time (the reference, O(K²)).
 
     The history sum of step m runs over all earlier steps, in cache-sized blocks taken
-    from buffers allocated once (see :class:`_Stepper`); nothing is allocated per step.
+    from buffers allocated once (see :class:`Stepper`); nothing is allocated per step.
 
     Parameters
     ----------
@@ -242,7 +242,7 @@ def solve_stepping(
         Stops the substitution at the first diverging step.
     close : callable, optional
         ``close(m, residual[m], x[m])`` closes step m instead of the linear
-        ``x[m] = Y[0]⁻¹ residual[m]`` (see :meth:`_Stepper.run`).
+        ``x[m] = Y[0]⁻¹ residual[m]`` (see :meth:`Stepper.run`).
     """
     n, p, c = r.shape
     x = np.zeros((n, p, c))
@@ -258,7 +258,7 @@ def solve_stepping(
         return guard.step_diverged(norm, float(running[m // 2]))
 
     with one_thread():
-        n_valid = _Stepper(y).run(r, x, residual, stop, close)
+        n_valid = Stepper(y).run(r, x, residual, stop, close)
     x[n_valid:] = 0.0
     residual[n_valid:] = 0.0
     return VolterraSolution(x, residual, n_valid)
@@ -330,7 +330,7 @@ class SteppingLeaf:
     (non-linear) interface law.
     """
 
-    stepper: _Stepper = field(repr=False)
+    stepper: Stepper = field(repr=False)
     size: int
 
     def __call__(self, w: np.ndarray, x: np.ndarray, residual: np.ndarray) -> None:
@@ -355,7 +355,7 @@ def stepping_leaf(y: np.ndarray, size: int | None = None) -> SteppingLeaf:
     """:class:`SteppingLeaf` for kernel ``y`` (K, p, p) with leaves of ``size`` steps
     (default :func:`leaf_steps`)."""
     size = max(1, min(leaf_steps(y.shape[1]) if size is None else size, y.shape[0]))
-    return SteppingLeaf(_Stepper(y[:size]), size)
+    return SteppingLeaf(Stepper(y[:size]), size)
 
 
 # -------------------------------------------------------------------------------- fast
@@ -477,3 +477,31 @@ def _solve_fast(y, r, guard, leaf, direct_max_rows) -> VolterraSolution:
     x[n_valid:] = 0.0
     residual[n_valid:] = 0.0
     return VolterraSolution(x, residual, n_valid)
+
+
+# ------------------------------------------------------------------ solver choice
+#: ``method="auto"`` uses :func:`solve_fast` from this many steps on.
+#: Measured with the setup of ``benchmarks/bench_couple.py`` (2 cores, ``couple`` wall
+#: time): fast is ahead from 128 steps for 1 pair, 256 for 3, 384 for 12, and 1.5–3.5×
+#: faster at 1024.
+FAST_MIN_STEPS = 256
+
+#: The same for couplings with interface laws (:mod:`pyibs.laws`), whose per-step solve
+#: costs both methods alike (Python per step): fast is ahead from about 4096 steps, 2048
+#: is the midpoint of the measured crossover (``benchmarks/bench_nonlinear.py``, 2 cores).
+NONLINEAR_FAST_MIN_STEPS = 2048
+
+
+def choose_solver(method: str, n_steps: int, n_pairs: int, *, nonlinear: bool = False):
+    """The Volterra solver for ``method``, with the name :attr:`pyibs.Coupled.method` reports.
+
+    Shared by :func:`pyibs.couple` and :func:`pyibs.check_stability` (which replays the
+    same solver), so neither imports the other.
+    """
+    if method == "auto":
+        limit = NONLINEAR_FAST_MIN_STEPS if nonlinear else FAST_MIN_STEPS
+        method = "fast" if n_steps >= limit else "stepping"
+    solvers = {"stepping": solve_stepping, "fast": solve_fast}
+    if method not in solvers:
+        raise ValueError(f"method={method!r} must be one of ('auto', 'stepping', 'fast')")
+    return method, solvers[method]

@@ -25,20 +25,29 @@ import numpy as np
 from . import _validation as v
 from ._interface import (
     Pair,
-    _kernel,
-    _System,
-    _system,
+    System,
     boolean_matrices,
+    build_system,
     free_matrix,
     interface_kernel,
+    system_kernel,
     with_joint_laws,
 )
 from ._nonlinear import RTOL, law_closer, solve_nonlinear
-from ._volterra import DivergenceGuard, VolterraSolution, solve_fast, solve_stepping
+from ._volterra import (
+    FAST_MIN_STEPS,
+    NONLINEAR_FAST_MIN_STEPS,
+    DivergenceGuard,
+    VolterraSolution,
+    choose_solver,
+)
 from .convolution import convolve_arrays, force_matrix
 from .signals import Coupled, ImpulseResponse
+from .stability import verdict_of
 
 __all__ = [
+    "FAST_MIN_STEPS",
+    "NONLINEAR_FAST_MIN_STEPS",
     "InstabilityWarning",
     "assemble_irf",
     "boolean_matrices",
@@ -47,17 +56,6 @@ __all__ = [
 ]
 
 Method = Literal["auto", "stepping", "fast"]
-
-#: ``method="auto"`` uses :func:`~pyibs._volterra.solve_fast` from this many steps on.
-#: Measured with the setup of ``benchmarks/bench_couple.py`` (2 cores, ``couple`` wall
-#: time): fast is ahead from 128 steps for 1 pair, 256 for 3, 384 for 12, and 1.5–3.5×
-#: faster at 1024.
-FAST_MIN_STEPS = 256
-
-#: The same for couplings with interface laws (:mod:`pyibs.laws`), whose per-step solve
-#: costs both methods alike (Python per step): fast is ahead from about 4096 steps, 2048
-#: is the midpoint of the measured crossover (``benchmarks/bench_nonlinear.py``, 2 cores).
-NONLINEAR_FAST_MIN_STEPS = 2048
 
 #: Condition number of ``Σ B H[0] Bᵀ`` above which it counts as singular.
 SINGULAR_CONDITION = 1e12
@@ -68,17 +66,6 @@ class InstabilityWarning(UserWarning):
 
 
 # ------------------------------------------------------------------------------ kernel
-def _solver(method: str, n_steps: int, n_pairs: int, *, nonlinear: bool = False):
-    """The Volterra solver for ``method``, with the name :attr:`Coupled.method` reports."""
-    if method == "auto":
-        limit = NONLINEAR_FAST_MIN_STEPS if nonlinear else FAST_MIN_STEPS
-        method = "fast" if n_steps >= limit else "stepping"
-    solvers = {"stepping": solve_stepping, "fast": solve_fast}
-    if method not in solvers:
-        raise ValueError(f"method={method!r} must be one of ('auto', 'stepping', 'fast')")
-    return method, solvers[method]
-
-
 def _multiplier_matrix(y0: np.ndarray, pairs) -> None:
     """Refuse a singular ``Σ B H[0] Bᵀ``; warn when it is not positive definite."""
     cond = np.linalg.cond(y0)
@@ -98,7 +85,7 @@ def _multiplier_matrix(y0: np.ndarray, pairs) -> None:
 
 
 def _solve(
-    system: _System,
+    system: System,
     forces: np.ndarray,
     n_lambda: int,
     n_resp: int,
@@ -117,7 +104,7 @@ def _solve(
     gap at sample 0, read by interface laws (single load case only).
     """
     dt, d = system.dt, system.delay
-    name, solver = _solver(method, n_lambda, len(system.pairs), nonlinear=system.nonlinear)
+    name, solver = choose_solver(method, n_lambda, len(system.pairs), nonlinear=system.nonlinear)
     splits = np.cumsum([p.n_inputs for p in system.parts])[:-1]
     f_parts = np.split(forces, splits, axis=0)
     # the gap of the uncoupled parts needs only their interface rows B H
@@ -130,7 +117,7 @@ def _solve(
         b_all = np.concatenate(system.booleans, axis=1)
         free_gap = b_all @ free[:, : n_lambda + d]  # (p, n)
         g0 = g0 + free_gap[:, None, :]
-    y = _kernel(system, n_lambda)
+    y = system_kernel(system, n_lambda)
     if not system.nonlinear:
         _multiplier_matrix(y[0], system.pairs)
     rhs = np.ascontiguousarray(-g0[:, :, d : d + n_lambda].transpose(2, 0, 1)) / dt  # (n, p, c)
@@ -240,7 +227,7 @@ def couple(
         An interface law's step did not converge (its ``step`` and ``residual`` say
         where and how far).
     """
-    system = _system(substructures, interface, shift)
+    system = build_system(substructures, interface, shift)
     limit = system.n_samples
     n = limit if n_steps is None else v.positive_int("n_steps", n_steps)
     if n > limit:
@@ -251,8 +238,6 @@ def couple(
     if check and system.nonlinear:
         raise ValueError("check=True predicts linear couplings only; the interface has laws")
     if check is not False:
-        from .stability import verdict_of  # the diagnostic builds on this module
-
         growth_limit = None if check is True else v.positive("check", check)
         verdict = verdict_of(system, n, growth_limit)
         if not verdict.stable:
@@ -329,7 +314,7 @@ def assemble_irf(
     n_samples : int
         Length of the assembled IRF; at most the parts' length.
     """
-    system = _system(substructures, interface, shift)
+    system = build_system(substructures, interface, shift)
     if system.nonlinear:
         raise ValueError(
             "assemble_irf needs a linear interface: a non-linear law has no IRF; "

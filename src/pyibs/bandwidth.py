@@ -79,8 +79,8 @@ from scipy import fft as sfft
 from scipy import ndimage, signal
 
 from . import _validation as v
-from .filtering import Design, cutoff_frequency, downsample, lowpass
-from .preprocess import impulse_bounds
+from ._filters import Design, cutoff_frequency, downsample_test, lowpass_test
+from .preprocess import TRIGGER_LEVEL, impulse_bounds, trigger_samples
 from .signals import ImpactTest
 
 __all__ = [
@@ -110,8 +110,6 @@ PEAK_PROMINENCE_DB = 20.0
 #: Coherence over the impacts (weakest output) a resonance peak must reach: spurious
 #: H1 peaks next to the force spectrum's zeros have low coherence.
 COHERENCE_MIN = 0.9
-#: Trigger level relative to the force peak (as :data:`pyibs.study.TRIGGER_LEVEL`).
-TRIGGER_LEVEL = 0.05
 #: Samples before the trigger not counted as pre-trigger noise (the pulse's rise), in s.
 GUARD = 0.5e-3
 #: Fewest pre-trigger samples for a pre-trigger noise floor.
@@ -178,7 +176,7 @@ def _triggers(forces: np.ndarray) -> np.ndarray:
     peak = np.abs(forces).max(axis=1)
     if np.any(peak == 0):
         raise ValueError("a force of the test is zero everywhere")
-    return np.argmax(np.abs(forces) >= TRIGGER_LEVEL * peak[:, None], axis=1)
+    return trigger_samples(forces, TRIGGER_LEVEL)
 
 
 def pretrigger_noise(test: ImpactTest) -> tuple[float, np.ndarray]:
@@ -594,5 +592,5 @@ def limit_bandwidth(
             tests, candidates=candidates, duration=duration, stability=stability, rule=rule
         )
         factor = choice.factor
-    apply = downsample if mode == "downsample" else lowpass
+    apply = downsample_test if mode == "downsample" else lowpass_test
     return [apply(t, factor, design=design) for t in tests], choice

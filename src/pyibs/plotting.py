@@ -38,7 +38,8 @@ REFERENCE_YLIM = 1.5
 _MS = 1e3
 
 
-def _axes(ax: Axes | None) -> Axes:
+def axes_or_new(ax: Axes | None) -> Axes:
+    """``ax``, or the axes of a new figure (6 × 3.5 in) when it is None."""
     if ax is not None:
         return ax
     return Figure(figsize=(6.0, 3.5), layout="constrained").add_subplot()
@@ -81,7 +82,7 @@ def responses(
     peak_times : sequence of float
         Reference peak times in s, marked with dots.
     """
-    ax = _axes(ax)
+    ax = axes_or_new(ax)
     if reference is not None:
         ax.plot(time * _MS, reference, color="black", lw=1.6, label=reference_label)
     for label, (t, y) in predictions.items():
@@ -120,7 +121,7 @@ def irf_spectra(
     marks : dict[str, float], optional
         Label → frequency in Hz (dotted lines, e.g. first eigenfrequencies).
     """
-    ax = _axes(ax)
+    ax = axes_or_new(ax)
     for label, spec in spectra.items():
         mag = np.abs(spec)
         db = 20 * np.log10(np.maximum(mag / max(mag.max(), 1e-300), 1e-12))
@@ -169,7 +170,7 @@ def irf_start(
         Label → the time in s at which each sample acts (``ImpulseResponse.time``) and
         the samples.
     """
-    ax = _axes(ax)
+    ax = axes_or_new(ax)
     n = max(len(irfs), 1)
     for k, (label, (t, h)) in enumerate(irfs.items()):
         t = np.asarray(t, float)
@@ -194,7 +195,7 @@ def back_convolution(
     title: str = "",
 ) -> Axes:
     """A measured response against IRFs convolved with its force (back-convolution)."""
-    ax = _axes(ax)
+    ax = axes_or_new(ax)
     ax.plot(time * _MS, measured, color="black", lw=1.6, label="measured")
     for label, y in predicted.items():
         ax.plot(time * _MS, y, lw=1.0, label=label)
@@ -218,7 +219,7 @@ def cost_vs_factor(
     costs : dict[str, sequence of float]
         Label → time in s per factor.
     """
-    ax = _axes(ax)
+    ax = axes_or_new(ax)
     for label, c in costs.items():
         c = np.asarray(c, float)
         ax.plot(factors, c / c[0], "o-", label=label)
@@ -244,7 +245,7 @@ def gap_drift(
     traces : dict[str, (time, gap)]
         Label → time in s and ``(u_a − u_b) / max |u_drive|`` (dimensionless).
     """
-    ax = _axes(ax)
+    ax = axes_or_new(ax)
     for label, (t, g) in traces.items():
         ax.plot(np.asarray(t) * _MS, g, lw=1.0, label=label)
     ax.axhline(0.0, color="black", lw=0.6)

@@ -20,6 +20,8 @@ from . import _validation as v
 from .signals import ImpactTest
 
 __all__ = [
+    "TRIGGER_LEVEL",
+    "WINDOW_THRESHOLD",
     "ClippingWarning",
     "DoubleImpactWarning",
     "align_to_trigger",
@@ -28,6 +30,7 @@ __all__ = [
     "exclude_impacts",
     "force_window",
     "impulse_bounds",
+    "trigger_samples",
 ]
 
 
@@ -54,7 +57,38 @@ def _peaks(forces: np.ndarray) -> np.ndarray:
     return peak
 
 
-def align_to_trigger(test: ImpactTest, *, level: float = 0.05, pretrigger: int = 0) -> ImpactTest:
+#: Trigger level relative to each impact's force peak: the trigger is the first sample
+#: with ``|f| ≥ TRIGGER_LEVEL · max |f|``. The paper aligns "to the trigger" without a
+#: level (METHOD.md §5); 5 % is pyibs's choice, used by the study and the jobs alike.
+TRIGGER_LEVEL = 0.05
+#: Force-window threshold relative to the peak: the impulse ends where ``|f|`` has
+#: fallen below 1 % of its peak (:func:`force_window`; the paper keeps "the impulse with
+#: unaltered magnitudes", METHOD.md §5, without a threshold).
+WINDOW_THRESHOLD = 0.01
+
+
+def trigger_samples(forces: np.ndarray, level: float = TRIGGER_LEVEL) -> np.ndarray:
+    """The trigger sample of each impact: the first with ``|f| ≥ level · max |f|``.
+
+    The one trigger rule of pyibs (alignment, record crops, noise estimates).
+
+    Parameters
+    ----------
+    forces : ndarray, shape (n_impacts, n_samples)
+    level : float
+        Relative to each impact's peak, in (0, 1].
+
+    Returns
+    -------
+    ndarray of int, shape (n_impacts,)
+    """
+    f = np.abs(forces)
+    return np.argmax(f >= level * f.max(axis=-1, keepdims=True), axis=-1)
+
+
+def align_to_trigger(
+    test: ImpactTest, *, level: float = TRIGGER_LEVEL, pretrigger: int = 0
+) -> ImpactTest:
     """Cut every impact so that its force crosses the trigger level at the same sample.
 
     Parameters
@@ -75,8 +109,8 @@ def align_to_trigger(test: ImpactTest, *, level: float = 0.05, pretrigger: int =
     level = _fraction("level", level)
     pre = v.positive_int("pretrigger", pretrigger, minimum=0)
     f = test.forces
-    peak = _peaks(f)
-    trig = np.argmax(np.abs(f) >= level * peak[:, None], axis=1)
+    _peaks(f)  # refuses a force that is zero everywhere
+    trig = trigger_samples(f, level)
     start = trig - pre
     short = np.flatnonzero(start < 0)
     if short.size:
@@ -137,7 +171,9 @@ def impulse_bounds(
     return start, end
 
 
-def force_window(test: ImpactTest, *, threshold: float = 0.01, padding: int = 2) -> ImpactTest:
+def force_window(
+    test: ImpactTest, *, threshold: float = WINDOW_THRESHOLD, padding: int = 2
+) -> ImpactTest:
     """Keep the main impulse of every force with unaltered samples, zero elsewhere.
 
     The window of each impact is found by :func:`impulse_bounds`; responses are not

@@ -22,7 +22,7 @@ growth_limit``, and ``diverges_at`` is the first step at which ``max |X[m]| > gr
 |X[0]|``. The figure is not scale-free across quantities: a displacement kernel behaves
 like ``1/(iωZ)`` at high frequency, so even an exact displacement coupling has a reciprocal
 series that grows by 10³ (an exact velocity or acceleration coupling of Newmark rods stays
-within 3). The study (:mod:`pyibs._study_variants`) uses ``growth_limit=10``, the score's
+within 3). The study (:mod:`pyibs.study.variants`) uses ``growth_limit=10``, the score's
 own divergence factor, on measured IRFs.
 """
 
@@ -35,9 +35,8 @@ from typing import Literal
 import numpy as np
 
 from . import _validation as v
-from ._interface import _kernel, _system
-from ._volterra import DivergenceGuard
-from .assembly import _solver
+from ._interface import build_system, system_kernel
+from ._volterra import DivergenceGuard, choose_solver
 from .signals import ImpulseResponse
 
 __all__ = ["StabilityVerdict", "check_stability"]
@@ -109,7 +108,7 @@ def check_stability(
         Largest ``growth`` of the reciprocal series still called stable (see the module
         docstring); None applies the coupling's divergence guard alone.
     """
-    system = _system(substructures, interface, shift)
+    system = build_system(substructures, interface, shift)
     n = system.n_samples if n_steps is None else v.positive_int("n_steps", n_steps)
     if n > system.n_samples:
         raise ValueError(f"n_steps={n} is longer than the IRFs ({system.n_samples} samples)")
@@ -120,7 +119,7 @@ def check_stability(
 
 def verdict_of(system, n: int, growth_limit: float | None = None) -> StabilityVerdict:
     """The verdict for an already validated system (see :func:`check_stability`)."""
-    y = _kernel(system, n)
+    y = system_kernel(system, n)
     p = y.shape[1]
     y0inv = np.linalg.inv(y[0])
     tail = np.linalg.norm(y[1:], ord=2, axis=(1, 2)).sum() if n > 1 else 0.0
@@ -128,7 +127,7 @@ def verdict_of(system, n: int, growth_limit: float | None = None) -> StabilityVe
     delta = np.zeros((n, p, p))
     delta[0] = np.eye(p)
     x0 = float(np.abs(y0inv).max())
-    _, solver = _solver("auto", n, p)
+    _, solver = choose_solver("auto", n, p)
     sol = solver(y, delta, DivergenceGuard(floor=x0))
     valid = np.abs(sol.x[: max(sol.n_valid, 1)]).reshape(max(sol.n_valid, 1), -1).max(axis=1)
     growth = float(valid.max() / x0)

@@ -119,10 +119,44 @@ def _run(args) -> int:
         )
     _say(args, f"wrote {len(result.written)} files to {output.folder}")
     if args.bootstrap:
-        from ..job.bootstrap_report import bootstrap_command
-
-        bootstrap_command(args, job, result, _progress, _say)
+        _bootstrap(args, job, result)
     return 0
+
+
+def _bootstrap(args, job, result) -> dict[str, Path]:
+    """``pyibs run --bootstrap N``: bootstrap the job just run, add its outputs.
+
+    Finished resamples are kept in ``<output folder>/.bootstrap-cases`` (content
+    addressed): an interrupted run resumes where it stopped.
+    """
+    from ..job.bootstrap import bootstrap
+    from ..job.bootstrap_report import write_bootstrap
+
+    store = Path(job.output.folder) / ".bootstrap-cases"
+    with _progress(args, "bootstrap") as bar:
+
+        def progress(p) -> None:
+            if bar is not None:
+                bar(p.done + p.failed, p.total, f"{p.failed} failed, {p.remaining} left")
+
+        boot = bootstrap(
+            job, args.bootstrap, args.seed, result=result, jobs=args.jobs,
+            scheduler=args.scheduler, store=store, progress=progress,
+        )  # fmt: skip
+    written = write_bootstrap(boot, figures=job.output.figures)
+    _say(
+        args,
+        f"bootstrap: {boot.n_resamples} resamples, {boot.diverged_fraction:.1%} diverged, "
+        f"{boot.n_failed} failed; {boot.level:.0%} band at {job.load.dof} "
+        f"{boot.width():.3g} wide on average",
+    )
+    for p in boot.peaks:
+        _say(
+            args,
+            f"  {p.dof} peak {p.number + 1} at {p.time * 1e3:.4g} ms: {p.estimate:.4g} "
+            f"[{p.lower:.4g}, {p.upper:.4g}], reference {p.reference:.4g}",
+        )
+    return written
 
 
 # ------------------------------------------------------------------------ identify

@@ -12,8 +12,9 @@ from pathlib import Path
 import numpy as np
 
 from .. import plotting
+from .._files import write_json, write_text
+from .._markdown import Table, to_markdown
 from ..signals import SI_UNITS
-from ..study.report import Table, to_markdown, write_json, write_text
 
 __all__ = ["figure", "peak_table", "records", "report_section", "write_bootstrap"]
 
@@ -175,39 +176,4 @@ def write_bootstrap(boot, folder=None, *, figures: bool = True) -> dict[str, Pat
     if report.is_file():
         text = report.read_text(encoding="utf-8").split("\n" + SECTION + "\n")[0].rstrip()
         written["report.md"] = write_text(report, text + "\n\n" + report_section(boot, name))
-    return written
-
-
-def bootstrap_command(args, job, result, progress_bar, say) -> dict[str, Path]:
-    """``pyibs run --bootstrap N``: bootstrap the job just run, add its outputs.
-
-    Finished resamples are kept in ``<output folder>/.bootstrap-cases`` (content
-    addressed): an interrupted run resumes where it stopped.
-    """
-    from .bootstrap import bootstrap
-
-    store = Path(job.output.folder) / ".bootstrap-cases"
-    with progress_bar(args, "bootstrap") as bar:
-
-        def progress(p) -> None:
-            if bar is not None:
-                bar(p.done + p.failed, p.total, f"{p.failed} failed, {p.remaining} left")
-
-        boot = bootstrap(
-            job, args.bootstrap, args.seed, result=result, jobs=args.jobs,
-            scheduler=args.scheduler, store=store, progress=progress,
-        )  # fmt: skip
-    written = write_bootstrap(boot, figures=job.output.figures)
-    say(
-        args,
-        f"bootstrap: {boot.n_resamples} resamples, {boot.diverged_fraction:.1%} diverged, "
-        f"{boot.n_failed} failed; {boot.level:.0%} band at {job.load.dof} "
-        f"{boot.width():.3g} wide on average",
-    )
-    for p in boot.peaks:
-        say(
-            args,
-            f"  {p.dof} peak {p.number + 1} at {p.time * _MS:.4g} ms: {p.estimate:.4g} "
-            f"[{p.lower:.4g}, {p.upper:.4g}], reference {p.reference:.4g}",
-        )
     return written

@@ -17,11 +17,12 @@ import numpy as np
 
 from .. import io as pio
 from .. import plotting
+from .._files import RESULTS_VERSION, write_json, write_text
+from .._markdown import Table, to_markdown
 from .._version import __version__
 from ..filtering import cutoff_frequency
 from ..io._common import IRF_UNITS
 from ..signals import SI_UNITS
-from ..study.report import Table, to_markdown, write_json, write_text
 
 __all__ = ["figures", "records", "report_markdown", "write_outputs"]
 
@@ -136,7 +137,7 @@ def records(result) -> dict:
         "max_interface_force_N": [float(np.abs(x).max()) for x in res.interface_forces],
         "max_load_N": float(np.abs(result.force).max()),
     }
-    meta = {"pyibs_version": __version__, **result.info}
+    meta = {"schema_version": RESULTS_VERSION, "pyibs_version": __version__, **result.info}
     return {"meta": meta, "coupling": coupling, "comparisons": comps}
 
 

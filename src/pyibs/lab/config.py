@@ -27,6 +27,9 @@ TIPS = ("steel", "vinyl")
 #: Contact times (s) the laboratory's hammer must produce for each (tip, material):
 #: the ranges of issue 4 ("roughly steel on aluminium 0.15–0.2 ms, ..."), consistent
 #: with the pulses shown in the paper's excitation figure.
+#: IBS window per material in s: the paper's 2 ms (aluminium) and 8 ms (POM), METHOD.md §5.
+WINDOWS = {"aluminium": 2e-3, "pom": 8e-3}
+
 CONTACT_TIME_RANGES = {
     ("steel", "aluminium"): (0.15e-3, 0.20e-3),
     ("vinyl", "aluminium"): (0.65e-3, 1.00e-3),

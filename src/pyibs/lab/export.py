@@ -17,6 +17,8 @@ from pathlib import Path
 from typing import Literal
 
 from .. import io as pio
+from .. import pipeline
+from .config import WINDOWS
 from .experiment import PaperExperiment
 
 __all__ = ["FORMATS", "export_experiment", "job_toml"]
@@ -51,7 +53,7 @@ def export_experiment(
         UFF only: binary 58b (float64 exact) instead of ASCII 58.
     record_length : float, optional
         Record after the trigger, in s, that the jobs use for the IRFs; default the
-        study's :data:`pyibs.study.IRF_DURATION`.
+        study's :data:`pyibs.pipeline.IRF_DURATION`.
 
     Returns
     -------
@@ -105,15 +107,13 @@ def job_toml(
     """A job file coupling S1 and S2 at ``("S1:2", "S2:1")``, validated against S0.
 
     The settings are the study's for one case (time-domain IRFs, delay 1, original
-    bandwidth): :data:`~pyibs.study.TRIGGER_LEVEL`, :data:`~pyibs.study.WINDOW_THRESHOLD`,
-    :data:`~pyibs.study.CROP_MARGIN`, the material's window :data:`~pyibs.study.WINDOWS`
+    bandwidth): :data:`~pyibs.pipeline.TRIGGER_LEVEL`, :data:`~pyibs.pipeline.WINDOW_THRESHOLD`,
+    :data:`~pyibs.pipeline.CROP_MARGIN`, the material's window :data:`~pyibs.WINDOWS`
     and the force of the first clean impact of the S0 series.
     """
-    from .. import study
-
-    rec = study.IRF_DURATION if record_length is None else float(record_length)
+    rec = pipeline.IRF_DURATION if record_length is None else float(record_length)
     t_return = experiment.rods["S0"].t_return
-    window = study.WINDOWS[experiment.material]
+    window = WINDOWS[experiment.material]
     return f"""\
 # pyibs job written by `pyibs lab export`: the virtual laboratory's {experiment.material}
 # rods, {experiment.tip} tip, seed {experiment.seed}; {quantity} coupling as in the study.
@@ -126,10 +126,10 @@ delay = 1
 
 [preprocess]
 double_impacts = "exclude"
-trigger_level = {study.TRIGGER_LEVEL!r}
-window_threshold = {study.WINDOW_THRESHOLD!r}
+trigger_level = {pipeline.TRIGGER_LEVEL!r}
+window_threshold = {pipeline.WINDOW_THRESHOLD!r}
 record_length = {rec!r}
-filter_margin = {study.CROP_MARGIN!r}
+filter_margin = {pipeline.CROP_MARGIN!r}
 
 [bandwidth]
 mode = "original"

@@ -10,6 +10,8 @@ from typing import Literal
 import numpy as np
 
 from .. import metrics
+from ..lab.config import WINDOWS
+from ..pipeline import CROP_MARGIN, IRF_DURATION, ONSET_MARGIN, TRIGGER_LEVEL, WINDOW_THRESHOLD
 
 __all__ = [
     "AVERAGES",
@@ -39,28 +41,10 @@ Progress = Callable[[int, int, str], None]
 
 #: The paper's downsampling factors per material (``METHOD.md`` §4).
 PAPER_FACTORS = {"aluminium": (2, 3, 4, 5), "pom": (2, 3, 4, 5, 7, 10, 15)}
-#: IBS window per material in s: the paper's 2 ms (aluminium) and 8 ms (POM).
-WINDOWS = {"aluminium": 2e-3, "pom": 8e-3}
 #: The paper's averaging study (aluminium accelerations).
 AVERAGES = (1, 3, 5, 10, 20)
-#: Record length used by time-domain IRFs in s (the paper's 50 ms).
-IRF_DURATION = 0.05
-#: Trigger level relative to the force peak (:func:`pyibs.preprocess.align_to_trigger`).
-TRIGGER_LEVEL = 0.05
-#: Force-window threshold relative to the peak (:func:`pyibs.preprocess.force_window`).
-WINDOW_THRESHOLD = 0.01
-#: Record kept before the first trigger and beyond the last trigger + IRF duration when
-#: a time-domain variant is cut before filtering, in s: the zero-phase filter's edge
-#: transients (a few ms at the lowest corner, 2.7 kHz) stay out of the 50 ms used.
-CROP_MARGIN = 0.01
 #: The reference impact: the first impact of the S0 series that is not a double impact.
 REFERENCE_IMPACT = "first clean"
-#: Record kept before the trigger by the "onset" alignment, in s: the trigger (5 % of the
-#: force peak) cuts into the rising edge of the impulse, where the driving-point
-#: acceleration (∝ df/dt) is already a large part of its peak (≈ 46 % for a Hertz pulse);
-#: 0.2 ms covers the rise of the softest tip's pulse to the trigger (≈ 0.04 ms) and the
-#: pre-ringing of the zero-phase filters, so every record starts at rest.
-ONSET_MARGIN = 2e-4
 #: The paper's interface: S1's end 2 to S2's end 1.
 INTERFACE = (("S1:2", "S2:1"),)
 QUANTITIES = ("displacement", "velocity", "acceleration")

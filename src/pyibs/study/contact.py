@@ -28,7 +28,7 @@ from ..lab import LabConfig, RodScenario, measure_rod
 from ..laws import Contact
 from ..models import EN_AW_7075, Rod, bar, foam_stiffness, newmark_free_response
 from ..models.hybrid import newmark_nonlinear, numerical_part
-from ..preprocess import align_to_trigger, force_window
+from ..preprocess import TRIGGER_LEVEL, WINDOW_THRESHOLD, align_to_trigger, force_window
 from ..signals import ImpulseResponse
 
 __all__ = [
@@ -38,9 +38,6 @@ __all__ = [
     "run_contact_case",
     "write_contact_section",
 ]
-
-#: Preprocessing as the study (``pyibs.study``): trigger level and force-window threshold.
-TRIGGER_LEVEL, WINDOW_THRESHOLD = 0.05, 0.01
 
 
 @dataclass(frozen=True, eq=False)
@@ -218,9 +215,9 @@ def run_contact_case(
 # --------------------------------------------------------------------------- figure
 def contact_force_plot(result: ContactCaseResult, *, ax=None):
     """Contact force, prediction against reference, around the first contact."""
-    from ..plotting import _axes
+    from ..plotting import axes_or_new
 
-    ax = _axes(ax)
+    ax = axes_or_new(ax)
     d = result.settings["delay"]
     dt = result.time[1] - result.time[0]
     t = (result.time + d * dt) * 1e3
@@ -241,9 +238,9 @@ def contact_force_plot(result: ContactCaseResult, *, ax=None):
 
 def far_end_plot(result: ContactCaseResult, *, ax=None):
     """Velocity of S1's far end, prediction against reference."""
-    from ..plotting import _axes
+    from ..plotting import axes_or_new
 
-    ax = _axes(ax)
+    ax = axes_or_new(ax)
     t = result.time * 1e3
     ax.plot(t, result.velocity_reference, color="0.3", lw=2.0, label="numerical reference")
     ax.plot(t, result.velocity, color="C0", lw=1.2, ls="--", label="hybrid IBS")

@@ -226,7 +226,7 @@ def stability(result) -> dict:
 
 def variants(result) -> dict:
     """Correct driving-point peaks: oracle factor vs the extended variants, per case."""
-    from .variant_tables import VARIANT_COLUMNS, _rows
+    from .variant_tables import VARIANT_COLUMNS, variant_rows
 
     recs = result.records()
     delays = sorted({r["delay"] for r in recs if r.get("extended")}, reverse=True)
@@ -234,7 +234,7 @@ def variants(result) -> dict:
         return {}
     fig, axes = plotting.grid(len(delays), 1, width=9.0, height=2.8)
     for ax, d in zip(axes[:, 0], delays, strict=True):
-        rows = list(_rows(recs, d))
+        rows = list(variant_rows(recs, d))
         x = np.arange(len(rows))
         width = 0.8 / len(VARIANT_COLUMNS)
         for j, (_, head) in enumerate(VARIANT_COLUMNS):

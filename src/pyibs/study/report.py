@@ -9,29 +9,28 @@ leaves a half-written result behind.
 
 from __future__ import annotations
 
-import json
 from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 
 from .. import metrics
-from .._files import atomic_write
+from .._files import RESULTS_VERSION, atomic_write, write_json, write_text
 from .tables import (
     HINDSIGHT,
     PAPER_FULL,
     PAPER_REDUCED,
     QUANTITY_ROWS,
     Table,
-    _one,
-    _pick,
-    _rank,
     averaging_table,
     best_reduced,
     delay_table,
+    first,
     full_bandwidth_table,
+    merit,
     paper_comparison,
     paper_reduced_comparison,
+    pick,
     reduced_bandwidth_table,
     to_markdown,
     unfiltered_table,
@@ -72,39 +71,6 @@ __all__ = [
     "write_report",
     "write_text",
 ]
-
-
-# --------------------------------------------------------------------------- files
-def _atomic(path: Path, write) -> Path:
-    def writer(tmp: Path) -> None:
-        with open(tmp, "w", encoding="utf-8") as fh:
-            write(fh)
-
-    return atomic_write(path, writer, parents=True)
-
-
-def write_text(path, text: str) -> Path:
-    """Write ``text`` to ``path`` atomically (UTF-8)."""
-    return _atomic(Path(path), lambda fh: fh.write(text))
-
-
-def write_json(path, obj) -> Path:
-    """Write ``obj`` as indented JSON atomically (NaN and infinity become null)."""
-    return _atomic(Path(path), lambda fh: json.dump(_clean(obj), fh, indent=1, allow_nan=False))
-
-
-def _clean(obj):
-    if isinstance(obj, dict):
-        return {str(k): _clean(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_clean(v) for v in obj]
-    if isinstance(obj, (np.floating, float)):
-        return float(obj) if np.isfinite(obj) else None
-    if isinstance(obj, np.integer):
-        return int(obj)
-    if isinstance(obj, np.bool_):
-        return bool(obj)
-    return obj
 
 
 def scoring_rules() -> str:
@@ -166,9 +132,9 @@ def _explanation(records: Sequence[dict]) -> str:
     """Why the conventions differ, with the laboratory's numbers."""
     lines = []
     for q in ("velocity", "acceleration", "displacement"):
-        d1 = _pick(records, quantity=q, delay=1, domain="time", bandwidth="original",
+        d1 = pick(records, quantity=q, delay=1, domain="time", bandwidth="original",
                    n_avg_all=True)  # fmt: skip
-        d0 = _pick(records, quantity=q, delay=0, domain="time", bandwidth="original",
+        d0 = pick(records, quantity=q, delay=0, domain="time", bandwidth="original",
                    n_avg_all=True)  # fmt: skip
         if not d1 or not d0:
             continue
@@ -186,10 +152,10 @@ def _explanation(records: Sequence[dict]) -> str:
     for q in ("displacement", "velocity", "acceleration"):
         t1 = sum(
             r["peaks"]
-            for r in _pick(records, quantity=q, delay=1)
+            for r in pick(records, quantity=q, delay=1)
             if r["domain"] != "frequency-paper"
         )
-        t0 = sum(r["peaks"] for r in _pick(records, quantity=q, delay=0))
+        t0 = sum(r["peaks"] for r in pick(records, quantity=q, delay=0))
         if t1 != t0:
             ahead[1 if t1 > t0 else 0].append(f"{q} ({t1} vs {t0})")
     lines.append(
@@ -207,7 +173,7 @@ def _findings(records: Sequence[dict]) -> str:
     """The paper's main qualitative findings, each checked on this run (yes / no + numbers)."""
     lines = []
     for d in sorted({r["delay"] for r in records}, reverse=True):
-        full = _pick(records, bandwidth="original", n_avg_all=True, delay=d)
+        full = pick(records, bandwidth="original", n_avg_all=True, delay=d)
         unst = [r for r in full if r["outcome"] == "unstable"]
         pom_dv = [r for r in full if r["material"] == "pom" and r["quantity"] != "acceleration"]
         pom_unst = [r for r in pom_dv if r["outcome"] == "unstable"]
@@ -217,13 +183,13 @@ def _findings(records: Sequence[dict]) -> str:
             f"{len(pom_unst)} of {len(pom_dv)}."
         )
         wins = ties = losses = 0
-        for t in _pick(full, domain="time"):
+        for t in pick(full, domain="time"):
             for dom in ("frequency", "frequency-paper"):
-                f = _one(full, material=t["material"], tip=t["tip"], quantity=t["quantity"],
+                f = first(full, material=t["material"], tip=t["tip"], quantity=t["quantity"],
                          domain=dom)  # fmt: skip
                 if f is None:
                     continue
-                a, b = _rank(t)[:4], _rank(f)[:4]
+                a, b = merit(t)[:4], merit(f)[:4]
                 wins, ties, losses = wins + (a > b), ties + (a == b), losses + (a < b)
         lines.append(
             f"- delay {d}: time-domain IRFs better than frequency-domain ones in {wins}, equal "
@@ -231,11 +197,11 @@ def _findings(records: Sequence[dict]) -> str:
         )
         if d == 1:
             better = same = worse = 0
-            for f in _pick(full, domain="frequency"):
-                p = _one(full, material=f["material"], tip=f["tip"], quantity=f["quantity"],
+            for f in pick(full, domain="frequency"):
+                p = first(full, material=f["material"], tip=f["tip"], quantity=f["quantity"],
                          domain="frequency-paper")  # fmt: skip
                 if p is not None:
-                    a, b = _rank(p)[:4], _rank(f)[:4]
+                    a, b = merit(p)[:4], merit(f)[:4]
                     better, same, worse = better + (a > b), same + (a == b), worse + (a < b)
             if better + same + worse:
                 lines.append(
@@ -244,7 +210,7 @@ def _findings(records: Sequence[dict]) -> str:
                     "H[0] is the direct term (a delay-0 sample), which the correct delay-1 "
                     "conversion drops; see `irf_start.png`."
                 )
-        reduced = _pick(records, domain="time", n_avg_all=True, delay=d)
+        reduced = pick(records, domain="time", n_avg_all=True, delay=d)
         goal = []
         for m in dict.fromkeys(r["material"] for r in reduced):
             for q, _ in QUANTITY_ROWS:
@@ -433,7 +399,7 @@ def write_report(result, out_dir, *, figures: bool = True, workers: int = 1) -> 
         for name, png in _render_figures(result, workers).items():
             written[name] = _atomic_bytes(out / "figures" / name, png)
     names = [n for n in written if n.endswith(".png")]
-    meta = dict(result.meta)
+    meta = {"schema_version": RESULTS_VERSION, **result.meta}
     written["results.json"] = write_json(out / "results.json", {"meta": meta, "cases": recs})
     written["report.md"] = write_text(out / "report.md", report_markdown(result, tabs, names))
     return written

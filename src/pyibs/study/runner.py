@@ -18,12 +18,12 @@ from ..assembly import InstabilityWarning, couple
 from ..convolution import back_convolution, convolve
 from ..estimation import estimate_irf
 from ..filtering import cutoff_frequency, downsample, lowpass
+from ..pipeline import crop_window
 from ..preprocess import align_to_trigger, detect_double_impact, force_window
 from ..quantities import differentiated, integrated, steps_with_tail, uncoupled_response
 from ..signals import Coupled, ImpactTest, ImpulseResponse
 from . import variants
 from .cases import (
-    CROP_MARGIN,
     INTERFACE,
     ONSET_MARGIN,
     TRIGGER_LEVEL,
@@ -76,14 +76,10 @@ class Runner:
         if key not in self.tests:
             raw = self._raw(mat, tip, rod, q)[k]
             mask = self._clean_mask(mat, tip, rod, q, k, raw)
-            trig = _trigger(raw.forces[~mask])
+            keep = ~mask
             a, b = 0, raw.n_samples
             if crop:
-                a = max(0, int(trig.min()) - round(CROP_MARGIN * raw.fs))
-                b = min(
-                    b, int(trig.max()) + round((self.config.irf_duration + CROP_MARGIN) * raw.fs)
-                )
-            keep = ~mask
+                a, b = crop_window(raw.forces[keep], raw.fs, self.config.irf_duration)
             test = raw.replace(forces=raw.forces[keep, a:b], responses=raw.responses[keep, :, a:b])
             if not crop:  # full records serve one frequency-domain estimate: not kept
                 return test
@@ -314,12 +310,6 @@ class Runner:
 def _irf_key(c: Case, rod: str) -> tuple:
     return (c.material, c.tip, rod, c.quantity, c.domain, c.bandwidth, c.factor, c.n_avg,
             c.delay, c.regularization, c.onset, c.integrated)  # fmt: skip
-
-
-def _trigger(forces: np.ndarray) -> np.ndarray:
-    """Trigger sample per impact, the rule of :func:`pyibs.preprocess.align_to_trigger`."""
-    f = np.abs(forces)
-    return np.argmax(f >= TRIGGER_LEVEL * f.max(axis=1, keepdims=True), axis=1)
 
 
 def _force_length(forces: np.ndarray) -> np.ndarray:

@@ -9,9 +9,10 @@ of the paper).
 from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass, field
 
 import numpy as np
+
+from .._markdown import Table, to_markdown
 
 __all__ = [
     "DOMAIN_NAMES",
@@ -58,35 +59,15 @@ PAPER_REDUCED = {
 }
 
 
-@dataclass(frozen=True)
-class Table:
-    """A result table: ``header`` names the columns, each row starts with its label."""
-
-    title: str
-    header: tuple[str, ...]
-    rows: tuple[tuple[str, ...], ...]
-    notes: tuple[str, ...] = field(default=())
-
-
-def to_markdown(table: Table) -> str:
-    """The table as GitHub Markdown, title in bold above, notes below."""
-    lines = [f"**{table.title}**", ""]
-    lines.append("| " + " | ".join(table.header) + " |")
-    lines.append("|" + "|".join(["---"] * len(table.header)) + "|")
-    lines += ["| " + " | ".join(r) + " |" for r in table.rows]
-    if table.notes:
-        lines.append("")
-        lines += [f"{n}  " for n in table.notes]
-    return "\n".join(lines) + "\n"
-
-
 # --------------------------------------------------------------------------- records
-def _pick(records: Iterable[dict], **kw) -> list[dict]:
+def pick(records: Iterable[dict], **kw) -> list[dict]:
+    """The records whose fields equal every given ``field=value``."""
     return [r for r in records if all(r.get(k) == v for k, v in kw.items())]
 
 
-def _one(records, **kw) -> dict | None:
-    found = _pick(records, **kw)
+def first(records, **kw) -> dict | None:
+    """The first record :func:`pick` finds, or None."""
+    found = pick(records, **kw)
     return found[0] if found else None
 
 
@@ -94,17 +75,18 @@ def _cell(rec: dict | None) -> str:
     return "–" if rec is None else rec["symbol"]
 
 
-def _rank(rec: dict) -> tuple:
+def merit(rec: dict) -> tuple:
     """Order of merit: stable > coupling issue; more peaks; more ±15 % peaks; lower error."""
     stable = rec["outcome"] not in ("unstable", "coupling")
     err = rec["error_rms"] if rec["error_rms"] is not None else np.inf
     return (stable, rec["peaks"], rec["peaks_15"], not rec["initial_peak_wrong"], -err)
 
 
-def _groups(records):
+def material_tips(records):
+    """The (material, tip) groups present in ``records``, in their order."""
     mats = list(dict.fromkeys(r["material"] for r in records))
     tips = list(dict.fromkeys(r["tip"] for r in records))
-    return [(m, t) for m in mats for t in tips if _pick(records, material=m, tip=t)]
+    return [(m, t) for m in mats for t in tips if pick(records, material=m, tip=t)]
 
 
 _LEGEND = (
@@ -116,15 +98,15 @@ _LEGEND = (
 
 def full_bandwidth_table(records: Sequence[dict], delay: int = 1) -> Table:
     """The paper's first table: full bandwidth, every IRF domain, per material × tip."""
-    orig = _pick(records, bandwidth="original", n_avg_all=True, delay=delay)
+    orig = pick(records, bandwidth="original", n_avg_all=True, delay=delay)
     domains = list(dict.fromkeys(r["domain"] for r in orig))
-    cols = [(m, t, d) for m, t in _groups(orig) for d in domains]
+    cols = [(m, t, d) for m, t in material_tips(orig) for d in domains]
     header = ("", *[f"{m} {t} {DOMAIN_NAMES[d]}" for m, t, d in cols])
     rows = []
     for q, name in QUANTITY_ROWS:
-        if not _pick(orig, quantity=q):
+        if not pick(orig, quantity=q):
             continue
-        rows.append((name, *[_cell(_one(orig, material=m, tip=t, domain=d, quantity=q))
+        rows.append((name, *[_cell(first(orig, material=m, tip=t, domain=d, quantity=q))
                              for m, t, d in cols]))  # fmt: skip
     conv = "the paper's (delay 1)" if delay == 1 else "instantaneous (delay 0)"
     return Table(
@@ -144,7 +126,7 @@ def best_reduced(records: Sequence[dict], material: str, tip: str, quantity: str
         and (r["material"], r["tip"], r["quantity"], r["delay"])
         == (material, tip, quantity, delay)
     ]
-    return max(cand, key=_rank) if cand else None
+    return max(cand, key=merit) if cand else None
 
 
 def _short(rec: dict) -> str:
@@ -153,16 +135,16 @@ def _short(rec: dict) -> str:
 
 def reduced_bandwidth_table(records: Sequence[dict], delay: int = 1) -> Table:
     """The paper's second table: original vs best reduced bandwidth (time-domain IRFs)."""
-    sel = _pick(records, domain="time", n_avg_all=True, delay=delay)
-    groups = _groups(sel)
+    sel = pick(records, domain="time", n_avg_all=True, delay=delay)
+    groups = material_tips(sel)
     header = ("", *[f"{m} {t} {kind}" for m, t in groups for kind in ("original", "reduced")])
     rows = []
     for q, name in QUANTITY_ROWS:
-        if not _pick(sel, quantity=q):
+        if not pick(sel, quantity=q):
             continue
         cells = []
         for m, t in groups:
-            cells.append(_cell(_one(sel, material=m, tip=t, quantity=q, bandwidth="original")))
+            cells.append(_cell(first(sel, material=m, tip=t, quantity=q, bandwidth="original")))
             best = best_reduced(sel, m, t, q, delay)
             cells.append("–" if best is None else f"{best['symbol']} ({_short(best)}){HINDSIGHT}")
         rows.append((name, *cells))
@@ -192,7 +174,7 @@ def averaging_table(records: Sequence[dict]) -> Table:
     for n in sorted({r["n_avg_requested"] for r in sel}):
         cells = []
         for m, t, d in cols:
-            rec = _one(sel, material=m, tip=t, delay=d, n_avg_requested=n)
+            rec = first(sel, material=m, tip=t, delay=d, n_avg_requested=n)
             cells.append("–" if rec is None else f"{rec['symbol']} ({_fmt(rec['error_rms'])})")
         rows.append((str(n), *cells))
     return Table(
@@ -217,12 +199,12 @@ def delay_table(records: Sequence[dict]) -> Table:
     )
     rows = []
     for q, name in QUANTITY_ROWS:
-        sel = _pick(records, quantity=q)
+        sel = pick(records, quantity=q)
         if not sel:
             continue
-        d1, d0 = _pick(sel, delay=1), _pick(sel, delay=0)
-        f1 = _pick(d1, domain="time", bandwidth="original", n_avg_all=True)
-        f0 = _pick(d0, domain="time", bandwidth="original", n_avg_all=True)
+        d1, d0 = pick(sel, delay=1), pick(sel, delay=0)
+        f1 = pick(d1, domain="time", bandwidth="original", n_avg_all=True)
+        f0 = pick(d0, domain="time", bandwidth="original", n_avg_all=True)
 
         def tot(rs, key="peaks"):
             return sum(r[key] for r in rs)
@@ -256,12 +238,12 @@ def delay_table(records: Sequence[dict]) -> Table:
 
 def unfiltered_table(records: Sequence[dict], delay: int = 1) -> Table:
     """Errors of the best reduced-bandwidth cases against the filtered and raw reference."""
-    sel = _pick(records, domain="time", n_avg_all=True, delay=delay)
+    sel = pick(records, domain="time", n_avg_all=True, delay=delay)
     rows = []
-    for m, t in _groups(sel):
+    for m, t in material_tips(sel):
         for q, name in QUANTITY_ROWS:
             best = best_reduced(sel, m, t, q, delay)
-            orig = _one(sel, material=m, tip=t, quantity=q, bandwidth="original")
+            orig = first(sel, material=m, tip=t, quantity=q, bandwidth="original")
             if best is None or orig is None:
                 continue
             rows.append((f"{m} {t}", name, f"{best['symbol']} ({_short(best)})",
@@ -291,7 +273,7 @@ def paper_comparison(records: Sequence[dict]) -> tuple[Table, list[str]]:
     rows, diffs = [], []
     for (m, t, d), paper in PAPER_FULL.items():
         for (q, name), sym in zip(QUANTITY_ROWS, paper, strict=True):
-            rec = _one(records, material=m, tip=t, domain=d, quantity=q, delay=1,
+            rec = first(records, material=m, tip=t, domain=d, quantity=q, delay=1,
                        bandwidth="original", n_avg_all=True)  # fmt: skip
             if rec is None:
                 continue
@@ -309,7 +291,7 @@ def paper_comparison(records: Sequence[dict]) -> tuple[Table, list[str]]:
 
 def paper_reduced_comparison(records: Sequence[dict]) -> tuple[int, list[str]]:
     """Cells of the paper's reduced-bandwidth column against ours (delay 1, best factor)."""
-    sel = _pick(records, domain="time", n_avg_all=True, delay=1)
+    sel = pick(records, domain="time", n_avg_all=True, delay=1)
     n, diffs = 0, []
     for (m, t), (_, reduced) in PAPER_REDUCED.items():
         for (q, _name), sym in zip(QUANTITY_ROWS, reduced, strict=True):

@@ -36,7 +36,7 @@ from typing import Literal
 
 from .. import metrics
 from ..bandwidth import FORCE_DROP_DB as FORCE_DROP
-from .tables import HINDSIGHT, QUANTITY_ROWS, Table, _groups, _pick, _rank
+from .tables import HINDSIGHT, QUANTITY_ROWS, Table, material_tips, merit, pick
 from .variants import GROWTH_LIMIT
 
 __all__ = [
@@ -97,7 +97,7 @@ def oracle(records: Sequence[dict], material: str, tip: str, quantity: str, dela
     """
     cand = [
         r
-        for r in _pick(
+        for r in pick(
             records,
             material=material,
             tip=tip,
@@ -108,13 +108,13 @@ def oracle(records: Sequence[dict], material: str, tip: str, quantity: str, dela
         )
         if not r.get("extended") and r["bandwidth"] in ("original", "downsample")
     ]
-    return max(cand, key=_rank) if cand else None
+    return max(cand, key=merit) if cand else None
 
 
 def _variant(records, m, t, q, d, variant):
     if variant == "paper":
         return oracle(records, m, t, q, d)
-    found = _pick(records, material=m, tip=t, quantity=q, delay=d, variant=variant)
+    found = pick(records, material=m, tip=t, quantity=q, delay=d, variant=variant)
     return found[0] if found else None
 
 
@@ -126,8 +126,8 @@ def _cell(rec: dict | None) -> str:
     return "–" if rec is None else f"{rec['symbol']} ({_factor_text(rec)})"
 
 
-def _rows(records, delay):
-    for m, t in _groups(records):
+def variant_rows(records, delay):
+    for m, t in material_tips(records):
         for q, name in QUANTITY_ROWS:
             recs = [_variant(records, m, t, q, delay, v) for v, _ in VARIANT_COLUMNS]
             if any(r is not None for r in recs[1:]):
@@ -138,7 +138,7 @@ def variants_table(records: Sequence[dict], delay: int = 1) -> Table:
     """Paper's method (oracle factor) vs auto vs auto + joint vs auto + GCV vs
     stability-first (alone, + joint), one delay."""
     rows, totals = [], [0] * len(VARIANT_COLUMNS)
-    for group, name, recs in _rows(records, delay):
+    for group, name, recs in variant_rows(records, delay):
         rows.append((group, name, *[_cell(r) for r in recs]))
         totals = [a + (0 if r is None else r["peaks"]) for a, r in zip(totals, recs, strict=True)]
     rows.append(("total", "correct peaks", *[str(x) for x in totals]))
@@ -254,7 +254,7 @@ def acceptance(records: Sequence[dict]) -> list[str]:
     grid = {j: [0, 0] for j, _, _ in rules}  # over both conventions: rule, oracle
     for d in delays:
         totals = dict.fromkeys(range(len(columns)), 0)
-        for _, _, recs in _rows(records, d):
+        for _, _, recs in variant_rows(records, d):
             for j, r in enumerate(recs):
                 totals[j] += 0 if r is None else r["peaks"]
         tot_o = totals[0]
@@ -287,8 +287,8 @@ def _ratio_line(what: str, peaks: int, oracle_peaks: int, variant: str) -> str:
 def _two_peaks(records: Sequence[dict], delays) -> list[str]:
     """The "≥ 2 correct peaks in every material × tip × quantity" item, read two ways:
     one variant in one convention for every cell (the issue's), and the best of all."""
-    cells = [(m, t, q) for m, t in _groups(records) for q, _ in QUANTITY_ROWS
-             if _pick(records, material=m, tip=t, quantity=q)]  # fmt: skip
+    cells = [(m, t, q) for m, t in material_tips(records) for q, _ in QUANTITY_ROWS
+             if pick(records, material=m, tip=t, quantity=q)]  # fmt: skip
     if not cells:
         return []
     whole = []
@@ -296,14 +296,14 @@ def _two_peaks(records: Sequence[dict], delays) -> list[str]:
         for d in delays:
             peaks = []
             for m, t, q in cells:
-                r = [r for r in _pick(records, material=m, tip=t, quantity=q)
+                r = [r for r in pick(records, material=m, tip=t, quantity=q)
                      if r.get("variant") == v and r["delay"] == d]  # fmt: skip
                 peaks.append(r[0]["peaks"] if r else 0)
             if min(peaks) >= 2:
                 whole.append(f"{v} (delay {d}; fewest {min(peaks)})")
     short = []
     for m, t, q in cells:
-        ext = [r for r in _pick(records, material=m, tip=t, quantity=q)
+        ext = [r for r in pick(records, material=m, tip=t, quantity=q)
                if r.get("variant") in EXTENDED]  # fmt: skip
         best = max(ext, key=lambda r: r["peaks"]) if ext else None
         if best is None or best["peaks"] < 2:

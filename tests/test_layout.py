@@ -1,0 +1,182 @@
+"""The house: public module paths, the one-release shims, and the layering rules.
+
+The layering rules are read from the source (AST), deferred imports included:
+
+- no import cycle between the modules of ``src/pyibs``;
+- the library (every module outside ``study/``, ``job/`` and ``cli/``) imports none of
+  the applications (the shims of :data:`pyibs._deprecation.MOVED` import by name at
+  attribute access, not by an import statement);
+- no module imports an underscore name of another module (importing a private module
+  such as ``_validation`` is fine).
+"""
+
+import ast
+import importlib
+import importlib.util
+import warnings
+from pathlib import Path
+
+import pytest
+
+import pyibs
+from pyibs._deprecation import MOVED
+
+SRC = Path(pyibs.__file__).parent
+APPLICATIONS = ("pyibs.study", "pyibs.job", "pyibs.cli")
+
+#: The public module paths and (some of) the names each one keeps.
+PUBLIC = {
+    "pyibs": ("couple", "estimate_irf", "ImpactTest", "ImpulseResponse", "Coupled"),
+    "pyibs.pipeline": ("crop_records", "crop_window", "trigger_samples", "CROP_MARGIN"),
+    "pyibs.study": ("Case", "StudyConfig", "run_study", "run_paper_study", "VARIANTS"),
+    "pyibs.study.cases": ("Case", "StudyConfig", "CaseResult", "StudyResult"),
+    "pyibs.study.runner": ("Runner",),
+    "pyibs.study.sweep": ("run_study", "run_paper_study"),
+    "pyibs.study.variants": ("GROWTH_LIMIT",),
+    "pyibs.study.report": ("write_report", "tables", "report_markdown"),
+    "pyibs.study.tables": ("full_bandwidth_table", "HINDSIGHT"),
+    "pyibs.study.variant_tables": ("variants_table", "acceptance"),
+    "pyibs.study.figures": ("MAKERS",),
+    "pyibs.study.contact": ("run_contact_case", "write_contact_section"),
+    "pyibs.job": ("load_job", "run_job", "Job", "JobResult", "EXAMPLE"),
+    "pyibs.job.config": ("parse_job", "load_job"),
+    "pyibs.job.steps": ("read_records", "identify"),
+    "pyibs.job.run": ("run_job", "read_force"),
+    "pyibs.job.report": ("write_outputs",),
+    "pyibs.job.bootstrap": ("bootstrap", "BootstrapResult"),
+    "pyibs.job.bootstrap_report": ("write_bootstrap", "peak_table"),
+    "pyibs.cli": ("main", "build_parser"),
+    "pyibs.cli.commands": ("add_commands",),
+}
+
+
+@pytest.mark.parametrize("module", sorted(PUBLIC))
+def test_public_module_paths(module):
+    mod = importlib.import_module(module)
+    for name in PUBLIC[module]:
+        assert hasattr(mod, name), f"{module}.{name}"
+
+
+@pytest.mark.parametrize("old", sorted(MOVED))
+def test_moved_modules_warn_and_forward(old):
+    new = importlib.import_module(MOVED[old])
+    shim = importlib.import_module(old)
+    name = new.__all__[0]
+    with pytest.warns(DeprecationWarning, match=MOVED[old]):
+        value = getattr(shim, name)
+    assert value is getattr(new, name)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert name in dir(shim)  # listing warns nothing
+
+
+# ------------------------------------------------------------------------ layering
+def _modules() -> dict[str, Path]:
+    out = {}
+    for path in SRC.rglob("*.py"):
+        parts = ["pyibs", *path.relative_to(SRC).with_suffix("").parts]
+        if parts[-1] == "__init__":
+            parts = parts[:-1]
+        out[".".join(parts)] = path
+    return out
+
+
+MODULES = _modules()
+
+
+def _is_package(name: str) -> bool:
+    return MODULES[name].name == "__init__.py"
+
+
+def _imports(name: str):
+    """``(target module, imported name or None, line)`` of every import in ``name``."""
+    package = name if _is_package(name) else name.rpartition(".")[0]
+    tree = ast.parse(MODULES[name].read_text(encoding="utf-8"))
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            for alias in node.names:
+                yield alias.name, None, node.lineno
+        elif isinstance(node, ast.ImportFrom) and node.module != "__future__":
+            base = (
+                importlib.util.resolve_name("." * node.level + (node.module or ""), package)
+                if node.level
+                else node.module
+            )
+            for alias in node.names:
+                yield base, alias.name, node.lineno
+
+
+def _edges() -> dict[str, set[str]]:
+    edges: dict[str, set[str]] = {m: set() for m in MODULES}
+    for name in MODULES:
+        for base, attr, _ in _imports(name):
+            if attr is not None and f"{base}.{attr}" in MODULES:
+                edges[name].add(f"{base}.{attr}")  # from package import module
+            elif base in MODULES:
+                edges[name].add(base)
+    return edges
+
+
+def test_no_import_cycles():
+    edges = _edges()
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    cycles = []
+
+    def visit(v):  # Tarjan's strongly connected components
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        for w in edges[v]:
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            group = []
+            while True:
+                w = stack.pop()
+                group.append(w)
+                if w == v:
+                    break
+            if len(group) > 1 or v in edges[v]:
+                cycles.append(sorted(group))
+
+    for v in sorted(edges):
+        if v not in index:
+            visit(v)
+    assert cycles == []
+
+
+def _application(name: str) -> bool:
+    return any(name == a or name.startswith(a + ".") for a in APPLICATIONS)
+
+
+def test_the_library_imports_no_application():
+    bad = []
+    for name in MODULES:
+        if _application(name):
+            continue
+        for base, attr, line in _imports(name):
+            target = f"{base}.{attr}" if attr else base
+            if _application(base) or _application(target):
+                bad.append(f"{name}:{line} imports {target}")
+    assert bad == []
+
+
+def test_no_private_names_imported_across_modules():
+    bad = []
+    for name in MODULES:
+        for base, attr, line in _imports(name):
+            if attr is None or not attr.startswith("_") or attr.startswith("__"):
+                continue
+            if f"{base}.{attr}" in MODULES:  # a private module: fine
+                continue
+            bad.append(f"{name}:{line} imports {base}.{attr}")
+    assert bad == []
+
+
+def test_no_module_over_600_lines():
+    long = {n: len(p.read_text().splitlines()) for n, p in MODULES.items()}
+    assert {n: k for n, k in long.items() if k > 600} == {}
