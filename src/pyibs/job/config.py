@@ -6,6 +6,7 @@ See :mod:`pyibs.job` for the pipeline and :data:`EXAMPLE` for every key.
 from __future__ import annotations
 
 import sys
+import typing
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -16,6 +17,7 @@ import numpy as np
 
 from .. import io as pio
 from ..joints import Joint
+from ..preprocess import TRIGGER_LEVEL, WINDOW_THRESHOLD
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -28,6 +30,11 @@ FORMATS = {"npz": ".npz", "csv": ".csv", "mat": ".mat"}
 
 
 # ------------------------------------------------------------------------ settings
+def _choices(cls, name: str) -> tuple:
+    """The values of the ``Literal`` type of field ``name`` of dataclass ``cls``."""
+    return typing.get_args(typing.get_type_hints(cls)[name])
+
+
 @dataclass(frozen=True, eq=False)
 class Records:
     """Measurement files of one substructure (or of the reference) and how to read them.
@@ -59,15 +66,17 @@ class Substructure:
 class Preprocess:
     """Record processing, applied to every series (parts, reference and load).
 
-    Order: double impacts out (``"exclude"``), crop to the trigger + ``record_length`` +
-    ``filter_margin`` (s), bandwidth, :func:`~pyibs.preprocess.align_to_trigger`,
-    :func:`~pyibs.preprocess.force_window`, crop to ``record_length``.
+    Order: double impacts out (``"exclude"``), crop to [first trigger −
+    ``filter_margin``, last trigger + ``record_length`` + ``filter_margin``] (s; the
+    study's crop, :func:`pyibs.pipeline.crop_records`), bandwidth,
+    :func:`~pyibs.preprocess.align_to_trigger`, :func:`~pyibs.preprocess.force_window`,
+    crop to ``record_length``.
     """
 
     double_impacts: Literal["exclude", "keep"] = "exclude"
-    trigger_level: float = 0.05
+    trigger_level: float = TRIGGER_LEVEL
     pretrigger: int = 0
-    window_threshold: float = 0.01
+    window_threshold: float = WINDOW_THRESHOLD
     window_padding: int = 2
     record_length: float | None = None
     filter_margin: float = 0.02
@@ -337,14 +346,20 @@ def parse_job(
     job.done()
 
     pre = top.table("preprocess") or _Section({}, "preprocess", source)
+    d, key = Preprocess(), "double_impacts"  # the defaults: the dataclass's
     preprocess = Preprocess(
-        double_impacts=pre.get("double_impacts", "exclude", "str", choices=("exclude", "keep")),
-        trigger_level=pre.positive("trigger_level", 0.05),
-        pretrigger=pre.positive("pretrigger", 0, integer=True, zero=True),
-        window_threshold=pre.positive("window_threshold", 0.01),
-        window_padding=pre.positive("window_padding", 2, integer=True, zero=True),
+        double_impacts=pre.get(
+            "double_impacts",
+            d.double_impacts,
+            "str",
+            choices=_choices(Preprocess, "double_impacts"),
+        ),
+        trigger_level=pre.positive("trigger_level", d.trigger_level),
+        pretrigger=pre.positive("pretrigger", d.pretrigger, integer=True, zero=True),
+        window_threshold=pre.positive("window_threshold", d.window_threshold),
+        window_padding=pre.positive("window_padding", d.window_padding, integer=True, zero=True),
         record_length=pre.positive("record_length"),
-        filter_margin=pre.positive("filter_margin", 0.02, zero=True),
+        filter_margin=pre.positive("filter_margin", d.filter_margin, zero=True),
     )
     for key in ("trigger_level", "window_threshold"):
         if getattr(preprocess, key) > 1:
@@ -519,7 +534,7 @@ pretrigger = 0               # samples kept before the trigger
 window_threshold = 0.01      # force window: impulse ends below threshold * peak ...
 window_padding = 2           # ... plus this many samples
 record_length = 0.05         # s of record after the trigger to use (default: all)
-filter_margin = 0.02         # s filtered beyond record_length (edge transient)
+filter_margin = 0.02         # s filtered before the first trigger and beyond record_length
 
 [bandwidth]
 mode = "original"            # original | downsample | lowpass

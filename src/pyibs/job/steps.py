@@ -15,6 +15,7 @@ import numpy as np
 from .. import io as pio
 from ..estimation import estimate_irf, force_lengths
 from ..filtering import downsample, lowpass
+from ..pipeline import crop_records
 from ..preprocess import align_to_trigger, detect_double_impact, exclude_impacts, force_window
 from ..quantities import integrated
 from ..signals import ImpactTest, ImpulseResponse
@@ -121,15 +122,9 @@ def preprocess_test(
             test, kept = exclude_impacts(test, mask), kept[~mask]
     level = preprocess.trigger_level
     if preprocess.record_length is not None:
-        # filter only what is used plus a margin: the zero-phase filter's edge transient
-        # stays out of the record kept
-        f = np.abs(test.forces)
-        trig = np.argmax(f >= level * f.max(axis=1, keepdims=True), axis=1)
-        n = int(
-            trig.max() + round((preprocess.record_length + preprocess.filter_margin) * test.fs)
-        )
-        if n < test.n_samples:
-            test = test.replace(forces=test.forces[:, :n], responses=test.responses[:, :, :n])
+        # filter only what is used plus a margin on both sides, the study's crop: the
+        # zero-phase filter's edge transients stay out of the record kept
+        test = crop_records(test, preprocess.record_length, preprocess.filter_margin, level)
     if integrate:
         test = integrated(test)
     if bandwidth.mode == "downsample":

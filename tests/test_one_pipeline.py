@@ -1,0 +1,76 @@
+"""One pipeline: the study and a job process the same records alike, and both write a
+``results.json`` that ``docs/results.schema.json`` describes."""
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pyibs.job import load_job, run_job
+from pyibs.lab import LabConfig, paper_experiment
+from pyibs.lab.export import export_experiment
+from pyibs.study import Case, StudyConfig, report, run_study
+from pyibs.study.runner import Runner
+
+jsonschema = pytest.importorskip("jsonschema")
+
+SCHEMA = json.loads(
+    (Path(__file__).parents[1] / "docs" / "results.schema.json").read_text(encoding="utf-8")
+)
+RECORD = 0.02  # s of record for the IRFs (short: a fast test)
+CONFIG = StudyConfig(
+    materials=("aluminium",), tips=("steel",), quantities=("velocity",), domains=("time",),
+    delays=(1,), bandwidths=("downsample",), factors={"aluminium": (2,)}, averages=(),
+    variants=(), irf_duration=RECORD,
+)  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def lab(tmp_path_factory):
+    exp = paper_experiment(
+        "aluminium", "steel", seed=3, config=LabConfig(duration=0.08, n_impacts=4)
+    )
+    folder = tmp_path_factory.mktemp("lab")
+    export_experiment(exp, folder, format="native", quantities=("velocity",), record_length=RECORD)
+    return exp, folder
+
+
+@pytest.mark.parametrize(
+    ("bandwidth", "bw", "factor"),
+    [('mode = "original"', "original", 1), ('mode = "downsample"\nfactor = 2', "downsample", 2)],
+)
+def test_study_and_job_give_identical_irfs_and_couplings(lab, tmp_path, bandwidth, bw, factor):
+    exp, folder = lab
+    text = (folder / "job.toml").read_text(encoding="utf-8")
+    text = text.replace('mode = "original"', bandwidth).replace("results-velocity", str(tmp_path))
+    (folder / f"job-{bw}.toml").write_text(text, encoding="utf-8")
+    result = run_job(load_job(folder / f"job-{bw}.toml"), write=False)
+    runner = Runner({("aluminium", "steel"): exp}, CONFIG)
+    case = Case("aluminium", "steel", "velocity", "time", bw, factor, delay=1)
+    for rod in ("S1", "S2"):
+        study_irf, job_irf = runner.irf(case, rod), result.irfs[rod]
+        assert study_irf.dt == job_irf.dt
+        assert study_irf.outputs == job_irf.outputs and study_irf.inputs == job_irf.inputs
+        np.testing.assert_array_equal(study_irf.data, job_irf.data)
+    traces = runner.run(case).traces
+    n = traces.drive_ibs.size
+    np.testing.assert_array_equal(result.coupled.responses["S1:1"][:n], traces.drive_ibs)
+    np.testing.assert_array_equal(result.coupled.interface_forces[0][:n], traces.interface_force)
+
+
+def test_results_json_follow_the_schema(lab, tmp_path):
+    exp, folder = lab
+    validator = jsonschema.Draft202012Validator(SCHEMA)
+    study = run_study({("aluminium", "steel"): exp}, CONFIG)
+    report.write_report(study, tmp_path / "study", figures=False)
+    text = (folder / "job.toml").read_text(encoding="utf-8")
+    (folder / "job-schema.toml").write_text(
+        text.replace("results-velocity", str(tmp_path / "job")), encoding="utf-8"
+    )
+    run_job(load_job(folder / "job-schema.toml"))
+    for out in (tmp_path / "study", tmp_path / "job"):
+        data = json.loads((out / "results.json").read_text(encoding="utf-8"))
+        assert data["meta"]["schema_version"] == 1
+        errors = [e.message for e in validator.iter_errors(data)]
+        assert errors == [], out.name
