@@ -19,7 +19,6 @@ path). Paths are relative to the job file.
 from __future__ import annotations
 
 from .config import (
-    EXAMPLE,
     FORMATS,
     Bandwidth,
     CouplingSettings,
@@ -35,6 +34,7 @@ from .config import (
     load_job,
     parse_job,
 )
+from .example import EXAMPLE
 from .run import Comparison, JobResult, read_force, run_job
 from .steps import identify, irf_length, preprocess_test, read_records
 

@@ -5,6 +5,7 @@ See :mod:`pyibs.job` for the pipeline and :data:`EXAMPLE` for every key.
 
 from __future__ import annotations
 
+import dataclasses
 import sys
 import typing
 from collections.abc import Mapping
@@ -30,7 +31,7 @@ FORMATS = {"npz": ".npz", "csv": ".csv", "mat": ".mat"}
 
 
 # ------------------------------------------------------------------------ settings
-def _choices(cls, name: str) -> tuple:
+def choices_of(cls, name: str) -> tuple:
     """The values of the ``Literal`` type of field ``name`` of dataclass ``cls``."""
     return typing.get_args(typing.get_type_hints(cls)[name])
 
@@ -170,7 +171,7 @@ class Output:
 
 @dataclass(frozen=True, eq=False)
 class Job:
-    """A validated coupling job (see :data:`EXAMPLE` for every setting)."""
+    """A validated coupling job (see :data:`pyibs.job.EXAMPLE` for every setting)."""
 
     name: str
     quantity: str
@@ -323,36 +324,28 @@ def _records(sec: _Section, base: Path, check: bool) -> Records:
     )
 
 
-def parse_job(
-    data: Mapping,
-    *,
-    base=".",
-    source: str = "job",
-    check_files: bool = True,
-    path=None,
-) -> Job:
-    """Validate the dictionary of a job file (as :func:`tomllib.loads` returns it).
+def _table(top: _Section, name: str) -> _Section:
+    """An optional table (empty when absent)."""
+    return top.table(name) or _Section({}, name, top.source)
 
-    ``base`` is the folder relative paths refer to; ``source`` names the file in errors.
-    """
-    base = Path(base)
-    top = _Section(data, "", source)
-    ck = check_files
 
-    job = top.table("job") or _Section({}, "job", source)
+def _job_table(top: _Section, path) -> tuple[str, str, int]:
+    job = _table(top, "job")
     name = job.get("name", Path(path).stem if path else "job", "str")
     quantity = job.get("quantity", None, "str", choices=_QUANTITIES, required=True)
     delay = job.get("delay", 1, "int", choices=(0, 1))
     job.done()
+    return name, quantity, delay
 
-    pre = top.table("preprocess") or _Section({}, "preprocess", source)
-    d, key = Preprocess(), "double_impacts"  # the defaults: the dataclass's
+
+def _preprocess_table(top: _Section) -> Preprocess:
+    pre, d = _table(top, "preprocess"), Preprocess()  # the defaults: the dataclass's
     preprocess = Preprocess(
         double_impacts=pre.get(
             "double_impacts",
             d.double_impacts,
             "str",
-            choices=_choices(Preprocess, "double_impacts"),
+            choices=choices_of(Preprocess, "double_impacts"),
         ),
         trigger_level=pre.positive("trigger_level", d.trigger_level),
         pretrigger=pre.positive("pretrigger", d.pretrigger, integer=True, zero=True),
@@ -365,95 +358,116 @@ def parse_job(
         if getattr(preprocess, key) > 1:
             pre.fail(key, f"= {getattr(preprocess, key)!r} must be in (0, 1]")
     pre.done()
+    return preprocess
 
-    bw = top.table("bandwidth") or _Section({}, "bandwidth", source)
-    mode = bw.get("mode", "original", "str", choices=("original", "downsample", "lowpass"))
-    factor = bw.get("factor", 1)
+
+def _bandwidth_table(top: _Section) -> Bandwidth:
+    bw, d = _table(top, "bandwidth"), Bandwidth()
+    mode = bw.get("mode", d.mode, "str", choices=choices_of(Bandwidth, "mode"))
+    factor = bw.get("factor", d.factor)
     if factor != "auto" and (not _is(factor, "int") or factor < 1):
         bw.fail("factor", f'= {factor!r} must be an integer >= 1 or "auto"')
     if mode == "original" and factor != 1:
         bw.fail("factor", f'= {factor!r} needs mode = "downsample" or "lowpass"')
     bw.done()
+    return Bandwidth(mode, factor)
 
-    irf_sec = top.table("irf") or _Section({}, "irf", source)
-    n_samples = irf_sec.get("n_samples", "auto")
+
+def _irf_table(top: _Section, quantity: str) -> IRFSettings:
+    sec, d = _table(top, "irf"), IRFSettings()
+    both = "n_samples" in sec.data and "duration" in sec.data
+    n_samples = sec.get("n_samples", d.n_samples)
     if n_samples != "auto" and (not _is(n_samples, "int") or n_samples < 1):
-        irf_sec.fail("n_samples", f'= {n_samples!r} must be "auto" or an integer >= 1')
+        sec.fail("n_samples", f'= {n_samples!r} must be "auto" or an integer >= 1')
     irf = IRFSettings(
-        method=irf_sec.get("method", "time", "str", choices=("time", "frequency")),
-        form=irf_sec.get("form", "full", "str", choices=("full", "truncated")),
+        method=sec.get("method", d.method, "str", choices=choices_of(IRFSettings, "method")),
+        form=sec.get("form", d.form, "str", choices=choices_of(IRFSettings, "form")),
         n_samples=n_samples,
-        duration=irf_sec.positive("duration"),
-        regularization=irf_sec.positive("regularization", None, zero=True),
-        n_averages=irf_sec.positive("n_averages", integer=True),
-        integrate=irf_sec.get("integrate", False, "bool"),
+        duration=sec.positive("duration"),
+        regularization=sec.positive("regularization", None, zero=True),
+        n_averages=sec.positive("n_averages", integer=True),
+        integrate=sec.get("integrate", d.integrate, "bool"),
     )
     if irf.integrate and quantity != "acceleration":
-        irf_sec.fail("integrate", f'= true needs job.quantity = "acceleration", not {quantity!r}')
-    if irf.duration is not None and "n_samples" in data.get("irf", {}):
-        irf_sec.fail("duration", "and irf.n_samples exclude each other")
+        sec.fail("integrate", f'= true needs job.quantity = "acceleration", not {quantity!r}')
+    if both:
+        sec.fail("duration", "and irf.n_samples exclude each other")
     if irf.method == "frequency" and irf.form != "full":
-        irf_sec.fail("form", '= "truncated" applies to method = "time" only')
-    irf_sec.done()
+        sec.fail("form", '= "truncated" applies to method = "time" only')
+    sec.done()
+    return irf
 
+
+def _substructure_tables(top: _Section, base: Path, check: bool) -> tuple[Substructure, ...]:
     subs = top.get("substructure", None, list, required=True)
     if not subs:
         top.fail("substructure", "must list at least one [[substructure]]")
     substructures = []
     for k, raw in enumerate(subs):
-        sec = _Section(raw, f"substructure[{k}]", source)
+        sec = _Section(raw, f"substructure[{k}]", top.source)
         sub_name = sec.get("name", None, "str", required=True)
-        recs = _records(sec, base, ck)
+        recs = _records(sec, base, check)
         substructures.append(Substructure(sub_name, recs, sec.mapping("symmetry")))
         sec.done()
     names = [s.name for s in substructures]
     if len(set(names)) != len(names):
         top.fail("substructure", f"names {names} must be unique")
+    return tuple(substructures)
 
+
+def _joint(jt: _Section) -> Joint:
+    try:
+        joint = Joint(
+            stiffness=jt.positive("stiffness"),
+            damping=jt.positive("damping"),
+            arrangement=jt.get("arrangement", "parallel", "str"),
+        )
+    except ValueError as exc:
+        raise ValueError(f"{jt.source}: {jt.where}: {exc}") from exc
+    jt.done()
+    return joint
+
+
+def _interface_tables(top: _Section) -> tuple[InterfacePair, ...]:
     pairs = top.get("interface", None, list, required=True)
     if not pairs:
         top.fail("interface", "must list at least one [[interface]] pair")
     interface = []
     for k, raw in enumerate(pairs):
-        sec = _Section(raw, f"interface[{k}]", source)
+        sec = _Section(raw, f"interface[{k}]", top.source)
         a = sec.get("a", None, "str", required=True)
         b = sec.get("b", None, "str")
         jt = sec.table("joint")
-        joint = None
-        if jt is not None:
-            try:
-                joint = Joint(
-                    stiffness=jt.positive("stiffness"),
-                    damping=jt.positive("damping"),
-                    arrangement=jt.get("arrangement", "parallel", "str"),
-                )
-            except ValueError as exc:
-                raise ValueError(f"{source}: {jt.where}: {exc}") from exc
-            jt.done()
-        interface.append(InterfacePair(a, b, joint))
+        interface.append(InterfacePair(a, b, None if jt is None else _joint(jt)))
         sec.done()
+    return tuple(interface)
 
-    ref = None
+
+def _reference_table(top: _Section, base: Path, check: bool) -> Reference | None:
     rs = top.table("reference")
-    if rs is not None:
-        compare = rs.mapping("compare")
-        if not compare:
-            rs.fail("compare", 'is required: { "<coupled DOF>" = "<reference DOF>", ... }')
-        impact = rs.get("impact", "first clean")
-        if impact != "first clean" and (not _is(impact, "int") or impact < 0):
-            rs.fail("impact", f'= {impact!r} must be "first clean" or an index >= 0')
-        ref = Reference(
-            records=_records(rs, base, ck),
-            compare=compare,
-            impact=impact,
-            t_return=rs.positive("t_return"),
-            time_tolerance=rs.positive("time_tolerance"),
-        )
-        rs.done()
+    if rs is None:
+        return None
+    compare = rs.mapping("compare")
+    if not compare:
+        rs.fail("compare", 'is required: { "<coupled DOF>" = "<reference DOF>", ... }')
+    impact = rs.get("impact", "first clean")
+    if impact != "first clean" and (not _is(impact, "int") or impact < 0):
+        rs.fail("impact", f'= {impact!r} must be "first clean" or an index >= 0')
+    ref = Reference(
+        records=_records(rs, base, check),
+        compare=compare,
+        impact=impact,
+        t_return=rs.positive("t_return"),
+        time_tolerance=rs.positive("time_tolerance"),
+    )
+    rs.done()
+    return ref
 
+
+def _load_table(top: _Section, ref: Reference | None, base: Path, check: bool) -> Load:
     ls = top.table("load", required=True)
-    src = ls.get("source", "file" if "file" in ls.data else "reference", "str",
-                 choices=("reference", "file"))  # fmt: skip
+    default = "file" if "file" in ls.data else "reference"
+    src = ls.get("source", default, "str", choices=("reference", "file"))
     load_file = ls.get("file", None, "str")
     if src == "file" and load_file is None:
         ls.fail("file", 'is required with source = "file"')
@@ -466,131 +480,85 @@ def parse_job(
     load = Load(
         dof=ls.get("dof", None, "str", required=True),
         source=src,
-        file=None if load_file is None else _file(ls, "file", load_file, base, ck),
+        file=None if load_file is None else _file(ls, "file", load_file, base, check),
         impact=ls.positive("impact", 0, integer=True, zero=True),
         process=ls.get("process", True, "bool"),
         read=MappingProxyType(dict(ls.get("read", {}, dict))),
     )
     ls.done()
+    return load
 
-    cs = top.table("coupling") or _Section({}, "coupling", source)
+
+def _coupling_table(top: _Section) -> CouplingSettings:
+    cs, d = _table(top, "coupling"), CouplingSettings()
     coupling = CouplingSettings(
         n_steps=cs.positive("n_steps", integer=True),
         duration=cs.positive("duration"),
-        method=cs.get("method", "auto", "str", choices=("auto", "stepping", "fast")),
-        shift=cs.get("shift", "auto", choices=("auto", True, False)),
+        method=cs.get("method", d.method, "str", choices=choices_of(CouplingSettings, "method")),
+        shift=cs.get("shift", d.shift, choices=("auto", True, False)),
     )
     if coupling.n_steps is not None and coupling.duration is not None:
         cs.fail("duration", "and coupling.n_steps exclude each other")
     cs.done()
+    return coupling
 
-    os_ = top.table("output") or _Section({}, "output", source)
+
+def _output_table(top: _Section, base: Path) -> Output:
+    os_ = _table(top, "output")
     folder = os_.get("folder", "results", "str")
-    formats = os_.labels("formats", ["npz"])
+    d = {f.name: f.default for f in dataclasses.fields(Output)}  # the dataclass's defaults
+    formats = os_.labels("formats", list(d["formats"]))
     for fmt in formats:
         if fmt not in FORMATS:
             os_.fail("formats", f"holds {fmt!r}; formats are {tuple(FORMATS)}")
     output = Output(
         folder=(base / folder).resolve() if not Path(folder).is_absolute() else Path(folder),
-        figures=os_.get("figures", True, "bool"),
+        figures=os_.get("figures", d["figures"], "bool"),
         formats=formats,
-        irfs=os_.get("irfs", True, "bool"),
+        irfs=os_.get("irfs", d["irfs"], "bool"),
     )
     os_.done()
+    return output
+
+
+def parse_job(
+    data: Mapping,
+    *,
+    base=".",
+    source: str = "job",
+    check_files: bool = True,
+    path=None,
+) -> Job:
+    """Validate the dictionary of a job file (as :func:`tomllib.loads` returns it).
+
+    ``base`` is the folder relative paths refer to; ``source`` names the file in errors.
+    One function per table, in the order of the file (errors name the first bad key).
+    """
+    base = Path(base)
+    top = _Section(data, "", source)
+    name, quantity, delay = _job_table(top, path)
+    preprocess = _preprocess_table(top)
+    bandwidth = _bandwidth_table(top)
+    irf = _irf_table(top, quantity)
+    substructures = _substructure_tables(top, base, check_files)
+    interface = _interface_tables(top)
+    reference = _reference_table(top, base, check_files)
+    load = _load_table(top, reference, base, check_files)
+    coupling = _coupling_table(top)
+    output = _output_table(top, base)
     top.done()
     return Job(
         name=name,
         quantity=quantity,
         delay=delay,
-        substructures=tuple(substructures),
-        interface=tuple(interface),
+        substructures=substructures,
+        interface=interface,
         load=load,
         output=output,
         preprocess=preprocess,
-        bandwidth=Bandwidth(mode, factor),
+        bandwidth=bandwidth,
         irf=irf,
         coupling=coupling,
-        reference=ref,
+        reference=reference,
         source=None if path is None else Path(path).resolve(),
     )
-
-
-#: The commented job template printed by ``pyibs config --example``.
-EXAMPLE = """\
-# pyibs job: couple measured substructures by Impulse-Based Substructuring (IBS).
-# Paths are relative to this file. Run with:  pyibs run job.toml
-# Every key below is optional unless marked "required"; the values shown are defaults
-# or examples. Unknown keys are errors.
-
-[job]
-name = "rods S1 + S2"
-quantity = "velocity"        # required: displacement | velocity | acceleration
-delay = 1                    # index convention: 1 (the paper's Cauchy product) or 0
-
-[preprocess]
-double_impacts = "exclude"   # exclude | keep   (detected on the raw records)
-trigger_level = 0.05         # align: trigger at |f| >= level * peak, per impact
-pretrigger = 0               # samples kept before the trigger
-window_threshold = 0.01      # force window: impulse ends below threshold * peak ...
-window_padding = 2           # ... plus this many samples
-record_length = 0.05         # s of record after the trigger to use (default: all)
-filter_margin = 0.02         # s filtered before the first trigger and beyond record_length
-
-[bandwidth]
-mode = "original"            # original | downsample | lowpass
-factor = 1                   # integer >= 1 (scipy.signal.decimate's filter), or "auto"
-
-[irf]
-method = "time"              # time (least squares, averaged) | frequency (IFFT of H1)
-form = "full"                # full | truncated (time domain)
-n_samples = "auto"           # integer, or "auto": the longest the records determine
-# duration = 0.02            # instead of n_samples: IRF length in s
-# regularization = 0.0       # Tikhonov weight, relative
-# n_averages = 10            # use only the first impacts of each series
-# integrate = true           # accelerations: identify and couple their exact integral
-
-[[substructure]]
-name = "S1"                  # required
-files = ["S1_velocity_1.csv", "S1_velocity_2.csv"]   # required: one series per file
-# force = "S1:1"             # the force channel (DOF label or column name)
-# responses = ["S1:1", "S1:2"]   # response DOFs to use (default: all in the files)
-# dofs = { "12+Z" = "S1:1" }     # rename DOF labels read from the files
-# quantity = "velocity"      # where the files do not tell it
-# read = { impact_key = "sequence" }   # extra options of the format's reader
-symmetry = { "S1:1" = "S1:2", "S1:2" = "S1:1" }      # complete the IRF matrix
-
-[[substructure]]
-name = "S2"
-files = ["S2_velocity_1.csv", "S2_velocity_2.csv"]
-symmetry = { "S2:1" = "S2:2", "S2:2" = "S2:1" }
-
-[[interface]]                # required, one table per pair: y_a - y_b = 0
-a = "S1:2"
-b = "S2:1"                   # omit b to ground a
-# joint = { stiffness = 1e9, damping = 20.0, arrangement = "parallel" }   # N/m, N*s/m
-
-[load]                       # required
-dof = "S1:1"                 # required: where the force acts on the coupled structure
-source = "reference"         # reference: the force of the reference impact | file
-# file = "hammer.csv"        # source = "file": an impact record or a time + force CSV
-# impact = 0                 # which impact of that file
-# process = true             # process the file's force like the parts' records
-
-[reference]                  # optional: the assembled structure, measured
-files = ["S0_velocity_1.csv", "S0_velocity_2.csv"]
-compare = { "S1:1" = "S0:1", "S2:2" = "S0:2" }   # required: coupled DOF = reference DOF
-impact = "first clean"       # or an impact index of the series
-# t_return = 3.5e-4          # s, wave-return time: peak time tolerance 10 % of it
-# time_tolerance = 3.5e-5    # s, or the tolerance itself (default: 2 samples)
-
-[coupling]
-duration = 0.002             # s (default: as long as the IRFs allow); or n_steps = 205
-method = "auto"              # auto | stepping | fast
-shift = "auto"               # the one-sample shift rule: auto | true | false
-
-[output]
-folder = "results"           # created; previous results are replaced only on success
-figures = true               # report figures (PNG)
-formats = ["npz"]            # coupled result as npz (native), csv and/or mat
-irfs = true                  # the substructure IRFs as irf_<name>.npz
-"""
