@@ -27,7 +27,7 @@ APPLICATIONS = ("pyibs.study", "pyibs.job", "pyibs.cli")
 #: The public module paths and (some of) the names each one keeps.
 PUBLIC = {
     "pyibs": ("couple", "estimate_irf", "ImpactTest", "ImpulseResponse", "Coupled"),
-    "pyibs.pipeline": ("crop_records", "crop_window", "trigger_samples", "CROP_MARGIN"),
+    "pyibs.pipeline": ("Settings", "identify_part", "process_series", "crop_records"),
     "pyibs.study": ("Case", "StudyConfig", "run_study", "run_paper_study", "VARIANTS"),
     "pyibs.study.cases": ("Case", "StudyConfig", "CaseResult", "StudyResult"),
     "pyibs.study.runner": ("Runner",),

@@ -1,18 +1,43 @@
-"""The processing every application shares, from raw records of a part to its IRF input.
+"""One pipeline: raw records of a part to its IRF, over one frozen :class:`Settings`.
 
-One rule each, in one place: the trigger (:func:`pyibs.preprocess.trigger_samples`,
-:data:`~pyibs.preprocess.TRIGGER_LEVEL`), the force window
-(:data:`~pyibs.preprocess.WINDOW_THRESHOLD`) and the crop before filtering
-(:func:`crop_records`, :data:`CROP_MARGIN`). The study (:mod:`pyibs.study`), the jobs
-(:mod:`pyibs.job`), their bootstrap and the command line process records through these.
+::
+
+    raw series ─ double impacts out ─ crop [first trigger − margin, last trigger +
+    record + margin] ─ (integral) ─ bandwidth ─ align to the trigger (onset kept) ─
+    force window ─ cut to the record ─ estimate_irf per series ─ join ─ symmetry
+
+:func:`identify_part` runs it whole; :func:`process_series` (records) and
+:func:`identify_processed` (IRF) are its two halves, and :func:`cropped`,
+:func:`conditioned`, :func:`estimate_column`, :func:`complete` its steps, which the
+study's runner caches between cases. The study (:mod:`pyibs.study`), the jobs
+(:mod:`pyibs.job`), their bootstrap and the command line all process records through
+these functions. One rule each, in one place: the trigger
+(:func:`pyibs.preprocess.trigger_samples`, :data:`~pyibs.preprocess.TRIGGER_LEVEL`), the
+force window (:data:`~pyibs.preprocess.WINDOW_THRESHOLD`), the crop (:func:`crop_records`,
+:data:`CROP_MARGIN`).
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Literal
+
 import numpy as np
 
-from .preprocess import TRIGGER_LEVEL, WINDOW_THRESHOLD, trigger_samples
-from .signals import ImpactTest
+from .estimation import estimate_irf, force_lengths
+from .filtering import downsample, lowpass
+from .preprocess import (
+    TRIGGER_LEVEL,
+    WINDOW_THRESHOLD,
+    align_to_trigger,
+    detect_double_impact,
+    exclude_impacts,
+    force_window,
+    trigger_samples,
+)
+from .quantities import integrated
+from .signals import ImpactTest, ImpulseResponse
 
 __all__ = [
     "CROP_MARGIN",
@@ -20,8 +45,18 @@ __all__ = [
     "ONSET_MARGIN",
     "TRIGGER_LEVEL",
     "WINDOW_THRESHOLD",
+    "Part",
+    "Settings",
+    "complete",
+    "conditioned",
     "crop_records",
     "crop_window",
+    "cropped",
+    "estimate_column",
+    "identify_part",
+    "identify_processed",
+    "irf_samples",
+    "process_series",
     "trigger_samples",
 ]
 
@@ -65,3 +100,182 @@ def crop_records(
     edge transients stay outside the samples used)."""
     a, b = crop_window(test.forces, test.fs, record_length, margin, level)
     return test.replace(forces=test.forces[:, a:b], responses=test.responses[:, :, a:b])
+
+
+@dataclass(frozen=True)
+class Settings:
+    """Every choice between the raw records of a part and its IRF (default: the study's).
+
+    Records: ``double_impacts`` "exclude" drops the impacts
+    :func:`~pyibs.preprocess.detect_double_impact` flags on the raw records; the crop keeps
+    ``[first trigger − crop_margin, last trigger + record_length + crop_margin]`` s
+    (``record_length`` None: no crop, no cut); ``integrate`` replaces accelerations by
+    their exact running integral (:func:`pyibs.quantities.integrated`) from the crop's
+    start; ``bandwidth`` "downsample" or "lowpass" by an integer ``factor`` (an "auto"
+    factor is chosen before, :func:`pyibs.bandwidth.choose_factor`); alignment at
+    ``trigger_level`` keeps ``pretrigger`` samples plus ``onset_margin`` s before the
+    trigger; the force window at ``window_threshold`` with ``window_padding`` samples;
+    the cut to ``record_length``.
+
+    IRF: :func:`pyibs.estimate_irf` with ``method``, ``form``, ``delay``,
+    ``regularization`` and ``n_averages`` (at most the impacts kept); its length is
+    ``duration`` (s), else ``n_samples``, else ("auto") the longest the records determine:
+    ``N − M + 1 − delay`` (time domain, full form; records of N samples, forces of at most
+    M), otherwise ``N − delay``.
+    """
+
+    double_impacts: Literal["exclude", "keep"] = "exclude"
+    record_length: float | None = IRF_DURATION
+    crop_margin: float = CROP_MARGIN
+    integrate: bool = False
+    bandwidth: Literal["original", "downsample", "lowpass"] = "original"
+    factor: int = 1
+    trigger_level: float = TRIGGER_LEVEL
+    pretrigger: int = 0
+    onset_margin: float = 0.0
+    window_threshold: float = WINDOW_THRESHOLD
+    window_padding: int = 2
+    method: Literal["time", "frequency"] = "time"
+    form: Literal["full", "truncated"] = "full"
+    n_samples: int | Literal["auto"] = "auto"
+    duration: float | None = None
+    regularization: float | str | None = None
+    n_averages: int | None = None
+    delay: int = 1
+
+
+def clean_mask(raw: ImpactTest, settings: Settings) -> np.ndarray:
+    """The impacts to drop (True): double impacts when ``settings.double_impacts`` says so."""
+    if settings.double_impacts == "exclude":
+        return detect_double_impact(raw, warn=False)
+    return np.zeros(raw.n_impacts, dtype=bool)
+
+
+def cropped(test: ImpactTest, settings: Settings) -> ImpactTest:
+    """Clean records cut to :func:`crop_window` (and integrated, ``settings.integrate``)."""
+    if settings.record_length is not None:
+        test = crop_records(
+            test, settings.record_length, settings.crop_margin, settings.trigger_level
+        )
+    return integrated(test) if settings.integrate else test
+
+
+def conditioned(test: ImpactTest, settings: Settings) -> ImpactTest:
+    """Cropped records: bandwidth, alignment, force window, cut to the record length."""
+    if settings.bandwidth == "downsample":
+        test = downsample(test, settings.factor)
+    elif settings.bandwidth == "lowpass":
+        test = lowpass(test, settings.factor)
+    pre = settings.pretrigger + round(settings.onset_margin * test.fs)
+    test = align_to_trigger(test, level=settings.trigger_level, pretrigger=pre)
+    test = force_window(test, threshold=settings.window_threshold, padding=settings.window_padding)
+    if settings.record_length is not None:
+        n = round(settings.record_length * test.fs)
+        test = test.replace(forces=test.forces[:, :n], responses=test.responses[:, :, :n])
+    return test
+
+
+def process_series(raw: ImpactTest, settings: Settings) -> tuple[ImpactTest, np.ndarray]:
+    """One raw series to the records an IRF is estimated from.
+
+    Returns
+    -------
+    test : ImpactTest
+        Aligned, force-windowed records (at ``fs / factor`` when downsampled).
+    kept : ndarray of int
+        Index in the raw series of each impact kept.
+    """
+    kept = np.arange(raw.n_impacts)
+    mask = clean_mask(raw, settings)
+    test = raw
+    if mask.any():
+        test, kept = exclude_impacts(raw, mask), kept[~mask]
+    return conditioned(cropped(test, settings), settings), kept
+
+
+def irf_samples(test: ImpactTest, settings: Settings) -> int:
+    """IRF samples Q to estimate from processed records (see :class:`Settings`)."""
+    if settings.duration is not None:
+        return max(round(settings.duration * test.fs), 1)
+    if settings.n_samples != "auto":
+        return int(settings.n_samples)
+    n = test.n_samples
+    if settings.method == "time" and settings.form == "full":
+        return max(n - int(force_lengths(test.forces).max()) + 1 - settings.delay, 1)
+    return max(n - settings.delay, 1)
+
+
+def estimate_column(test: ImpactTest, settings: Settings) -> ImpulseResponse:
+    """The IRF column of one processed series (:func:`pyibs.estimate_irf`)."""
+    n_avg = settings.n_averages
+    return estimate_irf(
+        test,
+        irf_samples(test, settings),
+        method=settings.method,
+        form=settings.form,
+        delay=settings.delay,
+        regularization=settings.regularization,
+        n_averages=None if n_avg is None else min(n_avg, test.n_impacts),
+    )
+
+
+def complete(
+    columns: Sequence[ImpulseResponse],
+    symmetry: Mapping[str, str] | None = None,
+    *,
+    name: str = "part",
+) -> ImpulseResponse:
+    """The square IRF matrix of a part: columns joined, completed by ``symmetry``."""
+    try:
+        h = ImpulseResponse.from_blocks(columns)
+        if symmetry:
+            h = h.completed_by_symmetry(symmetry)
+    except ValueError as exc:
+        raise ValueError(f"{name}: {exc}") from exc
+    if set(h.outputs) != set(h.inputs):
+        raise ValueError(
+            f"{name}: the IRF has outputs {list(h.outputs)} and inputs {list(h.inputs)}; "
+            "coupling needs a square matrix: hit every DOF or give a symmetry"
+        )
+    return h.select(outputs=h.inputs)
+
+
+def identify_processed(
+    tests: Sequence[ImpactTest],
+    settings: Settings,
+    symmetry: Mapping[str, str] | None = None,
+    *,
+    name: str = "part",
+) -> ImpulseResponse:
+    """The IRF of a part from its processed series (one column per series)."""
+    columns = []
+    for k, test in enumerate(tests):
+        try:
+            columns.append(estimate_column(test, settings))
+        except ValueError as exc:
+            raise ValueError(f"{name}, series {k} (input {test.input!r}): {exc}") from exc
+    return complete(columns, symmetry, name=name)
+
+
+@dataclass(frozen=True, eq=False)
+class Part:
+    """A part's IRF with the processed series it came from and the impacts they kept."""
+
+    irf: ImpulseResponse
+    tests: tuple[ImpactTest, ...]
+    kept: tuple[np.ndarray, ...]
+
+
+def identify_part(
+    raw_series: Sequence[ImpactTest],
+    settings: Settings | None = None,
+    symmetry: Mapping[str, str] | None = None,
+    *,
+    name: str = "part",
+) -> Part:
+    """Raw records of a part (one series per hammer DOF) to its IRF: the whole pipeline."""
+    settings = Settings() if settings is None else settings
+    processed = [process_series(raw, settings) for raw in raw_series]
+    tests = tuple(t for t, _ in processed)
+    irf = identify_processed(tests, settings, symmetry, name=name)
+    return Part(irf, tests, tuple(k for _, k in processed))

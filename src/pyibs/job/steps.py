@@ -13,11 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import io as pio
-from ..estimation import estimate_irf, force_lengths
-from ..filtering import downsample, lowpass
-from ..pipeline import crop_records
-from ..preprocess import align_to_trigger, detect_double_impact, exclude_impacts, force_window
-from ..quantities import integrated
+from ..pipeline import Settings, identify_processed, irf_samples, process_series
 from ..signals import ImpactTest, ImpulseResponse
 from .config import Bandwidth, IRFSettings, Preprocess, Records
 
@@ -93,6 +89,42 @@ def _rename(test: ImpactTest, dofs: Mapping[str, str]) -> ImpactTest:
 
 
 # ---------------------------------------------------------------------- processing
+def pipeline_settings(
+    preprocess: Preprocess | None = None,
+    bandwidth: Bandwidth | None = None,
+    irf: IRFSettings | None = None,
+    delay: int = 1,
+    *,
+    integrate: bool | None = None,
+) -> Settings:
+    """The :class:`pyibs.pipeline.Settings` of a job's tables (an "auto" factor must have
+    been chosen); ``integrate`` overrides ``irf.integrate``."""
+    pre = Preprocess() if preprocess is None else preprocess
+    bw = Bandwidth() if bandwidth is None else bandwidth
+    irf = IRFSettings() if irf is None else irf
+    if bw.factor == "auto":
+        raise ValueError('bandwidth.factor = "auto" must be chosen before processing')
+    return Settings(
+        double_impacts=pre.double_impacts,
+        record_length=pre.record_length,
+        crop_margin=pre.filter_margin,
+        integrate=irf.integrate if integrate is None else integrate,
+        bandwidth=bw.mode,
+        factor=bw.factor,
+        trigger_level=pre.trigger_level,
+        pretrigger=pre.pretrigger,
+        window_threshold=pre.window_threshold,
+        window_padding=pre.window_padding,
+        method=irf.method,
+        form=irf.form,
+        n_samples=irf.n_samples,
+        duration=irf.duration,
+        regularization=irf.regularization,
+        n_averages=irf.n_averages,
+        delay=delay,
+    )
+
+
 def preprocess_test(
     test: ImpactTest,
     preprocess: Preprocess | None = None,
@@ -100,11 +132,12 @@ def preprocess_test(
     *,
     integrate: bool = False,
 ) -> tuple[ImpactTest, np.ndarray]:
-    """Process one raw series as :class:`Preprocess` describes.
+    """Process one raw series as :class:`Preprocess` describes
+    (:func:`pyibs.pipeline.process_series`).
 
     ``integrate``: accelerations are replaced by their exact running integral
     (:func:`pyibs.quantities.integrated`) after the crop and before the bandwidth and the
-    alignment, from the record's start — which must be at rest, before the impacts.
+    alignment, from the crop's start — which must be at rest, before the impacts.
 
     Returns
     -------
@@ -113,45 +146,13 @@ def preprocess_test(
     kept : ndarray of int
         Index in the raw series of each impact kept.
     """
-    preprocess = Preprocess() if preprocess is None else preprocess
-    bandwidth = Bandwidth() if bandwidth is None else bandwidth
-    kept = np.arange(test.n_impacts)
-    if preprocess.double_impacts == "exclude":
-        mask = detect_double_impact(test, warn=False)
-        if mask.any():
-            test, kept = exclude_impacts(test, mask), kept[~mask]
-    level = preprocess.trigger_level
-    if preprocess.record_length is not None:
-        # filter only what is used plus a margin on both sides, the study's crop: the
-        # zero-phase filter's edge transients stay out of the record kept
-        test = crop_records(test, preprocess.record_length, preprocess.filter_margin, level)
-    if integrate:
-        test = integrated(test)
-    if bandwidth.mode == "downsample":
-        test = downsample(test, bandwidth.factor)
-    elif bandwidth.mode == "lowpass":
-        test = lowpass(test, bandwidth.factor)
-    test = align_to_trigger(test, level=level, pretrigger=preprocess.pretrigger)
-    test = force_window(
-        test, threshold=preprocess.window_threshold, padding=preprocess.window_padding
-    )
-    if preprocess.record_length is not None:
-        n = round(preprocess.record_length * test.fs)
-        test = test.replace(forces=test.forces[:, :n], responses=test.responses[:, :, :n])
-    return test, kept
+    settings = pipeline_settings(preprocess, bandwidth, integrate=integrate)
+    return process_series(test, settings)
 
 
 def irf_length(test: ImpactTest, irf: IRFSettings | None = None, delay: int = 1) -> int:
     """IRF samples Q to estimate from a processed series (see :class:`IRFSettings`)."""
-    irf = IRFSettings() if irf is None else irf
-    if irf.duration is not None:
-        return max(round(irf.duration * test.fs), 1)
-    if irf.n_samples != "auto":
-        return int(irf.n_samples)
-    n = test.n_samples
-    if irf.method == "time" and irf.form == "full":
-        return max(n - int(force_lengths(test.forces).max()) + 1 - delay, 1)
-    return max(n - delay, 1)
+    return irf_samples(test, pipeline_settings(irf=irf, delay=delay))
 
 
 def identify(
@@ -166,35 +167,8 @@ def identify(
 
     One column block per series (:func:`pyibs.estimate_irf`), joined with
     :meth:`ImpulseResponse.from_blocks` and, with ``symmetry`` (DOF → mirror DOF),
-    completed by :meth:`ImpulseResponse.completed_by_symmetry`.
+    completed by :meth:`ImpulseResponse.completed_by_symmetry`
+    (:func:`pyibs.pipeline.identify_processed`).
     """
-    irf = IRFSettings() if irf is None else irf
-    columns = []
-    for k, test in enumerate(tests):
-        n_avg = None if irf.n_averages is None else min(irf.n_averages, test.n_impacts)
-        try:
-            columns.append(
-                estimate_irf(
-                    test,
-                    irf_length(test, irf, delay),
-                    method=irf.method,
-                    form=irf.form,
-                    delay=delay,
-                    regularization=irf.regularization,
-                    n_averages=n_avg,
-                )
-            )
-        except ValueError as exc:
-            raise ValueError(f"{name}, series {k} (input {test.input!r}): {exc}") from exc
-    try:
-        h = ImpulseResponse.from_blocks(columns)
-        if symmetry:
-            h = h.completed_by_symmetry(symmetry)
-    except ValueError as exc:
-        raise ValueError(f"{name}: {exc}") from exc
-    if set(h.outputs) != set(h.inputs):
-        raise ValueError(
-            f"{name}: the IRF has outputs {list(h.outputs)} and inputs {list(h.inputs)}; "
-            "coupling needs a square matrix: hit every DOF or give a symmetry"
-        )
-    return h.select(outputs=h.inputs)
+    settings = pipeline_settings(irf=irf, delay=delay)
+    return identify_processed(list(tests), settings, symmetry, name=name)

@@ -17,17 +17,15 @@ from .._threads import one_thread
 from ..assembly import InstabilityWarning, couple
 from ..convolution import back_convolution, convolve
 from ..estimation import estimate_irf
-from ..filtering import cutoff_frequency, downsample, lowpass
-from ..pipeline import crop_window
-from ..preprocess import align_to_trigger, detect_double_impact, force_window
+from ..filtering import cutoff_frequency
+from ..pipeline import Settings, complete, conditioned, cropped, estimate_column
+from ..preprocess import detect_double_impact
 from ..quantities import differentiated, integrated, steps_with_tail, uncoupled_response
 from ..signals import Coupled, ImpactTest, ImpulseResponse
 from . import variants
 from .cases import (
     INTERFACE,
     ONSET_MARGIN,
-    TRIGGER_LEVEL,
-    WINDOW_THRESHOLD,
     Case,
     CaseResult,
     StudyConfig,
@@ -60,54 +58,55 @@ class Runner:
             self.clean[key] = detect_double_impact(raw, warn=False)
         return self.clean[key]
 
-    def _clean(self, mat, tip, rod, q, k, crop: bool, integral: bool = False) -> ImpactTest:
-        """Raw series k without its double impacts; for time-domain use cut to
-        [first trigger − :data:`CROP_MARGIN`, last trigger + IRF duration +
-        :data:`CROP_MARGIN`] (cut before filtering: cheaper, and the zero-phase filter's
-        edge transients stay outside the samples used). ``integral``: accelerations as
-        their exact running integral (:func:`pyibs.quantities.integrated`), taken from
-        the cut's start, where the rod is at rest."""
+    def settings(self, crop: bool, bw="original", factor=1, onset=False, case=None) -> Settings:
+        """The :class:`pyibs.pipeline.Settings` of a case's records (``crop``: the
+        time-domain use, cut to the IRF duration; ``onset``: :data:`ONSET_MARGIN` kept
+        before the trigger) and, with ``case``, of its time-domain IRF."""
+        irf = {}
+        if case is not None:
+            reg = None if case.regularization == "none" else case.regularization
+            irf = {"regularization": reg, "n_averages": case.n_avg, "delay": case.delay}
+        return Settings(
+            record_length=self.config.irf_duration if crop else None,
+            bandwidth=bw,
+            factor=factor,
+            onset_margin=ONSET_MARGIN if onset else 0.0,
+            **irf,
+        )
+
+    def clean_series(self, mat, tip, rod, q, k, crop: bool, integral: bool = False) -> ImpactTest:
+        """Raw series k without its double impacts; for time-domain use cropped
+        (:func:`pyibs.pipeline.cropped`: cut before filtering, cheaper, and the zero-phase
+        filter's edge transients stay outside the samples used). ``integral``:
+        accelerations as their exact running integral (:func:`pyibs.quantities.integrated`),
+        taken from the cut's start, where the rod is at rest."""
         if integral:
             key = (mat, tip, rod, q, k, crop, "integral")
             if key not in self.tests:
-                self.tests[key] = integrated(self._clean(mat, tip, rod, q, k, crop))
+                self.tests[key] = integrated(self.clean_series(mat, tip, rod, q, k, crop))
             return self.tests[key]
         key = (mat, tip, rod, q, k, crop)
         if key not in self.tests:
             raw = self._raw(mat, tip, rod, q)[k]
-            mask = self._clean_mask(mat, tip, rod, q, k, raw)
-            keep = ~mask
-            a, b = 0, raw.n_samples
-            if crop:
-                a, b = crop_window(raw.forces[keep], raw.fs, self.config.irf_duration)
-            test = raw.replace(forces=raw.forces[keep, a:b], responses=raw.responses[keep, :, a:b])
+            keep = ~self._clean_mask(mat, tip, rod, q, k, raw)
+            test = raw.replace(forces=raw.forces[keep], responses=raw.responses[keep])
             if not crop:  # full records serve one frequency-domain estimate: not kept
                 return test
-            self.tests[key] = test
+            self.tests[key] = cropped(test, self.settings(crop))
         return self.tests[key]
 
     def processed(self, mat, tip, rod, q, k, domain, bw, factor, onset=False,
                   integral=False) -> ImpactTest:  # fmt: skip
         """Series k of a rod: double impacts out, bandwidth, alignment, force window
-        (``onset``: :data:`ONSET_MARGIN` kept before the trigger;
-        ``integral``: accelerations integrated first, see :meth:`_clean`)."""
+        (:func:`pyibs.pipeline.conditioned`; ``onset``: :data:`ONSET_MARGIN` kept before
+        the trigger; ``integral``: accelerations integrated first, see :meth:`clean_series`)."""
         crop = domain == "time"
         key = (mat, tip, rod, q, k, crop, bw, factor, onset, integral)
         if key in self.tests:
             return self.tests[key]
-        test = self._clean(mat, tip, rod, q, k, crop, integral)
-        if bw == "downsample":
-            test = downsample(test, factor)
-        elif bw == "lowpass":
-            test = lowpass(test, factor)
-        pre = round(ONSET_MARGIN * test.fs) if onset else 0
-        test = force_window(
-            align_to_trigger(test, level=TRIGGER_LEVEL, pretrigger=pre),
-            threshold=WINDOW_THRESHOLD,
-        )
+        test = self.clean_series(mat, tip, rod, q, k, crop, integral)
+        test = conditioned(test, self.settings(crop, bw, factor, onset))
         if crop:
-            n50 = round(self.config.irf_duration * test.fs)
-            test = test.replace(forces=test.forces[:, :n50], responses=test.responses[:, :, :n50])
             self.tests[key] = test
         return test
 
@@ -119,6 +118,7 @@ class Runner:
             return self.irfs[key]
         t0 = _time.perf_counter()
         columns = []
+        settings = self.settings(True, c.bandwidth, c.factor, c.onset, case=c)
         n_series = len(self._raw(c.material, c.tip, rod, c.quantity))
         for k in range(n_series):
             if c.domain != "time":
@@ -126,14 +126,8 @@ class Runner:
                 continue
             test = self.processed(c.material, c.tip, rod, c.quantity, k, c.domain, c.bandwidth,
                                   c.factor, c.onset, c.integrated)  # fmt: skip
-            n50 = round(self.config.irf_duration * test.fs)
-            m = int(_force_length(test.forces).max())
-            q = max(n50 - m + 1 - c.delay, 1)  # the full form needs Q + M - 1 + delay rows
-            n_avg = None if c.n_avg is None else min(c.n_avg, test.n_impacts)
-            reg = None if c.regularization == "none" else c.regularization
-            columns.append(estimate_irf(test, q, method="time", delay=c.delay, n_averages=n_avg,
-                                        regularization=reg))  # fmt: skip
-        irf = ImpulseResponse.from_blocks(columns).completed_by_symmetry(mirror(rod))
+            columns.append(estimate_column(test, settings))
+        irf = complete(columns, mirror(rod), name=rod)
         self.irf_time[key] = _time.perf_counter() - t0
         self.irfs[key] = irf
         return irf
@@ -310,12 +304,6 @@ class Runner:
 def _irf_key(c: Case, rod: str) -> tuple:
     return (c.material, c.tip, rod, c.quantity, c.domain, c.bandwidth, c.factor, c.n_avg,
             c.delay, c.regularization, c.onset, c.integrated)  # fmt: skip
-
-
-def _force_length(forces: np.ndarray) -> np.ndarray:
-    """Index of the last non-zero force sample + 1, per impact (the estimator's ``M_i``)."""
-    nz = forces != 0
-    return forces.shape[1] - np.argmax(nz[:, ::-1], axis=1)
 
 
 def _couple(parts, force, n, interface=INTERFACE) -> Coupled:

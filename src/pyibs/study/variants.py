@@ -153,7 +153,7 @@ def _limits(runner, mat: str, tip: str, q: str):
         tests = []
         for rod in ("S1", "S2"):
             for k in range(len(runner._raw(mat, tip, rod, q))):
-                tests.append(runner._clean(mat, tip, rod, q, k, True))
+                tests.append(runner.clean_series(mat, tip, rod, q, k, True))
         tests = bandwidth._as_tests(tests)
         limits = bandwidth._combined_limits(tests, runner.config.irf_duration)
         runner.choices[key] = (limits, tests[0].fs)
