@@ -6,8 +6,9 @@ The layering rules are read from the source (AST), deferred imports included:
 - the library (every module outside ``study/``, ``job/`` and ``cli/``) imports none of
   the applications (the shims of :data:`pyibs._deprecation.MOVED` import by name at
   attribute access, not by an import statement);
-- no module imports an underscore name of another module (importing a private module
-  such as ``_validation`` is fine).
+- no module imports an underscore name of another module, or takes one as an
+  attribute of a module it imported (importing a private module such as
+  ``_validation`` is fine).
 """
 
 import ast
@@ -175,6 +176,38 @@ def test_no_private_names_imported_across_modules():
             if f"{base}.{attr}" in MODULES:  # a private module: fine
                 continue
             bad.append(f"{name}:{line} imports {base}.{attr}")
+    assert bad == []
+
+
+def _module_aliases(name: str) -> dict[str, str]:
+    """Names bound to pyibs modules by the imports of ``name``: alias → module."""
+    package = name if _is_package(name) else name.rpartition(".")[0]
+    tree = ast.parse(MODULES[name].read_text(encoding="utf-8"))
+    out = {}
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom) and node.level:
+            base = importlib.util.resolve_name("." * node.level + (node.module or ""), package)
+            for alias in node.names:
+                if f"{base}.{alias.name}" in MODULES:
+                    out[alias.asname or alias.name] = f"{base}.{alias.name}"
+    return out
+
+
+def test_no_private_attributes_of_other_modules():
+    bad = []
+    for name in MODULES:
+        aliases = _module_aliases(name)
+        tree = ast.parse(MODULES[name].read_text(encoding="utf-8"))
+        for node in ast.walk(tree):
+            if (
+                isinstance(node, ast.Attribute)
+                and isinstance(node.value, ast.Name)
+                and node.value.id in aliases
+                and node.attr.startswith("_")
+                and not node.attr.startswith("__")
+                and f"{aliases[node.value.id]}.{node.attr}" not in MODULES
+            ):
+                bad.append(f"{name}:{node.lineno} takes {aliases[node.value.id]}.{node.attr}")
     assert bad == []
 
 

@@ -36,17 +36,20 @@ Coupling (pyibs.assembly, pyibs.joints, pyibs.stability)
     check_stability, StabilityVerdict   will the coupling diverge? (before coupling)
     InstabilityWarning  the coupling is expected to diverge, or did
 
-Subpackages and modules imported on demand
+Library modules and subpackages imported on demand
+    pyibs.pipeline      one Settings object; identify_part: raw records of a part → IRF
     pyibs.models        materials, FE bars, Newmark IRFs and reference responses;
                         numerical_part for hybrid coupling, non-linear Newmark reference
     pyibs.lab           the virtual hammer-test laboratory of the paper's experiment
-    pyibs.study         the paper's study, scoring (pyibs.metrics) and report
     pyibs.io            read / write: native .npz, UFF 58/58b, CSV, MAT, SEP-005
-    pyibs.job           TOML job files: files → IRFs → coupling → report
+    pyibs.metrics       scoring of a prediction against a reference
     pyibs.execution     sweeps: serial, process pool or Dask, resumable store
-    pyibs.job.bootstrap     bootstrap bands of a job's coupled prediction
-    pyibs.study.contact   the laboratory contact case: measured rod struck by a numerical one
     pyibs.plotting      matplotlib figures (leaf module)
+
+Applications, one folder each (the library never imports them)
+    pyibs.study         the paper's study: cases, runner, variants, report, contact case
+    pyibs.job           TOML job files: files → IRFs → coupling → report; bootstrap bands
+    pyibs.cli           the ``pyibs`` command
 
 Conventions: SI units; time is the last axis; ``delay=1`` is the paper's Cauchy product
 ``y[k] = Σ_{i<k} h[k-1-i] f[i] dt``, ``delay=0`` the instantaneous form; interface pairs

@@ -187,7 +187,7 @@ def build_system(substructures, interface, shift) -> System:
             offset = 1
         else:
             # a delay-0 IRF without its direct term is a delay-1 IRF at the same time
-            parts = tuple(p.shifted(1)._replace(delay=1) for p in parts)
+            parts = tuple(p.shifted(1).replace(delay=1) for p in parts)
     return System(parts, pairs, booleans, joints, bool(shift), offset)
 
 

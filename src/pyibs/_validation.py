@@ -7,10 +7,13 @@ offending value, so that a user reading a traceback knows what to change.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Literal, get_args
 
 import numpy as np
 
-QUANTITIES = ("displacement", "velocity", "acceleration")
+#: The response quantities (docs/conventions.md); the one place they are written.
+Quantity = Literal["displacement", "velocity", "acceleration"]
+QUANTITIES: tuple[str, ...] = get_args(Quantity)
 
 
 def finite_array(name: str, value, *, ndim: int | None = None, dtype=float) -> np.ndarray:

@@ -353,7 +353,8 @@ def _first_resonance(freqs, s_ff, s_yy, coh, quantity, f_force, f_max, lobe) -> 
 
 
 # --------------------------------------------------------------------------- rule
-def _as_tests(tests) -> list[ImpactTest]:
+def as_tests(tests) -> list[ImpactTest]:
+    """One test or a sequence of tests as a non-empty list (refused otherwise)."""
     out = [tests] if isinstance(tests, ImpactTest) else list(tests)
     if not out:
         raise ValueError("tests must hold at least one ImpactTest")
@@ -365,7 +366,8 @@ def _as_tests(tests) -> list[ImpactTest]:
     return out
 
 
-def _candidates(candidates) -> tuple[int, ...]:
+def candidate_factors(candidates) -> tuple[int, ...]:
+    """The candidate factors, validated, unique and sorted."""
     out = tuple(sorted({v.positive_int("candidates", c) for c in candidates}))
     if not out:
         raise ValueError(f"candidates={candidates!r} must hold at least one factor")
@@ -410,16 +412,16 @@ def choose_factor(
     -------
     BandwidthChoice
     """
-    tests = _as_tests(tests)
-    cand = _candidates(candidates)
+    tests = as_tests(tests)
+    cand = candidate_factors(candidates)
     v.choice("rule", rule, ("force", "stability"))
     if rule == "stability" and stability is None:
         raise ValueError("rule='stability' needs a stability callable, got stability=None")
-    limits = _combined_limits(tests, duration)
-    return _choose(limits, tests[0].fs, cand, stability, rule)
+    limits = combined_limits(tests, duration)
+    return choose_within(limits, tests[0].fs, cand, stability, rule)
 
 
-def _combined_limits(tests: Sequence[ImpactTest], duration: float | None) -> _Limits:
+def combined_limits(tests: Sequence[ImpactTest], duration: float | None) -> _Limits:
     """The tests' limits combined (lower limits' frequencies: lowest; ``f1``: lowest).
 
     The data-dependent, rule-independent part of :func:`choose_factor` (the study caches
@@ -434,7 +436,7 @@ def _combined_limits(tests: Sequence[ImpactTest], duration: float | None) -> _Li
     )
 
 
-def _choose(limits: _Limits, fs: float, cand, stability, rule: str) -> BandwidthChoice:
+def choose_within(limits: _Limits, fs: float, cand, stability, rule: str) -> BandwidthChoice:
     """:func:`choose_factor` on combined limits (arguments already validated)."""
     f_force, f_noise, f1, floor = limits.force, limits.noise, limits.eigen, limits.floor
 
@@ -583,7 +585,7 @@ def limit_bandwidth(
     choice : BandwidthChoice or None
         None when ``factor`` was given.
     """
-    tests = _as_tests(tests)
+    tests = as_tests(tests)
     v.choice("mode", mode, ("downsample", "lowpass"))
     choice = None
     if isinstance(factor, str):

@@ -9,15 +9,13 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Literal
 
 import numpy as np
 
 from . import _validation as v
+from ._validation import QUANTITIES, Quantity
 
-Quantity = Literal["displacement", "velocity", "acceleration"]
-
-__all__ = ["SI_UNITS", "Coupled", "ImpactTest", "ImpulseResponse", "Quantity"]
+__all__ = ["QUANTITIES", "SI_UNITS", "Coupled", "ImpactTest", "ImpulseResponse", "Quantity"]
 
 #: SI unit of each response quantity (values are always stored in SI).
 SI_UNITS = {"displacement": "m", "velocity": "m/s", "acceleration": "m/s^2"}
@@ -99,7 +97,8 @@ class ImpulseResponse:
         )
 
     # -- selection ----------------------------------------------------------------------
-    def _replace(self, **changes) -> ImpulseResponse:
+    def replace(self, **changes) -> ImpulseResponse:
+        """A copy with some fields replaced (validated again)."""
         kw = dict(
             data=self.data,
             dt=self.dt,
@@ -111,6 +110,8 @@ class ImpulseResponse:
         kw.update(changes)
         return ImpulseResponse(**kw)
 
+    _replace = replace  # the name before 0.2, kept for one release
+
     def select(
         self, outputs: Sequence[str] | None = None, inputs: Sequence[str] | None = None
     ) -> ImpulseResponse:
@@ -119,7 +120,7 @@ class ImpulseResponse:
         ins = self.inputs if inputs is None else v.labels("inputs", inputs)
         ro = _indices("outputs", outs, self.outputs)
         ci = _indices("inputs", ins, self.inputs)
-        return self._replace(data=self.data[np.ix_(ro, ci)], outputs=outs, inputs=ins)
+        return self.replace(data=self.data[np.ix_(ro, ci)], outputs=outs, inputs=ins)
 
     def entry(self, output: str, input: str) -> np.ndarray:
         """The 1-D IRF from ``input`` to ``output`` (read-only view)."""
@@ -132,14 +133,14 @@ class ImpulseResponse:
         n = v.positive_int("n", n, minimum=0)
         if n >= self.n_samples:
             raise ValueError(f"n={n} must be smaller than n_samples={self.n_samples}")
-        return self._replace(data=self.data[:, :, n:])
+        return self.replace(data=self.data[:, :, n:])
 
     def truncated(self, n_samples: int) -> ImpulseResponse:
         """The first ``n_samples`` samples."""
         n = v.positive_int("n_samples", n_samples)
         if n > self.n_samples:
             raise ValueError(f"n_samples={n} exceeds the IRF length {self.n_samples}")
-        return self._replace(data=self.data[:, :, :n])
+        return self.replace(data=self.data[:, :, :n])
 
     def with_delay(self, delay: int) -> ImpulseResponse:
         """The same IRF in the other index convention, where that is exact.
@@ -153,14 +154,14 @@ class ImpulseResponse:
             return self
         if delay == 0:
             pad = np.zeros((*self.data.shape[:2], 1))
-            return self._replace(data=np.concatenate([pad, self.data], axis=2), delay=0)
+            return self.replace(data=np.concatenate([pad, self.data], axis=2), delay=0)
         if np.any(self.data[:, :, 0] != 0):
             raise ValueError(
                 "cannot convert a delay-0 IRF whose h[0] is non-zero to delay 1 "
                 f"(max |h[0]| = {np.abs(self.data[:, :, 0]).max():.3g}); the direct term "
                 "has no delay-1 equivalent"
             )
-        return self._replace(data=self.data[:, :, 1:], delay=1)
+        return self.replace(data=self.data[:, :, 1:], delay=1)
 
     # -- building matrices ----------------------------------------------------------------
     @classmethod
@@ -192,7 +193,7 @@ class ImpulseResponse:
         if np.any(given != 1):
             bad = [(outs[r], ins[c], int(given[r, c])) for r, c in np.argwhere(given != 1)]
             raise ValueError(f"blocks give entries (output, input, times) {bad}; need exactly 1")
-        return first._replace(data=data, outputs=outs, inputs=ins)
+        return first.replace(data=data, outputs=outs, inputs=ins)
 
     @classmethod
     def from_columns(cls, columns: Sequence[ImpulseResponse]) -> ImpulseResponse:
@@ -233,7 +234,7 @@ class ImpulseResponse:
         if not filled.all():
             missing = [labels[c] for c in range(n) if not filled[:, c].all()]
             raise ValueError(f"symmetry cannot complete the columns for inputs {missing}")
-        return self._replace(data=data, inputs=labels)
+        return self.replace(data=data, inputs=labels)
 
 
 @dataclass(frozen=True, eq=False)

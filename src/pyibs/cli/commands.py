@@ -18,6 +18,8 @@ from pathlib import Path
 
 __all__ = ["add_commands"]
 
+from ..signals import QUANTITIES
+
 _ERRORS = (ValueError, OSError, ImportError)
 
 
@@ -350,9 +352,7 @@ def _lab_export(args) -> int:
     if args.impacts is not None:
         kw["n_impacts"] = args.impacts
     config = LabConfig(**kw)
-    quantities = (
-        tuple(args.quantity) if args.quantity else ("displacement", "velocity", "acceleration")
-    )
+    quantities = tuple(args.quantity) if args.quantity else QUANTITIES
     with _progress(args, "laboratory") as progress:
         if progress:
             progress(0, 2, f"{args.material} {args.tip}")
@@ -413,7 +413,7 @@ def add_commands(sub) -> None:
     p.add_argument("--force", help="the force channel (DOF label or column name)")
     p.add_argument("--responses", nargs="*", default=[], help="response DOFs to use")
     p.add_argument("--rename", action="append", metavar="OLD=NEW", help="rename a DOF label")
-    p.add_argument("--quantity", choices=("displacement", "velocity", "acceleration"))
+    p.add_argument("--quantity", choices=QUANTITIES)
     p.add_argument(
         "--symmetry",
         action="append",
@@ -494,7 +494,7 @@ def add_commands(sub) -> None:
     p.add_argument(
         "--quantity",
         action="append",
-        choices=("displacement", "velocity", "acceleration"),
+        choices=QUANTITIES,
         help="quantities to write (repeat; default all)",
     )
     p.add_argument(

@@ -19,13 +19,14 @@ import numpy as np
 from .. import io as pio
 from ..joints import Joint
 from ..preprocess import TRIGGER_LEVEL, WINDOW_THRESHOLD
+from ..signals import QUANTITIES
 
 if sys.version_info >= (3, 11):
     import tomllib
 else:  # pragma: no cover - Python 3.10
     import tomli as tomllib
 
-_QUANTITIES = ("displacement", "velocity", "acceleration")
+_QUANTITIES = QUANTITIES
 #: Output formats of the coupled result and their suffixes.
 FORMATS = {"npz": ".npz", "csv": ".csv", "mat": ".mat"}
 

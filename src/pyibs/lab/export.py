@@ -18,6 +18,7 @@ from typing import Literal
 
 from .. import io as pio
 from .. import pipeline
+from ..signals import QUANTITIES
 from .config import WINDOWS
 from .experiment import PaperExperiment
 
@@ -26,7 +27,7 @@ __all__ = ["FORMATS", "export_experiment", "job_toml"]
 #: ``--format`` name → file suffix.
 FORMATS = {"native": ".npz", "uff": ".uff", "csv": ".csv", "mat": ".mat"}
 Format = Literal["native", "uff", "csv", "mat"]
-_QUANTITIES = ("displacement", "velocity", "acceleration")
+_QUANTITIES = QUANTITIES
 
 
 def export_experiment(

@@ -78,7 +78,7 @@ def numerical_part(
     n = like.n_samples
     irf = newmark_irf(model, like.dt, n + 1, like.quantity, dofs)
     skip = 1 if (like.delay == 1 and timing == "estimate") else 0
-    return irf._replace(data=irf.data[:, :, skip : skip + n], delay=like.delay)
+    return irf.replace(data=irf.data[:, :, skip : skip + n], delay=like.delay)
 
 
 def check_compatible(parts: Sequence[ImpulseResponse], *, rtol: float = 1e-9) -> None:

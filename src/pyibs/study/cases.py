@@ -5,13 +5,14 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import Literal, NamedTuple, get_args
 
 import numpy as np
 
 from .. import metrics
 from ..lab.config import WINDOWS
 from ..pipeline import CROP_MARGIN, IRF_DURATION, ONSET_MARGIN, TRIGGER_LEVEL, WINDOW_THRESHOLD
+from ..signals import QUANTITIES
 
 __all__ = [
     "AVERAGES",
@@ -28,6 +29,7 @@ __all__ = [
     "CaseResult",
     "StudyConfig",
     "StudyResult",
+    "Variant",
 ]
 
 Domain = Literal["time", "frequency", "frequency-paper"]
@@ -47,10 +49,22 @@ AVERAGES = (1, 3, 5, 10, 20)
 REFERENCE_IMPACT = "first clean"
 #: The paper's interface: S1's end 2 to S2's end 1.
 INTERFACE = (("S1:2", "S2:1"),)
-QUANTITIES = ("displacement", "velocity", "acceleration")
-DOMAINS: tuple[Domain, ...] = ("time", "frequency", "frequency-paper")
+DOMAINS: tuple[Domain, ...] = get_args(Domain)
+
+
+class Variant(NamedTuple):
+    """How an extended variant departs from the paper's processing (fields of :class:`Case`)."""
+
+    interface: InterfaceLaw = "rigid"
+    regularization: IrfRegularization = "none"
+    bandwidth_rule: BandwidthRule = "force"
+    alignment: Alignment = "trigger"
+    form: Form = "direct"
+
+
 #: The extended variants (beyond the paper, :mod:`pyibs.study.variants`), name →
-#: (interface, IRF regularisation, bandwidth rule, alignment, form): the factor chosen
+#: :class:`Variant` (interface, IRF regularisation, bandwidth rule, alignment, form),
+#: all with ``bandwidth="auto"``: the factor chosen
 #: from the data (:func:`pyibs.bandwidth.choose_factor`, its force rule), then with a
 #: joint at the interface, or with Tikhonov-regularised IRFs (GCV); the factor by its
 #: second, "stability-first" rule (formulated after the first had been seen on this
@@ -58,13 +72,15 @@ DOMAINS: tuple[Domain, ...] = ("time", "frequency", "frequency-paper")
 #: accelerations identified and coupled in their exact integral as well (both formulated
 #: after the study had shown the acceleration cells failing).
 VARIANTS = {
-    "auto": ("rigid", "none", "force", "trigger", "direct"),
-    "auto+joint": ("joint", "none", "force", "trigger", "direct"),
-    "auto+gcv": ("rigid", "gcv", "force", "trigger", "direct"),
-    "auto-stability": ("rigid", "none", "stability", "trigger", "direct"),
-    "auto-stability+joint": ("joint", "none", "stability", "trigger", "direct"),
-    "auto-stability+onset": ("rigid", "none", "stability", "onset", "direct"),
-    "auto-stability+onset+integrated": ("rigid", "none", "stability", "onset", "integrated"),
+    "auto": Variant(),
+    "auto+joint": Variant(interface="joint"),
+    "auto+gcv": Variant(regularization="gcv"),
+    "auto-stability": Variant(bandwidth_rule="stability"),
+    "auto-stability+joint": Variant(interface="joint", bandwidth_rule="stability"),
+    "auto-stability+onset": Variant(bandwidth_rule="stability", alignment="onset"),
+    "auto-stability+onset+integrated": Variant(
+        bandwidth_rule="stability", alignment="onset", form="integrated"
+    ),
 }
 
 
@@ -132,8 +148,9 @@ class Case:
         """The variant's name: "paper", or a key of :data:`VARIANTS`."""
         if not self.extended:
             return "paper"
-        law = (self.interface, self.regularization, self.bandwidth_rule, self.alignment,
-               self.form)  # fmt: skip
+        law = Variant(
+            self.interface, self.regularization, self.bandwidth_rule, self.alignment, self.form
+        )
         for name, spec in VARIANTS.items():
             if spec == law and self.bandwidth == "auto":
                 return name
@@ -252,10 +269,8 @@ class StudyConfig:
             for n in self.averages:
                 out += [Case(mat, tip, q, n_avg=n, delay=d) for d in self.delays]
         for var in self.variants:
-            law, reg, rule, align, form = VARIANTS[var]
-            out += [Case(mat, tip, q, "time", "auto", 0, delay=d, interface=law,
-                         regularization=reg, bandwidth_rule=rule, alignment=align, form=form)
-                    for d in self.delays]  # fmt: skip
+            spec = VARIANTS[var]._asdict()
+            out += [Case(mat, tip, q, "time", "auto", 0, delay=d, **spec) for d in self.delays]
         return out
 
 

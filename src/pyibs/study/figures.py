@@ -10,11 +10,10 @@ from __future__ import annotations
 import numpy as np
 
 from .. import plotting
-from ..signals import SI_UNITS
+from ..signals import QUANTITIES, SI_UNITS
 
 __all__ = ["MAKERS", "all_figures"]
 
-QUANTITIES = ("displacement", "velocity", "acceleration")
 _CONV = {1: "delay 1 (paper)", 0: "delay 0 (instantaneous)"}
 
 

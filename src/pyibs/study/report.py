@@ -16,6 +16,7 @@ import numpy as np
 
 from .. import metrics
 from .._files import RESULTS_VERSION, atomic_write, write_json, write_text
+from ..signals import QUANTITIES
 from .tables import (
     HINDSIGHT,
     PAPER_FULL,
@@ -149,7 +150,7 @@ def _explanation(records: Sequence[dict]) -> str:
             f"coupled driving point {e1:.3g} vs {e0:.3g}; correct peaks {p1} vs {p0}."
         )
     ahead = {1: [], 0: []}
-    for q in ("displacement", "velocity", "acceleration"):
+    for q in QUANTITIES:
         t1 = sum(
             r["peaks"]
             for r in pick(records, quantity=q, delay=1)

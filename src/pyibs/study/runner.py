@@ -49,7 +49,8 @@ class Runner:
         self.choices: dict[tuple, object] = {}  # automatic bandwidth (_study_variants)
 
     # -- records ------------------------------------------------------------------
-    def _raw(self, mat, tip, rod, q) -> list[ImpactTest]:
+    def raw_series(self, mat, tip, rod, q) -> list[ImpactTest]:
+        """The raw series of a rod and quantity, as the laboratory recorded them."""
         return list(self.experiments[(mat, tip)].series[rod][q])
 
     def _clean_mask(self, mat, tip, rod, q, k, raw: ImpactTest) -> np.ndarray:
@@ -87,7 +88,7 @@ class Runner:
             return self.tests[key]
         key = (mat, tip, rod, q, k, crop)
         if key not in self.tests:
-            raw = self._raw(mat, tip, rod, q)[k]
+            raw = self.raw_series(mat, tip, rod, q)[k]
             keep = ~self._clean_mask(mat, tip, rod, q, k, raw)
             test = raw.replace(forces=raw.forces[keep], responses=raw.responses[keep])
             if not crop:  # full records serve one frequency-domain estimate: not kept
@@ -119,7 +120,7 @@ class Runner:
         t0 = _time.perf_counter()
         columns = []
         settings = self.settings(True, c.bandwidth, c.factor, c.onset, case=c)
-        n_series = len(self._raw(c.material, c.tip, rod, c.quantity))
+        n_series = len(self.raw_series(c.material, c.tip, rod, c.quantity))
         for k in range(n_series):
             if c.domain != "time":
                 columns.append(self._frequency_column(c, rod, k))
@@ -143,7 +144,8 @@ class Runner:
         kept (it is the study's largest array).
         """
         base_key = (c.material, c.tip, rod, c.quantity, k)
-        q = round(self.config.irf_duration * self._raw(c.material, c.tip, rod, c.quantity)[k].fs)
+        raw = self.raw_series(c.material, c.tip, rod, c.quantity)[k]
+        q = round(self.config.irf_duration * raw.fs)
         if base_key not in self.frequency:
             test = self.processed(c.material, c.tip, rod, c.quantity, k, c.domain, "original", 1)
             self.frequency[base_key] = estimate_irf(test, q + 1, method="frequency", delay=0)
@@ -151,14 +153,14 @@ class Runner:
         if c.delay == 0:
             return h0.truncated(q)
         if c.domain == "frequency":
-            return h0.shifted(1)._replace(delay=1)
-        return h0.truncated(q)._replace(delay=1)
+            return h0.shifted(1).replace(delay=1)
+        return h0.truncated(q).replace(delay=1)
 
     # -- reference ------------------------------------------------------------------
     def reference(self, case: Case, output: str, bw: str, factor: int):
         """(force, response, series test, impact index) of the reference impact at ``output``."""
         c = case
-        series = self._raw(c.material, c.tip, "S0", c.quantity)
+        series = self.raw_series(c.material, c.tip, "S0", c.quantity)
         for k, raw in enumerate(series):
             if output in raw.outputs:
                 test = self.processed(c.material, c.tip, "S0", c.quantity, k, "time", bw, factor,
@@ -283,7 +285,7 @@ class Runner:
         """Impacts averaged per series (smallest over the parts' series)."""
         counts = []
         for rod in ("S1", "S2"):
-            for k, raw in enumerate(self._raw(c.material, c.tip, rod, c.quantity)):
+            for k, raw in enumerate(self.raw_series(c.material, c.tip, rod, c.quantity)):
                 n = int((~self._clean_mask(c.material, c.tip, rod, c.quantity, k, raw)).sum())
                 counts.append(n if c.n_avg is None else min(c.n_avg, n))
         return int(min(counts))

@@ -79,6 +79,7 @@ cross-validation per output).
 
 from __future__ import annotations
 
+import dataclasses
 import warnings
 
 import numpy as np
@@ -116,9 +117,9 @@ JOINT_MAX_STEPS = 4
 def _factor_case(case: Case, factor: int) -> Case:
     """The paper-grid case of this material × tip × quantity × delay at ``factor``."""
     bw = "original" if factor == 1 else "downsample"
-    return Case(case.material, case.tip, case.quantity, "time", bw, factor, case.n_avg,
-                case.delay, "rigid", case.regularization, alignment=case.alignment,
-                form=case.form)  # fmt: skip
+    return dataclasses.replace(
+        case, domain="time", bandwidth=bw, factor=factor, interface="rigid", bandwidth_rule="force"
+    )
 
 
 def window_steps(runner, material: str, irfs, onset: bool = False) -> int:
@@ -152,10 +153,10 @@ def _limits(runner, mat: str, tip: str, q: str):
     if key not in runner.choices:
         tests = []
         for rod in ("S1", "S2"):
-            for k in range(len(runner._raw(mat, tip, rod, q))):
+            for k in range(len(runner.raw_series(mat, tip, rod, q))):
                 tests.append(runner.clean_series(mat, tip, rod, q, k, True))
-        tests = bandwidth._as_tests(tests)
-        limits = bandwidth._combined_limits(tests, runner.config.irf_duration)
+        tests = bandwidth.as_tests(tests)
+        limits = bandwidth.combined_limits(tests, runner.config.irf_duration)
         runner.choices[key] = (limits, tests[0].fs)
     return runner.choices[key]
 
@@ -183,10 +184,10 @@ def auto_choice(runner, case: Case) -> BandwidthChoice:
             runner.choices[vkey] = verdict(parts, INTERFACE, n) or False
         return runner.choices[vkey]
 
-    candidates = bandwidth._candidates((1, *runner.config.factors.get(mat, ())))
+    candidates = bandwidth.candidate_factors((1, *runner.config.factors.get(mat, ())))
     # choose_factor(tests, candidates=..., duration=irf_duration, stability=stable,
     # rule=rule) on the cached analysis
-    choice = bandwidth._choose(limits, fs, candidates, stable, rule)
+    choice = bandwidth.choose_within(limits, fs, candidates, stable, rule)
     runner.choices[key] = choice
     return choice
 
@@ -214,7 +215,7 @@ def joint_interface(runner, case: Case, parts, n: int, choice: BandwidthChoice |
     rods = runner.experiments[(case.material, case.tip)].rods
     z1, z2 = _impedance(rods["S1"]), _impedance(rods["S2"])
     z_eq = z1 * z2 / (z1 + z2)
-    fs_raw = runner._raw(case.material, case.tip, "S1", case.quantity)[0].fs
+    fs_raw = runner.raw_series(case.material, case.tip, "S1", case.quantity)[0].fs
     factor = 1 if choice is None else choice.factor
     fs = fs_raw / factor
     k0 = JOINT_RATIO * warped(cutoff_frequency(fs_raw, factor), fs) * z_eq
