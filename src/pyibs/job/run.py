@@ -9,6 +9,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
+from typing import NamedTuple
 
 import numpy as np
 
@@ -103,13 +104,24 @@ def _read(records, job: Job, what: str) -> list[tuple[Path, ImpactTest]]:
     return read
 
 
-def _series(read, job: Job, what: str, integrate: bool = False):
+class Series(NamedTuple):
+    """One read and processed series of a job: its file, raw and processed records, and
+    the raw index of each impact kept."""
+
+    path: Path
+    raw: ImpactTest
+    test: ImpactTest
+    kept: np.ndarray
+
+
+def _series(read, job: Job, what: str, integrate: bool = False) -> list[Series]:
     out = []
     for path, raw in read:
         where = f"{what} file {str(path)!r}"
-        test, kept = _in(where, preprocess_test, raw, job.preprocess, job.bandwidth,
-                         integrate=integrate)  # fmt: skip
-        out.append((path, raw, test, kept))
+        test, kept = _in(
+            where, preprocess_test, raw, job.preprocess, job.bandwidth, integrate=integrate
+        )
+        out.append(Series(path, raw, test, kept))
     return out
 
 
@@ -242,6 +254,117 @@ def _couple(job: Job, parts, force, n) -> Coupled:
     return differentiated(res, n) if job.irf.integrate else res
 
 
+def _identify_parts(job: Job, raw, tick) -> tuple[dict, dict, dict]:
+    """The substructures' IRFs, processed series and ``results.json`` entries."""
+    irfs, tests, info = {}, {}, {}
+    for sub in job.substructures:
+        what = f"substructure {sub.name!r}"
+        series = _series(raw[sub.name], job, what, integrate=job.irf.integrate)
+        for s in series:
+            tick(f"{sub.name}: {s.path.name}")
+        h = identify([s.test for s in series], irf=job.irf, delay=job.delay,
+                     symmetry=sub.symmetry, name=what)  # fmt: skip
+        irfs[sub.name] = h
+        tests[sub.name] = tuple(s.test for s in series)
+        info[sub.name] = {
+            "files": [str(s.path) for s in series],
+            "impacts_kept": [s.kept.tolist() for s in series],
+            "n_impacts_raw": [s.raw.n_impacts for s in series],
+            "fs": h.fs,
+            "n_samples": h.n_samples,
+            "dofs": list(h.inputs),
+        }
+    return irfs, tests, info
+
+
+def _reference_series(job: Job, fs: float, tick) -> list[Series]:
+    """The reference's processed series, checked to share the IRFs' sampling frequency."""
+    if job.reference is None:
+        return []
+    series = _series(_read(job.reference.records, job, "reference"), job, "reference")
+    for s in series:
+        tick(f"reference: {s.path.name}")
+    for s in series:
+        if abs(s.test.fs - fs) > 1e-9 * fs:
+            raise ValueError(
+                f"reference file {str(s.path)!r} is sampled at {s.test.fs!r} Hz after "
+                f"processing, the IRFs at {fs!r} Hz"
+            )
+    return series
+
+
+def _back_convolutions(irfs, tests, n: int) -> dict[str, tuple]:
+    # over twice the coupling window: the part of the records the prediction uses
+    return {
+        name: tuple(
+            back_convolution(h, t, n_steps=min(2 * n + 1, t.n_samples, h.n_samples + h.delay))
+            for t in tests[name]
+        )
+        for name, h in irfs.items()
+    }
+
+
+class _Couplings:
+    """The couplings of a job, one per distinct force (keyed by where it came from)."""
+
+    def __init__(self, job: Job, parts, n: int):
+        self.job, self.parts, self.n = job, parts, n
+        self.results: list[Coupled] = []
+        self.forces: list[np.ndarray] = []
+        self.keys: dict[object, int] = {}
+
+    def index(self, key, force) -> int:
+        if key not in self.keys:
+            self.keys[key] = len(self.results)
+            self.results.append(_in("coupling", _couple, self.job, self.parts, force, self.n))
+            self.forces.append(np.asarray(force))
+        return self.keys[key]
+
+
+def _couple_and_compare(job: Job, parts, irfs, ref_series, n: int):
+    """The couplings (the load file's, then one per reference series used) and the
+    comparisons with the reference."""
+    runs = _Couplings(job, parts, n)
+    if job.load.source == "file":
+        runs.index("file", _load_from_file(job, parts[0].fs))
+    comparisons = []
+    for dof, ref_dof in job.reference.compare.items() if job.reference else ():
+        found = [s for s in ref_series if ref_dof in s.test.outputs]
+        if not found:
+            raise ValueError(
+                f"reference.compare: no reference file measures {ref_dof!r}; they measure "
+                f"{sorted({o for s in ref_series for o in s.test.outputs})}"
+            )
+        path, _, ref_test, kept = found[0]
+        j = _impact_position(job, path, kept)
+        key = "file" if job.load.source == "file" else str(path)
+        k = runs.index(key, ref_test.forces[j])
+        comparisons.append(_compare(job, dof, ref_dof, ref_test, j, int(kept[j]),
+                                    runs.results[k], runs.forces[k], k, irfs))  # fmt: skip
+    return runs.results, runs.forces, comparisons
+
+
+def _job_info(job: Job, parts, main: Coupled, want, n, comparisons, extra) -> dict:
+    """The ``meta`` of ``results.json`` (``extra``: bandwidth, substructures, timings)."""
+    return {
+        "pyibs_job": job.name,
+        "job_file": None if job.source is None else str(job.source),
+        "quantity": job.quantity,
+        "delay": job.delay,
+        "integrated": job.irf.integrate,
+        "fs": parts[0].fs,
+        "dt": parts[0].dt,
+        "n_steps_requested": want,
+        "n_steps": n,
+        "time_tolerance_s": comparisons[0].time_tolerance if comparisons else None,
+        "shifted": main.shifted,
+        "stable": main.stable,
+        "n_valid": main.n_valid,
+        "method": main.method,
+        **extra,
+    }
+
+
 def run_job(job: Job, *, progress: Progress | None = None, write: bool = True) -> JobResult:
     """Identify, couple, validate and (with ``write``) write the outputs of a job.
 
@@ -271,110 +394,29 @@ def run_job(job: Job, *, progress: Progress | None = None, write: bool = True) -
         if progress is not None:
             progress(done[0], total, label)
 
-    irfs, tests, bconv, info_parts = {}, {}, {}, {}
     t0 = _time.perf_counter()
     raw = {s.name: _read(s.records, job, f"substructure {s.name!r}") for s in job.substructures}
     job, info_bandwidth = _resolve_bandwidth(job, raw)
-    for sub in job.substructures:
-        what = f"substructure {sub.name!r}"
-        series = _series(raw[sub.name], job, what, integrate=job.irf.integrate)
-        for path, _, _, _ in series:
-            tick(f"{sub.name}: {path.name}")
-        h = identify([s[2] for s in series], irf=job.irf, delay=job.delay,
-                     symmetry=sub.symmetry, name=what)  # fmt: skip
-        irfs[sub.name] = h
-        tests[sub.name] = tuple(s[2] for s in series)
-        info_parts[sub.name] = {
-            "files": [str(s[0]) for s in series],
-            "impacts_kept": [s[3].tolist() for s in series],
-            "n_impacts_raw": [s[1].n_impacts for s in series],
-            "fs": h.fs,
-            "n_samples": h.n_samples,
-            "dofs": list(h.inputs),
-        }
+    irfs, tests, info_parts = _identify_parts(job, raw, tick)
     t_identify = _time.perf_counter() - t0
-
     parts = list(irfs.values())
-    ref_series = (
-        _series(_read(job.reference.records, job, "reference"), job, "reference")
-        if job.reference
-        else []
-    )
-    for path, *_ in ref_series:
-        tick(f"reference: {path.name}")
-    ref_tests = [s[2] for s in ref_series]
-    for path, _, test, _ in ref_series:
-        if abs(test.fs - parts[0].fs) > 1e-9 * parts[0].fs:
-            raise ValueError(
-                f"reference file {str(path)!r} is sampled at {test.fs!r} Hz after processing, "
-                f"the IRFs at {parts[0].fs!r} Hz"
-            )
-    want, n = _steps(job, parts, ref_tests)
-    for name, h in irfs.items():
-        # over twice the coupling window: the part of the records the prediction uses
-        bconv[name] = tuple(
-            back_convolution(h, t, n_steps=min(2 * n + 1, t.n_samples, h.n_samples + h.delay))
-            for t in tests[name]
-        )
-        info_parts[name]["back_convolution"] = [b.summary for b in bconv[name]]
-
+    ref_series = _reference_series(job, parts[0].fs, tick)
+    want, n = _steps(job, parts, [s.test for s in ref_series])
+    bconv = _back_convolutions(irfs, tests, n)
+    for name, bcs in bconv.items():
+        info_parts[name]["back_convolution"] = [b.summary for b in bcs]
     t0 = _time.perf_counter()
-    couplings: list[Coupled] = []
-    forces: list[np.ndarray] = []
-    keys: dict[object, int] = {}
-
-    def coupling_for(key, force) -> int:
-        if key not in keys:
-            keys[key] = len(couplings)
-            couplings.append(_in("coupling", _couple, job, parts, force, n))
-            forces.append(np.asarray(force))
-        return keys[key]
-
-    if job.load.source == "file":
-        coupling_for("file", _load_from_file(job, parts[0].fs))
-    comparisons = []
-    if job.reference is not None:
-        for dof, ref_dof in job.reference.compare.items():
-            found = [s for s in ref_series if ref_dof in s[2].outputs]
-            if not found:
-                raise ValueError(
-                    f"reference.compare: no reference file measures {ref_dof!r}; they measure "
-                    f"{sorted({o for s in ref_series for o in s[2].outputs})}"
-                )
-            path, _, ref_test, kept = found[0]
-            j = _impact_position(job, path, kept)
-            key = "file" if job.load.source == "file" else str(path)
-            k = coupling_for(key, ref_test.forces[j])
-            comparisons.append(_compare(job, dof, ref_dof, ref_test, j, int(kept[j]),
-                                        couplings[k], forces[k], k, irfs))  # fmt: skip
+    couplings, forces, comparisons = _couple_and_compare(job, parts, irfs, ref_series, n)
     tick("coupling")
     t_couple = _time.perf_counter() - t0
-
-    main = couplings[0]
-    info = {
-        "pyibs_job": job.name,
-        "job_file": None if job.source is None else str(job.source),
-        "quantity": job.quantity,
-        "delay": job.delay,
-        "integrated": job.irf.integrate,
-        "fs": parts[0].fs,
-        "dt": parts[0].dt,
-        "n_steps_requested": want,
-        "n_steps": n,
-        "time_tolerance_s": comparisons[0].time_tolerance if comparisons else None,
-        "shifted": main.shifted,
-        "stable": main.stable,
-        "n_valid": main.n_valid,
-        "method": main.method,
-        "bandwidth": info_bandwidth,
-        "substructures": info_parts,
-        "timings_s": {"identify": t_identify, "couple": t_couple},
-    }
+    timings = {"identify": t_identify, "couple": t_couple}
+    extra = {"bandwidth": info_bandwidth, "substructures": info_parts, "timings_s": timings}
+    info = _job_info(job, parts, couplings[0], want, n, comparisons, extra)
     result = JobResult(
         job=job,
         irfs=MappingProxyType(irfs),
         tests=MappingProxyType(tests),
-        coupled=main,
+        coupled=couplings[0],
         force=forces[0],
         couplings=tuple(couplings),
         forces=tuple(forces),
