@@ -180,25 +180,13 @@ class Runner:
         f_drive, y_drive, ref_test, ref_index = self.reference(c, "S0:1", c.bandwidth, c.factor)
         f_far, y_far, _, _ = self.reference(c, "S0:2", c.bandwidth, c.factor)
         dt = parts[0].dt
-        n = round(self.config.windows[c.material] / dt)
-        if c.onset:  # the same end of the window in time
-            n += round(ONSET_MARGIN / dt)
-        n = min(n, parts[0].n_samples - 1, y_drive.size - 1)
-        # an integrated coupling runs further: the derivative's last samples read beyond
-        # the record (pyibs.quantities.differentiated)
-        limit = min(parts[0].n_samples - 1, y_drive.size - 1)
-        n_c = steps_with_tail(n, limit) if c.integrated else n
+        n, n_c = self._steps(c, parts[0], y_drive)
         extra: dict = {}
         interface = INTERFACE
         if case.interface == "joint":
             interface, extra = variants.joint_interface(self, case, parts, n, choice)
         if choice is not None:
-            extra |= {"factor": choice.factor, "auto_reason": choice.reason,
-                      "auto_min_factor_force": choice.min_factor_force,
-                      "auto_min_factor_noise": choice.min_factor_noise,
-                      "auto_max_factor_eigen": choice.max_factor_eigen,
-                      "auto_rule": choice.rule,
-                      "auto_factors_checked": sorted(choice.stability)}  # fmt: skip
+            extra |= _choice_info(choice)
         # the verdict from the IRFs alone, before coupling (issue: predict instability)
         t0 = _time.perf_counter()
         extra |= variants.stability_info(variants.verdict(parts, interface, n), dt)
@@ -213,43 +201,13 @@ class Runner:
             far_is_drive = res_far is res
             res = differentiated(res, n)
             res_far = res if far_is_drive else differentiated(res_far, n)
-        drive_ref = y_drive[off : off + n]
-        far_ref = y_far[off : off + n]
-        drive = res.response("S1:1")
-        far = res_far.response("S2:2")
-        uncoupled = uncoupled_response(parts[0], "S1:1", f_drive, n, offset=off,
-                                       integrated=c.integrated)  # fmt: skip
-        lam, n_valid = res.interface_forces[0], res.n_valid
-        rod0 = self.experiments[(c.material, c.tip)].rods["S0"]
-        rigid = None
-        if c.quantity != "acceleration":  # the elastic frame of the features
-            rigid = metrics.rigid_body_motion(f_drive, rod0.mass, dt, off + n, c.quantity)[off:]
-        score = metrics.score(
-            drive_ref,
-            drive,
-            dt,
-            time_tol=metrics.time_tolerance(rod0.t_return, dt),
-            quantity=c.quantity,
-            interface_force=lam,
-            applied_force=f_drive,
-            uncoupled=uncoupled,
-            n_valid=n_valid,
-            rigid_body=rigid,
-        )
+        drive_ref, far_ref = y_drive[off : off + n], y_far[off : off + n]
+        drive, far = res.response("S1:1"), res_far.response("S2:2")
+        score = self._score(c, parts[0], res, f_drive, drive_ref, n, off)
         raw_drive = self._unfiltered(c, ref_test, off, n)
-        # errors as the score takes them: the prediction is zero after a divergence
-        stop = n if score.diverged_at is None else round(score.diverged_at / dt)
-        drive_z, far_z = _cut(drive, stop), _cut(far, stop)
-        errors = {
-            "error_rms": score.error_rms,
-            "error_max": score.error_max,
-            "far_error_rms": _safe_error(metrics.rms_error, far_z, far_ref),
-            "error_rms_unfiltered": _safe_error(metrics.rms_error, drive_z, raw_drive),
-            "error_max_unfiltered": _safe_error(metrics.max_error, drive_z, raw_drive),
-        }
-        irf_time = sum(self.irf_time[k] for k in self._keys(c))
+        errors = _errors(score, drive, far, far_ref, raw_drive, n, dt)
         timings = {
-            "irf_time_s": irf_time,
+            "irf_time_s": sum(self.irf_time[k] for k in self._keys(c)),
             "ibs_time_s": ibs_time,
             "check_time_s": check_time,
             "run_time_s": _time.perf_counter() - t_case,
@@ -271,11 +229,47 @@ class Runner:
             drive_ibs=drive,
             far_ref=far_ref,
             far_ibs=far,
-            interface_force=lam,
+            interface_force=res.interface_forces[0],
             gap=gap,
             drive_raw=raw_drive,
         )
         return CaseResult(case, score, errors, timings, info, tr)
+
+    def _steps(self, c: Case, drive_part: ImpulseResponse, y_drive) -> tuple[int, int]:
+        """The window's steps ``n`` and the coupling's ``n_c`` (longer when integrated:
+        the derivative's last samples read beyond the record,
+        :func:`pyibs.quantities.differentiated`)."""
+        dt = drive_part.dt
+        n = round(self.config.windows[c.material] / dt)
+        if c.onset:  # the same end of the window in time
+            n += round(ONSET_MARGIN / dt)
+        limit = min(drive_part.n_samples - 1, y_drive.size - 1)
+        n = min(n, limit)
+        return n, (steps_with_tail(n, limit) if c.integrated else n)
+
+    def _score(self, c: Case, drive_part, res: Coupled, f_drive, drive_ref, n: int, off: int):
+        """:func:`pyibs.metrics.score` of the driving point (the elastic frame for
+        displacements and velocities); ``off``: the coupling's offset before any
+        differentiation."""
+        dt = drive_part.dt
+        uncoupled = uncoupled_response(drive_part, "S1:1", f_drive, n, offset=off,
+                                       integrated=c.integrated)  # fmt: skip
+        rod0 = self.experiments[(c.material, c.tip)].rods["S0"]
+        rigid = None
+        if c.quantity != "acceleration":  # the elastic frame of the features
+            rigid = metrics.rigid_body_motion(f_drive, rod0.mass, dt, off + n, c.quantity)[off:]
+        return metrics.score(
+            drive_ref,
+            res.response("S1:1"),
+            dt,
+            time_tol=metrics.time_tolerance(rod0.t_return, dt),
+            quantity=c.quantity,
+            interface_force=res.interface_forces[0],
+            applied_force=f_drive,
+            uncoupled=uncoupled,
+            n_valid=res.n_valid,
+            rigid_body=rigid,
+        )
 
     def _keys(self, c: Case):
         for rod in ("S1", "S2"):
@@ -312,6 +306,32 @@ def _couple(parts, force, n, interface=INTERFACE) -> Coupled:
     with warnings.catch_warnings(), np.errstate(all="ignore"):
         warnings.simplefilter("ignore", InstabilityWarning)
         return couple(parts, interface, {"S1:1": force}, n, check=False)
+
+
+def _choice_info(choice) -> dict:
+    """The record fields of an automatic bandwidth choice."""
+    return {
+        "factor": choice.factor,
+        "auto_reason": choice.reason,
+        "auto_min_factor_force": choice.min_factor_force,
+        "auto_min_factor_noise": choice.min_factor_noise,
+        "auto_max_factor_eigen": choice.max_factor_eigen,
+        "auto_rule": choice.rule,
+        "auto_factors_checked": sorted(choice.stability),
+    }
+
+
+def _errors(score, drive, far, far_ref, raw_drive, n: int, dt: float) -> dict:
+    """Error figures as the score takes them: the prediction is zero after a divergence."""
+    stop = n if score.diverged_at is None else round(score.diverged_at / dt)
+    drive_z, far_z = _cut(drive, stop), _cut(far, stop)
+    return {
+        "error_rms": score.error_rms,
+        "error_max": score.error_max,
+        "far_error_rms": _safe_error(metrics.rms_error, far_z, far_ref),
+        "error_rms_unfiltered": _safe_error(metrics.rms_error, drive_z, raw_drive),
+        "error_max_unfiltered": _safe_error(metrics.max_error, drive_z, raw_drive),
+    }
 
 
 def _cut(y: np.ndarray, stop: int) -> np.ndarray:
