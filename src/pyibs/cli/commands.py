@@ -378,8 +378,8 @@ def _common(p: argparse.ArgumentParser, handler) -> None:
     p.set_defaults(func=_guarded(handler))
 
 
-def add_commands(sub) -> None:
-    """Add the sub-parsers to ``sub`` (from ``ArgumentParser.add_subparsers``)."""
+def _run_parser(sub) -> None:
+    """``pyibs run``."""
     p = sub.add_parser(
         "run",
         help="run a job file: identify → couple → validate → report",
@@ -402,6 +402,9 @@ def add_commands(sub) -> None:
     p.add_argument("--scheduler", metavar="ADDRESS", help="bootstrap on a Dask cluster")
     _common(p, _run)
 
+
+def _identify_parser(sub) -> None:
+    """``pyibs identify``."""
     p = sub.add_parser(
         "identify",
         help="identify an IRF matrix from impact files",
@@ -435,6 +438,9 @@ def add_commands(sub) -> None:
     p.add_argument("--keep-double-impacts", action="store_true")
     _common(p, _identify)
 
+
+def _couple_parser(sub) -> None:
+    """``pyibs couple``."""
     p = sub.add_parser(
         "couple",
         help="couple IRF files with a force",
@@ -464,17 +470,26 @@ def add_commands(sub) -> None:
     p.add_argument("--out", required=True, help="coupled result file (.npz .csv .mat)")
     _common(p, _couple)
 
+
+def _plot_parser(sub) -> None:
+    """``pyibs plot``."""
     p = sub.add_parser("plot", help="plot a pyibs file (impacts, IRF or coupled result)")
     p.add_argument("file", help="file to plot (.npz .csv .mat .uff)")
     p.add_argument("--out", help="PNG to write (default: FILE with suffix .png)")
     _common(p, _plot)
 
+
+def _config_parser(sub) -> None:
+    """``pyibs config``."""
     p = sub.add_parser("config", help="print the job template or check a job file")
     group = p.add_mutually_exclusive_group(required=True)
     group.add_argument("--example", action="store_true", help="print a commented job file")
     group.add_argument("--check", metavar="JOB", help="validate a job file")
     _common(p, _config)
 
+
+def _lab_parser(sub) -> None:
+    """``pyibs lab export``."""
     lab = sub.add_parser("lab", help="the virtual laboratory")
     lab_sub = lab.add_subparsers(dest="lab_command", metavar="COMMAND", parser_class=type(lab))
     lab_sub.required = True
@@ -504,3 +519,20 @@ def add_commands(sub) -> None:
     )
     p.add_argument("--binary", action="store_true", help="UFF: binary 58b")
     _common(p, _lab_export)
+
+
+#: The sub-commands in the order ``pyibs --help`` lists them.
+_PARSERS = (
+    _run_parser,
+    _identify_parser,
+    _couple_parser,
+    _plot_parser,
+    _config_parser,
+    _lab_parser,
+)
+
+
+def add_commands(sub) -> None:
+    """Add the sub-parsers to ``sub`` (from ``ArgumentParser.add_subparsers``)."""
+    for add in _PARSERS:
+        add(sub)

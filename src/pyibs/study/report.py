@@ -231,34 +231,39 @@ def _findings(records: Sequence[dict]) -> str:
     return "\n".join(lines)
 
 
-def report_markdown(result, tabs: dict[str, Table], figures: Sequence[str]) -> str:
-    """The text of ``report.md``."""
-    every = result.records()
-    recs = [r for r in every if not r.get("extended")]  # the paper's grid
-    meta = result.meta
-    cmp_table, diffs = paper_comparison(recs)
-    parts = [
-        "# pyibs demo: the paper's study on the virtual laboratory",
-        "",
+#: Display names of the materials in prose.
+_MATERIAL_NAMES = {"aluminium": "aluminium", "pom": "POM"}
+
+
+def _ms(seconds: float) -> str:
+    return f"{seconds * 1e3:g} ms"
+
+
+def _intro(result, recs: Sequence[dict]) -> str:
+    """The report's first paragraph, its lengths taken from the study's configuration."""
+    meta, cfg = result.meta, result.config
+    windows = " / ".join(
+        f"{_ms(cfg.windows[m])} ({_MATERIAL_NAMES.get(m, m)})" for m in cfg.materials
+    )
+    wall = meta.get("wall_time_s", meta.get("study_time_s", float("nan")))
+    return (
         f"{len(recs)} couplings (cases), laboratory seed {meta.get('seed', '–')}, "
-        f"wall time {meta.get('wall_time_s', meta.get('study_time_s', float('nan'))):.1f} s "
+        f"wall time {wall:.1f} s "
         f"with {meta.get('workers', 1)} worker(s). Every case: bandwidth limit (if any) on "
         "the raw records, trigger alignment, force window, IRFs of S1 and S2 (time domain: "
-        "50 ms records; frequency domain: the full record, correct index and the paper's "
-        "literal one), symmetric 2×2 completion, IBS at S1:2–S2:1 for 2 ms (aluminium) / "
-        "8 ms (POM) with the force of the reference impact (the first clean impact of the "
+        f"{_ms(cfg.irf_duration)} records; frequency domain: the full record, correct index "
+        "and the paper's literal one), symmetric 2×2 completion, IBS at S1:2–S2:1 for "
+        f"{windows} with the force of the reference impact (the first clean impact of the "
         "S0 series, processed alike); scored at the driving point S1:1 against S0:1. "
         "All records: `results.json`. Columns 'freq.' use the correct index conversion "
         "of IFFT(H1), 'freq. (paper idx)' the paper's literal one (its H[0] is the sample "
-        "one step later; delay 1 only).",
-        "",
-        "## Scoring rules (`pyibs.metrics`)",
-        "",
-        scoring_rules(),
-        "",
-        "## Full bandwidth",
-        "",
-    ]
+        "one step later; delay 1 only)."
+    )
+
+
+def _full_section(recs: Sequence[dict], tabs: dict[str, Table]) -> list[str]:
+    cmp_table, diffs = paper_comparison(recs)
+    parts = ["## Full bandwidth", ""]
     for key in ("full_delay1", "full_delay0"):
         if key in tabs:
             parts += [to_markdown(tabs[key]), ""]
@@ -280,45 +285,71 @@ def report_markdown(result, tabs: dict[str, Table], figures: Sequence[str]) -> s
             "to approach the paper.",
             "",
         ]
-    parts += ["### The paper's qualitative findings, checked", "", _findings(recs), ""]
-    if "reduced_delay1" in tabs:
-        parts += ["## Reduced bandwidth", "", to_markdown(tabs["reduced_delay1"]), ""]
-        if "reduced_delay0" in tabs:
-            parts += [to_markdown(tabs["reduced_delay0"]), ""]
-        n_red, red_diffs = paper_reduced_comparison(recs)
-        if n_red:
-            parts += [
-                f"Against the paper's reduced-bandwidth column (delay 1): {n_red - len(red_diffs)}"
-                f" of {n_red} cells agree; differing:",
-                "",
-                *[f"- {d}" for d in red_diffs],
-                "",
-            ]
-        for d in (1, 0):
-            if f"reduced_delay{d}" in tabs:
-                parts += [to_markdown(unfiltered_table(recs, d)), ""]
-    if "averaging" in tabs:
-        parts += ["## Averaging", "", to_markdown(tabs["averaging"]), ""]
-    if "delays" in tabs:
+    return [*parts, "### The paper's qualitative findings, checked", "", _findings(recs), ""]
+
+
+def _reduced_section(recs: Sequence[dict], tabs: dict[str, Table]) -> list[str]:
+    if "reduced_delay1" not in tabs:
+        return []
+    parts = ["## Reduced bandwidth", "", to_markdown(tabs["reduced_delay1"]), ""]
+    if "reduced_delay0" in tabs:
+        parts += [to_markdown(tabs["reduced_delay0"]), ""]
+    n_red, red_diffs = paper_reduced_comparison(recs)
+    if n_red:
         parts += [
-            "## Delay 1 (the paper) against delay 0 (instantaneous)",
+            f"Against the paper's reduced-bandwidth column (delay 1): {n_red - len(red_diffs)}"
+            f" of {n_red} cells agree; differing:",
             "",
-            to_markdown(tabs["delays"]),
-            "",
-            "Why they differ. The paper's convolution `y[k] = Σ_{i<k} h[k-1-i] f[i] dt` lets "
-            "a force act on the response only one sample later, so it cannot represent the "
-            "part of a response that follows the force without delay. At a rod's driving "
-            "point that part dominates before the first reflection: the velocity is "
-            "`f/(ρAc)` and the acceleration `(df/dt)/(ρAc)`, in phase with the force. A "
-            "delay-1 IRF has to fake it with a large `H[0]` standing for the next sample, "
-            "and IBS's multipliers, computed from `H[0]` alone, inherit the error; the "
-            "instantaneous form keeps the direct term in `h[0]` and closes the interface "
-            "gap at the same step (an implicit scheme). The numbers of this run:",
-            "",
-            _explanation(recs),
+            *[f"- {d}" for d in red_diffs],
             "",
         ]
-    parts += _beyond(every, tabs)
+    for d in (1, 0):
+        if f"reduced_delay{d}" in tabs:
+            parts += [to_markdown(unfiltered_table(recs, d)), ""]
+    return parts
+
+
+def _delay_section(recs: Sequence[dict], tabs: dict[str, Table]) -> list[str]:
+    if "delays" not in tabs:
+        return []
+    return [
+        "## Delay 1 (the paper) against delay 0 (instantaneous)",
+        "",
+        to_markdown(tabs["delays"]),
+        "",
+        "Why they differ. The paper's convolution `y[k] = Σ_{i<k} h[k-1-i] f[i] dt` lets "
+        "a force act on the response only one sample later, so it cannot represent the "
+        "part of a response that follows the force without delay. At a rod's driving "
+        "point that part dominates before the first reflection: the velocity is "
+        "`f/(ρAc)` and the acceleration `(df/dt)/(ρAc)`, in phase with the force. A "
+        "delay-1 IRF has to fake it with a large `H[0]` standing for the next sample, "
+        "and IBS's multipliers, computed from `H[0]` alone, inherit the error; the "
+        "instantaneous form keeps the direct term in `h[0]` and closes the interface "
+        "gap at the same step (an implicit scheme). The numbers of this run:",
+        "",
+        _explanation(recs),
+        "",
+    ]
+
+
+def report_markdown(result, tabs: dict[str, Table], figures: Sequence[str]) -> str:
+    """The text of ``report.md``, generated from the study's records and configuration."""
+    every = result.records()
+    recs = [r for r in every if not r.get("extended")]  # the paper's grid
+    parts = [
+        "# pyibs demo: the paper's study on the virtual laboratory",
+        "",
+        _intro(result, recs),
+        "",
+        "## Scoring rules (`pyibs.metrics`)",
+        "",
+        scoring_rules(),
+        "",
+    ]
+    parts += _full_section(recs, tabs) + _reduced_section(recs, tabs)
+    if "averaging" in tabs:
+        parts += ["## Averaging", "", to_markdown(tabs["averaging"]), ""]
+    parts += _delay_section(recs, tabs) + _beyond(every, tabs)
     if figures:
         parts += ["## Figures", ""]
         parts += [f"![{f}](figures/{f})" for f in figures]
