@@ -460,12 +460,7 @@ def run_tasks(
     t_start = _time.perf_counter()
     jobs = v.positive_int("jobs", jobs)
     seed = int(seed)
-    if scheduler is not None and executor is not None:
-        raise ValueError(f"scheduler={scheduler!r} and executor={executor!r} exclude each other")
-    if isinstance(executor, str) and executor not in ("serial", "processes"):
-        raise ValueError(f"executor={executor!r} must be 'serial', 'processes' or a Dask Client")
-    if executor is not None and not isinstance(executor, str) and not _is_dask_client(executor):
-        raise ValueError(f"executor={executor!r} is not a dask.distributed.Client")
+    _check_executor(executor, scheduler)
     cases = list(cases)
     namespace = name or f"{getattr(fn, '__module__', '')}.{getattr(fn, '__qualname__', fn)}"
     inputs_hash = content_hash(inputs)
@@ -477,14 +472,7 @@ def run_tasks(
         seeds.append(s)
         keys.append(content_hash((namespace, __version__, inputs_hash, s, params)))
 
-    records: dict[str, dict] = {}
-    cached: set[str] = set()
-    if cs is not None:
-        for key in dict.fromkeys(keys):
-            rec = cs.get(key)
-            if rec is not None and (rec["ok"] or not retry_failed):
-                records[key] = rec
-                cached.add(key)
+    records, cached = _stored(cs, keys, retry_failed)
     first = {}
     for i, key in enumerate(keys):
         first.setdefault(key, i)
@@ -522,31 +510,59 @@ def run_tasks(
     if executor is None:
         executor = "processes" if jobs > 1 and scheduler is None else "serial"
     kind = "dask" if scheduler is not None or not isinstance(executor, str) else executor
-    workers = 0
-    if todo:
-        if kind == "serial":
-            workers = _serial(fn, inputs, todo, finish)
-        elif kind == "processes":
-            workers = _processes(fn, inputs, todo, finish, jobs)
-        elif scheduler is not None:
-            client = _client(scheduler)
-            try:
-                workers = _dask(fn, inputs, todo, finish, client)
-            finally:
-                client.close()
-        else:
-            workers = _dask(fn, inputs, todo, finish, executor)
+    workers = _execute(kind, fn, inputs, todo, finish, jobs, scheduler, executor) if todo else 0
     outcomes = tuple(
-        CaseOutcome(
-            params=cases[i],
-            key=key,
-            seed=seeds[i],
-            value=records[key]["value"],
-            error=records[key]["error"],
-            cached=key in cached,
-            seconds=float(records[key]["seconds"]),
-            cpu_seconds=float(records[key].get("cpu_seconds", float("nan"))),
-        )
+        _outcome(cases[i], key, seeds[i], records[key], key in cached)
         for i, key in enumerate(keys)
     )
     return Sweep(outcomes, kind, workers, _time.perf_counter() - t_start)
+
+
+def _check_executor(executor, scheduler) -> None:
+    if scheduler is not None and executor is not None:
+        raise ValueError(f"scheduler={scheduler!r} and executor={executor!r} exclude each other")
+    if isinstance(executor, str) and executor not in ("serial", "processes"):
+        raise ValueError(f"executor={executor!r} must be 'serial', 'processes' or a Dask Client")
+    if executor is not None and not isinstance(executor, str) and not _is_dask_client(executor):
+        raise ValueError(f"executor={executor!r} is not a dask.distributed.Client")
+
+
+def _stored(cs, keys, retry_failed: bool) -> tuple[dict[str, dict], set[str]]:
+    """The records of ``keys`` already in the store (failed ones unless retried)."""
+    records: dict[str, dict] = {}
+    cached: set[str] = set()
+    if cs is not None:
+        for key in dict.fromkeys(keys):
+            rec = cs.get(key)
+            if rec is not None and (rec["ok"] or not retry_failed):
+                records[key] = rec
+                cached.add(key)
+    return records, cached
+
+
+def _execute(kind, fn, inputs, todo, finish, jobs, scheduler, executor) -> int:
+    """Run ``todo`` where ``kind`` says; the number of workers used."""
+    if kind == "serial":
+        return _serial(fn, inputs, todo, finish)
+    if kind == "processes":
+        return _processes(fn, inputs, todo, finish, jobs)
+    if scheduler is None:
+        return _dask(fn, inputs, todo, finish, executor)
+    client = _client(scheduler)
+    try:
+        return _dask(fn, inputs, todo, finish, client)
+    finally:
+        client.close()
+
+
+def _outcome(params, key: str, seed: int, rec: dict, cached: bool) -> CaseOutcome:
+    return CaseOutcome(
+        params=params,
+        key=key,
+        seed=seed,
+        value=rec["value"],
+        error=rec["error"],
+        cached=cached,
+        seconds=float(rec["seconds"]),
+        cpu_seconds=float(rec.get("cpu_seconds", float("nan"))),
+    )

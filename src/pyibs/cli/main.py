@@ -59,8 +59,14 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _demo(args) -> int:
-    from rich.console import Console
+def _demo_workers(args) -> int:
+    if args.workers is not None:
+        return args.workers
+    return 1 if args.quick else max(1, min(os.cpu_count() or 1, 4))
+
+
+def _study_with_bar(console, config, lab, workers: int, args):
+    """:func:`pyibs.study.run_paper_study` under a progress bar on ``console``."""
     from rich.progress import (
         BarColumn,
         MofNCompleteColumn,
@@ -68,17 +74,53 @@ def _demo(args) -> int:
         TextColumn,
         TimeElapsedColumn,
     )
+
+    from ..study import run_paper_study
+
+    columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
+               TimeElapsedColumn())  # fmt: skip
+    with Progress(*columns, console=console, transient=True) as bar:
+        task = bar.add_task("study", total=None)
+
+        def progress(done, total, label):
+            bar.update(task, completed=done, total=total, description=label[:48])
+
+        return run_paper_study(
+            config,
+            seed=args.seed,
+            lab_config=lab,
+            workers=workers,
+            progress=progress,
+            scheduler=args.scheduler,
+        )
+
+
+def _print_tables(console, recs) -> None:
     from rich.table import Table as RichTable
 
+    from ..study.report import tables
+
+    for tab in tables(recs).values():
+        rt = RichTable(title=tab.title, title_style="bold", show_lines=False)
+        for k, h in enumerate(tab.header):
+            rt.add_column(_abbreviate(h), overflow="fold", no_wrap=k == 0)
+        for row in tab.rows:
+            rt.add_row(*row)
+        console.print(rt)
+        for note in tab.notes:
+            console.print(note, style="dim")
+
+
+def _demo(args) -> int:
+    from rich.console import Console
+
     from ..lab import LabConfig
-    from ..study import StudyConfig, run_paper_study
-    from ..study.report import tables, write_report
+    from ..study import StudyConfig
+    from ..study.report import write_report
 
     if args.seed < 0:
         return _fail(f"--seed={args.seed} must be >= 0")
-    workers = args.workers
-    if workers is None:
-        workers = 1 if args.quick else max(1, min(os.cpu_count() or 1, 4))
+    workers = _demo_workers(args)
     if workers < 1:
         return _fail(f"--workers={workers} must be >= 1")
     out = Path(args.out)
@@ -89,33 +131,10 @@ def _demo(args) -> int:
 
     console = Console(stderr=False)
     t0 = time.perf_counter()
-    columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
-               TimeElapsedColumn())  # fmt: skip
-    with Progress(*columns, console=console, transient=True) as bar:
-        task = bar.add_task("study", total=None)
-
-        def progress(done, total, label):
-            bar.update(task, completed=done, total=total, description=label[:48])
-
-        result = run_paper_study(
-            config,
-            seed=args.seed,
-            lab_config=lab,
-            workers=workers,
-            progress=progress,
-            scheduler=args.scheduler,
-        )
+    result = _study_with_bar(console, config, lab, workers, args)
     t_study = time.perf_counter() - t0
     recs = result.records()
-    for tab in tables(recs).values():
-        rt = RichTable(title=tab.title, title_style="bold", show_lines=False)
-        for k, h in enumerate(tab.header):
-            rt.add_column(_abbreviate(h), overflow="fold", no_wrap=k == 0)
-        for row in tab.rows:
-            rt.add_row(*row)
-        console.print(rt)
-        for note in tab.notes:
-            console.print(note, style="dim")
+    _print_tables(console, recs)
     written = write_report(result, out, figures=not args.no_figures, workers=workers)
     if not args.no_figures:  # hybrid contact case (pyibs.study.contact), a section of its own
         from ..study.contact import append_contact_section
