@@ -265,7 +265,8 @@ def _analyse(test: ImpactTest, duration: float | None) -> _Limits:
     f_win = np.where((k >= a[:, None]) & (k < b[:, None]), f, 0.0)
     m_pulse = (b - a).astype(float)
 
-    # 1. force bandwidth, on a fine grid (zero padding)
+    # 1. force bandwidth, on a fine grid (zero padding): at least 8 samples per pulse
+    # length and 4096 bins (25 Hz at the laboratory's 102.4 kHz) to place the 20 dB point
     n_fine = sfft.next_fast_len(max(8 * int(m_pulse.max()), n_sig, 4096), real=True)
     s_f = (np.abs(sfft.rfft(f_win, n_fine, axis=-1)) ** 2).mean(axis=0)
     freqs = sfft.rfftfreq(n_fine, 1 / fs)
@@ -294,7 +295,8 @@ def _analyse(test: ImpactTest, duration: float | None) -> _Limits:
             centre <= cutoff_frequency(fs, 1)
         )
         if not tail.any():
-            tail = centre >= centre[int(0.9 * centre.size)]
+            # no band in the tail share below corner(1): the top TAIL_SHARE of the bands
+            tail = centre >= centre[int((1 - TAIL_SHARE) * centre.size)]
         noise_f = np.zeros_like(sig_f)  # a short pulse's tail is signal, not noise
         noise_y = np.median(sig_y[:, tail], axis=1, keepdims=True) * np.ones_like(sig_y)
         floor = "tail"

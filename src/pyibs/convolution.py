@@ -24,6 +24,9 @@ from .signals import ImpulseResponse
 __all__ = ["BackConvolution", "back_convolution", "convolve", "convolve_arrays"]
 
 #: Below this product of IRF and force lengths the direct sum is cheaper than FFTs.
+#: Measured for one IRF entry and one force (``convolve_arrays``, 1 thread, the 2-core
+#: development machine, Dec 2026): direct 34 µs against FFT 60 µs at 2¹⁷, 51 against 63 µs
+#: at 2¹⁸, FFT ahead at 2¹⁹ (92 against 71 µs); 2¹⁷ stays on the safe side of the crossover.
 DIRECT_MAX_WORK = 2**17
 
 

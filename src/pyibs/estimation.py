@@ -265,9 +265,12 @@ def _tikhonov(forces, responses, n_samples, form, delay, rule, seed, alphas=None
     with one_thread():
         ab, rhs = normal_equations(forces, responses, n_samples, form=form, delay=delay)
         yy, n_rows = residual_norms(
-            np.asarray(responses, float), force_lengths(np.asarray(forces)), ab.shape[1],
-            form, delay,
-        )  # fmt: skip
+            np.asarray(responses, float),
+            force_lengths(np.asarray(forces)),
+            ab.shape[1],
+            form,
+            delay,
+        )
         return choose_alpha(ab, rhs, yy, n_rows, rule=rule, alphas=alphas, seed=seed)
 
 
@@ -344,8 +347,9 @@ def tls_deconvolve_arrays(
         ratio = np.broadcast_to(np.asarray(noise_ratio, dtype=float), yy.shape)
         if not np.all(np.isfinite(ratio)) or np.any(ratio <= 0):
             raise ValueError(f"noise_ratio={noise_ratio!r} must be positive (σ_y / σ_f)")
-        d = noise_columns(np.minimum(m, ab.shape[1]) if form == "truncated" else m,
-                           ab.shape[1], form)  # fmt: skip
+        d = noise_columns(
+            np.minimum(m, ab.shape[1]) if form == "truncated" else m, ab.shape[1], form
+        )
         h = np.empty_like(rhs)
         for o in range(rhs.shape[0]):
             h[o] = tls_solve(ab, rhs[o], d, yy[o], n_rows * ratio[o] ** 2)[0]
@@ -512,9 +516,15 @@ def estimate_irf(
             )
         else:
             h = deconvolve_arrays(
-                forces, responses, q, dt=test.dt, form=form, delay=delay,
-                regularization=alpha, seed=seed,
-            )  # fmt: skip
+                forces,
+                responses,
+                q,
+                dt=test.dt,
+                form=form,
+                delay=delay,
+                regularization=alpha,
+                seed=seed,
+            )
     else:
         if form != "full":
             raise ValueError(f"form={form!r} applies to method='time' only")
@@ -523,9 +533,14 @@ def estimate_irf(
         if not np.abs(test.forces).max(axis=1).all():
             raise ValueError("a force of the test is zero everywhere")
         h = h1_deconvolve_arrays(
-            forces, responses, q, dt=test.dt, delay=delay, index=index,
+            forces,
+            responses,
+            q,
+            dt=test.dt,
+            delay=delay,
+            index=index,
             regularization=alpha,
-        )  # fmt: skip
+        )
     if exponential_window is not None:
         shift = 0 if index == "paper" else delay
         h = h * np.exp((np.arange(q) + shift) * test.dt / tau)

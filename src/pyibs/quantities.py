@@ -191,9 +191,14 @@ def steps_with_tail(n_steps: int, limit: int) -> int:
 
 
 def uncoupled_response(
-    part: ImpulseResponse, dof: str, force, n_steps: int, *, offset: int = 0,
+    part: ImpulseResponse,
+    dof: str,
+    force,
+    n_steps: int,
+    *,
+    offset: int = 0,
     integrated: bool = False,
-) -> np.ndarray:  # fmt: skip
+) -> np.ndarray:
     """Response at ``dof`` of the unassembled ``part`` to ``force`` at ``dof``, on the
     samples ``offset … offset + n_steps − 1`` a coupling with that offset reports (the
     scorer's coupling rule compares with it). ``integrated``: the part's IRFs are of

@@ -142,9 +142,15 @@ def _bootstrap(args, job, result) -> dict[str, Path]:
                 bar(p.done + p.failed, p.total, f"{p.failed} failed, {p.remaining} left")
 
         boot = bootstrap(
-            job, args.bootstrap, args.seed, result=result, jobs=args.jobs,
-            scheduler=args.scheduler, store=store, progress=progress,
-        )  # fmt: skip
+            job,
+            args.bootstrap,
+            args.seed,
+            result=result,
+            jobs=args.jobs,
+            scheduler=args.scheduler,
+            store=store,
+            progress=progress,
+        )
     written = write_bootstrap(boot, figures=job.output.figures)
     _say(
         args,

@@ -77,8 +77,12 @@ def _study_with_bar(console, config, lab, workers: int, args):
 
     from ..study import run_paper_study
 
-    columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
-               TimeElapsedColumn())  # fmt: skip
+    columns = (
+        TextColumn("{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeElapsedColumn(),
+    )
     with Progress(*columns, console=console, transient=True) as bar:
         task = bar.add_task("study", total=None)
 
@@ -149,8 +153,14 @@ def _demo(args) -> int:
 
 
 #: Shorter column names for the terminal (report.md keeps the full ones).
-_SHORT = (("freq. (paper idx)", "freq(p)"), ("aluminium", "Al"), ("pom", "POM"),
-          ("original", "orig."), ("reduced", "red."), ("delay ", "d"))  # fmt: skip
+_SHORT = (
+    ("freq. (paper idx)", "freq(p)"),
+    ("aluminium", "Al"),
+    ("pom", "POM"),
+    ("original", "orig."),
+    ("reduced", "red."),
+    ("delay ", "d"),
+)
 
 
 def _abbreviate(text: str) -> str:

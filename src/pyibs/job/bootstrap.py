@@ -218,10 +218,9 @@ def _evaluate(inp: _Inputs, parts, tag: str) -> dict:
     with np.errstate(over="ignore", invalid="ignore"), warnings.catch_warnings():
         warnings.simplefilter("ignore", InstabilityWarning)  # counted, not warned
         couplings = [
-            couple(parts, inp.interface, {inp.load: f}, n_c, method=inp.method,
-                   shift=inp.shift)
+            couple(parts, inp.interface, {inp.load: f}, n_c, method=inp.method, shift=inp.shift)
             for f in inp.forces
-        ]  # fmt: skip
+        ]
     if inp.integrate:
         couplings = [differentiated(c, inp.n_steps) for c in couplings]
     main = couplings[0]
@@ -241,16 +240,26 @@ def _evaluate(inp: _Inputs, parts, tag: str) -> dict:
         if load:
             part = next(h for h in parts if dof in h.inputs)
             uncoupled = uncoupled_response(
-                part, dof, inp.forces[k], res.n_steps, offset=res.offset,
+                part,
+                dof,
+                inp.forces[k],
+                res.n_steps,
+                offset=res.offset,
                 integrated=inp.integrate,
-            )  # fmt: skip
+            )
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)  # a diverged prediction
             s = metrics.score(
-                ref, pred, res.dt, time_tol=tol_s, quantity=inp.quantity,
-                interface_force=res.interface_forces, applied_force=inp.forces[k],
-                uncoupled=uncoupled, n_valid=res.n_valid,
-            )  # fmt: skip
+                ref,
+                pred,
+                res.dt,
+                time_tol=tol_s,
+                quantity=inp.quantity,
+                interface_force=res.interface_forces,
+                applied_force=inp.forces[k],
+                uncoupled=uncoupled,
+                n_valid=res.n_valid,
+            )
         vals, where = _peak_values(np.nan_to_num(pred), idx, kinds, tol)
         comps.append({"symbol": s.symbol, "matched": s.matched, "values": vals, "at": where})
     return {"tag": tag, "y": y, "lam": main.interface_forces, "stable": stable, "comps": comps}
@@ -265,8 +274,9 @@ def _resample(inp: _Inputs, index: int, seed: int) -> dict:
     for name, tests, irf, sym in zip(inp.names, inp.tests, inp.irf, inp.symmetry, strict=True):
         picks = resample_indices(rng, [t.n_impacts for t in tests])
         drawn = [t.select(p) for t, p in zip(tests, picks, strict=True)]
-        parts.append(identify(drawn, irf=irf, delay=inp.delay, symmetry=sym,
-                              name=f"substructure {name!r}"))  # fmt: skip
+        parts.append(
+            identify(drawn, irf=irf, delay=inp.delay, symmetry=sym, name=f"substructure {name!r}")
+        )
     return _evaluate(inp, parts, f"resample {index}")
 
 
@@ -280,10 +290,12 @@ def _inputs(full) -> _Inputs:
     )
     n_avg = job.irf.n_averages  # the impacts the full-data estimate averaged: drawn from
     tests = tuple(
-        tuple(t if n_avg is None else t.select(np.arange(min(n_avg, t.n_impacts)))
-              for t in full.tests[name])
+        tuple(
+            t if n_avg is None else t.select(np.arange(min(n_avg, t.n_impacts)))
+            for t in full.tests[name]
+        )
         for name in full.irfs
-    )  # fmt: skip
+    )
     labels = res.labels
     ymax = np.array([np.abs(res.response(d)).max(initial=0.0) for d in labels])
     lmax = np.abs(res.interface_forces).max(axis=1, initial=0.0)
@@ -365,10 +377,18 @@ def bootstrap(
         raise ValueError("result must be the full-data run of this job (result.job is job)")
     inp = _inputs(result)
     sweep = run_tasks(
-        _resample, range(n_resamples), inputs=inp, seed=seed, jobs=jobs, executor=executor,
-        scheduler=scheduler, store=store, progress=progress, name="pyibs.bootstrap",
+        _resample,
+        range(n_resamples),
+        inputs=inp,
+        seed=seed,
+        jobs=jobs,
+        executor=executor,
+        scheduler=scheduler,
+        store=store,
+        progress=progress,
+        name="pyibs.bootstrap",
         label=lambda k: f"resample {k}",
-    )  # fmt: skip
+    )
     draws = [o.value for o in sweep.outcomes if o.ok]
     errors = tuple(o.error.strip().splitlines()[-1] for o in sweep.failed)
     return _summarise(result, inp, draws, errors, n_resamples, seed, level, sweep)
@@ -403,13 +423,23 @@ def _summarise(full, inp, draws, errors, n_resamples, seed, level, sweep) -> Boo
         matched = np.array([d["comps"][c_i]["matched"] for d in draws]).reshape(-1, idx.size)
         share = matched.mean(axis=0) if len(draws) else np.full(idx.size, np.nan)
         for j in range(idx.size):
-            peaks.append(PeakInterval(
-                dof=c.dof, reference_dof=c.reference_dof, number=j, kind=int(kinds[j]),
-                time=float(c.time[idx[j]]), reference=float(ref[idx[j]]),
-                estimate=float(est[j]), lower=float(p_lo[j]), upper=float(p_hi[j]),
-                time_lower=float(t_lo[j]), time_upper=float(t_hi[j]),
-                matched=float(share[j]), estimate_matched=bool(c.score.matched[j]),
-            ))  # fmt: skip
+            peaks.append(
+                PeakInterval(
+                    dof=c.dof,
+                    reference_dof=c.reference_dof,
+                    number=j,
+                    kind=int(kinds[j]),
+                    time=float(c.time[idx[j]]),
+                    reference=float(ref[idx[j]]),
+                    estimate=float(est[j]),
+                    lower=float(p_lo[j]),
+                    upper=float(p_hi[j]),
+                    time_lower=float(t_lo[j]),
+                    time_upper=float(t_hi[j]),
+                    matched=float(share[j]),
+                    estimate_matched=bool(c.score.matched[j]),
+                )
+            )
         counts = Counter(d["comps"][c_i]["symbol"] for d in draws)
         scores[c.dof] = MappingProxyType(
             {s: k / len(draws) for s, k in counts.most_common()} if draws else {}

@@ -45,12 +45,16 @@ def figure(boot, *, dofs=None):
         c = comps.get(dof)
         ref = None if c is None else c.reference
         plotting.responses(
-            t, ref, {"IBS, all impacts": (t, full.coupled.response(dof))}, ax=ax,
-            ylabel=f"{q} in {SI_UNITS[q]}", reference_label="reference",
+            t,
+            ref,
+            {"IBS, all impacts": (t, full.coupled.response(dof))},
+            ax=ax,
+            ylabel=f"{q} in {SI_UNITS[q]}",
+            reference_label="reference",
             title=f"{dof}: bootstrap of the impacts ({pct}; "
             f"{boot.diverged_fraction:.0%} diverged)",
             peak_times=() if c is None else c.score.reference_peak_times,
-        )  # fmt: skip
+        )
         _band(ax, t, boot.lower[dof], boot.upper[dof], pct)
         ax.legend(fontsize=7)
     ax = axes[-1, 0]
@@ -75,19 +79,35 @@ def peak_table(boot) -> Table:
     lo, hi = 50 * (1 - boot.level), 50 * (1 + boot.level)
     rows = tuple(
         (
-            p.dof, str(p.number + 1), "max" if p.kind > 0 else "min", f"{p.time * _MS:.4g}",
-            _g(p.reference), _g(p.estimate), f"[{_g(p.lower)}, {_g(p.upper)}]",
+            p.dof,
+            str(p.number + 1),
+            "max" if p.kind > 0 else "min",
+            f"{p.time * _MS:.4g}",
+            _g(p.reference),
+            _g(p.estimate),
+            f"[{_g(p.lower)}, {_g(p.upper)}]",
             f"[{p.time_lower * _MS:.4g}, {p.time_upper * _MS:.4g}]",
-            f"{p.matched:.0%}", "✓" if p.estimate_matched else "–",
+            f"{p.matched:.0%}",
+            "✓" if p.estimate_matched else "–",
         )
         for p in boot.peaks
-    )  # fmt: skip
+    )
     return Table(
         f"Scored peaks with {boot.level:.0%} bootstrap intervals ({lo:g}–{hi:g} percentiles)",
-        ("DOF", "peak", "kind", "time ms", "reference", "estimate", "interval",
-         "time interval ms", "resamples ±10 %", "estimate ±10 %"),
+        (
+            "DOF",
+            "peak",
+            "kind",
+            "time ms",
+            "reference",
+            "estimate",
+            "interval",
+            "time interval ms",
+            "resamples ±10 %",
+            "estimate ±10 %",
+        ),
         rows,
-    )  # fmt: skip
+    )
 
 
 def report_section(boot, figure_name: str | None = FIGURE) -> str:
@@ -107,10 +127,15 @@ def report_section(boot, figure_name: str | None = FIGURE) -> str:
     rows = tuple(
         (dof, f"{boot.width(dof):.4g}", f"{boot.coverage(dof):.1%}") for dof in boot.lower
     )
-    parts.append(to_markdown(Table(
-        "Band per coupled DOF", ("DOF", f"mean width ({unit})", "estimate inside the band"),
-        rows,
-    )))  # fmt: skip
+    parts.append(
+        to_markdown(
+            Table(
+                "Band per coupled DOF",
+                ("DOF", f"mean width ({unit})", "estimate inside the band"),
+                rows,
+            )
+        )
+    )
     if boot.scores:
         rows = tuple(
             (dof, ", ".join(f"{s} {f:.0%}" for s, f in dist.items()) or "–")

@@ -44,18 +44,25 @@ def figures(result) -> dict:
         fig, axes = plotting.grid(len(comps), 1, width=7.0, height=2.6)
         for ax, c in zip(axes[:, 0], comps, strict=True):
             plotting.responses(
-                c.time, c.reference, {f"IBS {c.score.symbol}": (c.time, c.prediction)},
-                ax=ax, ylabel=f"{q} in {unit}", reference_label="reference",
+                c.time,
+                c.reference,
+                {f"IBS {c.score.symbol}": (c.time, c.prediction)},
+                ax=ax,
+                ylabel=f"{q} in {unit}",
+                reference_label="reference",
                 title=f"{c.dof} (coupled) vs {c.reference_dof} (reference, impact "
-                f"{c.reference_impact})", peak_times=c.score.reference_peak_times,
-            )  # fmt: skip
+                f"{c.reference_impact})",
+                peak_times=c.score.reference_peak_times,
+            )
             ax.legend(fontsize=7)
         out["coupled_vs_reference.png"] = fig
     fig, axes = plotting.grid(1, 1, width=7.0, height=2.6)
-    lam = {_pair(a, b): (res.time, res.interface_forces[r]) for r, (a, b) in
-           enumerate(res.interface)}  # fmt: skip
-    ax = plotting.responses(res.time, None, lam, ax=axes[0, 0], ylabel="λ in N",
-                            title="interface forces")  # fmt: skip
+    lam = {
+        _pair(a, b): (res.time, res.interface_forces[r]) for r, (a, b) in enumerate(res.interface)
+    }
+    ax = plotting.responses(
+        res.time, None, lam, ax=axes[0, 0], ylabel="λ in N", title="interface forces"
+    )
     ax.legend(fontsize=7)
     out["interface_force.png"] = fig
 
@@ -85,11 +92,14 @@ def figures(result) -> dict:
         k = bc.outputs.index(drive) if drive in bc.outputs else 0
         m = min(bc.n_steps, n_show)
         plotting.back_convolution(
-            bc.time[:m], bc.measured[0, k, :m], {"IRF ∗ force": bc.predicted[0, k, :m]},
-            ax=axes[0, col], ylabel=f"{q} in {unit}",
+            bc.time[:m],
+            bc.measured[0, k, :m],
+            {"IRF ∗ force": bc.predicted[0, k, :m]},
+            ax=axes[0, col],
+            ylabel=f"{q} in {unit}",
             title=f"{name} {bc.outputs[k]}: back-convolution, error "
             f"{bc.summary[bc.outputs[k]]:.2%}",
-        )  # fmt: skip
+        )
         axes[0, col].legend(fontsize=7)
     out["back_convolution.png"] = fig
     return out
@@ -119,16 +129,26 @@ def records(result) -> dict:
     comps = []
     for c in result.comparisons:
         s = c.score
-        comps.append({
-            "dof": c.dof, "reference_dof": c.reference_dof,
-            "reference_impact": c.reference_impact, "coupling": c.coupling,
-            "outcome": s.outcome, "symbol": s.symbol, "peaks": s.peaks,
-            "peaks_15": s.peaks_15, "n_reference_peaks": s.n_reference_peaks,
-            "initial_peak_wrong": s.initial_peak_wrong,
-            "initial_peak_error": s.initial_peak_error, "diverged_at_s": s.diverged_at,
-            "force_ratio": s.force_ratio, "coupling_rule": s.coupling_rule,
-            "error_rms": s.error_rms, "error_max": s.error_max,
-        })  # fmt: skip
+        comps.append(
+            {
+                "dof": c.dof,
+                "reference_dof": c.reference_dof,
+                "reference_impact": c.reference_impact,
+                "coupling": c.coupling,
+                "outcome": s.outcome,
+                "symbol": s.symbol,
+                "peaks": s.peaks,
+                "peaks_15": s.peaks_15,
+                "n_reference_peaks": s.n_reference_peaks,
+                "initial_peak_wrong": s.initial_peak_wrong,
+                "initial_peak_error": s.initial_peak_error,
+                "diverged_at_s": s.diverged_at,
+                "force_ratio": s.force_ratio,
+                "coupling_rule": s.coupling_rule,
+                "error_rms": s.error_rms,
+                "error_max": s.error_max,
+            }
+        )
     coupling = {
         "interface": [list(p) for p in res.interface],
         "load_dof": result.job.load.dof,
@@ -156,12 +176,32 @@ def report_markdown(result, files, figure_names) -> str:
     for name, p in info["substructures"].items():
         kept = sum(len(k) for k in p["impacts_kept"])
         bc = max(v for s in p["back_convolution"] for v in s.values())
-        rows.append((name, str(len(p["files"])), f"{kept} of {sum(p['n_impacts_raw'])}",
-                     str(p["n_samples"]), ", ".join(p["dofs"]), f"{bc:.2%}"))  # fmt: skip
-    parts.append(to_markdown(Table(
-        "Substructures", ("name", "files", "impacts used", "IRF samples", "DOFs",
-                          "back-convolution error (worst series)"), tuple(rows),
-    )))  # fmt: skip
+        rows.append(
+            (
+                name,
+                str(len(p["files"])),
+                f"{kept} of {sum(p['n_impacts_raw'])}",
+                str(p["n_samples"]),
+                ", ".join(p["dofs"]),
+                f"{bc:.2%}",
+            )
+        )
+    parts.append(
+        to_markdown(
+            Table(
+                "Substructures",
+                (
+                    "name",
+                    "files",
+                    "impacts used",
+                    "IRF samples",
+                    "DOFs",
+                    "back-convolution error (worst series)",
+                ),
+                tuple(rows),
+            )
+        )
+    )
     pairs = ", ".join(_pair(a, b) for a, b in res.interface)
     parts += [
         "## Coupling",
@@ -174,16 +214,34 @@ def report_markdown(result, files, figure_names) -> str:
     ]
     if result.comparisons:
         rows = tuple(
-            (c.dof, c.reference_dof, str(c.reference_impact), c.score.symbol,
-             f"{c.score.peaks} of {c.score.n_reference_peaks}", _f(c.score.error_rms),
-             _f(c.score.error_max))
+            (
+                c.dof,
+                c.reference_dof,
+                str(c.reference_impact),
+                c.score.symbol,
+                f"{c.score.peaks} of {c.score.n_reference_peaks}",
+                _f(c.score.error_rms),
+                _f(c.score.error_max),
+            )
             for c in result.comparisons
-        )  # fmt: skip
-        parts.append(to_markdown(Table(
-            "Validation against the reference",
-            ("coupled DOF", "reference DOF", "impact", "score", "peaks ±10 %",
-             "error (rms)", "error (max)"), rows,
-        )))  # fmt: skip
+        )
+        parts.append(
+            to_markdown(
+                Table(
+                    "Validation against the reference",
+                    (
+                        "coupled DOF",
+                        "reference DOF",
+                        "impact",
+                        "score",
+                        "peaks ±10 %",
+                        "error (rms)",
+                        "error (max)",
+                    ),
+                    rows,
+                )
+            )
+        )
         parts += [
             "Scores as in the study (`pyibs.metrics.score`): ∞ unstable, × coupling issue, "
             "O no peak, ✓ per consecutive reference peak predicted within ±10 % in amplitude "

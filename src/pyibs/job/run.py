@@ -189,9 +189,14 @@ def read_force(
 def _load_from_file(job: Job, fs: float) -> np.ndarray:
     load = job.load
     force, fs_load = read_force(
-        load.file, impact=load.impact, process=load.process, preprocess=job.preprocess,
-        bandwidth=job.bandwidth, read=load.read, what="load.file",
-    )  # fmt: skip
+        load.file,
+        impact=load.impact,
+        process=load.process,
+        preprocess=job.preprocess,
+        bandwidth=job.bandwidth,
+        read=load.read,
+        what="load.file",
+    )
     if abs(fs_load - fs) > 1e-9 * fs:
         raise ValueError(
             f"load.file {str(load.file)!r} is sampled at {fs_load!r} Hz, the IRFs at {fs!r} Hz"
@@ -262,8 +267,13 @@ def _identify_parts(job: Job, raw, tick) -> tuple[dict, dict, dict]:
         series = _series(raw[sub.name], job, what, integrate=job.irf.integrate)
         for s in series:
             tick(f"{sub.name}: {s.path.name}")
-        h = identify([s.test for s in series], irf=job.irf, delay=job.delay,
-                     symmetry=sub.symmetry, name=what)  # fmt: skip
+        h = identify(
+            [s.test for s in series],
+            irf=job.irf,
+            delay=job.delay,
+            symmetry=sub.symmetry,
+            name=what,
+        )
         irfs[sub.name] = h
         tests[sub.name] = tuple(s.test for s in series)
         info[sub.name] = {
@@ -339,8 +349,20 @@ def _couple_and_compare(job: Job, parts, irfs, ref_series, n: int):
         j = _impact_position(job, path, kept)
         key = "file" if job.load.source == "file" else str(path)
         k = runs.index(key, ref_test.forces[j])
-        comparisons.append(_compare(job, dof, ref_dof, ref_test, j, int(kept[j]),
-                                    runs.results[k], runs.forces[k], k, irfs))  # fmt: skip
+        comparisons.append(
+            _compare(
+                job,
+                dof,
+                ref_dof,
+                ref_test,
+                j,
+                int(kept[j]),
+                runs.results[k],
+                runs.forces[k],
+                k,
+                irfs,
+            )
+        )
     return runs.results, runs.forces, comparisons
 
 
@@ -451,8 +473,9 @@ def _compare(job, dof, ref_dof, ref_test, j, raw_index, res, force, k, irfs) -> 
     uncoupled = None
     if dof == job.load.dof:
         part = next(h for h in irfs.values() if dof in h.inputs)
-        uncoupled = uncoupled_response(part, dof, force, n, offset=off,
-                                       integrated=job.irf.integrate)  # fmt: skip
+        uncoupled = uncoupled_response(
+            part, dof, force, n, offset=off, integrated=job.irf.integrate
+        )
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)  # a diverged prediction
         sc = _in(

@@ -166,19 +166,41 @@ class LabConfig:
 
     def __post_init__(self):
         for name in (
-            "fs", "duration", "pretrigger", "trigger_level", "antialias_ratio",
-            "diameter", "f_max_ratio", "loss_reference", "foam_frequency_aluminium",
-            "foam_frequency_pom", "hammer_mass", "tip_radius", "steel_modulus",
-            "vinyl_modulus", "impact_velocity_steel", "impact_velocity_vinyl",
-            "pulse_exponent", "force_range", "laser_velocity_range",
-            "laser_displacement_range", "accelerometer_range",
-        ):  # fmt: skip
+            "fs",
+            "duration",
+            "pretrigger",
+            "trigger_level",
+            "antialias_ratio",
+            "diameter",
+            "f_max_ratio",
+            "loss_reference",
+            "foam_frequency_aluminium",
+            "foam_frequency_pom",
+            "hammer_mass",
+            "tip_radius",
+            "steel_modulus",
+            "vinyl_modulus",
+            "impact_velocity_steel",
+            "impact_velocity_vinyl",
+            "pulse_exponent",
+            "force_range",
+            "laser_velocity_range",
+            "laser_displacement_range",
+            "accelerometer_range",
+        ):
             v.positive(name, getattr(self, name))
         for name in (
-            "loss_factor_aluminium", "loss_factor_pom", "foam_loss_factor",
-            "velocity_scatter", "duration_scatter", "force_noise", "laser_velocity_noise",
-            "accelerometer_noise", "angle_scatter", "location_scatter",
-        ):  # fmt: skip
+            "loss_factor_aluminium",
+            "loss_factor_pom",
+            "foam_loss_factor",
+            "velocity_scatter",
+            "duration_scatter",
+            "force_noise",
+            "laser_velocity_noise",
+            "accelerometer_noise",
+            "angle_scatter",
+            "location_scatter",
+        ):
             val = getattr(self, name)
             if not np.isfinite(val) or val < 0:
                 raise ValueError(f"{name}={val!r} must be a finite number >= 0")

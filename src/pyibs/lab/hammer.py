@@ -119,6 +119,7 @@ def _phase(w: np.ndarray, delay: float) -> np.ndarray:
     """``exp(-iω delay)``; on a uniform grid from 0 as an outer product of two short tables."""
     n = w.size
     step = w[1] - w[0] if n > 1 else 0.0
+    # short grids: the direct exponential (the table trick only pays off for long ones)
     if n < 4096 or w[0] != 0 or not np.isclose(w[-1], step * (n - 1), rtol=1e-12, atol=0):
         return np.exp(-1j * w * delay)
     block = int(np.sqrt(n)) + 1

@@ -192,7 +192,7 @@ def _modal_sum(phi, omega_n, zeta, w) -> np.ndarray:
     out = np.empty((phi.shape[0], w.size), dtype=complex)
     # Blocks keep the (n_mode, block) temporaries small; the sum over modes is a real
     # matmul on 1/(a + ib) = (a − ib)/(a² + b²).
-    block = 4096
+    block = 4096  # frequencies per block: bounds the temporaries, not the result
     wn2, two_zw = (omega_n**2)[:, None], (2 * zeta * omega_n)[:, None]
     for start in range(0, w.size, block):
         wb = w[start : start + block]

@@ -36,28 +36,41 @@ def case_grids(result) -> dict:
         fig, axes = plotting.grid(len(qs), 3, width=4.6, height=2.6)
         for row, q in zip(axes, qs, strict=True):
             sel = dict(material=mat, tip=tip, quantity=q, bandwidth="original", n_avg=None)
-            runs = [_get(result, domain=dom, delay=d, **sel) for dom in ("time", "frequency")
-                    for d in cfg.delays]  # fmt: skip
+            runs = [
+                _get(result, domain=dom, delay=d, **sel)
+                for dom in ("time", "frequency")
+                for d in cfg.delays
+            ]
             runs = [r for r in runs if r is not None]
             if not runs:
                 continue
             tr = runs[0].traces
             unit = SI_UNITS[q]
             plotting.responses(
-                tr.time, tr.drive_ref,
+                tr.time,
+                tr.drive_ref,
                 {_label(r): (r.traces.time, r.traces.drive_ibs) for r in runs},
-                ax=row[0], ylabel=f"{q} in {unit}", title=f"driving point S1:1 vs S0:1 ({q})",
+                ax=row[0],
+                ylabel=f"{q} in {unit}",
+                title=f"driving point S1:1 vs S0:1 ({q})",
                 peak_times=runs[0].score.reference_peak_times,
-            )  # fmt: skip
+            )
             plotting.responses(
-                tr.time, tr.far_ref, {_label(r): (r.traces.time, r.traces.far_ibs) for r in runs},
-                ax=row[1], ylabel=f"{q} in {unit}", title="far end S2:2 vs S0:2",
-            )  # fmt: skip
+                tr.time,
+                tr.far_ref,
+                {_label(r): (r.traces.time, r.traces.far_ibs) for r in runs},
+                ax=row[1],
+                ylabel=f"{q} in {unit}",
+                title="far end S2:2 vs S0:2",
+            )
             plotting.responses(
-                tr.time, None,
+                tr.time,
+                None,
                 {_label(r): (r.traces.time, r.traces.interface_force) for r in runs},
-                ax=row[2], ylabel="λ in N", title="interface force",
-            )  # fmt: skip
+                ax=row[2],
+                ylabel="λ in N",
+                title="interface force",
+            )
             lim = 2.0 * np.abs(tr.force).max()
             row[2].set_ylim(-lim, lim)
         axes[0, 0].legend(fontsize=6)
@@ -82,20 +95,33 @@ def bandwidth_grids(result) -> dict:
                 continue
             best = max(cands, key=lambda r: (r.score.peaks, r.score.peaks_15, -r.score.error_rms))
             for ax, bw in zip(row, cfg.bandwidths, strict=True):
-                runs = [_get(result, material=mat, tip=tip, quantity=q, domain="time",
-                             bandwidth=bw, factor=best.case.factor, n_avg=None, delay=d)
-                        for d in cfg.delays]  # fmt: skip
+                runs = [
+                    _get(
+                        result,
+                        material=mat,
+                        tip=tip,
+                        quantity=q,
+                        domain="time",
+                        bandwidth=bw,
+                        factor=best.case.factor,
+                        n_avg=None,
+                        delay=d,
+                    )
+                    for d in cfg.delays
+                ]
                 runs = [r for r in runs if r is not None]
                 if not runs:
                     continue
                 tr = runs[0].traces
                 plotting.responses(
-                    tr.time, tr.drive_ref,
+                    tr.time,
+                    tr.drive_ref,
                     {_label(r): (r.traces.time, r.traces.drive_ibs) for r in runs},
-                    ax=ax, ylabel=f"{q} in {SI_UNITS[q]}",
+                    ax=ax,
+                    ylabel=f"{q} in {SI_UNITS[q]}",
                     title=f"{bw} ×{best.case.factor} (measured filtered alike)",
                     peak_times=runs[0].score.reference_peak_times,
-                )  # fmt: skip
+                )
                 ax.legend(fontsize=6)
         fig.suptitle(f"Downsampling vs low-pass only, {mat}, {tip} tip, driving point")
         out[f"bandwidth_{mat}_{tip}.png"] = fig
@@ -113,8 +139,14 @@ def spectra(result) -> dict:
         for ax, q in zip(axes[0], qs, strict=True):
             s = diag["spectra"][q]
             marks = {"f1 S0": diag["f1"]["S0"], "f1 S1": diag["f1"]["S1"]}
-            plotting.irf_spectra(s["freqs"], {f"S1:1 {q}": s["spectrum"]}, s["cutoffs"], ax=ax,
-                                 title=f"{q}", marks=marks)  # fmt: skip
+            plotting.irf_spectra(
+                s["freqs"],
+                {f"S1:1 {q}": s["spectrum"]},
+                s["cutoffs"],
+                ax=ax,
+                title=f"{q}",
+                marks=marks,
+            )
         fig.suptitle(f"Spectra of time-domain IRFs, {mat}, {tip} tip, with filter corners")
         out[f"irf_spectra_{mat}_{tip}.png"] = fig
     return out
@@ -129,8 +161,12 @@ def irf_starts(result) -> dict:
     fig, axes = plotting.grid(len(groups), len(qs), width=4.2, height=2.6)
     for row, g in zip(axes, groups, strict=True):
         for ax, q in zip(row, qs, strict=True):
-            plotting.irf_start(result.diagnostics[g]["irf_start"][q], ax=ax,
-                               title=f"{g[0]} {g[1]} {q}, S1:1", ylabel="h")  # fmt: skip
+            plotting.irf_start(
+                result.diagnostics[g]["irf_start"][q],
+                ax=ax,
+                title=f"{g[0]} {g[1]} {q}, S1:1",
+                ylabel="h",
+            )
         row[0].legend(fontsize=6)
     fig.suptitle("First samples of the driving-point IRFs (time of action on the x axis)")
     return {"irf_start.png": fig}
@@ -147,8 +183,14 @@ def back_convolutions(result) -> dict:
         for ax, q in zip(row, qs, strict=True):
             b = result.diagnostics[g]["backconv"][q]
             pred = {f"{k} IRF (err {b['errors'][k]:.1%})": y for k, y in b["predicted"].items()}
-            plotting.back_convolution(b["time"], b["measured"], pred, ax=ax,
-                                      title=f"{g[0]} {g[1]} {q}", ylabel=SI_UNITS[q])  # fmt: skip
+            plotting.back_convolution(
+                b["time"],
+                b["measured"],
+                pred,
+                ax=ax,
+                title=f"{g[0]} {g[1]} {q}",
+                ylabel=SI_UNITS[q],
+            )
             ax.legend(fontsize=6)
     fig.suptitle("Back-convolution: IRF ∗ measured force against the measured response")
     return {"back_convolution.png": fig}
@@ -164,9 +206,20 @@ def costs(result) -> dict:
     for mat, tip in cfg.groups():
         q = "acceleration" if "acceleration" in cfg.quantities else cfg.quantities[0]
         factors = [1, *cfg.factors.get(mat, ())]
-        recs = [_get(result, material=mat, tip=tip, quantity=q, domain="time", n_avg=None,
-                     delay=1, bandwidth="original" if f == 1 else "downsample", factor=f)
-                for f in factors]  # fmt: skip
+        recs = [
+            _get(
+                result,
+                material=mat,
+                tip=tip,
+                quantity=q,
+                domain="time",
+                n_avg=None,
+                delay=1,
+                bandwidth="original" if f == 1 else "downsample",
+                factor=f,
+            )
+            for f in factors
+        ]
         if any(r is None for r in recs):
             continue
         curves[f"IRF {mat} {tip}"] = (factors, [r.timings["irf_time_s"] for r in recs])
@@ -206,8 +259,11 @@ def stability(result) -> dict:
     rng = np.random.default_rng(0)  # vertical jitter of the strips only
     for row, (label, observed) in enumerate((("not diverged", False), ("diverged", True))):
         for ext, marker in ((False, "o"), (True, "^")):
-            sel = [r for r in recs if (r["diverged_at_s"] is not None) == observed
-                   and bool(r.get("extended")) == ext]  # fmt: skip
+            sel = [
+                r
+                for r in recs
+                if (r["diverged_at_s"] is not None) == observed and bool(r.get("extended")) == ext
+            ]
             if not sel:
                 continue
             g = np.array([r["stability_growth"] for r in sel])
@@ -240,8 +296,9 @@ def variants(result) -> dict:
             peaks = [0 if rs[j] is None else rs[j]["peaks"] for _, _, rs in rows]
             ax.bar(x + (j - (len(VARIANT_COLUMNS) - 1) / 2) * width, peaks, width, label=head)
         short = {"aluminium": "Al", "pom": "POM"}
-        names = [f"{short.get(g.split()[0], g.split()[0])} {g.split()[-1]}\n{q[:3]}"
-                 for g, q, _ in rows]  # fmt: skip
+        names = [
+            f"{short.get(g.split()[0], g.split()[0])} {g.split()[-1]}\n{q[:3]}" for g, q, _ in rows
+        ]
         ax.set_xticks(x, names, fontsize=7)
         ax.axhline(2, color="k", lw=0.6, ls=":")
         ax.set_ylabel("correct peaks")
@@ -251,8 +308,17 @@ def variants(result) -> dict:
 
 
 #: The figure makers, most expensive first (the report renders them side by side).
-MAKERS = ("case_grids", "bandwidth_grids", "spectra", "back_convolutions", "irf_starts",
-          "drifts", "costs", "stability", "variants")  # fmt: skip
+MAKERS = (
+    "case_grids",
+    "bandwidth_grids",
+    "spectra",
+    "back_convolutions",
+    "irf_starts",
+    "drifts",
+    "costs",
+    "stability",
+    "variants",
+)
 
 
 def all_figures(result) -> dict:

@@ -133,10 +133,12 @@ def _explanation(records: Sequence[dict]) -> str:
     """Why the conventions differ, with the laboratory's numbers."""
     lines = []
     for q in ("velocity", "acceleration", "displacement"):
-        d1 = pick(records, quantity=q, delay=1, domain="time", bandwidth="original",
-                   n_avg_all=True)  # fmt: skip
-        d0 = pick(records, quantity=q, delay=0, domain="time", bandwidth="original",
-                   n_avg_all=True)  # fmt: skip
+        d1 = pick(
+            records, quantity=q, delay=1, domain="time", bandwidth="original", n_avg_all=True
+        )
+        d0 = pick(
+            records, quantity=q, delay=0, domain="time", bandwidth="original", n_avg_all=True
+        )
         if not d1 or not d0:
             continue
         h1 = np.mean([r["h0_drive"] for r in d1])
@@ -186,8 +188,9 @@ def _findings(records: Sequence[dict]) -> str:
         wins = ties = losses = 0
         for t in pick(full, domain="time"):
             for dom in ("frequency", "frequency-paper"):
-                f = first(full, material=t["material"], tip=t["tip"], quantity=t["quantity"],
-                         domain=dom)  # fmt: skip
+                f = first(
+                    full, material=t["material"], tip=t["tip"], quantity=t["quantity"], domain=dom
+                )
                 if f is None:
                     continue
                 a, b = merit(t)[:4], merit(f)[:4]
@@ -199,8 +202,13 @@ def _findings(records: Sequence[dict]) -> str:
         if d == 1:
             better = same = worse = 0
             for f in pick(full, domain="frequency"):
-                p = first(full, material=f["material"], tip=f["tip"], quantity=f["quantity"],
-                         domain="frequency-paper")  # fmt: skip
+                p = first(
+                    full,
+                    material=f["material"],
+                    tip=f["tip"],
+                    quantity=f["quantity"],
+                    domain="frequency-paper",
+                )
                 if p is not None:
                     a, b = merit(p)[:4], merit(f)[:4]
                     better, same, worse = better + (a > b), same + (a == b), worse + (a < b)
@@ -475,7 +483,8 @@ def _render_figures(result, workers: int) -> dict[str, bytes]:
     from concurrent.futures import ProcessPoolExecutor
 
     ctx = mp.get_context("spawn")
-    with ProcessPoolExecutor(workers, mp_context=ctx, initializer=_init_worker,
-                             initargs=(result,)) as pool:  # fmt: skip
+    with ProcessPoolExecutor(
+        workers, mp_context=ctx, initializer=_init_worker, initargs=(result,)
+    ) as pool:
         parts = list(pool.map(_render, MAKERS))
     return {k: png for part in parts for k, png in part.items()}

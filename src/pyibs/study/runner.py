@@ -96,8 +96,9 @@ class Runner:
             self.tests[key] = cropped(test, self.settings(crop))
         return self.tests[key]
 
-    def processed(self, mat, tip, rod, q, k, domain, bw, factor, onset=False,
-                  integral=False) -> ImpactTest:  # fmt: skip
+    def processed(
+        self, mat, tip, rod, q, k, domain, bw, factor, onset=False, integral=False
+    ) -> ImpactTest:
         """Series k of a rod: double impacts out, bandwidth, alignment, force window
         (:func:`pyibs.pipeline.conditioned`; ``onset``: :data:`ONSET_MARGIN` kept before
         the trigger; ``integral``: accelerations integrated first, see :meth:`clean_series`)."""
@@ -125,8 +126,18 @@ class Runner:
             if c.domain != "time":
                 columns.append(self._frequency_column(c, rod, k))
                 continue
-            test = self.processed(c.material, c.tip, rod, c.quantity, k, c.domain, c.bandwidth,
-                                  c.factor, c.onset, c.integrated)  # fmt: skip
+            test = self.processed(
+                c.material,
+                c.tip,
+                rod,
+                c.quantity,
+                k,
+                c.domain,
+                c.bandwidth,
+                c.factor,
+                c.onset,
+                c.integrated,
+            )
             columns.append(estimate_column(test, settings))
         irf = complete(columns, mirror(rod), name=rod)
         self.irf_time[key] = _time.perf_counter() - t0
@@ -163,8 +174,9 @@ class Runner:
         series = self.raw_series(c.material, c.tip, "S0", c.quantity)
         for k, raw in enumerate(series):
             if output in raw.outputs:
-                test = self.processed(c.material, c.tip, "S0", c.quantity, k, "time", bw, factor,
-                                      c.onset)  # fmt: skip
+                test = self.processed(
+                    c.material, c.tip, "S0", c.quantity, k, "time", bw, factor, c.onset
+                )
                 mask = self._clean_mask(c.material, c.tip, "S0", c.quantity, k, raw)
                 clean = np.flatnonzero(~mask)
                 raw_index = int(clean[0]) if clean.size else 0
@@ -252,8 +264,9 @@ class Runner:
         displacements and velocities); ``off``: the coupling's offset before any
         differentiation."""
         dt = drive_part.dt
-        uncoupled = uncoupled_response(drive_part, "S1:1", f_drive, n, offset=off,
-                                       integrated=c.integrated)  # fmt: skip
+        uncoupled = uncoupled_response(
+            drive_part, "S1:1", f_drive, n, offset=off, integrated=c.integrated
+        )
         rod0 = self.experiments[(c.material, c.tip)].rods["S0"]
         rigid = None
         if c.quantity != "acceleration":  # the elastic frame of the features
@@ -298,8 +311,20 @@ class Runner:
 
 
 def _irf_key(c: Case, rod: str) -> tuple:
-    return (c.material, c.tip, rod, c.quantity, c.domain, c.bandwidth, c.factor, c.n_avg,
-            c.delay, c.regularization, c.onset, c.integrated)  # fmt: skip
+    return (
+        c.material,
+        c.tip,
+        rod,
+        c.quantity,
+        c.domain,
+        c.bandwidth,
+        c.factor,
+        c.n_avg,
+        c.delay,
+        c.regularization,
+        c.onset,
+        c.integrated,
+    )
 
 
 def _couple(parts, force, n, interface=INTERFACE) -> Coupled:
@@ -397,8 +422,9 @@ def diagnostics(runner: Runner, group, results) -> dict:
     out: dict = {"irf_start": {}, "spectra": {}, "backconv": {}, "drift": {}}
     rod0 = runner.experiments[group].rods
     out["f1"] = {name: float(r.f1) for name, r in rod0.items()}
-    variants = [(dom, d) for dom in cfg.domains for d in cfg.delays
-                if dom != "frequency-paper" or d == 1]  # fmt: skip
+    variants = [
+        (dom, d) for dom in cfg.domains for d in cfg.delays if dom != "frequency-paper" or d == 1
+    ]
     for q in cfg.quantities:
         start = {}
         for dom, d in variants:

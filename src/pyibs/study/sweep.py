@@ -126,10 +126,17 @@ def run_paper_study(
                 progress(p.done + p.failed, p.total, p.label)
 
         sweep = run_tasks(
-            runner.group_task, order, inputs=(seed, lab_config, config), jobs=workers,
-            executor=executor, scheduler=scheduler, store=store, progress=group_done,
-            name="pyibs.study.group", label=lambda g: f"{g[0]} {g[1]} done",
-        )  # fmt: skip
+            runner.group_task,
+            order,
+            inputs=(seed, lab_config, config),
+            jobs=workers,
+            executor=executor,
+            scheduler=scheduler,
+            store=store,
+            progress=group_done,
+            name="pyibs.study.group",
+            label=lambda g: f"{g[0]} {g[1]} done",
+        )
         if sweep.failed:
             bad = sweep.failed[0]
             raise RuntimeError(f"study group {bad.params} failed:\n{bad.error}")

@@ -32,8 +32,11 @@ __all__ = [
     "unfiltered_table",
 ]
 
-QUANTITY_ROWS = (("displacement", "Displacement"), ("velocity", "Velocity"),
-                 ("acceleration", "Acceleration"))  # fmt: skip
+QUANTITY_ROWS = (
+    ("displacement", "Displacement"),
+    ("velocity", "Velocity"),
+    ("acceleration", "Acceleration"),
+)
 DOMAIN_NAMES = {"time": "time", "frequency": "freq.", "frequency-paper": "freq. (paper idx)"}
 HINDSIGHT = "†"
 
@@ -106,8 +109,12 @@ def full_bandwidth_table(records: Sequence[dict], delay: int = 1) -> Table:
     for q, name in QUANTITY_ROWS:
         if not pick(orig, quantity=q):
             continue
-        rows.append((name, *[_cell(first(orig, material=m, tip=t, domain=d, quantity=q))
-                             for m, t, d in cols]))  # fmt: skip
+        rows.append(
+            (
+                name,
+                *[_cell(first(orig, material=m, tip=t, domain=d, quantity=q)) for m, t, d in cols],
+            )
+        )
     conv = "the paper's (delay 1)" if delay == 1 else "instantaneous (delay 0)"
     return Table(
         f"Full measurement bandwidth, {conv} convention",
@@ -246,9 +253,16 @@ def unfiltered_table(records: Sequence[dict], delay: int = 1) -> Table:
             orig = first(sel, material=m, tip=t, quantity=q, bandwidth="original")
             if best is None or orig is None:
                 continue
-            rows.append((f"{m} {t}", name, f"{best['symbol']} ({_short(best)})",
-                         _fmt(orig["error_rms"]), _fmt(best["error_rms"]),
-                         _fmt(best["error_rms_unfiltered"])))  # fmt: skip
+            rows.append(
+                (
+                    f"{m} {t}",
+                    name,
+                    f"{best['symbol']} ({_short(best)})",
+                    _fmt(orig["error_rms"]),
+                    _fmt(best["error_rms"]),
+                    _fmt(best["error_rms_unfiltered"]),
+                )
+            )
     return Table(
         f"Driving-point RMS error of the best reduced bandwidth, delay {delay}",
         (
@@ -273,8 +287,16 @@ def paper_comparison(records: Sequence[dict]) -> tuple[Table, list[str]]:
     rows, diffs = [], []
     for (m, t, d), paper in PAPER_FULL.items():
         for (q, name), sym in zip(QUANTITY_ROWS, paper, strict=True):
-            rec = first(records, material=m, tip=t, domain=d, quantity=q, delay=1,
-                       bandwidth="original", n_avg_all=True)  # fmt: skip
+            rec = first(
+                records,
+                material=m,
+                tip=t,
+                domain=d,
+                quantity=q,
+                delay=1,
+                bandwidth="original",
+                n_avg_all=True,
+            )
             if rec is None:
                 continue
             ours = rec["symbol"]
@@ -300,8 +322,9 @@ def paper_reduced_comparison(records: Sequence[dict]) -> tuple[int, list[str]]:
                 continue
             n += 1
             if best["symbol"] != sym:
-                diffs.append(f"{m} {t} {q}: paper {sym}, pyibs lab {best['symbol']} "
-                             f"({_short(best)})")  # fmt: skip
+                diffs.append(
+                    f"{m} {t} {q}: paper {sym}, pyibs lab {best['symbol']} ({_short(best)})"
+                )
     return n, diffs
 
 

@@ -210,17 +210,32 @@ def _rate(x) -> str:
 def stability_table(records: Sequence[dict]) -> Table:
     """The confusion matrix per rule, over every case and over the paper's grid alone."""
     rows = []
-    subsets = (("all cases", records),
-               ("paper grid", [r for r in records if not r.get("extended")]),
-               ("extended variants", [r for r in records if r.get("extended")]))  # fmt: skip
-    for rule, label in (("growth", f"check_stability(growth_limit={GROWTH_LIMIT:g})"),
-                        ("verdict", "check_stability() (divergence guard alone)")):  # fmt: skip
+    subsets = (
+        ("all cases", records),
+        ("paper grid", [r for r in records if not r.get("extended")]),
+        ("extended variants", [r for r in records if r.get("extended")]),
+    )
+    for rule, label in (
+        ("growth", f"check_stability(growth_limit={GROWTH_LIMIT:g})"),
+        ("verdict", "check_stability() (divergence guard alone)"),
+    ):
         for name, sel in subsets:
             if not sel:
                 continue
             c = stability_confusion(sel, rule)
-            rows.append((label, name, str(c["n"]), str(c["tp"]), str(c["fn"]), str(c["fp"]),
-                         str(c["tn"]), _rate(c["tpr"]), _rate(c["tnr"])))  # fmt: skip
+            rows.append(
+                (
+                    label,
+                    name,
+                    str(c["n"]),
+                    str(c["tp"]),
+                    str(c["fn"]),
+                    str(c["fp"]),
+                    str(c["tn"]),
+                    _rate(c["tpr"]),
+                    _rate(c["tnr"]),
+                )
+            )
     return Table(
         "Stability diagnostic (check_stability, before coupling) against the observed outcome",
         ("rule", "cases", "n", "TP", "FN", "FP", "TN", "TPR", "TNR"),
@@ -287,8 +302,12 @@ def _ratio_line(what: str, peaks: int, oracle_peaks: int, variant: str) -> str:
 def _two_peaks(records: Sequence[dict], delays) -> list[str]:
     """The "≥ 2 correct peaks in every material × tip × quantity" item, read two ways:
     one variant in one convention for every cell (the issue's), and the best of all."""
-    cells = [(m, t, q) for m, t in material_tips(records) for q, _ in QUANTITY_ROWS
-             if pick(records, material=m, tip=t, quantity=q)]  # fmt: skip
+    cells = [
+        (m, t, q)
+        for m, t in material_tips(records)
+        for q, _ in QUANTITY_ROWS
+        if pick(records, material=m, tip=t, quantity=q)
+    ]
     if not cells:
         return []
     whole = []
@@ -296,15 +315,19 @@ def _two_peaks(records: Sequence[dict], delays) -> list[str]:
         for d in delays:
             peaks = []
             for m, t, q in cells:
-                r = [r for r in pick(records, material=m, tip=t, quantity=q)
-                     if r.get("variant") == v and r["delay"] == d]  # fmt: skip
+                r = [
+                    r
+                    for r in pick(records, material=m, tip=t, quantity=q)
+                    if r.get("variant") == v and r["delay"] == d
+                ]
                 peaks.append(r[0]["peaks"] if r else 0)
             if min(peaks) >= 2:
                 whole.append(f"{v} (delay {d}; fewest {min(peaks)})")
     short = []
     for m, t, q in cells:
-        ext = [r for r in pick(records, material=m, tip=t, quantity=q)
-               if r.get("variant") in EXTENDED]  # fmt: skip
+        ext = [
+            r for r in pick(records, material=m, tip=t, quantity=q) if r.get("variant") in EXTENDED
+        ]
         best = max(ext, key=lambda r: r["peaks"]) if ext else None
         if best is None or best["peaks"] < 2:
             got = "none" if best is None else f"{best['peaks']}: {best['variant']}"
@@ -329,8 +352,9 @@ def _why_auto(records: Sequence[dict]) -> list[str]:
         top[g["material"]] = max(top.get(g["material"], 1), g["factor"])
     forced = sum(r["auto_min_factor_force"] >= top[r["material"]] for r in auto)
     at_top = sum(r["factor"] == top[r["material"]] for r in auto)
-    moved = sum(r["factor"] != max(r["auto_min_factor_force"], r["auto_min_factor_noise"])
-                for r in auto)  # fmt: skip
+    moved = sum(
+        r["factor"] != max(r["auto_min_factor_force"], r["auto_min_factor_noise"]) for r in auto
+    )
     hind = [oracle(records, r["material"], r["tip"], r["quantity"], r["delay"]) for r in auto]
     small = sum(h is not None and h["factor"] <= 3 for h in hind)
     below = sum(

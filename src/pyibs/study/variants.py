@@ -104,7 +104,9 @@ __all__ = [
     "verdict",
 ]
 
-#: The joint's corner on the trapezoidal frequency axis as a multiple of the low-pass corner's.
+#: The joint's corner on the trapezoidal frequency axis as a multiple of the low-pass corner's:
+#: 2 makes the transmission ``1/√(1 + (1/2)²) = 0.89`` at the corner and ≥ 0.97 at half of
+#: it (the rule of the module docstring), so the joint acts above the band kept.
 JOINT_RATIO = 2.0
 #: Largest growth of the reciprocal series still predicted stable (the score's factor).
 GROWTH_LIMIT = metrics.DIVERGENCE_FACTOR
@@ -171,8 +173,9 @@ def auto_choice(runner, case: Case) -> BandwidthChoice:
     if key in runner.choices:
         return runner.choices[key]
     limits, fs = _limits(runner, mat, tip, q)
-    plain = Case(mat, tip, q, "time", "original", 1, delay=d, alignment=case.alignment,
-                 form=case.form)  # fmt: skip
+    plain = Case(
+        mat, tip, q, "time", "original", 1, delay=d, alignment=case.alignment, form=case.form
+    )
 
     def stable(factor: int) -> StabilityVerdict | bool:
         """The verdict at ``factor`` (False where none could be made)."""
@@ -245,7 +248,7 @@ def _corner(k: float, z_eq: float, fs: float) -> float:
 
 
 def _with_joint(k: float):
-    (a, b), = INTERFACE  # fmt: skip
+    ((a, b),) = INTERFACE
     return ((a, b, Joint(stiffness=k)),)
 
 
@@ -257,8 +260,15 @@ def stability_info(v: StabilityVerdict | None, dt: float) -> dict:
     made.
     """
     if v is None:
-        return dict.fromkeys(("predicted_stable", "verdict_stable", "predicted_diverges_at_s",
-                              "stability_growth", "stability_margin"))  # fmt: skip
+        return dict.fromkeys(
+            (
+                "predicted_stable",
+                "verdict_stable",
+                "predicted_diverges_at_s",
+                "stability_growth",
+                "stability_margin",
+            )
+        )
     return {
         "predicted_stable": predicted_stable(v),
         "verdict_stable": bool(v.guard_stable),
