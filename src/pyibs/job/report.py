@@ -161,17 +161,27 @@ def records(result) -> dict:
     return {"meta": meta, "coupling": coupling, "comparisons": comps}
 
 
-def report_markdown(result, files, figure_names) -> str:
-    """``report.md``: settings, substructures, coupling, validation, files, figures."""
-    job, info, res = result.job, result.info, result.coupled
-    parts = [f"# pyibs job: {job.name}", ""]
-    parts += [
-        f"Job file `{info['job_file']}`; pyibs {__version__}. Coupled quantity "
-        f"**{job.quantity}**, index convention delay {job.delay}, fs = {info['fs']:.6g} Hz "
-        f"({job.bandwidth.mode}{'' if job.bandwidth.factor == 1 else f' ×{job.bandwidth.factor}'}"
-        f"), IRFs {job.irf.method} domain.",
-        "",
-    ]
+#: Column headers of the report's tables.
+_PART_COLUMNS = (
+    "name",
+    "files",
+    "impacts used",
+    "IRF samples",
+    "DOFs",
+    "back-convolution error (worst series)",
+)
+_VALIDATION_COLUMNS = (
+    "coupled DOF",
+    "reference DOF",
+    "impact",
+    "score",
+    "peaks ±10 %",
+    "error (rms)",
+    "error (max)",
+)
+
+
+def _parts_table(info) -> Table:
     rows = []
     for name, p in info["substructures"].items():
         kept = sum(len(k) for k in p["impacts_kept"])
@@ -186,22 +196,46 @@ def report_markdown(result, files, figure_names) -> str:
                 f"{bc:.2%}",
             )
         )
-    parts.append(
-        to_markdown(
-            Table(
-                "Substructures",
-                (
-                    "name",
-                    "files",
-                    "impacts used",
-                    "IRF samples",
-                    "DOFs",
-                    "back-convolution error (worst series)",
-                ),
-                tuple(rows),
-            )
+    return Table("Substructures", _PART_COLUMNS, tuple(rows))
+
+
+def _validation(result) -> list[str]:
+    rows = tuple(
+        (
+            c.dof,
+            c.reference_dof,
+            str(c.reference_impact),
+            c.score.symbol,
+            f"{c.score.peaks} of {c.score.n_reference_peaks}",
+            _f(c.score.error_rms),
+            _f(c.score.error_max),
         )
+        for c in result.comparisons
     )
+    table = Table("Validation against the reference", _VALIDATION_COLUMNS, rows)
+    return [
+        to_markdown(table),
+        "Scores as in the study (`pyibs.metrics.score`): ∞ unstable, × coupling issue, "
+        "O no peak, ✓ per consecutive reference peak predicted within ±10 % in amplitude "
+        f"and {_f(result.info['time_tolerance_s'])} s in time; ¹ initial peak wrong. "
+        "Errors are relative to the reference's rms and maximum.",
+        "",
+    ]
+
+
+def report_markdown(result, files, figure_names) -> str:
+    """``report.md``: settings, substructures, coupling, validation, files, figures."""
+    job, info, res = result.job, result.info, result.coupled
+    factor = "" if job.bandwidth.factor == 1 else f" ×{job.bandwidth.factor}"
+    parts = [
+        f"# pyibs job: {job.name}",
+        "",
+        f"Job file `{info['job_file']}`; pyibs {__version__}. Coupled quantity "
+        f"**{job.quantity}**, index convention delay {job.delay}, fs = {info['fs']:.6g} Hz "
+        f"({job.bandwidth.mode}{factor}), IRFs {job.irf.method} domain.",
+        "",
+        to_markdown(_parts_table(info)),
+    ]
     pairs = ", ".join(_pair(a, b) for a, b in res.interface)
     parts += [
         "## Coupling",
@@ -213,42 +247,7 @@ def report_markdown(result, files, figure_names) -> str:
         "",
     ]
     if result.comparisons:
-        rows = tuple(
-            (
-                c.dof,
-                c.reference_dof,
-                str(c.reference_impact),
-                c.score.symbol,
-                f"{c.score.peaks} of {c.score.n_reference_peaks}",
-                _f(c.score.error_rms),
-                _f(c.score.error_max),
-            )
-            for c in result.comparisons
-        )
-        parts.append(
-            to_markdown(
-                Table(
-                    "Validation against the reference",
-                    (
-                        "coupled DOF",
-                        "reference DOF",
-                        "impact",
-                        "score",
-                        "peaks ±10 %",
-                        "error (rms)",
-                        "error (max)",
-                    ),
-                    rows,
-                )
-            )
-        )
-        parts += [
-            "Scores as in the study (`pyibs.metrics.score`): ∞ unstable, × coupling issue, "
-            "O no peak, ✓ per consecutive reference peak predicted within ±10 % in amplitude "
-            f"and {_f(result.info['time_tolerance_s'])} s in time; ¹ initial peak wrong. "
-            "Errors are relative to the reference's rms and maximum.",
-            "",
-        ]
+        parts += _validation(result)
     parts += ["## Files", ""] + [f"- `{f}`" for f in files] + [""]
     if figure_names:
         parts += ["## Figures", ""] + [f"![{f}](figures/{f})" for f in figure_names] + [""]
