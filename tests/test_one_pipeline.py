@@ -74,3 +74,11 @@ def test_results_json_follow_the_schema(lab, tmp_path):
         assert data["meta"]["schema_version"] == 1
         errors = [e.message for e in validator.iter_errors(data)]
         assert errors == [], out.name
+
+
+def test_the_schema_describes_the_typed_record():
+    from pyibs.study.records import VARIANT_FIELDS, StudyRecord
+
+    case = SCHEMA["$defs"]["case"]
+    assert set(case["required"]) == set(StudyRecord.core_fields())
+    assert set(case["properties"]) == set(StudyRecord.core_fields()) | set(VARIANT_FIELDS)

@@ -13,6 +13,7 @@ from .. import metrics
 from ..lab.config import WINDOWS
 from ..pipeline import CROP_MARGIN, IRF_DURATION, ONSET_MARGIN, TRIGGER_LEVEL, WINDOW_THRESHOLD
 from ..signals import QUANTITIES
+from .records import STABILITY_FIELDS, StudyRecord
 
 __all__ = [
     "AVERAGES",
@@ -304,42 +305,62 @@ class CaseResult:
     info: Mapping[str, object]
     traces: Traces
 
-    def record(self) -> dict:
-        """The JSON record of ``results.json``."""
+    def study_record(self) -> StudyRecord:
+        """The typed record of this case (a row of ``results.json``)."""
         c, s = self.case, self.score
-        return {
-            "material": c.material,
-            "tip": c.tip,
-            "quantity": c.quantity,
-            "domain": c.domain,
-            "bandwidth": c.bandwidth,
-            "factor": c.factor,
-            "n_avg": self.info["n_avg"],
-            "n_avg_requested": c.n_avg,
-            "n_avg_all": c.n_avg is None,
-            "averaging": c.n_avg is not None,
-            "delay": c.delay,
-            "variant": c.variant,
-            "extended": c.extended,
-            "interface": c.interface,
-            "regularization": c.regularization,
-            "bandwidth_rule": c.bandwidth_rule,
-            "alignment": c.alignment,
-            "form": c.form,
-            "outcome": s.outcome,
-            "symbol": s.symbol,
-            "peaks": s.peaks,
-            "peaks_15": s.peaks_15,
-            "n_reference_peaks": s.n_reference_peaks,
-            "initial_peak_wrong": s.initial_peak_wrong,
-            "initial_peak_error": _finite(s.initial_peak_error),
-            "diverged_at_s": s.diverged_at,
-            "coupling_rule": s.coupling_rule,
-            "force_ratio": _finite(s.force_ratio),
+        info = dict(self.info)
+        core = {name: info.pop(name) for name in _INFO_FIELDS}
+        return StudyRecord(
+            material=c.material,
+            tip=c.tip,
+            quantity=c.quantity,
+            domain=c.domain,
+            bandwidth=c.bandwidth,
+            factor=info.pop("factor", c.factor),  # an automatic case: the chosen one
+            n_avg=core["n_avg"],
+            n_avg_requested=c.n_avg,
+            n_avg_all=c.n_avg is None,
+            averaging=c.n_avg is not None,
+            delay=c.delay,
+            variant=c.variant,
+            extended=c.extended,
+            interface=c.interface,
+            regularization=c.regularization,
+            bandwidth_rule=c.bandwidth_rule,
+            alignment=c.alignment,
+            form=c.form,
+            outcome=s.outcome,
+            symbol=s.symbol,
+            peaks=s.peaks,
+            peaks_15=s.peaks_15,
+            n_reference_peaks=s.n_reference_peaks,
+            initial_peak_wrong=s.initial_peak_wrong,
+            initial_peak_error=_finite(s.initial_peak_error),
+            diverged_at_s=s.diverged_at,
+            coupling_rule=s.coupling_rule,
+            force_ratio=_finite(s.force_ratio),
             **{k: _finite(v) for k, v in self.errors.items()},
             **{k: float(v) for k, v in self.timings.items()},
-            **{k: v for k, v in self.info.items() if k != "n_avg"},
-        }
+            **{k: v for k, v in core.items() if k != "n_avg"},
+            variant_fields=info,
+        )
+
+    def record(self) -> dict:
+        """The JSON record of ``results.json`` (:meth:`study_record` as a dict)."""
+        return self.study_record().as_dict()
+
+
+#: The keys of :attr:`CaseResult.info` every case has (the others are variant fields).
+_INFO_FIELDS = (
+    "n_avg",
+    "fs",
+    "n_steps",
+    "shifted",
+    "stable",
+    "reference_impact",
+    "h0_drive",
+    *STABILITY_FIELDS,
+)
 
 
 def _finite(x) -> float | None:
