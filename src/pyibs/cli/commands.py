@@ -18,6 +18,11 @@ from pathlib import Path
 
 __all__ = ["add_commands"]
 
+from typing import get_args
+
+from ..job.config import Bandwidth, CouplingSettings, IRFSettings, choices_of
+from ..lab.config import MaterialName, TipName
+from ..lab.export import Format
 from ..signals import QUANTITIES
 
 _ERRORS = (ValueError, OSError, ImportError)
@@ -429,14 +434,12 @@ def _identify_parser(sub) -> None:
         metavar="A=B",
         help="mirror DOFs completing the matrix (repeat, both directions)",
     )
-    p.add_argument("--method", choices=("time", "frequency"), default="time")
-    p.add_argument("--form", choices=("full", "truncated"), default="full")
+    p.add_argument("--method", choices=choices_of(IRFSettings, "method"), default="time")
+    p.add_argument("--form", choices=choices_of(IRFSettings, "form"), default="full")
     p.add_argument("--delay", type=int, choices=(0, 1), default=1)
     p.add_argument("--n-samples", type=int, help="IRF length (default: the longest possible)")
     p.add_argument("--duration", type=float, help="IRF length in s")
-    p.add_argument(
-        "--bandwidth", choices=("original", "downsample", "lowpass"), default="original"
-    )
+    p.add_argument("--bandwidth", choices=choices_of(Bandwidth, "mode"), default="original")
     p.add_argument(
         "--factor", default="1", help="bandwidth factor: integer, or auto (from the records)"
     )
@@ -472,7 +475,7 @@ def _couple_parser(sub) -> None:
     p.add_argument("--process", action="store_true", help="align and window the force")
     p.add_argument("--n-steps", type=int, help="steps (default: as long as the IRFs allow)")
     p.add_argument("--duration", type=float, help="steps as a duration in s")
-    p.add_argument("--method", choices=("auto", "stepping", "fast"), default="auto")
+    p.add_argument("--method", choices=choices_of(CouplingSettings, "method"), default="auto")
     p.add_argument("--out", required=True, help="coupled result file (.npz .csv .mat)")
     _common(p, _couple)
 
@@ -506,9 +509,9 @@ def _lab_parser(sub) -> None:
         "series as files plus a job.toml for `pyibs run`.",
     )
     p.add_argument("--out", required=True, help="folder to write")
-    p.add_argument("--format", required=True, choices=("uff", "csv", "mat", "native"))
-    p.add_argument("--material", choices=("aluminium", "pom"), default="aluminium")
-    p.add_argument("--tip", choices=("steel", "vinyl"), default="steel")
+    p.add_argument("--format", required=True, choices=get_args(Format))
+    p.add_argument("--material", choices=get_args(MaterialName), default="aluminium")
+    p.add_argument("--tip", choices=get_args(TipName), default="steel")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--duration", type=float, help="record length in s (default 1.2)")
     p.add_argument("--impacts", type=int, help="impacts per series (default 20)")

@@ -26,7 +26,7 @@ __all__ = ["FORMATS", "export_experiment", "job_toml"]
 
 #: ``--format`` name → file suffix.
 FORMATS = {"native": ".npz", "uff": ".uff", "csv": ".csv", "mat": ".mat"}
-Format = Literal["native", "uff", "csv", "mat"]
+Format = Literal["uff", "csv", "mat", "native"]
 _QUANTITIES = QUANTITIES
 
 
