@@ -14,12 +14,11 @@ from __future__ import annotations
 
 import sys
 
-import numpy as np
-
 import pyibs
 from pyibs import metrics, study
 from pyibs.estimation import estimate_irf, force_lengths
 from pyibs.lab import LabConfig, paper_experiment
+from pyibs.pipeline import crop_records
 from pyibs.preprocess import align_to_trigger, detect_double_impact, exclude_impacts, force_window
 
 
@@ -27,10 +26,7 @@ def process(raw: pyibs.ImpactTest, record_length: float) -> pyibs.ImpactTest:
     """Double impacts out, crop, align to the trigger, force window, keep the record."""
     mask = detect_double_impact(raw, warn=False)
     test = exclude_impacts(raw, mask) if mask.any() else raw
-    f = np.abs(test.forces)
-    trigger = np.argmax(f >= study.TRIGGER_LEVEL * f.max(axis=1, keepdims=True), axis=1)
-    n = int(trigger.max() + round((record_length + study.CROP_MARGIN) * test.fs))
-    test = test.replace(forces=test.forces[:, :n], responses=test.responses[:, :, :n])
+    test = crop_records(test, record_length)  # first trigger − margin .. last + record + margin
     test = align_to_trigger(test, level=study.TRIGGER_LEVEL)
     test = force_window(test, threshold=study.WINDOW_THRESHOLD)
     n = round(record_length * test.fs)

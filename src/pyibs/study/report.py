@@ -37,6 +37,7 @@ from .tables import (
     unfiltered_table,
 )
 from .variant_tables import (
+    CAVEAT,
     VARIANT_COLUMNS,
     acceptance,
     oracle,
@@ -398,12 +399,9 @@ def _beyond(every: Sequence[dict], tabs: dict[str, Table]) -> list[str]:
         "weakened interface'): the smallest candidate factor (1 = no filtering) within the "
         "noise-floor and first-eigenfrequency bounds whose coupling is predicted stable "
         "(the reading above), tried upwards and stopping at the first stable one; the "
-        "force-spectrum bound is not used. **Methodological caveat:** this rule was "
-        "formulated after the first rule had missed the target on this laboratory (its "
-        f"{FORCE_DROP_DB:g} dB force-spectrum bound set the largest candidate in every case "
-        "while the hindsight factors were mostly ≤ 3); each choice reads the parts' data "
-        "only, never the reference, but the rule itself was chosen after seeing this "
-        "study, so its figures below are not an independent test of it.",
+        f"force-spectrum bound is not used (the first rule's {FORCE_DROP_DB:g} dB bound set "
+        "the largest candidate in every case while the hindsight factors were mostly ≤ 3). "
+        f"**Methodological caveat:** {CAVEAT}",
         "",
     ]
     for k in keys:

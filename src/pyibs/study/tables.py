@@ -17,6 +17,7 @@ from .._markdown import Table, to_markdown
 __all__ = [
     "DOMAIN_NAMES",
     "HINDSIGHT",
+    "HINDSIGHT_CAVEAT",
     "PAPER_FULL",
     "PAPER_REDUCED",
     "QUANTITY_ROWS",
@@ -39,6 +40,11 @@ QUANTITY_ROWS = (
 )
 DOMAIN_NAMES = {"time": "time", "frequency": "freq.", "frequency-paper": "freq. (paper idx)"}
 HINDSIGHT = "†"
+#: The caveat of every factor chosen against the reference, written once.
+HINDSIGHT_CAVEAT = (
+    "CHOSEN WITH HINDSIGHT by comparing with the reference measurement (as in the "
+    "paper): not a prediction a user without the reference could make"
+)
 
 #: The paper's full-bandwidth table (``tab:exp_results``), (material, tip, domain) →
 #: (d, v, a). The paper's frequency-domain IRFs use its literal index reading.
@@ -163,8 +169,7 @@ def reduced_bandwidth_table(records: Sequence[dict], delay: int = 1) -> Table:
         (
             _LEGEND,
             f"{HINDSIGHT} the best of all downsampling (ds) and low-pass-only (lp) factors, "
-            "CHOSEN WITH HINDSIGHT by comparing with the reference measurement (as in the "
-            "paper); it is not a prediction a user without the reference could make.",
+            f"{HINDSIGHT_CAVEAT}.",
         ),
     )
 

@@ -36,7 +36,7 @@ from typing import Literal
 
 from .. import metrics
 from ..bandwidth import FORCE_DROP_DB as FORCE_DROP
-from .tables import HINDSIGHT, QUANTITY_ROWS, Table, material_tips, merit, pick
+from .tables import HINDSIGHT, HINDSIGHT_CAVEAT, QUANTITY_ROWS, Table, material_tips, merit, pick
 from .variants import GROWTH_LIMIT
 
 __all__ = [
@@ -151,11 +151,10 @@ def variants_table(records: Sequence[dict], delay: int = 1) -> Table:
         (
             "cell: symbol (factor: orig. = no filter, ds×q = downsampled by q); time-domain "
             "IRFs, all clean impacts.",
-            f"{HINDSIGHT} the best factor of (1, *the paper's factors) CHOSEN WITH THE "
-            "REFERENCE (hindsight, impossible in a prediction); the other columns never use "
-            "it: the factor from the parts' records (pyibs.bandwidth.choose_factor with the "
-            "stability diagnostic), the joint from the rods' impedance and the filter corner, "
-            "the Tikhonov weight by GCV.",
+            f"{HINDSIGHT} the best factor of (1, *the paper's factors), {HINDSIGHT_CAVEAT}; "
+            "the other columns never use it: the factor from the parts' records "
+            "(pyibs.bandwidth.choose_factor with the stability diagnostic), the joint from "
+            "the rods' impedance and the filter corner, the Tikhonov weight by GCV.",
             "stability-first columns: " + CAVEAT,
             "onset columns: " + CAVEAT_ONSET,
         ),
