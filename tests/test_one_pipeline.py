@@ -1,5 +1,11 @@
 """One pipeline: the study and a job process the same records alike, and both write a
-``results.json`` that ``docs/results.schema.json`` describes."""
+``results.json`` that ``docs/results.schema.json`` describes.
+
+Downsampling by 3 tells the crops apart: before the job adopted the study's crop (from
+the first trigger − margin, not from sample 0) it kept other samples of the same records
+(the laboratory's trigger at sample 2048, the crop from 1024: a multiple of 2 and 4,
+not of 3), and its IRFs differed from the study's.
+"""
 
 import json
 from pathlib import Path
@@ -21,7 +27,7 @@ SCHEMA = json.loads(
 RECORD = 0.02  # s of record for the IRFs (short: a fast test)
 CONFIG = StudyConfig(
     materials=("aluminium",), tips=("steel",), quantities=("velocity",), domains=("time",),
-    delays=(1,), bandwidths=("downsample",), factors={"aluminium": (2,)}, averages=(),
+    delays=(1,), bandwidths=("downsample",), factors={"aluminium": (3,)}, averages=(),
     variants=(), irf_duration=RECORD,
 )  # fmt: skip
 
@@ -38,7 +44,7 @@ def lab(tmp_path_factory):
 
 @pytest.mark.parametrize(
     ("bandwidth", "bw", "factor"),
-    [('mode = "original"', "original", 1), ('mode = "downsample"\nfactor = 2', "downsample", 2)],
+    [('mode = "original"', "original", 1), ('mode = "downsample"\nfactor = 3', "downsample", 3)],
 )
 def test_study_and_job_give_identical_irfs_and_couplings(lab, tmp_path, bandwidth, bw, factor):
     exp, folder = lab

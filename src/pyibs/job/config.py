@@ -18,7 +18,7 @@ import numpy as np
 
 from .. import io as pio
 from ..joints import Joint
-from ..preprocess import TRIGGER_LEVEL, WINDOW_THRESHOLD
+from ..pipeline import Settings
 from ..signals import QUANTITIES
 
 if sys.version_info >= (3, 11):
@@ -32,6 +32,10 @@ FORMATS = {"npz": ".npz", "csv": ".csv", "mat": ".mat"}
 
 
 # ------------------------------------------------------------------------ settings
+#: The pipeline's defaults, which the job's tables share (one place for each value).
+_PIPELINE = Settings()
+
+
 def choices_of(cls, name: str) -> tuple:
     """The values of the ``Literal`` type of field ``name`` of dataclass ``cls``."""
     return typing.get_args(typing.get_type_hints(cls)[name])
@@ -75,12 +79,15 @@ class Preprocess:
     crop to ``record_length``.
     """
 
-    double_impacts: Literal["exclude", "keep"] = "exclude"
-    trigger_level: float = TRIGGER_LEVEL
-    pretrigger: int = 0
-    window_threshold: float = WINDOW_THRESHOLD
-    window_padding: int = 2
+    double_impacts: Literal["exclude", "keep"] = _PIPELINE.double_impacts
+    trigger_level: float = _PIPELINE.trigger_level
+    pretrigger: int = _PIPELINE.pretrigger
+    window_threshold: float = _PIPELINE.window_threshold
+    window_padding: int = _PIPELINE.window_padding
+    #: a job uses its whole records unless told (the study: its IRF duration)
     record_length: float | None = None
+    #: the job's margin since jobs exist, twice the study's CROP_MARGIN (kept: a job file
+    #: without the key processes its records as before)
     filter_margin: float = 0.02
 
 
@@ -106,13 +113,13 @@ class IRFSettings:
     differentiated back to accelerations.
     """
 
-    method: Literal["time", "frequency"] = "time"
-    form: Literal["full", "truncated"] = "full"
-    n_samples: int | Literal["auto"] = "auto"
-    duration: float | None = None
+    method: Literal["time", "frequency"] = _PIPELINE.method
+    form: Literal["full", "truncated"] = _PIPELINE.form
+    n_samples: int | Literal["auto"] = _PIPELINE.n_samples
+    duration: float | None = _PIPELINE.duration
     regularization: float | None = None
-    n_averages: int | None = None
-    integrate: bool = False
+    n_averages: int | None = _PIPELINE.n_averages
+    integrate: bool = _PIPELINE.integrate
 
 
 @dataclass(frozen=True)
