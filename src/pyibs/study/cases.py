@@ -94,8 +94,8 @@ def mirror(rod: str) -> dict[str, str]:
 class Case:
     """One coupling of the study.
 
-    ``factor`` is 1 for the original bandwidth and 0 for ``bandwidth="auto"`` (chosen from
-    the data when the case runs; its record holds the chosen one); ``n_avg`` None averages
+    ``factor`` is 1 for the original bandwidth and None for ``bandwidth="auto"`` (chosen
+    from the data when the case runs; its record holds the chosen one); ``n_avg`` None averages
     all clean impacts; ``delay`` 1 is the paper's convention, 0 the instantaneous one;
     ``interface`` "joint" couples through the data-derived joint, ``regularization``
     "gcv" estimates Tikhonov-regularised IRFs (both :mod:`pyibs.study.variants`);
@@ -114,7 +114,7 @@ class Case:
     quantity: str
     domain: Domain = "time"
     bandwidth: Bandwidth = "original"
-    factor: int = 1
+    factor: int | None = 1
     n_avg: int | None = None
     delay: int = 1
     interface: InterfaceLaw = "rigid"
@@ -271,7 +271,7 @@ class StudyConfig:
                 out += [Case(mat, tip, q, n_avg=n, delay=d) for d in self.delays]
         for var in self.variants:
             spec = VARIANTS[var]._asdict()
-            out += [Case(mat, tip, q, "time", "auto", 0, delay=d, **spec) for d in self.delays]
+            out += [Case(mat, tip, q, "time", "auto", None, delay=d, **spec) for d in self.delays]
         return out
 
 
