@@ -79,8 +79,8 @@ from scipy import fft as sfft
 from scipy import ndimage, signal
 
 from . import _validation as v
-from .filtering import Design, cutoff_frequency, downsample, lowpass
-from .preprocess import impulse_bounds
+from ._filters import Design, cutoff_frequency, downsample_test, lowpass_test
+from .preprocess import TRIGGER_LEVEL, impulse_bounds, trigger_samples
 from .signals import ImpactTest
 
 __all__ = [
@@ -110,8 +110,6 @@ PEAK_PROMINENCE_DB = 20.0
 #: Coherence over the impacts (weakest output) a resonance peak must reach: spurious
 #: H1 peaks next to the force spectrum's zeros have low coherence.
 COHERENCE_MIN = 0.9
-#: Trigger level relative to the force peak (as :data:`pyibs.study.TRIGGER_LEVEL`).
-TRIGGER_LEVEL = 0.05
 #: Samples before the trigger not counted as pre-trigger noise (the pulse's rise), in s.
 GUARD = 0.5e-3
 #: Fewest pre-trigger samples for a pre-trigger noise floor.
@@ -178,7 +176,7 @@ def _triggers(forces: np.ndarray) -> np.ndarray:
     peak = np.abs(forces).max(axis=1)
     if np.any(peak == 0):
         raise ValueError("a force of the test is zero everywhere")
-    return np.argmax(np.abs(forces) >= TRIGGER_LEVEL * peak[:, None], axis=1)
+    return trigger_samples(forces, TRIGGER_LEVEL)
 
 
 def pretrigger_noise(test: ImpactTest) -> tuple[float, np.ndarray]:
@@ -267,7 +265,8 @@ def _analyse(test: ImpactTest, duration: float | None) -> _Limits:
     f_win = np.where((k >= a[:, None]) & (k < b[:, None]), f, 0.0)
     m_pulse = (b - a).astype(float)
 
-    # 1. force bandwidth, on a fine grid (zero padding)
+    # 1. force bandwidth, on a fine grid (zero padding): at least 8 samples per pulse
+    # length and 4096 bins (25 Hz at the laboratory's 102.4 kHz) to place the 20 dB point
     n_fine = sfft.next_fast_len(max(8 * int(m_pulse.max()), n_sig, 4096), real=True)
     s_f = (np.abs(sfft.rfft(f_win, n_fine, axis=-1)) ** 2).mean(axis=0)
     freqs = sfft.rfftfreq(n_fine, 1 / fs)
@@ -296,7 +295,8 @@ def _analyse(test: ImpactTest, duration: float | None) -> _Limits:
             centre <= cutoff_frequency(fs, 1)
         )
         if not tail.any():
-            tail = centre >= centre[int(0.9 * centre.size)]
+            # no band in the tail share below corner(1): the top TAIL_SHARE of the bands
+            tail = centre >= centre[int((1 - TAIL_SHARE) * centre.size)]
         noise_f = np.zeros_like(sig_f)  # a short pulse's tail is signal, not noise
         noise_y = np.median(sig_y[:, tail], axis=1, keepdims=True) * np.ones_like(sig_y)
         floor = "tail"
@@ -355,7 +355,8 @@ def _first_resonance(freqs, s_ff, s_yy, coh, quantity, f_force, f_max, lobe) -> 
 
 
 # --------------------------------------------------------------------------- rule
-def _as_tests(tests) -> list[ImpactTest]:
+def as_tests(tests) -> list[ImpactTest]:
+    """One test or a sequence of tests as a non-empty list (refused otherwise)."""
     out = [tests] if isinstance(tests, ImpactTest) else list(tests)
     if not out:
         raise ValueError("tests must hold at least one ImpactTest")
@@ -367,7 +368,8 @@ def _as_tests(tests) -> list[ImpactTest]:
     return out
 
 
-def _candidates(candidates) -> tuple[int, ...]:
+def candidate_factors(candidates) -> tuple[int, ...]:
+    """The candidate factors, validated, unique and sorted."""
     out = tuple(sorted({v.positive_int("candidates", c) for c in candidates}))
     if not out:
         raise ValueError(f"candidates={candidates!r} must hold at least one factor")
@@ -412,16 +414,16 @@ def choose_factor(
     -------
     BandwidthChoice
     """
-    tests = _as_tests(tests)
-    cand = _candidates(candidates)
+    tests = as_tests(tests)
+    cand = candidate_factors(candidates)
     v.choice("rule", rule, ("force", "stability"))
     if rule == "stability" and stability is None:
         raise ValueError("rule='stability' needs a stability callable, got stability=None")
-    limits = _combined_limits(tests, duration)
-    return _choose(limits, tests[0].fs, cand, stability, rule)
+    limits = combined_limits(tests, duration)
+    return choose_within(limits, tests[0].fs, cand, stability, rule)
 
 
-def _combined_limits(tests: Sequence[ImpactTest], duration: float | None) -> _Limits:
+def combined_limits(tests: Sequence[ImpactTest], duration: float | None) -> _Limits:
     """The tests' limits combined (lower limits' frequencies: lowest; ``f1``: lowest).
 
     The data-dependent, rule-independent part of :func:`choose_factor` (the study caches
@@ -436,7 +438,7 @@ def _combined_limits(tests: Sequence[ImpactTest], duration: float | None) -> _Li
     )
 
 
-def _choose(limits: _Limits, fs: float, cand, stability, rule: str) -> BandwidthChoice:
+def choose_within(limits: _Limits, fs: float, cand, stability, rule: str) -> BandwidthChoice:
     """:func:`choose_factor` on combined limits (arguments already validated)."""
     f_force, f_noise, f1, floor = limits.force, limits.noise, limits.eigen, limits.floor
 
@@ -585,7 +587,7 @@ def limit_bandwidth(
     choice : BandwidthChoice or None
         None when ``factor`` was given.
     """
-    tests = _as_tests(tests)
+    tests = as_tests(tests)
     v.choice("mode", mode, ("downsample", "lowpass"))
     choice = None
     if isinstance(factor, str):
@@ -594,5 +596,5 @@ def limit_bandwidth(
             tests, candidates=candidates, duration=duration, stability=stability, rule=rule
         )
         factor = choice.factor
-    apply = downsample if mode == "downsample" else lowpass
+    apply = downsample_test if mode == "downsample" else lowpass_test
     return [apply(t, factor, design=design) for t in tests], choice

@@ -27,6 +27,9 @@ TIPS = ("steel", "vinyl")
 #: Contact times (s) the laboratory's hammer must produce for each (tip, material):
 #: the ranges of issue 4 ("roughly steel on aluminium 0.15–0.2 ms, ..."), consistent
 #: with the pulses shown in the paper's excitation figure.
+#: IBS window per material in s: the paper's 2 ms (aluminium) and 8 ms (POM), METHOD.md §5.
+WINDOWS = {"aluminium": 2e-3, "pom": 8e-3}
+
 CONTACT_TIME_RANGES = {
     ("steel", "aluminium"): (0.15e-3, 0.20e-3),
     ("vinyl", "aluminium"): (0.65e-3, 1.00e-3),
@@ -163,19 +166,41 @@ class LabConfig:
 
     def __post_init__(self):
         for name in (
-            "fs", "duration", "pretrigger", "trigger_level", "antialias_ratio",
-            "diameter", "f_max_ratio", "loss_reference", "foam_frequency_aluminium",
-            "foam_frequency_pom", "hammer_mass", "tip_radius", "steel_modulus",
-            "vinyl_modulus", "impact_velocity_steel", "impact_velocity_vinyl",
-            "pulse_exponent", "force_range", "laser_velocity_range",
-            "laser_displacement_range", "accelerometer_range",
-        ):  # fmt: skip
+            "fs",
+            "duration",
+            "pretrigger",
+            "trigger_level",
+            "antialias_ratio",
+            "diameter",
+            "f_max_ratio",
+            "loss_reference",
+            "foam_frequency_aluminium",
+            "foam_frequency_pom",
+            "hammer_mass",
+            "tip_radius",
+            "steel_modulus",
+            "vinyl_modulus",
+            "impact_velocity_steel",
+            "impact_velocity_vinyl",
+            "pulse_exponent",
+            "force_range",
+            "laser_velocity_range",
+            "laser_displacement_range",
+            "accelerometer_range",
+        ):
             v.positive(name, getattr(self, name))
         for name in (
-            "loss_factor_aluminium", "loss_factor_pom", "foam_loss_factor",
-            "velocity_scatter", "duration_scatter", "force_noise", "laser_velocity_noise",
-            "accelerometer_noise", "angle_scatter", "location_scatter",
-        ):  # fmt: skip
+            "loss_factor_aluminium",
+            "loss_factor_pom",
+            "foam_loss_factor",
+            "velocity_scatter",
+            "duration_scatter",
+            "force_noise",
+            "laser_velocity_noise",
+            "accelerometer_noise",
+            "angle_scatter",
+            "location_scatter",
+        ):
             val = getattr(self, name)
             if not np.isfinite(val) or val < 0:
                 raise ValueError(f"{name}={val!r} must be a finite number >= 0")

@@ -79,16 +79,17 @@ cross-validation per output).
 
 from __future__ import annotations
 
+import dataclasses
 import warnings
 
 import numpy as np
 
-from . import bandwidth, metrics
-from .bandwidth import EIGEN_MARGIN, BandwidthChoice
-from .filtering import cutoff_frequency
-from .joints import Joint
-from .stability import StabilityVerdict, check_stability
-from .study import INTERFACE, ONSET_MARGIN, Case
+from .. import bandwidth, metrics
+from ..bandwidth import EIGEN_MARGIN, BandwidthChoice
+from ..filtering import cutoff_frequency
+from ..joints import Joint
+from ..stability import StabilityVerdict, check_stability
+from .cases import INTERFACE, ONSET_MARGIN, Case
 
 __all__ = [
     "GROWTH_LIMIT",
@@ -103,7 +104,9 @@ __all__ = [
     "verdict",
 ]
 
-#: The joint's corner on the trapezoidal frequency axis as a multiple of the low-pass corner's.
+#: The joint's corner on the trapezoidal frequency axis as a multiple of the low-pass corner's:
+#: 2 makes the transmission ``1/√(1 + (1/2)²) = 0.89`` at the corner and ≥ 0.97 at half of
+#: it (the rule of the module docstring), so the joint acts above the band kept.
 JOINT_RATIO = 2.0
 #: Largest growth of the reciprocal series still predicted stable (the score's factor).
 GROWTH_LIMIT = metrics.DIVERGENCE_FACTOR
@@ -116,9 +119,9 @@ JOINT_MAX_STEPS = 4
 def _factor_case(case: Case, factor: int) -> Case:
     """The paper-grid case of this material × tip × quantity × delay at ``factor``."""
     bw = "original" if factor == 1 else "downsample"
-    return Case(case.material, case.tip, case.quantity, "time", bw, factor, case.n_avg,
-                case.delay, "rigid", case.regularization, alignment=case.alignment,
-                form=case.form)  # fmt: skip
+    return dataclasses.replace(
+        case, domain="time", bandwidth=bw, factor=factor, interface="rigid", bandwidth_rule="force"
+    )
 
 
 def window_steps(runner, material: str, irfs, onset: bool = False) -> int:
@@ -152,10 +155,10 @@ def _limits(runner, mat: str, tip: str, q: str):
     if key not in runner.choices:
         tests = []
         for rod in ("S1", "S2"):
-            for k in range(len(runner._raw(mat, tip, rod, q))):
-                tests.append(runner._clean(mat, tip, rod, q, k, True))
-        tests = bandwidth._as_tests(tests)
-        limits = bandwidth._combined_limits(tests, runner.config.irf_duration)
+            for k in range(len(runner.raw_series(mat, tip, rod, q))):
+                tests.append(runner.clean_series(mat, tip, rod, q, k, True))
+        tests = bandwidth.as_tests(tests)
+        limits = bandwidth.combined_limits(tests, runner.config.irf_duration)
         runner.choices[key] = (limits, tests[0].fs)
     return runner.choices[key]
 
@@ -170,8 +173,9 @@ def auto_choice(runner, case: Case) -> BandwidthChoice:
     if key in runner.choices:
         return runner.choices[key]
     limits, fs = _limits(runner, mat, tip, q)
-    plain = Case(mat, tip, q, "time", "original", 1, delay=d, alignment=case.alignment,
-                 form=case.form)  # fmt: skip
+    plain = Case(
+        mat, tip, q, "time", "original", 1, delay=d, alignment=case.alignment, form=case.form
+    )
 
     def stable(factor: int) -> StabilityVerdict | bool:
         """The verdict at ``factor`` (False where none could be made)."""
@@ -183,10 +187,10 @@ def auto_choice(runner, case: Case) -> BandwidthChoice:
             runner.choices[vkey] = verdict(parts, INTERFACE, n) or False
         return runner.choices[vkey]
 
-    candidates = bandwidth._candidates((1, *runner.config.factors.get(mat, ())))
+    candidates = bandwidth.candidate_factors((1, *runner.config.factors.get(mat, ())))
     # choose_factor(tests, candidates=..., duration=irf_duration, stability=stable,
     # rule=rule) on the cached analysis
-    choice = bandwidth._choose(limits, fs, candidates, stable, rule)
+    choice = bandwidth.choose_within(limits, fs, candidates, stable, rule)
     runner.choices[key] = choice
     return choice
 
@@ -214,7 +218,7 @@ def joint_interface(runner, case: Case, parts, n: int, choice: BandwidthChoice |
     rods = runner.experiments[(case.material, case.tip)].rods
     z1, z2 = _impedance(rods["S1"]), _impedance(rods["S2"])
     z_eq = z1 * z2 / (z1 + z2)
-    fs_raw = runner._raw(case.material, case.tip, "S1", case.quantity)[0].fs
+    fs_raw = runner.raw_series(case.material, case.tip, "S1", case.quantity)[0].fs
     factor = 1 if choice is None else choice.factor
     fs = fs_raw / factor
     k0 = JOINT_RATIO * warped(cutoff_frequency(fs_raw, factor), fs) * z_eq
@@ -244,7 +248,7 @@ def _corner(k: float, z_eq: float, fs: float) -> float:
 
 
 def _with_joint(k: float):
-    (a, b), = INTERFACE  # fmt: skip
+    ((a, b),) = INTERFACE
     return ((a, b, Joint(stiffness=k)),)
 
 
@@ -256,8 +260,15 @@ def stability_info(v: StabilityVerdict | None, dt: float) -> dict:
     made.
     """
     if v is None:
-        return dict.fromkeys(("predicted_stable", "verdict_stable", "predicted_diverges_at_s",
-                              "stability_growth", "stability_margin"))  # fmt: skip
+        return dict.fromkeys(
+            (
+                "predicted_stable",
+                "verdict_stable",
+                "predicted_diverges_at_s",
+                "stability_growth",
+                "stability_margin",
+            )
+        )
     return {
         "predicted_stable": predicted_stable(v),
         "verdict_stable": bool(v.guard_stable),

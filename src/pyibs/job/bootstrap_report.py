@@ -11,9 +11,10 @@ from pathlib import Path
 
 import numpy as np
 
-from . import plotting
-from .report import Table, to_markdown, write_json, write_text
-from .signals import SI_UNITS
+from .. import plotting
+from .._files import write_json, write_text
+from .._markdown import Table, to_markdown
+from ..signals import SI_UNITS
 
 __all__ = ["figure", "peak_table", "records", "report_section", "write_bootstrap"]
 
@@ -44,12 +45,16 @@ def figure(boot, *, dofs=None):
         c = comps.get(dof)
         ref = None if c is None else c.reference
         plotting.responses(
-            t, ref, {"IBS, all impacts": (t, full.coupled.response(dof))}, ax=ax,
-            ylabel=f"{q} in {SI_UNITS[q]}", reference_label="reference",
+            t,
+            ref,
+            {"IBS, all impacts": (t, full.coupled.response(dof))},
+            ax=ax,
+            ylabel=f"{q} in {SI_UNITS[q]}",
+            reference_label="reference",
             title=f"{dof}: bootstrap of the impacts ({pct}; "
             f"{boot.diverged_fraction:.0%} diverged)",
             peak_times=() if c is None else c.score.reference_peak_times,
-        )  # fmt: skip
+        )
         _band(ax, t, boot.lower[dof], boot.upper[dof], pct)
         ax.legend(fontsize=7)
     ax = axes[-1, 0]
@@ -74,19 +79,35 @@ def peak_table(boot) -> Table:
     lo, hi = 50 * (1 - boot.level), 50 * (1 + boot.level)
     rows = tuple(
         (
-            p.dof, str(p.number + 1), "max" if p.kind > 0 else "min", f"{p.time * _MS:.4g}",
-            _g(p.reference), _g(p.estimate), f"[{_g(p.lower)}, {_g(p.upper)}]",
+            p.dof,
+            str(p.number + 1),
+            "max" if p.kind > 0 else "min",
+            f"{p.time * _MS:.4g}",
+            _g(p.reference),
+            _g(p.estimate),
+            f"[{_g(p.lower)}, {_g(p.upper)}]",
             f"[{p.time_lower * _MS:.4g}, {p.time_upper * _MS:.4g}]",
-            f"{p.matched:.0%}", "✓" if p.estimate_matched else "–",
+            f"{p.matched:.0%}",
+            "✓" if p.estimate_matched else "–",
         )
         for p in boot.peaks
-    )  # fmt: skip
+    )
     return Table(
         f"Scored peaks with {boot.level:.0%} bootstrap intervals ({lo:g}–{hi:g} percentiles)",
-        ("DOF", "peak", "kind", "time ms", "reference", "estimate", "interval",
-         "time interval ms", "resamples ±10 %", "estimate ±10 %"),
+        (
+            "DOF",
+            "peak",
+            "kind",
+            "time ms",
+            "reference",
+            "estimate",
+            "interval",
+            "time interval ms",
+            "resamples ±10 %",
+            "estimate ±10 %",
+        ),
         rows,
-    )  # fmt: skip
+    )
 
 
 def report_section(boot, figure_name: str | None = FIGURE) -> str:
@@ -106,10 +127,15 @@ def report_section(boot, figure_name: str | None = FIGURE) -> str:
     rows = tuple(
         (dof, f"{boot.width(dof):.4g}", f"{boot.coverage(dof):.1%}") for dof in boot.lower
     )
-    parts.append(to_markdown(Table(
-        "Band per coupled DOF", ("DOF", f"mean width ({unit})", "estimate inside the band"),
-        rows,
-    )))  # fmt: skip
+    parts.append(
+        to_markdown(
+            Table(
+                "Band per coupled DOF",
+                ("DOF", f"mean width ({unit})", "estimate inside the band"),
+                rows,
+            )
+        )
+    )
     if boot.scores:
         rows = tuple(
             (dof, ", ".join(f"{s} {f:.0%}" for s, f in dist.items()) or "–")
@@ -175,39 +201,4 @@ def write_bootstrap(boot, folder=None, *, figures: bool = True) -> dict[str, Pat
     if report.is_file():
         text = report.read_text(encoding="utf-8").split("\n" + SECTION + "\n")[0].rstrip()
         written["report.md"] = write_text(report, text + "\n\n" + report_section(boot, name))
-    return written
-
-
-def bootstrap_command(args, job, result, progress_bar, say) -> dict[str, Path]:
-    """``pyibs run --bootstrap N``: bootstrap the job just run, add its outputs.
-
-    Finished resamples are kept in ``<output folder>/.bootstrap-cases`` (content
-    addressed): an interrupted run resumes where it stopped.
-    """
-    from .bootstrap import bootstrap
-
-    store = Path(job.output.folder) / ".bootstrap-cases"
-    with progress_bar(args, "bootstrap") as bar:
-
-        def progress(p) -> None:
-            if bar is not None:
-                bar(p.done + p.failed, p.total, f"{p.failed} failed, {p.remaining} left")
-
-        boot = bootstrap(
-            job, args.bootstrap, args.seed, result=result, jobs=args.jobs,
-            scheduler=args.scheduler, store=store, progress=progress,
-        )  # fmt: skip
-    written = write_bootstrap(boot, figures=job.output.figures)
-    say(
-        args,
-        f"bootstrap: {boot.n_resamples} resamples, {boot.diverged_fraction:.1%} diverged, "
-        f"{boot.n_failed} failed; {boot.level:.0%} band at {job.load.dof} "
-        f"{boot.width():.3g} wide on average",
-    )
-    for p in boot.peaks:
-        say(
-            args,
-            f"  {p.dof} peak {p.number + 1} at {p.time * _MS:.4g} ms: {p.estimate:.4g} "
-            f"[{p.lower:.4g}, {p.upper:.4g}], reference {p.reference:.4g}",
-        )
     return written

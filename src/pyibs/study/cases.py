@@ -1,37 +1,19 @@
-"""The paper's study as a parameter sweep: laboratory records → IRFs → IBS → scores.
-
-For every case (material × tip × quantity × IRF domain × bandwidth × averages × index
-convention) the pipeline of ``DESIGN.md`` runs on the virtual laboratory's records:
-
-1. per rod and series: reject double impacts (on the raw records), limit the bandwidth
-   if the case asks (``lowpass`` or ``downsample``, on the raw records with pre-trigger),
-   align to the trigger (pre-trigger removed) and force-window;
-2. estimate the IRF column of each substructure (S1, S2) from its series, join the
-   series (a laser sees one rod end per series) and complete the symmetric 2×2 matrix;
-3. couple S1 and S2 at ``("S1:2", "S2:1")`` for the material's window with the force of
-   the reference impact of the S0 series, processed like the parts;
-4. score the driving point S1:1 against the reference's S0:1 (:func:`pyibs.metrics.score`)
-   and report errors at the far end (S2:2 against S0:2) and against the unfiltered
-   reference.
-
-Processed records and IRFs are cached by the keys they depend on, so cases sharing them
-(e.g. the two frequency-domain index variants share the processed records; the IRF is
-estimated once per delay) compute them once. The runner never prints; it reports
-through an optional ``progress(done, total, description)`` callback.
-"""
+"""The study's cases and results: :class:`Case`, :class:`StudyConfig`, :class:`CaseResult`,
+:class:`StudyResult`, and the processing constants they share (see :mod:`pyibs.study`)."""
 
 from __future__ import annotations
 
-import time as _time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import Literal, NamedTuple, get_args
 
 import numpy as np
 
-from . import _validation as v
-from . import metrics
-from ._threads import one_thread
+from .. import metrics
+from ..lab.config import WINDOWS
+from ..pipeline import CROP_MARGIN, IRF_DURATION, ONSET_MARGIN, TRIGGER_LEVEL, WINDOW_THRESHOLD
+from ..signals import QUANTITIES
+from .records import STABILITY_FIELDS, StudyRecord
 
 __all__ = [
     "AVERAGES",
@@ -48,8 +30,7 @@ __all__ = [
     "CaseResult",
     "StudyConfig",
     "StudyResult",
-    "run_paper_study",
-    "run_study",
+    "Variant",
 ]
 
 Domain = Literal["time", "frequency", "frequency-paper"]
@@ -63,34 +44,28 @@ Progress = Callable[[int, int, str], None]
 
 #: The paper's downsampling factors per material (``METHOD.md`` §4).
 PAPER_FACTORS = {"aluminium": (2, 3, 4, 5), "pom": (2, 3, 4, 5, 7, 10, 15)}
-#: IBS window per material in s: the paper's 2 ms (aluminium) and 8 ms (POM).
-WINDOWS = {"aluminium": 2e-3, "pom": 8e-3}
 #: The paper's averaging study (aluminium accelerations).
 AVERAGES = (1, 3, 5, 10, 20)
-#: Record length used by time-domain IRFs in s (the paper's 50 ms).
-IRF_DURATION = 0.05
-#: Trigger level relative to the force peak (:func:`pyibs.preprocess.align_to_trigger`).
-TRIGGER_LEVEL = 0.05
-#: Force-window threshold relative to the peak (:func:`pyibs.preprocess.force_window`).
-WINDOW_THRESHOLD = 0.01
-#: Record kept before the first trigger and beyond the last trigger + IRF duration when
-#: a time-domain variant is cut before filtering, in s: the zero-phase filter's edge
-#: transients (a few ms at the lowest corner, 2.7 kHz) stay out of the 50 ms used.
-CROP_MARGIN = 0.01
 #: The reference impact: the first impact of the S0 series that is not a double impact.
 REFERENCE_IMPACT = "first clean"
-#: Record kept before the trigger by the "onset" alignment, in s: the trigger (5 % of the
-#: force peak) cuts into the rising edge of the impulse, where the driving-point
-#: acceleration (∝ df/dt) is already a large part of its peak (≈ 46 % for a Hertz pulse);
-#: 0.2 ms covers the rise of the softest tip's pulse to the trigger (≈ 0.04 ms) and the
-#: pre-ringing of the zero-phase filters, so every record starts at rest.
-ONSET_MARGIN = 2e-4
 #: The paper's interface: S1's end 2 to S2's end 1.
 INTERFACE = (("S1:2", "S2:1"),)
-QUANTITIES = ("displacement", "velocity", "acceleration")
-DOMAINS: tuple[Domain, ...] = ("time", "frequency", "frequency-paper")
-#: The extended variants (beyond the paper, :mod:`pyibs._study_variants`), name →
-#: (interface, IRF regularisation, bandwidth rule, alignment, form): the factor chosen
+DOMAINS: tuple[Domain, ...] = get_args(Domain)
+
+
+class Variant(NamedTuple):
+    """How an extended variant departs from the paper's processing (fields of :class:`Case`)."""
+
+    interface: InterfaceLaw = "rigid"
+    regularization: IrfRegularization = "none"
+    bandwidth_rule: BandwidthRule = "force"
+    alignment: Alignment = "trigger"
+    form: Form = "direct"
+
+
+#: The extended variants (beyond the paper, :mod:`pyibs.study.variants`), name →
+#: :class:`Variant` (interface, IRF regularisation, bandwidth rule, alignment, form),
+#: all with ``bandwidth="auto"``: the factor chosen
 #: from the data (:func:`pyibs.bandwidth.choose_factor`, its force rule), then with a
 #: joint at the interface, or with Tikhonov-regularised IRFs (GCV); the factor by its
 #: second, "stability-first" rule (formulated after the first had been seen on this
@@ -98,13 +73,15 @@ DOMAINS: tuple[Domain, ...] = ("time", "frequency", "frequency-paper")
 #: accelerations identified and coupled in their exact integral as well (both formulated
 #: after the study had shown the acceleration cells failing).
 VARIANTS = {
-    "auto": ("rigid", "none", "force", "trigger", "direct"),
-    "auto+joint": ("joint", "none", "force", "trigger", "direct"),
-    "auto+gcv": ("rigid", "gcv", "force", "trigger", "direct"),
-    "auto-stability": ("rigid", "none", "stability", "trigger", "direct"),
-    "auto-stability+joint": ("joint", "none", "stability", "trigger", "direct"),
-    "auto-stability+onset": ("rigid", "none", "stability", "onset", "direct"),
-    "auto-stability+onset+integrated": ("rigid", "none", "stability", "onset", "integrated"),
+    "auto": Variant(),
+    "auto+joint": Variant(interface="joint"),
+    "auto+gcv": Variant(regularization="gcv"),
+    "auto-stability": Variant(bandwidth_rule="stability"),
+    "auto-stability+joint": Variant(interface="joint", bandwidth_rule="stability"),
+    "auto-stability+onset": Variant(bandwidth_rule="stability", alignment="onset"),
+    "auto-stability+onset+integrated": Variant(
+        bandwidth_rule="stability", alignment="onset", form="integrated"
+    ),
 }
 
 
@@ -117,11 +94,11 @@ def mirror(rod: str) -> dict[str, str]:
 class Case:
     """One coupling of the study.
 
-    ``factor`` is 1 for the original bandwidth and 0 for ``bandwidth="auto"`` (chosen from
-    the data when the case runs; its record holds the chosen one); ``n_avg`` None averages
+    ``factor`` is 1 for the original bandwidth and None for ``bandwidth="auto"`` (chosen
+    from the data when the case runs; its record holds the chosen one); ``n_avg`` None averages
     all clean impacts; ``delay`` 1 is the paper's convention, 0 the instantaneous one;
     ``interface`` "joint" couples through the data-derived joint, ``regularization``
-    "gcv" estimates Tikhonov-regularised IRFs (both :mod:`pyibs._study_variants`);
+    "gcv" estimates Tikhonov-regularised IRFs (both :mod:`pyibs.study.variants`);
     ``bandwidth_rule`` is the rule of :func:`pyibs.bandwidth.choose_factor` that chooses
     an "auto" factor ("force", or "stability" for stability-first); ``alignment``
     "onset" keeps :data:`ONSET_MARGIN` before the trigger in every acceleration record
@@ -137,7 +114,7 @@ class Case:
     quantity: str
     domain: Domain = "time"
     bandwidth: Bandwidth = "original"
-    factor: int = 1
+    factor: int | None = 1
     n_avg: int | None = None
     delay: int = 1
     interface: InterfaceLaw = "rigid"
@@ -172,8 +149,9 @@ class Case:
         """The variant's name: "paper", or a key of :data:`VARIANTS`."""
         if not self.extended:
             return "paper"
-        law = (self.interface, self.regularization, self.bandwidth_rule, self.alignment,
-               self.form)  # fmt: skip
+        law = Variant(
+            self.interface, self.regularization, self.bandwidth_rule, self.alignment, self.form
+        )
         for name, spec in VARIANTS.items():
             if spec == law and self.bandwidth == "auto":
                 return name
@@ -292,10 +270,8 @@ class StudyConfig:
             for n in self.averages:
                 out += [Case(mat, tip, q, n_avg=n, delay=d) for d in self.delays]
         for var in self.variants:
-            law, reg, rule, align, form = VARIANTS[var]
-            out += [Case(mat, tip, q, "time", "auto", 0, delay=d, interface=law,
-                         regularization=reg, bandwidth_rule=rule, alignment=align, form=form)
-                    for d in self.delays]  # fmt: skip
+            spec = VARIANTS[var]._asdict()
+            out += [Case(mat, tip, q, "time", "auto", None, delay=d, **spec) for d in self.delays]
         return out
 
 
@@ -329,42 +305,62 @@ class CaseResult:
     info: Mapping[str, object]
     traces: Traces
 
-    def record(self) -> dict:
-        """The JSON record of ``results.json``."""
+    def study_record(self) -> StudyRecord:
+        """The typed record of this case (a row of ``results.json``)."""
         c, s = self.case, self.score
-        return {
-            "material": c.material,
-            "tip": c.tip,
-            "quantity": c.quantity,
-            "domain": c.domain,
-            "bandwidth": c.bandwidth,
-            "factor": c.factor,
-            "n_avg": self.info["n_avg"],
-            "n_avg_requested": c.n_avg,
-            "n_avg_all": c.n_avg is None,
-            "averaging": c.n_avg is not None,
-            "delay": c.delay,
-            "variant": c.variant,
-            "extended": c.extended,
-            "interface": c.interface,
-            "regularization": c.regularization,
-            "bandwidth_rule": c.bandwidth_rule,
-            "alignment": c.alignment,
-            "form": c.form,
-            "outcome": s.outcome,
-            "symbol": s.symbol,
-            "peaks": s.peaks,
-            "peaks_15": s.peaks_15,
-            "n_reference_peaks": s.n_reference_peaks,
-            "initial_peak_wrong": s.initial_peak_wrong,
-            "initial_peak_error": _finite(s.initial_peak_error),
-            "diverged_at_s": s.diverged_at,
-            "coupling_rule": s.coupling_rule,
-            "force_ratio": _finite(s.force_ratio),
+        info = dict(self.info)
+        core = {name: info.pop(name) for name in _INFO_FIELDS}
+        return StudyRecord(
+            material=c.material,
+            tip=c.tip,
+            quantity=c.quantity,
+            domain=c.domain,
+            bandwidth=c.bandwidth,
+            factor=info.pop("factor", c.factor),  # an automatic case: the chosen one
+            n_avg=core["n_avg"],
+            n_avg_requested=c.n_avg,
+            n_avg_all=c.n_avg is None,
+            averaging=c.n_avg is not None,
+            delay=c.delay,
+            variant=c.variant,
+            extended=c.extended,
+            interface=c.interface,
+            regularization=c.regularization,
+            bandwidth_rule=c.bandwidth_rule,
+            alignment=c.alignment,
+            form=c.form,
+            outcome=s.outcome,
+            symbol=s.symbol,
+            peaks=s.peaks,
+            peaks_15=s.peaks_15,
+            n_reference_peaks=s.n_reference_peaks,
+            initial_peak_wrong=s.initial_peak_wrong,
+            initial_peak_error=_finite(s.initial_peak_error),
+            diverged_at_s=s.diverged_at,
+            coupling_rule=s.coupling_rule,
+            force_ratio=_finite(s.force_ratio),
             **{k: _finite(v) for k, v in self.errors.items()},
             **{k: float(v) for k, v in self.timings.items()},
-            **{k: v for k, v in self.info.items() if k != "n_avg"},
-        }
+            **{k: v for k, v in core.items() if k != "n_avg"},
+            variant_fields=info,
+        )
+
+    def record(self) -> dict:
+        """The JSON record of ``results.json`` (:meth:`study_record` as a dict)."""
+        return self.study_record().as_dict()
+
+
+#: The keys of :attr:`CaseResult.info` every case has (the others are variant fields).
+_INFO_FIELDS = (
+    "n_avg",
+    "fs",
+    "n_steps",
+    "shifted",
+    "stable",
+    "reference_impact",
+    "h0_drive",
+    *STABILITY_FIELDS,
+)
 
 
 def _finite(x) -> float | None:
@@ -393,152 +389,3 @@ class StudyResult:
     def find(self, **kw) -> list[CaseResult]:
         """Results whose case matches every given field (``n_avg`` as in the case)."""
         return [r for r in self.results if all(getattr(r.case, k) == v for k, v in kw.items())]
-
-
-def run_study(
-    experiments: Mapping[tuple[str, str], object],
-    config: StudyConfig | None = None,
-    *,
-    progress: Progress | None = None,
-) -> StudyResult:
-    """Run every case of ``config`` on given laboratory experiments, in this process.
-
-    Parameters
-    ----------
-    experiments : dict[(material, tip), PaperExperiment]
-        From :func:`pyibs.lab.paper_experiment`; each has ``.rods`` and
-        ``.series[rod][quantity]`` (lists of raw :class:`~pyibs.ImpactTest`).
-    config : StudyConfig, optional
-        The grid; default the paper's.
-    progress : callable, optional
-        ``progress(done, total, description)`` after each case.
-
-    Returns
-    -------
-    StudyResult
-    """
-    from ._study_runner import Runner, group_results
-
-    config = StudyConfig() if config is None else config
-    missing = [g for g in config.groups() if g not in experiments]
-    if missing:
-        raise ValueError(f"experiments lacks (material, tip) {missing}")
-    total = len(config.cases())
-    done = [0]
-
-    def report(label):
-        done[0] += 1
-        if progress is not None:
-            progress(done[0], total, label)
-
-    t0 = _time.perf_counter()
-    results, diags = [], {}
-    with one_thread(None):
-        for group in config.groups():
-            runner = Runner({group: experiments[group]}, config)
-            res, diags[group] = group_results(runner, group, config, report)
-            results += res
-    meta = {"n_cases": total, "study_time_s": _time.perf_counter() - t0}
-    return StudyResult(config, tuple(results), diags, meta)
-
-
-def run_paper_study(
-    config: StudyConfig | None = None,
-    *,
-    seed: int = 0,
-    lab_config=None,
-    workers: int = 1,
-    progress: Progress | None = None,
-    executor=None,
-    scheduler: str | None = None,
-    store=None,
-) -> StudyResult:
-    """Laboratory and study together: :func:`pyibs.lab.paper_experiment` per group.
-
-    Parameters
-    ----------
-    config : StudyConfig, optional
-        The grid; default the paper's.
-    seed : int
-        Seed of the laboratory (every group derives its records from it).
-    lab_config : pyibs.lab.LabConfig, optional
-        Laboratory settings; default the paper's experiment.
-    workers : int
-        Processes; the (material, tip) groups are independent and run in parallel when
-        ``workers > 1`` (each worker single-threaded in BLAS, so that two small
-        factorisations do not fight over the cores).
-    progress : callable, optional
-        ``progress(done, total, description)`` after each laboratory run and case (in
-        this process); with workers, a cluster or a store, after each group.
-    executor, scheduler, store
-        As :func:`pyibs.execution.run_tasks`, which runs the groups whenever
-        ``workers > 1`` or one of these is given: a ``dask.distributed.Client`` or a
-        Dask scheduler address, and a folder keeping each finished group (a rerun
-        computes only the groups missing).
-
-    Returns
-    -------
-    StudyResult
-        ``meta`` holds the laboratory and study wall times.
-    """
-    from ._study_runner import group_task, lab_group
-    from .execution import run_tasks
-
-    config = StudyConfig() if config is None else config
-    workers = v.positive_int("workers", workers)
-    groups = config.groups()
-    total = len(config.cases()) + len(groups)
-    t0 = _time.perf_counter()
-    done = 0
-    outputs: dict[tuple, tuple] = {}
-
-    def tick(label):
-        nonlocal done
-        done += 1
-        if progress is not None:
-            progress(done, total, label)
-
-    in_process = executor is None and scheduler is None and store is None
-    if in_process and (workers == 1 or len(groups) == 1):
-        for group in groups:
-            outputs[group] = lab_group(group, seed, lab_config, config, _Ticker(tick))
-    else:
-        # longest first (most cases), so that the workers finish together
-        order = sorted(groups, key=lambda g: -len(config.cases(g)))
-
-        def group_done(p) -> None:
-            if progress is not None:
-                progress(p.done + p.failed, p.total, p.label)
-
-        sweep = run_tasks(
-            group_task, order, inputs=(seed, lab_config, config), jobs=workers,
-            executor=executor, scheduler=scheduler, store=store, progress=group_done,
-            name="pyibs.study.group", label=lambda g: f"{g[0]} {g[1]} done",
-        )  # fmt: skip
-        if sweep.failed:
-            bad = sweep.failed[0]
-            raise RuntimeError(f"study group {bad.params} failed:\n{bad.error}")
-        workers = sweep.workers or workers
-        outputs = {tuple(o.params): o.value for o in sweep.outcomes}
-    results, diags = [], {}
-    for g in groups:
-        res, diags[g], _ = outputs[g]
-        results += res
-    meta = {
-        "n_cases": len(results),
-        "wall_time_s": _time.perf_counter() - t0,
-        "lab_time_s": {f"{g[0]} {g[1]}": outputs[g][2] for g in groups},
-        "workers": min(workers, len(groups)),
-        "seed": seed,
-    }
-    return StudyResult(config, tuple(results), diags, meta)
-
-
-class _Ticker:
-    """The in-process stand-in for the workers' progress queue."""
-
-    def __init__(self, tick):
-        self.tick = tick
-
-    def put(self, item):
-        self.tick(item[1])

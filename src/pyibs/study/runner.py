@@ -12,22 +12,20 @@ import warnings
 
 import numpy as np
 
-from . import _study_variants as variants
-from . import metrics
-from ._threads import one_thread
-from .assembly import InstabilityWarning, couple
-from .convolution import back_convolution, convolve
-from .estimation import estimate_irf
-from .filtering import cutoff_frequency, downsample, lowpass
-from .preprocess import align_to_trigger, detect_double_impact, force_window
-from .quantities import differentiated, integrated, steps_with_tail, uncoupled_response
-from .signals import Coupled, ImpactTest, ImpulseResponse
-from .study import (
-    CROP_MARGIN,
+from .. import metrics
+from .._threads import one_thread
+from ..assembly import InstabilityWarning, couple
+from ..convolution import back_convolution, convolve
+from ..estimation import estimate_irf
+from ..filtering import cutoff_frequency
+from ..pipeline import Settings, complete, conditioned, cropped, estimate_column
+from ..preprocess import detect_double_impact
+from ..quantities import differentiated, integrated, steps_with_tail, uncoupled_response
+from ..signals import Coupled, ImpactTest, ImpulseResponse
+from . import variants
+from .cases import (
     INTERFACE,
     ONSET_MARGIN,
-    TRIGGER_LEVEL,
-    WINDOW_THRESHOLD,
     Case,
     CaseResult,
     StudyConfig,
@@ -51,7 +49,8 @@ class Runner:
         self.choices: dict[tuple, object] = {}  # automatic bandwidth (_study_variants)
 
     # -- records ------------------------------------------------------------------
-    def _raw(self, mat, tip, rod, q) -> list[ImpactTest]:
+    def raw_series(self, mat, tip, rod, q) -> list[ImpactTest]:
+        """The raw series of a rod and quantity, as the laboratory recorded them."""
         return list(self.experiments[(mat, tip)].series[rod][q])
 
     def _clean_mask(self, mat, tip, rod, q, k, raw: ImpactTest) -> np.ndarray:
@@ -60,58 +59,56 @@ class Runner:
             self.clean[key] = detect_double_impact(raw, warn=False)
         return self.clean[key]
 
-    def _clean(self, mat, tip, rod, q, k, crop: bool, integral: bool = False) -> ImpactTest:
-        """Raw series k without its double impacts; for time-domain use cut to
-        [first trigger − :data:`CROP_MARGIN`, last trigger + IRF duration +
-        :data:`CROP_MARGIN`] (cut before filtering: cheaper, and the zero-phase filter's
-        edge transients stay outside the samples used). ``integral``: accelerations as
-        their exact running integral (:func:`pyibs.quantities.integrated`), taken from
-        the cut's start, where the rod is at rest."""
+    def settings(self, crop: bool, bw="original", factor=1, onset=False, case=None) -> Settings:
+        """The :class:`pyibs.pipeline.Settings` of a case's records (``crop``: the
+        time-domain use, cut to the IRF duration; ``onset``: :data:`ONSET_MARGIN` kept
+        before the trigger) and, with ``case``, of its time-domain IRF."""
+        irf = {}
+        if case is not None:
+            reg = None if case.regularization == "none" else case.regularization
+            irf = {"regularization": reg, "n_averages": case.n_avg, "delay": case.delay}
+        return Settings(
+            record_length=self.config.irf_duration if crop else None,
+            bandwidth=bw,
+            factor=factor,
+            onset_margin=ONSET_MARGIN if onset else 0.0,
+            **irf,
+        )
+
+    def clean_series(self, mat, tip, rod, q, k, crop: bool, integral: bool = False) -> ImpactTest:
+        """Raw series k without its double impacts; for time-domain use cropped
+        (:func:`pyibs.pipeline.cropped`: cut before filtering, cheaper, and the zero-phase
+        filter's edge transients stay outside the samples used). ``integral``:
+        accelerations as their exact running integral (:func:`pyibs.quantities.integrated`),
+        taken from the cut's start, where the rod is at rest."""
         if integral:
             key = (mat, tip, rod, q, k, crop, "integral")
             if key not in self.tests:
-                self.tests[key] = integrated(self._clean(mat, tip, rod, q, k, crop))
+                self.tests[key] = integrated(self.clean_series(mat, tip, rod, q, k, crop))
             return self.tests[key]
         key = (mat, tip, rod, q, k, crop)
         if key not in self.tests:
-            raw = self._raw(mat, tip, rod, q)[k]
-            mask = self._clean_mask(mat, tip, rod, q, k, raw)
-            trig = _trigger(raw.forces[~mask])
-            a, b = 0, raw.n_samples
-            if crop:
-                a = max(0, int(trig.min()) - round(CROP_MARGIN * raw.fs))
-                b = min(
-                    b, int(trig.max()) + round((self.config.irf_duration + CROP_MARGIN) * raw.fs)
-                )
-            keep = ~mask
-            test = raw.replace(forces=raw.forces[keep, a:b], responses=raw.responses[keep, :, a:b])
+            raw = self.raw_series(mat, tip, rod, q)[k]
+            keep = ~self._clean_mask(mat, tip, rod, q, k, raw)
+            test = raw.replace(forces=raw.forces[keep], responses=raw.responses[keep])
             if not crop:  # full records serve one frequency-domain estimate: not kept
                 return test
-            self.tests[key] = test
+            self.tests[key] = cropped(test, self.settings(crop))
         return self.tests[key]
 
-    def processed(self, mat, tip, rod, q, k, domain, bw, factor, onset=False,
-                  integral=False) -> ImpactTest:  # fmt: skip
+    def processed(
+        self, mat, tip, rod, q, k, domain, bw, factor, onset=False, integral=False
+    ) -> ImpactTest:
         """Series k of a rod: double impacts out, bandwidth, alignment, force window
-        (``onset``: :data:`ONSET_MARGIN` kept before the trigger;
-        ``integral``: accelerations integrated first, see :meth:`_clean`)."""
+        (:func:`pyibs.pipeline.conditioned`; ``onset``: :data:`ONSET_MARGIN` kept before
+        the trigger; ``integral``: accelerations integrated first, see :meth:`clean_series`)."""
         crop = domain == "time"
         key = (mat, tip, rod, q, k, crop, bw, factor, onset, integral)
         if key in self.tests:
             return self.tests[key]
-        test = self._clean(mat, tip, rod, q, k, crop, integral)
-        if bw == "downsample":
-            test = downsample(test, factor)
-        elif bw == "lowpass":
-            test = lowpass(test, factor)
-        pre = round(ONSET_MARGIN * test.fs) if onset else 0
-        test = force_window(
-            align_to_trigger(test, level=TRIGGER_LEVEL, pretrigger=pre),
-            threshold=WINDOW_THRESHOLD,
-        )
+        test = self.clean_series(mat, tip, rod, q, k, crop, integral)
+        test = conditioned(test, self.settings(crop, bw, factor, onset))
         if crop:
-            n50 = round(self.config.irf_duration * test.fs)
-            test = test.replace(forces=test.forces[:, :n50], responses=test.responses[:, :, :n50])
             self.tests[key] = test
         return test
 
@@ -123,21 +120,26 @@ class Runner:
             return self.irfs[key]
         t0 = _time.perf_counter()
         columns = []
-        n_series = len(self._raw(c.material, c.tip, rod, c.quantity))
+        settings = self.settings(True, c.bandwidth, c.factor, c.onset, case=c)
+        n_series = len(self.raw_series(c.material, c.tip, rod, c.quantity))
         for k in range(n_series):
             if c.domain != "time":
                 columns.append(self._frequency_column(c, rod, k))
                 continue
-            test = self.processed(c.material, c.tip, rod, c.quantity, k, c.domain, c.bandwidth,
-                                  c.factor, c.onset, c.integrated)  # fmt: skip
-            n50 = round(self.config.irf_duration * test.fs)
-            m = int(_force_length(test.forces).max())
-            q = max(n50 - m + 1 - c.delay, 1)  # the full form needs Q + M - 1 + delay rows
-            n_avg = None if c.n_avg is None else min(c.n_avg, test.n_impacts)
-            reg = None if c.regularization == "none" else c.regularization
-            columns.append(estimate_irf(test, q, method="time", delay=c.delay, n_averages=n_avg,
-                                        regularization=reg))  # fmt: skip
-        irf = ImpulseResponse.from_blocks(columns).completed_by_symmetry(mirror(rod))
+            test = self.processed(
+                c.material,
+                c.tip,
+                rod,
+                c.quantity,
+                k,
+                c.domain,
+                c.bandwidth,
+                c.factor,
+                c.onset,
+                c.integrated,
+            )
+            columns.append(estimate_column(test, settings))
+        irf = complete(columns, mirror(rod), name=rod)
         self.irf_time[key] = _time.perf_counter() - t0
         self.irfs[key] = irf
         return irf
@@ -153,7 +155,8 @@ class Runner:
         kept (it is the study's largest array).
         """
         base_key = (c.material, c.tip, rod, c.quantity, k)
-        q = round(self.config.irf_duration * self._raw(c.material, c.tip, rod, c.quantity)[k].fs)
+        raw = self.raw_series(c.material, c.tip, rod, c.quantity)[k]
+        q = round(self.config.irf_duration * raw.fs)
         if base_key not in self.frequency:
             test = self.processed(c.material, c.tip, rod, c.quantity, k, c.domain, "original", 1)
             self.frequency[base_key] = estimate_irf(test, q + 1, method="frequency", delay=0)
@@ -161,18 +164,19 @@ class Runner:
         if c.delay == 0:
             return h0.truncated(q)
         if c.domain == "frequency":
-            return h0.shifted(1)._replace(delay=1)
-        return h0.truncated(q)._replace(delay=1)
+            return h0.shifted(1).replace(delay=1)
+        return h0.truncated(q).replace(delay=1)
 
     # -- reference ------------------------------------------------------------------
     def reference(self, case: Case, output: str, bw: str, factor: int):
         """(force, response, series test, impact index) of the reference impact at ``output``."""
         c = case
-        series = self._raw(c.material, c.tip, "S0", c.quantity)
+        series = self.raw_series(c.material, c.tip, "S0", c.quantity)
         for k, raw in enumerate(series):
             if output in raw.outputs:
-                test = self.processed(c.material, c.tip, "S0", c.quantity, k, "time", bw, factor,
-                                      c.onset)  # fmt: skip
+                test = self.processed(
+                    c.material, c.tip, "S0", c.quantity, k, "time", bw, factor, c.onset
+                )
                 mask = self._clean_mask(c.material, c.tip, "S0", c.quantity, k, raw)
                 clean = np.flatnonzero(~mask)
                 raw_index = int(clean[0]) if clean.size else 0
@@ -188,25 +192,13 @@ class Runner:
         f_drive, y_drive, ref_test, ref_index = self.reference(c, "S0:1", c.bandwidth, c.factor)
         f_far, y_far, _, _ = self.reference(c, "S0:2", c.bandwidth, c.factor)
         dt = parts[0].dt
-        n = round(self.config.windows[c.material] / dt)
-        if c.onset:  # the same end of the window in time
-            n += round(ONSET_MARGIN / dt)
-        n = min(n, parts[0].n_samples - 1, y_drive.size - 1)
-        # an integrated coupling runs further: the derivative's last samples read beyond
-        # the record (pyibs.quantities.differentiated)
-        limit = min(parts[0].n_samples - 1, y_drive.size - 1)
-        n_c = steps_with_tail(n, limit) if c.integrated else n
+        n, n_c = self._steps(c, parts[0], y_drive)
         extra: dict = {}
         interface = INTERFACE
         if case.interface == "joint":
             interface, extra = variants.joint_interface(self, case, parts, n, choice)
         if choice is not None:
-            extra |= {"factor": choice.factor, "auto_reason": choice.reason,
-                      "auto_min_factor_force": choice.min_factor_force,
-                      "auto_min_factor_noise": choice.min_factor_noise,
-                      "auto_max_factor_eigen": choice.max_factor_eigen,
-                      "auto_rule": choice.rule,
-                      "auto_factors_checked": sorted(choice.stability)}  # fmt: skip
+            extra |= _choice_info(choice)
         # the verdict from the IRFs alone, before coupling (issue: predict instability)
         t0 = _time.perf_counter()
         extra |= variants.stability_info(variants.verdict(parts, interface, n), dt)
@@ -221,43 +213,13 @@ class Runner:
             far_is_drive = res_far is res
             res = differentiated(res, n)
             res_far = res if far_is_drive else differentiated(res_far, n)
-        drive_ref = y_drive[off : off + n]
-        far_ref = y_far[off : off + n]
-        drive = res.response("S1:1")
-        far = res_far.response("S2:2")
-        uncoupled = uncoupled_response(parts[0], "S1:1", f_drive, n, offset=off,
-                                       integrated=c.integrated)  # fmt: skip
-        lam, n_valid = res.interface_forces[0], res.n_valid
-        rod0 = self.experiments[(c.material, c.tip)].rods["S0"]
-        rigid = None
-        if c.quantity != "acceleration":  # the elastic frame of the features
-            rigid = metrics.rigid_body_motion(f_drive, rod0.mass, dt, off + n, c.quantity)[off:]
-        score = metrics.score(
-            drive_ref,
-            drive,
-            dt,
-            time_tol=metrics.time_tolerance(rod0.t_return, dt),
-            quantity=c.quantity,
-            interface_force=lam,
-            applied_force=f_drive,
-            uncoupled=uncoupled,
-            n_valid=n_valid,
-            rigid_body=rigid,
-        )
+        drive_ref, far_ref = y_drive[off : off + n], y_far[off : off + n]
+        drive, far = res.response("S1:1"), res_far.response("S2:2")
+        score = self._score(c, parts[0], res, f_drive, drive_ref, n, off)
         raw_drive = self._unfiltered(c, ref_test, off, n)
-        # errors as the score takes them: the prediction is zero after a divergence
-        stop = n if score.diverged_at is None else round(score.diverged_at / dt)
-        drive_z, far_z = _cut(drive, stop), _cut(far, stop)
-        errors = {
-            "error_rms": score.error_rms,
-            "error_max": score.error_max,
-            "far_error_rms": _safe_error(metrics.rms_error, far_z, far_ref),
-            "error_rms_unfiltered": _safe_error(metrics.rms_error, drive_z, raw_drive),
-            "error_max_unfiltered": _safe_error(metrics.max_error, drive_z, raw_drive),
-        }
-        irf_time = sum(self.irf_time[k] for k in self._keys(c))
+        errors = _errors(score, drive, far, far_ref, raw_drive, n, dt)
         timings = {
-            "irf_time_s": irf_time,
+            "irf_time_s": sum(self.irf_time[k] for k in self._keys(c)),
             "ibs_time_s": ibs_time,
             "check_time_s": check_time,
             "run_time_s": _time.perf_counter() - t_case,
@@ -279,11 +241,48 @@ class Runner:
             drive_ibs=drive,
             far_ref=far_ref,
             far_ibs=far,
-            interface_force=lam,
+            interface_force=res.interface_forces[0],
             gap=gap,
             drive_raw=raw_drive,
         )
         return CaseResult(case, score, errors, timings, info, tr)
+
+    def _steps(self, c: Case, drive_part: ImpulseResponse, y_drive) -> tuple[int, int]:
+        """The window's steps ``n`` and the coupling's ``n_c`` (longer when integrated:
+        the derivative's last samples read beyond the record,
+        :func:`pyibs.quantities.differentiated`)."""
+        dt = drive_part.dt
+        n = round(self.config.windows[c.material] / dt)
+        if c.onset:  # the same end of the window in time
+            n += round(ONSET_MARGIN / dt)
+        limit = min(drive_part.n_samples - 1, y_drive.size - 1)
+        n = min(n, limit)
+        return n, (steps_with_tail(n, limit) if c.integrated else n)
+
+    def _score(self, c: Case, drive_part, res: Coupled, f_drive, drive_ref, n: int, off: int):
+        """:func:`pyibs.metrics.score` of the driving point (the elastic frame for
+        displacements and velocities); ``off``: the coupling's offset before any
+        differentiation."""
+        dt = drive_part.dt
+        uncoupled = uncoupled_response(
+            drive_part, "S1:1", f_drive, n, offset=off, integrated=c.integrated
+        )
+        rod0 = self.experiments[(c.material, c.tip)].rods["S0"]
+        rigid = None
+        if c.quantity != "acceleration":  # the elastic frame of the features
+            rigid = metrics.rigid_body_motion(f_drive, rod0.mass, dt, off + n, c.quantity)[off:]
+        return metrics.score(
+            drive_ref,
+            res.response("S1:1"),
+            dt,
+            time_tol=metrics.time_tolerance(rod0.t_return, dt),
+            quantity=c.quantity,
+            interface_force=res.interface_forces[0],
+            applied_force=f_drive,
+            uncoupled=uncoupled,
+            n_valid=res.n_valid,
+            rigid_body=rigid,
+        )
 
     def _keys(self, c: Case):
         for rod in ("S1", "S2"):
@@ -293,7 +292,7 @@ class Runner:
         """Impacts averaged per series (smallest over the parts' series)."""
         counts = []
         for rod in ("S1", "S2"):
-            for k, raw in enumerate(self._raw(c.material, c.tip, rod, c.quantity)):
+            for k, raw in enumerate(self.raw_series(c.material, c.tip, rod, c.quantity)):
                 n = int((~self._clean_mask(c.material, c.tip, rod, c.quantity, k, raw)).sum())
                 counts.append(n if c.n_avg is None else min(c.n_avg, n))
         return int(min(counts))
@@ -312,26 +311,52 @@ class Runner:
 
 
 def _irf_key(c: Case, rod: str) -> tuple:
-    return (c.material, c.tip, rod, c.quantity, c.domain, c.bandwidth, c.factor, c.n_avg,
-            c.delay, c.regularization, c.onset, c.integrated)  # fmt: skip
-
-
-def _trigger(forces: np.ndarray) -> np.ndarray:
-    """Trigger sample per impact, the rule of :func:`pyibs.preprocess.align_to_trigger`."""
-    f = np.abs(forces)
-    return np.argmax(f >= TRIGGER_LEVEL * f.max(axis=1, keepdims=True), axis=1)
-
-
-def _force_length(forces: np.ndarray) -> np.ndarray:
-    """Index of the last non-zero force sample + 1, per impact (the estimator's ``M_i``)."""
-    nz = forces != 0
-    return forces.shape[1] - np.argmax(nz[:, ::-1], axis=1)
+    return (
+        c.material,
+        c.tip,
+        rod,
+        c.quantity,
+        c.domain,
+        c.bandwidth,
+        c.factor,
+        c.n_avg,
+        c.delay,
+        c.regularization,
+        c.onset,
+        c.integrated,
+    )
 
 
 def _couple(parts, force, n, interface=INTERFACE) -> Coupled:
     with warnings.catch_warnings(), np.errstate(all="ignore"):
         warnings.simplefilter("ignore", InstabilityWarning)
         return couple(parts, interface, {"S1:1": force}, n, check=False)
+
+
+def _choice_info(choice) -> dict:
+    """The record fields of an automatic bandwidth choice."""
+    return {
+        "factor": choice.factor,
+        "auto_reason": choice.reason,
+        "auto_min_factor_force": choice.min_factor_force,
+        "auto_min_factor_noise": choice.min_factor_noise,
+        "auto_max_factor_eigen": choice.max_factor_eigen,
+        "auto_rule": choice.rule,
+        "auto_factors_checked": sorted(choice.stability),
+    }
+
+
+def _errors(score, drive, far, far_ref, raw_drive, n: int, dt: float) -> dict:
+    """Error figures as the score takes them: the prediction is zero after a divergence."""
+    stop = n if score.diverged_at is None else round(score.diverged_at / dt)
+    drive_z, far_z = _cut(drive, stop), _cut(far, stop)
+    return {
+        "error_rms": score.error_rms,
+        "error_max": score.error_max,
+        "far_error_rms": _safe_error(metrics.rms_error, far_z, far_ref),
+        "error_rms_unfiltered": _safe_error(metrics.rms_error, drive_z, raw_drive),
+        "error_max_unfiltered": _safe_error(metrics.max_error, drive_z, raw_drive),
+    }
 
 
 def _cut(y: np.ndarray, stop: int) -> np.ndarray:
@@ -357,7 +382,7 @@ def group_results(runner: Runner, group, config: StudyConfig, report) -> tuple[l
 
 def lab_group(group, seed, lab_config, config, queue):
     """One (material, tip) group: laboratory, then its cases (runs in a worker)."""
-    from .lab import paper_experiment  # the laboratory is only needed here
+    from ..lab import paper_experiment  # the laboratory is only needed here
 
     with one_thread(None):
         t0 = _time.perf_counter()
@@ -397,8 +422,9 @@ def diagnostics(runner: Runner, group, results) -> dict:
     out: dict = {"irf_start": {}, "spectra": {}, "backconv": {}, "drift": {}}
     rod0 = runner.experiments[group].rods
     out["f1"] = {name: float(r.f1) for name, r in rod0.items()}
-    variants = [(dom, d) for dom in cfg.domains for d in cfg.delays
-                if dom != "frequency-paper" or d == 1]  # fmt: skip
+    variants = [
+        (dom, d) for dom in cfg.domains for d in cfg.delays if dom != "frequency-paper" or d == 1
+    ]
     for q in cfg.quantities:
         start = {}
         for dom, d in variants:
