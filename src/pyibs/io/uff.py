@@ -1,10 +1,10 @@
 """Universal File Format data set 58 / 58b (function at nodal DOF): impact time records.
 
 Reading and writing go through `pyuff <https://github.com/ladisk/pyuff>`_, a core
-dependency of pyibs (pure Python; UFF 58 is what analysers write). Only time records are read: a data set 58 whose
-function type (record 6, field 1) is not 1 "time response", or whose ordinate is
-complex, is refused with an error naming the data set. Other data set types (geometry,
-units …) are skipped.
+dependency of pyibs (pure Python; UFF 58 is what analysers write). Only time records are
+read: a data set 58 whose function type (record 6, field 1) is not 1 "time response",
+or whose ordinate is complex, is refused with an error naming the data set. Other data
+set types (geometry, units …) are skipped.
 
 What is read from each record
 -----------------------------
