@@ -373,7 +373,7 @@ def test_back_convolution_error_normalised_to_the_measured_maximum(roundoff):
     # a known IRF error: δ at sample 10 of output 1 adds dt · δ · f[k - 11]
     bad = irf.data.copy()
     bad[0, 0, 10] += 1.0 / DT
-    res = back_convolution(irf._replace(data=bad), test, n_steps=200)
+    res = back_convolution(irf.replace(data=bad), test, n_steps=200)
     expect = np.abs(test.forces).max(axis=1) / np.abs(test.responses[:, 0, :200]).max(axis=1)
     roundoff.check(rel_err(res.peak_error[:, 0], expect), bound, "a known IRF error")
     roundoff.check(res.peak_error[:, 1].max(), bound, "the output without it")

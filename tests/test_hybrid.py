@@ -84,7 +84,7 @@ def test_check_compatible_names_the_difference(rods):
     with pytest.raises(ValueError, match=r"quantity='acceleration'"):
         check_compatible([a, newmark_irf(rods[1], DT, 50, "acceleration")])
     with pytest.raises(ValueError, match=r"delay=0"):
-        check_compatible([a, a._replace(delay=0, outputs=("x", "y"), inputs=("x", "y"))])
+        check_compatible([a, a.replace(delay=0, outputs=("x", "y"), inputs=("x", "y"))])
     with pytest.raises(ValueError, match="like must be an ImpulseResponse"):
         numerical_part(rods[0], "irf")
 
@@ -96,7 +96,7 @@ def test_experimental_and_numerical_parts_in_one_coupling(rods, roundoff):
     s1, s2 = rods
     n = 700
     experimental = ImpulseResponse(
-        numerical_part(s1, newmark_irf(s1, DT, n, "velocity")._replace(delay=0)).data,
+        numerical_part(s1, newmark_irf(s1, DT, n, "velocity").replace(delay=0)).data,
         DT, ("S1:1", "S1:2"), ("S1:1", "S1:2"), "velocity", delay=0,
     )  # fmt: skip
     numerical = numerical_part(s2, like=experimental)

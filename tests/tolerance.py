@@ -127,7 +127,7 @@ def filter_condition(g: np.ndarray, x: np.ndarray) -> float:
 def to_float32(x):
     """``x`` rounded to float32 precision (kept as float64 for the float64 code paths)."""
     if isinstance(x, ImpulseResponse):
-        return x._replace(data=to_float32(x.data))
+        return x.replace(data=to_float32(x.data))
     if isinstance(x, Mapping):
         return {k: to_float32(v) for k, v in x.items()}
     if isinstance(x, (list, tuple)):
@@ -272,7 +272,7 @@ def _as_coupled(parts, shifted: bool):
     """The parts as the coupling uses them: shifted back one sample by the shift rule."""
     if not shifted:
         return parts
-    return [p.shifted(1) if p.delay == 1 else p.shifted(1)._replace(delay=1) for p in parts]
+    return [p.shifted(1) if p.delay == 1 else p.shifted(1).replace(delay=1) for p in parts]
 
 
 def kernel_of(parts, interface, shifted: bool = False) -> np.ndarray:
