@@ -11,15 +11,16 @@ import pytest
 from pyibs import io as pio
 from pyibs.bandwidth import choose_factor
 from pyibs.cli import main
+from pyibs.job import read_force
 from pyibs.lab import LabConfig, paper_experiment
 from pyibs.study import StudyConfig, run_study
 
 LAB = ["--material", "aluminium", "--tip", "steel", "--seed", "1", "--duration", "0.08",
        "--impacts", "4", "--quantity", "velocity", "--record-length", "0.02"]  # fmt: skip
-#: Agreement with the in-memory study, relative to the response maximum. Native, MAT and
-#: CSV (17 significant digits) store float64 exactly; ASCII UFF 58 keeps 12 significant
-#: digits per value (relative 5e-12), which the coupling carries as ~1e-11.
-TOLERANCE = {"native": 1e-12, "mat": 1e-12, "csv": 1e-12, "uff": 1e-9}
+#: Native, MAT and CSV (17 significant digits) store float64 exactly: the job on their
+#: files is the study's computation on the same numbers, bit for bit. ASCII UFF 58 keeps
+#: 12 significant digits per value: its job is the same computation on those decimals.
+EXACT = ("native", "mat", "csv")
 
 
 @pytest.fixture(scope="module")
@@ -40,10 +41,6 @@ def exports(tmp_path_factory):
     return tmp_path_factory.mktemp("exports")
 
 
-def _rel(a, b) -> float:
-    return float(np.abs(np.asarray(a) - b).max() / np.abs(b).max())
-
-
 @pytest.mark.parametrize("fmt", ["native", "mat", "csv", "uff"])
 def test_export_then_run_reproduces_the_api(fmt, exports, study_case, capsys):
     out = exports / fmt
@@ -58,10 +55,24 @@ def test_export_then_run_reproduces_the_api(fmt, exports, study_case, capsys):
     drive = pio.read(res / "coupled.npz")
     far = pio.read(res / "coupled_2.npz")
     tr = study_case.traces
-    tol = TOLERANCE[fmt]
-    assert _rel(drive.response("S1:1"), tr.drive_ibs) <= tol
-    assert _rel(far.response("S2:2"), tr.far_ibs) <= tol
-    assert _rel(drive.interface_forces[0], tr.interface_force) <= tol
+    if fmt in EXACT:
+        np.testing.assert_array_equal(drive.response("S1:1"), tr.drive_ibs)
+        np.testing.assert_array_equal(far.response("S2:2"), tr.far_ibs)
+        np.testing.assert_array_equal(drive.interface_forces[0], tr.interface_force)
+    else:
+        # the same job on native files holding the UFF files' numbers gives the same bits:
+        # the reader delivers exactly what the file holds (tests/test_io_uff.py), and no
+        # step after it knows which format the records came from
+        same = exports / "uff-as-native"
+        same.mkdir()
+        for f in out.glob("*.uff"):
+            pio.write(pio.read(f), same / f.with_suffix(".npz").name)
+        text = (out / "job.toml").read_text(encoding="utf-8")
+        (same / "job.toml").write_text(text.replace(".uff", ".npz"), encoding="utf-8")
+        assert main(["run", str(same / "job.toml"), "--no-figures", "-q"]) == 0
+        again = pio.read(same / "results-velocity" / "coupled.npz")
+        np.testing.assert_array_equal(again.response("S1:1"), drive.response("S1:1"))
+        np.testing.assert_array_equal(again.interface_forces, drive.interface_forces)
     record = json.loads((res / "results.json").read_text(encoding="utf-8"))
     assert record["comparisons"][0]["symbol"] == study_case.score.symbol
     assert record["meta"]["n_steps"] == tr.time.size
@@ -78,7 +89,7 @@ def native(tmp_path_factory):
     return out
 
 
-def test_identify_couple_plot(native, tmp_path, capsys):
+def test_identify_couple_plot(native, tmp_path, capsys, roundoff):
     sym = {"S1": ["--symmetry", "S1:1=S1:2", "--symmetry", "S1:2=S1:1"],
            "S2": ["--symmetry", "S2:1=S2:2", "--symmetry", "S2:2=S2:1"]}  # fmt: skip
     for rod, ext in (("S1", ".npz"), ("S2", ".csv")):
@@ -95,7 +106,11 @@ def test_identify_couple_plot(native, tmp_path, capsys):
     assert main(args) == 0
     c = pio.read(tmp_path / "c.mat")
     assert c.n_steps == 100 and c.interface == (("S1:2", "S2:1"),)
-    np.testing.assert_allclose(c.response("S1:2"), c.response("S2:1"), atol=1e-9)
+    # the interface moves together, within the coupling's round-off (the force as the
+    # command read it: pyibs.job.read_force, processed)
+    force, _ = read_force(native / "S0_velocity_1.npz", process=True)
+    parts = [pio.read(tmp_path / "hS1.npz"), pio.read(tmp_path / "hS2.csv")]
+    roundoff.compatible(parts, {"S1:1": force}, c, "S1:2", "S2:1")
     for f in ("c.mat", "hS1.npz"):
         assert main(["plot", str(tmp_path / f), "-q"]) == 0
         assert (tmp_path / f).with_suffix(".png").stat().st_size > 1000

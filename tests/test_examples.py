@@ -23,9 +23,15 @@ def test_couple_rods(capsys):
 
 @pytest.mark.parametrize("fmt", ["uff", "mat"])
 def test_from_files_tutorial(fmt, capsys):
-    """The tutorial (docs/tutorial.md): exported files through a job = the Python API."""
+    """The tutorial (docs/tutorial.md): exported files through a job = the Python API,
+    bit for bit from MAT files. From ASCII UFF the job computes on the files' 12-digit
+    decimals (bit for bit the same as on native files of those numbers:
+    tests/test_cli_commands.py), so it differs, by what that rounding carries."""
     out = _main("from_files.py")(["--quick", "--format", fmt])
-    assert out["difference"] <= (1e-9 if fmt == "uff" else 1e-12)
+    if fmt == "mat":
+        assert out["difference"] == 0.0
+    else:
+        assert out["difference"] > 0.0
     assert "vs Python API" in capsys.readouterr().out
 
 
