@@ -31,7 +31,7 @@ from tolerance import (
 )
 
 #: both iterations converged to rounding (as in tests/test_nonlinear.py)
-TOLERANCE = 10 * U
+TOLERANCE = 100 * U
 
 
 def rel_err(a, b):

@@ -47,10 +47,12 @@ def rel_err(a, b):
     return np.abs(a - b).max() / np.abs(b).max()
 
 
-#: the iteration tolerances of both computations in the exactness tests: 10 u, where the
-#: Newton iterations of either stop only when rounding is all that is left (their
-#: defaults, 1e-12, would let a converged run differ from the exact one by more)
-LAW_TOLERANCE = NEWTON_TOLERANCE = 10 * U
+#: the iteration tolerances of both computations in the exactness tests: 100 u. A
+#: residual's own rounding is a few u of its terms, so Newton reaches this on any machine
+#: (neither loop has a stagnation exit to fall back on), while the defaults, 1e-12 ≈
+#: 4500 u, would let a converged run differ from the exact one by more than rounding.
+#: The bounds count it as a local error of that size (tolerance.nonlinear_bounds).
+LAW_TOLERANCE = NEWTON_TOLERANCE = 100 * U
 
 
 def policy(models, parts, interface, forces, result, reference, quantity, **kw):
@@ -140,13 +142,20 @@ def test_fast_and_stepping_agree_with_a_law(rods, roundoff):
     # judged on the system linearised along the gap history (tolerance.linearized)
     history = newmark_nonlinear(rods, interface, force, DT, 1500)
     lin = linearized(interface, history.displacement, history.velocity)
-    gamma = 2 * LAMBDA * np.sqrt(1500) * (U + LAW_TOLERANCE)
+    # each run: its rounding (independent from step to step) and its law tolerance (which
+    # may keep its sign), twice
+    gamma = LAMBDA * np.sqrt(1500) * U
     kappa = coupling_condition(parts, lin, force, a)
-    roundoff.check(rel_err(b.responses["S2:2"], a.responses["S2:2"]), gamma * kappa["S2:2"])
+    sign = coupling_condition(parts, lin, force, a, rss=False)
+    bound = 2 * (gamma * kappa["S2:2"] + LAW_TOLERANCE * sign["S2:2"])
+    roundoff.check(rel_err(b.responses["S2:2"], a.responses["S2:2"]), bound)
     y = kernel_of(parts, lin)
     lam = np.ascontiguousarray(a.interface_forces.T)[:, :, None]
     r = np.einsum("ipq,iqc->ipc", y, lam)
-    bound = gamma * volterra_condition(y, r, lam)
+    bound = 2 * (
+        gamma * volterra_condition(y, r, lam)
+        + LAW_TOLERANCE * volterra_condition(y, r, lam, rss=False)
+    )
     roundoff.check(rel_err(b.interface_forces, a.interface_forces), bound, "λ")
 
 

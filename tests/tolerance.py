@@ -175,7 +175,13 @@ _NO_GUARD = DivergenceGuard(floor=1.0, growth=np.inf, hard_limit=np.inf)
 
 
 def coupling_condition(
-    parts: Sequence[ImpulseResponse], interface, forces, result, free_responses=None
+    parts: Sequence[ImpulseResponse],
+    interface,
+    forces,
+    result,
+    free_responses=None,
+    *,
+    rss: bool = True,
 ) -> dict:
     """κ per DOF of a linear IBS coupling: rounding errors amplified into each response.
 
@@ -196,6 +202,10 @@ def coupling_condition(
     the responses' terms as they join the coupling. Using ``H Bᵀ T⁻¹`` rather than
     ``|H Bᵀ| |T⁻¹|`` matters: the multipliers of free-free displacement kernels are
     ill-conditioned, the responses are not, and κ says so.
+
+    ``rss=False`` replaces ``rss`` by ``|H Bᵀ T⁻¹| * (…)``: the bound for local errors
+    that are not independent from step to step — an input IRF's own error, an
+    iteration's tolerance — which may add with one sign.
     """
     parts = _as_coupled(list(parts), result.shifted)
     booleans = boolean_matrices(parts, [tuple(p[:2]) for p in interface])
@@ -232,13 +242,13 @@ def coupling_condition(
         local = local + norm_y * np.sqrt(np.cumsum(lam**2, axis=1)).max(axis=0)
     kappa = {}
     for part, m, direct in terms:
-        total = dt * (_abs_conv(m, local, n, rss=True) + direct)
+        total = dt * (_abs_conv(m, local, n, rss=rss) + direct)
         for k, lab in enumerate(part.outputs):
             kappa[lab] = float(total[k].max() / np.abs(result.responses[lab][:n]).max())
     return kappa
 
 
-def volterra_condition(y: np.ndarray, r: np.ndarray, x: np.ndarray) -> float:
+def volterra_condition(y: np.ndarray, r: np.ndarray, x: np.ndarray, *, rss=True) -> float:
     """κ of the solution ``x`` (K, p, c) of ``Σ_{i≤m} Y[m−i] x[i] = r[m]`` (``pyibs._volterra``).
 
     Forward substitution, stepped or divided, has a backward error of the form
@@ -254,7 +264,7 @@ def volterra_condition(y: np.ndarray, r: np.ndarray, x: np.ndarray) -> float:
     local += np.abs(r[:k]).transpose(1, 2, 0)  # (p, c, K)
     spread = np.zeros((p, c, k))
     for j in range(c):
-        spread[:, j] = _abs_conv(z.transpose(1, 2, 0), local[:, j], k, rss=True)
+        spread[:, j] = _abs_conv(z.transpose(1, 2, 0), local[:, j], k, rss=rss)
     return float(spread.max() / np.abs(x).max())
 
 
@@ -376,7 +386,9 @@ def spectral_condition(forces: np.ndarray, n_fft: int) -> tuple[float, int]:
     return float(s_ff.max() / s_ff.min()), max(1, math.ceil(math.log2(n_fft)))
 
 
-def newmark_condition(model, loads: np.ndarray, dt: float, quantity, *, v0=None) -> dict:
+def newmark_condition(
+    model, loads: np.ndarray, dt: float, quantity, *, v0=None, rss: bool = True
+) -> dict:
     """κ per labelled DOF of an average-acceleration Newmark run (``pyibs.models``).
 
     Each step solves ``K_eff a = p − C v_p − K d_p`` and updates ``d, v``; its rounding
@@ -389,7 +401,9 @@ def newmark_condition(model, loads: np.ndarray, dt: float, quantity, *, v0=None)
     ``loads`` are the run's Newmark loads at the labelled DOFs (n_labels, n_steps);
     ``v0`` an initial velocity of every coordinate (m/s), as
     :func:`pyibs.models.newmark_free_response` takes it. ``quantity`` may be a tuple:
-    then a dict per quantity is returned.
+    then a dict per quantity is returned. ``rss=False`` adds the carried errors without
+    cancellation: the bound for local errors that may share their sign from step to step
+    (an iteration's tolerance), where rounding's are independent.
     """
     from pyibs.models import FEModel
     from pyibs.models.newmark import newmark_run
@@ -413,7 +427,7 @@ def newmark_condition(model, loads: np.ndarray, dt: float, quantity, *, v0=None)
     out = {}
     for q in (quantity,) if isinstance(quantity, str) else quantity:
         g_out = np.einsum("lq,qjn->ljn", obs, green[q][:, :, 1:])
-        spread = _abs_conv(g_out, local, n, rss=True)  # (labels, n)
+        spread = _abs_conv(g_out, local, n, rss=rss)  # (labels, n)
         y = obs @ run[q][:, 0, -n:]
         out[q] = {
             lab: float(spread[k].max() / np.abs(y[k]).max()) for k, lab in enumerate(model.labels)
@@ -464,9 +478,10 @@ def nonlinear_bounds(
 
     Both sides are judged on the linearised system (:func:`linearized`): the coupling by
     :func:`coupling_condition`, the Newmark reference by :func:`newmark_condition` of the
-    assembled linearised model. Each adds its rounding γ and its iteration tolerance
-    (Newton stops at a residual of ``tolerance`` relative to the step's forces: a local
-    error like rounding, of that size). ``v0``: the reference's initial coordinate
+    assembled linearised model. Each adds its rounding, λ√n·u κ, and its iteration
+    tolerance (Newton stops at a residual of ``tolerance`` relative to the step's forces:
+    a local error of that size, which may keep its sign from step to step, so carried
+    without cancellation, ``rss=False``). ``v0``: the reference's initial coordinate
     velocities, ``free_responses`` the coupling's (see :func:`coupling_condition`).
     """
     from pyibs.models import primal_assembly
@@ -475,15 +490,19 @@ def nonlinear_bounds(
     n = result.n_valid
     gamma = LAMBDA * math.sqrt(n)
     kappa_c = coupling_condition(parts, lin, forces, result, free_responses)
+    sign_c = coupling_condition(parts, lin, forces, result, free_responses, rss=False)
     model = primal_assembly(models, lin)
     loads = np.zeros((len(model.labels), n))
     for lab, f in forces.items():
         f = np.asarray(f, dtype=float)[: n - 1]
         loads[model.labels.index(lab), 1 : 1 + f.size] = f
     kappa_n = newmark_condition(model, loads, result.dt, QUANTITIES, v0=v0)
-    g_ibs, g_ref = gamma * (U + law_tolerance), gamma * (U + newton_tolerance)
+    sign_n = newmark_condition(model, loads, result.dt, QUANTITIES, v0=v0, rss=False)
+    g_u = gamma * U
     bounds = {
-        lab: g_ibs * kappa_c[lab] + g_ref * kappa_n[quantity][lab]
+        lab: g_u * (kappa_c[lab] + kappa_n[quantity][lab])
+        + law_tolerance * sign_c[lab]
+        + newton_tolerance * sign_n[quantity][lab]
         for lab in kappa_c
         if lab in kappa_n[quantity]
     }
@@ -491,7 +510,8 @@ def nonlinear_bounds(
     y = kernel_of(parts, lin, result.shifted)[:n]
     lam = np.ascontiguousarray(result.interface_forces[:, :n].T)[:, :, None]
     r = np.einsum("ipq,iqc->ipc", y, lam)
-    lam_ibs = g_ibs * volterra_condition(y, r, lam)
+    lam_ibs = g_u * volterra_condition(y, r, lam)
+    lam_ibs += law_tolerance * volterra_condition(y, r, lam, rss=False)
     bounds["λ"] = []
     for k, pair in enumerate(interface):
         bound = lam_ibs
@@ -501,8 +521,8 @@ def nonlinear_bounds(
             for q, coef in (("displacement", tangent.stiffness), ("velocity", tangent.damping)):
                 for lab in pair[:2]:
                     if lab is not None and coef:
-                        size = np.abs(reference.response(q)[lab]).max()
-                        bound += g_ref * coef * kappa_n[q][lab] * size / scale
+                        size = coef * np.abs(reference.response(q)[lab]).max() / scale
+                        bound += size * (g_u * kappa_n[q][lab] + newton_tolerance * sign_n[q][lab])
         bounds["λ"].append(bound)
     return bounds
 
