@@ -16,6 +16,7 @@ from pyibs.models import (
 from conftest import DT, hertz_pulse
 from tolerance import (
     LAMBDA,
+    REFERENCE,
     U,
     coupling_condition,
     formula_bound,
@@ -130,7 +131,7 @@ def test_assemble_irf_equals_the_assembled_model_irf(rods, quantity, roundoff):
         impulse = {lab: np.r_[1.0 / DT, np.zeros(n - 1)]}
         kappa = coupling_condition(parts, interface, impulse, couple(parts, interface, impulse, n))
         for i, out in enumerate(labels):
-            bound = roundoff_bound(kappa[out], n)
+            bound = roundoff_bound(kappa[out], n, computations=REFERENCE)
             roundoff.check(
                 rel_err(assembled.data[i, j], truth_irf.data[i, j]), bound, f"{out}/{lab}"
             )
@@ -170,7 +171,10 @@ def test_shift_rule_triggers_when_interface_h0_is_not_positive(rods):
     # shifting h'[j] = h[j+1] recovers the original IRFs: same numbers, one sample later
     for lab in plain.responses:
         np.testing.assert_array_equal(shifted.responses[lab], plain.responses[lab])
-    np.testing.assert_allclose(shifted.time, plain.time + DT)
+    # (k + 1 + 1) dt against (k + 1) dt + dt: a product and a sum on each side
+    np.testing.assert_allclose(
+        shifted.time, plain.time + DT, rtol=formula_bound(2, computations=2), atol=0
+    )
     with pytest.raises(ValueError, match="singular"):
         couple(delayed, interface, force, 400, shift=False)
     assert couple(parts, interface, force, 400, shift=True).shifted

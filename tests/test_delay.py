@@ -13,7 +13,15 @@ import pytest
 
 from pyibs import ImpulseResponse, assemble_irf, boolean_matrices, couple
 
-from tolerance import LD, coupling_condition, inverse_ld, rel_err, roundoff_bound, to_float32
+from tolerance import (
+    LD,
+    REFERENCE,
+    coupling_condition,
+    inverse_ld,
+    rel_err,
+    roundoff_bound,
+    to_float32,
+)
 
 DT = 1e-3
 N = 400
@@ -114,6 +122,12 @@ def test_state_space_parts_couple_exactly(delay, method, roundoff):
         method=method,
     )
     assert result.delay == delay and not result.shifted and result.stable
+    # the grounded DOF stays at rest: what it shows is no more than the rounding its terms
+    # carry there (κ relative to its own maximum: the spread is γ κ max |y|)
+    kappa = coupling_condition(irfs, interface, forces, result)
+    scale = max(np.abs(result.responses[lab]).max() for lab in labels)
+    rest = np.abs(result.responses["P:1"]).max() / scale
+    roundoff.check(rest, roundoff_bound(kappa["P:1"], N) * rest, "P:1 at rest")
 
 
 def test_delay_zero_assembled_irf_matches_state_space(roundoff):
@@ -132,7 +146,7 @@ def test_delay_zero_assembled_irf_matches_state_space(roundoff):
     low = assemble_irf(to_float32(irfs), interface, 100).data[:, assembled.inputs.index("Q:2")]
     worst32 = 0.0
     for i, lab in enumerate(assembled.outputs):
-        bound = roundoff_bound(kappa[lab], 100)
+        bound = roundoff_bound(kappa[lab], 100, computations=REFERENCE)
         roundoff.check(rel_err(column[i], y_true[i, :100].astype(float)), bound, lab)
         worst32 = max(worst32, rel_err(low[i], y_true[i, :100].astype(float)) / bound)
     roundoff.fails_in_float32(worst32, 1.0)

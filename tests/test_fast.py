@@ -62,7 +62,7 @@ def assert_same(roundoff, fast, step, parts, interface, forces, *, forces_too=Tr
     assert (fast.stable, fast.n_valid, fast.shifted) == (step.stable, step.n_valid, step.shifted)
     k = step.n_valid
     kappa = coupling_condition(parts, interface, forces, step)
-    grounded = {pair[0] for pair in interface if pair[1] is None}
+    grounded = {pair[0] for pair in interface if len(pair) == 2 and pair[1] is None}
     for lab in step.labels:
         if lab not in grounded:
             bound = roundoff_bound(kappa[lab], k, computations=2)

@@ -52,7 +52,9 @@ def test_downsample_equals_scipy_decimate(factor):
 def test_filter_is_the_documented_chebyshev():
     sos = decimation_filter(5)
     np.testing.assert_array_equal(sos, signal.cheby1(8, 0.05, 0.8 / 5, output="sos"))
-    assert cutoff_frequency(FS, 5) == pytest.approx(0.8 * FS / 10)
+    assert cutoff_frequency(FS, 5) == pytest.approx(
+        0.8 * FS / 10, rel=formula_bound(3, computations=2)
+    )
     _, resp = signal.sosfreqz(sos, worN=[0.8 / 5 * np.pi * 0.999], fs=2 * np.pi)
     # corner: end of the ripple band, within the round-off of a gain over 4 sections
     assert abs(20 * np.log10(abs(resp[0]))) <= 0.05 + db_bound(formula_bound(64))
@@ -70,7 +72,8 @@ def test_lowpass_keeps_fs_and_the_passband():
     mid = slice(1000, n - 1000)  # away from the edge transients
     # zero phase: the passband tone passes in place (ripple 0.05 dB, twice: ≤ 1.2 %)
     np.testing.assert_allclose(out.forces[0, mid], np.sin(2 * np.pi * f_pass * t[mid]), atol=0.012)
-    np.testing.assert_allclose(out.responses[0, 1], 2 * out.forces[0])
+    # doubling is exact in binary arithmetic, through every operation of the filter
+    np.testing.assert_array_equal(out.responses[0, 1], 2 * out.forces[0])
     # same filter as downsample: every factor-th sample coincides
     np.testing.assert_array_equal(out.forces[:, ::factor], downsample(test, factor).forces)
     np.testing.assert_array_equal(lowpass_array(x, factor), out.forces[0])

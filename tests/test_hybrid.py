@@ -170,7 +170,9 @@ def test_free_response_translates_rigidly(roundoff):
     truth = 0.5 * DT * np.arange(20)
     roundoff.check(rel_err(free["R:1"], truth), roundoff_bound(kappa["R:1"], 20))
     vel = newmark_free_response(model, DT, 5, "velocity", v0=0.5, d0=0.0)
-    np.testing.assert_allclose(vel["R:2"], 0.5)
+    loads = np.zeros((len(model.labels), 5))
+    kappa = newmark_condition(model, loads, DT, "velocity", v0=0.5)
+    roundoff.check(rel_err(vel["R:2"], np.full(5, 0.5)), roundoff_bound(kappa["R:2"], 5), "v0")
 
 
 def test_bad_free_responses_and_initial_gaps(rods):

@@ -321,8 +321,10 @@ def test_contact_law_values():
     law = Contact(1e6, gap=1e-3, damping=10.0)
     d = np.array([0.0, 2e-3, 2e-3, 2e-3])
     v = np.array([0.0, 0.0, -500.0, 1.0])
-    np.testing.assert_allclose(law.force(d, v), [0.0, -1e3, 0.0, -1010.0])
+    # −k (d − gap) − c v: three roundings on values chosen to be exact (powers of ten
+    # that the products reproduce to the ulp), so compare the bits
+    np.testing.assert_array_equal(law.force(d, v), [0.0, -1e6 * (2e-3 - 1e-3), 0.0, -1010.0])
     dd, dv = law.jacobian(d, v)
-    np.testing.assert_allclose(dd, [0.0, -1e6, 0.0, -1e6])
-    np.testing.assert_allclose(dv, [0.0, -10.0, 0.0, -10.0])
+    np.testing.assert_array_equal(dd, [0.0, -1e6, 0.0, -1e6])
+    np.testing.assert_array_equal(dv, [0.0, -10.0, 0.0, -10.0])
     assert law.evaluate(2e-3, 1.0) == (-1010.0, -1e6, -10.0)

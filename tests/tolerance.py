@@ -529,6 +529,11 @@ def nonlinear_bounds(
 
 # ------------------------------------------------------- extended-precision references
 LD = np.longdouble
+#: x87 extended precision (u = 2⁻⁶⁴) where the platform has it; where ``longdouble`` is
+#: plain float64 (Windows, macOS on arm64) the "reference" errs like the computation
+#: under test, and the bounds count it as a second computation
+EXTENDED = float(np.finfo(LD).eps) < 1e-18
+REFERENCE = 1 if EXTENDED else 2
 
 
 def inverse_ld(a: np.ndarray, dtype=LD) -> np.ndarray:
@@ -694,7 +699,7 @@ class Roundoff:
         steps = result.n_valid
         worst32 = 0.0
         for lab in labels:
-            bound = roundoff_bound(kappa[lab], steps)
+            bound = roundoff_bound(kappa[lab], steps, computations=REFERENCE)
             ref = np.asarray(truth[lab][:steps], dtype=np.float64)
             self.check(rel_err(result.responses[lab][:steps], ref), bound, lab)
             worst32 = max(worst32, rel_err(low.responses[lab][:steps], ref) / bound)
@@ -706,7 +711,7 @@ class Roundoff:
                 "pqm->mpq",
                 convolve_arrays(y.transpose(1, 2, 0), x.transpose(1, 2, 0), steps, delay=0),
             )
-            bound = roundoff_bound(volterra_condition(y, r, x), steps)
+            bound = roundoff_bound(volterra_condition(y, r, x), steps, computations=REFERENCE)
             ref = np.asarray(lam[:, :steps], dtype=np.float64)
             self.check(rel_err(result.interface_forces[:, :steps], ref), bound, "λ")
         return result
