@@ -67,11 +67,11 @@ def test_two_rods_equal_the_assembled_newmark_model(rods, quantity, roundoff):
     eps = max(rel_err(p.data, e.data) for p, e in zip(parts64, exact(rods, quantity), strict=True))
     plain = couple(parts64, interface, force)
     kappa = coupling_condition(parts64, interface, force, plain)
-    gamma = LAMBDA * np.sqrt(N) * U + eps
+    # an input's error is not independent from step to step: carried without cancellation
+    carried = coupling_condition(parts64, interface, force, plain, rss=False)
     for lab in labels:
-        roundoff.check(
-            rel_err(plain.responses[lab], ref[lab]), gamma * kappa[lab], f"float64 {lab}"
-        )
+        bound = LAMBDA * np.sqrt(N) * U * kappa[lab] + eps * carried[lab]
+        roundoff.check(rel_err(plain.responses[lab], ref[lab]), bound, f"float64 {lab}")
 
 
 @pytest.mark.parametrize("quantity", QUANTITIES)

@@ -17,11 +17,11 @@ from pyibs.signals import ImpactTest
 from tolerance import (
     LAMBDA,
     db_bound,
-    filter_condition,
     formula_bound,
     rel_err,
     roundoff_bound,
     to_float32,
+    zero_phase_condition,
 )
 
 # (passband ripple of the zero-phase gain in dB, its attenuation from the new Nyquist
@@ -29,6 +29,11 @@ from tolerance import (
 SPECS = {"cheby1": (0.1, 45.0), "butter": (6.03, 31.0), "fir": (0.02, 59.0)}
 #: the round-off of a gain evaluated section by section (a few dozen roundings), in dB
 GAIN_DB = db_bound(formula_bound(64))
+
+
+def terms(factor, design):
+    """The policy's n: a second-order section's update sums 5 terms, an FIR output all taps."""
+    return filter_design(factor, "fir").size if design == "fir" else 5
 
 
 def db(gain):
@@ -55,7 +60,9 @@ def test_zero_phase_and_agreement_with_the_design(design, roundoff):
     y = lowpass_array(x, factor, design=design)
     # zero phase: the impulse response is even about the impulse (edges far away): the
     # two halves are two filterings of one impulse (forward-backward, or one FIR)
-    bound = roundoff_bound(filter_condition(y, x), n, computations=2)
+    bound = roundoff_bound(
+        zero_phase_condition(factor, design, x), terms(factor, design), computations=2
+    )
     left, right = y[n // 2 - 500 : n // 2], y[n // 2 + 500 : n // 2 : -1]
     roundoff.check(np.abs(left - right).max() / np.abs(y).max(), bound, "even")
     # and its spectrum is the documented real zero-phase gain: the imaginary part is the
@@ -77,10 +84,9 @@ def test_a_symmetric_pulse_stays_in_place(roundoff):
     for design in DESIGNS:
         y = lowpass_array(np.stack([x, 3 * x]), 5, design=design, axis=1)
         assert np.argmax(y[0]) == n // 2
-        impulse = np.zeros(n)
-        impulse[n // 2] = 1.0
-        g = lowpass_array(impulse, 5, design=design)
-        bound = roundoff_bound(filter_condition(g, x), n, computations=2)
+        bound = roundoff_bound(
+            zero_phase_condition(5, design, x), terms(5, design), computations=2
+        )
         roundoff.check(rel_err(y[1], 3 * y[0]), bound, design)
         low = lowpass_array(to_float32(3 * x), 5, design=design)
         roundoff.fails_in_float32(rel_err(low, 3 * y[0]), bound, design)

@@ -96,16 +96,21 @@ def test_estimated_parts_couple_like_the_exact_assembly(method, form, delay, rou
     # the IRFs' relative error ε enters the coupling's terms as its own rounding γ does
     # (tolerance.coupling_condition), so the responses err by (γ + ε) κ at most
     kappa = coupling_condition(irfs, interface, forces, result)
-    gamma = LAMBDA * np.sqrt(N_STEPS) * U + eps
+    # the estimates' error is not independent from step to step: carried without
+    # cancellation (rss=False), beside the coupling's own rounding
+    carried = coupling_condition(irfs, interface, forces, result, rss=False)
+    gamma = LAMBDA * np.sqrt(N_STEPS) * U
     low = couple(to_float32(irfs), interface, forces, N_STEPS)
     worst32 = 0.0
     for k, lab in enumerate(("P:1", "P:2", "Q:1", "Q:2")):
         truth = y_true[k, :N_STEPS].astype(float)
-        roundoff.check(rel_err(result.responses[lab], truth), gamma * kappa[lab], lab)
-        worst32 = max(worst32, rel_err(low.responses[lab], truth) / (gamma * kappa[lab]))
+        bound = gamma * kappa[lab] + eps * carried[lab]
+        roundoff.check(rel_err(result.responses[lab], truth), bound, lab)
+        worst32 = max(worst32, rel_err(low.responses[lab], truth) / bound)
     roundoff.fails_in_float32(worst32, 1.0)
     y = kernel_of(irfs, interface)[:N_STEPS]
     lam = np.ascontiguousarray(result.interface_forces.T)[:, :, None]
     r = np.einsum("ipq,iqc->ipc", y, lam)  # the size of T λ's terms is what matters
     err = rel_err(result.interface_forces, lam_true[:, :N_STEPS].astype(float))
-    roundoff.check(err, gamma * volterra_condition(y, r, lam), "λ")
+    bound = gamma * volterra_condition(y, r, lam) + eps * volterra_condition(y, r, lam, rss=False)
+    roundoff.check(err, bound, "λ")

@@ -22,7 +22,7 @@ A round-off bound is never a number read off one machine. It is
   Volterra kernels), :func:`newmark_condition` (an average-acceleration run, carried by
   the model's response to unit forces), :func:`normal_condition` and
   :func:`spectral_condition` (the time- and frequency-domain estimators),
-  :func:`convolution_condition`, :func:`filter_condition`, :func:`formula_bound`
+  :func:`convolution_condition`, :func:`zero_phase_condition`, :func:`formula_bound`
   (closed formulas, κ = 1); :func:`linearized` and :func:`nonlinear_bounds` judge
   couplings with interface laws on their stiffest tangent;
 - ``c`` counts the computations compared: two float64 computations of one answer both
@@ -109,19 +109,45 @@ def db_bound(relative: float) -> float:
     return 20 * math.log10(1 + relative)
 
 
-def filter_condition(g: np.ndarray, x: np.ndarray) -> float:
-    """κ of filtering ``x`` (last axis) by a linear filter whose impulse response is ``g``.
+def zero_phase_condition(factor: int, design: str, x: np.ndarray) -> float:
+    """κ of ``pyibs.filtering.lowpass_array(x, factor, design=design)`` (1-D ``x``).
 
-    A recursive filter's rounding at each step acts as an input error there, carried
-    to the output by the filter itself (as for Newmark, :func:`newmark_condition`), and
-    a direct (FIR) one's by its sums: either way ``|δy| ≤ γ |g| * |x|`` to first order,
-    so κ = ``max(|g| * |x|) / max |g * x|``.
+    Recursive designs (forward-backward second-order sections, ``sosfiltfilt``): each
+    section's update rounds at the size of its terms, ``|b| * |x_s| + |a| * |y_s|``
+    (its input and output); that local error is carried to the output by the section's
+    own recursion 1/A_s, the sections after it, and — for the forward pass — the whole
+    backward pass (at most its ℓ2 norm); errors of different steps add in quadrature,
+    those of different sections are summed. A low corner makes 1/A_s ring long: the
+    noise gains, not the filter's impulse response, carry the rounding.
+
+    The FIR design (``oaconvolve``) sums through FFT blocks: its error is normwise,
+    ``‖taps‖₂ ‖x‖₂`` (Higham, §24.1), plus the direct terms ``|taps| * |x|``.
     """
-    g, x = np.atleast_2d(np.asarray(g, dtype=float)), np.atleast_2d(np.asarray(x, dtype=float))
-    n = g.shape[-1] + x.shape[-1] - 1
-    terms = convolve_arrays(np.abs(g)[:, None, :], np.abs(x)[:, None, :], n, delay=0)
-    y = convolve_arrays(g[:, None, :], x[:, None, :], n, delay=0)
-    return float(terms.max() / np.abs(y).max())
+    from pyibs.filtering import filter_design, lowpass_array
+
+    x = np.asarray(x, dtype=float)
+    y = lowpass_array(x, factor, design=design)
+    coef = filter_design(factor, design)
+    if design == "fir":
+        direct = np.convolve(np.abs(coef), np.abs(x)).max()
+        return float((direct + np.linalg.norm(coef) * np.linalg.norm(x)) / np.abs(y).max())
+    impulse = np.zeros(x.size)
+    impulse[0] = 1.0
+    whole = np.linalg.norm(ss.sosfilt(coef, impulse))  # ℓ2 norm of one pass
+    total = 0.0
+    signal_in = x
+    for backward in (False, True):
+        for k, sec in enumerate(coef):
+            signal_out = ss.sosfilt(sec[None], signal_in)
+            local = np.convolve(np.abs(sec[:3]), np.abs(signal_in))[: x.size]
+            local += np.convolve(np.abs(sec[3:]), np.abs(signal_out))[: x.size]
+            noise = np.vstack([[1.0, 0.0, 0.0, *sec[3:]], coef[k + 1 :]])
+            gain = ss.sosfilt(noise, impulse)
+            spread = np.sqrt(np.convolve(gain**2, local**2)[: x.size]).max()
+            total += spread * (1.0 if backward else whole)
+            signal_in = signal_out
+        signal_in = signal_in[::-1]
+    return float(total / np.abs(y).max())
 
 
 def to_float32(x):
