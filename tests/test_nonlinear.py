@@ -232,6 +232,13 @@ def test_friction_and_mixed_pairs_equal_the_assembled_integration(roundoff):
     assert reference.interface_forces[1].min() < -1.0  # the contact does touch
 
 
+def _springs(stiffness):
+    """(i, j, k) of the springs of a stiffness matrix with zero row sums (a free bar): its
+    strain energy is ½ Σ k (d_i − d_j)², free of the rigid drift that ½ dᵀKd cancels."""
+    i, j = np.nonzero(np.triu(stiffness, 1))
+    return i, j, -stiffness[i, j]
+
+
 def test_energy_of_a_conservative_case_stays_constant(roundoff):
     """Undamped bars and a cubic spring: after the load, kinetic + strain + spring energy
     of the coupled response (velocities at every node, displacements by the trapezoidal
@@ -252,11 +259,12 @@ def test_energy_of_a_conservative_case_stays_constant(roundoff):
             d = np.zeros_like(vel)
             d[:, 1:] = np.cumsum(0.5 * DT * (vel[:, 1:] + vel[:, :-1]), axis=1)
             disp[m.labels[0][:2]] = d
-            total = total + 0.5 * np.einsum("in,ij,jn->n", vel, m.M, vel)
-            total = total + 0.5 * np.einsum("in,ij,jn->n", d, m.K, d)
-            # the size of the energy's terms, for its round-off (|v|ᵀ|M||v| + |d|ᵀ|K||d|)
-            terms = terms + np.einsum("in,ij,jn->n", np.abs(vel), np.abs(m.M), np.abs(vel))
-            terms = terms + np.einsum("in,ij,jn->n", np.abs(d), np.abs(m.K), np.abs(d))
+            i, j, k = _springs(m.K)
+            strain = 0.5 * np.einsum("e,en->n", k, (d[i] - d[j]) ** 2)
+            total = total + 0.5 * np.einsum("in,ij,jn->n", vel, m.M, vel) + strain
+            # the size of the energy's terms (all of one sign but the mass's off-diagonals)
+            terms = terms + 0.5 * np.einsum("in,ij,jn->n", np.abs(vel), np.abs(m.M), np.abs(vel))
+            terms = terms + strain
         gap = disp["S1"][-1] - disp["S2"][0]
         energy = (total + law.potential(gap))[pulse + 2 :]
         drift[k3] = np.abs(energy - energy[0]).max() / energy[0]
@@ -265,13 +273,15 @@ def test_energy_of_a_conservative_case_stays_constant(roundoff):
             assert law.k3 * np.abs(gap).max() ** 2 > 0.5 * law.k1  # strongly non-linear
         else:
             linear = res
-    # velocities err by their coupling bound ε (relative to each DOF's maximum), the
-    # displacements by ε plus their running sum's rounding; the energy, a quadratic form,
-    # by twice that times the size of its terms, at any two times
+    # the velocities err by their coupling bound ε (relative to each DOF's maximum), and
+    # the displacements and stretches, running sums of them, by as much relative to
+    # theirs; a quadratic energy then errs by 2ε times the size of its terms, plus its
+    # own sums' rounding, at each of the two instants compared
+    # (a linear law's Newton step is exact: rounding only, as in the first test above)
     joint = [("S1:2", "S2:1", Joint(stiffness=2e7))]
     kappa = coupling_condition(parts, joint, force, linear)
-    eps = LAMBDA * np.sqrt(n) * (U + LAW_TOLERANCE) * max(kappa.values())
-    bound = 2 * 2 * (eps + roundoff_bound(1.0, n)) * size[0.0]
+    eps = LAMBDA * np.sqrt(n) * U * max(kappa.values())
+    bound = 2 * (2 * eps + roundoff_bound(1.0, n)) * size[0.0]
     roundoff.check(drift[0.0], bound, "linear spring")
     assert drift[3e18] < 1e-2
 
