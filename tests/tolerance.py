@@ -31,31 +31,42 @@ A round-off bound is never a number read off one machine. It is
 Why λ√n and not n. The worst-case bound of a length-n recurrence is γₙ = nu/(1 − nu)
 (Higham, *Accuracy and Stability of Numerical Algorithms*, 2nd ed., §3); it assumes every
 rounding has the worst sign. Roundings of independent operations behave as zero-mean
-random variables (Higham & Mary, SIAM J. Sci. Comput. 41, 2019): γ̃ₙ(λ) = λ√n·u holds
-with probability at least 1 − 2 exp(−λ²(1−u)²/2), below 10⁻⁷ of failing at λ = 6
-(:data:`LAMBDA`). For the same reason errors of different steps, carried by a linear
-response, add in quadrature (the ``rss`` of the condition functions). The worst case
-is ~√n/6 times looser and could not tell a float32 computation from a float64 one.
+random variables (Higham & Mary, SIAM J. Sci. Comput. 41, 2019): for one rounding the
+deviation exceeds λ standard deviations with probability 2 exp(−λ²/2) ≈ 3·10⁻⁸ at
+λ = 6 (:data:`LAMBDA`); their theorem for a length-n sum multiplies that by n, and a
+test checks many sums, so this is a design basis, not a guarantee — the measured
+headroom at every site (below) is the evidence. For the same reason roundings of
+different steps, carried by a linear response, add in quadrature (the ``rss`` of the
+condition functions), while errors that may keep their sign from step to step — an
+input's own error, an iteration's tolerance — are carried without cancellation
+(``rss=False``) and without the √n.
 
 Extended precision. Where no formula describes the reference, it is computed in
-``np.longdouble`` (x87, u = 2⁻⁶⁴): the Newmark runs of the assembled models and the
+``np.longdouble`` (x87 on Linux x86-64, u = 2⁻⁶⁴; where the platform's longdouble is
+float64 the bounds count the reference as a second computation, :data:`REFERENCE`):
+the Newmark runs of the assembled models and the
 parts' IRFs (:func:`newmark_irf_ld`, :func:`newmark_response_ld`,
 :func:`free_response_ld`), the state-space parts of ``test_delay``. Their error is then
 three orders below the float64 one, and the bound is the computation under test's alone.
 An input that carries float64 error of its own (the library's Newmark IRFs, estimated
 IRFs) enters with its error measured against such a reference.
 
-Tightness. A loose bound passes everything, so each bound also fails, once, for the same
-computation at float32 precision (:meth:`Roundoff.fails_in_float32`). Where the library
-computes in float64 whatever it is given, the check rounds the computation's inputs to
-float32 (:func:`to_float32`), or its normal equations (:func:`normal_solve_float32`), or
-runs the same recursion in float32 (``newmark_run_ld(dtype=np.float32)``).
+Tightness. A loose bound passes everything, so each kind of bound also fails, at least
+once in the suite, for the same computation at float32 precision
+(:meth:`Roundoff.fails_in_float32`). Where the library computes in float64 whatever it
+is given, the check rounds the computation's inputs to float32 (:func:`to_float32`), or
+its normal equations (:func:`normal_solve_float32`), or runs the same recursion in
+float32 (``newmark_run_ld(dtype=np.float32)``). This catches a bound that is looser than
+float32 rounding, not every loose bound: a bound 10³ times above float64's error still
+passes it; the headroom report shows where bounds are loose.
 
 Headroom. Every checked site records measured error ÷ bound (:class:`Roundoff`); the
 suite prints the five tightest sites at the end of a run and writes them all to
 ``.pytest_cache/headroom.json`` (``python tests/tolerance.py FILE`` prints them again,
-as CI does). Kernels of other BLAS builds move these errors by up to ~4×, so every site
-keeps ≥ 10× headroom here.
+as CI does). Another OpenBLAS kernel on the same versions moved the old tests' errors by
+up to ~4× (measured when this policy was commissioned), so every site keeps ≥ 10×
+headroom on the development machine; CI prints it, it does not enforce it (a machine
+is not the judge of a bound).
 """
 
 from __future__ import annotations
@@ -468,7 +479,7 @@ def linearized(interface, displacement, velocity):
     run (``displacement``, ``velocity``: label -> samples) and becomes a
     :class:`pyibs.joints.Joint`: the linear system whose condition numbers bound the
     rounding of the non-linear one to first order. A law that never engages gets a
-    compliance of 1/u times the parts' (it transmits no force).
+    stiffness of u N/m: a compliance so large that the pair transmits no force.
     """
     out = []
     for pair in interface:
