@@ -25,6 +25,14 @@ the multipliers of displacement kernels of free-free parts are ill-conditioned i
 arithmetic (Newmark's double zero at z = −1): round-off grows with the square of the
 step count, in both solvers alike, while the responses stay at round-off.
 
+Rounding, as the test suite bounds it (``tests/tolerance.py``): each step's history sum
+``Σ Y[m−i] x[i]`` errs by at most γ times ``Σ |Y[m−i]| |x[i]|`` in the stepped loop (a
+length-m sum, γ growing like √m for independent roundings), and normwise over each block
+(‖Y‖₂ ‖x‖₂) in the fast solver's FFT updates; an error at step i reaches the solution
+through T⁻¹, the system's own inverse, so the forward error is that local error carried
+by T⁻¹ — large where T is ill-conditioned (the displacement kernels above), small where
+it is not.
+
 Array layout: ``Y`` is (K, p, p), ``r`` and ``x`` are (K, p, c) — time first, because the
 recursions walk over it.
 """
