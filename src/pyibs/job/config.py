@@ -86,9 +86,9 @@ class Preprocess:
     window_padding: int = _PIPELINE.window_padding
     #: a job uses its whole records unless told (the study: its IRF duration)
     record_length: float | None = None
-    #: the job's margin since jobs exist, twice the study's CROP_MARGIN (kept: a job file
-    #: without the key processes its records as before)
-    filter_margin: float = 0.02
+    #: the study's margin (one default for one rule): the filter's transients stay
+    #: outside the kept records
+    filter_margin: float = _PIPELINE.crop_margin
 
 
 @dataclass(frozen=True)
