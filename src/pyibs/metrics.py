@@ -312,6 +312,75 @@ def _consecutive(ok: np.ndarray) -> int:
     return int(miss[0]) if miss.size else int(ok.size)
 
 
+def _score_inputs(reference, prediction, dt, time_tol, quantity):
+    """Validate :func:`score`'s arrays and settings: ``(ref, pred, tol, ref_max)``, the
+    tolerance in samples and the reference's largest magnitude."""
+    ref = v.finite_array("reference", reference, ndim=1)
+    pred = np.asarray(prediction, float)
+    if pred.shape != ref.shape:
+        raise ValueError(f"prediction has shape {pred.shape}, reference {ref.shape}")
+    v.positive("dt", dt)
+    tol = v.positive("time_tol", time_tol) / dt
+    v.choice("quantity", quantity, tuple(DETREND))
+    ref_max = float(np.abs(ref).max(initial=0.0))
+    if ref_max == 0:
+        raise ValueError("reference is zero over the window; nothing to score")
+    return ref, pred, tol, ref_max
+
+
+def _feature_frame(ref, rigid_body, quantity):
+    """The trend features are found about: the rigid-body motion where the quantity's
+    frame is the rigid body and one is given (validated here), else the fallback."""
+    rigid = None
+    if rigid_body is not None and DETREND[quantity] == "rigid-body":
+        rigid = v.finite_array("rigid_body", rigid_body, ndim=1)
+        if rigid.shape != ref.shape:
+            raise ValueError(f"rigid_body has shape {rigid.shape}, reference {ref.shape}")
+    return rigid if rigid is not None else _trend(ref, _FALLBACK[quantity])
+
+
+def _peak_errors(ref, safe, trend, ref_max, tol, stop):
+    """The reference's scored peaks and, per peak, the prediction's amplitude error."""
+    ref_range = float(np.ptp(ref - trend))
+    ref_x = find_extrema(ref - trend, PEAK_PROMINENCE * ref_range)
+    big = np.abs(ref[ref_x.indices]) >= PEAK_LEVEL * ref_max
+    ref_x = Extrema(ref_x.indices[big], ref_x.kinds[big], ref_x.values[big])
+    pred_x = find_extrema(safe - trend, PREDICTION_PROMINENCE * ref_range)
+    return ref_x, _match(ref_x, ref, pred_x, safe, tol, stop)
+
+
+def _force_ratio(lam, f_max, stop) -> float:
+    """Largest interface force before the divergence over the applied force's peak
+    (``nan`` without both)."""
+    if lam is not None and f_max > 0:
+        lam_v = np.abs(lam if lam.ndim == 1 else lam.max(axis=0))[: max(stop, 1)]
+        return float(lam_v.max(initial=0.0) / f_max)
+    return float("nan")
+
+
+def _coupling_rule(force_ratio, uncoupled, safe, ref, stop):
+    """Which rule, if any, says the substructures did not couple."""
+    n = ref.size
+    if np.isfinite(force_ratio) and force_ratio < COUPLING_FORCE_RATIO:
+        return "interface force"
+    if uncoupled is not None:
+        unc = np.asarray(uncoupled, float)[:n]
+        e_unc, e_ref = rms_error(safe[:stop], unc[:stop]), rms_error(safe[:stop], ref[:stop])
+        if e_unc < UNCOUPLED_MATCH and e_unc < e_ref:
+            return "unassembled response"
+    return None
+
+
+def _outcome(stop, first_peak_end, rule, peaks) -> Outcome:
+    """The outcome class: unstable before the first peak's tolerance ends, else coupling
+    failure, else peaks or none."""
+    if stop <= first_peak_end:
+        return "unstable"
+    if rule is not None:
+        return "coupling"
+    return "peaks" if peaks else "none"
+
+
 def score(
     reference: np.ndarray,
     prediction: np.ndarray,
@@ -355,16 +424,7 @@ def score(
     -------
     Score
     """
-    ref = v.finite_array("reference", reference, ndim=1)
-    pred = np.asarray(prediction, float)
-    if pred.shape != ref.shape:
-        raise ValueError(f"prediction has shape {pred.shape}, reference {ref.shape}")
-    v.positive("dt", dt)
-    tol = v.positive("time_tol", time_tol) / dt
-    v.choice("quantity", quantity, tuple(DETREND))
-    ref_max = float(np.abs(ref).max(initial=0.0))
-    if ref_max == 0:
-        raise ValueError("reference is zero over the window; nothing to score")
+    ref, pred, tol, ref_max = _score_inputs(reference, prediction, dt, time_tol, quantity)
     lam = None if interface_force is None else np.asarray(interface_force, float)
     f_max = 0.0 if applied_force is None else float(np.abs(applied_force).max(initial=0.0))
     n = ref.size
@@ -372,18 +432,8 @@ def score(
     safe = np.where(np.isfinite(pred), pred, 0.0)
     safe[stop:] = 0.0  # nothing after a divergence is scored
 
-    rigid = None
-    if rigid_body is not None and DETREND[quantity] == "rigid-body":
-        rigid = v.finite_array("rigid_body", rigid_body, ndim=1)
-        if rigid.shape != ref.shape:
-            raise ValueError(f"rigid_body has shape {rigid.shape}, reference {ref.shape}")
-    trend = rigid if rigid is not None else _trend(ref, _FALLBACK[quantity])
-    ref_range = float(np.ptp(ref - trend))
-    ref_x = find_extrema(ref - trend, PEAK_PROMINENCE * ref_range)
-    big = np.abs(ref[ref_x.indices]) >= PEAK_LEVEL * ref_max
-    ref_x = Extrema(ref_x.indices[big], ref_x.kinds[big], ref_x.values[big])
-    pred_x = find_extrema(safe - trend, PREDICTION_PROMINENCE * ref_range)
-    errors = _match(ref_x, ref, pred_x, safe, tol, stop)
+    trend = _feature_frame(ref, rigid_body, quantity)
+    ref_x, errors = _peak_errors(ref, safe, trend, ref_max, tol, stop)
     peaks = _consecutive(errors <= AMPLITUDE_TOLERANCE)
     peaks_15 = _consecutive(errors <= AMPLITUDE_TOLERANCE_WIDE)
     first_err = float(errors[0]) if errors.size else float("inf")
@@ -391,26 +441,9 @@ def score(
 
     first_peak = int(ref_x.indices[0]) if len(ref_x) else n
     diverged_at = None if stop >= n else stop * dt
-    force_ratio = float("nan")
-    if lam is not None and f_max > 0:
-        lam_v = np.abs(lam if lam.ndim == 1 else lam.max(axis=0))[: max(stop, 1)]
-        force_ratio = float(lam_v.max(initial=0.0) / f_max)
-
-    rule = None
-    if np.isfinite(force_ratio) and force_ratio < COUPLING_FORCE_RATIO:
-        rule = "interface force"
-    elif uncoupled is not None:
-        unc = np.asarray(uncoupled, float)[:n]
-        e_unc, e_ref = rms_error(safe[:stop], unc[:stop]), rms_error(safe[:stop], ref[:stop])
-        if e_unc < UNCOUPLED_MATCH and e_unc < e_ref:
-            rule = "unassembled response"
-
-    if stop <= first_peak + tol:
-        outcome: Outcome = "unstable"
-    elif rule is not None:
-        outcome = "coupling"
-    else:
-        outcome = "peaks" if peaks else "none"
+    force_ratio = _force_ratio(lam, f_max, stop)
+    rule = _coupling_rule(force_ratio, uncoupled, safe, ref, stop)
+    outcome = _outcome(stop, first_peak + tol, rule, peaks)
     return Score(
         outcome=outcome,
         peaks=peaks,
