@@ -152,6 +152,56 @@ def _solve(
     return name, sol, resp
 
 
+def _n_steps(system: System, n_steps: int | None) -> int:
+    """The steps :func:`couple` computes: all the IRFs allow by default, never more."""
+    limit = system.n_samples
+    n = limit if n_steps is None else v.positive_int("n_steps", n_steps)
+    if n > limit:
+        raise ValueError(
+            f"n_steps={n} is longer than the IRFs allow ({limit} samples"
+            f"{' after the shift' if system.shifted else ''})"
+        )
+    return n
+
+
+def _check_before(system: System, n: int, check: bool | float) -> None:
+    """:func:`couple`'s ``check``: warn when the coupling is predicted to diverge."""
+    if check and system.nonlinear:
+        raise ValueError("check=True predicts linear couplings only; the interface has laws")
+    if check is not False:
+        growth_limit = None if check is True else v.positive("check", check)
+        verdict = verdict_of(system, n, growth_limit)
+        if not verdict.stable:
+            warnings.warn(
+                f"the coupling is predicted to diverge: {verdict}",
+                InstabilityWarning,
+                stacklevel=3,  # couple's caller
+            )
+
+
+def _initial_gaps(system: System, initial_gaps) -> np.ndarray | None:
+    """Validated ``initial_gaps``, shape (n_pairs, 2), or None."""
+    if initial_gaps is None:
+        return None
+    gaps0 = v.finite_array("initial_gaps", initial_gaps, ndim=2)
+    if gaps0.shape != (len(system.pairs), 2):
+        raise ValueError(
+            f"initial_gaps must have shape ({len(system.pairs)}, 2), got {gaps0.shape}"
+        )
+    return gaps0
+
+
+def _zero_after_divergence(sol, resp: np.ndarray, n: int) -> None:
+    """Zero the responses after a diverged coupling's valid steps (in place) and warn."""
+    if not sol.stable:
+        resp[:, :, sol.n_valid :] = 0.0
+        warnings.warn(
+            f"the coupling diverged at step {sol.n_valid} of {n}; results after it are zero",
+            InstabilityWarning,
+            stacklevel=3,  # couple's caller
+        )
+
+
 # ------------------------------------------------------------------------------ public
 def couple(
     substructures: Sequence[ImpulseResponse],
@@ -228,35 +278,13 @@ def couple(
         where and how far).
     """
     system = build_system(substructures, interface, shift)
-    limit = system.n_samples
-    n = limit if n_steps is None else v.positive_int("n_steps", n_steps)
-    if n > limit:
-        raise ValueError(
-            f"n_steps={n} is longer than the IRFs allow ({limit} samples"
-            f"{' after the shift' if system.shifted else ''})"
-        )
-    if check and system.nonlinear:
-        raise ValueError("check=True predicts linear couplings only; the interface has laws")
-    if check is not False:
-        growth_limit = None if check is True else v.positive("check", check)
-        verdict = verdict_of(system, n, growth_limit)
-        if not verdict.stable:
-            warnings.warn(
-                f"the coupling is predicted to diverge: {verdict}",
-                InstabilityWarning,
-                stacklevel=2,
-            )
+    n = _n_steps(system, n_steps)
+    _check_before(system, n, check)
     f = force_matrix(forces, system.labels, n + system.delay)
     free = free_matrix(free_responses, system.labels, n + system.delay, system.offset)
     if free is not None:
         system = with_joint_laws(system)
-    gaps0 = None
-    if initial_gaps is not None:
-        gaps0 = v.finite_array("initial_gaps", initial_gaps, ndim=2)
-        if gaps0.shape != (len(system.pairs), 2):
-            raise ValueError(
-                f"initial_gaps must have shape ({len(system.pairs)}, 2), got {gaps0.shape}"
-            )
+    gaps0 = _initial_gaps(system, initial_gaps)
     name, sol, resp = _solve(
         system,
         f[:, None, :],
@@ -267,13 +295,7 @@ def couple(
         initial_gaps=gaps0,
         law_tolerance=law_tolerance,
     )
-    if not sol.stable:
-        resp[:, :, sol.n_valid :] = 0.0
-        warnings.warn(
-            f"the coupling diverged at step {sol.n_valid} of {n}; results after it are zero",
-            InstabilityWarning,
-            stacklevel=2,
-        )
+    _zero_after_divergence(sol, resp, n)
     lam = sol.x[:, :, 0].T
     # the residual a step closes is −(predicted gap)/dt
     gaps = -sol.residual[:, :, 0].T * system.dt
