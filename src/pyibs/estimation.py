@@ -31,13 +31,12 @@ from typing import Literal
 
 import numpy as np
 import scipy.linalg as sla
-from numpy.lib.stride_tricks import sliding_window_view
 from scipy import fft as sfft
 
 from . import _validation as v
+from ._normal_equations import banded_normal, cross_correlation
 from ._threads import one_thread
 from ._tls import noise_columns, tls_solve
-from .convolution import DIRECT_MAX_WORK
 from .regularization import RegularizationChoice, Rule, choose_alpha, residual_norms
 from .signals import ImpactTest, ImpulseResponse
 
@@ -99,64 +98,6 @@ def _check_time_records(m: np.ndarray, n_rec: int, q: int, form: str, delay: int
         )
 
 
-def _banded_normal(f: np.ndarray, m: np.ndarray, q: int, form: str) -> np.ndarray:
-    """Upper banded storage ``ab[u + j − k, k] = R[j, k]`` of ``R = Σ F_iᵀF_i``."""
-    m_used = np.minimum(m, q) if form == "truncated" else m
-    u = int(min(m_used.max(), q) - 1)
-    ab = np.zeros((u + 1, q))
-    if form == "full":
-        acf = np.zeros(u + 1)
-        for fi, mi in zip(f, m_used, strict=True):
-            r = np.correlate(fi[:mi], fi[:mi], mode="full")[mi - 1 :]
-            n = min(mi, u + 1)
-            acf[:n] += r[:n]
-        ab[:] = acf[::-1, None]
-    else:
-        # R[k−d, k] sums the products f[n] f[n+d] up to n = Q − 1 − k: all of them except
-        # in the last max M_i − 1 columns, which take partial sums (never differences of
-        # sums: the last entries are small and must keep their relative accuracy)
-        n_end = int(m_used.max()) - 1
-        total = np.zeros(u + 1)
-        end = np.zeros((u + 1, n_end))
-        for fi, mi in zip(f, m_used, strict=True):
-            fi = fi[:mi]
-            prod = np.zeros((u + 1, mi))
-            for d in range(min(u, mi - 1) + 1):
-                prod[d, : mi - d] = fi[: mi - d] * fi[d:]
-            csum = np.cumsum(prod, axis=1)
-            total += csum[:, -1]
-            end += csum[::-1][:, np.minimum(np.arange(n_end)[::-1], mi - 1)]
-        ab[:, : q - n_end] = total[::-1, None]
-        ab[:, q - n_end :] = end
-    for d in range(1, u + 1):  # entries above the matrix corner are not referenced
-        ab[u - d, :d] = 0.0
-    return ab
-
-
-def _cross_correlation(f, y, m, q, form, delay) -> np.ndarray:
-    """``b[o, j] = Σ_i Σ_n f_i[n] ỹ_i[o, n + j]`` for ``j < q``."""
-    n_out = y.shape[1]
-    n_rows = q + int(m.max()) - 1 if form == "full" else q
-    m_max = int(min(m.max(), n_rows))
-    b = np.zeros((n_out, q))
-    if q * m_max <= DIRECT_MAX_WORK:
-        for fi, yi, mi in zip(f, y, m, strict=True):
-            mi = min(int(mi), n_rows)
-            rows = np.zeros((n_out, q + mi - 1))
-            n = min(n_rows, q + mi - 1)
-            rows[:, :n] = yi[:, delay : delay + n]
-            b += sliding_window_view(rows, mi, axis=1) @ fi[:mi]
-        return b
-    n_fft = sfft.next_fast_len(q + m_max - 1, real=True)
-    acc = np.zeros((n_out, n_fft // 2 + 1), dtype=complex)
-    for fi, yi, mi in zip(f, y, m, strict=True):
-        mi = min(int(mi), n_rows)
-        n = min(n_rows, q + mi - 1)
-        spec_f = sfft.rfft(fi[:mi], n_fft)
-        acc += np.conj(spec_f) * sfft.rfft(yi[:, delay : delay + n], n_fft, axis=-1)
-    return sfft.irfft(acc, n_fft, axis=-1)[:, :q]
-
-
 def normal_equations(
     forces: np.ndarray,
     responses: np.ndarray,
@@ -197,7 +138,7 @@ def normal_equations(
         )
     m = force_lengths(f)
     _check_time_records(m, f.shape[1], q, form, delay)
-    return _banded_normal(f, m, q, form), _cross_correlation(f, y, m, q, form, delay)
+    return banded_normal(f, m, q, form), cross_correlation(f, y, m, q, form, delay)
 
 
 def _solve_banded_spd(ab: np.ndarray, rhs: np.ndarray, alpha: float) -> np.ndarray:
@@ -486,6 +427,35 @@ def estimate_irf(
         Shape ``(n_outputs, 1, Q)``, outputs ``test.outputs``, input ``test.input``,
         ``dt = 1 / fs``.
     """
+    q, alpha = _settings(
+        n_samples, method, form, delay, index, regularization, estimator, noise_ratio
+    )
+    if n_averages is not None:
+        test = test.first(n_averages)
+    forces, responses, tau = _exponential_window(test, exponential_window)
+    h = _DECONVOLVERS[method](
+        test,
+        forces,
+        responses,
+        q,
+        form=form,
+        delay=delay,
+        index=index,
+        alpha=alpha,
+        estimator=estimator,
+        noise_ratio=noise_ratio,
+        seed=seed,
+    )
+    if exponential_window is not None:
+        shift = 0 if index == "paper" else delay
+        h = h * np.exp((np.arange(q) + shift) * test.dt / tau)
+    return ImpulseResponse(
+        h[:, None, :], test.dt, test.outputs, (test.input,), test.quantity, delay=delay
+    )
+
+
+def _settings(n_samples, method, form, delay, index, regularization, estimator, noise_ratio):
+    """Validate :func:`estimate_irf`'s settings common to both methods: ``(Q, α)``."""
     q = v.positive_int("n_samples", n_samples)
     v.choice("method", method, ("time", "frequency"))
     v.choice("form", form, ("full", "truncated"))
@@ -500,53 +470,62 @@ def estimate_irf(
             f"got method={method!r}, regularization={regularization!r}, "
             f"noise_ratio={noise_ratio!r}"
         )
-    if n_averages is not None:
-        test = test.first(n_averages)
+    return q, alpha
+
+
+def _exponential_window(test: ImpactTest, exponential_window: float | None):
+    """The test's forces and responses, windowed by ``exp(−n dt / τ)`` when τ is given:
+    ``(forces, responses, τ or None)``."""
     forces, responses = test.forces, test.responses
-    if exponential_window is not None:
-        tau = v.positive("exponential_window", exponential_window)
-        w = np.exp(-np.arange(test.n_samples) * test.dt / tau)
-        forces, responses = forces * w, responses * w
-    if method == "time":
-        if index != "correct":
-            raise ValueError(f"index={index!r} applies to method='frequency' only")
-        if estimator == "tls":
-            h = tls_deconvolve_arrays(
-                forces, responses, q, noise_ratio, dt=test.dt, form=form, delay=delay
-            )
-        else:
-            h = deconvolve_arrays(
-                forces,
-                responses,
-                q,
-                dt=test.dt,
-                form=form,
-                delay=delay,
-                regularization=alpha,
-                seed=seed,
-            )
-    else:
-        if form != "full":
-            raise ValueError(f"form={form!r} applies to method='time' only")
-        if index == "paper" and delay != 1:
-            raise ValueError(f"index='paper' labels the IRF delay 1, got delay={delay}")
-        if not np.abs(test.forces).max(axis=1).all():
-            raise ValueError("a force of the test is zero everywhere")
-        h = h1_deconvolve_arrays(
-            forces,
-            responses,
-            q,
-            dt=test.dt,
-            delay=delay,
-            index=index,
-            regularization=alpha,
+    if exponential_window is None:
+        return forces, responses, None
+    tau = v.positive("exponential_window", exponential_window)
+    w = np.exp(-np.arange(test.n_samples) * test.dt / tau)
+    return forces * w, responses * w, tau
+
+
+def _time_domain(
+    test, forces, responses, q, *, form, delay, index, alpha, estimator, noise_ratio, seed
+):
+    """``method="time"``: least squares, or total least squares for ``estimator="tls"``."""
+    if index != "correct":
+        raise ValueError(f"index={index!r} applies to method='frequency' only")
+    if estimator == "tls":
+        return tls_deconvolve_arrays(
+            forces, responses, q, noise_ratio, dt=test.dt, form=form, delay=delay
         )
-    if exponential_window is not None:
-        shift = 0 if index == "paper" else delay
-        h = h * np.exp((np.arange(q) + shift) * test.dt / tau)
-    return ImpulseResponse(
-        h[:, None, :], test.dt, test.outputs, (test.input,), test.quantity, delay=delay
+    return deconvolve_arrays(
+        forces,
+        responses,
+        q,
+        dt=test.dt,
+        form=form,
+        delay=delay,
+        regularization=alpha,
+        seed=seed,
     )
+
+
+def _frequency_domain(test, forces, responses, q, *, form, delay, index, alpha, **_):
+    """``method="frequency"``: ``IFFT(H1)`` of the zero-padded records."""
+    if form != "full":
+        raise ValueError(f"form={form!r} applies to method='time' only")
+    if index == "paper" and delay != 1:
+        raise ValueError(f"index='paper' labels the IRF delay 1, got delay={delay}")
+    if not np.abs(test.forces).max(axis=1).all():
+        raise ValueError("a force of the test is zero everywhere")
+    return h1_deconvolve_arrays(
+        forces,
+        responses,
+        q,
+        dt=test.dt,
+        delay=delay,
+        index=index,
+        regularization=alpha,
+    )
+
+
+_DECONVOLVERS = {"time": _time_domain, "frequency": _frequency_domain}
 
 
 def _alpha(regularization, method: str):
