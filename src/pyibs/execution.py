@@ -466,16 +466,9 @@ def run_tasks(
     inputs_hash = content_hash(inputs)
     cs = None if store is None else CaseStore(store)
 
-    seeds, keys = [], []
-    for params in cases:
-        s = case_seed(seed, params)
-        seeds.append(s)
-        keys.append(content_hash((namespace, __version__, inputs_hash, s, params)))
-
+    seeds, keys = _seeds_and_keys(cases, seed, namespace, inputs_hash)
     records, cached = _stored(cs, keys, retry_failed)
-    first = {}
-    for i, key in enumerate(keys):
-        first.setdefault(key, i)
+    first = _first_of_each(keys)
     todo = [(i, cases[i], seeds[i]) for key, i in first.items() if key not in records]
 
     total = len(first)
@@ -490,32 +483,61 @@ def run_tasks(
         report(f"{len(records)} read from the store")
 
     def finish(i: int, result: tuple[bool, Any, float, float]) -> None:
-        ok, payload, seconds, cpu = result
-        rec = {
-            "key": keys[i],
-            "name": namespace,
-            "ok": ok,
-            "value": payload if ok else None,
-            "error": None if ok else payload,
-            "seconds": seconds,
-            "cpu_seconds": cpu,
-            "seed": seeds[i],
-        }
+        rec = _record(keys[i], namespace, seeds[i], result)
         records[keys[i]] = rec
         if cs is not None:
             cs.put(rec)
-        counts["done" if ok else "failed"] += 1
+        counts["done" if rec["ok"] else "failed"] += 1
         report(label(cases[i]))
 
-    if executor is None:
-        executor = "processes" if jobs > 1 and scheduler is None else "serial"
-    kind = "dask" if scheduler is not None or not isinstance(executor, str) else executor
+    executor, kind = _executor_kind(executor, jobs, scheduler)
     workers = _execute(kind, fn, inputs, todo, finish, jobs, scheduler, executor) if todo else 0
     outcomes = tuple(
         _outcome(cases[i], key, seeds[i], records[key], key in cached)
         for i, key in enumerate(keys)
     )
     return Sweep(outcomes, kind, workers, _time.perf_counter() - t_start)
+
+
+def _seeds_and_keys(cases: list, seed: int, namespace: str, inputs_hash: str):
+    """Each case's seed and content address."""
+    seeds, keys = [], []
+    for params in cases:
+        s = case_seed(seed, params)
+        seeds.append(s)
+        keys.append(content_hash((namespace, __version__, inputs_hash, s, params)))
+    return seeds, keys
+
+
+def _first_of_each(keys: list[str]) -> dict[str, int]:
+    """Each distinct key's first case index, in the order of the cases."""
+    first: dict[str, int] = {}
+    for i, key in enumerate(keys):
+        first.setdefault(key, i)
+    return first
+
+
+def _record(key: str, namespace: str, seed: int, result: tuple[bool, Any, float, float]):
+    """The stored record of one computed case from its task's result."""
+    ok, payload, seconds, cpu = result
+    return {
+        "key": key,
+        "name": namespace,
+        "ok": ok,
+        "value": payload if ok else None,
+        "error": None if ok else payload,
+        "seconds": seconds,
+        "cpu_seconds": cpu,
+        "seed": seed,
+    }
+
+
+def _executor_kind(executor, jobs: int, scheduler: str | None):
+    """The executor (a default from ``jobs``) and its kind: serial, processes or dask."""
+    if executor is None:
+        executor = "processes" if jobs > 1 and scheduler is None else "serial"
+    kind = "dask" if scheduler is not None or not isinstance(executor, str) else executor
+    return executor, kind
 
 
 def _check_executor(executor, scheduler) -> None:
