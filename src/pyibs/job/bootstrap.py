@@ -403,6 +403,51 @@ def _band(x: np.ndarray, level: float, shape) -> tuple[np.ndarray, np.ndarray, n
     return v.readonly(lo), v.readonly(mid), v.readonly(hi)
 
 
+def _peak_intervals(c, c_i, spec, res, draws, stable, level) -> list[PeakInterval]:
+    """The bands of one comparison's reference peaks over the stable resamples."""
+    _, _, ref, tol_s, idx, kinds, _ = spec
+    tol = int(np.floor(tol_s / res.dt + 1e-9))
+    est, _ = _peak_values(np.nan_to_num(c.prediction), idx, kinds, tol)
+    vals = np.array([d["comps"][c_i]["values"] for d in stable]).reshape(-1, idx.size)
+    at = np.array([d["comps"][c_i]["at"] for d in stable]).reshape(-1, idx.size)
+    p_lo, _, p_hi = _band(vals, level, (idx.size,))
+    t_lo, _, t_hi = _band((at + res.offset) * res.dt, level, (idx.size,))
+    matched = np.array([d["comps"][c_i]["matched"] for d in draws]).reshape(-1, idx.size)
+    share = matched.mean(axis=0) if len(draws) else np.full(idx.size, np.nan)
+    return [
+        PeakInterval(
+            dof=c.dof,
+            reference_dof=c.reference_dof,
+            number=j,
+            kind=int(kinds[j]),
+            time=float(c.time[idx[j]]),
+            reference=float(ref[idx[j]]),
+            estimate=float(est[j]),
+            lower=float(p_lo[j]),
+            upper=float(p_hi[j]),
+            time_lower=float(t_lo[j]),
+            time_upper=float(t_hi[j]),
+            matched=float(share[j]),
+            estimate_matched=bool(c.score.matched[j]),
+        )
+        for j in range(idx.size)
+    ]
+
+
+def _sweep_info(sweep, res, inp) -> dict:
+    """How the resamples ran: executor, workers, times, shift and IRF lengths."""
+    return {
+        "executor": sweep.executor,
+        "workers": sweep.workers,
+        "wall_time_s": sweep.wall_time,
+        "n_cached": sweep.n_cached,
+        "task_wall_s": sum(o.seconds for o in sweep.outcomes if not o.cached),
+        "task_cpu_s": sum(o.cpu_seconds for o in sweep.outcomes if not o.cached),
+        "shift": bool(res.shifted),
+        "irf_samples": {name: s.n_samples for name, s in zip(inp.names, inp.irf, strict=True)},
+    }
+
+
 def _summarise(full, inp, draws, errors, n_resamples, seed, level, sweep) -> BootstrapResult:
     res = full.coupled
     stable = [d for d in draws if d["stable"]]
@@ -413,48 +458,13 @@ def _summarise(full, inp, draws, errors, n_resamples, seed, level, sweep) -> Boo
     lam_lo, _, lam_hi = _band(lam, level, lam.shape[1:])
     peaks, scores = [], {}
     for c_i, (c, spec) in enumerate(zip(full.comparisons, inp.comparisons, strict=True)):
-        _, _, ref, tol_s, idx, kinds, _ = spec
-        tol = int(np.floor(tol_s / res.dt + 1e-9))
-        est, _ = _peak_values(np.nan_to_num(c.prediction), idx, kinds, tol)
-        vals = np.array([d["comps"][c_i]["values"] for d in stable]).reshape(-1, idx.size)
-        at = np.array([d["comps"][c_i]["at"] for d in stable]).reshape(-1, idx.size)
-        p_lo, _, p_hi = _band(vals, level, (idx.size,))
-        t_lo, _, t_hi = _band((at + res.offset) * res.dt, level, (idx.size,))
-        matched = np.array([d["comps"][c_i]["matched"] for d in draws]).reshape(-1, idx.size)
-        share = matched.mean(axis=0) if len(draws) else np.full(idx.size, np.nan)
-        for j in range(idx.size):
-            peaks.append(
-                PeakInterval(
-                    dof=c.dof,
-                    reference_dof=c.reference_dof,
-                    number=j,
-                    kind=int(kinds[j]),
-                    time=float(c.time[idx[j]]),
-                    reference=float(ref[idx[j]]),
-                    estimate=float(est[j]),
-                    lower=float(p_lo[j]),
-                    upper=float(p_hi[j]),
-                    time_lower=float(t_lo[j]),
-                    time_upper=float(t_hi[j]),
-                    matched=float(share[j]),
-                    estimate_matched=bool(c.score.matched[j]),
-                )
-            )
+        peaks += _peak_intervals(c, c_i, spec, res, draws, stable, level)
         counts = Counter(d["comps"][c_i]["symbol"] for d in draws)
         scores[c.dof] = MappingProxyType(
             {s: k / len(draws) for s, k in counts.most_common()} if draws else {}
         )
     by_dof = lambda a: MappingProxyType(dict(zip(inp.labels, a, strict=True)))  # noqa: E731
-    info = {
-        "executor": sweep.executor,
-        "workers": sweep.workers,
-        "wall_time_s": sweep.wall_time,
-        "n_cached": sweep.n_cached,
-        "task_wall_s": sum(o.seconds for o in sweep.outcomes if not o.cached),
-        "task_cpu_s": sum(o.cpu_seconds for o in sweep.outcomes if not o.cached),
-        "shift": bool(res.shifted),
-        "irf_samples": {name: s.n_samples for name, s in zip(inp.names, inp.irf, strict=True)},
-    }
+    info = _sweep_info(sweep, res, inp)
     return BootstrapResult(
         full=full,
         n_resamples=n_resamples,
