@@ -80,6 +80,7 @@ from scipy import ndimage, signal
 
 from . import _validation as v
 from ._filters import Design, cutoff_frequency, downsample_test, lowpass_test
+from ._spectral_bands import band_mean, first_drop, psd_integral
 from .preprocess import TRIGGER_LEVEL, impulse_bounds, trigger_samples
 from .signals import ImpactTest
 
@@ -218,25 +219,6 @@ def _noise_segments(test: ImpactTest):
     return f - f.mean(axis=-1, keepdims=True), y - y.mean(axis=-1, keepdims=True)
 
 
-def _psd_integral(x: np.ndarray, fs: float, n_fft: int, scale: float):
-    """Band edges and cumulative integral of the impact-averaged ``|X|² · scale``.
-
-    ``x`` has impacts first and time last; returns ``c`` of shape (channels, n_bins + 1).
-    """
-    spec = (np.abs(sfft.rfft(x, n_fft, axis=-1)) ** 2).mean(axis=0) * scale
-    p = spec.reshape(-1, spec.shape[-1])
-    df = fs / n_fft
-    c = np.concatenate([np.zeros((p.shape[0], 1)), np.cumsum(p * df, axis=-1)], axis=-1)
-    edges = (np.arange(p.shape[-1] + 1) - 0.5) * df
-    edges[0] = 0.0
-    return edges, c
-
-
-def _band_mean(edges, c, band_edges):
-    ci = np.stack([np.interp(band_edges, edges, row) for row in c])
-    return np.diff(ci, axis=-1) / np.diff(band_edges)
-
-
 def _bands(f_lo: float, f_hi: float) -> np.ndarray:
     n = max(int(np.floor(np.log2(f_hi / f_lo) / BAND_OCTAVES)), 1)
     return f_lo * 2.0 ** (BAND_OCTAVES * np.arange(n + 1))
@@ -252,6 +234,24 @@ class _Limits:
 
 def _analyse(test: ImpactTest, duration: float | None) -> _Limits:
     fs = test.fs
+    f_win, y, m_pulse = _signal_segments(test, duration)
+    n_sig = f_win.shape[-1]
+    f_force = _force_limit(f_win, m_pulse, fs)
+    n_fft = sfft.next_fast_len(n_sig, real=True)
+    f_noise, floor = _noise_limit(test, f_win, y, m_pulse, n_fft)
+    s_ff, s_yy, coh = _spectra(f_win, y, n_fft)
+    freqs = sfft.rfftfreq(n_fft, 1 / fs)
+
+    # 3. first eigenfrequency from the H1 FRF
+    lobe = fs / m_pulse.mean()
+    f1 = _first_resonance(freqs, s_ff, s_yy, coh, test.quantity, f_force, f_noise, lobe)
+    return _Limits(f_force, f_noise, f1, floor)
+
+
+def _signal_segments(test: ImpactTest, duration: float | None):
+    """The impacts' records from a guard before the trigger (``duration`` long at most):
+    ``(windowed forces, responses, pulse lengths)``."""
+    fs = test.fs
     trig = _triggers(test.forces)
     start = np.maximum(trig - round(GUARD * fs), 0)
     n_sig = int(test.n_samples - start.max())
@@ -263,49 +263,62 @@ def _analyse(test: ImpactTest, duration: float | None) -> _Limits:
     a, b = impulse_bounds(f, threshold=0.01, padding=2)
     k = np.arange(n_sig)
     f_win = np.where((k >= a[:, None]) & (k < b[:, None]), f, 0.0)
-    m_pulse = (b - a).astype(float)
+    return f_win, y, (b - a).astype(float)
 
-    # 1. force bandwidth, on a fine grid (zero padding): at least 8 samples per pulse
-    # length and 4096 bins (25 Hz at the laboratory's 102.4 kHz) to place the 20 dB point
+
+def _force_limit(f_win: np.ndarray, m_pulse: np.ndarray, fs: float) -> float:
+    """1. Force bandwidth, on a fine grid (zero padding): at least 8 samples per pulse
+    length and 4096 bins (25 Hz at the laboratory's 102.4 kHz) to place the 20 dB point."""
+    n_sig = f_win.shape[-1]
     n_fine = sfft.next_fast_len(max(8 * int(m_pulse.max()), n_sig, 4096), real=True)
     s_f = (np.abs(sfft.rfft(f_win, n_fine, axis=-1)) ** 2).mean(axis=0)
     freqs = sfft.rfftfreq(n_fine, 1 / fs)
     below = np.flatnonzero(10 * np.log10(s_f / s_f[0]) <= -FORCE_DROP_DB)
-    f_force = float(freqs[below[0]]) if below.size else fs / 2
+    return float(freqs[below[0]]) if below.size else fs / 2
 
-    # 2. noise floor: per-sample periodograms of noise, energy spectra of the signals
+
+def _noise_limit(test: ImpactTest, f_win, y, m_pulse, n_fft: int) -> tuple[float, str]:
+    """2. Noise floor: per-sample periodograms of noise, energy spectra of the signals;
+    ``(limit, floor)`` with floor "pretrigger" or "tail"."""
+    fs, n_sig = test.fs, f_win.shape[-1]
     fn, yn = _noise_segments(test)
-    n_fft = sfft.next_fast_len(n_sig, real=True)
-    e_sig, c_f = _psd_integral(f_win, fs, n_fft, 1.0)
-    _, c_y = _psd_integral(y, fs, n_fft, 1.0)
+    e_sig, c_f = psd_integral(f_win, fs, n_fft, 1.0)
+    _, c_y = psd_integral(y, fs, n_fft, 1.0)
     f_lo = 2 * fs / min(n_sig, fn.shape[-1] if fn is not None else n_sig)
     band = _bands(f_lo, fs / 2)
-    sig_f = _band_mean(e_sig, c_f, band)[0]
-    sig_y = _band_mean(e_sig, c_y, band)
+    sig_f = band_mean(e_sig, c_f, band)[0]
+    sig_y = band_mean(e_sig, c_y, band)
     if fn is not None:
         p = fn.shape[-1]
-        e_n, cn_f = _psd_integral(fn, fs, p, 1.0 / p)
-        _, cn_y = _psd_integral(yn, fs, p, 1.0 / p)
-        noise_f = _band_mean(e_n, cn_f, band)[0] * m_pulse.mean()
-        noise_y = _band_mean(e_n, cn_y, band) * n_sig
+        e_n, cn_f = psd_integral(fn, fs, p, 1.0 / p)
+        _, cn_y = psd_integral(yn, fs, p, 1.0 / p)
+        noise_f = band_mean(e_n, cn_f, band)[0] * m_pulse.mean()
+        noise_y = band_mean(e_n, cn_y, band) * n_sig
         floor = "pretrigger"
     else:
-        centre = np.sqrt(band[:-1] * band[1:])
-        tail = (centre >= (1 - TAIL_SHARE) * cutoff_frequency(fs, 1)) & (
-            centre <= cutoff_frequency(fs, 1)
-        )
-        if not tail.any():
-            # no band in the tail share below corner(1): the top TAIL_SHARE of the bands
-            tail = centre >= centre[int((1 - TAIL_SHARE) * centre.size)]
-        noise_f = np.zeros_like(sig_f)  # a short pulse's tail is signal, not noise
-        noise_y = np.median(sig_y[:, tail], axis=1, keepdims=True) * np.ones_like(sig_y)
+        noise_f, noise_y = _tail_noise(band, sig_f, sig_y, fs)
         floor = "tail"
     with np.errstate(divide="ignore"):
         snr = test.n_impacts / (noise_f / sig_f + noise_y / sig_y)
     snr_db = 10 * np.log10(snr.min(axis=0))
-    f_noise = _first_drop(snr_db >= NOISE_SNR_DB, band, fs)
+    return first_drop(snr_db >= NOISE_SNR_DB, band, fs), floor
 
-    # coherence over the impacts, weakest output (validates resonance peaks)
+
+def _tail_noise(band, sig_f, sig_y, fs: float):
+    """Noise without pre-trigger samples: the responses' median over the spectral tail."""
+    centre, corner = np.sqrt(band[:-1] * band[1:]), cutoff_frequency(fs, 1)
+    tail = (centre >= (1 - TAIL_SHARE) * corner) & (centre <= corner)
+    if not tail.any():
+        # no band in the tail share below corner(1): the top TAIL_SHARE of the bands
+        tail = centre >= centre[int((1 - TAIL_SHARE) * centre.size)]
+    noise_f = np.zeros_like(sig_f)  # a short pulse's tail is signal, not noise
+    noise_y = np.median(sig_y[:, tail], axis=1, keepdims=True) * np.ones_like(sig_y)
+    return noise_f, noise_y
+
+
+def _spectra(f_win, y, n_fft: int):
+    """Summed auto spectra and the coherence over the impacts, weakest output (validates
+    resonance peaks): ``(S_FF, S_YY, coherence)``."""
     spec_f = sfft.rfft(f_win, n_fft, axis=-1)
     spec_y = sfft.rfft(y, n_fft, axis=-1)
     s_ff = (np.abs(spec_f) ** 2).sum(axis=0)
@@ -313,21 +326,7 @@ def _analyse(test: ImpactTest, duration: float | None) -> _Limits:
     s_yy = (np.abs(spec_y) ** 2).sum(axis=0)
     with np.errstate(divide="ignore", invalid="ignore"):
         coh = np.nan_to_num(np.abs(s_fy) ** 2 / (s_ff * s_yy), nan=0.0).min(axis=0)
-    freqs = sfft.rfftfreq(n_fft, 1 / fs)
-
-    # 3. first eigenfrequency from the H1 FRF
-    lobe = fs / m_pulse.mean()
-    f1 = _first_resonance(freqs, s_ff, s_yy, coh, test.quantity, f_force, f_noise, lobe)
-    return _Limits(f_force, f_noise, f1, floor)
-
-
-def _first_drop(ok: np.ndarray, band: np.ndarray, fs: float) -> float:
-    """Lower edge of the first failing band after the first passing one."""
-    if not ok.any():
-        return float(band[0])
-    first = int(np.argmax(ok))
-    drop = np.flatnonzero(~ok[first:])
-    return float(band[first + drop[0]]) if drop.size else fs / 2
+    return s_ff, s_yy, coh
 
 
 def _first_resonance(freqs, s_ff, s_yy, coh, quantity, f_force, f_max, lobe) -> float | None:
