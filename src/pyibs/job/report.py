@@ -36,26 +36,40 @@ def _pair(a: str, b: str | None) -> str:
 def figures(result) -> dict:
     """``{file name: Figure}``: coupled vs reference, interface forces, IRFs,
     back-convolution and IRF spectra (FRFs) with the filter corner."""
-    job, res = result.job, result.coupled
-    q, unit = job.quantity, SI_UNITS[job.quantity]
     out = {}
+    if result.comparisons:
+        out["coupled_vs_reference.png"] = _comparison_figure(result)
+    out["interface_force.png"] = _interface_figure(result.coupled)
+    n_show = 2 * result.coupled.n_steps  # the start of the IRFs: what the coupling window uses
+    out["irfs.png"] = _irf_figure(result, n_show)
+    out["back_convolution.png"] = _back_convolution_figure(result, n_show)
+    return out
+
+
+def _comparison_figure(result):
+    """Each compared DOF's coupled response against its reference."""
+    q = result.job.quantity
+    unit = SI_UNITS[q]
     comps = result.comparisons
-    if comps:
-        fig, axes = plotting.grid(len(comps), 1, width=7.0, height=2.6)
-        for ax, c in zip(axes[:, 0], comps, strict=True):
-            plotting.responses(
-                c.time,
-                c.reference,
-                {f"IBS {c.score.symbol}": (c.time, c.prediction)},
-                ax=ax,
-                ylabel=f"{q} in {unit}",
-                reference_label="reference",
-                title=f"{c.dof} (coupled) vs {c.reference_dof} (reference, impact "
-                f"{c.reference_impact})",
-                peak_times=c.score.reference_peak_times,
-            )
-            ax.legend(fontsize=7)
-        out["coupled_vs_reference.png"] = fig
+    fig, axes = plotting.grid(len(comps), 1, width=7.0, height=2.6)
+    for ax, c in zip(axes[:, 0], comps, strict=True):
+        plotting.responses(
+            c.time,
+            c.reference,
+            {f"IBS {c.score.symbol}": (c.time, c.prediction)},
+            ax=ax,
+            ylabel=f"{q} in {unit}",
+            reference_label="reference",
+            title=f"{c.dof} (coupled) vs {c.reference_dof} (reference, impact "
+            f"{c.reference_impact})",
+            peak_times=c.score.reference_peak_times,
+        )
+        ax.legend(fontsize=7)
+    return fig
+
+
+def _interface_figure(res):
+    """The interface forces λ of every pair."""
     fig, axes = plotting.grid(1, 1, width=7.0, height=2.6)
     lam = {
         _pair(a, b): (res.time, res.interface_forces[r]) for r, (a, b) in enumerate(res.interface)
@@ -64,10 +78,12 @@ def figures(result) -> dict:
         res.time, None, lam, ax=axes[0, 0], ylabel="λ in N", title="interface forces"
     )
     ax.legend(fontsize=7)
-    out["interface_force.png"] = fig
+    return fig
 
-    irfs = result.irfs
-    n_show = 2 * res.n_steps  # the start of the IRFs: what the coupling window uses
+
+def _irf_figure(result, n_show: int):
+    """Each substructure's IRFs (their first ``n_show`` samples) over its IRF spectra."""
+    job, irfs = result.job, result.irfs
     fig, axes = plotting.grid(2, len(irfs), width=4.6, height=2.6)
     for col, (name, h) in enumerate(irfs.items()):
         m = min(h.n_samples, n_show)
@@ -78,14 +94,18 @@ def figures(result) -> dict:
             None,
             lines,
             ax=axes[0, col],
-            ylabel=f"h in {IRF_UNITS[q]}",
+            ylabel=f"h in {IRF_UNITS[job.quantity]}",
             title=f"IRFs of {name}",
         )
         ax.legend(fontsize=6)
         _spectra(job, name, h, axes[1, col])
-    out["irfs.png"] = fig
+    return fig
 
-    fig, axes = plotting.grid(1, len(irfs), width=4.6, height=2.6)
+
+def _back_convolution_figure(result, n_show: int):
+    """Each substructure's measured driving-point response against IRF ∗ force."""
+    q = result.job.quantity
+    fig, axes = plotting.grid(1, len(result.irfs), width=4.6, height=2.6)
     for col, (name, bcs) in enumerate(result.back_convolutions.items()):
         bc = bcs[0]
         drive = result.tests[name][0].input
@@ -96,13 +116,12 @@ def figures(result) -> dict:
             bc.measured[0, k, :m],
             {"IRF ∗ force": bc.predicted[0, k, :m]},
             ax=axes[0, col],
-            ylabel=f"{q} in {unit}",
+            ylabel=f"{q} in {SI_UNITS[q]}",
             title=f"{name} {bc.outputs[k]}: back-convolution, error "
             f"{bc.summary[bc.outputs[k]]:.2%}",
         )
         axes[0, col].legend(fontsize=7)
-    out["back_convolution.png"] = fig
-    return out
+    return fig
 
 
 def _spectra(job, name, h, ax) -> None:
