@@ -104,44 +104,13 @@ def run_paper_study(
     groups = config.groups()
     total = len(config.cases()) + len(groups)
     t0 = _time.perf_counter()
-    done = 0
-    outputs: dict[tuple, tuple] = {}
-
-    def tick(label):
-        nonlocal done
-        done += 1
-        if progress is not None:
-            progress(done, total, label)
-
     in_process = executor is None and scheduler is None and store is None
     if in_process and (workers == 1 or len(groups) == 1):
-        for group in groups:
-            outputs[group] = runner.lab_group(group, seed, lab_config, config, _Ticker(tick))
+        outputs = _groups_here(config, seed, lab_config, progress, total)
     else:
-        # longest first (most cases), so that the workers finish together
-        order = sorted(groups, key=lambda g: -len(config.cases(g)))
-
-        def group_done(p) -> None:
-            if progress is not None:
-                progress(p.done + p.failed, p.total, p.label)
-
-        sweep = run_tasks(
-            runner.group_task,
-            order,
-            inputs=(seed, lab_config, config),
-            jobs=workers,
-            executor=executor,
-            scheduler=scheduler,
-            store=store,
-            progress=group_done,
-            name="pyibs.study.group",
-            label=lambda g: f"{g[0]} {g[1]} done",
+        outputs, workers = _groups_on_workers(
+            config, seed, lab_config, workers, progress, executor, scheduler, store
         )
-        if sweep.failed:
-            bad = sweep.failed[0]
-            raise RuntimeError(f"study group {bad.params} failed:\n{bad.error}")
-        workers = sweep.workers or workers
-        outputs = {tuple(o.params): o.value for o in sweep.outcomes}
     results, diags = [], {}
     for g in groups:
         res, diags[g], _ = outputs[g]
@@ -154,6 +123,49 @@ def run_paper_study(
         "seed": seed,
     }
     return StudyResult(config, tuple(results), diags, meta)
+
+
+def _groups_here(config: StudyConfig, seed: int, lab_config, progress, total: int):
+    """Every group's laboratory and cases in this process, one group after the other
+    (``progress`` counts to ``total``)."""
+    done = 0
+
+    def tick(label):
+        nonlocal done
+        done += 1
+        if progress is not None:
+            progress(done, total, label)
+
+    return {
+        g: runner.lab_group(g, seed, lab_config, config, _Ticker(tick)) for g in config.groups()
+    }
+
+
+def _groups_on_workers(config, seed, lab_config, workers, progress, executor, scheduler, store):
+    """Every group as a task of :func:`run_tasks`: ``(outputs per group, workers used)``."""
+    # longest first (most cases), so that the workers finish together
+    order = sorted(config.groups(), key=lambda g: -len(config.cases(g)))
+
+    def group_done(p) -> None:
+        if progress is not None:
+            progress(p.done + p.failed, p.total, p.label)
+
+    sweep = run_tasks(
+        runner.group_task,
+        order,
+        inputs=(seed, lab_config, config),
+        jobs=workers,
+        executor=executor,
+        scheduler=scheduler,
+        store=store,
+        progress=group_done,
+        name="pyibs.study.group",
+        label=lambda g: f"{g[0]} {g[1]} done",
+    )
+    if sweep.failed:
+        bad = sweep.failed[0]
+        raise RuntimeError(f"study group {bad.params} failed:\n{bad.error}")
+    return {tuple(o.params): o.value for o in sweep.outcomes}, sweep.workers or workers
 
 
 class _Ticker:
