@@ -156,8 +156,19 @@ def job_toml(
     and the force of the first clean impact of the S0 series.
     """
     rec = pipeline.IRF_DURATION if record_length is None else float(record_length)
-    t_return = experiment.rods["S0"].t_return
-    window = WINDOWS[experiment.material]
+    return "\n".join(
+        [
+            _header(experiment, quantity),
+            _settings(quantity, rec),
+            _substructure("S1", files[("S1", quantity)]),
+            _substructure("S2", files[("S2", quantity)]),
+            _coupling(experiment, quantity, files[("S0", quantity)]),
+        ]
+    )
+
+
+def _header(experiment: PaperExperiment, quantity: str) -> str:
+    """The job file's comment and ``[job]`` table."""
     return f"""\
 # pyibs job written by `pyibs lab export`: the virtual laboratory's {experiment.material}
 # rods, {experiment.tip} tip, seed {experiment.seed}; {quantity} coupling as in the study.
@@ -167,7 +178,12 @@ def job_toml(
 name = "{experiment.material} {experiment.tip} {quantity}"
 quantity = "{quantity}"
 delay = 1
+"""
 
+
+def _settings(quantity: str, rec: float) -> str:
+    """The study's preprocessing, bandwidth and IRF tables."""
+    return f"""\
 [preprocess]
 double_impacts = "exclude"
 trigger_level = {pipeline.TRIGGER_LEVEL!r}
@@ -181,17 +197,24 @@ mode = "original"
 [irf]
 method = "time"
 n_samples = "auto"
+"""
 
+
+def _substructure(name: str, files: Sequence[str]) -> str:
+    """One ``[[substructure]]`` table: a rod, symmetric about its middle."""
+    return f"""\
 [[substructure]]
-name = "S1"
-files = {_list(files[("S1", quantity)])}
-symmetry = {{ "S1:1" = "S1:2", "S1:2" = "S1:1" }}
+name = "{name}"
+files = {_list(files)}
+symmetry = {{ "{name}:1" = "{name}:2", "{name}:2" = "{name}:1" }}
+"""
 
-[[substructure]]
-name = "S2"
-files = {_list(files[("S2", quantity)])}
-symmetry = {{ "S2:1" = "S2:2", "S2:2" = "S2:1" }}
 
+def _coupling(experiment: PaperExperiment, quantity: str, reference: Sequence[str]) -> str:
+    """Interface, load, reference (S0), coupling window and output tables."""
+    t_return = experiment.rods["S0"].t_return
+    window = WINDOWS[experiment.material]
+    return f"""\
 [[interface]]
 a = "S1:2"
 b = "S2:1"
@@ -201,7 +224,7 @@ dof = "S1:1"
 source = "reference"
 
 [reference]
-files = {_list(files[("S0", quantity)])}
+files = {_list(reference)}
 compare = {{ "S1:1" = "S0:1", "S2:2" = "S0:2" }}
 impact = "first clean"
 t_return = {t_return!r}
