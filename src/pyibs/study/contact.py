@@ -127,6 +127,25 @@ def reference_model(config: LabConfig | None = None, n_elements: int = 30):
     return bar("S1", rod, n_elements, support=foam_stiffness(rod, f_foam), rayleigh=(alpha, beta))
 
 
+def _hybrid_coupling(exp, num, striker, interface, v0: float, n_steps: int):
+    """IBS of the measured S1 and the numerical striker, which starts at ``v0``."""
+    free = newmark_free_response(striker, exp.dt, n_steps + 1, "velocity", v0=v0)
+    return couple(
+        [exp, num],
+        interface,
+        {},
+        n_steps,
+        free_responses={lab: free[lab] for lab in ("R:1", "R:2")},
+    )
+
+
+def _event_times(force: np.ndarray, dt: float, delay: int) -> list[float]:
+    """:func:`_events` of a contact force, its times where λ acts."""
+    # λ[m] acts at the sample it closes, m + delay: event times are read there
+    lag = np.array([0.0, delay * dt, delay * dt, delay * dt])
+    return [float(x) for x in np.array(_events(force, dt)) + lag]
+
+
 def run_contact_case(
     seed: int = 0,
     *,
@@ -159,19 +178,10 @@ def run_contact_case(
     exp = measured_irf(seed, n_steps + 1, delay=delay)
     dt = exp.dt
     cfg = LabConfig()
-    area = np.pi * cfg.diameter**2 / 4
-    striker = bar("R", Rod(EN_AW_7075, striker_length, area), 16)
+    striker = bar("R", Rod(EN_AW_7075, striker_length, np.pi * cfg.diameter**2 / 4), 16)
     num = numerical_part(striker, like=exp, dofs=("R:1", "R:2"))
-    law = Contact(stiffness, gap=gap)
-    interface = [("R:2", "S1:1", law)]
-    free = newmark_free_response(striker, dt, n_steps + 1, "velocity", v0=v0)
-    res = couple(
-        [exp, num],
-        interface,
-        {},
-        n_steps,
-        free_responses={lab: free[lab] for lab in ("R:1", "R:2")},
-    )
+    interface = [("R:2", "S1:1", Contact(stiffness, gap=gap))]
+    res = _hybrid_coupling(exp, num, striker, interface, v0, n_steps)
     ref = newmark_nonlinear(
         [reference_model(cfg), striker],
         interface,
@@ -182,10 +192,7 @@ def run_contact_case(
         delay=delay,
     )
     force, force_ref = -res.interface_forces[0], -ref.interface_forces[0]
-    # λ[m] acts at the sample it closes, m + delay: event times are read there
-    lag = np.array([0.0, delay * dt, delay * dt, delay * dt])
-    ev = [float(x) for x in np.array(_events(force, dt)) + lag]
-    ev_ref = [float(x) for x in np.array(_events(force_ref, dt)) + lag]
+    ev, ev_ref = _event_times(force, dt, delay), _event_times(force_ref, dt, delay)
     return ContactCaseResult(
         time=res.time,
         force=force,
