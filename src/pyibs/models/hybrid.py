@@ -259,6 +259,66 @@ class NonlinearRun:
         return getattr(self, quantity)
 
 
+def _split_interface(interface: Sequence[tuple]) -> tuple[list[tuple], list[tuple]]:
+    """The linear pairs (rigid or :class:`Joint`) and the :class:`InterfaceLaw` pairs."""
+    linear, law_pairs = [], []
+    for pair in interface:
+        pair = tuple(pair)
+        if len(pair) == 3 and isinstance(pair[2], InterfaceLaw):
+            law_pairs.append(pair)
+        elif len(pair) == 2 or (len(pair) == 3 and isinstance(pair[2], Joint)):
+            linear.append(pair)
+        else:
+            raise ValueError(f"interface pair {pair!r} is not (a, b[, Joint | InterfaceLaw])")
+    return linear, law_pairs
+
+
+def _element_vector(model: FEModel, a: str, b: str | None) -> np.ndarray:
+    """The coordinates' signs of an element's gap ``d_a − d_b`` (b None: the ground)."""
+    labels = model.labels
+    out = np.zeros(model.n_coords)
+    for lab, sign in ((a, 1.0), (b, -1.0)):
+        if lab is None:
+            continue
+        if lab not in labels:
+            raise ValueError(f"interface names unknown DOF {lab!r}")
+        row = model.observe[labels.index(lab)]
+        (nz,) = np.nonzero(row)
+        if nz.size != 1 or row[nz[0]] != 1.0:
+            raise ValueError(f"DOF {lab!r} is not a coordinate of the assembled model")
+        out[nz[0]] += sign
+    return out
+
+
+def _initial_state(model: FEModel, models, initial, q0: np.ndarray, vq0: np.ndarray) -> None:
+    """Fill the assembled coordinates' ``q0`` and ``vq0`` from the parts' conditions."""
+    parts_d, parts_v = [], []
+    for m, cond in zip(models, initial, strict=True):
+        d0, v0 = (None, None) if cond is None else cond
+        parts_d.append(m.observe @ _initial(m, d0, "d0"))
+        parts_v.append(m.observe @ _initial(m, v0, "v0"))
+    for target, values, name in ((q0, parts_d, "d0"), (vq0, parts_v, "v0")):
+        y = np.concatenate(values)
+        sol = np.linalg.lstsq(model.observe, y, rcond=None)[0]
+        if not np.allclose(model.observe @ sol, y, rtol=1e-9, atol=1e-14):
+            raise ValueError(f"initial {name} differ at merged DOFs")
+        target[:] = sol
+
+
+def _loads(model: FEModel, forces: Mapping[str, np.ndarray], n_run: int, lag: int):
+    """The coordinates' loads per step, shape (n_run, n_coords): ``f[s − lag]`` at step s."""
+    labels = model.labels
+    f_lab = np.zeros((len(labels), n_run))
+    for lab, f in forces.items():
+        if lab not in labels:
+            raise ValueError(f"forces names unknown DOF {lab!r}")
+        arr = v.finite_array(f"forces[{lab!r}]", f, ndim=1)[: n_run - lag]
+        f_lab[labels.index(lab), lag : lag + arr.size] = arr
+    if lag == 0 and np.any(f_lab[:, 0] != 0):
+        raise ValueError("with initial conditions and delay=0 the forces at sample 0 must be 0")
+    return (model.observe.T @ f_lab).T
+
+
 def newmark_nonlinear(
     models: Sequence[FEModel],
     interface: Sequence[tuple],
@@ -303,62 +363,20 @@ def newmark_nonlinear(
     if delay not in (0, 1) or isinstance(delay, bool):
         raise ValueError(f"delay={delay!r} must be 0 or 1")
     models = list(models)
-    linear, law_pairs = [], []
-    for pair in interface:
-        pair = tuple(pair)
-        if len(pair) == 3 and isinstance(pair[2], InterfaceLaw):
-            law_pairs.append(pair)
-        elif len(pair) == 2 or (len(pair) == 3 and isinstance(pair[2], Joint)):
-            linear.append(pair)
-        else:
-            raise ValueError(f"interface pair {pair!r} is not (a, b[, Joint | InterfaceLaw])")
+    linear, law_pairs = _split_interface(interface)
     model = primal_assembly(models, linear)
     labels = model.labels
-
-    def vector(a, b):
-        out = np.zeros(model.n_coords)
-        for lab, sign in ((a, 1.0), (b, -1.0)):
-            if lab is None:
-                continue
-            if lab not in labels:
-                raise ValueError(f"interface names unknown DOF {lab!r}")
-            row = model.observe[labels.index(lab)]
-            (nz,) = np.nonzero(row)
-            if nz.size != 1 or row[nz[0]] != 1.0:
-                raise ValueError(f"DOF {lab!r} is not a coordinate of the assembled model")
-            out[nz[0]] += sign
-        return out
-
-    elements = [(vector(a, b), law) for a, b, law in law_pairs]
+    elements = [(_element_vector(model, a, b), law) for a, b, law in law_pairs]
     if initial is not None and len(initial) != len(models):
         raise ValueError(f"initial needs one entry per model ({len(models)}), got {len(initial)}")
     has_initial = initial is not None and any(c is not None for c in initial)
     q0 = np.zeros(model.n_coords)
     vq0 = np.zeros(model.n_coords)
     if has_initial:
-        parts_d, parts_v = [], []
-        for m, cond in zip(models, initial, strict=True):
-            d0, v0 = (None, None) if cond is None else cond
-            parts_d.append(m.observe @ _initial(m, d0, "d0"))
-            parts_v.append(m.observe @ _initial(m, v0, "v0"))
-        for target, values, name in ((q0, parts_d, "d0"), (vq0, parts_v, "v0")):
-            y = np.concatenate(values)
-            sol = np.linalg.lstsq(model.observe, y, rcond=None)[0]
-            if not np.allclose(model.observe @ sol, y, rtol=1e-9, atol=1e-14):
-                raise ValueError(f"initial {name} differ at merged DOFs")
-            target[:] = sol
+        _initial_state(model, models, initial, q0, vq0)
     # step s of the run <-> sample s - start of the result; load of step s: f[s - lag]
     lag, start = (0, 0) if (delay == 0 and has_initial) else (1, 1 - delay)
-    n_run = n + 1
-    f_lab = np.zeros((len(labels), n_run))
-    for lab, f in forces.items():
-        if lab not in labels:
-            raise ValueError(f"forces names unknown DOF {lab!r}")
-        arr = v.finite_array(f"forces[{lab!r}]", f, ndim=1)[: n_run - lag]
-        f_lab[labels.index(lab), lag : lag + arr.size] = arr
-    if lag == 0 and np.any(f_lab[:, 0] != 0):
-        raise ValueError("with initial conditions and delay=0 the forces at sample 0 must be 0")
-    loads = (model.observe.T @ f_lab).T
+    loads = _loads(model, forces, n + 1, lag)
     d, vel, acc, lam, its = _integrate(
         model.M, model.C, model.K, loads, dt, q0, vq0, elements, tolerance, max_iterations
     )
