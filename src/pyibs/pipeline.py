@@ -25,7 +25,7 @@ from typing import Literal
 
 import numpy as np
 
-from .estimation import estimate_irf, force_lengths
+from .estimation import Form, Method, estimate_irf, force_lengths
 from .filtering import downsample, lowpass
 from .preprocess import (
     TRIGGER_LEVEL,
@@ -38,6 +38,13 @@ from .preprocess import (
 )
 from .quantities import integrated
 from .signals import ImpactTest, ImpulseResponse
+
+#: what happens to an impact with a second hit (detect_double_impact)
+DoubleImpacts = Literal["exclude", "keep"]
+#: how the records are band-limited before the estimate (pyibs.filtering)
+BandwidthMode = Literal["original", "downsample", "lowpass"]
+#: the index conventions (docs/conventions.md)
+Delay = Literal[0, 1]
 
 __all__ = [
     "CROP_MARGIN",
@@ -124,19 +131,19 @@ class Settings:
     M), otherwise ``N − delay``.
     """
 
-    double_impacts: Literal["exclude", "keep"] = "exclude"
+    double_impacts: DoubleImpacts = "exclude"
     record_length: float | None = IRF_DURATION
     crop_margin: float = CROP_MARGIN
     integrate: bool = False
-    bandwidth: Literal["original", "downsample", "lowpass"] = "original"
+    bandwidth: BandwidthMode = "original"
     factor: int = 1
     trigger_level: float = TRIGGER_LEVEL
     pretrigger: int = 0
     onset_margin: float = 0.0
     window_threshold: float = WINDOW_THRESHOLD
     window_padding: int = 2
-    method: Literal["time", "frequency"] = "time"
-    form: Literal["full", "truncated"] = "full"
+    method: Method = "time"
+    form: Form = "full"
     n_samples: int | Literal["auto"] = "auto"
     duration: float | None = None
     regularization: float | str | None = None

@@ -17,8 +17,9 @@ from typing import Literal
 import numpy as np
 
 from .. import io as pio
+from ..estimation import Form, Method
 from ..joints import Joint
-from ..pipeline import Settings
+from ..pipeline import BandwidthMode, Delay, DoubleImpacts, Settings
 from ..signals import QUANTITIES
 
 if sys.version_info >= (3, 11):
@@ -79,7 +80,7 @@ class Preprocess:
     crop to ``record_length``.
     """
 
-    double_impacts: Literal["exclude", "keep"] = _PIPELINE.double_impacts
+    double_impacts: DoubleImpacts = _PIPELINE.double_impacts
     trigger_level: float = _PIPELINE.trigger_level
     pretrigger: int = _PIPELINE.pretrigger
     window_threshold: float = _PIPELINE.window_threshold
@@ -98,7 +99,7 @@ class Bandwidth:
     the raw records of all substructures, one factor for the whole job; never the
     reference."""
 
-    mode: Literal["original", "downsample", "lowpass"] = "original"
+    mode: BandwidthMode = _PIPELINE.bandwidth
     factor: int | Literal["auto"] = 1
 
 
@@ -113,8 +114,8 @@ class IRFSettings:
     differentiated back to accelerations.
     """
 
-    method: Literal["time", "frequency"] = _PIPELINE.method
-    form: Literal["full", "truncated"] = _PIPELINE.form
+    method: Method = _PIPELINE.method
+    form: Form = _PIPELINE.form
     n_samples: int | Literal["auto"] = _PIPELINE.n_samples
     duration: float | None = _PIPELINE.duration
     regularization: float | None = None
@@ -341,7 +342,7 @@ def _job_table(top: _Section, path) -> tuple[str, str, int]:
     job = _table(top, "job")
     name = job.get("name", Path(path).stem if path else "job", "str")
     quantity = job.get("quantity", None, "str", choices=_QUANTITIES, required=True)
-    delay = job.get("delay", 1, "int", choices=(0, 1))
+    delay = job.get("delay", _PIPELINE.delay, "int", choices=typing.get_args(Delay))
     job.done()
     return name, quantity, delay
 
