@@ -69,6 +69,7 @@ __all__ = [
     "COUPLING_FORCE_RATIO",
     "DETREND",
     "DIVERGENCE_FACTOR",
+    "INITIAL",
     "INITIAL_PEAK_TOLERANCE",
     "PEAK_LEVEL",
     "PEAK_PROMINENCE",
@@ -77,10 +78,13 @@ __all__ = [
     "TIME_TOLERANCE_FRACTION",
     "TIME_TOLERANCE_SAMPLES",
     "UNCOUPLED_MATCH",
+    "WITHIN",
+    "WITHIN_WIDE",
     "Extrema",
     "Score",
     "find_extrema",
     "max_error",
+    "percent",
     "rigid_body_motion",
     "rms_error",
     "score",
@@ -107,6 +111,17 @@ TIME_TOLERANCE_FRACTION = 0.10
 TIME_TOLERANCE_SAMPLES = 2
 #: The initial peak is "significantly wrong" beyond this relative amplitude error.
 INITIAL_PEAK_TOLERANCE = 0.25
+
+
+def percent(tolerance: float) -> str:
+    """A relative tolerance as the reports write it: ``0.1`` -> ``"±10 %"``."""
+    return f"±{100 * tolerance:.0f} %"
+
+
+#: the tolerances as the reports write them
+WITHIN, WITHIN_WIDE, INITIAL = (
+    percent(t) for t in (AMPLITUDE_TOLERANCE, AMPLITUDE_TOLERANCE_WIDE, INITIAL_PEAK_TOLERANCE)
+)
 #: A prediction (or interface force) this many times the reference (or applied force)
 #: maximum has diverged.
 DIVERGENCE_FACTOR = 10.0

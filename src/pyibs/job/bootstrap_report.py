@@ -14,6 +14,7 @@ import numpy as np
 from .. import plotting
 from .._files import write_json, write_text
 from .._markdown import Table, to_markdown
+from ..metrics import WITHIN
 from ..signals import SI_UNITS
 
 __all__ = ["figure", "peak_table", "records", "report_section", "write_bootstrap"]
@@ -103,8 +104,8 @@ def peak_table(boot) -> Table:
             "estimate",
             "interval",
             "time interval ms",
-            "resamples ±10 %",
-            "estimate ±10 %",
+            f"resamples {WITHIN}",
+            f"estimate {WITHIN}",
         ),
         rows,
     )

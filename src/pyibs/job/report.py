@@ -22,6 +22,7 @@ from .._markdown import Table, to_markdown
 from .._version import __version__
 from ..filtering import cutoff_frequency
 from ..io._common import IRF_UNITS
+from ..metrics import WITHIN
 from ..signals import SI_UNITS
 
 __all__ = ["figures", "records", "report_markdown", "write_outputs"]
@@ -194,7 +195,7 @@ _VALIDATION_COLUMNS = (
     "reference DOF",
     "impact",
     "score",
-    "peaks ±10 %",
+    f"peaks {WITHIN}",
     "error (rms)",
     "error (max)",
 )
@@ -235,7 +236,7 @@ def _validation(result) -> list[str]:
     return [
         to_markdown(table),
         "Scores as in the study (`pyibs.metrics.score`): ∞ unstable, × coupling issue, "
-        "O no peak, ✓ per consecutive reference peak predicted within ±10 % in amplitude "
+        f"O no peak, ✓ per consecutive reference peak predicted within {WITHIN} in amplitude "
         f"and {_f(result.info['time_tolerance_s'])} s in time; ¹ initial peak wrong. "
         "Errors are relative to the reference's rms and maximum.",
         "",

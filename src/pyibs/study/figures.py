@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from .. import plotting
+from ..metrics import WITHIN
 from ..signals import QUANTITIES, SI_UNITS
 
 __all__ = ["MAKERS", "all_figures"]
@@ -302,7 +303,7 @@ def variants(result) -> dict:
         ax.set_xticks(x, names, fontsize=7)
         ax.axhline(2, color="k", lw=0.6, ls=":")
         ax.set_ylabel("correct peaks")
-        ax.set_title(f"{_CONV[d]}: consecutive driving-point peaks within ±10 %")
+        ax.set_title(f"{_CONV[d]}: consecutive driving-point peaks within {WITHIN}")
         ax.legend(fontsize=6, ncol=3)
     return {"variants.png": fig}
 

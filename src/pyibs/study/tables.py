@@ -13,6 +13,7 @@ from collections.abc import Iterable, Sequence
 import numpy as np
 
 from .._markdown import Table, to_markdown
+from ..metrics import INITIAL, WITHIN, WITHIN_WIDE
 
 __all__ = [
     "DOMAIN_NAMES",
@@ -100,8 +101,8 @@ def material_tips(records):
 
 _LEGEND = (
     "∞ unstable before the first reference peak · × coupling issue · O no correct peak · "
-    "✓ per consecutive driving-point peak within ±10 % (✓✓✓✓+ five or more) · "
-    "¹ initial peak off by more than ±25 %"
+    f"✓ per consecutive driving-point peak within {WITHIN} (✓✓✓✓+ five or more) · "
+    f"¹ initial peak off by more than {INITIAL}"
 )
 
 
@@ -204,8 +205,8 @@ def delay_table(records: Sequence[dict]) -> Table:
         "cases",
         "peaks delay 1",
         "peaks delay 0",
-        "±15 % delay 1",
-        "±15 % delay 0",
+        f"{WITHIN_WIDE} delay 1",
+        f"{WITHIN_WIDE} delay 0",
         "unstable d1 / d0",
         "full-bw time: peaks d1 / d0",
     )
@@ -241,9 +242,9 @@ def delay_table(records: Sequence[dict]) -> Table:
         header,
         tuple(rows),
         (
-            "Totals of consecutive driving-point peaks within ±10 % (and ±15 %) over every "
-            "case of the quantity; 'cases' counts delay 1 / delay 0 (the paper's literal "
-            "frequency index exists for delay 1 only).",
+            f"Totals of consecutive driving-point peaks within {WITHIN} (and {WITHIN_WIDE}) "
+            "over every case of the quantity; 'cases' counts delay 1 / delay 0 (the paper's "
+            "literal frequency index exists for delay 1 only).",
         ),
     )
 
