@@ -379,6 +379,8 @@ def _lab_export(args) -> int:
             record_length=args.record_length,
         )
     jobs = [p for n, p in written.items() if n.endswith(".toml")]
+    # the velocity job first where there are several: the quantity that couples best
+    jobs.sort(key=lambda p: "velocity" not in p.name)
     _say(args, f"wrote {len(written)} files to {args.out}; next: pyibs run {jobs[0]}")
     return 0
 

@@ -91,7 +91,7 @@ def export_experiment(
                     files.setdefault((rod, q), []).append(name)
         for q in quantities:
             name = "job.toml" if len(quantities) == 1 else f"job_{q}.toml"
-            text = job_toml(experiment, q, files, record_length=record_length)
+            text = job_toml(experiment, q, files, record_length=record_length, name=name)
             _write_text(stage / name, text)
         names = sorted(p.name for p in stage.iterdir())
     return {name: out / name for name in names}
@@ -147,8 +147,10 @@ def job_toml(
     files: dict[tuple[str, str], list[str]],
     *,
     record_length: float | None = None,
+    name: str = "job.toml",
 ) -> str:
-    """A job file coupling S1 and S2 at ``("S1:2", "S2:1")``, validated against S0.
+    """A job file coupling S1 and S2 at ``("S1:2", "S2:1")``, validated against S0
+    (``name``: the file it is written to, for its "Run with" line).
 
     The settings are the study's for one case (time-domain IRFs, delay 1, original
     bandwidth): :data:`~pyibs.pipeline.TRIGGER_LEVEL`, :data:`~pyibs.pipeline.WINDOW_THRESHOLD`,
@@ -158,7 +160,7 @@ def job_toml(
     rec = pipeline.IRF_DURATION if record_length is None else float(record_length)
     return "\n".join(
         [
-            _header(experiment, quantity),
+            _header(experiment, quantity, name),
             _settings(quantity, rec),
             _substructure("S1", files[("S1", quantity)]),
             _substructure("S2", files[("S2", quantity)]),
@@ -167,12 +169,12 @@ def job_toml(
     )
 
 
-def _header(experiment: PaperExperiment, quantity: str) -> str:
+def _header(experiment: PaperExperiment, quantity: str, name: str = "job.toml") -> str:
     """The job file's comment and ``[job]`` table."""
     return f"""\
 # pyibs job written by `pyibs lab export`: the virtual laboratory's {experiment.material}
 # rods, {experiment.tip} tip, seed {experiment.seed}; {quantity} coupling as in the study.
-# Run with:  pyibs run {"job.toml"}
+# Run with:  pyibs run {name}
 
 [job]
 name = "{experiment.material} {experiment.tip} {quantity}"
