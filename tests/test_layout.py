@@ -98,6 +98,8 @@ def _imports(name: str):
         if isinstance(node, ast.Import):
             for alias in node.names:
                 yield alias.name, None, node.lineno
+        elif _dynamic_import(node):  # importlib.import_module("pyibs.x"): an import too
+            yield node.args[0].value, None, node.lineno
         elif isinstance(node, ast.ImportFrom) and node.module != "__future__":
             base = (
                 importlib.util.resolve_name("." * node.level + (node.module or ""), package)
@@ -106,6 +108,15 @@ def _imports(name: str):
             )
             for alias in node.names:
                 yield base, alias.name, node.lineno
+
+
+def _dynamic_import(node) -> bool:
+    """``import_module("…")`` / ``importlib.import_module("…")`` with a literal name."""
+    if not (isinstance(node, ast.Call) and node.args and isinstance(node.args[0], ast.Constant)):
+        return False
+    func = node.func
+    name = func.attr if isinstance(func, ast.Attribute) else getattr(func, "id", "")
+    return name == "import_module" and isinstance(node.args[0].value, str)
 
 
 def _edges() -> dict[str, set[str]]:
@@ -185,12 +196,31 @@ def _module_aliases(name: str) -> dict[str, str]:
     tree = ast.parse(MODULES[name].read_text(encoding="utf-8"))
     out = {}
     for node in ast.walk(tree):
-        if isinstance(node, ast.ImportFrom) and node.level:
-            base = importlib.util.resolve_name("." * node.level + (node.module or ""), package)
+        if isinstance(node, ast.ImportFrom) and node.module != "__future__":
+            base = (
+                importlib.util.resolve_name("." * node.level + (node.module or ""), package)
+                if node.level
+                else node.module
+            )
             for alias in node.names:
                 if f"{base}.{alias.name}" in MODULES:
                     out[alias.asname or alias.name] = f"{base}.{alias.name}"
+        elif isinstance(node, ast.Import):
+            for alias in node.names:
+                if alias.name in MODULES:  # `import pyibs.x as y` binds y; plain, the dots
+                    out[alias.asname or alias.name] = alias.name
     return out
+
+
+def _dotted(node) -> str | None:
+    """``a.b.c`` of a chain of attribute accesses on a name, or None."""
+    parts = []
+    while isinstance(node, ast.Attribute):
+        parts.append(node.attr)
+        node = node.value
+    if not isinstance(node, ast.Name):
+        return None
+    return ".".join([node.id, *reversed(parts)])
 
 
 def test_no_private_attributes_of_other_modules():
@@ -199,15 +229,15 @@ def test_no_private_attributes_of_other_modules():
         aliases = _module_aliases(name)
         tree = ast.parse(MODULES[name].read_text(encoding="utf-8"))
         for node in ast.walk(tree):
-            if (
+            if not (
                 isinstance(node, ast.Attribute)
-                and isinstance(node.value, ast.Name)
-                and node.value.id in aliases
                 and node.attr.startswith("_")
                 and not node.attr.startswith("__")
-                and f"{aliases[node.value.id]}.{node.attr}" not in MODULES
             ):
-                bad.append(f"{name}:{node.lineno} takes {aliases[node.value.id]}.{node.attr}")
+                continue
+            owner = aliases.get(_dotted(node.value) or "")
+            if owner is not None and f"{owner}.{node.attr}" not in MODULES:
+                bad.append(f"{name}:{node.lineno} takes {owner}.{node.attr}")
     assert bad == []
 
 
