@@ -210,7 +210,7 @@ def _check_bandwidth(fs: float, q: int, keep_above: float | None) -> None:
             f"factor={q} puts the new Nyquist frequency at {nyquist:.6g} Hz, below "
             f"keep_above={keep:.6g} Hz (the filter corner is at {CORNER_SHARE * nyquist:.6g} Hz)",
             BandwidthWarning,
-            stacklevel=3,
+            stacklevel=4,  # past _filtered and lowpass_test / downsample_test: their caller
         )
 
 
@@ -222,15 +222,7 @@ def lowpass_test(
     design: Design = "cheby1",
 ) -> ImpactTest:
     """The low-pass of :func:`pyibs.filtering.lowpass` by a given integer ``factor``."""
-    design = _design(design)
-    q = _factor(factor)
-    _check_bandwidth(test.fs, q, keep_above)
-    if q == 1:
-        return test
-    return test.replace(
-        forces=lowpass_array(test.forces, q, design=design),
-        responses=lowpass_array(test.responses, q, design=design),
-    )
+    return _filtered(test, factor, keep_above, design, lowpass_array, drops=False)
 
 
 def downsample_test(
@@ -241,13 +233,19 @@ def downsample_test(
     design: Design = "cheby1",
 ) -> ImpactTest:
     """The downsampling of :func:`pyibs.filtering.downsample` by a given integer ``factor``."""
+    return _filtered(test, factor, keep_above, design, downsample_array, drops=True)
+
+
+def _filtered(test, factor, keep_above, design, kernel, *, drops: bool) -> ImpactTest:
+    """Forces and responses of ``test`` through ``kernel``, after the boundary checks;
+    ``drops``: the kernel keeps every factor-th sample, so fs falls by the factor."""
     design = _design(design)
     q = _factor(factor)
     _check_bandwidth(test.fs, q, keep_above)
     if q == 1:
         return test
     return test.replace(
-        forces=downsample_array(test.forces, q, design=design),
-        responses=downsample_array(test.responses, q, design=design),
-        fs=test.fs / q,
+        forces=kernel(test.forces, q, design=design),
+        responses=kernel(test.responses, q, design=design),
+        fs=test.fs / q if drops else test.fs,
     )

@@ -57,13 +57,8 @@ def _say(args, text: str) -> None:
         print(text)
 
 
-@contextmanager
-def _progress(args, title: str):
-    """A ``progress(done, total, label)`` callback drawing a rich bar (or nothing)."""
-    if args.quiet:
-        yield None
-        return
-    from rich.console import Console
+def progress_bar(console):
+    """The commands' rich progress bar (description, bar, done/total, time) on ``console``."""
     from rich.progress import (
         BarColumn,
         MofNCompleteColumn,
@@ -78,7 +73,18 @@ def _progress(args, title: str):
         MofNCompleteColumn(),
         TimeElapsedColumn(),
     )
-    with Progress(*columns, console=Console(stderr=True), transient=True) as bar:
+    return Progress(*columns, console=console, transient=True)
+
+
+@contextmanager
+def _progress(args, title: str):
+    """A ``progress(done, total, label)`` callback drawing a rich bar (or nothing)."""
+    if args.quiet:
+        yield None
+        return
+    from rich.console import Console
+
+    with progress_bar(Console(stderr=True)) as bar:
         task = bar.add_task(title, total=None)
 
         def progress(done, total, label):

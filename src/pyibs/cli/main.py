@@ -67,23 +67,9 @@ def _demo_workers(args) -> int:
 
 def _study_with_bar(console, config, lab, workers: int, args):
     """:func:`pyibs.study.run_paper_study` under a progress bar on ``console``."""
-    from rich.progress import (
-        BarColumn,
-        MofNCompleteColumn,
-        Progress,
-        TextColumn,
-        TimeElapsedColumn,
-    )
-
     from ..study import run_paper_study
 
-    columns = (
-        TextColumn("{task.description}"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TimeElapsedColumn(),
-    )
-    with Progress(*columns, console=console, transient=True) as bar:
+    with commands.progress_bar(console) as bar:
         task = bar.add_task("study", total=None)
 
         def progress(done, total, label):
