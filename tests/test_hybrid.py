@@ -27,15 +27,12 @@ from tolerance import (
     newmark_condition,
     newmark_irf_ld,
     nonlinear_bounds,
+    rel_err,
     roundoff_bound,
 )
 
 #: both iterations converged to rounding (as in tests/test_nonlinear.py)
 TOLERANCE = 100 * U
-
-
-def rel_err(a, b):
-    return np.abs(a - b).max() / np.abs(b).max()
 
 
 def _two_masses():

@@ -8,7 +8,7 @@ from pyibs.joints import Joint
 from pyibs.models import newmark_irf, primal_assembly
 
 from conftest import DT, hertz_pulse
-from tolerance import formula_bound, newmark_irf_ld, newmark_response_ld
+from tolerance import formula_bound, newmark_irf_ld, newmark_response_ld, rel_err
 
 N = 1000
 JOINTS = {
@@ -17,10 +17,6 @@ JOINTS = {
     "kelvin-voigt": Joint(stiffness=2e7, damping=3e3),
     "maxwell": Joint(stiffness=2e7, damping=3e3, arrangement="series"),
 }
-
-
-def rel_err(a, b):
-    return np.abs(a - b).max() / np.abs(b).max()
 
 
 @pytest.mark.parametrize("quantity", ["displacement", "velocity", "acceleration"])

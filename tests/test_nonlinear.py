@@ -34,6 +34,7 @@ from tolerance import (
     linearized,
     newmark_irf_ld,
     nonlinear_bounds,
+    rel_err,
     roundoff_bound,
     to_float32,
     volterra_condition,
@@ -41,10 +42,6 @@ from tolerance import (
 
 QUANTITIES = ("displacement", "velocity", "acceleration")
 N = 800
-
-
-def rel_err(a, b):
-    return np.abs(a - b).max() / np.abs(b).max()
 
 
 #: the iteration tolerances of both computations in the exactness tests: 100 u. A
