@@ -21,8 +21,15 @@ from pyibs.lab import (
     sampled_irf,
 )
 from pyibs.lab.continuum import LAWS
-from pyibs.lab.rod import rod_modes, rod_receptance
-from pyibs.models import EN_AW_7075, MATERIAL_TABLE, PMMA, POM_SUSTARIN_C, Rod, loss_factor
+from pyibs.models import (
+    EN_AW_7075,
+    MATERIAL_TABLE,
+    PMMA,
+    POM_SUSTARIN_C,
+    STEEL,
+    Rod,
+    loss_factor,
+)
 
 from tolerance import formula_bound, roundoff_bound
 
@@ -141,22 +148,34 @@ def test_lmfbs_every_law(roundoff):
 
 
 # -- the closed form ------------------------------------------------------------------------
+def _modal_sum(rod, k_f, w, n_modes):
+    """Undamped modal sum of a free-free rod on an elastic bed, ends 1 and 2, force at 1.
+
+    Modes ``cos(nπx/ℓ)``, masses ρAℓ (n = 0) and ρAℓ/2, ``ω_n² = (nπc/ℓ)² + k_f/(ρA)``.
+    """
+    n = np.arange(n_modes + 1)
+    rho_a = rod.material.rho * rod.area
+    wn2 = (n * np.pi * rod.material.c / rod.length) ** 2 + k_f / rho_a
+    mass = np.where(n == 0, rho_a * rod.length, rho_a * rod.length / 2)
+    terms = 1 / (mass[None, :] * (wn2[None, :] - w[:, None] ** 2))
+    return np.stack([terms.sum(1), (terms * (-1.0) ** n).sum(1)])
+
+
 def test_closed_form_is_the_limit_of_the_modal_sum():
-    """Undamped rod on an elastic foam: the laboratory's modal sum with static residual
-    converges to the closed form as f_max rises (its truncation error ~ (ω/ω_N)² times
-    the residual, ∝ f_max⁻³)."""
+    """Undamped rod on an elastic foam: the truncated modal sum converges to the closed
+    form as the number of modes N rises, its error ∝ the first omitted flexibility
+    Σ_{n>N} 1/n² ≈ 1/N (first order in 1/N)."""
     rod = Rod(EN_AW_7075, 0.9, AREA)
     cfg = ReceptanceConfig(law="hysteretic", loss_factor=0.0, foam_damping=0.0)
+    k_f, _ = foam_per_length(rod, cfg)
     w = 2 * np.pi * np.array([50.0, 1234.0, 4567.0, 12345.0, 33333.0])  # off resonance
     exact = receptance(rod, w, config=cfg)
     errs = []
-    for f_max in (2e6, 2e7):
-        modes = rod_modes(rod, loss_factor=0, foam_frequency=8.5, foam_loss_factor=0, f_max=f_max)
-        h = rod_receptance(modes, w)
-        rel = np.abs(h.T / exact[:, :, 0] - 1)  # ends 1, 2 for a force at end 1
-        errs.append(np.max(rel))
-    assert errs[1] < 1e-9
-    assert 500 < errs[0] / errs[1] < 2000  # third order in f_max
+    for n_modes in (2000, 20000):
+        h = _modal_sum(rod, k_f, w, n_modes)
+        errs.append(np.max(np.abs(h.T - exact[:, :, 0])) / np.max(np.abs(exact)))
+    assert errs[1] < 1e-4
+    assert 8 < errs[0] / errs[1] < 12  # first order in N
 
 
 def test_receptance_shape_symmetry_passivity():
@@ -237,11 +256,21 @@ def test_foam_reproduces_the_laboratory(roundoff):
         rho_a = mat.rho * AREA
         w_f = np.sqrt(k_f / rho_a)
         f_f = w_f / (2 * np.pi)
-        roundoff.close(f_f, lab.foam_frequency(key), FORMULA)
+        paper = {"aluminium": lab.foam_frequency_aluminium, "pom": lab.foam_frequency_pom}
+        roundoff.close(f_f, paper[key], FORMULA)
+        roundoff.close(lab.foam_frequency(key), paper[key], FORMULA)
         eta_f = c_f / (2 * rho_a * w_f)
         roundoff.close(eta_f, lab.foam_loss_factor / 2, FORMULA)
-    # other materials lie on the aluminium rod's bed of the same cross-section
-    assert foam_per_length(Rod(PMMA, 0.3, AREA)) == foam_per_length(Rod(EN_AW_7075, 0.3, AREA))
+    # the bed is per metre: it does not depend on the rod's length
+    assert foam_per_length(Rod(PMMA, 0.3, AREA)) == foam_per_length(Rod(PMMA, 0.9, AREA))
+    # a heavier rod compresses the foam more and finds it stiffer (the law's exponent
+    # α = ln(ρ_a f_a² / (ρ_p f_p²)) / ln(ρ_a / ρ_p) lies in (0, 1)): its rigid body sits
+    # lower, a lighter one higher
+    heavy, light = Rod(STEEL, 0.3, AREA), Rod(PMMA, 0.3, AREA)
+    k_al = foam_per_length(Rod(EN_AW_7075, 0.3, AREA))[0]
+    assert foam_per_length(heavy)[0] > k_al > foam_per_length(light)[0]
+    assert lab.foam_frequency("steel") < lab.foam_frequency("aluminium")
+    assert lab.foam_frequency("pmma") > lab.foam_frequency("pom")
     assert foam_per_length(Rod(PMMA, 0.3), ReceptanceConfig(foam_stiffness=5.0))[0] == 5.0
 
 

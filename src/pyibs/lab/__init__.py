@@ -1,52 +1,81 @@
-"""Virtual hammer-test laboratory: the paper's experiment, simulated from physics.
+"""Virtual hammer-test laboratory: the paper's experiment and a family of others.
 
 The paper's measured data are not reachable, so pyibs generates realistic impact
-measurements of its experiment (METHOD.md §5) from stated physics and assumptions:
+measurements of its experiment (METHOD.md §5) and of related ones from stated physics
+and assumptions (``docs/laboratory.md``):
 
-- :mod:`~pyibs.lab.rod`: the truth, longitudinal modes of the continuous free-free
-  rod on a foam bed with material and foam damping;
+- :mod:`~pyibs.lab.continuum`: the truth, material-level rod dynamics: exact
+  continuous receptances of a rod on its foam, axial and in bending (complex-modulus
+  laws, no modal truncation);
 - :mod:`~pyibs.lab.hammer`: Hertz contact pulses per tip and material, their exact
   spectra, impact-to-impact scatter and double impacts;
-- :mod:`~pyibs.lab.acquisition`: anti-alias filter, band-limited noise, range limits;
-- :mod:`~pyibs.lab.continuum`: material-level dynamics, the exact continuous
-  receptance of a rod on its foam (complex-modulus laws, no modal truncation);
+- :mod:`~pyibs.lab.acquisition`: the analyser (delta-sigma FIR or analog elliptic
+  anti-alias filter), sensor transfer functions, noise, ranges, 24-bit quantisation;
+- :mod:`~pyibs.lab.config`: every parameter with its source, and the effects of the
+  measurement chain (:data:`EFFECTS`), each switchable;
 - :mod:`~pyibs.lab.experiment`: the route from the continuous force to the samples
-  (exact, never pyibs's own discrete convolution) and the measurement series.
+  (exact, never pyibs's own discrete convolution) and the measurement series;
+- :mod:`~pyibs.lab.scenarios`: scenarios, the committed ``development`` and
+  ``holdout`` sets, and :func:`simulate`.
 
 Public API
-    LabConfig            settings with documented defaults
-    RodScenario          one rod × material × tip under a config
-    measure_rod          the three series of one rod → {quantity: [ImpactTest, ...]}
-    paper_experiment     S1, S2, S0 for one material × tip → PaperExperiment
-    PaperExperiment      material, tip, rods, series
+    LabConfig            settings with documented defaults; ``.without(effect)``
+    EFFECTS              effect name → (description, settings that switch it off)
+    RodScenario          one rod × material × tip (× foam pieces) under a config
+    measure_rod          the series of one rod → {quantity: [ImpactTest, ...]}
+    paper_experiment     S1, S2, S0 for one material × tip → Experiment
+    chain_experiment     the parts of a chain of rods and its reference → Experiment
+    Experiment           material, tip, rods, series (PaperExperiment: the same class)
+    Scenario             one virtual experiment (frozen); simulate(scenario)
+    scenario_set         the committed sets "paper", "development", "holdout"
     receptance           exact (n, 2, 2) end receptances of a Rod on its foam
+    bending_receptance   exact (n, 4, 4) bending end receptances
     ReceptanceConfig     material law (constant Q, Kelvin–Voigt, hysteretic) and foam
     complex_modulus      E*(ω) of one law
     foam_per_length      the foam's stiffness and damping per metre of rod
     sampled_irf          samples of the band-limited exact IRFs (delay 0)
 """
 
-from .config import CONTACT_TIME_RANGES, LabConfig, RodScenario
+from .config import CONTACT_TIME_RANGES, EFFECTS, LabConfig, RodScenario
 from .continuum import (
     ReceptanceConfig,
+    bending_receptance,
     complex_modulus,
     foam_per_length,
     receptance,
     sampled_irf,
 )
-from .experiment import PAPER_RODS, PaperExperiment, measure_rod, paper_experiment
+from .experiment import (
+    PAPER_RODS,
+    Experiment,
+    PaperExperiment,
+    chain_experiment,
+    measure_rod,
+    paper_experiment,
+)
+from .scenarios import Scenario, generate, paper_scenario, scenario_set, set_hash, simulate
 
 __all__ = [
     "CONTACT_TIME_RANGES",
+    "EFFECTS",
     "PAPER_RODS",
+    "Experiment",
     "LabConfig",
     "PaperExperiment",
     "ReceptanceConfig",
     "RodScenario",
+    "Scenario",
+    "bending_receptance",
+    "chain_experiment",
     "complex_modulus",
     "foam_per_length",
+    "generate",
     "measure_rod",
     "paper_experiment",
+    "paper_scenario",
     "receptance",
     "sampled_irf",
+    "scenario_set",
+    "set_hash",
+    "simulate",
 ]

@@ -1,49 +1,149 @@
-"""The acquisition chain: anti-alias filter, band-limited sensor noise, range limits.
+"""The analyser: two anti-alias models, channel noise, input ranges and 24-bit quantisation.
 
-The front end is modelled on a delta-sigma data acquisition (the paper's LMS SCADAS
-Mobile): a linear-phase decimation filter whose group delay is compensated, i.e. a
-zero-phase low-pass, flat up to the alias-free bandwidth ``fs / 2.56`` (40 kHz at
-102.4 kHz, the usual rating of such systems) and closed at the Nyquist frequency. The
-transition is a raised cosine. Because the filter has no gain at or above ``fs/2``,
-sampling the filtered continuous signal aliases nothing, and the samples are given
-exactly by the filtered spectrum on the DFT grid of the record.
+Every function takes complex Laplace variables ``s = σ + iω`` (rad/s) where a transfer
+is asked for, so that the laboratory can evaluate its whole chain on a damped frequency
+line (:mod:`pyibs.lab.experiment`); on the imaginary axis they are ordinary frequency
+responses in the ``e^{iωt}`` convention of :mod:`pyibs.lab.continuum`.
+
+Two analyser models (``LabConfig.analyser``)
+--------------------------------------------
+``"delta_sigma"`` (default; the paper's LMS SCADAS Mobile is a delta-sigma system)
+    An oversampling modulator followed by digital decimation. The filter that shapes the
+    band is the last decimation stage, a linear-phase FIR; the analyser shifts its
+    output by the FIR's group delay so that a sample keeps its time stamp, hence a
+    zero-phase response and *pre-ringing*: the filtered force starts before the contact
+    does. Design here: a Kaiser-window FIR at twice the output rate with 100 dB stop
+    band from fs/2 and pass band up to fs/2.56 (the alias-free bandwidth analysers of
+    this class state; 40 kHz at 102.4 kHz), :func:`fir_taps`. Its ripple in the pass
+    band is ≈ 1e-5.
+``"analog"``
+    A causal analog elliptic low-pass in front of a Nyquist-rate converter: pass band to
+    fs/2.56 with 0.1 dB ripple, 90 dB from fs/2 (the classic origin of the factor 2.56:
+    a filter that falls from B to 1.28 B = fs/2), order from :func:`scipy.signal.ellipord`
+    (10). Non-linear phase, no pre-ringing, a ring-down after every edge.
+
+Both filters reach ≥ 90 dB at fs/2. What remains above fs/2 would alias into the band
+at ≤ 3e-5 of the amplitude it has there, below every channel's noise floor; the
+laboratory drops it rather than folding it (stated assumption).
+
+Noise, ranges, quantisation
+---------------------------
+Each channel's noise is white Gaussian noise of a stated rms over the analyser's band
+(:func:`band_noise_spectrum`, shaped by ``|G|``). An input range saturates the channel
+(:func:`clip`), and the converter rounds to its LSB, ``2 · range / 2^bits``
+(:func:`quantise`, 24 bits).
 """
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
+from scipy import signal
 
-__all__ = ["antialias_response", "band_noise_spectrum", "clip", "second_order"]
+__all__ = [
+    "ANALYSERS",
+    "analyser_response",
+    "band_noise_spectrum",
+    "butterworth",
+    "clip",
+    "fir_taps",
+    "quantise",
+    "second_order",
+]
+
+ANALYSERS = ("delta_sigma", "analog")
+
+#: Alias-free bandwidth of both analyser models as a fraction of fs (fs/2.56).
+PASSBAND_RATIO = 1 / 2.56
+#: Stop-band attenuation in dB of the delta-sigma FIR and of the analog elliptic filter.
+FIR_STOPBAND_DB = 100.0
+ANALOG_STOPBAND_DB = 90.0
+ANALOG_RIPPLE_DB = 0.1
 
 
-def antialias_response(freq, fs: float, passband: float) -> np.ndarray:
-    """Amplitude response of the anti-alias filter (zero phase), shape of ``freq``.
+@lru_cache(maxsize=8)
+def fir_taps(fs: float) -> tuple[np.ndarray, float]:
+    """The delta-sigma model's decimation FIR: ``(taps, rate in Hz)``, odd length, symmetric.
+
+    Kaiser window design at ``rate = 2 fs``: transition from fs/2.56 to fs/2, stop band
+    attenuation :data:`FIR_STOPBAND_DB`.
+    """
+    rate = 2.0 * fs
+    f_pass, f_stop = PASSBAND_RATIO * fs, 0.5 * fs
+    n, beta = signal.kaiserord(FIR_STOPBAND_DB, (f_stop - f_pass) / (rate / 2))
+    n += 1 - n % 2  # odd: a type-I filter with an integer group delay
+    taps = signal.firwin(n, (f_pass + f_stop) / 2, window=("kaiser", beta), fs=rate)
+    taps.setflags(write=False)
+    return taps, rate
+
+
+@lru_cache(maxsize=8)
+def _elliptic(fs: float):
+    wp, ws = 2 * np.pi * PASSBAND_RATIO * fs, 2 * np.pi * 0.5 * fs
+    order, wn = signal.ellipord(wp, ws, ANALOG_RIPPLE_DB, ANALOG_STOPBAND_DB, analog=True)
+    z, p, k = signal.ellip(
+        order, ANALOG_RIPPLE_DB, ANALOG_STOPBAND_DB, wn, analog=True, output="zpk"
+    )
+    return z, p, k
+
+
+def analyser_response(s, fs: float, model: str) -> np.ndarray:
+    """Transfer ``G(s)`` of the analyser's anti-alias filter at Laplace variables ``s``.
 
     Parameters
     ----------
-    freq : array_like
-        Frequencies in Hz, ``>= 0``.
+    s : array_like, complex
+        ``σ + iω`` in rad/s.
     fs : float
-        Sampling frequency in Hz; the stop band starts at ``fs / 2``.
-    passband : float
-        Edge of the flat pass band in Hz (``< fs / 2``).
+        Output sampling rate in Hz.
+    model : {"delta_sigma", "analog"}
+        See the module docstring.
     """
-    f = np.abs(np.asarray(freq, dtype=float))
-    f_stop = fs / 2
-    x = np.clip((f - passband) / (f_stop - passband), 0.0, 1.0)
-    return 0.5 * (1.0 + np.cos(np.pi * x))
+    s = np.asarray(s, dtype=complex)
+    if model == "delta_sigma":
+        taps, rate = fir_taps(float(fs))
+        lag = (np.arange(taps.size) - (taps.size - 1) // 2) / rate  # delay compensated
+        # Σ_k h_k e^{−s τ_k}, the powers e^{−s/rate} built by repeated multiplication
+        step = np.exp(-s / rate)
+        power = np.exp(-s * lag[0])
+        out = np.zeros(s.shape, dtype=complex)
+        for h in taps:
+            out += h * power
+            power = power * step
+        return out
+    if model == "analog":
+        z, p, k = _elliptic(float(fs))
+        out = np.full(s.shape, k, dtype=complex)
+        for zi in z:
+            out *= s - zi
+        for pi in p:
+            out /= s - pi
+        return out
+    raise ValueError(f"analyser={model!r} must be one of {ANALYSERS}")
 
 
-def second_order(omega, frequency: float, damping: float) -> np.ndarray:
-    """Causal second-order low-pass ``ω_r² / (ω_r² − ω² + 2iζω_rω)`` (unit static gain).
+def second_order(s, frequency: float, damping: float) -> np.ndarray:
+    """Causal second-order low-pass ``ω_r² / (s² + 2ζω_r s + ω_r²)`` (unit static gain).
 
-    The transfer of a sensor's seismic element (an accelerometer's mounted resonance)
-    or of a decoder's analogue output filter (ζ = 1/√2: Butterworth), in the
-    ``e^{-iωt}`` convention; ``omega`` in rad/s (may be complex), ``frequency`` in Hz.
+    The transfer of a seismic element: an accelerometer's mounted resonance, a force
+    sensor's tip mass on its crystal; ``s`` in rad/s (complex), ``frequency`` in Hz.
     """
-    w = np.asarray(omega)
+    s = np.asarray(s, dtype=complex)
     wr = 2 * np.pi * frequency
-    return wr**2 / (wr**2 - w**2 + 2j * damping * wr * w)
+    return wr**2 / (s * s + 2 * damping * wr * s + wr**2)
+
+
+def butterworth(s, frequency: float, order: int) -> np.ndarray:
+    """Causal Butterworth low-pass of ``order`` with its −3 dB corner at ``frequency`` Hz."""
+    s = np.asarray(s, dtype=complex)
+    wc = 2 * np.pi * frequency
+    k = np.arange(order)
+    poles = wc * np.exp(1j * np.pi * (2 * k + order + 1) / (2 * order))
+    out = np.ones(s.shape, dtype=complex)
+    for p in poles:
+        out *= -p / (s - p)
+    return out
 
 
 def band_noise_spectrum(
@@ -53,7 +153,7 @@ def band_noise_spectrum(
     n_fft: int,
     rms,
     *,
-    dtype: type = np.float32,
+    dtype: type = np.float64,
 ) -> np.ndarray:
     """rfft-domain spectra of white Gaussian noise passed through the filter ``gain``.
 
@@ -95,4 +195,12 @@ def clip(x: np.ndarray, limit: float) -> np.ndarray:
     """Saturate at ``±limit`` (a sensor or channel over range), in place; returns ``x``."""
     if x.max() > limit or x.min() < -limit:
         np.clip(x, -limit, limit, out=x)
+    return x
+
+
+def quantise(x: np.ndarray, limit: float, bits: int | None) -> np.ndarray:
+    """Round to the converter's LSB ``2 · limit / 2^bits`` in place (None: no rounding)."""
+    if bits is not None:
+        lsb = 2.0 * limit / 2.0**bits
+        np.multiply(np.round(x / lsb), lsb, out=x)
     return x

@@ -1,35 +1,42 @@
 """Parameters of the virtual laboratory, each with its source or justification.
 
-:class:`LabConfig` holds the settings shared by all measurements (acquisition, sensors,
-hammer, materials, foam); :class:`RodScenario` is one measured rod (name, length,
-material, tip) under a config and derives everything the simulation needs from it.
+:class:`LabConfig` holds the settings shared by all measurements of one experiment
+(analyser, sensors, hammer, foam, material law); :class:`RodScenario` is one measured rod
+(name, length, material, tip, its foam piece) under a config and derives what the
+simulation needs from it. :data:`EFFECTS` names every effect of the measurement chain
+and how to switch it off alone (:meth:`LabConfig.without`), for the ablation study.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
 
 from .. import _validation as v
-from ..models.materials import EN_AW_7075, POM_SUSTARIN_C, Material, Rod
+from ..models.materials import MATERIAL_TABLE, Material, Rod
 from . import hammer as hm
-from .rod import RodModes, rod_modes
+from .acquisition import ANALYSERS
+from .continuum import LAWS, ReceptanceConfig, foam_per_length
 
-__all__ = ["CONTACT_TIME_RANGES", "LabConfig", "RodScenario"]
+__all__ = ["CONTACT_TIME_RANGES", "EFFECTS", "POISSON", "TIPS", "LabConfig", "RodScenario"]
 
-MaterialName = Literal["aluminium", "pom"]
-TipName = Literal["steel", "vinyl"]
-MATERIALS: dict[str, Material] = {"aluminium": EN_AW_7075, "pom": POM_SUSTARIN_C}
-TIPS = ("steel", "vinyl")
+MaterialName = Literal["aluminium", "pom", "steel", "brass", "pmma"]
+TipName = Literal["steel", "plastic", "vinyl"]
+TIPS = ("steel", "plastic", "vinyl")
+
+#: Poisson's ratio of each rod material (handbook values; it enters only the Hertz
+#: contact of the tip): EN AW 7075 0.33, acetal 0.35, steel 0.29, brass 0.34, PMMA 0.37.
+POISSON = {"aluminium": 0.33, "pom": 0.35, "steel": 0.29, "brass": 0.34, "pmma": 0.37}
+
+#: IBS window per material in s: the paper's 2 ms (aluminium) and 8 ms (POM), METHOD.md §5.
+WINDOWS = {"aluminium": 2e-3, "pom": 8e-3}
 
 #: Contact times (s) the laboratory's hammer must produce for each (tip, material):
 #: the ranges of issue 4 ("roughly steel on aluminium 0.15–0.2 ms, ..."), consistent
 #: with the pulses shown in the paper's excitation figure.
-#: IBS window per material in s: the paper's 2 ms (aluminium) and 8 ms (POM), METHOD.md §5.
-WINDOWS = {"aluminium": 2e-3, "pom": 8e-3}
-
 CONTACT_TIME_RANGES = {
     ("steel", "aluminium"): (0.15e-3, 0.20e-3),
     ("vinyl", "aluminium"): (0.65e-3, 1.00e-3),
@@ -42,78 +49,87 @@ CONTACT_TIME_RANGES = {
 class LabConfig:
     """Settings of the virtual hammer-test laboratory (SI units throughout).
 
-    Acquisition
-        fs = 102 400 Hz, duration = 1.2 s, the paper's LMS SCADAS settings (§5); a
-        shorter ``duration`` gives cheap records for tests. pretrigger = 20 ms (2048
-        samples) of record before the force crosses ``trigger_level`` = 10 N (well
-        above the force noise, far below any impact). n_impacts = 20 per series (the
-        paper). antialias_ratio = 1/2.56: pass band up to fs/2.56 (40 kHz), the
-        alias-free bandwidth of delta-sigma acquisition systems; the filter closes at
-        fs/2 (see :mod:`pyibs.lab.acquisition`).
-    Rods
+    Every effect of the measurement chain is on by default where the paper's experiment
+    has it; :data:`EFFECTS` lists how to switch each off.
+
+    Acquisition (:mod:`pyibs.lab.acquisition`)
+        fs = 102 400 Hz, duration = 1.2 s: the paper's LMS SCADAS settings (§5); a shorter
+        ``duration`` gives cheap records for tests. pretrigger = 20 ms before the force
+        crosses trigger_level = 10 N (well above the force noise, far below any impact).
+        n_impacts = 20 per series (the paper). analyser = "delta_sigma" (the SCADAS is a
+        delta-sigma system: linear-phase FIR, delay compensated) or "analog" (causal
+        elliptic filter); both pass up to fs/2.56. adc_bits = 24: the converters'
+        resolution over each channel's input range (None: no quantisation).
+    Rods and material
         diameter = 40 mm: the paper does not state it; the axis limits of its IBS result
-        figures (set just above the measured magnitudes; e.g. aluminium, steel tip:
-        driving-point velocity ≈ 0.075 m/s with forces ≈ 650 N, so ``ρcA ≈ 2F/v``;
-        POM, vinyl: ≈ 0.22 m/s with ≈ 330 N) point to ≈ 40 mm for both materials.
-        Rayleigh–Love dispersion (≈ 9 % at 50 kHz for 40 mm) is not modelled, as the
-        paper's ``f1 = c/(2ℓ)`` does not. f_max_ratio = 1.5: modes up to 1.5 fs (153.6 kHz)
-        are kept, the rest enter as a static residual flexibility.
-    Damping
-        loss_factor_aluminium = 1e-3: aluminium alloys dissipate η ≲ 1e-4 on their own
-        (resonant-dwell tests in vacuum, e.g. Granick & Stern, NASA TN D-2893, 1965);
-        foam contact, air and sensor cables dominate in a free-free test, to ≈ 1e-3.
-        loss_factor_pom = 0.03 at 1 kHz: acetal homopolymers show tan δ ≈ 0.02–0.04
-        at room temperature from Hz to kHz (their β relaxation lies far below, their α
-        transition far above room temperature), hence loss_exponent_* = 0
-        (frequency-independent η; a power law ``η (f/1 kHz)^exponent`` is available).
-        foam_loss_factor = 0.2: open-cell foams have η ≈ 0.1–0.3; it sets the
-        rigid-body mode's ζ = 0.1.
-    Foam
-        foam_frequency_aluminium = 8.5 Hz, foam_frequency_pom = 10 Hz: the middles of the
-        paper's rigid-body ranges (7–10 Hz, 8–12 Hz), as a uniform Winkler bed.
-    Hammer (PCB 086B03-like)
-        hammer_mass = 0.16 kg (the datasheet head mass of PCB's 086C03/086B03 family);
-        tip_radius = 30 mm, the crown radius of the tip face (assumed); steel tip
-        E = 210 GPa, ν = 0.29; vinyl tip E = 0.8 GPa, ν = 0.4, an effective modulus of
-        the vinyl cap chosen so that Hertz gives the middle of 0.65–1.0 ms on aluminium
-        (rigid PVC has 2–3 GPa; plasticised vinyl is softer). Impact velocities: steel
-        0.25 m/s, vinyl 0.4 m/s (a careful tap; with Hertz they give ≈ 780 N and ≈ 265 N peaks on
-        aluminium, the force scale of the paper's figures; harder hits with the soft tip
-        are natural). With these numbers Hertz *predicts* the POM durations (≈ 0.55 ms
-        steel, ≈ 0.9 ms vinyl), inside the issue's ranges without further tuning.
-        velocity_scatter = 0.15 (log-normal σ of the hand's velocity: peaks vary by
-        ≈ 18 %, durations by ≈ 3 %), duration_scatter = 0.03 (contact geometry: angle,
-        tip wear; the impulse is kept). double_impact_rate_steel = 0.15, _vinyl = 0.05:
-        "the steel tip has a higher tendency for double impacts" (paper), rates of the
-        order seen in manual hammer testing. rebound_ratio = (0.1, 0.35): velocity of
-        the second contact relative to the first; double_impact_gap = (0.3, 2.0) ms
-        between the end of the first and the start of the second contact.
+        figures (aluminium, steel tip: driving-point velocity ≈ 0.075 m/s with ≈ 650 N,
+        so ``ρcA ≈ 2F/v``; POM, vinyl: ≈ 0.22 m/s with ≈ 330 N) point to ≈ 40 mm for both
+        materials. law = "constant_q": the material's complex modulus
+        (:mod:`pyibs.lab.continuum`), one per material whatever the rod's length, with
+        the material's own loss factor (:data:`pyibs.models.LOSS_FACTORS`; None there is
+        an error) unless loss_factor sets one; loss_reference = 1 kHz, where the
+        storage modulus equals the data-sheet E. Lateral inertia (Rayleigh–Love, ≈ 9 %
+        at 50 kHz) is not modelled, as the paper's ``f1 = c/(2ℓ)`` does not.
+    Foam (:func:`pyibs.lab.continuum.foam_per_length`)
+        foam_frequency_aluminium = 8.5 Hz, foam_frequency_pom = 10 Hz: the middles of
+        the paper's rigid-body ranges (7–10 Hz, 8–12 Hz) for its 40 mm rods; they fix a
+        power law of the foam's stiffness per metre in the rod's weight per metre (foams
+        stiffen under load), which gives every other rod its bed. foam_loss_factor = 0.2:
+        open-cell foams have η ≈ 0.1–0.3; a viscous bed with the rigid body's ζ = 0.1.
+        foam_piece_spread = 0.18: "the rods lie on two foam pieces", each rod on its own;
+        the rigid-body frequency of each rod is drawn uniformly within ±18 % of the
+        law's (the half widths of the paper's two ranges are 18 % and 20 %), so S1 + S2
+        do not lie on the same bed as S0 (0: one per-length foam for every rod).
+    Hammer (PCB 086B03-like, :mod:`pyibs.lab.hammer`)
+        hammer_mass = 0.16 kg (head mass of PCB's 086C03/086B03 family); tip_radius = 30
+        mm (the crown radius of the tip face, assumed); tips: steel E = 210 GPa, ν = 0.29;
+        plastic E = 3.0 GPa, ν = 0.35 (an acetal tip); vinyl E = 0.8 GPa, ν = 0.40 (an
+        effective modulus of the vinyl cap chosen so that Hertz gives the middle of
+        0.65–1.0 ms on aluminium; rigid PVC has 2–3 GPa, plasticised vinyl is softer).
+        Impact velocities: steel 0.25, plastic 0.3, vinyl 0.4 m/s (a careful tap; with
+        Hertz ≈ 780 N and ≈ 265 N peaks on aluminium for steel and vinyl, the force scale
+        of the paper's figures). velocity_scatter = 0.15 (log-normal σ of the hand's
+        velocity), duration_scatter = 0.03 (contact geometry; the impulse is kept).
+        Double impacts: rates steel 0.15, plastic 0.1, vinyl 0.05 ("the steel tip has a
+        higher tendency for double impacts", the paper); rebound_ratio = (0.1, 0.35) of
+        the first velocity; double_impact_gap = (0.3, 2.0) ms.
+        Force sensor dynamics: the tip and the sensor's top plate, a seismic mass ahead
+        of the crystal (tip_mass: steel 4 g, plastic 4 g, vinyl 5 g, assumed), ride on
+        the crystal's stiffness; with the head behind it the sensor force is the
+        contact force through a second-order resonance. force_sensor_resonance = 22 kHz
+        with the steel tip (the data-sheet class of this hammer size: resonant frequency
+        ≥ 22 kHz), the other tips lower by ``√(m_steel/m_tip)``; force_sensor_damping =
+        0.05 (assumed). The static gain ``m_h/(m_h + m_t)`` is calibrated out, as the
+        hammer is calibrated with its tip (None: no sensor dynamics).
+    Impact and sensor geometry (bending, :func:`pyibs.lab.continuum.bending_receptance`)
+        "The responses are measured off-center to allow for an impact at the center"
+        (the paper): sensor_radius = 12 mm, the distance of the laser spot and of the
+        accelerometers from the axis on the 40 mm end faces (assumed; 0 puts them on the
+        axis). angle_scatter = 3° (σ of the hand's angle from the axis, uniformly random
+        azimuth: a lateral force ``F sin θ``), offset_scatter = 1 mm (σ of the impact
+        point's distance from the axis in each direction: a moment ``F cos θ · e``).
+        bending = True: lateral force and moment excite the rod's Euler–Bernoulli
+        bending modes on the foam; an off-centre sensor sees the end face's rotation,
+        an accelerometer also its lateral motion through its cross-axis sensitivity.
     Sensors
-        force_noise = 0.02 N rms (ICP hammer, broadband resolution of order 0.01 N, plus
-        the acquisition); force_range = 2224 N (086B03 range, ±500 lbf).
-        laser_velocity_noise = 5e-5 m/s rms over the 40 kHz band (≈ 0.25 µm/s/√Hz, a
-        long-range vibrometer such as the Polytec RSV-150 on a machined face);
-        laser_velocity_range = 1 m/s; laser_displacement_range = 5 mm (the controller's
-        displacement output, integrated from velocity). accelerometer_noise =
-        0.1 m/s² rms (≈ 0.01 g over 40 kHz, a 10 mV/g miniature ICP triaxial such as
-        the PCB 356A03; its mass of ≈ 1 g is neglected against the rods' ≥ 1 kg);
-        accelerometer_range = 4905 m/s² (±500 g).
-    Impact scatter
-        angle_scatter = 3° (σ of the hand's impact angle; the axial force is
-        ``F cos θ`` while the hammer measures ``F``), location_scatter = 0.005 (σ of a
-        per-impact, per-sensor gain for the off-centre impact and sensor positions).
-    Sensor dynamics (off by default: the paper does not characterise them)
-        accelerometer_resonance: mounted resonance in Hz, a causal second-order filter
-        on the accelerations only (e.g. 40e3: a ±5 % band to 8–10 kHz, as the 356A03's,
-        implies a resonance near 40 kHz), accelerometer_damping = 0.03 (piezoelectric
-        accelerometers have Q ≈ 15–50). laser_bandwidth: corner in Hz of a
-        second-order Butterworth output filter of the vibrometer's velocity decoder.
-        Both act on the responses, not on the force, so they change the measured IRFs
-        (sensor noise is added after them).
-    Numerics
-        precision = "single": spectra and FFTs in float32 (round-off ≈ 1e-7 of a
-        record's peak, below all sensor noise, twice as fast); "double" for noise-free
-        checks. Records are always returned as float64.
+        force_noise = 0.02 N rms, force_range = 2224 N (086B03, ±500 lbf).
+        Laser vibrometer (Polytec RSV-150): laser_velocity_noise = 5e-5 m/s rms over the
+        band (≈ 0.25 µm/s/√Hz on a machined face), laser_velocity_range = 1 m/s; the
+        controller's own displacement decoder gives displacement with white resolution
+        noise laser_displacement_noise = 10 nm rms (fringe-counting decoders resolve
+        nm) over laser_displacement_range = 5 mm; laser_bandwidth = 100 kHz: the
+        decoders' output low-pass (a setting above the 40 kHz band), a causal
+        Butterworth of laser_filter_order = 2 (assumed; None: ideal decoders).
+        displacement_decoder = True (False: displacement as the trapezoid integral of
+        the sampled velocity, the laboratory's former idealisation).
+        Accelerometers (PCB 356A03 triaxial, one axis recorded): accelerometer_mass =
+        1.5 g (1.0 g data sheet plus ≈ 0.5 g of cable and adhesive, assumed) at each end
+        of the rod in the accelerometer series; accelerometer_resonance = 30 kHz
+        mounted (the data-sheet class of 1 g triaxials: ≥ 25 kHz), accelerometer_damping
+        = 0.017 (Q ≈ 30; piezoelectric accelerometers have Q ≈ 15–50); cross_axis = 0.05:
+        transverse sensitivity ≤ 5 % (data sheet), each sensor's drawn uniformly up to it
+        with a random direction; accelerometer_noise = 0.1 m/s² rms, accelerometer_range
+        = 4905 m/s² (±500 g).
     """
 
     fs: float = 102400.0
@@ -121,48 +137,59 @@ class LabConfig:
     pretrigger: float = 0.02
     n_impacts: int = 20
     trigger_level: float = 10.0
-    antialias_ratio: float = 1 / 2.56
+    analyser: Literal["delta_sigma", "analog"] = "delta_sigma"
+    adc_bits: int | None = 24
     diameter: float = 0.04
-    f_max_ratio: float = 1.5
-    residual_flexibility: bool = True
-    loss_factor_aluminium: float = 1e-3
-    loss_factor_pom: float = 0.03
-    loss_exponent_aluminium: float = 0.0
-    loss_exponent_pom: float = 0.0
+    law: Literal["constant_q", "kelvin_voigt"] = "constant_q"
+    loss_factor: float | None = None
     loss_reference: float = 1000.0
     foam_frequency_aluminium: float = 8.5
     foam_frequency_pom: float = 10.0
     foam_loss_factor: float = 0.2
-    poisson_aluminium: float = 0.33
-    poisson_pom: float = 0.35
+    foam_piece_spread: float = 0.18
     hammer_mass: float = 0.16
     tip_radius: float = 0.03
     steel_modulus: float = 210e9
     steel_poisson: float = 0.29
+    plastic_modulus: float = 3.0e9
+    plastic_poisson: float = 0.35
     vinyl_modulus: float = 0.8e9
     vinyl_poisson: float = 0.40
     impact_velocity_steel: float = 0.25
+    impact_velocity_plastic: float = 0.30
     impact_velocity_vinyl: float = 0.40
     velocity_scatter: float = 0.15
     duration_scatter: float = 0.03
     pulse_exponent: float = 1.5
     double_impact_rate_steel: float = 0.15
+    double_impact_rate_plastic: float = 0.10
     double_impact_rate_vinyl: float = 0.05
     rebound_ratio: tuple[float, float] = (0.1, 0.35)
     double_impact_gap: tuple[float, float] = (0.3e-3, 2.0e-3)
+    tip_mass_steel: float = 0.004
+    tip_mass_plastic: float = 0.004
+    tip_mass_vinyl: float = 0.005
+    force_sensor_resonance: float | None = 22e3
+    force_sensor_damping: float = 0.05
+    sensor_radius: float = 0.012
+    angle_scatter: float = float(np.deg2rad(3.0))
+    offset_scatter: float = 1e-3
+    bending: bool = True
     force_noise: float = 0.02
     force_range: float = 2224.0
     laser_velocity_noise: float = 5e-5
     laser_velocity_range: float = 1.0
+    laser_displacement_noise: float = 1e-8
     laser_displacement_range: float = 5e-3
+    laser_bandwidth: float | None = 100e3
+    laser_filter_order: int = 2
+    displacement_decoder: bool = True
+    accelerometer_mass: float = 1.5e-3
+    accelerometer_resonance: float | None = 30e3
+    accelerometer_damping: float = 0.017
+    cross_axis: float = 0.05
     accelerometer_noise: float = 0.1
     accelerometer_range: float = 4905.0
-    angle_scatter: float = float(np.deg2rad(3.0))
-    location_scatter: float = 0.005
-    accelerometer_resonance: float | None = None
-    accelerometer_damping: float = 0.03
-    laser_bandwidth: float | None = None
-    precision: Literal["single", "double"] = "single"
 
     def __post_init__(self):
         for name in (
@@ -170,52 +197,72 @@ class LabConfig:
             "duration",
             "pretrigger",
             "trigger_level",
-            "antialias_ratio",
             "diameter",
-            "f_max_ratio",
             "loss_reference",
             "foam_frequency_aluminium",
             "foam_frequency_pom",
             "hammer_mass",
             "tip_radius",
             "steel_modulus",
+            "plastic_modulus",
             "vinyl_modulus",
             "impact_velocity_steel",
+            "impact_velocity_plastic",
             "impact_velocity_vinyl",
             "pulse_exponent",
+            "tip_mass_steel",
+            "tip_mass_plastic",
+            "tip_mass_vinyl",
+            "force_sensor_damping",
             "force_range",
             "laser_velocity_range",
             "laser_displacement_range",
+            "accelerometer_damping",
             "accelerometer_range",
         ):
             v.positive(name, getattr(self, name))
         for name in (
-            "loss_factor_aluminium",
-            "loss_factor_pom",
             "foam_loss_factor",
+            "foam_piece_spread",
             "velocity_scatter",
             "duration_scatter",
+            "sensor_radius",
+            "angle_scatter",
+            "offset_scatter",
             "force_noise",
             "laser_velocity_noise",
+            "laser_displacement_noise",
+            "accelerometer_mass",
+            "cross_axis",
             "accelerometer_noise",
-            "angle_scatter",
-            "location_scatter",
         ):
             val = getattr(self, name)
             if not np.isfinite(val) or val < 0:
                 raise ValueError(f"{name}={val!r} must be a finite number >= 0")
+        if self.loss_factor is not None and not (
+            np.isfinite(self.loss_factor) and self.loss_factor >= 0
+        ):
+            raise ValueError(f"loss_factor={self.loss_factor!r} must be >= 0 or None")
+        if not self.foam_piece_spread < 1:
+            raise ValueError(f"foam_piece_spread={self.foam_piece_spread!r} must be below 1")
+        if not self.cross_axis < 1:
+            raise ValueError(f"cross_axis={self.cross_axis!r} must be below 1")
         v.positive_int("n_impacts", self.n_impacts)
-        v.choice("precision", self.precision, ("single", "double"))
-        for name in ("accelerometer_resonance", "laser_bandwidth"):
+        v.positive_int("laser_filter_order", self.laser_filter_order)
+        v.choice("analyser", self.analyser, ANALYSERS)
+        v.choice("law", self.law, tuple(x for x in LAWS if x != "hysteretic"))
+        if self.adc_bits is not None:
+            v.positive_int("adc_bits", self.adc_bits, minimum=8)
+        for name in ("force_sensor_resonance", "accelerometer_resonance", "laser_bandwidth"):
             if getattr(self, name) is not None:
                 v.positive(name, getattr(self, name))
-        v.positive("accelerometer_damping", self.accelerometer_damping)
-        for name in ("double_impact_rate_steel", "double_impact_rate_vinyl"):
-            val = getattr(self, name)
+        for name in ("bending", "displacement_decoder"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(f"{name}={getattr(self, name)!r} must be True or False")
+        for tip in TIPS:
+            val = getattr(self, f"double_impact_rate_{tip}")
             if not 0 <= val <= 1:
-                raise ValueError(f"{name}={val!r} must lie in [0, 1]")
-        if not self.antialias_ratio < 0.5:
-            raise ValueError(f"antialias_ratio={self.antialias_ratio!r} must be below 0.5")
+                raise ValueError(f"double_impact_rate_{tip}={val!r} must lie in [0, 1]")
         if not self.pretrigger + 0.01 <= self.duration:
             raise ValueError(
                 f"duration={self.duration!r} must exceed the pretrigger={self.pretrigger!r} "
@@ -234,53 +281,103 @@ class LabConfig:
 
     @property
     def antialias_passband(self) -> float:
-        """Edge of the anti-alias filter's flat pass band in Hz, ``antialias_ratio · fs``."""
-        return self.antialias_ratio * self.fs
+        """Edge of the analyser's alias-free band in Hz, fs/2.56."""
+        return self.fs / 2.56
 
     @property
     def n_pretrigger(self) -> int:
         """Record samples before the trigger sample."""
         return round(self.pretrigger * self.fs)
 
+    def without(self, effect: str) -> LabConfig:
+        """This config with one effect of :data:`EFFECTS` switched off."""
+        if effect not in EFFECTS:
+            raise ValueError(f"effect={effect!r} must be one of {tuple(EFFECTS)}")
+        return dataclasses.replace(self, **EFFECTS[effect][1])
+
     # -- per material and tip ------------------------------------------------------------
-    def loss_factor(self, material: MaterialName) -> float:
-        return {"aluminium": self.loss_factor_aluminium, "pom": self.loss_factor_pom}[material]
+    def receptance_config(self) -> ReceptanceConfig:
+        """The material law of :func:`pyibs.lab.receptance` under this config."""
+        return ReceptanceConfig(
+            law=self.law,
+            loss_factor=self.loss_factor,
+            reference_frequency=self.loss_reference,
+            foam=(
+                self.foam_frequency_aluminium,
+                self.foam_frequency_pom,
+                self.foam_loss_factor,
+            ),
+        )
 
-    def loss_exponent(self, material: MaterialName) -> float:
-        return {"aluminium": self.loss_exponent_aluminium, "pom": self.loss_exponent_pom}[material]
+    def loss_factor_of(self, material: str) -> float:
+        """Loss factor used for ``material``: ``loss_factor`` or the material table's."""
+        return self.receptance_config().eta(Rod(_material(material), 1.0))
 
-    def foam_frequency(self, material: MaterialName) -> float:
-        return {"aluminium": self.foam_frequency_aluminium, "pom": self.foam_frequency_pom}[
-            material
-        ]
-
-    def poisson(self, material: MaterialName) -> float:
-        return {"aluminium": self.poisson_aluminium, "pom": self.poisson_pom}[material]
+    def foam_frequency(self, material: str) -> float:
+        """Rigid-body frequency in Hz of a rod of ``material`` and this diameter on the
+        per-length foam (no foam piece scatter)."""
+        rod = Rod(_material(material), 1.0, np.pi * self.diameter**2 / 4)
+        k_f, _ = foam_per_length(rod, self.receptance_config())
+        return float(np.sqrt(k_f / (rod.material.rho * rod.area)) / (2 * np.pi))
 
     def tip_modulus(self, tip: TipName) -> tuple[float, float]:
         """``(E, ν)`` of the tip."""
-        return {
-            "steel": (self.steel_modulus, self.steel_poisson),
-            "vinyl": (self.vinyl_modulus, self.vinyl_poisson),
-        }[tip]
+        v.choice("tip", tip, TIPS)
+        return getattr(self, f"{tip}_modulus"), getattr(self, f"{tip}_poisson")
 
     def impact_velocity(self, tip: TipName) -> float:
-        return {"steel": self.impact_velocity_steel, "vinyl": self.impact_velocity_vinyl}[tip]
-
-    def sensor_dynamics(self, quantity: str) -> tuple[float, float] | None:
-        """``(frequency in Hz, damping ratio)`` of the sensor filter of a recorded
-        quantity ("velocity": laser decoder, "acceleration": accelerometer), or None."""
-        if quantity == "acceleration" and self.accelerometer_resonance is not None:
-            return self.accelerometer_resonance, self.accelerometer_damping
-        if quantity == "velocity" and self.laser_bandwidth is not None:
-            return self.laser_bandwidth, float(np.sqrt(0.5))
-        return None
+        return getattr(self, f"impact_velocity_{v.choice('tip', tip, TIPS)}")
 
     def double_impact_rate(self, tip: TipName) -> float:
-        return {
-            "steel": self.double_impact_rate_steel,
-            "vinyl": self.double_impact_rate_vinyl,
-        }[tip]
+        return getattr(self, f"double_impact_rate_{v.choice('tip', tip, TIPS)}")
+
+    def force_sensor(self, tip: TipName) -> tuple[float, float] | None:
+        """``(resonance in Hz, damping ratio)`` of the hammer's force sensor with ``tip``."""
+        if self.force_sensor_resonance is None:
+            return None
+        ratio = np.sqrt(self.tip_mass_steel / getattr(self, f"tip_mass_{tip}"))
+        return float(self.force_sensor_resonance * ratio), self.force_sensor_damping
+
+
+#: Every effect of the measurement chain: name → (what it is, the settings that switch it
+#: off alone). The paper's experiment has all of them; ``benchmarks/bench_ablation.py``
+#: switches each off in turn.
+EFFECTS: dict[str, tuple[str, dict]] = {
+    "accelerometer_mass": ("1.5 g accelerometers on the rod ends", {"accelerometer_mass": 0.0}),
+    "accelerometer_resonance": (
+        "the accelerometers' 30 kHz mounted resonance",
+        {"accelerometer_resonance": None},
+    ),
+    "cross_axis": ("accelerometer transverse sensitivity ≤ 5 %", {"cross_axis": 0.0}),
+    "force_sensor": (
+        "the hammer's tip mass on its force sensor (22 kHz)",
+        {"force_sensor_resonance": None},
+    ),
+    "bending": ("off-axis impacts exciting bending modes", {"bending": False}),
+    "off_centre_sensors": ("sensors 12 mm off the axis", {"sensor_radius": 0.0}),
+    "laser_decoder": ("the vibrometer decoders' 100 kHz low-pass", {"laser_bandwidth": None}),
+    "displacement_decoder": (
+        "displacement from its own decoder (off: trapezoid of the velocity)",
+        {"displacement_decoder": False},
+    ),
+    "quantisation": ("24-bit converters", {"adc_bits": None}),
+    "noise": (
+        "sensor noise floors",
+        {
+            "force_noise": 0.0,
+            "laser_velocity_noise": 0.0,
+            "laser_displacement_noise": 0.0,
+            "accelerometer_noise": 0.0,
+        },
+    ),
+    "foam_pieces": ("each rod on its own foam pieces", {"foam_piece_spread": 0.0}),
+}
+
+
+def _material(name: str) -> Material:
+    if name not in MATERIAL_TABLE:
+        raise ValueError(f"material={name!r} must be one of {tuple(MATERIAL_TABLE)}")
+    return MATERIAL_TABLE[name]
 
 
 @dataclass(frozen=True)
@@ -294,48 +391,49 @@ class RodScenario:
         ``f"{name}:2"``.
     length : float
         Rod length in m.
-    material : {"aluminium", "pom"}
-    tip : {"steel", "vinyl"}
+    material : str
+        A key of :data:`pyibs.models.MATERIAL_TABLE`.
+    tip : {"steel", "plastic", "vinyl"}
     config : LabConfig
+    foam_ratio : float
+        The rod's own foam pieces: ratio of its rigid-body frequency to the per-length
+        foam's (:func:`~pyibs.lab.continuum.foam_per_length`); the bed's stiffness scales
+        with its square, its damping with it (the rigid body keeps ``ζ₀ = η_f/2``).
     """
 
     name: str
     length: float
-    material: MaterialName
+    material: str
     tip: TipName
     config: LabConfig = field(default_factory=LabConfig)
+    foam_ratio: float = 1.0
 
     def __post_init__(self):
         if not isinstance(self.name, str) or not self.name or ":" in self.name:
             raise ValueError(f"name={self.name!r} must be a non-empty string without ':'")
         v.positive("length", self.length)
-        v.choice("material", self.material, tuple(MATERIALS))
+        _material(self.material)
         v.choice("tip", self.tip, TIPS)
+        v.positive("foam_ratio", self.foam_ratio)
         if not isinstance(self.config, LabConfig):
             raise ValueError(f"config must be a LabConfig, got {type(self.config).__name__}")
 
     @property
     def rod(self) -> Rod:
-        """The rod: the paper's material, ``length``, a circle of ``config.diameter``."""
+        """The rod: ``material``, ``length``, a circle of ``config.diameter``."""
         area = np.pi * self.config.diameter**2 / 4
-        return Rod(MATERIALS[self.material], float(self.length), area)
+        return Rod(_material(self.material), float(self.length), area)
 
     @property
     def labels(self) -> tuple[str, str]:
         return (f"{self.name}:1", f"{self.name}:2")
 
-    def modes(self) -> RodModes:
-        """The rod's modal truth (see :mod:`pyibs.lab.rod`)."""
-        cfg = self.config
-        return rod_modes(
-            self.rod,
-            loss_factor=cfg.loss_factor(self.material),
-            loss_exponent=cfg.loss_exponent(self.material),
-            loss_reference=cfg.loss_reference,
-            foam_frequency=cfg.foam_frequency(self.material),
-            foam_loss_factor=cfg.foam_loss_factor,
-            f_max=cfg.f_max_ratio * cfg.fs,
-            residual=cfg.residual_flexibility,
+    def receptance_config(self) -> ReceptanceConfig:
+        """Material law and this rod's own foam bed."""
+        base = self.config.receptance_config()
+        k_f, c_f = foam_per_length(self.rod, base)
+        return dataclasses.replace(
+            base, foam_stiffness=k_f * self.foam_ratio**2, foam_damping=c_f * self.foam_ratio
         )
 
     # -- hammer ---------------------------------------------------------------------------
@@ -343,8 +441,8 @@ class RodScenario:
     def effective_modulus(self) -> float:
         """Hertz ``E*`` in Pa of tip and rod."""
         e_t, nu_t = self.config.tip_modulus(self.tip)
-        mat = MATERIALS[self.material]
-        return hm.effective_modulus(e_t, nu_t, mat.E, self.config.poisson(self.material))
+        mat = _material(self.material)
+        return hm.effective_modulus(e_t, nu_t, mat.E, POISSON[self.material])
 
     @property
     def contact_mass(self) -> float:
@@ -366,7 +464,8 @@ class RodScenario:
 
         The first contact crosses ``trigger_level`` between record samples
         ``n_pretrigger − 1`` and ``n_pretrigger`` (uniform sub-sample phase), as a
-        level trigger places it; its start therefore varies with the rise time.
+        level trigger on the contact force places it; the analyser's filters move the
+        recorded crossing by their group delay.
         """
         cfg = self.config
         n = v.positive_int("n", n)

@@ -5,7 +5,7 @@ Model
 A uniform rod (material, length ℓ, area A) vibrating axially, ``u(x)`` its displacement
 amplitude, on a viscous Winkler foam defined per unit length of rod (stiffness ``k_f``
 in N/m², damping ``c_f`` in N·s/m²). Time dependence ``e^{iωt}`` (``H(ω) = ∫ h(t)
-e^{-iωt} dt``, the transform of :mod:`pyibs.lab.rod`), so that ``s = iω`` and a
+e^{-iωt} dt``), so that ``s = iω`` and a
 velocity is ``iω`` times a displacement. With a complex modulus ``E*(ω)`` the wave
 equation is
 
@@ -35,7 +35,7 @@ foam, exactly.
 Material laws (:func:`complex_modulus`)
 ---------------------------------------
 All three give ``E*(ω_ref) = E (1 + iη)`` at the reference frequency: the data-sheet
-modulus is the storage modulus there (as in :mod:`pyibs.lab.rod`, whose waves travel at
+modulus is the storage modulus there (the bar waves travel at
 ``√(E/ρ)``), η the loss factor.
 
 ``"constant_q"`` (default, causal): Kjartansson's constant-Q law
@@ -52,25 +52,35 @@ modulus is the storage modulus there (as in :mod:`pyibs.lab.rod`, whose waves tr
 
 The foam (:func:`foam_per_length`)
 ----------------------------------
-The laboratory's foam (:mod:`pyibs.lab.rod`) is a uniform Winkler bed that puts the rigid
-body at ``f_f`` (``LabConfig.foam_frequency``: 8.5 Hz aluminium, 10 Hz POM, the middles
-of the paper's 7–10 Hz and 8–12 Hz) with a loss factor ``η_f`` (``foam_loss_factor`` =
-0.2). Per unit length: ``k_f = ρ A (2π f_f)²`` (as :func:`pyibs.models.foam_stiffness`)
-and the viscous ``c_f = η_f ρ A (2π f_f)``, which dissipates per cycle at the rigid-body
-resonance what the loss factor does (``ζ₀ = η_f/2`` = 0.1, the lab's rigid-body damping).
-Above the rigid body a viscous bed adds ``c_f/(2ρAω)`` to the damping ratio of a mode,
-where the laboratory's modal model adds ``η_f ω_f²/(2ω²)``: the two agree at ``f_f``
-and the viscous bed damps the elastic modes more (aluminium at 2.8 kHz: ζ ≈ 3e-4).
-Rods of a material the laboratory does not hold lie on the aluminium rod's bed of the
-same cross-section (the same foam; the lab sets a rigid-body frequency per material only
-because the paper reports one per material).
+A viscous Winkler bed per unit length of rod: stiffness ``k_f`` (N/m²) and damping
+``c_f`` (N·s/m²). Foams stiffen under load, so the bed depends on the rod's weight per
+metre ``q = ρAg``: ``k_f = k_a (q / q_a)^α``, a power law through the paper's two
+calibration points, the middles of its rigid-body ranges for its 40 mm rods (aluminium
+8.5 Hz of 7–10 Hz, POM 10 Hz of 8–12 Hz; ``k = ρA (2π f)²`` at each). Both rods have
+the same area, so ``α = ln(ρ_a f_a² / (ρ_p f_p²)) / ln(ρ_a / ρ_p)`` = 0.53 for the
+defaults. Every other rod (material, diameter) gets its bed from the law, a stated
+extrapolation. The damping is viscous, ``c_f = η_f ρA ω_f`` with ``ω_f = √(k_f/(ρA))``
+the rod's rigid-body frequency on the bed, so that the rigid body has ``ζ₀ = η_f/2``
+(``η_f`` = 0.2: open-cell foams have 0.1–0.3). Above the rigid body the bed adds
+``c_f/(2ρAω)`` to a mode's damping ratio (aluminium 900 mm at 2.8 kHz: ζ ≈ 3e-4).
+
+Bending (:func:`bending_receptance`)
+------------------------------------
+An off-axis impact also bends the rod. Euler–Bernoulli theory with the same complex
+modulus and the same bed, ``E*I w'''' + (ρA s² + c_f s + k_f) w = 0`` (I = πd⁴/64), is
+solved exactly (no modal truncation) with the basis ``cos βx, sin βx, e^{−βx},
+e^{−β(ℓ−x)}``, ``β⁴ = −(ρA s² + c_f s + k_f)/(E*I)`` (the root with ``|arg β| ≤ π/4``,
+so the two exponentials decay into the rod and nothing overflows), and the free-end
+conditions with a lateral force and a moment at each end. Rotary inertia and shear
+(Timoshenko) are neglected: for the paper's 300 mm rods (ℓ/r = 30) they lower the third
+bending frequency by a few per cent; the laboratory states the Euler–Bernoulli roots.
 
 Everything per test (sensors, the hammer, individual foam pieces) is left out.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
@@ -79,11 +89,13 @@ from scipy import fft as sfft
 from .. import _validation as v
 from ..models.materials import EN_AW_7075, POM_SUSTARIN_C, Rod, loss_factor
 from ..signals import ImpulseResponse
-from .config import LabConfig
 
 __all__ = [
+    "GRAVITY",
     "LAWS",
+    "PAPER_FOAM",
     "ReceptanceConfig",
+    "bending_receptance",
     "complex_modulus",
     "foam_per_length",
     "receptance",
@@ -93,10 +105,17 @@ __all__ = [
 Law = Literal["constant_q", "kelvin_voigt", "hysteretic"]
 LAWS = ("constant_q", "kelvin_voigt", "hysteretic")
 
-#: The laboratory's materials by the name its config uses for their foam.
-_LAB_NAMES = {EN_AW_7075: "aluminium", POM_SUSTARIN_C: "pom"}
-
 _POWERS = {"displacement": 0, "velocity": 1, "acceleration": 2}
+
+
+#: The foam's calibration (rigid-body frequency in Hz of the paper's 40 mm aluminium and
+#: POM rods, the foam's loss factor), :func:`foam_per_length`.
+PAPER_FOAM = (8.5, 10.0, 0.2)
+
+
+#: The foam's calibration (rigid-body frequency in Hz of the paper's 40 mm aluminium and
+#: POM rods, the foam's loss factor), :func:`foam_per_length`.
+PAPER_FOAM = (8.5, 10.0, 0.2)
 
 
 @dataclass(frozen=True)
@@ -111,24 +130,23 @@ class ReceptanceConfig:
     loss_factor : float, optional
         Material loss factor η; None takes the material's value,
         :func:`pyibs.models.loss_factor`.
-    reference_frequency : float, optional
-        ``f_ref`` in Hz where ``E*(ω_ref) = E (1 + iη)``; None takes
-        ``lab.loss_reference`` (1 kHz, where the laboratory states its loss factors).
+    reference_frequency : float
+        ``f_ref`` in Hz where ``E*(ω_ref) = E (1 + iη)`` (1 kHz, where the loss factors
+        are stated).
     foam_stiffness : float, optional
-        ``k_f`` in N/m per m of rod (N/m²); None derives it from ``lab``.
+        ``k_f`` in N/m per m of rod (N/m²); None takes the foam law.
     foam_damping : float, optional
-        ``c_f`` in N·s/m per m of rod (N·s/m²); None derives it from ``lab``.
-    lab : LabConfig
-        The laboratory whose foam (rigid-body frequency, foam loss factor) the
-        defaults reproduce.
+        ``c_f`` in N·s/m per m of rod (N·s/m²); None takes the foam law.
+    foam : tuple of float
+        ``(f_aluminium, f_pom, η_f)``: the foam law's calibration, :data:`PAPER_FOAM`.
     """
 
     law: Law = "constant_q"
     loss_factor: float | None = None
-    reference_frequency: float | None = None
+    reference_frequency: float = 1000.0
     foam_stiffness: float | None = None
     foam_damping: float | None = None
-    lab: LabConfig = field(default_factory=LabConfig)
+    foam: tuple[float, float, float] = PAPER_FOAM
 
     def __post_init__(self):
         v.choice("law", self.law, LAWS)
@@ -136,16 +154,18 @@ class ReceptanceConfig:
             val = getattr(self, name)
             if val is not None and not (np.isfinite(val) and val >= 0):
                 raise ValueError(f"{name}={val!r} must be a finite number >= 0 or None")
-        if self.reference_frequency is not None:
-            v.positive("reference_frequency", self.reference_frequency)
-        if not isinstance(self.lab, LabConfig):
-            raise ValueError(f"lab must be a LabConfig, got {type(self.lab).__name__}")
+        v.positive("reference_frequency", self.reference_frequency)
+        if len(self.foam) != 3:
+            raise ValueError(f"foam={self.foam!r} must be (f_aluminium, f_pom, loss factor)")
+        v.positive("foam[0]", self.foam[0])
+        v.positive("foam[1]", self.foam[1])
+        if not (np.isfinite(self.foam[2]) and self.foam[2] >= 0):
+            raise ValueError(f"foam[2]={self.foam[2]!r} must be a finite number >= 0")
 
     @property
     def f_ref(self) -> float:
         """Reference frequency in Hz."""
-        ref = self.reference_frequency
-        return float(self.lab.loss_reference if ref is None else ref)
+        return float(self.reference_frequency)
 
     def eta(self, rod: Rod) -> float:
         """Loss factor used for ``rod``'s material."""
@@ -226,19 +246,33 @@ def _frequencies(omega, *, analytic: bool) -> np.ndarray:
     return w
 
 
+#: Gravity in m/s² (the foam's load is the rod's weight per metre).
+GRAVITY = 9.81
+
+
+#: Gravity in m/s² (the foam's load is the rod's weight per metre).
+GRAVITY = 9.81
+
+
 def foam_per_length(rod: Rod, config: ReceptanceConfig | None = None) -> tuple[float, float]:
     """Foam stiffness ``k_f`` (N/m²) and damping ``c_f`` (N·s/m²) per metre of ``rod``.
 
-    Explicit values in ``config`` win; otherwise they reproduce the laboratory's foam
-    (module docstring): ``k_f = ρA ω_f²``, ``c_f = η_f ρA ω_f``, ``ω_f = 2π f_f``.
+    Explicit values in ``config`` win; otherwise the foam law of the module docstring.
     """
     cfg = ReceptanceConfig() if config is None else config
-    lab = cfg.lab
-    bed = rod if rod.material in _LAB_NAMES else Rod(EN_AW_7075, rod.length, rod.area)
-    rho_a = bed.material.rho * bed.area
-    w_f = 2 * np.pi * lab.foam_frequency(_LAB_NAMES[bed.material])
-    k_f = rho_a * w_f**2 if cfg.foam_stiffness is None else float(cfg.foam_stiffness)
-    c_f = lab.foam_loss_factor * rho_a * w_f if cfg.foam_damping is None else cfg.foam_damping
+    f_a, f_p, eta_f = cfg.foam
+    area = np.pi * 0.02**2  # the calibration rods: the paper's, 40 mm
+    rho_a, rho_p = EN_AW_7075.rho, POM_SUSTARIN_C.rho
+    k_a = rho_a * area * (2 * np.pi * f_a) ** 2
+    alpha = np.log(rho_a * f_a**2 / (rho_p * f_p**2)) / np.log(rho_a / rho_p)
+    rho_area = rod.material.rho * rod.area
+    # k_f = k_a (q/q_a)^α with q = ρAg: g cancels in the ratio
+    k_f = k_a * (rho_area / (rho_a * area)) ** alpha
+    if cfg.foam_stiffness is not None:
+        k_f = float(cfg.foam_stiffness)
+    c_f = eta_f * np.sqrt(k_f * rho_area)  # η_f ρA ω_f
+    if cfg.foam_damping is not None:
+        c_f = float(cfg.foam_damping)
     return float(k_f), float(c_f)
 
 
@@ -287,6 +321,74 @@ def _end_receptance(ell, area, rho, e_star, k_f, c_f, s) -> np.ndarray:
     out[:, 0, 0] = out[:, 1, 1] = drive
     out[:, 0, 1] = out[:, 1, 0] = cross
     return out
+
+
+def bending_receptance(
+    rod: Rod, omega, *, diameter: float, config: ReceptanceConfig | None = None
+) -> np.ndarray:
+    """Exact end receptances of the rod in bending (module docstring), one plane.
+
+    Parameters
+    ----------
+    rod : Rod
+        Material, length; the cross-section is the circle of ``diameter``.
+    omega : array_like, shape (n,)
+        As for :func:`receptance`.
+    diameter : float
+        Rod diameter in m (``rod.area`` must be its circle's).
+    config : ReceptanceConfig, optional
+
+    Returns
+    -------
+    ndarray, shape (n, 4, 4), complex
+        ``R[:, i, j]``: end coordinate i per end load j, both ordered ``(w₁, ψ₁, w₂,
+        ψ₂)`` / ``(P₁, M₁, P₂, M₂)``: lateral displacement in m and slope ``∂w/∂x`` at
+        end 1 (x = 0) and end 2 (x = ℓ), lateral force in N and moment in N·m (the
+        work conjugates of w and ψ). Symmetric (reciprocity).
+    """
+    cfg = ReceptanceConfig() if config is None else config
+    d = v.positive("diameter", diameter)
+    if not np.isclose(rod.area, np.pi * d**2 / 4, rtol=1e-9):
+        raise ValueError(f"diameter={d!r} does not give rod.area={rod.area!r}")
+    w = _frequencies(np.atleast_1d(omega), analytic=cfg.law != "hysteretic")
+    mat, ell = rod.material, rod.length
+    e_star = _MODULI[cfg.law](mat.E, cfg.eta(rod), 2 * np.pi * cfg.f_ref, 1j * w)
+    k_f, c_f = foam_per_length(rod, cfg)
+    s = 1j * w
+    ei = e_star * np.pi * d**4 / 64
+    beta = (-(mat.rho * rod.area * s**2 + c_f * s + k_f) / ei) ** 0.25  # |arg| <= π/4
+    n = w.size
+    bl = beta * ell
+    c, sn, e = np.cos(bl), np.sin(bl), np.exp(-bl)
+    one, zero = np.ones(n, dtype=complex), np.zeros(n, dtype=complex)
+    # derivatives k = 0..3 of (cos βx, sin βx, e^{−βx}, e^{−β(ℓ−x)}), each divided by β^k
+    at0 = np.stack(
+        [
+            np.stack([one, zero, one, e], -1),
+            np.stack([zero, one, -one, e], -1),
+            np.stack([-one, zero, one, e], -1),
+            np.stack([zero, -one, -one, e], -1),
+        ],
+        -2,
+    )
+    atl = np.stack(
+        [
+            np.stack([c, sn, e, one], -1),
+            np.stack([-sn, c, -e, one], -1),
+            np.stack([-c, -sn, e, one], -1),
+            np.stack([sn, -c, -e, one], -1),
+        ],
+        -2,
+    )
+    b = beta[:, None]
+    eb2, eb3 = ei[:, None] * b**2, ei[:, None] * b**3
+    # free ends with loads: E*I w'' = −M₁, E*I w''' = P₁ at 0; E*I w'' = M₂, E*I w''' = −P₂ at ℓ
+    a = np.stack([eb2 * at0[:, 2], eb3 * at0[:, 3], eb2 * atl[:, 2], eb3 * atl[:, 3]], -2)
+    rhs = np.zeros((4, 4))
+    rhs[0, 1], rhs[1, 0], rhs[2, 3], rhs[3, 2] = -1.0, 1.0, 1.0, -1.0
+    coef = np.linalg.solve(a, np.broadcast_to(rhs, (n, 4, 4)))
+    ev = np.stack([at0[:, 0], b * at0[:, 1], atl[:, 0], b * atl[:, 1]], -2)
+    return ev @ coef
 
 
 def sampled_irf(

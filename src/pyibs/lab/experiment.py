@@ -1,206 +1,315 @@
-"""Measurements: hammer series on a rod, recorded by laser vibrometer and accelerometers.
+"""Measurements: hammer series on a rod, recorded through the whole measurement chain.
 
 Route from force to samples (exact, no discrete convolution)
 ------------------------------------------------------------
-For a record of ``N`` samples the laboratory works on the rfft grid of length
-``N_fft = next_fast_len(N)``. On that grid the record of one channel is
+Each record is computed on the rfft grid of ``N_fft = next_fast_len(N)`` bins, not on
+the imaginary axis but on the damped line ``s = σ + iω`` (σ = 18 / period): there the
+spectrum of a channel is
 
-    y[k] = IRFFT( fs · gain · (iω)^p H(ω) · G(ω) F(ω) + noise )[k],
+    Y(s) = X(s) · s^p · S(s) · [a₀ H(s) + bending terms](s),     X(s) = fs · G(s) F(s),
 
-with ``F`` the *continuous* Fourier transform of the hammer pulses (closed form,
-:func:`pyibs.lab.hammer.pulse_spectrum`), ``H`` the modal receptance of the rod
-(:mod:`pyibs.lab.rod`), ``p`` = 1 (velocity) or 2 (acceleration) and ``G`` the zero-phase
-anti-alias filter, which has no gain at or above fs/2 (:mod:`pyibs.lab.acquisition`).
-By the sampling and Poisson summation theorems these are exactly the samples of the
-filtered continuous response, periodised with period ``N_fft/fs``. The periodisation is
-then undone analytically: the wrapped part of every mode that has not decayed by one
-period (the foam's rigid-body mode, the lowest aluminium modes) is a known free decay,
-``Re(ρ_n s_n^p L_n e^{s_n t} e^{s_n T}/(1 − e^{s_n T}))`` with ``L_n`` the pulse's Laplace
-transform at the pole ``s_n``, and is subtracted; faster modes wrap below 1e-10 of their
-amplitude. The anti-alias filter's gain at a slow mode (in the pass band, exactly 1) is
-applied to its decay. Nothing is sampled finer than ``fs``, so the cost is a few FFTs per
-channel and impact, and the responses of all impacts share one receptance evaluation.
+with ``F`` the *continuous* transform of the hammer's contact pulses (closed form,
+:func:`pyibs.lab.hammer.pulse_spectrum`), ``G`` the analyser's anti-alias filter
+(:mod:`pyibs.lab.acquisition`), ``H`` the rod's exact receptance
+(:func:`pyibs.lab.continuum.receptance`, with the accelerometers' masses on its ends in
+the accelerometer series), ``S`` the sensor's own dynamics and ``p`` = 0, 1, 2 for
+displacement, velocity, acceleration. The inverse FFT of ``Y(s)`` gives the samples of
+``y(t) e^{−σt}``, periodised; the weight e^{−σ·period} = 1.5e-8 suppresses every wrapped
+period, so multiplying by ``e^{σt}`` returns the samples of the causal, non-periodic
+response to 1.5e-8 of its peak, whatever the damping (the lightly damped aluminium and
+steel rods ring far beyond the record). The transform's round-off grows by at most
+``e^{18}``, to ≈ 1e-8 of the peak in double precision, three orders below the quietest
+channel's noise. Both analyser filters are ≥ 90 dB down at fs/2: what lies above is
+dropped, not aliased (:mod:`pyibs.lab.acquisition`).
 
-Two shortcuts keep a full experiment within seconds, each exact to far below the
-noise: ``G F`` is evaluated in closed form on a short (80 ms) window around each impact
-and carried to the record's grid by one FFT (the filter's tails beyond the window are
-below 1e-10 of the peak); modes above 1.2 × fs/2, smooth across the band, are summed on
-every 32nd bin and spline-interpolated (error < 1e-9). Spectra and FFTs are single
-precision by default (round-off ≈ 1e-7 of a record's peak, below every sensor's noise;
-``LabConfig(precision="double")`` for noise-free studies).
+``X`` is computed on a short window (80 ms at 102.4 kHz) around each impact, where the
+filtered pulse (with its FIR pre-ringing or elliptic ring-down) lives, and carried to
+the record's grid by one FFT with the weight ``e^{−σt}``.
+
+The measurement chain (each effect in :data:`pyibs.lab.EFFECTS`)
+----------------------------------------------------------------
+Force: the hammer's sensor sees the contact force through its tip mass' resonance
+(:meth:`LabConfig.force_sensor`), then the analyser. Impacts: the hand tilts the
+hammer by θ (σ = 3°, random azimuth) and misses the axis by ``e`` (σ = 1 mm per
+direction): the rod receives ``F cos θ`` axially, ``F sin θ`` laterally and a moment
+``−e F cos θ``, which excite bending (:func:`pyibs.lab.continuum.bending_receptance`,
+the same in both lateral planes). Sensors sit 12 mm off the axis on the end faces,
+each at a random azimuth per series: an off-centre point reads ``u − x·ψ`` (``ψ`` the
+face's slopes, ``x`` the sensor's lateral position), an accelerometer also ``c·w``
+through its cross-axis sensitivity ``c``. Accelerometers add their mass at both ends
+(axially and laterally) and their mounted resonance; the laser vibrometer's velocity
+and displacement decoders have a causal low-pass each, and displacement comes from its
+own decoder with its own resolution noise (or, switched off, the trapezoid integral of
+the sampled velocity). Every channel then gets band-limited noise, saturates at its
+range and is rounded to its converter's 24-bit LSB.
 
 Coordinates: force and responses are positive along the rod axis from end 1 to end 2
 at both ends (the hammer pushes end 1 towards end 2), the global axis in which the
 interface compatibility of IBS is written.
-
-Sensors
--------
-The force is the hammer's (filtered, with noise, saturating at its range). The laser
-vibrometer measures the velocity at one end per series; its displacement output is the
-controller's integral of that velocity (trapezoidal rule on the recorded samples), so
-the velocity noise integrates into a random-walk drift. Accelerometers at both ends
-record in one series. Every response carries a per-impact gain ``cos θ (1 + ε)`` for
-the impact angle (the axial force is ``F cos θ`` while the hammer measures ``F``) and
-the off-centre positions of hammer and sensor.
 """
 
 from __future__ import annotations
 
 import zlib
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 from scipy import fft as sfft
-from scipy import special
 
 from .. import _validation as v
 from .._threads import one_thread
 from ..models.materials import Rod
 from ..signals import ImpactTest
 from . import hammer as hm
-from .acquisition import antialias_response, band_noise_spectrum, clip, second_order
-from .config import LabConfig, MaterialName, RodScenario, TipName
-from .rod import RodModes, rod_receptance
+from .acquisition import (
+    analyser_response,
+    band_noise_spectrum,
+    butterworth,
+    clip,
+    quantise,
+    second_order,
+)
+from .config import LabConfig, RodScenario, TipName
+from .continuum import bending_receptance, receptance
 
-__all__ = ["PAPER_RODS", "PaperExperiment", "measure_rod", "paper_experiment", "simulate_series"]
+__all__ = [
+    "PAPER_RODS",
+    "Experiment",
+    "PaperExperiment",
+    "measure_rod",
+    "paper_experiment",
+    "simulate_series",
+]
 
 #: The paper's rods (METHOD.md §5): substructures S1, S2 and the reference S0, in m.
 PAPER_RODS = {"S1": 0.3, "S2": 0.6, "S0": 0.9}
 
-#: A mode whose decay over one FFT period exceeds this (σ_n T) wraps below e^-23 ≈ 1e-10
-#: of its amplitude and needs no analytic correction.
-_WRAP_DECAY = 23.0
+#: The damped line's period is ``_PADDING`` records long and σ · period = ``_DAMPED_LINE``
+#: (module docstring).
+_PADDING = 1.25
+_DAMPED_LINE = 12.0
 
-_PRECISION = {"single": (np.float32, np.complex64), "double": (np.float64, np.complex128)}
+#: Samples of the window in which a pulse and its filter's transients are computed
+#: (80 ms at 102.4 kHz; the FIR rings for 0.3 ms, the elliptic filter's ring-down falls
+#: below 1e-10 within a few ms).
+_PULSE_WINDOW = 8192
 
 _SERIES = {
-    # series name: (quantity recorded, response ends)
-    "laser:1": ("velocity", (1,)),
-    "laser:2": ("velocity", (2,)),
-    "accelerometers": ("acceleration", (1, 2)),
+    # series name: (sensor, response ends)
+    "laser:1": ("laser", (1,)),
+    "laser:2": ("laser", (2,)),
+    "accelerometers": ("accelerometer", (1, 2)),
 }
 
 
 @dataclass(frozen=True, eq=False)
 class _Grid:
     fs: float
-    real: type  # working precision of spectra and FFTs (LabConfig.precision)
-    cplx: type
     n: int
     n_fft: int
-    omega: np.ndarray
-    gain: np.ndarray
-    time: np.ndarray
+    omega: np.ndarray  # real bin frequencies in rad/s
+    s: np.ndarray  # σ + iω
+    noise_fft: int  # the noise's own (periodic, unpadded) grid
+    noise_gain: np.ndarray  # |G(iω)| on it, the noise's shape
+    g_s: np.ndarray  # G(σ + iω)
+    up: np.ndarray  # e^{σt} on the record's samples
+    down: np.ndarray  # e^{−σt} on the whole period
+
+
+@lru_cache(maxsize=4)
+def _grid_of(fs: float, n: int, analyser: str) -> _Grid:
+    n_fft = sfft.next_fast_len(int(np.ceil(_PADDING * n)), real=True)
+    n_fft += n_fft % 2
+    sigma = _DAMPED_LINE * fs / n_fft
+    omega = 2 * np.pi * np.arange(n_fft // 2 + 1) * fs / n_fft
+    s = sigma + 1j * omega
+    noise_fft = sfft.next_fast_len(n, real=True)
+    noise_fft += noise_fft % 2
+    noise_omega = 2 * np.pi * np.arange(noise_fft // 2 + 1) * fs / noise_fft
+    t = np.arange(n_fft) / fs
+    ro = v.readonly
+    return _Grid(
+        fs,
+        n,
+        n_fft,
+        ro(omega),
+        ro(s),
+        noise_fft,
+        ro(np.abs(analyser_response(1j * noise_omega, fs, analyser))),
+        ro(analyser_response(s, fs, analyser)),
+        ro(np.exp(sigma * t[:n])),
+        ro(np.exp(-sigma * t)),
+    )
 
 
 def _grid(cfg: LabConfig) -> _Grid:
-    n = cfg.n_samples
-    n_fft = sfft.next_fast_len(n, real=True)
-    n_fft += n_fft % 2
-    freq = np.arange(n_fft // 2 + 1) * cfg.fs / n_fft
-    gain = antialias_response(freq, cfg.fs, cfg.antialias_passband)
-    real, cplx = _PRECISION[cfg.precision]
-    return _Grid(cfg.fs, real, cplx, n, n_fft, 2 * np.pi * freq, gain, np.arange(n) / cfg.fs)
+    return _grid_of(float(cfg.fs), cfg.n_samples, cfg.analyser)
 
 
-def _series_rng(seed: int, scenario: RodScenario, series: str) -> np.random.Generator:
-    """An independent stream per (seed, rod, material, tip, series), stable across runs."""
-    key = tuple(
-        zlib.crc32(s.encode()) for s in (scenario.name, scenario.material, scenario.tip, series)
-    )
-    key += (round(scenario.length * 1e6),)
+def _stream(seed: int, *keys) -> np.random.Generator:
+    """An independent stream per (seed, keys), stable across runs."""
+    key = tuple(zlib.crc32(str(k).encode()) for k in keys)
     return np.random.default_rng(np.random.SeedSequence(int(seed), spawn_key=key))
 
 
-def _laplace_pulses(s: np.ndarray, imp: hm.Impacts) -> np.ndarray:
-    """``L[i, n] = ∫ f_i(t) e^{-s_n t} dt`` for complex ``s_n`` (pulse transform at ω = −is)."""
-    w = -1j * np.asarray(s, complex)  # (n_modes,)
-    nu = imp.exponent
-    const = np.pi * special.gamma(nu + 1) * 2.0**-nu
-    p, d, t0 = (a[:, :, None] for a in (imp.peak, imp.duration, imp.start))
-    beta = w * d / np.pi
-    inv = np.exp(-special.loggamma(1 + (nu + beta) / 2) - special.loggamma(1 + (nu - beta) / 2))
-    out = (p * d / np.pi * const) * inv * np.exp(-1j * w * (t0 + d / 2))
-    return out.sum(axis=1)
+def _series_rng(seed: int, scenario: RodScenario, series: str) -> np.random.Generator:
+    """An independent stream per (seed, rod, material, tip, series)."""
+    length = round(scenario.length * 1e6)
+    return _stream(seed, scenario.name, scenario.material, scenario.tip, series, length)
 
 
 @dataclass(frozen=True, eq=False)
 class _Truth:
-    """What all series of one rod share: modes, receptances, slow-mode decay basis."""
+    """What all series of one rod share: its receptances on the damped line."""
 
-    modes: RodModes
-    receptance: np.ndarray  # (2, n_bins): ends 1 and 2, force at end 1
-    slow: np.ndarray  # indices of the modes whose periodisation is corrected
-    poles: np.ndarray  # s_n of the slow modes
-    basis_cos: np.ndarray  # (n_slow, n) e^{-σt} cos(ω_d t), single precision
-    basis_sin: np.ndarray  # (n_slow, n) e^{-σt} sin(ω_d t)
+    axial: np.ndarray  # (n_bins, 2, 2)
+    bending: np.ndarray | None  # (n_bins, 4, 4): (w1, ψ1, w2, ψ2) per (P1, M1, P2, M2)
+    loaded: tuple[np.ndarray, np.ndarray | None] | None  # the same with accelerometers
+
+
+def _with_masses(r: np.ndarray, rows, mass: float, s: np.ndarray) -> np.ndarray:
+    """Receptance ``r`` (n, k, k) with a point mass on two of its coordinates.
+
+    With ``D = s² m`` on the coordinates ``rows``: ``R − R[:, W] (I + D R[W, W])⁻¹ D R[W, :]``
+    (a 2 × 2 inverse in closed form per frequency).
+    """
+    i, j = rows
+    d = (s**2 * mass)[:, None, None]
+    rww = r[:, [i, j]][:, :, [i, j]] * d  # D R_WW
+    a, b, c, e = 1 + rww[:, 0, 0], rww[:, 0, 1], rww[:, 1, 0], 1 + rww[:, 1, 1]
+    det = a * e - b * c
+    inv = np.stack([np.stack([e, -b], -1), np.stack([-c, a], -1)], -2) / det[:, None, None]
+    return r - r[:, :, [i, j]] @ (inv @ (d * r[:, [i, j], :]))
 
 
 def _truth(scenario: RodScenario, grid: _Grid) -> _Truth:
-    modes = scenario.modes()
-    rec = rod_receptance(modes, grid.omega, ends=(1, 2), smooth_above=0.0)
-    sigma = modes.zeta * modes.omega
-    slow = np.flatnonzero(sigma * grid.n_fft / grid.fs < _WRAP_DECAY)
-    wd = modes.omega[slow] * np.sqrt(1 - modes.zeta[slow] ** 2)
-    env = np.exp(-np.outer(sigma[slow], grid.time))
-    arg = np.outer(wd, grid.time)
-    basis_cos = (env * np.cos(arg)).astype(grid.real)
-    basis_sin = (env * np.sin(arg)).astype(grid.real)
-    return _Truth(modes, rec, slow, -sigma[slow] + 1j * wd, basis_cos, basis_sin)
+    cfg = scenario.config
+    key = (scenario.rod, scenario.receptance_config(), cfg.bending, cfg.diameter)
+    return _truth_of(*key, cfg.accelerometer_mass, grid)
 
 
-def _wrap_correction(
-    truth: _Truth, grid: _Grid, imp: hm.Impacts, ends, power: int, gain: np.ndarray, sensor
-) -> np.ndarray | None:
-    """The periodisation of slowly decaying modes, shape (n_impacts, n_ends, n) or None."""
-    if truth.slow.size == 0:
-        return None
-    modes, slow, s = truth.modes, truth.slow, truth.poles
-    period = grid.n_fft / grid.fs
-    phi = np.stack([modes.shape_at_end(e)[slow] for e in ends])  # (n_ends, n_slow)
-    rho = -1j * phi / (modes.mass[slow] * s.imag)  # displacement residues
-    filt = np.interp(s.imag, grid.omega, grid.gain)  # the filter's gain at the modes
-    wrap = np.exp(s * period) / (1 - np.exp(s * period))
-    if sensor is not None:  # the sensor's filter at the mode, like the anti-alias filter's
-        filt = filt * second_order(s.imag, *sensor)
-    amp = rho * (s**power * wrap * filt)  # (n_ends, n_slow)
-    lap = _laplace_pulses(s, imp)  # (n_imp, n_slow)
-    coef = (gain[:, :, None] * amp[None] * lap[:, None, :]).reshape(-1, slow.size)
-    # Re(c e^{st}) = Re(c) e^{-σt} cos(ω t) − Im(c) e^{-σt} sin(ω t), as 2-D matmuls.
-    out = coef.real.astype(grid.real) @ truth.basis_cos
-    out -= coef.imag.astype(grid.real) @ truth.basis_sin
-    return out.reshape(gain.shape[0], len(ends), grid.n)
+@lru_cache(maxsize=8)
+def _truth_of(rod, rc, bending, diameter, mass, grid: _Grid) -> _Truth:
+    """The receptances of one rod (shared by every tip and series that measures it)."""
+    w = -1j * grid.s  # the damped line as complex frequencies, Im ω = −σ < 0
+    axial = receptance(rod, w, config=rc)
+    bend = None
+    if bending:
+        bend = bending_receptance(rod, w, diameter=diameter, config=rc)
+    loaded = None
+    m = mass
+    if m > 0:
+        s = grid.s
+        ax = _with_masses(axial, (0, 1), m, s)
+        bd = None if bend is None else _with_masses(bend, (0, 2), m, s)
+        loaded = (ax, bd)
+    return _Truth(axial, bend, loaded)
 
 
-#: Samples of the window in which a pulse and its anti-alias filter tails are computed
-#: (80 ms at 102.4 kHz: the raised-cosine filter's tails fall below 1e-10 of the peak
-#: within the ≈ 38 ms margins).
-_PULSE_WINDOW = 8192
+@dataclass(frozen=True, eq=False)
+class _Geometry:
+    """Per-impact loads and per-sensor positions of one series (module docstring)."""
+
+    axial: np.ndarray  # (n_imp,) cos θ
+    lateral: np.ndarray  # (n_imp, 2) sin θ · direction
+    moment: np.ndarray  # (n_imp, 2) −e cos θ
+    position: np.ndarray  # (n_ends, 2) the sensors' lateral positions in m
+    cross: np.ndarray  # (n_ends, 2) cross-axis sensitivity vectors
 
 
-def _force_spectra(imp: hm.Impacts, grid: _Grid, passband: float) -> np.ndarray:
-    """``fs · G(ω) F(ω)`` of each impact on the record's rfft grid, single precision.
+def _geometry(cfg: LabConfig, rng: np.random.Generator, n_imp: int, n_ends: int, sensor):
+    tilt = cfg.angle_scatter * rng.standard_normal((n_imp, 2))
+    theta = np.hypot(tilt[:, 0], tilt[:, 1])
+    direction = tilt / np.where(theta > 0, theta, 1.0)[:, None]
+    offset = cfg.offset_scatter * rng.standard_normal((n_imp, 2))
+    az = rng.uniform(0, 2 * np.pi, n_ends)
+    position = cfg.sensor_radius * np.stack([np.cos(az), np.sin(az)], axis=1)
+    cross = np.zeros((n_ends, 2))
+    if sensor == "accelerometer":
+        c_az = rng.uniform(0, 2 * np.pi, n_ends)
+        c_mag = cfg.cross_axis * rng.random(n_ends)
+        cross = c_mag[:, None] * np.stack([np.cos(c_az), np.sin(c_az)], axis=1)
+    return _Geometry(
+        np.cos(theta),
+        np.sin(theta)[:, None] * direction,
+        -offset * np.cos(theta)[:, None],
+        position,
+        cross,
+    )
 
-    The filtered pulse ``g * f`` is computed exactly (closed-form spectrum × filter) on a
-    short periodic window around the impact, then transformed onto the long grid: the
-    same values as evaluating ``F`` on every bin of the long grid, at a fraction of the
-    cost, up to the filter tails outside the window (< 1e-10 of the peak).
+
+def _channel_transfer(
+    truth: _Truth, geom: _Geometry, ends, loaded: bool
+) -> tuple[np.ndarray, np.ndarray]:
+    """Per-channel receptance terms and per-(impact, channel) weights.
+
+    Returns ``(terms, weights)`` with ``terms`` (n_ends, 5, n_bins) and ``weights``
+    (n_imp, n_ends, 5): the response per contact force is ``Σ_k weights[..., k] ·
+    terms[:, k]`` (axial; slope per lateral force and per moment; lateral displacement
+    per lateral force and per moment).
     """
-    n_w = _PULSE_WINDOW
-    if grid.n_fft <= 2 * n_w:
-        return (imp.spectrum(grid.omega) * (grid.gain * grid.fs)).astype(grid.cplx)
+    axial, bend = (
+        truth.loaded if loaded and truth.loaded is not None else (truth.axial, truth.bending)
+    )
+    n_bins = axial.shape[0]
+    terms = np.zeros((len(ends), 5, n_bins), dtype=complex)
+    weights = np.zeros((geom.axial.size, len(ends), 5))
+    for c, e in enumerate(ends):
+        terms[c, 0] = axial[:, e - 1, 0]
+        weights[:, c, 0] = geom.axial
+        if bend is None:
+            continue
+        w_row, psi_row = 2 * (e - 1), 2 * (e - 1) + 1
+        terms[c, 1] = bend[:, psi_row, 0]  # slope per lateral force at end 1
+        terms[c, 2] = bend[:, psi_row, 1]  # slope per moment at end 1
+        terms[c, 3] = bend[:, w_row, 0]
+        terms[c, 4] = bend[:, w_row, 1]
+        x, cx = geom.position[c], geom.cross[c]
+        weights[:, c, 1] = -(geom.lateral @ x)
+        weights[:, c, 2] = -(geom.moment @ x)
+        weights[:, c, 3] = geom.lateral @ cx
+        weights[:, c, 4] = geom.moment @ cx
+    return terms, weights
+
+
+def _force_spectra(imp: hm.Impacts, grid: _Grid, analyser: str) -> np.ndarray:
+    """``X(s) = fs · G(s) F(s)`` of each impact on the damped line (module docstring)."""
+    n_w = min(_PULSE_WINDOW, grid.n_fft)
     freq_w = np.arange(n_w // 2 + 1) * grid.fs / n_w
-    gain_w = antialias_response(freq_w, grid.fs, passband)
+    gain_w = analyser_response(2j * np.pi * freq_w, grid.fs, analyser)
     first = imp.start[:, 0]
     last = np.where(imp.double, imp.start[:, 1] + imp.duration[:, 1], first + imp.duration[:, 0])
     k_w = np.round((first + last) / 2 * grid.fs).astype(int) - n_w // 2  # window starts
+    if n_w == grid.n_fft:
+        k_w[:] = 0
     shift = (k_w / grid.fs)[:, None]
     local = hm.Impacts(imp.peak, imp.duration, imp.start - shift, imp.velocity, imp.exponent)
     x_w = sfft.irfft(local.spectrum(2 * np.pi * freq_w) * (gain_w * grid.fs), n=n_w, axis=-1)
-    x = np.zeros((imp.n, grid.n_fft), dtype=grid.real)
+    x = np.zeros((imp.n, grid.n_fft))
     cols = (k_w[:, None] + np.arange(n_w)) % grid.n_fft
     x[np.arange(imp.n)[:, None], cols] = x_w
-    return sfft.rfft(x, axis=-1)
+    return sfft.rfft(x * grid.down, axis=-1)
+
+
+def _records(spec: np.ndarray, grid: _Grid) -> np.ndarray:
+    """Records from spectra on the damped line: ``e^{σt}`` times their inverse FFT."""
+    return sfft.irfft(spec, n=grid.n_fft, axis=-1)[..., : grid.n] * grid.up
+
+
+def _noise(rng, shape, grid: _Grid, rms: float) -> np.ndarray | float:
+    if rms == 0:
+        return 0.0
+    # single precision: the noise needs no more, and its draws and transform cost half
+    spec = band_noise_spectrum(rng, shape, grid.noise_gain, grid.noise_fft, rms, dtype=np.float32)
+    return sfft.irfft(spec, n=grid.noise_fft, axis=-1)[..., : grid.n]
+
+
+def _integrate(x: np.ndarray, fs: float) -> np.ndarray:
+    """Trapezoidal running integral along the last axis, starting at 0."""
+    out = np.zeros_like(x)
+    np.cumsum((x[..., 1:] + x[..., :-1]) * (0.5 / fs), axis=-1, out=out[..., 1:])
+    return out
 
 
 def simulate_series(
@@ -209,7 +318,7 @@ def simulate_series(
     rng: np.random.Generator,
     *,
     _shared: _Truth | None = None,
-) -> tuple[hm.Impacts, np.ndarray, np.ndarray]:
+) -> tuple[hm.Impacts, np.ndarray, dict[str, np.ndarray]]:
     """Simulate one series of ``config.n_impacts`` impacts at end 1 of a rod.
 
     Parameters
@@ -223,81 +332,83 @@ def simulate_series(
     Returns
     -------
     impacts : Impacts
-        The drawn pulses (the truth behind the force records).
+        The drawn contact pulses (the truth behind the force records).
     forces : ndarray, shape (n_impacts, n_samples)
         Recorded forces in N.
-    responses : ndarray, shape (n_impacts, n_ends, n_samples)
-        Recorded velocities (m/s, laser) or accelerations (m/s², accelerometers).
+    responses : dict
+        Quantity → records, shape (n_impacts, n_ends, n_samples): "displacement" (m)
+        and "velocity" (m/s) for a laser series, "acceleration" (m/s²) for the
+        accelerometers.
     """
     if series not in _SERIES:
         raise ValueError(f"series={series!r} must be one of {tuple(_SERIES)}")
-    quantity, ends = _SERIES[series]
+    sensor, ends = _SERIES[series]
     cfg = scenario.config
     grid = _grid(cfg)
     truth = _truth(scenario, grid) if _shared is None else _shared
     n_imp = cfg.n_impacts
     imp = scenario.draw_impacts(rng, n_imp)
-    angle = cfg.angle_scatter * rng.standard_normal(n_imp)
-    loc = 1 + cfg.location_scatter * rng.standard_normal((n_imp, len(ends)))
-    gain = np.cos(angle)[:, None] * loc
+    geom = _geometry(cfg, rng, n_imp, len(ends), sensor)
 
-    spec_f = _force_spectra(imp, grid, cfg.antialias_passband)  # fs · G F, (n_imp, n_bins)
-    noise_f = band_noise_spectrum(
-        rng, (n_imp,), grid.gain, grid.n_fft, cfg.force_noise, dtype=grid.real
-    )
-    forces = _irfft(spec_f + noise_f, grid)
+    x = _force_spectra(imp, grid, cfg.analyser)  # fs · G F on the damped line
+    hammer = cfg.force_sensor(scenario.tip)
+    spec_f = x if hammer is None else x * second_order(grid.s, *hammer)
+    forces = _records(spec_f, grid) + _noise(rng, (n_imp,), grid, cfg.force_noise)
+    forces = quantise(clip(forces, cfg.force_range), cfg.force_range, cfg.adc_bits)
 
-    power = {"velocity": 1, "acceleration": 2}[quantity]
-    rms = cfg.laser_velocity_noise if quantity == "velocity" else cfg.accelerometer_noise
-    limit = cfg.laser_velocity_range if quantity == "velocity" else cfg.accelerometer_range
-    h = truth.receptance[[e - 1 for e in ends]] * (1j * grid.omega) ** power
-    sensor = cfg.sensor_dynamics(quantity)
-    if sensor is not None:
-        h = h * second_order(grid.omega, *sensor)
-    spec_y = gain.astype(grid.real)[:, :, None] * h.astype(grid.cplx)[None]
-    spec_y *= spec_f[:, None, :]
-    spec_y += band_noise_spectrum(
-        rng, (n_imp, len(ends)), grid.gain, grid.n_fft, rms, dtype=grid.real
-    )
-    responses = _irfft(spec_y, grid)
-    wrapped = _wrap_correction(truth, grid, imp, ends, power, gain, sensor)
-    if wrapped is not None:
-        responses -= wrapped
-    return imp, clip(forces, cfg.force_range), clip(responses, limit)
-
-
-def _irfft(spec: np.ndarray, grid: _Grid) -> np.ndarray:
-    """Records from rfft spectra, cropped to the record length.
-
-    Spectra and transform run in the grid's precision (single: relative round-off
-    ≈ 1e-7 of a record's peak, two orders below the quietest sensor noise); the result
-    is double.
-    """
-    out = sfft.irfft(spec, n=grid.n_fft, axis=-1)
-    return out[..., : grid.n].astype(float)
+    terms, weights = _channel_transfer(truth, geom, ends, loaded=sensor == "accelerometer")
+    rod_response = weights[:, :, 0, None] * terms[None, :, 0]
+    for k in range(1, terms.shape[1]):
+        if np.any(weights[:, :, k]):
+            rod_response += weights[:, :, k, None] * terms[None, :, k]
+    rod_response *= x[:, None, :]
+    if sensor == "accelerometer":
+        quantities = {"acceleration": 2}
+    else:
+        quantities = {"velocity": 1, "displacement": 0}
+    out: dict[str, np.ndarray] = {}
+    for quantity, power in quantities.items():
+        if quantity == "displacement" and not cfg.displacement_decoder:
+            continue
+        chain = grid.s**power
+        if sensor == "accelerometer" and cfg.accelerometer_resonance is not None:
+            chain = chain * second_order(
+                grid.s, cfg.accelerometer_resonance, cfg.accelerometer_damping
+            )
+        if sensor == "laser" and cfg.laser_bandwidth is not None:
+            chain = chain * butterworth(grid.s, cfg.laser_bandwidth, cfg.laser_filter_order)
+        rms, limit = _NOISE_RANGE[quantity](cfg)
+        y = _records(rod_response * chain, grid) + _noise(rng, (n_imp, len(ends)), grid, rms)
+        out[quantity] = quantise(clip(y, limit), limit, cfg.adc_bits)
+    if sensor == "laser" and not cfg.displacement_decoder:
+        limit = cfg.laser_displacement_range
+        out["displacement"] = clip(_integrate(out["velocity"], cfg.fs), limit)
+    return imp, forces, out
 
 
-def _integrate(v: np.ndarray, fs: float) -> np.ndarray:
-    """Trapezoidal running integral along the last axis, starting at 0."""
-    out = np.zeros_like(v)
-    np.cumsum((v[..., 1:] + v[..., :-1]) * (0.5 / fs), axis=-1, out=out[..., 1:])
-    return out
+_NOISE_RANGE = {
+    "displacement": lambda c: (c.laser_displacement_noise, c.laser_displacement_range),
+    "velocity": lambda c: (c.laser_velocity_noise, c.laser_velocity_range),
+    "acceleration": lambda c: (c.accelerometer_noise, c.accelerometer_range),
+}
 
 
 def measure_rod(
     name: str,
     length: float,
-    material: MaterialName,
+    material: str,
     tip: TipName,
     *,
     seed: int = 0,
     config: LabConfig | None = None,
+    foam_ratio: float = 1.0,
+    quantities=("displacement", "velocity", "acceleration"),
 ) -> dict[str, list[ImpactTest]]:
     """Hammer tests of one free-free rod, hammer at end 1, as the paper measured them.
 
     Three series of ``config.n_impacts`` impacts each: laser vibrometer at end 1, laser
-    vibrometer at end 2, accelerometers at both ends. Records are raw: pre-trigger
-    included, neither aligned nor windowed.
+    vibrometer at end 2 (each recording velocity and displacement), accelerometers at
+    both ends. Records are raw: pre-trigger included, neither aligned nor windowed.
 
     Parameters
     ----------
@@ -305,88 +416,160 @@ def measure_rod(
         Substructure name; the DOFs are ``f"{name}:1"`` (hammer end) and ``f"{name}:2"``.
     length : float
         Rod length in m.
-    material : {"aluminium", "pom"}
-    tip : {"steel", "vinyl"}
+    material : str
+        A key of :data:`pyibs.models.MATERIAL_TABLE`.
+    tip : {"steel", "plastic", "vinyl"}
     seed : int
         Seed; each series draws from its own stream derived from the seed and the
         names of rod, material, tip and series, so it is reproducible on its own.
     config : LabConfig, optional
         Laboratory settings (defaults: :class:`LabConfig`).
+    foam_ratio : float
+        The rod's foam pieces (:class:`RodScenario`).
+    quantities : sequence of str
+        Which series to measure: the laser series serve displacement and velocity,
+        the accelerometer series acceleration.
 
     Returns
     -------
     dict
-        ``{"displacement": [end 1, end 2], "velocity": [end 1, end 2],
-        "acceleration": [both ends]}``: lists of :class:`~pyibs.signals.ImpactTest`
-        with input ``f"{name}:1"``. Displacement and velocity of one laser series come
-        from the same impacts.
+        Quantity → list of :class:`~pyibs.signals.ImpactTest` with input
+        ``f"{name}:1"``: ``[end 1, end 2]`` for displacement and velocity,
+        ``[both ends]`` for acceleration. Displacement and velocity of one laser series
+        come from the same impacts.
     """
     cfg = LabConfig() if config is None else config
     seed = v.positive_int("seed", seed, minimum=0)
-    scen = RodScenario(name, length, material, tip, cfg)
+    for q in quantities:
+        v.choice("quantity", q, tuple(_NOISE_RANGE))
+    scen = RodScenario(name, length, material, tip, cfg, foam_ratio)
+    wanted = [
+        s
+        for s in _SERIES
+        if (_SERIES[s][0] == "laser" and {"displacement", "velocity"} & set(quantities))
+        or (_SERIES[s][0] == "accelerometer" and "acceleration" in quantities)
+    ]
+    out: dict[str, list[ImpactTest]] = {q: [] for q in quantities}
     with one_thread():
         truth = _truth(scen, _grid(cfg))
-        runs = {
-            series: simulate_series(scen, series, _series_rng(seed, scen, series), _shared=truth)
-            for series in _SERIES
-        }
-    out: dict[str, list[ImpactTest]] = {"displacement": [], "velocity": [], "acceleration": []}
-    for series, (_, ends) in _SERIES.items():
-        _, forces, resp = runs[series]
-        outputs = tuple(scen.labels[e - 1] for e in ends)
-        common = dict(forces=forces, fs=cfg.fs, outputs=outputs, input=scen.labels[0])
-        if series == "accelerometers":
-            out["acceleration"].append(
-                ImpactTest(responses=resp, quantity="acceleration", **common)
+        for series in wanted:
+            _, forces, resp = simulate_series(
+                scen, series, _series_rng(seed, scen, series), _shared=truth
             )
-            continue
-        disp = clip(_integrate(resp, cfg.fs), cfg.laser_displacement_range)
-        out["velocity"].append(ImpactTest(responses=resp, quantity="velocity", **common))
-        out["displacement"].append(ImpactTest(responses=disp, quantity="displacement", **common))
+            ends = _SERIES[series][1]
+            outputs = tuple(scen.labels[e - 1] for e in ends)
+            for quantity, records in resp.items():
+                if quantity in out:
+                    out[quantity].append(
+                        ImpactTest(
+                            forces=forces,
+                            responses=records,
+                            fs=cfg.fs,
+                            outputs=outputs,
+                            input=scen.labels[0],
+                            quantity=quantity,
+                        )
+                    )
     return out
 
 
 @dataclass(frozen=True, eq=False)
-class PaperExperiment:
-    """The paper's measurements for one material and hammer tip.
+class Experiment:
+    """Hammer tests of a chain of rods and of its reference rod.
 
     Attributes
     ----------
-    material : {"aluminium", "pom"}
-    tip : {"steel", "vinyl"}
+    material : str
+    tip : {"steel", "plastic", "vinyl"}
     rods : dict[str, Rod]
-        ``"S1"`` (0.3 m), ``"S2"`` (0.6 m) and the reference ``"S0"`` (0.9 m).
+        The parts ``"S1"``, ``"S2"`` (, ``"S3"``) and the reference ``"S0"`` (their
+        length together), in chain order, S0 last.
     series : dict[str, dict[str, list[ImpactTest]]]
         Rod name → quantity → tests, as returned by :func:`measure_rod`.
     config : LabConfig
     seed : int
+    foam_ratios : dict[str, float]
+        Each rod's foam pieces (:class:`RodScenario`).
     """
 
-    material: MaterialName
+    material: str
     tip: TipName
     rods: dict[str, Rod]
     series: dict[str, dict[str, list[ImpactTest]]]
     config: LabConfig
     seed: int
+    foam_ratios: dict[str, float]
+
+
+#: The paper's experiment is an :class:`Experiment` of its two-part chain.
+PaperExperiment = Experiment
+
+
+def foam_ratios(names, lengths, material: str, seed: int, spread: float) -> dict[str, float]:
+    """Each rod's foam pieces: rigid-body frequency ratios uniform in ``1 ± spread``.
+
+    Drawn from a stream of (seed, material, rod name, length), so a rod keeps its pieces
+    whatever else the experiment holds.
+    """
+    out = {}
+    for name, length in zip(names, lengths, strict=True):
+        rng = _stream(seed, "foam", material, name, round(length * 1e6))
+        out[name] = float(1.0 + spread * rng.uniform(-1.0, 1.0)) if spread > 0 else 1.0
+    return out
+
+
+def chain_experiment(
+    material: str,
+    tip: TipName,
+    lengths,
+    *,
+    seed: int = 0,
+    config: LabConfig | None = None,
+    quantities=("displacement", "velocity", "acceleration"),
+) -> Experiment:
+    """Measure the parts of a chain of rods (S1, S2, …) and its reference S0.
+
+    Every rod is hit at its end 1 and measured with :func:`measure_rod`; the reference
+    is one rod of the parts' total length. Each lies on its own foam pieces.
+    """
+    cfg = LabConfig() if config is None else config
+    seed = v.positive_int("seed", seed, minimum=0)
+    lengths = tuple(float(v.positive("lengths[i]", x)) for x in lengths)
+    if len(lengths) < 2:
+        raise ValueError(f"lengths={lengths!r} must hold at least two parts")
+    names = [f"S{i + 1}" for i in range(len(lengths))] + ["S0"]
+    all_lengths = (*lengths, float(np.sum(lengths)))
+    ratios = foam_ratios(names, all_lengths, material, seed, cfg.foam_piece_spread)
+    rods, series = {}, {}
+    for name, length in zip(names, all_lengths, strict=True):
+        scen = RodScenario(name, length, material, tip, cfg, ratios[name])
+        rods[name] = scen.rod
+        series[name] = measure_rod(
+            name,
+            length,
+            material,
+            tip,
+            seed=seed,
+            config=cfg,
+            foam_ratio=ratios[name],
+            quantities=quantities,
+        )
+    return Experiment(material, tip, rods, series, cfg, int(seed), ratios)
 
 
 def paper_experiment(
-    material: MaterialName,
+    material: str,
     tip: TipName,
     *,
     seed: int = 0,
     config: LabConfig | None = None,
-) -> PaperExperiment:
+) -> Experiment:
     """Simulate the paper's experiment (METHOD.md §5) for one material and tip.
 
-    The three rods S1, S2 and S0 of :data:`PAPER_RODS` are measured with
-    :func:`measure_rod` (hammer at end 1, laser at each end, accelerometers at both).
+    The rods S1, S2 and S0 of :data:`PAPER_RODS` are measured with :func:`measure_rod`
+    (hammer at end 1, laser at each end, accelerometers at both), each on its own foam
+    pieces (:func:`chain_experiment`).
     """
-    cfg = LabConfig() if config is None else config
-    seed = v.positive_int("seed", seed, minimum=0)
-    rods, series = {}, {}
-    for name, length in PAPER_RODS.items():
-        scen = RodScenario(name, length, material, tip, cfg)
-        rods[name] = scen.rod
-        series[name] = measure_rod(name, length, material, tip, seed=seed, config=cfg)
-    return PaperExperiment(material, tip, rods, series, cfg, int(seed))
+    return chain_experiment(
+        material, tip, (PAPER_RODS["S1"], PAPER_RODS["S2"]), seed=seed, config=config
+    )

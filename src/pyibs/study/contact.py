@@ -123,7 +123,7 @@ def reference_model(config: LabConfig | None = None, n_elements: int = 30):
     f_foam = cfg.foam_frequency("aluminium")
     alpha = 2 * (cfg.foam_loss_factor / 2) * 2 * np.pi * f_foam  # the rigid mode's ζ
     f1 = rod.material.c / (2 * rod.length)
-    beta = cfg.loss_factor("aluminium") / (2 * np.pi * f1)
+    beta = cfg.loss_factor_of("aluminium") / (2 * np.pi * f1)
     return bar("S1", rod, n_elements, support=foam_stiffness(rod, f_foam), rayleigh=(alpha, beta))
 
 
