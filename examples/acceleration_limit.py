@@ -56,8 +56,14 @@ from rich.console import Console
 from rich.table import Table
 
 from pyibs import metrics, study
-from pyibs.lab import PAPER_RODS, LabConfig, RodScenario, paper_experiment
-from pyibs.lab.rod import rod_receptance
+from pyibs.lab import (
+    EFFECTS,
+    PAPER_RODS,
+    LabConfig,
+    RodScenario,
+    paper_experiment,
+    receptance,
+)
 
 MATERIAL, TIP = "aluminium", "steel"
 QUANTITIES = ("velocity", "acceleration")
@@ -74,18 +80,17 @@ N_FFT = 2**17
 
 
 def noise_free(**kw) -> LabConfig:
-    """The laboratory with every noise, scatter and double impact switched off."""
-    return LabConfig(
-        force_noise=0.0,
-        laser_velocity_noise=0.0,
-        accelerometer_noise=0.0,
+    """The idealised laboratory: every effect of the measurement chain (noise included),
+    impact scatter and double impact switched off."""
+    ideal = LabConfig(
         angle_scatter=0.0,
-        location_scatter=0.0,
+        offset_scatter=0.0,
         double_impact_rate_steel=0.0,
+        double_impact_rate_plastic=0.0,
         double_impact_rate_vinyl=0.0,
-        precision="double",
         **kw,
     )
+    return ideal.without(*EFFECTS)
 
 
 # --------------------------------------------------------------------------- (a) IBS
@@ -119,10 +124,10 @@ def ibs_cases(config: LabConfig, seed: int = 0) -> dict:
 
 # ------------------------------------------------------------------- (b) exact coupling
 def rod_matrix(name: str, material: str, config: LabConfig, omega: np.ndarray) -> np.ndarray:
-    """A rod's exact 2×2 end receptance in m/N, shape (n_freq, 2, 2) (symmetric rod)."""
-    modes = RodScenario(name, PAPER_RODS[name], material, TIP, config).modes()
-    h11, h21 = rod_receptance(modes, omega, ends=(1, 2), smooth_above=0.0)
-    return np.stack([np.stack([h11, h21], -1), np.stack([h21, h11], -1)], -2)
+    """A rod's exact 2×2 end receptance in m/N, shape (n_freq, 2, 2), on the per-length
+    foam (no foam pieces: the parts then couple exactly into S0)."""
+    scen = RodScenario(name, PAPER_RODS[name], material, TIP, config)
+    return receptance(scen.rod, omega, config=scen.receptance_config())
 
 
 def lm_fbs(y1: np.ndarray, y2: np.ndarray) -> np.ndarray:
@@ -167,11 +172,13 @@ def first_peak_ratio(material: str, config: LabConfig) -> tuple[float, float]:
 
     Peaks are taken on a fine grid ±3 % around the resonance (the coupled one lies there).
     """
-    w1 = RodScenario("S0", PAPER_RODS["S0"], material, TIP, config).modes().omega[1]
+    rod = RodScenario("S0", PAPER_RODS["S0"], material, TIP, config).rod
+    w1 = np.pi * rod.material.c / rod.length  # c/(2ℓ), in rad/s
     omega = np.linspace(0.97 * w1, 1.03 * w1, 4001)
     y0 = rod_matrix("S0", material, config, omega)[:, 0, 0]
     yc = lm_fbs(*(rod_matrix(r, material, config, omega) for r in ("S1", "S2")))[:, 0, 0]
-    return w1 / (2 * np.pi), float(np.abs(yc).max() / np.abs(y0).max())
+    w_peak = omega[np.argmax(np.abs(y0))]
+    return w_peak / (2 * np.pi), float(np.abs(yc).max() / np.abs(y0).max())
 
 
 # ------------------------------------------------------------------------------ main
@@ -182,7 +189,7 @@ def main(argv=None) -> dict:
 
     ibs, cured = ibs_cases(config)
     table = Table(
-        title=f"(a) noise-free laboratory, {MATERIAL} × {TIP}: time-domain IBS at full "
+        title=f"(a) idealised laboratory, {MATERIAL} × {TIP}: time-domain IBS at full "
         "bandwidth, S1:1 vs S0:1",
         caption="growth: max |X| / |X[0]| of the reciprocal series of the interface "
         "kernel (stability check; 1 is benign)",

@@ -2,7 +2,9 @@
 
 Truth by construction: the full-data prediction is what the resamples scatter around,
 so the bands must contain it (nearly) everywhere in the window, and averaging more
-impacts must narrow them (the estimate's noise falls like 1/√n).
+impacts must narrow them (the estimate's noise falls like 1/√n). The laboratory's hand
+is steady here (no impact angle or offset scatter, no double impact), so that the
+impacts differ by their noise and their force level only, the premise of that 1/√n.
 """
 
 from __future__ import annotations
@@ -22,9 +24,14 @@ from pyibs.lab.export import export_experiment
 @pytest.fixture(scope="module")
 def job(tmp_path_factory):
     """The laboratory's velocity job: aluminium, steel tip, 12 impacts of 60 ms."""
-    exp = paper_experiment(
-        "aluminium", "steel", seed=3, config=LabConfig(duration=0.06, n_impacts=12)
+    steady = LabConfig(
+        duration=0.06,
+        n_impacts=12,
+        angle_scatter=0.0,
+        offset_scatter=0.0,
+        double_impact_rate_steel=0.0,
     )
+    exp = paper_experiment("aluminium", "steel", seed=3, config=steady)
     folder = tmp_path_factory.mktemp("lab")
     export_experiment(exp, folder, format="native", quantities=("velocity",), record_length=0.02)
     return load_job(folder / "job.toml")
@@ -63,12 +70,15 @@ def test_bands_narrow_as_impacts_are_added(few, many):
 
 def test_peak_intervals_and_score_shares(many):
     comps = many.full.comparisons
+    tolerance = {c.dof: c.time_tolerance for c in comps}
     assert len(many.peaks) == sum(c.score.n_reference_peaks for c in comps) > 0
     for p in many.peaks:
         assert p.lower <= p.upper and p.time_lower <= p.time_upper
         assert 0.0 <= p.matched <= 1.0
-        # the interval is of the same peak: within 10 % of the reference value
-        assert abs(p.upper - p.reference) < 0.1 * abs(p.reference)
+        # the interval is of the same peak: its predicted times reach the reference
+        # peak's time within the score's time tolerance
+        tol = tolerance[p.dof]
+        assert p.time_lower - tol <= p.time <= p.time_upper + tol
     for dist in many.scores.values():
         assert sum(dist.values()) == pytest.approx(1.0)
 

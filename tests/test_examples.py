@@ -17,7 +17,9 @@ def _main(name: str):
 def test_couple_rods(capsys):
     out = _main("couple_rods.py")(["--quick"])
     assert out["coupled"].stable
-    assert out["score"].peaks >= 3  # the paper's aluminium / steel velocity case couples
+    # the paper's aluminium / steel velocity case couples: stable, its first peak right
+    # (the paper's full-bandwidth table: one correct peak; later ones need the recipe)
+    assert out["score"].n_reference_peaks >= 5 and not out["score"].initial_peak_wrong
     assert "driving point S1:1 vs S0:1" in capsys.readouterr().out
 
 

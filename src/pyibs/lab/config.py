@@ -289,11 +289,15 @@ class LabConfig:
         """Record samples before the trigger sample."""
         return round(self.pretrigger * self.fs)
 
-    def without(self, effect: str) -> LabConfig:
-        """This config with one effect of :data:`EFFECTS` switched off."""
-        if effect not in EFFECTS:
-            raise ValueError(f"effect={effect!r} must be one of {tuple(EFFECTS)}")
-        return dataclasses.replace(self, **EFFECTS[effect][1])
+    def without(self, *effects: str) -> LabConfig:
+        """This config with the named effects of :data:`EFFECTS` switched off
+        (``without(*EFFECTS)``: every one, the idealised laboratory)."""
+        changes = {}
+        for effect in effects:
+            if effect not in EFFECTS:
+                raise ValueError(f"effect={effect!r} must be one of {tuple(EFFECTS)}")
+            changes.update(EFFECTS[effect][1])
+        return dataclasses.replace(self, **changes)
 
     # -- per material and tip ------------------------------------------------------------
     def receptance_config(self) -> ReceptanceConfig:
