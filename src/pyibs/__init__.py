@@ -36,6 +36,13 @@ Coupling (pyibs.assembly, pyibs.joints, pyibs.stability)
     check_stability, StabilityVerdict   will the coupling diverge? (before coupling)
     InstabilityWarning  the coupling is expected to diverge, or did
 
+Virtual points and frequency-based coupling (pyibs.vpt, pyibs.fbs; imported on demand)
+    pyibs.vpt           virtual point transformation of IRF matrices (both conventions):
+                        Positions, VirtualPoint, transformation, transform, consistency,
+                        vp_labels, vp_pairs (six pairs per point for couple)
+    pyibs.fbs           LM-FBS on FRF matrices (couple_frf, discrete_frf) and
+                        cross_check: IBS against the inverse FFT of the FBS coupling
+
 Library modules and subpackages imported on demand
     pyibs.pipeline      one Settings object; identify_part: raw records of a part → IRF
     pyibs.models        materials, FE bars, Newmark IRFs and reference responses;

@@ -16,6 +16,8 @@ suffix                  functions            holds
                         write_mat            through h5py (``pyibs[hdf5]``)
 (dictionaries)          to_sep005 /          ImpactTest ↔ SEP-005 channel dicts
                         from_sep005
+``.csv .toml``,         read_positions,      sensor / impact position tables
+UFF 15/2411 + 18/2420   read_uff_positions   (:class:`pyibs.vpt.Positions`, positions.py)
 ======================  ===================  ==========================================
 
 Every writer is atomic: the file appears complete or not at all, and a failed write
@@ -30,6 +32,7 @@ from pathlib import Path
 from .csvfile import read_csv, write_csv
 from .mat import read_mat, write_mat
 from .native import FORMAT_VERSION, read_native, write_native
+from .positions import read_positions, read_uff_positions
 from .sep005 import from_sep005, to_sep005
 from .uff import read_uff, read_uff_series, write_uff
 
@@ -41,7 +44,9 @@ __all__ = [
     "read_csv",
     "read_mat",
     "read_native",
+    "read_positions",
     "read_uff",
+    "read_uff_positions",
     "read_uff_series",
     "to_sep005",
     "write",

@@ -77,7 +77,7 @@ from .._version import __version__
 from ..signals import SI_UNITS, ImpactTest, Quantity
 from ._common import UNITS, atomic_write, even_spacing, optional_import, source_path
 
-__all__ = ["read_uff", "read_uff_series", "write_uff"]
+__all__ = ["dof_fields", "read_uff", "read_uff_series", "write_uff"]
 
 ImpactKey = Literal["auto", "load_case", "version", "sequence"]
 ForceSelector = str | tuple[int, int] | Callable[[dict], bool] | None
@@ -410,7 +410,7 @@ def write_uff(tests: ImpactTest | Sequence[ImpactTest], path, *, binary: bool = 
             raise ValueError(
                 f"UFF needs at least 2 samples per record, the test has {t.n_samples}"
             )
-        ref = _dof_fields(t.input)
+        ref = dof_fields(t.input)
         x = np.arange(t.n_samples) / t.fs
         for i in range(t.n_impacts):
             impact += 1
@@ -435,7 +435,9 @@ def write_uff(tests: ImpactTest | Sequence[ImpactTest], path, *, binary: bool = 
     return atomic_write(path, writer)
 
 
-def _dof_fields(label: str) -> tuple[str, int, int]:
+def dof_fields(label: str) -> tuple[str, int, int]:
+    """Entity (``"NONE"`` when absent), node and direction code (0, ±1 … ±6) of a DOF
+    label following the label rule of this module; ValueError for any other label."""
     m = _LABEL.match(label)
     if m is None:
         raise ValueError(
@@ -447,7 +449,7 @@ def _dof_fields(label: str) -> tuple[str, int, int]:
 
 
 def _record(label, dim, values, x, ref, impact, number, t: ImpactTest) -> dict:
-    ent, node, direction = _dof_fields(label)
+    ent, node, direction = dof_fields(label)
     unit = "N" if dim == "force" else SI_UNITS[dim]
     return {
         "type": 58,
