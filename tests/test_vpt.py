@@ -295,3 +295,80 @@ def test_bad_input_is_refused_with_the_value(part_a):
         vpt.transform(h.select(sensors.labels[:5], impacts.labels), _vpt_of(part_a))
     with pytest.raises(ValueError, match="direction='up'"):
         vpt.direction_vector("up")
+
+
+# ------------------------------------------------------------------ position tables
+def test_position_tables_from_csv_toml_and_uff_agree(tmp_path):
+    from pyibs.io import read_positions, read_uff_positions
+
+    csv = tmp_path / "sensors.csv"
+    csv.write_text(
+        "# one triaxial sensor and an oblique impact\n"
+        "channel,node,x [mm],y [mm],z [mm],direction,kind\n"
+        "A:101+X,101,20,0,5,+X,sensor\nA:101+Y,101,20,0,5,+Y,sensor\n"
+        "A:101+Z,101,20,0,5,+Z,sensor\nA:7+Z,7,-15,12,0,0.6 0 0.8,impact\n",
+        encoding="utf-8",
+    )
+    table = read_positions(csv, kind="sensor")
+    assert table.labels == ("A:101+X", "A:101+Y", "A:101+Z") and table.nodes == ("101",) * 3
+    np.testing.assert_allclose(table.positions[0], [0.02, 0.0, 0.005], rtol=1e-15)
+    hit = read_positions(csv, kind="impact")
+    np.testing.assert_allclose(hit.directions[0], [0.6, 0.0, 0.8], rtol=1e-15)
+    toml = tmp_path / "sensors.toml"
+    toml.write_text(
+        'unit = "mm"\n[[channel]]\nchannel = "A:101+X"\nnode = 101\nposition = [20, 0, 5]\n'
+        'direction = "+X"\n[[channel]]\nchannel = "A:7+Z"\nx = -15\ny = 12\nz = 0\n'
+        "direction = [0.6, 0, 0.8]\n",
+        encoding="utf-8",
+    )
+    both = read_positions(toml)
+    np.testing.assert_array_equal(both.positions[0], table.positions[0])
+    np.testing.assert_array_equal(both.directions[1], hit.directions[0])
+    # UFF: node 101 in a local system rotated 90° about Z and shifted by 0.1 m in x
+    import pyuff
+
+    unv = tmp_path / "geometry.unv"
+    uff = pyuff.UFF(str(unv))
+    uff.write_sets(
+        pyuff.prepare_2420(
+            Part_UID=1,
+            Part_Name="A",
+            CS_sys_labels=[5],
+            CS_types=[0],
+            CS_colors=[8],
+            CS_names=["local"],
+            CS_matrices=[np.array([[0.0, 1, 0], [-1, 0, 0], [0, 0, 1], [0.1, 0, 0]])],
+        ),
+        mode="overwrite",
+    )
+    uff.write_sets(
+        pyuff.prepare_2411(
+            node_nums=[101], def_cs=[5], disp_cs=[5], color=[1], x=[0.02], y=[0.0], z=[0.005]
+        ),
+        mode="add",
+    )
+    got = read_uff_positions(unv, ["A:101+X", "101-Y"])
+    np.testing.assert_allclose(got.positions[0], [0.1, 0.02, 0.005], atol=1e-15)
+    np.testing.assert_allclose(got.directions, [[0, 1, 0], [1, 0, 0]], atol=1e-15)
+    with pytest.raises(ValueError, match="node 102 is not in the file"):
+        read_uff_positions(unv, ["102+X"])
+    with pytest.raises(ValueError, match="translational direction"):
+        read_uff_positions(unv, ["101+RX"])
+
+
+def test_position_tables_refuse_bad_rows(tmp_path):
+    from pyibs.io import read_positions
+
+    bad = tmp_path / "bad.csv"
+    bad.write_text("channel,x,y,z,direction\nc1,0,0,0,+W\n", encoding="utf-8")
+    with pytest.raises(ValueError, match=r"line 2 \(channel 'c1'\).*direction='\+W'"):
+        read_positions(bad)
+    bad.write_text("channel,x [in],y,z,direction\nc1,0,0,0,+X\n", encoding="utf-8")
+    with pytest.raises(ValueError, match="length unit 'in'"):
+        read_positions(bad)
+    bad.write_text("channel,x,y,z,direction\nc1,0,nan,0,+X\n", encoding="utf-8")
+    with pytest.raises(ValueError, match="y = 'nan' must be a finite number"):
+        read_positions(bad)
+    bad.write_text("channel,x,y,z\nc1,0,0,0\n", encoding="utf-8")
+    with pytest.raises(ValueError, match="the direction is missing"):
+        read_positions(bad)
