@@ -359,8 +359,27 @@ def _config(args) -> int:
 
 
 # ----------------------------------------------------------------------- lab export
+def _named_scenario(name: str, args):
+    """The committed scenario ``name``, with ``--duration`` / ``--impacts`` applied."""
+    import dataclasses
+
+    from ..lab import scenario_set
+
+    found = {s.name: s for set_name in ("development", "holdout") for s in scenario_set(set_name)}
+    if name not in found:
+        raise ValueError(
+            f"--scenario {name!r} is not in the committed sets; known: {sorted(found)}"
+        )
+    kw = {}
+    if args.duration is not None:
+        kw["duration"] = args.duration
+    if args.impacts is not None:
+        kw["n_impacts"] = args.impacts
+    return dataclasses.replace(found[name], **kw)
+
+
 def _lab_export(args) -> int:
-    from ..lab import LabConfig, paper_experiment
+    from ..lab import LabConfig, paper_experiment, simulate
     from ..lab.export import export_experiment
 
     kw = {}
@@ -370,10 +389,17 @@ def _lab_export(args) -> int:
         kw["n_impacts"] = args.impacts
     config = LabConfig(**kw)
     quantities = tuple(args.quantity) if args.quantity else QUANTITIES
+    scenario = None if args.scenario is None else _named_scenario(args.scenario, args)
+    if scenario is not None:
+        quantities = tuple(q for q in quantities if q in scenario.quantities)
     with _progress(args, "laboratory") as progress:
         if progress:
-            progress(0, 2, f"{args.material} {args.tip}")
-        exp = paper_experiment(args.material, args.tip, seed=args.seed, config=config)
+            what = scenario.name if scenario else f"{args.material} {args.tip}"
+            progress(0, 2, what)
+        if scenario is not None:
+            exp = simulate(scenario)
+        else:
+            exp = paper_experiment(args.material, args.tip, seed=args.seed, config=config)
         if progress:
             progress(1, 2, f"writing {args.format}")
         written = export_experiment(
@@ -521,6 +547,11 @@ def _lab_parser(sub) -> None:
     p.add_argument("--material", choices=get_args(MaterialName), default="aluminium")
     p.add_argument("--tip", choices=get_args(TipName), default="steel")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument(
+        "--scenario",
+        help="a scenario of the committed sets (development, holdout), e.g. dev-01-pom; "
+        "replaces --material, --tip and --seed",
+    )
     p.add_argument("--duration", type=float, help="record length in s (default 1.2)")
     p.add_argument("--impacts", type=int, help="impacts per series (default 20)")
     p.add_argument(

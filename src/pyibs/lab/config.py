@@ -21,7 +21,16 @@ from . import hammer as hm
 from .acquisition import ANALYSERS
 from .continuum import LAWS, ReceptanceConfig, foam_per_length
 
-__all__ = ["CONTACT_TIME_RANGES", "EFFECTS", "POISSON", "TIPS", "LabConfig", "RodScenario"]
+__all__ = [
+    "CONTACT_TIME_RANGES",
+    "EFFECTS",
+    "POISSON",
+    "TIPS",
+    "WINDOWS",
+    "LabConfig",
+    "RodScenario",
+    "coupling_window",
+]
 
 MaterialName = Literal["aluminium", "pom", "steel", "brass", "pmma"]
 TipName = Literal["steel", "plastic", "vinyl"]
@@ -33,6 +42,19 @@ POISSON = {"aluminium": 0.33, "pom": 0.35, "steel": 0.29, "brass": 0.34, "pmma":
 
 #: IBS window per material in s: the paper's 2 ms (aluminium) and 8 ms (POM), METHOD.md §5.
 WINDOWS = {"aluminium": 2e-3, "pom": 8e-3}
+
+
+def coupling_window(material: str, reference: Rod) -> float:
+    """IBS window in s for a chain whose reference rod is ``reference``.
+
+    The paper's window for its materials and 900 mm rods (:data:`WINDOWS`); otherwise six
+    returns of the wave in the reference rod (the paper's windows are 5.6 and 6.2 of
+    them, "6–7 peaks").
+    """
+    if material in WINDOWS and np.isclose(reference.length, 0.9):
+        return WINDOWS[material]
+    return 6 * reference.t_return
+
 
 #: Contact times (s) the laboratory's hammer must produce for each (tip, material):
 #: the ranges of issue 4 ("roughly steel on aluminium 0.15–0.2 ms, ..."), consistent

@@ -12,6 +12,7 @@ end 1), ``S1_velocity_2.uff`` (laser at end 2), ``S1_acceleration_1.uff`` (both 
 
 from __future__ import annotations
 
+import itertools
 import os
 import secrets
 import shutil
@@ -23,7 +24,7 @@ from typing import Literal
 from .. import io as pio
 from .. import pipeline
 from ..signals import QUANTITIES
-from .config import WINDOWS
+from .config import coupling_window
 from .experiment import PaperExperiment
 
 __all__ = ["FORMATS", "export_experiment", "job_toml"]
@@ -149,21 +150,22 @@ def job_toml(
     record_length: float | None = None,
     name: str = "job.toml",
 ) -> str:
-    """A job file coupling S1 and S2 at ``("S1:2", "S2:1")``, validated against S0
-    (``name``: the file it is written to, for its "Run with" line).
+    """A job file coupling the chain's parts (S1, S2, …: each part's end 2 to the next
+    part's end 1), validated against S0 (``name``: the file it is written to, for its
+    "Run with" line).
 
     The settings are the study's for one case (time-domain IRFs, delay 1, original
     bandwidth): :data:`~pyibs.pipeline.TRIGGER_LEVEL`, :data:`~pyibs.pipeline.WINDOW_THRESHOLD`,
-    :data:`~pyibs.pipeline.CROP_MARGIN`, the material's window :data:`~pyibs.WINDOWS`
-    and the force of the first clean impact of the S0 series.
+    :data:`~pyibs.pipeline.CROP_MARGIN`, the window of
+    :func:`~pyibs.lab.config.coupling_window` and the force of the first clean impact of
+    the S0 series.
     """
     rec = pipeline.IRF_DURATION if record_length is None else float(record_length)
     return "\n".join(
         [
             _header(experiment, quantity, name),
             _settings(quantity, rec),
-            _substructure("S1", files[("S1", quantity)]),
-            _substructure("S2", files[("S2", quantity)]),
+            *(_substructure(p, files[(p, quantity)]) for p in _parts(experiment)),
             _coupling(experiment, quantity, files[("S0", quantity)]),
         ]
     )
@@ -212,22 +214,29 @@ symmetry = {{ "{name}:1" = "{name}:2", "{name}:2" = "{name}:1" }}
 """
 
 
+def _parts(experiment: PaperExperiment) -> list[str]:
+    """The chain's parts in order (every rod but the reference S0)."""
+    return [name for name in experiment.rods if name != "S0"]
+
+
 def _coupling(experiment: PaperExperiment, quantity: str, reference: Sequence[str]) -> str:
     """Interface, load, reference (S0), coupling window and output tables."""
     t_return = experiment.rods["S0"].t_return
-    window = WINDOWS[experiment.material]
+    window = coupling_window(experiment.material, experiment.rods["S0"])
+    parts = _parts(experiment)
+    pairs = "\n".join(
+        f'[[interface]]\na = "{a}:2"\nb = "{b}:1"\n'
+        for a, b in itertools.pairwise(parts)
+    )
     return f"""\
-[[interface]]
-a = "S1:2"
-b = "S2:1"
-
+{pairs}
 [load]
 dof = "S1:1"
 source = "reference"
 
 [reference]
 files = {_list(reference)}
-compare = {{ "S1:1" = "S0:1", "S2:2" = "S0:2" }}
+compare = {{ "S1:1" = "S0:1", "{parts[-1]}:2" = "S0:2" }}
 impact = "first clean"
 t_return = {t_return!r}
 

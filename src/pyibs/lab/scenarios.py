@@ -30,8 +30,8 @@ from importlib import resources
 import numpy as np
 
 from .. import _validation as v
-from ..models.materials import MATERIAL_TABLE
-from .config import TIPS, LabConfig
+from ..models.materials import MATERIAL_TABLE, Rod
+from .config import TIPS, LabConfig, coupling_window
 from .experiment import PAPER_RODS, Experiment, chain_experiment
 
 if sys.version_info >= (3, 11):
@@ -141,10 +141,11 @@ class Scenario:
 
     @property
     def window(self) -> float:
-        """IBS window in s: six returns of the wave in S0 (the paper's windows, 2 ms for
-        aluminium and 8 ms for POM, are 5.6 and 6.2 of them: "6–7 peaks")."""
-        c = MATERIAL_TABLE[self.material].c
-        return 6 * 2 * self.reference_length / c
+        """IBS window in s (:func:`pyibs.lab.config.coupling_window`)."""
+        area = np.pi * self.diameter**2 / 4
+        return coupling_window(
+            self.material, Rod(MATERIAL_TABLE[self.material], self.reference_length, area)
+        )
 
     def config(self, base: LabConfig | None = None) -> LabConfig:
         """The laboratory settings of this scenario: ``base`` (defaults: the
