@@ -2,12 +2,14 @@
 
 Each call simulates the paper's three rods (S1, S2, S0) with three series of 20 impacts
 (laser at end 1, laser at end 2, accelerometers at both ends) of 1.2 s at 102.4 kHz:
-180 impacts, 420 recorded channels of 122 880 samples. The table gives the wall and
+180 impacts, 540 recorded channels of 122 880 samples (the laser series record
+velocity and displacement). The table gives the wall and
 CPU time of each call (best of ``--repeat``), and the peak traced memory (tracemalloc)
 of one call. A second table compares, side by side, the two exact routes to the
 filtered force spectrum on the record's grid for one series of 20 impacts: the closed
 form on every bin, and the closed form on a short window around the impact followed
-by one FFT (what the laboratory uses), with their largest relative difference.
+by one FFT (what the laboratory uses), both on the damped frequency line of
+:mod:`pyibs.lab.experiment`, with their largest relative difference.
 Run: ``python benchmarks/bench_lab.py``.
 """
 
@@ -18,6 +20,7 @@ import time
 import tracemalloc
 
 import numpy as np
+from scipy import special
 
 from pyibs.lab import LabConfig, RodScenario, paper_experiment
 from pyibs.lab import experiment as ex
@@ -57,23 +60,39 @@ def main() -> None:
     scen = RodScenario("S0", 0.9, "pom", "vinyl", LabConfig())
     grid = ex._grid(scen.config)
     imp = scen.draw_impacts(np.random.default_rng(0), 20)
-    passband = scen.config.antialias_passband
 
     def direct():
-        return imp.spectrum(grid.omega) * (grid.gain * grid.fs)
+        # the closed form at every bin of the damped line (complex frequencies ω − iσ)
+        return _pulses_at(imp, -1j * grid.s) * (grid.g_s * grid.fs)
 
     def windowed():
-        return ex._force_spectra(imp, grid, passband)
+        return ex._force_spectra(imp, grid, scen.config.analyser)
 
     t_direct, _ = time_call(direct, args.repeat)
     t_window, _ = time_call(windowed, args.repeat)
     ref = direct()
     err = np.abs(windowed() - ref).max() / np.abs(ref).max()
-    print("\nfiltered force spectra of 20 impacts on the 1.2 s grid (61 441 bins)")
+    print(f"\nfiltered force spectra of 20 impacts on the damped line ({grid.s.size} bins)")
     print(f"{'route':<24} {'wall ms':>8} {'ratio':>6}")
     print(f"{'closed form, all bins':<24} {1e3 * t_direct:8.1f} {1.0:6.2f}")
     print(f"{'window + FFT (used)':<24} {1e3 * t_window:8.1f} {t_window / t_direct:6.2f}")
-    print(f"max |difference| / max |F| = {err:.1e}")
+    print(f"max |difference| / max |X| = {err:.1e}")
+
+
+def _pulses_at(imp, w):
+    """``Σ_pulses ∫ f(t) e^{−iωt} dt`` at complex ``w`` (the sin^ν closed form with
+    complex log-gamma), shape (n_impacts, len(w))."""
+    nu = imp.exponent
+    const = np.pi * special.gamma(nu + 1) * 2.0**-nu
+    out = np.zeros((imp.n, w.size), dtype=complex)
+    for k in range(2):
+        p, d, t0 = (a[:, k, None] for a in (imp.peak, imp.duration, imp.start))
+        beta = w * d / np.pi
+        inv = np.exp(
+            -special.loggamma(1 + (nu + beta) / 2) - special.loggamma(1 + (nu - beta) / 2)
+        )
+        out += np.where(p > 0, p * d / np.pi * const * inv * np.exp(-1j * w * (t0 + d / 2)), 0)
+    return out
 
 
 if __name__ == "__main__":

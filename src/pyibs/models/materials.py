@@ -79,8 +79,7 @@ MATERIAL_TABLE = {
 
 #: Material loss factor η (loss tangent of the complex modulus ``E (1 + iη)``, axial
 #: vibration, room temperature, Hz to tens of kHz), the material's own: supports, air
-#: and sensors are not included (the laboratory's ``LabConfig.loss_factor_aluminium``
-#: = 1e-3 is such an effective value).
+#: and sensors are not included (the laboratory models its foam and sensors as such).
 LOSS_FACTORS = {
     # aluminium alloys dissipate η ≲ 1e-4 on their own (resonant-dwell tests in
     # vacuum, e.g. Granick & Stern, NASA TN D-2893, 1965; handbook tables list 1e-4)

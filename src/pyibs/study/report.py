@@ -286,10 +286,12 @@ def _full_section(recs: Sequence[dict], tabs: dict[str, Table]) -> list[str]:
             "",
             *[f"- {d}" for d in diffs],
             "",
-            "The laboratory's rods are linear, their records differ from impact to impact "
-            "only by the modelled scatter (force peak, duration, trigger, gain, double "
-            "impacts, noise); whatever made the paper's couplings fail where this "
-            "laboratory's succeed, or the reverse, is not among these assumptions. "
+            "The laboratory's rods are linear and exact (docs/laboratory.md); its "
+            "measurement chain models the sensors' masses and resonances, the hammer's "
+            "force sensor, off-axis impacts exciting bending, off-centre sensors, the "
+            "vibrometer's decoders, the analyser's filter, noise, 24-bit converters and "
+            "each rod's own foam pieces. Whatever made the paper's couplings fail where "
+            "this laboratory's succeed, or the reverse, is not among these assumptions. "
             "The tables show what these assumptions produce, nothing was adjusted "
             "to approach the paper.",
             "",
