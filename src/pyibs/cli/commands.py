@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import sys
+import time
 import warnings
 from collections.abc import Callable
 from contextlib import contextmanager
@@ -76,20 +77,48 @@ def progress_bar(console):
     return Progress(*columns, console=console, transient=True)
 
 
+#: Seconds between two plain progress lines (a pipe or a log file, not a terminal).
+PLAIN_INTERVAL = 5.0
+
+
+@contextmanager
+def progress_lines(console, title: str, *, width: int = 60):
+    """A ``progress(done, total, label)`` callback: a rich bar on a terminal, plain lines
+    ("title: 3/12 label (8 s)") on a pipe or file, one per :data:`PLAIN_INTERVAL` s (none
+    for work done within it) and the last step."""
+    if console.is_terminal:
+        with progress_bar(console) as bar:
+            task = bar.add_task(title, total=None)
+
+            def progress(done, total, label):
+                text = f"{title}: {label}"[:width]
+                bar.update(task, completed=done, total=total, description=text)
+
+            yield progress
+        return
+    t0 = time.perf_counter()
+    last = [0.0]  # a step done within the first interval prints nothing
+
+    def plain(done, total, label):
+        now = time.perf_counter() - t0
+        finished = last[0] > 0 and total is not None and done >= total
+        if now - last[0] >= PLAIN_INTERVAL or finished:
+            last[0] = now
+            of = f"/{total}" if total else ""
+            print(f"{title}: {done}{of} {label} ({now:.0f} s)", file=console.file, flush=True)
+
+    yield plain
+
+
 @contextmanager
 def _progress(args, title: str):
-    """A ``progress(done, total, label)`` callback drawing a rich bar (or nothing)."""
+    """A ``progress(done, total, label)`` callback on stderr (or nothing with --quiet)."""
     if args.quiet:
         yield None
         return
     from rich.console import Console
 
-    with progress_bar(Console(stderr=True)) as bar:
-        task = bar.add_task(title, total=None)
-
-        def progress(done, total, label):
-            bar.update(task, completed=done, total=total, description=f"{title}: {label}"[:60])
-
+    with progress_lines(Console(stderr=True), title) as progress:
         yield progress
 
 
@@ -114,6 +143,7 @@ def _run(args) -> int:
     if args.no_figures:
         output = dataclasses.replace(output, figures=False)
     job = dataclasses.replace(job, output=output)
+    _checked(args, job)  # the files' headers against the job: seconds, not minutes
     with _progress(args, job.name) as progress:
         result = run_job(job, progress=progress)
     res = result.coupled
@@ -349,13 +379,33 @@ def _config(args) -> int:
         sys.stdout.write(EXAMPLE)
         return 0
     job = load_job(args.check)
+    check = _checked(args, job)
     _say(
         args,
         f"{args.check}: ok — {len(job.substructures)} substructure(s), "
         f"{len(job.interface)} interface pair(s), quantity {job.quantity}, "
-        f"output {job.output.folder}",
+        f"{check.fs:.6g} Hz, output {job.output.folder}",
     )
+    for line in check.lines():
+        _say(args, f"  {line}")
     return 0
+
+
+def _checked(args, job):
+    """:func:`pyibs.job.check_job` with a progress line per file (headers only)."""
+    from ..job import check_job
+
+    n = sum(len(s.records.files) for s in job.substructures)
+    n += len(job.reference.records.files) if job.reference else 0
+    with _progress(args, "checking") as progress:
+        done = [0]
+
+        def tick(path) -> None:
+            done[0] += 1
+            if progress is not None:
+                progress(done[0], n, path.name)
+
+        return check_job(job, progress=tick)
 
 
 # ----------------------------------------------------------------------- lab export
@@ -501,7 +551,12 @@ def _config_parser(sub) -> None:
     p = sub.add_parser("config", help="print the job template or check a job file")
     group = p.add_mutually_exclusive_group(required=True)
     group.add_argument("--example", action="store_true", help="print a commented job file")
-    group.add_argument("--check", metavar="JOB", help="validate a job file")
+    group.add_argument(
+        "--check",
+        metavar="JOB",
+        help="validate a job file and check it against its files' headers (DOF labels, "
+        "sampling rates, quantities, impacts; no data block is read)",
+    )
     _common(p, _config)
 
 

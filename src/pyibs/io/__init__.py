@@ -28,6 +28,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from .csvfile import read_csv, write_csv
+from .headers import SeriesHeader, read_headers
 from .mat import read_mat, write_mat
 from .native import FORMAT_VERSION, read_native, write_native
 from .sep005 import from_sep005, to_sep005
@@ -36,9 +37,11 @@ from .uff import read_uff, read_uff_series, write_uff
 __all__ = [
     "FORMAT_VERSION",
     "SUFFIXES",
+    "SeriesHeader",
     "from_sep005",
     "read",
     "read_csv",
+    "read_headers",
     "read_mat",
     "read_native",
     "read_uff",

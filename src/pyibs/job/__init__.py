@@ -18,6 +18,7 @@ path). Paths are relative to the job file.
 
 from __future__ import annotations
 
+from .check import JobCheck, check_job
 from .config import (
     FORMATS,
     Bandwidth,
@@ -36,7 +37,7 @@ from .config import (
 )
 from .example import EXAMPLE
 from .run import Comparison, JobResult, read_force, run_job
-from .steps import identify, irf_length, preprocess_test, read_records
+from .steps import identify, irf_length, preprocess_test, read_record_headers, read_records
 
 __all__ = [
     "EXAMPLE",
@@ -47,6 +48,7 @@ __all__ = [
     "IRFSettings",
     "InterfacePair",
     "Job",
+    "JobCheck",
     "JobResult",
     "Load",
     "Output",
@@ -54,12 +56,14 @@ __all__ = [
     "Records",
     "Reference",
     "Substructure",
+    "check_job",
     "identify",
     "irf_length",
     "load_job",
     "parse_job",
     "preprocess_test",
     "read_force",
+    "read_record_headers",
     "read_records",
     "run_job",
 ]

@@ -112,6 +112,14 @@ class IRFSettings:
     most M; otherwise ``N − delay``). ``integrate`` (accelerations only): identify and
     couple the parts' exact running integral (:mod:`pyibs.quantities`), the prediction
     differentiated back to accelerations.
+
+    ``tail`` (time domain): what the estimate does with the response to the part of the
+    IRF beyond its length. ``"fit"`` (the paper's full form): the rows beyond the IRF's
+    end are fitted too, and that response piles into the last coefficients (a spike at
+    the IRF's last samples). ``"exclude"``: only the rows that the IRF explains whole are
+    fitted (the truncated form over the whole record, leading zero forces dropped), and
+    the result is cut to the length the full form gives, so that every coefficient kept
+    meets every force sample; the start of the IRF is unchanged to round-off.
     """
 
     method: Method = _PIPELINE.method
@@ -121,6 +129,7 @@ class IRFSettings:
     regularization: float | None = None
     n_averages: int | None = _PIPELINE.n_averages
     integrate: bool = _PIPELINE.integrate
+    tail: Literal["fit", "exclude"] = "fit"
 
 
 @dataclass(frozen=True)
@@ -206,12 +215,14 @@ class _Section:
             raise ValueError(f"{source}: {where} must be a table, got {data!r}")
         self.data, self.where, self.source = dict(data), where, source
         self.known: list[str] = []
+        #: who the table describes, in front of its messages (a substructure's name)
+        self.title = ""
 
     def key(self, name: str) -> str:
         return f"{self.where}.{name}" if self.where else name
 
     def fail(self, name: str, message: str):
-        raise ValueError(f"{self.source}: {self.key(name)} {message}")
+        raise ValueError(f"{self.source}: {self.title}{self.key(name)} {message}")
 
     def get(self, name, default=None, kind=None, *, choices=None, required=False):
         self.known.append(name)
@@ -249,7 +260,7 @@ class _Section:
         if self.data:
             bad = sorted(self.data)[0]
             raise ValueError(
-                f"{self.source}: unknown key {self.key(bad)!r}; "
+                f"{self.source}: {self.title}unknown key {self.key(bad)!r}; "
                 f"{self.where or 'the top level'} takes {', '.join(self.known)}"
             )
 
@@ -310,7 +321,9 @@ def _file(sec: _Section, name: str, value, base: Path, check: bool) -> Path:
         sec.fail(name, f"= {value!r} must be a file path")
     p = (base / value).resolve() if not Path(value).is_absolute() else Path(value)
     if check and not p.is_file():
-        raise FileNotFoundError(f"{sec.source}: {sec.key(name)} = {value!r}: no file {str(p)!r}")
+        raise FileNotFoundError(
+            f"{sec.source}: {sec.title}{sec.key(name)} = {value!r}: no file {str(p)!r}"
+        )
     return p
 
 
@@ -396,6 +409,7 @@ def _irf_table(top: _Section, quantity: str) -> IRFSettings:
         regularization=sec.positive("regularization", None, zero=True),
         n_averages=sec.positive("n_averages", integer=True),
         integrate=sec.get("integrate", d.integrate, "bool"),
+        tail=sec.get("tail", d.tail, "str", choices=choices_of(IRFSettings, "tail")),
     )
     if irf.integrate and quantity != "acceleration":
         sec.fail("integrate", f'= true needs job.quantity = "acceleration", not {quantity!r}')
@@ -403,6 +417,8 @@ def _irf_table(top: _Section, quantity: str) -> IRFSettings:
         sec.fail("duration", "and irf.n_samples exclude each other")
     if irf.method == "frequency" and irf.form != "full":
         sec.fail("form", '= "truncated" applies to method = "time" only')
+    if irf.tail == "exclude" and (irf.method, irf.form) != ("time", "full"):
+        sec.fail("tail", '= "exclude" applies to method = "time", form = "full"')
     sec.done()
     return irf
 
@@ -415,6 +431,7 @@ def _substructure_tables(top: _Section, base: Path, check: bool) -> tuple[Substr
     for k, raw in enumerate(subs):
         sec = _Section(raw, f"substructure[{k}]", top.source)
         sub_name = sec.get("name", None, "str", required=True)
+        sec.title = f"substructure {sub_name!r}: "
         recs = _records(sec, base, check)
         substructures.append(Substructure(sub_name, recs, sec.mapping("symmetry")))
         sec.done()

@@ -6,6 +6,7 @@ Each step is a function of the job's settings (:mod:`pyibs.job.config`) that
 
 from __future__ import annotations
 
+import dataclasses
 import inspect
 from collections.abc import Mapping
 from pathlib import Path
@@ -13,7 +14,15 @@ from pathlib import Path
 import numpy as np
 
 from .. import io as pio
-from ..pipeline import Settings, identify_processed, irf_samples, process_series
+from ..io.headers import SeriesHeader, read_headers
+from ..pipeline import (
+    Settings,
+    complete,
+    estimate_column,
+    identify_processed,
+    irf_samples,
+    process_series,
+)
 from ..signals import ImpactTest, ImpulseResponse
 from .config import Bandwidth, IRFSettings, Preprocess, Records
 
@@ -79,6 +88,41 @@ def read_records(records: Records, *, what: str = "records") -> list[tuple[Path,
                     )
                 test = test.select(outputs=keep)
             out.append((path, test))
+    return out
+
+
+def read_record_headers(
+    records: Records, *, what: str = "records", progress=None
+) -> list[SeriesHeader]:
+    """The series of ``records`` from the files' headers (:func:`pyibs.io.read_headers`),
+    renamed and selected as :func:`read_records` renames and selects the records.
+
+    ``progress(path)`` is called after each file. Data blocks are not read: a file whose
+    samples are damaged passes here and fails in :func:`read_records`.
+    """
+    out = []
+    for path in records.files:
+        where = f"{what} file {str(path)!r}"
+        opts = dict(records.read)
+        opts.setdefault("force", records.force)
+        opts.setdefault("quantity", records.quantity)
+        try:
+            heads = read_headers(path, **opts)
+        except ValueError as exc:
+            raise ValueError(f"{where}: {exc}") from exc
+        for head in heads:
+            head = head.renamed(records.dofs) if records.dofs else head
+            if records.responses is not None:
+                keep = tuple(o for o in head.outputs if o in records.responses)
+                if not keep:
+                    raise ValueError(
+                        f"{where}: none of responses {list(records.responses)} is among "
+                        f"its outputs {list(head.outputs)}"
+                    )
+                head = dataclasses.replace(head, outputs=keep)
+            out.append(head)
+        if progress is not None:
+            progress(path)
     return out
 
 
@@ -171,4 +215,38 @@ def identify(
     (:func:`pyibs.pipeline.identify_processed`).
     """
     settings = pipeline_settings(irf=irf, delay=delay)
-    return identify_processed(list(tests), settings, symmetry, name=name)
+    if irf is None or irf.tail == "fit":
+        return identify_processed(list(tests), settings, symmetry, name=name)
+    columns = []
+    for k, test in enumerate(tests):
+        try:
+            columns.append(tail_free_column(test, settings))
+        except ValueError as exc:
+            raise ValueError(f"{name}, series {k} (input {test.input!r}): {exc}") from exc
+    return complete(columns, symmetry, name=name)
+
+
+def tail_free_column(test: ImpactTest, settings: Settings) -> ImpulseResponse:
+    """The IRF column of ``irf.tail = "exclude"`` (:class:`IRFSettings`).
+
+    The full form's last rows hold the response to the IRF beyond its Q samples, which
+    its last coefficients then absorb. Here only the rows that Q' = N − z − delay
+    coefficients explain whole are fitted: the truncated form on the records without
+    the z leading samples at which every force is zero (they meet no coefficient, and a
+    truncated form needs a non-zero first force sample). The estimate is cut to the
+    full form's Q (``settings``' length), so that each coefficient kept meets every
+    force sample.
+    """
+    q = irf_samples(test, settings)
+    nonzero = np.flatnonzero(np.any(test.forces != 0, axis=0))
+    z = int(nonzero[0]) if nonzero.size else 0
+    trimmed = test.replace(forces=test.forces[:, z:], responses=test.responses[:, :, z:])
+    q_long = trimmed.n_samples - settings.delay
+    if q_long < q:
+        raise ValueError(
+            f'irf.tail = "exclude" needs records of {q + z + settings.delay} samples for '
+            f"an IRF of {q}; they have {test.n_samples}"
+        )
+    long = dataclasses.replace(settings, form="truncated", n_samples=q_long, duration=None)
+    h = estimate_column(trimmed, long)
+    return h.replace(data=h.data[:, :, :q])

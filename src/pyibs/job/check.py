@@ -1,0 +1,216 @@
+"""A job checked against its files' headers, before the long work (``pyibs config --check``).
+
+:func:`check_job` reads the headers of every file of a job (:func:`pyibs.io.read_headers`:
+no data block is read, so it takes a fraction of a second and passes on files whose
+samples are damaged) and checks the job against them: the DOF labels of the interface,
+the load, the symmetries and the reference mapping exist; every file holds records of
+the job's quantity at one sampling rate; every series has impacts; the bandwidth factor
+leaves enough samples. Messages name the job file, the substructure by its name, the
+key and the file.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+from ..io.headers import SeriesHeader, read_headers
+from .config import Job
+from .steps import read_record_headers
+
+__all__ = ["MIN_SAMPLES", "JobCheck", "check_job"]
+
+#: Fewest samples a record may keep after the bandwidth factor: below it neither a force
+#: window nor an IRF worth coupling is left.
+MIN_SAMPLES = 32
+
+
+@dataclass(frozen=True, eq=False)
+class JobCheck:
+    """What :func:`check_job` found: the series of each group of files and their rate.
+
+    Attributes
+    ----------
+    job : Job
+    series : dict[str, list of SeriesHeader]
+        ``"substructure 'S1'"``, ``"reference"``, ``"load.file"`` → its series.
+    fs : float
+        The sampling frequency all files share, in Hz.
+    dofs : dict[str, tuple of str]
+        Substructure name → its DOF labels (hammer and response DOFs of its files).
+    """
+
+    job: Job
+    series: dict[str, list[SeriesHeader]]
+    fs: float
+    dofs: dict[str, tuple[str, ...]]
+
+    def lines(self) -> list[str]:
+        """One line per substructure and for the reference: files, impacts, DOFs."""
+        out = []
+        for what, heads in self.series.items():
+            impacts = sum(h.n_impacts for h in heads)
+            files = len({h.path for h in heads})
+            dofs = sorted({h.input for h in heads} | {o for h in heads for o in h.outputs})
+            n = max(h.n_samples for h in heads)
+            out.append(
+                f"{what}: {files} file(s), {impacts} impacts, {n} samples, DOFs {', '.join(dofs)}"
+            )
+        return out
+
+
+def check_job(job: Job, *, progress: Callable[[Path], None] | None = None) -> JobCheck:
+    """Check ``job`` against the headers of its files (module docstring).
+
+    Parameters
+    ----------
+    job : Job
+        From :func:`pyibs.job.load_job`.
+    progress : callable, optional
+        ``progress(path)`` after each file's headers.
+
+    Returns
+    -------
+    JobCheck
+
+    Raises
+    ------
+    ValueError
+        The first problem, naming the job file, the substructure, the key and the file.
+    """
+    src = f"{job.source.name if job.source else 'job'}: "
+    series: dict[str, list[SeriesHeader]] = {}
+    for sub in job.substructures:
+        what = f"substructure {sub.name!r}"
+        series[what] = _read(src, sub.records, what, progress)
+    if job.reference is not None:
+        series["reference"] = _read(src, job.reference.records, "reference", progress)
+    if job.load.source == "file":
+        try:
+            heads = read_headers(job.load.file, **dict(job.load.read))
+        except ValueError as exc:
+            raise ValueError(f"{src}load.file: {exc}") from exc
+        series["load.file"] = heads
+    for what, heads in series.items():
+        for h in heads:
+            _quantity(src, job, what, h)
+    fs = _one_rate(src, series)
+    dofs = {sub.name: _dofs(series[f"substructure {sub.name!r}"]) for sub in job.substructures}
+    _labels(src, job, dofs, series.get("reference", []))
+    _bandwidth(src, job, series, fs)
+    return JobCheck(job, series, fs, dofs)
+
+
+def _read(src, records, what, progress) -> list[SeriesHeader]:
+    try:
+        heads = read_record_headers(records, what=what, progress=progress)
+    except ValueError as exc:
+        raise ValueError(f"{src}{exc}") from exc
+    for h in heads:
+        if h.n_impacts < 1:
+            raise ValueError(f"{src}{what} file {str(h.path)!r} holds no impact")
+    return heads
+
+
+def _quantity(src, job: Job, what: str, h: SeriesHeader) -> None:
+    if what == "load.file" or h.quantity in (None, job.quantity):
+        return
+    raise ValueError(
+        f"{src}{what} file {h.path.name!r} holds {h.quantity} records; the job couples "
+        f"{job.quantity} (job.quantity)"
+    )
+
+
+def _one_rate(src, series) -> float:
+    rates: dict[float, list[str]] = {}
+    for what, heads in series.items():
+        for h in heads:
+            rates.setdefault(h.fs, []).append(f"{what} file {h.path.name!r}")
+    if len(rates) > 1:
+        ranked = sorted(rates.items(), key=lambda kv: -len(kv[1]))
+        main, odd = ranked[0], ranked[1]
+        raise ValueError(
+            f"{src}sampling rates differ: {odd[1][0]} is sampled at {odd[0]:.6g} Hz, "
+            f"{main[1][0]} at {main[0]:.6g} Hz; a job couples records of one rate, so "
+            "export or resample the files at one rate"
+        )
+    return next(iter(rates))
+
+
+def _dofs(heads) -> tuple[str, ...]:
+    labels = []
+    for h in heads:
+        for lab in (h.input, *h.outputs):
+            if lab not in labels:
+                labels.append(lab)
+    return tuple(labels)
+
+
+def _where(dof: str, dofs) -> str | None:
+    return next((name for name, labels in dofs.items() if dof in labels), None)
+
+
+def _known(dofs) -> str:
+    return "; ".join(f"{name} has {', '.join(labels)}" for name, labels in dofs.items())
+
+
+def _labels(src, job: Job, dofs, reference) -> None:
+    for sub in job.substructures:
+        for a, b in (sub.symmetry or {}).items():
+            for lab in (a, b):
+                if lab not in dofs[sub.name]:
+                    raise ValueError(
+                        f"{src}substructure {sub.name!r}: symmetry names {lab!r}, not a DOF "
+                        f"of its files ({', '.join(dofs[sub.name])})"
+                    )
+    for k, pair in enumerate(job.interface):
+        for key, lab in (("a", pair.a), ("b", pair.b)):
+            if lab is not None and _where(lab, dofs) is None:
+                raise ValueError(
+                    f"{src}interface[{k}].{key} = {lab!r} is not a DOF of any substructure "
+                    f"({_known(dofs)})"
+                )
+        if pair.b is not None and _where(pair.a, dofs) == _where(pair.b, dofs):
+            raise ValueError(
+                f"{src}interface[{k}] ties {pair.a!r} and {pair.b!r}, both DOFs of "
+                f"substructure {_where(pair.a, dofs)!r}"
+            )
+    if _where(job.load.dof, dofs) is None:
+        raise ValueError(
+            f"{src}load.dof = {job.load.dof!r} is not a DOF of any substructure ({_known(dofs)})"
+        )
+    if job.reference is None:
+        return
+    measured = _dofs(reference)
+    for dof, ref_dof in job.reference.compare.items():
+        if _where(dof, dofs) is None:
+            raise ValueError(
+                f"{src}reference.compare names {dof!r}, not a DOF of any substructure "
+                f"({_known(dofs)})"
+            )
+        if ref_dof not in [o for h in reference for o in h.outputs]:
+            raise ValueError(
+                f"{src}reference.compare maps {dof!r} to {ref_dof!r}, which no reference file "
+                f"measures (they hold {', '.join(measured)})"
+            )
+
+
+def _bandwidth(src, job: Job, series, fs: float) -> None:
+    factor = job.bandwidth.factor
+    if factor == "auto" or factor == 1:
+        return
+    rec = job.preprocess.record_length
+    for what, heads in series.items():
+        if what == "load.file":
+            continue
+        for h in heads:
+            n = h.n_samples if rec is None else min(h.n_samples, round(rec * fs))
+            if n // factor < MIN_SAMPLES:
+                span = "record" if rec is None else f"{rec:g} s record"
+                raise ValueError(
+                    f"{src}bandwidth.factor = {factor} leaves {n // factor} samples of the "
+                    f"{span} of {what} {h.path.name!r} ({n} samples at {fs:.6g} Hz); "
+                    f"at least {MIN_SAMPLES} are needed, so the factor can be at most "
+                    f"{max(n // MIN_SAMPLES, 1)}"
+                )
