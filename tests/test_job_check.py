@@ -110,7 +110,7 @@ def test_labels_and_quantities_checked(tmp_path, edit, message):
 
 def test_bandwidth_factor_that_leaves_no_samples(tmp_path):
     path = write_job(tmp_path, mode="downsample", factor=100000)
-    with pytest.raises(ValueError, match="factor = 100000 leaves 0 samples.*at most 8"):
+    with pytest.raises(ValueError, match=r"factor = 100000 leaves 0 samples.*at most 8"):
         check_job(load_job(path))
 
 
@@ -122,7 +122,7 @@ def test_check_passes_on_corrupted_data_blocks(tmp_path):
     lines[20] = "  garbage in the data block"
     uff.write_text("\n".join(lines), encoding="utf-8")
     check_job(load_job(path))
-    with pytest.raises(ValueError, match="S1_1.uff"):
+    with pytest.raises(ValueError, match=r"S1_1\.uff"):
         read_records(load_job(path).substructures[0].records)
 
 
@@ -138,7 +138,7 @@ def test_headers_agree_with_the_full_readers(tmp_path, suffix):
 def test_config_errors_name_the_substructure(tmp_path):
     path = write_job(tmp_path)
     path.write_text(path.read_text().replace('"S2_1.uff"', '"missing.uff"'), encoding="utf-8")
-    with pytest.raises(FileNotFoundError, match="substructure 'S2': substructure\\[1\\].files"):
+    with pytest.raises(FileNotFoundError, match=r"substructure 'S2': substructure\[1\]\.files"):
         load_job(path)
 
 
