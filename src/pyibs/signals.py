@@ -2,7 +2,7 @@
 
 ``ImpulseResponse`` holds an IRF matrix with the DOF labels of its outputs and inputs;
 ``Coupled`` holds the result of an IBS coupling. Arrays are stored as read-only copies,
-time is the last axis, SI units throughout (see ``DESIGN.md``, "Conventions").
+time is the last axis, SI units throughout (see ``docs/conventions.md``).
 """
 
 from __future__ import annotations
@@ -37,7 +37,7 @@ class ImpulseResponse:
     quantity : {"displacement", "velocity", "acceleration"}
         Response quantity.
     delay : {0, 1}
-        Index convention (``DESIGN.md``): 1 is the paper's Cauchy product
+        Index convention (``docs/conventions.md``): 1 is the paper's Cauchy product
         ``y[k] = Σ_{i<k} h[k-1-i] f[i] dt``; 0 the instantaneous form
         ``y[k] = Σ_{i≤k} h[k-i] f[i] dt``.
     """
@@ -317,6 +317,13 @@ class ImpactTest:
     def time(self) -> np.ndarray:
         return np.arange(self.n_samples) / self.fs
 
+    def __repr__(self) -> str:
+        return (
+            f"ImpactTest({self.n_impacts} impacts × {self.n_samples} samples, "
+            f"fs={self.fs:g} Hz, {self.quantity}, input={self.input!r}, "
+            f"outputs={list(self.outputs)})"
+        )
+
     def replace(self, **changes) -> ImpactTest:
         """A copy with some fields replaced (validated again)."""
         kw = dict(
@@ -422,6 +429,15 @@ class Coupled:
         set_(self, "interface_forces", v.readonly(np.asarray(self.interface_forces, float)))
         set_(self, "gaps", v.readonly(np.asarray(self.gaps, float)))
         set_(self, "_order", tuple(resp))
+
+    def __repr__(self) -> str:
+        state = "stable" if self.stable else f"diverged at step {self.n_valid}"
+        return (
+            f"Coupled({self.n_steps} steps, dt={self.dt:g}, {self.quantity}, "
+            f"delay={self.delay}, {state}{', shifted' if self.shifted else ''}, "
+            f"DOFs={list(self._order)}, interface={list(self.interface)}, "
+            f"method={self.method!r})"
+        )
 
     @property
     def n_steps(self) -> int:

@@ -11,13 +11,12 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import sys
-import time
 import warnings
 from collections.abc import Callable
 from contextlib import contextmanager
 from pathlib import Path
 
-__all__ = ["add_commands"]
+__all__ = ["add_commands", "progress_bar", "progress_lines"]
 
 from typing import get_args
 
@@ -25,8 +24,15 @@ from ..job.config import Bandwidth, CouplingSettings, IRFSettings, choices_of
 from ..lab.config import MaterialName, TipName
 from ..lab.export import Format
 from ..signals import QUANTITIES
+from .plot import plot_parser
+from .terminal import progress_bar, progress_lines
 
 _ERRORS = (ValueError, OSError, ImportError)
+
+
+def _a(name: str) -> str:
+    """``name`` with its indefinite article ("an ImpulseResponse", "a Coupled")."""
+    return f"{'an' if name[:1] in 'AEIOU' else 'a'} {name}"
 
 
 def _fail(message: str) -> int:
@@ -56,58 +62,6 @@ def _guarded(handler: Callable) -> Callable:
 def _say(args, text: str) -> None:
     if not args.quiet:
         print(text)
-
-
-def progress_bar(console):
-    """The commands' rich progress bar (description, bar, done/total, time) on ``console``."""
-    from rich.progress import (
-        BarColumn,
-        MofNCompleteColumn,
-        Progress,
-        TextColumn,
-        TimeElapsedColumn,
-    )
-
-    columns = (
-        TextColumn("{task.description}"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TimeElapsedColumn(),
-    )
-    return Progress(*columns, console=console, transient=True)
-
-
-#: Seconds between two plain progress lines (a pipe or a log file, not a terminal).
-PLAIN_INTERVAL = 5.0
-
-
-@contextmanager
-def progress_lines(console, title: str, *, width: int = 60):
-    """A ``progress(done, total, label)`` callback: a rich bar on a terminal, plain lines
-    ("title: 3/12 label (8 s)") on a pipe or file, one per :data:`PLAIN_INTERVAL` s (none
-    for work done within it) and the last step."""
-    if console.is_terminal:
-        with progress_bar(console) as bar:
-            task = bar.add_task(title, total=None)
-
-            def progress(done, total, label):
-                text = f"{title}: {label}"[:width]
-                bar.update(task, completed=done, total=total, description=text)
-
-            yield progress
-        return
-    t0 = time.perf_counter()
-    last = [0.0]  # a step done within the first interval prints nothing
-
-    def plain(done, total, label):
-        now = time.perf_counter() - t0
-        finished = last[0] > 0 and total is not None and done >= total
-        if now - last[0] >= PLAIN_INTERVAL or finished:
-            last[0] = now
-            of = f"/{total}" if total else ""
-            print(f"{title}: {done}{of} {label} ({now:.0f} s)", file=console.file, flush=True)
-
-    yield plain
 
 
 @contextmanager
@@ -243,6 +197,7 @@ def _identify(args) -> int:
     irf = IRFSettings(
         method=args.method,
         form=args.form,
+        tail=args.tail,
         n_samples=args.n_samples if args.n_samples else "auto",
         duration=args.duration,
     )
@@ -282,7 +237,7 @@ def _couple(args) -> int:
     for f in args.irfs:
         h = pio.read(f)
         if not isinstance(h, ImpulseResponse):
-            raise ValueError(f"{f!r} holds a {type(h).__name__}, not an ImpulseResponse")
+            raise ValueError(f"{f!r} holds {_a(type(h).__name__)}, not an ImpulseResponse")
         parts.append(h)
     interface = [(a, None if b == "ground" else b) for a, b in args.pair]
     if "=" not in args.load:
@@ -300,74 +255,9 @@ def _couple(args) -> int:
     out = pio.write(res, args.out)
     _say(
         args,
-        f"coupled {len(parts)} parts, {res.n_steps} steps, "
+        f"coupled {len(parts)} part{'s' if len(parts) != 1 else ''}, {res.n_steps} steps, "
         f"{'stable' if res.stable else 'diverged'} → {out}",
     )
-    return 0
-
-
-# ---------------------------------------------------------------------------- plot
-def _plot(args) -> int:
-    from .. import io as pio
-    from .. import plotting
-    from ..signals import SI_UNITS, Coupled, ImpactTest, ImpulseResponse
-
-    obj = pio.read(args.file)
-    fig, axes = plotting.grid(2, 1, width=7.0, height=2.8)
-    top, bottom = axes[:, 0]
-    if isinstance(obj, Coupled):
-        t = obj.time
-        plotting.responses(
-            t,
-            None,
-            {k: (t, obj.responses[k]) for k in obj.labels},
-            ax=top,
-            ylabel=f"{obj.quantity} in {SI_UNITS[obj.quantity]}",
-            title="coupled responses",
-        )
-        lam = {
-            f"{a} – {b or 'ground'}": (t, obj.interface_forces[r])
-            for r, (a, b) in enumerate(obj.interface)
-        }
-        plotting.responses(t, None, lam, ax=bottom, ylabel="λ in N", title="interface forces")
-    elif isinstance(obj, ImpulseResponse):
-        t = obj.time
-        lines = {f"{o} ← {i}": (t, obj.entry(o, i)) for i in obj.inputs for o in obj.outputs}
-        plotting.responses(t, None, lines, ax=top, ylabel="h", title="impulse responses")
-        plotting.irf_start(
-            {k: (tt[:8], y[:8]) for k, (tt, y) in lines.items()}, ax=bottom, title="first samples"
-        )
-    elif isinstance(obj, ImpactTest):
-        t = obj.time
-        plotting.responses(
-            t,
-            None,
-            {f"impact {i}": (t, f) for i, f in enumerate(obj.forces)},
-            ax=top,
-            ylabel="force in N",
-            title=f"forces at {obj.input}",
-        )
-        lines = {
-            f"{o} impact {i}": (t, obj.responses[i, k])
-            for i in range(obj.n_impacts)
-            for k, o in enumerate(obj.outputs)
-        }
-        plotting.responses(
-            t,
-            None,
-            lines,
-            ax=bottom,
-            title="responses",
-            ylabel=f"{obj.quantity} in {SI_UNITS[obj.quantity]}",
-        )
-    else:  # pragma: no cover - pyibs.io.read returns one of the three
-        raise ValueError(f"cannot plot a {type(obj).__name__}")
-    for ax in (top, bottom):
-        if len(ax.get_lines()) <= 12:
-            ax.legend(fontsize=6)
-    out = Path(args.out) if args.out else Path(args.file).with_suffix(".png")
-    plotting.save(fig, out)
-    _say(args, f"wrote {out}")
     return 0
 
 
@@ -485,24 +375,56 @@ def _identify_parser(sub) -> None:
     p.add_argument("--force", help="the force channel (DOF label or column name)")
     p.add_argument("--responses", nargs="*", default=[], help="response DOFs to use")
     p.add_argument("--rename", action="append", metavar="OLD=NEW", help="rename a DOF label")
-    p.add_argument("--quantity", choices=QUANTITIES)
+    p.add_argument(
+        "--quantity", choices=QUANTITIES, help="response quantity where the files do not say"
+    )
     p.add_argument(
         "--symmetry",
         action="append",
         metavar="A=B",
         help="mirror DOFs completing the matrix (repeat, both directions)",
     )
-    p.add_argument("--method", choices=choices_of(IRFSettings, "method"), default="time")
-    p.add_argument("--form", choices=choices_of(IRFSettings, "form"), default="full")
-    p.add_argument("--delay", type=int, choices=(0, 1), default=1)
+    p.add_argument(
+        "--method",
+        choices=choices_of(IRFSettings, "method"),
+        default="time",
+        help="time-domain least squares or frequency-domain H1 (default: time)",
+    )
+    p.add_argument(
+        "--form",
+        choices=choices_of(IRFSettings, "form"),
+        default="full",
+        help="time domain: the paper's full form or the square truncated one (default: full)",
+    )
+    p.add_argument(
+        "--tail",
+        choices=choices_of(IRFSettings, "tail"),
+        default="fit",
+        help="fit (the paper's) or exclude the rows holding the response beyond the IRF's "
+        "end, which piles into its last samples (default: fit)",
+    )
+    p.add_argument(
+        "--delay",
+        type=int,
+        choices=(0, 1),
+        default=1,
+        help="index convention: 1 the paper's Cauchy product, 0 instantaneous (default: 1)",
+    )
     p.add_argument("--n-samples", type=int, help="IRF length (default: the longest possible)")
     p.add_argument("--duration", type=float, help="IRF length in s")
-    p.add_argument("--bandwidth", choices=choices_of(Bandwidth, "mode"), default="original")
+    p.add_argument(
+        "--bandwidth",
+        choices=choices_of(Bandwidth, "mode"),
+        default="original",
+        help="band-limit the records before the estimate (default: original)",
+    )
     p.add_argument(
         "--factor", default="1", help="bandwidth factor: integer, or auto (from the records)"
     )
     p.add_argument("--record-length", type=float, help="s of record after the trigger")
-    p.add_argument("--keep-double-impacts", action="store_true")
+    p.add_argument(
+        "--keep-double-impacts", action="store_true", help="use impacts with a second hit too"
+    )
     _common(p, _identify)
 
 
@@ -530,20 +452,27 @@ def _couple_parser(sub) -> None:
         help="force at DOF: an impact file or a time + force CSV",
     )
     p.add_argument("--impact", type=int, default=0, help="impact of the force file")
-    p.add_argument("--process", action="store_true", help="align and window the force")
+    p.add_argument(
+        "--process",
+        action="store_true",
+        help="process the force as the job's records are: align to the trigger, force window",
+    )
     p.add_argument("--n-steps", type=int, help="steps (default: as long as the IRFs allow)")
     p.add_argument("--duration", type=float, help="steps as a duration in s")
-    p.add_argument("--method", choices=choices_of(CouplingSettings, "method"), default="auto")
+    p.add_argument(
+        "--method",
+        choices=choices_of(CouplingSettings, "method"),
+        default="auto",
+        help="stepping (the paper's loop), fast (divide and conquer, equal to round-off) "
+        "or auto (default)",
+    )
     p.add_argument("--out", required=True, help="coupled result file (.npz .csv .mat)")
     _common(p, _couple)
 
 
 def _plot_parser(sub) -> None:
-    """``pyibs plot``."""
-    p = sub.add_parser("plot", help="plot a pyibs file (impacts, IRF or coupled result)")
-    p.add_argument("file", help="file to plot (.npz .csv .mat .uff)")
-    p.add_argument("--out", help="PNG to write (default: FILE with suffix .png)")
-    _common(p, _plot)
+    """``pyibs plot`` (:mod:`pyibs.cli.plot`)."""
+    plot_parser(sub, _common)
 
 
 def _config_parser(sub) -> None:
@@ -572,10 +501,17 @@ def _lab_parser(sub) -> None:
         "series as files plus a job.toml for `pyibs run`.",
     )
     p.add_argument("--out", required=True, help="folder to write")
-    p.add_argument("--format", required=True, choices=get_args(Format))
-    p.add_argument("--material", choices=get_args(MaterialName), default="aluminium")
-    p.add_argument("--tip", choices=get_args(TipName), default="steel")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--format", required=True, choices=get_args(Format), help="file format")
+    p.add_argument(
+        "--material",
+        choices=get_args(MaterialName),
+        default="aluminium",
+        help="rod material (default: aluminium)",
+    )
+    p.add_argument(
+        "--tip", choices=get_args(TipName), default="steel", help="hammer tip (default: steel)"
+    )
+    p.add_argument("--seed", type=int, default=0, help="laboratory seed (default: 0)")
     p.add_argument("--duration", type=float, help="record length in s (default 1.2)")
     p.add_argument("--impacts", type=int, help="impacts per series (default 20)")
     p.add_argument(

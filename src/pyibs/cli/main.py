@@ -69,12 +69,7 @@ def _study_with_bar(console, config, lab, workers: int, args):
     """:func:`pyibs.study.run_paper_study` under a progress bar on ``console``."""
     from ..study import run_paper_study
 
-    with commands.progress_bar(console) as bar:
-        task = bar.add_task("study", total=None)
-
-        def progress(done, total, label):
-            bar.update(task, completed=done, total=total, description=label[:48])
-
+    with commands.progress_lines(console, "study") as progress:
         return run_paper_study(
             config,
             seed=args.seed,
@@ -86,19 +81,18 @@ def _study_with_bar(console, config, lab, workers: int, args):
 
 
 def _print_tables(console, recs) -> None:
-    from rich.table import Table as RichTable
-
+    """The study's tables as plain text that fits the console (wrapped or stacked)."""
     from ..study.report import tables
+    from .terminal import format_table
 
+    width, said = min(console.width, 100), set()
     for tab in tables(recs).values():
-        rt = RichTable(title=tab.title, title_style="bold", show_lines=False)
-        for k, h in enumerate(tab.header):
-            rt.add_column(_abbreviate(h), overflow="fold", no_wrap=k == 0)
-        for row in tab.rows:
-            rt.add_row(*row)
-        console.print(rt)
-        for note in tab.notes:
-            console.print(note, style="dim")
+        header = [_abbreviate(h) for h in tab.header]
+        console.print(format_table(tab.title, header, tab.rows, width=width), markup=False)
+        for note in tab.notes:  # each note once: the tables share their legends
+            if note not in said:
+                said.add(note)
+                console.print(note, style="dim", markup=False)
 
 
 def _demo(args) -> int:

@@ -43,6 +43,8 @@ n_samples = <default>           # integer, or "auto": the longest the records de
 # regularization = 0.0       # Tikhonov weight, relative
 # n_averages = 10            # use only the first impacts of each series
 # integrate = true           # accelerations: identify and couple their exact integral
+# tail = "exclude"           # fit (default, the paper's) | exclude the rows holding the
+                             # response beyond the IRF's end (no spike at its last samples)
 
 [[substructure]]
 name = "S1"                  # required

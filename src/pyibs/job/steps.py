@@ -71,7 +71,9 @@ def read_records(records: Records, *, what: str = "records") -> list[tuple[Path,
         got = reader(path, **opts)
         for test in got if isinstance(got, list) else [got]:
             if not isinstance(test, ImpactTest):
-                raise ValueError(f"{where} holds a {type(test).__name__}, not impact records")
+                name = type(test).__name__
+                article = "an" if name[:1] in "AEIOU" else "a"
+                raise ValueError(f"{where} holds {article} {name}, not impact records")
             if records.dofs and "rename" not in params:
                 test = _rename(test, records.dofs)
             wrong = records.force is not None and test.input != records.force

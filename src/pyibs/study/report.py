@@ -341,12 +341,87 @@ def _delay_section(recs: Sequence[dict], tabs: dict[str, Table]) -> list[str]:
     ]
 
 
+def peaks_in_words(peaks: int, n_peaks: int) -> str:
+    """ "all 6 reference peaks", "the first 3 of 6 reference peaks", "none of 6 …"."""
+    if n_peaks and peaks >= n_peaks:
+        return f"all {n_peaks} reference peaks"
+    if peaks == 0:
+        return f"none of the {n_peaks} reference peaks"
+    if peaks == 1:
+        return f"only the first of {n_peaks} reference peaks"
+    return f"the first {peaks} of {n_peaks} reference peaks"
+
+
+def _summary(result, recs: Sequence[dict]) -> list[str]:
+    """The engineer's summary: what was predicted, how well, stable or not, the settings."""
+    cfg = result.config
+    paper = [
+        r
+        for r in recs
+        if r["domain"] == "time" and r["bandwidth"] == "original" and r["delay"] == 1
+        if not r.get("averaging")
+    ]
+    lines = [
+        "## Summary",
+        "",
+        "**What was predicted.** The shock response of two rods coupled end to end (S1, "
+        "0.3 m, and S2, 0.6 m, joined at S1:2 = S2:1), computed from hammer tests of each "
+        "rod alone, under the force of a hammer impact on the assembled rod (S0, 0.9 m), "
+        "and compared with the response measured on S0 at the driving point. The "
+        "measurements come from pyibs's virtual laboratory.",
+        "",
+        f"**How well, with the paper's settings** ({len(paper)} couplings: time-domain "
+        "IRFs, full bandwidth, the paper's index convention):",
+        "",
+    ]
+    for r in paper:
+        state = "stable" if r["stable"] else "diverged"
+        rms = r["error_rms"]
+        err = (
+            f"RMS error {rms:.0%} of the measured RMS"
+            if rms is not None and np.isfinite(rms)
+            else "no RMS error"
+        )
+        lines.append(
+            f"- {_MATERIAL_NAMES.get(r['material'], r['material'])}, {r['tip']} tip, "
+            f"{r['quantity']}: {peaks_in_words(r['peaks'], r['n_reference_peaks'])} "
+            f"predicted within {metrics.WITHIN} ({err}; {state})"
+        )
+    unstable = [r for r in recs if not r["stable"]]
+    by_domain = {d: sum(r["domain"] == d for r in unstable) for d in ("time", "frequency")}
+    lines += [
+        "",
+        f"**Stability.** {len(recs) - len(unstable)} of {len(recs)} couplings of the study "
+        f"stayed stable; of the {len(unstable)} that diverged, {by_domain['frequency']} used "
+        f"frequency-domain IRFs and {by_domain['time']} time-domain ones.",
+        "",
+        "**Settings and why** (each is the paper's unless said):",
+        "",
+        f"- IRFs by time-domain least squares from {_ms(cfg.irf_duration)} of record after "
+        "each trigger, averaged over the impacts: the paper's estimator (the frequency "
+        "domain is its comparison);",
+        "- full measurement bandwidth; reduced bandwidths are compared further down, "
+        "with a factor chosen by hindsight (said once here: those factors were picked by "
+        "comparing with the reference, which a user without it could not do);",
+        "- the load is the force of the first clean impact of the S0 series; the reference "
+        "response is used only to score the prediction;",
+        "- scores count consecutive reference peaks matched within "
+        f"{metrics.WITHIN} in amplitude (symbols: ✓ per peak, ✓✓✓✓+ five or more, O none, "
+        "∞ unstable, × coupling issue, ¹ first peak off; rules below).",
+        "",
+    ]
+    return lines
+
+
 def report_markdown(result, tabs: dict[str, Table], figures: Sequence[str]) -> str:
     """The text of ``report.md``, generated from the study's records and configuration."""
     every = result.records()
     recs = [r for r in every if not r.get("extended")]  # the paper's grid
     parts = [
         "# pyibs demo: the paper's study on the virtual laboratory",
+        "",
+        *_summary(result, recs),
+        "## The study",
         "",
         _intro(result, recs),
         "",
