@@ -243,12 +243,114 @@ def _validation(result) -> list[str]:
     ]
 
 
+def decisions(result) -> list[tuple[str, str, str]]:
+    """The processing settings of a job as ``(setting, value, reason)``, in the order the
+    pipeline applies them (a recipe's decisions are listed the same way)."""
+    job, info = result.job, result.info
+    bw = info["bandwidth"]
+    rows = []
+    kept = sum(sum(len(k) for k in p["impacts_kept"]) for p in info["substructures"].values())
+    raw = sum(sum(p["n_impacts_raw"]) for p in info["substructures"].values())
+    why = (
+        "double impacts excluded"
+        if job.preprocess.double_impacts == "exclude"
+        else "every impact kept (double impacts too)"
+    )
+    rows.append(("impacts", f"{kept} of {raw} used", f"{why} (preprocess.double_impacts)"))
+    if bw["mode"] == "original":
+        rows.append(("bandwidth", "full (original)", "the job's setting (bandwidth.mode)"))
+    else:
+        reason = bw.get("reason") if bw.get("chosen") else "the job's setting (bandwidth.factor)"
+        rows.append(("bandwidth", f"{bw['mode']} by {bw['factor']}", str(reason)))
+    sub = next(iter(info["substructures"].values()))
+    rec = job.preprocess.record_length
+    length = (
+        "the job's irf length"
+        if job.irf.n_samples != "auto" or job.irf.duration
+        else ('the longest IRF the records determine (irf.n_samples = "auto")')
+    )
+    rows.append(
+        (
+            "IRFs",
+            f"{job.irf.method} domain, {sub['n_samples']} samples "
+            f"({sub['n_samples'] / info['fs'] * 1e3:.4g} ms)",
+            f"{length}; records of {'the whole file' if rec is None else f'{rec:g} s'} "
+            "after each trigger",
+        )
+    )
+    if job.irf.method == "time":
+        rows.append(
+            (
+                "IRF tail",
+                job.irf.tail,
+                "the paper's full form (its last samples absorb the response beyond the IRF's end)"
+                if job.irf.tail == "fit"
+                else "the rows holding the response beyond the IRF's end are left out",
+            )
+        )
+    rows.append(
+        (
+            "index convention",
+            f"delay {job.delay}",
+            "the paper's Cauchy product" if job.delay == 1 else "instantaneous (implicit)",
+        )
+    )
+    return rows
+
+
+def _in_words(c) -> str:
+    s = c.score
+    from ..study.report import peaks_in_words
+
+    rms = "" if not np.isfinite(s.error_rms) else f", RMS error {s.error_rms:.0%} of the measured"
+    return (
+        f"- {c.dof} against the measured {c.reference_dof}: "
+        f"{peaks_in_words(s.peaks, s.n_reference_peaks)} predicted within {WITHIN} in "
+        f"amplitude and {c.time_tolerance * 1e3:.3g} ms in time{rms}"
+    )
+
+
+def _summary(result) -> list[str]:
+    """The engineer's summary at the top of the report."""
+    job, info, res = result.job, result.info, result.coupled
+    names = " + ".join(result.irfs)
+    pairs = ", ".join(_pair(a, b) for a, b in res.interface)
+    src = "the reference impact's force" if job.load.source == "reference" else "the load file"
+    duration = info["n_steps"] * info["dt"]
+    lines = [
+        "## Summary",
+        "",
+        f"**What was predicted.** The {job.quantity} of the assembly {names} (interface "
+        f"{pairs}) under {src} at {job.load.dof}, {duration * 1e3:.4g} ms "
+        f"({info['n_steps']} steps of {info['dt'] * 1e6:.4g} µs), from the parts' own "
+        "impact tests.",
+        "",
+    ]
+    if result.comparisons:
+        lines += ["**How well it matches the reference.**", ""]
+        lines += [_in_words(c) for c in result.comparisons] + [""]
+    if res.stable:
+        lines.append(f"**Stability.** The coupling stayed stable over all {res.n_steps} steps.")
+    else:
+        t = res.n_valid * res.dt * 1e3
+        lines.append(
+            f"**Stability.** The coupling diverged at step {res.n_valid} ({t:.4g} ms); the "
+            "prediction after it is not valid (zeros)."
+        )
+    lines += ["", "**Settings and why.**", ""]
+    lines += [f"- {name}: {value} — {reason}" for name, value, reason in decisions(result)]
+    return [*lines, ""]
+
+
 def report_markdown(result, files, figure_names) -> str:
-    """``report.md``: settings, substructures, coupling, validation, files, figures."""
+    """``report.md``: summary, settings, substructures, coupling, validation, files, figures."""
     job, info, res = result.job, result.info, result.coupled
     factor = "" if job.bandwidth.factor == 1 else f" ×{job.bandwidth.factor}"
     parts = [
         f"# pyibs job: {job.name}",
+        "",
+        *_summary(result),
+        "## Details",
         "",
         f"Job file `{info['job_file']}`; pyibs {__version__}. Coupled quantity "
         f"**{job.quantity}**, index convention delay {job.delay}, fs = {info['fs']:.6g} Hz "
