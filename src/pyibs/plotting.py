@@ -21,6 +21,9 @@ from matplotlib.figure import Figure
 from ._files import atomic_write
 
 __all__ = [
+    "DIVERGED",
+    "IRF_AXIS",
+    "LEGEND_SIZE",
     "REFERENCE_YLIM",
     "back_convolution",
     "cost_vs_factor",
@@ -28,6 +31,7 @@ __all__ = [
     "grid",
     "irf_spectra",
     "irf_start",
+    "legends",
     "responses",
     "save",
 ]
@@ -35,6 +39,17 @@ __all__ = [
 #: Y range of response panels as a multiple of the reference's range: like the paper,
 #: diverging predictions are clipped so that their start stays readable.
 REFERENCE_YLIM = 1.5
+#: A prediction diverges in a panel where it first exceeds this multiple of the
+#: reference's largest magnitude: it is drawn up to there, with a marker and the time.
+DIVERGED = 10.0
+#: Legend font size in points: legible at the saved size (90 dpi).
+LEGEND_SIZE = 8
+#: Y-axis label of an IRF of each quantity: the response per newton-second.
+IRF_AXIS = {
+    "displacement": "h in m per N·s",
+    "velocity": "h in m/s per N·s",
+    "acceleration": "h in m/s² per N·s",
+}
 _MS = 1e3
 
 
@@ -81,12 +96,27 @@ def responses(
         Label → sample times in s and values.
     peak_times : sequence of float
         Reference peak times in s, marked with dots.
+
+    A prediction that exceeds :data:`DIVERGED` × the reference's largest magnitude (or
+    is not finite) is drawn up to there and ends in a cross; its legend entry gives the
+    time ("diverges at 0.72 ms").
     """
     ax = axes_or_new(ax)
     if reference is not None:
         ax.plot(time * _MS, reference, color="black", lw=1.6, label=reference_label)
+    limit = None
+    if reference is not None and np.abs(reference).max() > 0:
+        limit = DIVERGED * float(np.abs(reference).max())
+    cuts = []
     for label, (t, y) in predictions.items():
-        ax.plot(np.asarray(t) * _MS, y, lw=1.0, label=label)
+        t, y = np.asarray(t, float) * _MS, np.asarray(y, float)
+        bad = ~np.isfinite(y) if limit is None else ~(np.abs(y) <= limit)
+        k = int(np.argmax(bad)) if bad.any() else y.size
+        if k < y.size:
+            label = f"{label} (diverges at {t[k]:.3g} ms)"
+        (line,) = ax.plot(t[:k], y[:k], lw=1.0, label=label)
+        if k < y.size:
+            cuts.append((t[k], y[k - 1] if k else 0.0, line.get_color()))
     if reference is not None and np.abs(reference).max() > 0:
         lo, hi = float(np.min(reference)), float(np.max(reference))
         pad = 0.5 * (REFERENCE_YLIM - 1.0) * max(hi - lo, 1e-300)
@@ -94,6 +124,9 @@ def responses(
         if len(peak_times):
             idx = np.clip(np.searchsorted(time, peak_times), 0, time.size - 1)
             ax.plot(time[idx] * _MS, reference[idx], "o", ms=3, color="black")
+    lo, hi = ax.get_ylim()
+    for t_cut, y_cut, color in cuts:  # where a diverging trace ends, inside the panel
+        ax.plot(t_cut, min(max(y_cut, lo), hi), "x", ms=8, mew=2.0, color=color)
     _label(ax, "time in ms", ylabel, title)
     return ax
 
@@ -126,11 +159,17 @@ def irf_spectra(
         mag = np.abs(spec)
         db = 20 * np.log10(np.maximum(mag / max(mag.max(), 1e-300), 1e-12))
         ax.plot(freqs / 1e3, db, lw=0.9, label=label)
-    for q, fc in cutoffs.items():
+    x_max = max(float(np.max(freqs)) / 1e3, 1e-300)
+    levels: list[float] = []  # x (axes fraction) of the last label at each height
+    for q, fc in sorted(cutoffs.items(), key=lambda kv: kv[1]):
         ax.axvline(fc / 1e3, ls="--", lw=0.7, color="grey")
+        x = fc / 1e3 / x_max
+        # a label closer than a label's width to the last one at its height goes lower
+        level = next((k for k, last in enumerate(levels) if x - last > 0.035), len(levels))
+        levels[level : level + 1] = [x]
         ax.text(
             fc / 1e3,
-            1.0,
+            1.0 - 0.13 * level,
             f"×{q}",
             rotation=90,
             va="top",
@@ -159,7 +198,7 @@ def irf_start(
     irfs: Mapping[str, tuple[np.ndarray, np.ndarray]],
     *,
     ax: Axes | None = None,
-    ylabel: str = "h",
+    ylabel: str = IRF_AXIS["velocity"],
     title: str = "",
 ) -> Axes:
     """The first samples of several IRFs as stems (the paper's ``H[0]`` diagnosis).
@@ -251,6 +290,19 @@ def gap_drift(
     ax.axhline(0.0, color="black", lw=0.6)
     _label(ax, "time in ms", "gap / max |u driving point|", title)
     return ax
+
+
+def legends(fig: Figure, axes, *, ncol: int = 3) -> None:
+    """One figure legend below the panels (the entries of the first axes, without their
+    divergence times), and in each panel a legend of its diverging traces only."""
+    handles, labels = np.ravel(axes)[0].get_legend_handles_labels()
+    base = [lab.split(" (diverges at")[0] for lab in labels]
+    fig.legend(handles, base, loc="outside lower center", ncol=ncol, fontsize=LEGEND_SIZE)
+    for ax in np.ravel(axes):
+        handles, labels = ax.get_legend_handles_labels()
+        pairs = [(h, lab) for h, lab in zip(handles, labels, strict=True) if "diverges" in lab]
+        if pairs:
+            ax.legend(*zip(*pairs, strict=True), fontsize=LEGEND_SIZE - 1, loc="upper right")
 
 
 def save(fig: Figure, path: str | os.PathLike, *, dpi: int = 90) -> Path:

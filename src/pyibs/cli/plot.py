@@ -38,9 +38,13 @@ def _plot(args) -> int:
     elif isinstance(obj, ImpulseResponse):
         t = obj.time
         lines = {f"{o} ← {i}": (t, obj.entry(o, i)) for i in obj.inputs for o in obj.outputs}
-        plotting.responses(t, None, lines, ax=top, ylabel="h", title="impulse responses")
+        label = plotting.IRF_AXIS[obj.quantity]
+        plotting.responses(t, None, lines, ax=top, ylabel=label, title="impulse responses")
         plotting.irf_start(
-            {k: (tt[:8], y[:8]) for k, (tt, y) in lines.items()}, ax=bottom, title="first samples"
+            {k: (tt[:8], y[:8]) for k, (tt, y) in lines.items()},
+            ax=bottom,
+            ylabel=label,
+            title="first samples",
         )
     elif isinstance(obj, ImpactTest):
         t = obj.time
@@ -69,7 +73,7 @@ def _plot(args) -> int:
         raise ValueError(f"cannot plot a {type(obj).__name__}")
     for ax in (top, bottom):
         if len(ax.get_lines()) <= 12:
-            ax.legend(fontsize=6)
+            ax.legend(fontsize=plotting.LEGEND_SIZE - 1)
     out = Path(args.out) if args.out else Path(args.file).with_suffix(".png")
     plotting.save(fig, out)
     _say(args, f"wrote {out}")

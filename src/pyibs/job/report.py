@@ -21,7 +21,6 @@ from .._files import RESULTS_VERSION, write_json, write_text
 from .._markdown import Table, to_markdown
 from .._version import __version__
 from ..filtering import cutoff_frequency
-from ..io._common import IRF_UNITS
 from ..metrics import WITHIN
 from ..signals import SI_UNITS
 
@@ -65,7 +64,7 @@ def _comparison_figure(result):
             f"{c.reference_impact})",
             peak_times=c.score.reference_peak_times,
         )
-        ax.legend(fontsize=7)
+        ax.legend(fontsize=plotting.LEGEND_SIZE)
     return fig
 
 
@@ -78,7 +77,7 @@ def _interface_figure(res):
     ax = plotting.responses(
         res.time, None, lam, ax=axes[0, 0], ylabel="λ in N", title="interface forces"
     )
-    ax.legend(fontsize=7)
+    ax.legend(fontsize=plotting.LEGEND_SIZE)
     return fig
 
 
@@ -95,10 +94,10 @@ def _irf_figure(result, n_show: int):
             None,
             lines,
             ax=axes[0, col],
-            ylabel=f"h in {IRF_UNITS[job.quantity]}",
+            ylabel=plotting.IRF_AXIS[job.quantity],
             title=f"IRFs of {name}",
         )
-        ax.legend(fontsize=6)
+        ax.legend(fontsize=plotting.LEGEND_SIZE - 1)
         _spectra(job, name, h, axes[1, col])
     return fig
 
@@ -121,7 +120,7 @@ def _back_convolution_figure(result, n_show: int):
             title=f"{name} {bc.outputs[k]}: back-convolution, error "
             f"{bc.summary[bc.outputs[k]]:.2%}",
         )
-        axes[0, col].legend(fontsize=7)
+        axes[0, col].legend(fontsize=plotting.LEGEND_SIZE)
     return fig
 
 
@@ -136,7 +135,7 @@ def _spectra(job, name, h, ax) -> None:
         fs_raw = h.fs * bw.factor if bw.mode == "downsample" else h.fs
         cutoffs = {bw.factor: cutoff_frequency(fs_raw, bw.factor)}
     plotting.irf_spectra(freqs, spec, cutoffs, ax=ax, title=f"FRFs of {name} (IRF spectra)")
-    ax.legend(fontsize=6)
+    ax.legend(fontsize=plotting.LEGEND_SIZE - 1)
 
 
 def _f(x) -> str:

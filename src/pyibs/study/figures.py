@@ -28,6 +28,11 @@ def _label(r) -> str:
     return f"{c.domain} {_CONV[c.delay]} {r.score.symbol}"
 
 
+def _name(r) -> str:
+    """A case's estimator and convention (its score is in the report's tables)."""
+    return f"{r.case.domain} {_CONV[r.case.delay]}"
+
+
 def case_grids(result) -> dict:
     """Per material × tip: rows d/v/a, columns driving point, far end, interface force."""
     out = {}
@@ -50,7 +55,7 @@ def case_grids(result) -> dict:
             plotting.responses(
                 tr.time,
                 tr.drive_ref,
-                {_label(r): (r.traces.time, r.traces.drive_ibs) for r in runs},
+                {_name(r): (r.traces.time, r.traces.drive_ibs) for r in runs},
                 ax=row[0],
                 ylabel=f"{q} in {unit}",
                 title=f"driving point S1:1 vs S0:1 ({q})",
@@ -59,7 +64,7 @@ def case_grids(result) -> dict:
             plotting.responses(
                 tr.time,
                 tr.far_ref,
-                {_label(r): (r.traces.time, r.traces.far_ibs) for r in runs},
+                {_name(r): (r.traces.time, r.traces.far_ibs) for r in runs},
                 ax=row[1],
                 ylabel=f"{q} in {unit}",
                 title="far end S2:2 vs S0:2",
@@ -67,14 +72,14 @@ def case_grids(result) -> dict:
             plotting.responses(
                 tr.time,
                 None,
-                {_label(r): (r.traces.time, r.traces.interface_force) for r in runs},
+                {_name(r): (r.traces.time, r.traces.interface_force) for r in runs},
                 ax=row[2],
                 ylabel="λ in N",
                 title="interface force",
             )
             lim = 2.0 * np.abs(tr.force).max()
             row[2].set_ylim(-lim, lim)
-        axes[0, 0].legend(fontsize=6)
+        plotting.legends(fig, axes)
         fig.suptitle(f"IBS, {mat}, {tip} tip, full bandwidth (y range clipped to the reference)")
         out[f"ibs_{mat}_{tip}.png"] = fig
     return out
@@ -123,7 +128,7 @@ def bandwidth_grids(result) -> dict:
                     title=f"{bw} ×{best.case.factor} (measured filtered alike)",
                     peak_times=runs[0].score.reference_peak_times,
                 )
-                ax.legend(fontsize=6)
+                ax.legend(fontsize=plotting.LEGEND_SIZE - 1)
         fig.suptitle(f"Downsampling vs low-pass only, {mat}, {tip} tip, driving point")
         out[f"bandwidth_{mat}_{tip}.png"] = fig
     return out
@@ -166,9 +171,9 @@ def irf_starts(result) -> dict:
                 result.diagnostics[g]["irf_start"][q],
                 ax=ax,
                 title=f"{g[0]} {g[1]} {q}, S1:1",
-                ylabel="h",
+                ylabel=plotting.IRF_AXIS[q],
             )
-        row[0].legend(fontsize=6)
+        row[0].legend(fontsize=plotting.LEGEND_SIZE - 1)
     fig.suptitle("First samples of the driving-point IRFs (time of action on the x axis)")
     return {"irf_start.png": fig}
 
@@ -190,9 +195,9 @@ def back_convolutions(result) -> dict:
                 pred,
                 ax=ax,
                 title=f"{g[0]} {g[1]} {q}",
-                ylabel=SI_UNITS[q],
+                ylabel=f"{q} in {SI_UNITS[q]}",
             )
-            ax.legend(fontsize=6)
+            ax.legend(fontsize=plotting.LEGEND_SIZE - 1)
     fig.suptitle("Back-convolution: IRF ∗ measured force against the measured response")
     return {"back_convolution.png": fig}
 
@@ -227,7 +232,7 @@ def costs(result) -> dict:
         curves[f"IBS {mat} {tip}"] = (factors, [r.timings["ibs_time_s"] for r in recs])
     for label, (f, c) in curves.items():
         plotting.cost_vs_factor(f, {label: c}, ax=axes[0, 0])
-    axes[0, 0].legend(fontsize=6)
+    axes[0, 0].legend(fontsize=plotting.LEGEND_SIZE - 1)
     axes[0, 0].set_title("cost of 2 IRF matrices and of one IBS run (accelerations, delay 1)")
     return {"cost_vs_factor.png": fig}
 
@@ -243,7 +248,7 @@ def drifts(result) -> dict:
     for ax, g in zip(axes.ravel(), groups, strict=False):
         traces = {f"{q} {_CONV[d]}": tr for (q, d), tr in result.diagnostics[g]["drift"].items()}
         plotting.gap_drift(traces, ax=ax, title=f"{g[0]} {g[1]}")
-        ax.legend(fontsize=6)
+        ax.legend(fontsize=plotting.LEGEND_SIZE - 1)
     fig.suptitle("Displacement gap S1:2 − S2:1: λ of a v/a coupling through the d-IRFs")
     return {"displacement_drift.png": fig}
 
@@ -276,7 +281,7 @@ def stability(result) -> dict:
     ax.set_yticks([0, 1], ["not diverged", "diverged"])
     ax.set_xlabel("growth max|X| / |X[0]| of the reciprocal series over the window")
     ax.set_title(f"check_stability before coupling (dashed: growth limit {GROWTH_LIMIT:g})")
-    ax.legend(fontsize=6, loc="center right")
+    ax.legend(fontsize=plotting.LEGEND_SIZE - 1, loc="center right")
     return {"stability.png": fig}
 
 
@@ -304,7 +309,7 @@ def variants(result) -> dict:
         ax.axhline(2, color="k", lw=0.6, ls=":")
         ax.set_ylabel("correct peaks")
         ax.set_title(f"{_CONV[d]}: consecutive driving-point peaks within {WITHIN}")
-        ax.legend(fontsize=6, ncol=3)
+        ax.legend(fontsize=plotting.LEGEND_SIZE - 1, ncol=3)
     return {"variants.png": fig}
 
 
