@@ -69,7 +69,7 @@ def _study_with_bar(console, config, lab, workers: int, args):
     """:func:`pyibs.study.run_paper_study` under a progress bar on ``console``."""
     from ..study import run_paper_study
 
-    with commands.progress_lines(console, "study") as progress:
+    with commands.progress_lines(console, "study", quiet_start=False) as progress:
         return run_paper_study(
             config,
             seed=args.seed,

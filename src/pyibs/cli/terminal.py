@@ -39,10 +39,11 @@ def progress_bar(console):
 
 
 @contextmanager
-def progress_lines(console, title: str, *, width: int = 60):
+def progress_lines(console, title: str, *, width: int = 60, quiet_start: bool = True):
     """A ``progress(done, total, label)`` callback: a rich bar on a terminal, plain lines
     ("title: 3/12 label (8 s)") on a pipe or file, one per :data:`PLAIN_INTERVAL` s (none
-    for work done within it) and the last step."""
+    for work done within it) and the last step; ``quiet_start=False`` also says when it
+    starts (for work whose first step takes long)."""
     if console.is_terminal:
         with progress_bar(console) as bar:
             task = bar.add_task(title, total=None)
@@ -55,6 +56,8 @@ def progress_lines(console, title: str, *, width: int = 60):
         return
     t0 = time.perf_counter()
     last = [0.0]  # a step done within the first interval prints nothing
+    if not quiet_start:
+        print(f"{title}: started", file=console.file, flush=True)
 
     def plain(done, total, label):
         now = time.perf_counter() - t0

@@ -299,9 +299,13 @@ def decisions(result) -> list[tuple[str, str, str]]:
 
 def _in_words(c) -> str:
     s = c.score
-    from ..study.report import peaks_in_words
+    from ..study.report import peaks_in_words, percent
 
-    rms = "" if not np.isfinite(s.error_rms) else f", RMS error {s.error_rms:.0%} of the measured"
+    rms = (
+        ""
+        if not np.isfinite(s.error_rms)
+        else f", RMS error {percent(s.error_rms)} of the measured"
+    )
     return (
         f"- {c.dof} against the measured {c.reference_dof}: "
         f"{peaks_in_words(s.peaks, s.n_reference_peaks)} predicted within {WITHIN} in "

@@ -341,6 +341,19 @@ def _delay_section(recs: Sequence[dict], tabs: dict[str, Table]) -> list[str]:
     ]
 
 
+#: How the report names the IRF estimators (the records' ``domain``).
+_DOMAIN_WORDS = {
+    "time": "with time-domain IRFs",
+    "frequency": "with frequency-domain IRFs",
+    "frequency-paper": "with frequency-domain IRFs in the paper's literal index",
+}
+
+
+def percent(x: float) -> str:
+    """A ratio as a percentage with two significant digits ("16 %", "0.45 %")."""
+    return f"{100 * x:.2g} %"
+
+
 def peaks_in_words(peaks: int, n_peaks: int) -> str:
     """ "all 6 reference peaks", "the first 3 of 6 reference peaks", "none of 6 …"."""
     if n_peaks and peaks >= n_peaks:
@@ -388,12 +401,14 @@ def _summary(result, recs: Sequence[dict]) -> list[str]:
             f"predicted within {metrics.WITHIN} ({err}; {state})"
         )
     unstable = [r for r in recs if not r["stable"]]
-    by_domain = {d: sum(r["domain"] == d for r in unstable) for d in ("time", "frequency")}
+    by_domain: dict[str, int] = {}
+    for r in unstable:
+        by_domain[r["domain"]] = by_domain.get(r["domain"], 0) + 1
+    domains = ", ".join(f"{n} {_DOMAIN_WORDS.get(d, d)}" for d, n in by_domain.items())
     lines += [
         "",
         f"**Stability.** {len(recs) - len(unstable)} of {len(recs)} couplings of the study "
-        f"stayed stable; of the {len(unstable)} that diverged, {by_domain['frequency']} used "
-        f"frequency-domain IRFs and {by_domain['time']} time-domain ones.",
+        f"stayed stable; of the {len(unstable)} that diverged: {domains or 'none'}.",
         "",
         "**Settings and why** (each is the paper's unless said):",
         "",
