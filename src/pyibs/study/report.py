@@ -390,11 +390,9 @@ def _summary(result, recs: Sequence[dict]) -> list[str]:
     for r in paper:
         state = "stable" if r["stable"] else "diverged"
         rms = r["error_rms"]
-        err = (
-            f"RMS error {rms:.0%} of the measured RMS"
-            if rms is not None and np.isfinite(rms)
-            else "no RMS error"
-        )
+        err = "no RMS error"
+        if rms is not None and np.isfinite(rms):
+            err = f"RMS error {percent(rms)} of the measured RMS"
         lines.append(
             f"- {_MATERIAL_NAMES.get(r['material'], r['material'])}, {r['tip']} tip, "
             f"{r['quantity']}: {peaks_in_words(r['peaks'], r['n_reference_peaks'])} "
