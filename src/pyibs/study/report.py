@@ -350,8 +350,10 @@ _DOMAIN_WORDS = {
 
 
 def percent(x: float) -> str:
-    """A ratio as a percentage with two significant digits ("16 %", "0.45 %")."""
-    return f"{100 * x:.2g} %"
+    """A ratio as a percentage: two significant digits below 10 % ("0.45 %", "3.1 %"),
+    whole percents above ("16 %", "561 %")."""
+    v = 100 * x
+    return f"{v:.0f} %" if abs(v) >= 10 else f"{v:.2g} %"
 
 
 def peaks_in_words(peaks: int, n_peaks: int) -> str:
