@@ -16,7 +16,7 @@ from collections.abc import Callable
 from contextlib import contextmanager
 from pathlib import Path
 
-__all__ = ["add_commands"]
+__all__ = ["add_commands", "progress_bar", "progress_lines"]
 
 from typing import get_args
 
@@ -24,8 +24,15 @@ from ..job.config import Bandwidth, CouplingSettings, IRFSettings, choices_of
 from ..lab.config import MaterialName, TipName
 from ..lab.export import Format
 from ..signals import QUANTITIES
+from .plot import plot_parser
+from .terminal import progress_bar, progress_lines
 
 _ERRORS = (ValueError, OSError, ImportError)
+
+
+def _a(name: str) -> str:
+    """``name`` with its indefinite article ("an ImpulseResponse", "a Coupled")."""
+    return f"{'an' if name[:1] in 'AEIOU' else 'a'} {name}"
 
 
 def _fail(message: str) -> int:
@@ -57,39 +64,15 @@ def _say(args, text: str) -> None:
         print(text)
 
 
-def progress_bar(console):
-    """The commands' rich progress bar (description, bar, done/total, time) on ``console``."""
-    from rich.progress import (
-        BarColumn,
-        MofNCompleteColumn,
-        Progress,
-        TextColumn,
-        TimeElapsedColumn,
-    )
-
-    columns = (
-        TextColumn("{task.description}"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TimeElapsedColumn(),
-    )
-    return Progress(*columns, console=console, transient=True)
-
-
 @contextmanager
 def _progress(args, title: str):
-    """A ``progress(done, total, label)`` callback drawing a rich bar (or nothing)."""
+    """A ``progress(done, total, label)`` callback on stderr (or nothing with --quiet)."""
     if args.quiet:
         yield None
         return
     from rich.console import Console
 
-    with progress_bar(Console(stderr=True)) as bar:
-        task = bar.add_task(title, total=None)
-
-        def progress(done, total, label):
-            bar.update(task, completed=done, total=total, description=f"{title}: {label}"[:60])
-
+    with progress_lines(Console(stderr=True), title) as progress:
         yield progress
 
 
@@ -114,6 +97,7 @@ def _run(args) -> int:
     if args.no_figures:
         output = dataclasses.replace(output, figures=False)
     job = dataclasses.replace(job, output=output)
+    _checked(args, job)  # the files' headers against the job: seconds, not minutes
     with _progress(args, job.name) as progress:
         result = run_job(job, progress=progress)
     res = result.coupled
@@ -213,6 +197,7 @@ def _identify(args) -> int:
     irf = IRFSettings(
         method=args.method,
         form=args.form,
+        tail=args.tail,
         n_samples=args.n_samples if args.n_samples else "auto",
         duration=args.duration,
     )
@@ -252,7 +237,7 @@ def _couple(args) -> int:
     for f in args.irfs:
         h = pio.read(f)
         if not isinstance(h, ImpulseResponse):
-            raise ValueError(f"{f!r} holds a {type(h).__name__}, not an ImpulseResponse")
+            raise ValueError(f"{f!r} holds {_a(type(h).__name__)}, not an ImpulseResponse")
         parts.append(h)
     interface = [(a, None if b == "ground" else b) for a, b in args.pair]
     if "=" not in args.load:
@@ -270,74 +255,9 @@ def _couple(args) -> int:
     out = pio.write(res, args.out)
     _say(
         args,
-        f"coupled {len(parts)} parts, {res.n_steps} steps, "
+        f"coupled {len(parts)} part{'s' if len(parts) != 1 else ''}, {res.n_steps} steps, "
         f"{'stable' if res.stable else 'diverged'} → {out}",
     )
-    return 0
-
-
-# ---------------------------------------------------------------------------- plot
-def _plot(args) -> int:
-    from .. import io as pio
-    from .. import plotting
-    from ..signals import SI_UNITS, Coupled, ImpactTest, ImpulseResponse
-
-    obj = pio.read(args.file)
-    fig, axes = plotting.grid(2, 1, width=7.0, height=2.8)
-    top, bottom = axes[:, 0]
-    if isinstance(obj, Coupled):
-        t = obj.time
-        plotting.responses(
-            t,
-            None,
-            {k: (t, obj.responses[k]) for k in obj.labels},
-            ax=top,
-            ylabel=f"{obj.quantity} in {SI_UNITS[obj.quantity]}",
-            title="coupled responses",
-        )
-        lam = {
-            f"{a} – {b or 'ground'}": (t, obj.interface_forces[r])
-            for r, (a, b) in enumerate(obj.interface)
-        }
-        plotting.responses(t, None, lam, ax=bottom, ylabel="λ in N", title="interface forces")
-    elif isinstance(obj, ImpulseResponse):
-        t = obj.time
-        lines = {f"{o} ← {i}": (t, obj.entry(o, i)) for i in obj.inputs for o in obj.outputs}
-        plotting.responses(t, None, lines, ax=top, ylabel="h", title="impulse responses")
-        plotting.irf_start(
-            {k: (tt[:8], y[:8]) for k, (tt, y) in lines.items()}, ax=bottom, title="first samples"
-        )
-    elif isinstance(obj, ImpactTest):
-        t = obj.time
-        plotting.responses(
-            t,
-            None,
-            {f"impact {i}": (t, f) for i, f in enumerate(obj.forces)},
-            ax=top,
-            ylabel="force in N",
-            title=f"forces at {obj.input}",
-        )
-        lines = {
-            f"{o} impact {i}": (t, obj.responses[i, k])
-            for i in range(obj.n_impacts)
-            for k, o in enumerate(obj.outputs)
-        }
-        plotting.responses(
-            t,
-            None,
-            lines,
-            ax=bottom,
-            title="responses",
-            ylabel=f"{obj.quantity} in {SI_UNITS[obj.quantity]}",
-        )
-    else:  # pragma: no cover - pyibs.io.read returns one of the three
-        raise ValueError(f"cannot plot a {type(obj).__name__}")
-    for ax in (top, bottom):
-        if len(ax.get_lines()) <= 12:
-            ax.legend(fontsize=6)
-    out = Path(args.out) if args.out else Path(args.file).with_suffix(".png")
-    plotting.save(fig, out)
-    _say(args, f"wrote {out}")
     return 0
 
 
@@ -349,13 +269,33 @@ def _config(args) -> int:
         sys.stdout.write(EXAMPLE)
         return 0
     job = load_job(args.check)
+    check = _checked(args, job)
     _say(
         args,
         f"{args.check}: ok — {len(job.substructures)} substructure(s), "
         f"{len(job.interface)} interface pair(s), quantity {job.quantity}, "
-        f"output {job.output.folder}",
+        f"{check.fs:.6g} Hz, output {job.output.folder}",
     )
+    for line in check.lines():
+        _say(args, f"  {line}")
     return 0
+
+
+def _checked(args, job):
+    """:func:`pyibs.job.check_job` with a progress line per file (headers only)."""
+    from ..job import check_job
+
+    n = sum(len(s.records.files) for s in job.substructures)
+    n += len(job.reference.records.files) if job.reference else 0
+    with _progress(args, "checking") as progress:
+        done = [0]
+
+        def tick(path) -> None:
+            done[0] += 1
+            if progress is not None:
+                progress(done[0], n, path.name)
+
+        return check_job(job, progress=tick)
 
 
 # ----------------------------------------------------------------------- lab export
@@ -461,24 +401,56 @@ def _identify_parser(sub) -> None:
     p.add_argument("--force", help="the force channel (DOF label or column name)")
     p.add_argument("--responses", nargs="*", default=[], help="response DOFs to use")
     p.add_argument("--rename", action="append", metavar="OLD=NEW", help="rename a DOF label")
-    p.add_argument("--quantity", choices=QUANTITIES)
+    p.add_argument(
+        "--quantity", choices=QUANTITIES, help="response quantity where the files do not say"
+    )
     p.add_argument(
         "--symmetry",
         action="append",
         metavar="A=B",
         help="mirror DOFs completing the matrix (repeat, both directions)",
     )
-    p.add_argument("--method", choices=choices_of(IRFSettings, "method"), default="time")
-    p.add_argument("--form", choices=choices_of(IRFSettings, "form"), default="full")
-    p.add_argument("--delay", type=int, choices=(0, 1), default=1)
+    p.add_argument(
+        "--method",
+        choices=choices_of(IRFSettings, "method"),
+        default="time",
+        help="time-domain least squares or frequency-domain H1 (default: time)",
+    )
+    p.add_argument(
+        "--form",
+        choices=choices_of(IRFSettings, "form"),
+        default="full",
+        help="time domain: the paper's full form or the square truncated one (default: full)",
+    )
+    p.add_argument(
+        "--tail",
+        choices=choices_of(IRFSettings, "tail"),
+        default="fit",
+        help="fit (the paper's) or exclude the rows holding the response beyond the IRF's "
+        "end, which piles into its last samples (default: fit)",
+    )
+    p.add_argument(
+        "--delay",
+        type=int,
+        choices=(0, 1),
+        default=1,
+        help="index convention: 1 the paper's Cauchy product, 0 instantaneous (default: 1)",
+    )
     p.add_argument("--n-samples", type=int, help="IRF length (default: the longest possible)")
     p.add_argument("--duration", type=float, help="IRF length in s")
-    p.add_argument("--bandwidth", choices=choices_of(Bandwidth, "mode"), default="original")
+    p.add_argument(
+        "--bandwidth",
+        choices=choices_of(Bandwidth, "mode"),
+        default="original",
+        help="band-limit the records before the estimate (default: original)",
+    )
     p.add_argument(
         "--factor", default="1", help="bandwidth factor: integer, or auto (from the records)"
     )
     p.add_argument("--record-length", type=float, help="s of record after the trigger")
-    p.add_argument("--keep-double-impacts", action="store_true")
+    p.add_argument(
+        "--keep-double-impacts", action="store_true", help="use impacts with a second hit too"
+    )
     _common(p, _identify)
 
 
@@ -506,20 +478,27 @@ def _couple_parser(sub) -> None:
         help="force at DOF: an impact file or a time + force CSV",
     )
     p.add_argument("--impact", type=int, default=0, help="impact of the force file")
-    p.add_argument("--process", action="store_true", help="align and window the force")
+    p.add_argument(
+        "--process",
+        action="store_true",
+        help="process the force as the job's records are: align to the trigger, force window",
+    )
     p.add_argument("--n-steps", type=int, help="steps (default: as long as the IRFs allow)")
     p.add_argument("--duration", type=float, help="steps as a duration in s")
-    p.add_argument("--method", choices=choices_of(CouplingSettings, "method"), default="auto")
+    p.add_argument(
+        "--method",
+        choices=choices_of(CouplingSettings, "method"),
+        default="auto",
+        help="stepping (the paper's loop), fast (divide and conquer, equal to round-off) "
+        "or auto (default)",
+    )
     p.add_argument("--out", required=True, help="coupled result file (.npz .csv .mat)")
     _common(p, _couple)
 
 
 def _plot_parser(sub) -> None:
-    """``pyibs plot``."""
-    p = sub.add_parser("plot", help="plot a pyibs file (impacts, IRF or coupled result)")
-    p.add_argument("file", help="file to plot (.npz .csv .mat .uff)")
-    p.add_argument("--out", help="PNG to write (default: FILE with suffix .png)")
-    _common(p, _plot)
+    """``pyibs plot`` (:mod:`pyibs.cli.plot`)."""
+    plot_parser(sub, _common)
 
 
 def _config_parser(sub) -> None:
@@ -527,7 +506,12 @@ def _config_parser(sub) -> None:
     p = sub.add_parser("config", help="print the job template or check a job file")
     group = p.add_mutually_exclusive_group(required=True)
     group.add_argument("--example", action="store_true", help="print a commented job file")
-    group.add_argument("--check", metavar="JOB", help="validate a job file")
+    group.add_argument(
+        "--check",
+        metavar="JOB",
+        help="validate a job file and check it against its files' headers (DOF labels, "
+        "sampling rates, quantities, impacts; no data block is read)",
+    )
     _common(p, _config)
 
 
@@ -543,10 +527,17 @@ def _lab_parser(sub) -> None:
         "series as files plus a job.toml for `pyibs run`.",
     )
     p.add_argument("--out", required=True, help="folder to write")
-    p.add_argument("--format", required=True, choices=get_args(Format))
-    p.add_argument("--material", choices=get_args(MaterialName), default="aluminium")
-    p.add_argument("--tip", choices=get_args(TipName), default="steel")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--format", required=True, choices=get_args(Format), help="file format")
+    p.add_argument(
+        "--material",
+        choices=get_args(MaterialName),
+        default="aluminium",
+        help="rod material (default: aluminium)",
+    )
+    p.add_argument(
+        "--tip", choices=get_args(TipName), default="steel", help="hammer tip (default: steel)"
+    )
+    p.add_argument("--seed", type=int, default=0, help="laboratory seed (default: 0)")
     p.add_argument(
         "--scenario",
         help="a scenario of the committed sets (development, holdout), e.g. dev-01-pom; "

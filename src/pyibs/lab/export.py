@@ -225,8 +225,7 @@ def _coupling(experiment: PaperExperiment, quantity: str, reference: Sequence[st
     window = coupling_window(experiment.material, experiment.rods["S0"])
     parts = _parts(experiment)
     pairs = "\n".join(
-        f'[[interface]]\na = "{a}:2"\nb = "{b}:1"\n'
-        for a, b in itertools.pairwise(parts)
+        f'[[interface]]\na = "{a}:2"\nb = "{b}:1"\n' for a, b in itertools.pairwise(parts)
     )
     return f"""\
 {pairs}
