@@ -160,6 +160,10 @@ def _fail(message: str) -> int:
     return 2
 
 
+#: Exit status after Ctrl-C (128 + SIGINT, as shells report it).
+INTERRUPTED = 130
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     try:
@@ -169,13 +173,19 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.command is None:
         parser.print_help()
         return 0
-    if hasattr(args, "func"):  # the sub-commands of pyibs.cli.commands
-        return args.func(args)
-    if args.command == "demo":
-        try:
-            return _demo(args)
-        except (ValueError, OSError) as exc:
-            return _fail(str(exc).splitlines()[0] if str(exc) else type(exc).__name__)
+    try:
+        if hasattr(args, "func"):  # the sub-commands of pyibs.cli.commands
+            return args.func(args)
+        if args.command == "demo":
+            try:
+                return _demo(args)
+            except (ValueError, OSError) as exc:
+                return _fail(str(exc).splitlines()[0] if str(exc) else type(exc).__name__)
+    except KeyboardInterrupt:
+        # Ctrl-C: the outputs are staged and committed as one unit (pyibs._files), so
+        # nothing partial is left; say so in one line, no traceback, the shell's 128 + 2
+        print("pyibs: interrupted", file=sys.stderr)
+        return INTERRUPTED
     return _fail(f"unknown command {args.command!r}")  # pragma: no cover
 
 

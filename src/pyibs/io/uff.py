@@ -48,7 +48,23 @@ Each impact is one force record plus one record per response DOF.
 Impacts with the same force DOF, response DOFs and quantity form one
 :class:`~pyibs.signals.ImpactTest` (:func:`read_uff_series` returns them all,
 :func:`read_uff` the only one); they must share the number of samples and the sampling
-interval.
+interval. Impacts of one force DOF whose response DOFs differ but overlap (one impact
+lacks a channel its siblings have) are an error, not a separate series.
+
+What is verified (a file is read whole or not at all)
+------------------------------------------------------
+- the file ends where a data set ends: a last data set without its closing ``-1``
+  line, or text after the last complete one, is reported as a truncated file with the
+  number of the data set and its line;
+- every data set holds the number of samples its header announces (record 7 field 2);
+- files written by pyibs number their records (``set=k/N`` in ID line 5): a file that
+  ends before record N of a write (cut between data sets) is reported as truncated
+  even where the cut falls between two impacts;
+- Ctrl-C while pyuff parses is passed on as ``KeyboardInterrupt``, never reported as a
+  bad file.
+A file cut exactly between two impacts that pyibs did not write cannot be told from a
+shorter measurement: the job's ``results.json`` and report list the impacts read per
+file.
 
 Precision: ASCII 58 stores each value with 12 significant digits (relative error below
 5e-12); binary 58b stores float64 exactly. The sample spacing in the header has 6
@@ -59,7 +75,8 @@ What is written
 :func:`write_uff` writes, per impact, the force record (specific data type 13) followed
 by one record per output DOF (8 / 11 / 12), double precision, even abscissa, SI units,
 load case and version number = impact number (from 1, running over all tests),
-reference node / direction = the force DOF. DOF labels must follow the label rule
+reference node / direction = the force DOF, ID line 5 ``pyibs fs=<repr> set=<k>/<N>``
+(the exact sampling frequency; record k of the N written). DOF labels must follow the label rule
 above (``"S1:1"``, ``"7+Z"``, ``"S2:3-RX"``; entity at most 10 characters).
 """
 
@@ -73,6 +90,7 @@ from typing import Literal
 
 import numpy as np
 
+from .._files import pause_point
 from .._version import __version__
 from ..signals import SI_UNITS, ImpactTest, Quantity
 from ._common import UNITS, atomic_write, even_spacing, optional_import, source_path
@@ -104,6 +122,10 @@ _FUNC_TYPES = {
     12: "spectrum",
 }
 _FS_TAG = re.compile(r"pyibs fs=(\S+)")
+_SET_TAG = re.compile(r"\bset=(\d+)/(\d+)\b")
+_CUT = "it ends the file"
+#: The line that opens and closes every UFF data set.
+_DELIMITER = b"    -1"
 
 
 def _pyuff():
@@ -153,7 +175,9 @@ def read_uff_series(
         )
     p = source_path(path, what="UFF file")
     records = [_Record(p, n, d, rename or {}) for n, d in _read_58(p)]
+    _check_numbering(p, records)
     groups = _group(p, records, force, impact_key)
+    _check_channels(p, groups)
     # impacts with the same force DOF, response DOFs and quantities form one test
     series: dict[tuple, list] = {}
     for frc, resp in groups:
@@ -201,6 +225,8 @@ def read_uff(
 
 def _read_58(p: Path) -> list[tuple[int, dict]]:
     pyuff = _pyuff()
+    _check_complete(p)
+    where = "the file"
     try:
         uff = pyuff.UFF(str(p))
         types = [int(t) for t in uff.get_set_types()]
@@ -210,14 +236,69 @@ def _read_58(p: Path) -> list[tuple[int, dict]]:
                 f"{str(p)!r} holds no UFF data set 58 (function at nodal DOF); "
                 f"data set types found: {sorted(set(types)) or 'none'}"
             )
-        sets = uff.read_sets(idx)
+        sets = []
+        for i in idx:  # one at a time: an error names its data set
+            where = f"data set #{i + 1}"
+            sets.append(uff.read_sets(i))
+            pause_point("uff-read")  # test hook: Ctrl-C while a file is read
     except ValueError:
         raise
-    except Exception as exc:  # pyuff raises bare Exception on malformed files
-        raise ValueError(f"{str(p)!r}: pyuff cannot read the file: {exc}") from exc
-    if isinstance(sets, dict):
-        sets = [sets]
+    except Exception as exc:  # pyuff raises bare Exception on malformed files ...
+        if _interrupted(exc):  # ... and on Ctrl-C, which its bare excepts swallow
+            raise KeyboardInterrupt from None
+        raise ValueError(f"{str(p)!r}: pyuff cannot read {where}: {exc}") from exc
     return list(zip(idx, sets, strict=True))
+
+
+def _interrupted(exc: BaseException | None) -> bool:
+    """Whether a KeyboardInterrupt is in the chain of causes of ``exc``."""
+    seen = set()
+    while exc is not None and id(exc) not in seen:
+        if isinstance(exc, KeyboardInterrupt):
+            return True
+        seen.add(id(exc))
+        exc = exc.__cause__ or exc.__context__
+    return False
+
+
+def _delimiters(data: bytes) -> list[int]:
+    """Offsets of the ``    -1`` lines that open and close data sets (pyuff's rule: the
+    six characters followed by a line end, the end of the file or blanks to column 80)."""
+    found, n, k = [], len(data), -1
+    blanks = b" " * 74
+    while True:
+        k = data.find(_DELIMITER, k + 1)
+        if k < 0:
+            return found
+        end = k + len(_DELIMITER)
+        if end == n or (end < n and data[end] in (10, 13)) or data[end : k + 80] == blanks:
+            found.append(k)
+
+
+def _check_complete(p: Path) -> None:
+    """Refuse a file that ends inside a data set (a truncated file, ``head -c``)."""
+    data = p.read_bytes()
+    marks = _delimiters(data)
+    if not marks:
+        return  # no data set at all: reported with the types found
+    n_sets = len(marks) // 2
+
+    def line(offset: int) -> int:
+        return data.count(b"\n", 0, offset) + 1
+
+    if len(marks) % 2:
+        raise ValueError(
+            f"{str(p)!r} ends inside data set #{n_sets + 1} (it opens at line "
+            f"{line(marks[-1])} and is never closed by a '    -1' line): the file is "
+            f"truncated; only the {n_sets} data set(s) before it are complete"
+        )
+    tail = data[marks[-1] + len(_DELIMITER) :]
+    if tail.strip():
+        raise ValueError(
+            f"{str(p)!r} ends with text that is not a data set ({tail.strip()[:20]!r}) "
+            f"after data set #{n_sets}, closed at line {line(marks[-1])}: the file is "
+            "truncated inside the next data set's opening line, or damaged"
+        )
 
 
 class _Record:
@@ -229,7 +310,8 @@ class _Record:
         node, direction = int(d.get("rsp_node", 0)), int(d.get("rsp_dir", 0))
         raw = f"{'' if ent.upper() in ('', 'NONE') else ent + ':'}{node}{_DIRS.get(direction, '')}"
         self.label = rename.get(raw, raw)
-        self.where = f"{str(p)!r}: data set #{index + 1} (58, DOF {raw}, {d.get('id1', '')!r})"
+        self.name = f"data set #{index + 1} (58, DOF {raw}, {d.get('id1', '')!r})"
+        self.where = f"{str(p)!r}: {self.name}"
         ftype = int(d.get("func_type", -1))
         if ftype != 1:
             name = _FUNC_TYPES.get(ftype, "unknown")
@@ -240,7 +322,14 @@ class _Record:
         values = np.asarray(d["data"])
         if np.iscomplexobj(values) or int(d.get("ord_data_type", 4)) in (5, 6):
             raise ValueError(f"{self.where} has complex ordinates; time records are real")
+        announced = int(d.get("num_pts", values.size))
+        if values.size != announced:
+            raise ValueError(
+                f"{self.where} holds {values.size} samples, its header announces "
+                f"{announced} (record 7): the data set is cut short or damaged"
+            )
         self.values = values.astype(float)
+        self.index = index
         if int(d.get("abscissa_spacing", 1)) == 1:
             self.dt = float(d["abscissa_inc"])
             if not self.dt > 0:
@@ -249,6 +338,8 @@ class _Record:
             self.dt = even_spacing(d["x"], where=self.where, rtol=1e-5)
         match = _FS_TAG.search(str(d.get("id5", "")))
         self.fs_tag = float(match.group(1)) if match else None
+        match = _SET_TAG.search(str(d.get("id5", "")))
+        self.set_tag = (int(match.group(1)), int(match.group(2))) if match else None
         self.node, self.direction = node, direction
         self.dim, self.scale, self.unit = self._dimension()
 
@@ -282,6 +373,48 @@ class _Record:
         return force in names or force == str(self.d.get("id1", "")).strip()
 
 
+def _check_numbering(p: Path, records: list[_Record]) -> None:
+    """Records written by pyibs run 1..N per write: a file cut between data sets lacks
+    the last ones (records from other writers carry no number and are not checked)."""
+    expected, total, last = 1, None, None
+    for rec in records:
+        if rec.set_tag is None:
+            continue
+        k, n = rec.set_tag
+        if k != expected or (total is not None and n != total):
+            raise ValueError(
+                f"{rec.where} is record {k} of {n} written by pyibs, but record "
+                f"{expected}{'' if total is None else f' of {total}'} was expected: "
+                "records are missing (a truncated or spliced file)"
+            )
+        total, last = n, rec
+        expected = 1 if k == n else k + 1
+        total = None if k == n else total
+    if expected != 1:
+        raise ValueError(
+            f"{str(p)!r} ends after record {expected - 1} of the {last.set_tag[1]} pyibs "
+            f"wrote ({last.name}): the file is truncated between data sets"
+        )
+
+
+def _check_channels(p: Path, groups) -> None:
+    """Impacts of one force DOF with different but overlapping response DOFs: a channel
+    is missing from some impacts (disjoint sets are separate series, a moved sensor)."""
+    seen: dict[str, list[tuple[int, frozenset, object]]] = {}
+    for k, (frc, resp) in enumerate(groups):
+        labels = frozenset(r.label for r in resp)
+        for j, other, first in seen.get(frc.label, ()):
+            if other != labels and other & labels:
+                raise ValueError(
+                    f"{str(p)!r}: impact {k + 1} (force data set #{frc.index + 1}) has "
+                    f"response DOFs {sorted(labels)}, impact {j + 1} (data set "
+                    f"#{first.index + 1}) has {sorted(other)} at the same force DOF "
+                    f"{frc.label!r}: impacts of a series must record the same channels "
+                    "(a channel is missing, or the file is truncated)"
+                )
+        seen.setdefault(frc.label, []).append((k, labels, frc))
+
+
 def _group(p: Path, records: list[_Record], force, impact_key: ImpactKey):
     flags = [r.is_force(force) for r in records]
     if not any(flags):
@@ -296,7 +429,10 @@ def _group(p: Path, records: list[_Record], force, impact_key: ImpactKey):
         if problem is None:
             return groups
         problems.append(f"{key}: {problem}")
-    raise ValueError(f"{str(p)!r}: cannot group the records into impacts ({'; '.join(problems)})")
+    hint = "the last impact is incomplete (a truncated file?): " if _CUT in problems[-1] else ""
+    raise ValueError(
+        f"{str(p)!r}: {hint}cannot group the records into impacts ({'; '.join(problems)})"
+    )
 
 
 def _group_by(records, flags, key: str):
@@ -319,7 +455,13 @@ def _group_by(records, flags, key: str):
             return None, f"impact {k} has {len(forces)} force records"
         resp = [records[i] for i in idx if not flags[i]]
         labels = [r.label for r in resp]
-        if not resp or len(set(labels)) != len(labels):
+        if not resp:
+            last = idx[-1] == len(records) - 1
+            return None, (
+                f"impact {k} has a force record and no response record"
+                + (f" ({_CUT})" if last else "")
+            )
+        if len(set(labels)) != len(labels):
             return None, f"impact {k} has response DOFs {labels}"
         groups.append((records[forces[0]], resp))
     return groups, None
@@ -418,8 +560,9 @@ def write_uff(tests: ImpactTest | Sequence[ImpactTest], path, *, binary: bool = 
             chans += [(o, t.quantity, t.responses[i, k]) for k, o in enumerate(t.outputs)]
             for label, dim, values in chans:
                 dsets.append(_record(label, dim, values, x, ref, impact, len(dsets) + 1, t))
-    for d in dsets:
+    for d in dsets:  # numbered k/N: a reader tells a file cut between data sets
         d["binary"] = int(bool(binary))
+        d["id5"] = f"{d['id5']} set={d['func_id']}/{len(dsets)}"
 
     def writer(tmp: Path) -> None:
         with warnings.catch_warnings():

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import plotting
-from .._files import write_json, write_text
+from .._files import add_outputs, write_json, write_text
 from .._markdown import Table, to_markdown
 from ..metrics import WITHIN
 from ..signals import SI_UNITS
@@ -189,7 +189,7 @@ def write_bootstrap(boot, folder=None, *, figures: bool = True) -> dict[str, Pat
 
     Writes ``bootstrap.json``, ``figures/coupled_band.png`` (with ``figures``) and
     appends the section to ``report.md`` when it exists (an earlier bootstrap section
-    is replaced). Returns ``{relative name: path}``.
+    is replaced); the files join the folder's manifest. Returns ``{relative name: path}``.
     """
     out = Path(boot.full.job.output.folder if folder is None else folder)
     out.mkdir(parents=True, exist_ok=True)
@@ -202,4 +202,5 @@ def write_bootstrap(boot, folder=None, *, figures: bool = True) -> dict[str, Pat
     if report.is_file():
         text = report.read_text(encoding="utf-8").split("\n" + SECTION + "\n")[0].rstrip()
         written["report.md"] = write_text(report, text + "\n\n" + report_section(boot, name))
+    add_outputs(out, list(written), by="pyibs run --bootstrap")  # stale once a run drops it
     return written

@@ -8,16 +8,21 @@ inside the output folder and moves them into place only when all are complete.
 
 from __future__ import annotations
 
-import os
 import shutil
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
 from .. import io as pio
 from .. import plotting
-from .._files import RESULTS_VERSION, write_json, write_text
+from .._files import (
+    RESULTS_VERSION,
+    commit_outputs,
+    discard_stage,
+    stage_folder,
+    write_json,
+    write_text,
+)
 from .._markdown import Table, to_markdown
 from .._version import __version__
 from ..filtering import cutoff_frequency
@@ -277,14 +282,16 @@ def report_markdown(result, files, figure_names) -> str:
 def write_outputs(result) -> dict[str, Path]:
     """Write every output of a job; files appear only when all of them are complete.
 
-    Returns ``{relative name: final path}``.
+    The set replaces the previous run's as one unit (:func:`pyibs._files.commit_outputs`):
+    files of the previous manifest that this run does not write are removed, the user's
+    own files are left alone, and a failure or Ctrl-C leaves the previous result as it
+    was. Returns ``{relative name: final path}``.
     """
     job = result.job
     out = Path(job.output.folder)
     if out.exists() and not out.is_dir():
         raise ValueError(f"output.folder {str(out)!r} exists and is not a folder")
-    out.mkdir(parents=True, exist_ok=True)
-    stage = Path(tempfile.mkdtemp(prefix=".pyibs-stage-", dir=out))
+    stage = stage_folder(out)
     try:
         names: list[str] = []
 
@@ -310,12 +317,7 @@ def write_outputs(result) -> dict[str, Path]:
         final = [*names, "results.json", "report.md"]
         put("results.json", lambda p: write_json(p, {**records(result), "files": final}))
         put("report.md", lambda p: write_text(p, report_markdown(result, final, figure_names)))
-        written = {}
-        for rel in names:  # the commit: one rename per file, nothing left to fail
-            dest = out / rel
-            dest.parent.mkdir(parents=True, exist_ok=True)
-            os.replace(stage / rel, dest)
-            written[rel] = dest
-        return written
+        # the commit: the previous run's files out, these in, as one unit (pyibs._files)
+        return commit_outputs(stage, out, names, by=f"pyibs run {job.name}")
     finally:
-        shutil.rmtree(stage, ignore_errors=True)
+        discard_stage(stage)
