@@ -155,7 +155,11 @@ def test_force_column_by_unit_or_by_name(tmp_path):
         (["time [s]", "F force [N]", "x [m]"], [[0, 1, 2], [1, 1, 2], [3, 1, 2]], "not evenly"),
         (["time [s]", "F force [N]", "x [ft]"], [[0, 1, 2], [1, 1, 2]], "unknown unit 'ft'"),
         (["time [s]", "F force [N]", "x"], [[0, 1, 2], [1, 1, 2]], r"'x' has no \[unit\]"),
-        (["time [s]", "F force [N]", "x [m]"], [[0, 1, "oops"], [1, 1, 2]], "cannot read"),
+        (
+            ["time [s]", "F force [N]", "x [m]"],
+            [[0, 1, "oops"], [1, 1, 2]],
+            r"line 2 \(data row 1\), column 'x \[m\]': 'oops' is not a number",
+        ),
         (["time [h]", "F force [N]", "x [m]"], [[0, 1, 2], [1, 1, 2]], "time unit 'h'"),
         (["time [s]", "F force [m]", "x [m]"], [[0, 1, 2], [1, 1, 2]], "has a displacement"),
         (["time [s]", "F force [N]", "x [m]"], [[0, 1, 2]], "at least 2 rows"),
@@ -190,5 +194,93 @@ def test_quantity_keyword_checks_the_units(tmp_path):
 def test_container_errors_name_the_file(tmp_path):
     path = tmp_path / "nan.csv"
     write_rows(path, ["time [s]", "F force [N]", "x [m]"], [[0, 1, 2], [1, "nan", 2]])
-    with pytest.raises(ValueError, match=r"nan\.csv'?: forces contains 1 non-finite"):
+    with pytest.raises(
+        ValueError, match=r"nan\.csv'? line 3 \(data row 2\), column 'F force \[N\]': 'nan' is no"
+    ):
         io.read(path)
+
+
+# ---------------------------------------------------------------- as analysers write it
+def _analyser_rows(n=12, seed=5):
+    """Seeded hammer force (N) and acceleration (g) samples at 1 kHz."""
+    rng = np.random.default_rng(seed)
+    return np.arange(n) / 1000.0, rng.uniform(0, 50, n), rng.normal(0, 2, n)
+
+
+def _format(x: float, decimal: str) -> str:
+    return repr(float(x)).replace(".", decimal)
+
+
+@pytest.mark.parametrize(
+    ("header", "sep", "decimal"),
+    [
+        ("Time (s),Force (N),Accel (g)", ",", "."),
+        ("time[s];Force[N];Accel[g]", ";", ","),
+        ("Time (s)\tForce (N)\tAccel (g)", "\t", ","),
+        ("Time;Force;Accel\ns;N;g", ";", "."),  # a row of units under the names
+        ("Time (s);Force (N);Accel (g);", ";", ","),  # a separator closing every row
+    ],
+)
+def test_analyser_style_headers_separators_and_decimal_comma(tmp_path, header, sep, decimal):
+    t, f, a = _analyser_rows()
+    end = sep if header.endswith(sep) else ""
+    lines = [header] + [
+        sep.join(_format(x, decimal) for x in row) + end for row in zip(t, f, a, strict=True)
+    ]
+    path = tmp_path / "export.csv"
+    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    test = io.read(path)
+    assert (test.input, test.outputs, test.quantity) == ("Force", ("Accel",), "acceleration")
+    assert test.units == {"force": "N", "response": "g"}
+    # each value is its repr (an exact decimal) with the decimal sign swapped: read back
+    # exactly, then scaled once by the unit (g → m/s², the same operation here)
+    np.testing.assert_array_equal(test.forces[0], f)
+    np.testing.assert_array_equal(test.responses[0, 0], a * 9.80665)
+    assert test.fs == pytest.approx(1000.0, rel=formula_bound(t.size, computations=2))
+
+
+def test_force_option_chooses_the_column_in_every_style(tmp_path):
+    """force= (the job's force, --force) names the column by its header text, its name,
+    or its name in another case; a name that fits no column lists the columns."""
+    t, f, a = _analyser_rows()
+    path = tmp_path / "hammer.csv"
+    rows = [";".join(_format(x, ",") for x in r) for r in zip(t, f, a, 2 * a, strict=True)]
+    path.write_text("Time (s);Hammer (N);Accel 1 (g);Accel 2 (g)\n" + "\n".join(rows) + "\n")
+    for choice in (None, "Hammer (N)", "Hammer", "hammer"):
+        test = io.read(path, force=choice)
+        assert (test.input, test.outputs) == ("Hammer", ("Accel 1", "Accel 2")), choice
+        np.testing.assert_array_equal(test.forces[0], f)
+    with pytest.raises(ValueError, match=r"force='Shaker' matches 0 columns of \['Hammer \(N\)'"):
+        io.read(path, force="Shaker")
+
+
+@pytest.mark.parametrize(
+    ("row", "match"),
+    [
+        ("0.003,1.0", r"line 5 \(data row 4\) has 2 values, the header has 3 columns"),
+        ("0.003,1.0,2.0,4.0", r"line 5 \(data row 4\) has 4 values.*a ragged row"),
+        ("0.003,,2.0", r"line 5 \(data row 4\), column 'S1:1 \[m/s\]' is empty"),
+        ("0.003,1.0,n/a", r"line 5 \(data row 4\), column 'S1:2 \[m/s\]': 'n/a' is not a num"),
+        ("0.003,inf,2.0", r"line 5 \(data row 4\), column 'S1:1 \[m/s\]': 'inf' is not a fin"),
+    ],
+)
+def test_ragged_or_broken_row_names_line_row_and_column(tmp_path, row, match):
+    lines = ["time [s],S1:1 [m/s],S1:2 [m/s]", "0,1,2", "0.001,1,2", "0.002,1,2", row, "0.004,1,2"]
+    path = tmp_path / "ragged.csv"
+    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    with pytest.raises(ValueError, match=match) as err:
+        io.read(path, force="S1:1")
+    assert "ragged.csv" in str(err.value) and "usecols" not in str(err.value)
+
+
+def test_windows_1252_units_and_byte_order_mark(tmp_path):
+    t, f, a = _analyser_rows()
+    rows = "\n".join(";".join(_format(x, ",") for x in r) for r in zip(t, f, a, strict=True))
+    text = "Zeit (s);Kraft (N);Beschl. (m/s²)\n".replace("Zeit", "Time") + rows + "\n"
+    ansi, bom = tmp_path / "ansi.csv", tmp_path / "bom.csv"
+    ansi.write_bytes(text.encode("cp1252"))
+    bom.write_bytes(text.encode("utf-8-sig"))
+    for path in (ansi, bom):
+        test = io.read(path)
+        assert test.input == "Kraft" and test.outputs == ("Beschl.",)
+        np.testing.assert_array_equal(test.responses[0, 0], a)

@@ -27,6 +27,26 @@ is exact.
 - Every other column is a response; its name is its DOF label and its unit gives the
   quantity (``m``, ``m/s``, ``m/s^2`` …) unless ``quantity=`` is passed.
 
+Files from analysers and spreadsheets
+-------------------------------------
+Read as an :class:`ImpactTest` of one impact (or several with an ``impact`` column):
+
+- **header styles** ``NAME [UNIT]``, ``NAME[UNIT]`` and ``NAME (UNIT)`` (``Time (s)``,
+  ``time[s]``, ``Force (N)``, ``Accel (m/s^2)``, ``Accel (g)``; a parenthesis counts
+  as a unit only when it holds a known unit), or a second header row holding only the
+  units (``s``, ``N``, ``g`` …); the time column is the one named ``time`` in any case;
+- **separators** ``,``, ``;`` or tab, told from the header row; with ``;`` or tab a
+  decimal comma (``0,5``) is read as a decimal point; a trailing separator on every
+  row is ignored; the file may start with a UTF-8 byte-order mark or be Windows-1252
+  text (``m/s²``, ``µm``);
+- **force column**: named ``force`` or ``<DOF> force``, else the only column with a
+  force unit; ``force=`` (the job's ``force``, ``pyibs identify --force``) chooses it by
+  its header text, its name or its DOF label, ignoring case when only one column fits.
+
+Every row is checked: a row with more or fewer values than the header has columns, an
+empty cell, text that is not a number or a value that is not finite is an error naming
+the file, the line, the data row and the column.
+
 ``ImpulseResponse``: ``time [s]`` holds ``(j + delay) dt``; one column per entry,
 named ``<output><-<input>`` with unit ``m/(N*s)``, ``(m/s)/(N*s)`` or
 ``(m/s^2)/(N*s)``, inputs outer, outputs inner.
@@ -62,7 +82,11 @@ __all__ = ["read_csv", "write_csv"]
 
 _VERSION = "1.0"
 _COLUMN = re.compile(r"^\s*(?P<name>.*?)\s*(?:\[(?P<unit>[^\]]*)\])?\s*$")
-_TIME_UNITS = {"s": 1.0, "ms": 1e-3}
+_PAREN = re.compile(r"^\s*(?P<name>.*?)\s*\((?P<unit>[^()]*)\)\s*$")
+_TIME_UNITS = {"s": 1.0, "sec": 1.0, "ms": 1e-3}
+#: Separators told from the header row, in order of preference.
+_SEPARATORS = (";", "\t", ",")
+_SEP_NAMES = {";": "';'", "\t": "tab", ",": "','"}
 
 
 # -- writing ---------------------------------------------------------------------------
@@ -145,38 +169,12 @@ def read_csv(
     ----------
     path : str or path-like
     force : str, optional
-        Column name or DOF label of the force column of an impact test.
+        Header text, column name or DOF label of the force column of an impact test.
     quantity : {"displacement", "velocity", "acceleration"}, optional
         Response quantity of an impact test where the units do not tell it.
     """
     p = source_path(path, what="CSV file")
-    try:
-        text = p.read_text(encoding="utf-8")
-    except UnicodeDecodeError as exc:
-        raise ValueError(f"{str(p)!r} is not a UTF-8 text (CSV) file: {exc}") from exc
-    lines = text.splitlines()
-    meta, k = {}, 0
-    while k < len(lines) and (lines[k].startswith("#") or not lines[k].strip()):
-        if lines[k].startswith("# pyibs "):
-            try:
-                meta = json.loads(lines[k][len("# pyibs ") :])
-            except ValueError as exc:
-                raise ValueError(
-                    f"{str(p)!r} line {k + 1}: bad '# pyibs' metadata: {exc}"
-                ) from exc
-        k += 1
-    if k == len(lines):
-        raise ValueError(f"{str(p)!r} has no header row")
-    names = next(csv.reader([lines[k]]))
-    columns = [_parse_column(p, n) for n in names]
-    try:
-        table = np.loadtxt(lines[k + 1 :], delimiter=",", ndmin=2, dtype=float)
-    except ValueError as exc:
-        raise ValueError(f"{str(p)!r}: cannot read the values: {exc}") from exc
-    if table.shape[0] < 2 or table.shape[1] != len(names):
-        raise ValueError(
-            f"{str(p)!r}: need at least 2 rows of {len(names)} values, got shape {table.shape}"
-        )
+    meta, columns, table = _read_table(p)
     kind = meta.get("kind", "ImpactTest")
     if kind not in _READERS:
         raise ValueError(f"{str(p)!r}: unknown kind {kind!r} in the '# pyibs' line")
@@ -189,16 +187,144 @@ def read_csv(
         raise ValueError(f"{where}: {exc}") from exc  # e.g. non-finite samples
 
 
-def _parse_column(p: Path, name: str) -> tuple[str, str | None]:
+def _text(p: Path) -> str:
+    raw = p.read_bytes()
+    try:
+        return raw.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        try:  # what spreadsheets and Windows analysers write ("m/s²", "µm")
+            return raw.decode("cp1252")
+        except UnicodeDecodeError:
+            raise ValueError(
+                f"{str(p)!r} is not a UTF-8 or Windows-1252 text (CSV) file: {exc}"
+            ) from exc
+
+
+def _read_table(p: Path) -> tuple[dict, list[tuple[str, str | None, str]], np.ndarray]:
+    """The ``# pyibs`` metadata, the columns (name, unit, header text) and the values."""
+    lines = _text(p).splitlines()
+    meta, k = {}, 0
+    while k < len(lines) and (lines[k].startswith("#") or not lines[k].strip()):
+        if lines[k].startswith("# pyibs "):
+            try:
+                meta = json.loads(lines[k][len("# pyibs ") :])
+            except ValueError as exc:
+                raise ValueError(
+                    f"{str(p)!r} line {k + 1}: bad '# pyibs' metadata: {exc}"
+                ) from exc
+        k += 1
+    if k == len(lines):
+        raise ValueError(f"{str(p)!r} has no header row")
+    sep = next((c for c in _SEPARATORS if c in lines[k]), ",")
+    names = [n.strip() for n in next(csv.reader([lines[k]], delimiter=sep))]
+    trailing = len(names) > 1 and names[-1] == ""  # "a;b;c;": every row ends with sep
+    if trailing:
+        names = names[:-1]
+    k += 1
+    units = None
+    if k < len(lines) and _is_units_row(lines[k], sep, len(names), trailing):
+        units = [u.strip() for u in next(csv.reader([lines[k]], delimiter=sep))]
+        k += 1
+    columns = [
+        _parse_column(p, n, None if units is None else units[i]) for i, n in enumerate(names)
+    ]
+    rows = [
+        (i + 1, ln)
+        for i, ln in enumerate(lines)
+        if i >= k and ln.strip() and not ln.lstrip().startswith("#")
+    ]
+    table = _values(p, rows, sep, names, trailing)
+    if table.shape[0] < 2:
+        raise ValueError(
+            f"{str(p)!r}: need at least 2 rows of {len(names)} values, got {table.shape[0]}"
+        )
+    return meta, columns, table
+
+
+def _cells(line: str, sep: str, trailing: bool) -> list[str]:
+    cells = line.split(sep)
+    if trailing and len(cells) > 1 and not cells[-1].strip():
+        cells = cells[:-1]
+    return cells
+
+
+def _is_units_row(line: str, sep: str, n: int, trailing: bool) -> bool:
+    """A second header row of units only (``s;N;g``): every cell a unit or empty."""
+    cells = [c.strip().strip("[]()") for c in _cells(line, sep, trailing)]
+    if len(cells) != n or not any(cells):
+        return False
+    return all(not c or c in UNITS or c in _TIME_UNITS for c in cells)
+
+
+def _values(p: Path, rows, sep: str, names, trailing: bool) -> np.ndarray:
+    """The numbers of the data rows; any bad cell is an error naming line and column."""
+    decimal_comma = sep != "," and any("," in ln for _, ln in rows[:50])
+    body = [ln.replace(",", ".") if decimal_comma else ln for _, ln in rows]
+    if trailing:
+        body = [ln.rstrip()[: -len(sep)] if ln.rstrip().endswith(sep) else ln for ln in body]
+    table = None
+    if body:
+        try:  # the fast path; a failure is explained cell by cell below
+            table = np.loadtxt(body, delimiter=sep, ndmin=2, dtype=float, comments=None)
+        except ValueError:
+            table = None
+    if table is None or table.shape[1] != len(names):
+        _explain(p, rows, body, sep, names)
+    bad = ~np.isfinite(table)
+    if bad.any():
+        r, c = (int(i[0]) for i in np.nonzero(bad))
+        line, _ = rows[r]
+        cell = body[r].split(sep)[c].strip()
+        raise ValueError(
+            f"{str(p)!r} line {line} (data row {r + 1}), column {names[c]!r}: "
+            f"{cell!r} is not a finite number"
+        )
+    return table
+
+
+def _explain(p: Path, rows, body, sep: str, names) -> None:
+    """Raise the error of the first bad row or cell (or of an empty table)."""
+    if not rows:
+        raise ValueError(f"{str(p)!r}: need at least 2 rows of {len(names)} values, got 0")
+    for r, ((line, _), text) in enumerate(zip(rows, body, strict=True)):
+        cells = text.split(sep)
+        where = f"{str(p)!r} line {line} (data row {r + 1})"
+        if len(cells) != len(names):
+            raise ValueError(
+                f"{where} has {len(cells)} values, the header has {len(names)} columns "
+                f"({', '.join(names)}; separator {_SEP_NAMES[sep]}): a ragged row"
+            )
+        for name, cell in zip(names, cells, strict=True):
+            if not cell.strip():
+                raise ValueError(f"{where}, column {name!r} is empty (a missing value)")
+            try:
+                float(cell)
+            except ValueError:
+                raise ValueError(
+                    f"{where}, column {name!r}: {cell.strip()!r} is not a number"
+                ) from None
+    raise ValueError(f"{str(p)!r}: cannot read the values")  # pragma: no cover
+
+
+def _parse_column(p: Path, name: str, unit_row: str | None = None) -> tuple[str, str | None, str]:
+    """(name, unit, header text) of a header cell: ``NAME [UNIT]``, ``NAME (UNIT)`` with a
+    known unit, or the unit from the units row."""
     m = _COLUMN.match(name)
     label, unit = m.group("name"), m.group("unit")
+    if unit is None:
+        paren = _PAREN.match(name)
+        inner = paren.group("unit").strip() if paren else None
+        if inner is not None and (inner in UNITS or inner in _TIME_UNITS):
+            label, unit = paren.group("name"), inner
+    if unit is None and unit_row:
+        unit = unit_row.strip("[]() ")
     if not label:
         raise ValueError(f"{str(p)!r}: empty column name in the header ({name!r})")
-    return label, None if unit is None else unit.strip()
+    return label, None if unit is None else unit.strip(), name
 
 
 def _time(where, columns, table) -> tuple[float, np.ndarray]:
-    idx = [i for i, (name, _) in enumerate(columns) if name.lower() == "time"]
+    idx = [i for i, (name, *_) in enumerate(columns) if name.lower() == "time"]
     if len(idx) != 1:
         raise ValueError(f"{where}: need exactly one 'time [s]' column, found {len(idx)}")
     unit = columns[idx[0]][1] or "s"
@@ -217,7 +343,7 @@ def _exact(dt: float, meta_value) -> float:
 
 def _read_impact(where, meta, columns, table, *, force, quantity) -> ImpactTest:
     ti, t = _time(where, columns, table)
-    imp = [i for i, (name, _) in enumerate(columns) if name.lower() == "impact"]
+    imp = [i for i, (name, *_) in enumerate(columns) if name.lower() == "impact"]
     impact_col = table[:, imp[0]] if imp else np.zeros(table.shape[0])
     _, first = np.unique(impact_col, return_index=True)
     starts = np.sort(first)
@@ -239,8 +365,8 @@ def _read_impact(where, meta, columns, table, *, force, quantity) -> ImpactTest:
     fs = float(fs_meta) if exact else 1.0 / dt
     chans = [i for i in range(len(columns)) if i != ti and i not in imp]
     fi = _force_column(where, columns, chans, force)
-    label, funit = columns[fi]
-    label = label[: -len(" force")] if label.endswith(" force") else label
+    label, funit, _ = columns[fi]
+    label = _dof(label)
     fdim, fscale = unit_to_si(funit or "N", where=f"{where} column {columns[fi][0]!r}")
     if fdim != "force":
         raise ValueError(f"{where}: force column {columns[fi][0]!r} has a {fdim} unit {funit!r}")
@@ -248,7 +374,7 @@ def _read_impact(where, meta, columns, table, *, force, quantity) -> ImpactTest:
     for i in chans:
         if i == fi:
             continue
-        name, unit = columns[i]
+        name, unit, _ = columns[i]
         if unit is None:
             if quantity is None:
                 raise ValueError(f"{where}: column {name!r} has no [unit]; pass quantity=")
@@ -276,20 +402,38 @@ def _read_impact(where, meta, columns, table, *, force, quantity) -> ImpactTest:
 
 def _force_column(where, columns, chans, force) -> int:
     if force is not None:
-        hits = [i for i in chans if columns[i][0] in (force, f"{force} force")]
+        keys = {i: (columns[i][2], columns[i][0], _dof(columns[i][0])) for i in chans}
+        hits = [i for i, k in keys.items() if force in k]
+        if not hits:  # "force" for "Force (N)": ignoring case where that is unambiguous
+            want = force.strip().lower()
+            hits = [i for i, k in keys.items() if want in {x.lower() for x in k}]
         if len(hits) != 1:
-            raise ValueError(f"{where}: force={force!r} matches {len(hits)} columns")
+            raise ValueError(
+                f"{where}: force={force!r} matches {len(hits)} columns of "
+                f"{[columns[i][2] for i in chans]}"
+            )
         return hits[0]
-    marked = [i for i in chans if columns[i][0].endswith(" force")]
+    marked = [i for i in chans if _dof(columns[i][0]) != columns[i][0] or _is_force(columns[i])]
     if len(marked) == 1:
         return marked[0]
     by_unit = [i for i in chans if UNITS.get(columns[i][1] or "", ("",))[0] == "force"]
     if not marked and len(by_unit) == 1:
         return by_unit[0]
     raise ValueError(
-        f"{where}: cannot tell the force column among {[columns[i][0] for i in chans]}; "
+        f"{where}: cannot tell the force column among {[columns[i][2] for i in chans]}; "
         "name it '<DOF> force [N]' or pass force="
     )
+
+
+def _dof(name: str) -> str:
+    """The DOF label of a force column named ``<DOF> force`` (else the name)."""
+    return name[: -len(" force")] if name.lower().endswith(" force") else name
+
+
+def _is_force(column) -> bool:
+    """A column named just ``force`` (any case) with a force unit or none."""
+    name, unit, _ = column
+    return name.lower() == "force" and UNITS.get(unit or "N", ("",))[0] == "force"
 
 
 def _read_irf(where, meta, columns, table, **_) -> ImpulseResponse:
@@ -300,7 +444,7 @@ def _read_irf(where, meta, columns, table, **_) -> ImpulseResponse:
         raise ValueError(f"{where}: the time column starts at {t[0]!r} s, not 0 or dt")
     reverse = {u: q for q, u in IRF_UNITS.items()}
     entries, qtys = {}, set()
-    for i, (name, unit) in enumerate(columns):
+    for i, (name, unit, _) in enumerate(columns):
         if i == ti:
             continue
         if "<-" not in name or unit not in reverse:
@@ -328,7 +472,7 @@ def _read_coupled(where, meta, columns, table, **_) -> Coupled:
         n_pairs = len(interface)
         ti, _ = _time(where, columns, table)
         labels = [
-            name for i, (name, _) in enumerate(columns[: len(columns) - 2 * n_pairs]) if i != ti
+            name for i, (name, *_) in enumerate(columns[: len(columns) - 2 * n_pairs]) if i != ti
         ]
         body = np.delete(table, ti, axis=1).T
         n_lab = len(labels)
