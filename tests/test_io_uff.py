@@ -4,6 +4,7 @@ Files are written both by pyibs and directly by pyuff (as an analyser would), so
 reader is checked against records that pyibs's writer did not produce.
 """
 
+import signal
 import sys
 import warnings
 
@@ -290,3 +291,108 @@ def test_series_of_one_input_split_by_outputs_and_quantity(tmp_path):
     assert np.array_equal(back[1].responses, end2.responses)
     with pytest.raises(ValueError, match="holds 2 impact series"):
         io.read(path, input="S1:1")
+
+
+# ------------------------------------------------------ files that cannot be half-read
+def _delimiters(path):
+    """Byte offsets just past each '    -1' line (the opening and closing of data sets)."""
+    data = path.read_bytes()
+    ends, k = [], data.find(b"    -1\n")
+    while k >= 0:
+        ends.append(k + 7)
+        k = data.find(b"    -1\n", k + 1)
+    return data, ends
+
+
+def _write_both(path, who, binary):
+    """4 impacts of a force and two responses: by pyibs, or by pyuff as an analyser."""
+    if who == "pyibs":
+        io.write(series(n_impacts=4), path, binary=binary)
+    else:
+        analyser_file(path, binary=int(binary), n_impacts=4)
+
+
+@pytest.mark.parametrize("binary", [False, True])
+@pytest.mark.parametrize("who", ["pyibs", "analyser"])
+def test_truncated_file_is_refused_naming_the_cut(tmp_path, who, binary):
+    """``head -c`` at every kind of place: inside a data set, inside the opening line of
+    the next one, between two records of one impact, between two impacts. Data set k
+    opens at delimiter 2k - 1 and closes at delimiter 2k; an impact is 3 data sets."""
+    full = tmp_path / "full.uff"
+    _write_both(full, who, binary)
+    data, ends = _delimiters(full)
+    assert len(ends) == 24 and io.read(full).n_impacts == 4
+    cut = tmp_path / "cut.uff"
+    inside = (ends[2 * 8 - 2] + ends[2 * 8 - 1]) // 2  # in the middle of data set #8
+    cases = {
+        inside: r"ends inside data set #8 \(it opens at line \d+ .*truncated; only the 7",
+        ends[2 * 7 - 1] + 5: r"ends with text that is not a data set \(b'-'\) after data set #7",
+        ends[2 * 8 - 1]: "ends after record 8 of the 12 pyibs wrote"  # force + 1 response
+        if who == "pyibs"
+        else r"impact 3 \(force data set #7\) has response DOFs \['1\+Z'\], impact 1 \(data "
+        r"set #1\) has \['1\+Z', '2\+Z'\].*a channel is missing, or the file is truncated",
+        ends[2 * 7 - 1]: "ends after record 7 of the 12 pyibs wrote"  # the force alone
+        if who == "pyibs"
+        else r"the last impact is incomplete \(a truncated file\?\).*impact 3 has a force "
+        r"record and no response record \(it ends the file\)",
+        ends[2 * 6 - 1]: "ends after record 6 of the 12 pyibs wrote" if who == "pyibs" else None,
+    }
+    for at, match in cases.items():
+        cut.write_bytes(data[:at])
+        if match is None:  # between impacts of a foreign file: the complete impacts
+            assert io.read(cut).n_impacts == 2  # (listed per file in a job's results)
+            continue
+        with pytest.raises(ValueError, match=match) as err:
+            io.read(cut)
+        assert "cut.uff" in str(err.value)
+
+
+def test_data_set_shorter_than_its_header_says(tmp_path):
+    path = tmp_path / "short.uff"
+    analyser_file(path, n=64)  # ASCII 58: 4 values a line, data from line 14 of a set
+    lines = path.read_bytes().splitlines(keepends=True)
+    del lines[13]  # the first data line of data set #1
+    path.write_bytes(b"".join(lines))
+    with pytest.raises(ValueError, match=r"data set #1 .* holds 60 samples, its header announc"):
+        io.read(path)
+
+
+def test_impact_missing_a_channel_is_an_error_not_a_series(tmp_path):
+    """Impact 2 lacks node 2 (in the middle of the file): overlapping channel sets at one
+    force DOF are an error; disjoint ones are separate series (a moved sensor)."""
+    ones = np.ones(16)
+    frc, r1 = record(1, 3, ones, spec=13, unit="N"), record(1, 3, ones, spec=11, unit="m/s")
+    r2 = record(2, 3, ones, spec=11, unit="m/s")
+    path = tmp_path / "gap.uff"
+    pyuff_write(path, [frc, r1, r2, frc, r1, frc, r1, r2])
+    with pytest.raises(ValueError, match=r"impact 2 \(force data set #4\) has response DOFs"):
+        io.read_uff_series(path)
+
+
+@pytest.mark.skipif(not hasattr(signal, "setitimer"), reason="needs POSIX interval timers")
+def test_ctrl_c_while_pyuff_parses_is_an_interrupt_not_a_bad_file(tmp_path):
+    """pyuff's bare ``except:`` turns a KeyboardInterrupt into ``Exception``; the reader
+    passes the interrupt on. A timer interrupts real reads at growing delays until one
+    lands inside pyuff (about 90 % of the read time is spent there)."""
+    path = tmp_path / "big.uff"
+    analyser_file(path, n_impacts=2, n=4096)
+
+    def interrupt(sig, frame):
+        raise KeyboardInterrupt
+
+    old = signal.signal(signal.SIGALRM, interrupt)
+    inside = 0
+    try:
+        for delay in (0.002, 0.004, 0.006, 0.008, 0.01, 0.012):
+            signal.setitimer(signal.ITIMER_REAL, delay)
+            try:
+                io.read(path)
+            except KeyboardInterrupt as exc:  # never a ValueError "cannot read"
+                inside += exc.__context__ is not None  # converted from pyuff's Exception
+            finally:
+                signal.setitimer(signal.ITIMER_REAL, 0)
+            if inside:
+                break
+    finally:
+        signal.signal(signal.SIGALRM, old)
+    assert inside

@@ -438,11 +438,11 @@ def _group(p: Path, records: list[_Record], force, impact_key: ImpactKey):
 def _group_by(records, flags, key: str):
     """[(force record, [response records])] or (None, the reason it does not work)."""
     members: dict[object, list[int]] = {}
-    seq = -1
+    seq = 0  # impacts in file order are numbered from 1, as in the other messages
     for i, (rec, is_force) in enumerate(zip(records, flags, strict=True)):
         if key == "sequence":
             seq += bool(is_force)
-            if seq < 0:
+            if seq < 1:
                 return None, f"{rec.where} comes before any force record"
             k = seq
         else:

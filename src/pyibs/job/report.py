@@ -224,6 +224,29 @@ def _parts_table(info) -> Table:
     return Table("Substructures", _PART_COLUMNS, tuple(rows))
 
 
+def _files_read(info) -> list[str]:
+    """The table of what was read from each file (``meta.files_read``), then the impacts
+    left out, each with its reason."""
+    entries = info.get("files_read", [])
+    rows = tuple(
+        (
+            Path(r["file"]).name,
+            r["role"],
+            f"{r['impacts_used']} of {r['impacts_read']}",
+            f"{r['input']} → {', '.join(r['outputs']) or '–'}",
+            str(r["samples"]),
+            f"{r['fs_Hz']:.6g}",
+        )
+        for r in entries
+    )
+    columns = ("file", "for", "impacts used", "force → responses", "samples", "fs in Hz")
+    lines = [to_markdown(Table("Files read", columns, rows))] if rows else []
+    for r in entries:
+        lines += [f"- `{Path(r['file']).name}` impact {x['impact']}: {x['reason']}"
+                  for x in r["impacts_excluded"]]  # fmt: skip
+    return [*lines, ""] if any(r["impacts_excluded"] for r in entries) else lines
+
+
 def _validation(result) -> list[str]:
     rows = tuple(
         (
@@ -260,6 +283,7 @@ def report_markdown(result, files, figure_names) -> str:
         f"({job.bandwidth.mode}{factor}), IRFs {job.irf.method} domain.",
         "",
         to_markdown(_parts_table(info)),
+        *_files_read(info),
     ]
     pairs = ", ".join(_pair(a, b) for a, b in res.interface)
     parts += [

@@ -114,6 +114,33 @@ class Series(NamedTuple):
     kept: np.ndarray
 
 
+#: Why an impact read from a file was not used (the only rule that drops impacts).
+EXCLUDED_DOUBLE = "double impact: the force rises again after the first hit" + (
+    ' (preprocess.double_impacts = "exclude")'
+)
+
+
+def _file_record(role: str, path: Path, raw: ImpactTest, kept=None, **extra) -> dict:
+    """What was read from one file (one series of it): the ``meta.files_read`` entry of
+    ``results.json`` and the report's table of files."""
+    kept = range(raw.n_impacts) if kept is None else [int(k) for k in kept]
+    excluded = sorted(set(range(raw.n_impacts)) - set(kept))
+    return {
+        "role": role,
+        "file": str(path),
+        "input": raw.input,
+        "outputs": list(raw.outputs),
+        "quantity": raw.quantity,
+        "impacts_read": raw.n_impacts,
+        "channels": 1 + raw.n_outputs,
+        "samples": raw.n_samples,
+        "fs_Hz": raw.fs,
+        "impacts_used": len(kept),
+        "impacts_excluded": [{"impact": i, "reason": EXCLUDED_DOUBLE} for i in excluded],
+        **extra,
+    }
+
+
 def _series(read, job: Job, what: str, integrate: bool = False) -> list[Series]:
     out = []
     for path, raw in read:
@@ -168,6 +195,12 @@ def read_force(
     With ``process`` it goes through :func:`preprocess_test` (double impacts kept: the
     impact is chosen). Returns the force samples in N and the sampling frequency in Hz.
     """
+    force, fs, _ = _force_record(path, impact, process, preprocess, bandwidth, read, what)
+    return force, fs
+
+
+def _force_record(path, impact, process, preprocess, bandwidth, read, what):
+    """:func:`read_force` and the file's ``meta.files_read`` entry."""
     p = Path(path)
     where = f"{what} {str(p)!r}"
     if not p.is_file():
@@ -179,24 +212,29 @@ def read_force(
             raise ValueError(f"{where} holds a {type(test).__name__}, not a force record")
     if not 0 <= impact < test.n_impacts:
         raise ValueError(f"impact = {impact} but {where} holds {test.n_impacts} impact(s)")
+    record = _file_record("load", p, test, [impact], impact_used=impact)
+    record["outputs"] = [o for o in record["outputs"] if o != "_"]  # a force-only CSV
+    record["channels"] = 1 + len(record["outputs"])
+    record["impacts_excluded"] = []  # the impact is chosen, the others are not excluded
     test = test.select([impact])
     if process:
         keep = dataclasses.replace(preprocess or Preprocess(), double_impacts="keep")
         test, _ = _in(where, preprocess_test, test, keep, bandwidth)
-    return np.array(test.forces[0]), test.fs
+    return np.array(test.forces[0]), test.fs, record
 
 
-def _load_from_file(job: Job, fs: float) -> np.ndarray:
+def _load_from_file(job: Job, fs: float, log: list) -> np.ndarray:
     load = job.load
-    force, fs_load = read_force(
+    force, fs_load, record = _force_record(
         load.file,
-        impact=load.impact,
-        process=load.process,
-        preprocess=job.preprocess,
-        bandwidth=job.bandwidth,
-        read=load.read,
-        what="load.file",
+        load.impact,
+        load.process,
+        job.preprocess,
+        job.bandwidth,
+        load.read,
+        "load.file",
     )
+    log.append(record)
     if abs(fs_load - fs) > 1e-9 * fs:
         raise ValueError(
             f"load.file {str(load.file)!r} is sampled at {fs_load!r} Hz, the IRFs at {fs!r} Hz"
@@ -276,7 +314,9 @@ def _identify_parts(job: Job, raw, tick) -> tuple[dict, dict, dict]:
         )
         irfs[sub.name] = h
         tests[sub.name] = tuple(s.test for s in series)
+        read = [_file_record(sub.name, s.path, s.raw, s.kept) for s in series]
         info[sub.name] = {
+            "read": read,
             "files": [str(s.path) for s in series],
             "impacts_kept": [s.kept.tolist() for s in series],
             "n_impacts_raw": [s.raw.n_impacts for s in series],
@@ -331,12 +371,12 @@ class _Couplings:
         return self.keys[key]
 
 
-def _couple_and_compare(job: Job, parts, irfs, ref_series, n: int):
+def _couple_and_compare(job: Job, parts, irfs, ref_series, n: int, log: list):
     """The couplings (the load file's, then one per reference series used) and the
-    comparisons with the reference."""
+    comparisons with the reference; the load file's entry is appended to ``log``."""
     runs = _Couplings(job, parts, n)
     if job.load.source == "file":
-        runs.index("file", _load_from_file(job, parts[0].fs))
+        runs.index("file", _load_from_file(job, parts[0].fs, log))
     comparisons = []
     for dof, ref_dof in job.reference.compare.items() if job.reference else ():
         found = [s for s in ref_series if ref_dof in s.test.outputs]
@@ -427,12 +467,21 @@ def run_job(job: Job, *, progress: Progress | None = None, write: bool = True) -
     bconv = _back_convolutions(irfs, tests, n)
     for name, bcs in bconv.items():
         info_parts[name]["back_convolution"] = [b.summary for b in bcs]
+    files_read = [r for p in info_parts.values() for r in p.pop("read")]
+    files_read += [_file_record("reference", s.path, s.raw, s.kept) for s in ref_series]
     t0 = _time.perf_counter()
-    couplings, forces, comparisons = _couple_and_compare(job, parts, irfs, ref_series, n)
+    couplings, forces, comparisons = _couple_and_compare(
+        job, parts, irfs, ref_series, n, files_read
+    )
     tick("coupling")
     t_couple = _time.perf_counter() - t0
     timings = {"identify": t_identify, "couple": t_couple}
-    extra = {"bandwidth": info_bandwidth, "substructures": info_parts, "timings_s": timings}
+    extra = {
+        "bandwidth": info_bandwidth,
+        "substructures": info_parts,
+        "files_read": files_read,
+        "timings_s": timings,
+    }
     info = _job_info(job, parts, couplings[0], want, n, comparisons, extra)
     result = JobResult(
         job=job,
