@@ -371,16 +371,18 @@ def test_impact_missing_a_channel_is_an_error_not_a_series(tmp_path):
 
 @pytest.mark.skipif(not hasattr(signal, "setitimer"), reason="needs POSIX interval timers")
 def test_ctrl_c_while_pyuff_parses_is_an_interrupt_not_a_bad_file(tmp_path):
-    """pyuff's bare ``except:`` turns a KeyboardInterrupt into ``Exception``; the reader
-    passes the interrupt on. A timer interrupts real reads at growing delays until one
-    lands inside pyuff (about 90 % of the read time is spent there)."""
+    """pyuff's bare ``except:`` turns a KeyboardInterrupt into ``Exception`` (and its
+    scan of the data set types drops it: the data set would vanish); the reader passes
+    the interrupt on. A timer sends SIGINT, as Ctrl-C does, into real reads at growing
+    delays until one lands inside pyuff (about 90 % of the read time is spent there)."""
     path = tmp_path / "big.uff"
     analyser_file(path, n_impacts=2, n=4096)
 
     def interrupt(sig, frame):
-        raise KeyboardInterrupt
+        signal.raise_signal(signal.SIGINT)
 
     old = signal.signal(signal.SIGALRM, interrupt)
+    old_int = signal.signal(signal.SIGINT, signal.default_int_handler)
     inside = 0
     try:
         for delay in (0.002, 0.004, 0.006, 0.008, 0.01, 0.012):
@@ -395,4 +397,5 @@ def test_ctrl_c_while_pyuff_parses_is_an_interrupt_not_a_bad_file(tmp_path):
                 break
     finally:
         signal.signal(signal.SIGALRM, old)
+        signal.signal(signal.SIGINT, old_int)
     assert inside

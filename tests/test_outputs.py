@@ -85,6 +85,20 @@ def test_rerun_removes_stale_outputs_and_keeps_the_users_files(exported, tmp_pat
     for rel, entry in listed.items():  # the manifest describes the files as written
         data = (out / rel).read_bytes()
         assert entry == {"bytes": len(data), "sha256": hashlib.sha256(data).hexdigest()}
+    # what was read, per file, in results.json (and the report's table)
+    read = json.loads((out / "results.json").read_text(encoding="utf-8"))["meta"]["files_read"]
+    raw = {str(p): t for sub in first.job.substructures for p, t in pj.read_records(sub.records)}
+    raw |= {str(p): t for p, t in pj.read_records(first.job.reference.records)}
+    assert [r["file"] for r in read] == list(raw)
+    for r in read:
+        t = raw[r["file"]]
+        assert (r["impacts_read"], r["channels"], r["samples"], r["fs_Hz"]) == (
+            t.n_impacts, 1 + t.n_outputs, t.n_samples, t.fs
+        )  # fmt: skip
+        assert r["impacts_used"] + len(r["impacts_excluded"]) == t.n_impacts
+        assert all(x["reason"].startswith("double impact") for x in r["impacts_excluded"])
+    report = (out / "report.md").read_text(encoding="utf-8")
+    assert "**Files read**" in report and "S1_velocity_1.uff" in report
     (out / "notes.txt").write_text("my notes", encoding="utf-8")
     (out / "figures" / "mine.png").write_bytes(b"not pyibs's")
     mine = {"notes.txt": b"my notes", "figures/mine.png": b"not pyibs's"}

@@ -90,7 +90,7 @@ from typing import Literal
 
 import numpy as np
 
-from .._files import pause_point
+from .._files import interrupts_deferred, pause_point
 from .._version import __version__
 from ..signals import SI_UNITS, ImpactTest, Quantity
 from ._common import UNITS, atomic_write, even_spacing, optional_import, source_path
@@ -225,12 +225,22 @@ def read_uff(
 
 def _read_58(p: Path) -> list[tuple[int, dict]]:
     pyuff = _pyuff()
-    _check_complete(p)
+    marks = _check_complete(p)
     where = "the file"
     try:
-        uff = pyuff.UFF(str(p))
-        types = [int(t) for t in uff.get_set_types()]
+        # pyuff's scan of the data set types ignores any exception of a block (``except:
+        # pass``), Ctrl-C included: that data set would silently vanish. The scan is
+        # quick; an interrupt meanwhile is delivered after it.
+        with interrupts_deferred():
+            uff = pyuff.UFF(str(p))
+            types = [int(t) for t in uff.get_set_types()]
         idx = [i for i, t in enumerate(types) if t == 58]
+        lost = [k + 1 for k in marks if k < len(types) and types[k] != 58]
+        if lost:
+            raise ValueError(
+                f"{str(p)!r}: data set #{lost[0]} is a data set 58 whose header pyuff "
+                f"cannot read ({len(lost)} such); the file is damaged"
+            )
         if not idx:
             raise ValueError(
                 f"{str(p)!r} holds no UFF data set 58 (function at nodal DOF); "
@@ -275,12 +285,15 @@ def _delimiters(data: bytes) -> list[int]:
             found.append(k)
 
 
-def _check_complete(p: Path) -> None:
-    """Refuse a file that ends inside a data set (a truncated file, ``head -c``)."""
+def _check_complete(p: Path) -> list[int]:
+    """Refuse a file that ends inside a data set (a truncated file, ``head -c``).
+
+    Returns the positions (from 0) of the data sets whose second line says 58 / 58b.
+    """
     data = p.read_bytes()
     marks = _delimiters(data)
     if not marks:
-        return  # no data set at all: reported with the types found
+        return []  # no data set at all: reported with the types found
     n_sets = len(marks) // 2
 
     def line(offset: int) -> int:
@@ -299,6 +312,9 @@ def _check_complete(p: Path) -> None:
             f"after data set #{n_sets}, closed at line {line(marks[-1])}: the file is "
             "truncated inside the next data set's opening line, or damaged"
         )
+    start = len(_DELIMITER)
+    kinds = [data[marks[2 * k] + start : marks[2 * k] + start + 16].split() for k in range(n_sets)]
+    return [k for k, w in enumerate(kinds) if w and w[0].rstrip(b"bB") == b"58"]
 
 
 class _Record:
