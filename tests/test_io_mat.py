@@ -206,3 +206,13 @@ def test_v73_without_h5py_explains_the_extra(tmp_path, monkeypatch):
     monkeypatch.setitem(sys.modules, "h5py", None)
     with pytest.raises(ImportError, match=r'pip install "pyibs\[hdf5\]"'):
         io.read(path)
+
+
+@pytest.mark.parametrize("fraction", [0.5, 0.95])
+def test_truncated_mat_file_is_refused(tmp_path, fraction):
+    full = io.write(series(n=200), tmp_path / "full.mat")
+    data = full.read_bytes()
+    cut = tmp_path / "cut.mat"
+    cut.write_bytes(data[: int(len(data) * fraction)])
+    with pytest.raises(ValueError, match=r"cut\.mat'?: scipy.io.loadmat .*damaged or truncat"):
+        io.read(cut)

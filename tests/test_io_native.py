@@ -263,3 +263,13 @@ def test_irf_fields_are_the_documented_ones():
         "quantity",
         "delay",
     ]
+
+
+@pytest.mark.parametrize("fraction", [0.5, 0.99])
+def test_truncated_native_file_is_refused(samples, tmp_path, fraction):
+    full = io.write(samples["test"], tmp_path / "full.npz")
+    data = full.read_bytes()
+    cut = tmp_path / "cut.npz"
+    cut.write_bytes(data[: int(len(data) * fraction)])
+    with pytest.raises(ValueError, match=r"cut\.npz'? is not a native .*or it is truncated"):
+        io.read(cut)

@@ -192,7 +192,9 @@ def _open(p: Path) -> _Vars:
     try:
         content = scipy.io.loadmat(str(p), appendmat=False, chars_as_strings=True)
     except Exception as exc:
-        raise ValueError(f"{where}: scipy.io.loadmat cannot read it: {exc}") from exc
+        raise ValueError(
+            f"{where}: scipy.io.loadmat cannot read it ({exc}): a damaged or truncated file"
+        ) from exc
     names = [k for k in content if not k.startswith("__")]
     return _Vars(where, content.__getitem__, names)
 

@@ -219,7 +219,7 @@ def read_native(path) -> ImpactTest | ImpulseResponse | Coupled:
         missing = [name for name in head["arrays"] if name not in f.files]
         if missing:
             raise ValueError(f"{str(p)!r}: native file lacks the array(s) {missing}")
-        arrays = {name: f[name] for name in head["arrays"]}
+        arrays = {name: _array(p, f, name) for name in head["arrays"]}
     try:
         return _DECODE[head["kind"]](head["attrs"], arrays)
     except KeyError as exc:
@@ -228,11 +228,22 @@ def read_native(path) -> ImpactTest | ImpulseResponse | Coupled:
         raise ValueError(f"{str(p)!r}: invalid {head['kind']} content: {exc}") from exc
 
 
+def _array(p: Path, f, name: str) -> np.ndarray:
+    try:
+        return f[name]
+    except Exception as exc:  # zipfile CRC / inflate errors, a short .npy member …
+        raise ValueError(
+            f"{str(p)!r}: array {name!r} cannot be read ({exc}): the file is damaged"
+        ) from exc
+
+
 def _open(p: Path):
     try:
         f = np.load(p, allow_pickle=False)
     except Exception as exc:  # zipfile, pickle refusal, truncated file …
-        raise ValueError(f"{str(p)!r} is not a native pyibs file (.npz): {exc}") from exc
+        raise ValueError(
+            f"{str(p)!r} is not a native pyibs file (.npz), or it is truncated: {exc}"
+        ) from exc
     if not isinstance(f, np.lib.npyio.NpzFile):
         raise ValueError(f"{str(p)!r} is not a native pyibs file: a single .npy array")
     return f
