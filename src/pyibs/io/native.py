@@ -49,6 +49,7 @@ Reading one without pyibs::
 
 from __future__ import annotations
 
+import contextlib
 import json
 from pathlib import Path
 
@@ -237,16 +238,21 @@ def _array(p: Path, f, name: str) -> np.ndarray:
         ) from exc
 
 
+@contextlib.contextmanager
 def _open(p: Path):
-    try:
-        f = np.load(p, allow_pickle=False)
-    except Exception as exc:  # zipfile, pickle refusal, truncated file …
-        raise ValueError(
-            f"{str(p)!r} is not a native pyibs file (.npz), or it is truncated: {exc}"
-        ) from exc
-    if not isinstance(f, np.lib.npyio.NpzFile):
-        raise ValueError(f"{str(p)!r} is not a native pyibs file: a single .npy array")
-    return f
+    # the file is opened here, not by np.load: np.load leaves its own handle open when
+    # the zip directory of a truncated archive cannot be read
+    with open(p, "rb") as fh:
+        try:
+            f = np.load(fh, allow_pickle=False)
+        except Exception as exc:  # zipfile, pickle refusal, truncated file …
+            raise ValueError(
+                f"{str(p)!r} is not a native pyibs file (.npz), or it is truncated: {exc}"
+            ) from exc
+        if not isinstance(f, np.lib.npyio.NpzFile):
+            raise ValueError(f"{str(p)!r} is not a native pyibs file: a single .npy array")
+        with f:
+            yield f
 
 
 def _header(p: Path, f) -> dict:
