@@ -20,7 +20,10 @@ suffix                  functions            holds
 
 Every writer is atomic: the file appears complete or not at all, and a failed write
 leaves an existing file untouched. Readers raise ``FileNotFoundError`` for a missing
-file and ``ValueError`` naming the file and the problem for bad content.
+file and ``ValueError`` naming the file and the problem for bad content; they check
+what they read against the file (a UFF file that ends inside a data set or before the
+last record pyibs wrote, a data set shorter than its header, a ragged CSV row, a
+missing array), so a file is read whole or not at all.
 """
 
 from __future__ import annotations

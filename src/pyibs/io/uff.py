@@ -94,6 +94,7 @@ from .._files import interrupts_deferred, pause_point
 from .._version import __version__
 from ..signals import SI_UNITS, ImpactTest, Quantity
 from ._common import UNITS, atomic_write, even_spacing, optional_import, source_path
+from ._uff_checks import check_channels, check_complete, check_numbering, interrupted
 
 __all__ = ["read_uff", "read_uff_series", "write_uff"]
 
@@ -124,8 +125,6 @@ _FUNC_TYPES = {
 _FS_TAG = re.compile(r"pyibs fs=(\S+)")
 _SET_TAG = re.compile(r"\bset=(\d+)/(\d+)\b")
 _CUT = "it ends the file"
-#: The line that opens and closes every UFF data set.
-_DELIMITER = b"    -1"
 
 
 def _pyuff():
@@ -175,9 +174,9 @@ def read_uff_series(
         )
     p = source_path(path, what="UFF file")
     records = [_Record(p, n, d, rename or {}) for n, d in _read_58(p)]
-    _check_numbering(p, records)
+    check_numbering(p, records)
     groups = _group(p, records, force, impact_key)
-    _check_channels(p, groups)
+    check_channels(p, groups)
     # impacts with the same force DOF, response DOFs and quantities form one test
     series: dict[tuple, list] = {}
     for frc, resp in groups:
@@ -225,7 +224,7 @@ def read_uff(
 
 def _read_58(p: Path) -> list[tuple[int, dict]]:
     pyuff = _pyuff()
-    marks = _check_complete(p)
+    marks = check_complete(p)
     where = "the file"
     try:
         # pyuff's scan of the data set types ignores any exception of a block (``except:
@@ -254,67 +253,10 @@ def _read_58(p: Path) -> list[tuple[int, dict]]:
     except ValueError:
         raise
     except Exception as exc:  # pyuff raises bare Exception on malformed files ...
-        if _interrupted(exc):  # ... and on Ctrl-C, which its bare excepts swallow
+        if interrupted(exc):  # ... and on Ctrl-C, which its bare excepts swallow
             raise KeyboardInterrupt from None
         raise ValueError(f"{str(p)!r}: pyuff cannot read {where}: {exc}") from exc
     return list(zip(idx, sets, strict=True))
-
-
-def _interrupted(exc: BaseException | None) -> bool:
-    """Whether a KeyboardInterrupt is in the chain of causes of ``exc``."""
-    seen = set()
-    while exc is not None and id(exc) not in seen:
-        if isinstance(exc, KeyboardInterrupt):
-            return True
-        seen.add(id(exc))
-        exc = exc.__cause__ or exc.__context__
-    return False
-
-
-def _delimiters(data: bytes) -> list[int]:
-    """Offsets of the ``    -1`` lines that open and close data sets (pyuff's rule: the
-    six characters followed by a line end, the end of the file or blanks to column 80)."""
-    found, n, k = [], len(data), -1
-    blanks = b" " * 74
-    while True:
-        k = data.find(_DELIMITER, k + 1)
-        if k < 0:
-            return found
-        end = k + len(_DELIMITER)
-        if end == n or (end < n and data[end] in (10, 13)) or data[end : k + 80] == blanks:
-            found.append(k)
-
-
-def _check_complete(p: Path) -> list[int]:
-    """Refuse a file that ends inside a data set (a truncated file, ``head -c``).
-
-    Returns the positions (from 0) of the data sets whose second line says 58 / 58b.
-    """
-    data = p.read_bytes()
-    marks = _delimiters(data)
-    if not marks:
-        return []  # no data set at all: reported with the types found
-    n_sets = len(marks) // 2
-
-    def line(offset: int) -> int:
-        return data.count(b"\n", 0, offset) + 1
-
-    if len(marks) % 2:
-        raise ValueError(
-            f"{str(p)!r} ends inside data set #{n_sets + 1} (it opens at line "
-            f"{line(marks[-1])} and is never closed by a '    -1' line): the file is "
-            f"truncated; only the {n_sets} data set(s) before it are complete"
-        )
-    tail = data[marks[-1] + len(_DELIMITER) :]
-    if tail.strip():
-        raise ValueError(
-            f"{str(p)!r} ends with text that is not a data set ({tail.strip()[:20]!r}) "
-            f"after data set #{n_sets}, closed at line {line(marks[-1])}: the file is "
-            "truncated inside the next data set's opening line, or damaged"
-        )
-    start = len(_DELIMITER)
-    kinds = [data[marks[2 * k] + start : marks[2 * k] + start + 16].split() for k in range(n_sets)]
-    return [k for k, w in enumerate(kinds) if w and w[0].rstrip(b"bB") == b"58"]
 
 
 class _Record:
@@ -387,48 +329,6 @@ class _Record:
             return (self.node, self.direction) == tuple(force)
         names = (self.label, str(self.d.get("rsp_ent_name", "")).strip())
         return force in names or force == str(self.d.get("id1", "")).strip()
-
-
-def _check_numbering(p: Path, records: list[_Record]) -> None:
-    """Records written by pyibs run 1..N per write: a file cut between data sets lacks
-    the last ones (records from other writers carry no number and are not checked)."""
-    expected, total, last = 1, None, None
-    for rec in records:
-        if rec.set_tag is None:
-            continue
-        k, n = rec.set_tag
-        if k != expected or (total is not None and n != total):
-            raise ValueError(
-                f"{rec.where} is record {k} of {n} written by pyibs, but record "
-                f"{expected}{'' if total is None else f' of {total}'} was expected: "
-                "records are missing (a truncated or spliced file)"
-            )
-        total, last = n, rec
-        expected = 1 if k == n else k + 1
-        total = None if k == n else total
-    if expected != 1:
-        raise ValueError(
-            f"{str(p)!r} ends after record {expected - 1} of the {last.set_tag[1]} pyibs "
-            f"wrote ({last.name}): the file is truncated between data sets"
-        )
-
-
-def _check_channels(p: Path, groups) -> None:
-    """Impacts of one force DOF with different but overlapping response DOFs: a channel
-    is missing from some impacts (disjoint sets are separate series, a moved sensor)."""
-    seen: dict[str, list[tuple[int, frozenset, object]]] = {}
-    for k, (frc, resp) in enumerate(groups):
-        labels = frozenset(r.label for r in resp)
-        for j, other, first in seen.get(frc.label, ()):
-            if other != labels and other & labels:
-                raise ValueError(
-                    f"{str(p)!r}: impact {k + 1} (force data set #{frc.index + 1}) has "
-                    f"response DOFs {sorted(labels)}, impact {j + 1} (data set "
-                    f"#{first.index + 1}) has {sorted(other)} at the same force DOF "
-                    f"{frc.label!r}: impacts of a series must record the same channels "
-                    "(a channel is missing, or the file is truncated)"
-                )
-        seen.setdefault(frc.label, []).append((k, labels, frc))
 
 
 def _group(p: Path, records: list[_Record], force, impact_key: ImpactKey):
