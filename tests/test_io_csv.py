@@ -284,3 +284,19 @@ def test_windows_1252_units_and_byte_order_mark(tmp_path):
         test = io.read(path)
         assert test.input == "Kraft" and test.outputs == ("Beschl.",)
         np.testing.assert_array_equal(test.responses[0, 0], a)
+
+
+def test_load_file_of_time_and_force_in_analyser_style(tmp_path):
+    """A job's load file (read_force_csv): time and one force column, any style."""
+    t, f, _ = _analyser_rows()
+    path = tmp_path / "hammer.csv"
+    rows = "\n".join(
+        f"{_format(x, ',')};{_format(y / 1e3, ',')}" for x, y in zip(t, f, strict=True)
+    )
+    path.write_text("Time (s);Hammer (kN)\n" + rows + "\n", encoding="utf-8")
+    force, fs, name = io.read_force_csv(path)
+    assert name == "Hammer" and fs == pytest.approx(1000.0, rel=formula_bound(t.size))
+    np.testing.assert_array_equal(force, (f / 1e3) * 1e3)  # parsed exactly, scaled once
+    both = tmp_path / "both.csv"
+    both.write_text("Time (s);Hammer (kN);Accel (g)\n0;1;2\n0,001;1;2\n", encoding="utf-8")
+    assert io.read_force_csv(both) is None

@@ -11,7 +11,8 @@ suffix                  functions            holds
 ``.uff .unv .uf``       read_uff /           ImpactTest(s) as UFF 58 / 58b time records
                         write_uff            (pyuff)
 ``.csv``                read_csv /           ImpactTest, ImpulseResponse, Coupled as a
-                        write_csv            time column plus named channels
+                        write_csv            time column plus named channels (and
+                        (read_force_csv)     a load file: time + force)
 ``.mat``                read_mat /           the three containers, MAT v5; v7.3 read
                         write_mat            through h5py (``pyibs[hdf5]``)
 (dictionaries)          to_sep005 /          ImpactTest ↔ SEP-005 channel dicts
@@ -30,7 +31,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .csvfile import read_csv, write_csv
+from .csvfile import read_csv, read_force_csv, write_csv
 from .mat import read_mat, write_mat
 from .native import FORMAT_VERSION, read_native, write_native
 from .sep005 import from_sep005, to_sep005
@@ -42,6 +43,7 @@ __all__ = [
     "from_sep005",
     "read",
     "read_csv",
+    "read_force_csv",
     "read_mat",
     "read_native",
     "read_uff",

@@ -78,7 +78,7 @@ from ._common import (
     unit_to_si,
 )
 
-__all__ = ["read_csv", "write_csv"]
+__all__ = ["read_csv", "read_force_csv", "write_csv"]
 
 _VERSION = "1.0"
 _COLUMN = re.compile(r"^\s*(?P<name>.*?)\s*(?:\[(?P<unit>[^\]]*)\])?\s*$")
@@ -185,6 +185,28 @@ def read_csv(
         if str(exc).startswith(where):
             raise
         raise ValueError(f"{where}: {exc}") from exc  # e.g. non-finite samples
+
+
+def read_force_csv(path) -> tuple[np.ndarray, float, str] | None:
+    """A load file of a time column and one force column, in any style of :func:`read_csv`.
+
+    Returns
+    -------
+    (force, fs, name) or None
+        The force samples in N, the sampling frequency in Hz and the force column's
+        name; None when the file holds other columns (read it with :func:`read_csv`).
+    """
+    p = source_path(path, what="CSV file")
+    meta, columns, table = _read_table(p)
+    if meta or len(columns) != 2 or columns[0][0].lower() != "time":
+        return None
+    name, unit, _ = columns[1]
+    dim, scale = UNITS.get(unit or "N", ("", 0.0))
+    if dim != "force":
+        return None
+    where = repr(str(p))
+    _, t = _time(where, columns, table)
+    return table[:, 1] * scale, 1.0 / even_spacing(t, where=where), name or "force"
 
 
 def _text(p: Path) -> str:

@@ -243,26 +243,13 @@ def _load_from_file(job: Job, fs: float, log: list) -> np.ndarray:
 
 
 def _force_only_csv(path: Path) -> ImpactTest | None:
-    """A CSV of ``time [s]`` and one force column (``[N]``, ``[kN]`` …), or None."""
-    import csv
-
-    from ..io._common import UNITS, even_spacing
-
-    lines = [ln for ln in path.read_text(encoding="utf-8").splitlines() if ln.strip()]
-    lines = [ln for ln in lines if not ln.startswith("#")]
-    if len(lines) < 3:
+    """A CSV of a time column and one force column (``[N]``, ``(kN)`` … any header style
+    of :func:`pyibs.io.read_csv`), or None."""
+    got = pio.read_force_csv(path)
+    if got is None:
         return None
-    names = [n.strip() for n in next(csv.reader([lines[0]]))]
-    if len(names) != 2 or not names[0].lower().startswith("time"):
-        return None
-    unit = names[1].rsplit("[", 1)[-1].rstrip("]").strip() if "[" in names[1] else "N"
-    if UNITS.get(unit, ("",))[0] != "force":
-        return None
-    table = np.loadtxt(lines[1:], delimiter=",", ndmin=2)
-    dt = even_spacing(table[:, 0], where=f"load file {str(path)!r}")
-    f = table[:, 1] * UNITS[unit][1]
-    label = names[1].split("[")[0].strip() or "force"
-    return ImpactTest(f[None], np.zeros((1, 1, f.size)), 1.0 / dt, ("_",), label, "velocity")
+    f, fs, label = got
+    return ImpactTest(f[None], np.zeros((1, 1, f.size)), fs, ("_",), label, "velocity")
 
 
 def _steps(job: Job, parts, ref_tests) -> tuple[int, int]:
