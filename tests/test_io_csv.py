@@ -300,3 +300,25 @@ def test_load_file_of_time_and_force_in_analyser_style(tmp_path):
     both = tmp_path / "both.csv"
     both.write_text("Time (s);Hammer (kN);Accel (g)\n0;1;2\n0,001;1;2\n", encoding="utf-8")
     assert io.read_force_csv(both) is None
+
+
+def test_pyibs_identify_force_option_on_an_analyser_file(tmp_path):
+    """``pyibs identify --force`` picks the force column of an analyser-style CSV (``;``,
+    decimal comma, units in parentheses); ``--rename`` maps the names to DOF labels."""
+    from pyibs.cli import main
+
+    n, fs = 400, 10_000.0
+    t = np.arange(n) / fs
+    f = np.zeros(n)
+    f[20:30] = 50 * np.sin(np.pi * (np.arange(10) + 0.5) / 10)  # a 1 ms half-sine, N
+    h = np.exp(-300 * t) * np.sin(2 * np.pi * 700 * t)  # a damped mode, m/s² per N·s
+    a = np.convolve(f, h)[:n] / fs / 9.80665  # in g
+    rows = [";".join(_format(x, ",") for x in r) for r in zip(t, f, a, strict=True)]
+    path = tmp_path / "hammer.csv"
+    path.write_text("Time (s);Hammer (N);Accel (g)\n" + "\n".join(rows) + "\n", encoding="utf-8")
+    out = tmp_path / "irf.npz"
+    argv = ["identify", str(path), "--force", "Hammer (N)", "--out", str(out), "--quiet"]
+    argv += ["--rename", "Hammer=S1:1", "--rename", "Accel=S1:1"]
+    assert main(argv) == 0
+    irf = io.read(out)
+    assert irf.inputs == irf.outputs == ("S1:1",) and irf.quantity == "acceleration"
