@@ -250,12 +250,7 @@ def _read_table(p: Path) -> tuple[dict, list[tuple[str, str | None, str]], np.nd
     columns = [
         _parse_column(p, n, None if units is None else units[i]) for i, n in enumerate(names)
     ]
-    rows = [
-        (i + 1, ln)
-        for i, ln in enumerate(lines)
-        if i >= k and ln.strip() and not ln.lstrip().startswith("#")
-    ]
-    table = _values(p, rows, sep, names, trailing)
+    table = _values(p, lines, k, sep, names, trailing)
     if table.shape[0] < 2:
         raise ValueError(
             f"{str(p)!r}: need at least 2 rows of {len(names)} values, got {table.shape[0]}"
@@ -278,18 +273,21 @@ def _is_units_row(line: str, sep: str, n: int, trailing: bool) -> bool:
     return all(not c or c in UNITS or c in _TIME_UNITS for c in cells)
 
 
-def _values(p: Path, rows, sep: str, names, trailing: bool) -> np.ndarray:
-    """The numbers of the data rows; any bad cell is an error naming line and column."""
-    decimal_comma = sep != "," and any("," in ln for _, ln in rows[:50])
-    body = [ln.replace(",", ".") if decimal_comma else ln for _, ln in rows]
-    if trailing:
-        body = [ln.rstrip()[: -len(sep)] if ln.rstrip().endswith(sep) else ln for ln in body]
-    table = None
-    if body:
-        try:  # the fast path; a failure is explained cell by cell below
-            table = np.loadtxt(body, delimiter=sep, ndmin=2, dtype=float, comments=None)
-        except ValueError:
-            table = None
+def _values(p: Path, lines, k: int, sep: str, names, trailing: bool) -> np.ndarray:
+    """The numbers of the data rows ``lines[k:]``; any bad cell is an error naming the
+    line, the data row and the column."""
+    comma = sep != "," and any("," in ln for ln in lines[k : k + 50])
+    table = _load(_clean(lines[k:], sep, comma, trailing), sep)  # the fast path
+    if table is not None and table.shape[1] == len(names) and np.isfinite(table).all():
+        return table
+    # the slow path, for the error message: rows numbered, blank and comment lines out
+    rows = [
+        (i + 1, ln)
+        for i, ln in enumerate(lines)
+        if i >= k and ln.strip() and not ln.lstrip().startswith("#")
+    ]
+    body = _clean([ln for _, ln in rows], sep, comma, trailing)
+    table = _load(body, sep)
     if table is None or table.shape[1] != len(names):
         _explain(p, rows, body, sep, names)
     bad = ~np.isfinite(table)
@@ -302,6 +300,24 @@ def _values(p: Path, rows, sep: str, names, trailing: bool) -> np.ndarray:
             f"{cell!r} is not a finite number"
         )
     return table
+
+
+def _clean(lines, sep: str, comma: bool, trailing: bool) -> list[str]:
+    """Data lines with a decimal comma made a point and a closing separator dropped."""
+    if comma:
+        lines = [ln.replace(",", ".") for ln in lines]
+    if trailing:
+        lines = [ln.rstrip()[: -len(sep)] if ln.rstrip().endswith(sep) else ln for ln in lines]
+    return lines
+
+
+def _load(lines, sep: str) -> np.ndarray | None:
+    if not lines:
+        return None
+    try:
+        return np.loadtxt(lines, delimiter=sep, ndmin=2, dtype=float, comments="#")
+    except ValueError:
+        return None
 
 
 def _explain(p: Path, rows, body, sep: str, names) -> None:
