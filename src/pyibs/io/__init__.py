@@ -11,7 +11,8 @@ suffix                  functions            holds
 ``.uff .unv .uf``       read_uff /           ImpactTest(s) as UFF 58 / 58b time records
                         write_uff            (pyuff)
 ``.csv``                read_csv /           ImpactTest, ImpulseResponse, Coupled as a
-                        write_csv            time column plus named channels
+                        write_csv            time column plus named channels (and
+                        (read_force_csv)     a load file: time + force)
 ``.mat``                read_mat /           the three containers, MAT v5; v7.3 read
                         write_mat            through h5py (``pyibs[hdf5]``)
 (dictionaries)          to_sep005 /          ImpactTest ↔ SEP-005 channel dicts
@@ -22,14 +23,17 @@ UFF 15/2411 + 18/2420   read_uff_positions   (:class:`pyibs.vpt.Positions`, posi
 
 Every writer is atomic: the file appears complete or not at all, and a failed write
 leaves an existing file untouched. Readers raise ``FileNotFoundError`` for a missing
-file and ``ValueError`` naming the file and the problem for bad content.
+file and ``ValueError`` naming the file and the problem for bad content; they check
+what they read against the file (a UFF file that ends inside a data set or before the
+last record pyibs wrote, a data set shorter than its header, a ragged CSV row, a
+missing array), so a file is read whole or not at all.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
 
-from .csvfile import read_csv, write_csv
+from .csvfile import read_csv, read_force_csv, write_csv
 from .headers import SeriesHeader, read_headers
 from .mat import read_mat, write_mat
 from .native import FORMAT_VERSION, read_native, write_native
@@ -44,6 +48,7 @@ __all__ = [
     "from_sep005",
     "read",
     "read_csv",
+    "read_force_csv",
     "read_headers",
     "read_mat",
     "read_native",

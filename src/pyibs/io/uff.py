@@ -48,7 +48,23 @@ Each impact is one force record plus one record per response DOF.
 Impacts with the same force DOF, response DOFs and quantity form one
 :class:`~pyibs.signals.ImpactTest` (:func:`read_uff_series` returns them all,
 :func:`read_uff` the only one); they must share the number of samples and the sampling
-interval.
+interval. Impacts of one force DOF whose response DOFs differ but overlap (one impact
+lacks a channel its siblings have) are an error, not a separate series.
+
+What is verified (a file is read whole or not at all)
+------------------------------------------------------
+- the file ends where a data set ends: a last data set without its closing ``-1``
+  line, or text after the last complete one, is reported as a truncated file with the
+  number of the data set and its line;
+- every data set holds the number of samples its header announces (record 7 field 2);
+- files written by pyibs number their records (``set=k/N`` in ID line 5): a file that
+  ends before record N of a write (cut between data sets) is reported as truncated
+  even where the cut falls between two impacts;
+- Ctrl-C while pyuff parses is passed on as ``KeyboardInterrupt``, never reported as a
+  bad file.
+A file cut exactly between two impacts that pyibs did not write cannot be told from a
+shorter measurement: the job's ``results.json`` and report list the impacts read per
+file.
 
 Precision: ASCII 58 stores each value with 12 significant digits (relative error below
 5e-12); binary 58b stores float64 exactly. The sample spacing in the header has 6
@@ -59,7 +75,8 @@ What is written
 :func:`write_uff` writes, per impact, the force record (specific data type 13) followed
 by one record per output DOF (8 / 11 / 12), double precision, even abscissa, SI units,
 load case and version number = impact number (from 1, running over all tests),
-reference node / direction = the force DOF. DOF labels must follow the label rule
+reference node / direction = the force DOF, ID line 5 ``pyibs fs=<repr> set=<k>/<N>``
+(the exact sampling frequency; record k of the N written). DOF labels must follow the label rule
 above (``"S1:1"``, ``"7+Z"``, ``"S2:3-RX"``; entity at most 10 characters).
 """
 
@@ -73,9 +90,11 @@ from typing import Literal
 
 import numpy as np
 
+from .._files import interrupts_deferred, pause_point
 from .._version import __version__
 from ..signals import SI_UNITS, ImpactTest, Quantity
 from ._common import UNITS, atomic_write, even_spacing, optional_import, source_path
+from ._uff_checks import check_channels, check_complete, check_numbering, interrupted
 
 __all__ = ["dof_fields", "read_uff", "read_uff_series", "write_uff"]
 
@@ -104,6 +123,8 @@ _FUNC_TYPES = {
     12: "spectrum",
 }
 _FS_TAG = re.compile(r"pyibs fs=(\S+)")
+_SET_TAG = re.compile(r"\bset=(\d+)/(\d+)\b")
+_CUT = "it ends the file"
 
 
 def _pyuff():
@@ -153,7 +174,9 @@ def read_uff_series(
         )
     p = source_path(path, what="UFF file")
     records = [_Record(p, n, d, rename or {}) for n, d in _read_58(p)]
+    check_numbering(p, records)
     groups = _group(p, records, force, impact_key)
+    check_channels(p, groups)
     # impacts with the same force DOF, response DOFs and quantities form one test
     series: dict[tuple, list] = {}
     for frc, resp in groups:
@@ -201,22 +224,38 @@ def read_uff(
 
 def _read_58(p: Path) -> list[tuple[int, dict]]:
     pyuff = _pyuff()
+    marks = check_complete(p)
+    where = "the file"
     try:
-        uff = pyuff.UFF(str(p))
-        types = [int(t) for t in uff.get_set_types()]
+        # pyuff's scan of the data set types ignores any exception of a block (``except:
+        # pass``), Ctrl-C included: that data set would silently vanish. The scan is
+        # quick; an interrupt meanwhile is delivered after it.
+        with interrupts_deferred():
+            uff = pyuff.UFF(str(p))
+            types = [int(t) for t in uff.get_set_types()]
         idx = [i for i, t in enumerate(types) if t == 58]
+        lost = [k + 1 for k in marks if k < len(types) and types[k] != 58]
+        if lost:
+            raise ValueError(
+                f"{str(p)!r}: data set #{lost[0]} is a data set 58 whose header pyuff "
+                f"cannot read ({len(lost)} such); the file is damaged"
+            )
         if not idx:
             raise ValueError(
                 f"{str(p)!r} holds no UFF data set 58 (function at nodal DOF); "
                 f"data set types found: {sorted(set(types)) or 'none'}"
             )
-        sets = uff.read_sets(idx)
+        sets = []
+        for i in idx:  # one at a time: an error names its data set
+            where = f"data set #{i + 1}"
+            sets.append(uff.read_sets(i))
+            pause_point("uff-read")  # test hook: Ctrl-C while a file is read
     except ValueError:
         raise
-    except Exception as exc:  # pyuff raises bare Exception on malformed files
-        raise ValueError(f"{str(p)!r}: pyuff cannot read the file: {exc}") from exc
-    if isinstance(sets, dict):
-        sets = [sets]
+    except Exception as exc:  # pyuff raises bare Exception on malformed files ...
+        if interrupted(exc):  # ... and on Ctrl-C, which its bare excepts swallow
+            raise KeyboardInterrupt from None
+        raise ValueError(f"{str(p)!r}: pyuff cannot read {where}: {exc}") from exc
     return list(zip(idx, sets, strict=True))
 
 
@@ -229,7 +268,8 @@ class _Record:
         node, direction = int(d.get("rsp_node", 0)), int(d.get("rsp_dir", 0))
         raw = f"{'' if ent.upper() in ('', 'NONE') else ent + ':'}{node}{_DIRS.get(direction, '')}"
         self.label = rename.get(raw, raw)
-        self.where = f"{str(p)!r}: data set #{index + 1} (58, DOF {raw}, {d.get('id1', '')!r})"
+        self.name = f"data set #{index + 1} (58, DOF {raw}, {d.get('id1', '')!r})"
+        self.where = f"{str(p)!r}: {self.name}"
         ftype = int(d.get("func_type", -1))
         if ftype != 1:
             name = _FUNC_TYPES.get(ftype, "unknown")
@@ -240,7 +280,14 @@ class _Record:
         values = np.asarray(d["data"])
         if np.iscomplexobj(values) or int(d.get("ord_data_type", 4)) in (5, 6):
             raise ValueError(f"{self.where} has complex ordinates; time records are real")
+        announced = int(d.get("num_pts", values.size))
+        if values.size != announced:
+            raise ValueError(
+                f"{self.where} holds {values.size} samples, its header announces "
+                f"{announced} (record 7): the data set is cut short or damaged"
+            )
         self.values = values.astype(float)
+        self.index = index
         if int(d.get("abscissa_spacing", 1)) == 1:
             self.dt = float(d["abscissa_inc"])
             if not self.dt > 0:
@@ -249,6 +296,8 @@ class _Record:
             self.dt = even_spacing(d["x"], where=self.where, rtol=1e-5)
         match = _FS_TAG.search(str(d.get("id5", "")))
         self.fs_tag = float(match.group(1)) if match else None
+        match = _SET_TAG.search(str(d.get("id5", "")))
+        self.set_tag = (int(match.group(1)), int(match.group(2))) if match else None
         self.node, self.direction = node, direction
         self.dim, self.scale, self.unit = self._dimension()
 
@@ -296,17 +345,20 @@ def _group(p: Path, records: list[_Record], force, impact_key: ImpactKey):
         if problem is None:
             return groups
         problems.append(f"{key}: {problem}")
-    raise ValueError(f"{str(p)!r}: cannot group the records into impacts ({'; '.join(problems)})")
+    hint = "the last impact is incomplete (a truncated file?): " if _CUT in problems[-1] else ""
+    raise ValueError(
+        f"{str(p)!r}: {hint}cannot group the records into impacts ({'; '.join(problems)})"
+    )
 
 
 def _group_by(records, flags, key: str):
     """[(force record, [response records])] or (None, the reason it does not work)."""
     members: dict[object, list[int]] = {}
-    seq = -1
+    seq = 0  # impacts in file order are numbered from 1, as in the other messages
     for i, (rec, is_force) in enumerate(zip(records, flags, strict=True)):
         if key == "sequence":
             seq += bool(is_force)
-            if seq < 0:
+            if seq < 1:
                 return None, f"{rec.where} comes before any force record"
             k = seq
         else:
@@ -319,7 +371,13 @@ def _group_by(records, flags, key: str):
             return None, f"impact {k} has {len(forces)} force records"
         resp = [records[i] for i in idx if not flags[i]]
         labels = [r.label for r in resp]
-        if not resp or len(set(labels)) != len(labels):
+        if not resp:
+            last = idx[-1] == len(records) - 1
+            return None, (
+                f"impact {k} has a force record and no response record"
+                + (f" ({_CUT})" if last else "")
+            )
+        if len(set(labels)) != len(labels):
             return None, f"impact {k} has response DOFs {labels}"
         groups.append((records[forces[0]], resp))
     return groups, None
@@ -418,8 +476,9 @@ def write_uff(tests: ImpactTest | Sequence[ImpactTest], path, *, binary: bool = 
             chans += [(o, t.quantity, t.responses[i, k]) for k, o in enumerate(t.outputs)]
             for label, dim, values in chans:
                 dsets.append(_record(label, dim, values, x, ref, impact, len(dsets) + 1, t))
-    for d in dsets:
+    for d in dsets:  # numbered k/N: a reader tells a file cut between data sets
         d["binary"] = int(bool(binary))
+        d["id5"] = f"{d['id5']} set={d['func_id']}/{len(dsets)}"
 
     def writer(tmp: Path) -> None:
         with warnings.catch_warnings():
