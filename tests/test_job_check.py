@@ -135,6 +135,22 @@ def test_headers_agree_with_the_full_readers(tmp_path, suffix):
     assert got == (test.input, test.outputs, test.quantity, test.fs, test.n_impacts, N)
 
 
+def test_headers_of_an_analyser_style_csv(tmp_path):
+    """A CSV as an analyser writes it (semicolons, decimal comma, "Time (s)"): the header
+    check reads it with the CSV reader's own rules, without parsing the rows between."""
+    t = np.arange(6) / 1000.0
+    rows = ["Time (s);Force (N);Accel (m/s^2)"]
+    rows += [f"{x:.4f};{10 * x:.3f};{-x:.3f}".replace(".", ",") for x in t]
+    rows.insert(4, "1,0;oops;3")  # a damaged data row: only the full reader parses it
+    path = tmp_path / "analyser.csv"
+    path.write_text("\n".join(rows) + "\n", encoding="utf-8")
+    (head,) = read_headers(path)
+    assert (head.quantity, head.n_impacts, head.n_samples) == ("acceleration", 1, 7)
+    assert head.fs == pytest.approx(1000.0, rel=1e-9)
+    with pytest.raises(ValueError, match="oops"):
+        io.read(path)
+
+
 def test_config_errors_name_the_substructure(tmp_path):
     path = write_job(tmp_path)
     path.write_text(path.read_text().replace('"S2_1.uff"', '"missing.uff"'), encoding="utf-8")

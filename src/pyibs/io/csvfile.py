@@ -174,7 +174,7 @@ def read_csv(
         Response quantity of an impact test where the units do not tell it.
     """
     p = source_path(path, what="CSV file")
-    meta, columns, table = _read_table(p)
+    meta, columns, table, _ = _read_table(p)
     kind = meta.get("kind", "ImpactTest")
     if kind not in _READERS:
         raise ValueError(f"{str(p)!r}: unknown kind {kind!r} in the '# pyibs' line")
@@ -197,7 +197,7 @@ def read_force_csv(path) -> tuple[np.ndarray, float, str] | None:
         name; None when the file holds other columns (read it with :func:`read_csv`).
     """
     p = source_path(path, what="CSV file")
-    meta, columns, table = _read_table(p)
+    meta, columns, table, _ = _read_table(p)
     if meta or len(columns) != 2 or columns[0][0].lower() != "time":
         return None
     name, unit, _ = columns[1]
@@ -222,8 +222,15 @@ def _text(p: Path) -> str:
             ) from exc
 
 
-def _read_table(p: Path) -> tuple[dict, list[tuple[str, str | None, str]], np.ndarray]:
-    """The ``# pyibs`` metadata, the columns (name, unit, header text) and the values."""
+def _read_table(
+    p: Path, *, sample: bool = False
+) -> tuple[dict, list[tuple[str, str | None, str]], np.ndarray, int]:
+    """The ``# pyibs`` metadata, the columns (name, unit, header text), the values and
+    the number of data rows.
+
+    ``sample``: only the first two and the last data rows are parsed (the header check
+    of :func:`read_csv_header`); the table then has those three rows.
+    """
     lines = _text(p).splitlines()
     meta, k = {}, 0
     while k < len(lines) and (lines[k].startswith("#") or not lines[k].strip()):
@@ -250,12 +257,16 @@ def _read_table(p: Path) -> tuple[dict, list[tuple[str, str | None, str]], np.nd
     columns = [
         _parse_column(p, n, None if units is None else units[i]) for i, n in enumerate(names)
     ]
+    n_rows = sum(1 for ln in lines[k:] if ln.strip() and not ln.lstrip().startswith("#"))
+    if sample:
+        data = [ln for ln in lines[k:] if ln.strip() and not ln.lstrip().startswith("#")]
+        lines, k = data[:2] + data[-1:], 0
     table = _values(p, lines, k, sep, names, trailing)
     if table.shape[0] < 2:
         raise ValueError(
             f"{str(p)!r}: need at least 2 rows of {len(names)} values, got {table.shape[0]}"
         )
-    return meta, columns, table
+    return meta, columns, table, n_rows
 
 
 def _cells(line: str, sep: str, trailing: bool) -> list[str]:
@@ -402,6 +413,21 @@ def _read_impact(where, meta, columns, table, *, force, quantity) -> ImpactTest:
     exact = fs_meta is not None and abs(float(fs_meta) * dt - 1.0) <= 1e-9
     fs = float(fs_meta) if exact else 1.0 / dt
     chans = [i for i in range(len(columns)) if i != ti and i not in imp]
+    fi, label, fscale, funit, outs, scales, qty, units = _impact_columns(
+        where, columns, chans, force, quantity
+    )
+    resp_idx = [i for i in chans if i != fi]
+    forces = table[:, fi].reshape(n_imp, n) * fscale
+    responses = np.stack(
+        [table[:, i].reshape(n_imp, n) * s for i, s in zip(resp_idx, scales, strict=True)], axis=1
+    )
+    disp_units = meta.get("units") or {"force": funit or "N", "response": units[0]}
+    return ImpactTest(forces, responses, fs, tuple(outs), label, qty, disp_units)
+
+
+def _impact_columns(where, columns, chans, force, quantity):
+    """The force column and the responses of an impact table: ``(force index, force
+    DOF, force scale, force unit, output names, output scales, quantity, output units)``."""
     fi = _force_column(where, columns, chans, force)
     label, funit, _ = columns[fi]
     label = _dof(label)
@@ -429,13 +455,36 @@ def _read_impact(where, meta, columns, table, *, force, quantity) -> ImpactTest:
     qty = dims.pop()
     if quantity is not None and quantity != qty:
         raise ValueError(f"{where}: quantity={quantity!r} but the units say {qty}")
-    resp_idx = [i for i in chans if i != fi]
-    forces = table[:, fi].reshape(n_imp, n) * fscale
-    responses = np.stack(
-        [table[:, i].reshape(n_imp, n) * s for i, s in zip(resp_idx, scales, strict=True)], axis=1
-    )
-    disp_units = meta.get("units") or {"force": funit or "N", "response": units[0]}
-    return ImpactTest(forces, responses, fs, tuple(outs), label, qty, disp_units)
+    return fi, label, fscale, funit, outs, scales, qty, units
+
+
+def read_csv_header(path, *, force: str | None = None, quantity: Quantity | None = None) -> dict:
+    """What an impact-test CSV file holds, from its header, first two and last rows.
+
+    The same header rules as :func:`read_csv` (analyser styles included); the data rows
+    between are not parsed. Returns ``{"force": DOF, "outputs": names, "quantity": ...,
+    "fs": Hz, "n_impacts": ..., "n_samples": per impact}``.
+    """
+    p = source_path(path, what="CSV file")
+    meta, columns, table, n_rows = _read_table(p, sample=True)
+    where = repr(str(p))
+    if meta.get("kind", "ImpactTest") != "ImpactTest":
+        raise ValueError(f"{where} holds a {meta['kind']}, not impact records")
+    ti, t = _time(where, columns, table)
+    imp = [i for i, (name, *_) in enumerate(columns) if name.lower() == "impact"]
+    chans = [i for i in range(len(columns)) if i != ti and i not in imp]
+    _, label, _, _, outs, _, qty, _ = _impact_columns(where, columns, chans, force, quantity)
+    fs_meta = meta.get("fs")
+    fs = float(fs_meta) if fs_meta is not None else 1.0 / (t[1] - t[0])
+    n_impacts = int(table[-1, imp[0]]) + 1 if imp else 1
+    return {
+        "force": label,
+        "outputs": tuple(outs),
+        "quantity": qty,
+        "fs": fs,
+        "n_impacts": n_impacts,
+        "n_rows": n_rows,
+    }
 
 
 def _force_column(where, columns, chans, force) -> int:

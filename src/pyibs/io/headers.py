@@ -20,7 +20,6 @@ The full readers check the samples; this module checks nothing that needs them.
 
 from __future__ import annotations
 
-import csv
 import json
 import re
 import zipfile
@@ -32,6 +31,7 @@ import numpy as np
 
 from ..signals import SI_UNITS
 from ._common import UNITS, optional_import, source_path
+from .csvfile import read_csv_header
 
 __all__ = ["SeriesHeader", "read_headers"]
 
@@ -229,81 +229,24 @@ def _uff_impacts(p: Path, heads: list[dict], force, impact_key: str):
 
 
 # -- CSV -------------------------------------------------------------------------------
-_COLUMN = re.compile(r"^\s*(?P<name>.*?)\s*(?:\[(?P<unit>[^\]]*)\])?\s*$")
-
-
 def _csv_headers(
     p: Path, *, force: str | None = None, quantity: str | None = None, **_
 ) -> list[SeriesHeader]:
-    where = repr(str(p))
-    meta, header, rows, last, n_rows = _csv_lines(p)
-    names = next(csv.reader([header]))
-    cols = []
-    for name in names:
-        m = _COLUMN.match(name)
-        cols.append((m.group("name"), (m.group("unit") or "").strip()))
-    labels = [c[0] for c in cols]
-    if meta.get("kind", "ImpactTest") != "ImpactTest":
-        raise ValueError(f"{where} holds a {meta['kind']}, not impact records")
-    if "time" not in labels:
-        raise ValueError(f"{where}: no 'time [s]' column in the header {names}")
-    chans = [k for k, c in enumerate(cols) if c[0] not in ("time", "impact")]
-    pick = [k for k in chans if force is not None and force in (cols[k][0], _dof(cols[k][0]))]
-    pick = pick or [k for k in chans if cols[k][0].endswith(" force")]
-    pick = pick or [k for k in chans if UNITS.get(cols[k][1], ("",))[0] == "force"]
-    if len(pick) != 1:
-        raise ValueError(f"{where}: cannot tell the force column among {names}; pass force=")
-    outputs = tuple(cols[k][0] for k in chans if k != pick[0])
-    dims = {UNITS[cols[k][1]][0] for k in chans if k != pick[0] and cols[k][1] in UNITS}
-    qty = quantity if quantity is not None or len(dims) != 1 else dims.pop()
-    if "fs" in meta:
-        rate = float(meta["fs"])
-    else:
-        t = [float(r[labels.index("time")]) for r in rows]
-        unit = cols[labels.index("time")][1] or "s"
-        rate = 1.0 / ((t[1] - t[0]) * {"s": 1.0, "ms": 1e-3}.get(unit, 1.0))
-    n_impacts = int(float(last[labels.index("impact")])) + 1 if "impact" in labels else 1
+    # the CSV reader's own header rules (every analyser style), on the header rows and
+    # the first two and last data rows only
+    h = read_csv_header(p, force=force, quantity=quantity)
+    n_impacts = max(h["n_impacts"], 1)
     return [
         SeriesHeader(
             p,
-            _dof(cols[pick[0]][0]),
-            outputs,
-            qty,
-            rate,
+            h["force"],
+            h["outputs"],
+            h["quantity"],
+            h["fs"],
             n_impacts,
-            n_rows // max(n_impacts, 1),
+            h["n_rows"] // n_impacts,
         )
     ]
-
-
-def _dof(name: str) -> str:
-    return name[: -len(" force")] if name.endswith(" force") else name
-
-
-def _csv_lines(p: Path):
-    """(meta, header row, first two rows, last row, number of rows): rows are counted."""
-    where = repr(str(p))
-    meta, header, rows, last, n_rows = {}, None, [], None, 0
-    with p.open("rb") as f:
-        for raw in f:
-            line = raw.decode("utf-8", errors="replace").strip()
-            if header is None:
-                if line.startswith("# pyibs "):
-                    try:
-                        meta = json.loads(line[len("# pyibs ") :])
-                    except ValueError as exc:
-                        raise ValueError(f"{where}: bad '# pyibs' metadata: {exc}") from exc
-                elif line and not line.startswith("#"):
-                    header = line
-                continue
-            if line:
-                n_rows += 1
-                if len(rows) < 2:
-                    rows.append(next(csv.reader([line])))
-                last = line
-    if header is None or n_rows < 2:
-        raise ValueError(f"{where}: need a header row and at least 2 rows")
-    return meta, header, rows, next(csv.reader([last])), n_rows
 
 
 # -- MAT -------------------------------------------------------------------------------

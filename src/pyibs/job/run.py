@@ -93,8 +93,8 @@ def _in(where: str, fn, *args, **kw):
         raise ValueError(f"{where}: {exc}") from exc
 
 
-def _read(records, job: Job, what: str) -> list[tuple[Path, ImpactTest]]:
-    read = read_records(records, what=what)
+def _read(records, job: Job, what: str, tick=None) -> list[tuple[Path, ImpactTest]]:
+    read = read_records(records, what=what, on_file=tick)
     for path, raw in read:
         if raw.quantity != job.quantity:
             raise ValueError(
@@ -318,7 +318,7 @@ def _reference_series(job: Job, fs: float, tick) -> list[Series]:
     """The reference's processed series, checked to share the IRFs' sampling frequency."""
     if job.reference is None:
         return []
-    series = _series(_read(job.reference.records, job, "reference"), job, "reference")
+    series = _series(_read(job.reference.records, job, "reference", tick), job, "reference")
     for s in series:
         tick(f"reference: {s.path.name}")
     for s in series:
@@ -435,7 +435,8 @@ def run_job(job: Job, *, progress: Progress | None = None, write: bool = True) -
     """
     t_start = _time.perf_counter()
     n_ref = len(job.reference.records.files) if job.reference else 0
-    total = sum(len(s.records.files) for s in job.substructures) + n_ref + 2
+    # each file is ticked twice (read, then processed), then coupling and outputs
+    total = 2 * (sum(len(s.records.files) for s in job.substructures) + n_ref) + 2
     done = [0]
 
     def tick(label: str) -> None:
@@ -444,7 +445,9 @@ def run_job(job: Job, *, progress: Progress | None = None, write: bool = True) -
             progress(done[0], total, label)
 
     t0 = _time.perf_counter()
-    raw = {s.name: _read(s.records, job, f"substructure {s.name!r}") for s in job.substructures}
+    raw = {
+        s.name: _read(s.records, job, f"substructure {s.name!r}", tick) for s in job.substructures
+    }
     job, info_bandwidth = _resolve_bandwidth(job, raw)
     irfs, tests, info_parts = _identify_parts(job, raw, tick)
     t_identify = _time.perf_counter() - t0

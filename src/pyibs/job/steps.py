@@ -37,12 +37,15 @@ _SERIES_READERS = {
 }
 
 
-def read_records(records: Records, *, what: str = "records") -> list[tuple[Path, ImpactTest]]:
+def read_records(
+    records: Records, *, what: str = "records", on_file=None
+) -> list[tuple[Path, ImpactTest]]:
     """Read every file of ``records`` into impact series (a UFF file may hold several).
 
     ``force``, ``quantity`` and ``dofs`` (as ``rename``) go to the readers that take
     them; otherwise the labels are renamed afterwards and the force DOF is checked.
-    ``responses`` then keeps the listed outputs of each series.
+    ``responses`` then keeps the listed outputs of each series. ``on_file(label)``, if
+    given, is called before each file is read (progress).
 
     Returns
     -------
@@ -50,6 +53,8 @@ def read_records(records: Records, *, what: str = "records") -> list[tuple[Path,
     """
     out = []
     for path in records.files:
+        if on_file is not None:
+            on_file(f"reading {path.name}")
         where = f"{what} file {str(path)!r}"
         reader = _SERIES_READERS.get(path.suffix.lower())
         if reader is None:
