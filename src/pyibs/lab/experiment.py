@@ -2,9 +2,9 @@
 
 Route from force to samples (exact, no discrete convolution)
 ------------------------------------------------------------
-Each record is computed on the rfft grid of ``N_fft = next_fast_len(N)`` bins, not on
-the imaginary axis but on the damped line ``s = σ + iω`` (σ = 18 / period): there the
-spectrum of a channel is
+Each record is computed on the rfft grid of ``N_fft = next_fast_len(1.5 N)`` bins (the
+period is 1.5 records long), not on the imaginary axis but on the damped line
+``s = σ + iω`` (σ = 15 / period): there the spectrum of a channel is
 
     Y(s) = X(s) · s^p · S(s) · [a₀ H(s) + bending terms](s),     X(s) = fs · G(s) F(s),
 
@@ -14,13 +14,21 @@ with ``F`` the *continuous* transform of the hammer's contact pulses (closed for
 (:func:`pyibs.lab.continuum.receptance`, with the accelerometers' masses on its ends in
 the accelerometer series), ``S`` the sensor's own dynamics and ``p`` = 0, 1, 2 for
 displacement, velocity, acceleration. The inverse FFT of ``Y(s)`` gives the samples of
-``y(t) e^{−σt}``, periodised; the weight e^{−σ·period} = 1.5e-8 suppresses every wrapped
+``y(t) e^{−σt}``, periodised; the weight e^{−σ·period} = 3e-7 suppresses every wrapped
 period, so multiplying by ``e^{σt}`` returns the samples of the causal, non-periodic
-response to 1.5e-8 of its peak, whatever the damping (the lightly damped aluminium and
-steel rods ring far beyond the record). The transform's round-off grows by at most
-``e^{18}``, to ≈ 1e-8 of the peak in double precision, three orders below the quietest
-channel's noise. Both analyser filters are ≥ 90 dB down at fs/2: what lies above is
-dropped, not aliased (:mod:`pyibs.lab.acquisition`).
+response whatever the damping (the lightly damped aluminium and steel rods ring far
+beyond the record). A second error grows with t: the spectrum is cut at fs/2 on the
+damped line rather than on the imaginary axis, and the two cuts differ by what the
+channel holds at fs/2 (below the analyser's 90 dB) times ``e^{σt}``, ≤ e^{10} at the
+record's end. The period and σ balance the two errors: against the band-limited
+response computed on the imaginary axis over a period of seconds, records of the
+idealised laboratory agree to ≤ 5e-7 of their peak (aluminium, POM and steel rods at
+25.6–204.8 kHz, both analysers, every quantity, measured; ``tests/test_lab_effects.py``
+checks ≤ 1e-6; σ · period = 12 on a period of 1.25 records gave 5e-6, the wrapped
+periods' e^{−12}). Round-off, ``e^{10}`` times the unit round-off, is far below, and
+both errors lie orders below the quietest channel's noise. Both analyser filters are
+≥ 90 dB down at fs/2: what lies above is dropped, not aliased
+(:mod:`pyibs.lab.acquisition`).
 
 ``X`` is computed on a short window (80 ms at 102.4 kHz) around each impact, where the
 filtered pulse (with its FIR pre-ringing or elliptic ring-down) lives, and carried to
@@ -87,8 +95,8 @@ PAPER_RODS = {"S1": 0.3, "S2": 0.6, "S0": 0.9}
 
 #: The damped line's period is ``_PADDING`` records long and σ · period = ``_DAMPED_LINE``
 #: (module docstring).
-_PADDING = 1.25
-_DAMPED_LINE = 12.0
+_PADDING = 1.5
+_DAMPED_LINE = 15.0
 
 #: Samples of the window in which a pulse and its filter's transients are computed
 #: (80 ms at 102.4 kHz; the FIR rings for 0.3 ms, the elliptic filter's ring-down falls
