@@ -1,4 +1,10 @@
-"""Tests of the virtual laboratory: truth from physics, statistics from the seed."""
+"""Tests of the virtual laboratory: truth from physics, statistics from the seed.
+
+The structure and statistics of its records, the rod's physics seen in them, the hammer,
+noise, ranges and the configuration's checks. Each effect of the measurement chain has
+its signature test in ``test_lab_effects.py``; the continuum truth (exact receptances,
+their coupling) is ``test_receptance.py``'s.
+"""
 
 from __future__ import annotations
 
@@ -10,6 +16,7 @@ from scipy import integrate
 
 from pyibs.lab import (
     CONTACT_TIME_RANGES,
+    EFFECTS,
     LabConfig,
     RodScenario,
     measure_rod,
@@ -17,8 +24,7 @@ from pyibs.lab import (
 )
 from pyibs.lab import experiment as ex
 from pyibs.lab import hammer as hm
-from pyibs.lab.acquisition import second_order
-from pyibs.lab.rod import rod_receptance
+from pyibs.lab.acquisition import analyser_response
 from pyibs.signals import ImpactTest
 
 from tolerance import rel_err, roundoff_bound
@@ -76,53 +82,52 @@ def test_same_seed_same_records_different_seed_different():
 def test_series_reproducible_on_their_own():
     exp = paper_experiment("pom", "vinyl", seed=5, config=SHORT)
     assert set(exp.rods) == {"S1", "S2", "S0"}
-    assert [exp.rods[k].length for k in ("S1", "S2", "S0")] == [0.3, 0.6, 0.9]
-    alone = measure_rod("S0", 0.9, "pom", "vinyl", seed=5, config=SHORT)
+    assert [exp.rods[k].length for k in ("S1", "S2", "S0")] == pytest.approx([0.3, 0.6, 0.9])
+    ratio = exp.foam_ratios["S0"]  # the reference lies on its own foam pieces
+    assert ratio != 1.0
+    alone = measure_rod("S0", 0.9, "pom", "vinyl", seed=5, config=SHORT, foam_ratio=ratio)
     for q, tests in alone.items():
         for t_alone, t_exp in zip(tests, exp.series["S0"][q], strict=True):
             np.testing.assert_array_equal(t_alone.responses, t_exp.responses)
     assert exp.series["S0"]["velocity"][1].outputs == ("S0:2",)
 
 
-# -- the rod's truth ---------------------------------------------------------------------
+# -- the rod's truth, seen in the records --------------------------------------------
 @pytest.mark.parametrize("material", ["aluminium", "pom"])
 def test_reference_first_eigenfrequency(material):
-    """The 900 mm rod's measured FRF peaks within 1 % of c/(2ℓ) (foam shift ≈ 1e-5)."""
-    cfg = LabConfig(n_impacts=2)  # full 1.2 s records: 0.83 Hz resolution
+    """The 900 mm rod's measured FRF peaks within 1 % of c/(2ℓ).
+
+    The accelerometers' 1.5 g lower it by 2m/M ≈ 1e-3 (POM 2e-3), POM's constant-Q
+    modulus at 780 Hz by 0.24 %; the foam raises it by ≈ 1e-5.
+    """
+    cfg = LabConfig(duration=0.3, n_impacts=2)  # 3.3 Hz bins, zero-padded to 0.8 Hz
     scen = RodScenario("S0", 0.9, material, "vinyl", cfg)
     _, forces, resp = _series(scen, "accelerometers")
     f1 = scen.rod.f1
-    freq = np.fft.rfftfreq(cfg.n_samples, 1 / cfg.fs)
-    spec_f = np.fft.rfft(forces)
-    h1 = (np.conj(spec_f) * np.fft.rfft(resp[:, 0])).sum(0) / (np.abs(spec_f) ** 2).sum(0)
+    n_fft = 4 * cfg.n_samples
+    freq = np.fft.rfftfreq(n_fft, 1 / cfg.fs)
+    spec_f = np.fft.rfft(forces, n_fft)
+    spec_y = np.fft.rfft(resp["acceleration"][:, 0], n_fft)
+    h1 = (np.conj(spec_f) * spec_y).sum(0) / (np.abs(spec_f) ** 2).sum(0)
     band = (freq > 0.5 * f1) & (freq < 1.5 * f1)
     peak = freq[band][np.argmax(np.abs(h1[band]))]
     assert abs(peak / f1 - 1) < 0.01
 
 
-def test_receptance_mass_line_and_first_mode():
-    """Between foam and first mode the rod is a free mass: H ≈ −1/(mω²) at both ends."""
-    scen = RodScenario("S0", 0.9, "aluminium", "steel")
-    modes = scen.modes()
-    assert abs(modes.frequencies[1] / scen.rod.f1 - 1) < 1e-4
-    assert modes.frequencies[-1] >= 1.4 * scen.config.fs
-    w = 2 * np.pi * np.array([200.0])
-    h = rod_receptance(modes, w)
-    m = scen.rod.mass
-    # the elastic modes add the static flexibility ±Σ 2/(m ω_n²) ≈ ℓ/(3EA), ℓ/(6EA)
-    ea = scen.rod.material.E * scen.rod.area
-    expected = -1 / (m * w**2) + np.array([[0.9 / (3 * ea)], [-0.9 / (6 * ea)]])
-    np.testing.assert_allclose(h.real, expected, rtol=2e-3)
+#: Impacts on the axis: no bending, the axial force is the contact force.
+CENTRED = dict(angle_scatter=0.0, offset_scatter=0.0)
 
 
 @pytest.mark.parametrize(("material", "tip"), [("aluminium", "steel"), ("pom", "vinyl")])
 def test_rigid_body_velocity_is_impulse_over_mass(material, tip):
-    """After the impact, the mean velocity over whole wave returns is I cosθ/m."""
-    cfg = dataclasses.replace(SHORT, angle_scatter=0.0, location_scatter=0.0)
+    """After the impact, the mean velocity over whole wave returns is I/m."""
+    cfg = dataclasses.replace(SHORT, **CENTRED)
     scen = RodScenario("S0", 0.9, material, tip, cfg)
     rod = scen.rod
     for series in ("laser:1", "laser:2"):
-        imp, forces, vel = _series(scen, series)
+        imp, forces, out = _series(scen, series)
+        vel = out["velocity"]
+        # the force sensor's resonance has unit static gain: the impulse is kept
         impulse = forces.sum(axis=1) / cfg.fs
         np.testing.assert_allclose(impulse, imp.impulse, rtol=1e-3)
         # the foam's rigid-body mode (ζ = η_f/2) starts to slow the rod down
@@ -141,12 +146,17 @@ def test_rigid_body_velocity_is_impulse_over_mass(material, tip):
 
 @pytest.mark.parametrize(("material", "tip"), [("aluminium", "steel"), ("pom", "vinyl")])
 def test_driving_point_velocity_is_force_over_impedance(material, tip):
-    """Until the wave returns (2ℓ/c), the hammer end moves with v = F/(ρcA)."""
-    cfg = dataclasses.replace(SHORT, angle_scatter=0.0, location_scatter=0.0)
+    """Until the wave returns (2ℓ/c), the hammer end moves with v = F/(ρcA).
+
+    The force sensor's and the decoder's own dynamics are off: the rod's impedance is
+    compared here, the sensors in ``test_lab_effects.py``.
+    """
+    cfg = dataclasses.replace(SHORT.without("force_sensor", "laser_decoder"), **CENTRED)
     scen = RodScenario("S0", 0.9, material, tip, cfg)
     rod = scen.rod
     impedance = rod.material.rho * rod.material.c * rod.area
-    imp, forces, vel = _series(scen, "laser:1")
+    imp, forces, out = _series(scen, "laser:1")
+    vel = out["velocity"]
     for i in range(cfg.n_impacts):
         n0 = cfg.n_pretrigger - 100
         n1 = int((imp.start[i, 0] + 0.9 * rod.t_return) * cfg.fs)
@@ -157,17 +167,21 @@ def test_driving_point_velocity_is_force_over_impedance(material, tip):
 
 
 def test_periodisation_is_undone():
-    """A 50 ms record equals the start of a 0.6 s record of the same impacts (no noise)."""
-    quiet = dict(force_noise=0.0, laser_velocity_noise=0.0, accelerometer_noise=0.0)
-    short = dataclasses.replace(SHORT, n_impacts=2, **quiet)
+    """A 50 ms record equals the start of a 0.6 s record of the same impacts (no noise).
+
+    Each is within 1e-6 of its peak of the band-limited response
+    (``test_lab_effects.py::test_route_matches_the_imaginary_axis``): 2e-6 together.
+    """
+    short = dataclasses.replace(SHORT, n_impacts=2).without("noise", "quantisation")
     long_ = dataclasses.replace(short, duration=0.6)
+    n = short.n_samples
     for material, series in (("aluminium", "accelerometers"), ("pom", "laser:2")):
         a = _series(RodScenario("S0", 0.9, material, "vinyl", short), series)
         b = _series(RodScenario("S0", 0.9, material, "vinyl", long_), series)
-        n = short.n_samples
         np.testing.assert_array_equal(a[0].peak, b[0].peak)
-        for x, y in ((a[1], b[1][..., :n]), (a[2], b[2][..., :n])):
-            np.testing.assert_allclose(x, y, atol=2e-5 * np.abs(y).max())
+        pairs = [(a[1], b[1][..., :n])] + [(a[2][q], b[2][q][..., :n]) for q in a[2]]
+        for x, y in pairs:
+            np.testing.assert_allclose(x, y, rtol=0, atol=2e-6 * np.abs(y).max())
 
 
 # -- hammer --------------------------------------------------------------------------------
@@ -181,14 +195,28 @@ def test_pulse_spectrum_closed_form_matches_quadrature():
     np.testing.assert_allclose(got, ref, rtol=1e-6, atol=1e-9 * abs(ref[0]))
 
 
-def test_windowed_force_spectra_equal_direct_evaluation():
-    scen = RodScenario("S1", 0.3, "aluminium", "steel", LabConfig(duration=0.3))
-    grid = ex._grid(scen.config)
+@pytest.mark.parametrize("analyser", ["delta_sigma", "analog"])
+def test_windowed_force_spectra_equal_direct_evaluation(analyser):
+    """The pulses filtered on an 80 ms window equal the filtered pulses on the whole
+    period of a 0.3 s record, carried to the damped line alike.
+
+    The window drops the band-limited pulse's tails beyond ±40 ms (its spectrum is cut at
+    fs/2, 90–100 dB down) and the elliptic ring-down beyond it (its poles at the band
+    edge ring longest): ≤ 1e-9 of the largest for the FIR, 1e-8 for the elliptic filter
+    (measured 3e-9).
+    """
+    cfg = LabConfig(duration=0.3, analyser=analyser)
+    scen = RodScenario("S1", 0.3, "aluminium", "steel", cfg)
+    grid = ex._grid(cfg)
+    assert grid.n_fft > ex._PULSE_WINDOW  # the windowed path
     imp = scen.draw_impacts(np.random.default_rng(1), 20)
     assert imp.double.any()
-    fast = ex._force_spectra(imp, grid, scen.config.antialias_passband)
-    direct = imp.spectrum(grid.omega) * (grid.gain * grid.fs)
-    np.testing.assert_allclose(fast, direct, atol=1e-6 * np.abs(direct).max())
+    fast = ex._force_spectra(imp, grid, analyser)
+    gain = analyser_response(1j * grid.omega, cfg.fs, analyser)
+    x = np.fft.irfft(imp.spectrum(grid.omega) * (gain * cfg.fs), n=grid.n_fft)
+    direct = np.fft.rfft(x * grid.down, axis=-1)
+    tol = {"delta_sigma": 1e-9, "analog": 1e-8}[analyser]
+    np.testing.assert_allclose(fast, direct, rtol=0, atol=tol * np.abs(direct).max())
 
 
 @pytest.mark.parametrize(("tip", "material"), COMBOS)
@@ -209,16 +237,22 @@ def test_recorded_pulse_width_is_the_contact_time(tip, material):
     for i in np.flatnonzero(~imp.double):
         above = np.flatnonzero(forces[i] > 0.05 * forces[i].max())
         width = (above[-1] - above[0] + 1) / SHORT.fs
-        # sin^1.5 exceeds 5 % of its peak for 91.2 % of its support
-        assert abs(width / (0.912 * imp.duration[i, 0]) - 1) < 0.08
+        # sin^1.5 exceeds 5 % of its peak for 91.2 % of its support; the width is
+        # counted in samples (± 1: 7 % of the 15 samples of steel on aluminium) and the
+        # force sensor's resonance and the FIR round the pulse's edges (≈ 2 %)
+        expected = 0.912 * imp.duration[i, 0]
+        assert abs(width / expected - 1) < 1 / (expected * SHORT.fs) + 0.03
 
 
-def _count_doubles(forces: np.ndarray) -> int:
+def _count_doubles(forces: np.ndarray, fs: float) -> int:
+    """Records with two contacts: runs above 2 % of the peak more than 0.2 ms apart
+    (the drawn gaps are ≥ 0.3 ms; the force sensor's 22 kHz ring-down, 45 µs per
+    period, crosses the level in bursts that this merges)."""
+    gap = round(0.2e-3 * fs)
     count = 0
     for f in forces:
-        above = f > 0.02 * f.max()
-        starts = np.flatnonzero(np.diff(above.astype(int)) == 1)
-        count += starts.size > 1
+        above = np.flatnonzero(f > 0.02 * f.max())
+        count += bool(np.any(np.diff(above) > gap))
     return count
 
 
@@ -230,7 +264,7 @@ def test_double_impact_rates():
         scen = RodScenario("S0", 0.9, "aluminium", tip, cfg)
         imp, forces, _ = _series(scen, "laser:1", seed=11)
         # every drawn double impact shows as two contacts in the record
-        assert _count_doubles(forces) == imp.double.sum()
+        assert _count_doubles(forces, cfg.fs) == imp.double.sum()
         rate = cfg.double_impact_rate(tip)
         sd = np.sqrt(rate * (1 - rate) / n)
         assert abs(imp.double.mean() - rate) < 4 * sd
@@ -247,14 +281,16 @@ def test_noise_levels_in_the_pretrigger():
         (out["velocity"][0].forces, cfg.force_noise),
         (out["velocity"][0].responses, cfg.laser_velocity_noise),
         (out["velocity"][1].responses, cfg.laser_velocity_noise),
+        (out["displacement"][0].responses, cfg.laser_displacement_noise),
         (out["acceleration"][0].responses, cfg.accelerometer_noise),
     ]
     for records, rms in checks:
         assert abs(records[..., quiet].std() / rms - 1) < 0.05
 
 
-def test_noise_is_band_limited_by_the_antialias_filter():
-    cfg = LabConfig(duration=0.2, n_impacts=2)
+@pytest.mark.parametrize("analyser", ["delta_sigma", "analog"])
+def test_noise_is_band_limited_by_the_antialias_filter(analyser):
+    cfg = LabConfig(duration=0.2, n_impacts=2, analyser=analyser)
     (acc,) = measure_rod("S1", 0.3, "aluminium", "vinyl", config=cfg)["acceleration"]
     noise = acc.responses[..., : cfg.n_pretrigger - 500]
     noise = noise * np.hanning(noise.shape[-1])  # against the leakage of a rectangle
@@ -277,8 +313,11 @@ def test_clipping_at_the_range_limit():
         assert (np.abs(records) == limit).sum() > 3
 
 
-def test_laser_displacement_is_the_integral_of_the_velocity(roundoff):
-    out = measure_rod("S0", 0.9, "aluminium", "steel", seed=4, config=SHORT)
+def test_trapezoid_displacement_is_the_integral_of_the_velocity(roundoff):
+    """Without the displacement decoder, displacement is the trapezoid of the velocity
+    record (the former idealisation; ``test_lab_effects.py`` shows its drift)."""
+    cfg = dataclasses.replace(SHORT, displacement_decoder=False)
+    out = measure_rod("S0", 0.9, "aluminium", "steel", seed=4, config=cfg)
     for d, v in zip(out["displacement"], out["velocity"], strict=True):
         ref = integrate.cumulative_trapezoid(v.responses, dx=1 / v.fs, axis=-1, initial=0)
         # two running sums of the same trapezoids: κ = Σ |terms| / |sum| (they cancel)
@@ -290,22 +329,6 @@ def test_laser_displacement_is_the_integral_of_the_velocity(roundoff):
         assert d.units["response"] == "m"
 
 
-def test_gain_scatter_is_small_and_present():
-    """Velocity per impulse right after the impact scatters by the gain (≈ 0.5 %)."""
-    cfg = dataclasses.replace(SHORT, n_impacts=40)
-    scen = RodScenario("S0", 0.9, "aluminium", "vinyl", cfg)
-    imp, forces, vel = _series(scen, "laser:1")
-    n0 = int(np.ceil((imp.start + imp.duration).max() * cfg.fs)) + 10
-    n1 = n0 + round(4 * scen.rod.t_return * cfg.fs)
-    ratio = vel[:, 0, n0:n1].mean(axis=1) / forces.sum(axis=1)
-    spread = ratio.std() / ratio.mean()
-    assert 1e-3 < spread < 0.02
-    quiet = dataclasses.replace(cfg, angle_scatter=0.0, location_scatter=0.0)
-    imp, forces, vel = _series(RodScenario("S0", 0.9, "aluminium", "vinyl", quiet), "laser:1")
-    ratio = vel[:, 0, n0:n1].mean(axis=1) / forces.sum(axis=1)
-    assert ratio.std() / ratio.mean() < spread / 3
-
-
 # -- validation ----------------------------------------------------------------------------
 @pytest.mark.parametrize(
     ("field", "value"),
@@ -315,7 +338,16 @@ def test_gain_scatter_is_small_and_present():
         ("double_impact_rate_steel", 1.5),
         ("force_noise", -1.0),
         ("duration", 0.025),
-        ("antialias_ratio", 0.6),
+        ("analyser", "sigma_delta"),
+        ("adc_bits", 4),
+        ("law", "hysteretic"),
+        ("foam_piece_spread", 1.0),
+        ("cross_axis", 1.0),
+        ("loss_factor", -0.1),
+        ("laser_filter_order", 0),
+        ("force_sensor_resonance", -1.0),
+        ("bending", "yes"),
+        ("rebound_ratio", (0.3, 0.1)),
     ],
 )
 def test_config_rejects_bad_values(field, value):
@@ -323,52 +355,26 @@ def test_config_rejects_bad_values(field, value):
         LabConfig(**{field: value})
 
 
+def test_without_switches_each_effect_off():
+    cfg = LabConfig()
+    ideal = cfg.without(*EFFECTS)
+    for name, (_, settings) in EFFECTS.items():
+        alone = cfg.without(name)
+        for key, value in settings.items():
+            assert getattr(alone, key) == value == getattr(ideal, key)
+            assert getattr(cfg, key) != value  # on by default
+    with pytest.raises(ValueError, match="effect"):
+        cfg.without("gravity")
+
+
 def test_scenario_rejects_unknown_names():
     with pytest.raises(ValueError, match="material"):
-        RodScenario("S1", 0.3, "steel", "steel")
+        RodScenario("S1", 0.3, "wood", "steel")
     with pytest.raises(ValueError, match="tip"):
         measure_rod("S1", 0.3, "pom", "rubber", config=SHORT)
     with pytest.raises(ValueError, match="seed"):
         measure_rod("S1", 0.3, "pom", "steel", seed=-1, config=SHORT)
     with pytest.raises(ValueError, match="series"):
         ex.simulate_series(RodScenario("S1", 0.3, "pom", "steel"), "laser:3", None)
-
-
-def test_receptance_far_modes_interpolated_exactly():
-    scen = RodScenario("S0", 0.9, "pom", "steel", LabConfig(duration=0.3))
-    grid = ex._grid(scen.config)
-    modes = scen.modes()
-    exact = rod_receptance(modes, grid.omega)
-    fast = rod_receptance(modes, grid.omega, smooth_above=0.0)
-    np.testing.assert_allclose(fast, exact, rtol=1e-8, atol=1e-8 * np.abs(exact[:, -1]).max())
-
-
-def test_double_precision_agrees_with_single():
-    quiet = dict(force_noise=0.0, laser_velocity_noise=0.0, accelerometer_noise=0.0)
-    single = dataclasses.replace(SHORT, **quiet)
-    double = dataclasses.replace(single, precision="double")
-    a = measure_rod("S1", 0.3, "pom", "steel", config=single)["acceleration"][0]
-    b = measure_rod("S1", 0.3, "pom", "steel", config=double)["acceleration"][0]
-    np.testing.assert_allclose(a.responses, b.responses, atol=1e-5 * np.abs(b.responses).max())
-    assert not np.array_equal(a.responses, b.responses)
-
-
-def test_sensor_dynamics_filter_the_responses_only():
-    """With sensor dynamics, measured FRF / ideal FRF = the sensor's second-order transfer.
-
-    POM on a heavily damped foam (ζ = 0.9), 0.3 s records: every mode has decayed by
-    the record's end, so the record's spectrum is the response's spectrum.
-    """
-    quiet = dict(force_noise=0.0, accelerometer_noise=0.0, laser_velocity_noise=0.0)
-    ideal = LabConfig(duration=0.3, n_impacts=1, precision="double", foam_loss_factor=1.8, **quiet)
-    with_res = dataclasses.replace(ideal, accelerometer_resonance=30e3, laser_bandwidth=20e3)
-    for series, f_r, zeta in (("accelerometers", 30e3, 0.03), ("laser:1", 20e3, 0.5**0.5)):
-        _, fa, ya = _series(RodScenario("S1", 0.3, "pom", "steel", ideal), series)
-        _, fb, yb = _series(RodScenario("S1", 0.3, "pom", "steel", with_res), series)
-        np.testing.assert_array_equal(fa, fb)  # the force sensor is unaffected
-        freq = np.fft.rfftfreq(ideal.n_samples, 1 / ideal.fs)
-        spec_a, spec_b = np.fft.rfft(ya[0, 0]), np.fft.rfft(yb[0, 0])
-        # away from the nulls of the pulse spectrum, where the ratio is undefined
-        band = (freq > 2e3) & (freq < 35e3) & (np.abs(spec_a) > 1e-3 * np.abs(spec_a).max())
-        expected = second_order(2 * np.pi * freq[band], f_r, zeta)
-        np.testing.assert_allclose(spec_b[band] / spec_a[band], expected, rtol=0.01)
+    with pytest.raises(ValueError, match="quantity"):
+        measure_rod("S1", 0.3, "pom", "steel", config=SHORT, quantities=("strain",))
