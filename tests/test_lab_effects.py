@@ -36,6 +36,9 @@ from tolerance import formula_bound, rel_err
 #: The route's accuracy this file relies on, relative to a record's peak (issue 16's
 #: figure; measured ≤ 5e-7, the module docstring of pyibs.lab.experiment).
 ROUTE = 1e-6
+#: The same for a force record: a compact pulse, nothing rings on (measured ≤ 7e-10
+#: over aluminium, POM and steel at 25.6–204.8 kHz with both analysers).
+FORCE_ROUTE = 1e-8
 #: Noise-free records: the deterministic signatures are not blurred by averaging.
 QUIET = ("noise", "quantisation")
 
@@ -117,7 +120,7 @@ def test_route_matches_the_imaginary_axis(material, fs, analyser):
         ends = [e - 1 for e in ex._SERIES[series][1]]
         for quantity, power in quantities.items():
             x, y = _band_limited_truth(scen, imp, power, period)
-            assert rel_err(forces, x) < ROUTE
+            assert rel_err(forces, x) < FORCE_ROUTE
             err = rel_err(out[quantity], y[:, ends])
             assert err < ROUTE, f"{series} {quantity}: {err:.2e} of the peak"
 
@@ -362,11 +365,11 @@ def test_analysers_differ_before_the_contact(analyser_tests):
             before = np.abs(forces[i, : contact + 1]).max() / np.abs(forces[i]).max()
             earlier = int(np.floor((imp.start[i, 0] - lead) * cfg.fs)) - 1
             if model == "delta_sigma":
-                assert before > 1e-5  # pre-ringing (measured 4e-5 to 7e-5)
+                assert before > 1e3 * FORCE_ROUTE  # pre-ringing (measured 4e-5 to 7e-5)
             else:
-                assert before < 10 * ROUTE * 1e-2  # only the route's error (≈ 6e-10)
+                assert before < FORCE_ROUTE  # causal: only the route's error (6e-10)
             # and nothing at all earlier than the FIR's reach
-            assert np.abs(forces[i, :earlier]).max() < 10 * ROUTE * 1e-2 * np.abs(forces[i]).max()
+            assert np.abs(forces[i, :earlier]).max() < FORCE_ROUTE * np.abs(forces[i]).max()
 
 
 # -- hammer and vibrometer -----------------------------------------------------------------
