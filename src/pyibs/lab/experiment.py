@@ -546,7 +546,7 @@ def chain_experiment(
     if len(lengths) < 2:
         raise ValueError(f"lengths={lengths!r} must hold at least two parts")
     names = [f"S{i + 1}" for i in range(len(lengths))] + ["S0"]
-    all_lengths = (*lengths, float(np.sum(lengths)))
+    all_lengths = (*lengths, round(float(np.sum(lengths)), 9))  # 0.3 + 0.6 is 0.9
     ratios = foam_ratios(names, all_lengths, material, seed, cfg.foam_piece_spread)
     rods, series = {}, {}
     for name, length in zip(names, all_lengths, strict=True):

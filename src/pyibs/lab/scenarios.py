@@ -125,7 +125,7 @@ class Scenario:
     @property
     def reference_length(self) -> float:
         """Length in m of the reference rod S0."""
-        return float(np.sum(self.lengths))
+        return round(float(np.sum(self.lengths)), 9)
 
     @property
     def parts(self) -> tuple[str, ...]:
