@@ -202,12 +202,46 @@ def _driving_points(parts, pairs) -> np.ndarray:
     return np.asarray(values)
 
 
+#: Steps of the kernel gathered at a time by :func:`interface_kernel`: its IRF entries
+#: are read along time and written time-first, a transposition that runs at memory
+#: speed only in blocks that stay in cache (4096 steps of 12 × 12 entries: 4.5 MiB).
+KERNEL_BLOCK = 4096
+
+
 def interface_kernel(system_parts, booleans, n: int) -> np.ndarray:
-    """``Y[j] = Σ_s B^(s) H^(s)[j] B^(s)ᵀ`` for j < n, shape (n, p, p)."""
-    return sum(
-        np.einsum("pa,abj,qb->jpq", b, part.data[:, :, :n], b, optimize=True)
-        for part, b in zip(system_parts, booleans, strict=True)
-    )
+    """``Y[j] = Σ_s B^(s) H^(s)[j] B^(s)ᵀ`` for j < n, shape (n, p, p).
+
+    A part that enters each pair with at most one DOF (every pair between two parts, or
+    to the ground) contributes signed entries of its IRF matrix: they are gathered, not
+    multiplied, in blocks of :data:`KERNEL_BLOCK` steps (the same numbers as the
+    products, without a pass over the whole matrix per pair).
+    """
+    p = booleans[0].shape[0]
+    y = np.zeros((n, p, p))
+    gathers = []
+    for part, b in zip(system_parts, booleans, strict=True):
+        touched = np.flatnonzero(np.any(b != 0, axis=1))
+        if np.all(np.count_nonzero(b[touched], axis=1) == 1):
+            dof = np.argmax(np.abs(b[touched]), axis=1)
+            sign = b[touched, dof]
+            every = touched.size == p and np.array_equal(touched, np.arange(p))
+            gathers.append((part.data, touched, dof, np.outer(sign, sign), every))
+            continue
+        cols = np.flatnonzero(np.any(b != 0, axis=0))
+        bc = b[:, cols]
+        h = part.data[np.ix_(cols, cols)][:, :, :n]
+        y[: h.shape[2]] += np.einsum("pa,abj,qb->jpq", bc, h, bc, optimize=True)
+    for k0 in range(0, n, KERNEL_BLOCK):
+        for data, touched, dof, signs, every in gathers:
+            k1 = min(k0 + KERNEL_BLOCK, n, data.shape[2])
+            if k1 <= k0:
+                continue
+            block = data[dof[:, None], dof[None, :], k0:k1].transpose(2, 0, 1) * signs
+            if every:
+                y[k0:k1] += block
+            else:
+                y[k0:k1, touched[:, None], touched[None, :]] += block
+    return y
 
 
 def system_kernel(system: System, n: int) -> np.ndarray:

@@ -94,24 +94,36 @@ def _solve(
     free: np.ndarray | None = None,
     initial_gaps: np.ndarray | None = None,
     law_tolerance: float = RTOL,
+    rows: np.ndarray | None = None,
 ):
     """Multipliers and responses for stacked load cases.
 
     ``forces`` is (n_dofs_total, n_cases, L). Returns the method name, the Volterra
-    solution (λ as (n_lambda, p, n_cases)) and responses (n_dofs_total, n_cases, n_resp).
+    solution (λ as (n_lambda, p, n_cases)) and responses (len(rows), n_cases, n_resp) at
+    the DOFs ``rows`` (indices into ``system.labels``; default all of them).
     ``free`` (n_dofs_total, ≥ max(n_lambda + delay, n_resp)) holds free responses added
     to the uncoupled ones; ``initial_gaps`` (p, 2) the pairs' displacement and velocity
     gap at sample 0, read by interface laws (single load case only).
+
+    Only what a result needs is convolved: the uncoupled gap from the interface rows
+    and the loaded columns of each part's IRF matrix, the responses from the requested
+    rows and the loaded and interface columns.
     """
     dt, d = system.dt, system.delay
+    n_total = len(system.labels)
+    rows = np.arange(n_total) if rows is None else np.asarray(rows, dtype=int)
     name, solver = choose_solver(method, n_lambda, len(system.pairs), nonlinear=system.nonlinear)
-    splits = np.cumsum([p.n_inputs for p in system.parts])[:-1]
-    f_parts = np.split(forces, splits, axis=0)
-    # the gap of the uncoupled parts needs only their interface rows B H
-    g0 = sum(
-        convolve_arrays(np.einsum("pa,abn->pbn", b, p.data), f, n_lambda + d, dt=dt, delay=d)
-        for p, b, f in zip(system.parts, system.booleans, f_parts, strict=True)
-    )  # (p, c, n)
+    sizes = [p.n_inputs for p in system.parts]
+    starts = np.r_[0, np.cumsum(sizes)[:-1]]
+    f_parts = np.split(forces, starts[1:], axis=0)
+    loaded = [np.flatnonzero(f.any(axis=(1, 2))) for f in f_parts]
+    ports = [np.flatnonzero(np.any(b != 0, axis=0)) for b in system.booleans]
+    g0 = np.zeros((len(system.pairs), forces.shape[1], n_lambda + d))
+    for p, b, f, load, port in zip(
+        system.parts, system.booleans, f_parts, loaded, ports, strict=True
+    ):
+        u = convolve_arrays(p.data, f[load], n_lambda + d, dt=dt, delay=d, rows=port, cols=load)
+        g0 += np.einsum("pa,acn->pcn", b[:, port], u)
     free_gap = None
     if free is not None:
         b_all = np.concatenate(system.booleans, axis=1)
@@ -138,17 +150,22 @@ def _solve(
     else:
         sol = solver(y, rhs, guard)
     lam = sol.x.transpose(1, 2, 0)  # (p, c, n)
-    # each part answers its external and interface forces together: one convolution
-    n_load = max(forces.shape[2], n_lambda)
-    responses = []
-    for part, b, f in zip(system.parts, system.booleans, f_parts, strict=True):
-        load = np.zeros((part.n_inputs, forces.shape[1], n_load))
-        load[:, :, : f.shape[2]] = f
-        load[:, :, :n_lambda] += np.einsum("pa,pcn->acn", b, lam)
-        responses.append(convolve_arrays(part.data, load, n_resp, dt=dt, delay=d))
-    resp = np.concatenate(responses, axis=0)
+    # each part answers its external forces and its interface forces B^(s)ᵀ λ
+    resp = np.zeros((rows.size, forces.shape[1], n_resp))
+    for s, (part, b, f, load, port) in enumerate(
+        zip(system.parts, system.booleans, f_parts, loaded, ports, strict=True)
+    ):
+        mine = (rows >= starts[s]) & (rows < starts[s] + sizes[s])
+        if not mine.any():
+            continue
+        local = rows[mine] - starts[s]
+        kw = {"dt": dt, "delay": d, "rows": local}
+        out = convolve_arrays(part.data, f[load], n_resp, cols=load, **kw)
+        b_lam = np.einsum("pa,pcn->acn", b[:, port], lam)
+        out += convolve_arrays(part.data, b_lam, n_resp, cols=port, **kw)
+        resp[mine] = out
     if free is not None:
-        resp += free[:, None, :n_resp]
+        resp += free[rows, None, :n_resp]
     return name, sol, resp
 
 
@@ -191,6 +208,22 @@ def _initial_gaps(system: System, initial_gaps) -> np.ndarray | None:
     return gaps0
 
 
+def _outputs(system: System, outputs) -> tuple[str, ...]:
+    """:func:`couple`'s ``outputs``, validated: labels of the coupled parts, no repeats."""
+    if outputs is None:
+        return system.labels
+    if isinstance(outputs, str):
+        raise ValueError(f"outputs={outputs!r} must be a sequence of DOF labels, not a string")
+    labels = tuple(outputs)
+    unknown = [lab for lab in labels if lab not in system.labels]
+    if unknown:
+        raise ValueError(f"outputs names unknown DOF(s) {unknown}; known: {system.labels}")
+    repeated = sorted({lab for lab in labels if labels.count(lab) > 1})
+    if repeated:
+        raise ValueError(f"outputs names DOF(s) {repeated} more than once")
+    return labels
+
+
 def _zero_after_divergence(sol, resp: np.ndarray, n: int) -> None:
     """Zero the responses after a diverged coupling's valid steps (in place) and warn."""
     if not sol.stable:
@@ -215,6 +248,7 @@ def couple(
     free_responses: Mapping[str, np.ndarray] | None = None,
     initial_gaps: np.ndarray | None = None,
     law_tolerance: float = RTOL,
+    outputs: Sequence[str] | None = None,
 ) -> Coupled:
     """Couple substructure IRFs with interface forces (Impulse-Based Substructuring).
 
@@ -263,11 +297,18 @@ def couple(
         responses and must agree.
     law_tolerance : float
         Relative tolerance of the per-step solve of interface laws.
+    outputs : sequence of str, optional
+        DOF labels whose responses to compute, in this order (default: every DOF of
+        every part). The multipliers, gaps and verdict do not depend on it, and each
+        response is the one the default computes; asking for few saves most of the
+        time and memory of a long coupling (its convolutions of the IRF matrices), and
+        an empty sequence returns the interface forces alone.
 
     Returns
     -------
     Coupled
-        Responses at every DOF, interface forces, gaps and the stability verdict. A
+        Responses at the DOFs asked for (every DOF by default), interface forces, gaps
+        and the stability verdict. A
         diverging coupling (see :class:`pyibs._volterra.DivergenceGuard`) stops, warns
         with :class:`InstabilityWarning` and returns zeros after ``n_valid``.
 
@@ -285,6 +326,8 @@ def couple(
     if free is not None:
         system = with_joint_laws(system)
     gaps0 = _initial_gaps(system, initial_gaps)
+    labels = _outputs(system, outputs)
+    index = {lab: k for k, lab in enumerate(system.labels)}
     name, sol, resp = _solve(
         system,
         f[:, None, :],
@@ -294,13 +337,14 @@ def couple(
         free=free,
         initial_gaps=gaps0,
         law_tolerance=law_tolerance,
+        rows=np.array([index[lab] for lab in labels], dtype=int),
     )
     _zero_after_divergence(sol, resp, n)
     lam = sol.x[:, :, 0].T
     # the residual a step closes is −(predicted gap)/dt
     gaps = -sol.residual[:, :, 0].T * system.dt
     return Coupled(
-        responses={lab: resp[k, 0] for k, lab in enumerate(system.labels)},
+        responses={lab: resp[k, 0] for k, lab in enumerate(labels)},
         interface_forces=lam,
         gaps=gaps,
         dt=system.dt,

@@ -11,7 +11,7 @@ round-off.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Literal
 
@@ -38,6 +38,8 @@ def convolve_arrays(
     dt: float = 1.0,
     delay: int = 1,
     method: Literal["auto", "direct", "fft"] = "auto",
+    rows: Sequence[int] | None = None,
+    cols: Sequence[int] | None = None,
 ) -> np.ndarray:
     """Stacked discrete convolution, the kernel under :func:`convolve`.
 
@@ -46,7 +48,8 @@ def convolve_arrays(
     h : ndarray, shape (n_out, n_in, n_h)
         IRF samples.
     f : ndarray, shape (n_in, n_cases, n_f)
-        Force samples of ``n_cases`` independent load cases.
+        Force samples of ``n_cases`` independent load cases (``len(cols)`` inputs when
+        ``cols`` is given).
     n_steps : int
         Number of response samples to return.
     dt : float
@@ -55,43 +58,92 @@ def convolve_arrays(
         Index convention.
     method : {"auto", "direct", "fft"}
         Evaluation path.
+    rows, cols : sequence of int, optional
+        Convolve only the entries ``h[rows][:, cols]``, without copying more of ``h``
+        than one block of rows at a time (the coupling's responses at a few DOFs).
 
     Returns
     -------
-    ndarray, shape (n_out, n_cases, n_steps)
+    ndarray, shape (len(rows) or n_out, n_cases, n_steps)
         ``y[k]`` for ``k = 0 .. n_steps-1``; terms that would need ``h`` or ``f`` beyond
         their stored length are zero.
+
+    Inputs whose forces are zero throughout contribute nothing and are skipped, and so
+    are the forces' trailing zeros (an impact is short, its record is not); "auto"
+    chooses the path by the lengths that remain. The FFT path transforms
+    :data:`FFT_BLOCK_BYTES` of spectra of ``h`` at a time, so its memory stays bounded
+    whatever the number of outputs.
     """
-    n_out, n_in, _n_h = h.shape
+    rows = np.arange(h.shape[0]) if rows is None else np.asarray(rows, dtype=int)
+    cols = np.arange(h.shape[1]) if cols is None else np.asarray(cols, dtype=int)
     n_cases = f.shape[1]
     # only samples that can reach y[n_steps-1] matter
     n_need = max(n_steps - delay, 0)
-    h = h[:, :, :n_need]
+    out = np.zeros((rows.size, n_cases, n_steps))
     f = f[:, :, :n_need]
-    out = np.zeros((n_out, n_cases, n_steps))
-    if n_need == 0 or h.shape[2] == 0 or f.shape[2] == 0:
+    loaded = f.any(axis=(1, 2)) if f.size else np.zeros(f.shape[0], dtype=bool)
+    if rows.size == 0 or not loaded.any() or h.shape[2] == 0:
         return out
-    lh, lf = h.shape[2], f.shape[2]
+    f, cols = f[loaded], cols[loaded]
+    lf = int(np.flatnonzero(f.any(axis=(0, 1)))[-1]) + 1
+    f = f[:, :, :lf]
+    lh = min(h.shape[2], n_need)
     if method == "auto":
         method = "direct" if lh * lf <= DIRECT_MAX_WORK else "fft"
+    n_copy = min(n_steps - delay, lh + lf - 1)
+    target = out[:, :, delay : delay + n_copy]
     if method == "direct":
-        c = np.zeros((n_out, n_cases, lh + lf - 1))
-        for o in range(n_out):
-            for i in range(n_in):
-                if not h[o, i].any():
+        c = np.zeros((rows.size, n_cases, lh + lf - 1))
+        for o, row in enumerate(rows):
+            for i, col in enumerate(cols):
+                if not h[row, col, :lh].any():
                     continue
                 for j in range(n_cases):
-                    c[o, j] += np.convolve(h[o, i], f[i, j])
+                    c[o, j] += np.convolve(h[row, col, :lh], f[i, j])
+        np.multiply(c[:, :, :n_copy], dt, out=target)
     elif method == "fft":
-        n_fft = sfft.next_fast_len(lh + lf - 1, real=True)
-        hf = sfft.rfft(h, n_fft, axis=-1)
-        ff = sfft.rfft(f, n_fft, axis=-1)
-        c = sfft.irfft(np.einsum("oiw,icw->ocw", hf, ff), n_fft, axis=-1)
+        _fft_convolve(h, rows, cols, f, lh, target, dt)
     else:
         raise ValueError(f"method={method!r} must be one of ('auto', 'direct', 'fft')")
-    n_copy = min(n_steps - delay, c.shape[2])
-    out[:, :, delay : delay + n_copy] = c[:, :, :n_copy] * dt
     return out
+
+
+#: Bytes of IRF spectra the FFT path of :func:`convolve_arrays` holds at a time: large
+#: enough for long blocks of BLAS-friendly work, small enough to stay far below the
+#: size of the IRF matrix itself (12 × 12 entries of 2¹⁷ samples take 150 MB as data,
+#: 300 MB as spectra).
+FFT_BLOCK_BYTES = 2**25
+
+
+def _fft_convolve(h, rows, cols, f, lh: int, target: np.ndarray, dt: float) -> None:
+    """``target = dt · (h[rows][:, cols, :lh] * f)[..., :n]`` (linear convolutions, n the
+    length of ``target``) by FFT, the rows of ``h`` in blocks."""
+    lf, n = f.shape[2], target.shape[2]
+    n_fft = sfft.next_fast_len(lh + lf - 1, real=True)
+    n_w = n_fft // 2 + 1
+    ff = sfft.rfft(f, n_fft, axis=-1)  # (n_in, c, w), once for every block of rows
+    block = max(1, FFT_BLOCK_BYTES // (16 * n_w * cols.size))
+    pad = np.zeros((min(block, rows.size), cols.size, n_fft))
+    spec = np.empty((pad.shape[0], cols.size, n_w), dtype=complex)
+    for o0 in range(0, rows.size, block):
+        o1 = min(o0 + block, rows.size)
+        for o, row in enumerate(rows[o0:o1]):
+            for i, col in enumerate(cols):
+                pad[o, i, :lh] = h[row, col, :lh]  # the tail stays zero
+        hf = _rfft(pad[: o1 - o0], spec[: o1 - o0])
+        c = sfft.irfft(np.einsum("oiw,icw->ocw", hf, ff), n_fft, axis=-1)
+        np.multiply(c[:, :, :n], dt, out=target[o0:o1])
+
+
+# numpy >= 2 writes FFTs into a given buffer: reusing it saves the page faults of a fresh
+# output per block, a third of the transform's time at 2¹⁸ points
+_FFT_OUT = np.lib.NumpyVersion(np.__version__) >= "2.0.0"
+
+
+def _rfft(x: np.ndarray, out: np.ndarray) -> np.ndarray:
+    if _FFT_OUT:
+        return np.fft.rfft(x, axis=-1, out=out)
+    return sfft.rfft(x, axis=-1)  # pragma: no cover - numpy < 2
 
 
 def convolve(

@@ -5,6 +5,11 @@ The IRF uses the shifted-force Dirac: the Newmark run is driven by ``f_N[1] = 1/
 ``f[k]`` is then reproduced exactly by the paper's convolution (delay 1) when the Newmark
 reference is driven with ``f_N[k] = f[k-1]``: both are the same linear recursion. With this
 convention even displacement IRFs have ``h[0] > 0``.
+
+The same samples are the delay-0 IRF (``delay=0``): its convolution
+``y[k] = Σ_{i≤k} h[k-i] f[i] dt`` is the Newmark run driven by ``f_N[k+1] = f[k]`` read
+one step later, ``y[k] = y_N[k+1]`` (:func:`newmark_response` with ``delay=0``), and
+``h[0]`` is the trapezoidal rule's direct term.
 """
 
 from __future__ import annotations
@@ -68,8 +73,10 @@ def newmark_irf(
     n_samples: int,
     quantity: Quantity,
     dofs: Sequence[str] | None = None,
+    *,
+    delay: int = 1,
 ) -> ImpulseResponse:
-    """Delay-1 IRF matrix of an FE model at the given DOFs by Newmark integration.
+    """IRF matrix of an FE model at the given DOFs by Newmark integration.
 
     Parameters
     ----------
@@ -82,8 +89,11 @@ def newmark_irf(
     dofs : sequence of str, optional
         Labelled DOFs for inputs and outputs (square matrix); default: every label
         ending in ":1" or ":2" (the rod ends).
+    delay : {0, 1}
+        Index convention of the result (module docstring): the same samples either way.
     """
     dt = v.positive("dt", dt)
+    v.choice("delay", delay, (0, 1))
     n = v.positive_int("n_samples", n_samples)
     v.choice("quantity", quantity, v.QUANTITIES)
     dofs = tuple(dofs) if dofs is not None else _ports(model)
@@ -91,7 +101,7 @@ def newmark_irf(
     loads = np.zeros((len(model.labels), len(dofs), n + 1))
     loads[idx, np.arange(len(dofs)), 1] = 1.0 / dt
     y = newmark_run(model, loads, dt)[quantity]
-    return ImpulseResponse(y[idx][:, :, 1:], dt, dofs, dofs, quantity, delay=1)
+    return ImpulseResponse(y[idx][:, :, 1:], dt, dofs, dofs, quantity, delay=delay)
 
 
 def newmark_response(
@@ -100,22 +110,28 @@ def newmark_response(
     dt: float,
     n_steps: int,
     quantity: Quantity,
+    *,
+    delay: int = 1,
 ) -> dict[str, np.ndarray]:
-    """Newmark response to ``f[k]``, aligned with the delay-1 convolution.
+    """Newmark response to ``f[k]``, aligned with the convolution of ``delay``.
 
-    The run is driven with ``f_N[k] = f[k-1]``. Returns ``{label: y[0 .. n_steps-1]}`` for
-    every labelled DOF of the model.
+    The run is driven with ``f_N[k] = f[k-1]``; delay 1 returns ``y[k] = y_N[k]``, delay 0
+    ``y[k] = y_N[k+1]`` (the response of :func:`newmark_irf` parts of that convention).
+    Returns ``{label: y[0 .. n_steps-1]}`` for every labelled DOF of the model.
     """
     dt = v.positive("dt", dt)
     n = v.positive_int("n_steps", n_steps)
     v.choice("quantity", quantity, v.QUANTITIES)
+    v.choice("delay", delay, (0, 1))
+    skip = 1 - delay
+    n += skip
     loads = np.zeros((len(model.labels), 1, n))
     for lab, f in forces.items():
         (k,) = model.index([lab])
         arr = v.finite_array(f"forces[{lab!r}]", f, ndim=1)[: n - 1]
         loads[k, 0, 1 : 1 + arr.size] = arr
     y = newmark_run(model, loads, dt)[quantity]
-    return {lab: y[k, 0] for k, lab in enumerate(model.labels)}
+    return {lab: y[k, 0, skip:] for k, lab in enumerate(model.labels)}
 
 
 def _ports(model: FEModel) -> tuple[str, ...]:
