@@ -178,7 +178,8 @@ def bending_matrices(
         gamma = -mu * phi / L * np.array([1.0, L / 2, -1.0, L / 2])
         k = k + kga * L * np.outer(gamma, gamma)
     m = rho_a * (n_w * wq) @ n_w.T + rho_i * (n_t * wq) @ n_t.T
-    return k, m
+    # symmetric to the last bit: the two triangles of a product round alike only so
+    return 0.5 * (k + k.T), 0.5 * (m + m.T)
 
 
 def beam_element(
