@@ -25,10 +25,12 @@ import tracemalloc
 import numpy as np
 import scipy.linalg as sla
 
-import pyibs.assembly
-from pyibs import couple
+import pyibs._volterra
+from bench_couple_before import couple_before
+from pyibs import ImpulseResponse, couple
 from pyibs.assembly import boolean_matrices
-from pyibs.models import EN_AW_7075, Rod, bar, newmark_irf
+from pyibs.models import EN_AW_7075, Rod, bar, frame_and_beam, newmark_irf
+from pyibs.models.newmark import newmark_run
 
 DT = 1.0 / 102_400
 EXPONENTS = range(10, 18)
@@ -95,7 +97,7 @@ def timed(fn):
 SOLVER_TIMES: list[float] = []
 
 
-def _timed_solve_fast(y, r, guard, _inner=pyibs.assembly.solve_fast):
+def _timed_solve_fast(y, r, guard, _inner=pyibs._volterra.solve_fast):
     t0 = time.perf_counter()
     out = _inner(y, r, guard)
     SOLVER_TIMES.append(time.perf_counter() - t0)
@@ -194,11 +196,103 @@ def exponent(rows, n_pairs, key="fast", lo=2**15, hi=2**17) -> float | None:
     return float(np.polyfit(k, t, 1)[0])
 
 
+# ------------------------------------------------------------- the 3-D assembly (issue 19)
+#: the load and the response DOFs of the 3-D benchmark beside the 12 interface DOFs
+FRAME_PORTS = {"A": ("A:2+Z",), "B": ("B:7+Z",)}
+#: the responses a user asks for with ``outputs=``
+FRAME_OUTPUTS = ("A:2+Z", "B:7+Z")
+
+
+def frame_setup(n_samples: int):
+    """Parts, interface and forces of the 3-D benchmark: :func:`pyibs.models.frame_and_beam`
+    (54 and 48 coordinates), velocity Newmark IRFs at the 12 interface DOFs of each part
+    plus its port (13 × 13 per part), a Hann force of 20 samples at the frame's corner.
+
+    The IRF columns are integrated seven at a time: the Newmark run of all 13 at 2^17
+    steps would hold 4.5 GB of coordinate histories, one per column take 13 loops."""
+    asm = frame_and_beam()
+    parts = []
+    for model, name in zip(asm.models, "AB", strict=True):
+        side = 0 if name == "A" else 1
+        dofs = (*(pair[side] for pair in asm.interface), *FRAME_PORTS[name])
+        idx = model.index(dofs)
+        data = np.empty((len(dofs), len(dofs), n_samples))
+        for c0 in range(0, len(dofs), 7):
+            cols = idx[c0 : c0 + 7]
+            loads = np.zeros((len(model.labels), len(cols), n_samples + 1))
+            loads[cols, np.arange(len(cols)), 1] = 1.0 / DT
+            run_ = newmark_run(model, loads, DT)["velocity"]
+            data[:, c0 : c0 + len(cols)] = run_[idx][:, :, 1:]
+        parts.append(ImpulseResponse(data, DT, dofs, dofs, "velocity"))
+    return parts, list(asm.interface), {"A:2+Z": 100.0 * np.hanning(20)}
+
+
+def frame_table(exponents, repeat: int, budget: float = 40.0) -> None:
+    """Before (the full-matrix convolutions, :mod:`bench_couple_before`) and after, side
+    by side in this process: whole ``couple`` call with every response, with
+    ``outputs=`` two, the solver inside, peak traced memory of each, and agreement."""
+    t0 = time.perf_counter()
+    parts, interface, forces = frame_setup(2 ** max(exponents))
+    print(
+        f"3-D benchmark IRFs (2 x 13 x 13 x 2^{max(exponents)}): {time.perf_counter() - t0:.1f} s"
+    )
+    print(
+        "| K | pairs | before s | before solver s | after s | after solver s | outputs=2 s "
+        "| after / solver | outputs=2 / solver | before MiB | after MiB | outputs=2 MiB "
+        "| max rel. Δ responses | max rel. Δ λ |"
+    )
+    print("|---" * 14 + "|")
+    for e in exponents:
+        k = 2**e
+        sub = [p.truncated(k) for p in parts]
+        calls = {
+            "before": lambda sub=sub: couple_before(sub, interface, forces, method="fast"),
+            "after": lambda sub=sub: couple(sub, interface, forces, method="fast"),
+            "outputs": lambda sub=sub: couple(
+                sub, interface, forces, method="fast", outputs=FRAME_OUTPUTS
+            ),
+        }
+        best = {key: (np.inf, np.inf) for key in calls}
+        spent, results = 0.0, {}
+        for r in range(repeat):
+            for key, fn in calls.items():  # round-robin: a burst of load spoils one round
+                SOLVER_TIMES.clear()
+                t, results[key] = timed(fn)
+                spent += t
+                best[key] = (min(best[key][0], t), min(best[key][1], SOLVER_TIMES[-1]))
+            if spent > budget and r >= 2:
+                break
+        mem = {key: peak_memory(fn) for key, fn in calls.items()}
+        before, after = results["before"], results["after"]
+        d_resp = max(rel(after.responses[lab], before.responses[lab]) for lab in before.labels)
+        d_resp = max(
+            d_resp,
+            *(
+                rel(results["outputs"].responses[lab], after.responses[lab])
+                for lab in FRAME_OUTPUTS
+            ),
+        )
+        d_lam = rel(after.interface_forces, before.interface_forces)
+        solver = best["after"][1]
+        print(
+            f"| 2^{e} | {len(interface)} | {best['before'][0]:.3f} | {best['before'][1]:.3f} "
+            f"| {best['after'][0]:.3f} | {solver:.3f} | {best['outputs'][0]:.3f} "
+            f"| {best['after'][0] / solver:.2f} | {best['outputs'][0] / solver:.2f} "
+            f"| {mem['before']:.0f} | {mem['after']:.0f} | {mem['outputs']:.0f} "
+            f"| {d_resp:.1e} | {d_lam:.1e} |",
+            flush=True,
+        )
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--pairs", type=int, nargs="+", default=[1, 3, 12])
     parser.add_argument("--max-exponent", type=int, default=max(EXPONENTS))
     parser.add_argument("--repeat", type=int, default=7, help="best of N for fast")
+    parser.add_argument(
+        "--frame", action="store_true", help="the 3-D benchmark assembly (issue 19) instead"
+    )
+    parser.add_argument("--frame-exponents", type=int, nargs="+", default=[15, 16, 17])
     args = parser.parse_args(argv)
     exps = [e for e in EXPONENTS if e <= args.max_exponent]
     print(
@@ -207,11 +301,15 @@ def main(argv=None) -> int:
         "(fewer beyond 3 s)"
     )
     print(HEADER)
-    pyibs.assembly.solve_fast = _timed_solve_fast  # times the solver inside ``couple``
+    # times the solver inside ``couple`` (which picks it through choose_solver)
+    pyibs._volterra.solve_fast = _timed_solve_fast
     try:
+        if args.frame:
+            frame_table(args.frame_exponents, args.repeat)
+            return 0
         rows = run(args.pairs, exps, args.repeat)
     finally:
-        pyibs.assembly.solve_fast = _timed_solve_fast.__defaults__[0]
+        pyibs._volterra.solve_fast = _timed_solve_fast.__defaults__[0]
     for n_pairs in args.pairs:
         ex, ex_solver = exponent(rows, n_pairs), exponent(rows, n_pairs, "solver")
         if ex is not None:

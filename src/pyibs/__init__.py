@@ -38,7 +38,7 @@ Coupling (pyibs.assembly, pyibs.joints, pyibs.stability)
 
 Library modules and subpackages imported on demand
     pyibs.pipeline      one Settings object; identify_part: raw records of a part → IRF
-    pyibs.models        materials, FE bars, Newmark IRFs and reference responses;
+    pyibs.models        materials, FE bars, 3-D frames, Newmark IRFs and references;
                         numerical_part for hybrid coupling, non-linear Newmark reference
     pyibs.lab           the virtual hammer-test laboratory of the paper's experiment
     pyibs.io            read / write: native .npz, UFF 58/58b, CSV, MAT, SEP-005
