@@ -14,6 +14,14 @@ history sum of every part is one ``einsum`` over the whole history of full-DOF I
 matrices, then gap, multiplier (factored once) and corrector. It is O(K²) with a large
 constant, so it runs only up to :data:`PLAIN_MAX` steps per case; stepping up to
 :data:`STEPPING_MAX`. Run: ``python benchmarks/bench_couple.py`` (a few minutes).
+
+``--frame`` (issue 19) runs instead the 3-D benchmark assembly
+(:func:`pyibs.models.frame_and_beam`: an L-frame and a beam bolted at two points, 12
+interface pairs, 54 and 48 coordinates, IRFs at the 13 interface and port DOFs of each
+part) at 2^15 … 2^17 steps, and the 12-pair bars at 2^17: ``couple`` before issue 19
+(:mod:`bench_couple_before`, the same solver) and after, with every response and with
+``outputs=`` two, side by side in one process (about 6 minutes, most of it the
+Newmark IRFs of the frame).
 """
 
 from __future__ import annotations
@@ -21,6 +29,7 @@ from __future__ import annotations
 import argparse
 import time
 import tracemalloc
+from pathlib import Path
 
 import numpy as np
 import scipy.linalg as sla
@@ -227,19 +236,16 @@ def frame_setup(n_samples: int):
     return parts, list(asm.interface), {"A:2+Z": 100.0 * np.hanning(20)}
 
 
-def frame_table(exponents, repeat: int, budget: float = 40.0) -> None:
+def side_by_side(title, parts, interface, forces, outputs, exponents, repeat, budget=40.0):
     """Before (the full-matrix convolutions, :mod:`bench_couple_before`) and after, side
-    by side in this process: whole ``couple`` call with every response, with
-    ``outputs=`` two, the solver inside, peak traced memory of each, and agreement."""
-    t0 = time.perf_counter()
-    parts, interface, forces = frame_setup(2 ** max(exponents))
+    by side in this process, best of ``repeat`` round-robin runs (fewer once ``budget``
+    s are spent on a row): whole ``couple`` call with every response, with ``outputs``,
+    the solver inside each, peak traced memory of each, and their agreement."""
+    print(f"\n{title}\n")
     print(
-        f"3-D benchmark IRFs (2 x 13 x 13 x 2^{max(exponents)}): {time.perf_counter() - t0:.1f} s"
-    )
-    print(
-        "| K | pairs | before s | before solver s | after s | after solver s | outputs=2 s "
-        "| after / solver | outputs=2 / solver | before MiB | after MiB | outputs=2 MiB "
-        "| max rel. Δ responses | max rel. Δ λ |"
+        "| K | pairs | before s | before solver s | after s | after solver s "
+        f"| outputs={len(outputs)} s | after / solver | outputs / solver | before MiB "
+        "| after MiB | outputs MiB | max rel. Δ responses | max rel. Δ λ |"
     )
     print("|---" * 14 + "|")
     for e in exponents:
@@ -249,7 +255,7 @@ def frame_table(exponents, repeat: int, budget: float = 40.0) -> None:
             "before": lambda sub=sub: couple_before(sub, interface, forces, method="fast"),
             "after": lambda sub=sub: couple(sub, interface, forces, method="fast"),
             "outputs": lambda sub=sub: couple(
-                sub, interface, forces, method="fast", outputs=FRAME_OUTPUTS
+                sub, interface, forces, method="fast", outputs=outputs
             ),
         }
         best = {key: (np.inf, np.inf) for key in calls}
@@ -263,15 +269,9 @@ def frame_table(exponents, repeat: int, budget: float = 40.0) -> None:
             if spent > budget and r >= 2:
                 break
         mem = {key: peak_memory(fn) for key, fn in calls.items()}
-        before, after = results["before"], results["after"]
+        before, after, some = results["before"], results["after"], results["outputs"]
         d_resp = max(rel(after.responses[lab], before.responses[lab]) for lab in before.labels)
-        d_resp = max(
-            d_resp,
-            *(
-                rel(results["outputs"].responses[lab], after.responses[lab])
-                for lab in FRAME_OUTPUTS
-            ),
-        )
+        d_some = max(rel(some.responses[lab], after.responses[lab]) for lab in outputs)
         d_lam = rel(after.interface_forces, before.interface_forces)
         solver = best["after"][1]
         print(
@@ -279,9 +279,57 @@ def frame_table(exponents, repeat: int, budget: float = 40.0) -> None:
             f"| {best['after'][0]:.3f} | {solver:.3f} | {best['outputs'][0]:.3f} "
             f"| {best['after'][0] / solver:.2f} | {best['outputs'][0] / solver:.2f} "
             f"| {mem['before']:.0f} | {mem['after']:.0f} | {mem['outputs']:.0f} "
-            f"| {d_resp:.1e} | {d_lam:.1e} |",
+            f"| {max(d_resp, d_some):.1e} | {d_lam:.1e} |",
             flush=True,
         )
+
+
+def frame_table(exponents, repeat: int, cache: str | None = None) -> None:
+    """The 3-D benchmark (issue 19) and, at 2^17 steps, the 12-pair bars of the table
+    above, each before and after. ``cache``: an .npz file keeping the frame's IRFs
+    between runs (minutes of Newmark integration)."""
+    t0 = time.perf_counter()
+    n = 2 ** max(exponents)
+    if cache and Path(cache).exists():
+        interface, forces = list(frame_and_beam().interface), {"A:2+Z": 100.0 * np.hanning(20)}
+        with np.load(cache) as z:
+            parts = [
+                ImpulseResponse(z[k], DT, tuple(z[f"{k}_dofs"]), tuple(z[f"{k}_dofs"]), "velocity")
+                for k in "AB"
+            ]
+        if parts[0].n_samples < n:
+            raise SystemExit(f"{cache} holds {parts[0].n_samples} samples, fewer than {n}")
+    else:
+        parts, interface, forces = frame_setup(n)
+        if cache:
+            np.savez(
+                cache,
+                **{k: p.data for k, p in zip("AB", parts, strict=True)},
+                **{f"{k}_dofs": np.array(p.inputs) for k, p in zip("AB", parts, strict=True)},
+            )
+    print(
+        f"3-D benchmark IRFs (2 x 13 x 13 x 2^{max(exponents)}): {time.perf_counter() - t0:.1f} s"
+    )
+    side_by_side(
+        "frame_and_beam(), 2 x 13 IRF DOFs, 12 pairs, outputs = FRAME_OUTPUTS",
+        parts,
+        interface,
+        forces,
+        FRAME_OUTPUTS,
+        exponents,
+        repeat,
+    )
+    del parts
+    bars, interface, forces = setup(12, 2 ** max(exponents))
+    side_by_side(
+        "two bars of 12 elements (13 DOFs each), 12 pairs, outputs = (A:1, B:2)",
+        bars,
+        interface,
+        forces,
+        ("A:1", "B:2"),
+        [max(exponents)],
+        repeat,
+    )
 
 
 def main(argv=None) -> int:
@@ -293,6 +341,7 @@ def main(argv=None) -> int:
         "--frame", action="store_true", help="the 3-D benchmark assembly (issue 19) instead"
     )
     parser.add_argument("--frame-exponents", type=int, nargs="+", default=[15, 16, 17])
+    parser.add_argument("--irf-cache", help="with --frame: .npz keeping the frame's IRFs")
     args = parser.parse_args(argv)
     exps = [e for e in EXPONENTS if e <= args.max_exponent]
     print(
@@ -305,7 +354,7 @@ def main(argv=None) -> int:
     pyibs._volterra.solve_fast = _timed_solve_fast
     try:
         if args.frame:
-            frame_table(args.frame_exponents, args.repeat)
+            frame_table(args.frame_exponents, args.repeat, args.irf_cache)
             return 0
         rows = run(args.pairs, exps, args.repeat)
     finally:
