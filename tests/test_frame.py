@@ -289,6 +289,17 @@ def test_rigid_motion_passes_the_links_and_the_mass_is_the_parts():
         expected = rho_a * length
         bound = formula_bound(model.n_coords**2) * terms.max() / expected
         assert rel_err(mass, np.full(3, expected)) <= bound
+    # a point mass on a slave (a sensor on its seat) adds to the translations' mass alone
+    nodes = {1: (0.0, 0.0, 0.0), 2: (0.4, 0.0, 0.0), 3: (0.4, 0.0, 0.05)}
+    bare, loaded = (
+        frame("M", nodes, [(1, 2, 2)], material=STEEL, section=SQUARE, links=[(2, 3)], masses=m)
+        for m in (None, {3: 0.25})
+    )
+    added = loaded.M - bare.M
+    move = np.zeros(bare.n_coords)
+    move[0::6] = 1.0  # every coordinate node moves along X
+    terms = np.abs(move) @ np.abs(loaded.M) @ np.abs(move)
+    assert abs(move @ added @ move - 0.25) <= 2 * formula_bound(bare.n_coords**2) * terms
 
 
 def test_labels_follow_the_uff_rule_and_survive_a_file(tmp_path):

@@ -7,8 +7,8 @@ A part is built from four things and nothing else:
   ``(start, end, n_elements)`` tuples), each split into ``n_elements`` equal elements;
 - **material and section**: a :class:`~pyibs.models.Material` (``E``, ``rho``) with a
   Poisson ratio (:data:`~pyibs.models.beam.POISSON_RATIOS`, or ``poisson=``) and a
-  :class:`~pyibs.models.beam.Section` (area,
-  second moments, torsion constant, shear coefficient κ), per frame or per member;
+  :class:`~pyibs.models.beam.Section` (area, second moments, torsion constant, shear
+  coefficient κ), per frame or per member;
 - **rigid links** ``(master, slave)``: the slave node moves with the master as a rigid
   body, ``u_s = u_m + θ_m × (x_s − x_m)``, ``θ_s = θ_m`` (a bolted flange, a sensor
   seat, an offset connection point).
