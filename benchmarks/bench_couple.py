@@ -106,10 +106,16 @@ def timed(fn):
 SOLVER_TIMES: list[float] = []
 
 
+#: CPU seconds of the same (this process's; on a machine shared with other jobs the wall
+#: time waits for the cores, the CPU time much less)
+SOLVER_CPU: list[float] = []
+
+
 def _timed_solve_fast(y, r, guard, _inner=pyibs._volterra.solve_fast):
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     out = _inner(y, r, guard)
     SOLVER_TIMES.append(time.perf_counter() - t0)
+    SOLVER_CPU.append(time.process_time() - c0)
     return out
 
 
@@ -248,6 +254,7 @@ def side_by_side(title, parts, interface, forces, outputs, exponents, repeat, bu
         "| after MiB | outputs MiB | max rel. Δ responses | max rel. Δ λ |"
     )
     print("|---" * 14 + "|")
+    cpu_rows = []
     for e in exponents:
         k = 2**e
         sub = [p.truncated(k) for p in parts]
@@ -259,13 +266,17 @@ def side_by_side(title, parts, interface, forces, outputs, exponents, repeat, bu
             ),
         }
         best = {key: (np.inf, np.inf) for key in calls}
+        cpu = {key: (np.inf, np.inf) for key in calls}
         spent, results = 0.0, {}
         for r in range(repeat):
             for key, fn in calls.items():  # round-robin: a burst of load spoils one round
                 SOLVER_TIMES.clear()
+                c0 = time.process_time()
                 t, results[key] = timed(fn)
+                c = time.process_time() - c0
                 spent += t
                 best[key] = (min(best[key][0], t), min(best[key][1], SOLVER_TIMES[-1]))
+                cpu[key] = (min(cpu[key][0], c), min(cpu[key][1], SOLVER_CPU[-1]))
             if spent > budget and r >= 2:
                 break
         mem = {key: peak_memory(fn) for key, fn in calls.items()}
@@ -282,6 +293,19 @@ def side_by_side(title, parts, interface, forces, outputs, exponents, repeat, bu
             f"| {max(d_resp, d_some):.1e} | {d_lam:.1e} |",
             flush=True,
         )
+        cpu_rows.append(
+            f"| 2^{e} | {cpu['before'][0]:.3f} | {cpu['before'][1]:.3f} | {cpu['after'][0]:.3f} "
+            f"| {cpu['after'][1]:.3f} | {cpu['outputs'][0]:.3f} "
+            f"| {cpu['after'][0] / cpu['after'][1]:.2f} "
+            f"| {cpu['outputs'][0] / cpu['after'][1]:.2f} |"
+        )
+    print("\nCPU seconds of the same calls (best of the same runs):\n")
+    print(
+        "| K | before CPU s | before solver CPU s | after CPU s | after solver CPU s "
+        "| outputs CPU s | after / solver | outputs / solver |"
+    )
+    print("|---" * 8 + "|")
+    print("\n".join(cpu_rows), flush=True)
 
 
 def frame_table(exponents, repeat: int, cache: str | None = None) -> None:
@@ -344,18 +368,18 @@ def main(argv=None) -> int:
     parser.add_argument("--irf-cache", help="with --frame: .npz keeping the frame's IRFs")
     args = parser.parse_args(argv)
     exps = [e for e in EXPONENTS if e <= args.max_exponent]
-    print(
-        f"IBS coupling, 2 free-free bars, velocity IRFs, dt = 1/102400 s; plain loop up to "
-        f"{PLAIN_MAX}, stepping up to {STEPPING_MAX} steps; fast best of {args.repeat} "
-        "(fewer beyond 3 s)"
-    )
-    print(HEADER)
     # times the solver inside ``couple`` (which picks it through choose_solver)
     pyibs._volterra.solve_fast = _timed_solve_fast
     try:
         if args.frame:
             frame_table(args.frame_exponents, args.repeat, args.irf_cache)
             return 0
+        print(
+            f"IBS coupling, 2 free-free bars, velocity IRFs, dt = 1/102400 s; plain loop up "
+            f"to {PLAIN_MAX}, stepping up to {STEPPING_MAX} steps; fast best of "
+            f"{args.repeat} (fewer beyond 3 s)"
+        )
+        print(HEADER)
         rows = run(args.pairs, exps, args.repeat)
     finally:
         pyibs._volterra.solve_fast = _timed_solve_fast.__defaults__[0]
