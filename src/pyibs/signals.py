@@ -380,7 +380,8 @@ class Coupled:
     Attributes
     ----------
     responses : dict[str, ndarray]
-        Response ``y[0 .. n_steps-1]`` at every DOF of every substructure, ``y[0] = 0``
+        Response ``y[0 .. n_steps-1]`` at the DOFs asked for (``couple(..., outputs=)``;
+        every DOF of every substructure by default), ``y[0] = 0``
         for delay 1. Samples at and after ``n_valid`` are zero when the coupling diverged.
     interface_forces : ndarray, shape (n_pairs, n_steps)
         Lagrange multipliers in N; column ``m`` is ``λ[m]``. With delay 1, ``λ[m]`` closes
