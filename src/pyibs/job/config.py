@@ -20,6 +20,7 @@ from .. import io as pio
 from ..estimation import Form, Method
 from ..joints import Joint
 from ..pipeline import BandwidthMode, Delay, DoubleImpacts, Settings
+from ..recipes import RECIPES
 from ..signals import QUANTITIES
 
 if sys.version_info >= (3, 11):
@@ -95,7 +96,7 @@ class Preprocess:
 @dataclass(frozen=True)
 class Bandwidth:
     """``mode`` "original", "downsample" or "lowpass" by an integer ``factor``, or
-    ``factor="auto"``: :func:`pyibs.choose_factor` (its default, force-spectrum rule) on
+    ``factor="auto"``: the recommended recipe's bandwidth rule (:mod:`pyibs.recipes`) on
     the raw records of all substructures, one factor for the whole job; never the
     reference."""
 
@@ -195,6 +196,32 @@ class Job:
     coupling: CouplingSettings = CouplingSettings()
     reference: Reference | None = None
     source: Path | None = None
+    #: the recipe that decides what the file does not state (:mod:`pyibs.recipes`)
+    recipe: str = "recommended"
+    #: the processing keys the file states ("job.delay", "irf.integrate", ...): a recipe
+    #: never overrides them
+    stated: frozenset[str] = frozenset()
+
+
+#: The job keys a recipe may decide (table.key), each unless the file states it.
+RECIPE_KEYS = (
+    "job.delay",
+    "preprocess.pretrigger",
+    "preprocess.record_length",
+    "bandwidth.mode",
+    "bandwidth.factor",
+    "irf.integrate",
+)
+
+
+def _stated(data: Mapping) -> frozenset[str]:
+    """The keys of :data:`RECIPE_KEYS` that ``data`` (a job file's tables) states."""
+    out = set()
+    for key in RECIPE_KEYS:
+        table, name = key.split(".")
+        if isinstance(data.get(table), Mapping) and name in data[table]:
+            out.add(key)
+    return frozenset(out)
 
 
 # ------------------------------------------------------------------------- parsing
@@ -338,13 +365,14 @@ def _table(top: _Section, name: str) -> _Section:
     return top.table(name) or _Section({}, name, top.source)
 
 
-def _job_table(top: _Section, path) -> tuple[str, str, int]:
+def _job_table(top: _Section, path) -> tuple[str, str, int, str]:
     job = _table(top, "job")
     name = job.get("name", Path(path).stem if path else "job", "str")
     quantity = job.get("quantity", None, "str", choices=_QUANTITIES, required=True)
     delay = job.get("delay", _PIPELINE.delay, "int", choices=typing.get_args(Delay))
+    recipe = job.get("recipe", "recommended", "str", choices=tuple(RECIPES))
     job.done()
-    return name, quantity, delay
+    return name, quantity, delay, recipe
 
 
 def _preprocess_table(top: _Section) -> Preprocess:
@@ -544,8 +572,9 @@ def parse_job(
     One function per table, in the order of the file (errors name the first bad key).
     """
     base = Path(base)
+    stated = _stated(data)
     top = _Section(data, "", source)
-    name, quantity, delay = _job_table(top, path)
+    name, quantity, delay, recipe = _job_table(top, path)
     preprocess = _preprocess_table(top)
     bandwidth = _bandwidth_table(top)
     irf = _irf_table(top, quantity)
@@ -570,4 +599,6 @@ def parse_job(
         coupling=coupling,
         reference=reference,
         source=None if path is None else Path(path).resolve(),
+        recipe=recipe,
+        stated=stated,
     )

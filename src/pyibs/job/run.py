@@ -16,11 +16,11 @@ import numpy as np
 from .. import io as pio
 from .. import metrics
 from ..assembly import couple
-from ..bandwidth import choose_factor
 from ..convolution import back_convolution
+from ..recipes import plan
 from ..quantities import differentiated, steps_with_tail, uncoupled_response
 from ..signals import Coupled, ImpactTest, ImpulseResponse
-from .config import Bandwidth, Job, Preprocess
+from .config import RECIPE_KEYS, Bandwidth, Job, Preprocess
 from .steps import identify, preprocess_test, read_records
 
 Progress = Callable[[int, int, str], None]
@@ -125,19 +125,78 @@ def _series(read, job: Job, what: str, integrate: bool = False) -> list[Series]:
     return out
 
 
-def _resolve_bandwidth(job: Job, raw: Mapping[str, list]) -> tuple[Job, dict]:
-    """The job with ``bandwidth.factor = "auto"`` replaced by the chosen factor.
+def _apply_recipe(job: Job, raw: Mapping[str, list]) -> tuple[Job, dict, dict]:
+    """The job with the recipe's decisions for every key the file does not state.
 
-    :func:`pyibs.choose_factor` sees the raw records of every substructure (never the
-    reference), so all parts, the load and the reference share one ``dt``.
+    ``recipe = "paper"``: the tables as written (their documented defaults), except that
+    ``bandwidth.factor = "auto"`` takes the recommended bandwidth rule. ``"recommended"``:
+    :func:`pyibs.recipes.plan` on the raw records of every substructure (never the
+    reference) decides delay, pretrigger, record length, bandwidth and the treatment of
+    accelerations, each unless the file states it. All parts, the load and the reference
+    then share the settings (one ``dt``). Returns the job, the bandwidth entry and the
+    recipe entry of ``results.json``.
     """
     bw = job.bandwidth
-    if bw.factor != "auto":
-        return job, {"mode": bw.mode, "factor": bw.factor, "chosen": False}
-    tests = [t for series in raw.values() for _, t in series]
-    choice = _in('bandwidth.factor = "auto"', choose_factor, tests)
-    info = {"mode": bw.mode, "factor": choice.factor, "chosen": True, "reason": choice.reason}
-    return dataclasses.replace(job, bandwidth=Bandwidth(bw.mode, choice.factor)), info
+    auto = bw.factor == "auto"
+    if job.recipe == "paper" and not auto:
+        info = {"mode": bw.mode, "factor": bw.factor, "chosen": False}
+        return job, info, {"name": "paper", "decisions": []}
+    tests = {s.name: [t for _, t in raw[s.name]] for s in job.substructures}
+    symmetry = {s.name: s.symmetry for s in job.substructures if s.symmetry}
+    c = job.coupling
+    p = _in(
+        f'recipe "{job.recipe}"' if job.recipe != "paper" else 'bandwidth.factor = "auto"',
+        plan,
+        tests,
+        [pair.entry() for pair in job.interface],
+        recipe="recommended",
+        symmetry=symmetry,
+        duration=c.duration,
+        n_steps=c.n_steps,
+    )
+    s = p.settings
+    fs = next(iter(tests.values()))[0].fs
+    stated = job.stated if job.recipe == "recommended" else frozenset(RECIPE_KEYS)
+    if auto:  # "auto": the rule decides the factor
+        stated = stated - {"bandwidth.factor"}
+    decided = {
+        "job.delay": s.delay,
+        "preprocess.pretrigger": s.pretrigger + round(s.onset_margin * fs / s.factor),
+        "preprocess.record_length": s.record_length,
+        "bandwidth.mode": s.bandwidth,
+        "bandwidth.factor": s.factor,
+        "irf.integrate": bool(s.integrate and job.quantity == "acceleration"),
+    }
+    use = {k: val for k, val in decided.items() if k not in stated}
+    factor = use.get("bandwidth.factor", bw.factor)
+    mode = use.get("bandwidth.mode", bw.mode)
+    if factor == 1 and "bandwidth.mode" not in stated:
+        mode = "original"
+    elif factor != 1 and mode == "original":
+        mode = "downsample"
+    job = dataclasses.replace(
+        job,
+        delay=use.get("job.delay", job.delay),
+        preprocess=dataclasses.replace(
+            job.preprocess,
+            pretrigger=use.get("preprocess.pretrigger", job.preprocess.pretrigger),
+            record_length=use.get("preprocess.record_length", job.preprocess.record_length),
+        ),
+        bandwidth=Bandwidth(mode, factor),
+        irf=dataclasses.replace(job.irf, integrate=use.get("irf.integrate", job.irf.integrate)),
+    )
+    info_bw = {"mode": mode, "factor": factor, "chosen": "bandwidth.factor" in use}
+    if info_bw["chosen"]:
+        info_bw["reason"] = "; ".join(str(d) for d in p.decisions if d.setting == "factor")
+    info_recipe = {
+        "name": job.recipe,
+        "decisions": [d.as_dict() for d in p.decisions],
+        "applied": sorted(use),
+        "stated_in_file": sorted(k for k in decided if k in stated),
+        "predicted_stable": p.stable,
+        "verdict": None if p.verdict is None else str(p.verdict),
+    }
+    return job, info_bw, info_recipe
 
 
 def _impact_position(job: Job, path: Path, kept: np.ndarray) -> int:
@@ -418,7 +477,7 @@ def run_job(job: Job, *, progress: Progress | None = None, write: bool = True) -
 
     t0 = _time.perf_counter()
     raw = {s.name: _read(s.records, job, f"substructure {s.name!r}") for s in job.substructures}
-    job, info_bandwidth = _resolve_bandwidth(job, raw)
+    job, info_bandwidth, info_recipe = _apply_recipe(job, raw)
     irfs, tests, info_parts = _identify_parts(job, raw, tick)
     t_identify = _time.perf_counter() - t0
     parts = list(irfs.values())
@@ -432,7 +491,12 @@ def run_job(job: Job, *, progress: Progress | None = None, write: bool = True) -
     tick("coupling")
     t_couple = _time.perf_counter() - t0
     timings = {"identify": t_identify, "couple": t_couple}
-    extra = {"bandwidth": info_bandwidth, "substructures": info_parts, "timings_s": timings}
+    extra = {
+        "bandwidth": info_bandwidth,
+        "recipe": info_recipe,
+        "substructures": info_parts,
+        "timings_s": timings,
+    }
     info = _job_info(job, parts, couplings[0], want, n, comparisons, extra)
     result = JobResult(
         job=job,
