@@ -7,7 +7,7 @@ oracle's candidate grid are ``docs/validation.md``.
 
 Per scenario and quantity the chain's parts are coupled at ``S1:1`` with the force of the
 reference series' first clean impact, over ``Scenario.window``, and scored at the driving
-point against ``S0:1`` (:func:`pyibs.recipes.predict` with the reference rod's return
+point against ``S0:1`` (:func:`pyibs.predict` with the reference rod's return
 time and mass). Per set and quantity it prints the total consecutive correct peaks
 (±10 %) of ``paper``, ``recommended`` and the oracle (the best grid candidate per
 scenario, with hindsight), the share of scenarios with ≥ 5 peaks (displacement: also
@@ -20,7 +20,6 @@ candidate in a :class:`pyibs.execution.CaseStore` there; two worker processes.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import datetime
 import hashlib
 import pickle
@@ -32,7 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pyibs import recipes
+from pyibs import predict
 from pyibs.execution import run_tasks
 from pyibs.lab import scenario_set, set_hash, simulate
 from pyibs.models.materials import MATERIAL_TABLE, Rod
@@ -118,7 +117,7 @@ def _one(records, scenario, quantity, recipe) -> dict:
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            pred = recipes.predict(
+            pred = predict(
                 tests,
                 scenario.interface,
                 {"S1:1": ref[0]},
@@ -274,7 +273,10 @@ def table(lines) -> str:
 
 
 def per_scenario(scenarios, rows, quantities=QUANTITIES) -> str:
-    head = "| scenario | quantity | paper | recommended | oracle | oracle's candidate |\n|---|---|---|---|---|---|"
+    head = (
+        "| scenario | quantity | paper | recommended | oracle | oracle's candidate |\n"
+        "|---|---|---|---|---|---|"
+    )
     body = []
     for s in scenarios:
         for q in quantities:

@@ -9,7 +9,6 @@ import pytest
 
 import pyibs.job as pj
 from pyibs import io as pio
-from pyibs.bandwidth import choose_factor
 from pyibs.lab import LabConfig, paper_experiment
 from pyibs.lab.export import export_experiment
 
@@ -153,24 +152,31 @@ def test_run_job_writes_everything(exported, tmp_path, roundoff):
 
 
 def test_auto_bandwidth_is_chosen_from_the_substructures(exported, tmp_path):
-    """factor = "auto": one factor from the raw substructure records, never the
-    reference; every part, the load and the reference are processed with it."""
+    """factor = "auto": one factor from the raw substructure records by the recommended
+    recipe's rule (issue 17), never the reference; every part, the load and the reference
+    are processed with it."""
+    from pyibs.recipes import plan
+
     text = (exported / "job.toml").read_text(encoding="utf-8")
     start = text.index("[bandwidth]")
     end = text.index("\n[", start + 1)
     text = text[:start] + '[bandwidth]\nmode = "downsample"\nfactor = "auto"\n' + text[end:]
     job = pj.load_job(_write(exported, text, "job_auto.toml"))
     res = pj.run_job(job, write=False)
-    raw = [t for sub in job.substructures for _, t in pj.read_records(sub.records)]
-    expected = choose_factor(raw).factor
+    raw = {s.name: [t for _, t in pj.read_records(s.records)] for s in job.substructures}
+    sym = {s.name: s.symmetry for s in job.substructures}
+    pairs = [p.entry() for p in job.interface]
+    chosen = plan(raw, pairs, symmetry=sym, duration=job.coupling.duration)
+    expected = chosen.settings.factor
+    reason = next(str(d) for d in chosen.decisions if d.setting == "factor")
     assert res.info["bandwidth"] == {
         "mode": "downsample",
         "factor": expected,
         "chosen": True,
-        "reason": choose_factor(raw).reason,
+        "reason": reason,
     }
     assert res.job.bandwidth.factor == expected
-    assert all(h.fs == pytest.approx(raw[0].fs / expected) for h in res.irfs.values())
+    assert all(h.fs == pytest.approx(raw["S1"][0].fs / expected) for h in res.irfs.values())
 
 
 def test_failed_run_keeps_previous_outputs(exported, tmp_path, monkeypatch):

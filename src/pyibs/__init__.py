@@ -36,6 +36,11 @@ Coupling (pyibs.assembly, pyibs.joints, pyibs.stability)
     check_stability, StabilityVerdict   will the coupling diverge? (before coupling)
     InstabilityWarning  the coupling is expected to diverge, or did
 
+Recipes (pyibs.recipes)
+    predict             measured parts in, prediction and the recipe's decisions out
+    Recipe, RECIPES, Prediction   "recommended" (default: rules from the parts' records)
+                        and "paper" (the study's settings); docs/validation.md
+
 Virtual points and frequency-based coupling (pyibs.vpt, pyibs.fbs; imported on demand)
     pyibs.vpt           virtual point transformation of IRF matrices (both conventions):
                         Positions, VirtualPoint, transformation, transform, consistency,
@@ -71,6 +76,7 @@ from .estimation import choose_regularization, estimate_frf, estimate_irf
 from .filtering import BandwidthWarning, cutoff_frequency, downsample, lowpass
 from .joints import Joint
 from .laws import Contact, ConvergenceError, CubicSpring, InterfaceLaw, RegularisedFriction
+from .prediction import Prediction, predict
 from .preprocess import (
     ClippingWarning,
     DoubleImpactWarning,
@@ -80,10 +86,12 @@ from .preprocess import (
     exclude_impacts,
     force_window,
 )
+from .recipes import RECIPES, Recipe
 from .signals import Coupled, ImpactTest, ImpulseResponse
 from .stability import StabilityVerdict, check_stability
 
 __all__ = [
+    "RECIPES",
     "BackConvolution",
     "BandwidthChoice",
     "BandwidthWarning",
@@ -98,6 +106,8 @@ __all__ = [
     "InstabilityWarning",
     "InterfaceLaw",
     "Joint",
+    "Prediction",
+    "Recipe",
     "RegularisedFriction",
     "StabilityVerdict",
     "__version__",
@@ -120,4 +130,5 @@ __all__ = [
     "force_window",
     "limit_bandwidth",
     "lowpass",
+    "predict",
 ]

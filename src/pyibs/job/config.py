@@ -204,24 +204,14 @@ class Job:
 
 
 #: The job keys a recipe may decide (table.key), each unless the file states it.
-RECIPE_KEYS = (
-    "job.delay",
-    "preprocess.pretrigger",
-    "preprocess.record_length",
-    "bandwidth.mode",
-    "bandwidth.factor",
-    "irf.integrate",
-)
+RECIPE_KEYS = ("job.delay", "preprocess.pretrigger", "preprocess.record_length")
+RECIPE_KEYS += ("bandwidth.mode", "bandwidth.factor", "irf.integrate")
 
 
 def _stated(data: Mapping) -> frozenset[str]:
     """The keys of :data:`RECIPE_KEYS` that ``data`` (a job file's tables) states."""
-    out = set()
-    for key in RECIPE_KEYS:
-        table, name = key.split(".")
-        if isinstance(data.get(table), Mapping) and name in data[table]:
-            out.add(key)
-    return frozenset(out)
+    split = (k.split(".") for k in RECIPE_KEYS)
+    return frozenset(f"{t}.{k}" for t, k in split if k in (data.get(t) or {}))
 
 
 # ------------------------------------------------------------------------- parsing

@@ -243,6 +243,21 @@ def _validation(result) -> list[str]:
     ]
 
 
+def _recipe(info) -> list[str]:
+    """The recipe and each of its decisions with the reason (issue 17)."""
+    rec = info.get("recipe") or {}
+    if not rec:
+        return []
+    lines = ["## Recipe", "", f"Recipe **{rec.get('name')}**."]
+    if rec.get("stated_in_file"):
+        lines[-1] += f" Stated in the job file (kept): {', '.join(rec['stated_in_file'])}."
+    lines.append("")
+    lines += [f"- {d['setting']} {d['value']}: {d['reason']}" for d in rec.get("decisions", [])]
+    if rec.get("predicted_stable") is False:
+        lines += ["", "**No candidate is predicted stable: the prediction may diverge.**"]
+    return [*lines, ""]
+
+
 def report_markdown(result, files, figure_names) -> str:
     """``report.md``: settings, substructures, coupling, validation, files, figures."""
     job, info, res = result.job, result.info, result.coupled
@@ -255,6 +270,7 @@ def report_markdown(result, files, figure_names) -> str:
         f"({job.bandwidth.mode}{factor}), IRFs {job.irf.method} domain.",
         "",
         to_markdown(_parts_table(info)),
+        *_recipe(info),
     ]
     pairs = ", ".join(_pair(a, b) for a, b in res.interface)
     parts += [

@@ -17,8 +17,8 @@ from .. import io as pio
 from .. import metrics
 from ..assembly import couple
 from ..convolution import back_convolution
-from ..recipes import plan
 from ..quantities import differentiated, steps_with_tail, uncoupled_response
+from ..recipes import plan
 from ..signals import Coupled, ImpactTest, ImpulseResponse
 from .config import RECIPE_KEYS, Bandwidth, Job, Preprocess
 from .steps import identify, preprocess_test, read_records

@@ -181,6 +181,7 @@ def _header(experiment: PaperExperiment, quantity: str, name: str = "job.toml") 
 [job]
 name = "{experiment.material} {experiment.tip} {quantity}"
 quantity = "{quantity}"
+recipe = "paper"   # the study's settings below; "recommended" lets the rules decide
 delay = 1
 """
 
@@ -225,8 +226,7 @@ def _coupling(experiment: PaperExperiment, quantity: str, reference: Sequence[st
     window = coupling_window(experiment.material, experiment.rods["S0"])
     parts = _parts(experiment)
     pairs = "\n".join(
-        f'[[interface]]\na = "{a}:2"\nb = "{b}:1"\n'
-        for a, b in itertools.pairwise(parts)
+        f'[[interface]]\na = "{a}:2"\nb = "{b}:1"\n' for a, b in itertools.pairwise(parts)
     )
     return f"""\
 {pairs}

@@ -1,0 +1,142 @@
+"""Recipes (issue 17): the paper recipe reproduces main at 130e2ce bit for bit, jobs and
+:func:`pyibs.predict` default to the recommended recipe, whose decisions are recorded."""
+
+from __future__ import annotations
+
+import json
+import warnings
+
+import numpy as np
+import pytest
+
+import pyibs
+from pyibs import ImpactTest, recipes
+from pyibs.job import load_job, run_job
+from recipe_files import fingerprint, series, write_files
+
+#: Digests of the synthetic job (tests/recipe_files.py, no recipe key) as run by main at
+#: commit 130e2ce (the house issue's closing commit): `git worktree add /work/h17-base
+#: 130e2ce`, then `PYTHONPATH=/work/h17-base/src:tests python -c "...run_job(load_job(
+#: write_files(dir)), write=False)...fingerprint(result)"`.
+AT_130E2CE = {
+    "irf S1": "3bb27498b942a1f8",
+    "irf S2": "0d11cba2ef035a5f",
+    "response S1:1": "bbe00616f1a539be",
+    "response S1:2": "80fa8a594ce7d946",
+    "response S2:1": "2a954bd92c34b523",
+    "response S2:2": "12a148f7a02f120e",
+    "interface forces": "d98b81c12bc8b05a",
+    "peaks": [2, 2],
+}
+
+
+def test_paper_job_is_bit_identical_to_130e2ce(tmp_path):
+    result = run_job(load_job(write_files(tmp_path, "paper")), write=False)
+    assert fingerprint(result) == AT_130E2CE
+    assert result.info["recipe"] == {"name": "paper", "decisions": []}
+
+
+def test_required_keys_job_uses_recommended_and_records_decisions(tmp_path):
+    job = load_job(write_files(tmp_path))
+    assert job.recipe == "recommended" and not job.stated
+    result = run_job(job)
+    meta = json.loads((tmp_path / "results" / "results.json").read_text())["meta"]
+    rec = meta["recipe"]
+    assert rec["name"] == "recommended"
+    settings = {d["setting"] for d in rec["decisions"]}
+    assert {"delay", "alignment", "factor", "stability", "record_length"} <= settings
+    assert all(d["reason"] for d in rec["decisions"])
+    report = (tmp_path / "results" / "report.md").read_text()
+    assert "## Recipe" in report
+    delay = next(d for d in rec["decisions"] if d["setting"] == "delay")
+    assert f"- delay {delay['value']}: {delay['reason']}" in report
+    assert result.job.delay == delay["value"]  # applied to the job
+    assert fingerprint(result) != AT_130E2CE  # it decides differently from the paper
+
+
+def test_stated_keys_win_over_the_recipe(tmp_path):
+    path = write_files(tmp_path)
+    text = path.read_text().replace(
+        'quantity = "velocity"\n', 'quantity = "velocity"\ndelay = 0\n'
+    )
+    path.write_text(text)
+    result = run_job(load_job(path), write=False)
+    assert result.job.delay == 0
+    assert "job.delay" in result.info["recipe"]["stated_in_file"]
+    assert "job.delay" not in result.info["recipe"]["applied"]
+
+
+def test_factor_auto_is_the_recommended_rule(tmp_path):
+    path = write_files(tmp_path, "paper")
+    text = path.read_text() + '\n[bandwidth]\nmode = "downsample"\nfactor = "auto"\n'
+    path.write_text(text)
+    result = run_job(load_job(path), write=False)
+    rec = result.info["recipe"]
+    assert rec["applied"] == ["bandwidth.factor"]  # paper: nothing else changes
+    chosen = next(d for d in rec["decisions"] if d["setting"] == "factor")
+    assert result.info["bandwidth"]["factor"] == chosen["value"]
+    assert result.info["bandwidth"]["chosen"]
+
+
+def _rods(periods=(("S1", 20), ("S2", 40)), flip=()):
+    tests = {}
+    for seed, (name, period) in enumerate(periods):
+        f, y = series(name, period, seed)
+        if name in flip:  # an active part: no passive coupling is stable
+            y = -y
+        outs = (f"{name}:1", f"{name}:2")
+        tests[name] = ImpactTest(f, y, 20480.0, outs, f"{name}:1", "velocity")
+    return tests
+
+
+SYM = {n: {f"{n}:1": f"{n}:2", f"{n}:2": f"{n}:1"} for n in ("S1", "S2", "S0")}
+
+
+def test_predict_default_recipe_decides_and_validates():
+    tests = _rods()
+    ref = _rods((("S0", 60),))["S0"]
+    pred = pyibs.predict(
+        tests,
+        [("S1:2", "S2:1")],
+        {"S1:1": ref},
+        reference=ref,
+        compare={"S1:1": "S0:1"},
+        symmetry=SYM,
+        duration=0.006,
+    )
+    assert pred.plan.recipe == "recommended"
+    assert [d.setting for d in pred.decisions][:2] == ["record_length", "delay"]
+    assert pred.plan.stable and not pred.announced
+    assert pred.validation["S1:1"].n_reference_peaks > 0
+    assert np.all(np.isfinite(pred.coupled.responses["S1:1"]))
+    paper = pyibs.predict(tests, [("S1:2", "S2:1")], {"S1:1": ref}, recipe="paper", symmetry=SYM)
+    assert paper.decisions == () and paper.settings == pyibs.pipeline.Settings()
+
+
+def test_no_stable_candidate_is_said_plainly():
+    tests = _rods(flip=("S2",))
+    ref = _rods((("S0", 60),))["S0"]
+    with pytest.warns(pyibs.InstabilityWarning, match="no candidate is predicted stable"):
+        pred = pyibs.predict(
+            tests, [("S1:2", "S2:1")], {"S1:1": ref}, symmetry=SYM, duration=0.006
+        )
+    assert pred.announced and not pred.plan.stable
+    stab = next(d for d in pred.decisions if d.setting == "stability")
+    assert stab.value == "predicted to DIVERGE"
+    assert "NO candidate" in next(d for d in pred.decisions if d.setting == "factor").reason
+
+
+def test_bad_input_names_the_argument():
+    tests = _rods()
+    with pytest.raises(ValueError, match="recipe='fast'"):
+        recipes.plan(tests, [("S1:2", "S2:1")], recipe="fast")
+    with (
+        pytest.raises(ValueError, match=r"load\['S1:1'\] must be the raw ImpactTest"),
+        warnings.catch_warnings(),
+    ):
+        warnings.simplefilter("ignore")
+        pyibs.predict(tests, [("S1:2", "S2:1")], {"S1:1": np.ones(10)}, symmetry=SYM)
+    with pytest.raises(ValueError, match="compare is required"):
+        pyibs.predict(tests, [("S1:2", "S2:1")], {"S1:1": tests["S1"]}, reference=tests["S1"])
+    with pytest.raises(ValueError, match=r"tests\['S1'\]"):
+        recipes.plan({"S1": [1, 2]}, [])
