@@ -20,6 +20,8 @@ _TEMPLATE = """\
 [job]
 name = "rods S1 + S2"
 quantity = "velocity"        # required: displacement | velocity | acceleration
+recipe = "recommended"       # recommended (rules decide every processing key this file
+                             # does not state; docs/validation.md) | paper (as stated)
 delay = 1                    # index convention: 1 (the paper's Cauchy product) or 0
 
 [preprocess]
