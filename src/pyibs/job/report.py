@@ -369,7 +369,25 @@ def _summary(result) -> list[str]:
             "prediction after it is not valid (zeros)."
         )
     lines += ["", "**Settings and why.**", ""]
+    rec = info.get("recipe") or {}
+    if rec:
+        lines.append(f"- recipe: {rec.get('name')} — its decisions below (## Recipe)")
     lines += [f"- {name}: {value} — {reason}" for name, value, reason in decisions(result)]
+    return [*lines, ""]
+
+
+def _recipe(info) -> list[str]:
+    """The recipe and each of its decisions with the reason (issue 17)."""
+    rec = info.get("recipe") or {}
+    if not rec:
+        return []
+    lines = ["## Recipe", "", f"Recipe **{rec.get('name')}**."]
+    if rec.get("stated_in_file"):
+        lines[-1] += f" Stated in the job file (kept): {', '.join(rec['stated_in_file'])}."
+    lines.append("")
+    lines += [f"- {d['setting']} {d['value']}: {d['reason']}" for d in rec.get("decisions", [])]
+    if rec.get("predicted_stable") is False:
+        lines += ["", "**No candidate is predicted stable: the prediction may diverge.**"]
     return [*lines, ""]
 
 
@@ -389,6 +407,7 @@ def report_markdown(result, files, figure_names) -> str:
         "",
         to_markdown(_parts_table(info)),
         *_files_read(info),
+        *_recipe(info),
     ]
     pairs = ", ".join(_pair(a, b) for a, b in res.interface)
     parts += [

@@ -181,6 +181,7 @@ def _header(experiment: PaperExperiment, quantity: str, name: str = "job.toml") 
 [job]
 name = "{experiment.material} {experiment.tip} {quantity}"
 quantity = "{quantity}"
+recipe = "paper"   # the study's settings below; "recommended" lets the rules decide
 delay = 1
 """
 
