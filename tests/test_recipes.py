@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import warnings
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -13,6 +14,8 @@ import pyibs
 from pyibs import ImpactTest, recipes
 from pyibs.job import load_job, run_job
 from recipe_files import fingerprint, series, write_files
+
+DATA = Path(__file__).parent / "data"
 
 #: Digests of the synthetic job (tests/recipe_files.py, no recipe key) as run by main at
 #: commit 130e2ce (the house issue's closing commit): `git worktree add /work/h17-base
@@ -30,10 +33,26 @@ AT_130E2CE = {
 }
 
 
-def test_paper_job_is_bit_identical_to_130e2ce(tmp_path):
+def test_paper_job_reproduces_130e2ce(tmp_path, roundoff):
+    """The paper recipe's IRFs are bit for bit those of 130e2ce; its coupled responses
+    and multipliers agree with 130e2ce's (``tests/data/recipe_paper_130e2ce.npz``) to
+    the coupling's round-off: the coupling was made faster since (convolutions of the
+    needed rows and columns only, issue 19), which reorders its sums."""
+    from tolerance import coupling_condition, rel_err, roundoff_bound
+
     result = run_job(load_job(write_files(tmp_path, "paper")), write=False)
-    assert fingerprint(result) == AT_130E2CE
+    got = fingerprint(result)
+    assert {k: got[k] for k in ("irf S1", "irf S2", "peaks")} == {
+        k: AT_130E2CE[k] for k in ("irf S1", "irf S2", "peaks")
+    }
     assert result.info["recipe"] == {"name": "paper", "decisions": []}
+    old = np.load(DATA / "recipe_paper_130e2ce.npz")
+    res = result.coupled
+    parts = list(result.irfs.values())
+    kappa = coupling_condition(parts, res.interface, {result.job.load.dof: result.force}, res)
+    for lab, y in res.responses.items():
+        bound = roundoff_bound(kappa[lab], res.n_valid, computations=2)
+        roundoff.check(rel_err(y, old[lab.replace(":", "_")]), bound, lab)
 
 
 def test_required_keys_job_uses_recommended_and_records_decisions(tmp_path):

@@ -14,14 +14,13 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Literal
 
-import numpy as np
-
 from .. import io as pio
 from ..estimation import Form, Method
 from ..joints import Joint
 from ..pipeline import BandwidthMode, Delay, DoubleImpacts, Settings
 from ..recipes import RECIPES
 from ..signals import QUANTITIES
+from .sections import Section, is_kind
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -224,89 +223,7 @@ def _stated(data: Mapping) -> frozenset[str]:
 
 
 # ------------------------------------------------------------------------- parsing
-class _Section:
-    """One TOML table: typed access by key, then a check that no unknown key is left."""
-
-    def __init__(self, data, where: str, source: str):
-        if not isinstance(data, dict):
-            raise ValueError(f"{source}: {where} must be a table, got {data!r}")
-        self.data, self.where, self.source = dict(data), where, source
-        self.known: list[str] = []
-        #: who the table describes, in front of its messages (a substructure's name)
-        self.title = ""
-
-    def key(self, name: str) -> str:
-        return f"{self.where}.{name}" if self.where else name
-
-    def fail(self, name: str, message: str):
-        raise ValueError(f"{self.source}: {self.title}{self.key(name)} {message}")
-
-    def get(self, name, default=None, kind=None, *, choices=None, required=False):
-        self.known.append(name)
-        if name not in self.data:
-            if required:
-                self.fail(name, "is required")
-            return default
-        val = self.data.pop(name)
-        if kind is not None and not _is(val, kind):
-            self.fail(name, f"= {val!r} must be {_KIND_NAMES.get(kind, kind)}")
-        if choices is not None and val not in choices:
-            self.fail(name, f"= {val!r} must be one of {tuple(choices)}")
-        return val
-
-    def positive(self, name, default=None, *, integer=False, zero=False):
-        kind = "int" if integer else "number"
-        val = self.get(name, default, kind)
-        if val is not None and not (val > 0 or (zero and val == 0)):
-            self.fail(name, f"= {val!r} must be {'>= 0' if zero else '> 0'}")
-        return val
-
-    def labels(self, name, default=None, *, required=False):
-        val = self.get(name, default, "labels", required=required)
-        return None if val is None else tuple(val)
-
-    def mapping(self, name, default=None):
-        val = self.get(name, default, "map")
-        return None if val is None else MappingProxyType(dict(val))
-
-    def table(self, name, *, required=False):
-        val = self.get(name, None, required=required)
-        return None if val is None else _Section(val, self.key(name), self.source)
-
-    def done(self):
-        if self.data:
-            bad = sorted(self.data)[0]
-            raise ValueError(
-                f"{self.source}: {self.title}unknown key {self.key(bad)!r}; "
-                f"{self.where or 'the top level'} takes {', '.join(self.known)}"
-            )
-
-
-_KIND_NAMES = {
-    "str": "a string",
-    "int": "an integer",
-    "number": "a number",
-    "bool": "true or false",
-    "labels": "a list of strings",
-    "map": "a table of strings",
-    "table": "a table",
-}
-
-
-def _is(val, kind) -> bool:
-    if kind == "str":
-        return isinstance(val, str) and bool(val)
-    if kind == "int":
-        return isinstance(val, int) and not isinstance(val, bool)
-    if kind == "number":
-        return isinstance(val, (int, float)) and not isinstance(val, bool) and np.isfinite(val)
-    if kind == "bool":
-        return isinstance(val, bool)
-    if kind == "labels":
-        return isinstance(val, list) and all(isinstance(x, str) and x for x in val)
-    if kind == "map":
-        return isinstance(val, dict) and all(isinstance(x, str) for x in val.values())
-    return isinstance(val, kind)
+_Section = Section  # every table of the file is read through one
 
 
 def load_job(path, *, check_files: bool = True) -> Job:
@@ -405,7 +322,7 @@ def _bandwidth_table(top: _Section) -> Bandwidth:
     bw, d = _table(top, "bandwidth"), Bandwidth()
     mode = bw.get("mode", d.mode, "str", choices=choices_of(Bandwidth, "mode"))
     factor = bw.get("factor", d.factor)
-    if factor != "auto" and (not _is(factor, "int") or factor < 1):
+    if factor != "auto" and (not is_kind(factor, "int") or factor < 1):
         bw.fail("factor", f'= {factor!r} must be an integer >= 1 or "auto"')
     if mode == "original" and factor != 1:
         bw.fail("factor", f'= {factor!r} needs mode = "downsample" or "lowpass"')
@@ -417,7 +334,7 @@ def _irf_table(top: _Section, quantity: str) -> IRFSettings:
     sec, d = _table(top, "irf"), IRFSettings()
     both = "n_samples" in sec.data and "duration" in sec.data
     n_samples = sec.get("n_samples", d.n_samples)
-    if n_samples != "auto" and (not _is(n_samples, "int") or n_samples < 1):
+    if n_samples != "auto" and (not is_kind(n_samples, "int") or n_samples < 1):
         sec.fail("n_samples", f'= {n_samples!r} must be "auto" or an integer >= 1')
     irf = IRFSettings(
         method=sec.get("method", d.method, "str", choices=choices_of(IRFSettings, "method")),
@@ -495,7 +412,7 @@ def _reference_table(top: _Section, base: Path, check: bool) -> Reference | None
     if not compare:
         rs.fail("compare", 'is required: { "<coupled DOF>" = "<reference DOF>", ... }')
     impact = rs.get("impact", "first clean")
-    if impact != "first clean" and (not _is(impact, "int") or impact < 0):
+    if impact != "first clean" and (not is_kind(impact, "int") or impact < 0):
         rs.fail("impact", f'= {impact!r} must be "first clean" or an index >= 0')
     ref = Reference(
         records=_records(rs, base, check),
