@@ -15,6 +15,8 @@ and assumptions (``docs/laboratory.md``):
   measurement chain (:data:`EFFECTS`), each switchable;
 - :mod:`~pyibs.lab.experiment`: the route from the continuous force to the samples
   (exact, never pyibs's own discrete convolution) and the measurement series;
+- :mod:`~pyibs.lab.frame_tests`: hammer tests of 3-D FE parts (triaxial sensors and
+  hits on rigid mounts, the same chain), the instrumented frame-and-beam benchmark;
 - :mod:`~pyibs.lab.scenarios`: scenarios, the committed ``development`` and
   ``holdout`` sets, and :func:`simulate`.
 
@@ -34,6 +36,9 @@ Public API
     complex_modulus      E*(ω) of one law
     foam_per_length      the foam's stiffness and damping per metre of rod
     sampled_irf          samples of the band-limited exact IRFs (delay 0)
+    instrument           a 3-D FE part with triaxials and hit points → Instrumented
+    measure_frame        its hammer tests, one ImpactTest per hit point and direction
+    frame_and_beam_setup the instrumented benchmark assembly (VPs, load, response)
 """
 
 from .config import CONTACT_TIME_RANGES, EFFECTS, LabConfig, RodScenario
@@ -53,6 +58,7 @@ from .experiment import (
     measure_rod,
     paper_experiment,
 )
+from .frame_tests import frame_and_beam_setup, instrument, measure_frame
 from .scenarios import Scenario, generate, paper_scenario, scenario_set, set_hash, simulate
 
 __all__ = [
@@ -69,7 +75,10 @@ __all__ = [
     "chain_experiment",
     "complex_modulus",
     "foam_per_length",
+    "frame_and_beam_setup",
     "generate",
+    "instrument",
+    "measure_frame",
     "measure_rod",
     "paper_experiment",
     "paper_scenario",

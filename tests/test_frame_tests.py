@@ -1,0 +1,113 @@
+"""Virtual hammer tests on the 3-D benchmark (pyibs.lab.frame_tests, issue 19 item 3).
+
+Truths by construction: the instrumented FE models coupled at virtual points equal
+their primal assembly; records of rigidly mounted sensors are explained by the VPT
+exactly; the laboratory's effects show in the records by their signatures.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pyibs import vpt
+from pyibs.lab import EFFECTS, LabConfig
+from pyibs.lab import frame_tests as ft
+from pyibs.models.frame import frame_and_beam
+
+from tolerance import newmark_irf_ld, newmark_response_ld, roundoff_bound
+
+DT = 1 / 25600
+N = 120
+CFG = LabConfig(fs=25600.0, duration=0.02, pretrigger=0.004, n_impacts=2, accelerometer_range=1e6)
+
+
+@pytest.fixture(scope="module")
+def setup():
+    return ft.frame_and_beam_setup(frame_and_beam(n_elements=2, rayleigh=(30.0, 1e-7)))
+
+
+def _hertz(n: int, width: int) -> np.ndarray:
+    f = np.zeros(n)
+    f[:width] = np.sin(np.pi * (np.arange(width) + 0.5) / width) ** 1.5
+    return f
+
+
+def test_instrumented_parts_coupled_at_virtual_points_equal_the_assembly(setup, roundoff):
+    """Newmark IRFs of the instrumented parts (sensor masses on) → VPT → IBS = the
+    assembled instrumented model, within the round-off policy."""
+    parts = []
+    for name, part in setup.parts.items():
+        keep = [setup.load] if name == "A" else [setup.response]
+        t = vpt.transformation(setup.points[name], part.sensors, part.impacts, keep=keep)
+        dofs = list(dict.fromkeys(t.channels + t.impacts))
+        parts.append(vpt.transform(newmark_irf_ld(part.model, DT, N, "velocity", dofs), t))
+        # rigidly mounted sensors and hits: both consistencies are 1 (to round-off)
+        c = vpt.consistency(newmark_irf_ld(part.model, DT, N, "velocity", dofs), t)
+        for value in (*c.sensor.values(), *c.impact.values()):
+            roundoff.check(abs(value - 1), roundoff_bound(10.0, 2 * N), "consistency")
+    truth_model = ft.assembled(list(setup.parts.values()), setup.node_interface).model
+    force = {setup.load: _hertz(N, 8)}
+    truth = newmark_response_ld(truth_model, force, DT, N, "velocity")
+    result = roundoff.coupling(
+        parts, setup.interface, force, truth, [setup.load, setup.response], check=True
+    )
+    assert result.stable and len(setup.interface) == 12
+
+
+def test_idealised_records_are_rigid_at_each_virtual_point(setup, roundoff):
+    """Without the chain's effects, every record of a VP's channels is a rigid motion."""
+    cfg = CFG.without(*EFFECTS)
+    part = setup.parts["B"]
+    tests = ft.measure_frame(part, hits=["B:201-X", "B:311+Z"], config=cfg, seed=3)
+    t = vpt.transformation(setup.points["B"], part.sensors, part.impacts)
+    # the route's round-off: the FFTs' (depth log2 of the period) amplified by e^{σt},
+    # at most e^{10} at the record's end (pyibs.lab.experiment's docstring)
+    n_fft = round(1.5 * cfg.n_samples)
+    kappa = float(np.linalg.cond(t.sensor_modes)) * np.exp(10.0)
+    for test in tests.values():
+        y = test.responses[:, [test.outputs.index(c) for c in t.channels]]
+        fit = np.einsum("cq,qd,idn->icn", t.sensor_modes, t.displacement, y)
+        err = np.abs(fit - y).max() / np.abs(y).max()
+        roundoff.check(err, roundoff_bound(kappa, int(np.log2(n_fft)) + 1), "rigid")
+
+
+def test_records_carry_the_chain(setup):
+    """Shapes and labels, seeds, noise before the impact, the 24-bit grid, ranges."""
+    part = setup.parts["A"]
+    a = ft.measure_frame(part, hits=["A:301+Z"], config=CFG, seed=1)["A:301+Z"]
+    b = ft.measure_frame(part, hits=["A:301+Z"], config=CFG, seed=1)["A:301+Z"]
+    c = ft.measure_frame(part, hits=["A:301+Z"], config=CFG, seed=2)["A:301+Z"]
+    n = CFG.n_samples
+    assert a.responses.shape == (2, len(part.sensors), n) and a.forces.shape == (2, n)
+    assert a.outputs == part.sensors.labels and a.input == "A:301+Z"
+    assert a.quantity == "acceleration" and a.fs == CFG.fs
+    np.testing.assert_array_equal(a.responses, b.responses)
+    assert not np.array_equal(a.responses, c.responses)
+    quiet = a.responses[:, :, : CFG.n_pretrigger // 2]
+    assert 0.5 * CFG.accelerometer_noise < quiet.std() < 2 * CFG.accelerometer_noise
+    lsb = 2 * CFG.accelerometer_range / 2**CFG.adc_bits
+    np.testing.assert_allclose(a.responses / lsb, np.round(a.responses / lsb), atol=1e-6)
+    assert np.abs(a.forces).max() > 10 * CFG.trigger_level
+    # the sensors' masses are on the model: 7 triaxials of 1.5 g on each part
+    bare = frame_and_beam(n_elements=2, rayleigh=(30.0, 1e-7)).models[0]
+    added = ft._part_mass(part.model, part.dofs) - ft._part_mass(bare, bare.labels)
+    assert added == pytest.approx(7 * CFG.accelerometer_mass, rel=1e-9)
+
+
+def test_bad_input_names_the_value(setup):
+    part = setup.parts["A"]
+    with pytest.raises(ValueError, match="'A:999\\+Z', not a hit"):
+        ft.measure_frame(part, hits=["A:999+Z"], config=CFG)
+    model = frame_and_beam(n_elements=2).models[0]
+    with pytest.raises(ValueError, match="node 'A:77' has no six DOFs"):
+        ft.instrument(
+            model,
+            {"A:77": (0, 0, 0)},
+            [ft.Triaxial("A:101", "A:77", (0, 0, 0))],
+            [],
+            material=part.material,
+            rayleigh=(0, 0),
+        )
+    with pytest.raises(ValueError, match="rayleigh"):
+        ft.instrument(model, {}, [], [], material=part.material, rayleigh=(-1, 0))
