@@ -111,3 +111,24 @@ def test_bad_input_names_the_value(setup):
         )
     with pytest.raises(ValueError, match="rayleigh"):
         ft.instrument(model, {}, [], [], material=part.material, rayleigh=(-1, 0))
+
+
+def test_demo_frame_case_writes_its_section(tmp_path, capsys):
+    """``pyibs demo --case frame --quick``: both laboratories, the report section, the
+    summary; on the idealised records IBS and LM-FBS on the same IRFs agree and the
+    prediction is stable."""
+    import json
+
+    from pyibs.cli.main import main
+
+    assert main(["demo", "--case", "frame", "--quick", "--out", str(tmp_path)]) == 0
+    report = (tmp_path / "report.md").read_text()
+    assert "frame and beam at two virtual points" in report
+    assert (tmp_path / "figures" / "frame_prediction.png").stat().st_size > 10_000
+    noisy, ideal = json.loads((tmp_path / "frame.json").read_text())
+    assert ideal["stable"] and not ideal["effects"]
+    for errors in ideal["errors"].values():
+        assert errors["ibs"] < 1 and abs(errors["fbs"] - errors["ibs"]) < 0.05
+    assert all(abs(x - 1) < 1e-9 for k, x in ideal["consistency"].items() if "sensors" in k)
+    assert all(x < 1 for x in noisy["consistency"].values())
+    assert "frame case" in capsys.readouterr().out

@@ -55,6 +55,12 @@ def build_parser() -> argparse.ArgumentParser:
         help="run the groups on a Dask cluster (pyibs[distributed])",
     )
     demo.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    demo.add_argument(
+        "--case",
+        choices=("paper", "frame"),
+        default="paper",
+        help="the paper's study (default) or the 3-D frame-and-beam case at virtual points",
+    )
     commands.add_commands(sub)  # run, identify, couple, plot, config, lab export
     return parser
 
@@ -104,6 +110,8 @@ def _demo(args) -> int:
 
     if args.seed < 0:
         return _fail(f"--seed={args.seed} must be >= 0")
+    if args.case == "frame":
+        return _frame_demo(args)
     workers = _demo_workers(args)
     if workers < 1:
         return _fail(f"--workers={workers} must be >= 1")
@@ -129,6 +137,21 @@ def _demo(args) -> int:
         f"{len(recs)} cases; study {t_study:.1f} s, total {total:.1f} s; "
         f"wrote {len(written)} files to {out}/ (report.md, results.json, figures/)"
     )
+    return 0
+
+
+def _frame_demo(args) -> int:
+    from .frame import frame_demo
+
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        return _fail(f"--out={args.out} exists and is not a folder")
+    result = frame_demo(out, seed=args.seed, quick=args.quick, figures=not args.no_figures)
+    for case in result["cases"]:
+        kind = "all effects" if case["effects"] else "idealised  "
+        errs = ", ".join(f"{lab} {e['ibs']:.2g}" for lab, e in case["errors"].items())
+        print(f"frame, {kind}: IBS rms error {errs}; stable {case['stable']}")
+    print(f"frame case {result['seconds']:.1f} s; wrote {len(result['written'])} files to {out}/")
     return 0
 
 

@@ -1,0 +1,247 @@
+"""``pyibs demo --case frame``: the 3-D benchmark from virtual hammer tests to a prediction.
+
+The frame and the beam of :func:`pyibs.models.frame_and_beam` (Rayleigh damping α = 30
+1/s, β = 1e-7 s) carry three triaxials and nine hit points around each of their two
+connections and one triaxial at a load (A's corner) or response point (B's middle),
+:func:`pyibs.lab.frame_and_beam_setup`. The virtual laboratory hits every point
+(:func:`pyibs.lab.measure_frame`, plastic tip, the rods' acquisition chain) and the
+assembled structure at the load point (the measured truth). Then, per laboratory
+(all effects on, and the idealised one with every effect off):
+
+records → pipeline (double impacts out, onset kept, accelerations integrated to
+velocity, full-form time-domain IRFs) → VPT per part (two virtual points, the load and
+response DOFs kept) with its consistency → IBS at 12 pairs → the prediction for the
+truth's first impact, beside LM-FBS on the same IRFs (:func:`pyibs.fbs.cross_check`)
+and IBS on the parts' exact IRFs (Newmark, through the same VPT).
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from .._files import atomic_write, write_json, write_text
+
+#: Laboratory of the case: 25.6 kHz, 50 ms records, plastic tip, 10⁵ m/s² sensors.
+FS = 25600.0
+N_STEPS = 384  # 15 ms predicted
+RAYLEIGH = (30.0, 1e-7)
+
+
+def _lab(quick: bool):
+    from ..lab import LabConfig
+
+    return LabConfig(
+        fs=FS,
+        duration=0.05,
+        pretrigger=0.005,
+        n_impacts=3 if quick else 5,
+        accelerometer_range=1e5,
+    )
+
+
+def _settings():
+    from ..pipeline import ONSET_MARGIN, Settings
+
+    return Settings(record_length=0.03, onset_margin=ONSET_MARGIN, integrate=True)
+
+
+def _vp_irfs(setup, tests, settings):
+    from .. import pipeline, vpt
+    from ..signals import ImpulseResponse
+
+    irfs, cons = [], {}
+    for name, part in setup.parts.items():
+        cols = [
+            pipeline.estimate_column(pipeline.process_series(t, settings)[0], settings)
+            for t in tests[name].values()
+        ]
+        h = ImpulseResponse.from_blocks(cols)
+        keep = [setup.load] if name == "A" else [setup.response]
+        tr = vpt.transformation(setup.points[name], part.sensors, part.impacts, keep=keep)
+        irfs.append(vpt.transform(h, tr))
+        c = vpt.consistency(h, tr)
+        cons.update({f"{k} sensors": float(x) for k, x in c.sensor.items()})
+        cons.update({f"{k} impacts": float(x) for k, x in c.impact.items()})
+    return irfs, cons
+
+
+def _exact_irfs(setup, dt: float, n: int):
+    from .. import vpt
+    from ..models import newmark_irf
+
+    out = []
+    for name, part in setup.parts.items():
+        keep = [setup.load] if name == "A" else [setup.response]
+        tr = vpt.transformation(setup.points[name], part.sensors, part.impacts, keep=keep)
+        dofs = list(dict.fromkeys(tr.channels + tr.impacts))
+        out.append(vpt.transform(newmark_irf(part.model, dt, n, "velocity", dofs), tr))
+    return out
+
+
+def _rms(y, ref) -> float:
+    ref = np.asarray(ref)
+    return float(np.sqrt(np.mean((np.asarray(y) - ref) ** 2) / np.mean(ref**2)))
+
+
+def run_case(*, seed: int = 0, quick: bool = False, effects: bool = True) -> dict:
+    """One laboratory of the case: records, IRFs, VPT, IBS, FBS, the truth (module doc)."""
+    from .. import couple, fbs, pipeline
+    from ..lab import EFFECTS, frame_and_beam_setup, measure_frame
+    from ..lab.frame_tests import assembled
+    from ..models.frame import frame_and_beam
+    from .. import InstabilityWarning
+
+    t0 = time.perf_counter()
+    cfg = _lab(quick) if effects else _lab(quick).without(*EFFECTS)
+    setup = frame_and_beam_setup(frame_and_beam(rayleigh=RAYLEIGH), config=cfg)
+    tests = {
+        n: measure_frame(p, config=cfg, tip="plastic", seed=seed) for n, p in setup.parts.items()
+    }
+    truth_part = assembled(list(setup.parts.values()), setup.node_interface)
+    raw = measure_frame(
+        truth_part,
+        hits=[setup.load],
+        channels=[setup.load, setup.response],
+        config=cfg,
+        tip="plastic",
+        seed=seed + 1,
+    )[setup.load]
+    t_lab = time.perf_counter() - t0
+    settings = _settings()
+    irfs, cons = _vp_irfs(setup, tests, settings)
+    ref = pipeline.process_series(raw, settings)[0]
+    t_irf = time.perf_counter() - t0 - t_lab
+    n = min(N_STEPS, min(h.n_samples for h in irfs) - 1)
+    force = {setup.load: ref.forces[0]}
+    labels = [setup.load, setup.response]
+    truth = {lab: ref.responses[0, ref.outputs.index(lab), :n] for lab in labels}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", InstabilityWarning)  # reported, not raised
+        ibs = couple(irfs, setup.interface, force, n, outputs=labels, check=True)
+        check = fbs.cross_check(irfs, setup.interface, force, n)
+        exact = couple(_exact_irfs(setup, 1 / FS, n + 1), setup.interface, force, n)
+    t_couple = time.perf_counter() - t0 - t_lab - t_irf
+    return {
+        "effects": effects,
+        "time": np.arange(n) / FS,
+        "truth": truth,
+        "ibs": {lab: ibs.responses[lab] for lab in labels},
+        "fbs": {lab: check.fbs[lab][:n] for lab in labels},
+        "exact": {lab: exact.responses[lab] for lab in labels},
+        "stable": bool(ibs.stable),
+        "n_valid": int(ibs.n_valid),
+        "consistency": cons,
+        "errors": {
+            lab: {
+                "ibs": _rms(ibs.responses[lab], truth[lab]),
+                "fbs": _rms(check.fbs[lab][:n], truth[lab]),
+                "exact_irf_ibs": _rms(exact.responses[lab], truth[lab]),
+            }
+            for lab in labels
+        },
+        "fbs_vs_ibs": float(check.worst),
+        "seconds": {"laboratory": t_lab, "irfs": t_irf, "couplings": t_couple},
+        "labels": labels,
+    }
+
+
+def _figure(case: dict, ax_pair) -> None:
+    t = case["time"] * 1e3
+    for ax, lab in zip(ax_pair, case["labels"], strict=True):
+        ax.plot(t, case["truth"][lab], "k", lw=1.6, label="measured truth (assembly)")
+        ax.plot(t, case["ibs"][lab], "C0", lw=1.0, label="IBS at virtual points")
+        ax.plot(t, case["fbs"][lab], "C1--", lw=1.0, label="LM-FBS, same IRFs")
+        ax.plot(t, case["exact"][lab], "C2:", lw=1.0, label="IBS, exact IRFs")
+        scale = 3 * np.abs(case["truth"][lab]).max()
+        ax.set_ylim(-scale, scale)
+        kind = "all effects" if case["effects"] else "idealised"
+        ax.set_title(f"{lab} ({kind})", fontsize=9)
+        ax.set_xlabel("time (ms)")
+        ax.set_ylabel("velocity (m/s)")
+
+
+def write_case(cases: list[dict], out: Path, *, figures: bool = True, seconds=None) -> dict:
+    """report.md, results.json and figures/frame_*.png of the case in ``out``."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    written = {}
+    if figures:
+        import matplotlib.figure
+
+        fig = matplotlib.figure.Figure(figsize=(10, 3.2 * len(cases)), layout="constrained")
+        axes = fig.subplots(len(cases), 2, squeeze=False)
+        for case, row in zip(cases, axes, strict=True):
+            _figure(case, row)
+        axes[0, 0].legend(fontsize=7)
+        path = out / "figures" / "frame_prediction.png"
+        written["frame_prediction.png"] = atomic_write(path, fig.savefig, parents=True)
+    lines = [
+        "## The 3-D case: frame and beam at two virtual points",
+        "",
+        "Two parts bolted at two points (12 interface pairs), each tested with three",
+        "triaxials and nine hits per connection (plastic tip, 25.6 kHz, noise, ranges,",
+        "24 bits); the VPT reduces them to two virtual points per part; IBS couples",
+        "the velocity IRFs (accelerations integrated, onset kept) and predicts the",
+        "assembly's response to a measured hit at A's corner. Relative RMS errors",
+        f"against the measured assembly over {len(cases[0]['time'])} steps:",
+        "",
+        "| laboratory | DOF | IBS | LM-FBS | IBS, exact IRFs | stable | steps valid |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for c in cases:
+        kind = "all effects" if c["effects"] else "idealised"
+        for lab in c["labels"]:
+            e = c["errors"][lab]
+            lines.append(
+                f"| {kind} | {lab} | {e['ibs']:.2g} | {e['fbs']:.2g} | "
+                f"{e['exact_irf_ibs']:.2g} | {c['stable']} | {c['n_valid']} |"
+            )
+    lines += ["", "VPT consistency (1: the channels and hits move as one rigid body):", ""]
+    lines += ["| laboratory | " + " | ".join(cases[0]["consistency"]) + " |"]
+    lines += ["|---|" + "---|" * len(cases[0]["consistency"])]
+    for c in cases:
+        kind = "all effects" if c["effects"] else "idealised"
+        lines.append(
+            f"| {kind} | " + " | ".join(f"{x:.4f}" for x in c["consistency"].values()) + " |"
+        )
+    if figures:
+        lines += ["", "![prediction](figures/frame_prediction.png)"]
+    if seconds is not None:
+        lines += ["", f"Run time of the case: {seconds:.1f} s."]
+    report = out / "report.md"
+    written["report.md"] = write_text(
+        report, "# pyibs demo: the frame case\n\n" + "\n".join(lines) + "\n"
+    )
+    summary = [
+        {
+            k: c[k]
+            for k in (
+                "effects",
+                "stable",
+                "n_valid",
+                "errors",
+                "consistency",
+                "fbs_vs_ibs",
+                "seconds",
+            )
+        }
+        for c in cases
+    ]
+    written["frame.json"] = write_json(out / "frame.json", summary)
+    return written
+
+
+def frame_demo(out, *, seed: int = 0, quick: bool = False, figures: bool = True) -> dict:
+    """Run both laboratories of the case and write its report section."""
+    t0 = time.perf_counter()
+    cases = [run_case(seed=seed, quick=quick, effects=e) for e in (True, False)]
+    seconds = time.perf_counter() - t0
+    return {
+        "cases": cases,
+        "written": write_case(cases, out, figures=figures, seconds=seconds),
+        "seconds": seconds,
+    }
