@@ -89,11 +89,10 @@ def _rms(y, ref) -> float:
 
 def run_case(*, seed: int = 0, quick: bool = False, effects: bool = True) -> dict:
     """One laboratory of the case: records, IRFs, VPT, IBS, FBS, the truth (module doc)."""
-    from .. import couple, fbs, pipeline
+    from .. import InstabilityWarning, couple, fbs, pipeline
     from ..lab import EFFECTS, frame_and_beam_setup, measure_frame
     from ..lab.frame_tests import assembled
     from ..models.frame import frame_and_beam
-    from .. import InstabilityWarning
 
     t0 = time.perf_counter()
     cfg = _lab(quick) if effects else _lab(quick).without(*EFFECTS)
