@@ -97,6 +97,11 @@ def check_job(job: Job, *, progress: Callable[[Path], None] | None = None) -> Jo
             _quantity(src, job, what, h)
     fs = _one_rate(src, series)
     dofs = {sub.name: _dofs(series[f"substructure {sub.name!r}"]) for sub in job.substructures}
+    if job.vpt is not None:  # a part with virtual points couples at their DOFs, and keeps
+        from ..vpt import vp_labels
+
+        for p in job.vpt.points:
+            dofs[p.substructure] = (*dofs[p.substructure], *vp_labels(p.name))
     _labels(src, job, dofs, series.get("reference", []))
     _bandwidth(src, job, series, fs)
     return JobCheck(job, series, fs, dofs)

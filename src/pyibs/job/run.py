@@ -292,13 +292,20 @@ def _identify_parts(job: Job, raw, tick) -> tuple[dict, dict, dict]:
         series = _series(raw[sub.name], job, what, integrate=job.irf.integrate)
         for s in series:
             tick(f"{sub.name}: {s.path.name}")
-        h = identify(
-            [s.test for s in series],
-            irf=job.irf,
-            delay=job.delay,
-            symmetry=sub.symmetry,
-            name=what,
-        )
+        consistency = None
+        if job.vpt is not None and any(p.substructure == sub.name for p in job.vpt.points):
+            h, measured, consistency = _in(
+                what, _vp_identify, job, sub.name, [s.test for s in series]
+            )
+            info[f"{sub.name} channels"] = measured  # back-convolutions; popped by run_job
+        else:
+            h = identify(
+                [s.test for s in series],
+                irf=job.irf,
+                delay=job.delay,
+                symmetry=sub.symmetry,
+                name=what,
+            )
         irfs[sub.name] = h
         tests[sub.name] = tuple(s.test for s in series)
         read = [_file_record(sub.name, s.path, s.raw, s.kept) for s in series]
@@ -311,7 +318,38 @@ def _identify_parts(job: Job, raw, tick) -> tuple[dict, dict, dict]:
             "n_samples": h.n_samples,
             "dofs": list(h.inputs),
         }
+        if consistency is not None:
+            info[sub.name]["vpt_consistency"] = consistency
     return irfs, tests, info
+
+
+def _vp_identify(job: Job, name: str, tests) -> tuple[ImpulseResponse, dict]:
+    """A substructure's IRF at its virtual points (``[vpt]``), transformed
+    (:func:`pyibs.vpt.transform`) from the channel × impact IRF of its series (returned
+    too), and the VPT's overall consistency per point."""
+    from .. import vpt
+    from ..io import read_positions
+    from ..pipeline import estimate_column
+    from .steps import pipeline_settings, tail_free_column
+
+    settings = pipeline_settings(irf=job.irf, delay=job.delay)
+    column = tail_free_column if job.irf.tail == "exclude" else estimate_column
+    h = ImpulseResponse.from_blocks([column(t, settings) for t in tests])
+    points = [
+        vpt.VirtualPoint(p.name, p.position, p.sensors, p.impacts)
+        for p in job.vpt.points
+        if p.substructure == name
+    ]
+    t = vpt.transformation(
+        points,
+        read_positions(job.vpt.positions, kind="sensor"),
+        read_positions(job.vpt.positions, kind="impact"),
+        keep=job.vpt.keep.get(name, ()),
+    )
+    c = vpt.consistency(h, t)
+    summary = {f"{k} sensors": float(x) for k, x in c.sensor.items()}
+    summary.update({f"{k} impacts": float(x) for k, x in c.impact.items()})
+    return vpt.transform(h, t), h, summary
 
 
 def _reference_series(job: Job, fs: float, tick) -> list[Series]:
@@ -450,11 +488,12 @@ def run_job(job: Job, *, progress: Progress | None = None, write: bool = True) -
     }
     job, info_bandwidth = _resolve_bandwidth(job, raw)
     irfs, tests, info_parts = _identify_parts(job, raw, tick)
+    measured = {name: info_parts.pop(f"{name} channels", h) for name, h in irfs.items()}
     t_identify = _time.perf_counter() - t0
     parts = list(irfs.values())
     ref_series = _reference_series(job, parts[0].fs, tick)
     want, n = _steps(job, parts, [s.test for s in ref_series])
-    bconv = _back_convolutions(irfs, tests, n)
+    bconv = _back_convolutions(measured, tests, n)
     for name, bcs in bconv.items():
         info_parts[name]["back_convolution"] = [b.summary for b in bcs]
     files_read = [r for p in info_parts.values() for r in p.pop("read")]
