@@ -48,10 +48,11 @@ def _job_text(setup, files) -> str:
     return head + "\n".join(points) + "\n[load]" + tail
 
 
-def write_case(out: Path, *, quick: bool = False, seed: int = 0) -> Path:
-    """Records, positions.csv and frame_job.toml in ``out``; returns the job file."""
+def write_case(out: Path, *, quick: bool = False, ideal: bool = False, seed: int = 0) -> Path:
+    """Records, positions.csv and frame_job.toml in ``out``; returns the job file.
+    ``ideal``: the laboratory without its effects (no noise, tilt, cross-axis …)."""
     from pyibs import io as pio
-    from pyibs.lab import LabConfig, frame_and_beam_setup, measure_frame
+    from pyibs.lab import EFFECTS, LabConfig, frame_and_beam_setup, measure_frame
     from pyibs.lab.frame_tests import assembled
     from pyibs.models.frame import frame_and_beam
 
@@ -62,6 +63,7 @@ def write_case(out: Path, *, quick: bool = False, seed: int = 0) -> Path:
         n_impacts=3 if quick else 5,
         accelerometer_range=1e5,
     )
+    cfg = cfg.without(*EFFECTS) if ideal else cfg
     setup = frame_and_beam_setup(frame_and_beam(rayleigh=(30.0, 1e-7)), config=cfg)
     out.mkdir(parents=True, exist_ok=True)
     files = {}
@@ -94,9 +96,10 @@ def main(argv=None) -> dict:
 
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--quick", action="store_true")
+    parser.add_argument("--ideal", action="store_true", help="the idealised laboratory")
     parser.add_argument("--out", default="frame-job")
     args = parser.parse_args(argv)
-    job = write_case(Path(args.out), quick=args.quick)
+    job = write_case(Path(args.out), quick=args.quick, ideal=args.ideal)
     rc_run = pyibs(["run", str(job)])
     results = json.loads((job.parent / "results" / "results.json").read_text())
     rc_check = pyibs(["fbs-check", str(job)])

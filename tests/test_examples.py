@@ -51,3 +51,20 @@ def test_acceleration_limit(capsys):
     assert cured.score.peaks >= cured.score.n_reference_peaks / 2
     assert cured.errors["error_rms"] < a.errors["error_rms"] / 5
     assert "LM-FBS" in capsys.readouterr().out
+
+
+def test_frame_job_at_virtual_points(tmp_path, capsys):
+    """The 3-D job example: records and a position table written as files, `pyibs run`
+    through the job's [vpt] table, then `pyibs fbs-check` on the same IRFs and load. On
+    the idealised laboratory the sensors are rigid (consistency 1), the coupling of 12
+    pairs is stable and LM-FBS agrees with IBS to the estimated IRFs' wrap-around."""
+    out = _main("frame_vpt.py")(["--quick", "--ideal", "--out", str(tmp_path)])
+    assert out["rc"] == (0, 0)
+    assert "[vpt]" in out["job"].read_text()
+    for part in out["results"]["meta"]["substructures"].values():
+        sensors = [v for k, v in part["vpt_consistency"].items() if "sensors" in k]
+        assert len(sensors) == 2 and all(abs(x - 1) < 1e-9 for x in sensors)
+    check = out["fbs_check"]
+    assert check["stable"] and check["worst_relative_difference"] < 0.2
+    assert len(check["relative_difference"]) == 26  # 4 virtual points and 2 kept DOFs
+    assert "pyibs fbs-check -> 0" in capsys.readouterr().out

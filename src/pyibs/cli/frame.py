@@ -27,7 +27,7 @@ from .._files import atomic_write, write_json, write_text
 
 #: Laboratory of the case: 25.6 kHz, 50 ms records, plastic tip, 10⁵ m/s² sensors.
 FS = 25600.0
-N_STEPS = 384  # 15 ms predicted
+N_STEPS = 384  # 15 ms predicted (10 ms with --quick)
 RAYLEIGH = (30.0, 1e-7)
 
 
@@ -36,17 +36,18 @@ def _lab(quick: bool):
 
     return LabConfig(
         fs=FS,
-        duration=0.05,
+        duration=0.035 if quick else 0.05,
         pretrigger=0.005,
         n_impacts=3 if quick else 5,
         accelerometer_range=1e5,
     )
 
 
-def _settings():
+def _settings(quick: bool):
     from ..pipeline import ONSET_MARGIN, Settings
 
-    return Settings(record_length=0.03, onset_margin=ONSET_MARGIN, integrate=True)
+    length = 0.02 if quick else 0.03
+    return Settings(record_length=length, onset_margin=ONSET_MARGIN, integrate=True)
 
 
 def _vp_irfs(setup, tests, settings):
@@ -110,11 +111,11 @@ def run_case(*, seed: int = 0, quick: bool = False, effects: bool = True) -> dic
         seed=seed + 1,
     )[setup.load]
     t_lab = time.perf_counter() - t0
-    settings = _settings()
+    settings = _settings(quick)
     irfs, cons = _vp_irfs(setup, tests, settings)
     ref = pipeline.process_series(raw, settings)[0]
     t_irf = time.perf_counter() - t0 - t_lab
-    n = min(N_STEPS, min(h.n_samples for h in irfs) - 1)
+    n = min(256 if quick else N_STEPS, min(h.n_samples for h in irfs) - 1)
     force = {setup.load: ref.forces[0]}
     labels = [setup.load, setup.response]
     truth = {lab: ref.responses[0, ref.outputs.index(lab), :n] for lab in labels}

@@ -10,7 +10,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from .._version import __version__
-from . import commands
+from . import commands, fbs_check
 
 
 class _Parser(argparse.ArgumentParser):
@@ -62,6 +62,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="the paper's study (default) or the 3-D frame-and-beam case at virtual points",
     )
     commands.add_commands(sub)  # run, identify, couple, plot, config, lab export
+    fbs_check.add_parser(sub)  # IBS against LM-FBS on a job's IRFs
     return parser
 
 
