@@ -88,8 +88,10 @@ def _rms(y, ref) -> float:
     return float(np.sqrt(np.mean((np.asarray(y) - ref) ** 2) / np.mean(ref**2)))
 
 
-def run_case(*, seed: int = 0, quick: bool = False, effects: bool = True) -> dict:
-    """One laboratory of the case: records, IRFs, VPT, IBS, FBS, the truth (module doc)."""
+def run_case(*, seed: int = 0, quick: bool = False, effects: bool = True, config=None) -> dict:
+    """One laboratory of the case: records, IRFs, VPT, IBS, FBS, the truth (module doc).
+
+    ``config`` (a :class:`pyibs.lab.LabConfig`) replaces the case's laboratory."""
     from .. import InstabilityWarning, couple, fbs, pipeline
     from ..lab import EFFECTS, frame_and_beam_setup, measure_frame
     from ..lab.frame_tests import assembled
@@ -97,6 +99,7 @@ def run_case(*, seed: int = 0, quick: bool = False, effects: bool = True) -> dic
 
     t0 = time.perf_counter()
     cfg = _lab(quick) if effects else _lab(quick).without(*EFFECTS)
+    cfg = cfg if config is None else config
     setup = frame_and_beam_setup(frame_and_beam(rayleigh=RAYLEIGH), config=cfg)
     tests = {
         n: measure_frame(p, config=cfg, tip="plastic", seed=seed) for n, p in setup.parts.items()

@@ -352,6 +352,16 @@ def measure_frame(
         analyser_response(2j * np.pi * sfft.rfftfreq(noise_fft, 1 / fs), fs, cfg.analyser)
     )
     mass = _part_mass(model, part.dofs)
+    # channels: nominal directions plus a cross-axis part, a property of each sensor
+    # (the same in every series: its own stream of the seed and the channel's label)
+    reads = []
+    for j, lab in enumerate(ch.labels):
+        e = ch.directions[j]
+        if cfg.cross_axis:
+            own = _stream(seed, "cross-axis", lab)
+            e = e + _across(own, e, cfg.cross_axis * own.random())
+        reads.append(_point_rows(model, part.nodes, ch.nodes[j], ch.positions[j], e)[0])
+    reads = np.array(reads)
     out = {}
     for label in hit_labels:
         k = part.impacts.labels.index(label) if label in part.impacts.labels else None
@@ -371,13 +381,7 @@ def measure_frame(
                 e = e / np.linalg.norm(e)
                 p = p0 + _across(rng, e0, cfg.offset_scatter * abs(rng.standard_normal()))
             loads.append(_point_rows(model, part.nodes, node, p, e)[0])
-        # channels: nominal directions plus a cross-axis part
-        reads = []
-        for j in range(len(ch)):
-            e = ch.directions[j]
-            e = e + _across(rng, e, cfg.cross_axis * rng.random()) if cfg.cross_axis else e
-            reads.append(_point_rows(model, part.nodes, ch.nodes[j], ch.positions[j], e)[0])
-        c_phi = np.array(reads) @ phi  # (n_ch, n_modes)
+        c_phi = reads @ phi  # (n_ch, n_modes)
         b_phi = np.array(loads) @ phi  # (n_imp, n_modes)
         pulse = sfft.irfft(imp.spectrum(omega) * (g_iw * fs), n=n_fft, axis=-1)
         x = sfft.rfft(pulse * down, axis=-1)  # fs G F on the damped line
