@@ -132,3 +132,55 @@ def test_demo_frame_case_writes_its_section(tmp_path, capsys):
     assert all(abs(x - 1) < 1e-9 for k, x in ideal["consistency"].items() if "sensors" in k)
     assert all(x < 1 for x in noisy["consistency"].values())
     assert "frame case" in capsys.readouterr().out
+
+
+def _vpt_job(**vpt):
+    from pyibs.job.config import parse_job
+
+    table = {
+        "positions": "positions.csv",
+        "point": [
+            {
+                "substructure": "A",
+                "name": "A:1001",
+                "position": [0.0, 0.0, 0.0],
+                "sensors": ["A:101+X"],
+                "impacts": ["A:201-X"],
+            }
+        ],
+        "pairs": [["A:1001"]],
+    }
+    table.update(vpt)
+    data = {
+        "job": {"name": "vp", "quantity": "velocity"},
+        "substructure": [{"name": "A", "files": ["a.npz"]}],
+        "vpt": table,
+        "load": {"dof": "A:1001+Z", "source": "file", "file": "f.npz"},
+    }
+    return parse_job(data, check_files=False, source="job.toml")
+
+
+def test_vpt_table_of_a_job_is_read_and_checked():
+    """[vpt]: the pairs expand to six interface pairs per point (grounded here), and a
+    bad entry is refused naming its key and value."""
+    job = _vpt_job()
+    assert [(p.a, p.b) for p in job.interface][:2] == [("A:1001+X", None), ("A:1001+Y", None)]
+    assert len(job.interface) == 6 and job.vpt.points[0].position == (0.0, 0.0, 0.0)
+    with pytest.raises(ValueError, match=r"vpt.pairs\[0\] = \['A:9'\] must name"):
+        _vpt_job(pairs=[["A:9"]])
+    with pytest.raises(ValueError, match=r"vpt.point\[0\].position = \[0.0, 0.0\]"):
+        _vpt_job(
+            point=[
+                {
+                    "substructure": "A",
+                    "name": "P",
+                    "position": [0.0, 0.0],
+                    "sensors": [],
+                    "impacts": [],
+                }
+            ]
+        )
+    with pytest.raises(ValueError, match=r"vpt\.keep"):
+        _vpt_job(keep={"C": ["C:1+Z"]})
+    with pytest.raises(ValueError, match=r"unknown key 'vpt\.weights'"):
+        _vpt_job(weights=1)

@@ -29,6 +29,7 @@ from .._files import atomic_write, write_json, write_text
 FS = 25600.0
 N_STEPS = 384  # 15 ms predicted (10 ms with --quick)
 RAYLEIGH = (30.0, 1e-7)
+EARLY = round(0.005 * FS)  # the first 5 ms, where noise has not yet drifted
 
 
 def _lab(quick: bool):
@@ -141,6 +142,7 @@ def run_case(*, seed: int = 0, quick: bool = False, effects: bool = True, config
         "errors": {
             lab: {
                 "ibs": _rms(ibs.responses[lab], truth[lab]),
+                "ibs_5ms": _rms(ibs.responses[lab][:EARLY], truth[lab][:EARLY]),
                 "fbs": _rms(check.fbs[lab][:n], truth[lab]),
                 "exact_irf_ibs": _rms(exact.responses[lab], truth[lab]),
             }
@@ -192,15 +194,16 @@ def write_case(cases: list[dict], out: Path, *, figures: bool = True, seconds=No
         "assembly's response to a measured hit at A's corner. Relative RMS errors",
         f"against the measured assembly over {len(cases[0]['time'])} steps:",
         "",
-        "| laboratory | DOF | IBS | LM-FBS | IBS, exact IRFs | stable | steps valid |",
-        "|---|---|---|---|---|---|---|",
+        "| laboratory | DOF | IBS | IBS, first 5 ms | LM-FBS | IBS, exact IRFs | stable "
+        "| steps valid |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for c in cases:
         kind = "all effects" if c["effects"] else "idealised"
         for lab in c["labels"]:
             e = c["errors"][lab]
             lines.append(
-                f"| {kind} | {lab} | {e['ibs']:.2g} | {e['fbs']:.2g} | "
+                f"| {kind} | {lab} | {e['ibs']:.2g} | {e['ibs_5ms']:.2g} | {e['fbs']:.2g} | "
                 f"{e['exact_irf_ibs']:.2g} | {c['stable']} | {c['n_valid']} |"
             )
     lines += ["", "VPT consistency (1: the channels and hits move as one rigid body):", ""]
