@@ -21,6 +21,7 @@ from ..estimation import Form, Method
 from ..joints import Joint
 from ..pipeline import BandwidthMode, Delay, DoubleImpacts, Settings
 from ..signals import QUANTITIES
+from .vpt_table import VPTSettings, parse_vpt
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -185,33 +186,6 @@ class Output:
     figures: bool = True
     formats: tuple[str, ...] = ("npz",)
     irfs: bool = True
-
-
-@dataclass(frozen=True, eq=False)
-class VirtualPointSpec:
-    """One ``[[vpt.point]]``: a substructure's virtual point, its channels and impacts."""
-
-    substructure: str
-    name: str
-    position: tuple[float, float, float]
-    sensors: tuple[str, ...]
-    impacts: tuple[str, ...]
-
-
-@dataclass(frozen=True, eq=False)
-class VPTSettings:
-    """The ``[vpt]`` table: positions file, virtual points, kept DOFs, VP pairs.
-
-    ``positions`` is a CSV or TOML table with a ``kind`` column (sensor / impact,
-    :func:`pyibs.io.read_positions`); ``keep`` maps a substructure to the DOFs passed
-    through the transformation (measured as a channel and hit); ``pairs`` join two
-    virtual points rigidly (six interface pairs each, :func:`pyibs.vpt.vp_pairs`).
-    """
-
-    positions: Path
-    points: tuple[VirtualPointSpec, ...]
-    keep: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
-    pairs: tuple[tuple[str, str | None], ...] = ()
 
 
 @dataclass(frozen=True, eq=False)
@@ -483,11 +457,7 @@ def _joint(jt: _Section) -> Joint:
 
 
 def _interface_tables(top: _Section, vpt: VPTSettings | None = None) -> tuple[InterfacePair, ...]:
-    extra = ()
-    if vpt is not None:  # six rigid pairs per joined pair of virtual points
-        from ..vpt import vp_pairs
-
-        extra = tuple(InterfacePair(a, b) for p, q in vpt.pairs for a, b in vp_pairs(p, q))
+    extra = tuple(InterfacePair(a, b) for a, b in vpt.interface()) if vpt else ()  # [vpt]
     pairs = top.get("interface", None, list, required=not extra)
     if pairs is None:
         return extra
@@ -502,56 +472,6 @@ def _interface_tables(top: _Section, vpt: VPTSettings | None = None) -> tuple[In
         interface.append(InterfacePair(a, b, None if jt is None else _joint(jt)))
         sec.done()
     return extra + tuple(interface)
-
-
-def _vpt_table(top: _Section, subs, base: Path, check: bool) -> VPTSettings | None:
-    """``[vpt]``: positions, ``[[vpt.point]]``, ``keep``, ``pairs`` (VPTSettings)."""
-    vs = top.table("vpt")
-    if vs is None:
-        return None
-    positions = _file(
-        vs, "positions", vs.get("positions", None, "str", required=True), base, check
-    )
-    names = {s.name for s in subs}
-    points = []
-    for k, raw in enumerate(vs.get("point", None, list, required=True)):
-        ps = _Section(raw, f"vpt.point[{k}]", top.source)
-        sub = ps.get("substructure", None, "str", required=True, choices=sorted(names))
-        pos = ps.get("position", None, list, required=True)
-        if len(pos) != 3 or not all(_is(x, "number") for x in pos):
-            ps.fail("position", f"= {pos!r} must be three numbers (m)")
-        points.append(
-            VirtualPointSpec(
-                sub,
-                ps.get("name", None, "str", required=True),
-                tuple(float(x) for x in pos),
-                ps.labels("sensors", required=True),
-                ps.labels("impacts", required=True),
-            )
-        )
-        ps.done()
-    keep = vs.get("keep", {}, dict)
-    for sub, labs in keep.items():
-        if sub not in names or not _is(labs, "labels"):
-            vs.fail(
-                "keep", f"[{sub!r}] = {labs!r} must list DOFs of a substructure {sorted(names)}"
-            )
-    vp_names = {p.name for p in points}
-    pairs = []
-    for k, pair in enumerate(vs.get("pairs", [], list)):
-        ok = isinstance(pair, list) and len(pair) in (1, 2) and all(x in vp_names for x in pair)
-        if not ok:
-            vs.fail(
-                f"pairs[{k}]", f"= {pair!r} must name one or two virtual points {sorted(vp_names)}"
-            )
-        pairs.append((pair[0], pair[1] if len(pair) == 2 else None))
-    vs.done()
-    return VPTSettings(
-        positions,
-        tuple(points),
-        MappingProxyType({k: tuple(x) for k, x in keep.items()}),
-        tuple(pairs),
-    )
 
 
 def _reference_table(top: _Section, base: Path, check: bool) -> Reference | None:
@@ -652,7 +572,8 @@ def parse_job(
     bandwidth = _bandwidth_table(top)
     irf = _irf_table(top, quantity)
     substructures = _substructure_tables(top, base, check_files)
-    vpt = _vpt_table(top, substructures, base, check_files)
+    names = [s.name for s in substructures]
+    vpt = parse_vpt(top.get("vpt", None, dict), names, base, source, check_files)
     interface = _interface_tables(top, vpt)
     reference = _reference_table(top, base, check_files)
     load = _load_table(top, reference, base, check_files)
