@@ -21,6 +21,7 @@ from ..pipeline import BandwidthMode, Delay, DoubleImpacts, Settings
 from ..recipes import RECIPES
 from ..signals import QUANTITIES
 from .sections import Section, is_kind
+from .vpt_table import VPTSettings, parse_vpt
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -209,6 +210,7 @@ class Job:
     #: the processing keys the file states ("job.delay", "irf.integrate", ...): a recipe
     #: never overrides them
     stated: frozenset[str] = frozenset()
+    vpt: VPTSettings | None = None
 
 
 #: The job keys a recipe may decide (table.key), each unless the file states it.
@@ -389,9 +391,12 @@ def _joint(jt: _Section) -> Joint:
     return joint
 
 
-def _interface_tables(top: _Section) -> tuple[InterfacePair, ...]:
-    pairs = top.get("interface", None, list, required=True)
-    if not pairs:
+def _interface_tables(top: _Section, vpt: VPTSettings | None = None) -> tuple[InterfacePair, ...]:
+    extra = tuple(InterfacePair(a, b) for a, b in vpt.interface()) if vpt else ()  # [vpt]
+    pairs = top.get("interface", None, list, required=not extra)
+    if pairs is None:
+        return extra
+    if not pairs and not extra:
         top.fail("interface", "must list at least one [[interface]] pair")
     interface = []
     for k, raw in enumerate(pairs):
@@ -401,7 +406,7 @@ def _interface_tables(top: _Section) -> tuple[InterfacePair, ...]:
         jt = sec.table("joint")
         interface.append(InterfacePair(a, b, None if jt is None else _joint(jt)))
         sec.done()
-    return tuple(interface)
+    return extra + tuple(interface)
 
 
 def _reference_table(top: _Section, base: Path, check: bool) -> Reference | None:
@@ -503,7 +508,9 @@ def parse_job(
     bandwidth = _bandwidth_table(top)
     irf = _irf_table(top, quantity)
     substructures = _substructure_tables(top, base, check_files)
-    interface = _interface_tables(top)
+    names = [s.name for s in substructures]
+    vpt = parse_vpt(top.get("vpt", None, dict), names, base, source, check_files)
+    interface = _interface_tables(top, vpt)
     reference = _reference_table(top, base, check_files)
     load = _load_table(top, reference, base, check_files)
     coupling = _coupling_table(top)
@@ -525,4 +532,5 @@ def parse_job(
         source=None if path is None else Path(path).resolve(),
         recipe=recipe,
         stated=stated,
+        vpt=vpt,
     )
