@@ -18,9 +18,9 @@ from .. import metrics
 from ..assembly import couple
 from ..convolution import back_convolution
 from ..quantities import differentiated, steps_with_tail, uncoupled_response
-from ..recipes import plan
 from ..signals import Coupled, ImpactTest, ImpulseResponse
-from .config import RECIPE_KEYS, Bandwidth, Job, Preprocess
+from .config import Bandwidth, Job, Preprocess
+from .recipe_step import apply_recipe
 from .steps import identify, preprocess_test, read_records
 
 Progress = Callable[[int, int, str], None]
@@ -150,80 +150,6 @@ def _series(read, job: Job, what: str, integrate: bool = False) -> list[Series]:
         )
         out.append(Series(path, raw, test, kept))
     return out
-
-
-def _apply_recipe(job: Job, raw: Mapping[str, list]) -> tuple[Job, dict, dict]:
-    """The job with the recipe's decisions for every key the file does not state.
-
-    ``recipe = "paper"``: the tables as written (their documented defaults), except that
-    ``bandwidth.factor = "auto"`` takes the recommended bandwidth rule. ``"recommended"``:
-    :func:`pyibs.recipes.plan` on the raw records of every substructure (never the
-    reference) decides delay, pretrigger, record length, bandwidth and the treatment of
-    accelerations, each unless the file states it. All parts, the load and the reference
-    then share the settings (one ``dt``). Returns the job, the bandwidth entry and the
-    recipe entry of ``results.json``.
-    """
-    bw = job.bandwidth
-    auto = bw.factor == "auto"
-    if job.recipe == "paper" and not auto:
-        info = {"mode": bw.mode, "factor": bw.factor, "chosen": False}
-        return job, info, {"name": "paper", "decisions": []}
-    tests = {s.name: [t for _, t in raw[s.name]] for s in job.substructures}
-    symmetry = {s.name: s.symmetry for s in job.substructures if s.symmetry}
-    c = job.coupling
-    p = _in(
-        f'recipe "{job.recipe}"' if job.recipe != "paper" else 'bandwidth.factor = "auto"',
-        plan,
-        tests,
-        [pair.entry() for pair in job.interface],
-        recipe="recommended",
-        symmetry=symmetry,
-        duration=c.duration,
-        n_steps=c.n_steps,
-    )
-    s = p.settings
-    fs = next(iter(tests.values()))[0].fs
-    stated = job.stated if job.recipe == "recommended" else frozenset(RECIPE_KEYS)
-    if auto:  # "auto": the rule decides the factor
-        stated = stated - {"bandwidth.factor"}
-    decided = {
-        "job.delay": s.delay,
-        "preprocess.pretrigger": s.pretrigger + round(s.onset_margin * fs / s.factor),
-        "preprocess.record_length": s.record_length,
-        "bandwidth.mode": s.bandwidth,
-        "bandwidth.factor": s.factor,
-        "irf.integrate": bool(s.integrate and job.quantity == "acceleration"),
-    }
-    use = {k: val for k, val in decided.items() if k not in stated}
-    factor = use.get("bandwidth.factor", bw.factor)
-    mode = use.get("bandwidth.mode", bw.mode)
-    if factor == 1 and "bandwidth.mode" not in stated:
-        mode = "original"
-    elif factor != 1 and mode == "original":
-        mode = "downsample"
-    job = dataclasses.replace(
-        job,
-        delay=use.get("job.delay", job.delay),
-        preprocess=dataclasses.replace(
-            job.preprocess,
-            pretrigger=use.get("preprocess.pretrigger", job.preprocess.pretrigger),
-            record_length=use.get("preprocess.record_length", job.preprocess.record_length),
-        ),
-        bandwidth=Bandwidth(mode, factor),
-        irf=dataclasses.replace(job.irf, integrate=use.get("irf.integrate", job.irf.integrate)),
-    )
-    info_bw = {"mode": mode, "factor": factor, "chosen": "bandwidth.factor" in use}
-    if info_bw["chosen"]:
-        info_bw["reason"] = "; ".join(str(d) for d in p.decisions if d.setting == "factor")
-    info_recipe = {
-        "name": job.recipe,
-        "decisions": [d.as_dict() for d in p.decisions],
-        "applied": sorted(use),
-        "stated_in_file": sorted(k for k in decided if k in stated),
-        "predicted_stable": p.stable,
-        "verdict": None if p.verdict is None else str(p.verdict),
-    }
-    return job, info_bw, info_recipe
 
 
 def _impact_position(job: Job, path: Path, kept: np.ndarray) -> int:
@@ -545,7 +471,7 @@ def run_job(job: Job, *, progress: Progress | None = None, write: bool = True) -
     raw = {
         s.name: _read(s.records, job, f"substructure {s.name!r}", tick) for s in job.substructures
     }
-    job, info_bandwidth, info_recipe = _apply_recipe(job, raw)
+    job, info_bandwidth, info_recipe = apply_recipe(job, raw)
     irfs, tests, info_parts = _identify_parts(job, raw, tick)
     measured = {name: info_parts.pop(f"{name} channels", h) for name, h in irfs.items()}
     t_identify = _time.perf_counter() - t0
