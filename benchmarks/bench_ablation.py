@@ -13,7 +13,8 @@ seeds: an effect that moves cells on one seed only is noise.
 
 Every configuration of one seed draws the same impacts, impact geometry, sensor
 positions and noise (the laboratory's random streams depend on the seed and the rod, not
-on the effects; a zero noise floor draws nothing, and noise is drawn last), so a cell
+on the effects; noise is drawn after the impacts and their geometry, and a zero noise
+floor draws nothing), so a cell
 that moves is moved by the effect, not by a new draw. Nothing is tuned here: the
 parameters are the laboratory's committed values, this script only measures.
 
@@ -102,6 +103,10 @@ class Ablation:
     cells: Mapping[tuple[str, int], Mapping[str, str]]
     wall_s: float
     workers: int
+    task_s: float = float("nan")
+    n_tasks: int = 0
+    n_cached: int = 0
+    load: tuple[float, float] = (float("nan"), float("nan"))
 
     def agree(self, configuration: str, seed: int) -> int:
         """Cells of ``configuration`` at ``seed`` whose symbol equals the paper's."""
@@ -168,7 +173,7 @@ def run_ablation(
         raise ValueError(f"seeds={seeds!r} must be distinct integers >= 0, at least one")
     configurations = (ALL_ON, *effects)
     tasks = [(c, s, m, t) for s in seeds for c in configurations for m, t in study.groups()]
-    t0 = time.perf_counter()
+    t0, load0 = time.perf_counter(), _load()
 
     def report(p) -> None:
         if progress is not None:
@@ -197,8 +202,27 @@ def run_ablation(
         cells[key], paper_cells = cells_of(recs)
         paper.update(paper_cells)
     wall = time.perf_counter() - t0
-    groups = tuple(study.groups())
-    return Ablation(configurations, seeds, groups, paper, cells, wall, sweep.workers or workers)
+    return Ablation(
+        configurations,
+        seeds,
+        tuple(study.groups()),
+        paper,
+        cells,
+        wall,
+        sweep.workers or workers,
+        task_s=sum(o.seconds for o in sweep.outcomes),
+        n_tasks=len(sweep.outcomes),
+        n_cached=sweep.n_cached,
+        load=(load0, _load()),
+    )
+
+
+def _load() -> float:
+    """The machine's 1-minute load average (NaN where the system has none)."""
+    try:
+        return os.getloadavg()[0]
+    except OSError:
+        return float("nan")
 
 
 # ------------------------------------------------------------------------ reading
@@ -211,7 +235,7 @@ def reading(ab: Ablation, configuration: str) -> str:
     if n == 1:
         return "moves cells (one seed: not told apart from noise)"
     if len(moving) == 1:
-        return f"noise: cells move on seed {moving[0]} only"
+        return f"seed {moving[0]} only: noise of the draws, not a robust effect"
     every = set.intersection(*(set(ab.moved(configuration, s)) for s in ab.seeds))
     where = "every seed" if len(moving) == n else f"{len(moving)} of {n} seeds"
     if not every:
@@ -286,7 +310,9 @@ def summary(ab: Ablation) -> str:
             continue
         every = set.intersection(*(set(ab.moved(c, s)) for s in ab.seeds))
         delta = " / ".join(f"{ab.agree(c, s) - ab.agree(ALL_ON, s):+d}" for s in ab.seeds)
-        if len(moving) == n and every:
+        if n == 1:
+            partial.append(f"{c} (agreement {delta}: {', '.join(ab.moved(c, moving[0]))})")
+        elif len(moving) == n and every:
             robust.append(f"{c} (agreement {delta}; on every seed {', '.join(sorted(every))})")
         else:
             partial.append(f"{c} (agreement {delta}; on {len(moving)} of {n} seeds)")
@@ -297,7 +323,9 @@ def summary(ab: Ablation) -> str:
             + "."
         )
     if partial:
-        text.append("These move cells on some seeds, no cell on all: " + "; ".join(partial) + ".")
+        what = "Switched off alone, these move cells" if n == 1 else "These move cells on"
+        what += "" if n == 1 else " some seeds, no cell on all"
+        text.append(f"{what}: " + "; ".join(partial) + ".")
     if noise:
         text.append("These move cells on one seed only, which is noise: " + "; ".join(noise) + ".")
     if none:
@@ -339,11 +367,16 @@ def commit() -> str:
 
 
 def provenance(ab: Ablation, date: str, rev: str, host: str) -> str:
+    """Where and how the table was computed, in one paragraph."""
+    cached = f", {ab.n_cached} of them read from a store" if ab.n_cached else ""
     return (
         f"Run {date} at commit `{rev}` on {host}: {len(ab.configurations)} configurations × "
-        f"{len(ab.seeds)} seeds × {len(ab.groups)} (material, tip) groups ({len(ab.paper)} "
-        f"cells), wall time {ab.wall_s:.0f} s with {ab.workers} worker "
-        "process(es). `python benchmarks/bench_ablation.py` regenerates it."
+        f"{len(ab.seeds)} seeds × {len(ab.groups)} (material, tip) groups = {ab.n_tasks} "
+        f"tasks{cached} ({len(ab.paper)} cells each configuration and seed); wall time "
+        f"{ab.wall_s:.0f} s with {ab.workers} worker process(es), {ab.task_s:.0f} s summed "
+        f"over the tasks; 1-minute load average {ab.load[0]:.1f} at the start, "
+        f"{ab.load[1]:.1f} at the end (above {os.cpu_count()}: other jobs shared the cores "
+        "and stretched the wall time). `python benchmarks/bench_ablation.py` regenerates it."
     )
 
 
@@ -375,7 +408,9 @@ def document(ab: Ablation, date: str, rev: str, host: str) -> str:
         [
             "# Ablation of the laboratory's measurement chain",
             "",
-            __doc__.split("\n\n")[1].replace("\n", " "),
+            _plain(__doc__.split("\n\n")[1]),
+            "",
+            _plain(__doc__.split("\n\n")[2]),
             "",
             provenance(ab, date, rev, host),
             "",
@@ -395,6 +430,12 @@ def document(ab: Ablation, date: str, rev: str, host: str) -> str:
             "",
         ]
     )
+
+
+def _plain(text: str) -> str:
+    """A docstring paragraph as Markdown: one line, Sphinx roles as code."""
+    text = re.sub(r":\w+:`~?([^`]+)`", r"`\1`", text.replace("\n", " "))
+    return text.replace("``", "`")
 
 
 def results_section(ab: Ablation, date: str, rev: str, host: str) -> str:
