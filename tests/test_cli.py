@@ -1,6 +1,8 @@
 """The ``pyibs`` command, run in-process."""
 
 import json
+import re
+from importlib import resources
 
 import pytest
 
@@ -17,6 +19,14 @@ def test_demo_quick_writes_report_results_and_figures(tmp_path, capsys):
     assert report.startswith("# pyibs demo")
     for heading in ("## Full bandwidth", "## Reduced bandwidth", "## Averaging", "## Delay 1"):
         assert heading in report
+    # the committed ablation table, embedded with its date and commit, not rerun
+    ablation = report.split("(ablation)\n", 1)[1].split("\n### ", 1)[0]
+    committed = resources.files("pyibs.study").joinpath("ablation.md").read_text("utf-8")
+    meta = json.loads(re.match(r"<!-- pyibs-ablation (\{.*\}) -->", committed).group(1))
+    assert f"{meta['date']} at commit `{meta['commit']}`" in ablation
+    assert "switched off alone**" in ablation and "| bending off |" in ablation
+    assert re.search(r"This run's 6 cells against .* equal in \d of 6 for seed 0, ", ablation)
+    assert report.index("(ablation)") > report.index("### Against the paper")
     data = json.loads((out / "results.json").read_text())
     assert data["meta"]["seed"] == 2 and len(data["cases"]) == data["meta"]["n_cases"]
     pngs = sorted(p.name for p in (out / "figures").glob("*.png"))
