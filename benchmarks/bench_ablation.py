@@ -14,9 +14,9 @@ seeds: an effect that moves cells on one seed only is noise.
 Every configuration of one seed draws the same impacts, impact geometry, sensor
 positions and noise (the laboratory's random streams depend on the seed and the rod, not
 on the effects; noise is drawn after the impacts and their geometry, and a zero noise
-floor draws nothing), so a cell
-that moves is moved by the effect, not by a new draw. Nothing is tuned here: the
-parameters are the laboratory's committed values, this script only measures.
+floor draws nothing), so a cell that moves is moved by the effect, not by a new draw.
+Nothing is tuned here: the parameters are the laboratory's committed values, this script
+only measures.
 
 Run: ``python benchmarks/bench_ablation.py [--seeds 0 1 2] [--workers 2] [--store DIR]``
 (about 15 minutes on the project's 2-core machine). It writes ``benchmarks/ablation.md``,
