@@ -18,10 +18,12 @@ floor draws nothing), so a cell that moves is moved by the effect, not by a new 
 Nothing is tuned here: the parameters are the laboratory's committed values, this script
 only measures.
 
-Run: ``python benchmarks/bench_ablation.py [--seeds 0 1 2] [--workers 2] [--store DIR]``
-(about 15 minutes on the project's 2-core machine). It writes ``benchmarks/ablation.md``,
-the package copy ``src/pyibs/study/ablation.md`` that ``pyibs demo``'s report embeds, and
-the ablation section of ``benchmarks/RESULTS.md``; ``--no-write`` only prints.
+Run: ``python benchmarks/bench_ablation.py [--seeds 0 1 2] [--workers 2] [--store DIR]
+[--save RUN.json]`` (about 30 minutes on the project's 2-core machine shared with other
+jobs). It writes ``benchmarks/ablation.md``, the package copy
+``src/pyibs/study/ablation.md`` that ``pyibs demo``'s report embeds, and the ablation
+section of ``benchmarks/RESULTS.md``; ``--no-write`` only prints, ``--render RUN.json``
+writes the files of a saved run again without computing.
 """
 
 from __future__ import annotations
@@ -255,6 +257,7 @@ def ablation_table(ab: Ablation) -> Table:
     header = (
         "configuration",
         *[f"agree, seed {s}" for s in seeds],
+        "cells moved, seed " + " / ".join(str(s) for s in seeds),
         *[f"changed vs all on, seed {s}" for s in seeds],
         "reading",
     )
@@ -264,10 +267,13 @@ def ablation_table(ab: Ablation) -> Table:
         if c == ALL_ON:
             counts = [ab.agree(c, s) for s in seeds]
             spread = f"all on: {min(counts)}–{max(counts)} of {n_cells} over the seeds"
-            rows.append((ALL_ON, *agree, *["(reference)"] * len(seeds), spread))
+            if len(seeds) > 1:
+                spread += f"; {len(seed_spread(ab))} cells differ between the seeds"
+            rows.append((ALL_ON, *agree, "–", *["(reference)"] * len(seeds), spread))
             continue
+        moved = " / ".join(str(len(ab.moved(c, s))) for s in seeds)
         changed = [_moved_text(ab.moved(c, s)) for s in seeds]
-        rows.append((f"{c} off", *agree, *changed, reading(ab, c)))
+        rows.append((f"{c} off", *agree, moved, *changed, reading(ab, c)))
     return Table(
         "The paper's full-bandwidth cells (delay 1) with each effect of the laboratory "
         "switched off alone",
@@ -279,6 +285,12 @@ def ablation_table(ab: Ablation) -> Table:
             "seed, same draws; an effect that moves cells on one seed only is noise.",
         ),
     )
+
+
+def seed_spread(ab: Ablation) -> list[str]:
+    """The cells whose all-on symbol is not the same on every seed."""
+    on = [ab.cells[(ALL_ON, s)] for s in ab.seeds]
+    return [c for c in ab.paper if len({cells.get(c) for cells in on}) > 1]
 
 
 def baseline_table(ab: Ablation) -> Table:
@@ -299,6 +311,22 @@ def summary(ab: Ablation) -> str:
         f"With every effect on, the laboratory agrees with the paper in {counts} of "
         f"{n_cells} cells (seed{'s' if n > 1 else ''} {seeds})."
     ]
+    if n > 1:
+        first = ab.cells[(ALL_ON, ab.seeds[0])]
+        pairs = ", ".join(
+            f"{sum(first[c] != ab.cells[(ALL_ON, s)].get(c) for c in first)} between seeds "
+            f"{ab.seeds[0]} and {s}"
+            for s in ab.seeds[1:]
+        )
+        most = max(
+            ((len(ab.moved(c, s)), c, s) for c in ab.configurations[1:] for s in ab.seeds),
+            default=(0, "", 0),
+        )
+        text.append(
+            f"The seed alone, every effect on, changes {len(seed_spread(ab))} of {n_cells} "
+            f"cells ({pairs}); the most any single effect moves is {most[0]} cells "
+            f"({most[1]}, seed {most[2]})."
+        )
     robust, partial, noise, none = [], [], [], []
     for c in ab.configurations[1:]:
         moving = [s for s in ab.seeds if ab.moved(c, s)]
@@ -330,7 +358,53 @@ def summary(ab: Ablation) -> str:
         text.append("These move cells on one seed only, which is noise: " + "; ".join(noise) + ".")
     if none:
         text.append("These move no cell: " + ", ".join(none) + ".")
+    twins = [
+        f"{a} and {b} ({' / '.join(f'{k} of {u}' for k, u in shared)})"
+        for a, b, shared in twin_effects(ab)
+    ]
+    if twins:
+        text.append(
+            "Switched off alone, these pairs move nearly the same cells to the same symbols "
+            "(cells alike of the cells either moves, per seed): " + "; ".join(twins) + "."
+        )
     return " ".join(text)
+
+
+def twin_effects(ab: Ablation, share: float = 0.8) -> list[tuple[str, str, list]]:
+    """Pairs of effects that move, on every seed, at least ``share`` of the cells either
+    of them moves to the same new symbol: ``(a, b, [(alike, either) per seed])``."""
+    out = []
+    effects = ab.configurations[1:]
+    for i, a in enumerate(effects):
+        for b in effects[i + 1 :]:
+            shared = []
+            for s in ab.seeds:
+                ma, mb = ab.moved(a, s), ab.moved(b, s)
+                either = len(set(ma) | set(mb))
+                shared.append((sum(c in mb and mb[c] == m for c, m in ma.items()), either))
+            if all(u and k >= share * u for k, u in shared):
+                out.append((a, b, shared))
+    return out
+
+
+# ------------------------------------------------------------------------ saved runs
+def save(path, ab: Ablation, date: str, rev: str, host: str) -> Path:
+    """Write a run (cells, timings) and its provenance as JSON, for :func:`load`."""
+    data = dataclasses.asdict(ab)
+    data["cells"] = [[c, s, dict(v)] for (c, s), v in ab.cells.items()]
+    data["provenance"] = {"date": date, "commit": rev, "machine": host}
+    return write_text(path, json.dumps(data, ensure_ascii=False, indent=1))
+
+
+def load(path) -> tuple[Ablation, str, str, str]:
+    """A run saved by :func:`save`: ``(ablation, date, commit, machine)``."""
+    data = json.loads(Path(path).read_text(encoding="utf-8"))
+    prov = data.pop("provenance")
+    data["cells"] = {(c, s): v for c, s, v in data["cells"]}
+    for key in ("configurations", "seeds", "load"):
+        data[key] = tuple(data[key])
+    data["groups"] = tuple(tuple(g) for g in data["groups"])
+    return Ablation(**data), prov["date"], prov["commit"], prov["machine"]
 
 
 # ------------------------------------------------------------------------ output
@@ -474,20 +548,27 @@ def main() -> None:
     parser.add_argument("--effects", nargs="+", default=list(EFFECTS), choices=list(EFFECTS))
     parser.add_argument("--store", default=None, help="folder keeping finished tasks")
     parser.add_argument("--no-write", action="store_true", help="print only")
+    parser.add_argument("--save", default=None, help="also save the run as JSON here")
+    parser.add_argument("--render", default=None, help="write the files of a saved run")
     args = parser.parse_args()
 
-    host = machine()
-    print(f"ablation: {len(args.effects)} effects, seeds {args.seeds}, {args.workers} workers")
-    print(f"machine: {host}", flush=True)
-    ab = run_ablation(
-        args.effects,
-        args.seeds,
-        workers=args.workers,
-        store=args.store,
-        progress=lambda line: print(line, flush=True),
-    )
-    date = _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
-    rev = commit()
+    if args.render is not None:
+        ab, date, rev, host = load(args.render)
+    else:
+        host = machine()
+        print(f"ablation: {len(args.effects)} effects, seeds {args.seeds}, {args.workers} workers")
+        print(f"machine: {host}", flush=True)
+        ab = run_ablation(
+            args.effects,
+            args.seeds,
+            workers=args.workers,
+            store=args.store,
+            progress=lambda line: print(line, flush=True),
+        )
+        date = _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
+        rev = commit()
+        if args.save is not None:
+            save(args.save, ab, date, rev, host)
     print()
     print(summary(ab))
     print()

@@ -63,9 +63,10 @@ def test_ablation_table_on_a_tiny_laboratory(ba):
 
     table = ba.ablation_table(ab)
     assert [r[0] for r in table.rows] == ["all on", "foam_pieces off", "bending off"]
-    assert table.rows[1][1] == f"{ab.agree('foam_pieces', 0)} / 6" and table.rows[1][2] == "–"
+    assert table.rows[1][1:4] == (f"{ab.agree('foam_pieces', 0)} / 6", "0", "–")
+    assert table.rows[2][2] == str(len(moved))
     for cell, (old, new) in moved.items():
-        assert f"{cell} {old} → {new}" in table.rows[2][2]
+        assert f"{cell} {old} → {new}" in table.rows[2][3]
     text = ba.fragment(ab, "2026-01-01 00:00 UTC", "abc123", "a machine")
     meta = _meta(text)
     assert meta["commit"] == "abc123" and meta["all_on"] == {"0": ref}
@@ -82,8 +83,9 @@ def test_readings_tell_effects_from_noise(ba):
         cells[("robust", s)] = {**on[s], "c": "×"}  # moves c on both seeds
         cells[("lucky", s)] = {**on[s], "a": "✓"} if s == 1 else on[s]  # seed 1 only
         cells[("idle", s)] = on[s]
-    ab = ba.Ablation(("all on", "robust", "lucky", "idle"), (0, 1), (("m", "t"),), paper,
-                     cells, 1.0, 1)  # fmt: skip
+        cells[("twin", s)] = cells[("robust", s)]
+    ab = ba.Ablation(("all on", "robust", "lucky", "idle", "twin"), (0, 1), (("m", "t"),),
+                     paper, cells, 1.0, 1)  # fmt: skip
     assert [ab.agree("all on", s) for s in (0, 1)] == [2, 2]
     assert ab.agree("lucky", 1) == 3
     assert ba.reading(ab, "robust") == "moves cells on every seed; on every seed: c"
@@ -93,6 +95,11 @@ def test_readings_tell_effects_from_noise(ba):
     assert "robust (agreement -1 / -1; on every seed c)" in text
     assert "one seed only, which is noise: lucky (seed 1: a)" in text
     assert "These move no cell: idle." in text
+    assert (
+        "The seed alone, every effect on, changes 2 of 3 cells (2 between seeds 0 and 1)" in text
+    )
+    assert ba.twin_effects(ab) == [("robust", "twin", [(1, 1), (1, 1)])]
+    assert "robust and twin (1 of 1 / 1 of 1)" in text
     section = ba.replace_section("# R\n\n## Demo (x)\n\nold\n", "## Laboratory ablation (new)\n")
     assert section.index("ablation (new)") < section.index("## Demo")
 
