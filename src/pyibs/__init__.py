@@ -36,6 +36,11 @@ Coupling (pyibs.assembly, pyibs.joints, pyibs.stability)
     check_stability, StabilityVerdict   will the coupling diverge? (before coupling)
     InstabilityWarning  the coupling is expected to diverge, or did
 
+Recipes (pyibs.recipes)
+    predict             measured parts in, prediction and the recipe's decisions out
+    Recipe, RECIPES, Prediction   "recommended" (default: rules from the parts' records)
+                        and "paper" (the study's settings); docs/validation.md
+
 Virtual points and frequency-based coupling (pyibs.vpt, pyibs.fbs; imported on demand)
     pyibs.vpt           virtual point transformation of IRF matrices (both conventions):
                         Positions, VirtualPoint, transformation, transform, consistency,
@@ -45,7 +50,7 @@ Virtual points and frequency-based coupling (pyibs.vpt, pyibs.fbs; imported on d
 
 Library modules and subpackages imported on demand
     pyibs.pipeline      one Settings object; identify_part: raw records of a part → IRF
-    pyibs.models        materials, FE bars, Newmark IRFs and reference responses;
+    pyibs.models        materials, FE bars, 3-D frames, Newmark IRFs and references;
                         numerical_part for hybrid coupling, non-linear Newmark reference
     pyibs.lab           the virtual hammer-test laboratory of the paper's experiment
     pyibs.io            read / write: native .npz, UFF 58/58b, CSV, MAT, SEP-005
@@ -71,6 +76,7 @@ from .estimation import choose_regularization, estimate_frf, estimate_irf
 from .filtering import BandwidthWarning, cutoff_frequency, downsample, lowpass
 from .joints import Joint
 from .laws import Contact, ConvergenceError, CubicSpring, InterfaceLaw, RegularisedFriction
+from .prediction import Prediction, predict
 from .preprocess import (
     ClippingWarning,
     DoubleImpactWarning,
@@ -80,10 +86,12 @@ from .preprocess import (
     exclude_impacts,
     force_window,
 )
+from .recipes import RECIPES, Recipe
 from .signals import Coupled, ImpactTest, ImpulseResponse
 from .stability import StabilityVerdict, check_stability
 
 __all__ = [
+    "RECIPES",
     "BackConvolution",
     "BandwidthChoice",
     "BandwidthWarning",
@@ -98,6 +106,8 @@ __all__ = [
     "InstabilityWarning",
     "InterfaceLaw",
     "Joint",
+    "Prediction",
+    "Recipe",
     "RegularisedFriction",
     "StabilityVerdict",
     "__version__",
@@ -120,4 +130,5 @@ __all__ = [
     "force_window",
     "limit_bandwidth",
     "lowpass",
+    "predict",
 ]

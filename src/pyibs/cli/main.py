@@ -69,12 +69,7 @@ def _study_with_bar(console, config, lab, workers: int, args):
     """:func:`pyibs.study.run_paper_study` under a progress bar on ``console``."""
     from ..study import run_paper_study
 
-    with commands.progress_bar(console) as bar:
-        task = bar.add_task("study", total=None)
-
-        def progress(done, total, label):
-            bar.update(task, completed=done, total=total, description=label[:48])
-
+    with commands.progress_lines(console, "study", quiet_start=False) as progress:
         return run_paper_study(
             config,
             seed=args.seed,
@@ -86,19 +81,18 @@ def _study_with_bar(console, config, lab, workers: int, args):
 
 
 def _print_tables(console, recs) -> None:
-    from rich.table import Table as RichTable
-
+    """The study's tables as plain text that fits the console (wrapped or stacked)."""
     from ..study.report import tables
+    from .terminal import format_table
 
+    width, said = min(console.width, 100), set()
     for tab in tables(recs).values():
-        rt = RichTable(title=tab.title, title_style="bold", show_lines=False)
-        for k, h in enumerate(tab.header):
-            rt.add_column(_abbreviate(h), overflow="fold", no_wrap=k == 0)
-        for row in tab.rows:
-            rt.add_row(*row)
-        console.print(rt)
-        for note in tab.notes:
-            console.print(note, style="dim")
+        header = [_abbreviate(h) for h in tab.header]
+        console.print(format_table(tab.title, header, tab.rows, width=width), markup=False)
+        for note in tab.notes:  # each note once: the tables share their legends
+            if note not in said:
+                said.add(note)
+                console.print(note, style="dim", markup=False)
 
 
 def _demo(args) -> int:
@@ -160,6 +154,10 @@ def _fail(message: str) -> int:
     return 2
 
 
+#: Exit status after Ctrl-C (128 + SIGINT, as shells report it).
+INTERRUPTED = 130
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     try:
@@ -169,13 +167,19 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.command is None:
         parser.print_help()
         return 0
-    if hasattr(args, "func"):  # the sub-commands of pyibs.cli.commands
-        return args.func(args)
-    if args.command == "demo":
-        try:
-            return _demo(args)
-        except (ValueError, OSError) as exc:
-            return _fail(str(exc).splitlines()[0] if str(exc) else type(exc).__name__)
+    try:
+        if hasattr(args, "func"):  # the sub-commands of pyibs.cli.commands
+            return args.func(args)
+        if args.command == "demo":
+            try:
+                return _demo(args)
+            except (ValueError, OSError) as exc:
+                return _fail(str(exc).splitlines()[0] if str(exc) else type(exc).__name__)
+    except KeyboardInterrupt:
+        # Ctrl-C: the outputs are staged and committed as one unit (pyibs._files), so
+        # nothing partial is left; say so in one line, no traceback, the shell's 128 + 2
+        print("pyibs: interrupted", file=sys.stderr)
+        return INTERRUPTED
     return _fail(f"unknown command {args.command!r}")  # pragma: no cover
 
 

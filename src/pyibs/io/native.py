@@ -49,6 +49,7 @@ Reading one without pyibs::
 
 from __future__ import annotations
 
+import contextlib
 import json
 from pathlib import Path
 
@@ -219,7 +220,7 @@ def read_native(path) -> ImpactTest | ImpulseResponse | Coupled:
         missing = [name for name in head["arrays"] if name not in f.files]
         if missing:
             raise ValueError(f"{str(p)!r}: native file lacks the array(s) {missing}")
-        arrays = {name: f[name] for name in head["arrays"]}
+        arrays = {name: _array(p, f, name) for name in head["arrays"]}
     try:
         return _DECODE[head["kind"]](head["attrs"], arrays)
     except KeyError as exc:
@@ -228,14 +229,30 @@ def read_native(path) -> ImpactTest | ImpulseResponse | Coupled:
         raise ValueError(f"{str(p)!r}: invalid {head['kind']} content: {exc}") from exc
 
 
-def _open(p: Path):
+def _array(p: Path, f, name: str) -> np.ndarray:
     try:
-        f = np.load(p, allow_pickle=False)
-    except Exception as exc:  # zipfile, pickle refusal, truncated file …
-        raise ValueError(f"{str(p)!r} is not a native pyibs file (.npz): {exc}") from exc
-    if not isinstance(f, np.lib.npyio.NpzFile):
-        raise ValueError(f"{str(p)!r} is not a native pyibs file: a single .npy array")
-    return f
+        return f[name]
+    except Exception as exc:  # zipfile CRC / inflate errors, a short .npy member …
+        raise ValueError(
+            f"{str(p)!r}: array {name!r} cannot be read ({exc}): the file is damaged"
+        ) from exc
+
+
+@contextlib.contextmanager
+def _open(p: Path):
+    # the file is opened here, not by np.load: np.load leaves its own handle open when
+    # the zip directory of a truncated archive cannot be read
+    with open(p, "rb") as fh:
+        try:
+            f = np.load(fh, allow_pickle=False)
+        except Exception as exc:  # zipfile, pickle refusal, truncated file …
+            raise ValueError(
+                f"{str(p)!r} is not a native pyibs file (.npz), or it is truncated: {exc}"
+            ) from exc
+        if not isinstance(f, np.lib.npyio.NpzFile):
+            raise ValueError(f"{str(p)!r} is not a native pyibs file: a single .npy array")
+        with f:
+            yield f
 
 
 def _header(p: Path, f) -> dict:

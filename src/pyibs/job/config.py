@@ -14,13 +14,13 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Literal
 
-import numpy as np
-
 from .. import io as pio
 from ..estimation import Form, Method
 from ..joints import Joint
 from ..pipeline import BandwidthMode, Delay, DoubleImpacts, Settings
+from ..recipes import RECIPES
 from ..signals import QUANTITIES
+from .sections import Section, is_kind
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -95,7 +95,7 @@ class Preprocess:
 @dataclass(frozen=True)
 class Bandwidth:
     """``mode`` "original", "downsample" or "lowpass" by an integer ``factor``, or
-    ``factor="auto"``: :func:`pyibs.choose_factor` (its default, force-spectrum rule) on
+    ``factor="auto"``: the recommended recipe's bandwidth rule (:mod:`pyibs.recipes`) on
     the raw records of all substructures, one factor for the whole job; never the
     reference."""
 
@@ -112,6 +112,14 @@ class IRFSettings:
     most M; otherwise ``N − delay``). ``integrate`` (accelerations only): identify and
     couple the parts' exact running integral (:mod:`pyibs.quantities`), the prediction
     differentiated back to accelerations.
+
+    ``tail`` (time domain): what the estimate does with the response to the part of the
+    IRF beyond its length. ``"fit"`` (the paper's full form): the rows beyond the IRF's
+    end are fitted too, and that response piles into the last coefficients (a spike at
+    the IRF's last samples). ``"exclude"``: only the rows that the IRF explains whole are
+    fitted (the truncated form over the whole record, leading zero forces dropped), and
+    the result is cut to the length the full form gives, so that every coefficient kept
+    meets every force sample; the start of the IRF is unchanged to round-off.
     """
 
     method: Method = _PIPELINE.method
@@ -121,6 +129,7 @@ class IRFSettings:
     regularization: float | None = None
     n_averages: int | None = _PIPELINE.n_averages
     integrate: bool = _PIPELINE.integrate
+    tail: Literal["fit", "exclude"] = "fit"
 
 
 @dataclass(frozen=True)
@@ -195,90 +204,26 @@ class Job:
     coupling: CouplingSettings = CouplingSettings()
     reference: Reference | None = None
     source: Path | None = None
+    #: the recipe that decides what the file does not state (:mod:`pyibs.recipes`)
+    recipe: str = "recommended"
+    #: the processing keys the file states ("job.delay", "irf.integrate", ...): a recipe
+    #: never overrides them
+    stated: frozenset[str] = frozenset()
+
+
+#: The job keys a recipe may decide (table.key), each unless the file states it.
+RECIPE_KEYS = ("job.delay", "preprocess.pretrigger", "preprocess.record_length")
+RECIPE_KEYS += ("bandwidth.mode", "bandwidth.factor", "irf.integrate")
+
+
+def _stated(data: Mapping) -> frozenset[str]:
+    """The keys of :data:`RECIPE_KEYS` that ``data`` (a job file's tables) states."""
+    split = (k.split(".") for k in RECIPE_KEYS)
+    return frozenset(f"{t}.{k}" for t, k in split if k in (data.get(t) or {}))
 
 
 # ------------------------------------------------------------------------- parsing
-class _Section:
-    """One TOML table: typed access by key, then a check that no unknown key is left."""
-
-    def __init__(self, data, where: str, source: str):
-        if not isinstance(data, dict):
-            raise ValueError(f"{source}: {where} must be a table, got {data!r}")
-        self.data, self.where, self.source = dict(data), where, source
-        self.known: list[str] = []
-
-    def key(self, name: str) -> str:
-        return f"{self.where}.{name}" if self.where else name
-
-    def fail(self, name: str, message: str):
-        raise ValueError(f"{self.source}: {self.key(name)} {message}")
-
-    def get(self, name, default=None, kind=None, *, choices=None, required=False):
-        self.known.append(name)
-        if name not in self.data:
-            if required:
-                self.fail(name, "is required")
-            return default
-        val = self.data.pop(name)
-        if kind is not None and not _is(val, kind):
-            self.fail(name, f"= {val!r} must be {_KIND_NAMES.get(kind, kind)}")
-        if choices is not None and val not in choices:
-            self.fail(name, f"= {val!r} must be one of {tuple(choices)}")
-        return val
-
-    def positive(self, name, default=None, *, integer=False, zero=False):
-        kind = "int" if integer else "number"
-        val = self.get(name, default, kind)
-        if val is not None and not (val > 0 or (zero and val == 0)):
-            self.fail(name, f"= {val!r} must be {'>= 0' if zero else '> 0'}")
-        return val
-
-    def labels(self, name, default=None, *, required=False):
-        val = self.get(name, default, "labels", required=required)
-        return None if val is None else tuple(val)
-
-    def mapping(self, name, default=None):
-        val = self.get(name, default, "map")
-        return None if val is None else MappingProxyType(dict(val))
-
-    def table(self, name, *, required=False):
-        val = self.get(name, None, required=required)
-        return None if val is None else _Section(val, self.key(name), self.source)
-
-    def done(self):
-        if self.data:
-            bad = sorted(self.data)[0]
-            raise ValueError(
-                f"{self.source}: unknown key {self.key(bad)!r}; "
-                f"{self.where or 'the top level'} takes {', '.join(self.known)}"
-            )
-
-
-_KIND_NAMES = {
-    "str": "a string",
-    "int": "an integer",
-    "number": "a number",
-    "bool": "true or false",
-    "labels": "a list of strings",
-    "map": "a table of strings",
-    "table": "a table",
-}
-
-
-def _is(val, kind) -> bool:
-    if kind == "str":
-        return isinstance(val, str) and bool(val)
-    if kind == "int":
-        return isinstance(val, int) and not isinstance(val, bool)
-    if kind == "number":
-        return isinstance(val, (int, float)) and not isinstance(val, bool) and np.isfinite(val)
-    if kind == "bool":
-        return isinstance(val, bool)
-    if kind == "labels":
-        return isinstance(val, list) and all(isinstance(x, str) and x for x in val)
-    if kind == "map":
-        return isinstance(val, dict) and all(isinstance(x, str) for x in val.values())
-    return isinstance(val, kind)
+_Section = Section  # every table of the file is read through one
 
 
 def load_job(path, *, check_files: bool = True) -> Job:
@@ -310,7 +255,9 @@ def _file(sec: _Section, name: str, value, base: Path, check: bool) -> Path:
         sec.fail(name, f"= {value!r} must be a file path")
     p = (base / value).resolve() if not Path(value).is_absolute() else Path(value)
     if check and not p.is_file():
-        raise FileNotFoundError(f"{sec.source}: {sec.key(name)} = {value!r}: no file {str(p)!r}")
+        raise FileNotFoundError(
+            f"{sec.source}: {sec.title}{sec.key(name)} = {value!r}: no file {str(p)!r}"
+        )
     return p
 
 
@@ -338,13 +285,14 @@ def _table(top: _Section, name: str) -> _Section:
     return top.table(name) or _Section({}, name, top.source)
 
 
-def _job_table(top: _Section, path) -> tuple[str, str, int]:
+def _job_table(top: _Section, path) -> tuple[str, str, int, str]:
     job = _table(top, "job")
     name = job.get("name", Path(path).stem if path else "job", "str")
     quantity = job.get("quantity", None, "str", choices=_QUANTITIES, required=True)
     delay = job.get("delay", _PIPELINE.delay, "int", choices=typing.get_args(Delay))
+    recipe = job.get("recipe", "recommended", "str", choices=tuple(RECIPES))
     job.done()
-    return name, quantity, delay
+    return name, quantity, delay, recipe
 
 
 def _preprocess_table(top: _Section) -> Preprocess:
@@ -374,7 +322,7 @@ def _bandwidth_table(top: _Section) -> Bandwidth:
     bw, d = _table(top, "bandwidth"), Bandwidth()
     mode = bw.get("mode", d.mode, "str", choices=choices_of(Bandwidth, "mode"))
     factor = bw.get("factor", d.factor)
-    if factor != "auto" and (not _is(factor, "int") or factor < 1):
+    if factor != "auto" and (not is_kind(factor, "int") or factor < 1):
         bw.fail("factor", f'= {factor!r} must be an integer >= 1 or "auto"')
     if mode == "original" and factor != 1:
         bw.fail("factor", f'= {factor!r} needs mode = "downsample" or "lowpass"')
@@ -386,7 +334,7 @@ def _irf_table(top: _Section, quantity: str) -> IRFSettings:
     sec, d = _table(top, "irf"), IRFSettings()
     both = "n_samples" in sec.data and "duration" in sec.data
     n_samples = sec.get("n_samples", d.n_samples)
-    if n_samples != "auto" and (not _is(n_samples, "int") or n_samples < 1):
+    if n_samples != "auto" and (not is_kind(n_samples, "int") or n_samples < 1):
         sec.fail("n_samples", f'= {n_samples!r} must be "auto" or an integer >= 1')
     irf = IRFSettings(
         method=sec.get("method", d.method, "str", choices=choices_of(IRFSettings, "method")),
@@ -396,6 +344,7 @@ def _irf_table(top: _Section, quantity: str) -> IRFSettings:
         regularization=sec.positive("regularization", None, zero=True),
         n_averages=sec.positive("n_averages", integer=True),
         integrate=sec.get("integrate", d.integrate, "bool"),
+        tail=sec.get("tail", d.tail, "str", choices=choices_of(IRFSettings, "tail")),
     )
     if irf.integrate and quantity != "acceleration":
         sec.fail("integrate", f'= true needs job.quantity = "acceleration", not {quantity!r}')
@@ -403,6 +352,8 @@ def _irf_table(top: _Section, quantity: str) -> IRFSettings:
         sec.fail("duration", "and irf.n_samples exclude each other")
     if irf.method == "frequency" and irf.form != "full":
         sec.fail("form", '= "truncated" applies to method = "time" only')
+    if irf.tail == "exclude" and (irf.method, irf.form) != ("time", "full"):
+        sec.fail("tail", '= "exclude" applies to method = "time", form = "full"')
     sec.done()
     return irf
 
@@ -415,6 +366,7 @@ def _substructure_tables(top: _Section, base: Path, check: bool) -> tuple[Substr
     for k, raw in enumerate(subs):
         sec = _Section(raw, f"substructure[{k}]", top.source)
         sub_name = sec.get("name", None, "str", required=True)
+        sec.title = f"substructure {sub_name!r}: "
         recs = _records(sec, base, check)
         substructures.append(Substructure(sub_name, recs, sec.mapping("symmetry")))
         sec.done()
@@ -460,7 +412,7 @@ def _reference_table(top: _Section, base: Path, check: bool) -> Reference | None
     if not compare:
         rs.fail("compare", 'is required: { "<coupled DOF>" = "<reference DOF>", ... }')
     impact = rs.get("impact", "first clean")
-    if impact != "first clean" and (not _is(impact, "int") or impact < 0):
+    if impact != "first clean" and (not is_kind(impact, "int") or impact < 0):
         rs.fail("impact", f'= {impact!r} must be "first clean" or an index >= 0')
     ref = Reference(
         records=_records(rs, base, check),
@@ -544,8 +496,9 @@ def parse_job(
     One function per table, in the order of the file (errors name the first bad key).
     """
     base = Path(base)
+    stated = _stated(data)
     top = _Section(data, "", source)
-    name, quantity, delay = _job_table(top, path)
+    name, quantity, delay, recipe = _job_table(top, path)
     preprocess = _preprocess_table(top)
     bandwidth = _bandwidth_table(top)
     irf = _irf_table(top, quantity)
@@ -570,4 +523,6 @@ def parse_job(
         coupling=coupling,
         reference=reference,
         source=None if path is None else Path(path).resolve(),
+        recipe=recipe,
+        stated=stated,
     )

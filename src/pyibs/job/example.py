@@ -20,6 +20,8 @@ _TEMPLATE = """\
 [job]
 name = "rods S1 + S2"
 quantity = "velocity"        # required: displacement | velocity | acceleration
+recipe = "recommended"       # recommended (rules decide every processing key this file
+                             # does not state; docs/validation.md) | paper (as stated)
 delay = 1                    # index convention: 1 (the paper's Cauchy product) or 0
 
 [preprocess]
@@ -43,6 +45,8 @@ n_samples = <default>           # integer, or "auto": the longest the records de
 # regularization = 0.0       # Tikhonov weight, relative
 # n_averages = 10            # use only the first impacts of each series
 # integrate = true           # accelerations: identify and couple their exact integral
+# tail = "exclude"           # fit (default, the paper's) | exclude the rows holding the
+                             # response beyond the IRF's end (no spike at its last samples)
 
 [[substructure]]
 name = "S1"                  # required

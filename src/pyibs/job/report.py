@@ -8,20 +8,24 @@ inside the output folder and moves them into place only when all are complete.
 
 from __future__ import annotations
 
-import os
 import shutil
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
 from .. import io as pio
 from .. import plotting
-from .._files import RESULTS_VERSION, write_json, write_text
+from .._files import (
+    RESULTS_VERSION,
+    commit_outputs,
+    discard_stage,
+    stage_folder,
+    write_json,
+    write_text,
+)
 from .._markdown import Table, to_markdown
 from .._version import __version__
 from ..filtering import cutoff_frequency
-from ..io._common import IRF_UNITS
 from ..metrics import WITHIN
 from ..signals import SI_UNITS
 
@@ -65,7 +69,7 @@ def _comparison_figure(result):
             f"{c.reference_impact})",
             peak_times=c.score.reference_peak_times,
         )
-        ax.legend(fontsize=7)
+        ax.legend(fontsize=plotting.LEGEND_SIZE)
     return fig
 
 
@@ -78,7 +82,7 @@ def _interface_figure(res):
     ax = plotting.responses(
         res.time, None, lam, ax=axes[0, 0], ylabel="λ in N", title="interface forces"
     )
-    ax.legend(fontsize=7)
+    ax.legend(fontsize=plotting.LEGEND_SIZE)
     return fig
 
 
@@ -95,10 +99,10 @@ def _irf_figure(result, n_show: int):
             None,
             lines,
             ax=axes[0, col],
-            ylabel=f"h in {IRF_UNITS[job.quantity]}",
+            ylabel=plotting.IRF_AXIS[job.quantity],
             title=f"IRFs of {name}",
         )
-        ax.legend(fontsize=6)
+        ax.legend(fontsize=plotting.LEGEND_SIZE - 1)
         _spectra(job, name, h, axes[1, col])
     return fig
 
@@ -121,7 +125,7 @@ def _back_convolution_figure(result, n_show: int):
             title=f"{name} {bc.outputs[k]}: back-convolution, error "
             f"{bc.summary[bc.outputs[k]]:.2%}",
         )
-        axes[0, col].legend(fontsize=7)
+        axes[0, col].legend(fontsize=plotting.LEGEND_SIZE)
     return fig
 
 
@@ -136,7 +140,7 @@ def _spectra(job, name, h, ax) -> None:
         fs_raw = h.fs * bw.factor if bw.mode == "downsample" else h.fs
         cutoffs = {bw.factor: cutoff_frequency(fs_raw, bw.factor)}
     plotting.irf_spectra(freqs, spec, cutoffs, ax=ax, title=f"FRFs of {name} (IRF spectra)")
-    ax.legend(fontsize=6)
+    ax.legend(fontsize=plotting.LEGEND_SIZE - 1)
 
 
 def _f(x) -> str:
@@ -219,6 +223,29 @@ def _parts_table(info) -> Table:
     return Table("Substructures", _PART_COLUMNS, tuple(rows))
 
 
+def _files_read(info) -> list[str]:
+    """The table of what was read from each file (``meta.files_read``), then the impacts
+    left out, each with its reason."""
+    entries = info.get("files_read", [])
+    rows = tuple(
+        (
+            Path(r["file"]).name,
+            r["role"],
+            f"{r['impacts_used']} of {r['impacts_read']}",
+            f"{r['input']} → {', '.join(r['outputs']) or '–'}",
+            str(r["samples"]),
+            f"{r['fs_Hz']:.6g}",
+        )
+        for r in entries
+    )
+    columns = ("file", "for", "impacts used", "force → responses", "samples", "fs in Hz")
+    lines = [to_markdown(Table("Files read", columns, rows))] if rows else []
+    for r in entries:
+        lines += [f"- `{Path(r['file']).name}` impact {x['impact']}: {x['reason']}"
+                  for x in r["impacts_excluded"]]  # fmt: skip
+    return [*lines, ""] if any(r["impacts_excluded"] for r in entries) else lines
+
+
 def _validation(result) -> list[str]:
     rows = tuple(
         (
@@ -243,18 +270,144 @@ def _validation(result) -> list[str]:
     ]
 
 
+def decisions(result) -> list[tuple[str, str, str]]:
+    """The processing settings of a job as ``(setting, value, reason)``, in the order the
+    pipeline applies them (a recipe's decisions are listed the same way)."""
+    job, info = result.job, result.info
+    bw = info["bandwidth"]
+    rows = []
+    kept = sum(sum(len(k) for k in p["impacts_kept"]) for p in info["substructures"].values())
+    raw = sum(sum(p["n_impacts_raw"]) for p in info["substructures"].values())
+    why = (
+        "double impacts excluded"
+        if job.preprocess.double_impacts == "exclude"
+        else "every impact kept (double impacts too)"
+    )
+    rows.append(("impacts", f"{kept} of {raw} used", f"{why} (preprocess.double_impacts)"))
+    if bw["mode"] == "original":
+        rows.append(("bandwidth", "full (original)", "the job's setting (bandwidth.mode)"))
+    else:
+        reason = bw.get("reason") if bw.get("chosen") else "the job's setting (bandwidth.factor)"
+        rows.append(("bandwidth", f"{bw['mode']} by {bw['factor']}", str(reason)))
+    sub = next(iter(info["substructures"].values()))
+    rec = job.preprocess.record_length
+    length = (
+        "the job's irf length"
+        if job.irf.n_samples != "auto" or job.irf.duration
+        else ('the longest IRF the records determine (irf.n_samples = "auto")')
+    )
+    rows.append(
+        (
+            "IRFs",
+            f"{job.irf.method} domain, {sub['n_samples']} samples "
+            f"({sub['n_samples'] / info['fs'] * 1e3:.4g} ms)",
+            f"{length}; records of {'the whole file' if rec is None else f'{rec:g} s'} "
+            "after each trigger",
+        )
+    )
+    if job.irf.method == "time":
+        rows.append(
+            (
+                "IRF tail",
+                job.irf.tail,
+                "the paper's full form (its last samples absorb the response beyond the IRF's end)"
+                if job.irf.tail == "fit"
+                else "the rows holding the response beyond the IRF's end are left out",
+            )
+        )
+    rows.append(
+        (
+            "index convention",
+            f"delay {job.delay}",
+            "the paper's Cauchy product" if job.delay == 1 else "instantaneous (implicit)",
+        )
+    )
+    return rows
+
+
+def _in_words(c) -> str:
+    s = c.score
+    from ..study.report import peaks_in_words, percent
+
+    rms = (
+        ""
+        if not np.isfinite(s.error_rms)
+        else f", RMS error {percent(s.error_rms)} of the measured"
+    )
+    return (
+        f"- {c.dof} against the measured {c.reference_dof}: "
+        f"{peaks_in_words(s.peaks, s.n_reference_peaks)} predicted within {WITHIN} in "
+        f"amplitude and {c.time_tolerance * 1e3:.3g} ms in time{rms}"
+    )
+
+
+def _summary(result) -> list[str]:
+    """The engineer's summary at the top of the report."""
+    job, info, res = result.job, result.info, result.coupled
+    names = " + ".join(result.irfs)
+    pairs = ", ".join(_pair(a, b) for a, b in res.interface)
+    src = "the reference impact's force" if job.load.source == "reference" else "the load file"
+    duration = info["n_steps"] * info["dt"]
+    lines = [
+        "## Summary",
+        "",
+        f"**What was predicted.** The {job.quantity} of the assembly {names} (interface "
+        f"{pairs}) under {src} at {job.load.dof}, {duration * 1e3:.4g} ms "
+        f"({info['n_steps']} steps of {info['dt'] * 1e6:.4g} µs), from the parts' own "
+        "impact tests.",
+        "",
+    ]
+    if result.comparisons:
+        lines += ["**How well it matches the reference.**", ""]
+        lines += [_in_words(c) for c in result.comparisons] + [""]
+    if res.stable:
+        lines.append(f"**Stability.** The coupling stayed stable over all {res.n_steps} steps.")
+    else:
+        t = res.n_valid * res.dt * 1e3
+        lines.append(
+            f"**Stability.** The coupling diverged at step {res.n_valid} ({t:.4g} ms); the "
+            "prediction after it is not valid (zeros)."
+        )
+    lines += ["", "**Settings and why.**", ""]
+    rec = info.get("recipe") or {}
+    if rec:
+        lines.append(f"- recipe: {rec.get('name')} — its decisions below (## Recipe)")
+    lines += [f"- {name}: {value} — {reason}" for name, value, reason in decisions(result)]
+    return [*lines, ""]
+
+
+def _recipe(info) -> list[str]:
+    """The recipe and each of its decisions with the reason (issue 17)."""
+    rec = info.get("recipe") or {}
+    if not rec:
+        return []
+    lines = ["## Recipe", "", f"Recipe **{rec.get('name')}**."]
+    if rec.get("stated_in_file"):
+        lines[-1] += f" Stated in the job file (kept): {', '.join(rec['stated_in_file'])}."
+    lines.append("")
+    lines += [f"- {d['setting']} {d['value']}: {d['reason']}" for d in rec.get("decisions", [])]
+    if rec.get("predicted_stable") is False:
+        lines += ["", "**No candidate is predicted stable: the prediction may diverge.**"]
+    return [*lines, ""]
+
+
 def report_markdown(result, files, figure_names) -> str:
-    """``report.md``: settings, substructures, coupling, validation, files, figures."""
+    """``report.md``: summary, settings, substructures, coupling, validation, files, figures."""
     job, info, res = result.job, result.info, result.coupled
     factor = "" if job.bandwidth.factor == 1 else f" ×{job.bandwidth.factor}"
     parts = [
         f"# pyibs job: {job.name}",
+        "",
+        *_summary(result),
+        "## Details",
         "",
         f"Job file `{info['job_file']}`; pyibs {__version__}. Coupled quantity "
         f"**{job.quantity}**, index convention delay {job.delay}, fs = {info['fs']:.6g} Hz "
         f"({job.bandwidth.mode}{factor}), IRFs {job.irf.method} domain.",
         "",
         to_markdown(_parts_table(info)),
+        *_files_read(info),
+        *_recipe(info),
     ]
     pairs = ", ".join(_pair(a, b) for a, b in res.interface)
     parts += [
@@ -277,14 +430,16 @@ def report_markdown(result, files, figure_names) -> str:
 def write_outputs(result) -> dict[str, Path]:
     """Write every output of a job; files appear only when all of them are complete.
 
-    Returns ``{relative name: final path}``.
+    The set replaces the previous run's as one unit (:func:`pyibs._files.commit_outputs`):
+    files of the previous manifest that this run does not write are removed, the user's
+    own files are left alone, and a failure or Ctrl-C leaves the previous result as it
+    was. Returns ``{relative name: final path}``.
     """
     job = result.job
     out = Path(job.output.folder)
     if out.exists() and not out.is_dir():
         raise ValueError(f"output.folder {str(out)!r} exists and is not a folder")
-    out.mkdir(parents=True, exist_ok=True)
-    stage = Path(tempfile.mkdtemp(prefix=".pyibs-stage-", dir=out))
+    stage = stage_folder(out)
     try:
         names: list[str] = []
 
@@ -310,12 +465,7 @@ def write_outputs(result) -> dict[str, Path]:
         final = [*names, "results.json", "report.md"]
         put("results.json", lambda p: write_json(p, {**records(result), "files": final}))
         put("report.md", lambda p: write_text(p, report_markdown(result, final, figure_names)))
-        written = {}
-        for rel in names:  # the commit: one rename per file, nothing left to fail
-            dest = out / rel
-            dest.parent.mkdir(parents=True, exist_ok=True)
-            os.replace(stage / rel, dest)
-            written[rel] = dest
-        return written
+        # the commit: the previous run's files out, these in, as one unit (pyibs._files)
+        return commit_outputs(stage, out, names, by=f"pyibs run {job.name}")
     finally:
-        shutil.rmtree(stage, ignore_errors=True)
+        discard_stage(stage)

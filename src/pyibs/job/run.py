@@ -16,11 +16,11 @@ import numpy as np
 from .. import io as pio
 from .. import metrics
 from ..assembly import couple
-from ..bandwidth import choose_factor
 from ..convolution import back_convolution
 from ..quantities import differentiated, steps_with_tail, uncoupled_response
+from ..recipes import plan
 from ..signals import Coupled, ImpactTest, ImpulseResponse
-from .config import Bandwidth, Job, Preprocess
+from .config import RECIPE_KEYS, Bandwidth, Job, Preprocess
 from .steps import identify, preprocess_test, read_records
 
 Progress = Callable[[int, int, str], None]
@@ -93,8 +93,8 @@ def _in(where: str, fn, *args, **kw):
         raise ValueError(f"{where}: {exc}") from exc
 
 
-def _read(records, job: Job, what: str) -> list[tuple[Path, ImpactTest]]:
-    read = read_records(records, what=what)
+def _read(records, job: Job, what: str, tick=None) -> list[tuple[Path, ImpactTest]]:
+    read = read_records(records, what=what, on_file=tick)
     for path, raw in read:
         if raw.quantity != job.quantity:
             raise ValueError(
@@ -114,6 +114,33 @@ class Series(NamedTuple):
     kept: np.ndarray
 
 
+#: Why an impact read from a file was not used (the only rule that drops impacts).
+EXCLUDED_DOUBLE = "double impact: the force rises again after the first hit" + (
+    ' (preprocess.double_impacts = "exclude")'
+)
+
+
+def _file_record(role: str, path: Path, raw: ImpactTest, kept=None, **extra) -> dict:
+    """What was read from one file (one series of it): the ``meta.files_read`` entry of
+    ``results.json`` and the report's table of files."""
+    kept = range(raw.n_impacts) if kept is None else [int(k) for k in kept]
+    excluded = sorted(set(range(raw.n_impacts)) - set(kept))
+    return {
+        "role": role,
+        "file": str(path),
+        "input": raw.input,
+        "outputs": list(raw.outputs),
+        "quantity": raw.quantity,
+        "impacts_read": raw.n_impacts,
+        "channels": 1 + raw.n_outputs,
+        "samples": raw.n_samples,
+        "fs_Hz": raw.fs,
+        "impacts_used": len(kept),
+        "impacts_excluded": [{"impact": i, "reason": EXCLUDED_DOUBLE} for i in excluded],
+        **extra,
+    }
+
+
 def _series(read, job: Job, what: str, integrate: bool = False) -> list[Series]:
     out = []
     for path, raw in read:
@@ -125,19 +152,78 @@ def _series(read, job: Job, what: str, integrate: bool = False) -> list[Series]:
     return out
 
 
-def _resolve_bandwidth(job: Job, raw: Mapping[str, list]) -> tuple[Job, dict]:
-    """The job with ``bandwidth.factor = "auto"`` replaced by the chosen factor.
+def _apply_recipe(job: Job, raw: Mapping[str, list]) -> tuple[Job, dict, dict]:
+    """The job with the recipe's decisions for every key the file does not state.
 
-    :func:`pyibs.choose_factor` sees the raw records of every substructure (never the
-    reference), so all parts, the load and the reference share one ``dt``.
+    ``recipe = "paper"``: the tables as written (their documented defaults), except that
+    ``bandwidth.factor = "auto"`` takes the recommended bandwidth rule. ``"recommended"``:
+    :func:`pyibs.recipes.plan` on the raw records of every substructure (never the
+    reference) decides delay, pretrigger, record length, bandwidth and the treatment of
+    accelerations, each unless the file states it. All parts, the load and the reference
+    then share the settings (one ``dt``). Returns the job, the bandwidth entry and the
+    recipe entry of ``results.json``.
     """
     bw = job.bandwidth
-    if bw.factor != "auto":
-        return job, {"mode": bw.mode, "factor": bw.factor, "chosen": False}
-    tests = [t for series in raw.values() for _, t in series]
-    choice = _in('bandwidth.factor = "auto"', choose_factor, tests)
-    info = {"mode": bw.mode, "factor": choice.factor, "chosen": True, "reason": choice.reason}
-    return dataclasses.replace(job, bandwidth=Bandwidth(bw.mode, choice.factor)), info
+    auto = bw.factor == "auto"
+    if job.recipe == "paper" and not auto:
+        info = {"mode": bw.mode, "factor": bw.factor, "chosen": False}
+        return job, info, {"name": "paper", "decisions": []}
+    tests = {s.name: [t for _, t in raw[s.name]] for s in job.substructures}
+    symmetry = {s.name: s.symmetry for s in job.substructures if s.symmetry}
+    c = job.coupling
+    p = _in(
+        f'recipe "{job.recipe}"' if job.recipe != "paper" else 'bandwidth.factor = "auto"',
+        plan,
+        tests,
+        [pair.entry() for pair in job.interface],
+        recipe="recommended",
+        symmetry=symmetry,
+        duration=c.duration,
+        n_steps=c.n_steps,
+    )
+    s = p.settings
+    fs = next(iter(tests.values()))[0].fs
+    stated = job.stated if job.recipe == "recommended" else frozenset(RECIPE_KEYS)
+    if auto:  # "auto": the rule decides the factor
+        stated = stated - {"bandwidth.factor"}
+    decided = {
+        "job.delay": s.delay,
+        "preprocess.pretrigger": s.pretrigger + round(s.onset_margin * fs / s.factor),
+        "preprocess.record_length": s.record_length,
+        "bandwidth.mode": s.bandwidth,
+        "bandwidth.factor": s.factor,
+        "irf.integrate": bool(s.integrate and job.quantity == "acceleration"),
+    }
+    use = {k: val for k, val in decided.items() if k not in stated}
+    factor = use.get("bandwidth.factor", bw.factor)
+    mode = use.get("bandwidth.mode", bw.mode)
+    if factor == 1 and "bandwidth.mode" not in stated:
+        mode = "original"
+    elif factor != 1 and mode == "original":
+        mode = "downsample"
+    job = dataclasses.replace(
+        job,
+        delay=use.get("job.delay", job.delay),
+        preprocess=dataclasses.replace(
+            job.preprocess,
+            pretrigger=use.get("preprocess.pretrigger", job.preprocess.pretrigger),
+            record_length=use.get("preprocess.record_length", job.preprocess.record_length),
+        ),
+        bandwidth=Bandwidth(mode, factor),
+        irf=dataclasses.replace(job.irf, integrate=use.get("irf.integrate", job.irf.integrate)),
+    )
+    info_bw = {"mode": mode, "factor": factor, "chosen": "bandwidth.factor" in use}
+    if info_bw["chosen"]:
+        info_bw["reason"] = "; ".join(str(d) for d in p.decisions if d.setting == "factor")
+    info_recipe = {
+        "name": job.recipe,
+        "decisions": [d.as_dict() for d in p.decisions],
+        "applied": sorted(use),
+        "stated_in_file": sorted(k for k in decided if k in stated),
+        "predicted_stable": p.stable,
+        "verdict": None if p.verdict is None else str(p.verdict),
+    }
+    return job, info_bw, info_recipe
 
 
 def _impact_position(job: Job, path: Path, kept: np.ndarray) -> int:
@@ -168,6 +254,12 @@ def read_force(
     With ``process`` it goes through :func:`preprocess_test` (double impacts kept: the
     impact is chosen). Returns the force samples in N and the sampling frequency in Hz.
     """
+    force, fs, _ = _force_record(path, impact, process, preprocess, bandwidth, read, what)
+    return force, fs
+
+
+def _force_record(path, impact, process, preprocess, bandwidth, read, what):
+    """:func:`read_force` and the file's ``meta.files_read`` entry."""
     p = Path(path)
     where = f"{what} {str(p)!r}"
     if not p.is_file():
@@ -179,24 +271,29 @@ def read_force(
             raise ValueError(f"{where} holds a {type(test).__name__}, not a force record")
     if not 0 <= impact < test.n_impacts:
         raise ValueError(f"impact = {impact} but {where} holds {test.n_impacts} impact(s)")
+    record = _file_record("load", p, test, [impact], impact_used=impact)
+    record["outputs"] = [o for o in record["outputs"] if o != "_"]  # a force-only CSV
+    record["channels"] = 1 + len(record["outputs"])
+    record["impacts_excluded"] = []  # the impact is chosen, the others are not excluded
     test = test.select([impact])
     if process:
         keep = dataclasses.replace(preprocess or Preprocess(), double_impacts="keep")
         test, _ = _in(where, preprocess_test, test, keep, bandwidth)
-    return np.array(test.forces[0]), test.fs
+    return np.array(test.forces[0]), test.fs, record
 
 
-def _load_from_file(job: Job, fs: float) -> np.ndarray:
+def _load_from_file(job: Job, fs: float, log: list) -> np.ndarray:
     load = job.load
-    force, fs_load = read_force(
+    force, fs_load, record = _force_record(
         load.file,
-        impact=load.impact,
-        process=load.process,
-        preprocess=job.preprocess,
-        bandwidth=job.bandwidth,
-        read=load.read,
-        what="load.file",
+        load.impact,
+        load.process,
+        job.preprocess,
+        job.bandwidth,
+        load.read,
+        "load.file",
     )
+    log.append(record)
     if abs(fs_load - fs) > 1e-9 * fs:
         raise ValueError(
             f"load.file {str(load.file)!r} is sampled at {fs_load!r} Hz, the IRFs at {fs!r} Hz"
@@ -205,26 +302,13 @@ def _load_from_file(job: Job, fs: float) -> np.ndarray:
 
 
 def _force_only_csv(path: Path) -> ImpactTest | None:
-    """A CSV of ``time [s]`` and one force column (``[N]``, ``[kN]`` …), or None."""
-    import csv
-
-    from ..io._common import UNITS, even_spacing
-
-    lines = [ln for ln in path.read_text(encoding="utf-8").splitlines() if ln.strip()]
-    lines = [ln for ln in lines if not ln.startswith("#")]
-    if len(lines) < 3:
+    """A CSV of a time column and one force column (``[N]``, ``(kN)`` … any header style
+    of :func:`pyibs.io.read_csv`), or None."""
+    got = pio.read_force_csv(path)
+    if got is None:
         return None
-    names = [n.strip() for n in next(csv.reader([lines[0]]))]
-    if len(names) != 2 or not names[0].lower().startswith("time"):
-        return None
-    unit = names[1].rsplit("[", 1)[-1].rstrip("]").strip() if "[" in names[1] else "N"
-    if UNITS.get(unit, ("",))[0] != "force":
-        return None
-    table = np.loadtxt(lines[1:], delimiter=",", ndmin=2)
-    dt = even_spacing(table[:, 0], where=f"load file {str(path)!r}")
-    f = table[:, 1] * UNITS[unit][1]
-    label = names[1].split("[")[0].strip() or "force"
-    return ImpactTest(f[None], np.zeros((1, 1, f.size)), 1.0 / dt, ("_",), label, "velocity")
+    f, fs, label = got
+    return ImpactTest(f[None], np.zeros((1, 1, f.size)), fs, ("_",), label, "velocity")
 
 
 def _steps(job: Job, parts, ref_tests) -> tuple[int, int]:
@@ -276,7 +360,9 @@ def _identify_parts(job: Job, raw, tick) -> tuple[dict, dict, dict]:
         )
         irfs[sub.name] = h
         tests[sub.name] = tuple(s.test for s in series)
+        read = [_file_record(sub.name, s.path, s.raw, s.kept) for s in series]
         info[sub.name] = {
+            "read": read,
             "files": [str(s.path) for s in series],
             "impacts_kept": [s.kept.tolist() for s in series],
             "n_impacts_raw": [s.raw.n_impacts for s in series],
@@ -291,7 +377,7 @@ def _reference_series(job: Job, fs: float, tick) -> list[Series]:
     """The reference's processed series, checked to share the IRFs' sampling frequency."""
     if job.reference is None:
         return []
-    series = _series(_read(job.reference.records, job, "reference"), job, "reference")
+    series = _series(_read(job.reference.records, job, "reference", tick), job, "reference")
     for s in series:
         tick(f"reference: {s.path.name}")
     for s in series:
@@ -331,12 +417,12 @@ class _Couplings:
         return self.keys[key]
 
 
-def _couple_and_compare(job: Job, parts, irfs, ref_series, n: int):
+def _couple_and_compare(job: Job, parts, irfs, ref_series, n: int, log: list):
     """The couplings (the load file's, then one per reference series used) and the
-    comparisons with the reference."""
+    comparisons with the reference; the load file's entry is appended to ``log``."""
     runs = _Couplings(job, parts, n)
     if job.load.source == "file":
-        runs.index("file", _load_from_file(job, parts[0].fs))
+        runs.index("file", _load_from_file(job, parts[0].fs, log))
     comparisons = []
     for dof, ref_dof in job.reference.compare.items() if job.reference else ():
         found = [s for s in ref_series if ref_dof in s.test.outputs]
@@ -408,7 +494,8 @@ def run_job(job: Job, *, progress: Progress | None = None, write: bool = True) -
     """
     t_start = _time.perf_counter()
     n_ref = len(job.reference.records.files) if job.reference else 0
-    total = sum(len(s.records.files) for s in job.substructures) + n_ref + 2
+    # each file is ticked twice (read, then processed), then coupling and outputs
+    total = 2 * (sum(len(s.records.files) for s in job.substructures) + n_ref) + 2
     done = [0]
 
     def tick(label: str) -> None:
@@ -417,8 +504,10 @@ def run_job(job: Job, *, progress: Progress | None = None, write: bool = True) -
             progress(done[0], total, label)
 
     t0 = _time.perf_counter()
-    raw = {s.name: _read(s.records, job, f"substructure {s.name!r}") for s in job.substructures}
-    job, info_bandwidth = _resolve_bandwidth(job, raw)
+    raw = {
+        s.name: _read(s.records, job, f"substructure {s.name!r}", tick) for s in job.substructures
+    }
+    job, info_bandwidth, info_recipe = _apply_recipe(job, raw)
     irfs, tests, info_parts = _identify_parts(job, raw, tick)
     t_identify = _time.perf_counter() - t0
     parts = list(irfs.values())
@@ -427,12 +516,22 @@ def run_job(job: Job, *, progress: Progress | None = None, write: bool = True) -
     bconv = _back_convolutions(irfs, tests, n)
     for name, bcs in bconv.items():
         info_parts[name]["back_convolution"] = [b.summary for b in bcs]
+    files_read = [r for p in info_parts.values() for r in p.pop("read")]
+    files_read += [_file_record("reference", s.path, s.raw, s.kept) for s in ref_series]
     t0 = _time.perf_counter()
-    couplings, forces, comparisons = _couple_and_compare(job, parts, irfs, ref_series, n)
+    couplings, forces, comparisons = _couple_and_compare(
+        job, parts, irfs, ref_series, n, files_read
+    )
     tick("coupling")
     t_couple = _time.perf_counter() - t0
     timings = {"identify": t_identify, "couple": t_couple}
-    extra = {"bandwidth": info_bandwidth, "substructures": info_parts, "timings_s": timings}
+    extra = {
+        "bandwidth": info_bandwidth,
+        "recipe": info_recipe,
+        "substructures": info_parts,
+        "files_read": files_read,
+        "timings_s": timings,
+    }
     info = _job_info(job, parts, couplings[0], want, n, comparisons, extra)
     result = JobResult(
         job=job,

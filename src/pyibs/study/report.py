@@ -286,10 +286,12 @@ def _full_section(recs: Sequence[dict], tabs: dict[str, Table]) -> list[str]:
             "",
             *[f"- {d}" for d in diffs],
             "",
-            "The laboratory's rods are linear, their records differ from impact to impact "
-            "only by the modelled scatter (force peak, duration, trigger, gain, double "
-            "impacts, noise); whatever made the paper's couplings fail where this "
-            "laboratory's succeed, or the reverse, is not among these assumptions. "
+            "The laboratory's rods are linear and exact (docs/laboratory.md); its "
+            "measurement chain models the sensors' masses and resonances, the hammer's "
+            "force sensor, off-axis impacts exciting bending, off-centre sensors, the "
+            "vibrometer's decoders, the analyser's filter, noise, 24-bit converters and "
+            "each rod's own foam pieces. Whatever made the paper's couplings fail where "
+            "this laboratory's succeed, or the reverse, is not among these assumptions. "
             "The tables show what these assumptions produce, nothing was adjusted "
             "to approach the paper.",
             "",
@@ -396,12 +398,102 @@ def _delay_section(recs: Sequence[dict], tabs: dict[str, Table]) -> list[str]:
     ]
 
 
+#: How the report names the IRF estimators (the records' ``domain``).
+_DOMAIN_WORDS = {
+    "time": "with time-domain IRFs",
+    "frequency": "with frequency-domain IRFs",
+    "frequency-paper": "with frequency-domain IRFs in the paper's literal index",
+}
+
+
+def percent(x: float) -> str:
+    """A ratio as a percentage: two significant digits below 10 % ("0.45 %", "3.1 %"),
+    whole percents above ("16 %", "561 %")."""
+    v = 100 * x
+    return f"{v:.0f} %" if abs(v) >= 10 else f"{v:.2g} %"
+
+
+def peaks_in_words(peaks: int, n_peaks: int) -> str:
+    """ "all 6 reference peaks", "the first 3 of 6 reference peaks", "none of 6 …"."""
+    if n_peaks and peaks >= n_peaks:
+        return f"all {n_peaks} reference peaks"
+    if peaks == 0:
+        return f"none of the {n_peaks} reference peaks"
+    if peaks == 1:
+        return f"only the first of {n_peaks} reference peaks"
+    return f"the first {peaks} of {n_peaks} reference peaks"
+
+
+def _summary(result, recs: Sequence[dict]) -> list[str]:
+    """The engineer's summary: what was predicted, how well, stable or not, the settings."""
+    cfg = result.config
+    paper = [
+        r
+        for r in recs
+        if r["domain"] == "time" and r["bandwidth"] == "original" and r["delay"] == 1
+        if not r.get("averaging")
+    ]
+    lines = [
+        "## Summary",
+        "",
+        "**What was predicted.** The shock response of two rods coupled end to end (S1, "
+        "0.3 m, and S2, 0.6 m, joined at S1:2 = S2:1), computed from hammer tests of each "
+        "rod alone, under the force of a hammer impact on the assembled rod (S0, 0.9 m), "
+        "and compared with the response measured on S0 at the driving point. The "
+        "measurements come from pyibs's virtual laboratory.",
+        "",
+        f"**How well, with the paper's settings** ({len(paper)} couplings: time-domain "
+        "IRFs, full bandwidth, the paper's index convention):",
+        "",
+    ]
+    for r in paper:
+        state = "stable" if r["stable"] else "diverged"
+        rms = r["error_rms"]
+        err = "no RMS error"
+        if rms is not None and np.isfinite(rms):
+            err = f"RMS error {percent(rms)} of the measured RMS"
+        lines.append(
+            f"- {_MATERIAL_NAMES.get(r['material'], r['material'])}, {r['tip']} tip, "
+            f"{r['quantity']}: {peaks_in_words(r['peaks'], r['n_reference_peaks'])} "
+            f"predicted within {metrics.WITHIN} ({err}; {state})"
+        )
+    unstable = [r for r in recs if not r["stable"]]
+    by_domain: dict[str, int] = {}
+    for r in unstable:
+        by_domain[r["domain"]] = by_domain.get(r["domain"], 0) + 1
+    domains = ", ".join(f"{n} {_DOMAIN_WORDS.get(d, d)}" for d, n in by_domain.items())
+    lines += [
+        "",
+        f"**Stability.** {len(recs) - len(unstable)} of {len(recs)} couplings of the study "
+        f"stayed stable; of the {len(unstable)} that diverged: {domains or 'none'}.",
+        "",
+        "**Settings and why** (each is the paper's unless said):",
+        "",
+        f"- IRFs by time-domain least squares from {_ms(cfg.irf_duration)} of record after "
+        "each trigger, averaged over the impacts: the paper's estimator (the frequency "
+        "domain is its comparison);",
+        "- full measurement bandwidth; reduced bandwidths are compared further down, "
+        "with a factor chosen by hindsight (said once here: those factors were picked by "
+        "comparing with the reference, which a user without it could not do);",
+        "- the load is the force of the first clean impact of the S0 series; the reference "
+        "response is used only to score the prediction;",
+        "- scores count consecutive reference peaks matched within "
+        f"{metrics.WITHIN} in amplitude (symbols: ✓ per peak, ✓✓✓✓+ five or more, O none, "
+        "∞ unstable, × coupling issue, ¹ first peak off; rules below).",
+        "",
+    ]
+    return lines
+
+
 def report_markdown(result, tabs: dict[str, Table], figures: Sequence[str]) -> str:
     """The text of ``report.md``, generated from the study's records and configuration."""
     every = result.records()
     recs = [r for r in every if not r.get("extended")]  # the paper's grid
     parts = [
         "# pyibs demo: the paper's study on the virtual laboratory",
+        "",
+        *_summary(result, recs),
+        "## The study",
         "",
         _intro(result, recs),
         "",
