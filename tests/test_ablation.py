@@ -11,6 +11,7 @@ from pathlib import Path
 import pytest
 
 from pyibs.lab import EFFECTS, LabConfig
+from pyibs.study.ablation import ABLATION_FILE, committed_ablation
 from pyibs.study.tables import PAPER_FULL
 
 BENCH = Path(__file__).resolve().parents[1] / "benchmarks" / "bench_ablation.py"
@@ -105,10 +106,10 @@ def test_readings_tell_effects_from_noise(ba):
 
 
 def test_committed_ablation_covers_every_effect_and_seed():
-    text = resources.files("pyibs.study").joinpath("ablation.md").read_text(encoding="utf-8")
-    meta = _meta(text)
+    meta, body = committed_ablation()  # the package data, as the demo's report reads it
     assert meta["seeds"] == [0, 1, 2] and re.fullmatch(r"[0-9a-f]{7,40}", meta["commit"])
+    assert resources.files("pyibs.study").joinpath(ABLATION_FILE).is_file()
     for cells in meta["all_on"].values():
         assert len(cells) == 24
     for effect in EFFECTS:
-        assert f"| {effect} off |" in text, effect
+        assert f"| {effect} off |" in body, effect

@@ -2,11 +2,11 @@
 
 import json
 import re
-from importlib import resources
 
 import pytest
 
 from pyibs.cli import main
+from pyibs.study.ablation import committed_ablation
 
 
 @pytest.mark.slow
@@ -21,8 +21,7 @@ def test_demo_quick_writes_report_results_and_figures(tmp_path, capsys):
         assert heading in report
     # the committed ablation table, embedded with its date and commit, not rerun
     ablation = report.split("(ablation)\n", 1)[1].split("\n### ", 1)[0]
-    committed = resources.files("pyibs.study").joinpath("ablation.md").read_text("utf-8")
-    meta = json.loads(re.match(r"<!-- pyibs-ablation (\{.*\}) -->", committed).group(1))
+    meta, _ = committed_ablation()
     assert f"{meta['date']} at commit `{meta['commit']}`" in ablation
     assert "switched off alone**" in ablation and "| bending off |" in ablation
     assert re.search(r"This run's 6 cells against .* equal in \d of 6 for seed 0, ", ablation)

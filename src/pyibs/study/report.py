@@ -17,6 +17,7 @@ import numpy as np
 from .. import metrics
 from .._files import RESULTS_VERSION, atomic_write, write_json, write_text
 from ..signals import QUANTITIES
+from .ablation import ablation_section
 from .tables import (
     HINDSIGHT,
     PAPER_FULL,
@@ -296,62 +297,8 @@ def _full_section(recs: Sequence[dict], tabs: dict[str, Table]) -> list[str]:
             "to approach the paper.",
             "",
         ]
-    parts += _ablation_section(recs)
+    parts += ablation_section(recs)
     return [*parts, "### The paper's qualitative findings, checked", "", _findings(recs), ""]
-
-
-#: The committed ablation table (``benchmarks/bench_ablation.py`` writes it), package data.
-_ABLATION_FILE = "ablation.md"
-
-
-def _ablation_section(recs: Sequence[dict]) -> list[str]:
-    """Which effects of the laboratory move which cells: the committed ablation.
-
-    ``benchmarks/bench_ablation.py`` computes the paper's full-bandwidth cells with every
-    effect of :data:`pyibs.lab.EFFECTS` on and each off alone, over seeds, and writes
-    :data:`_ABLATION_FILE` next to this module (its first line a comment with its date,
-    commit and all-on cells per seed); the report embeds it as committed and never
-    reruns it, and compares this run's cells with its all-on cells of every seed.
-    """
-    import json
-    import re
-    from importlib import resources
-
-    head = ["### Which effects of the laboratory move these cells (ablation)", ""]
-    try:
-        text = resources.files(__package__).joinpath(_ABLATION_FILE).read_text(encoding="utf-8")
-    except FileNotFoundError:
-        return [*head, f"No ablation table is installed with this package ({_ABLATION_FILE}).", ""]
-    found = re.match(r"<!-- pyibs-ablation (\{.*\}) -->\n", text)
-    meta = json.loads(found.group(1)) if found else {}
-    body = text[found.end() :] if found else text
-    table, _ = paper_comparison(recs)
-    ours = {f"{case} {q.lower()}": sym for case, q, _, sym in table.rows}
-    parts = [
-        *head,
-        f"`benchmarks/bench_ablation.py` of {meta.get('date', '–')} (commit "
-        f"`{meta.get('commit', '–')}`), embedded as committed with the package "
-        f"(`pyibs/study/{_ABLATION_FILE}`); the demo does not rerun it.",
-        "",
-        body.strip(),
-        "",
-    ]
-    all_on = meta.get("all_on", {})
-    if ours and all_on:
-        same = []
-        for seed, cells in all_on.items():
-            shared = [c for c in ours if c in cells]
-            equal = sum(ours[c] == cells[c] for c in shared)
-            same.append(f"{equal} of {len(shared)} for seed {seed}")
-        parts += [
-            f"This run's {len(ours)} cells against the ablation's all-on cells of the same "
-            f"names: equal in {', '.join(same)}. A full `pyibs demo` of the laboratory the "
-            "ablation ran equals the all-on cells of its seed; a difference means that the "
-            "laboratory, the study or their settings (the quick demo's short records, for "
-            "one) are not the ablation's.",
-            "",
-        ]
-    return parts
 
 
 def _reduced_section(recs: Sequence[dict], tabs: dict[str, Table]) -> list[str]:
