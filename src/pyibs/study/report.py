@@ -17,6 +17,7 @@ import numpy as np
 from .. import metrics
 from .._files import RESULTS_VERSION, atomic_write, write_json, write_text
 from ..signals import QUANTITIES
+from .ablation import ablation_section
 from .tables import (
     HINDSIGHT,
     PAPER_FULL,
@@ -296,6 +297,7 @@ def _full_section(recs: Sequence[dict], tabs: dict[str, Table]) -> list[str]:
             "to approach the paper.",
             "",
         ]
+    parts += ablation_section(recs)
     return [*parts, "### The paper's qualitative findings, checked", "", _findings(recs), ""]
 
 
