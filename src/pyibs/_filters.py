@@ -9,7 +9,6 @@ import warnings
 from typing import Literal
 
 import numpy as np
-from scipy import signal
 
 from . import _validation as v
 from .signals import ImpactTest
@@ -100,6 +99,8 @@ def filter_design(factor: int, design: Design = "cheby1") -> np.ndarray:
         Second-order sections, shape (4, 6), for the IIR designs; the odd-length,
         symmetric FIR taps (unit DC gain) for ``"fir"``.
     """
+    from scipy import signal  # lazily: scipy.signal takes 0.9 s to import
+
     q = _factor(factor)
     design = _design(design)
     if q < 2:
@@ -131,6 +132,8 @@ def zero_phase_response(factor: int, freqs, *, design: Design = "cheby1") -> np.
         ``|H|²`` for the forward-backward IIR designs, the (real, possibly negative)
         amplitude response of the centred FIR; same shape as ``freqs``.
     """
+    from scipy import signal  # lazily: scipy.signal takes 0.9 s to import
+
     coef = filter_design(factor, design)
     w = np.pi * np.asarray(freqs, dtype=float)
     if design == "fir":
@@ -142,6 +145,8 @@ def zero_phase_response(factor: int, freqs, *, design: Design = "cheby1") -> np.
 
 
 def _fir_zero_phase(x: np.ndarray, taps: np.ndarray, axis: int) -> np.ndarray:
+    from scipy import signal  # lazily: scipy.signal takes 0.9 s to import
+
     half = (taps.size - 1) // 2
     x = np.moveaxis(x, axis, -1)
     pad = [(0, 0)] * (x.ndim - 1) + [(half, half)]
@@ -170,6 +175,8 @@ def lowpass_array(x, factor: int, axis: int = -1, *, design: Design = "cheby1") 
     ndarray
         Filtered samples, same shape as ``x``.
     """
+    from scipy import signal  # lazily: scipy.signal takes 0.9 s to import
+
     q = _factor(factor)
     design = _design(design)
     x = v.finite_array("x", x)

@@ -1,5 +1,4 @@
 """The downsampling factor chosen from the measurements alone (never from a reference).
-
 The paper picked its factors by comparing coupled results with the reference
 measurement, which a real prediction cannot do. :func:`choose_factor` reads only the
 hammer tests of the substructures and combines four criteria into a documented rule
@@ -76,7 +75,7 @@ from typing import Literal
 
 import numpy as np
 from scipy import fft as sfft
-from scipy import ndimage, signal
+from scipy import ndimage
 
 from . import _validation as v
 from ._filters import Design, cutoff_frequency, downsample_test, lowpass_test
@@ -333,6 +332,8 @@ def _first_resonance(freqs, s_ff, s_yy, coh, quantity, f_force, f_max, lobe) -> 
     """First elastic resonance; the response's auto-spectrum over the force's envelope
     (its maximum over one spectral lobe of the pulse) is the FRF magnitude without the
     spurious peaks that dividing by the force's notches would create."""
+    from scipy import signal  # lazily: scipy.signal takes 0.9 s to import
+
     df = freqs[1]
     size = max(round(lobe / df), 1) | 1
     env = ndimage.maximum_filter1d(s_ff, size=size, mode="nearest")

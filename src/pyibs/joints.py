@@ -27,7 +27,6 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
-from scipy import signal
 
 from . import _validation as v
 
@@ -84,6 +83,8 @@ class Joint:
     def kernel(self, quantity: str, dt: float, n: int) -> np.ndarray:
         """Compliance kernel ``Z[0 .. n-1]`` in IRF units, so that the joint's gap
         contribution is ``dt Σ_{i≤m} Z[m-i] λ[i]``."""
+        from scipy import signal  # lazily: scipy.signal takes 0.9 s to import
+
         num, den = self.transfer(quantity, dt)
         impulse = np.zeros(n)
         impulse[0] = 1.0

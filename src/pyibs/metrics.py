@@ -59,7 +59,6 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
-from scipy import signal as ss
 
 from . import _validation as v
 
@@ -266,6 +265,8 @@ def find_extrema(y: np.ndarray, prominence: float) -> Extrema:
     prominence : float
         Absolute minimum prominence (units of ``y``), as in :func:`scipy.signal.find_peaks`.
     """
+    from scipy import signal as ss  # lazily: scipy.signal takes 0.9 s to import
+
     y = v.finite_array("y", y, ndim=1)
     hi, _ = ss.find_peaks(y, prominence=prominence)
     lo, _ = ss.find_peaks(-y, prominence=prominence)

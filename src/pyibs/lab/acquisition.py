@@ -39,7 +39,6 @@ from __future__ import annotations
 from functools import lru_cache
 
 import numpy as np
-from scipy import signal
 
 __all__ = [
     "ANALYSERS",
@@ -69,6 +68,8 @@ def fir_taps(fs: float) -> tuple[np.ndarray, float]:
     Kaiser window design at ``rate = 2 fs``: transition from fs/2.56 to fs/2, stop band
     attenuation :data:`FIR_STOPBAND_DB`.
     """
+    from scipy import signal  # lazily: scipy.signal takes 0.9 s to import
+
     rate = 2.0 * fs
     f_pass, f_stop = PASSBAND_RATIO * fs, 0.5 * fs
     n, beta = signal.kaiserord(FIR_STOPBAND_DB, (f_stop - f_pass) / (rate / 2))
@@ -80,6 +81,8 @@ def fir_taps(fs: float) -> tuple[np.ndarray, float]:
 
 @lru_cache(maxsize=8)
 def _elliptic(fs: float):
+    from scipy import signal  # lazily: scipy.signal takes 0.9 s to import
+
     wp, ws = 2 * np.pi * PASSBAND_RATIO * fs, 2 * np.pi * 0.5 * fs
     order, wn = signal.ellipord(wp, ws, ANALOG_RIPPLE_DB, ANALOG_STOPBAND_DB, analog=True)
     z, p, k = signal.ellip(
