@@ -370,8 +370,10 @@ def _summary(result) -> list[str]:
         )
     lines += ["", "**Settings and why.**", ""]
     rec = info.get("recipe") or {}
-    if rec:
+    if rec and rec.get("decisions"):
         lines.append(f"- recipe: {rec.get('name')} — its decisions below (## Recipe)")
+    elif rec:
+        lines.append(f"- recipe: {rec.get('name')} — the job's tables as written")
     lines += [f"- {name}: {value} — {reason}" for name, value, reason in decisions(result)]
     return [*lines, ""]
 
