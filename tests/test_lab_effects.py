@@ -530,3 +530,49 @@ def test_foam_pieces_rigid_body_frequencies(spread):
         assert ratios[-1] - ratios[0] > 0.02  # the draw put the rods on different pieces
     else:
         assert max(measured.values()) / min(measured.values()) - 1 < 0.01
+
+
+def _bending_part(config: LabConfig, series: str, quantity: str) -> np.ndarray:
+    """What bending adds to a series' records: the records minus the same draws with
+    bending switched off (same seed: same impacts, geometry and sensor positions)."""
+    scen = RodScenario("S1", 0.3, "aluminium", "steel", config)
+    flat = dataclasses.replace(scen, config=dataclasses.replace(config, bending=False))
+    _, _, with_b = _series(scen, series)
+    _, _, without = _series(flat, series)
+    return with_b[quantity] - without[quantity]
+
+
+def test_off_centre_sensors_see_the_face_rotation_in_proportion_to_their_radius(roundoff):
+    """A point at lateral position x on the end face moves by u − x·ψ: the bending part
+    of a laser record (no cross-axis term) is linear in the sensor's radius and
+    vanishes on the axis. Measured from the records of 12 mm and 6 mm radius."""
+    base = LabConfig(duration=0.05, n_impacts=2).without(*QUIET)
+    scen = RodScenario("S1", 0.3, "aluminium", "steel", base)
+    peak = np.abs(_series(scen, "laser:1")[2]["velocity"]).max()
+    parts = {
+        r: _bending_part(dataclasses.replace(base, sensor_radius=r), "laser:1", "velocity")
+        for r in (0.012, 0.006, 0.0)
+    }
+    scale = np.abs(parts[0.012]).max()
+    assert scale > 1e-3 * peak  # bending is seen
+    # each record is within ROUTE · peak: full − 2 · half holds 6 such errors, the axis 2
+    linear = np.abs(parts[0.012] - 2 * parts[0.006]).max()
+    roundoff.check(linear, 6 * ROUTE * peak, "linear in the radius")
+    roundoff.check(np.abs(parts[0.0]).max(), 2 * ROUTE * peak, "nothing on the axis")
+
+
+def test_cross_axis_sensitivity_reads_the_lateral_motion(roundoff):
+    """An accelerometer on the axis (radius 0) reads bending only through its transverse
+    sensitivity c·w: the bending part of its records is linear in the data sheet's bound
+    on c and vanishes without it."""
+    base = LabConfig(duration=0.05, n_impacts=2, sensor_radius=0.0).without(*QUIET)
+    scen = RodScenario("S1", 0.3, "aluminium", "steel", base)
+    peak = np.abs(_series(scen, "accelerometers")[2]["acceleration"]).max()
+    parts = {
+        c: _bending_part(dataclasses.replace(base, cross_axis=c), "accelerometers", "acceleration")
+        for c in (0.05, 0.025, 0.0)
+    }
+    assert np.abs(parts[0.05]).max() > 1e-4 * peak  # the lateral motion is seen
+    linear = np.abs(parts[0.05] - 2 * parts[0.025]).max()
+    roundoff.check(linear, 6 * ROUTE * peak, "linear in the cross-axis bound")
+    roundoff.check(np.abs(parts[0.0]).max(), 2 * ROUTE * peak, "nothing without it")
