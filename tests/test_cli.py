@@ -12,7 +12,7 @@ from pyibs.study.ablation import committed_ablation
 @pytest.mark.slow
 def test_demo_quick_writes_report_results_and_figures(tmp_path, capsys):
     out = tmp_path / "demo"
-    assert main(["demo", "--quick", "--out", str(out), "--seed", "2"]) == 0
+    assert main(["demo", "--quick", "--out", str(out), "--seed", "2", "--workers", "2"]) == 0
     printed = capsys.readouterr().out
     assert "Full measurement bandwidth" in printed and "Delay 1" in printed
     report = (out / "report.md").read_text(encoding="utf-8")
