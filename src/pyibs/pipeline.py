@@ -19,6 +19,7 @@ force window (:data:`~pyibs.preprocess.WINDOW_THRESHOLD`), the crop (:func:`crop
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Literal
@@ -125,7 +126,10 @@ class Settings:
     the cut to ``record_length``.
 
     IRF: :func:`pyibs.estimate_irf` with ``method``, ``form``, ``delay``,
-    ``regularization`` and ``n_averages`` (at most the impacts kept); its length is
+    ``regularization`` and ``n_averages`` (at most the impacts kept); ``tail`` "fit" (the
+    paper's full form) or "exclude" (only the rows the IRF's coefficients explain whole
+    are fitted: the response beyond its length no longer piles into its last samples,
+    ``benchmarks/bench_irf_tail.py``); its length is
     ``duration`` (s), else ``n_samples``, else ("auto") the longest the records determine:
     ``N − M + 1 − delay`` (time domain, full form; records of N samples, forces of at most
     M), otherwise ``N − delay``.
@@ -148,6 +152,7 @@ class Settings:
     duration: float | None = None
     regularization: float | str | None = None
     n_averages: int | None = None
+    tail: Literal["fit", "exclude"] = "fit"
     delay: int = 1
 
 
@@ -214,6 +219,8 @@ def irf_samples(test: ImpactTest, settings: Settings) -> int:
 
 def estimate_column(test: ImpactTest, settings: Settings) -> ImpulseResponse:
     """The IRF column of one processed series (:func:`pyibs.estimate_irf`)."""
+    if settings.tail == "exclude":
+        return _tail_free_column(test, settings)
     n_avg = settings.n_averages
     return estimate_irf(
         test,
@@ -224,6 +231,34 @@ def estimate_column(test: ImpactTest, settings: Settings) -> ImpulseResponse:
         regularization=settings.regularization,
         n_averages=None if n_avg is None else min(n_avg, test.n_impacts),
     )
+
+
+def _tail_free_column(test: ImpactTest, settings: Settings) -> ImpulseResponse:
+    """The IRF column of ``tail = "exclude"`` (:class:`Settings`).
+
+    The full form's last rows hold the response to the IRF beyond its Q samples, which
+    its last coefficients then absorb. Here only the rows that Q' = N − z − delay
+    coefficients explain whole are fitted: the truncated form on the records without
+    the z leading samples at which every force is zero (they meet no coefficient, and a
+    truncated form needs a non-zero first force sample). The estimate is cut to the
+    full form's Q (``settings``' length), so that each coefficient kept meets every
+    force sample.
+    """
+    q = irf_samples(test, settings)
+    nonzero = np.flatnonzero(np.any(test.forces != 0, axis=0))
+    z = int(nonzero[0]) if nonzero.size else 0
+    trimmed = test.replace(forces=test.forces[:, z:], responses=test.responses[:, :, z:])
+    q_long = trimmed.n_samples - settings.delay
+    if q_long < q:
+        raise ValueError(
+            f'irf.tail = "exclude" needs records of {q + z + settings.delay} samples for '
+            f"an IRF of {q}; they have {test.n_samples}"
+        )
+    long = dataclasses.replace(
+        settings, form="truncated", n_samples=q_long, duration=None, tail="fit"
+    )
+    h = estimate_column(trimmed, long)
+    return h.replace(data=h.data[:, :, :q])
 
 
 def complete(

@@ -315,11 +315,10 @@ def _vp_identify(job: Job, name: str, tests) -> tuple[ImpulseResponse, dict]:
     from .. import vpt
     from ..io import read_positions
     from ..pipeline import estimate_column
-    from .steps import pipeline_settings, tail_free_column
+    from .steps import pipeline_settings
 
     settings = pipeline_settings(irf=job.irf, delay=job.delay)
-    column = tail_free_column if job.irf.tail == "exclude" else estimate_column
-    h = ImpulseResponse.from_blocks([column(t, settings) for t in tests])
+    h = ImpulseResponse.from_blocks([estimate_column(t, settings) for t in tests])
     points = [
         vpt.VirtualPoint(p.name, p.position, p.sensors, p.impacts)
         for p in job.vpt.points

@@ -17,8 +17,6 @@ from .. import io as pio
 from ..io.headers import SeriesHeader, read_headers
 from ..pipeline import (
     Settings,
-    complete,
-    estimate_column,
     identify_processed,
     irf_samples,
     process_series,
@@ -172,6 +170,7 @@ def pipeline_settings(
         duration=irf.duration,
         regularization=irf.regularization,
         n_averages=irf.n_averages,
+        tail=irf.tail,
         delay=delay,
     )
 
@@ -222,38 +221,4 @@ def identify(
     (:func:`pyibs.pipeline.identify_processed`).
     """
     settings = pipeline_settings(irf=irf, delay=delay)
-    if irf is None or irf.tail == "fit":
-        return identify_processed(list(tests), settings, symmetry, name=name)
-    columns = []
-    for k, test in enumerate(tests):
-        try:
-            columns.append(tail_free_column(test, settings))
-        except ValueError as exc:
-            raise ValueError(f"{name}, series {k} (input {test.input!r}): {exc}") from exc
-    return complete(columns, symmetry, name=name)
-
-
-def tail_free_column(test: ImpactTest, settings: Settings) -> ImpulseResponse:
-    """The IRF column of ``irf.tail = "exclude"`` (:class:`IRFSettings`).
-
-    The full form's last rows hold the response to the IRF beyond its Q samples, which
-    its last coefficients then absorb. Here only the rows that Q' = N − z − delay
-    coefficients explain whole are fitted: the truncated form on the records without
-    the z leading samples at which every force is zero (they meet no coefficient, and a
-    truncated form needs a non-zero first force sample). The estimate is cut to the
-    full form's Q (``settings``' length), so that each coefficient kept meets every
-    force sample.
-    """
-    q = irf_samples(test, settings)
-    nonzero = np.flatnonzero(np.any(test.forces != 0, axis=0))
-    z = int(nonzero[0]) if nonzero.size else 0
-    trimmed = test.replace(forces=test.forces[:, z:], responses=test.responses[:, :, z:])
-    q_long = trimmed.n_samples - settings.delay
-    if q_long < q:
-        raise ValueError(
-            f'irf.tail = "exclude" needs records of {q + z + settings.delay} samples for '
-            f"an IRF of {q}; they have {test.n_samples}"
-        )
-    long = dataclasses.replace(settings, form="truncated", n_samples=q_long, duration=None)
-    h = estimate_column(trimmed, long)
-    return h.replace(data=h.data[:, :, :q])
+    return identify_processed(list(tests), settings, symmetry, name=name)
