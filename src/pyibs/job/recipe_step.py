@@ -11,16 +11,9 @@ from collections.abc import Mapping
 
 from ..recipes import plan
 from .config import RECIPE_KEYS, Bandwidth, Job
+from .steps import in_context
 
 __all__ = ["apply_recipe"]
-
-
-def _named(where: str, fn, *args, **kw):
-    """Call ``fn``; a ValueError is re-raised with ``where`` in front."""
-    try:
-        return fn(*args, **kw)
-    except ValueError as exc:
-        raise ValueError(f"{where}: {exc}") from exc
 
 
 def apply_recipe(job: Job, raw: Mapping[str, list]) -> tuple[Job, dict, dict]:
@@ -54,7 +47,7 @@ def apply_recipe(job: Job, raw: Mapping[str, list]) -> tuple[Job, dict, dict]:
     symmetry = {s.name: s.symmetry for s in job.substructures if s.symmetry}
     c = job.coupling
     where = f'recipe "{job.recipe}"' if job.recipe != "paper" else 'bandwidth.factor = "auto"'
-    p = _named(
+    p = in_context(
         where,
         plan,
         tests,

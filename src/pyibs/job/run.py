@@ -22,6 +22,7 @@ from ..signals import Coupled, ImpactTest, ImpulseResponse
 from .config import Bandwidth, Job, Preprocess
 from .recipe_step import apply_recipe
 from .steps import identify, preprocess_test, read_records
+from .steps import in_context as _in
 
 Progress = Callable[[int, int, str], None]
 
@@ -83,14 +84,6 @@ class JobResult:
     back_convolutions: Mapping[str, tuple]
     info: Mapping[str, object]
     written: Mapping[str, Path] = field(default_factory=dict)
-
-
-def _in(where: str, fn, *args, **kw):
-    """Call ``fn``; a ValueError is re-raised with ``where`` in front."""
-    try:
-        return fn(*args, **kw)
-    except ValueError as exc:
-        raise ValueError(f"{where}: {exc}") from exc
 
 
 def _read(records, job: Job, what: str, tick=None) -> list[tuple[Path, ImpactTest]]:

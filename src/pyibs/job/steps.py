@@ -222,3 +222,12 @@ def identify(
     """
     settings = pipeline_settings(irf=irf, delay=delay)
     return identify_processed(list(tests), settings, symmetry, name=name)
+
+
+def in_context(where: str, fn, *args, **kw):
+    """Call ``fn``; a ValueError is re-raised with ``where`` in front (a job's messages
+    say which file, substructure or step they come from)."""
+    try:
+        return fn(*args, **kw)
+    except ValueError as exc:
+        raise ValueError(f"{where}: {exc}") from exc
