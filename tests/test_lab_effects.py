@@ -31,7 +31,7 @@ from pyibs.models import loss_factor
 from pyibs.preprocess import align_to_trigger, force_window
 from pyibs.signals import ImpactTest
 
-from tolerance import formula_bound, rel_err
+from tolerance import formula_bound, rel_err, roundoff_bound
 
 #: The route's accuracy this file relies on, relative to a record's peak (issue 16's
 #: figure; measured ≤ 5e-7, the module docstring of pyibs.lab.experiment).
@@ -532,6 +532,15 @@ def test_foam_pieces_rigid_body_frequencies(spread):
         assert max(measured.values()) / min(measured.values()) - 1 < 0.01
 
 
+def _difference_bound(config: LabConfig, peak: float, records: int) -> float:
+    """Round-off bound on a sum of ``records`` records of one route (the policy's
+    ``c λ √n u κ``): the inverse FFT of ``n_fft`` bins, its error grown by the damped
+    line's ``e^{σt}`` (at most ``e^{σ T_record}``), relative to the records' peak."""
+    grid = ex._grid(config)
+    growth = float(grid.up[-1])
+    return roundoff_bound(growth, grid.n_fft, computations=records) * peak
+
+
 def _bending_part(config: LabConfig, series: str, quantity: str) -> np.ndarray:
     """What bending adds to a series' records: the records minus the same draws with
     bending switched off (same seed: same impacts, geometry and sensor positions)."""
@@ -555,10 +564,11 @@ def test_off_centre_sensors_see_the_face_rotation_in_proportion_to_their_radius(
     }
     scale = np.abs(parts[0.012]).max()
     assert scale > 1e-3 * peak  # bending is seen
-    # each record is within ROUTE · peak: full − 2 · half holds 6 such errors, the axis 2
+    # the same draws and spectra: what differs is linear in the radius, to round-off
+    # (full − 2 · half combines 6 records, the axis' part 2)
     linear = np.abs(parts[0.012] - 2 * parts[0.006]).max()
-    roundoff.check(linear, 6 * ROUTE * peak, "linear in the radius")
-    roundoff.check(np.abs(parts[0.0]).max(), 2 * ROUTE * peak, "nothing on the axis")
+    roundoff.check(linear, _difference_bound(base, peak, 6), "linear in the radius")
+    roundoff.check(np.abs(parts[0.0]).max(), _difference_bound(base, peak, 2), "none on the axis")
 
 
 def test_cross_axis_sensitivity_reads_the_lateral_motion(roundoff):
@@ -574,5 +584,5 @@ def test_cross_axis_sensitivity_reads_the_lateral_motion(roundoff):
     }
     assert np.abs(parts[0.05]).max() > 1e-4 * peak  # the lateral motion is seen
     linear = np.abs(parts[0.05] - 2 * parts[0.025]).max()
-    roundoff.check(linear, 6 * ROUTE * peak, "linear in the cross-axis bound")
-    roundoff.check(np.abs(parts[0.0]).max(), 2 * ROUTE * peak, "nothing without it")
+    roundoff.check(linear, _difference_bound(base, peak, 6), "linear in the cross-axis bound")
+    roundoff.check(np.abs(parts[0.0]).max(), _difference_bound(base, peak, 2), "none without it")
