@@ -140,7 +140,11 @@ def _one(records, scenario, quantity, recipe) -> dict:
             "seconds": time.perf_counter() - t0,
         }
     sc = pred.validation["S1:1"]
+    res = pred.coupled
     return {
+        "curve": np.asarray(res.response("S1:1"), np.float32),
+        "dt": float(res.dt),
+        "offset": int(res.offset),
         "peaks": int(sc.peaks),
         "outcome": sc.outcome,
         "n_reference_peaks": int(sc.n_reference_peaks),
@@ -157,8 +161,12 @@ def scenario_rod(scenario):
     return Rod(MATERIAL_TABLE[scenario.material], scenario.reference_length, area)
 
 
+#: Bumped when what a grid task stores changes (the task store's key).
+GRID_VERSION = 2
+
+
 def grid_task(inputs, params, seed):
-    scenario, quantity = params
+    scenario, quantity, _version = params
     exp = _load(scenario)
     cropped, whole = _records(exp, scenario, quantity, True), None
     out = {}
@@ -170,7 +178,7 @@ def grid_task(inputs, params, seed):
 
 
 def recipe_task(inputs, params, seed):
-    scenario, quantity, name, _code = params  # _code: the rules' hash (cache key)
+    scenario, quantity, name, _code = params  # _code: the rules' hash and GRID_VERSION
     return _one(_records(_load(scenario), scenario, quantity, True), scenario, quantity, name)
 
 
@@ -196,7 +204,7 @@ def evaluate(set_name: str, jobs: int, quantities=QUANTITIES):
     cases = [(s, q) for s in scenarios for q in quantities if q in s.quantities]
     sweep = run_tasks(
         grid_task,
-        cases,
+        [(s, q, GRID_VERSION) for s, q in cases],
         jobs=jobs,
         store=CACHE / "grid",
         progress=_progress("grid"),
@@ -204,7 +212,7 @@ def evaluate(set_name: str, jobs: int, quantities=QUANTITIES):
     )
     code = rules_hash()
     rcases = [
-        (s, q, r, code if r == "recommended" else "")
+        (s, q, r, f"{code if r == 'recommended' else ''}:{GRID_VERSION}")
         for s, q in cases
         for r in ("paper", "recommended")
     ]
