@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from pyibs import io as pio
-from pyibs.bandwidth import choose_factor
+from pyibs import recipes
 from pyibs.cli import main
 from pyibs.job import read_force
 from pyibs.lab import LabConfig, paper_experiment
@@ -119,15 +119,114 @@ def test_identify_couple_plot(native, tmp_path, capsys, roundoff):
 
 
 def test_identify_with_automatic_factor(native, tmp_path, capsys):
+    """``--factor auto`` is the recommended rule (as in jobs), also under the paper recipe."""
     files = [str(native / f"S1_velocity_{k}.npz") for k in (1, 2)]
     args = ["identify", *files, "--symmetry", "S1:1=S1:2", "--symmetry", "S1:2=S1:1",
-            "--bandwidth", "downsample", "--factor", "auto", "--record-length", "0.02",
+            "--recipe", "paper", "--factor", "auto", "--record-length", "0.02",
             "--out", str(tmp_path / "h.npz")]  # fmt: skip
     assert main(args) == 0
     raw = [pio.read(f) for f in files]
-    factor = choose_factor(raw).factor
-    assert f"bandwidth: downsample by {factor}" in capsys.readouterr().out
-    assert pio.read(tmp_path / "h.npz").fs == pytest.approx(raw[0].fs / factor)
+    p = recipes.plan({"part": raw}, (), symmetry={"part": S1_SYM})
+    printed = capsys.readouterr().out
+    assert f"factor {p.settings.factor}: " in printed
+    assert not [ln for ln in printed.splitlines() if ln.startswith("delay")]  # paper: only
+    # the factor is the rule's
+    assert pio.read(tmp_path / "h.npz").fs == pytest.approx(raw[0].fs / p.settings.factor)
+
+
+S1_SYM = {"S1:1": "S1:2", "S1:2": "S1:1"}
+
+
+def _identify_args(native, out, *flags):
+    files = [str(native / f"S1_velocity_{k}.npz") for k in (1, 2)]
+    return ["identify", *files, "--symmetry", "S1:1=S1:2", "--symmetry", "S1:2=S1:1",
+            *flags, "--out", str(out)]  # fmt: skip
+
+
+def test_identify_paper_recipe_is_the_old_command(native, tmp_path):
+    """``--recipe paper`` is the command's behaviour before recipes, bit for bit: the
+    calls it made (pyibs.job: read_records, preprocess_test with its flags' defaults,
+    identify with delay 1)."""
+    from pyibs.job import Bandwidth, Preprocess, Records, identify, preprocess_test, read_records
+
+    assert main(_identify_args(native, tmp_path / "h.npz", "--recipe", "paper", "-q")) == 0
+    files = tuple(native / f"S1_velocity_{k}.npz" for k in (1, 2))
+    series = read_records(Records(files), what="input")
+    tests = [preprocess_test(raw, Preprocess(), Bandwidth("original", 1))[0] for _, raw in series]
+    old = identify(tests, delay=1, symmetry=S1_SYM)
+    new = pio.read(tmp_path / "h.npz")
+    assert (new.delay, new.dt, new.outputs) == (old.delay, old.dt, old.outputs)
+    np.testing.assert_array_equal(new.data, old.data)
+
+
+def test_identify_recommended_applies_the_plan_and_flags_win(native, tmp_path, capsys):
+    assert main(_identify_args(native, tmp_path / "h.npz")) == 0  # the default recipe
+    printed = capsys.readouterr().out
+    raw = [pio.read(native / f"S1_velocity_{k}.npz") for k in (1, 2)]
+    p = recipes.plan({"part": raw}, (), symmetry={"part": S1_SYM})
+    for d in p.decisions:  # one line per decision, each applied
+        assert f"{d}\n" in printed
+    assert "no interface given: stability not checked" in printed
+    h = pio.read(tmp_path / "h.npz")
+    np.testing.assert_array_equal(h.data, p.parts["part"].irf.data)
+    assert h.delay == p.settings.delay
+    other = 1 - p.settings.delay  # a flag given wins, and the line says so
+    assert main(_identify_args(native, tmp_path / "g.npz", "--delay", str(other))) == 0
+    assert f"(not applied: --delay gives {other})" in capsys.readouterr().out
+    assert pio.read(tmp_path / "g.npz").delay == other
+
+
+def _rod_irfs(tmp_path, flip: bool):
+    """Two FE rods' IRF files; ``flip``: S2's IRF negated, an active part whose coupling
+    no passive structure explains (predicted to diverge)."""
+    from pyibs.models import EN_AW_7075, Rod, bar, newmark_irf
+
+    dt = 1 / 51_200
+    names = []
+    for name, length in (("S1", 0.3), ("S2", 0.6)):
+        h = newmark_irf(bar(name, Rod(EN_AW_7075, length), 8), dt, 400, "velocity")
+        if flip and name == "S2":
+            h = h.replace(data=-h.data)
+        names.append(str(pio.write(h, tmp_path / f"{name}.npz")))
+    force = np.zeros(400)
+    force[:12] = np.hanning(12) * 100.0
+    path = tmp_path / "force.csv"
+    rows = "".join(f"{k * dt!r},{float(f)!r}\n" for k, f in enumerate(force))
+    path.write_text("time,force\n" + rows)
+    return names, path
+
+
+@pytest.mark.parametrize("recipe", ["paper", "recommended"])
+def test_couple_paper_is_pyibs_couple_and_recommended_checks_first(tmp_path, capsys, recipe):
+    import pyibs
+
+    names, path = _rod_irfs(tmp_path, flip=False)
+    args = ["couple", *names, "--pair", "S1:2", "S2:1", "--load", f"S1:1={path}",
+            "--n-steps", "300", "--recipe", recipe, "--out", str(tmp_path / "c.npz")]  # fmt: skip
+    assert main(args) == 0
+    got = pio.read(tmp_path / "c.npz")
+    force_read, _ = pyibs.job.read_force(path)
+    want = pyibs.couple(
+        [pio.read(n) for n in names], [("S1:2", "S2:1")], {"S1:1": force_read}, 300
+    )
+    for dof in want.labels:  # the stability check changes nothing that is written
+        np.testing.assert_array_equal(got.response(dof), want.response(dof))
+    np.testing.assert_array_equal(got.interface_forces, want.interface_forces)
+    out, err = capsys.readouterr()
+    assert ("stability predicted stable: " in out) == (recipe == "recommended")
+    assert "DIVERGE" not in err
+
+
+def test_couple_predicted_to_diverge_says_so(tmp_path, capsys):
+    names, path = _rod_irfs(tmp_path, flip=True)
+    args = ["couple", *names, "--pair", "S1:2", "S2:1", "--load", f"S1:1={path}",
+            "--n-steps", "300", "--out", str(tmp_path / "c.npz"), "-q"]  # fmt: skip
+    assert main(args) == 0  # written, and said even with --quiet
+    err = capsys.readouterr().err
+    assert err.startswith("pyibs: warning: this coupling is predicted to DIVERGE: ")
+    assert (tmp_path / "c.npz").exists()
+    assert main([*args[:-1], "--recipe", "paper", "-q"]) == 0
+    assert "predicted" not in capsys.readouterr().err  # paper: as before, unchecked
 
 
 def test_config(native, capsys):
@@ -146,8 +245,21 @@ def test_config(native, capsys):
         (["plot", "nothing.npz"], "does not exist"),
         (["identify", "x.txt", "--out", "h.npz"], "suffix '.txt'"),
         (
-            ["identify", "S1_velocity_1.npz", "--out", "h.npz", "--factor", "auto"],
-            "--factor auto needs --bandwidth downsample or lowpass",
+            [
+                "identify",
+                "S1_velocity_1.npz",
+                "--out",
+                "h.npz",
+                "--bandwidth",
+                "original",
+                "--factor",
+                "3",
+            ],
+            "--factor 3 needs --bandwidth downsample or lowpass",
+        ),
+        (
+            ["identify", "S1_velocity_1.npz", "--out", "h.npz", "--pretrigger", "-1"],
+            "--pretrigger -1 must be >= 0 samples",
         ),
         (
             ["identify", "S1_velocity_1.npz", "--out", "h.npz", "--factor", "x2"],

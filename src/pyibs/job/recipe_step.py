@@ -1,19 +1,151 @@
 """A job's recipe: the settings its file does not state, decided from the parts' records.
 
 :func:`apply_recipe` is the step of :func:`pyibs.job.run_job` between reading the
-records and identifying the parts (:mod:`pyibs.recipes` holds the rules).
+records and identifying the parts (:mod:`pyibs.recipes` holds the rules);
+:func:`decide` is the part of it that ``pyibs identify`` shares: a recipe's plan merged
+into the tables, every key stated (in a file, or by a flag) kept.
 """
 
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import NamedTuple
 
-from ..recipes import plan
-from .config import RECIPE_KEYS, Bandwidth, Job
+from ..pipeline import Settings
+from ..recipes import Plan, plan
+from .config import RECIPE_KEYS, Bandwidth, IRFSettings, Job, Preprocess
 from .steps import in_context
 
-__all__ = ["apply_recipe"]
+__all__ = ["DECISION_KEYS", "Decided", "Tables", "apply_recipe", "decide"]
+
+#: The job key each decision of :func:`pyibs.recipes.plan` sets (``Decision.setting`` →
+#: key of :data:`~pyibs.job.config.RECIPE_KEYS`).
+DECISION_KEYS = {
+    "record_length": "preprocess.record_length",
+    "delay": "job.delay",
+    "alignment": "preprocess.pretrigger",
+    "accelerations": "irf.integrate",
+    "factor": "bandwidth.factor",
+}
+
+
+class Tables(NamedTuple):
+    """The processing a recipe may decide, as a job's tables hold it."""
+
+    delay: int
+    preprocess: Preprocess
+    bandwidth: Bandwidth
+    irf: IRFSettings
+
+
+@dataclass(frozen=True, eq=False)
+class Decided:
+    """Tables after a recipe: what was applied, what the tables stated.
+
+    Attributes
+    ----------
+    tables : Tables
+        The merged tables (an ``"auto"`` factor replaced by the rule's).
+    plan : Plan or None
+        The recommended plan (None: ``"paper"`` without an ``"auto"`` factor, nothing
+        decided).
+    applied : dict[str, object]
+        The keys the recipe set, with their values.
+    stated : frozenset[str]
+        The keys the recipe left as the tables state them.
+    """
+
+    tables: Tables
+    plan: Plan | None
+    applied: Mapping[str, object]
+    stated: frozenset[str]
+
+    def overridden(self, setting: str) -> bool:
+        """Whether a decision (``Decision.setting``) was overruled by a stated key."""
+        key = DECISION_KEYS.get(setting)
+        return key is not None and key in self.stated
+
+
+def _decided_keys(s: Settings, fs: float, quantity: str) -> dict[str, object]:
+    return {
+        "job.delay": s.delay,
+        "preprocess.pretrigger": s.pretrigger + round(s.onset_margin * fs / s.factor),
+        "preprocess.record_length": s.record_length,
+        "bandwidth.mode": s.bandwidth,
+        "bandwidth.factor": s.factor,
+        "irf.integrate": bool(s.integrate and quantity == "acceleration"),
+    }
+
+
+def _merged(tables: Tables, s: Settings, stated, fs: float, quantity: str):
+    """``tables`` with each key of ``s`` not in ``stated``; the keys applied."""
+    use = {k: val for k, val in _decided_keys(s, fs, quantity).items() if k not in stated}
+    bw = tables.bandwidth
+    factor = use.get("bandwidth.factor", bw.factor)
+    mode = use.get("bandwidth.mode", bw.mode)
+    if factor == 1 and "bandwidth.mode" not in stated:
+        mode = "original"
+    elif factor != 1 and mode == "original":
+        mode = "downsample"
+    pre = tables.preprocess
+    merged = Tables(
+        delay=use.get("job.delay", tables.delay),
+        preprocess=dataclasses.replace(
+            pre,
+            pretrigger=use.get("preprocess.pretrigger", pre.pretrigger),
+            record_length=use.get("preprocess.record_length", pre.record_length),
+        ),
+        bandwidth=Bandwidth(mode, factor),
+        irf=dataclasses.replace(
+            tables.irf, integrate=use.get("irf.integrate", tables.irf.integrate)
+        ),
+    )
+    return merged, use
+
+
+def decide(
+    recipe: str,
+    tables: Tables,
+    stated: frozenset[str],
+    tests: Mapping[str, Sequence],
+    interface: Sequence[tuple],
+    *,
+    quantity: str,
+    symmetry: Mapping[str, Mapping[str, str]] | None = None,
+    duration: float | None = None,
+    n_steps: int | None = None,
+) -> Decided:
+    """A recipe's decisions merged into ``tables``: every key of ``stated`` kept.
+
+    ``"paper"``: the tables as they are, except that ``bandwidth.factor = "auto"``
+    takes the recommended bandwidth rule. ``"recommended"``: :func:`pyibs.recipes.plan`
+    on ``tests`` (raw records of every substructure, never the reference; with
+    ``interface`` empty it decides without a stability check) decides delay,
+    pretrigger, record length, bandwidth and the treatment of accelerations, each
+    unless ``stated``.
+    """
+    auto = tables.bandwidth.factor == "auto"
+    if recipe == "paper" and not auto:
+        return Decided(tables, None, {}, frozenset(RECIPE_KEYS))
+    where = f'recipe "{recipe}"' if recipe != "paper" else 'bandwidth.factor = "auto"'
+    p = in_context(
+        where,
+        plan,
+        tests,
+        interface,
+        recipe="recommended",
+        symmetry=symmetry,
+        duration=duration,
+        n_steps=n_steps,
+    )
+    keep = frozenset(stated) if recipe == "recommended" else frozenset(RECIPE_KEYS)
+    if auto:  # "auto": the rule decides the factor
+        keep = keep - {"bandwidth.factor"}
+    fs = next(iter(tests.values()))[0].fs
+    merged, use = _merged(tables, p.settings, keep, fs, quantity)
+    return Decided(merged, p, use, keep)
 
 
 def apply_recipe(job: Job, raw: Mapping[str, list]) -> tuple[Job, dict, dict]:
@@ -23,9 +155,9 @@ def apply_recipe(job: Job, raw: Mapping[str, list]) -> tuple[Job, dict, dict]:
     ``bandwidth.factor = "auto"`` takes the recommended bandwidth rule. ``"recommended"``:
     :func:`pyibs.recipes.plan` on the raw records of every substructure (never the
     reference) decides delay, pretrigger, record length, bandwidth and the treatment of
-    accelerations, each unless the file states it. All parts, the load and the reference
-    then share the settings (one ``dt``). Returns the job, the bandwidth entry and the
-    recipe entry of ``results.json``.
+    accelerations, each unless the file states it (:func:`decide`). All parts, the load
+    and the reference then share the settings (one ``dt``). Returns the job, the
+    bandwidth entry and the recipe entry of ``results.json``.
     """
     bw = job.bandwidth
     auto = bw.factor == "auto"
@@ -46,56 +178,30 @@ def apply_recipe(job: Job, raw: Mapping[str, list]) -> tuple[Job, dict, dict]:
     tests = {s.name: [t for _, t in raw[s.name]] for s in job.substructures}
     symmetry = {s.name: s.symmetry for s in job.substructures if s.symmetry}
     c = job.coupling
-    where = f'recipe "{job.recipe}"' if job.recipe != "paper" else 'bandwidth.factor = "auto"'
-    p = in_context(
-        where,
-        plan,
+    d = decide(
+        job.recipe,
+        Tables(job.delay, job.preprocess, job.bandwidth, job.irf),
+        job.stated,
         tests,
         [pair.entry() for pair in job.interface],
-        recipe="recommended",
+        quantity=job.quantity,
         symmetry=symmetry,
         duration=c.duration,
         n_steps=c.n_steps,
     )
-    s = p.settings
-    fs = next(iter(tests.values()))[0].fs
-    stated = job.stated if job.recipe == "recommended" else frozenset(RECIPE_KEYS)
-    if auto:  # "auto": the rule decides the factor
-        stated = stated - {"bandwidth.factor"}
-    decided = {
-        "job.delay": s.delay,
-        "preprocess.pretrigger": s.pretrigger + round(s.onset_margin * fs / s.factor),
-        "preprocess.record_length": s.record_length,
-        "bandwidth.mode": s.bandwidth,
-        "bandwidth.factor": s.factor,
-        "irf.integrate": bool(s.integrate and job.quantity == "acceleration"),
-    }
-    use = {k: val for k, val in decided.items() if k not in stated}
-    factor = use.get("bandwidth.factor", bw.factor)
-    mode = use.get("bandwidth.mode", bw.mode)
-    if factor == 1 and "bandwidth.mode" not in stated:
-        mode = "original"
-    elif factor != 1 and mode == "original":
-        mode = "downsample"
+    p, t = d.plan, d.tables
     job = dataclasses.replace(
-        job,
-        delay=use.get("job.delay", job.delay),
-        preprocess=dataclasses.replace(
-            job.preprocess,
-            pretrigger=use.get("preprocess.pretrigger", job.preprocess.pretrigger),
-            record_length=use.get("preprocess.record_length", job.preprocess.record_length),
-        ),
-        bandwidth=Bandwidth(mode, factor),
-        irf=dataclasses.replace(job.irf, integrate=use.get("irf.integrate", job.irf.integrate)),
+        job, delay=t.delay, preprocess=t.preprocess, bandwidth=t.bandwidth, irf=t.irf
     )
-    info_bw = {"mode": mode, "factor": factor, "chosen": "bandwidth.factor" in use}
+    mode, factor = t.bandwidth.mode, t.bandwidth.factor
+    info_bw = {"mode": mode, "factor": factor, "chosen": "bandwidth.factor" in d.applied}
     if info_bw["chosen"]:
-        info_bw["reason"] = "; ".join(str(d) for d in p.decisions if d.setting == "factor")
+        info_bw["reason"] = "; ".join(str(x) for x in p.decisions if x.setting == "factor")
     info_recipe = {
         "name": job.recipe,
-        "decisions": [d.as_dict() for d in p.decisions],
-        "applied": sorted(use),
-        "stated_in_file": sorted(k for k in decided if k in stated),
+        "decisions": [x.as_dict() for x in p.decisions],
+        "applied": sorted(d.applied),
+        "stated_in_file": sorted(k for k in RECIPE_KEYS if k in d.stated),
         "predicted_stable": p.stable,
         "verdict": None if p.verdict is None else str(p.verdict),
     }
