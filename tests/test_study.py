@@ -1,6 +1,8 @@
 """The study runner and its report on the quick grid of the virtual laboratory."""
 
 import json
+import warnings
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -12,6 +14,7 @@ from pyibs.study import (
     VARIANTS,
     Case,
     StudyConfig,
+    mirror,
     report,
     run_paper_study,
     run_study,
@@ -329,3 +332,70 @@ def test_quick_report_has_the_variant_and_stability_tables(quick):
     assert "## Beyond the paper" in text and "### Acceptance figures" in text
     assert text.count("**Beyond the paper: oracle factor") == 2
     assert "Stability diagnostic (check_stability" in text
+
+
+def test_quick_report_has_the_recipe_section_and_headline(quick):
+    """Issue 17 item 4: the recommended recipe beside the paper's (headline and section),
+    the committed tables embedded as installed."""
+    from pyibs.study import recipes as sr
+
+    rows = sr.recipe_rows(quick)
+    cfg = StudyConfig.quick()
+    assert [(r["material"], r["tip"], r["quantity"]) for r in rows] == [
+        (m, t, q) for m, t in cfg.groups() for q in cfg.quantities
+    ]
+    text = report.report_markdown(quick, report.tables(quick.records()), [])
+    summary = text[: text.index("## The study")]
+    assert "**How well, with the recommended recipe** (6 couplings" in summary
+    paper = sr.paper_records(quick.records())
+    section = text[text.index("## Recipes: paper, recommended and the oracle") :]
+    for r in rows:
+        p = paper[(r["material"], r["tip"], r["quantity"])]
+        cells = f"| {p['peaks']} of {p['n_reference_peaks']} ({p['symbol']}) | {r['peaks']} of "
+        assert f"| {r['material']} | {r['tip']} | {r['quantity']} {cells}" in section
+        assert sr.decisions_line(r["decisions"]) in section
+    jsonschema = pytest.importorskip("jsonschema")  # results.json's meta.recipes
+    schema = json.loads((Path(__file__).parents[1] / "docs" / "results.schema.json").read_text())
+    meta = {"schema_version": 1, "n_cases": 0, "recipes": rows}
+    data = json.loads(json.dumps({"meta": meta, "cases": []}))
+    assert [e.message for e in jsonschema.Draft202012Validator(schema).iter_errors(data)] == []
+    for name in (sr.PAPER_FILE, sr.HOLDOUT_FILE):  # as committed, said so when a placeholder
+        meta, body = sr.committed_recipes(name)
+        if meta.get("measured"):
+            assert body in section and f"`{meta['rules']}`" in section
+        else:
+            assert f"**Not yet measured.** `pyibs/study/{name}`" in section
+
+
+def test_recipe_rows_are_pyibs_predict_on_the_same_records(quick):
+    """The quick study's live row equals pyibs.predict on the laboratory's records of the
+    same seed (recomputed here: the laboratory is deterministic)."""
+    import pyibs
+    from pyibs.study import recipes as sr
+
+    exp = paper_experiment("aluminium", "steel", seed=3, config=LAB)
+    row = next(r for r in sr.recipe_rows(quick) if r["material"] == "aluminium")
+    ref = list(exp.series["S0"][row["quantity"]])
+    tests = {rod: list(exp.series[rod][row["quantity"]]) for rod in ("S1", "S2")}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        pred = pyibs.predict(
+            tests,
+            [("S1:2", "S2:1")],
+            {"S1:1": ref[0]},
+            reference=ref,
+            compare={"S1:1": "S0:1"},
+            symmetry={"S1": mirror("S1"), "S2": mirror("S2")},
+            duration=StudyConfig.quick().windows["aluminium"],
+            t_return=exp.rods["S0"].t_return,
+            mass=exp.rods["S0"].mass,
+        )
+    score = pred.validation["S1:1"]
+    assert (row["peaks"], row["n_reference_peaks"], row["symbol"]) == (
+        score.peaks,
+        score.n_reference_peaks,
+        score.symbol,
+    )
+    assert row["error_rms"] == score.error_rms
+    assert row["decisions"] == [d.as_dict() for d in pred.decisions]
+    assert row["announced"] == pred.announced and row["diverged"] == pred.diverged

@@ -24,6 +24,7 @@ from ..job.config import Bandwidth, CouplingSettings, IRFSettings, choices_of
 from ..lab.config import MaterialName, TipName
 from ..lab.export import Format
 from ..signals import QUANTITIES
+from . import recipe_flags
 from .plot import plot_parser
 from .terminal import progress_bar, progress_lines
 
@@ -163,109 +164,12 @@ def _bootstrap(args, job, result) -> dict[str, Path]:
 
 
 # ------------------------------------------------------------------------ identify
-#: The flags of ``pyibs identify`` a recipe decides when they are not given, and the
-#: job key each one states (:data:`pyibs.job.config.RECIPE_KEYS`).
-_IDENTIFY_KEYS = {
-    "delay": "job.delay",
-    "pretrigger": "preprocess.pretrigger",
-    "record_length": "preprocess.record_length",
-    "bandwidth": "bandwidth.mode",
-    "factor": "bandwidth.factor",
-    "integrate": "irf.integrate",
-}
-#: The flag that states each decision of the recipe (``Decision.setting``).
-_DECISION_FLAGS = {
-    "record_length": "--record-length",
-    "delay": "--delay",
-    "alignment": "--pretrigger",
-    "accelerations": "--integrate",
-    "factor": "--factor",
-}
-
-
-def _identify_tables(args):
-    """The job tables of the flags given (the paper's defaults where none is), and the
-    keys the flags state."""
-    from ..job import Bandwidth, IRFSettings, Preprocess
-    from ..job.recipe_step import Tables
-
-    factor = args.factor
-    if factor is not None and factor != "auto":
-        if not factor.isdigit() or int(factor) < 1:
-            raise ValueError(f"--factor {factor!r} must be an integer >= 1 or 'auto'")
-        factor = int(factor)
-    # the paper's bandwidth is "original" unless given; the recommended recipe's mode
-    # follows its factor
-    mode = args.bandwidth or ("original" if args.recipe == "paper" else None)
-    if mode == "original" and factor not in (None, 1, "auto"):
-        raise ValueError(f"--factor {factor} needs --bandwidth downsample or lowpass")
-    if args.pretrigger is not None and args.pretrigger < 0:
-        raise ValueError(f"--pretrigger {args.pretrigger} must be >= 0 samples")
-    # an IRF file holds one quantity: accelerations are integrated only when asked
-    # (the file then holds the IRF of their integral, a velocity)
-    stated = {key for flag, key in _IDENTIFY_KEYS.items() if getattr(args, flag) is not None}
-    stated.add("irf.integrate")
-    pre = Preprocess(
-        double_impacts="keep" if args.keep_double_impacts else "exclude",
-        record_length=args.record_length,
-        pretrigger=args.pretrigger or 0,
-    )
-    irf = IRFSettings(
-        method=args.method,
-        form=args.form,
-        tail=args.tail,
-        n_samples=args.n_samples if args.n_samples else "auto",
-        duration=args.duration,
-        integrate=bool(args.integrate),
-    )
-    bw = Bandwidth(args.bandwidth or "original", 1 if factor is None else factor)
-    delay = 1 if args.delay is None else args.delay
-    return Tables(delay, pre, bw, irf), frozenset(stated)
-
-
-def _say_decisions(args, decided) -> None:
-    """One line per decision of the recipe ("delay 0: ..."), a stated flag's said."""
-    if decided.plan is None:
-        return
-    t = decided.tables
-    given = {
-        "record_length": t.preprocess.record_length,
-        "delay": t.delay,
-        "alignment": f"{t.preprocess.pretrigger} samples",
-        "accelerations": "integrated" if t.irf.integrate else "direct",
-        "factor": t.bandwidth.factor,
-    }
-    for d in decided.plan.decisions:
-        line = str(d)
-        if args.recipe == "paper" and decided.overridden(d.setting):
-            continue  # only the "auto" factor is the rule's
-        if decided.overridden(d.setting) and given[d.setting] != d.value:
-            line += f" (not applied: {_not_applied(args, d.setting, given[d.setting])})"
-        _say(args, line)
-
-
-def _not_applied(args, setting: str, value) -> str:
-    if setting == "accelerations" and args.integrate is None:
-        return "an IRF file keeps the measured quantity unless --integrate is given"
-    if setting == "accelerations":
-        return f"--{'' if args.integrate else 'no-'}integrate"
-    return f"{_DECISION_FLAGS[setting]} gives {value}"
-
-
-def _not_applied(args, setting: str, value) -> str:
-    if setting == "accelerations" and args.integrate is None:
-        return "an IRF file keeps the measured quantity unless --integrate is given"
-    if setting == "accelerations":
-        return f"--{'' if args.integrate else 'no-'}integrate"
-    return f"{_DECISION_FLAGS[setting]} gives {value}"
-
-
 def _identify(args) -> int:
     from .. import io as pio
     from ..job import Records, identify, preprocess_test, read_records
     from ..job.recipe_step import decide
 
-    tables, stated = _identify_tables(args)
+    tables, stated = recipe_flags.identify_tables(args)
     files = tuple(Path(f) for f in args.files)
     records = Records(
         files,
@@ -296,7 +200,7 @@ def _identify(args) -> int:
             if progress:
                 progress(k + 1, len(series) + 1, path.name)
         h = identify(tests, irf=t.irf, delay=t.delay, symmetry=symmetry)
-    _say_decisions(args, decided)
+    recipe_flags.say_decisions(args, decided)
     out = pio.write(h, args.out)
     integral = ": the accelerations' integral" if t.irf.integrate else ""
     _say(
@@ -334,8 +238,8 @@ def _couple(args) -> int:
     if args.duration is not None:
         n = round(args.duration / parts[0].dt)
     if args.recipe == "recommended":
-        parts = _one_convention(args, parts)
-        _stability_first(args, parts, interface, n)
+        parts = recipe_flags.one_convention(args, parts)
+        recipe_flags.stability_first(args, parts, interface, n)
     res = couple(parts, interface, {dof: force}, n, method=args.method)
     out = pio.write(res, args.out)
     _say(
@@ -344,52 +248,6 @@ def _couple(args) -> int:
         f"{'stable' if res.stable else 'diverged'} → {out}",
     )
     return 0
-
-
-def _one_convention(args, parts: list) -> list:
-    """Parts identified one at a time may differ in ``delay`` (the recommended recipe
-    decides it per part): the delay-1 IRFs are converted to delay 0, which is exact
-    (:meth:`~pyibs.ImpulseResponse.with_delay`: a zero ``h[0]``, the same convolution)."""
-    if len({h.delay for h in parts}) < 2:
-        return parts
-    from ..recipes import Decision
-
-    ones = ", ".join(args.irfs[k] for k, h in enumerate(parts) if h.delay == 1)
-    why = (
-        f"the IRFs' conventions differ; the delay-1 ones ({ones}) converted exactly to "
-        "delay 0 (a zero h[0] prepended: the same convolution)"
-    )
-    _say(args, str(Decision("delay", 0, why)))
-    return [h.with_delay(0) for h in parts]
-
-
-def _stability_first(args, parts, interface, n) -> None:
-    """The recommended recipe at coupling time: :func:`pyibs.check_stability` over the
-    steps asked for, said as a decision; a coupling predicted to diverge is said on
-    stderr even with ``--quiet`` (the result is still written)."""
-    import numpy as np
-
-    from ..recipes import GROWTH_LIMIT, Decision
-    from ..stability import check_stability
-
-    horizon = None if n is None else min(n, min(h.n_samples for h in parts))
-    try:
-        with warnings.catch_warnings(), np.errstate(all="ignore"):
-            warnings.simplefilter("ignore")
-            verdict = check_stability(parts, interface, horizon, growth_limit=GROWTH_LIMIT)
-    except (ValueError, np.linalg.LinAlgError) as exc:
-        _say(args, f"stability not checked: {exc}")
-        return
-    value = "predicted stable" if verdict.stable else "predicted to DIVERGE"
-    _say(args, str(Decision("stability", value, str(verdict))))
-    if not verdict.stable:
-        print(
-            f"pyibs: warning: this coupling is predicted to DIVERGE: {verdict}; the "
-            "result is written, and its responses after the divergence are not a "
-            "prediction (try other IRFs: pyibs identify with the recommended recipe, "
-            "another --factor or --delay)",
-            file=sys.stderr,
-        )
 
 
 # -------------------------------------------------------------------------- config
@@ -519,16 +377,6 @@ def _run_parser(sub) -> None:
     _common(p, _run)
 
 
-def _recipe_argument(p: argparse.ArgumentParser, what: str) -> None:
-    p.add_argument(
-        "--recipe",
-        choices=("recommended", "paper"),
-        default="recommended",
-        help=f"recommended (default: rules that read the records; {what}) or paper (the "
-        "paper's method, the flags' documented defaults)",
-    )
-
-
 def _identify_parser(sub) -> None:
     """``pyibs identify``."""
     p = sub.add_parser(
@@ -570,7 +418,7 @@ def _identify_parser(sub) -> None:
         help="fit (the paper's) or exclude the rows holding the response beyond the IRF's "
         "end, which piles into its last samples (default: fit)",
     )
-    _recipe_argument(p, "decides every flag below that is not given")
+    recipe_flags.recipe_argument(p, "decides every flag below that is not given")
     p.add_argument(
         "--delay",
         type=int,
@@ -622,7 +470,7 @@ def _couple_parser(sub) -> None:
         "a force and write the coupled result.",
     )
     p.add_argument("irfs", nargs="+", help="square IRF files of the substructures")
-    _recipe_argument(p, "checks the coupling's stability first")
+    recipe_flags.recipe_argument(p, "checks the coupling's stability first")
     p.add_argument(
         "--pair",
         nargs=2,

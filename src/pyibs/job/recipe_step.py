@@ -18,7 +18,7 @@ from ..recipes import Plan, plan
 from .config import RECIPE_KEYS, Bandwidth, IRFSettings, Job, Preprocess
 from .steps import in_context
 
-__all__ = ["DECISION_KEYS", "Decided", "Tables", "apply_recipe", "decide"]
+__all__ = ["DECISION_KEYS", "Decided", "Tables", "apply_recipe", "decide", "decided_keys"]
 
 #: The job key each decision of :func:`pyibs.recipes.plan` sets (``Decision.setting`` →
 #: key of :data:`~pyibs.job.config.RECIPE_KEYS`).
@@ -55,12 +55,16 @@ class Decided:
         The keys the recipe set, with their values.
     stated : frozenset[str]
         The keys the recipe left as the tables state them.
+    proposed : dict[str, object]
+        Every key of :data:`~pyibs.job.config.RECIPE_KEYS` as the plan would set it
+        (empty without a plan).
     """
 
     tables: Tables
     plan: Plan | None
     applied: Mapping[str, object]
     stated: frozenset[str]
+    proposed: Mapping[str, object] = dataclasses.field(default_factory=dict)
 
     def overridden(self, setting: str) -> bool:
         """Whether a decision (``Decision.setting``) was overruled by a stated key."""
@@ -68,7 +72,9 @@ class Decided:
         return key is not None and key in self.stated
 
 
-def _decided_keys(s: Settings, fs: float, quantity: str) -> dict[str, object]:
+def decided_keys(s: Settings, fs: float, quantity: str) -> dict[str, object]:
+    """The job keys (:data:`~pyibs.job.config.RECIPE_KEYS`) of pipeline settings ``s``
+    for records sampled at ``fs`` Hz: the onset margin as samples of pretrigger."""
     return {
         "job.delay": s.delay,
         "preprocess.pretrigger": s.pretrigger + round(s.onset_margin * fs / s.factor),
@@ -81,7 +87,7 @@ def _decided_keys(s: Settings, fs: float, quantity: str) -> dict[str, object]:
 
 def _merged(tables: Tables, s: Settings, stated, fs: float, quantity: str):
     """``tables`` with each key of ``s`` not in ``stated``; the keys applied."""
-    use = {k: val for k, val in _decided_keys(s, fs, quantity).items() if k not in stated}
+    use = {k: val for k, val in decided_keys(s, fs, quantity).items() if k not in stated}
     bw = tables.bandwidth
     factor = use.get("bandwidth.factor", bw.factor)
     mode = use.get("bandwidth.mode", bw.mode)
@@ -145,7 +151,7 @@ def decide(
         keep = keep - {"bandwidth.factor"}
     fs = next(iter(tests.values()))[0].fs
     merged, use = _merged(tables, p.settings, keep, fs, quantity)
-    return Decided(merged, p, use, keep)
+    return Decided(merged, p, use, keep, decided_keys(p.settings, fs, quantity))
 
 
 def apply_recipe(job: Job, raw: Mapping[str, list]) -> tuple[Job, dict, dict]:

@@ -18,6 +18,7 @@ from .. import metrics
 from .._files import RESULTS_VERSION, atomic_write, write_json, write_text
 from ..signals import QUANTITIES
 from .ablation import ablation_section
+from .recipes import headline, recipe_rows, recipes_section, settings_note
 from .tables import (
     HINDSIGHT,
     PAPER_FULL,
@@ -371,6 +372,19 @@ def peaks_in_words(peaks: int, n_peaks: int) -> str:
     return f"the first {peaks} of {n_peaks} reference peaks"
 
 
+def _scored(r: dict) -> str:
+    """A coupling's score in words: peaks, RMS error, stable or not."""
+    rms = r["error_rms"]
+    err = "no RMS error"
+    if rms is not None and np.isfinite(rms):
+        err = f"RMS error {percent(rms)} of the measured RMS"
+    state = "stable" if r["stable"] else "diverged"
+    return (
+        f"{peaks_in_words(r['peaks'], r['n_reference_peaks'])} predicted within "
+        f"{metrics.WITHIN} ({err}; {state})"
+    )
+
+
 def _summary(result, recs: Sequence[dict]) -> list[str]:
     """The engineer's summary: what was predicted, how well, stable or not, the settings."""
     cfg = result.config
@@ -389,21 +403,8 @@ def _summary(result, recs: Sequence[dict]) -> list[str]:
         "and compared with the response measured on S0 at the driving point. The "
         "measurements come from pyibs's virtual laboratory.",
         "",
-        f"**How well, with the paper's settings** ({len(paper)} couplings: time-domain "
-        "IRFs, full bandwidth, the paper's index convention):",
-        "",
+        *headline(result, recs, paper, _scored, _MATERIAL_NAMES),
     ]
-    for r in paper:
-        state = "stable" if r["stable"] else "diverged"
-        rms = r["error_rms"]
-        err = "no RMS error"
-        if rms is not None and np.isfinite(rms):
-            err = f"RMS error {percent(rms)} of the measured RMS"
-        lines.append(
-            f"- {_MATERIAL_NAMES.get(r['material'], r['material'])}, {r['tip']} tip, "
-            f"{r['quantity']}: {peaks_in_words(r['peaks'], r['n_reference_peaks'])} "
-            f"predicted within {metrics.WITHIN} ({err}; {state})"
-        )
     unstable = [r for r in recs if not r["stable"]]
     by_domain: dict[str, int] = {}
     for r in unstable:
@@ -416,6 +417,7 @@ def _summary(result, recs: Sequence[dict]) -> list[str]:
         "",
         "**Settings and why** (each is the paper's unless said):",
         "",
+        *settings_note(result),
         f"- IRFs by time-domain least squares from {_ms(cfg.irf_duration)} of record after "
         "each trigger, averaged over the impacts: the paper's estimator (the frequency "
         "domain is its comparison);",
@@ -453,6 +455,7 @@ def report_markdown(result, tabs: dict[str, Table], figures: Sequence[str]) -> s
     if "averaging" in tabs:
         parts += ["## Averaging", "", to_markdown(tabs["averaging"]), ""]
     parts += _delay_section(recs, tabs) + _beyond(every, tabs)
+    parts += recipes_section(result, recs)
     if figures:
         parts += ["## Figures", ""]
         parts += [f"![{f}](figures/{f})" for f in figures]
@@ -532,6 +535,8 @@ def write_report(result, out_dir, *, figures: bool = True, workers: int = 1) -> 
             written[name] = _atomic_bytes(out / "figures" / name, png)
     names = [n for n in written if n.endswith(".png")]
     meta = {"schema_version": RESULTS_VERSION, **result.meta}
+    if recipe_rows(result):  # the recommended recipe's couplings and decisions
+        meta["recipes"] = recipe_rows(result)
     written["results.json"] = write_json(out / "results.json", {"meta": meta, "cases": recs})
     written["report.md"] = write_text(out / "report.md", report_markdown(result, tabs, names))
     return written

@@ -22,6 +22,7 @@ from ..pipeline import Settings, complete, conditioned, cropped, estimate_column
 from ..preprocess import detect_double_impact
 from ..quantities import differentiated, integrated, steps_with_tail, uncoupled_response
 from ..signals import Coupled, ImpactTest, ImpulseResponse
+from . import recipes as study_recipes
 from . import variants
 from .cases import (
     INTERFACE,
@@ -397,6 +398,8 @@ def lab_group(group, seed, lab_config, config, queue):
                 queue.put(("case", label))
 
         results, diags = group_results(runner, group, config, report)
+        # the recommended recipe on the same raw records (the report's recipe section)
+        diags["recipes"] = study_recipes.live_rows(exp, group, config)
     return results, diags, lab_time
 
 

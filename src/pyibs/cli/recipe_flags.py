@@ -1,0 +1,184 @@
+"""The recipe on the command line: ``pyibs identify``'s flags that the recipe decides
+unless given, its decisions as lines, and ``pyibs couple``'s checks before coupling.
+
+A given flag states its job key (:data:`IDENTIFY_KEYS`, as a job file's key does) and
+wins over the recipe (:func:`pyibs.job.recipe_step.decide`, the same merge as jobs).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import warnings
+
+__all__ = [
+    "DECISION_FLAGS",
+    "IDENTIFY_KEYS",
+    "identify_tables",
+    "not_applied",
+    "one_convention",
+    "recipe_argument",
+    "say",
+    "say_decisions",
+    "stability_first",
+]
+
+
+def say(args, text: str) -> None:
+    """``text`` on stdout unless ``--quiet``."""
+    if not args.quiet:
+        print(text)
+
+
+#: The flags of ``pyibs identify`` a recipe decides when they are not given, and the
+#: job key each one states (:data:`pyibs.job.config.RECIPE_KEYS`).
+IDENTIFY_KEYS = {
+    "delay": "job.delay",
+    "pretrigger": "preprocess.pretrigger",
+    "record_length": "preprocess.record_length",
+    "bandwidth": "bandwidth.mode",
+    "factor": "bandwidth.factor",
+    "integrate": "irf.integrate",
+}
+#: The flag that states each decision of the recipe (``Decision.setting``).
+DECISION_FLAGS = {
+    "record_length": "--record-length",
+    "delay": "--delay",
+    "alignment": "--pretrigger",
+    "accelerations": "--integrate",
+    "factor": "--factor",
+}
+
+
+def identify_tables(args):
+    """The job tables of the flags given (the paper's defaults where none is), and the
+    keys the flags state."""
+    from ..job import Bandwidth, IRFSettings, Preprocess
+    from ..job.recipe_step import Tables
+
+    factor = args.factor
+    if factor is not None and factor != "auto":
+        if not factor.isdigit() or int(factor) < 1:
+            raise ValueError(f"--factor {factor!r} must be an integer >= 1 or 'auto'")
+        factor = int(factor)
+    # the paper's bandwidth is "original" unless given; the recommended recipe's mode
+    # follows its factor
+    mode = args.bandwidth or ("original" if args.recipe == "paper" else None)
+    if mode == "original" and factor not in (None, 1, "auto"):
+        raise ValueError(f"--factor {factor} needs --bandwidth downsample or lowpass")
+    if args.pretrigger is not None and args.pretrigger < 0:
+        raise ValueError(f"--pretrigger {args.pretrigger} must be >= 0 samples")
+    # an IRF file holds one quantity: accelerations are integrated only when asked
+    # (the file then holds the IRF of their integral, a velocity)
+    stated = {key for flag, key in IDENTIFY_KEYS.items() if getattr(args, flag) is not None}
+    stated.add("irf.integrate")
+    pre = Preprocess(
+        double_impacts="keep" if args.keep_double_impacts else "exclude",
+        record_length=args.record_length,
+        pretrigger=args.pretrigger or 0,
+    )
+    irf = IRFSettings(
+        method=args.method,
+        form=args.form,
+        tail=args.tail,
+        n_samples=args.n_samples if args.n_samples else "auto",
+        duration=args.duration,
+        integrate=bool(args.integrate),
+    )
+    bw = Bandwidth(args.bandwidth or "original", 1 if factor is None else factor)
+    delay = 1 if args.delay is None else args.delay
+    return Tables(delay, pre, bw, irf), frozenset(stated)
+
+
+def say_decisions(args, decided) -> None:
+    """One line per decision of the recipe ("delay 0: ..."); a decision that a flag
+    given overrules says so (the paper recipe shows only its "auto" factor's)."""
+    from ..job.recipe_step import DECISION_KEYS
+
+    if decided.plan is None:
+        return
+    t = decided.tables
+    actual = {
+        "preprocess.record_length": t.preprocess.record_length,
+        "job.delay": t.delay,
+        "preprocess.pretrigger": t.preprocess.pretrigger,
+        "irf.integrate": t.irf.integrate,
+        "bandwidth.factor": t.bandwidth.factor,
+    }
+    for d in decided.plan.decisions:
+        key = DECISION_KEYS.get(d.setting)
+        if args.recipe == "paper" and decided.overridden(d.setting):
+            continue  # only the "auto" factor is the rule's
+        line = str(d)
+        if decided.overridden(d.setting) and decided.proposed[key] != actual[key]:
+            line += f" (not applied: {not_applied(args, d.setting, actual[key])})"
+        say(args, line)
+
+
+def not_applied(args, setting: str, value) -> str:
+    """Why a decision was not applied: the flag that overrules it, with its value."""
+    if setting == "accelerations" and args.integrate is None:
+        return "an IRF file keeps the measured quantity unless --integrate is given"
+    if setting == "accelerations":
+        return f"--{'' if args.integrate else 'no-'}integrate"
+    if setting == "record_length" and value is None:
+        value = "the whole record"
+    if setting == "alignment":
+        value = f"{value} samples"
+    return f"{DECISION_FLAGS[setting]} gives {value}"
+
+
+def one_convention(args, parts: list) -> list:
+    """Parts identified one at a time may differ in ``delay`` (the recommended recipe
+    decides it per part): the delay-1 IRFs are converted to delay 0, which is exact
+    (:meth:`~pyibs.ImpulseResponse.with_delay`: a zero ``h[0]``, the same convolution)."""
+    if len({h.delay for h in parts}) < 2:
+        return parts
+    from ..recipes import Decision
+
+    ones = ", ".join(args.irfs[k] for k, h in enumerate(parts) if h.delay == 1)
+    why = (
+        f"the IRFs' conventions differ; the delay-1 ones ({ones}) converted exactly to "
+        "delay 0 (a zero h[0] prepended: the same convolution)"
+    )
+    say(args, str(Decision("delay", 0, why)))
+    return [h.with_delay(0) for h in parts]
+
+
+def stability_first(args, parts, interface, n) -> None:
+    """The recommended recipe at coupling time: :func:`pyibs.check_stability` over the
+    steps asked for, said as a decision; a coupling predicted to diverge is said on
+    stderr even with ``--quiet`` (the result is still written)."""
+    import numpy as np
+
+    from ..recipes import GROWTH_LIMIT, Decision
+    from ..stability import check_stability
+
+    horizon = None if n is None else min(n, min(h.n_samples for h in parts))
+    try:
+        with warnings.catch_warnings(), np.errstate(all="ignore"):
+            warnings.simplefilter("ignore")
+            verdict = check_stability(parts, interface, horizon, growth_limit=GROWTH_LIMIT)
+    except (ValueError, np.linalg.LinAlgError) as exc:
+        say(args, f"stability not checked: {exc}")
+        return
+    value = "predicted stable" if verdict.stable else "predicted to DIVERGE"
+    say(args, str(Decision("stability", value, str(verdict))))
+    if not verdict.stable:
+        print(
+            f"pyibs: warning: this coupling is predicted to DIVERGE: {verdict}; the "
+            "result is written, and its responses after the divergence are not a "
+            "prediction (try other IRFs: pyibs identify with the recommended recipe, "
+            "another --factor or --delay)",
+            file=sys.stderr,
+        )
+
+
+def recipe_argument(p: argparse.ArgumentParser, what: str) -> None:
+    p.add_argument(
+        "--recipe",
+        choices=("recommended", "paper"),
+        default="recommended",
+        help=f"recommended (default: rules that read the records; {what}) or paper (the "
+        "paper's method, the flags' documented defaults)",
+    )

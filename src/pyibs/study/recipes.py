@@ -1,0 +1,351 @@
+"""Paper, recommended and the oracle: the study's section on the recipes (issue 17).
+
+Two parts, one computed and one committed:
+
+- **Live.** :func:`live_rows` runs :func:`pyibs.predict` with the recommended recipe on
+  the raw records of one (material, tip) group of the study — S1's and S2's series
+  only, never the reference — loaded by the first clean impact of the S0 series, over
+  the study's window, scored at the driving point S1:1 against S0:1 as the study scores
+  (the reference rod's return time and mass). The laboratory study
+  (:func:`pyibs.study.run_paper_study`) computes them beside its cases, where the
+  records live, into the group's diagnostics (``"recipes"``); the paper recipe's score
+  beside them is the study's own paper case.
+- **Committed.** The oracle (the best of 64–112 candidate settings per case, with
+  hindsight) cannot run live. ``python benchmarks/bench_recipes.py --set paper
+  --package`` writes :data:`PAPER_FILE` (per experiment and quantity: paper,
+  recommended and oracle correct peaks, the oracle's candidate) and :data:`HOLDOUT_FILE`
+  (the latest holdout summary of ``benchmarks/holdout_log.md``) next to this module
+  (package data). Each begins with a comment holding its metadata as JSON, among it the
+  hash of the rules' code it was made with (:func:`rules_hash`); the section warns when
+  the installed rules differ.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import re
+import time
+import warnings
+from collections.abc import Mapping, Sequence
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+from .. import metrics
+from .. import recipes as recipe_rules
+from ..prediction import predict
+from .cases import INTERFACE, mirror
+
+__all__ = [
+    "HOLDOUT_FILE",
+    "PAPER_FILE",
+    "committed_recipes",
+    "committed_text",
+    "decisions_line",
+    "headline",
+    "live_rows",
+    "paper_records",
+    "recipe_rows",
+    "recipes_section",
+    "rules_hash",
+    "settings_note",
+]
+
+#: The committed comparison on the paper's four experiments (package data).
+PAPER_FILE = "recipes_paper.md"
+#: The committed summary of the latest holdout evaluation (package data).
+HOLDOUT_FILE = "recipes_holdout.md"
+_META = re.compile(r"<!-- pyibs-recipes (\{.*\}) -->\n")
+#: The command that regenerates both committed files.
+PACKAGE_COMMAND = "python benchmarks/bench_recipes.py --set paper --package"
+#: How the section names each decision's setting in its short form.
+_SHORT = {"record_length": "record", "accelerations": "accelerations"}
+
+
+def rules_hash() -> str:
+    """SHA-256 of the rules' code (``pyibs/recipes.py``), its first 16 hex digits: the
+    hash ``benchmarks/bench_recipes.py`` and ``benchmarks/holdout_log.md`` name."""
+    code = Path(recipe_rules.__file__).read_bytes()
+    return hashlib.sha256(code).hexdigest()[:16]
+
+
+# ------------------------------------------------------------------------------ live
+def _finite(x) -> float | None:
+    return float(x) if x is not None and np.isfinite(x) else None
+
+
+def live_rows(experiment, group: tuple[str, str], config) -> list[dict]:
+    """The recommended recipe's prediction for each quantity of one group of the study.
+
+    Parameters
+    ----------
+    experiment : PaperExperiment
+        The group's laboratory records (``.series[rod][quantity]``, ``.rods``).
+    group : (material, tip)
+    config : StudyConfig
+        Its ``quantities`` and ``windows``.
+
+    Returns
+    -------
+    list of dict
+        Per quantity: ``material``, ``tip``, ``quantity``, the driving-point score
+        (``peaks``, ``n_reference_peaks``, ``symbol``, ``outcome``, ``error_rms``),
+        ``stable`` (the coupling ran to its end), ``diverged``, ``announced`` (the plan
+        said it is predicted to diverge), ``decisions`` (``Decision.as_dict``) and
+        ``seconds``.
+    """
+    mat, tip = group
+    rod0 = experiment.rods["S0"]
+    rows = []
+    for q in config.quantities:
+        t0 = time.perf_counter()
+        tests = {rod: list(experiment.series[rod][q]) for rod in ("S1", "S2")}
+        reference = list(experiment.series["S0"][q])
+        load = next(t for t in reference if "S0:1" in t.outputs)
+        with warnings.catch_warnings(), np.errstate(all="ignore"):
+            # a divergence predicted is recorded (``announced``), not raised
+            warnings.simplefilter("ignore")
+            pred = predict(
+                tests,
+                INTERFACE,
+                {"S1:1": load},
+                recipe="recommended",
+                reference=reference,
+                compare={"S1:1": "S0:1"},
+                symmetry={rod: mirror(rod) for rod in tests},
+                duration=config.windows[mat],
+                t_return=rod0.t_return,
+                mass=rod0.mass,
+            )
+        score = pred.validation["S1:1"]
+        rows.append(
+            {
+                "material": mat,
+                "tip": tip,
+                "quantity": q,
+                "recipe": "recommended",
+                "peaks": int(score.peaks),
+                "n_reference_peaks": int(score.n_reference_peaks),
+                "symbol": score.symbol,
+                "outcome": score.outcome,
+                "error_rms": _finite(score.error_rms),
+                "stable": bool(pred.coupled.stable),
+                "diverged": bool(pred.diverged),
+                "announced": bool(pred.announced),
+                "decisions": [d.as_dict() for d in pred.decisions],
+                "seconds": time.perf_counter() - t0,
+            }
+        )
+    return rows
+
+
+def recipe_rows(result) -> list[dict]:
+    """The live rows of a study result (its groups' diagnostics; empty when the study
+    ran on given experiments, :func:`pyibs.study.run_study`, or from an older store)."""
+    groups = getattr(result, "diagnostics", {}) or {}
+    return [row for diag in groups.values() for row in diag.get("recipes", ())]
+
+
+def paper_records(recs: Sequence[dict]) -> dict[tuple[str, str, str], dict]:
+    """The study's paper cases (time-domain IRFs, full bandwidth, delay 1, all impacts),
+    by (material, tip, quantity): the paper recipe's scores."""
+    out = {}
+    for r in recs:
+        plain = (r["domain"], r["bandwidth"], r["delay"]) == ("time", "original", 1)
+        if plain and not r.get("averaging") and not r.get("extended"):
+            out.setdefault((r["material"], r["tip"], r["quantity"]), r)
+    return out
+
+
+# ------------------------------------------------------------------------- committed
+def committed_text(meta: Mapping, body: str) -> str:
+    """A committed file's text: its metadata comment, then the Markdown ``body``."""
+    return (
+        f"<!-- pyibs-recipes {json.dumps(dict(meta), ensure_ascii=False)} -->\n\n{body.strip()}\n"
+    )
+
+
+def committed_recipes(name: str) -> tuple[dict, str] | None:
+    """``(metadata, Markdown body)`` of :data:`PAPER_FILE` or :data:`HOLDOUT_FILE`, or None
+    if it is not installed. The metadata: ``measured`` (False for a placeholder) and,
+    once measured, ``date``, ``rules`` (:func:`rules_hash` of the rules it was made
+    with), ``set``, ``set_hash`` and ``command``."""
+    if name not in (PAPER_FILE, HOLDOUT_FILE):
+        raise ValueError(f"name={name!r} must be {PAPER_FILE!r} or {HOLDOUT_FILE!r}")
+    try:
+        text = resources.files(__package__).joinpath(name).read_text(encoding="utf-8")
+    except FileNotFoundError:
+        return None
+    found = _META.match(text)
+    if found is None:
+        return {}, text.strip()
+    return json.loads(found.group(1)), text[found.end() :].strip()
+
+
+def _committed_part(title: str, name: str, what: str) -> list[str]:
+    parts = [f"### {title}", ""]
+    committed = committed_recipes(name)
+    if committed is None:
+        return [*parts, f"No such table is installed with this package (`{name}`).", ""]
+    meta, body = committed
+    if not meta.get("measured"):
+        return [
+            *parts,
+            f"**Not yet measured.** `pyibs/study/{name}` is a placeholder: {what} has not "
+            f"been committed (`{PACKAGE_COMMAND}` writes it). No number is shown in its "
+            "place.",
+            "",
+        ]
+    made, now = meta.get("rules", "–"), rules_hash()
+    parts += [
+        f"{what.capitalize()}: `{meta.get('command', PACKAGE_COMMAND)}` of "
+        f"{meta.get('date', '–')}, set `{meta.get('set', '–')}` (hash "
+        f"`{meta.get('set_hash', '–')}`), made with the rules' code of hash `{made}` "
+        f"(`pyibs/recipes.py`), embedded as committed (`pyibs/study/{name}`); the demo "
+        "does not rerun it.",
+        "",
+    ]
+    if made != now:
+        parts += [
+            f"**Warning: the rules have changed since** (hash `{made}` then, `{now}` "
+            "installed): this table does not describe the recommended recipe of this "
+            f"package; `{PACKAGE_COMMAND}` remakes it.",
+            "",
+        ]
+    return [*parts, body, ""]
+
+
+# -------------------------------------------------------------------------- headline
+def headline(result, recs, paper, scored, names: Mapping[str, str]) -> list[str]:
+    """The report's headline: the recommended recipe's couplings with the paper's beside
+    them; the paper's alone where the study ran without the recipe (:func:`recipe_rows`
+    empty). ``paper``: the study's paper cases; ``scored(record)``: a score in words;
+    ``names``: the materials' names in prose."""
+    rows = recipe_rows(result)
+    if not rows:
+        lines = [
+            f"**How well, with the paper's settings** ({len(paper)} couplings: time-domain "
+            "IRFs, full bandwidth, the paper's index convention):",
+            "",
+        ]
+        for r in paper:
+            mat = names.get(r["material"], r["material"])
+            lines.append(f"- {mat}, {r['tip']} tip, {r['quantity']}: {scored(r)}")
+        return lines
+    by_cell = paper_records(recs)
+    lines = [
+        f"**How well, with the recommended recipe** ({len(rows)} couplings; the default of "
+        "`pyibs.predict`, `pyibs run`, `identify` and `couple`: rules that decide from the "
+        "parts' records alone, section 'Recipes' below), **and with the paper's settings** "
+        "(time-domain IRFs, full bandwidth, the paper's index convention):",
+        "",
+    ]
+    for r in rows:
+        p = by_cell.get((r["material"], r["tip"], r["quantity"]))
+        said = "; predicted to diverge, and said so" if r["announced"] else ""
+        mat = names.get(r["material"], r["material"])
+        lines.append(
+            f"- {mat}, {r['tip']} tip, {r['quantity']}: recommended {scored(r)}{said}; "
+            f"paper {'not run' if p is None else scored(p)}"
+        )
+    return lines
+
+
+def settings_note(result) -> list[str]:
+    """The summary's settings list begins with this line when the recipe ran."""
+    if not recipe_rows(result):
+        return []
+    return [
+        "- the recommended recipe's couplings: the settings its rules decided, each with "
+        "its reason (section 'Recipes', `results.json` `meta.recipes`); the rest of this "
+        "list is the study's;"
+    ]
+
+
+# --------------------------------------------------------------------------- section
+def _cell(peaks: int, n_peaks: int, symbol: str) -> str:
+    return f"{peaks} of {n_peaks} ({symbol})"
+
+
+def _value(d: Mapping) -> str:
+    if d["setting"] == "record_length" and isinstance(d["value"], float):
+        return f"{d['value'] * 1e3:g} ms"
+    return str(d["value"])
+
+
+def decisions_line(decisions: Sequence[Mapping]) -> str:
+    """The decisions in short: "record 50 ms; delay 0; alignment trigger; factor 1; ..."."""
+    return "; ".join(f"{_SHORT.get(d['setting'], d['setting'])} {_value(d)}" for d in decisions)
+
+
+def recipes_section(result, recs: Sequence[dict]) -> list[str]:
+    """The report's section: the live rows beside the study's paper cases, then the
+    committed oracle comparison on the paper's experiments and the holdout summary."""
+    rows = recipe_rows(result)
+    paper = paper_records(recs)
+    parts = ["## Recipes: paper, recommended and the oracle", ""]
+    if not rows:
+        parts += [
+            "This study was run on given experiments (or from a store older than the "
+            "recipes), so the recommended recipe was not run beside it; "
+            "`pyibs.study.run_paper_study` (`pyibs demo`) runs it.",
+            "",
+        ]
+    else:
+        duration = result.config.irf_duration
+        parts += [
+            'The **recommended** recipe (`pyibs.predict(..., recipe="recommended")`, the '
+            "default of `pyibs.predict`, `pyibs run`, `pyibs identify` and `pyibs couple`) "
+            "on the same raw records of S1 and S2 as the study — never S0's —, loaded by "
+            "the same impact (the first clean one of the S0 series), over the same window "
+            "and scored as the study scores at the driving point S1:1 against S0:1. The "
+            "**paper** column is the study's own case (time-domain IRFs of "
+            f"{duration * 1e3:g} ms records, full bandwidth, delay 1). Cells: consecutive "
+            f"reference peaks predicted within {metrics.WITHIN}, of the reference's peaks "
+            "(symbol).",
+            "",
+            "| material | tip | quantity | paper | recommended | recommended's decisions |",
+            "|---|---|---|---|---|---|",
+        ]
+        total = {"paper": 0, "recommended": 0}
+        for r in rows:
+            p = paper.get((r["material"], r["tip"], r["quantity"]))
+            cell_p = "–" if p is None else _cell(p["peaks"], p["n_reference_peaks"], p["symbol"])
+            total["paper"] += 0 if p is None else p["peaks"]
+            total["recommended"] += r["peaks"]
+            flag = " — predicted to diverge, said so" if r["announced"] else ""
+            if r["diverged"] and not r["announced"]:
+                flag = " — diverged without a prediction saying so"
+            parts.append(
+                f"| {r['material']} | {r['tip']} | {r['quantity']} | {cell_p} | "
+                f"{_cell(r['peaks'], r['n_reference_peaks'], r['symbol'])}{flag} | "
+                f"{decisions_line(r['decisions'])} |"
+            )
+        seconds = sum(r["seconds"] for r in rows)
+        announced = sum(r["announced"] for r in rows)
+        silent = sum(r["diverged"] and not r["announced"] for r in rows)
+        parts += [
+            "",
+            f"In all, {total['recommended']} correct peaks with the recommended recipe and "
+            f"{total['paper']} with the paper's over {len(rows)} couplings; the recommended "
+            f"recipe said of {announced} that it is predicted to diverge, and "
+            f"{silent} diverged without it saying so. Each decision's reason is in "
+            f"`results.json` (`meta.recipes`); the rows took {seconds:.1f} s.",
+            "",
+        ]
+    parts += _committed_part(
+        "The oracle on the paper's experiments (committed)",
+        PAPER_FILE,
+        "the comparison of paper, recommended and the oracle (the best of the candidate "
+        "grid of `docs/validation.md` per experiment and quantity, chosen with hindsight "
+        "from the reference) on the paper's four experiments",
+    )
+    parts += _committed_part(
+        "The holdout set (committed)",
+        HOLDOUT_FILE,
+        "the latest holdout evaluation's summary (`benchmarks/holdout_log.md`: scenarios "
+        "the rules were never tuned on)",
+    )
+    return parts
