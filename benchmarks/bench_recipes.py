@@ -24,6 +24,7 @@ import datetime
 import hashlib
 import pickle
 import platform
+import re
 import sys
 import time
 import warnings
@@ -298,14 +299,59 @@ def decisions_text(rows, key) -> str:
     return "; ".join(f"{d['setting']} {d['value']}" for d in rows[key]["recommended"]["decisions"])
 
 
+def latest_holdout() -> tuple[dict, str] | None:
+    """The latest evaluation of ``holdout_log.md``: (metadata, its summary table)."""
+    sections = LOG.read_text(encoding="utf-8").split("\n## ")[1:]
+    if not sections:
+        return None
+    stamp, _, rest = sections[-1].partition("\n")
+    found = re.search(r"holdout set hash (\w+); rules' code .* hash (\w+);", rest)
+    summary = rest.strip().split("\n\n")[1]  # the paragraph after the hashes' line
+    meta = {"date": stamp.strip(), "set_hash": found.group(1), "rules": found.group(2)}
+    return meta, summary
+
+
+def package(set_name: str, scenarios, rows, stamp: str) -> list[Path]:
+    """``--package``: the tables the study's report embeds (pyibs.study.recipes, package
+    data). ``--set paper``: the per-experiment comparison, and the holdout summary from
+    the latest entry of ``holdout_log.md``; ``--holdout``: the holdout summary of this run."""
+    from pyibs.study import recipes as sr
+    from pyibs.study.report import write_text
+
+    folder = ROOT / "src" / "pyibs" / "study"
+    flag = "--holdout" if set_name == "holdout" else "--set paper"
+    command = f"python benchmarks/bench_recipes.py {flag}"
+    meta = {"measured": True, "date": stamp, "rules": rules_hash(), "set": set_name}
+    meta |= {"set_hash": set_hash(set_name), "command": command}
+    holdout = (meta, table(summary(rows))) if set_name == "holdout" else latest_holdout()
+    written = []
+    if set_name == "paper":
+        body = f"{table(summary(rows))}\n\n{per_scenario(scenarios, rows)}"
+        written.append(write_text(folder / sr.PAPER_FILE, sr.committed_text(meta, body)))
+    if holdout is not None:
+        hmeta = {"measured": True, "set": "holdout", **holdout[0]}
+        hmeta.setdefault("command", "python benchmarks/bench_recipes.py --holdout")
+        written.append(write_text(folder / sr.HOLDOUT_FILE, sr.committed_text(hmeta, holdout[1])))
+    return written
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--set", default="development", choices=("development", "paper"))
     ap.add_argument("--holdout", action="store_true", help="the holdout set (final rules only)")
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--details", action="store_true", help="per-scenario rows")
+    ap.add_argument(
+        "--package",
+        action="store_true",
+        help="write the tables the demo report embeds (--set paper or --holdout)",
+    )
     args = ap.parse_args(argv)
     set_name = "holdout" if args.holdout else args.set
+    if args.package and set_name == "development":
+        ap.error(
+            "--package writes the paper set's and the holdout's tables: --set paper or --holdout"
+        )
     t0 = time.perf_counter()
     scenarios, rows = evaluate(set_name, args.jobs)
     lines = summary(rows)
@@ -331,6 +377,9 @@ def main(argv=None) -> int:
                 f"{per_scenario(scenarios, rows)}\n"
             )
         print(f"\nappended to {LOG}")
+    if args.package:
+        for path in package(set_name, scenarios, rows, stamp):
+            print(f"wrote {path}")
     return 0
 
 

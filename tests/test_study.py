@@ -399,3 +399,23 @@ def test_recipe_rows_are_pyibs_predict_on_the_same_records(quick):
     assert row["error_rms"] == score.error_rms
     assert row["decisions"] == [d.as_dict() for d in pred.decisions]
     assert row["announced"] == pred.announced and row["diverged"] == pred.diverged
+
+
+def test_committed_recipe_tables_name_their_rules_and_warn_when_they_changed():
+    from pyibs.study import recipes as sr
+
+    body = "| quantity | paper peaks |\n|---|---|\n| velocity | 3 |"
+    meta = {"measured": True, "date": "2026-12-18", "rules": sr.rules_hash(), "set": "paper"}
+    text = sr.committed_text(meta, body)
+    assert text.startswith("<!-- pyibs-recipes {") and text.endswith(body + "\n")
+    title, what = sr.COMMITTED[sr.PAPER_FILE]
+    lines = "\n".join(sr.committed_lines(title, sr.PAPER_FILE, what, (meta, body)))
+    assert body in lines and f"`{sr.rules_hash()}`" in lines and "Warning" not in lines
+    old = {**meta, "rules": "0123456789abcdef"}
+    lines = "\n".join(sr.committed_lines(title, sr.PAPER_FILE, what, (old, body)))
+    assert "**Warning: the rules have changed since** (hash `0123456789abcdef` then" in lines
+    assert body in lines  # shown, with the warning
+    placeholder = "\n".join(sr.committed_lines(title, sr.PAPER_FILE, what, ({}, "")))
+    assert "**Not yet measured.**" in placeholder
+    with pytest.raises(ValueError, match=r"name='x\.md'"):
+        sr.committed_recipes("x.md")

@@ -23,7 +23,8 @@ Modules: :mod:`~pyibs.study.cases` (``Case``, ``StudyConfig``, the results),
 :mod:`~pyibs.study.runner` (one (material, tip) group), :mod:`~pyibs.study.sweep`
 (``run_study``, ``run_paper_study``), :mod:`~pyibs.study.variants` (the variants beyond
 the paper), :mod:`~pyibs.study.report` with :mod:`~pyibs.study.tables`,
-:mod:`~pyibs.study.variant_tables` and :mod:`~pyibs.study.figures`, and
+:mod:`~pyibs.study.variant_tables` and :mod:`~pyibs.study.figures`,
+:mod:`~pyibs.study.recipes` (paper vs recommended vs oracle) and
 :mod:`~pyibs.study.contact` (the laboratory contact case).
 """
 

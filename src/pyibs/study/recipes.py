@@ -39,8 +39,10 @@ from ..prediction import predict
 from .cases import INTERFACE, mirror
 
 __all__ = [
+    "COMMITTED",
     "HOLDOUT_FILE",
     "PAPER_FILE",
+    "committed_lines",
     "committed_recipes",
     "committed_text",
     "decisions_line",
@@ -184,9 +186,11 @@ def committed_recipes(name: str) -> tuple[dict, str] | None:
     return json.loads(found.group(1)), text[found.end() :].strip()
 
 
-def _committed_part(title: str, name: str, what: str) -> list[str]:
+def committed_lines(title: str, name: str, what: str, committed) -> list[str]:
+    """The report's lines on one committed table: ``committed`` is
+    :func:`committed_recipes` of ``name``; a placeholder is said to be one, a table made
+    with other rules than the installed ones (:func:`rules_hash`) is warned about."""
     parts = [f"### {title}", ""]
-    committed = committed_recipes(name)
     if committed is None:
         return [*parts, f"No such table is installed with this package (`{name}`).", ""]
     meta, body = committed
@@ -265,6 +269,22 @@ def settings_note(result) -> list[str]:
 
 
 # --------------------------------------------------------------------------- section
+#: The committed tables of the section: file → (title, what it holds).
+COMMITTED = {
+    PAPER_FILE: (
+        "The oracle on the paper's experiments (committed)",
+        "the comparison of paper, recommended and the oracle (the best of the candidate "
+        "grid of `docs/validation.md` per experiment and quantity, chosen with hindsight "
+        "from the reference) on the paper's four experiments",
+    ),
+    HOLDOUT_FILE: (
+        "The holdout set (committed)",
+        "the latest holdout evaluation's summary (`benchmarks/holdout_log.md`: scenarios "
+        "the rules were never tuned on)",
+    ),
+}
+
+
 def _cell(peaks: int, n_peaks: int, symbol: str) -> str:
     return f"{peaks} of {n_peaks} ({symbol})"
 
@@ -335,17 +355,6 @@ def recipes_section(result, recs: Sequence[dict]) -> list[str]:
             f"`results.json` (`meta.recipes`); the rows took {seconds:.1f} s.",
             "",
         ]
-    parts += _committed_part(
-        "The oracle on the paper's experiments (committed)",
-        PAPER_FILE,
-        "the comparison of paper, recommended and the oracle (the best of the candidate "
-        "grid of `docs/validation.md` per experiment and quantity, chosen with hindsight "
-        "from the reference) on the paper's four experiments",
-    )
-    parts += _committed_part(
-        "The holdout set (committed)",
-        HOLDOUT_FILE,
-        "the latest holdout evaluation's summary (`benchmarks/holdout_log.md`: scenarios "
-        "the rules were never tuned on)",
-    )
+    for name, (title, what) in COMMITTED.items():
+        parts += committed_lines(title, name, what, committed_recipes(name))
     return parts
