@@ -132,6 +132,8 @@ def decide(
     pretrigger, record length, bandwidth and the treatment of accelerations, each
     unless ``stated``.
     """
+    if recipe not in ("recommended", "paper"):
+        raise ValueError(f"recipe={recipe!r} must be 'recommended' or 'paper'")
     auto = tables.bandwidth.factor == "auto"
     if recipe == "paper" and not auto:
         return Decided(tables, None, {}, frozenset(RECIPE_KEYS))
