@@ -418,7 +418,10 @@ def _identify_parser(sub) -> None:
         help="fit (the paper's) or exclude the rows holding the response beyond the IRF's "
         "end, which piles into its last samples (default: fit)",
     )
-    recipe_flags.recipe_argument(p, "decides every flag below that is not given")
+    recipe_flags.recipe_argument(
+        p,
+        "decides --delay, --pretrigger, --record-length, --bandwidth and --factor where not given",
+    )
     p.add_argument(
         "--delay",
         type=int,
