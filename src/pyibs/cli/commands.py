@@ -24,6 +24,7 @@ from ..job.config import Bandwidth, CouplingSettings, IRFSettings, choices_of
 from ..lab.config import MaterialName, TipName
 from ..lab.export import Format
 from ..signals import QUANTITIES
+from . import recipe_flags
 from .plot import plot_parser
 from .terminal import progress_bar, progress_lines
 
@@ -165,23 +166,10 @@ def _bootstrap(args, job, result) -> dict[str, Path]:
 # ------------------------------------------------------------------------ identify
 def _identify(args) -> int:
     from .. import io as pio
-    from ..job import (
-        Bandwidth,
-        IRFSettings,
-        Preprocess,
-        Records,
-        identify,
-        preprocess_test,
-        read_records,
-    )
+    from ..job import Records, identify, preprocess_test, read_records
+    from ..job.recipe_step import decide
 
-    auto = args.factor == "auto"
-    if not auto and not args.factor.isdigit():
-        raise ValueError(f"--factor {args.factor!r} must be an integer >= 1 or 'auto'")
-    factor = "auto" if auto else int(args.factor)
-    mode = args.bandwidth
-    if mode == "original" and factor != 1:
-        raise ValueError(f"--factor {factor} needs --bandwidth downsample or lowpass")
+    tables, stated = recipe_flags.identify_tables(args)
     files = tuple(Path(f) for f in args.files)
     records = Records(
         files,
@@ -190,38 +178,36 @@ def _identify(args) -> int:
         dofs=_pairs(args.rename, "--rename"),
         quantity=args.quantity,
     )
-    pre = Preprocess(
-        double_impacts="keep" if args.keep_double_impacts else "exclude",
-        record_length=args.record_length,
-    )
-    irf = IRFSettings(
-        method=args.method,
-        form=args.form,
-        tail=args.tail,
-        n_samples=args.n_samples if args.n_samples else "auto",
-        duration=args.duration,
-    )
+    symmetry = _pairs(args.symmetry, "--symmetry")
     with _progress(args, "identify") as progress:
         tests = []
         series = read_records(records, what="input")
-        if auto:
-            from ..bandwidth import choose_factor
-
-            choice = choose_factor([raw for _, raw in series])
-            factor = choice.factor
-            _say(args, f"bandwidth: {mode} by {factor} ({choice.reason})")
-        for k, (path, raw) in enumerate(series):
-            tests.append(preprocess_test(raw, pre, Bandwidth(mode, factor))[0])
+        raw = [r for _, r in series]
+        decided = decide(
+            args.recipe,
+            tables,
+            stated,
+            {"part": raw},
+            (),
+            quantity=raw[0].quantity,
+            symmetry={"part": symmetry} if symmetry else None,
+        )
+        t = decided.tables
+        for k, (path, test) in enumerate(series):
+            tests.append(
+                preprocess_test(test, t.preprocess, t.bandwidth, integrate=t.irf.integrate)[0]
+            )
             if progress:
                 progress(k + 1, len(series) + 1, path.name)
-        h = identify(
-            tests, irf=irf, delay=args.delay, symmetry=_pairs(args.symmetry, "--symmetry")
-        )
+        h = identify(tests, irf=t.irf, delay=t.delay, symmetry=symmetry)
+    recipe_flags.say_decisions(args, decided)
     out = pio.write(h, args.out)
+    integral = ": the accelerations' integral" if t.irf.integrate else ""
     _say(
         args,
-        f"IRF {h.n_outputs}×{h.n_inputs}×{h.n_samples} ({h.quantity}, dt {h.dt:.6g} s, "
-        f"delay {h.delay}) from {len(tests)} series → {out}",
+        f"IRF {h.n_outputs}×{h.n_inputs}×{h.n_samples} ({h.quantity}{integral}, dt "
+        f"{h.dt:.6g} s, delay {h.delay}, {t.bandwidth.mode} ×{t.bandwidth.factor}) from "
+        f"{len(tests)} series → {out}",
     )
     return 0
 
@@ -251,6 +237,9 @@ def _couple(args) -> int:
     n = args.n_steps
     if args.duration is not None:
         n = round(args.duration / parts[0].dt)
+    if args.recipe == "recommended":
+        parts = recipe_flags.one_convention(args, parts)
+        recipe_flags.stability_first(args, parts, interface, n)
     res = couple(parts, interface, {dof: force}, n, method=args.method)
     out = pio.write(res, args.out)
     _say(
@@ -429,25 +418,46 @@ def _identify_parser(sub) -> None:
         help="fit (the paper's) or exclude the rows holding the response beyond the IRF's "
         "end, which piles into its last samples (default: fit)",
     )
+    recipe_flags.recipe_argument(
+        p,
+        "decides --delay, --pretrigger, --record-length, --bandwidth and --factor where not given",
+    )
     p.add_argument(
         "--delay",
         type=int,
         choices=(0, 1),
-        default=1,
-        help="index convention: 1 the paper's Cauchy product, 0 instantaneous (default: 1)",
+        help="index convention: 1 the paper's Cauchy product, 0 instantaneous "
+        "(default: the recipe's; paper 1)",
     )
     p.add_argument("--n-samples", type=int, help="IRF length (default: the longest possible)")
     p.add_argument("--duration", type=float, help="IRF length in s")
     p.add_argument(
         "--bandwidth",
         choices=choices_of(Bandwidth, "mode"),
-        default="original",
-        help="band-limit the records before the estimate (default: original)",
+        help="band-limit the records before the estimate (default: the recipe's; paper original)",
     )
     p.add_argument(
-        "--factor", default="1", help="bandwidth factor: integer, or auto (from the records)"
+        "--factor",
+        help="bandwidth factor: integer, or auto (the recommended rule; default: the "
+        "recipe's; paper 1)",
     )
-    p.add_argument("--record-length", type=float, help="s of record after the trigger")
+    p.add_argument(
+        "--record-length",
+        type=float,
+        help="s of record after the trigger (default: the recipe's; paper the whole record)",
+    )
+    p.add_argument(
+        "--pretrigger",
+        type=int,
+        metavar="N",
+        help="samples kept before the trigger (default: the recipe's; paper 0)",
+    )
+    p.add_argument(
+        "--integrate",
+        action=argparse.BooleanOptionalAction,
+        help="accelerations: identify their exact integral (the file then holds a "
+        "velocity IRF; default: no, whatever the recipe decides)",
+    )
     p.add_argument(
         "--keep-double-impacts", action="store_true", help="use impacts with a second hit too"
     )
@@ -463,6 +473,7 @@ def _couple_parser(sub) -> None:
         "a force and write the coupled result.",
     )
     p.add_argument("irfs", nargs="+", help="square IRF files of the substructures")
+    recipe_flags.recipe_argument(p, "checks the coupling's stability first")
     p.add_argument(
         "--pair",
         nargs=2,
