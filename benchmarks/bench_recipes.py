@@ -392,4 +392,9 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    # the tasks run as this module's functions, not __main__'s: the same store keys
+    # whether the benchmark is run or imported, and picklable for spawned workers
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    import bench_recipes
+
+    sys.exit(bench_recipes.main())

@@ -312,18 +312,20 @@ DIRECT_SHARE = 0.5
 ALIGNMENTS = {"trigger": {}, "pre2": {"pretrigger": 2}, "onset": {"onset_margin": ONSET_MARGIN}}
 #: The order in which the recommended rule tries (alignment, accelerations integrated,
 #: downsampling factor) per quantity; the first predicted stable is taken. Chosen on the
-#: development set (benchmarks/bench_recipes.py, docs/validation.md).
+#: development set (benchmarks/bench_recipes.py, docs/validation.md): displacements at
+#: the paper's full bandwidth unless it is predicted to diverge; velocities and
+#: accelerations with two samples kept before the trigger (the record starts at rest, so
+#: the onset of a sharp pulse is not cut), accelerations as their exact integral.
 LADDER = {
-    "displacement": tuple(("trigger", False, f) for f in (2, 3, 1, 4, 5)),
-    "velocity": tuple(("trigger", False, f) for f in (1, 2, 3, 4, 5)),
+    "displacement": tuple(("trigger", False, f) for f in (1, 2, 3, 4, 5)),
+    "velocity": tuple(("pre2", False, f) for f in (1, 2, 3, 4, 5)),
     "acceleration": (
-        ("trigger", True, 4),
+        ("pre2", True, 3),
+        ("pre2", True, 4),
+        ("pre2", True, 5),
         ("trigger", False, 4),
         ("trigger", False, 5),
-        ("trigger", True, 5),
         ("trigger", False, 7),
-        ("trigger", True, 3),
-        ("trigger", False, 3),
     ),
 }
 
