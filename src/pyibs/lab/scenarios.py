@@ -10,7 +10,9 @@ Named sets (:func:`scenario_set`) come from the committed file
 ``scenario_sets.toml`` next to this module: ``paper`` (the paper's four material × tip
 cases), ``development`` (for designing data-driven rules) and ``holdout`` (for judging
 them; fixed before any rule was tuned, never changed afterwards — its hash,
-:func:`set_hash`, is printed by every report that uses it). :func:`generate` draws a set
+:func:`set_hash`, is printed by every report that uses it); and from
+``calibration_set.toml``: ``calibration`` (drawn like the development set, seeds
+300–399, for calibrating prediction bands, :mod:`pyibs.uncertainty`). :func:`generate` draws a set
 from the menus below; it wrote the committed sets once, with the seeds and menus stated
 in the file's header, and is kept so that a *fresh* set can be drawn the same way.
 
@@ -51,7 +53,7 @@ __all__ = [
 ]
 
 QUANTITIES = ("displacement", "velocity", "acceleration")
-SET_NAMES = ("paper", "development", "holdout")
+SET_NAMES = ("paper", "development", "holdout", "calibration")
 SAMPLING_RATES = (25600.0, 51200.0, 102400.0, 204800.0)
 ANALYSERS = ("delta_sigma", "analog")
 
@@ -199,10 +201,12 @@ def simulate(scenario: Scenario, *, config: LabConfig | None = None) -> Experime
 
 # -- named sets ------------------------------------------------------------------------------
 _FILE = "scenario_sets.toml"
+#: Sets committed after the frozen file, each in a file of its own (never an edit of it).
+_LATER_FILES = {"calibration": "calibration_set.toml"}
 
 
-def _read_sets() -> dict:
-    text = resources.files(__package__).joinpath(_FILE).read_text(encoding="utf-8")
+def _read_sets(file: str = _FILE) -> dict:
+    text = resources.files(__package__).joinpath(file).read_text(encoding="utf-8")
     return tomllib.loads(text)
 
 
@@ -213,13 +217,14 @@ def scenario_set(name: str) -> tuple[Scenario, ...]:
         return tuple(
             paper_scenario(m, t) for m in ("pom", "aluminium") for t in ("vinyl", "steel")
         )
-    rows = _read_sets()[name]
+    file = _LATER_FILES.get(name, _FILE)
+    rows = _read_sets(file)[name]
     out = []
     for i, row in enumerate(rows):
         try:
             out.append(Scenario(**row))
         except (TypeError, ValueError) as exc:
-            raise ValueError(f"{_FILE}: [[{name}]] row {i + 1}: {exc}") from None
+            raise ValueError(f"{file}: [[{name}]] row {i + 1}: {exc}") from None
     return tuple(out)
 
 
@@ -245,6 +250,15 @@ MENUS = {
         "totals": (0.6, 0.8, 1.0),
         "diameters": (0.03, 0.04, 0.05),
         "seeds": (900, 1000),
+    },
+    # the development set's menus with a disjoint seed range: scenarios exchangeable with
+    # the development set's, for calibrating prediction bands (issue 20)
+    "calibration": {
+        "materials": ("aluminium", "pom", "steel", "pmma"),
+        "chains": ((1, 2), (1, 1), (2, 1), (1, 1, 1), (1, 2, 1)),
+        "totals": (0.6, 0.9, 1.2),
+        "diameters": (0.03, 0.04, 0.05),
+        "seeds": (300, 400),
     },
 }
 
