@@ -114,14 +114,24 @@ def _run(args) -> int:
             f"  {c.dof} vs {c.reference_dof}: {s.symbol}  {s.peaks}/"
             f"{s.n_reference_peaks} peaks, rms error {s.error_rms:.3g}",
         )
+    for p in result.band.peaks if result.band is not None else ():
+        _say(
+            args,
+            f"  {result.band.level:.0%} band ({result.band.method}) peak {p.number} at "
+            f"{p.time * 1e3:.4g} ms: {p.value:.4g} [{p.lower:.4g}, {p.upper:.4g}]",
+        )
     _say(args, f"wrote {len(result.written)} files to {output.folder}")
-    if args.bootstrap:
-        _bootstrap(args, job, result)
+    unc = job.uncertainty
+    n_boot = args.bootstrap or (unc.resamples if unc.method == "bootstrap" else 0)
+    if n_boot:
+        level = unc.level if unc.method == "bootstrap" else 0.95
+        _bootstrap(args, job, result, n_boot, level)
     return 0
 
 
-def _bootstrap(args, job, result) -> dict[str, Path]:
-    """``pyibs run --bootstrap N``: bootstrap the job just run, add its outputs.
+def _bootstrap(args, job, result, n: int, level: float = 0.95) -> dict[str, Path]:
+    """``pyibs run --bootstrap N`` (or ``[uncertainty] method = "bootstrap"``): bootstrap
+    the job just run, add its outputs.
 
     Finished resamples are kept in ``<output folder>/.bootstrap-cases`` (content
     addressed): an interrupted run resumes where it stopped.
@@ -138,8 +148,9 @@ def _bootstrap(args, job, result) -> dict[str, Path]:
 
         boot = bootstrap(
             job,
-            args.bootstrap,
+            n,
             args.seed,
+            level=level,
             result=result,
             jobs=args.jobs,
             scheduler=args.scheduler,

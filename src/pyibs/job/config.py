@@ -21,6 +21,7 @@ from ..pipeline import BandwidthMode, Delay, DoubleImpacts, Settings
 from ..recipes import RECIPES
 from ..signals import QUANTITIES
 from .sections import Section, is_kind
+from .uncertainty_table import UncertaintySettings, parse_uncertainty
 from .vpt_table import VPTSettings, parse_vpt
 
 if sys.version_info >= (3, 11):
@@ -211,6 +212,8 @@ class Job:
     #: never overrides them
     stated: frozenset[str] = frozenset()
     vpt: VPTSettings | None = None
+    #: the prediction band pyibs run reports (``[uncertainty]``, pyibs.uncertainty)
+    uncertainty: UncertaintySettings = UncertaintySettings()  # noqa: RUF009 - frozen
 
 
 #: The job keys a recipe may decide (table.key), each unless the file states it.
@@ -515,6 +518,7 @@ def parse_job(
     load = _load_table(top, reference, base, check_files)
     coupling = _coupling_table(top)
     output = _output_table(top, base)
+    uncertainty = parse_uncertainty(top.get("uncertainty", None, dict), source)
     top.done()
     return Job(
         name=name,
@@ -533,4 +537,5 @@ def parse_job(
         recipe=recipe,
         stated=stated,
         vpt=vpt,
+        uncertainty=uncertainty,
     )

@@ -6,6 +6,7 @@ from __future__ import annotations
 import dataclasses
 
 from .config import Bandwidth, CouplingSettings, IRFSettings, Output, Preprocess, choices_of
+from .uncertainty_table import UncertaintySettings
 
 __all__ = ["EXAMPLE"]
 
@@ -92,6 +93,11 @@ folder = "results"           # created; previous results are replaced only on su
 figures = <default>               # report figures (PNG)
 formats = <default>            # coupled result as npz (native), csv and/or mat
 irfs = <default>                  # the substructure IRFs as irf_<name>.npz
+
+[uncertainty]                # the prediction band of the report (pyibs.uncertainty)
+method = <default>          # <choices>
+level = <default>                  # nominal coverage; conformal: 0.8, 0.9 or 0.95 (calibrated)
+# resamples = 200            # method = "bootstrap" only: impact resamples
 """
 
 
@@ -115,6 +121,7 @@ def _fill(template: str) -> str:
         "irf": IRFSettings,
         "coupling": CouplingSettings,
         "output": Output,
+        "uncertainty": UncertaintySettings,
     }
     lines, cls = [], None
     for line in template.split("\n"):

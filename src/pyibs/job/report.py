@@ -28,6 +28,7 @@ from .._version import __version__
 from ..filtering import cutoff_frequency
 from ..metrics import WITHIN
 from ..signals import SI_UNITS
+from .uncertainty_table import band_lines, band_record, shade
 
 __all__ = ["figures", "records", "report_markdown", "write_outputs"]
 
@@ -69,6 +70,8 @@ def _comparison_figure(result):
             f"{c.reference_impact})",
             peak_times=c.score.reference_peak_times,
         )
+        if c.coupling == 0:
+            shade(ax, result, c.dof)
         ax.legend(fontsize=plotting.LEGEND_SIZE)
     return fig
 
@@ -182,7 +185,8 @@ def records(result) -> dict:
         "max_load_N": float(np.abs(result.force).max()),
     }
     meta = {"schema_version": RESULTS_VERSION, "pyibs_version": __version__, **result.info}
-    return {"meta": meta, "coupling": coupling, "comparisons": comps}
+    out = {"meta": meta, "coupling": coupling, "comparisons": comps}
+    return {**out, "uncertainty": band_record(result)}
 
 
 #: Column headers of the report's tables.
@@ -423,6 +427,7 @@ def report_markdown(result, files, figure_names) -> str:
     ]
     if result.comparisons:
         parts += _validation(result)
+    parts += band_lines(result)
     parts += ["## Files", ""] + [f"- `{f}`" for f in files] + [""]
     if figure_names:
         parts += ["## Figures", ""] + [f"![{f}](figures/{f})" for f in figure_names] + [""]

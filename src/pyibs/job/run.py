@@ -23,6 +23,7 @@ from .config import Bandwidth, Job, Preprocess
 from .recipe_step import apply_recipe
 from .steps import identify, preprocess_test, read_records
 from .steps import in_context as _in
+from .uncertainty_table import job_band
 
 Progress = Callable[[int, int, str], None]
 
@@ -84,6 +85,8 @@ class JobResult:
     back_convolutions: Mapping[str, tuple]
     info: Mapping[str, object]
     written: Mapping[str, Path] = field(default_factory=dict)
+    #: the prediction band at the load DOF (``[uncertainty]``; None: none reported)
+    band: object = None
 
 
 def _read(records, job: Job, what: str, tick=None) -> list[tuple[Path, ImpactTest]]:
@@ -489,6 +492,9 @@ def run_job(job: Job, *, progress: Progress | None = None, write: bool = True) -
         "files_read": files_read,
         "timings_s": timings,
     }
+    t0 = _time.perf_counter()
+    band = job_band(job, couplings[0])
+    timings["band"] = _time.perf_counter() - t0
     info = _job_info(job, parts, couplings[0], want, n, comparisons, extra)
     result = JobResult(
         job=job,
@@ -501,6 +507,7 @@ def run_job(job: Job, *, progress: Progress | None = None, write: bool = True) -
         comparisons=tuple(comparisons),
         back_convolutions=MappingProxyType(bconv),
         info=info,
+        band=band,
     )
     if not write:
         tick("done")

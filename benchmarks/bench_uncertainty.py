@@ -1,0 +1,375 @@
+"""Prediction bands on the laboratory's scenario sets: do they cover the truth at 90 %?
+
+Run: ``python benchmarks/bench_uncertainty.py`` (the calibration set; leave-one-scenario-
+out for the conformal methods), ``--calibrate`` (also writes the committed constants,
+``src/pyibs/uncertainty_calibration.toml``), ``--holdout`` (the holdout set, with the
+calibration set's constants: only when the recipe's rules are final; appends to
+``benchmarks/holdout_log_uncertainty.md``). Protocol: ``docs/validation.md``, section
+"Prediction bands".
+
+Per scenario and quantity the recommended recipe predicts the driving point ``S1:1`` as
+``bench_recipes.py`` does (same records, load, window, score); the bands of
+:mod:`pyibs.uncertainty` are taken at the prediction's first five peaks and the
+reference's value there is the truth (the extreme of the same kind within the score's
+time tolerance). Per set, quantity and method it prints the fraction of peaks inside the
+nominal 90 % band with a scenario-bootstrap 95 % interval (scenarios resampled, seed 0),
+the median half-width relative to the reference peak (all cases; cases with ≥ 5 correct
+peaks), the time-domain band's sample coverage over the window, and the cost per case.
+Simulations are bench_recipes' cache (``.bench-cache/experiments``); the per-case
+results are kept in ``.bench-cache/uncertainty``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import hashlib
+import sys
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import bench_recipes as br
+from pyibs import metrics, predict
+from pyibs.execution import run_tasks
+from pyibs.lab import scenario_set, set_hash
+from pyibs.uncertainty import (
+    LEVEL,
+    SPREAD_FLOOR,
+    bootstrap_band,
+    choices_band,
+    order_statistic,
+    peak_values,
+    prediction_peaks,
+)
+
+ROOT = br.ROOT
+CACHE = br.CACHE
+CALIBRATION = ROOT / "src" / "pyibs" / "uncertainty_calibration.toml"
+LOG = ROOT / "benchmarks" / "holdout_log_uncertainty.md"
+METHODS = ("conformal", "conformal-choices", "choices", "bootstrap")
+TIME_LEVELS = (0.8, 0.9, 0.95)
+RESAMPLES = 20
+DOF = "S1:1"
+METHOD_FILES = ("uncertainty.py", "_spread.py")
+
+
+def method_hash() -> str:
+    """SHA-256 (first 16 hex digits) of the bands' code: uncertainty.py and _spread.py."""
+    code = b"".join((ROOT / "src" / "pyibs" / f).read_bytes() for f in METHOD_FILES)
+    return hashlib.sha256(code).hexdigest()[:16]
+
+
+# ---------------------------------------------------------------------------- cases
+def case_task(inputs, params, seed):
+    """One scenario and quantity: the prediction, its peaks, the reference there, and
+    the choices and bootstrap bands (the conformal ones are arithmetic on these)."""
+    scenario, quantity, _rules, _method = params  # hashes: the store's key
+    rec = br._records(br._load(scenario), scenario, quantity, True)
+    parts = scenario.parts
+    tests = {p: rec[p] for p in parts}
+    kw = {
+        "symmetry": {p: {f"{p}:1": f"{p}:2", f"{p}:2": f"{p}:1"} for p in parts},
+        "duration": scenario.window,
+    }
+    ref = rec["S0"]
+    rod0 = br.scenario_rod(scenario)
+    load = {DOF: ref[0]}
+    t0 = time.perf_counter()
+    with warnings.catch_warnings(), np.errstate(all="ignore"):
+        warnings.simplefilter("ignore")
+        pred = predict(
+            tests,
+            scenario.interface,
+            load,
+            recipe="recommended",
+            reference=ref,
+            compare={DOF: "S0:1"},
+            t_return=rod0.t_return,
+            mass=rod0.mass,
+            **kw,
+        )
+    t_pred = time.perf_counter() - t0
+    res = pred.coupled
+    tol_s = metrics.time_tolerance(rod0.t_return, res.dt)
+    tol = int(np.floor(tol_s / res.dt + 1e-9))
+    y = np.nan_to_num(np.asarray(res.response(DOF), float))
+    yref = np.asarray(pred.references[DOF], float)
+    x = prediction_peaks(y, quantity=quantity)
+    out = {
+        "y": y,
+        "ref": yref,
+        "idx": np.asarray(x.indices),
+        "kinds": np.asarray(x.kinds),
+        "values": np.asarray(x.values),
+        "ref_values": peak_values(yref, x.indices, x.kinds, tol),
+        "score_peaks": int(pred.validation[DOF].peaks),
+        "diverged": bool(pred.diverged),
+        "announced": bool(pred.announced),
+        "seconds_predict": t_pred,
+    }
+    with warnings.catch_warnings(), np.errstate(all="ignore"):
+        warnings.simplefilter("ignore")
+        for name, fn, extra in (
+            ("choices", choices_band, {}),
+            ("bootstrap", bootstrap_band, {"resamples": RESAMPLES, "seed": scenario.seed}),
+        ):
+            t0 = time.perf_counter()
+            b = fn(pred, tests, scenario.interface, load, DOF, time_tol=tol_s, **kw, **extra)
+            out[name] = {
+                "lower": np.asarray(b.lower),
+                "upper": np.asarray(b.upper),
+                "peak_lower": np.array([p.lower for p in b.peaks]),
+                "peak_upper": np.array([p.upper for p in b.peaks]),
+                "n": len(b.info.get("candidates", ())) or b.info.get("resamples", 0),
+                "seconds": time.perf_counter() - t0,
+            }
+    return out
+
+
+def evaluate(set_name: str, jobs: int) -> tuple[list, list]:
+    scenarios = scenario_set(set_name)
+    print(f"set {set_name}: {len(scenarios)} scenarios, hash {set_hash(set_name)}", flush=True)
+    run_tasks(br.simulate_task, scenarios, jobs=jobs, label=lambda s: s.name)
+    cases = [(s, q) for s in scenarios for q in br.QUANTITIES if q in s.quantities]
+    code, mcode = br.rules_hash(), method_hash()
+    sweep = run_tasks(
+        case_task,
+        [(s, q, code, mcode) for s, q in cases],
+        jobs=jobs,
+        store=CACHE / "uncertainty",
+        progress=br._progress("bands"),
+        label=lambda c: f"{c[0].name} {c[1]}",
+    )
+    rows = []
+    for (s, q), o in zip(cases, sweep.outcomes, strict=True):
+        if o.ok:
+            rows.append({"scenario": s.name, "quantity": q, **o.value})
+        else:
+            print("FAILED", s.name, q, o.error.strip().splitlines()[-1])
+    return scenarios, rows
+
+
+# ---------------------------------------------------------------------------- scores
+def _peak_scores(r, scale: str) -> np.ndarray:
+    """Nonconformity per peak of one case: |y_k − ŷ_k| / scale_k."""
+    err = np.abs(r["ref_values"] - r["values"])
+    s = np.abs(r["values"])
+    if scale == "spread":
+        c = r["choices"]
+        s = np.maximum(0.5 * (c["peak_upper"] - c["peak_lower"]), SPREAD_FLOOR * s)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(s > 0, err / s, np.inf)
+
+
+def _scale(r, scale: str) -> np.ndarray:
+    if scale == "spread":
+        c = r["choices"]
+        return np.maximum(
+            0.5 * (c["peak_upper"] - c["peak_lower"]), SPREAD_FLOOR * np.abs(r["values"])
+        )
+    return np.abs(r["values"])
+
+
+def peak_constants(rows, scale: str, level: float = LEVEL) -> list[float]:
+    out = []
+    for k in range(5):
+        sc = [_peak_scores(r, scale)[k] for r in rows if len(r["values"]) > k]
+        sc = [s for s in sc if np.isfinite(s)]
+        out.append(order_statistic(sc, level) if sc else np.inf)
+    return out
+
+
+def _time_scores(r) -> np.ndarray:
+    top = float(np.abs(r["y"]).max(initial=0.0))
+    return np.abs(r["ref"] - r["y"]) / top if top > 0 else np.full(r["y"].size, np.inf)
+
+
+def time_constant(rows, level: float = LEVEL) -> float:
+    """Equal-weight pooled quantile of the cases' sample scores at the finite-sample
+    corrected level ``min(1, level (n+1)/n)``: mean sample coverage ``level``."""
+    n = len(rows)
+    if not n:
+        return np.inf
+    scores = np.concatenate([_time_scores(r) for r in rows])
+    weights = np.concatenate([np.full(r["y"].size, 1.0 / r["y"].size) for r in rows])
+    order = np.argsort(scores)
+    cum = np.cumsum(weights[order]) / n
+    target = min(1.0, level * (n + 1) / n)
+    j = int(np.searchsorted(cum, target - 1e-12))
+    return float(scores[order][min(j, scores.size - 1)])
+
+
+def case_coverage(r, method: str, cal_rows) -> dict:
+    """Peaks inside, relative half-widths and time coverage of one case for a method;
+    conformal constants from ``cal_rows`` (the other scenarios, or the calibration set)."""
+    vals, refs = r["values"], r["ref_values"]
+    k = len(vals)
+    if method.startswith("conformal"):
+        scale = "spread" if method == "conformal-choices" else "peak"
+        c = np.array(peak_constants(cal_rows, scale)[:k])
+        half = c * _scale(r, scale)
+        lo, hi = vals - half, vals + half
+        ct = time_constant(cal_rows)
+        top = float(np.abs(r["y"]).max(initial=0.0))
+        t_in = float(np.mean(np.abs(r["ref"] - r["y"]) <= ct * top))
+    else:
+        b = r[method]
+        lo, hi = b["peak_lower"], b["peak_upper"]
+        half = 0.5 * (hi - lo)
+        t_in = float(np.mean((r["ref"] >= b["lower"]) & (r["ref"] <= b["upper"])))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        rel = np.where(refs != 0, half / np.abs(refs), np.inf)
+    return {"inside": (refs >= lo) & (refs <= hi), "rel": rel, "time": t_in}
+
+
+def coverage_table(rows, *, loo: bool, cal_rows=None, n_boot: int = 2000) -> list[dict]:
+    out = []
+    for q in br.QUANTITIES:
+        qr = [r for r in rows if r["quantity"] == q]
+        if not qr:
+            continue
+        cal_q = None if cal_rows is None else [r for r in cal_rows if r["quantity"] == q]
+        for method in METHODS:
+            per = []
+            for i, r in enumerate(qr):
+                others = qr[:i] + qr[i + 1 :] if loo else cal_q
+                per.append(case_coverage(r, method, others))
+            hits = np.array([c["inside"].sum() for c in per], float)
+            tot = np.array([c["inside"].size for c in per], float)
+            rng = np.random.default_rng(0)
+            draws = rng.integers(0, len(per), (n_boot, len(per)))
+            with np.errstate(invalid="ignore"):
+                boot = hits[draws].sum(axis=1) / tot[draws].sum(axis=1)
+            lo_ci, hi_ci = np.nanpercentile(boot, (2.5, 97.5))
+            rel = np.concatenate([c["rel"] for c in per]) if per else np.zeros(0)
+            good = [c for c, r in zip(per, qr, strict=True) if r["score_peaks"] >= 5]
+            rel5 = np.concatenate([c["rel"] for c in good]) if good else np.zeros(0)
+            cost = {
+                "conformal": 0.0,
+                "conformal-choices": np.mean([r["choices"]["seconds"] for r in qr]),
+                "choices": np.mean([r["choices"]["seconds"] for r in qr]),
+                "bootstrap": np.mean([r["bootstrap"]["seconds"] for r in qr]),
+            }[method]
+            out.append(
+                {
+                    "quantity": q,
+                    "method": method,
+                    "cases": len(qr),
+                    "peaks": int(tot.sum()),
+                    "coverage": hits.sum() / tot.sum() if tot.sum() else np.nan,
+                    "ci": (lo_ci, hi_ci),
+                    "half": float(np.median(rel)) if rel.size else np.nan,
+                    "half5": float(np.median(rel5)) if rel5.size else np.nan,
+                    "n5": len(good),
+                    "time": float(np.mean([c["time"] for c in per])),
+                    "cost": float(cost),
+                    "predict": float(np.mean([r["seconds_predict"] for r in qr])),
+                }
+            )
+    return out
+
+
+def table(lines) -> str:
+    head = (
+        "| quantity | method | cases (peaks) | peaks inside 90 % band | scenario-bootstrap "
+        "95 % interval | median half-width / peak | same, cases with ≥ 5 correct peaks "
+        "(n) | time band: samples inside | band s per case (prediction s) |\n"
+        "|---|---|---|---|---|---|---|---|---|"
+    )
+    body = [
+        f"| {x['quantity']} | {x['method']} | {x['cases']} ({x['peaks']}) "
+        f"| {100 * x['coverage']:.0f} % | {100 * x['ci'][0]:.0f}–{100 * x['ci'][1]:.0f} % "
+        f"| {100 * x['half']:.1f} % | {100 * x['half5']:.1f} % ({x['n5']}) "
+        f"| {100 * x['time']:.0f} % | {x['cost']:.2f} ({x['predict']:.2f}) |"
+        for x in lines
+    ]
+    return "\n".join([head, *body])
+
+
+def calibration_text(rows, stamp: str) -> str:
+    """The committed calibration file (package data of pyibs.uncertainty)."""
+    lines = [
+        "# Split-conformal calibration of pyibs.uncertainty's bands (issue 20).",
+        "# Written by `python benchmarks/bench_uncertainty.py --calibrate`; do not edit.",
+        "# peak_scores: per peak k = 1..5, |y_k - ŷ_k| / |ŷ_k| of every calibration",
+        "# scenario with a k-th predicted peak (the recommended recipe's driving point).",
+        "# time_constants: per level, the time band's half-width over max |ŷ|.",
+        "",
+        "[meta]",
+        'set = "calibration"',
+        f'set_hash = "{set_hash("calibration")}"',
+        f'rules_hash = "{br.rules_hash()}"',
+        f'method_hash = "{method_hash()}"',
+        f'date = "{stamp}"',
+        f"n_scenarios = {len(scenario_set('calibration'))}",
+        'scale = "peak"',
+    ]
+    for q in br.QUANTITIES:
+        qr = [r for r in rows if r["quantity"] == q]
+        if not qr:
+            continue
+        lines += ["", f"[conformal.{q}]", "peak_scores = ["]
+        for k in range(5):
+            sc = sorted(
+                float(s)
+                for r in qr
+                if len(r["values"]) > k
+                for s in [_peak_scores(r, "peak")[k]]
+                if np.isfinite(s)
+            )
+            lines.append("    [" + ", ".join(f"{s:.6g}" for s in sc) + "],")
+        lines.append("]")
+        lines.append("time_levels = [" + ", ".join(f"{a:g}" for a in TIME_LEVELS) + "]")
+        consts = [time_constant(qr, a) for a in TIME_LEVELS]
+        lines.append("time_constants = [" + ", ".join(f"{c:.6g}" for c in consts) + "]")
+    return "\n".join(lines) + "\n"
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--holdout", action="store_true", help="the holdout set (final rules only)")
+    ap.add_argument("--calibrate", action="store_true", help="write the committed constants")
+    ap.add_argument("--jobs", type=int, default=2)
+    args = ap.parse_args(argv)
+    t0 = time.perf_counter()
+    stamp = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
+    _, cal_rows = evaluate("calibration", args.jobs)
+    if args.calibrate:
+        from pyibs._files import write_text
+
+        write_text(CALIBRATION, calibration_text(cal_rows, stamp))
+        print(f"wrote {CALIBRATION}")
+    if args.holdout:
+        _, rows = evaluate("holdout", args.jobs)
+        lines = coverage_table(rows, loo=False, cal_rows=cal_rows)
+        set_name = "holdout"
+    else:
+        rows, set_name = cal_rows, "calibration"
+        lines = coverage_table(rows, loo=True)
+    text = table(lines)
+    head = (
+        f"### {set_name} set (hash {set_hash(set_name)}), rules {br.rules_hash()}, "
+        f"bands {method_hash()}, {stamp}"
+    )
+    print(f"\n{head}\n{time.perf_counter() - t0:.0f} s, {args.jobs} workers\n")
+    if not args.holdout:
+        print("conformal rows: leave-one-scenario-out (constants from the other scenarios)\n")
+    print(text)
+    if args.holdout:
+        with open(LOG, "a", encoding="utf-8") as fh:
+            fh.write(
+                f"\n## {stamp}\n\nholdout set hash {set_hash('holdout')}; rules' code hash "
+                f"{br.rules_hash()}; bands' code (src/pyibs/uncertainty.py, _spread.py) hash "
+                f"{method_hash()}; calibration set hash {set_hash('calibration')}; "
+                f"`python benchmarks/bench_uncertainty.py --holdout`\n\n{text}\n"
+            )
+        print(f"\nappended to {LOG}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

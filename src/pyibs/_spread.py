@@ -1,0 +1,119 @@
+"""Alternative predictions of one prediction's records: the admissible processing
+choices and impact resamples, on the prediction's time base (:mod:`pyibs.uncertainty`'s
+"choices" and "bootstrap" bands)."""
+
+from __future__ import annotations
+
+import dataclasses
+import warnings
+
+import numpy as np
+
+from .pipeline import Settings
+from .recipes import ALIGNMENTS, LADDER
+from .signals import ImpactTest
+
+__all__ = ["admissible_settings", "choice_curves", "resampled_curves"]
+
+_ERRORS = (ValueError, ArithmeticError, np.linalg.LinAlgError)
+
+
+def on_time_base(t_main, coupled, dof: str, shift: float = 0.0) -> np.ndarray:
+    """A coupled response at ``dof`` on another time base (linear interpolation)."""
+    y = np.nan_to_num(np.asarray(coupled.response(dof), float))
+    return np.interp(t_main, np.asarray(coupled.time) - shift, y)
+
+
+def _pre_trigger(s: Settings, dt: float) -> float:
+    return s.pretrigger * dt + s.onset_margin
+
+
+def admissible_settings(prediction, tests, interface, **plan_kw) -> list[tuple[str, Settings]]:
+    """The processing choices the recommended recipe admits for these records.
+
+    Every candidate of :data:`pyibs.recipes.LADDER` for the prediction's quantity, in the
+    prediction's convention and the other one, that :func:`pyibs.recipes.plan` with fixed
+    settings predicts stable (the recipe's own record length and other settings). The
+    prediction's own settings come first.
+    """
+    from .recipes import plan
+
+    s0 = prediction.settings
+    acc = prediction.coupled.quantity == "acceleration"
+    out = [("chosen", s0)]
+    seen = {s0}
+    for delay in (s0.delay, 1 - s0.delay):
+        for align, integrate, factor in LADDER[prediction.coupled.quantity]:
+            if integrate and not acc:
+                continue
+            kw = {"pretrigger": 0, "onset_margin": 0.0, **ALIGNMENTS[align]}
+            bw = "original" if factor == 1 else "downsample"
+            s = dataclasses.replace(
+                s0, delay=delay, integrate=integrate, bandwidth=bw, factor=factor, **kw
+            )
+            if s in seen:
+                continue
+            seen.add(s)
+            try:
+                with warnings.catch_warnings(), np.errstate(all="ignore"):
+                    warnings.simplefilter("ignore")
+                    p = plan(tests, interface, recipe=s, **plan_kw)
+            except _ERRORS:
+                continue
+            if p.stable:
+                form = "integrated" if integrate else "direct"
+                out.append((f"delay{delay} {align} {form} x{factor}", s))
+    return out
+
+
+def _predict_quiet(tests, interface, load, s, kw):
+    from .prediction import predict
+
+    with warnings.catch_warnings(), np.errstate(all="ignore"):
+        warnings.simplefilter("ignore")
+        return predict(tests, interface, load, recipe=s, **kw)
+
+
+def _plan_kw(kw) -> dict:
+    return {k: kw[k] for k in ("symmetry", "duration", "n_steps") if k in kw}
+
+
+def choice_curves(prediction, tests, interface, load, dof, **kw) -> tuple[list, list]:
+    """The response at ``dof`` of every admissible choice that stays stable, on the
+    prediction's time base (alignments matched at the trigger), and their names."""
+    plan_kw = _plan_kw(kw)
+    t_main = np.asarray(prediction.coupled.time)
+    pre0 = _pre_trigger(prediction.settings, prediction.coupled.dt)
+    curves, used = [], []
+    for name, s in admissible_settings(prediction, tests, interface, **plan_kw):
+        p = prediction if name == "chosen" else _predict_quiet(tests, interface, load, s, plan_kw)
+        if p.coupled.stable:
+            shift = _pre_trigger(s, p.coupled.dt) - pre0
+            curves.append(on_time_base(t_main, p.coupled, dof, shift))
+            used.append(name)
+    return curves, used
+
+
+def resampled_curves(prediction, tests, interface, load, dof, resamples, seed, **kw):
+    """The response at ``dof`` of ``resamples`` impact resamples at the prediction's
+    settings (per part and series, as many impacts as it holds, drawn with replacement
+    by ``numpy.random.default_rng(seed)``), and the number that diverged or failed."""
+    plan_kw = _plan_kw(kw)
+    t_main = np.asarray(prediction.coupled.time)
+    rng = np.random.default_rng(seed)
+    curves, bad = [], 0
+    for _ in range(resamples):
+        drawn = {}
+        for name, series in tests.items():
+            series = (series,) if isinstance(series, ImpactTest) else tuple(series)
+            drawn[name] = [t.select(rng.integers(0, t.n_impacts, t.n_impacts)) for t in series]
+        try:
+            p = _predict_quiet(drawn, interface, load, prediction.settings, plan_kw)
+        except _ERRORS:
+            bad += 1
+            continue
+        if not p.coupled.stable:
+            bad += 1
+            continue
+        curves.append(on_time_base(t_main, p.coupled, dof))
+    return curves, bad

@@ -1,0 +1,182 @@
+"""A job's prediction band: the ``[uncertainty]`` table and what ``pyibs run`` reports.
+
+By default a job reports the calibrated (``"conformal"``) band of :mod:`pyibs.uncertainty`
+at the load's driving point: it needs the prediction alone and costs milliseconds.
+``method = "bootstrap"`` runs the impact bootstrap (:func:`pyibs.job.bootstrap`, as
+``pyibs run --bootstrap N`` does) with ``resamples`` and ``level``; ``"none"`` reports no
+band.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+
+from ..uncertainty import LEVEL, Band, calibrated_band, load_calibration
+
+__all__ = [
+    "UNCERTAINTY_METHODS",
+    "UncertaintySettings",
+    "band_lines",
+    "band_record",
+    "job_band",
+    "parse_uncertainty",
+    "shade",
+]
+
+#: The methods a job can ask for ("choices" needs the library's pyibs.predict path).
+UNCERTAINTY_METHODS = ("conformal", "bootstrap", "none")
+
+
+@dataclass(frozen=True)
+class UncertaintySettings:
+    """The ``[uncertainty]`` table: the band ``pyibs run`` reports.
+
+    ``method``: ``"conformal"`` (calibrated, the default), ``"bootstrap"`` (impact
+    resamples) or ``"none"``; ``level``: nominal coverage; ``resamples``: bootstrap only.
+    """
+
+    method: Literal["conformal", "bootstrap", "none"] = "conformal"
+    level: float = LEVEL
+    resamples: int = 200
+
+
+_KEYS = ("method", "level", "resamples")
+
+
+def parse_uncertainty(data, source: str) -> UncertaintySettings:
+    """Validate the ``[uncertainty]`` table (the defaults when the job has none)."""
+    if data is None:
+        return UncertaintySettings()
+
+    def fail(key: str, message: str):
+        raise ValueError(f"{source}: uncertainty.{key} {message}")
+
+    if not isinstance(data, dict):
+        raise ValueError(f"{source}: uncertainty must be a table, got {data!r}")
+    for key in data:
+        if key not in _KEYS:
+            raise ValueError(
+                f"{source}: unknown key 'uncertainty.{key}'; uncertainty takes {', '.join(_KEYS)}"
+            )
+    d = UncertaintySettings()
+    method = data.get("method", d.method)
+    if method not in UNCERTAINTY_METHODS:
+        fail("method", f"= {method!r} must be one of {UNCERTAINTY_METHODS}")
+    level = data.get("level", d.level)
+    if isinstance(level, bool) or not isinstance(level, (int, float)) or not 0 < level < 1:
+        fail("level", f"= {level!r} must be a number in (0, 1)")
+    resamples = data.get("resamples", d.resamples)
+    if isinstance(resamples, bool) or not isinstance(resamples, int) or resamples < 2:
+        fail("resamples", f"= {resamples!r} must be an integer >= 2")
+    if "resamples" in data and method != "bootstrap":
+        fail("resamples", f'is for method = "bootstrap" only (method = {method!r})')
+    if method == "conformal":
+        levels = sorted({a for q in load_calibration().time.values() for a in q})
+        if not any(abs(level - a) < 1e-9 for a in levels):
+            fail("level", f"= {level!r}: the conformal band is calibrated at {levels} only")
+    return UncertaintySettings(method, float(level), int(resamples))
+
+
+def job_band(job, coupled) -> Band | None:
+    """The calibrated band at the load DOF of a job's main coupling, or None (another
+    method, or a coupling that diverged: no band for a prediction that is not valid)."""
+    settings = getattr(job, "uncertainty", None) or UncertaintySettings()
+    if settings.method != "conformal" or not coupled.stable:
+        return None
+    return calibrated_band(coupled, job.load.dof, level=settings.level)
+
+
+def _comparison(result, band: Band):
+    return next((c for c in result.comparisons if c.dof == band.dof and c.coupling == 0), None)
+
+
+def band_record(result) -> dict | None:
+    """The ``uncertainty`` entry of ``results.json``: per-peak intervals (and, with a
+    reference at that DOF, its value at each peak and whether it lies inside)."""
+    band = getattr(result, "band", None)
+    settings = getattr(result.job, "uncertainty", None) or UncertaintySettings()
+    if band is None:
+        reason = (
+            f"method = {settings.method!r}"
+            if settings.method != "conformal"
+            else "the coupling diverged: no band for a prediction that is not valid"
+        )
+        return {"method": settings.method, "level": settings.level, "peaks": [], "note": reason}
+    out = band.as_dict()
+    c = _comparison(result, band)
+    if c is not None:
+        inside, samples = band.coverage(c.reference, c.time_tolerance)
+        ref_vals = _reference_values(band, c)
+        for p, r, ok in zip(out["peaks"], ref_vals, inside, strict=True):
+            p["reference"], p["reference_inside"] = float(r), bool(ok)
+        out["reference_samples_inside"] = samples
+    return out
+
+
+def _reference_values(band: Band, c) -> np.ndarray:
+    from ..uncertainty import peak_values
+
+    dt = float(band.time[1] - band.time[0]) if band.time.size > 1 else 1.0
+    tol = int(np.floor(c.time_tolerance / dt + 1e-9))
+    idx = [p.index for p in band.peaks]
+    return peak_values(c.reference, idx, [p.kind for p in band.peaks], tol)
+
+
+def band_lines(result) -> list[str]:
+    """The report's section on the band."""
+    rec = band_record(result)
+    lines = ["## Prediction band", ""]
+    if not rec["peaks"]:
+        note = rec.get("note", "the prediction has no peak")
+        more = " (`pyibs run --bootstrap N` adds the bootstrap's bands)"
+        return [*lines, f"No band reported: {note}{more if 'method' in note else ''}.", ""]
+    band = result.band
+    unit = ""
+    lines.append(
+        f"{band.level:.0%} band ({band.method}) at the driving point {band.dof}, per "
+        "peak of the prediction:"
+    )
+    lines += [
+        "",
+        "| peak | time (ms) | predicted | interval | reference |",
+        "|---|---|---|---|---|",
+    ]
+    for p in rec["peaks"]:
+        ref = p.get("reference")
+        flag = "" if ref is None else (" (inside)" if p["reference_inside"] else " (outside)")
+        ref_text = "–" if ref is None else f"{ref:.4g}{flag}"
+        lines.append(
+            f"| {p['peak']} ({p['kind']}) | {p['time_s'] * 1e3:.4g} | {p['value']:.4g}{unit} "
+            f"| [{p['lower']:.4g}, {p['upper']:.4g}] | {ref_text} |"
+        )
+    lines += ["", f"What it means and assumes: {band.meaning}", ""]
+    if "reference_samples_inside" in rec:
+        lines += [
+            f"Reference samples inside the time band: {rec['reference_samples_inside']:.0%}.",
+            "",
+        ]
+    return lines
+
+
+def shade(ax, result, dof: str) -> None:
+    """The band, shaded with a legend entry, on the axes of the comparison at ``dof``."""
+    band = getattr(result, "band", None)
+    if band is None or band.dof != dof:
+        return
+    ax.fill_between(
+        band.time,
+        band.lower,
+        band.upper,
+        color="tab:orange",
+        alpha=0.25,
+        linewidth=0,
+        label=f"{band.level:.0%} band ({band.method})",
+    )
+    if band.peaks:
+        t = [p.time for p in band.peaks]
+        mid = [p.value for p in band.peaks]
+        err = [[p.value - p.lower for p in band.peaks], [p.upper - p.value for p in band.peaks]]
+        ax.errorbar(t, mid, yerr=err, fmt="none", ecolor="tab:orange", capsize=3)

@@ -1,0 +1,534 @@
+"""How sure is a prediction: bands at its peaks and over its window that account for
+bias as well as scatter.
+
+A coupled prediction's error is mostly bias (bandwidth, IRF truncation, interface and
+sensor effects, the convention), not impact scatter, so a band from resampling impacts
+alone misses the truth far more often than it claims (issue 20). Three methods, measured
+against each other by ``benchmarks/bench_uncertainty.py`` (``docs/validation.md``):
+
+``"conformal"`` (the default)
+    Split-conformal widths calibrated on the committed ``calibration`` scenario set
+    (package data ``uncertainty_calibration.toml``): at the prediction's peak k the
+    half-width is ``c[q, k] · |ŷ_k|``, ``c`` the ⌈(n+1)·level⌉-th smallest of the n
+    calibration scenarios' nonconformities ``|y_k − ŷ_k| / |ŷ_k|`` (:func:`order_statistic`);
+    over the window the half-width is ``c_t[q] · max |ŷ|``. Costs nothing beyond the
+    prediction. Distribution-free coverage holds for scenarios exchangeable with the
+    calibration set; beyond them only a measurement says (the holdout set's).
+``"choices"``
+    The spread over the admissible processing choices of the recipe: every candidate of
+    the recommended ladder (:data:`pyibs.recipes.LADDER`) predicted stable, in the chosen
+    convention and the other one (:func:`admissible_settings`): the envelope of their
+    predictions. Covers the bias that the choice of settings carries, nothing else.
+``"bootstrap"``
+    Impacts resampled with replacement per series and re-identified at the prediction's
+    settings: percentile bands. Covers impact scatter only.
+
+**Peaks.** The band is given at what the user sees: the first :data:`N_PEAKS` peaks of
+the *prediction* (:func:`prediction_peaks`: the score's reference-peak definition,
+:func:`pyibs.metrics.score`, applied to the prediction). The claim a peak band makes is
+that the true response's extreme of the same kind (maximum for a maximum) within the
+score's time tolerance of the predicted peak time (:func:`peak_values`) lies in it. That
+claim is what the benchmark validates, with the reference in the role of the truth.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time as _time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from importlib import resources
+from types import MappingProxyType
+
+import numpy as np
+
+from . import metrics
+from ._spread import admissible_settings, choice_curves, resampled_curves
+from .metrics import Extrema
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover - Python 3.10
+    import tomli as tomllib
+
+__all__ = [
+    "CALIBRATION_FILE",
+    "LEVEL",
+    "METHODS",
+    "N_PEAKS",
+    "SPREAD_FLOOR",
+    "Band",
+    "Calibration",
+    "PeakBand",
+    "admissible_settings",
+    "band",
+    "bootstrap_band",
+    "calibrated_band",
+    "choices_band",
+    "load_calibration",
+    "order_statistic",
+    "peak_values",
+    "prediction_peaks",
+]
+
+#: The band methods (module docstring); "conformal" is the default.
+METHODS = ("conformal", "choices", "bootstrap")
+#: Nominal coverage of the bands (issue 20: 90 %).
+LEVEL = 0.9
+#: Peaks of the prediction given a band (the first five, as the issue scores).
+N_PEAKS = 5
+#: Smallest half-width of a spread-scaled band, relative to the peak: a spread of zero
+#: (a single admissible candidate) would otherwise give a zero-width band.
+SPREAD_FLOOR = 0.02
+#: The committed calibration (package data next to this module).
+CALIBRATION_FILE = "uncertainty_calibration.toml"
+
+
+# ------------------------------------------------------------------------ containers
+@dataclass(frozen=True, eq=False)
+class PeakBand:
+    """The band at one peak of the prediction.
+
+    Attributes
+    ----------
+    number : int
+        1 … :data:`N_PEAKS`, in time order.
+    kind : int
+        +1 maximum, −1 minimum.
+    index : int
+        Sample of the peak in the prediction's window.
+    time : float
+        s, on the prediction's time base (:attr:`pyibs.Coupled.time`).
+    value, lower, upper : float
+        The predicted peak and its interval, in response units.
+    """
+
+    number: int
+    kind: int
+    index: int
+    time: float
+    value: float
+    lower: float
+    upper: float
+
+    @property
+    def half_width(self) -> float:
+        return 0.5 * (self.upper - self.lower)
+
+    def as_dict(self) -> dict:
+        return {
+            "peak": self.number,
+            "kind": "maximum" if self.kind > 0 else "minimum",
+            "time_s": self.time,
+            "value": self.value,
+            "lower": self.lower,
+            "upper": self.upper,
+        }
+
+
+@dataclass(frozen=True, eq=False)
+class Band:
+    """A prediction band at one DOF: per peak and over the window.
+
+    Attributes
+    ----------
+    method : str
+        One of :data:`METHODS`.
+    level : float
+        Nominal coverage (0 … 1).
+    dof : str
+    time, prediction, lower, upper : ndarray, shape (n,)
+        The window's time base in s, the prediction and the time-domain band.
+    peaks : tuple of PeakBand
+    meaning : str
+        What the band claims and assumes, in one paragraph (the report's words).
+    info : dict
+        Method details (calibration hashes, candidates, resamples, seconds).
+    """
+
+    method: str
+    level: float
+    dof: str
+    time: np.ndarray
+    prediction: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+    peaks: tuple[PeakBand, ...]
+    meaning: str
+    info: Mapping[str, object]
+
+    def as_dict(self) -> dict:
+        """JSON-ready: method, level, DOF, the per-peak intervals and what they mean."""
+        half = 0.5 * (self.upper - self.lower)
+        peak = float(np.abs(self.prediction).max(initial=0.0))
+        return {
+            "method": self.method,
+            "level": self.level,
+            "dof": self.dof,
+            "peaks": [p.as_dict() for p in self.peaks],
+            "time_band_median_half_width_rel": float(np.median(half) / peak) if peak else None,
+            "meaning": self.meaning,
+            **{k: val for k, val in self.info.items() if k != "candidates_detail"},
+        }
+
+    def coverage(self, reference: np.ndarray, time_tol: float) -> tuple[np.ndarray, float]:
+        """Per peak, whether the reference's value there (:func:`peak_values`) lies in the
+        band; and the fraction of the window's reference samples inside the time band."""
+        ref = np.asarray(reference, float)
+        dt = float(self.time[1] - self.time[0]) if self.time.size > 1 else 1.0
+        tol = int(np.floor(time_tol / dt + 1e-9))
+        idx = np.array([p.index for p in self.peaks], int)
+        kinds = np.array([p.kind for p in self.peaks], int)
+        vals = peak_values(ref, idx, kinds, tol)
+        lo = np.array([p.lower for p in self.peaks])
+        hi = np.array([p.upper for p in self.peaks])
+        inside = (vals >= lo) & (vals <= hi)
+        samples = float(np.mean((ref >= self.lower) & (ref <= self.upper)))
+        return inside, samples
+
+
+# ------------------------------------------------------------------------------ peaks
+def prediction_peaks(
+    y: np.ndarray,
+    *,
+    quantity: str,
+    rigid_body: np.ndarray | None = None,
+    n: int = N_PEAKS,
+) -> Extrema:
+    """The first ``n`` peaks of a prediction, by the score's reference-peak definition.
+
+    Extrema of ``y`` in the quantity's feature frame (:data:`pyibs.metrics.DETREND`; the
+    rigid-body motion when ``rigid_body`` is given, else the fallback frame) with a
+    prominence ≥ :data:`~pyibs.metrics.PEAK_PROMINENCE` × the range and a value ≥
+    :data:`~pyibs.metrics.PEAK_LEVEL` × max |y| (:func:`pyibs.metrics.score`, rule 1).
+    ``values`` are those of ``y`` itself.
+    """
+    y = np.nan_to_num(np.asarray(y, float), nan=0.0, posinf=0.0, neginf=0.0)
+    if y.ndim != 1 or y.size < 3 or not np.any(y):
+        empty = np.zeros(0, int)
+        return Extrema(empty, empty.copy(), np.zeros(0))
+    if rigid_body is not None and metrics.DETREND[quantity] == "rigid-body":
+        trend = np.asarray(rigid_body, float)
+    elif quantity == "displacement":
+        k = np.arange(y.size)
+        slope, intercept = np.polyfit(k, y, 1)
+        trend = intercept + slope * k
+    else:
+        trend = np.zeros_like(y)
+    x = metrics.find_extrema(y - trend, metrics.PEAK_PROMINENCE * float(np.ptp(y - trend)))
+    big = np.abs(y[x.indices]) >= metrics.PEAK_LEVEL * float(np.abs(y).max())
+    idx, kinds = x.indices[big][:n], x.kinds[big][:n]
+    return Extrema(idx, kinds, y[idx])
+
+
+def peak_values(y: np.ndarray, indices, kinds, tol: int) -> np.ndarray:
+    """Per peak: the extreme of the same kind of ``y`` within ``±tol`` samples of it."""
+    y = np.asarray(y, float)
+    out = np.empty(len(indices))
+    for j, (i, kind) in enumerate(zip(indices, kinds, strict=True)):
+        a, b = max(int(i) - tol, 0), min(int(i) + tol + 1, y.size)
+        seg = y[a:b] * kind
+        out[j] = y[a + int(np.argmax(seg))]
+    return out
+
+
+# ------------------------------------------------------------------------ calibration
+def order_statistic(scores: Sequence[float], level: float) -> float:
+    """The split-conformal constant: the ⌈(n+1)·level⌉-th smallest of ``n`` scores.
+
+    ``inf`` when ⌈(n+1)·level⌉ > n (too few calibration scores for the level).
+    """
+    level = _level(level)
+    s = np.sort(np.asarray(scores, float))
+    if s.ndim != 1 or not np.isfinite(s).all():
+        raise ValueError("scores must be a 1-D sequence of finite numbers")
+    rank = math.ceil((s.size + 1) * level - 1e-12)
+    return float(s[rank - 1]) if 1 <= rank <= s.size else math.inf
+
+
+@dataclass(frozen=True, eq=False)
+class Calibration:
+    """Split-conformal nonconformity scores of a calibration set, per quantity.
+
+    Attributes
+    ----------
+    peaks : dict[str, tuple of tuple of float]
+        Per quantity and peak number k = 1 … :data:`N_PEAKS`, the scores
+        ``|y_k − ŷ_k| / |ŷ_k|`` of the calibration scenarios (those with a k-th peak).
+    time : dict[str, dict[float, float]]
+        Per quantity and level, the time-domain constant ``c_t`` (half-width over
+        max |ŷ|).
+    meta : dict
+        Set, set hash, rules hash, date, command.
+    """
+
+    peaks: Mapping[str, tuple[tuple[float, ...], ...]]
+    time: Mapping[str, Mapping[float, float]]
+    meta: Mapping[str, object]
+
+    def peak_constant(self, quantity: str, k: int, level: float) -> float:
+        rows = self.peaks.get(quantity)
+        if not rows:
+            raise ValueError(f"quantity={quantity!r}: no calibration ({tuple(self.peaks)})")
+        scores = rows[min(k, len(rows)) - 1]
+        return order_statistic(scores, level) if scores else math.inf
+
+    def time_constant(self, quantity: str, level: float) -> float:
+        levels = self.time.get(quantity, {})
+        for lev, c in levels.items():
+            if abs(lev - level) < 1e-9:
+                return c
+        raise ValueError(
+            f"level={level!r}: the time-domain band is calibrated at levels "
+            f"{sorted(levels)} only ({CALIBRATION_FILE})"
+        )
+
+
+def load_calibration(path=None) -> Calibration:
+    """The committed calibration (package data :data:`CALIBRATION_FILE`), or a file."""
+    if path is None:
+        text = resources.files(__package__).joinpath(CALIBRATION_FILE).read_text("utf-8")
+        where = CALIBRATION_FILE
+    else:
+        with open(path, encoding="utf-8") as fh:
+            text = fh.read()
+        where = str(path)
+    try:
+        data = tomllib.loads(text)
+        peaks = {
+            q: tuple(tuple(float(x) for x in row) for row in t["peak_scores"])
+            for q, t in data["conformal"].items()
+        }
+        times = {
+            q: dict(
+                zip(map(float, t["time_levels"]), map(float, t["time_constants"]), strict=True)
+            )
+            for q, t in data["conformal"].items()
+        }
+    except (tomllib.TOMLDecodeError, KeyError, TypeError, ValueError) as exc:
+        raise ValueError(f"{where}: not a pyibs uncertainty calibration: {exc}") from None
+    for q, rows in peaks.items():
+        if len(rows) != N_PEAKS:
+            raise ValueError(f"{where}: conformal.{q}.peak_scores must hold {N_PEAKS} rows")
+    return Calibration(MappingProxyType(peaks), MappingProxyType(times), data.get("meta", {}))
+
+
+def _level(level) -> float:
+    if isinstance(level, bool) or not isinstance(level, (int, float)) or not 0 < level < 1:
+        raise ValueError(f"level={level!r} must be a number in (0, 1)")
+    return float(level)
+
+
+# ------------------------------------------------------------------------------ bands
+_MEANING = {
+    "conformal": (
+        "split-conformal band calibrated on the {n}-scenario calibration set of the "
+        "virtual laboratory (set {set_hash}, rules {rules_hash}): at each predicted peak "
+        "the true extreme of the same kind within the peak time tolerance lies inside "
+        "for {level:.0%} of scenarios exchangeable with that set (other materials, "
+        "chains or measurement chains are not covered by the guarantee; the holdout "
+        "set's measured coverage is the evidence, docs/validation.md). It accounts for "
+        "the recipe's bias and scatter together, as they were on that set."
+    ),
+    "choices": (
+        "envelope of the predictions of every processing choice the recipe admits "
+        "({n} candidates predicted stable, both conventions): shows how much the "
+        "settings matter, not the error common to all of them."
+    ),
+    "bootstrap": (
+        "percentile band of {n} impact resamples at the prediction's settings: shows "
+        "the impact scatter only, not the bias of the method (issue 20: it misses the "
+        "truth far more often than its level)."
+    ),
+}
+
+
+def _window(coupled, dof: str):
+    y = np.nan_to_num(np.asarray(coupled.response(dof), float))
+    return np.asarray(coupled.time, float), y
+
+
+def _make(method, level, dof, t, y, lo, hi, x: Extrema, plo, phi, info, **words) -> Band:
+    peaks = tuple(
+        PeakBand(j + 1, int(k), int(i), float(t[i]), float(y[i]), float(a), float(b))
+        for j, (i, k, a, b) in enumerate(zip(x.indices, x.kinds, plo, phi, strict=True))
+    )
+    ro = lambda a: np.asarray(a, float).copy()  # noqa: E731
+    arrays = [ro(a) for a in (t, y, lo, hi)]
+    for a in arrays:
+        a.setflags(write=False)
+    text = _MEANING[method].format(level=level, **words)
+    return Band(method, level, dof, *arrays, peaks, text, MappingProxyType(dict(info)))
+
+
+def calibrated_band(
+    coupled,
+    dof: str,
+    *,
+    level: float = LEVEL,
+    calibration: Calibration | None = None,
+    rigid_body: np.ndarray | None = None,
+    spread: np.ndarray | None = None,
+) -> Band:
+    """The conformal band of a coupled prediction at ``dof`` (module docstring).
+
+    ``spread`` (per peak, response units) switches the scale from ``|ŷ_k|`` to
+    ``max(spread_k, SPREAD_FLOOR · |ŷ_k|)``; it needs a calibration made that way.
+    """
+    level = _level(level)
+    cal = load_calibration() if calibration is None else calibration
+    q = coupled.quantity
+    t, y = _window(coupled, dof)
+    x = prediction_peaks(y, quantity=q, rigid_body=rigid_body)
+    scale = np.abs(x.values)
+    if spread is not None:
+        scale = np.maximum(np.asarray(spread, float)[: scale.size], SPREAD_FLOOR * scale)
+    c = np.array([cal.peak_constant(q, k + 1, level) for k in range(len(x))])
+    half = c * scale
+    c_t = cal.time_constant(q, level)
+    half_t = c_t * float(np.abs(y).max(initial=0.0))
+    meta = dict(cal.meta)
+    info = {
+        "constants": [float(z) for z in c],
+        "time_constant": c_t,
+        "calibration_set_hash": meta.get("set_hash"),
+        "calibration_rules_hash": meta.get("rules_hash"),
+        "calibration_date": meta.get("date"),
+    }
+    words = {
+        "n": meta.get("n_scenarios", "?"),
+        "set_hash": meta.get("set_hash", "?"),
+        "rules_hash": meta.get("rules_hash", "?"),
+    }
+    return _make(
+        "conformal", level, dof, t, y, y - half_t, y + half_t, x, x.values - half,
+        x.values + half, info, **words,
+    )  # fmt: skip
+
+
+def _spread_band(method, prediction, dof, curves, level, info, rigid_body, tol, **words):
+    """Peak and time bands from alternative predictions on the main time base."""
+    t, y = _window(prediction.coupled, dof)
+    x = prediction_peaks(y, quantity=prediction.coupled.quantity, rigid_body=rigid_body)
+    vals = np.array([peak_values(c, x.indices, x.kinds, tol) for c in curves])
+    stack = np.array(curves)
+    if method == "choices":  # few candidates: the envelope (the chosen one included)
+        lo_t, hi_t = stack.min(axis=0), stack.max(axis=0)
+        plo, phi = vals.min(axis=0), vals.max(axis=0)
+    else:
+        q = (50 * (1 - level), 50 * (1 + level))
+        lo_t, hi_t = np.percentile(stack, q, axis=0)
+        plo, phi = np.percentile(vals, q, axis=0)
+    plo, phi = np.minimum(plo, x.values), np.maximum(phi, x.values)
+    return _make(method, level, dof, t, y, lo_t, hi_t, x, plo, phi, info, **words)
+
+
+def _tol_samples(prediction, time_tol) -> int:
+    dt = prediction.coupled.dt
+    tol = metrics.TIME_TOLERANCE_SAMPLES * dt if time_tol is None else time_tol
+    return int(np.floor(tol / dt + 1e-9))
+
+
+def choices_band(
+    prediction,
+    tests,
+    interface,
+    load,
+    dof: str,
+    *,
+    level: float = LEVEL,
+    time_tol: float | None = None,
+    rigid_body=None,
+    **predict_kw,
+) -> Band:
+    """The envelope over the recipe's admissible choices (:func:`admissible_settings`).
+
+    ``tests``, ``interface``, ``load`` and ``predict_kw`` (``symmetry``, ``duration``,
+    ``n_steps``) are those :func:`pyibs.predict` made ``prediction`` with.
+    """
+    level = _level(level)
+    t0 = _time.perf_counter()
+    curves, used = choice_curves(prediction, tests, interface, load, dof, **predict_kw)
+    info = {"candidates": used, "seconds": _time.perf_counter() - t0}
+    tol = _tol_samples(prediction, time_tol)
+    return _spread_band(
+        "choices", prediction, dof, curves, level, info, rigid_body, tol, n=len(used)
+    )
+
+
+def bootstrap_band(
+    prediction,
+    tests,
+    interface,
+    load,
+    dof: str,
+    *,
+    level: float = LEVEL,
+    resamples: int = 20,
+    seed: int = 0,
+    time_tol: float | None = None,
+    rigid_body=None,
+    **predict_kw,
+) -> Band:
+    """Percentile band of impact resamples at the prediction's settings.
+
+    Each resample draws, per part and series, as many impacts as the series holds, with
+    replacement (``numpy.random.default_rng(seed)``), and predicts again with the
+    prediction's settings fixed; the load stays as it is. Diverged resamples are left
+    out (counted in ``info``).
+    """
+    level = _level(level)
+    if isinstance(resamples, bool) or not isinstance(resamples, int) or resamples < 2:
+        raise ValueError(f"resamples={resamples!r} must be an integer >= 2")
+    t0 = _time.perf_counter()
+    curves, bad = resampled_curves(
+        prediction, tests, interface, load, dof, resamples, seed, **predict_kw
+    )
+    if not curves:
+        curves = [np.nan_to_num(np.asarray(prediction.coupled.response(dof), float))]
+    info = {"resamples": resamples, "diverged": bad, "seed": seed}
+    info["seconds"] = _time.perf_counter() - t0
+    tol = _tol_samples(prediction, time_tol)
+    return _spread_band(
+        "bootstrap", prediction, dof, curves, level, info, rigid_body, tol, n=len(curves)
+    )
+
+
+def band(
+    prediction,
+    tests=None,
+    interface=None,
+    load=None,
+    *,
+    dof: str | None = None,
+    method: str = "conformal",
+    level: float = LEVEL,
+    resamples: int = 20,
+    seed: int = 0,
+    time_tol: float | None = None,
+    **predict_kw,
+) -> Band:
+    """The band of a :class:`pyibs.Prediction` at ``dof`` (default: the load DOF).
+
+    ``"conformal"`` needs the prediction alone; ``"choices"`` and ``"bootstrap"`` the
+    ``tests``, ``interface``, ``load`` and keyword arguments (``symmetry``, ``duration``,
+    ``n_steps``) :func:`pyibs.predict` was given.
+    """
+    if method not in METHODS:
+        raise ValueError(f"method={method!r} must be one of {METHODS}")
+    dof = next(iter(prediction.force)) if dof is None else dof
+    if dof not in prediction.coupled.responses:
+        raise ValueError(f"dof={dof!r} is not a coupled DOF: {prediction.coupled.labels}")
+    if method == "conformal":
+        return calibrated_band(prediction.coupled, dof, level=level)
+    if tests is None or interface is None or load is None:
+        raise ValueError(f"method={method!r} needs the tests, interface and load of predict")
+    if method == "choices":
+        return choices_band(
+            prediction, tests, interface, load, dof, level=level, time_tol=time_tol, **predict_kw
+        )
+    return bootstrap_band(
+        prediction, tests, interface, load, dof, level=level, resamples=resamples, seed=seed,
+        time_tol=time_tol, **predict_kw,
+    )  # fmt: skip

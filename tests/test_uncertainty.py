@@ -1,0 +1,185 @@
+"""Prediction bands (issue 20): the conformal arithmetic against a hand computation, the
+order statistic, the peak definition, and the band of a job in its outputs."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+
+import numpy as np
+import pytest
+
+import pyibs
+import pyibs.job as pj
+from pyibs import metrics
+from pyibs import uncertainty as u
+from pyibs.lab import LabConfig, paper_experiment
+from pyibs.lab.export import export_experiment
+from pyibs.models import EN_AW_7075, Rod, bar, newmark_irf
+
+
+@pytest.fixture(scope="module")
+def coupled():
+    """The README's two aluminium rods (Newmark IRFs), coupled under a Hann force."""
+    dt = 1 / 102_400
+    parts = [
+        newmark_irf(bar(name, Rod(EN_AW_7075, length), 20), dt, 1024, "velocity")
+        for name, length in (("S1", 0.3), ("S2", 0.6))
+    ]
+    force = np.hanning(20) * 100.0
+    return pyibs.couple(parts, [("S1:2", "S2:1")], {"S1:1": force}, 400)
+
+
+def _made_up() -> u.Calibration:
+    # 19 scores 0.01 … 0.19 per peak (peak k shifted by k/100); time constants per level
+    rows = tuple(tuple((j + k) / 100 for j in range(1, 20)) for k in range(5))
+    return u.Calibration({"velocity": rows}, {"velocity": {0.9: 0.05, 0.8: 0.03}}, {})
+
+
+def test_order_statistic_is_the_split_conformal_rank():
+    assert u.order_statistic([3.0, 1.0, 2.0], 0.5) == 2.0  # ⌈4 · 0.5⌉ = 2nd
+    assert u.order_statistic([3.0, 1.0, 2.0], 0.8) == math.inf  # ⌈3.2⌉ = 4 > 3
+    scores = np.arange(24.0)  # n = 24 at 90 %: the ⌈25 · 0.9⌉ = 23rd smallest
+    assert u.order_statistic(scores[::-1], 0.9) == 22.0
+    with pytest.raises(ValueError, match=r"level=1.2 must be a number in \(0, 1\)"):
+        u.order_statistic(scores, 1.2)
+
+
+def test_calibrated_band_against_a_hand_computation(coupled):
+    band = u.calibrated_band(coupled, "S1:1", level=0.9, calibration=_made_up())
+    y = np.asarray(coupled.response("S1:1"))
+    # by hand: the reference-peak rule of metrics.score on the prediction (velocity: the
+    # frame as it is), its first five; half-width = the 18th of 19 scores × |ŷ_k|
+    hi_range = metrics.PEAK_PROMINENCE * np.ptp(y)
+    x = metrics.find_extrema(y, hi_range)
+    big = np.abs(y[x.indices]) >= metrics.PEAK_LEVEL * np.abs(y).max()
+    idx = x.indices[big][:5]
+    assert [p.index for p in band.peaks] == idx.tolist() and len(idx) == 5
+    for k, (p, i) in enumerate(zip(band.peaks, idx, strict=True)):
+        c = (18 + k) / 100
+        assert p.number == k + 1 and p.value == y[i] and p.time == coupled.time[i]
+        np.testing.assert_allclose(
+            [p.lower, p.upper], [y[i] - c * abs(y[i]), y[i] + c * abs(y[i])]
+        )
+    half_t = 0.05 * np.abs(y).max()
+    np.testing.assert_allclose(band.upper - band.prediction, half_t)
+    np.testing.assert_allclose(band.prediction - band.lower, half_t)
+    with pytest.raises(ValueError, match=r"level=0.95: the time-domain band is calibrated"):
+        u.calibrated_band(coupled, "S1:1", level=0.95, calibration=_made_up())
+
+
+def test_band_coverage_reads_the_truth_at_the_predicted_peaks(coupled):
+    band = u.calibrated_band(coupled, "S1:1", level=0.9, calibration=_made_up())
+    y = np.asarray(coupled.response("S1:1"))
+    inside, samples = band.coverage(y, 2 * coupled.dt)  # the prediction itself: all inside
+    assert inside.all() and samples == 1.0
+    far = y + 10 * np.abs(y).max()
+    inside, samples = band.coverage(far, 2 * coupled.dt)
+    assert not inside.any() and samples == 0.0
+    # the truth at a peak: the same kind's extreme within the tolerance, not the sample
+    i, kind = band.peaks[0].index, band.peaks[0].kind
+    moved = np.roll(y, 1)
+    assert u.peak_values(moved, [i], [kind], 1)[0] == moved[i - 1 : i + 2][::kind].max() * 1
+
+
+def test_committed_calibration_matches_its_set():
+    from pyibs.lab import set_hash
+
+    cal = u.load_calibration()
+    assert cal.meta["set"] == "calibration"
+    assert cal.meta["set_hash"] == set_hash("calibration")
+    for q in ("displacement", "velocity", "acceleration"):
+        assert len(cal.peaks[q]) == u.N_PEAKS
+        assert sorted(cal.time[q]) == [0.8, 0.9, 0.95]
+        assert all(list(r) == sorted(r) for r in cal.peaks[q])
+
+
+# ------------------------------------------------------------------------------ jobs
+@pytest.fixture(scope="module")
+def exported(tmp_path_factory):
+    """The laboratory's velocity series (short records, 3 impacts) and their job."""
+    exp = paper_experiment(
+        "aluminium", "steel", seed=2, config=LabConfig(duration=0.08, n_impacts=3)
+    )
+    folder = tmp_path_factory.mktemp("lab")
+    export_experiment(exp, folder, format="native", quantities=("velocity",), record_length=0.02)
+    return folder
+
+
+def _job(folder, tmp_path, extra: str = ""):
+    text = (folder / "job.toml").read_text(encoding="utf-8")
+    assert "results-velocity" in text
+    path = folder / f"job-{tmp_path.name}.toml"
+    path.write_text(text.replace("results-velocity", str(tmp_path / "out")) + extra, "utf-8")
+    return pj.load_job(path)
+
+
+@pytest.fixture(scope="module")
+def ran(exported, tmp_path_factory):
+    """The job run once (the default band), its files written; the PNGs left out (4 s),
+    the figure is checked in memory."""
+    tmp = tmp_path_factory.mktemp("run")
+    job = _job(exported, tmp)
+    job = dataclasses.replace(job, output=dataclasses.replace(job.output, figures=False))
+    return pj.run_job(job), tmp / "out"
+
+
+def _num(x, sign=1):
+    return sign * math.inf if x is None else x  # JSON writes a non-finite bound as null
+
+
+def test_a_job_reports_the_calibrated_band(ran):
+    result, out = ran
+    assert result.job.uncertainty.method == "conformal" and result.job.uncertainty.level == 0.9
+    data = json.loads((out / "results.json").read_text(encoding="utf-8"))
+    unc = data["uncertainty"]
+    assert unc["method"] == "conformal" and unc["dof"] == "S1:1" and unc["level"] == 0.9
+    assert 1 <= len(unc["peaks"]) <= u.N_PEAKS
+    expected = u.calibrated_band(result.coupled, "S1:1", level=0.9)
+    for p, b in zip(unc["peaks"], expected.peaks, strict=True):
+        assert _num(p["lower"], -1) == b.lower <= p["value"] == b.value <= _num(p["upper"])
+        assert _num(p["upper"]) == b.upper
+        assert p["reference_inside"] == bool(b.lower <= p["reference"] <= b.upper)
+    report = (out / "report.md").read_text(encoding="utf-8")
+    assert "## Prediction band" in report and "What it means and assumes" in report
+
+
+def test_the_figure_shows_the_band(ran):
+    import matplotlib.pyplot as plt
+
+    from pyibs.job.report import figures
+
+    result, _ = ran
+    fig = figures(result)["coupled_vs_reference.png"]
+    ax = fig.axes[0]
+    assert "90% band (conformal)" in ax.get_legend_handles_labels()[1]
+    assert any(len(c.get_paths()) for c in ax.collections)  # the shaded band
+    plt.close("all")
+
+
+def test_uncertainty_none_reports_no_band(exported, tmp_path):
+    job = _job(exported, tmp_path, '\n[uncertainty]\nmethod = "none"\n')
+    result = pj.run_job(job, write=False)
+    assert result.band is None
+    rec = pj.report.records(result)["uncertainty"]
+    assert rec["method"] == "none" and rec["peaks"] == []
+
+
+@pytest.mark.parametrize(
+    ("table", "message"),
+    [
+        ('method = "magic"', "uncertainty.method = 'magic' must be one of"),
+        ("level = 1.5", r"uncertainty.level = 1.5 must be a number in \(0, 1\)"),
+        ("level = 0.85", r"uncertainty.level = 0.85: the conformal band is calibrated at"),
+        ('method = "bootstrap"\nresamples = 1', "uncertainty.resamples = 1 must be an integer"),
+        ("resamples = 50", 'uncertainty.resamples is for method = "bootstrap" only'),
+        ("colour = 1", "unknown key 'uncertainty.colour'"),
+    ],
+)
+def test_bad_uncertainty_table_names_the_key(table, message):
+    from pyibs.job.config import tomllib
+    from pyibs.job.uncertainty_table import parse_uncertainty
+
+    with pytest.raises(ValueError, match=message):
+        parse_uncertainty(tomllib.loads(table), "job.toml")
