@@ -38,9 +38,9 @@ from pyibs.execution import run_tasks
 from pyibs.lab import scenario_set, set_hash
 from pyibs.uncertainty import (
     LEVEL,
-    SPREAD_FLOOR,
     bootstrap_band,
     choices_band,
+    load_calibration,
     order_statistic,
     peak_values,
     prediction_peaks,
@@ -50,7 +50,13 @@ ROOT = br.ROOT
 CACHE = br.CACHE
 CALIBRATION = ROOT / "src" / "pyibs" / "uncertainty_calibration.toml"
 LOG = ROOT / "benchmarks" / "holdout_log_uncertainty.md"
-METHODS = ("conformal", "conformal-choices", "choices", "bootstrap")
+#: conformal: half-width c_k max |ŷ| (the library's); conformal-peak: c_k |ŷ_k|;
+#: conformal-choices: c_k max(spread_k, SPREAD_FLOOR max |ŷ|) with the choices' spread
+METHODS = ("conformal", "conformal-peak", "conformal-choices", "choices", "bootstrap")
+SCALES = {"conformal": "window", "conformal-peak": "peak", "conformal-choices": "spread"}
+#: Smallest spread-scaled half-width, relative to max |ŷ| (one admissible candidate has
+#: no spread)
+SPREAD_FLOOR = 0.05
 TIME_LEVELS = (0.8, 0.9, 0.95)
 RESAMPLES = 20
 DOF = "S1:1"
@@ -154,24 +160,23 @@ def evaluate(set_name: str, jobs: int) -> tuple[list, list]:
 
 
 # ---------------------------------------------------------------------------- scores
+def _scale(r, scale: str) -> np.ndarray:
+    """Per peak of one case, the nonconformity's scale."""
+    top = float(np.abs(r["y"]).max(initial=0.0))
+    if scale == "spread":
+        c = r["choices"]
+        return np.maximum(0.5 * (c["peak_upper"] - c["peak_lower"]), SPREAD_FLOOR * top)
+    if scale == "peak":
+        return np.abs(r["values"])
+    return np.full(len(r["values"]), top)
+
+
 def _peak_scores(r, scale: str) -> np.ndarray:
     """Nonconformity per peak of one case: |y_k − ŷ_k| / scale_k."""
     err = np.abs(r["ref_values"] - r["values"])
-    s = np.abs(r["values"])
-    if scale == "spread":
-        c = r["choices"]
-        s = np.maximum(0.5 * (c["peak_upper"] - c["peak_lower"]), SPREAD_FLOOR * s)
+    s = _scale(r, scale)
     with np.errstate(divide="ignore", invalid="ignore"):
         return np.where(s > 0, err / s, np.inf)
-
-
-def _scale(r, scale: str) -> np.ndarray:
-    if scale == "spread":
-        c = r["choices"]
-        return np.maximum(
-            0.5 * (c["peak_upper"] - c["peak_lower"]), SPREAD_FLOOR * np.abs(r["values"])
-        )
-    return np.abs(r["values"])
 
 
 def peak_constants(rows, scale: str, level: float = LEVEL) -> list[float]:
@@ -203,13 +208,22 @@ def time_constant(rows, level: float = LEVEL) -> float:
     return float(scores[order][min(j, scores.size - 1)])
 
 
-def case_coverage(r, method: str, cal_rows) -> dict:
+def case_coverage(r, method: str, cal_rows, committed=None) -> dict:
     """Peaks inside, relative half-widths and time coverage of one case for a method;
-    conformal constants from ``cal_rows`` (the other scenarios, or the calibration set)."""
+    conformal constants from ``cal_rows`` (the other scenarios, or the calibration set),
+    the library's ("conformal") from the ``committed`` calibration where given."""
     vals, refs = r["values"], r["ref_values"]
     k = len(vals)
-    if method.startswith("conformal"):
-        scale = "spread" if method == "conformal-choices" else "peak"
+    if method == "conformal" and committed is not None:
+        q = r["quantity"]
+        c = np.array([committed.peak_constant(q, j + 1, LEVEL) for j in range(k)])
+        half = c * _scale(r, "window")
+        lo, hi = vals - half, vals + half
+        ct = committed.time_constant(q, LEVEL)
+        top = float(np.abs(r["y"]).max(initial=0.0))
+        t_in = float(np.mean(np.abs(r["ref"] - r["y"]) <= ct * top))
+    elif method.startswith("conformal"):
+        scale = SCALES[method]
         c = np.array(peak_constants(cal_rows, scale)[:k])
         half = c * _scale(r, scale)
         lo, hi = vals - half, vals + half
@@ -226,7 +240,9 @@ def case_coverage(r, method: str, cal_rows) -> dict:
     return {"inside": (refs >= lo) & (refs <= hi), "rel": rel, "time": t_in}
 
 
-def coverage_table(rows, *, loo: bool, cal_rows=None, n_boot: int = 2000) -> list[dict]:
+def coverage_table(
+    rows, *, loo: bool, cal_rows=None, committed=None, n_boot: int = 2000
+) -> list[dict]:
     out = []
     for q in br.QUANTITIES:
         qr = [r for r in rows if r["quantity"] == q]
@@ -237,7 +253,7 @@ def coverage_table(rows, *, loo: bool, cal_rows=None, n_boot: int = 2000) -> lis
             per = []
             for i, r in enumerate(qr):
                 others = qr[:i] + qr[i + 1 :] if loo else cal_q
-                per.append(case_coverage(r, method, others))
+                per.append(case_coverage(r, method, others, committed))
             hits = np.array([c["inside"].sum() for c in per], float)
             tot = np.array([c["inside"].size for c in per], float)
             rng = np.random.default_rng(0)
@@ -250,6 +266,7 @@ def coverage_table(rows, *, loo: bool, cal_rows=None, n_boot: int = 2000) -> lis
             rel5 = np.concatenate([c["rel"] for c in good]) if good else np.zeros(0)
             cost = {
                 "conformal": 0.0,
+                "conformal-peak": 0.0,
                 "conformal-choices": np.mean([r["choices"]["seconds"] for r in qr]),
                 "choices": np.mean([r["choices"]["seconds"] for r in qr]),
                 "bootstrap": np.mean([r["bootstrap"]["seconds"] for r in qr]),
@@ -295,7 +312,7 @@ def calibration_text(rows, stamp: str) -> str:
     lines = [
         "# Split-conformal calibration of pyibs.uncertainty's bands (issue 20).",
         "# Written by `python benchmarks/bench_uncertainty.py --calibrate`; do not edit.",
-        "# peak_scores: per peak k = 1..5, |y_k - ŷ_k| / |ŷ_k| of every calibration",
+        "# peak_scores: per peak k = 1..5, |y_k - ŷ_k| / max |ŷ| of every calibration",
         "# scenario with a k-th predicted peak (the recommended recipe's driving point).",
         "# time_constants: per level, the time band's half-width over max |ŷ|.",
         "",
@@ -306,7 +323,7 @@ def calibration_text(rows, stamp: str) -> str:
         f'method_hash = "{method_hash()}"',
         f'date = "{stamp}"',
         f"n_scenarios = {len(scenario_set('calibration'))}",
-        'scale = "peak"',
+        'scale = "window"',
     ]
     for q in br.QUANTITIES:
         qr = [r for r in rows if r["quantity"] == q]
@@ -318,7 +335,7 @@ def calibration_text(rows, stamp: str) -> str:
                 float(s)
                 for r in qr
                 if len(r["values"]) > k
-                for s in [_peak_scores(r, "peak")[k]]
+                for s in [_peak_scores(r, "window")[k]]
                 if np.isfinite(s)
             )
             lines.append("    [" + ", ".join(f"{s:.6g}" for s in sc) + "],")
@@ -345,7 +362,14 @@ def main(argv=None) -> int:
         print(f"wrote {CALIBRATION}")
     if args.holdout:
         _, rows = evaluate("holdout", args.jobs)
-        lines = coverage_table(rows, loo=False, cal_rows=cal_rows)
+        committed = load_calibration()
+        if committed.meta.get("rules_hash") != br.rules_hash():
+            print(
+                "WARNING: the committed calibration is of rules "
+                f"{committed.meta.get('rules_hash')}, the rules are {br.rules_hash()}: "
+                "run --calibrate first"
+            )
+        lines = coverage_table(rows, loo=False, cal_rows=cal_rows, committed=committed)
         set_name = "holdout"
     else:
         rows, set_name = cal_rows, "calibration"

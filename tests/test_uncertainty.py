@@ -37,6 +37,23 @@ def _made_up() -> u.Calibration:
     return u.Calibration({"velocity": rows}, {"velocity": {0.9: 0.05, 0.8: 0.03}}, {})
 
 
+def test_a_made_up_calibration_file_reads_back(tmp_path):
+    text = """[meta]
+scale = "window"
+[conformal.velocity]
+peak_scores = [[0.3, 0.1, 0.2], [0.1], [0.1], [0.1], [0.1]]
+time_levels = [0.9]
+time_constants = [0.05]
+"""
+    (tmp_path / "cal.toml").write_text(text, encoding="utf-8")
+    cal = u.load_calibration(tmp_path / "cal.toml")
+    assert cal.peak_constant("velocity", 1, 0.5) == 0.2  # ⌈4 · 0.5⌉ = 2nd of 0.1, 0.2, 0.3
+    assert cal.time_constant("velocity", 0.9) == 0.05
+    (tmp_path / "bad.toml").write_text(text.replace("window", "peak"), encoding="utf-8")
+    with pytest.raises(ValueError, match=r"bad.toml: meta.scale must be"):
+        u.load_calibration(tmp_path / "bad.toml")
+
+
 def test_order_statistic_is_the_split_conformal_rank():
     assert u.order_statistic([3.0, 1.0, 2.0], 0.5) == 2.0  # ⌈4 · 0.5⌉ = 2nd
     assert u.order_statistic([3.0, 1.0, 2.0], 0.8) == math.inf  # ⌈3.2⌉ = 4 > 3
@@ -56,13 +73,12 @@ def test_calibrated_band_against_a_hand_computation(coupled):
     big = np.abs(y[x.indices]) >= metrics.PEAK_LEVEL * np.abs(y).max()
     idx = x.indices[big][:5]
     assert [p.index for p in band.peaks] == idx.tolist() and len(idx) == 5
+    top = np.abs(y).max()
     for k, (p, i) in enumerate(zip(band.peaks, idx, strict=True)):
         c = (18 + k) / 100
         assert p.number == k + 1 and p.value == y[i] and p.time == coupled.time[i]
-        np.testing.assert_allclose(
-            [p.lower, p.upper], [y[i] - c * abs(y[i]), y[i] + c * abs(y[i])]
-        )
-    half_t = 0.05 * np.abs(y).max()
+        np.testing.assert_allclose([p.lower, p.upper], [y[i] - c * top, y[i] + c * top])
+    half_t = 0.05 * top
     np.testing.assert_allclose(band.upper - band.prediction, half_t)
     np.testing.assert_allclose(band.prediction - band.lower, half_t)
     with pytest.raises(ValueError, match=r"level=0.95: the time-domain band is calibrated"):
@@ -97,11 +113,39 @@ def test_committed_calibration_matches_its_set():
 
 # ------------------------------------------------------------------------------ jobs
 @pytest.fixture(scope="module")
-def exported(tmp_path_factory):
-    """The laboratory's velocity series (short records, 3 impacts) and their job."""
-    exp = paper_experiment(
+def lab():
+    """The laboratory's paper experiment, short records of 3 impacts."""
+    return paper_experiment(
         "aluminium", "steel", seed=2, config=LabConfig(duration=0.08, n_impacts=3)
     )
+
+
+def test_choices_and_bootstrap_bands_of_a_prediction(lab):
+    series = lab.series
+    tests = {p: series[p]["velocity"] for p in ("S1", "S2")}
+    sym = {p: {f"{p}:1": f"{p}:2", f"{p}:2": f"{p}:1"} for p in tests}
+    load = {"S1:1": series["S0"]["velocity"][0]}
+    kw = {"symmetry": sym, "duration": 0.002}
+    pred = pyibs.predict(tests, [("S1:2", "S2:1")], load, **kw)
+    y = np.asarray(pred.coupled.response("S1:1"))
+    for method, extra in (("choices", {}), ("bootstrap", {"resamples": 2, "seed": 1})):
+        b = u.band(pred, tests, [("S1:2", "S2:1")], load, method=method, **extra, **kw)
+        assert b.method == method and b.dof == "S1:1" and len(b.peaks) >= 1
+        np.testing.assert_array_equal(b.prediction, y)
+        for p in b.peaks:  # the prediction lies in its own band
+            assert p.lower <= p.value <= p.upper and p.value == y[p.index]
+        assert np.all(b.lower <= b.upper)
+    assert b.info["resamples"] == 2 and b.info["seed"] == 1
+    with pytest.raises(ValueError, match="method='magic' must be one of"):
+        u.band(pred, method="magic")
+    with pytest.raises(ValueError, match="method='choices' needs the tests"):
+        u.band(pred, method="choices")
+
+
+@pytest.fixture(scope="module")
+def exported(lab, tmp_path_factory):
+    """The laboratory's velocity series as native files, and their job."""
+    exp = lab
     folder = tmp_path_factory.mktemp("lab")
     export_experiment(exp, folder, format="native", quantities=("velocity",), record_length=0.02)
     return folder
@@ -183,3 +227,16 @@ def test_bad_uncertainty_table_names_the_key(table, message):
 
     with pytest.raises(ValueError, match=message):
         parse_uncertainty(tomllib.loads(table), "job.toml")
+
+
+def test_uncertainty_bootstrap_runs_the_impact_bootstrap(exported, tmp_path):
+    from pyibs.cli import main
+
+    table = '\n[uncertainty]\nmethod = "bootstrap"\nlevel = 0.8\nresamples = 2\n'
+    job = _job(exported, tmp_path, table)
+    assert job.uncertainty == pj.config.UncertaintySettings("bootstrap", 0.8, 2)
+    assert main(["run", str(job.source), "--no-figures", "-q"]) == 0
+    boot = json.loads((tmp_path / "out" / "bootstrap.json").read_text(encoding="utf-8"))
+    data = json.loads((tmp_path / "out" / "results.json").read_text(encoding="utf-8"))
+    assert data["uncertainty"]["method"] == "bootstrap" and data["uncertainty"]["peaks"] == []
+    assert boot["level"] == 0.8 and boot["n_resamples"] == 2

@@ -41,6 +41,10 @@ Recipes (pyibs.recipes)
     Recipe, RECIPES, Prediction   "recommended" (default: rules from the parts' records)
                         and "paper" (the study's settings); docs/validation.md
 
+Prediction bands (pyibs.uncertainty; imported on demand)
+    band, calibrated_band   how sure a prediction is: calibrated ("conformal", default),
+                        "choices" (the recipe's admissible settings), "bootstrap" (impacts)
+
 Virtual points and frequency-based coupling (pyibs.vpt, pyibs.fbs; imported on demand)
     pyibs.vpt           virtual point transformation of IRF matrices (both conventions):
                         Positions, VirtualPoint, transformation, transform, consistency,

@@ -9,8 +9,10 @@ against each other by ``benchmarks/bench_uncertainty.py`` (``docs/validation.md`
 ``"conformal"`` (the default)
     Split-conformal widths calibrated on the committed ``calibration`` scenario set
     (package data ``uncertainty_calibration.toml``): at the prediction's peak k the
-    half-width is ``c[q, k] · |ŷ_k|``, ``c`` the ⌈(n+1)·level⌉-th smallest of the n
-    calibration scenarios' nonconformities ``|y_k − ŷ_k| / |ŷ_k|`` (:func:`order_statistic`);
+    half-width is ``c[q, k] · max |ŷ|``, ``c`` the ⌈(n+1)·level⌉-th smallest of the n
+    calibration scenarios' nonconformities ``|y_k − ŷ_k| / max |ŷ|`` (:func:`order_statistic`;
+    ``max |ŷ|`` over the window: scaling by the peak itself made the bands of small peaks
+    useless, 97 % instead of 16 % median half-width for velocities on the calibration set);
     over the window the half-width is ``c_t[q] · max |ŷ|``. Costs nothing beyond the
     prediction. Distribution-free coverage holds for scenarios exchangeable with the
     calibration set; beyond them only a measurement says (the holdout set's).
@@ -57,7 +59,6 @@ __all__ = [
     "LEVEL",
     "METHODS",
     "N_PEAKS",
-    "SPREAD_FLOOR",
     "Band",
     "Calibration",
     "PeakBand",
@@ -78,9 +79,7 @@ METHODS = ("conformal", "choices", "bootstrap")
 LEVEL = 0.9
 #: Peaks of the prediction given a band (the first five, as the issue scores).
 N_PEAKS = 5
-#: Smallest half-width of a spread-scaled band, relative to the peak: a spread of zero
 #: (a single admissible candidate) would otherwise give a zero-width band.
-SPREAD_FLOOR = 0.02
 #: The committed calibration (package data next to this module).
 CALIBRATION_FILE = "uncertainty_calibration.toml"
 
@@ -255,7 +254,7 @@ class Calibration:
     ----------
     peaks : dict[str, tuple of tuple of float]
         Per quantity and peak number k = 1 … :data:`N_PEAKS`, the scores
-        ``|y_k − ŷ_k| / |ŷ_k|`` of the calibration scenarios (those with a k-th peak).
+        ``|y_k − ŷ_k| / max |ŷ|`` of the calibration scenarios (those with a k-th peak).
     time : dict[str, dict[float, float]]
         Per quantity and level, the time-domain constant ``c_t`` (half-width over
         max |ŷ|).
@@ -308,6 +307,8 @@ def load_calibration(path=None) -> Calibration:
         }
     except (tomllib.TOMLDecodeError, KeyError, TypeError, ValueError) as exc:
         raise ValueError(f"{where}: not a pyibs uncertainty calibration: {exc}") from None
+    if data.get("meta", {}).get("scale") != "window":
+        raise ValueError(f'{where}: meta.scale must be "window" (scores over max |ŷ|)')
     for q, rows in peaks.items():
         if len(rows) != N_PEAKS:
             raise ValueError(f"{where}: conformal.{q}.peak_scores must hold {N_PEAKS} rows")
@@ -369,21 +370,17 @@ def calibrated_band(
     level: float = LEVEL,
     calibration: Calibration | None = None,
     rigid_body: np.ndarray | None = None,
-    spread: np.ndarray | None = None,
 ) -> Band:
     """The conformal band of a coupled prediction at ``dof`` (module docstring).
 
-    ``spread`` (per peak, response units) switches the scale from ``|ŷ_k|`` to
-    ``max(spread_k, SPREAD_FLOOR · |ŷ_k|)``; it needs a calibration made that way.
+    Half-width at peak k: ``c[q, k] · max |ŷ|``; over the window ``c_t[q] · max |ŷ|``.
     """
     level = _level(level)
     cal = load_calibration() if calibration is None else calibration
     q = coupled.quantity
     t, y = _window(coupled, dof)
     x = prediction_peaks(y, quantity=q, rigid_body=rigid_body)
-    scale = np.abs(x.values)
-    if spread is not None:
-        scale = np.maximum(np.asarray(spread, float)[: scale.size], SPREAD_FLOOR * scale)
+    scale = float(np.abs(y).max(initial=0.0))
     c = np.array([cal.peak_constant(q, k + 1, level) for k in range(len(x))])
     half = c * scale
     c_t = cal.time_constant(q, level)
