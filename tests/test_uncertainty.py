@@ -198,7 +198,10 @@ def test_the_figure_shows_the_band(ran):
     fig = figures(result)["coupled_vs_reference.png"]
     ax = fig.axes[0]
     assert "90% band (conformal)" in ax.get_legend_handles_labels()[1]
-    assert any(len(c.get_paths()) for c in ax.collections)  # the shaded band
+    # the shaded band spans the window on the panel's time axis (ms, as the traces)
+    spans = [c.get_paths()[0].vertices[:, 0] for c in ax.collections if c.get_paths()]
+    line_t = ax.get_lines()[0].get_xdata()
+    assert any(np.isclose(v.max(), line_t.max()) and v.min() <= line_t.min() for v in spans)
     plt.close("all")
 
 

@@ -99,11 +99,12 @@ def band_record(result) -> dict | None:
     band = getattr(result, "band", None)
     settings = getattr(result.job, "uncertainty", None) or UncertaintySettings()
     if band is None:
-        reason = (
-            f"method = {settings.method!r}"
-            if settings.method != "conformal"
-            else "the coupling diverged: no band for a prediction that is not valid"
-        )
+        reason = {
+            "none": 'method = "none" ([uncertainty]); `pyibs run --bootstrap N` adds the '
+            "impact bootstrap's bands",
+            "bootstrap": 'method = "bootstrap": `pyibs run` adds the impact bootstrap\'s '
+            "section and bootstrap.json",
+        }.get(settings.method, "the coupling diverged: no band for a prediction that is not valid")
         return {"method": settings.method, "level": settings.level, "peaks": [], "note": reason}
     out = band.as_dict()
     c = _comparison(result, band)
@@ -131,10 +132,8 @@ def band_lines(result) -> list[str]:
     lines = ["## Prediction band", ""]
     if not rec["peaks"]:
         note = rec.get("note", "the prediction has no peak")
-        more = " (`pyibs run --bootstrap N` adds the bootstrap's bands)"
-        return [*lines, f"No band reported: {note}{more if 'method' in note else ''}.", ""]
+        return [*lines, f"No band reported: {note}.", ""]
     band = result.band
-    unit = ""
     lines.append(
         f"{band.level:.0%} band ({band.method}) at the driving point {band.dof}, per "
         "peak of the prediction:"
@@ -149,7 +148,7 @@ def band_lines(result) -> list[str]:
         flag = "" if ref is None else (" (inside)" if p["reference_inside"] else " (outside)")
         ref_text = "–" if ref is None else f"{ref:.4g}{flag}"
         lines.append(
-            f"| {p['peak']} ({p['kind']}) | {p['time_s'] * 1e3:.4g} | {p['value']:.4g}{unit} "
+            f"| {p['peak']} ({p['kind']}) | {p['time_s'] * 1e3:.4g} | {p['value']:.4g} "
             f"| [{p['lower']:.4g}, {p['upper']:.4g}] | {ref_text} |"
         )
     lines += ["", f"What it means and assumes: {band.meaning}", ""]
@@ -162,12 +161,14 @@ def band_lines(result) -> list[str]:
 
 
 def shade(ax, result, dof: str) -> None:
-    """The band, shaded with a legend entry, on the axes of the comparison at ``dof``."""
+    """The band, shaded with a legend entry, on the axes of the comparison at ``dof``
+    (drawn by :func:`pyibs.plotting.responses`, whose time axis is in ms)."""
     band = getattr(result, "band", None)
     if band is None or band.dof != dof:
         return
+    ms = 1e3
     ax.fill_between(
-        band.time,
+        band.time * ms,
         band.lower,
         band.upper,
         color="tab:orange",
@@ -176,7 +177,7 @@ def shade(ax, result, dof: str) -> None:
         label=f"{band.level:.0%} band ({band.method})",
     )
     if band.peaks:
-        t = [p.time for p in band.peaks]
+        t = [p.time * ms for p in band.peaks]
         mid = [p.value for p in band.peaks]
         err = [[p.value - p.lower for p in band.peaks], [p.upper - p.value for p in band.peaks]]
-        ax.errorbar(t, mid, yerr=err, fmt="none", ecolor="tab:orange", capsize=3)
+        ax.errorbar(t, mid, yerr=err, fmt="none", ecolor="tab:orange", capsize=3, lw=1.2)
