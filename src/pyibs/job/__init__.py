@@ -9,6 +9,8 @@ into a :class:`Job`, :func:`run_job` runs it::
               force window → estimate_irf per series → from_blocks → symmetry)
       → couple (the load at one DOF, the interface pairs, optional joints)
       → validate (the reference's responses at the compared DOFs, metrics.score)
+      → band (the calibrated prediction band at the load DOF, pyibs.uncertainty;
+              the [uncertainty] table, pyibs.job.uncertainty_table)
       → write (coupled result, IRFs, results.json, report.md, figures/, atomically)
 
 The commented template :data:`EXAMPLE` (``pyibs config --example``) documents every
@@ -38,6 +40,7 @@ from .config import (
 from .example import EXAMPLE
 from .run import Comparison, JobResult, read_force, run_job
 from .steps import identify, irf_length, preprocess_test, read_record_headers, read_records
+from .uncertainty_table import UncertaintySettings
 
 __all__ = [
     "EXAMPLE",
@@ -56,6 +59,7 @@ __all__ = [
     "Records",
     "Reference",
     "Substructure",
+    "UncertaintySettings",
     "check_job",
     "identify",
     "irf_length",
