@@ -32,7 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pyibs import predict
+from pyibs import predict, prediction
 from pyibs.execution import run_tasks
 from pyibs.lab import scenario_set, set_hash, simulate
 from pyibs.models.materials import MATERIAL_TABLE, Rod
@@ -184,8 +184,8 @@ def recipe_task(inputs, params, seed):
 
 
 def rules_hash() -> str:
-    code = (ROOT / "src" / "pyibs" / "recipes.py").read_bytes()
-    return hashlib.sha256(code).hexdigest()[:16]
+    """The rules' code hash (:func:`pyibs.prediction.rules_hash`)."""
+    return prediction.rules_hash()
 
 
 # ------------------------------------------------------------------------- tables

@@ -70,10 +70,9 @@ def method_hash() -> str:
 
 
 # ---------------------------------------------------------------------------- cases
-def case_task(inputs, params, seed):
-    """One scenario and quantity: the prediction, its peaks, the reference there, and
-    the choices and bootstrap bands (the conformal ones are arithmetic on these)."""
-    scenario, quantity, _rules, _method = params  # hashes: the store's key
+def _prediction_row(scenario, quantity, recipe):
+    """One recipe's prediction of a scenario and quantity: its curve, its first peaks
+    and the reference's value there (the truth the band claims)."""
     rec = br._records(br._load(scenario), scenario, quantity, True)
     parts = scenario.parts
     tests = {p: rec[p] for p in parts}
@@ -91,7 +90,7 @@ def case_task(inputs, params, seed):
             tests,
             scenario.interface,
             load,
-            recipe="recommended",
+            recipe=recipe,
             reference=ref,
             compare={DOF: "S0:1"},
             t_return=rod0.t_return,
@@ -106,6 +105,7 @@ def case_task(inputs, params, seed):
     yref = np.asarray(pred.references[DOF], float)
     x = prediction_peaks(y, quantity=quantity)
     out = {
+        "recipe": recipe,
         "y": y,
         "ref": yref,
         "idx": np.asarray(x.indices),
@@ -117,6 +117,21 @@ def case_task(inputs, params, seed):
         "announced": bool(pred.announced),
         "seconds_predict": t_pred,
     }
+    return out, pred, tests, load, kw, tol_s
+
+
+def paper_task(inputs, params, seed):
+    """The paper recipe's prediction (its own conformal calibration; no other band)."""
+    scenario, quantity, _rules, _method = params  # hashes: the store's key
+    return _prediction_row(scenario, quantity, "paper")[0]
+
+
+def case_task(inputs, params, seed):
+    """One scenario and quantity: the recommended prediction, its peaks, the reference
+    there, and the choices and bootstrap bands (the conformal ones are arithmetic on
+    these)."""
+    scenario, quantity, _rules, _method = params  # hashes: the store's key
+    out, pred, tests, load, kw, tol_s = _prediction_row(scenario, quantity, "recommended")
     with warnings.catch_warnings(), np.errstate(all="ignore"):
         warnings.simplefilter("ignore")
         for name, fn, extra in (
@@ -150,13 +165,22 @@ def evaluate(set_name: str, jobs: int) -> tuple[list, list]:
         progress=br._progress("bands"),
         label=lambda c: f"{c[0].name} {c[1]}",
     )
-    rows = []
-    for (s, q), o in zip(cases, sweep.outcomes, strict=True):
-        if o.ok:
-            rows.append({"scenario": s.name, "quantity": q, **o.value})
-        else:
-            print("FAILED", s.name, q, o.error.strip().splitlines()[-1])
-    return scenarios, rows
+    papers = run_tasks(
+        paper_task,
+        [(s, q, code, mcode) for s, q in cases],
+        jobs=jobs,
+        store=CACHE / "uncertainty",
+        progress=br._progress("paper recipe"),
+        label=lambda c: f"{c[0].name} {c[1]}",
+    )
+    rows, paper_rows = [], []
+    for (s, q), o, op in zip(cases, sweep.outcomes, papers.outcomes, strict=True):
+        for out, x in ((rows, o), (paper_rows, op)):
+            if x.ok:
+                out.append({"scenario": s.name, "quantity": q, **x.value})
+            else:
+                print("FAILED", s.name, q, x.error.strip().splitlines()[-1])
+    return scenarios, rows, paper_rows
 
 
 # ---------------------------------------------------------------------------- scores
@@ -241,7 +265,7 @@ def case_coverage(r, method: str, cal_rows, committed=None) -> dict:
 
 
 def coverage_table(
-    rows, *, loo: bool, cal_rows=None, committed=None, n_boot: int = 2000
+    rows, *, loo: bool, cal_rows=None, committed=None, n_boot: int = 2000, methods=METHODS
 ) -> list[dict]:
     out = []
     for q in br.QUANTITIES:
@@ -249,7 +273,7 @@ def coverage_table(
         if not qr:
             continue
         cal_q = None if cal_rows is None else [r for r in cal_rows if r["quantity"] == q]
-        for method in METHODS:
+        for method in methods:
             per = []
             for i, r in enumerate(qr):
                 others = qr[:i] + qr[i + 1 :] if loo else cal_q
@@ -264,17 +288,17 @@ def coverage_table(
             rel = np.concatenate([c["rel"] for c in per]) if per else np.zeros(0)
             good = [c for c, r in zip(per, qr, strict=True) if r["score_peaks"] >= 5]
             rel5 = np.concatenate([c["rel"] for c in good]) if good else np.zeros(0)
-            cost = {
-                "conformal": 0.0,
-                "conformal-peak": 0.0,
-                "conformal-choices": np.mean([r["choices"]["seconds"] for r in qr]),
-                "choices": np.mean([r["choices"]["seconds"] for r in qr]),
-                "bootstrap": np.mean([r["bootstrap"]["seconds"] for r in qr]),
-            }[method]
+            if method in ("conformal", "conformal-peak"):
+                cost = 0.0
+            else:
+                key = "bootstrap" if method == "bootstrap" else "choices"
+                cost = np.mean([r[key]["seconds"] for r in qr])
             out.append(
                 {
                     "quantity": q,
-                    "method": method,
+                    "method": method
+                    if qr[0]["recipe"] == "recommended"
+                    else f"{method} (paper recipe)",
                     "cases": len(qr),
                     "peaks": int(tot.sum()),
                     "coverage": hits.sum() / tot.sum() if tot.sum() else np.nan,
@@ -307,14 +331,15 @@ def table(lines) -> str:
     return "\n".join([head, *body])
 
 
-def calibration_text(rows, stamp: str) -> str:
-    """The committed calibration file (package data of pyibs.uncertainty)."""
+def calibration_text(rows_by_recipe: dict, stamp: str) -> str:
+    """The committed calibration file (package data of pyibs.uncertainty): per recipe
+    and quantity, the scores of its own predictions."""
     lines = [
         "# Split-conformal calibration of pyibs.uncertainty's bands (issue 20).",
         "# Written by `python benchmarks/bench_uncertainty.py --calibrate`; do not edit.",
-        "# peak_scores: per peak k = 1..5, |y_k - ŷ_k| / max |ŷ| of every calibration",
-        "# scenario with a k-th predicted peak (the recommended recipe's driving point).",
-        "# time_constants: per level, the time band's half-width over max |ŷ|.",
+        "# conformal.<recipe>.<quantity>.peak_scores: per peak k = 1..5, |y_k - ŷ_k| / max |ŷ|",
+        "# of every calibration scenario with a k-th predicted peak (that recipe's driving",
+        "# point). time_constants: per level, the time band's half-width over max |ŷ|.",
         "",
         "[meta]",
         'set = "calibration"',
@@ -325,24 +350,25 @@ def calibration_text(rows, stamp: str) -> str:
         f"n_scenarios = {len(scenario_set('calibration'))}",
         'scale = "window"',
     ]
-    for q in br.QUANTITIES:
-        qr = [r for r in rows if r["quantity"] == q]
-        if not qr:
-            continue
-        lines += ["", f"[conformal.{q}]", "peak_scores = ["]
-        for k in range(5):
-            sc = sorted(
-                float(s)
-                for r in qr
-                if len(r["values"]) > k
-                for s in [_peak_scores(r, "window")[k]]
-                if np.isfinite(s)
-            )
-            lines.append("    [" + ", ".join(f"{s:.6g}" for s in sc) + "],")
-        lines.append("]")
-        lines.append("time_levels = [" + ", ".join(f"{a:g}" for a in TIME_LEVELS) + "]")
-        consts = [time_constant(qr, a) for a in TIME_LEVELS]
-        lines.append("time_constants = [" + ", ".join(f"{c:.6g}" for c in consts) + "]")
+    for recipe, rows in rows_by_recipe.items():
+        for q in br.QUANTITIES:
+            qr = [r for r in rows if r["quantity"] == q]
+            if not qr:
+                continue
+            lines += ["", f"[conformal.{recipe}.{q}]", "peak_scores = ["]
+            for k in range(5):
+                sc = sorted(
+                    float(s)
+                    for r in qr
+                    if len(r["values"]) > k
+                    for s in [_peak_scores(r, "window")[k]]
+                    if np.isfinite(s)
+                )
+                lines.append("    [" + ", ".join(f"{s:.6g}" for s in sc) + "],")
+            lines.append("]")
+            lines.append("time_levels = [" + ", ".join(f"{a:g}" for a in TIME_LEVELS) + "]")
+            consts = [time_constant(qr, a) for a in TIME_LEVELS]
+            lines.append("time_constants = [" + ", ".join(f"{c:.6g}" for c in consts) + "]")
     return "\n".join(lines) + "\n"
 
 
@@ -354,14 +380,15 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     t0 = time.perf_counter()
     stamp = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
-    _, cal_rows = evaluate("calibration", args.jobs)
+    _, cal_rows, cal_paper = evaluate("calibration", args.jobs)
     if args.calibrate:
         from pyibs._files import write_text
 
-        write_text(CALIBRATION, calibration_text(cal_rows, stamp))
+        text = calibration_text({"recommended": cal_rows, "paper": cal_paper}, stamp)
+        write_text(CALIBRATION, text)
         print(f"wrote {CALIBRATION}")
     if args.holdout:
-        _, rows = evaluate("holdout", args.jobs)
+        _, rows, paper_rows = evaluate("holdout", args.jobs)
         committed = load_calibration()
         if committed.meta.get("rules_hash") != br.rules_hash():
             print(
@@ -370,10 +397,18 @@ def main(argv=None) -> int:
                 "run --calibrate first"
             )
         lines = coverage_table(rows, loo=False, cal_rows=cal_rows, committed=committed)
+        lines += coverage_table(
+            paper_rows,
+            loo=False,
+            cal_rows=cal_paper,
+            committed=load_calibration(recipe="paper"),
+            methods=("conformal",),
+        )
         set_name = "holdout"
     else:
         rows, set_name = cal_rows, "calibration"
         lines = coverage_table(rows, loo=True)
+        lines += coverage_table(cal_paper, loo=True, methods=("conformal",))
     text = table(lines)
     head = (
         f"### {set_name} set (hash {set_hash(set_name)}), rules {br.rules_hash()}, "

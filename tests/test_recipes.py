@@ -45,7 +45,8 @@ def test_paper_job_reproduces_130e2ce(tmp_path, roundoff):
     assert {k: got[k] for k in ("irf S1", "irf S2", "peaks")} == {
         k: AT_130E2CE[k] for k in ("irf S1", "irf S2", "peaks")
     }
-    assert result.info["recipe"] == {"name": "paper", "decisions": []}
+    rec = result.info["recipe"]
+    assert {k: rec[k] for k in ("name", "decisions")} == {"name": "paper", "decisions": []}
     old = np.load(DATA / "recipe_paper_130e2ce.npz")
     res = result.coupled
     parts = list(result.irfs.values())

@@ -40,7 +40,7 @@ def _made_up() -> u.Calibration:
 def test_a_made_up_calibration_file_reads_back(tmp_path):
     text = """[meta]
 scale = "window"
-[conformal.velocity]
+[conformal.recommended.velocity]
 peak_scores = [[0.3, 0.1, 0.2], [0.1], [0.1], [0.1], [0.1]]
 time_levels = [0.9]
 time_constants = [0.05]
@@ -52,6 +52,8 @@ time_constants = [0.05]
     (tmp_path / "bad.toml").write_text(text.replace("window", "peak"), encoding="utf-8")
     with pytest.raises(ValueError, match=r"bad.toml: meta.scale must be"):
         u.load_calibration(tmp_path / "bad.toml")
+    with pytest.raises(ValueError, match=r"recipe='paper': .*cal.toml calibrates the pred"):
+        u.load_calibration(tmp_path / "cal.toml", recipe="paper")
 
 
 def test_order_statistic_is_the_split_conformal_rank():
@@ -96,19 +98,36 @@ def test_band_coverage_reads_the_truth_at_the_predicted_peaks(coupled):
     # the truth at a peak: the same kind's extreme within the tolerance, not the sample
     i, kind = band.peaks[0].index, band.peaks[0].kind
     moved = np.roll(y, 1)
-    assert u.peak_values(moved, [i], [kind], 1)[0] == moved[i - 1 : i + 2][::kind].max() * 1
+    window = moved[i - 1 : i + 2]
+    assert u.peak_values(moved, [i], [kind], 1)[0] == kind * (kind * window).max()
+    low = next(p for p in band.peaks if p.kind == -1)  # a minimum: the lowest nearby
+    window = moved[low.index - 1 : low.index + 2]
+    assert u.peak_values(moved, [low.index], [-1], 1)[0] == window.min()
 
 
-def test_committed_calibration_matches_its_set():
+def test_committed_calibration_matches_its_set_and_the_installed_rules():
+    """The committed constants are of the calibration set and of the rules installed:
+    a rule changed without recalibrating fails here (and the band says it is stale)."""
     from pyibs.lab import set_hash
+    from pyibs.prediction import rules_hash
 
-    cal = u.load_calibration()
-    assert cal.meta["set"] == "calibration"
-    assert cal.meta["set_hash"] == set_hash("calibration")
-    for q in ("displacement", "velocity", "acceleration"):
-        assert len(cal.peaks[q]) == u.N_PEAKS
-        assert sorted(cal.time[q]) == [0.8, 0.9, 0.95]
-        assert all(list(r) == sorted(r) for r in cal.peaks[q])
+    for recipe in u.CALIBRATED_RECIPES:
+        cal = u.load_calibration(recipe=recipe)
+        assert cal.meta["set"] == "calibration" and cal.meta["recipe"] == recipe
+        assert cal.meta["set_hash"] == set_hash("calibration")
+        assert cal.meta["rules_hash"] == rules_hash()
+        for q in ("displacement", "velocity", "acceleration"):
+            assert len(cal.peaks[q]) == u.N_PEAKS
+            assert sorted(cal.time[q]) == [0.8, 0.9, 0.95]
+            assert all(list(r) == sorted(r) for r in cal.peaks[q])
+        assert 0.9 in u.finite_levels(cal)
+
+
+def test_a_stale_calibration_says_so(coupled):
+    cal = dataclasses.replace(_made_up(), meta={"rules_hash": "0" * 16, "recipe": "paper"})
+    band = u.calibrated_band(coupled, "S1:1", level=0.9, calibration=cal)
+    assert band.info["stale"] and band.info["recipe"] == "paper"
+    assert "WARNING: calibrated with rules 0000000000000000" in band.meaning
 
 
 # ------------------------------------------------------------------------------ jobs
@@ -147,7 +166,7 @@ def exported(lab, tmp_path_factory):
     """The laboratory's velocity series as native files, and their job."""
     exp = lab
     folder = tmp_path_factory.mktemp("lab")
-    export_experiment(exp, folder, format="native", quantities=("velocity",), record_length=0.02)
+    export_experiment(exp, folder, format="native", quantities=("velocity",), record_length=0.05)
     return folder
 
 
@@ -180,7 +199,9 @@ def test_a_job_reports_the_calibrated_band(ran):
     unc = data["uncertainty"]
     assert unc["method"] == "conformal" and unc["dof"] == "S1:1" and unc["level"] == 0.9
     assert 1 <= len(unc["peaks"]) <= u.N_PEAKS
-    expected = u.calibrated_band(result.coupled, "S1:1", level=0.9)
+    recipe = result.info["recipe"]["name"]
+    assert result.info["recipe"]["calibrated"] and unc["recipe"] == recipe == "paper"
+    expected = u.calibrated_band(result.coupled, "S1:1", recipe=recipe, level=0.9)
     for p, b in zip(unc["peaks"], expected.peaks, strict=True):
         assert _num(p["lower"], -1) == b.lower <= p["value"] == b.value <= _num(p["upper"])
         assert _num(p["upper"]) == b.upper
@@ -213,12 +234,25 @@ def test_uncertainty_none_reports_no_band(exported, tmp_path):
     assert rec["method"] == "none" and rec["peaks"] == []
 
 
+def test_a_job_processed_otherwise_than_its_recipe_gets_no_calibrated_band(exported, tmp_path):
+    """The band describes the errors of the recipe's own processing: a job that states
+    another bandwidth gets no band, and the note names the key."""
+    text = '\n[uncertainty]\nlevel = 0.9\n'
+    job = _job(exported, tmp_path, text)
+    job = dataclasses.replace(job, bandwidth=pj.config.Bandwidth("downsample", 2))
+    result = pj.run_job(job, write=False)
+    assert result.band is None and result.info["recipe"]["calibrated"] is False
+    rec = pj.report.records(result)["uncertainty"]
+    assert rec["peaks"] == [] and "bandwidth.mode = 'downsample' (the recipe's: 'original')" in rec["note"]
+
+
 @pytest.mark.parametrize(
     ("table", "message"),
     [
         ('method = "magic"', "uncertainty.method = 'magic' must be one of"),
         ("level = 1.5", r"uncertainty.level = 1.5 must be a number in \(0, 1\)"),
-        ("level = 0.85", r"uncertainty.level = 0.85: the conformal band is calibrated at"),
+        ("level = 0.85", r"uncertainty.level = 0.85: the conformal band is calibrated, with"),
+        ("level = 0.95", r"with a finite band at every peak, at \[0.8, 0.9\] only"),
         ('method = "bootstrap"\nresamples = 1', "uncertainty.resamples = 1 must be an integer"),
         ("resamples = 50", 'uncertainty.resamples is for method = "bootstrap" only'),
         ("colour = 1", "unknown key 'uncertainty.colour'"),

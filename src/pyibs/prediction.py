@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -13,6 +14,7 @@ import numpy as np
 
 from . import _validation as v
 from . import metrics
+from . import recipes as _recipes_module
 from .assembly import InstabilityWarning, couple
 from .pipeline import Settings, process_series
 from .preprocess import detect_double_impact
@@ -20,7 +22,15 @@ from .quantities import differentiated, steps_with_tail, uncoupled_response
 from .recipes import Decision, Plan, plan
 from .signals import Coupled, ImpactTest, ImpulseResponse
 
-__all__ = ["Prediction", "predict"]
+__all__ = ["Prediction", "predict", "rules_hash"]
+
+
+def rules_hash() -> str:
+    """SHA-256 of the rules' code (the installed ``pyibs/recipes.py``), its first 16 hex
+    digits: the hash every recipe evaluation and calibration names (``benchmarks/``,
+    the demo's committed tables, the band's calibration)."""
+    with open(_recipes_module.__file__, "rb") as fh:
+        return hashlib.sha256(fh.read()).hexdigest()[:16]
 
 
 # ------------------------------------------------------------------------ predict

@@ -55,6 +55,7 @@ else:  # pragma: no cover - Python 3.10
     import tomli as tomllib
 
 __all__ = [
+    "CALIBRATED_RECIPES",
     "CALIBRATION_FILE",
     "LEVEL",
     "METHODS",
@@ -67,6 +68,7 @@ __all__ = [
     "bootstrap_band",
     "calibrated_band",
     "choices_band",
+    "finite_levels",
     "load_calibration",
     "order_statistic",
     "peak_values",
@@ -79,7 +81,6 @@ METHODS = ("conformal", "choices", "bootstrap")
 LEVEL = 0.9
 #: Peaks of the prediction given a band (the first five, as the issue scores).
 N_PEAKS = 5
-#: (a single admissible candidate) would otherwise give a zero-width band.
 #: The committed calibration (package data next to this module).
 CALIBRATION_FILE = "uncertainty_calibration.toml"
 
@@ -284,8 +285,13 @@ class Calibration:
         )
 
 
-def load_calibration(path=None) -> Calibration:
-    """The committed calibration (package data :data:`CALIBRATION_FILE`), or a file."""
+#: The recipes the committed calibration holds scores for.
+CALIBRATED_RECIPES = ("recommended", "paper")
+
+
+def load_calibration(path=None, *, recipe: str = "recommended") -> Calibration:
+    """The committed calibration of ``recipe``'s predictions (package data
+    :data:`CALIBRATION_FILE`), or that of a file."""
     if path is None:
         text = resources.files(__package__).joinpath(CALIBRATION_FILE).read_text("utf-8")
         where = CALIBRATION_FILE
@@ -295,24 +301,53 @@ def load_calibration(path=None) -> Calibration:
         where = str(path)
     try:
         data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ValueError(f"{where}: not a pyibs uncertainty calibration: {exc}") from None
+    tables = data.get("conformal", {})
+    if recipe not in tables:
+        raise ValueError(
+            f"recipe={recipe!r}: {where} calibrates the predictions of "
+            f"{sorted(tables)} only; a band of another recipe or of fixed settings is not "
+            "calibrated"
+        )
+    try:
+        rec = tables[recipe]
         peaks = {
             q: tuple(tuple(float(x) for x in row) for row in t["peak_scores"])
-            for q, t in data["conformal"].items()
+            for q, t in rec.items()
         }
         times = {
             q: dict(
                 zip(map(float, t["time_levels"]), map(float, t["time_constants"]), strict=True)
             )
-            for q, t in data["conformal"].items()
+            for q, t in rec.items()
         }
-    except (tomllib.TOMLDecodeError, KeyError, TypeError, ValueError) as exc:
-        raise ValueError(f"{where}: not a pyibs uncertainty calibration: {exc}") from None
+    except (KeyError, TypeError, ValueError, AttributeError) as exc:
+        raise ValueError(f"{where}: conformal.{recipe}: not a calibration table: {exc}") from None
     if data.get("meta", {}).get("scale") != "window":
         raise ValueError(f'{where}: meta.scale must be "window" (scores over max |ŷ|)')
     for q, rows in peaks.items():
         if len(rows) != N_PEAKS:
-            raise ValueError(f"{where}: conformal.{q}.peak_scores must hold {N_PEAKS} rows")
-    return Calibration(MappingProxyType(peaks), MappingProxyType(times), data.get("meta", {}))
+            raise ValueError(
+                f"{where}: conformal.{recipe}.{q}.peak_scores must hold {N_PEAKS} rows"
+            )
+    meta = {**data.get("meta", {}), "recipe": recipe}
+    return Calibration(MappingProxyType(peaks), MappingProxyType(times), meta)
+
+
+def finite_levels(calibration: Calibration) -> tuple[float, ...]:
+    """The calibrated levels at which every peak's and the window's constant is finite
+    (a level needs at least ⌈(n+1)·level⌉ ≤ n scores at every peak)."""
+    levels = sorted({a for q in calibration.time.values() for a in q})
+    return tuple(
+        a
+        for a in levels
+        if all(
+            math.isfinite(calibration.peak_constant(q, k, a))
+            for q in calibration.peaks
+            for k in range(1, N_PEAKS + 1)
+        )
+    )
 
 
 def _level(level) -> float:
@@ -324,13 +359,14 @@ def _level(level) -> float:
 # ------------------------------------------------------------------------------ bands
 _MEANING = {
     "conformal": (
-        "split-conformal band calibrated on the {n}-scenario calibration set of the "
-        "virtual laboratory (set {set_hash}, rules {rules_hash}): at each predicted peak "
+        "split-conformal band calibrated on the {recipe} recipe's predictions of the "
+        "{n}-scenario calibration set of the virtual laboratory (set {set_hash}, rules "
+        "{rules_hash}): at each predicted peak "
         "the true extreme of the same kind within the peak time tolerance lies inside "
         "for {level:.0%} of scenarios exchangeable with that set (other materials, "
         "chains or measurement chains are not covered by the guarantee; the holdout "
         "set's measured coverage is the evidence, docs/validation.md). It accounts for "
-        "the recipe's bias and scatter together, as they were on that set."
+        "the {recipe} recipe's bias and scatter together, as they were on that set.{stale}"
     ),
     "choices": (
         "envelope of the predictions of every processing choice the recipe admits "
@@ -367,36 +403,59 @@ def calibrated_band(
     coupled,
     dof: str,
     *,
+    recipe: str = "recommended",
     level: float = LEVEL,
     calibration: Calibration | None = None,
     rigid_body: np.ndarray | None = None,
 ) -> Band:
-    """The conformal band of a coupled prediction at ``dof`` (module docstring).
+    """The conformal band of a coupled prediction at ``dof`` (module docstring), made by
+    ``recipe`` (its own calibration: the scores describe that recipe's errors).
 
     Half-width at peak k: ``c[q, k] · max |ŷ|``; over the window ``c_t[q] · max |ŷ|``.
+    A calibration made with other rules than the installed ones is said so in the band's
+    ``info["stale"]`` and its meaning.
     """
+    from .prediction import rules_hash
+
     level = _level(level)
-    cal = load_calibration() if calibration is None else calibration
+    cal = load_calibration(recipe=recipe) if calibration is None else calibration
     q = coupled.quantity
     t, y = _window(coupled, dof)
     x = prediction_peaks(y, quantity=q, rigid_body=rigid_body)
     scale = float(np.abs(y).max(initial=0.0))
     c = np.array([cal.peak_constant(q, k + 1, level) for k in range(len(x))])
+    if not np.isfinite(c).all():
+        raise ValueError(
+            f"level={level!r}: the calibration holds too few {q} scores for a finite band "
+            f"at every peak; calibrated levels with finite bands: {finite_levels(cal)}"
+        )
     half = c * scale
     c_t = cal.time_constant(q, level)
     half_t = c_t * float(np.abs(y).max(initial=0.0))
     meta = dict(cal.meta)
+    now = rules_hash()
+    stale = meta.get("rules_hash") != now
     info = {
+        "recipe": meta.get("recipe", recipe),
         "constants": [float(z) for z in c],
         "time_constant": c_t,
         "calibration_set_hash": meta.get("set_hash"),
         "calibration_rules_hash": meta.get("rules_hash"),
         "calibration_date": meta.get("date"),
+        "stale": stale,
     }
     words = {
         "n": meta.get("n_scenarios", "?"),
         "set_hash": meta.get("set_hash", "?"),
         "rules_hash": meta.get("rules_hash", "?"),
+        "recipe": info["recipe"],
+        "stale": (
+            f" WARNING: calibrated with rules {meta.get('rules_hash')}, the installed "
+            f"rules are {now}: the constants describe other rules (recalibrate with "
+            "benchmarks/bench_uncertainty.py --calibrate)."
+            if stale
+            else ""
+        ),
     }
     return _make(
         "conformal", level, dof, t, y, y - half_t, y + half_t, x, x.values - half,
@@ -518,7 +577,13 @@ def band(
     if dof not in prediction.coupled.responses:
         raise ValueError(f"dof={dof!r} is not a coupled DOF: {prediction.coupled.labels}")
     if method == "conformal":
-        return calibrated_band(prediction.coupled, dof, level=level)
+        name = prediction.plan.recipe
+        if name not in CALIBRATED_RECIPES:
+            raise ValueError(
+                f"the prediction was made with recipe {name!r}: the conformal band is "
+                f"calibrated for the recipes {CALIBRATED_RECIPES} only"
+            )
+        return calibrated_band(prediction.coupled, dof, recipe=name, level=level)
     if tests is None or interface is None or load is None:
         raise ValueError(f"method={method!r} needs the tests, interface and load of predict")
     if method == "choices":

@@ -23,7 +23,7 @@ from typing import get_args
 from ..job.config import Bandwidth, CouplingSettings, IRFSettings, choices_of
 from ..lab.config import MaterialName, TipName
 from ..lab.export import Format
-from ..signals import QUANTITIES
+from ..signals import QUANTITIES, SI_UNITS
 from . import recipe_flags
 from .plot import plot_parser
 from .terminal import progress_bar, progress_lines
@@ -108,6 +108,7 @@ def _run(args) -> int:
         f"{'stable' if res.stable else f'diverged at step {res.n_valid}'}"
         f"{', shifted' if res.shifted else ''}",
     )
+    recipe_flags.say_job_decisions(args, result.info.get("recipe") or {})
     for c in result.comparisons:
         s = c.score
         _say(
@@ -119,7 +120,8 @@ def _run(args) -> int:
         _say(
             args,
             f"  {result.band.level:.0%} band ({result.band.method}) peak {p.number} at "
-            f"{p.time * 1e3:.4g} ms: {p.value:.4g} [{p.lower:.4g}, {p.upper:.4g}]",
+            f"{p.time * 1e3:.4g} ms: {p.value:.4g} [{p.lower:.4g}, {p.upper:.4g}] "
+            f"{SI_UNITS[res.quantity]}",
         )
     _say(args, f"wrote {len(result.written)} files to {output.folder}")
     unc = job.uncertainty
@@ -202,6 +204,7 @@ def _identify(args) -> int:
             (),
             quantity=raw[0].quantity,
             symmetry={"part": symmetry} if symmetry else None,
+            duration=args.window,
         )
         t = decided.tables
         for k, (path, test) in enumerate(series):
@@ -429,10 +432,7 @@ def _identify_parser(sub) -> None:
         help="fit (the paper's) or exclude the rows holding the response beyond the IRF's "
         "end, which piles into its last samples (default: fit)",
     )
-    recipe_flags.recipe_argument(
-        p,
-        "decides --delay, --pretrigger, --record-length, --bandwidth and --factor where not given",
-    )
+    recipe_flags.recipe_argument(p, recipe_flags.IDENTIFY_DECIDES, window=True)
     p.add_argument(
         "--delay",
         type=int,

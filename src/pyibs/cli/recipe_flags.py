@@ -8,6 +8,7 @@ wins over the recipe (:func:`pyibs.job.recipe_step.decide`, the same merge as jo
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 import warnings
 
@@ -56,6 +57,9 @@ def identify_tables(args):
     from ..job import Bandwidth, IRFSettings, Preprocess
     from ..job.recipe_step import Tables
 
+    window = getattr(args, "window", IDENTIFY_WINDOW)
+    if not (isinstance(window, float) and math.isfinite(window) and window > 0):
+        raise ValueError(f"--window {window!r} must be a duration > 0 in s")
     factor = args.factor
     if factor is not None and factor != "auto":
         if not factor.isdigit() or int(factor) < 1:
@@ -115,6 +119,14 @@ def say_decisions(args, decided) -> None:
         say(args, line)
 
 
+def say_job_decisions(args, rec: dict) -> None:
+    """``pyibs run``: the job's recipe decisions, one line each (a decision the job file
+    overrules says so)."""
+    for d in rec.get("decisions", []):
+        kept = f" (not applied: the job states {d['kept']})" if d.get("applied") is False else ""
+        say(args, f"  recipe {rec['name']}: {d['setting']} {d['value']}: {d['reason']}{kept}")
+
+
 def not_applied(args, setting: str, value) -> str:
     """Why a decision was not applied: the flag that overrules it, with its value."""
     if setting == "accelerations" and args.integrate is None:
@@ -168,13 +180,22 @@ def stability_first(args, parts, interface, n) -> None:
         print(
             f"pyibs: warning: this coupling is predicted to DIVERGE: {verdict}; the "
             "result is written, and its responses after the divergence are not a "
-            "prediction (try other IRFs: pyibs identify with the recommended recipe, "
-            "another --factor or --delay)",
+            "prediction (try IRFs identified with another --factor or --delay)",
             file=sys.stderr,
         )
 
 
-def recipe_argument(p: argparse.ArgumentParser, what: str) -> None:
+#: What the recommended recipe decides for ``pyibs identify`` (its --help).
+IDENTIFY_DECIDES = (
+    "decides --delay, --pretrigger, --record-length, --bandwidth and --factor where not given"
+)
+#: identify's default coupling window (s) over which the recommended rules judge the
+#: convention: within the laboratory's scenarios' windows (1.4–10 ms), so that the
+#: direct-term share is not measured against the IRF's last samples
+IDENTIFY_WINDOW = 0.005
+
+
+def recipe_argument(p: argparse.ArgumentParser, what: str, *, window: bool = False) -> None:
     p.add_argument(
         "--recipe",
         choices=("recommended", "paper"),
@@ -182,3 +203,13 @@ def recipe_argument(p: argparse.ArgumentParser, what: str) -> None:
         help=f"recommended (default: rules that read the records; {what}) or paper (the "
         "paper's method, the flags' documented defaults)",
     )
+    if window:
+        p.add_argument(
+            "--window",
+            type=float,
+            default=IDENTIFY_WINDOW,
+            metavar="S",
+            help="the coupling window the IRF is for, in s: the recommended rules judge "
+            f"the convention over it, as a job's coupling duration (default "
+            f"{IDENTIFY_WINDOW:g}; give the later couple --duration)",
+        )

@@ -96,7 +96,7 @@ irfs = <default>                  # the substructure IRFs as irf_<name>.npz
 
 [uncertainty]                # the prediction band of the report (pyibs.uncertainty)
 method = <default>          # <choices>
-level = <default>                  # nominal coverage; conformal: 0.8, 0.9 or 0.95 (calibrated)
+level = <default>                  # nominal coverage; conformal: 0.8 or 0.9 (calibrated)
 # resamples = 200            # method = "bootstrap" only: impact resamples
 """
 

@@ -18,7 +18,15 @@ from ..recipes import Plan, plan
 from .config import RECIPE_KEYS, Bandwidth, IRFSettings, Job, Preprocess
 from .steps import in_context
 
-__all__ = ["DECISION_KEYS", "Decided", "Tables", "apply_recipe", "decide", "decided_keys"]
+__all__ = [
+    "DECISION_KEYS",
+    "Decided",
+    "Tables",
+    "apply_recipe",
+    "calibration_check",
+    "decide",
+    "decided_keys",
+]
 
 #: The job key each decision of :func:`pyibs.recipes.plan` sets (``Decision.setting`` →
 #: key of :data:`~pyibs.job.config.RECIPE_KEYS`).
@@ -156,6 +164,36 @@ def decide(
     return Decided(merged, p, use, keep, decided_keys(p.settings, fs, quantity))
 
 
+def _table_keys(job: Job) -> dict[str, object]:
+    """The job's values of :data:`RECIPE_KEYS` as its tables now hold them."""
+    return {
+        "job.delay": job.delay,
+        "preprocess.pretrigger": job.preprocess.pretrigger,
+        "preprocess.record_length": job.preprocess.record_length,
+        "bandwidth.mode": job.bandwidth.mode,
+        "bandwidth.factor": job.bandwidth.factor,
+        "irf.integrate": bool(job.irf.integrate and job.quantity == "acceleration"),
+    }
+
+
+def calibration_check(job: Job, target: Mapping[str, object]) -> tuple[bool, str]:
+    """Whether the job processes as the recipe's calibrated predictions were made
+    (``target``: the recipe's values of :data:`RECIPE_KEYS`; the IRF estimator at its
+    defaults), and if not, which key differs: the calibrated band describes those
+    predictions' errors only."""
+    if job.vpt is not None:
+        return False, "a job at virtual points couples transformed IRFs"
+    irf, d = job.irf, IRFSettings()
+    for key in ("method", "form", "n_samples", "duration", "regularization", "n_averages", "tail"):
+        if getattr(irf, key) != getattr(d, key):
+            return False, f"irf.{key} = {getattr(irf, key)!r} (the recipe's: {getattr(d, key)!r})"
+    have = _table_keys(job)
+    for key, want in target.items():
+        if have[key] != want:
+            return False, f"{key} = {have[key]!r} (the recipe's: {want!r})"
+    return True, ""
+
+
 def apply_recipe(job: Job, raw: Mapping[str, list]) -> tuple[Job, dict, dict]:
     """The job with the recipe's decisions for every key the file does not state.
 
@@ -179,10 +217,15 @@ def apply_recipe(job: Job, raw: Mapping[str, list]) -> tuple[Job, dict, dict]:
             "point DOFs only; the job's tables apply"
         )
         decision = {"setting": "recipe", "value": "tables", "reason": reason}
-        return job, info, {"name": "recommended", "decisions": [decision]}
+        why = "a job at virtual points couples transformed IRFs"
+        return job, info, {
+            "name": "recommended", "decisions": [decision], "calibrated": False, "differs": why,
+        }  # fmt: skip
     if job.recipe == "paper" and not auto:
         info = {"mode": bw.mode, "factor": bw.factor, "chosen": False}
-        return job, info, {"name": "paper", "decisions": []}
+        fs = next(iter(raw.values()))[0][1].fs
+        ok, why = calibration_check(job, decided_keys(Settings(), fs, job.quantity))
+        return job, info, {"name": "paper", "decisions": [], "calibrated": ok, "differs": why}
     tests = {s.name: [t for _, t in raw[s.name]] for s in job.substructures}
     symmetry = {s.name: s.symmetry for s in job.substructures if s.symmetry}
     c = job.coupling
@@ -205,9 +248,24 @@ def apply_recipe(job: Job, raw: Mapping[str, list]) -> tuple[Job, dict, dict]:
     info_bw = {"mode": mode, "factor": factor, "chosen": "bandwidth.factor" in d.applied}
     if info_bw["chosen"]:
         info_bw["reason"] = "; ".join(str(x) for x in p.decisions if x.setting == "factor")
+    fs = next(iter(tests.values()))[0].fs
+    target = (
+        d.proposed if job.recipe == "recommended" else decided_keys(Settings(), fs, job.quantity)
+    )
+    ok, why = calibration_check(job, target)
+    decisions = []
+    for x in p.decisions:
+        entry = x.as_dict()
+        key = DECISION_KEYS.get(x.setting)
+        if key is not None and key not in d.applied:
+            entry["applied"] = False
+            entry["kept"] = f"{key} = {_table_keys(job)[key]!r}"
+        decisions.append(entry)
     info_recipe = {
         "name": job.recipe,
-        "decisions": [x.as_dict() for x in p.decisions],
+        "calibrated": ok,
+        "differs": why,
+        "decisions": decisions,
         "applied": sorted(d.applied),
         "stated_in_file": sorted(k for k in RECIPE_KEYS if k in d.stated),
         "predicted_stable": p.stable,

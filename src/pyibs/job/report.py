@@ -391,7 +391,17 @@ def _recipe(info) -> list[str]:
     if rec.get("stated_in_file"):
         lines[-1] += f" Stated in the job file (kept): {', '.join(rec['stated_in_file'])}."
     lines.append("")
-    lines += [f"- {d['setting']} {d['value']}: {d['reason']}" for d in rec.get("decisions", [])]
+    for d in rec.get("decisions", []):
+        kept = f" (not applied: the job states {d['kept']})" if d.get("applied") is False else ""
+        lines.append(f"- {d['setting']} {d['value']}: {d['reason']}{kept}")
+    if rec.get("applied") is not None and any(
+        d.get("applied") is False for d in rec.get("decisions", [])
+    ):
+        lines += [
+            "",
+            "The stability verdict above is for the recipe's settings; the coupling ran "
+            "with the settings the job states.",
+        ]
     if rec.get("predicted_stable") is False:
         lines += ["", "**No candidate is predicted stable: the prediction may diverge.**"]
     return [*lines, ""]

@@ -493,7 +493,7 @@ def run_job(job: Job, *, progress: Progress | None = None, write: bool = True) -
         "timings_s": timings,
     }
     t0 = _time.perf_counter()
-    band = job_band(job, couplings[0])
+    band = job_band(job, couplings[0], info_recipe)
     timings["band"] = _time.perf_counter() - t0
     info = _job_info(job, parts, couplings[0], want, n, comparisons, extra)
     result = JobResult(

@@ -14,7 +14,15 @@ from typing import Literal
 
 import numpy as np
 
-from ..uncertainty import LEVEL, Band, calibrated_band, load_calibration
+from ..signals import SI_UNITS
+from ..uncertainty import (
+    CALIBRATED_RECIPES,
+    LEVEL,
+    Band,
+    calibrated_band,
+    finite_levels,
+    load_calibration,
+)
 
 __all__ = [
     "UNCERTAINTY_METHODS",
@@ -74,23 +82,59 @@ def parse_uncertainty(data, source: str) -> UncertaintySettings:
     if "resamples" in data and method != "bootstrap":
         fail("resamples", f'is for method = "bootstrap" only (method = {method!r})')
     if method == "conformal":
-        levels = sorted({a for q in load_calibration().time.values() for a in q})
+        levels = sorted(
+            set.intersection(
+                *(set(finite_levels(load_calibration(recipe=r))) for r in CALIBRATED_RECIPES)
+            )
+        )
         if not any(abs(level - a) < 1e-9 for a in levels):
-            fail("level", f"= {level!r}: the conformal band is calibrated at {levels} only")
+            fail(
+                "level",
+                f"= {level!r}: the conformal band is calibrated, with a finite band at every "
+                f"peak, at {levels} only",
+            )
     return UncertaintySettings(method, float(level), int(resamples))
 
 
-def job_band(job, coupled) -> Band | None:
-    """The calibrated band at the load DOF of a job's main coupling, or None (another
-    method, or a coupling that diverged: no band for a prediction that is not valid)."""
+def job_band(job, coupled, recipe: dict | None = None) -> Band | None:
+    """The calibrated band at the load DOF of a job's main coupling, or None: another
+    method, a coupling that diverged (no band for a prediction that is not valid), or a
+    job that does not process as the recipe's calibrated predictions were made
+    (``recipe``: the recipe entry of ``results.json``, its ``calibrated`` flag)."""
     settings = getattr(job, "uncertainty", None) or UncertaintySettings()
     if settings.method != "conformal" or not coupled.stable:
         return None
-    return calibrated_band(coupled, job.load.dof, level=settings.level)
+    recipe = recipe or {}
+    if not recipe.get("calibrated", False):
+        return None
+    return calibrated_band(coupled, job.load.dof, recipe=recipe["name"], level=settings.level)
 
 
 def _comparison(result, band: Band):
     return next((c for c in result.comparisons if c.dof == band.dof and c.coupling == 0), None)
+
+
+def _no_band_reason(result, settings) -> str:
+    if settings.method == "none":
+        return (
+            'method = "none" ([uncertainty]); `pyibs run --bootstrap N` adds the impact '
+            "bootstrap's bands"
+        )
+    if settings.method == "bootstrap":
+        return (
+            'method = "bootstrap": `pyibs run` adds the impact bootstrap\'s section and '
+            "bootstrap.json"
+        )
+    if not result.coupled.stable:
+        return "the coupling diverged: no band for a prediction that is not valid"
+    recipe = (result.info or {}).get("recipe", {})
+    return (
+        "the calibrated band describes the errors of predictions processed exactly as "
+        f"the recipe {recipe.get('name', '?')!r} processes them, and this job differs: "
+        f"{recipe.get('differs') or 'its settings'}. Remove that key to let the recipe "
+        'decide, or ask for the impact bootstrap ([uncertainty] method = "bootstrap"), '
+        "which covers impact scatter only"
+    )
 
 
 def band_record(result) -> dict | None:
@@ -99,12 +143,7 @@ def band_record(result) -> dict | None:
     band = getattr(result, "band", None)
     settings = getattr(result.job, "uncertainty", None) or UncertaintySettings()
     if band is None:
-        reason = {
-            "none": 'method = "none" ([uncertainty]); `pyibs run --bootstrap N` adds the '
-            "impact bootstrap's bands",
-            "bootstrap": 'method = "bootstrap": `pyibs run` adds the impact bootstrap\'s '
-            "section and bootstrap.json",
-        }.get(settings.method, "the coupling diverged: no band for a prediction that is not valid")
+        reason = _no_band_reason(result, settings)
         return {"method": settings.method, "level": settings.level, "peaks": [], "note": reason}
     out = band.as_dict()
     c = _comparison(result, band)
@@ -134,13 +173,15 @@ def band_lines(result) -> list[str]:
         note = rec.get("note", "the prediction has no peak")
         return [*lines, f"No band reported: {note}.", ""]
     band = result.band
+    unit = SI_UNITS[result.coupled.quantity]
     lines.append(
         f"{band.level:.0%} band ({band.method}) at the driving point {band.dof}, per "
-        "peak of the prediction:"
+        "peak of the prediction (its first extrema by the score's peak rule, small "
+        "ripples between pulses included), in " + unit + ":"
     )
     lines += [
         "",
-        "| peak | time (ms) | predicted | interval | reference |",
+        f"| peak | time (ms) | predicted ({unit}) | interval ({unit}) | reference ({unit}) |",
         "|---|---|---|---|---|",
     ]
     for p in rec["peaks"]:
@@ -154,9 +195,14 @@ def band_lines(result) -> list[str]:
     lines += ["", f"What it means and assumes: {band.meaning}", ""]
     if "reference_samples_inside" in rec:
         lines += [
-            f"Reference samples inside the time band: {rec['reference_samples_inside']:.0%}.",
+            f"Reference samples inside the time band: {rec['reference_samples_inside']:.0%} "
+            f"(the time band claims {band.level:.0%} of a window's samples on average over "
+            "scenarios, not in every one).",
             "",
         ]
+    cost = (result.info or {}).get("timings_s", {}).get("band")
+    if cost is not None:
+        lines += [f"The band cost {cost * 1e3:.3g} ms (`meta.timings_s.band`).", ""]
     return lines
 
 

@@ -22,20 +22,18 @@ Two parts, one computed and one committed:
 
 from __future__ import annotations
 
-import hashlib
 import json
 import re
 import time
 import warnings
 from collections.abc import Mapping, Sequence
 from importlib import resources
-from pathlib import Path
 
 import numpy as np
 
 from .. import metrics
-from .. import recipes as recipe_rules
 from ..prediction import predict
+from ..prediction import rules_hash as _rules_hash
 from .cases import INTERFACE, mirror
 
 __all__ = [
@@ -67,10 +65,8 @@ _SHORT = {"record_length": "record", "accelerations": "accelerations"}
 
 
 def rules_hash() -> str:
-    """SHA-256 of the rules' code (``pyibs/recipes.py``), its first 16 hex digits: the
-    hash ``benchmarks/bench_recipes.py`` and ``benchmarks/holdout_log.md`` name."""
-    code = Path(recipe_rules.__file__).read_bytes()
-    return hashlib.sha256(code).hexdigest()[:16]
+    """:func:`pyibs.prediction.rules_hash`: the hash of the installed rules' code."""
+    return _rules_hash()
 
 
 # ------------------------------------------------------------------------------ live
@@ -246,6 +242,7 @@ def headline(result, recs, paper, scored, names: Mapping[str, str]) -> list[str]
         "(time-domain IRFs, full bandwidth, the paper's index convention):",
         "",
     ]
+    n_rec = n_pap = 0
     for r in rows:
         p = by_cell.get((r["material"], r["tip"], r["quantity"]))
         said = "; predicted to diverge, and said so" if r["announced"] else ""
@@ -254,6 +251,15 @@ def headline(result, recs, paper, scored, names: Mapping[str, str]) -> list[str]
             f"- {mat}, {r['tip']} tip, {r['quantity']}: recommended {scored(r)}{said}; "
             f"paper {'not run' if p is None else scored(p)}"
         )
+        n_rec += int(r["peaks"])
+        n_pap += 0 if p is None else int(p.get("peaks") or 0)
+    lines += [
+        "",
+        f"In all, {n_rec} correct driving-point peaks (±10 %) with the recommended recipe "
+        f"against {n_pap} with the paper's settings. How it does on experiments it was "
+        "not tuned on is the holdout table of section 'Recipes': there it is measured "
+        "against the hindsight oracle (the issue's target: 90 % of its peaks).",
+    ]
     return lines
 
 
