@@ -243,7 +243,8 @@ def test_a_job_processed_otherwise_than_its_recipe_gets_no_calibrated_band(expor
     result = pj.run_job(job, write=False)
     assert result.band is None and result.info["recipe"]["calibrated"] is False
     rec = pj.report.records(result)["uncertainty"]
-    assert rec["peaks"] == [] and "bandwidth.mode = 'downsample' (the recipe's: 'original')" in rec["note"]
+    assert rec["peaks"] == []
+    assert "bandwidth.mode = 'downsample' (the recipe's: 'original')" in rec["note"]
 
 
 @pytest.mark.parametrize(
