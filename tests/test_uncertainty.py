@@ -237,7 +237,7 @@ def test_uncertainty_none_reports_no_band(exported, tmp_path):
 def test_a_job_processed_otherwise_than_its_recipe_gets_no_calibrated_band(exported, tmp_path):
     """The band describes the errors of the recipe's own processing: a job that states
     another bandwidth gets no band, and the note names the key."""
-    text = '\n[uncertainty]\nlevel = 0.9\n'
+    text = "\n[uncertainty]\nlevel = 0.9\n"
     job = _job(exported, tmp_path, text)
     job = dataclasses.replace(job, bandwidth=pj.config.Bandwidth("downsample", 2))
     result = pj.run_job(job, write=False)
