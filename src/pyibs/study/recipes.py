@@ -331,7 +331,7 @@ def recipes_section(result, recs: Sequence[dict]) -> list[str]:
             f"{duration * 1e3:g} ms records, full bandwidth, delay 1). Cells: consecutive "
             f"reference peaks predicted within {metrics.WITHIN}, of the reference's peaks "
             "(symbol). Each recipe's reference is processed at that recipe's settings, so "
-            "a downsampled or integrated one has fewer peaks than the full-bandwidth "
+            "a downsampled one has fewer peaks than the full-bandwidth "
             "reference of the paper's column.",
             "",
             "| material | tip | quantity | paper | recommended | recommended's decisions |",
