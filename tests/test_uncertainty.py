@@ -278,3 +278,19 @@ def test_uncertainty_bootstrap_runs_the_impact_bootstrap(exported, tmp_path):
     data = json.loads((tmp_path / "out" / "results.json").read_text(encoding="utf-8"))
     assert data["uncertainty"]["method"] == "bootstrap" and data["uncertainty"]["peaks"] == []
     assert boot["level"] == 0.8 and boot["n_resamples"] == 2
+
+
+def test_a_recommended_export_runs_the_recipe_and_gets_its_band(lab, tmp_path):
+    """`pyibs lab export --recipe recommended`: the job leaves delay, record length and
+    bandwidth to the rules, and its band is the recommended recipe's calibration."""
+    folder = tmp_path / "lab"
+    export_experiment(lab, folder, format="native", quantities=("velocity",), recipe="recommended")
+    text = (folder / "job.toml").read_text(encoding="utf-8")
+    assert 'recipe = "recommended"' in text
+    assert "\ndelay =" not in text and "[bandwidth]" not in text
+    result = pj.run_job(_job(folder, tmp_path), write=False)
+    rec = result.info["recipe"]
+    assert rec["name"] == "recommended" and rec["calibrated"] and rec["applied"]
+    assert result.band is not None and result.band.info["recipe"] == "recommended"
+    with pytest.raises(ValueError, match="recipe='magic' must be 'paper' or 'recommended'"):
+        export_experiment(lab, tmp_path / "x", format="native", recipe="magic")

@@ -325,12 +325,8 @@ def _lab_export(args) -> int:
     from ..lab import LabConfig, paper_experiment, simulate
     from ..lab.export import export_experiment
 
-    kw = {}
-    if args.duration is not None:
-        kw["duration"] = args.duration
-    if args.impacts is not None:
-        kw["n_impacts"] = args.impacts
-    config = LabConfig(**kw)
+    given = (("duration", args.duration), ("n_impacts", args.impacts))
+    config = LabConfig(**{k: val for k, val in given if val is not None})
     quantities = tuple(args.quantity) if args.quantity else QUANTITIES
     scenario = None if args.scenario is None else _named_scenario(args.scenario, args)
     if scenario is not None:
@@ -352,6 +348,7 @@ def _lab_export(args) -> int:
             quantities=quantities,
             binary=args.binary,
             record_length=args.record_length,
+            recipe=args.recipe,
         )
     jobs = [p for n, p in written.items() if n.endswith(".toml")]
     # the velocity job first where there are several: the quantity that couples best
@@ -579,6 +576,7 @@ def _lab_parser(sub) -> None:
         help="s of record after the trigger the job uses (default 0.05)",
     )
     p.add_argument("--binary", action="store_true", help="UFF: binary 58b")
+    recipe_flags.recipe_argument(p, "the job leaves delay and bandwidth to it", default="paper")
     _common(p, _lab_export)
 
 

@@ -195,13 +195,16 @@ IDENTIFY_DECIDES = (
 IDENTIFY_WINDOW = 0.005
 
 
-def recipe_argument(p: argparse.ArgumentParser, what: str, *, window: bool = False) -> None:
+def recipe_argument(
+    p: argparse.ArgumentParser, what: str, *, window: bool = False, default: str = "recommended"
+) -> None:
+    other = "paper" if default == "recommended" else "recommended"
     p.add_argument(
         "--recipe",
         choices=("recommended", "paper"),
-        default="recommended",
-        help=f"recommended (default: rules that read the records; {what}) or paper (the "
-        "paper's method, the flags' documented defaults)",
+        default=default,
+        help=f"recommended (rules that read the records; {what}) or paper (the paper's "
+        f"method, the flags' documented defaults); default {default}, not {other}",
     )
     if window:
         p.add_argument(

@@ -43,6 +43,7 @@ def export_experiment(
     quantities: Sequence[str] = _QUANTITIES,
     binary: bool = False,
     record_length: float | None = None,
+    recipe: str = "paper",
 ) -> dict[str, Path]:
     """Write the experiment's series and a coupling job per quantity into ``folder``.
 
@@ -63,6 +64,10 @@ def export_experiment(
     record_length : float, optional
         Record after the trigger, in s, that the jobs use for the IRFs; default the
         study's :data:`pyibs.pipeline.IRF_DURATION`.
+    recipe : {"paper", "recommended"}
+        The jobs' recipe: ``"paper"`` states the study's settings (the halves of the
+        tutorial reproduce such a job bit for bit); ``"recommended"`` leaves the keys
+        the recipe decides (delay, record length, bandwidth) out of the file.
 
     Returns
     -------
@@ -92,7 +97,9 @@ def export_experiment(
                     files.setdefault((rod, q), []).append(name)
         for q in quantities:
             name = "job.toml" if len(quantities) == 1 else f"job_{q}.toml"
-            text = job_toml(experiment, q, files, record_length=record_length, name=name)
+            text = job_toml(
+                experiment, q, files, record_length=record_length, name=name, recipe=recipe
+            )
             _write_text(stage / name, text)
         names = sorted(p.name for p in stage.iterdir())
     return {name: out / name for name in names}
@@ -149,6 +156,7 @@ def job_toml(
     *,
     record_length: float | None = None,
     name: str = "job.toml",
+    recipe: str = "paper",
 ) -> str:
     """A job file coupling the chain's parts (S1, S2, …: each part's end 2 to the next
     part's end 1), validated against S0 (``name``: the file it is written to, for its
@@ -160,19 +168,35 @@ def job_toml(
     :func:`~pyibs.lab.config.coupling_window` and the force of the first clean impact of
     the S0 series.
     """
+    if recipe not in ("paper", "recommended"):
+        raise ValueError(f"recipe={recipe!r} must be 'paper' or 'recommended'")
     rec = pipeline.IRF_DURATION if record_length is None else float(record_length)
+    settings = _settings(quantity, rec)
+    header = _header(experiment, quantity, name, recipe)
+    if recipe == "recommended":  # the keys the recipe decides are left to it
+        settings = settings.replace(f"record_length = {rec!r}\n", "")
+        settings = settings.replace('[bandwidth]\nmode = "original"\n\n', "")
     return "\n".join(
         [
-            _header(experiment, quantity, name),
-            _settings(quantity, rec),
+            header,
+            settings,
             *(_substructure(p, files[(p, quantity)]) for p in _parts(experiment)),
             _coupling(experiment, quantity, files[("S0", quantity)]),
         ]
     )
 
 
-def _header(experiment: PaperExperiment, quantity: str, name: str = "job.toml") -> str:
+def _header(
+    experiment: PaperExperiment, quantity: str, name: str = "job.toml", recipe: str = "paper"
+) -> str:
     """The job file's comment and ``[job]`` table."""
+    if recipe == "recommended":
+        lines = 'recipe = "recommended"   # delay, record length and bandwidth: the rules decide\n'
+    else:
+        lines = (
+            'recipe = "paper"   # the study\'s settings below; "recommended" lets the rules '
+            "decide\ndelay = 1\n"
+        )
     return f"""\
 # pyibs job written by `pyibs lab export`: the virtual laboratory's {experiment.material}
 # rods, {experiment.tip} tip, seed {experiment.seed}; {quantity} coupling as in the study.
@@ -181,9 +205,7 @@ def _header(experiment: PaperExperiment, quantity: str, name: str = "job.toml") 
 [job]
 name = "{experiment.material} {experiment.tip} {quantity}"
 quantity = "{quantity}"
-recipe = "paper"   # the study's settings below; "recommended" lets the rules decide
-delay = 1
-"""
+{lines}"""
 
 
 def _settings(quantity: str, rec: float) -> str:
