@@ -127,12 +127,11 @@ def _run(args) -> int:
     unc = job.uncertainty
     n_boot = args.bootstrap or (unc.resamples if unc.method == "bootstrap" else 0)
     if n_boot:
-        level = unc.level if unc.method == "bootstrap" else 0.95
-        _bootstrap(args, job, result, n_boot, level)
+        _bootstrap(args, job, result, n_boot, unc.level)  # the job's level, as its band
     return 0
 
 
-def _bootstrap(args, job, result, n: int, level: float = 0.95) -> dict[str, Path]:
+def _bootstrap(args, job, result, n: int, level: float = 0.9) -> dict[str, Path]:
     """``pyibs run --bootstrap N`` (or ``[uncertainty] method = "bootstrap"``): bootstrap
     the job just run, add its outputs.
 
@@ -378,7 +377,8 @@ def _run_parser(sub) -> None:
         type=int,
         default=0,
         metavar="N",
-        help="N bootstrap resamples of the impacts: bands and peak intervals",
+        help="N bootstrap resamples of the impacts: bands and peak intervals at the "
+        "job's [uncertainty] level (default 90 %%)",
     )
     p.add_argument("--seed", type=int, default=0, help="seed of the bootstrap draws (default 0)")
     p.add_argument(
