@@ -21,7 +21,6 @@ __all__ = ["ABLATION_FILE", "ablation_section", "committed_ablation"]
 
 #: The committed ablation, package data of :mod:`pyibs.study`.
 ABLATION_FILE = "ablation.md"
-_META = re.compile(r"<!-- pyibs-ablation (\{.*\}) -->\n")
 
 
 def committed_ablation() -> tuple[dict, str] | None:
@@ -31,11 +30,17 @@ def committed_ablation() -> tuple[dict, str] | None:
     symbol with every effect on; cell names as :func:`paper_comparison` rows give them,
     ``f"{case} {quantity.lower()}"``).
     """
+    return committed_package_file(ABLATION_FILE, "ablation")
+
+
+def committed_package_file(name: str, tag: str) -> tuple[dict, str] | None:
+    """``(metadata, Markdown body)`` of a committed package-data table of this package
+    (its first line ``<!-- pyibs-TAG {json} -->``), or None if it is not installed."""
     try:
-        text = resources.files(__package__).joinpath(ABLATION_FILE).read_text(encoding="utf-8")
+        text = resources.files(__package__).joinpath(name).read_text(encoding="utf-8")
     except FileNotFoundError:
         return None
-    found = _META.match(text)
+    found = re.match(rf"<!-- pyibs-{tag} (\{{.*\}}) -->\n", text)
     if found is None:
         return {}, text.strip()
     return json.loads(found.group(1)), text[found.end() :].strip()

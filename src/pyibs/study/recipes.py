@@ -23,17 +23,16 @@ Two parts, one computed and one committed:
 from __future__ import annotations
 
 import json
-import re
 import time
 import warnings
 from collections.abc import Mapping, Sequence
-from importlib import resources
 
 import numpy as np
 
 from .. import metrics
 from ..prediction import predict
 from ..prediction import rules_hash as _rules_hash
+from .ablation import committed_package_file
 from .cases import INTERFACE, mirror
 
 __all__ = [
@@ -57,7 +56,6 @@ __all__ = [
 PAPER_FILE = "recipes_paper.md"
 #: The committed summary of the latest holdout evaluation (package data).
 HOLDOUT_FILE = "recipes_holdout.md"
-_META = re.compile(r"<!-- pyibs-recipes (\{.*\}) -->\n")
 #: The command that regenerates both committed files.
 PACKAGE_COMMAND = "python benchmarks/bench_recipes.py --set paper --package"
 #: How the section names each decision's setting in its short form.
@@ -172,14 +170,7 @@ def committed_recipes(name: str) -> tuple[dict, str] | None:
     with), ``set``, ``set_hash`` and ``command``."""
     if name not in (PAPER_FILE, HOLDOUT_FILE):
         raise ValueError(f"name={name!r} must be {PAPER_FILE!r} or {HOLDOUT_FILE!r}")
-    try:
-        text = resources.files(__package__).joinpath(name).read_text(encoding="utf-8")
-    except FileNotFoundError:
-        return None
-    found = _META.match(text)
-    if found is None:
-        return {}, text.strip()
-    return json.loads(found.group(1)), text[found.end() :].strip()
+    return committed_package_file(name, "recipes")
 
 
 def committed_lines(title: str, name: str, what: str, committed) -> list[str]:
