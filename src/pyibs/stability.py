@@ -82,8 +82,10 @@ class StabilityVerdict:
         else:
             word = f"diverges at step {self.diverges_at}"
         limit = "" if self.growth_limit is None else f" of at most {self.growth_limit:.3g}"
+        # the margin is a sufficient test only: a negative one decides nothing
+        margin = f", margin {self.margin:.3g}" if self.margin > 0 else ""
         return (
-            f"{word} (growth {self.growth:.3g}{limit}, margin {self.margin:.3g}, "
+            f"{word} (growth {self.growth:.3g}{limit}{margin}, over "
             f"{self.n_steps} steps{', shifted' if self.shifted else ''})"
         )
 

@@ -268,7 +268,8 @@ def _validation(result) -> list[str]:
         to_markdown(table),
         "Scores as in the study (`pyibs.metrics.score`): ∞ unstable, × coupling issue, "
         f"O no peak, ✓ per consecutive reference peak predicted within {WITHIN} in amplitude "
-        f"and {_f(result.info['time_tolerance_s'])} s in time; ¹ initial peak wrong. "
+        f"and {_f(result.info['time_tolerance_s'])} s in time (✓✓✓✓+: five or more); "
+        "¹ initial peak wrong. "
         "Errors are relative to the reference's rms and maximum.",
         "",
     ]
