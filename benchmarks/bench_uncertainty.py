@@ -113,6 +113,7 @@ def _prediction_row(scenario, quantity, recipe):
         "values": np.asarray(x.values),
         "ref_values": peak_values(yref, x.indices, x.kinds, tol),
         "score_peaks": int(pred.validation[DOF].peaks),
+        "stable": bool(res.stable),  # the user's path gives a band to these only
         "diverged": bool(pred.diverged),
         "announced": bool(pred.announced),
         "seconds_predict": t_pred,
@@ -241,6 +242,8 @@ def case_coverage(r, method: str, cal_rows, committed=None) -> dict:
     if method == "conformal" and committed is not None:
         q = r["quantity"]
         c = np.array([committed.peak_constant(q, j + 1, LEVEL) for j in range(k)])
+        if not np.isfinite(c).all():
+            return None  # no finite band: the user's path gives none
         half = c * _scale(r, "window")
         lo, hi = vals - half, vals + half
         ct = committed.time_constant(q, LEVEL)
@@ -249,6 +252,8 @@ def case_coverage(r, method: str, cal_rows, committed=None) -> dict:
     elif method.startswith("conformal"):
         scale = SCALES[method]
         c = np.array(peak_constants(cal_rows, scale)[:k])
+        if not np.isfinite(c).all():
+            return None
         half = c * _scale(r, scale)
         lo, hi = vals - half, vals + half
         ct = time_constant(cal_rows)
@@ -269,15 +274,27 @@ def coverage_table(
 ) -> list[dict]:
     out = []
     for q in br.QUANTITIES:
-        qr = [r for r in rows if r["quantity"] == q]
+        # the user's path gives a band to stable couplings only: calibration and
+        # coverage are over those
+        every = [r for r in rows if r["quantity"] == q]
+        qr = [r for r in every if r["stable"]]
         if not qr:
             continue
-        cal_q = None if cal_rows is None else [r for r in cal_rows if r["quantity"] == q]
+        cal_q = None
+        if cal_rows is not None:
+            cal_q = [r for r in cal_rows if r["quantity"] == q and r["stable"]]
         for method in methods:
-            per = []
+            per, kept = [], []
             for i, r in enumerate(qr):
                 others = qr[:i] + qr[i + 1 :] if loo else cal_q
-                per.append(case_coverage(r, method, others, committed))
+                cov = case_coverage(r, method, others, committed)
+                if cov is not None:
+                    per.append(cov)
+                    kept.append(r)
+            if not per:
+                none = {"quantity": q, "method": _label(method, qr), "none": True}
+                out.append({**none, "cases": len(every), "stable": len(qr)})
+                continue
             hits = np.array([c["inside"].sum() for c in per], float)
             tot = np.array([c["inside"].size for c in per], float)
             rng = np.random.default_rng(0)
@@ -286,7 +303,7 @@ def coverage_table(
                 boot = hits[draws].sum(axis=1) / tot[draws].sum(axis=1)
             lo_ci, hi_ci = np.nanpercentile(boot, (2.5, 97.5))
             rel = np.concatenate([c["rel"] for c in per]) if per else np.zeros(0)
-            good = [c for c, r in zip(per, qr, strict=True) if r["score_peaks"] >= 5]
+            good = [c for c, r in zip(per, kept, strict=True) if r["score_peaks"] >= 5]
             rel5 = np.concatenate([c["rel"] for c in good]) if good else np.zeros(0)
             if method in ("conformal", "conformal-peak"):
                 cost = 0.0
@@ -296,10 +313,10 @@ def coverage_table(
             out.append(
                 {
                     "quantity": q,
-                    "method": method
-                    if qr[0]["recipe"] == "recommended"
-                    else f"{method} (paper recipe)",
-                    "cases": len(qr),
+                    "method": _label(method, qr),
+                    "cases": len(every),
+                    "stable": len(qr),
+                    "banded": len(kept),
                     "peaks": int(tot.sum()),
                     "coverage": hits.sum() / tot.sum() if tot.sum() else np.nan,
                     "ci": (lo_ci, hi_ci),
@@ -314,15 +331,23 @@ def coverage_table(
     return out
 
 
+def _label(method: str, rows) -> str:
+    return method if rows[0]["recipe"] == "recommended" else f"{method} (paper recipe)"
+
+
 def table(lines) -> str:
     head = (
-        "| quantity | method | cases (peaks) | peaks inside 90 % band | scenario-bootstrap "
-        "95 % interval | median half-width / peak | same, cases with ≥ 5 correct peaks "
-        "(n) | time band: samples inside | band s per case (prediction s) |\n"
+        "| quantity | method | cases: with a band (peaks) | peaks inside 90 % band | "
+        "scenario-bootstrap 95 % interval | median half-width / peak | same, cases with "
+        "≥ 5 correct peaks (n) | time band: samples inside | band s per case (prediction s) |\n"
         "|---|---|---|---|---|---|---|---|---|"
     )
     body = [
-        f"| {x['quantity']} | {x['method']} | {x['cases']} ({x['peaks']}) "
+        f"| {x['quantity']} | {x['method']} | {x['cases']}: {x['stable']} stable, "
+        "none with a finite band | – | – | – | – | – | – |"
+        if x.get("none")
+        else f"| {x['quantity']} | {x['method']} | {x['cases']}: {x['banded']} banded "
+        f"({x['peaks']}) "
         f"| {100 * x['coverage']:.0f} % | {100 * x['ci'][0]:.0f}–{100 * x['ci'][1]:.0f} % "
         f"| {100 * x['half']:.1f} % | {100 * x['half5']:.1f} % ({x['n5']}) "
         f"| {100 * x['time']:.0f} % | {x['cost']:.2f} ({x['predict']:.2f}) |"
@@ -338,8 +363,9 @@ def calibration_text(rows_by_recipe: dict, stamp: str) -> str:
         "# Split-conformal calibration of pyibs.uncertainty's bands (issue 20).",
         "# Written by `python benchmarks/bench_uncertainty.py --calibrate`; do not edit.",
         "# conformal.<recipe>.<quantity>.peak_scores: per peak k = 1..5, |y_k - ŷ_k| / max |ŷ|",
-        "# of every calibration scenario with a k-th predicted peak (that recipe's driving",
-        "# point). time_constants: per level, the time band's half-width over max |ŷ|.",
+        "# of every calibration scenario with a k-th predicted peak whose coupling stayed",
+        "# stable (that recipe's driving point; a diverged coupling gets no band).",
+        "# time_constants: per level, the time band's half-width over max |ŷ|.",
         "",
         "[meta]",
         'set = "calibration"',
@@ -352,7 +378,7 @@ def calibration_text(rows_by_recipe: dict, stamp: str) -> str:
     ]
     for recipe, rows in rows_by_recipe.items():
         for q in br.QUANTITIES:
-            qr = [r for r in rows if r["quantity"] == q]
+            qr = [r for r in rows if r["quantity"] == q and r["stable"]]
             if not qr:
                 continue
             lines += ["", f"[conformal.{recipe}.{q}]", "peak_scores = ["]

@@ -294,3 +294,27 @@ def test_a_recommended_export_runs_the_recipe_and_gets_its_band(lab, tmp_path):
     assert result.band is not None and result.band.info["recipe"] == "recommended"
     with pytest.raises(ValueError, match="recipe='magic' must be 'paper' or 'recommended'"):
         export_experiment(lab, tmp_path / "x", format="native", recipe="magic")
+
+
+def test_every_processing_key_counts_and_downsampling_by_one_is_the_original(exported, tmp_path):
+    """A preprocessing key off the recipe's (here the trigger level) withholds the band;
+    ``factor = "auto"`` that picks 1 with mode "downsample" processes as the original
+    bandwidth, so the band is given."""
+    job = _job(exported, tmp_path)
+    other = dataclasses.replace(job.preprocess, trigger_level=0.2)
+    result = pj.run_job(dataclasses.replace(job, preprocess=other), write=False)
+    assert result.band is None
+    note = pj.report.records(result)["uncertainty"]["note"]
+    assert "preprocess.trigger_level = 0.2 (the recipe's: 0.05)" in note
+    assert "state the recipe's value" in note  # the paper recipe decides nothing
+    auto = dataclasses.replace(job, bandwidth=pj.config.Bandwidth("downsample", "auto"))
+    result = pj.run_job(auto, write=False)
+    assert result.job.bandwidth.factor == 1 and result.band is not None
+
+
+def test_a_recommended_export_keeps_a_record_length_asked_for(lab, tmp_path):
+    export_experiment(
+        lab, tmp_path, format="native", quantities=("velocity",), record_length=0.04,
+        recipe="recommended",
+    )  # fmt: skip
+    assert "record_length = 0.04" in (tmp_path / "job.toml").read_text(encoding="utf-8")

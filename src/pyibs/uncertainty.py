@@ -335,16 +335,17 @@ def load_calibration(path=None, *, recipe: str = "recommended") -> Calibration:
     return Calibration(MappingProxyType(peaks), MappingProxyType(times), meta)
 
 
-def finite_levels(calibration: Calibration) -> tuple[float, ...]:
-    """The calibrated levels at which every peak's and the window's constant is finite
-    (a level needs at least ⌈(n+1)·level⌉ ≤ n scores at every peak)."""
+def finite_levels(calibration: Calibration, quantity: str | None = None) -> tuple[float, ...]:
+    """The calibrated levels at which every peak's constant is finite, for ``quantity``
+    (default: every quantity): a level needs ⌈(n+1)·level⌉ ≤ n scores at every peak."""
     levels = sorted({a for q in calibration.time.values() for a in q})
+    qs = tuple(calibration.peaks) if quantity is None else (quantity,)
     return tuple(
         a
         for a in levels
         if all(
-            math.isfinite(calibration.peak_constant(q, k, a))
-            for q in calibration.peaks
+            q in calibration.peaks and math.isfinite(calibration.peak_constant(q, k, a))
+            for q in qs
             for k in range(1, N_PEAKS + 1)
         )
     )

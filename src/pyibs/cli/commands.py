@@ -576,7 +576,9 @@ def _lab_parser(sub) -> None:
         help="s of record after the trigger the job uses (default 0.05)",
     )
     p.add_argument("--binary", action="store_true", help="UFF: binary 58b")
-    recipe_flags.recipe_argument(p, "the job leaves delay and bandwidth to it", default="paper")
+    recipe_flags.recipe_argument(
+        p, "the job leaves delay, record length and bandwidth to it", default="paper"
+    )
     _common(p, _lab_export)
 
 

@@ -170,7 +170,10 @@ def _table_keys(job: Job) -> dict[str, object]:
         "job.delay": job.delay,
         "preprocess.pretrigger": job.preprocess.pretrigger,
         "preprocess.record_length": job.preprocess.record_length,
-        "bandwidth.mode": job.bandwidth.mode,
+        # downsampling by 1 returns the records unchanged (filtering.downsample)
+        "bandwidth.mode": "original"
+        if job.bandwidth.factor == 1 and job.bandwidth.mode == "downsample"
+        else job.bandwidth.mode,
         "bandwidth.factor": job.bandwidth.factor,
         "irf.integrate": bool(job.irf.integrate and job.quantity == "acceleration"),
     }
@@ -183,6 +186,18 @@ def calibration_check(job: Job, target: Mapping[str, object]) -> tuple[bool, str
     predictions' errors only."""
     if job.vpt is not None:
         return False, "a job at virtual points couples transformed IRFs"
+    pre, dp = job.preprocess, Preprocess()
+    for f in dataclasses.fields(Preprocess):
+        if f.name in ("pretrigger", "record_length"):  # recipe keys, compared below
+            continue
+        if getattr(pre, f.name) != getattr(dp, f.name):
+            have, want = getattr(pre, f.name), getattr(dp, f.name)
+            return False, f"preprocess.{f.name} = {have!r} (the recipe's: {want!r})"
+    if not job.load.process:
+        return False, "load.process = false (the recipe's load is processed as the records)"
+    for pair in job.interface:
+        if pair.joint is not None:
+            return False, f"a joint at the interface pair {pair.a} – {pair.b}"
     irf, d = job.irf, IRFSettings()
     for key in ("method", "form", "n_samples", "duration", "regularization", "n_averages", "tail"):
         if getattr(irf, key) != getattr(d, key):

@@ -82,11 +82,9 @@ def parse_uncertainty(data, source: str) -> UncertaintySettings:
     if "resamples" in data and method != "bootstrap":
         fail("resamples", f'is for method = "bootstrap" only (method = {method!r})')
     if method == "conformal":
-        levels = sorted(
-            set.intersection(
-                *(set(finite_levels(load_calibration(recipe=r))) for r in CALIBRATED_RECIPES)
-            )
-        )
+        # the default recipe's levels; another recipe or quantity without a finite band
+        # at a level gets no band, with a note (band_record)
+        levels = sorted(finite_levels(load_calibration(recipe=CALIBRATED_RECIPES[0])))
         if not any(abs(level - a) < 1e-9 for a in levels):
             fail(
                 "level",
@@ -107,7 +105,13 @@ def job_band(job, coupled, recipe: dict | None = None) -> Band | None:
     recipe = recipe or {}
     if not recipe.get("calibrated", False):
         return None
-    return calibrated_band(coupled, job.load.dof, recipe=recipe["name"], level=settings.level)
+    cal = load_calibration(recipe=recipe["name"])
+    if settings.level not in finite_levels(cal, coupled.quantity):
+        return None  # too few stable calibration predictions: said by band_record
+    band = calibrated_band(
+        coupled, job.load.dof, recipe=recipe["name"], level=settings.level, calibration=cal
+    )
+    return band
 
 
 def _comparison(result, band: Band):
@@ -128,12 +132,27 @@ def _no_band_reason(result, settings) -> str:
     if not result.coupled.stable:
         return "the coupling diverged: no band for a prediction that is not valid"
     recipe = (result.info or {}).get("recipe", {})
+    name, differs = recipe.get("name", "?"), recipe.get("differs")
+    if recipe.get("calibrated"):  # calibrated, but too few stable calibration predictions
+        return (
+            f"the {name} recipe's calibration holds too few stable {result.coupled.quantity} "
+            f"predictions for a finite {settings.level:.0%} band at every peak"
+        )
+    if result.job.vpt is not None:
+        return (
+            "a job at virtual points couples transformed IRFs, which no calibration "
+            'describes; [uncertainty] method = "bootstrap" gives the impact scatter'
+        )
+    advice = (
+        "state the recipe's value"
+        if name == "paper"
+        else "remove that key from the job file to let the recipe decide"
+    )
     return (
         "the calibrated band describes the errors of predictions processed exactly as "
-        f"the recipe {recipe.get('name', '?')!r} processes them, and this job differs: "
-        f"{recipe.get('differs') or 'its settings'}. Remove that key to let the recipe "
-        'decide, or ask for the impact bootstrap ([uncertainty] method = "bootstrap"), '
-        "which covers impact scatter only"
+        f"the {name} recipe processes them, and this job differs: {differs or 'its settings'}. "
+        f'To get the band, {advice}; [uncertainty] method = "bootstrap" gives the impact '
+        "scatter only"
     )
 
 

@@ -174,7 +174,8 @@ def job_toml(
     settings = _settings(quantity, rec)
     header = _header(experiment, quantity, name, recipe)
     if recipe == "recommended":  # the keys the recipe decides are left to it
-        settings = settings.replace(f"record_length = {rec!r}\n", "")
+        if record_length is None:  # a record length asked for is kept
+            settings = settings.replace(f"record_length = {rec!r}\n", "")
         settings = settings.replace('[bandwidth]\nmode = "original"\n\n', "")
     return "\n".join(
         [
