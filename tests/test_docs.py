@@ -22,10 +22,10 @@ those (``pip install``, ``pytest`` / ``.ci/run``, ``ruff``, ``python benchmarks/
 the marker cannot hide any other command.
 
 **Substitutions** (:data:`SUBSTITUTIONS`), the only changes made to a block before it
-runs: ``pyibs demo`` runs with ``--quick --no-figures`` (the full study takes 35 s on an
-idle 2-core machine, minutes under load; ``tests/test_cli.py`` already runs ``demo
---quick`` with its figures). Everything else, export sizes included, runs as written: the
-documents use small exports.
+runs: ``pyibs demo`` runs with ``--quick --no-figures --workers 2`` (the full study
+takes 43 s on an idle 2-core machine, minutes under load; ``tests/test_cli.py`` already
+runs ``demo --quick`` with its figures). Everything else, export sizes included, runs as
+written: the documents use small exports.
 
 **Checks** (:data:`CHECKS`) after some blocks look at what the block wrote; the
 tutorial's ``identify`` / ``couple`` block must reproduce the job's ``irf_S1.npz``,
@@ -74,9 +74,10 @@ SKIPPABLE = {
 SUBSTITUTIONS = (
     (
         re.compile(r"^(\s*pyibs demo)\b(?![^#\n]*--quick)", re.MULTILINE),
-        r"\1 --quick --no-figures",
-        "the full demo is the paper's whole study (35 s idle, minutes under load); --quick is "
-        "the same code on a reduced grid, and its figures (8 s more) are tests/test_cli.py's",
+        r"\1 --quick --no-figures --workers 2",
+        "the full demo is the paper's whole study (43 s idle, minutes under load); --quick is "
+        "the same code on a reduced grid, on both cores (the same results as on one), and its "
+        "figures (8 s more) are tests/test_cli.py's",
     ),
 )
 

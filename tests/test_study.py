@@ -35,7 +35,8 @@ FIELDS = {
 
 @pytest.fixture(scope="module")
 def quick():
-    return run_paper_study(StudyConfig.quick(), lab_config=LAB, seed=3)
+    # two worker processes: the same records as one (tests/test_execution.py)
+    return run_paper_study(StudyConfig.quick(), lab_config=LAB, seed=3, workers=2)
 
 
 def test_paper_grid_has_the_papers_cases():
