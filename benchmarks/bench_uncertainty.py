@@ -152,28 +152,25 @@ def case_task(inputs, params, seed):
     return out
 
 
-def evaluate(set_name: str, jobs: int) -> tuple[list, list]:
+def evaluate(set_name: str, jobs: int) -> tuple[list, list, list]:
+    """The set's scenarios, the recommended recipe's rows and the paper recipe's."""
     scenarios = scenario_set(set_name)
     print(f"set {set_name}: {len(scenarios)} scenarios, hash {set_hash(set_name)}", flush=True)
     run_tasks(br.simulate_task, scenarios, jobs=jobs, label=lambda s: s.name)
     cases = [(s, q) for s in scenarios for q in br.QUANTITIES if q in s.quantities]
     code, mcode = br.rules_hash(), method_hash()
-    sweep = run_tasks(
-        case_task,
-        [(s, q, code, mcode) for s, q in cases],
-        jobs=jobs,
-        store=CACHE / "uncertainty",
-        progress=br._progress("bands"),
-        label=lambda c: f"{c[0].name} {c[1]}",
-    )
-    papers = run_tasks(
-        paper_task,
-        [(s, q, code, mcode) for s, q in cases],
-        jobs=jobs,
-        store=CACHE / "uncertainty",
-        progress=br._progress("paper recipe"),
-        label=lambda c: f"{c[0].name} {c[1]}",
-    )
+
+    def sweep_of(task, what: str):
+        return run_tasks(
+            task,
+            [(s, q, code, mcode) for s, q in cases],
+            jobs=jobs,
+            store=CACHE / "uncertainty",
+            progress=br._progress(what),
+            label=lambda c: f"{c[0].name} {c[1]}",
+        )
+
+    sweep, papers = sweep_of(case_task, "bands"), sweep_of(paper_task, "paper recipe")
     rows, paper_rows = [], []
     for (s, q), o, op in zip(cases, sweep.outcomes, papers.outcomes, strict=True):
         for out, x in ((rows, o), (paper_rows, op)):
