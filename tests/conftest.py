@@ -1,8 +1,12 @@
-"""Shared fixtures: the paper's rods as finite-element parts with Newmark IRFs."""
+"""Shared fixtures: the paper's rods as finite-element parts with Newmark IRFs, and the
+suite's one quick demo."""
 
 from __future__ import annotations
 
+import contextlib
+import io
 import json
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -37,6 +41,40 @@ def rng():
     return np.random.default_rng(20261214)
 
 
+# -------------------------------------------------------------------- the quick demo
+#: The one run of ``pyibs demo --quick`` per pytest run (issue 25), with its figures:
+#: ``tests/test_cli.py`` checks what it printed and wrote, ``tests/test_docs.py`` gives
+#: its folder to the README's ``pyibs demo`` block, and ``tests/test_study.py`` reads
+#: the quick study it ran (``StudyConfig.quick()``, ``LabConfig(duration=0.1)``). Seed
+#: 3 is the study tests' former seed; test_cli ran seed 2 and the docs test seed 0
+#: before, and none of their assertions depends on the seed (they check the report's
+#: sections, the files and the records' consistency, not values).
+QUICK_DEMO_SEED = 3
+QUICK_DEMO_ARGS = ("demo", "--quick", "--seed", str(QUICK_DEMO_SEED), "--workers", "2")
+
+
+@dataclass(frozen=True)
+class QuickDemo:
+    """What the shared quick demo made: exit status, stdout, output folder, the study."""
+
+    status: int
+    printed: str
+    out: Path
+    study: object
+
+
+@pytest.fixture(scope="session")
+def quick_demo(tmp_path_factory) -> QuickDemo:
+    """``pyibs demo --quick --seed 3 --workers 2`` run once, in-process (slow: ~25 s)."""
+    from pyibs.cli.main import invoke
+
+    out = tmp_path_factory.mktemp("quick-demo") / "pyibs-demo"
+    printed = io.StringIO()
+    with contextlib.redirect_stdout(printed):
+        run = invoke([*QUICK_DEMO_ARGS, "--out", str(out)])
+    return QuickDemo(run.status, printed.getvalue(), out, run.study)
+
+
 # ------------------------------------------------------------------ tolerance policy
 # The one round-off policy of the suite lives in tests/tolerance.py; these hooks give
 # every test its checker and print the headroom of the tightest sites after a run.
@@ -55,3 +93,16 @@ def pytest_terminal_summary(terminalreporter):
     HEADROOM_FILE.parent.mkdir(exist_ok=True)
     HEADROOM_FILE.write_text(json.dumps(tolerance.RECORDS))
     terminalreporter.write_line(tolerance.headroom_report())
+
+
+def pytest_collection_modifyitems(config, items):
+    """Every check judged by the round-off policy (the ``roundoff`` fixture) is
+    round-off-sensitive; tests that assert exact counts or decisions from floats carry
+    the marker themselves (``@pytest.mark.roundoff``). Tests on the shared quick demo
+    are slow; others over 5 s carry ``@pytest.mark.slow`` themselves."""
+    for item in items:
+        names = getattr(item, "fixturenames", ())
+        if "roundoff" in names:
+            item.add_marker(pytest.mark.roundoff)
+        if "quick_demo" in names:  # the shared quick demo runs for ~25 s first
+            item.add_marker(pytest.mark.slow)

@@ -1,5 +1,6 @@
 """Synthetic measurement files for the recipes' job tests (numpy only: the same files
-on every commit, so that a job's results can be compared across commits)."""
+on every commit, so that a job's results can be compared across commits within the
+round-off policy of tests/tolerance.py)."""
 
 from __future__ import annotations
 
@@ -93,18 +94,3 @@ def write_files(folder, recipe: str | None = None) -> Path:
     job = folder / "job.toml"
     job.write_text(JOB.format(recipe=line), encoding="utf-8")
     return job
-
-
-def fingerprint(result) -> dict:
-    """Exact digests of a job's numbers: IRFs, coupled responses, interface forces."""
-    import hashlib
-
-    def digest(a) -> str:
-        return hashlib.sha256(np.ascontiguousarray(a, dtype=float).tobytes()).hexdigest()[:16]
-
-    out = {f"irf {k}": digest(h.data) for k, h in sorted(result.irfs.items())}
-    for k, y in sorted(result.coupled.responses.items()):
-        out[f"response {k}"] = digest(y)
-    out["interface forces"] = digest(result.coupled.interface_forces)
-    out["peaks"] = [int(c.score.peaks) for c in result.comparisons]
-    return out

@@ -134,6 +134,7 @@ def test_store_resumes_a_bootstrap(job, tmp_path):
     assert np.array_equal(again.samples[dof][:4], first.samples[dof])
 
 
+@pytest.mark.slow
 def test_cli_run_with_bootstrap_writes_band_and_table(job, tmp_path, capsys):
     out = tmp_path / "out"
     assert main(["run", str(job.source), "--out", str(out), "--bootstrap", "6"]) == 0

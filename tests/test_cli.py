@@ -8,12 +8,16 @@ import pytest
 from pyibs.cli import main
 from pyibs.study.ablation import committed_ablation
 
+from conftest import QUICK_DEMO_SEED
+
 
 @pytest.mark.slow
-def test_demo_quick_writes_report_results_and_figures(tmp_path, capsys):
-    out = tmp_path / "demo"
-    assert main(["demo", "--quick", "--out", str(out), "--seed", "2", "--workers", "2"]) == 0
-    printed = capsys.readouterr().out
+def test_demo_quick_writes_report_results_and_figures(quick_demo):
+    """The suite's one quick demo (tests/conftest.py: ``pyibs demo --quick --seed 3
+    --workers 2``, in-process through :func:`pyibs.cli.main.invoke`, as ``main`` runs it)."""
+    out = quick_demo.out
+    assert quick_demo.status == 0
+    printed = quick_demo.printed
     assert "Full measurement bandwidth" in printed and "Delay 1" in printed
     report = (out / "report.md").read_text(encoding="utf-8")
     assert report.startswith("# pyibs demo")
@@ -27,7 +31,8 @@ def test_demo_quick_writes_report_results_and_figures(tmp_path, capsys):
     assert re.search(r"This run's 6 cells against .* equal in \d of 6 for seed 0, ", ablation)
     assert report.index("(ablation)") > report.index("### Against the paper")
     data = json.loads((out / "results.json").read_text())
-    assert data["meta"]["seed"] == 2 and len(data["cases"]) == data["meta"]["n_cases"]
+    assert data["meta"]["seed"] == QUICK_DEMO_SEED
+    assert len(data["cases"]) == data["meta"]["n_cases"]
     pngs = sorted(p.name for p in (out / "figures").glob("*.png"))
     assert "ibs_aluminium_steel.png" in pngs and "irf_start.png" in pngs
     assert len(pngs) >= 8

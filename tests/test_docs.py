@@ -22,10 +22,11 @@ those (``pip install``, ``pytest`` / ``.ci/run``, ``ruff``, ``python benchmarks/
 the marker cannot hide any other command.
 
 **Substitutions** (:data:`SUBSTITUTIONS`), the only changes made to a block before it
-runs: ``pyibs demo`` runs with ``--quick --no-figures --workers 2`` (the full study
-takes 43 s on an idle 2-core machine, minutes under load; ``tests/test_cli.py`` already
-runs ``demo --quick`` with its figures). Everything else, export sizes included, runs as
-written: the documents use small exports.
+runs: a bare ``pyibs demo`` gets the output folder of the suite's one quick demo
+(``tests/conftest.py``: ``pyibs demo --quick --seed 3 --workers 2``, run once per pytest
+run, in-process, and checked by ``tests/test_cli.py``; the full study takes 43 s on an
+idle 2-core machine, minutes under load). Everything else, export sizes included, runs
+as written: the documents use small exports.
 
 **Checks** (:data:`CHECKS`) after some blocks look at what the block wrote; the
 tutorial's ``identify`` / ``couple`` block must reproduce the job's ``irf_S1.npz``,
@@ -44,6 +45,7 @@ import stat
 import subprocess
 import sys
 import traceback
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -70,14 +72,17 @@ SKIPPABLE = {
     "format": re.compile(r"^ruff (format|check)\b"),
     "benchmark": re.compile(r"^python benchmarks/\w+\.py\b"),
 }
+#: The environment variable naming the folder of the suite's one quick demo.
+SHARED_DEMO = "PYIBS_TEST_QUICK_DEMO"
 #: (pattern, replacement, why): the only edits made to a block before it runs.
 SUBSTITUTIONS = (
     (
-        re.compile(r"^(\s*pyibs demo)\b(?![^#\n]*--quick)", re.MULTILINE),
-        r"\1 --quick --no-figures --workers 2",
-        "the full demo is the paper's whole study (43 s idle, minutes under load); --quick is "
-        "the same code on a reduced grid, on both cores (the same results as on one), and its "
-        "figures (8 s more) are tests/test_cli.py's",
+        re.compile(r"^(\s*)pyibs demo(?=\s*(#|$))", re.MULTILINE),
+        rf'\1mkdir -p pyibs-demo && cp -R "${SHARED_DEMO}"/. pyibs-demo/',
+        "the full demo is the paper's whole study (43 s idle, minutes under load); the "
+        "block gets the output of the suite's one quick demo (tests/conftest.py: pyibs demo "
+        "--quick --seed 3 --workers 2, the same code on a reduced grid, run once per pytest "
+        "run and checked by tests/test_cli.py)",
     ),
 )
 
@@ -204,6 +209,7 @@ class Session:
     document: str
     cwd: Path
     env: dict
+    shared_demo: Callable[[], Path]  # the quick demo's folder (run when first asked)
     done: dict = field(default_factory=dict)  # index -> None (ok) or failure text
 
     def run_until(self, index: int) -> None:
@@ -218,6 +224,9 @@ class Session:
         if block.language == "text" or block.skip_reasons:
             return None
         code = substituted(block.code)
+        env = self.env
+        if SHARED_DEMO in code:
+            env = {**env, SHARED_DEMO: str(self.shared_demo())}
         if block.language == "toml":
             shown = tomllib.loads(code)
             exported = self.cwd / "data" / "job.toml"
@@ -232,7 +241,7 @@ class Session:
         proc = subprocess.run(
             cmd,
             cwd=self.cwd,
-            env=self.env,
+            env=env,
             capture_output=True,
             text=True,
             timeout=TIMEOUT,
@@ -267,13 +276,22 @@ def _bin_folder(tmp: Path) -> Path:
 
 
 @pytest.fixture(scope="module")
-def sessions(tmp_path_factory):
+def sessions(tmp_path_factory, request):
     bin_dir = _bin_folder(tmp_path_factory.mktemp("bin"))
     env = dict(os.environ, MPLBACKEND="Agg")
     env["PATH"] = f"{bin_dir}{os.pathsep}{env.get('PATH', '')}"
-    return {d: Session(d, tmp_path_factory.mktemp(Path(d).stem), env) for d in DOCUMENTS}
+
+    def shared_demo() -> Path:
+        demo = request.getfixturevalue("quick_demo")
+        assert demo.status == 0, "the suite's quick demo failed (tests/test_cli.py says how)"
+        return demo.out
+
+    return {
+        d: Session(d, tmp_path_factory.mktemp(Path(d).stem), env, shared_demo) for d in DOCUMENTS
+    }
 
 
+@pytest.mark.slow  # the documents' blocks run as scripts, in order (several over 5 s)
 @pytest.mark.parametrize("block", ALL, ids=[b.id for b in ALL])
 def test_block_runs_as_written(block, sessions):
     session = sessions[block.document]

@@ -53,6 +53,7 @@ def test_acceleration_limit(capsys):
     assert "LM-FBS" in capsys.readouterr().out
 
 
+@pytest.mark.slow
 def test_frame_job_at_virtual_points(tmp_path, capsys):
     """The 3-D job example: records and a position table written as files, `pyibs run`
     through the job's [vpt] table, then `pyibs fbs-check` on the same IRFs and load. On

@@ -239,6 +239,7 @@ def _study_records(result) -> list[dict]:
     return [{k: v for k, v in r.items() if not k.endswith("time_s")} for r in result.records()]
 
 
+@pytest.mark.slow
 def test_study_grid_through_the_execution_layer(tmp_path, dask_client, monkeypatch):
     import pyibs.study.runner as runner
     from pyibs.lab import LabConfig

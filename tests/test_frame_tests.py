@@ -113,6 +113,7 @@ def test_bad_input_names_the_value(setup):
         ft.instrument(model, {}, [], [], material=part.material, rayleigh=(-1, 0))
 
 
+@pytest.mark.slow
 def test_demo_frame_case_writes_its_section(tmp_path, capsys):
     """``pyibs demo --case frame --quick``: both laboratories, the report section, the
     summary; on the idealised records IBS and LM-FBS on the same IRFs agree and the

@@ -4,9 +4,14 @@ Files are written both by pyibs and directly by pyuff (as an analyser would), so
 reader is checked against records that pyibs's writer did not produce.
 """
 
+import contextlib
+import gc
+import os
+import re
 import signal
 import sys
 import warnings
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -369,33 +374,92 @@ def test_impact_missing_a_channel_is_an_error_not_a_series(tmp_path):
         io.read_uff_series(path)
 
 
-@pytest.mark.skipif(not hasattr(signal, "setitimer"), reason="needs POSIX interval timers")
-def test_ctrl_c_while_pyuff_parses_is_an_interrupt_not_a_bad_file(tmp_path):
-    """pyuff's bare ``except:`` turns a KeyboardInterrupt into ``Exception`` (and its
-    scan of the data set types drops it: the data set would vanish); the reader passes
-    the interrupt on. A timer sends SIGINT, as Ctrl-C does, into real reads at growing
-    delays until one lands inside pyuff (about 90 % of the read time is spent there)."""
-    path = tmp_path / "big.uff"
-    analyser_file(path, n_impacts=2, n=4096)
+class _InterruptAt:
+    """A trace function that sends SIGINT, as Ctrl-C does, at the ``at``-th line event in
+    pyuff's code, or only counts (``at`` None).
 
-    def interrupt(sig, frame):
-        signal.raise_signal(signal.SIGINT)
+    The point is chosen, not timed: the same read is interrupted at the same place on an
+    idle and on a loaded machine. The signal goes through the process's SIGINT handler
+    like a real Ctrl-C (held back where the reader defers interrupts).
+    """
 
-    old = signal.signal(signal.SIGALRM, interrupt)
-    old_int = signal.signal(signal.SIGINT, signal.default_int_handler)
-    inside = 0
+    def __init__(self, at: int | None = None):
+        self.at, self.seen, self.where = at, 0, None
+        self.first: dict[str, int] = {}  # each line pyuff ran → its first event
+
+    def __call__(self, frame, event, arg):
+        if not str(frame.f_globals.get("__name__", "")).startswith("pyuff"):
+            return None
+        return self._line
+
+    def _line(self, frame, event, arg):
+        if event == "line":
+            self.seen += 1
+            here = f"{frame.f_code.co_name}:{frame.f_lineno}"
+            self.first.setdefault(here, self.seen)
+            if self.seen == self.at:
+                self.where = f"{frame.f_code.co_name}:{frame.f_lineno}"
+                signal.raise_signal(signal.SIGINT)
+        return self._line
+
+
+def _open_handles(path) -> list[str]:
+    fds = Path("/proc/self/fd")
+    out = []
+    for fd in fds.iterdir():
+        with contextlib.suppress(OSError):
+            if os.readlink(fd) == str(path):
+                out.append(fd.name)
+    return out
+
+
+def _pyuff_lines_after_open() -> set[int]:
+    """Source lines of pyuff right after each of its ``open(...)`` calls: the window
+    where an interrupt used to leave the file open."""
+    import inspect
+
+    import pyuff.pyuff as module
+
+    lines, start = inspect.getsourcelines(module)
+    return {start + k + 1 for k, text in enumerate(lines) if re.search(r"fh = open\(", text)}
+
+
+@pytest.mark.skipif(not Path("/proc/self/fd").is_dir(), reason="lists open files in /proc")
+def test_ctrl_c_anywhere_in_pyuff_is_an_interrupt_and_leaves_no_file_open(tmp_path):
+    """pyuff's bare ``except:`` turns a KeyboardInterrupt into ``Exception`` (and its scan
+    of the data set types drops it: the data set would vanish), and an interrupt between
+    its ``open`` and its ``try`` left the file to the garbage collector. Interrupted at
+    every line pyuff runs for a small file (each at its first run, the line after each
+    ``open`` included), the reader raises KeyboardInterrupt, never "cannot read", and no
+    handle stays open."""
+    path = tmp_path / "small.uff"
+    analyser_file(path, n_impacts=1, n=16)
+    count = _InterruptAt()
+    sys.settrace(count)
     try:
-        for delay in (0.002, 0.004, 0.006, 0.008, 0.01, 0.012):
-            signal.setitimer(signal.ITIMER_REAL, delay)
+        io.read(path)
+    finally:
+        sys.settrace(None)
+    assert len(count.first) > 50  # pyuff ran; each line it ran is a chosen point
+    places = set()
+    old_int = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        for at in sorted(count.first.values()):
+            tracer = _InterruptAt(at)
+            sys.settrace(tracer)
             try:
                 io.read(path)
-            except KeyboardInterrupt as exc:  # never a ValueError "cannot read"
-                inside += exc.__context__ is not None  # converted from pyuff's Exception
+            except KeyboardInterrupt:
+                sys.settrace(None)
+                left = _open_handles(path)
+                assert not left, f"file left open after an interrupt at {tracer.where}"
+            else:
+                raise AssertionError(f"the interrupt at {tracer.where} was lost")
             finally:
-                signal.setitimer(signal.ITIMER_REAL, 0)
-            if inside:
-                break
+                sys.settrace(None)
+            places.add(tracer.where)
     finally:
-        signal.signal(signal.SIGALRM, old)
         signal.signal(signal.SIGINT, old_int)
-    assert inside
+    gc.collect()  # a handle left to the collector would warn here (warnings are errors)
+    hit = {int(w.rsplit(":", 1)[1]) for w in places if w.startswith("_read_set:")}
+    assert hit & _pyuff_lines_after_open(), "the old leak's window was never interrupted"

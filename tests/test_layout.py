@@ -12,6 +12,7 @@ The layering rules are read from the source (AST), deferred imports included:
 """
 
 import ast
+import functools
 import importlib
 import importlib.util
 import warnings
@@ -86,6 +87,12 @@ def _modules() -> dict[str, Path]:
 MODULES = _modules()
 
 
+@functools.cache
+def _nodes(name: str) -> tuple[ast.AST, ...]:
+    """Every node of module ``name``'s syntax tree, parsed once for all the checks."""
+    return tuple(ast.walk(ast.parse(MODULES[name].read_text(encoding="utf-8"))))
+
+
 def _is_package(name: str) -> bool:
     return MODULES[name].name == "__init__.py"
 
@@ -93,8 +100,7 @@ def _is_package(name: str) -> bool:
 def _imports(name: str):
     """``(target module, imported name or None, line)`` of every import in ``name``."""
     package = name if _is_package(name) else name.rpartition(".")[0]
-    tree = ast.parse(MODULES[name].read_text(encoding="utf-8"))
-    for node in ast.walk(tree):
+    for node in _nodes(name):
         if isinstance(node, ast.Import):
             for alias in node.names:
                 yield alias.name, None, node.lineno
@@ -190,12 +196,12 @@ def test_no_private_names_imported_across_modules():
     assert bad == []
 
 
+@functools.cache
 def _module_aliases(name: str) -> dict[str, str]:
     """Names bound to pyibs modules by the imports of ``name``: alias → module."""
     package = name if _is_package(name) else name.rpartition(".")[0]
-    tree = ast.parse(MODULES[name].read_text(encoding="utf-8"))
     out = {}
-    for node in ast.walk(tree):
+    for node in _nodes(name):
         if isinstance(node, ast.ImportFrom) and node.module != "__future__":
             base = (
                 importlib.util.resolve_name("." * node.level + (node.module or ""), package)
@@ -227,8 +233,7 @@ def test_no_private_attributes_of_other_modules():
     bad = []
     for name in MODULES:
         aliases = _module_aliases(name)
-        tree = ast.parse(MODULES[name].read_text(encoding="utf-8"))
-        for node in ast.walk(tree):
+        for node in _nodes(name):
             if not (
                 isinstance(node, ast.Attribute)
                 and node.attr.startswith("_")

@@ -5,7 +5,7 @@ import pytest
 
 from pyibs import metrics as m
 
-from tolerance import formula_bound, rel_err
+from tolerance import formula_bound, rel_err, score_margin
 
 DT = 1e-5
 N = 400  # 4 ms window
@@ -22,6 +22,18 @@ def pulse_train(n=N, heights=None, shift=0.0, width=2.5e-5):
     for k, (c, h) in enumerate(zip(centres, heights, strict=True)):
         y += (-1) ** k * h * np.exp(-0.5 * ((t - c - shift) / width) ** 2)
     return y
+
+
+#: Round-off of a constructed pulse train: 8 Gaussians of 6 roundings each (exp and the
+#: quotient differ in the last bits between SIMD kernels), made on two machines.
+SIGNAL_BOUND = formula_bound(8 * 6, computations=2)
+
+
+def holds_anywhere(roundoff, reference, prediction, **kw):
+    """The count asserted after this is no knife edge: every comparison of the score lies
+    farther from its threshold than the signals' round-off (tests/tolerance.py)."""
+    margin = score_margin(reference, prediction, DT, time_tol=TOL, **kw)
+    roundoff.margin(margin, SIGNAL_BOUND, "score")
 
 
 def force(n=N, peak=100.0):
@@ -43,29 +55,30 @@ def test_reference_peaks_are_the_constructed_pulses():
     np.testing.assert_array_equal(ext.kinds, [1, -1] * 4)
 
 
-def test_exact_prediction_predicts_every_peak():
+def test_exact_prediction_predicts_every_peak(roundoff):
     ref = pulse_train()
-    s = m.score(
-        ref, ref, DT, time_tol=TOL, interface_force=coupled_lambda(), applied_force=force()
-    )
+    kw = {"interface_force": coupled_lambda(), "applied_force": force()}
+    s = m.score(ref, ref, DT, time_tol=TOL, **kw)
+    holds_anywhere(roundoff, ref, ref, **kw)
     assert (s.outcome, s.peaks, s.peaks_15, s.n_reference_peaks) == ("peaks", 8, 8, 8)
     assert not s.initial_peak_wrong
     assert s.error_rms == 0 and s.error_max == 0
     assert s.symbol == "✓✓✓✓+"
 
 
-def test_amplitude_tolerance_ends_the_count_at_the_first_miss():
+def test_amplitude_tolerance_ends_the_count_at_the_first_miss(roundoff):
     ref = pulse_train()
     heights = np.ones(8)
     heights[2] = 1.12  # 12 % off: outside ±10 %, inside ±15 %
     heights[5] = 1.3  # outside both
     s = m.score(ref, pulse_train(heights=heights), DT, time_tol=TOL)
+    holds_anywhere(roundoff, ref, pulse_train(heights=heights))
     assert s.peaks == 2
     assert s.peaks_15 == 5
     assert s.matched == (True, True, False, True, True, False, True, True)
 
 
-def test_time_tolerance_is_enforced():
+def test_time_tolerance_is_enforced(roundoff):
     ref = pulse_train()
     late = pulse_train(shift=2 * TOL)
     s = m.score(ref, late, DT, time_tol=TOL)
@@ -74,6 +87,7 @@ def test_time_tolerance_is_enforced():
     assert s.symbol == "O¹"
     near = m.score(ref, pulse_train(shift=0.5 * TOL), DT, time_tol=TOL)
     assert near.peaks == 8
+    holds_anywhere(roundoff, ref, pulse_train(shift=0.5 * TOL))
 
 
 def test_divergence_before_the_first_peak_is_unstable():
@@ -93,13 +107,14 @@ def test_a_stopped_coupling_before_the_first_peak_is_unstable():
     assert m.score(ref, pred, DT, time_tol=TOL, n_valid=5).outcome == "unstable"
 
 
-def test_later_divergence_only_ends_the_count():
+def test_later_divergence_only_ends_the_count(roundoff):
     ref = pulse_train()
     t = np.arange(N) * DT
     onset = 0.2e-3 + 3.5 * T_RETURN / 2  # between the 4th and 5th peak
     pred = ref + np.where(t > onset, 1e-3 * np.exp((t - onset) / 1e-5), 0.0)
     s = m.score(ref, pred, DT, time_tol=TOL)
     assert (s.outcome, s.peaks) == ("peaks", 4)
+    holds_anywhere(roundoff, ref, np.where(t > onset, 0.0, pred))  # the 4 peaks before it
     assert s.diverged_at == pytest.approx(onset, abs=0.2e-3)
 
 
@@ -251,3 +266,12 @@ def test_long_pulse_displacement_is_scored_in_the_elastic_frame():
     assert light.peaks < s.peaks
     with pytest.raises(ValueError, match="rigid_body"):
         m.score(y, y, dt, time_tol=tol, quantity="displacement", rigid_body=rigid[:-1])
+
+
+def test_a_count_on_a_knife_edge_is_caught():
+    """The margin check fails where the count could flip: a peak 10 % off, exactly at the
+    tolerance, is counted or not by the last bit of its amplitude."""
+    ref = pulse_train()
+    heights = np.ones(8)
+    heights[2] = 1.1
+    assert score_margin(ref, pulse_train(heights=heights), DT, time_tol=TOL) < SIGNAL_BOUND

@@ -1,4 +1,4 @@
-"""Recipes (issue 17): the paper recipe reproduces main at 130e2ce bit for bit, jobs and
+"""Recipes (issue 17): the paper recipe reproduces main at 130e2ce within round-off, jobs and
 :func:`pyibs.predict` default to the recommended recipe, whose decisions are recorded."""
 
 from __future__ import annotations
@@ -13,47 +13,64 @@ import pytest
 import pyibs
 from pyibs import ImpactTest, recipes
 from pyibs.job import load_job, run_job
-from recipe_files import fingerprint, series, write_files
+from recipe_files import series, write_files
 
 DATA = Path(__file__).parent / "data"
 
-#: Digests of the synthetic job (tests/recipe_files.py, no recipe key) as run by main at
-#: commit 130e2ce (the house issue's closing commit): `git worktree add /work/h17-base
-#: 130e2ce`, then `PYTHONPATH=/work/h17-base/src:tests python -c "...run_job(load_job(
-#: write_files(dir)), write=False)...fingerprint(result)"`.
-AT_130E2CE = {
-    "irf S1": "3bb27498b942a1f8",
-    "irf S2": "0d11cba2ef035a5f",
-    "response S1:1": "bbe00616f1a539be",
-    "response S1:2": "80fa8a594ce7d946",
-    "response S2:1": "2a954bd92c34b523",
-    "response S2:2": "12a148f7a02f120e",
-    "interface forces": "d98b81c12bc8b05a",
-    "peaks": [2, 2],
-}
+#: The commit whose paper-recipe results ``tests/data/recipe_paper_130e2ce.npz`` holds (the
+#: house issue's closing commit). The file was made there, from the repository root::
+#:
+#:     git worktree add ../h25-130e2ce 130e2ce
+#:     PYTHONPATH=../h25-130e2ce/src:tests python tests/data/make_recipe_paper_130e2ce.py
+#:
+#: It holds the coupled responses and multipliers (``S1_1`` … ``lam``) and the IRFs
+#: (``irf_S1``, ``irf_S2``, shape (outputs, inputs, samples)) of the synthetic job
+#: (tests/recipe_files.py, no recipe key). They are compared within the round-off policy
+#: (tests/tolerance.py), never by digest: another machine's SIMD kernels give other last
+#: bits.
+AT_130E2CE = DATA / "recipe_paper_130e2ce.npz"
 
 
 def test_paper_job_reproduces_130e2ce(tmp_path, roundoff):
-    """The paper recipe's IRFs are bit for bit those of 130e2ce; its coupled responses
-    and multipliers agree with 130e2ce's (``tests/data/recipe_paper_130e2ce.npz``) to
-    the coupling's round-off: the coupling was made faster since (convolutions of the
-    needed rows and columns only, issue 19), which reorders its sums."""
-    from tolerance import coupling_condition, rel_err, roundoff_bound
+    """The paper recipe's IRFs and its coupled responses agree with those of 130e2ce to
+    round-off: the IRFs within the time-domain estimator's bound (κ of its normal
+    matrix, as ``test_estimation`` bounds it), the responses within the coupling's (the
+    coupling was made faster since, issue 19, which reorders its sums). Both sides are
+    float64 computations, made on different machines (``computations=2``)."""
+    from tolerance import (
+        comparison_margin,
+        coupling_condition,
+        normal_condition,
+        rel_err,
+        roundoff_bound,
+    )
 
     result = run_job(load_job(write_files(tmp_path, "paper")), write=False)
-    got = fingerprint(result)
-    assert {k: got[k] for k in ("irf S1", "irf S2", "peaks")} == {
-        k: AT_130E2CE[k] for k in ("irf S1", "irf S2", "peaks")
-    }
+    # 130e2ce scored 2 peaks at both DOFs: a count that holds on any machine only while
+    # every comparison behind it is farther from its threshold than the round-off
+    assert [c.score.peaks for c in result.comparisons] == [2, 2]
     rec = result.info["recipe"]
     assert {k: rec[k] for k in ("name", "decisions")} == {"name": "paper", "decisions": []}
-    old = np.load(DATA / "recipe_paper_130e2ce.npz")
+    old = np.load(AT_130E2CE)
+    irf_bound = 0.0
+    for name, h in sorted(result.irfs.items()):
+        assert h.data.shape == old[f"irf_{name}"].shape, name
+        kappa, n = max(
+            normal_condition(t.forces, h.n_samples, form=result.job.irf.form, delay=h.delay)
+            for t in result.tests[name]
+        )
+        bound = roundoff_bound(kappa, n, computations=2)
+        roundoff.check(rel_err(h.data, old[f"irf_{name}"]), bound, f"irf {name}")
+        irf_bound = max(irf_bound, bound)
     res = result.coupled
     parts = list(result.irfs.values())
     kappa = coupling_condition(parts, res.interface, {result.job.load.dof: result.force}, res)
     for lab, y in res.responses.items():
         bound = roundoff_bound(kappa[lab], res.n_valid, computations=2)
         roundoff.check(rel_err(y, old[lab.replace(":", "_")]), bound, lab)
+    for c in result.comparisons:  # references read from files: exact; IRFs and coupling err
+        bound = irf_bound + roundoff_bound(kappa[c.dof], res.n_valid, computations=2)
+        roundoff.margin(comparison_margin(result, c), bound, f"peaks at {c.dof}")
 
 
 def test_required_keys_job_uses_recommended_and_records_decisions(tmp_path):
@@ -71,7 +88,13 @@ def test_required_keys_job_uses_recommended_and_records_decisions(tmp_path):
     delay = next(d for d in rec["decisions"] if d["setting"] == "delay")
     assert f"- delay {delay['value']}: {delay['reason']}" in report
     assert result.job.delay == delay["value"]  # applied to the job
-    assert fingerprint(result) != AT_130E2CE  # it decides differently from the paper
+    # it decides differently from the paper: on the decisions themselves, not on digests
+    (tmp_path / "paper").mkdir()
+    paper = load_job(write_files(tmp_path / "paper", "paper")).preprocess
+    decided = {d["setting"]: d["value"] for d in rec["decisions"]}
+    assert (paper.record_length, paper.pretrigger) == (None, 0)  # whole records, no pre
+    assert (decided["record_length"], decided["alignment"]) == (0.05, "pre2")
+    assert result.job.preprocess.record_length == 0.05 and result.job.preprocess.pretrigger == 2
 
 
 def test_stated_keys_win_over_the_recipe(tmp_path):

@@ -34,9 +34,18 @@ FIELDS = {
 
 
 @pytest.fixture(scope="module")
-def quick():
-    # two worker processes: the same records as one (tests/test_execution.py)
-    return run_paper_study(StudyConfig.quick(), lab_config=LAB, seed=3, workers=2)
+def quick(quick_demo):
+    """The quick study of the suite's one quick demo (tests/conftest.py): seed 3, two
+    worker processes (the same records as one, tests/test_execution.py)."""
+    assert quick_demo.status == 0
+    return quick_demo.study
+
+
+def test_the_shared_quick_study_is_run_paper_study_of_the_quick_grid(quick):
+    """The demo's study is the quick grid on ``LAB``: what this module's tests mean by it."""
+    assert quick.config == StudyConfig.quick()
+    assert (quick.meta["seed"], quick.meta["workers"]) == (3, 2)
+    assert len(quick.records()) == len(StudyConfig.quick().cases())
 
 
 def test_paper_grid_has_the_papers_cases():

@@ -677,6 +677,123 @@ def newmark_response_ld(model, forces, dt: float, n: int, quantity: str) -> dict
 RECORDS: list[tuple[str, str, float, float]] = []
 
 
+# ---------------------------------------------------------- decisions from floats
+# A count or a decision computed from floats (a peak count, a chosen factor, a stability
+# verdict) is exact only while every quantity it compares lies farther from its
+# threshold than the round-off of the inputs: otherwise another machine's kernels may
+# flip it. Each margin below is the smallest perturbation of the inputs, as a fraction
+# of their largest magnitude, that could flip one comparison (to first order; a
+# comparison a ± δ·y_max perturbation moves by at most c·δ·y_max has margin gap / c). A
+# test that asserts such a count checks ``margin > bound`` with the inputs' round-off
+# bound (:meth:`Roundoff.margin`).
+
+
+def _prominence_margins(y: np.ndarray, threshold: float, scale: float) -> np.ndarray:
+    """Margins of every local extremum's prominence against ``threshold``: a sample
+    perturbation of δ·scale moves a prominence by at most 2δ·scale."""
+    from scipy import signal as ss
+
+    out = []
+    for sign in (1.0, -1.0):
+        idx, _ = ss.find_peaks(sign * y)
+        if idx.size:
+            prom = ss.peak_prominences(sign * y, idx)[0]
+            out.append(np.abs(prom - threshold) / (2.0 * scale))
+    return np.concatenate(out) if out else np.array([np.inf])
+
+
+def score_margin(reference, prediction, dt, *, time_tol, quantity="acceleration",
+                 interface_force=None, applied_force=None, uncoupled=None,
+                 rigid_body=None) -> float:  # fmt: skip
+    """The smallest margin of :func:`pyibs.metrics.score`'s float comparisons.
+
+    Covered: the reference peaks' prominence (``PEAK_PROMINENCE`` of the range) and
+    level (``PEAK_LEVEL`` of the maximum), the prediction extrema's prominence
+    (``PREDICTION_PROMINENCE``), each matched peak's amplitude error against the 10 %,
+    15 % and (first peak) 25 % tolerances, the divergence factor, and the coupling
+    rules (force ratio, unassembled-response match). Not covered: which sample of a
+    flat top is the extremum (an index, moved only where two samples tie).
+    """
+    from pyibs import metrics as m
+
+    ref = np.asarray(reference, dtype=float)
+    pred = np.asarray(prediction, dtype=float)
+    scale = float(np.abs(ref).max())
+    trend = m._feature_frame(ref, rigid_body, quantity)
+    base = ref - trend
+    ref_range = float(np.ptp(base))
+    margins = [_prominence_margins(base, m.PEAK_PROMINENCE * ref_range, scale)]
+    margins.append(
+        _prominence_margins(
+            np.where(np.isfinite(pred), pred, 0.0) - trend,
+            m.PREDICTION_PROMINENCE * ref_range,
+            scale,
+        )
+    )
+    ref_x = m.find_extrema(base, m.PEAK_PROMINENCE * ref_range)
+    level = np.abs(ref[ref_x.indices])
+    margins.append(np.abs(level - m.PEAK_LEVEL * scale) / ((1 + m.PEAK_LEVEL) * scale))
+    score = m.score(ref, pred, dt, time_tol=time_tol, quantity=quantity,
+                    interface_force=interface_force, applied_force=applied_force,
+                    uncoupled=uncoupled, rigid_body=rigid_body)  # fmt: skip
+    big = level >= m.PEAK_LEVEL * scale
+    values = np.abs(ref[ref_x.indices[big]])
+    if values.size:
+        stop = len(values) if score.diverged_at is None else None
+        errors = _matched_errors(ref, pred, trend, ref_x, big, time_tol / dt, m)
+        tols = [m.AMPLITUDE_TOLERANCE, m.AMPLITUDE_TOLERANCE_WIDE]
+        for tol in tols:
+            e = errors[np.isfinite(errors)][:stop]
+            v = values[np.isfinite(errors)][:stop]
+            margins.append(np.abs(e - tol) * v / ((2 + tol) * scale))
+        if np.isfinite(errors[0]):
+            tol = m.INITIAL_PEAK_TOLERANCE
+            margins.append(np.array([abs(errors[0] - tol) * values[0] / ((2 + tol) * scale)]))
+    if score.diverged_at is None:  # the prediction stayed below the divergence factor
+        finite = pred[np.isfinite(pred)]
+        top = float(np.abs(finite).max(initial=0.0))
+        margins.append(np.array([abs(m.DIVERGENCE_FACTOR * scale - top) / (2 * scale)]))
+    if np.isfinite(score.force_ratio):
+        r = score.force_ratio
+        margins.append(np.array([abs(r - m.COUPLING_FORCE_RATIO) / (1 + r)]))
+    if uncoupled is not None:
+        unc = np.asarray(uncoupled, dtype=float)[: ref.size]
+        e_unc, e_ref = m.rms_error(pred, unc), m.rms_error(pred, ref)
+        margins.append(np.array([abs(e_unc - m.UNCOUPLED_MATCH) / (1 + e_unc) / 2,
+                                 abs(e_unc - e_ref) / (2 + e_unc + e_ref)]))  # fmt: skip
+    return float(min(np.min(x) for x in margins if np.size(x)))
+
+
+def _matched_errors(ref, pred, trend, ref_x, big, tol_samples, m):
+    """Per scored reference peak, the amplitude error :func:`pyibs.metrics.score` uses."""
+    safe = np.where(np.isfinite(pred), pred, 0.0)
+    ref_range = float(np.ptp(ref - trend))
+    pred_x = m.find_extrema(safe - trend, m.PREDICTION_PROMINENCE * ref_range)
+    kept = m.Extrema(ref_x.indices[big], ref_x.kinds[big], ref_x.values[big])
+    return m._match(kept, ref, pred_x, safe, tol_samples, ref.size)
+
+
+def comparison_margin(result, comparison) -> float:
+    """:func:`score_margin` of one :class:`pyibs.job.Comparison` of a job's ``result``:
+    the same inputs its score had (the uncoupled response at the load, the multipliers)."""
+    from pyibs.quantities import uncoupled_response
+
+    res = result.couplings[comparison.coupling] if result.couplings else result.coupled
+    uncoupled = None
+    if comparison.dof == result.job.load.dof:
+        part = next(h for h in result.irfs.values() if comparison.dof in h.inputs)
+        uncoupled = uncoupled_response(
+            part, comparison.dof, result.forces[comparison.coupling], res.n_steps,
+            offset=res.offset, integrated=result.job.irf.integrate,
+        )  # fmt: skip
+    return score_margin(
+        comparison.reference, comparison.prediction, res.dt,
+        time_tol=comparison.time_tolerance, quantity=result.job.quantity,
+        interface_force=res.interface_forces, applied_force=result.forces[comparison.coupling],
+        uncoupled=uncoupled,
+    )  # fmt: skip
+
+
 @dataclass
 class Roundoff:
     """The checker a test gets from the ``roundoff`` fixture: asserts and records."""
@@ -697,6 +814,16 @@ class Roundoff:
         scale = np.abs(desired)
         err = np.divide(diff, scale, out=np.where(diff == 0, 0.0, np.inf), where=scale > 0)
         self.check(float(err.max()), bound, what)
+
+    def margin(self, margin: float, bound: float, what: str = "") -> None:
+        """Assert a decision's ``margin`` (:func:`score_margin`) exceeds the inputs'
+        round-off ``bound``: the count or decision then holds on any machine. Recorded
+        as ``bound`` against ``margin`` (headroom = margin ÷ bound)."""
+        RECORDS.append((self.site, f"margin {what}".strip(), float(bound), float(margin)))
+        assert np.isfinite(bound) and bound < margin, (
+            f"{what}: the decision's margin {margin:.3g} is within the round-off bound "
+            f"{bound:.3g}: it may flip on another machine"
+        )
 
     def fails_in_float32(self, err32: float, bound: float, what: str = "") -> None:
         """Assert the bound is tight: the computation at float32 precision fails it."""

@@ -7,7 +7,9 @@ import os
 import sys
 import time
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from .._version import __version__
 from . import commands, fbs_check
@@ -102,7 +104,8 @@ def _print_tables(console, recs) -> None:
                 console.print(note, style="dim", markup=False)
 
 
-def _demo(args) -> int:
+def _demo(args) -> tuple[int, Any]:
+    """``pyibs demo``: the exit status and the study it ran (None where it ran none)."""
     from rich.console import Console
 
     from ..lab import LabConfig
@@ -110,15 +113,15 @@ def _demo(args) -> int:
     from ..study.report import write_report
 
     if args.seed < 0:
-        return _fail(f"--seed={args.seed} must be >= 0")
+        return _fail(f"--seed={args.seed} must be >= 0"), None
     if args.case == "frame":
-        return _frame_demo(args)
+        return _frame_demo(args), None
     workers = _demo_workers(args)
     if workers < 1:
-        return _fail(f"--workers={workers} must be >= 1")
+        return _fail(f"--workers={workers} must be >= 1"), None
     out = Path(args.out)
     if out.exists() and not out.is_dir():
-        return _fail(f"--out={args.out} exists and is not a folder")
+        return _fail(f"--out={args.out} exists and is not a folder"), None
     config = StudyConfig.quick() if args.quick else StudyConfig()
     lab = LabConfig(duration=0.1) if args.quick else None
 
@@ -138,7 +141,7 @@ def _demo(args) -> int:
         f"{len(recs)} cases; study {t_study:.1f} s, total {total:.1f} s; "
         f"wrote {len(written)} files to {out}/ (report.md, results.json, figures/)"
     )
-    return 0
+    return 0, result
 
 
 def _frame_demo(args) -> int:
@@ -182,29 +185,52 @@ def _fail(message: str) -> int:
 INTERRUPTED = 130
 
 
+@dataclass(frozen=True)
+class Invocation:
+    """One ``pyibs`` command run in-process: its exit status and, for ``pyibs demo`` of
+    the paper's study, the :class:`pyibs.study.StudyResult` it reported (else None)."""
+
+    status: int
+    study: Any = None
+
+
 def main(argv: Sequence[str] | None = None) -> int:
+    """The console script: run ``pyibs ARGV`` and return its exit status."""
+    return invoke(argv).status
+
+
+def invoke(argv: Sequence[str] | None = None) -> Invocation:
+    """Run ``pyibs ARGV`` as :func:`main` does and keep what the demo made.
+
+    Examples
+    --------
+    >>> invoke(["demo", "--seed", "-1"]).status  # bad input: one line on stderr
+    2
+    """
     parser = build_parser()
     try:
         args = parser.parse_args(argv)
     except SystemExit as exc:  # argparse: --help, --version or a one-line error
-        return int(exc.code or 0)
+        return Invocation(int(exc.code or 0))
     if args.command is None:
         parser.print_help()
-        return 0
+        return Invocation(0)
     try:
         if hasattr(args, "func"):  # the sub-commands of pyibs.cli.commands
-            return args.func(args)
+            return Invocation(args.func(args))
         if args.command == "demo":
             try:
-                return _demo(args)
+                return Invocation(*_demo(args))
             except (ValueError, OSError) as exc:
-                return _fail(str(exc).splitlines()[0] if str(exc) else type(exc).__name__)
+                return Invocation(
+                    _fail(str(exc).splitlines()[0] if str(exc) else type(exc).__name__)
+                )
     except KeyboardInterrupt:
         # Ctrl-C: the outputs are staged and committed as one unit (pyibs._files), so
         # nothing partial is left; say so in one line, no traceback, the shell's 128 + 2
         print("pyibs: interrupted", file=sys.stderr)
-        return INTERRUPTED
-    return _fail(f"unknown command {args.command!r}")  # pragma: no cover
+        return Invocation(INTERRUPTED)
+    return Invocation(_fail(f"unknown command {args.command!r}"))  # pragma: no cover
 
 
 if __name__ == "__main__":  # pragma: no cover

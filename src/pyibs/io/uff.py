@@ -61,7 +61,7 @@ What is verified (a file is read whole or not at all)
   ends before record N of a write (cut between data sets) is reported as truncated
   even where the cut falls between two impacts;
 - Ctrl-C while pyuff parses is passed on as ``KeyboardInterrupt``, never reported as a
-  bad file.
+  bad file, and leaves no file open (the reader closes what pyuff's frames held).
 A file cut exactly between two impacts that pyibs did not write cannot be told from a
 shorter measurement: the job's ``results.json`` and report list the impacts read per
 file.
@@ -82,6 +82,7 @@ above (``"S1:1"``, ``"7+Z"``, ``"S2:3-RX"``; entity at most 10 characters).
 
 from __future__ import annotations
 
+import io
 import re
 import warnings
 from collections.abc import Callable, Mapping, Sequence
@@ -223,6 +224,41 @@ def read_uff(
 
 
 def _read_58(p: Path) -> list[tuple[int, dict]]:
+    """The data sets 58 of ``p`` as pyuff reads them, with their indices in the file.
+
+    pyuff opens the file itself, once per data set, and an interrupt between its
+    ``open`` and its ``try`` leaves that handle to the garbage collector. Whatever ends
+    the read (an error, Ctrl-C anywhere), every file still open in a pyuff frame of the
+    exception's traceback is closed here before the exception goes on.
+    """
+    try:
+        return _parse_58(p)
+    except BaseException as exc:
+        _close_pyuff_files(exc)
+        raise
+
+
+def _close_pyuff_files(exc: BaseException) -> None:
+    """Close the files left open in pyuff's frames of ``exc`` and the exceptions behind it."""
+    seen: set[int] = set()
+    pending: list[BaseException | None] = [exc]
+    while pending:
+        e = pending.pop()
+        if e is None or id(e) in seen:
+            continue
+        seen.add(id(e))
+        pending += [e.__context__, e.__cause__]
+        tb = e.__traceback__
+        while tb is not None:
+            frame = tb.tb_frame
+            if str(frame.f_globals.get("__name__", "")).startswith("pyuff"):
+                for value in list(frame.f_locals.values()):
+                    if isinstance(value, io.IOBase) and not value.closed:
+                        value.close()
+            tb = tb.tb_next
+
+
+def _parse_58(p: Path) -> list[tuple[int, dict]]:
     pyuff = _pyuff()
     marks = check_complete(p)
     where = "the file"
