@@ -7,7 +7,7 @@ and the parameters — so a case gives the same value whatever runs it, in whate
 order, and whether it is computed now or read back from the store:
 
 - **executors**: ``"serial"`` (this process), ``"processes"`` (a local pool of ``jobs``
-  spawned processes) or Dask (``executor=`` a :class:`dask.distributed.Client`, or
+  worker processes, :func:`worker_context`) or Dask (``executor=`` a :class:`dask.distributed.Client`, or
   ``scheduler="ADDRESS"``). Every executor runs the tasks with BLAS pinned to one thread
   (threadpoolctl), so that reductions, and therefore results, are bit-identical.
 - **large inputs travel once per worker**: the pool's initializer receives them once
@@ -56,8 +56,29 @@ __all__ = [
 
 Task = Callable[[Any, Any, int], Any]
 ExecutorName = Literal["serial", "processes"]
-#: Thread-count variables of BLAS and OpenMP set to 1 for spawned worker processes.
+#: Thread-count variables of BLAS and OpenMP set to 1 for the worker processes.
 THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+#: What the worker processes' server imports once (``forkserver``): each worker then
+#: starts as a fork of it instead of importing numpy, scipy and pyibs again (about 1.5 s
+#: of CPU a worker on the 2-core machine).
+WORKER_PRELOAD = ("pyibs",)
+
+
+def worker_context():
+    """The multiprocessing context of pyibs's process pools.
+
+    ``forkserver`` where the platform has it (Linux, macOS), with :data:`WORKER_PRELOAD`
+    imported once in its server, else ``spawn``. Both start workers from a clean
+    interpreter state, not from a fork of the caller (no inherited threads or locks);
+    every worker pins its BLAS to one thread (threadpoolctl) before it computes.
+    """
+    import multiprocessing as mp
+
+    if "forkserver" in mp.get_all_start_methods():
+        ctx = mp.get_context("forkserver")
+        ctx.set_forkserver_preload(list(WORKER_PRELOAD))
+        return ctx
+    return mp.get_context("spawn")
 INSTALL_HINT = (
     "the Dask executor needs the optional extra: pip install 'pyibs[distributed]' "
     "(or pip install 'dask[distributed]')"
@@ -310,13 +331,12 @@ def _serial(fn, inputs, todo, finish) -> int:
 
 
 def _processes(fn, inputs, todo, finish, jobs: int) -> int:
-    import multiprocessing as mp
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
     n = min(jobs, len(todo))
     payload = pickle.dumps((fn, inputs), protocol=5)
     pool = ProcessPoolExecutor(
-        n, mp_context=mp.get_context("spawn"), initializer=_pool_init, initargs=(payload,)
+        n, mp_context=worker_context(), initializer=_pool_init, initargs=(payload,)
     )
     try:
         with _thread_environment():  # the workers start (at submit) single-threaded

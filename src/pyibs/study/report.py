@@ -576,10 +576,11 @@ def _render_figures(result, workers: int) -> dict[str, bytes]:
 
     if workers <= 1:
         return {k: png for m in MAKERS for k, png in _render(m, result).items()}
-    import multiprocessing as mp
     from concurrent.futures import ProcessPoolExecutor
 
-    ctx = mp.get_context("spawn")
+    from ..execution import worker_context
+
+    ctx = worker_context()
     with ProcessPoolExecutor(
         workers, mp_context=ctx, initializer=_init_worker, initargs=(result,)
     ) as pool:
