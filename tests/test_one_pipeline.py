@@ -88,3 +88,65 @@ def test_the_schema_describes_the_typed_record():
     case = SCHEMA["$defs"]["case"]
     assert set(case["required"]) == set(StudyRecord.core_fields())
     assert set(case["properties"]) == set(StudyRecord.core_fields()) | set(VARIANT_FIELDS)
+
+
+# ------------------------------------------------------------- one prediction core
+#: What only the core (pyibs.prediction.predict_irfs, coupling_plan) may call: the
+#: applications import the core function and its result type instead.
+CORE_ONLY = {
+    "couple", "differentiated", "uncoupled_response", "score", "bootstrap_band",
+    "check_stability",
+}  # fmt: skip
+APPLICATIONS = ("study", "job", "cli")
+
+
+def _core_only_uses(path: Path) -> list[str]:
+    """Imports of a :data:`CORE_ONLY` name (under any alias), and attribute reads of one
+    on a name bound to a pyibs module, in the module at ``path``."""
+    import ast
+
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    modules, bad = set(), []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom) and (
+            node.level or (node.module or "").startswith("pyibs")
+        ):
+            for a in node.names:
+                if a.name in CORE_ONLY:
+                    bad.append(f"{path.name}:{node.lineno} imports {a.name}")
+                else:  # `from .. import metrics` binds a module (or a name: harmless)
+                    modules.add(a.asname or a.name)
+        elif isinstance(node, ast.Import):
+            for a in node.names:
+                if a.name.startswith("pyibs"):
+                    modules.add(a.asname or a.name.split(".")[0])
+    for node in ast.walk(tree):
+        if (
+            isinstance(node, ast.Attribute)
+            and node.attr in CORE_ONLY
+            and isinstance(node.value, ast.Name)
+            and node.value.id in modules
+        ):
+            bad.append(f"{path.name}:{node.lineno} uses {node.value.id}.{node.attr}")
+    return bad
+
+
+def test_applications_predict_through_the_core():
+    src = Path(__file__).parents[1] / "src" / "pyibs"
+    bad = [
+        f"{folder}/{b}"
+        for folder in APPLICATIONS
+        for path in sorted((src / folder).glob("*.py"))
+        for b in _core_only_uses(path)
+    ]
+    assert not bad, "applications must call pyibs.prediction's core: " + "; ".join(bad)
+
+
+def test_the_guard_sees_an_aliased_import(tmp_path):
+    planted = tmp_path / "m.py"
+    planted.write_text(
+        "from ..assembly import couple as c\nfrom .. import metrics\n"
+        "def f(y):\n    return metrics.score(y, y, 1.0, time_tol=1.0)\n",
+        encoding="utf-8",
+    )
+    assert _core_only_uses(planted) == ["m.py:1 imports couple", "m.py:4 uses metrics.score"]

@@ -7,9 +7,10 @@ and the parameters — so a case gives the same value whatever runs it, in whate
 order, and whether it is computed now or read back from the store:
 
 - **executors**: ``"serial"`` (this process), ``"processes"`` (a local pool of ``jobs``
-  worker processes, :func:`worker_context`) or Dask (``executor=`` a :class:`dask.distributed.Client`, or
-  ``scheduler="ADDRESS"``). Every executor runs the tasks with BLAS pinned to one thread
-  (threadpoolctl), so that reductions, and therefore results, are bit-identical.
+  worker processes, :func:`worker_context`) or Dask (``executor=`` a
+  :class:`dask.distributed.Client`, or ``scheduler="ADDRESS"``). Every executor runs
+  the tasks with BLAS pinned to one thread (threadpoolctl), so that reductions, and
+  therefore results, are bit-identical.
 - **large inputs travel once per worker**: the pool's initializer receives them once
   per process; Dask gets them by ``client.scatter(..., broadcast=True)``.
 - **nothing lost**: with ``store=FOLDER`` each finished case is written atomically as
@@ -79,6 +80,8 @@ def worker_context():
         ctx.set_forkserver_preload(list(WORKER_PRELOAD))
         return ctx
     return mp.get_context("spawn")
+
+
 INSTALL_HINT = (
     "the Dask executor needs the optional extra: pip install 'pyibs[distributed]' "
     "(or pip install 'dask[distributed]')"

@@ -19,10 +19,11 @@ from .assembly import InstabilityWarning, couple
 from .pipeline import Settings, process_series
 from .preprocess import detect_double_impact
 from .quantities import differentiated, steps_with_tail, uncoupled_response
-from .recipes import Decision, Plan, plan
+from .recipes import GROWTH_LIMIT, Decision, Plan, plan
 from .signals import Coupled, ImpactTest, ImpulseResponse
+from .stability import StabilityVerdict, check_stability
 
-__all__ = ["Prediction", "predict", "rules_hash"]
+__all__ = ["CouplingPlan", "Prediction", "coupling_plan", "predict", "predict_irfs", "rules_hash"]
 
 
 def rules_hash() -> str:
@@ -50,30 +51,36 @@ class Prediction:
         Per compared DOF, the score against the reference (with a reference only).
     references : dict[str, ndarray] or None
         The reference responses the scores used, on the coupling's time base.
+    raw : Coupled or None
+        The coupling as computed, in the coupled quantity (integrated accelerations
+        couple as velocities, :attr:`coupled` is their derivative); None when the same.
+
+    ``plan`` is None for a prediction from given IRFs (:func:`predict_irfs`).
     """
 
     coupled: Coupled
-    plan: Plan
+    plan: Plan | None
     force: Mapping[str, np.ndarray]
     validation: Mapping[str, metrics.Score] | None = None
     references: Mapping[str, np.ndarray] | None = None
+    raw: Coupled | None = None
 
     @property
     def decisions(self) -> tuple[Decision, ...]:
-        return self.plan.decisions
+        return () if self.plan is None else self.plan.decisions
 
     @property
-    def settings(self) -> Settings:
-        return self.plan.settings
+    def settings(self) -> Settings | None:
+        return None if self.plan is None else self.plan.settings
 
     @property
-    def irfs(self) -> dict[str, ImpulseResponse]:
-        return self.plan.irfs
+    def irfs(self) -> dict[str, ImpulseResponse] | None:
+        return None if self.plan is None else self.plan.irfs
 
     @property
     def announced(self) -> bool:
         """Whether the plan said the coupling is predicted to diverge."""
-        return not self.plan.stable
+        return self.plan is not None and not self.plan.stable
 
     @property
     def diverged(self) -> bool:
@@ -159,67 +166,230 @@ def predict(
         )
     s = p.settings
     forces = {dof: _load_force(val, s, dof) for dof, val in load.items()}
-    coupled = _couple(p, interface, forces)
-    if reference is None:
-        return Prediction(coupled, p, MappingProxyType(forces))
-    scores, refs = _validate(p, coupled, forces, reference, compare, t_return, mass)
-    return Prediction(
-        coupled, p, MappingProxyType(forces), MappingProxyType(scores), MappingProxyType(refs)
-    )
-
-
-def _couple(p: Plan, interface, forces) -> Coupled:
     irfs = list(p.irfs.values())
-    n = p.n_steps
-    integrate = p.settings.integrate
-    n_c = steps_with_tail(n, min(h.n_samples for h in irfs) - 1) if integrate else n
     n_f = min(f.size for f in forces.values())
-    n_c = min(n_c, max(n_f, 1))
+    refs = None if reference is None else _reference_records(p, reference, compare)
+    out = predict_irfs(
+        irfs, interface, forces, p.n_steps, integrated=s.integrate, max_steps=max(n_f, 1),
+        references=refs, t_return=t_return, mass=mass,
+    )  # fmt: skip
+    return dataclasses.replace(out, plan=p)
+
+
+def predict_irfs(
+    irfs: Sequence[ImpulseResponse],
+    interface: Sequence[tuple],
+    forces: Mapping[str, np.ndarray],
+    n_steps: int,
+    *,
+    integrated: bool = False,
+    limit: int | None = None,
+    max_steps: int | None = None,
+    method: str = "auto",
+    shift="auto",
+    warn: bool = False,
+    references: Mapping[str, np.ndarray] | None = None,
+    time_tol: float | None = None,
+    t_return: float | None = None,
+    mass: float | None = None,
+    window_references: bool = False,
+    check: bool | float = False,
+    outputs: Sequence[str] | None = None,
+    free_responses: Mapping[str, np.ndarray] | None = None,
+) -> Prediction:
+    """The one path after the IRFs: couple, differentiate back, score against references.
+
+    Every application (:func:`predict`, ``pyibs run``, the study, the bootstrap) predicts
+    through this function: the parts' IRFs are coupled over ``n_steps`` steps under
+    ``forces``; IRFs of integrated accelerations (``integrated``) couple as velocities
+    :data:`pyibs.quantities.TAIL` steps further (as far as ``limit``, default the
+    shortest IRF less one step, allows), and are differentiated back to ``n_steps``
+    (:func:`pyibs.quantities.differentiated`). Each DOF of ``references`` is then
+    scored (:func:`pyibs.metrics.score`) with the interface forces, the applied force,
+    the unassembled response of the driven part at the load DOF (the coupling rule), the
+    rigid-body frame when ``mass`` is given (displacements, velocities), and the time
+    tolerance ``time_tol`` (s), else :func:`pyibs.metrics.time_tolerance` of
+    ``t_return``, else two samples.
+
+    Parameters
+    ----------
+    irfs : sequence of ImpulseResponse
+    interface : sequence of pairs
+        As for :func:`pyibs.couple`.
+    forces : dict[str, ndarray]
+        DOF → applied force in N; the first entry is the load the scores compare with.
+    n_steps : int
+        Steps of the window.
+    max_steps : int, optional
+        At most this many steps are coupled (a force shorter than the window).
+    method, shift
+        As for :func:`pyibs.couple`.
+    warn : bool
+        Let :class:`~pyibs.assembly.InstabilityWarning` through (default: counted in
+        ``coupled.stable``, not warned).
+    references : dict[str, ndarray], optional
+        Coupled DOF → the measured response, sample k at the instant of the forces'
+        sample k; the samples of the coupling's window (from its offset) are scored.
+    window_references : bool
+        The references are already the window's ``n_steps`` samples.
+    check, outputs, free_responses
+        As for :func:`pyibs.couple` (the stability check first; the DOFs returned;
+        free responses of parts in motion).
+
+    Returns
+    -------
+    Prediction
+        ``plan`` None, ``validation`` and ``references`` with ``references`` only.
+    """
+    irfs = list(irfs)
+    options = {"method": method, "shift": shift, "check": check, "outputs": outputs}
+    if free_responses is not None:
+        options["free_responses"] = free_responses
+    res, raw = _couple_window(irfs, interface, forces, n_steps, integrated, limit, max_steps,
+                              warn, options)  # fmt: skip
+    force_map = MappingProxyType(dict(forces))
+    if not references:
+        return Prediction(res, None, force_map, raw=raw)
+    n, off = res.n_steps, res.offset
+    cut = {}
+    for dof, y in references.items():
+        y = np.asarray(y) if window_references else np.array(np.asarray(y)[off : off + n])
+        if y.size < n:
+            raise ValueError(f"references[{dof!r}] holds {y.size} samples, the coupling {n}")
+        cut[dof] = y
+    scores = {
+        dof: _score(res, irfs, forces, dof, y, integrated, time_tol, t_return, mass)
+        for dof, y in cut.items()
+    }
+    return Prediction(res, None, force_map, MappingProxyType(scores), MappingProxyType(cut), raw)
+
+
+def _couple_window(irfs, interface, forces, n, integrated, limit, max_steps, warn, options):
+    """``(coupling in the measured quantity, the raw coupling or None)``."""
+    room = min(h.n_samples for h in irfs) - 1 if limit is None else limit
+    n_c = steps_with_tail(n, room) if integrated else n
+    if max_steps is not None:
+        n_c = min(n_c, max_steps)
+    pairs = [tuple(x) for x in interface]
     with warnings.catch_warnings(), np.errstate(all="ignore"):
-        warnings.simplefilter("ignore", InstabilityWarning)
-        res = couple(irfs, [tuple(x) for x in interface], dict(forces), n_c, check=False)
-    return differentiated(res, min(n, res.n_steps)) if integrate else res
+        if not warn:
+            warnings.simplefilter("ignore", InstabilityWarning)
+        res = couple(irfs, pairs, dict(forces), n_c, **options)
+    if not integrated:
+        return res, None
+    return differentiated(res, min(n, res.n_steps)), res
 
 
-def _validate(p: Plan, res: Coupled, forces, reference, compare, t_return, mass):
+def _score(res: Coupled, irfs, forces, dof, y, integrated, time_tol, t_return, mass):
+    """:func:`pyibs.metrics.score` of the prediction at ``dof`` against ``y``."""
+    n, off, dt = res.n_steps, res.offset, res.dt
+    if time_tol is None:
+        time_tol = (
+            metrics.TIME_TOLERANCE_SAMPLES * dt
+            if t_return is None
+            else metrics.time_tolerance(v.positive("t_return", t_return), dt)
+        )
+    ((load_dof, force),) = list(forces.items())[:1]
+    uncoupled = None
+    if dof == load_dof:
+        part = next(h for h in irfs if dof in h.inputs)
+        uncoupled = uncoupled_response(part, dof, force, n, offset=off, integrated=integrated)
+    rigid = None
+    if mass is not None and res.quantity != "acceleration":
+        rigid = metrics.rigid_body_motion(force, mass, dt, off + n, res.quantity)[off:]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # a diverged prediction
+        return metrics.score(
+            np.asarray(y),
+            np.array(res.response(dof)),
+            dt,
+            time_tol=time_tol,
+            quantity=res.quantity,
+            interface_force=res.interface_forces,
+            applied_force=force,
+            uncoupled=uncoupled,
+            n_valid=res.n_valid,
+            rigid_body=rigid,
+        )
+
+
+def _reference_records(p: Plan, reference, compare) -> dict[str, np.ndarray]:
+    """The reference records at the compared DOFs, processed as the parts' records."""
     series = (reference,) if isinstance(reference, ImpactTest) else tuple(reference)
     s = dataclasses.replace(p.settings, integrate=False)
-    n, off, dt = res.n_steps, res.offset, res.dt
-    tol = metrics.TIME_TOLERANCE_SAMPLES * dt if t_return is None else None
-    if t_return is not None:
-        tol = metrics.time_tolerance(v.positive("t_return", t_return), dt)
-    ((load_dof, force),) = list(forces.items())[:1]
-    scores, refs = {}, {}
+    refs = {}
     for dof, ref_dof in compare.items():
         found = [t for t in series if ref_dof in t.outputs]
         if not found:
             raise ValueError(f"compare[{dof!r}] = {ref_dof!r}: no reference series measures it")
         test, _ = process_series(found[0], s)
-        y = np.array(test.responses[0, test.outputs.index(ref_dof)][off : off + n])
-        if y.size < n:
-            raise ValueError(f"reference {ref_dof!r} holds {y.size} samples, the coupling {n}")
-        uncoupled = None
-        if dof == load_dof:
-            part = next(h for h in p.irfs.values() if dof in h.inputs)
-            uncoupled = uncoupled_response(
-                part, dof, force, n, offset=off, integrated=p.settings.integrate
-            )
-        rigid = None
-        if mass is not None and res.quantity != "acceleration":
-            rigid = metrics.rigid_body_motion(force, mass, dt, off + n, res.quantity)[off:]
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", RuntimeWarning)
-            scores[dof] = metrics.score(
-                y,
-                np.array(res.response(dof)),
-                dt,
-                time_tol=tol,
-                quantity=res.quantity,
-                interface_force=res.interface_forces,
-                applied_force=force,
-                uncoupled=uncoupled,
-                n_valid=res.n_valid,
-                rigid_body=rigid,
-            )
-        refs[dof] = y
-    return scores, refs
+        refs[dof] = test.responses[0, test.outputs.index(ref_dof)]
+    return refs
+
+
+# ------------------------------------------------------------------ coupling plan
+@dataclass(frozen=True, eq=False)
+class CouplingPlan:
+    """The recommended recipe at coupling time, for IRFs identified one at a time.
+
+    Attributes
+    ----------
+    parts : tuple of ImpulseResponse
+        The parts in one convention (delay-1 IRFs converted exactly to delay 0 where the
+        conventions differ).
+    decisions : tuple of Decision
+        What was decided, with its reason: the convention (when converted) and the
+        stability verdict.
+    verdict : StabilityVerdict or None
+        :func:`pyibs.check_stability` over the window; None when it could not be
+        checked (``not_checked`` says why).
+    not_checked : str or None
+    """
+
+    parts: tuple[ImpulseResponse, ...]
+    decisions: tuple[Decision, ...]
+    verdict: StabilityVerdict | None
+    not_checked: str | None = None
+
+    @property
+    def predicted_stable(self) -> bool | None:
+        return None if self.verdict is None else bool(self.verdict.stable)
+
+
+def coupling_plan(
+    parts: Sequence[ImpulseResponse],
+    interface: Sequence[tuple],
+    n_steps: int | None = None,
+    *,
+    names: Sequence[str] | None = None,
+) -> CouplingPlan:
+    """One convention for the parts, then the stability verdict before coupling.
+
+    Parts identified one at a time may differ in ``delay`` (the recommended recipe
+    decides it per part): the delay-1 IRFs are then converted to delay 0, which is exact
+    (:meth:`~pyibs.ImpulseResponse.with_delay`: a zero ``h[0]``, the same convolution).
+    The coupling is then checked (:func:`pyibs.check_stability` with the recipe's
+    :data:`~pyibs.recipes.GROWTH_LIMIT`) over ``n_steps`` (at most the shortest IRF).
+    ``names`` label the parts in the decision's reason (default their order).
+    """
+    parts = list(parts)
+    names = [f"part {k + 1}" for k in range(len(parts))] if names is None else list(names)
+    decisions = []
+    if len({h.delay for h in parts}) > 1:
+        ones = ", ".join(names[k] for k, h in enumerate(parts) if h.delay == 1)
+        why = (
+            f"the IRFs' conventions differ; the delay-1 ones ({ones}) converted exactly to "
+            "delay 0 (a zero h[0] prepended: the same convolution)"
+        )
+        decisions.append(Decision("delay", 0, why))
+        parts = [h.with_delay(0) for h in parts]
+    horizon = None if n_steps is None else min(n_steps, min(h.n_samples for h in parts))
+    try:
+        with warnings.catch_warnings(), np.errstate(all="ignore"):
+            warnings.simplefilter("ignore")
+            verdict = check_stability(parts, interface, horizon, growth_limit=GROWTH_LIMIT)
+    except (ValueError, np.linalg.LinAlgError) as exc:
+        return CouplingPlan(tuple(parts), tuple(decisions), None, str(exc))
+    value = "predicted stable" if verdict.stable else "predicted to DIVERGE"
+    decisions.append(Decision("stability", value, str(verdict)))
+    return CouplingPlan(tuple(parts), tuple(decisions), verdict)

@@ -228,8 +228,8 @@ def _identify(args) -> int:
 # -------------------------------------------------------------------------- couple
 def _couple(args) -> int:
     from .. import io as pio
-    from ..assembly import couple
     from ..job import read_force
+    from ..prediction import predict_irfs
     from ..signals import ImpulseResponse
 
     parts = []
@@ -251,9 +251,8 @@ def _couple(args) -> int:
     if args.duration is not None:
         n = round(args.duration / parts[0].dt)
     if args.recipe == "recommended":
-        parts = recipe_flags.one_convention(args, parts)
-        recipe_flags.stability_first(args, parts, interface, n)
-    res = couple(parts, interface, {dof: force}, n, method=args.method)
+        parts = recipe_flags.plan_coupling(args, parts, interface, n)
+    res = predict_irfs(parts, interface, {dof: force}, n, method=args.method, warn=True).coupled
     out = pio.write(res, args.out)
     _say(
         args,

@@ -93,10 +93,11 @@ def run_case(*, seed: int = 0, quick: bool = False, effects: bool = True, config
     """One laboratory of the case: records, IRFs, VPT, IBS, FBS, the truth (module doc).
 
     ``config`` (a :class:`pyibs.lab.LabConfig`) replaces the case's laboratory."""
-    from .. import InstabilityWarning, couple, fbs, pipeline
+    from .. import InstabilityWarning, fbs, pipeline
     from ..lab import EFFECTS, frame_and_beam_setup, measure_frame
     from ..lab.frame_tests import assembled
     from ..models.frame import frame_and_beam
+    from ..prediction import predict_irfs
 
     t0 = time.perf_counter()
     cfg = _lab(quick) if effects else _lab(quick).without(*EFFECTS)
@@ -125,9 +126,10 @@ def run_case(*, seed: int = 0, quick: bool = False, effects: bool = True, config
     truth = {lab: ref.responses[0, ref.outputs.index(lab), :n] for lab in labels}
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", InstabilityWarning)  # reported, not raised
-        ibs = couple(irfs, setup.interface, force, n, outputs=labels, check=True)
+        ibs = predict_irfs(irfs, setup.interface, force, n, outputs=labels, check=True).coupled
         check = fbs.cross_check(irfs, setup.interface, force, n)
-        exact = couple(_exact_irfs(setup, 1 / FS, n + 1), setup.interface, force, n)
+        exact_irfs = _exact_irfs(setup, 1 / FS, n + 1)
+        exact = predict_irfs(exact_irfs, setup.interface, force, n, warn=True).coupled
     t_couple = time.perf_counter() - t0 - t_lab - t_irf
     return {
         "effects": effects,

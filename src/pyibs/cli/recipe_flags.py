@@ -10,18 +10,16 @@ from __future__ import annotations
 import argparse
 import math
 import sys
-import warnings
 
 __all__ = [
     "DECISION_FLAGS",
     "IDENTIFY_KEYS",
     "identify_tables",
     "not_applied",
-    "one_convention",
+    "plan_coupling",
     "recipe_argument",
     "say",
     "say_decisions",
-    "stability_first",
 ]
 
 
@@ -140,49 +138,25 @@ def not_applied(args, setting: str, value) -> str:
     return f"{DECISION_FLAGS[setting]} gives {value}"
 
 
-def one_convention(args, parts: list) -> list:
-    """Parts identified one at a time may differ in ``delay`` (the recommended recipe
-    decides it per part): the delay-1 IRFs are converted to delay 0, which is exact
-    (:meth:`~pyibs.ImpulseResponse.with_delay`: a zero ``h[0]``, the same convolution)."""
-    if len({h.delay for h in parts}) < 2:
-        return parts
-    from ..recipes import Decision
+def plan_coupling(args, parts, interface, n) -> list:
+    """The recommended recipe at coupling time (:func:`pyibs.prediction.coupling_plan`):
+    its decisions said as lines; a coupling predicted to diverge is said on stderr even
+    with ``--quiet`` (the result is still written). Returns the parts to couple."""
+    from ..prediction import coupling_plan
 
-    ones = ", ".join(args.irfs[k] for k, h in enumerate(parts) if h.delay == 1)
-    why = (
-        f"the IRFs' conventions differ; the delay-1 ones ({ones}) converted exactly to "
-        "delay 0 (a zero h[0] prepended: the same convolution)"
-    )
-    say(args, str(Decision("delay", 0, why)))
-    return [h.with_delay(0) for h in parts]
-
-
-def stability_first(args, parts, interface, n) -> None:
-    """The recommended recipe at coupling time: :func:`pyibs.check_stability` over the
-    steps asked for, said as a decision; a coupling predicted to diverge is said on
-    stderr even with ``--quiet`` (the result is still written)."""
-    import numpy as np
-
-    from ..recipes import GROWTH_LIMIT, Decision
-    from ..stability import check_stability
-
-    horizon = None if n is None else min(n, min(h.n_samples for h in parts))
-    try:
-        with warnings.catch_warnings(), np.errstate(all="ignore"):
-            warnings.simplefilter("ignore")
-            verdict = check_stability(parts, interface, horizon, growth_limit=GROWTH_LIMIT)
-    except (ValueError, np.linalg.LinAlgError) as exc:
-        say(args, f"stability not checked: {exc}")
-        return
-    value = "predicted stable" if verdict.stable else "predicted to DIVERGE"
-    say(args, str(Decision("stability", value, str(verdict))))
-    if not verdict.stable:
+    cp = coupling_plan(parts, interface, n, names=args.irfs)
+    for d in cp.decisions:
+        say(args, str(d))
+    if cp.not_checked is not None:
+        say(args, f"stability not checked: {cp.not_checked}")
+    elif not cp.predicted_stable:
         print(
-            f"pyibs: warning: this coupling is predicted to DIVERGE: {verdict}; the "
+            f"pyibs: warning: this coupling is predicted to DIVERGE: {cp.verdict}; the "
             "result is written, and its responses after the divergence are not a "
             "prediction (try IRFs identified with another --factor or --delay)",
             file=sys.stderr,
         )
+    return list(cp.parts)
 
 
 #: What the recommended recipe decides for ``pyibs identify`` (its --help).

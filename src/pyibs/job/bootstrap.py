@@ -30,7 +30,6 @@ reference peak time.
 from __future__ import annotations
 
 import dataclasses
-import warnings
 from collections import Counter
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
@@ -208,21 +207,31 @@ def _peak_values(y: np.ndarray, idx: np.ndarray, kinds: np.ndarray, tol: int):
 
 
 def _evaluate(inp: _Inputs, parts, tag: str) -> dict:
-    """Couple ``parts`` with every load, then the bands' and peaks' quantities."""
-    from ..assembly import InstabilityWarning, couple
-    from ..quantities import differentiated, steps_with_tail, uncoupled_response
+    """Couple ``parts`` with every load, then the bands' and peaks' quantities (each
+    coupling and its scores: :func:`pyibs.prediction.predict_irfs`, as the job's)."""
+    from ..prediction import predict_irfs
 
-    n_c = inp.n_steps
-    if inp.integrate:  # as the job couples: further, differentiated back, cut
-        n_c = steps_with_tail(n_c, min(p.n_samples for p in parts) - 1)
-    with np.errstate(over="ignore", invalid="ignore"), warnings.catch_warnings():
-        warnings.simplefilter("ignore", InstabilityWarning)  # counted, not warned
-        couplings = [
-            couple(parts, inp.interface, {inp.load: f}, n_c, method=inp.method, shift=inp.shift)
-            for f in inp.forces
-        ]
-    if inp.integrate:
-        couplings = [differentiated(c, inp.n_steps) for c in couplings]
+    preds = []
+    for k, f in enumerate(inp.forces):
+        mine = [c for c in inp.comparisons if c[1] == k]
+        tols = {c[3] for c in mine}
+        if len(tols) > 1:  # pragma: no cover - one job, one tolerance
+            raise ValueError(f"coupling {k}: comparisons with several time tolerances {tols}")
+        preds.append(
+            predict_irfs(
+                parts,
+                inp.interface,
+                {inp.load: f},
+                inp.n_steps,
+                integrated=inp.integrate,
+                method=inp.method,
+                shift=inp.shift,
+                references={c[0]: c[2] for c in mine},
+                window_references=True,
+                time_tol=tols.pop() if tols else None,
+            )
+        )
+    couplings = [p.coupled for p in preds]
     main = couplings[0]
     y = np.stack([main.response(d) for d in inp.labels])
     stack = np.concatenate([y, main.interface_forces])
@@ -232,35 +241,11 @@ def _evaluate(inp: _Inputs, parts, tag: str) -> dict:
         and bool((np.abs(stack).max(axis=1) <= inp.bound).all())
     )
     comps = []
-    for dof, k, ref, tol_s, idx, kinds, load in inp.comparisons:
+    for dof, k, _ref, tol_s, idx, kinds, _load in inp.comparisons:
         res = couplings[k]
         tol = int(np.floor(tol_s / res.dt + 1e-9))
-        pred = res.response(dof)
-        uncoupled = None
-        if load:
-            part = next(h for h in parts if dof in h.inputs)
-            uncoupled = uncoupled_response(
-                part,
-                dof,
-                inp.forces[k],
-                res.n_steps,
-                offset=res.offset,
-                integrated=inp.integrate,
-            )
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", RuntimeWarning)  # a diverged prediction
-            s = metrics.score(
-                ref,
-                pred,
-                res.dt,
-                time_tol=tol_s,
-                quantity=inp.quantity,
-                interface_force=res.interface_forces,
-                applied_force=inp.forces[k],
-                uncoupled=uncoupled,
-                n_valid=res.n_valid,
-            )
-        vals, where = _peak_values(np.nan_to_num(pred), idx, kinds, tol)
+        s = preds[k].validation[dof]
+        vals, where = _peak_values(np.nan_to_num(res.response(dof)), idx, kinds, tol)
         comps.append({"symbol": s.symbol, "matched": s.matched, "values": vals, "at": where})
     return {"tag": tag, "y": y, "lam": main.interface_forces, "stable": stable, "comps": comps}
 

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import dataclasses
 import time as _time
-import warnings
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -15,9 +14,8 @@ import numpy as np
 
 from .. import io as pio
 from .. import metrics
-from ..assembly import couple
 from ..convolution import back_convolution
-from ..quantities import differentiated, steps_with_tail, uncoupled_response
+from ..prediction import predict_irfs
 from ..signals import Coupled, ImpactTest, ImpulseResponse
 from .config import Bandwidth, Job, Preprocess
 from .recipe_step import apply_recipe
@@ -246,25 +244,6 @@ def _steps(job: Job, parts, ref_tests) -> tuple[int, int]:
     return want, min(want, limit)
 
 
-def _couple(job: Job, parts, force, n) -> Coupled:
-    """The coupling of ``n`` steps; with ``irf.integrate`` :data:`pyibs.quantities.TAIL`
-    steps more (as far as the IRFs allow), differentiated back and cut to ``n``."""
-    interface = [p.entry() for p in job.interface]
-    n_c = n
-    if job.irf.integrate:
-        n_c = steps_with_tail(n, min(p.n_samples for p in parts) - 1)
-    with np.errstate(over="ignore", invalid="ignore"):
-        res = couple(
-            parts,
-            interface,
-            {job.load.dof: force},
-            n_c,
-            method=job.coupling.method,
-            shift=job.coupling.shift,
-        )
-    return differentiated(res, n) if job.irf.integrate else res
-
-
 def _identify_parts(job: Job, raw, tick) -> tuple[dict, dict, dict]:
     """The substructures' IRFs, processed series and ``results.json`` entries."""
     irfs, tests, info = {}, {}, {}
@@ -359,30 +338,29 @@ def _back_convolutions(irfs, tests, n: int) -> dict[str, tuple]:
     }
 
 
-class _Couplings:
-    """The couplings of a job, one per distinct force (keyed by where it came from)."""
-
-    def __init__(self, job: Job, parts, n: int):
-        self.job, self.parts, self.n = job, parts, n
-        self.results: list[Coupled] = []
-        self.forces: list[np.ndarray] = []
-        self.keys: dict[object, int] = {}
-
-    def index(self, key, force) -> int:
-        if key not in self.keys:
-            self.keys[key] = len(self.results)
-            self.results.append(_in("coupling", _couple, self.job, self.parts, force, self.n))
-            self.forces.append(np.asarray(force))
-        return self.keys[key]
+def _time_tolerance(job: Job, dt: float) -> float | None:
+    """The job's peak time tolerance in s: stated, else from ``t_return``; None leaves
+    it to :func:`pyibs.prediction.predict_irfs` (two samples)."""
+    ref = job.reference
+    if ref.time_tolerance is not None:
+        return ref.time_tolerance
+    if ref.t_return is not None:
+        return metrics.time_tolerance(ref.t_return, dt)
+    return None
 
 
 def _couple_and_compare(job: Job, parts, irfs, ref_series, n: int, log: list):
     """The couplings (the load file's, then one per reference series used) and the
-    comparisons with the reference; the load file's entry is appended to ``log``."""
-    runs = _Couplings(job, parts, n)
+    comparisons with the reference; the load file's entry is appended to ``log``.
+
+    Each coupling is one :func:`pyibs.prediction.predict_irfs` with the references it
+    is compared with."""
+    forces: dict[object, np.ndarray] = {}  # coupling key → force, in coupling order
+    wanted: dict[object, list] = {}  # coupling key → (dof, ref_dof, ref_test, j, raw index)
     if job.load.source == "file":
-        runs.index("file", _load_from_file(job, parts[0].fs, log))
-    comparisons = []
+        forces["file"] = _load_from_file(job, parts[0].fs, log)
+        wanted["file"] = []
+    labels = {o for h in parts for o in h.outputs}
     for dof, ref_dof in job.reference.compare.items() if job.reference else ():
         found = [s for s in ref_series if ref_dof in s.test.outputs]
         if not found:
@@ -390,25 +368,53 @@ def _couple_and_compare(job: Job, parts, irfs, ref_series, n: int, log: list):
                 f"reference.compare: no reference file measures {ref_dof!r}; they measure "
                 f"{sorted({o for s in ref_series for o in s.test.outputs})}"
             )
+        if dof not in labels:
+            raise ValueError(
+                f"reference.compare names {dof!r}, not a coupled DOF: {sorted(labels)}"
+            )
         path, _, ref_test, kept = found[0]
         j = _impact_position(job, path, kept)
         key = "file" if job.load.source == "file" else str(path)
-        k = runs.index(key, ref_test.forces[j])
-        comparisons.append(
-            _compare(
-                job,
+        forces.setdefault(key, np.asarray(ref_test.forces[j]))
+        wanted.setdefault(key, []).append((dof, ref_dof, ref_test, j, int(kept[j])))
+    interface = [p.entry() for p in job.interface]
+    tol = _time_tolerance(job, parts[0].dt) if job.reference else None
+    results, comparisons, order = [], [], {}
+    for k, (key, force) in enumerate(forces.items()):
+        refs = {
+            dof: ref_test.responses[j, ref_test.outputs.index(ref_dof)]
+            for dof, ref_dof, ref_test, j, _ in wanted[key]
+        }
+        pred = _in(
+            "coupling",
+            predict_irfs,
+            parts,
+            interface,
+            {job.load.dof: force},
+            n,
+            integrated=job.irf.integrate,
+            method=job.coupling.method,
+            shift=job.coupling.shift,
+            warn=True,
+            references=refs,
+            time_tol=tol,
+        )
+        results.append(pred.coupled)
+        for dof, ref_dof, _, _, raw_index in wanted[key]:
+            order[(dof, ref_dof)] = Comparison(
                 dof,
                 ref_dof,
-                ref_test,
-                j,
-                int(kept[j]),
-                runs.results[k],
-                runs.forces[k],
+                pred.coupled.time,
+                np.array(pred.coupled.response(dof)),
+                pred.references[dof],
+                pred.validation[dof],
                 k,
-                irfs,
+                raw_index,
+                tol if tol is not None else metrics.TIME_TOLERANCE_SAMPLES * parts[0].dt,
             )
-        )
-    return runs.results, runs.forces, comparisons
+    for dof, ref_dof in job.reference.compare.items() if job.reference else ():
+        comparisons.append(order[(dof, ref_dof)])
+    return results, [np.asarray(f) for f in forces.values()], comparisons
 
 
 def _job_info(job: Job, parts, main: Coupled, want, n, comparisons, extra) -> dict:
@@ -518,40 +524,3 @@ def run_job(job: Job, *, progress: Progress | None = None, write: bool = True) -
     written = write_outputs(result)
     tick("outputs")
     return JobResult(**{**result.__dict__, "written": MappingProxyType(written)})
-
-
-def _compare(job, dof, ref_dof, ref_test, j, raw_index, res, force, k, irfs) -> Comparison:
-    n, off, dt = res.n_steps, res.offset, res.dt
-    if dof not in res.responses:
-        raise ValueError(f"reference.compare names {dof!r}, not a coupled DOF: {res.labels}")
-    reference = np.array(ref_test.responses[j, ref_test.outputs.index(ref_dof)][off : off + n])
-    prediction = np.array(res.response(dof))
-    ref = job.reference
-    if ref.time_tolerance is not None:
-        tol = ref.time_tolerance
-    elif ref.t_return is not None:
-        tol = metrics.time_tolerance(ref.t_return, dt)
-    else:
-        tol = metrics.TIME_TOLERANCE_SAMPLES * dt
-    uncoupled = None
-    if dof == job.load.dof:
-        part = next(h for h in irfs.values() if dof in h.inputs)
-        uncoupled = uncoupled_response(
-            part, dof, force, n, offset=off, integrated=job.irf.integrate
-        )
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)  # a diverged prediction
-        sc = _in(
-            f"reference.compare {dof!r} = {ref_dof!r}",
-            metrics.score,
-            reference,
-            prediction,
-            dt,
-            time_tol=tol,
-            quantity=job.quantity,
-            interface_force=res.interface_forces,
-            applied_force=force,
-            uncoupled=uncoupled,
-            n_valid=res.n_valid,
-        )
-    return Comparison(dof, ref_dof, res.time, prediction, reference, sc, k, raw_index, tol)

@@ -22,12 +22,12 @@ from pathlib import Path
 
 import numpy as np
 
-from ..assembly import couple
 from ..estimation import estimate_irf
 from ..lab import LabConfig, RodScenario, measure_rod
 from ..laws import Contact
 from ..models import EN_AW_7075, Rod, bar, foam_stiffness, newmark_free_response
 from ..models.hybrid import newmark_nonlinear, numerical_part
+from ..prediction import predict_irfs
 from ..preprocess import TRIGGER_LEVEL, WINDOW_THRESHOLD, align_to_trigger, force_window
 from ..signals import ImpulseResponse
 
@@ -130,13 +130,8 @@ def reference_model(config: LabConfig | None = None, n_elements: int = 30):
 def _hybrid_coupling(exp, num, striker, interface, v0: float, n_steps: int):
     """IBS of the measured S1 and the numerical striker, which starts at ``v0``."""
     free = newmark_free_response(striker, exp.dt, n_steps + 1, "velocity", v0=v0)
-    return couple(
-        [exp, num],
-        interface,
-        {},
-        n_steps,
-        free_responses={lab: free[lab] for lab in ("R:1", "R:2")},
-    )
+    free = {lab: free[lab] for lab in ("R:1", "R:2")}
+    return predict_irfs([exp, num], interface, {}, n_steps, warn=True, free_responses=free).coupled
 
 
 def _event_times(force: np.ndarray, dt: float, delay: int) -> list[float]:

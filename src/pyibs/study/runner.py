@@ -8,20 +8,19 @@ entry points.
 from __future__ import annotations
 
 import time as _time
-import warnings
 
 import numpy as np
 
 from .. import metrics
 from .._threads import one_thread
-from ..assembly import InstabilityWarning, couple
 from ..convolution import back_convolution, convolve
 from ..estimation import estimate_irf
 from ..filtering import cutoff_frequency
 from ..pipeline import Settings, complete, conditioned, cropped, estimate_column
+from ..prediction import predict_irfs
 from ..preprocess import detect_double_impact
-from ..quantities import differentiated, integrated, steps_with_tail, uncoupled_response
-from ..signals import Coupled, ImpactTest, ImpulseResponse
+from ..quantities import integrated
+from ..signals import ImpactTest, ImpulseResponse
 from . import recipes as study_recipes
 from . import variants
 from .cases import (
@@ -193,7 +192,7 @@ class Runner:
         f_drive, y_drive, ref_test, ref_index = self.reference(c, "S0:1", c.bandwidth, c.factor)
         f_far, y_far, _, _ = self.reference(c, "S0:2", c.bandwidth, c.factor)
         dt = parts[0].dt
-        n, n_c = self._steps(c, parts[0], y_drive)
+        n, limit = self._steps(c, parts[0], y_drive)
         extra: dict = {}
         interface = INTERFACE
         if case.interface == "joint":
@@ -205,18 +204,25 @@ class Runner:
         extra |= variants.stability_info(variants.verdict(parts, interface, n), dt)
         check_time = _time.perf_counter() - t0
         t0 = _time.perf_counter()
-        res = _couple(parts, f_drive, n_c, interface)
-        res_far = res if f_far is f_drive else _couple(parts, f_far, n_c, interface)
-        ibs_time = _time.perf_counter() - t0
+        rod0 = self.experiments[(c.material, c.tip)].rods["S0"]
+        window = {"integrated": c.integrated, "limit": limit}
+        pred = predict_irfs(
+            parts, interface, {"S1:1": f_drive}, n, **window, references={"S1:1": y_drive},
+            t_return=rod0.t_return, mass=rod0.mass,
+        )  # fmt: skip
+        res = pred.coupled
+        far_pred = pred
+        if f_far is not f_drive:
+            far_pred = predict_irfs(parts, interface, {"S1:1": f_far}, n, **window)
+        ibs_time = _time.perf_counter() - t0  # the couplings and the driving point's score
         off = res.offset
-        gap = (res.response("S1:2") - res.response("S2:1"))[:n]  # in the coupled quantity
-        if c.integrated:  # back to the measured quantity
-            far_is_drive = res_far is res
-            res = differentiated(res, n)
-            res_far = res if far_is_drive else differentiated(res_far, n)
-        drive_ref, far_ref = y_drive[off : off + n], y_far[off : off + n]
+        coupled = pred.raw if pred.raw is not None else res  # in the coupled quantity
+        gap = (coupled.response("S1:2") - coupled.response("S2:1"))[:n]
+        res_far = far_pred.coupled
+        far_ref = y_far[off : off + n]
+        drive_ref = pred.references["S1:1"]
         drive, far = res.response("S1:1"), res_far.response("S2:2")
-        score = self._score(c, parts[0], res, f_drive, drive_ref, n, off)
+        score = pred.validation["S1:1"]
         raw_drive = self._unfiltered(c, ref_test, off, n)
         errors = _errors(score, drive, far, far_ref, raw_drive, n, dt)
         timings = {
@@ -249,41 +255,15 @@ class Runner:
         return CaseResult(case, score, errors, timings, info, tr)
 
     def _steps(self, c: Case, drive_part: ImpulseResponse, y_drive) -> tuple[int, int]:
-        """The window's steps ``n`` and the coupling's ``n_c`` (longer when integrated:
-        the derivative's last samples read beyond the record,
-        :func:`pyibs.quantities.differentiated`)."""
+        """The window's steps ``n`` and the most steps the IRFs and the reference allow
+        (an integrated coupling goes further, as far as that: the derivative's last
+        samples read beyond the window, :func:`pyibs.quantities.differentiated`)."""
         dt = drive_part.dt
         n = round(self.config.windows[c.material] / dt)
         if c.onset:  # the same end of the window in time
             n += round(ONSET_MARGIN / dt)
         limit = min(drive_part.n_samples - 1, y_drive.size - 1)
-        n = min(n, limit)
-        return n, (steps_with_tail(n, limit) if c.integrated else n)
-
-    def _score(self, c: Case, drive_part, res: Coupled, f_drive, drive_ref, n: int, off: int):
-        """:func:`pyibs.metrics.score` of the driving point (the elastic frame for
-        displacements and velocities); ``off``: the coupling's offset before any
-        differentiation."""
-        dt = drive_part.dt
-        uncoupled = uncoupled_response(
-            drive_part, "S1:1", f_drive, n, offset=off, integrated=c.integrated
-        )
-        rod0 = self.experiments[(c.material, c.tip)].rods["S0"]
-        rigid = None
-        if c.quantity != "acceleration":  # the elastic frame of the features
-            rigid = metrics.rigid_body_motion(f_drive, rod0.mass, dt, off + n, c.quantity)[off:]
-        return metrics.score(
-            drive_ref,
-            res.response("S1:1"),
-            dt,
-            time_tol=metrics.time_tolerance(rod0.t_return, dt),
-            quantity=c.quantity,
-            interface_force=res.interface_forces[0],
-            applied_force=f_drive,
-            uncoupled=uncoupled,
-            n_valid=res.n_valid,
-            rigid_body=rigid,
-        )
+        return min(n, limit), limit
 
     def _keys(self, c: Case):
         for rod in ("S1", "S2"):
@@ -326,12 +306,6 @@ def _irf_key(c: Case, rod: str) -> tuple:
         c.onset,
         c.integrated,
     )
-
-
-def _couple(parts, force, n, interface=INTERFACE) -> Coupled:
-    with warnings.catch_warnings(), np.errstate(all="ignore"):
-        warnings.simplefilter("ignore", InstabilityWarning)
-        return couple(parts, interface, {"S1:1": force}, n, check=False)
 
 
 def _choice_info(choice) -> dict:

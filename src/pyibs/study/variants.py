@@ -80,7 +80,6 @@ cross-validation per output).
 from __future__ import annotations
 
 import dataclasses
-import warnings
 
 import numpy as np
 
@@ -88,7 +87,8 @@ from .. import bandwidth, metrics
 from ..bandwidth import EIGEN_MARGIN, BandwidthChoice
 from ..filtering import cutoff_frequency
 from ..joints import Joint
-from ..stability import StabilityVerdict, check_stability
+from ..prediction import coupling_plan
+from ..stability import StabilityVerdict
 from .cases import INTERFACE, ONSET_MARGIN, Case
 
 __all__ = [
@@ -133,13 +133,9 @@ def window_steps(runner, material: str, irfs, onset: bool = False) -> int:
 
 
 def verdict(parts, interface, n: int) -> StabilityVerdict | None:
-    """:func:`pyibs.check_stability`, None where the kernel cannot be inverted."""
-    try:
-        with warnings.catch_warnings(), np.errstate(all="ignore"):
-            warnings.simplefilter("ignore")
-            return check_stability(parts, interface, n, growth_limit=GROWTH_LIMIT)
-    except (ValueError, np.linalg.LinAlgError):
-        return None
+    """:func:`pyibs.check_stability` with :data:`GROWTH_LIMIT` (through the core's
+    :func:`pyibs.prediction.coupling_plan`), None where the kernel cannot be inverted."""
+    return coupling_plan(parts, interface, n).verdict
 
 
 def predicted_stable(v: StabilityVerdict | None) -> bool:
