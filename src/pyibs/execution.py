@@ -42,7 +42,7 @@ from typing import Any, Literal
 import numpy as np
 
 from . import _validation as v
-from ._threads import one_thread
+from ._threads import one_thread, worker_context
 from ._version import __version__
 
 __all__ = [
@@ -53,33 +53,13 @@ __all__ = [
     "case_seed",
     "content_hash",
     "run_tasks",
+    "worker_context",
 ]
 
 Task = Callable[[Any, Any, int], Any]
 ExecutorName = Literal["serial", "processes"]
 #: Thread-count variables of BLAS and OpenMP set to 1 for the worker processes.
 THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
-#: What the worker processes' server imports once (``forkserver``): each worker then
-#: starts as a fork of it instead of importing numpy, scipy and pyibs again (about 1.5 s
-#: of CPU a worker on the 2-core machine).
-WORKER_PRELOAD = ("pyibs",)
-
-
-def worker_context():
-    """The multiprocessing context of pyibs's process pools.
-
-    ``forkserver`` where the platform has it (Linux, macOS), with :data:`WORKER_PRELOAD`
-    imported once in its server, else ``spawn``. Both start workers from a clean
-    interpreter state, not from a fork of the caller (no inherited threads or locks);
-    every worker pins its BLAS to one thread (threadpoolctl) before it computes.
-    """
-    import multiprocessing as mp
-
-    if "forkserver" in mp.get_all_start_methods():
-        ctx = mp.get_context("forkserver")
-        ctx.set_forkserver_preload(list(WORKER_PRELOAD))
-        return ctx
-    return mp.get_context("spawn")
 
 
 INSTALL_HINT = (
