@@ -36,8 +36,7 @@ import scipy.linalg as sla
 
 import pyibs._volterra
 from bench_couple_before import couple_before
-from pyibs import ImpulseResponse, couple
-from pyibs.assembly import boolean_matrices
+from pyibs import ImpulseResponse, boolean_matrices, couple
 from pyibs.models import EN_AW_7075, Rod, bar, frame_and_beam, newmark_irf
 from pyibs.models.newmark import newmark_run
 

@@ -26,11 +26,9 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+from pyibs import ImpactTest, align_to_trigger, downsample, estimate_irf, force_window
 from pyibs.convolution import convolve_arrays
-from pyibs.estimation import estimate_irf, force_lengths
-from pyibs.filtering import downsample
-from pyibs.preprocess import align_to_trigger, force_window
-from pyibs.signals import ImpactTest
+from pyibs.estimation import force_lengths
 
 FS = 102_400.0
 DT = 1 / FS

@@ -20,8 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pyibs import io
-from pyibs.signals import ImpactTest
+from pyibs import ImpactTest, io
 
 FS = 102_400.0
 CASES = [

@@ -10,12 +10,11 @@ processed as the tutorial's job (record_length 0.05 s, delay 1, n_samples "auto"
 
 import numpy as np
 
-from pyibs import convolve, estimate_irf
+from pyibs import ImpulseResponse, convolve, estimate_irf
 from pyibs.estimation import force_lengths
 from pyibs.job import IRFSettings, identify
 from pyibs.lab import LabConfig, paper_experiment
 from pyibs.pipeline import Settings, irf_samples, process_series
-from pyibs.signals import ImpulseResponse
 
 
 def end_ratio(h, m):

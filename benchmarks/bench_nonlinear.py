@@ -26,10 +26,8 @@ import tracemalloc
 import numpy as np
 
 import pyibs._nonlinear as nl
-from pyibs import couple
+from pyibs import Contact, CubicSpring, Joint, couple
 from pyibs.assembly import NONLINEAR_FAST_MIN_STEPS
-from pyibs.joints import Joint
-from pyibs.laws import Contact, CubicSpring
 from pyibs.models import EN_AW_7075, Rod, bar, newmark_irf
 
 DT = 1.0 / 102_400

@@ -32,12 +32,11 @@ from pathlib import Path
 
 import numpy as np
 
-from pyibs import predict, prediction
+from pyibs import exclude_impacts, predict, prediction
 from pyibs.execution import run_tasks
 from pyibs.lab import scenario_set, set_hash, simulate
-from pyibs.models.materials import MATERIAL_TABLE, Rod
+from pyibs.models import MATERIAL_TABLE, Rod
 from pyibs.pipeline import ONSET_MARGIN, Settings, clean_mask, crop_records
-from pyibs.preprocess import exclude_impacts
 
 ROOT = Path(__file__).resolve().parents[1]
 CACHE = ROOT / ".bench-cache"

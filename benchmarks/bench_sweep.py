@@ -133,7 +133,7 @@ def bootstrap_case(client, n: int) -> tuple[list[tuple], str]:
                          f"{boot.info['task_wall_s']:.2f}", f"{boot.info['task_cpu_s']:.2f}",
                          f"{boot.diverged_fraction:.1%}", same))  # fmt: skip
         from pyibs.job.bootstrap_report import peak_table
-        from pyibs.study.report import to_markdown
+        from pyibs.study.tables import to_markdown
 
         table = to_markdown(peak_table(first))
     return rows, f"Full-data run (identify + couple + score): {t_full:.3f} s.\n\n{table}"

@@ -405,7 +405,7 @@ def main(argv=None) -> int:
     stamp = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
     _, cal_rows, cal_paper = evaluate("calibration", args.jobs)
     if args.calibrate:
-        from pyibs._files import write_text
+        from pyibs.study.report import write_text
 
         text = calibration_text({"recommended": cal_rows, "paper": cal_paper}, stamp)
         write_text(CALIBRATION, text)

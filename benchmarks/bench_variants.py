@@ -24,12 +24,18 @@ import tracemalloc
 
 import numpy as np
 
+from pyibs import (
+    ImpactTest,
+    align_to_trigger,
+    choose_regularization,
+    cutoff_frequency,
+    downsample,
+    estimate_irf,
+    force_window,
+)
 from pyibs.bandwidth import pretrigger_noise
 from pyibs.convolution import convolve_arrays
-from pyibs.estimation import choose_regularization, estimate_irf
-from pyibs.filtering import DESIGNS, cutoff_frequency, downsample
-from pyibs.preprocess import align_to_trigger, force_window
-from pyibs.signals import ImpactTest
+from pyibs.filtering import DESIGNS
 
 FS = 102_400.0
 DT = 1 / FS

@@ -64,6 +64,7 @@ from pyibs.lab import (
     paper_experiment,
     receptance,
 )
+from pyibs.lab.config import WINDOWS
 
 MATERIAL, TIP = "aluminium", "steel"
 QUANTITIES = ("velocity", "acceleration")
@@ -156,7 +157,7 @@ def exact_coupling_errors(material: str, config: LabConfig) -> dict[str, float]:
     y0 = rod_matrix("S0", material, config, omega)[:, 0, 0]
     yc = lm_fbs(*(rod_matrix(r, material, config, omega) for r in ("S1", "S2")))[:, 0, 0]
     force = np.fft.rfft(pulse(t))[1:]
-    window = (t >= PULSE_START) & (t < PULSE_START + study.WINDOWS[material])
+    window = (t >= PULSE_START) & (t < PULSE_START + WINDOWS[material])
     out = {}
     for power, q in ((1, "velocity"), (2, "acceleration")):
         ref, cpl = (
@@ -218,7 +219,7 @@ def main(argv=None) -> dict:
     for mat in materials:
         f1, ratio = peaks[mat]
         errors = (f"{fbs[mat][q]:.2e}" for q in QUANTITIES)
-        table.add_row(mat, f"{study.WINDOWS[mat] * 1e3:g} ms", *errors, f"{f1:.0f} Hz",
+        table.add_row(mat, f"{WINDOWS[mat] * 1e3:g} ms", *errors, f"{f1:.0f} Hz",
                       f"{ratio:.3f}")  # fmt: skip
     console.print(table)
     table = Table(

@@ -15,11 +15,19 @@ from __future__ import annotations
 import sys
 
 import pyibs
-from pyibs import metrics, study
-from pyibs.estimation import estimate_irf, force_lengths
+from pyibs import (
+    align_to_trigger,
+    detect_double_impact,
+    estimate_irf,
+    exclude_impacts,
+    force_window,
+    metrics,
+)
+from pyibs.estimation import force_lengths
 from pyibs.lab import LabConfig, paper_experiment
-from pyibs.pipeline import crop_records
-from pyibs.preprocess import align_to_trigger, detect_double_impact, exclude_impacts, force_window
+from pyibs.lab.config import WINDOWS
+from pyibs.pipeline import IRF_DURATION, crop_records
+from pyibs.preprocess import TRIGGER_LEVEL, WINDOW_THRESHOLD
 
 
 def process(raw: pyibs.ImpactTest, record_length: float) -> pyibs.ImpactTest:
@@ -27,8 +35,8 @@ def process(raw: pyibs.ImpactTest, record_length: float) -> pyibs.ImpactTest:
     mask = detect_double_impact(raw, warn=False)
     test = exclude_impacts(raw, mask) if mask.any() else raw
     test = crop_records(test, record_length)  # first trigger − margin .. last + record + margin
-    test = align_to_trigger(test, level=study.TRIGGER_LEVEL)
-    test = force_window(test, threshold=study.WINDOW_THRESHOLD)
+    test = align_to_trigger(test, level=TRIGGER_LEVEL)
+    test = force_window(test, threshold=WINDOW_THRESHOLD)
     n = round(record_length * test.fs)
     return test.replace(forces=test.forces[:, :n], responses=test.responses[:, :, :n])
 
@@ -44,12 +52,12 @@ def rod_irf(series, rod: str, record_length: float) -> pyibs.ImpulseResponse:
     return pyibs.ImpulseResponse.from_blocks(columns).completed_by_symmetry(mirror)
 
 
-def predict(experiment, quantity: str = "velocity", record_length: float = study.IRF_DURATION):
+def predict(experiment, quantity: str = "velocity", record_length: float = IRF_DURATION):
     """Coupled S1 + S2 under the reference force; returns (Coupled, reference at S0:1)."""
     parts = [rod_irf(experiment.series[r][quantity], r, record_length) for r in ("S1", "S2")]
     ref = process(experiment.series["S0"][quantity][0], record_length)  # laser at S0:1
     dt = parts[0].dt
-    n = min(round(study.WINDOWS[experiment.material] / dt), parts[0].n_samples - 1,
+    n = min(round(WINDOWS[experiment.material] / dt), parts[0].n_samples - 1,
             ref.n_samples - 1)  # fmt: skip
     coupled = pyibs.couple(parts, [("S1:2", "S2:1")], {"S1:1": ref.forces[0]}, n)
     off = coupled.offset
@@ -59,7 +67,7 @@ def predict(experiment, quantity: str = "velocity", record_length: float = study
 def main(argv=None) -> dict:
     quick = "--quick" in (sys.argv[1:] if argv is None else argv)
     config = LabConfig(duration=0.08, n_impacts=4) if quick else LabConfig()
-    record = 0.02 if quick else study.IRF_DURATION
+    record = 0.02 if quick else IRF_DURATION
     exp = paper_experiment("aluminium", "steel", seed=1, config=config)
     coupled, reference = predict(exp, "velocity", record)
     prediction = coupled.response("S1:1")

@@ -54,7 +54,7 @@ def write_case(out: Path, *, quick: bool = False, ideal: bool = False, seed: int
     from pyibs import io as pio
     from pyibs.lab import EFFECTS, LabConfig, frame_and_beam_setup, measure_frame
     from pyibs.lab.frame_tests import assembled
-    from pyibs.models.frame import frame_and_beam
+    from pyibs.models import frame_and_beam
 
     cfg = LabConfig(
         fs=25600.0,
@@ -92,7 +92,7 @@ def write_case(out: Path, *, quick: bool = False, ideal: bool = False, seed: int
 
 
 def main(argv=None) -> dict:
-    from pyibs.cli.main import main as pyibs
+    from pyibs.cli import main as pyibs
 
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--quick", action="store_true")

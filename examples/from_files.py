@@ -17,10 +17,10 @@ from pathlib import Path
 
 import numpy as np
 
-from pyibs import study
 from pyibs.job import load_job, run_job
 from pyibs.lab import LabConfig, paper_experiment
 from pyibs.lab.export import export_experiment
+from pyibs.pipeline import IRF_DURATION
 
 
 def main(argv=None) -> dict:
@@ -30,7 +30,7 @@ def main(argv=None) -> dict:
     parser.add_argument("--out", help="folder for the files (default: a temporary one)")
     args = parser.parse_args(argv)
     config = LabConfig(duration=0.08, n_impacts=4) if args.quick else LabConfig()
-    record = 0.02 if args.quick else study.IRF_DURATION
+    record = 0.02 if args.quick else IRF_DURATION
     exp = paper_experiment("aluminium", "steel", seed=1, config=config)
 
     with tempfile.TemporaryDirectory() as tmp:

@@ -6,11 +6,18 @@ import numpy as np
 import pytest
 from scipy import optimize, signal
 
+from pyibs import (
+    BandwidthChoice,
+    ImpactTest,
+    choose_factor,
+    cutoff_frequency,
+    downsample,
+    limit_bandwidth,
+    lowpass,
+)
 from pyibs import bandwidth as bw
-from pyibs.bandwidth import BandwidthChoice, choose_factor, limit_bandwidth, pretrigger_noise
+from pyibs.bandwidth import pretrigger_noise
 from pyibs.convolution import convolve_arrays
-from pyibs.filtering import cutoff_frequency, downsample, lowpass
-from pyibs.signals import ImpactTest
 
 FS = 20_480.0  # corner(q) = 8192 / q Hz
 N_PRE = 1024  # 50 ms of pre-trigger
@@ -201,7 +208,7 @@ def test_stability_first_respects_the_noise_and_eigenfrequency_bounds():
 
 
 def test_stability_first_falls_back_on_the_least_unstable_verdict():
-    from pyibs.stability import StabilityVerdict
+    from pyibs import StabilityVerdict
 
     test = elastic_case(0.3e-3)  # admissible for stability-first: 1…4
     growth = {1: 50.0, 2: 3e4, 3: 1e6, 4: 2e7}  # nothing stable; 1 the least unstable

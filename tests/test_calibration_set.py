@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import pytest
 
-from pyibs.lab import scenario_set, set_hash
-from pyibs.lab.scenarios import MENUS, generate
+from pyibs.lab import generate, scenario_set, set_hash
+from pyibs.lab.scenarios import MENUS
 
 # set_hash("calibration") of the file as committed (src/pyibs/lab/calibration_set.toml)
 CALIBRATION_HASH = "e81cd6ad762247eb"

@@ -7,17 +7,17 @@ import pytest
 import scipy.linalg as sla
 from scipy import fft as sfft
 
-from pyibs.convolution import BackConvolution, back_convolution, convolve_arrays
-from pyibs.estimation import (
-    deconvolve_arrays,
+from pyibs import (
+    BackConvolution,
+    ImpactTest,
+    ImpulseResponse,
+    back_convolution,
     estimate_frf,
     estimate_irf,
-    force_lengths,
-    normal_equations,
 )
-from pyibs.models import Rod, bar, foam_stiffness, newmark_irf
-from pyibs.models.materials import POM_SUSTARIN_C
-from pyibs.signals import ImpactTest, ImpulseResponse
+from pyibs.convolution import convolve_arrays
+from pyibs.estimation import deconvolve_arrays, force_lengths, normal_equations
+from pyibs.models import POM_SUSTARIN_C, Rod, bar, foam_stiffness, newmark_irf
 
 from tolerance import (
     normal_condition,

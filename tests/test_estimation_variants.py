@@ -16,10 +16,9 @@ from tests.test_estimation import (
     time_bound,
 )
 
+from pyibs import choose_regularization, estimate_irf
 from pyibs.estimation import (
-    choose_regularization,
     deconvolve_arrays,
-    estimate_irf,
     force_lengths,
     normal_equations,
     tls_deconvolve_arrays,

@@ -4,15 +4,14 @@ import numpy as np
 import pytest
 from scipy import signal
 
+from pyibs import ImpactTest, downsample
 from pyibs.filtering import (
     DESIGNS,
-    downsample,
     downsample_array,
     filter_design,
     lowpass_array,
     zero_phase_response,
 )
-from pyibs.signals import ImpactTest
 
 from tolerance import (
     LAMBDA,

@@ -4,16 +4,8 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from pyibs.filtering import (
-    BandwidthWarning,
-    cutoff_frequency,
-    decimation_filter,
-    downsample,
-    downsample_array,
-    lowpass,
-    lowpass_array,
-)
-from pyibs.signals import ImpactTest
+from pyibs import BandwidthWarning, ImpactTest, cutoff_frequency, downsample, lowpass
+from pyibs.filtering import decimation_filter, downsample_array, lowpass_array
 
 from tolerance import db_bound, formula_bound
 

@@ -11,9 +11,9 @@ import numpy as np
 import pytest
 
 from pyibs import vpt
-from pyibs.lab import EFFECTS, LabConfig
+from pyibs.lab import EFFECTS, LabConfig, frame_and_beam_setup, instrument, measure_frame
 from pyibs.lab import frame_tests as ft
-from pyibs.models.frame import frame_and_beam
+from pyibs.models import frame_and_beam
 
 from tolerance import newmark_irf_ld, newmark_response_ld, roundoff_bound
 
@@ -24,7 +24,7 @@ CFG = LabConfig(fs=25600.0, duration=0.02, pretrigger=0.004, n_impacts=2, accele
 
 @pytest.fixture(scope="module")
 def setup():
-    return ft.frame_and_beam_setup(frame_and_beam(n_elements=2, rayleigh=(30.0, 1e-7)))
+    return frame_and_beam_setup(frame_and_beam(n_elements=2, rayleigh=(30.0, 1e-7)))
 
 
 def _hertz(n: int, width: int) -> np.ndarray:
@@ -59,7 +59,7 @@ def test_idealised_records_are_rigid_at_each_virtual_point(setup, roundoff):
     """Without the chain's effects, every record of a VP's channels is a rigid motion."""
     cfg = CFG.without(*EFFECTS)
     part = setup.parts["B"]
-    tests = ft.measure_frame(part, hits=["B:201-X", "B:311+Z"], config=cfg, seed=3)
+    tests = measure_frame(part, hits=["B:201-X", "B:311+Z"], config=cfg, seed=3)
     t = vpt.transformation(setup.points["B"], part.sensors, part.impacts)
     # the route's round-off: the FFTs' (depth log2 of the period) amplified by e^{σt},
     # at most e^{10} at the record's end (pyibs.lab.experiment's docstring)
@@ -75,9 +75,9 @@ def test_idealised_records_are_rigid_at_each_virtual_point(setup, roundoff):
 def test_records_carry_the_chain(setup):
     """Shapes and labels, seeds, noise before the impact, the 24-bit grid, ranges."""
     part = setup.parts["A"]
-    a = ft.measure_frame(part, hits=["A:301+Z"], config=CFG, seed=1)["A:301+Z"]
-    b = ft.measure_frame(part, hits=["A:301+Z"], config=CFG, seed=1)["A:301+Z"]
-    c = ft.measure_frame(part, hits=["A:301+Z"], config=CFG, seed=2)["A:301+Z"]
+    a = measure_frame(part, hits=["A:301+Z"], config=CFG, seed=1)["A:301+Z"]
+    b = measure_frame(part, hits=["A:301+Z"], config=CFG, seed=1)["A:301+Z"]
+    c = measure_frame(part, hits=["A:301+Z"], config=CFG, seed=2)["A:301+Z"]
     n = CFG.n_samples
     assert a.responses.shape == (2, len(part.sensors), n) and a.forces.shape == (2, n)
     assert a.outputs == part.sensors.labels and a.input == "A:301+Z"
@@ -98,10 +98,10 @@ def test_records_carry_the_chain(setup):
 def test_bad_input_names_the_value(setup):
     part = setup.parts["A"]
     with pytest.raises(ValueError, match="'A:999\\+Z', not a hit"):
-        ft.measure_frame(part, hits=["A:999+Z"], config=CFG)
+        measure_frame(part, hits=["A:999+Z"], config=CFG)
     model = frame_and_beam(n_elements=2).models[0]
     with pytest.raises(ValueError, match="node 'A:77' has no six DOFs"):
-        ft.instrument(
+        instrument(
             model,
             {"A:77": (0, 0, 0)},
             [ft.Triaxial("A:101", "A:77", (0, 0, 0))],
@@ -110,7 +110,7 @@ def test_bad_input_names_the_value(setup):
             rayleigh=(0, 0),
         )
     with pytest.raises(ValueError, match="rayleigh"):
-        ft.instrument(model, {}, [], [], material=part.material, rayleigh=(-1, 0))
+        instrument(model, {}, [], [], material=part.material, rayleigh=(-1, 0))
 
 
 @pytest.mark.slow
@@ -120,7 +120,7 @@ def test_demo_frame_case_writes_its_section(tmp_path, capsys):
     prediction is stable."""
     import json
 
-    from pyibs.cli.main import main
+    from pyibs.cli import main
 
     assert main(["demo", "--case", "frame", "--quick", "--out", str(tmp_path)]) == 0
     report = (tmp_path / "report.md").read_text()
@@ -136,7 +136,7 @@ def test_demo_frame_case_writes_its_section(tmp_path, capsys):
 
 
 def _vpt_job(**vpt):
-    from pyibs.job.config import parse_job
+    from pyibs.job import parse_job
 
     table = {
         "positions": "positions.csv",

@@ -3,10 +3,7 @@
 import numpy as np
 import pytest
 
-from pyibs import ImpactTest, ImpulseResponse, couple
-from pyibs.estimation import estimate_irf
-from pyibs.joints import Joint
-from pyibs.laws import Contact, CubicSpring
+from pyibs import Contact, CubicSpring, ImpactTest, ImpulseResponse, Joint, couple, estimate_irf
 from pyibs.models import (
     EN_AW_7075,
     FEModel,

@@ -5,8 +5,7 @@ import csv
 import numpy as np
 import pytest
 
-from pyibs import io
-from pyibs.signals import Coupled, ImpactTest, ImpulseResponse
+from pyibs import Coupled, ImpactTest, ImpulseResponse, io
 
 from tolerance import formula_bound
 

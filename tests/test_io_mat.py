@@ -6,8 +6,7 @@ import numpy as np
 import pytest
 import scipy.io
 
-from pyibs import io
-from pyibs.signals import Coupled, ImpactTest, ImpulseResponse
+from pyibs import Coupled, ImpactTest, ImpulseResponse, io
 
 from tolerance import formula_bound
 

@@ -11,10 +11,9 @@ import os
 import numpy as np
 import pytest
 
-from pyibs import couple, io
+from pyibs import Coupled, ImpactTest, ImpulseResponse, couple, io
 from pyibs.io import _common, native
 from pyibs.models import newmark_irf, newmark_response
-from pyibs.signals import Coupled, ImpactTest, ImpulseResponse
 
 from conftest import DT, hertz_pulse
 

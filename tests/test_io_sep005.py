@@ -5,8 +5,7 @@ import pytest
 from sdypy_sep005 import Sep005Data
 from sdypy_sep005.sep005 import assert_sep005
 
-from pyibs import io
-from pyibs.signals import ImpactTest
+from pyibs import ImpactTest, io
 
 from tolerance import formula_bound
 

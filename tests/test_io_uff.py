@@ -17,8 +17,7 @@ import numpy as np
 import pytest
 import pyuff
 
-from pyibs import io
-from pyibs.signals import ImpactTest
+from pyibs import ImpactTest, io
 
 from tolerance import decimal_unit, formula_bound
 

@@ -7,11 +7,10 @@ Real files through the real readers: small impact series written with ``pyibs.io
 import numpy as np
 import pytest
 
-from pyibs import ImpactTest, convolve, io
+from pyibs import ImpactTest, ImpulseResponse, convolve, io
 from pyibs.cli import main
-from pyibs.io.headers import read_headers
+from pyibs.io import read_headers
 from pyibs.job import IRFSettings, check_job, identify, load_job, read_records
-from pyibs.signals import ImpulseResponse
 
 from tolerance import normal_condition, roundoff_bound
 

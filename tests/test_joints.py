@@ -3,8 +3,7 @@
 import numpy as np
 import pytest
 
-from pyibs import couple
-from pyibs.joints import Joint
+from pyibs import Joint, couple
 from pyibs.models import newmark_irf, primal_assembly
 
 from conftest import DT, hertz_pulse

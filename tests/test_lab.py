@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 from scipy import integrate
 
+from pyibs import ImpactTest
 from pyibs.lab import (
     CONTACT_TIME_RANGES,
     EFFECTS,
@@ -25,7 +26,6 @@ from pyibs.lab import (
 from pyibs.lab import experiment as ex
 from pyibs.lab import hammer as hm
 from pyibs.lab.acquisition import analyser_response
-from pyibs.signals import ImpactTest
 
 from tolerance import rel_err, roundoff_bound
 

@@ -23,13 +23,11 @@ import pytest
 from scipy import fft as sfft
 from scipy import optimize, signal
 
-from pyibs.estimation import estimate_frf
+from pyibs import ImpactTest, align_to_trigger, estimate_frf, force_window
 from pyibs.lab import EFFECTS, LabConfig, RodScenario, chain_experiment, receptance
 from pyibs.lab import experiment as ex
 from pyibs.lab.acquisition import analyser_response, fir_taps
 from pyibs.models import loss_factor
-from pyibs.preprocess import align_to_trigger, force_window
-from pyibs.signals import ImpactTest
 
 from tolerance import formula_bound, rel_err, roundoff_bound
 

@@ -1,11 +1,15 @@
-"""The house: public module paths, the one-release shims, and the layering rules.
+"""The house: public module paths, one public home per name, and the layering rules.
+
+One public home per name (read from the source, AST): the rule is stated in
+:func:`test_every_listed_name_is_defined_there`; each name is listed in at most one
+public ``__all__``, callers import it from there, and the Markdown documents name only
+module paths that exist, each name at its home.
 
 The layering rules are read from the source (AST), deferred imports included:
 
 - no import cycle between the modules of ``src/pyibs``;
 - the library (every module outside ``study/``, ``job/`` and ``cli/``) imports none of
-  the applications (the shims of :data:`pyibs._deprecation.MOVED` import by name at
-  attribute access, not by an import statement);
+  the applications;
 - no module imports an underscore name of another module, or takes one as an
   attribute of a module it imported (importing a private module such as
   ``_validation`` is fine).
@@ -15,18 +19,19 @@ import ast
 import functools
 import importlib
 import importlib.util
-import warnings
+import re
 from pathlib import Path
 
 import pytest
 
 import pyibs
-from pyibs._deprecation import MOVED
 
 SRC = Path(pyibs.__file__).parent
+ROOT = Path(__file__).resolve().parents[1]
 APPLICATIONS = ("pyibs.study", "pyibs.job", "pyibs.cli")
 
-#: The public module paths and (some of) the names each one keeps.
+#: The public module paths and (some of) the names each one keeps (importable there; the
+#: one public home of each name is checked below).
 PUBLIC = {
     "pyibs": ("couple", "estimate_irf", "ImpactTest", "ImpulseResponse", "Coupled"),
     "pyibs.pipeline": ("Settings", "identify_part", "process_series", "crop_records"),
@@ -58,19 +63,6 @@ def test_public_module_paths(module):
     mod = importlib.import_module(module)
     for name in PUBLIC[module]:
         assert hasattr(mod, name), f"{module}.{name}"
-
-
-@pytest.mark.parametrize("old", sorted(MOVED))
-def test_moved_modules_warn_and_forward(old):
-    new = importlib.import_module(MOVED[old])
-    shim = importlib.import_module(old)
-    name = new.__all__[0]
-    with pytest.warns(DeprecationWarning, match=MOVED[old]):
-        value = getattr(shim, name)
-    assert value is getattr(new, name)
-    with warnings.catch_warnings():
-        warnings.simplefilter("error")
-        assert name in dir(shim)  # listing warns nothing
 
 
 # ------------------------------------------------------------------------ layering
@@ -249,3 +241,310 @@ def test_no_private_attributes_of_other_modules():
 def test_no_module_over_600_lines():
     long = {n: len(p.read_text().splitlines()) for n, p in MODULES.items()}
     assert {n: k for n, k in long.items() if k > 600} == {}
+
+
+# ------------------------------------------------------------------ one home per name
+def _private(name: str) -> bool:
+    """A private module: its own name, or a package on its path, starts with ``_``."""
+    return any(part.startswith("_") for part in name.split("."))
+
+
+def _inside(name: str, package: str) -> bool:
+    return name == package or name.startswith(package + ".")
+
+
+@functools.cache
+def _tree(path: Path) -> ast.Module:
+    return ast.parse(path.read_text(encoding="utf-8"))
+
+
+def _top_level(body):
+    """The statements of a module body, those under a top-level ``if`` / ``try`` included."""
+    for node in body:
+        if isinstance(node, ast.If | ast.Try):
+            yield from _top_level(node.body)
+            yield from _top_level(node.orelse)
+            for handler in getattr(node, "handlers", ()):
+                yield from _top_level(handler.body)
+            yield from _top_level(getattr(node, "finalbody", ()))
+        else:
+            yield node
+
+
+def _resolve(node: ast.ImportFrom, package: str | None) -> str | None:
+    """The absolute module of ``from … import`` (None: relative, outside a package)."""
+    if not node.level:
+        return node.module
+    if package is None:
+        return None
+    return importlib.util.resolve_name("." * node.level + (node.module or ""), package)
+
+
+@functools.cache
+def _bindings(name: str) -> dict[str, tuple[str, str | None] | None]:
+    """The top-level names of module ``name``: None where the module defines the name
+    (``def``, ``class``, an assignment), ``(module, name there)`` where it imports it
+    (``name there`` None for a module)."""
+    package = name if _is_package(name) else name.rpartition(".")[0]
+    out: dict[str, tuple[str, str | None] | None] = {}
+    for node in _top_level(_tree(MODULES[name]).body):
+        if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef | ast.ClassDef):
+            out[node.name] = None
+        elif isinstance(node, ast.Assign | ast.AnnAssign | ast.AugAssign):
+            targets = node.targets if isinstance(node, ast.Assign) else [node.target]
+            for target in targets:
+                for n in ast.walk(target):
+                    if isinstance(n, ast.Name):
+                        out[n.id] = None
+        elif isinstance(node, ast.ImportFrom) and node.module != "__future__":
+            base = _resolve(node, package)
+            for alias in node.names:
+                module = f"{base}.{alias.name}"
+                out[alias.asname or alias.name] = (
+                    (module, None) if module in MODULES else (base, alias.name)
+                )
+        elif isinstance(node, ast.Import):
+            for alias in node.names:
+                out[alias.asname or alias.name.partition(".")[0]] = (alias.name, None)
+    return out
+
+
+@functools.cache
+def _listed(name: str) -> tuple[str, ...]:
+    """The ``__all__`` of module ``name`` (empty where it has none)."""
+    for node in _top_level(_tree(MODULES[name]).body):
+        targets = node.targets if isinstance(node, ast.Assign) else [getattr(node, "target", None)]
+        if any(isinstance(t, ast.Name) and t.id == "__all__" for t in targets):
+            return tuple(e.value for e in node.value.elts)
+    return ()
+
+
+def _definition(module: str, name: str) -> tuple[str, str | None]:
+    """``(module, name)`` where ``name`` of ``module`` is defined, its imports followed
+    (``(module, None)``: a module; a module outside pyibs where it comes from there)."""
+    while True:
+        binding = _bindings(module).get(name, None) if module in MODULES else None
+        if binding is None:
+            return module, name
+        module, name = binding
+        if name is None:
+            return module, None
+
+
+@functools.cache
+def _homes() -> dict[tuple[str, str | None], tuple[str, ...]]:
+    """Each defined name → the public modules whose ``__all__`` lists it."""
+    out: dict[tuple[str, str | None], tuple[str, ...]] = {}
+    for module in sorted(MODULES):
+        if not _private(module):
+            for name in _listed(module):
+                key = _definition(module, name)
+                out[key] = (*out.get(key, ()), module)
+    return out
+
+
+def test_every_listed_name_is_defined_there():
+    """One public home per name, the rule: a module's ``__all__`` lists only names the
+    module defines, or imports from a private module (one whose own name, or the name of a
+    package on its path, starts with ``_``: ``pyibs._files``, ``pyibs.io._common``) — never
+    a name it merely imports from another public module. The one exception is a package's
+    ``__init__``: it may also list names defined anywhere inside its own package, public
+    submodules included, and it is then their one public home; the submodule that defines
+    such a name leaves it out of its own ``__all__``
+    (:func:`test_each_name_has_one_public_home`). So ``couple`` lives at ``pyibs`` (defined
+    in ``pyibs.assembly``), ``read_uff`` at ``pyibs.io``, ``frame`` at ``pyibs.models``,
+    ``run_job`` at ``pyibs.job``, ``full_bandwidth_table`` at ``pyibs.study.tables``.
+    """
+    bad = []
+    for module in sorted(MODULES):
+        if _private(module):
+            continue
+        bindings = _bindings(module)
+        for name in _listed(module):
+            if name not in bindings:
+                bad.append(f"{module}.{name}: listed, not bound")
+                continue
+            if bindings[name] is None:  # defined here
+                continue
+            source = bindings[name][0]
+            where, _ = _definition(module, name)
+            allowed = (_private(source) and _private(where)) or (
+                _is_package(module) and _inside(where, module)
+            )
+            if where not in MODULES:
+                bad.append(f"{module}.{name}: from {where}, outside pyibs")
+            elif not allowed:
+                bad.append(f"{module}.{name}: imported from {source}")
+    assert bad == []
+
+
+def test_each_name_has_one_public_home():
+    """A name (the object defined in one module) is listed in at most one public
+    ``__all__``: a package's ``__init__`` or the module that defines it, not both."""
+    assert {f"{m}.{n}": homes for (m, n), homes in _homes().items() if len(homes) > 1} == {}
+
+
+def _file_aliases(tree: ast.Module, package: str | None) -> dict[str, str]:
+    """Names bound to pyibs modules by the imports of a file: alias → module."""
+    out = {}
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom) and node.module != "__future__":
+            base = _resolve(node, package)
+            for alias in node.names:
+                if f"{base}.{alias.name}" in MODULES:
+                    out[alias.asname or alias.name] = f"{base}.{alias.name}"
+        elif isinstance(node, ast.Import):
+            for alias in node.names:
+                if alias.name in MODULES:
+                    out[alias.asname or alias.name.partition(".")[0]] = (
+                        alias.name if alias.asname else alias.name.partition(".")[0]
+                    )
+    return out
+
+
+def _owner(node, aliases: dict[str, str]) -> str | None:
+    """The pyibs module that ``node`` (a name or a chain of attributes) stands for."""
+    dotted = _dotted(node)
+    if dotted is None:
+        return None
+    head, *rest = dotted.split(".")
+    if head not in aliases:
+        return None
+    module = ".".join([aliases[head], *rest])
+    return module if module in MODULES else None
+
+
+def _misplaced(path: Path, module: str | None) -> list[str]:
+    """The names that the file ``path`` (of module ``module``, None outside ``src``)
+    takes from a module other than their home: ``from M import n`` and ``M.n``. The library
+    may also take a name from the module that defines it (a package's ``__init__`` would
+    make a cycle); a name without a public home may come from anywhere."""
+    package = None
+    if module is not None:
+        package = module if _is_package(module) else module.rpartition(".")[0]
+    tree = _tree(path)
+    where = path.relative_to(ROOT)
+
+    def check(base: str, name: str, line: int):
+        if f"{base}.{name}" in MODULES or name.startswith("_"):
+            return
+        if name not in _bindings(base):
+            bad.append(f"{where}:{line} {base}.{name}: no such name")
+            return
+        key = _definition(base, name)
+        homes = _homes().get(key)
+        if key[1] is None or not homes:
+            return
+        allowed = {*homes, key[0]} if module is not None else set(homes)
+        if base not in allowed:
+            bad.append(f"{where}:{line} {base}.{name}: its home is {' / '.join(homes)}")
+
+    bad: list[str] = []
+    aliases = _file_aliases(tree, package)
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom) and node.module != "__future__":
+            base = _resolve(node, package)
+            if base in MODULES:
+                for alias in node.names:
+                    check(base, alias.name, node.lineno)
+        elif isinstance(node, ast.Attribute) and (owner := _owner(node.value, aliases)):
+            check(owner, node.attr, node.lineno)
+    return bad
+
+
+def test_callers_take_each_name_from_its_home():
+    """``src/``, ``tests/``, ``benchmarks/`` and ``examples/`` import each public name from
+    its home (the library: or from where it is defined), and take no name from a module
+    that lacks it."""
+    files = {p: m for m, p in MODULES.items()}
+    for folder in ("tests", "benchmarks", "examples"):
+        files.update({p: None for p in sorted((ROOT / folder).rglob("*.py"))})
+    assert [line for p, m in files.items() for line in _misplaced(p, m)] == []
+
+
+#: A fenced code block of a Markdown file, and a code span.
+_FENCE = re.compile(r"^```.*?^```", re.M | re.S)
+_SPAN = re.compile(r"`[^`\n]+`")
+_PATH = re.compile(r"\bpyibs(?:\.\w+)+")
+_FROM = re.compile(r"^\s*from\s+(pyibs[\w.]*)\s+import\s+([\w, ]+)", re.M)
+
+
+def _mentions(text: str):
+    """``(pyibs.x.y, line)`` of each dotted pyibs path in the code of a Markdown text:
+    code spans, and fenced blocks (attribute chains, and ``from pyibs.x import y`` as
+    ``pyibs.x.y``)."""
+    prose = _FENCE.sub(lambda m: re.sub(r"[^\n]", " ", m.group()), text)  # offsets kept
+    for block in (*_FENCE.finditer(text), *_SPAN.finditer(prose)):
+        line = text.count("\n", 0, block.start()) + 1
+        for match in _PATH.finditer(block.group()):
+            yield match.group(), line + block.group().count("\n", 0, match.start())
+        for match in _FROM.finditer(block.group()):  # from pyibs.x import a, b: pyibs.x.a
+            for name in match.group(2).replace(" ", "").split(","):
+                at = line + block.group().count("\n", 0, match.start())
+                yield f"{match.group(1)}.{name}", at
+
+
+def _unknown_or_misplaced(path: str) -> str | None:
+    """Why the dotted path is wrong: no such module or name, or the name is not named at
+    its home; None where it is right."""
+    parts = path.split(".")
+    for i in range(len(parts), 0, -1):
+        module = ".".join(parts[:i])
+        if module in MODULES:
+            break
+    if i == len(parts):
+        return None
+    name = parts[i]
+    if name.startswith("__") or f"{module}.{name}" in MODULES:
+        return None
+    if name not in _bindings(module):
+        return f"{module} has no module or name {name!r}"
+    key = _definition(module, name)
+    homes = _homes().get(key)
+    if key[1] is not None and homes and module not in homes:
+        return f"the home of {name} is {' / '.join(homes)}"
+    return None
+
+
+def test_documents_name_existing_paths_at_their_homes():
+    """README.md and docs/*.md mention only module paths that exist (a deleted module fails
+    here), and each public name under its one home: ``pyibs.couple``, not
+    ``pyibs.assembly.couple``."""
+    bad = []
+    for doc in [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]:
+        for path, line in _mentions(doc.read_text(encoding="utf-8")):
+            if (why := _unknown_or_misplaced(path)) is not None:
+                bad.append(f"{doc.name}:{line} {path}: {why}")
+    assert bad == []
+
+
+def _without_remarks(text: str) -> str:
+    """``text`` without its parenthesised remarks (nested ones included)."""
+    while (shorter := re.sub(r"\([^()]*\)", "", text)) != text:
+        text = shorter
+    return text
+
+
+def test_api_map_names_each_name_at_its_home():
+    """docs/api.md's table: the names of a row (outside remarks in parentheses) are listed
+    in the ``__all__`` of the row's home, or of the module that starts their group
+    (```pyibs.x`: names``)."""
+    lines = (ROOT / "docs" / "api.md").read_text(encoding="utf-8").splitlines()
+    start = lines.index("| stage | home | names |") + 2
+    bad = []
+    for number, line in enumerate(lines[start:], start + 1):
+        if not line.startswith("|"):
+            break
+        _, home, names = (cell.strip() for cell in line.strip("|").split(" | "))
+        row_homes = [s.strip("`") for s in _SPAN.findall(home) if s.strip("`") in MODULES]
+        for group in _without_remarks(names).split(";"):
+            homes = row_homes
+            if lead := re.match(r"\s*`(pyibs[\w.]*)`:", group):
+                homes, group = [lead.group(1)], group[lead.end() :]
+            for span in _SPAN.findall(group):
+                name = span.strip("`")
+                if re.fullmatch(r"[A-Za-z_]\w*", name) and not any(
+                    name in _listed(h) for h in homes
+                ):
+                    bad.append(f"api.md:{number} {name} is not listed in {' / '.join(homes)}")
+    assert bad == []

@@ -241,8 +241,7 @@ def test_long_pulse_displacement_is_scored_in_the_elastic_frame():
     displacement rises without interior extrema, and its straight line leaves at most
     one; about the rigid-body motion every wave return is a feature."""
     from pyibs import convolve
-    from pyibs.models import bar, newmark_irf
-    from pyibs.models.materials import EN_AW_7075, Rod
+    from pyibs.models import EN_AW_7075, Rod, bar, newmark_irf
 
     rod = Rod(EN_AW_7075, 0.9)
     dt, n = 1.0 / 102_400, 205  # the study's 2 ms window

@@ -6,14 +6,15 @@ same samples; a conservative case keeps its energy."""
 import numpy as np
 import pytest
 
-from pyibs import ImpulseResponse, couple
-from pyibs.joints import Joint
-from pyibs.laws import (
+from pyibs import (
     Contact,
     ConvergenceError,
     CubicSpring,
+    ImpulseResponse,
     InterfaceLaw,
+    Joint,
     RegularisedFriction,
+    couple,
 )
 from pyibs.models import (
     EN_AW_7075,

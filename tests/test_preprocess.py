@@ -3,19 +3,20 @@
 import numpy as np
 import pytest
 
-from pyibs.estimation import estimate_irf, force_lengths
-from pyibs.filtering import lowpass
-from pyibs.preprocess import (
+from pyibs import (
     ClippingWarning,
     DoubleImpactWarning,
+    ImpactTest,
     align_to_trigger,
     detect_clipping,
     detect_double_impact,
+    estimate_irf,
     exclude_impacts,
     force_window,
-    impulse_bounds,
+    lowpass,
 )
-from pyibs.signals import ImpactTest
+from pyibs.estimation import force_lengths
+from pyibs.preprocess import impulse_bounds
 
 FS = 102_400.0
 

@@ -2,7 +2,7 @@
 
 import pytest
 
-from pyibs.study import report
+from pyibs.study.variant_tables import acceptance, oracle, stability_confusion, variants_table
 from pyibs.study.variants import GROWTH_LIMIT
 
 
@@ -27,19 +27,19 @@ def test_confusion_matrix_counts_constructed_outcomes():
         + [outcome(True, 1.0, False)] * 4  # TN
         + [outcome(None, None, True)]  # no verdict: not counted
     )
-    g = report.stability_confusion(recs, "growth")
+    g = stability_confusion(recs, "growth")
     assert (g["tp"], g["fn"], g["fp"], g["tn"], g["n"], g["no_verdict"]) == (5, 1, 2, 4, 12, 1)
     assert g["tpr"] == pytest.approx(5 / 6) and g["tnr"] == pytest.approx(4 / 6)
-    v = report.stability_confusion(recs, "verdict")
+    v = stability_confusion(recs, "verdict")
     assert (v["tp"], v["fn"], v["fp"], v["tn"]) == (3, 3, 1, 5)
     assert v["tpr"] == pytest.approx(0.5) and v["tnr"] == pytest.approx(5 / 6)
 
 
 def test_confusion_rates_are_none_without_cases_of_a_class():
-    c = report.stability_confusion([outcome(True, 1.0, False)])
+    c = stability_confusion([outcome(True, 1.0, False)])
     assert c["tpr"] is None and c["tnr"] == 1.0
     with pytest.raises(ValueError, match="rule='guess'"):
-        report.stability_confusion([], "guess")
+        stability_confusion([], "guess")
 
 
 def rec(variant, factor, peaks, *, bandwidth=None, outcome="peaks", quantity="velocity",
@@ -74,13 +74,13 @@ def grid():
 
 
 def test_oracle_is_the_best_paper_factor_with_hindsight():
-    best = report.oracle(grid(), "aluminium", "steel", "velocity", 1)
+    best = oracle(grid(), "aluminium", "steel", "velocity", 1)
     assert (best["factor"], best["peaks"]) == (2, 3)
-    assert report.oracle(grid(), "aluminium", "steel", "velocity", 0) is None
+    assert oracle(grid(), "aluminium", "steel", "velocity", 0) is None
 
 
 def test_variants_table_cells_and_totals():
-    tab = report.variants_table(grid(), 1)
+    tab = variants_table(grid(), 1)
     rows = {r[1]: r for r in tab.rows}
     assert rows["Velocity"][2:] == ("✓✓✓ (ds×2)", "O (ds×3)", "✓✓ (ds×3)", "✓ (ds×3)",
                                     *["–"] * 4)  # fmt: skip
@@ -90,7 +90,7 @@ def test_variants_table_cells_and_totals():
 
 
 def test_acceptance_lines_state_the_figures():
-    lines = report.acceptance(grid())
+    lines = acceptance(grid())
     assert "automatic bandwidth 4 correct peaks against the oracle factor's 7 (57.1%" in lines[1]
     assert "NOT met" in lines[1]
     # no single variant reaches 2 peaks in both cells; the best of each cell does
@@ -99,10 +99,10 @@ def test_acceptance_lines_state_the_figures():
     weak = [
         r for r in grid() if not (r["variant"] == "auto+joint" and r["quantity"] == "velocity")
     ]
-    assert "short of it: aluminium steel velocity (best 1: auto+gcv" in report.acceptance(weak)[3]
+    assert "short of it: aluminium steel velocity (best 1: auto+gcv" in acceptance(weak)[3]
     strong = [*grid(), rec("auto-stability", 1, 2),
               rec("auto-stability", 1, 3, quantity="acceleration")]  # fmt: skip
-    line = next(ln for ln in report.acceptance(strong) if "one convention" in ln)
+    line = next(ln for ln in acceptance(strong) if "one convention" in ln)
     assert "auto-stability (delay 1; fewest 2) (target: at least one; met)" in line
 
 
@@ -113,16 +113,16 @@ def test_acceptance_states_both_rules_and_the_caveat():
         rec("auto-stability", 1, 4, quantity="acceleration"),
         rec("auto-stability+joint", 2, 1),
     ]
-    tab = report.variants_table(recs, 1)
+    tab = variants_table(recs, 1)
     assert tab.header[-4:-2] == ("auto, stability-first", "stability-first + weakened interface")
     assert tab.rows[-1][-4:-2] == ("7", "1") and tab.rows[-1][2] == "7"
     assert any("formulated AFTER" in n for n in tab.notes)
-    lines = report.acceptance(recs)
+    lines = acceptance(recs)
     assert "automatic bandwidth 4 correct peaks against the oracle factor's 7 (57.1%" in lines[1]
     assert "stability-first rule 7 correct peaks against the oracle factor's 7 (100.0%" in lines[2]
     assert "met)" in lines[2] and "formulated after the first rule failed" in lines[2]
     assert lines[3].startswith("- caveat:") and "after seeing this study" in lines[3]
-    assert not any("caveat" in ln for ln in report.acceptance(grid()))
+    assert not any("caveat" in ln for ln in acceptance(grid()))
 
 
 def test_acceptance_says_which_criterion_set_the_automatic_factor():
@@ -130,7 +130,7 @@ def test_acceptance_says_which_criterion_set_the_automatic_factor():
     for r in recs:
         if r["variant"] == "auto":  # velocity: the force rule asked for 4 (the largest)
             r |= {"auto_min_factor_force": r["factor"] + 1, "auto_min_factor_noise": 1}
-    why = [ln for ln in report.acceptance(recs) if ln.startswith("- why")]
+    why = [ln for ln in acceptance(recs) if ln.startswith("- why")]
     assert len(why) == 1
     assert "largest candidate factor in 1 of 2 choices" in why[0]
     assert "moved 2 away" in why[0]  # velocity 3 ≠ 4, acceleration 1 ≠ 2
@@ -139,7 +139,7 @@ def test_acceptance_says_which_criterion_set_the_automatic_factor():
 
 def test_acceptance_totals_the_whole_grid_over_both_conventions():
     both = grid() + [dict(r, delay=0) for r in grid()]
-    lines = report.acceptance(both)
+    lines = acceptance(both)
     whole = [ln for ln in lines if "the whole grid" in ln]
     assert len(whole) == 1
     assert "automatic bandwidth 8 correct peaks against the oracle factor's 14 (57.1%" in whole[0]

@@ -8,9 +8,7 @@ convolution, so estimation and coupling are checked on data they did not generat
 import numpy as np
 import pytest
 
-from pyibs import ImpulseResponse, couple
-from pyibs.estimation import estimate_irf
-from pyibs.signals import ImpactTest
+from pyibs import ImpactTest, ImpulseResponse, couple, estimate_irf
 
 from test_delay import DT, N, coupled_state_space, irf_of, random_part
 from tolerance import (

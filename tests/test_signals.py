@@ -1,8 +1,7 @@
 import numpy as np
 import pytest
 
-from pyibs import ImpulseResponse
-from pyibs.signals import ImpactTest
+from pyibs import ImpactTest, ImpulseResponse
 
 
 def make(n_out=2, n_in=2, n=8, **kw):

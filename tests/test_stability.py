@@ -5,9 +5,8 @@ import warnings
 import numpy as np
 import pytest
 
-from pyibs import ImpulseResponse, InstabilityWarning, couple
+from pyibs import ImpulseResponse, InstabilityWarning, check_stability, couple
 from pyibs.models import newmark_irf
-from pyibs.stability import check_stability
 
 from conftest import DT, hertz_pulse
 

@@ -7,19 +7,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pyibs.estimation import estimate_irf
+from pyibs import estimate_irf
 from pyibs.lab import LabConfig, paper_experiment
-from pyibs.study import (
-    ONSET_MARGIN,
-    VARIANTS,
-    Case,
-    StudyConfig,
-    mirror,
-    report,
-    run_paper_study,
-    run_study,
-)
+from pyibs.pipeline import ONSET_MARGIN
+from pyibs.study import VARIANTS, Case, StudyConfig, mirror, report, run_paper_study, run_study
 from pyibs.study.runner import Runner
+from pyibs.study.tables import HINDSIGHT, to_markdown
+from pyibs.study.variant_tables import VARIANT_COLUMNS
 
 from test_estimation import frequency_bound
 from tolerance import rel_err
@@ -100,8 +94,8 @@ def test_quick_study_tables(quick):
     assert len(full.header) == 1 + 2 * 2  # two groups × two domains
     assert all(c != "–" for row in full.rows for c in row[1:])
     red = tabs["reduced_delay1"]
-    assert all(report.HINDSIGHT in c for row in red.rows for c in row[2::2])
-    md = report.to_markdown(full)
+    assert all(HINDSIGHT in c for row in red.rows for c in row[2::2])
+    md = to_markdown(full)
     assert md.startswith("**Full measurement bandwidth") and md.count("\n|") >= 5
     delays = tabs["delays"]
     assert [r[0] for r in delays.rows] == ["Displacement", "Velocity", "Acceleration"]
@@ -310,8 +304,8 @@ def test_stability_first_takes_the_smallest_factor_predicted_stable(quick):
 
 
 def test_joint_follows_its_stated_rule(quick):
-    from pyibs.filtering import cutoff_frequency
-    from pyibs.models.materials import MATERIALS
+    from pyibs import cutoff_frequency
+    from pyibs.models import MATERIALS
     from pyibs.study import variants as sv
 
     area = np.pi * LAB.diameter**2 / 4
@@ -333,7 +327,7 @@ def test_quick_report_has_the_variant_and_stability_tables(quick):
     tabs = report.tables(recs)
     assert {"variants_delay1", "variants_delay0", "stability"} <= set(tabs)
     var = tabs["variants_delay1"]
-    assert var.header[2:] == tuple(h for _, h in report.VARIANT_COLUMNS)
+    assert var.header[2:] == tuple(h for _, h in VARIANT_COLUMNS)
     assert len(var.rows) == 2 * 3 + 1 and var.rows[-1][0] == "total"
     assert all(c != "–" for row in var.rows[:-1] for c in row[2:])
     # the paper's tables are built from the paper's grid alone

@@ -14,6 +14,7 @@ import pyibs
 import pyibs.job as pj
 from pyibs import metrics
 from pyibs import uncertainty as u
+from pyibs.job.report import records as job_records
 from pyibs.lab import LabConfig, paper_experiment
 from pyibs.lab.export import export_experiment
 from pyibs.models import EN_AW_7075, Rod, bar, newmark_irf
@@ -230,7 +231,7 @@ def test_uncertainty_none_reports_no_band(exported, tmp_path):
     job = _job(exported, tmp_path, '\n[uncertainty]\nmethod = "none"\n')
     result = pj.run_job(job, write=False)
     assert result.band is None
-    rec = pj.report.records(result)["uncertainty"]
+    rec = job_records(result)["uncertainty"]
     assert rec["method"] == "none" and rec["peaks"] == []
 
 
@@ -239,10 +240,10 @@ def test_a_job_processed_otherwise_than_its_recipe_gets_no_calibrated_band(expor
     another bandwidth gets no band, and the note names the key."""
     text = "\n[uncertainty]\nlevel = 0.9\n"
     job = _job(exported, tmp_path, text)
-    job = dataclasses.replace(job, bandwidth=pj.config.Bandwidth("downsample", 2))
+    job = dataclasses.replace(job, bandwidth=pj.Bandwidth("downsample", 2))
     result = pj.run_job(job, write=False)
     assert result.band is None and result.info["recipe"]["calibrated"] is False
-    rec = pj.report.records(result)["uncertainty"]
+    rec = job_records(result)["uncertainty"]
     assert rec["peaks"] == []
     assert "bandwidth.mode = 'downsample' (the recipe's: 'original')" in rec["note"]
 
@@ -272,7 +273,7 @@ def test_uncertainty_bootstrap_runs_the_impact_bootstrap(exported, tmp_path):
 
     table = '\n[uncertainty]\nmethod = "bootstrap"\nlevel = 0.8\nresamples = 2\n'
     job = _job(exported, tmp_path, table)
-    assert job.uncertainty == pj.config.UncertaintySettings("bootstrap", 0.8, 2)
+    assert job.uncertainty == pj.UncertaintySettings("bootstrap", 0.8, 2)
     assert main(["run", str(job.source), "--no-figures", "-q"]) == 0
     boot = json.loads((tmp_path / "out" / "bootstrap.json").read_text(encoding="utf-8"))
     data = json.loads((tmp_path / "out" / "results.json").read_text(encoding="utf-8"))
@@ -304,10 +305,10 @@ def test_every_processing_key_counts_and_downsampling_by_one_is_the_original(exp
     other = dataclasses.replace(job.preprocess, trigger_level=0.2)
     result = pj.run_job(dataclasses.replace(job, preprocess=other), write=False)
     assert result.band is None
-    note = pj.report.records(result)["uncertainty"]["note"]
+    note = job_records(result)["uncertainty"]["note"]
     assert "preprocess.trigger_level = 0.2 (the recipe's: 0.05)" in note
     assert "state the recipe's value" in note  # the paper recipe decides nothing
-    auto = dataclasses.replace(job, bandwidth=pj.config.Bandwidth("downsample", "auto"))
+    auto = dataclasses.replace(job, bandwidth=pj.Bandwidth("downsample", "auto"))
     result = pj.run_job(auto, write=False)
     assert result.job.bandwidth.factor == 1 and result.band is not None
 

@@ -81,12 +81,17 @@ import scipy.linalg as sla
 import scipy.signal as ss
 from scipy import fft as sfft
 
-from pyibs import ImpulseResponse, InstabilityWarning, boolean_matrices, couple
+from pyibs import (
+    ImpulseResponse,
+    InstabilityWarning,
+    InterfaceLaw,
+    Joint,
+    boolean_matrices,
+    couple,
+)
 from pyibs._volterra import DivergenceGuard, solve_stepping
 from pyibs.convolution import DIRECT_MAX_WORK, convolve_arrays
 from pyibs.estimation import normal_equations
-from pyibs.joints import Joint
-from pyibs.laws import InterfaceLaw
 
 U = float(np.finfo(np.float64).eps) / 2  # unit round-off of float64, 2⁻⁵³
 QUANTITIES = ("displacement", "velocity", "acceleration")
@@ -590,7 +595,7 @@ def inverse_ld(a: np.ndarray, dtype=LD) -> np.ndarray:
 def newmark_run_ld(
     model, loads: np.ndarray, dt: float, *, v0=None, dtype=LD
 ) -> dict[str, np.ndarray]:
-    """:func:`pyibs.models.newmark_run` in extended precision (``np.longdouble``).
+    """:func:`pyibs.models.newmark.newmark_run` in extended precision (``np.longdouble``).
 
     The same average-acceleration recursion from rest (or from the coordinate velocities
     ``v0``, with ``M a₀ = −C v0`` as :func:`pyibs.models.newmark_free_response` starts);

@@ -72,12 +72,14 @@ Conventions: SI units; time is the last axis; ``delay=1`` is the paper's Cauchy 
 ``(a, b)`` mean ``y_a − y_b = 0`` with ``+λ`` on a, ``(a, None)`` grounds a.
 """
 
+from ._filters import BandwidthWarning, cutoff_frequency
+from ._interface import boolean_matrices
 from ._version import __version__
-from .assembly import InstabilityWarning, assemble_irf, boolean_matrices, couple
+from .assembly import InstabilityWarning, assemble_irf, couple
 from .bandwidth import BandwidthChoice, choose_factor, limit_bandwidth
 from .convolution import BackConvolution, back_convolution, convolve
 from .estimation import choose_regularization, estimate_frf, estimate_irf
-from .filtering import BandwidthWarning, cutoff_frequency, downsample, lowpass
+from .filtering import downsample, lowpass
 from .joints import Joint
 from .laws import Contact, ConvergenceError, CubicSpring, InterfaceLaw, RegularisedFriction
 from .prediction import Prediction, predict

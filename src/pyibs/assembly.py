@@ -26,7 +26,6 @@ from . import _validation as v
 from ._interface import (
     Pair,
     System,
-    boolean_matrices,
     build_system,
     free_matrix,
     interface_kernel,
@@ -45,15 +44,7 @@ from .convolution import convolve_arrays, force_matrix
 from .signals import Coupled, ImpulseResponse
 from .stability import verdict_of
 
-__all__ = [
-    "FAST_MIN_STEPS",
-    "NONLINEAR_FAST_MIN_STEPS",
-    "InstabilityWarning",
-    "assemble_irf",
-    "boolean_matrices",
-    "couple",
-    "interface_kernel",
-]
+__all__ = ["FAST_MIN_STEPS", "NONLINEAR_FAST_MIN_STEPS", "interface_kernel"]
 
 Method = Literal["auto", "stepping", "fast"]
 

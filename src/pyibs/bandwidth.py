@@ -4,7 +4,7 @@ measurement, which a real prediction cannot do. :func:`choose_factor` reads only
 hammer tests of the substructures and combines four criteria into a documented rule
 (and a second rule at the end).
 All frequencies below are in Hz; ``corner(q) = 0.8 fs / (2 q)`` is the low-pass corner
-of factor q (:func:`pyibs.filtering.cutoff_frequency`).
+of factor q (:func:`pyibs.cutoff_frequency`).
 
 1. **Force bandwidth.** The force spectrum ``S_F(f) = mean_i |F_i(f)|²`` of the force
    pulses (each impact's main impulse, :func:`pyibs.preprocess.impulse_bounds`) is
@@ -83,12 +83,7 @@ from ._spectral_bands import band_mean, first_drop, psd_integral
 from .preprocess import TRIGGER_LEVEL, impulse_bounds, trigger_samples
 from .signals import ImpactTest
 
-__all__ = [
-    "BandwidthChoice",
-    "choose_factor",
-    "limit_bandwidth",
-    "pretrigger_noise",
-]
+__all__ = ["pretrigger_noise"]
 
 Rule = Literal["force", "stability"]
 

@@ -21,7 +21,7 @@ from scipy import fft as sfft
 from . import _validation as v
 from .signals import ImpulseResponse
 
-__all__ = ["BackConvolution", "back_convolution", "convolve", "convolve_arrays"]
+__all__ = ["convolve_arrays"]
 
 #: Below this product of IRF and force lengths the direct sum is cheaper than FFTs.
 #: Measured for one IRF entry and one force (``convolve_arrays``, 1 thread, the 2-core

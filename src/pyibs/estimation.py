@@ -41,10 +41,7 @@ from .regularization import RegularizationChoice, Rule, choose_alpha, residual_n
 from .signals import ImpactTest, ImpulseResponse
 
 __all__ = [
-    "choose_regularization",
     "deconvolve_arrays",
-    "estimate_frf",
-    "estimate_irf",
     "force_lengths",
     "h1_deconvolve_arrays",
     "normal_equations",

@@ -50,7 +50,8 @@ import numpy as np
 from scipy import fft as sfft
 
 from . import _validation as v
-from .assembly import SINGULAR_CONDITION, boolean_matrices, couple
+from ._interface import boolean_matrices
+from .assembly import SINGULAR_CONDITION, couple
 from .convolution import force_matrix
 from .signals import Coupled, ImpulseResponse, Quantity
 

@@ -30,7 +30,8 @@ import numpy as np
 
 from . import _validation as v
 
-__all__ = ["Joint"]
+#: Published by :mod:`pyibs`, the one public home of this module's names.
+__all__: list[str] = []
 
 _POWER = {"displacement": 0, "velocity": 1, "acceleration": 2}
 

@@ -32,13 +32,8 @@ import numpy as np
 
 from . import _validation as v
 
-__all__ = [
-    "Contact",
-    "ConvergenceError",
-    "CubicSpring",
-    "InterfaceLaw",
-    "RegularisedFriction",
-]
+#: Published by :mod:`pyibs`, the one public home of this module's names.
+__all__: list[str] = []
 
 
 class ConvergenceError(ValueError):

@@ -51,8 +51,6 @@ __all__ = [
     "CROP_MARGIN",
     "IRF_DURATION",
     "ONSET_MARGIN",
-    "TRIGGER_LEVEL",
-    "WINDOW_THRESHOLD",
     "Part",
     "Settings",
     "complete",
@@ -65,7 +63,6 @@ __all__ = [
     "identify_processed",
     "irf_samples",
     "process_series",
-    "trigger_samples",
 ]
 
 #: Record length used by time-domain IRFs in s (the paper's 50 ms, METHOD.md §3).

@@ -22,7 +22,7 @@ from .quantities import differentiated, steps_with_tail, uncoupled_response
 from .recipes import Decision, Plan, plan
 from .signals import Coupled, ImpactTest, ImpulseResponse
 
-__all__ = ["Prediction", "predict", "rules_hash"]
+__all__ = ["rules_hash"]
 
 
 def rules_hash() -> str:

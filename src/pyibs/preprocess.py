@@ -19,19 +19,7 @@ import numpy as np
 from . import _validation as v
 from .signals import ImpactTest
 
-__all__ = [
-    "TRIGGER_LEVEL",
-    "WINDOW_THRESHOLD",
-    "ClippingWarning",
-    "DoubleImpactWarning",
-    "align_to_trigger",
-    "detect_clipping",
-    "detect_double_impact",
-    "exclude_impacts",
-    "force_window",
-    "impulse_bounds",
-    "trigger_samples",
-]
+__all__ = ["TRIGGER_LEVEL", "WINDOW_THRESHOLD", "impulse_bounds", "trigger_samples"]
 
 
 class DoubleImpactWarning(UserWarning):

@@ -15,7 +15,7 @@ import numpy as np
 from . import _validation as v
 from ._validation import QUANTITIES, Quantity
 
-__all__ = ["QUANTITIES", "SI_UNITS", "Coupled", "ImpactTest", "ImpulseResponse", "Quantity"]
+__all__ = ["QUANTITIES", "SI_UNITS", "Quantity"]
 
 #: SI unit of each response quantity (values are always stored in SI).
 SI_UNITS = {"displacement": "m", "velocity": "m/s", "acceleration": "m/s^2"}

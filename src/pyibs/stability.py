@@ -39,7 +39,8 @@ from ._interface import build_system, system_kernel
 from ._volterra import DivergenceGuard, choose_solver
 from .signals import ImpulseResponse
 
-__all__ = ["StabilityVerdict", "check_stability"]
+#: Published by :mod:`pyibs`, the one public home of this module's names.
+__all__: list[str] = []
 
 
 @dataclass(frozen=True)

@@ -16,7 +16,7 @@ from collections.abc import Callable
 from contextlib import contextmanager
 from pathlib import Path
 
-__all__ = ["add_commands", "progress_bar", "progress_lines"]
+__all__ = ["add_commands"]
 
 from typing import get_args
 
@@ -26,7 +26,7 @@ from ..lab.export import Format
 from ..signals import QUANTITIES, SI_UNITS
 from . import recipe_flags
 from .plot import plot_parser
-from .terminal import progress_bar, progress_lines
+from .terminal import progress_lines
 
 _ERRORS = (ValueError, OSError, ImportError)
 

@@ -13,6 +13,7 @@ from typing import Any
 
 from .._version import __version__
 from . import commands, fbs_check
+from .terminal import progress_lines
 
 
 class _Parser(argparse.ArgumentParser):
@@ -78,7 +79,7 @@ def _study_with_bar(console, config, lab, workers: int, args):
     """:func:`pyibs.study.run_paper_study` under a progress bar on ``console``."""
     from ..study import run_paper_study
 
-    with commands.progress_lines(console, "study", quiet_start=False) as progress:
+    with progress_lines(console, "study", quiet_start=False) as progress:
         return run_paper_study(
             config,
             seed=args.seed,

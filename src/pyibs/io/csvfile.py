@@ -78,7 +78,8 @@ from ._common import (
     unit_to_si,
 )
 
-__all__ = ["read_csv", "read_force_csv", "write_csv"]
+#: Published by :mod:`pyibs.io`, the one public home of this module's names.
+__all__: list[str] = []
 
 _VERSION = "1.0"
 _COLUMN = re.compile(r"^\s*(?P<name>.*?)\s*(?:\[(?P<unit>[^\]]*)\])?\s*$")

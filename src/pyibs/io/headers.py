@@ -33,7 +33,8 @@ from ..signals import SI_UNITS
 from ._common import UNITS, optional_import, source_path
 from .csvfile import read_csv_header
 
-__all__ = ["SeriesHeader", "read_headers"]
+#: Published by :mod:`pyibs.io`, the one public home of this module's names.
+__all__: list[str] = []
 
 
 @dataclass(frozen=True)

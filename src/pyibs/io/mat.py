@@ -45,7 +45,8 @@ import numpy as np
 from ..signals import Coupled, ImpactTest, ImpulseResponse, Quantity
 from ._common import KINDS, atomic_write, check_kind, even_spacing, optional_import, source_path
 
-__all__ = ["read_mat", "write_mat"]
+#: Published by :mod:`pyibs.io`, the one public home of this module's names.
+__all__: list[str] = []
 
 _VERSION = "1.0"
 

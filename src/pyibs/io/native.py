@@ -59,7 +59,8 @@ from .._version import __version__
 from ..signals import Coupled, ImpactTest, ImpulseResponse
 from ._common import KINDS, atomic_write, check_kind, source_path
 
-__all__ = ["FORMAT_VERSION", "read_native", "write_native"]
+#: Published by :mod:`pyibs.io`, the one public home of this module's names.
+__all__: list[str] = []
 
 #: Version of the layout written by :func:`write_native` (major, minor).
 FORMAT_VERSION = (1, 0)

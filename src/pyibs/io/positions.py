@@ -61,7 +61,7 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover - Python 3.10
     import tomli as tomllib
 
-__all__ = ["LENGTH_UNITS", "read_positions", "read_uff_positions"]
+__all__ = ["LENGTH_UNITS"]
 
 #: Length units of position tables, factor to m.
 LENGTH_UNITS = {"m": 1.0, "mm": 1e-3, "cm": 1e-2}

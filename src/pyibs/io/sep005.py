@@ -30,7 +30,8 @@ import numpy as np
 from ..signals import SI_UNITS, ImpactTest, Quantity
 from ._common import even_spacing, unit_to_si
 
-__all__ = ["from_sep005", "to_sep005"]
+#: Published by :mod:`pyibs.io`, the one public home of this module's names.
+__all__: list[str] = []
 
 _LETTER = {"force": "f", "displacement": "d", "velocity": "v", "acceleration": "a"}
 _FROM_LETTER = {v: k for k, v in _LETTER.items()}

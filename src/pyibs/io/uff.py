@@ -97,7 +97,7 @@ from ..signals import SI_UNITS, ImpactTest, Quantity
 from ._common import UNITS, atomic_write, even_spacing, optional_import, source_path
 from ._uff_checks import check_channels, check_complete, check_numbering, interrupted
 
-__all__ = ["dof_fields", "read_uff", "read_uff_series", "write_uff"]
+__all__ = ["dof_fields"]
 
 ImpactKey = Literal["auto", "load_case", "version", "sequence"]
 ForceSelector = str | tuple[int, int] | Callable[[dict], bool] | None

@@ -386,7 +386,7 @@ def bootstrap(
         scheduler=scheduler,
         store=store,
         progress=progress,
-        name="pyibs.bootstrap",
+        name="pyibs.bootstrap",  # the namespace of the store keys and seeds, kept as it was
         label=lambda k: f"resample {k}",
     )
     draws = [o.value for o in sweep.outcomes if o.ok]

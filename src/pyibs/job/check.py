@@ -19,7 +19,7 @@ from ..io.headers import SeriesHeader, read_headers
 from .config import Job
 from .steps import read_record_headers
 
-__all__ = ["MIN_SAMPLES", "JobCheck", "check_job"]
+__all__ = ["MIN_SAMPLES"]
 
 #: Fewest samples a record may keep after the bandwidth factor: below it neither a force
 #: window nor an IRF worth coupling is left.

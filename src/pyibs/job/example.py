@@ -8,7 +8,8 @@ import dataclasses
 from .config import Bandwidth, CouplingSettings, IRFSettings, Output, Preprocess, choices_of
 from .uncertainty_table import UncertaintySettings
 
-__all__ = ["EXAMPLE"]
+#: Published by :mod:`pyibs.job`, the one public home of this module's names.
+__all__: list[str] = []
 
 #: The template of :data:`EXAMPLE`: ``<default>`` is the TOML of the field's default in
 #: the table's settings dataclass, ``<choices>`` the values of its ``Literal`` type.

@@ -23,9 +23,9 @@ from .._files import (
     write_json,
     write_text,
 )
+from .._filters import cutoff_frequency
 from .._markdown import Table, to_markdown
 from .._version import __version__
-from ..filtering import cutoff_frequency
 from ..metrics import WITHIN
 from ..signals import SI_UNITS
 from .uncertainty_table import band_lines, band_record, shade

@@ -26,7 +26,6 @@ from ..uncertainty import (
 
 __all__ = [
     "UNCERTAINTY_METHODS",
-    "UncertaintySettings",
     "band_lines",
     "band_record",
     "job_band",

@@ -21,16 +21,7 @@ from . import hammer as hm
 from .acquisition import ANALYSERS
 from .continuum import LAWS, ReceptanceConfig, foam_per_length
 
-__all__ = [
-    "CONTACT_TIME_RANGES",
-    "EFFECTS",
-    "POISSON",
-    "TIPS",
-    "WINDOWS",
-    "LabConfig",
-    "RodScenario",
-    "coupling_window",
-]
+__all__ = ["POISSON", "TIPS", "WINDOWS", "coupling_window"]
 
 MaterialName = Literal["aluminium", "pom", "steel", "brass", "pmma"]
 TipName = Literal["steel", "plastic", "vinyl"]

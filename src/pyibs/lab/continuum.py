@@ -90,17 +90,7 @@ from .. import _validation as v
 from ..models.materials import EN_AW_7075, POM_SUSTARIN_C, Rod, loss_factor
 from ..signals import ImpulseResponse
 
-__all__ = [
-    "GRAVITY",
-    "LAWS",
-    "PAPER_FOAM",
-    "ReceptanceConfig",
-    "bending_receptance",
-    "complex_modulus",
-    "foam_per_length",
-    "receptance",
-    "sampled_irf",
-]
+__all__ = ["GRAVITY", "LAWS", "PAPER_FOAM"]
 
 Law = Literal["constant_q", "kelvin_voigt", "hysteretic"]
 LAWS = ("constant_q", "kelvin_voigt", "hysteretic")

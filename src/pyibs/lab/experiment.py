@@ -81,14 +81,7 @@ from .acquisition import (
 from .config import LabConfig, RodScenario, TipName
 from .continuum import bending_receptance, receptance
 
-__all__ = [
-    "PAPER_RODS",
-    "Experiment",
-    "PaperExperiment",
-    "measure_rod",
-    "paper_experiment",
-    "simulate_series",
-]
+__all__ = ["simulate_series"]
 
 #: The paper's rods (METHOD.md §5): substructures S1, S2 and the reference S0, in m.
 PAPER_RODS = {"S1": 0.3, "S2": 0.6, "S0": 0.9}

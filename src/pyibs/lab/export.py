@@ -22,7 +22,7 @@ from pathlib import Path
 from typing import Literal
 
 from .. import io as pio
-from .. import pipeline
+from .. import pipeline, preprocess
 from ..signals import QUANTITIES
 from .config import coupling_window
 from .experiment import PaperExperiment
@@ -163,8 +163,8 @@ def job_toml(
     "Run with" line).
 
     The settings are the study's for one case (time-domain IRFs, delay 1, original
-    bandwidth): :data:`~pyibs.pipeline.TRIGGER_LEVEL`, :data:`~pyibs.pipeline.WINDOW_THRESHOLD`,
-    :data:`~pyibs.pipeline.CROP_MARGIN`, the window of
+    bandwidth): :data:`~pyibs.preprocess.TRIGGER_LEVEL`,
+    :data:`~pyibs.preprocess.WINDOW_THRESHOLD`, :data:`~pyibs.pipeline.CROP_MARGIN`, the window of
     :func:`~pyibs.lab.config.coupling_window` and the force of the first clean impact of
     the S0 series.
     """
@@ -214,8 +214,8 @@ def _settings(quantity: str, rec: float) -> str:
     return f"""\
 [preprocess]
 double_impacts = "exclude"
-trigger_level = {pipeline.TRIGGER_LEVEL!r}
-window_threshold = {pipeline.WINDOW_THRESHOLD!r}
+trigger_level = {preprocess.TRIGGER_LEVEL!r}
+window_threshold = {preprocess.WINDOW_THRESHOLD!r}
 record_length = {rec!r}
 filter_margin = {pipeline.CROP_MARGIN!r}
 

@@ -61,15 +61,7 @@ from . import hammer as hm
 from .acquisition import analyser_response, band_noise_spectrum, clip, quantise, second_order
 from .config import LabConfig, TipName
 
-__all__ = [
-    "Hit",
-    "Instrumented",
-    "Triaxial",
-    "assembled",
-    "frame_and_beam_setup",
-    "instrument",
-    "measure_frame",
-]
+__all__ = ["Hit", "Instrumented", "Triaxial", "assembled"]
 
 _AXES = ("+X", "+Y", "+Z")
 _SIX = ("+X", "+Y", "+Z", "+RX", "+RY", "+RZ")

@@ -41,16 +41,7 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover - Python 3.10
     import tomli as tomllib
 
-__all__ = [
-    "QUANTITIES",
-    "SET_NAMES",
-    "Scenario",
-    "generate",
-    "paper_scenario",
-    "scenario_set",
-    "set_hash",
-    "simulate",
-]
+__all__ = ["QUANTITIES", "SET_NAMES"]
 
 QUANTITIES = ("displacement", "velocity", "acceleration")
 SET_NAMES = ("paper", "development", "holdout", "calibration")

@@ -28,14 +28,8 @@ import numpy as np
 from .. import _validation as v
 from .materials import BRASS_CUZN37, EN_AW_7075, PMMA, POM_SUSTARIN_C, STEEL, Material
 
-__all__ = [
-    "POISSON_RATIOS",
-    "Section",
-    "beam_element",
-    "bending_matrices",
-    "local_axes",
-    "poisson_ratio",
-]
+#: Published by :mod:`pyibs.models`, the one public home of this module's names.
+__all__: list[str] = []
 
 Theory = Literal["timoshenko", "euler-bernoulli"]
 

@@ -16,7 +16,8 @@ import numpy as np
 from .. import _validation as v
 from .materials import Rod
 
-__all__ = ["FEModel", "bar", "foam_stiffness", "primal_assembly"]
+#: Published by :mod:`pyibs.models`, the one public home of this module's names.
+__all__: list[str] = []
 
 
 @dataclass(frozen=True, eq=False)

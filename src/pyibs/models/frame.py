@@ -55,16 +55,8 @@ from .beam import Section, Theory, beam_element, local_axes, poisson_ratio
 from .fe import FEModel
 from .materials import EN_AW_7075, STEEL, Material
 
-__all__ = [
-    "DIRECTIONS",
-    "FrameAssembly",
-    "Member",
-    "dof_label",
-    "frame",
-    "frame_and_beam",
-    "frame_nodes",
-    "node_labels",
-]
+#: Published by :mod:`pyibs.models`, the one public home of this module's names.
+__all__: list[str] = []
 
 #: The six DOF directions of a node, in the order of the model's labels (UFF codes 1–6).
 DIRECTIONS = ("+X", "+Y", "+Z", "+RX", "+RY", "+RZ")

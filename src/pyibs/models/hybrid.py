@@ -37,13 +37,8 @@ from ..signals import ImpulseResponse, Quantity
 from .fe import FEModel, primal_assembly
 from .newmark import BETA, GAMMA, newmark_irf
 
-__all__ = [
-    "NonlinearRun",
-    "check_compatible",
-    "newmark_free_response",
-    "newmark_nonlinear",
-    "numerical_part",
-]
+#: Published by :mod:`pyibs.models`, the one public home of this module's names.
+__all__: list[str] = []
 
 Timing = Literal["estimate", "newmark"]
 

@@ -17,19 +17,8 @@ import numpy as np
 
 from .. import _validation as v
 
-__all__ = [
-    "BRASS_CUZN37",
-    "EN_AW_7075",
-    "LOSS_FACTORS",
-    "MATERIALS",
-    "MATERIAL_TABLE",
-    "PMMA",
-    "POM_SUSTARIN_C",
-    "STEEL",
-    "Material",
-    "Rod",
-    "loss_factor",
-]
+#: Published by :mod:`pyibs.models`, the one public home of this module's names.
+__all__: list[str] = []
 
 
 @dataclass(frozen=True)

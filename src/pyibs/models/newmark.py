@@ -23,7 +23,7 @@ from .. import _validation as v
 from ..signals import ImpulseResponse, Quantity
 from .fe import FEModel
 
-__all__ = ["newmark_irf", "newmark_response", "newmark_run"]
+__all__ = ["newmark_run"]
 
 BETA, GAMMA = 0.25, 0.5  # average acceleration: unconditionally stable, no numerical damping
 

@@ -11,27 +11,11 @@ import numpy as np
 
 from .. import metrics
 from ..lab.config import WINDOWS
-from ..pipeline import CROP_MARGIN, IRF_DURATION, ONSET_MARGIN, TRIGGER_LEVEL, WINDOW_THRESHOLD
+from ..pipeline import IRF_DURATION
 from ..signals import QUANTITIES
 from .records import STABILITY_FIELDS, StudyRecord
 
-__all__ = [
-    "AVERAGES",
-    "CROP_MARGIN",
-    "IRF_DURATION",
-    "ONSET_MARGIN",
-    "PAPER_FACTORS",
-    "REFERENCE_IMPACT",
-    "TRIGGER_LEVEL",
-    "VARIANTS",
-    "WINDOWS",
-    "WINDOW_THRESHOLD",
-    "Case",
-    "CaseResult",
-    "StudyConfig",
-    "StudyResult",
-    "Variant",
-]
+__all__ = ["Variant"]
 
 Domain = Literal["time", "frequency", "frequency-paper"]
 Bandwidth = Literal["original", "downsample", "lowpass", "auto"]

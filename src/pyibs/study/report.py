@@ -1,10 +1,11 @@
 """Tables, figures, ``results.json`` and ``report.md`` of a study.
 
 Tables are plain :class:`~pyibs.study.tables.Table` objects (built in
-:mod:`pyibs.study.tables`, re-exported here) rendered to Markdown and, by the CLI, to
-the terminal; figures come from :mod:`pyibs.study.figures`. Every file is written atomically
-(temporary file in the target folder, then ``os.replace``), so an interrupted run never
-leaves a half-written result behind.
+:mod:`pyibs.study.tables` and :mod:`pyibs.study.variant_tables`, imported from there)
+rendered to Markdown and, by the CLI, to the terminal; figures come from
+:mod:`pyibs.study.figures`. Every file is written atomically (temporary file in the
+target folder, then ``os.replace``), so an interrupted run never leaves a half-written
+result behind.
 """
 
 from __future__ import annotations
@@ -20,9 +21,6 @@ from ..signals import QUANTITIES
 from .ablation import ablation_section
 from .recipes import headline, recipe_rows, recipes_section, settings_note
 from .tables import (
-    HINDSIGHT,
-    PAPER_FULL,
-    PAPER_REDUCED,
     QUANTITY_ROWS,
     Table,
     averaging_table,
@@ -40,37 +38,16 @@ from .tables import (
 )
 from .variant_tables import (
     CAVEAT,
-    VARIANT_COLUMNS,
     acceptance,
-    oracle,
-    stability_confusion,
     stability_table,
     variants_table,
 )
 
 __all__ = [
-    "HINDSIGHT",
-    "PAPER_FULL",
-    "PAPER_REDUCED",
-    "VARIANT_COLUMNS",
-    "Table",
-    "acceptance",
-    "averaging_table",
-    "best_reduced",
-    "delay_table",
-    "full_bandwidth_table",
-    "oracle",
-    "paper_comparison",
-    "paper_reduced_comparison",
-    "reduced_bandwidth_table",
+    "peaks_in_words",
     "report_markdown",
     "scoring_rules",
-    "stability_confusion",
-    "stability_table",
     "tables",
-    "to_markdown",
-    "unfiltered_table",
-    "variants_table",
     "write_json",
     "write_report",
     "write_text",

@@ -13,12 +13,12 @@ import warnings
 import numpy as np
 
 from .. import metrics
+from .._filters import cutoff_frequency
 from .._threads import one_thread
 from ..assembly import InstabilityWarning, couple
 from ..convolution import back_convolution, convolve
 from ..estimation import estimate_irf
-from ..filtering import cutoff_frequency
-from ..pipeline import Settings, complete, conditioned, cropped, estimate_column
+from ..pipeline import ONSET_MARGIN, Settings, complete, conditioned, cropped, estimate_column
 from ..preprocess import detect_double_impact
 from ..quantities import differentiated, integrated, steps_with_tail, uncoupled_response
 from ..signals import Coupled, ImpactTest, ImpulseResponse
@@ -26,7 +26,6 @@ from . import recipes as study_recipes
 from . import variants
 from .cases import (
     INTERFACE,
-    ONSET_MARGIN,
     Case,
     CaseResult,
     StudyConfig,

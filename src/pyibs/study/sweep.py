@@ -12,7 +12,8 @@ from ..execution import run_tasks
 from . import runner
 from .cases import Progress, StudyConfig, StudyResult
 
-__all__ = ["run_paper_study", "run_study"]
+#: Published by :mod:`pyibs.study`, the one public home of this module's names.
+__all__: list[str] = []
 
 
 def run_study(

@@ -41,7 +41,6 @@ from .variants import GROWTH_LIMIT
 
 __all__ = [
     "CAVEAT",
-    "GROWTH_LIMIT",
     "RULES",
     "VARIANT_COLUMNS",
     "acceptance",

@@ -50,7 +50,7 @@ with it is not :func:`predicted_stable`, k is divided by :data:`JOINT_STEP` (at 
 data): the stiffest joint predicted stable, else the most compliant one allowed.
 
 **Onset alignment** ("auto-stability+onset"). Every acceleration record (parts and
-reference) keeps :data:`pyibs.study.ONSET_MARGIN` before the trigger instead of starting
+reference) keeps :data:`pyibs.pipeline.ONSET_MARGIN` before the trigger instead of starting
 at it: the IRF model assumes the rod at rest at its first sample, which an acceleration
 record cut at 5 % of the force peak is not (it follows ``df/dt`` and is near half its peak
 there; a velocity is at 5 % of its pulse, a displacement at less). The window grows by the
@@ -85,11 +85,12 @@ import warnings
 import numpy as np
 
 from .. import bandwidth, metrics
+from .._filters import cutoff_frequency
 from ..bandwidth import EIGEN_MARGIN, BandwidthChoice
-from ..filtering import cutoff_frequency
 from ..joints import Joint
+from ..pipeline import ONSET_MARGIN
 from ..stability import StabilityVerdict, check_stability
-from .cases import INTERFACE, ONSET_MARGIN, Case
+from .cases import INTERFACE, Case
 
 __all__ = [
     "GROWTH_LIMIT",
