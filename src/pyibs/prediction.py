@@ -23,7 +23,7 @@ from .recipes import GROWTH_LIMIT, Decision, Plan, plan
 from .signals import Coupled, ImpactTest, ImpulseResponse
 from .stability import StabilityVerdict, check_stability
 
-__all__ = ["CouplingPlan", "Prediction", "coupling_plan", "predict", "predict_irfs", "rules_hash"]
+__all__ = ["CouplingPlan", "coupling_plan", "predict_irfs", "rules_hash"]
 
 
 def rules_hash() -> str:

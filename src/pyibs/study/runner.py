@@ -12,11 +12,11 @@ import time as _time
 import numpy as np
 
 from .. import metrics
+from .._filters import cutoff_frequency
 from .._threads import one_thread
 from ..convolution import back_convolution, convolve
 from ..estimation import estimate_irf
-from ..filtering import cutoff_frequency
-from ..pipeline import Settings, complete, conditioned, cropped, estimate_column
+from ..pipeline import ONSET_MARGIN, Settings, complete, conditioned, cropped, estimate_column
 from ..prediction import predict_irfs
 from ..preprocess import detect_double_impact
 from ..quantities import integrated
@@ -25,7 +25,6 @@ from . import recipes as study_recipes
 from . import variants
 from .cases import (
     INTERFACE,
-    ONSET_MARGIN,
     Case,
     CaseResult,
     StudyConfig,
