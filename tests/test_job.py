@@ -9,6 +9,7 @@ import pytest
 
 import pyibs.job as pj
 from pyibs import io as pio
+from pyibs.job.steps import where
 from pyibs.lab import LabConfig, paper_experiment
 from pyibs.lab.export import export_experiment
 
@@ -259,6 +260,26 @@ def test_reader_options_and_label_errors(exported, tmp_path):
     test, _ = pj.preprocess_test(t)
     with pytest.raises(ValueError, match="coupling needs a square matrix"):
         pj.identify([test.replace(outputs=("A:2",))])
+
+
+def test_where_names_the_step_of_a_value_error():
+    """``with where(context)``: a ValueError (a subclass too) comes back as a ValueError
+    with the context in front, chained to the original; other errors and results pass."""
+
+    class Odd(ValueError):
+        pass
+
+    with pytest.raises(ValueError) as info, where("substructure 'S1'"):
+        raise Odd("no clean impact")
+    assert type(info.value) is ValueError
+    assert str(info.value) == "substructure 'S1': no clean impact"
+    cause = info.value.__cause__
+    assert isinstance(cause, Odd) and str(cause) == "no clean impact"
+    with pytest.raises(KeyError, match="S9"), where("coupling"):
+        raise KeyError("S9")
+    with where("coupling"):
+        value = 2 * 21
+    assert value == 42
 
 
 def test_integrated_accelerations_in_a_job(tmp_path):

@@ -108,6 +108,33 @@ def test_labels_and_quantities_checked(tmp_path, edit, message):
         check_job(load_job(path))
 
 
+@pytest.mark.parametrize(
+    ("edit", "message"),
+    [
+        (
+            ('files = ["S1_1.uff"]\n', 'files = ["S1_1.uff"]\nread = { impact_kee = "run" }\n'),
+            r"substructure 'S1' file .*S1_1.uff': read option 'impact_kee' is not known to "
+            r"read_uff_series",
+        ),
+        (
+            (
+                'dof = "S1:1"\n',
+                'dof = "S1:1"\nsource = "file"\nfile = "S0_1.uff"\n'
+                'read = { impact_kee = "run" }\n',
+            ),
+            r"load.file: read_headers\(\) got an unexpected keyword argument 'impact_kee' "
+            r"\(read_uff takes input, force, impact_key",
+        ),
+    ],
+)
+def test_an_unknown_read_option_is_caught_by_check(tmp_path, edit, message):
+    """The check refuses what the run would: a read option the format's reader lacks."""
+    path = write_job(tmp_path)
+    path.write_text(path.read_text().replace(*edit, 1), encoding="utf-8")
+    with pytest.raises(ValueError, match=message):
+        check_job(load_job(path))
+
+
 def test_bandwidth_factor_that_leaves_no_samples(tmp_path):
     path = write_job(tmp_path, mode="downsample", factor=100000)
     with pytest.raises(ValueError, match=r"factor = 100000 leaves 0 samples.*at most 8"):

@@ -9,13 +9,29 @@ import warnings
 
 import numpy as np
 
+from . import _validation as v
 from .pipeline import Settings
-from .recipes import ALIGNMENTS, LADDER
+from .recipes import ALIGNMENTS, LADDER, plan
 from .signals import ImpactTest
 
-__all__ = ["admissible_settings", "choice_curves", "resampled_curves"]
+__all__ = [
+    "PLAN_KEYWORDS",
+    "admissible_settings",
+    "check_plan_keywords",
+    "choice_curves",
+    "resampled_curves",
+]
 
 _ERRORS = (ValueError, ArithmeticError, np.linalg.LinAlgError)
+#: The keywords of :func:`pyibs.recipes.plan` that the alternative predictions take
+#: (``symmetry``, ``duration``, ``n_steps``: those :func:`pyibs.predict` passes to it).
+PLAN_KEYWORDS = v.keyword_names(plan, skip=("tests", "interface", "recipe"))
+
+
+def check_plan_keywords(function: str, kw) -> None:
+    """Refuse a keyword of ``kw`` that is not one of :data:`PLAN_KEYWORDS`: a TypeError
+    naming ``function``, the keyword and those it takes."""
+    v.keywords(function, kw, PLAN_KEYWORDS)
 
 
 def on_time_base(t_main, coupled, dof: str, shift: float = 0.0) -> np.ndarray:
@@ -34,10 +50,9 @@ def admissible_settings(prediction, tests, interface, **plan_kw) -> list[tuple[s
     Every candidate of :data:`pyibs.recipes.LADDER` for the prediction's quantity, in the
     prediction's convention and the other one, that :func:`pyibs.recipes.plan` with fixed
     settings predicts stable (the recipe's own record length and other settings). The
-    prediction's own settings come first.
+    prediction's own settings come first. ``plan_kw`` are :data:`PLAN_KEYWORDS`.
     """
-    from .recipes import plan
-
+    check_plan_keywords("admissible_settings", plan_kw)
     s0 = prediction.settings
     acc = prediction.coupled.quantity == "acceleration"
     out = [("chosen", s0)]
@@ -74,14 +89,11 @@ def _predict_quiet(tests, interface, load, s, kw):
         return predict(tests, interface, load, recipe=s, **kw)
 
 
-def _plan_kw(kw) -> dict:
-    return {k: kw[k] for k in ("symmetry", "duration", "n_steps") if k in kw}
-
-
-def choice_curves(prediction, tests, interface, load, dof, **kw) -> tuple[list, list]:
+def choice_curves(prediction, tests, interface, load, dof, **plan_kw) -> tuple[list, list]:
     """The response at ``dof`` of every admissible choice that stays stable, on the
-    prediction's time base (alignments matched at the trigger), and their names."""
-    plan_kw = _plan_kw(kw)
+    prediction's time base (alignments matched at the trigger), and their names.
+    ``plan_kw`` are :data:`PLAN_KEYWORDS`."""
+    check_plan_keywords("choice_curves", plan_kw)
     t_main = np.asarray(prediction.coupled.time)
     pre0 = _pre_trigger(prediction.settings, prediction.coupled.dt)
     curves, used = [], []
@@ -94,11 +106,12 @@ def choice_curves(prediction, tests, interface, load, dof, **kw) -> tuple[list, 
     return curves, used
 
 
-def resampled_curves(prediction, tests, interface, load, dof, resamples, seed, **kw):
+def resampled_curves(prediction, tests, interface, load, dof, resamples, seed, **plan_kw):
     """The response at ``dof`` of ``resamples`` impact resamples at the prediction's
     settings (per part and series, as many impacts as it holds, drawn with replacement
-    by ``numpy.random.default_rng(seed)``), and the number that diverged or failed."""
-    plan_kw = _plan_kw(kw)
+    by ``numpy.random.default_rng(seed)``), and the number that diverged or failed.
+    ``plan_kw`` are :data:`PLAN_KEYWORDS`."""
+    check_plan_keywords("resampled_curves", plan_kw)
     t_main = np.asarray(prediction.coupled.time)
     rng = np.random.default_rng(seed)
     curves, bad = [], 0

@@ -1,12 +1,15 @@
 """Boundary checks shared by the public functions.
 
 Every check raises ``ValueError`` with a message that names the argument and shows the
-offending value, so that a user reading a traceback knows what to change.
+offending value, so that a user reading a traceback knows what to change. The one
+exception is :func:`keywords`: a keyword that a ``**kwargs`` function does not take is a
+``TypeError``, as for a function without ``**kwargs``.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import inspect
+from collections.abc import Callable, Iterable, Sequence
 from typing import Literal, get_args
 
 import numpy as np
@@ -84,3 +87,37 @@ def readonly(arr: np.ndarray) -> np.ndarray:
     out = np.array(arr, copy=True)
     out.setflags(write=False)
     return out
+
+
+_BY_KEYWORD = (inspect.Parameter.POSITIONAL_OR_KEYWORD, inspect.Parameter.KEYWORD_ONLY)
+
+
+def keyword_names(fn: Callable, *, skip: Iterable[str] = ()) -> tuple[str, ...]:
+    """The parameters of ``fn`` a call may pass by keyword, less those in ``skip`` (the
+    ones the caller fills itself)."""
+    leave = set(skip)
+    params = inspect.signature(fn).parameters.values()
+    return tuple(p.name for p in params if p.kind in _BY_KEYWORD and p.name not in leave)
+
+
+def keywords(
+    function: str, given: Iterable[str], accepted: Iterable[str], *, target: str | None = None
+) -> None:
+    """Refuse the keywords in ``given`` that are not ``accepted``.
+
+    The ``TypeError`` reads as Python's for a function without ``**kwargs`` and lists
+    what is accepted: ``band() got an unexpected keyword argument 'duraton' (it takes
+    symmetry, duration, n_steps)``; with ``target``, the function the keywords go to
+    (``read() got ... (read_csv takes force, quantity)``).
+    """
+    accepted = tuple(accepted)
+    bad = [k for k in given if k not in accepted]
+    if not bad:
+        return
+    what = (
+        f"an unexpected keyword argument {bad[0]!r}"
+        if len(bad) == 1
+        else "unexpected keyword arguments " + ", ".join(map(repr, bad))
+    )
+    takes = ", ".join(accepted) if accepted else "none"
+    raise TypeError(f"{function}() got {what} ({target or 'it'} takes {takes})")

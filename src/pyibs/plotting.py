@@ -18,6 +18,7 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
+from . import _validation as v
 from ._files import atomic_write
 
 __all__ = [
@@ -51,6 +52,8 @@ IRF_AXIS = {
     "acceleration": "h in m/s² per N·s",
 }
 _MS = 1e3
+#: What :func:`grid` passes on to ``Figure.subplots`` (it sets the shape and ``squeeze``).
+_SUBPLOTS_KEYWORDS = v.keyword_names(Figure.subplots, skip=("self", "nrows", "ncols", "squeeze"))
 
 
 def axes_or_new(ax: Axes | None) -> Axes:
@@ -63,11 +66,15 @@ def axes_or_new(ax: Axes | None) -> Axes:
 def grid(n_rows: int, n_cols: int, *, width: float = 4.0, height: float = 2.4, **kw):
     """A new figure with an ``n_rows × n_cols`` array of axes (always 2-D).
 
+    ``kw`` go to :meth:`matplotlib.figure.Figure.subplots` (``sharex``, ``sharey``,
+    ``width_ratios`` …); one it does not take, or ``squeeze``, is a TypeError.
+
     Returns
     -------
     fig : Figure
     axes : ndarray of Axes, shape (n_rows, n_cols)
     """
+    v.keywords("grid", kw, _SUBPLOTS_KEYWORDS)
     fig = Figure(figsize=(width * n_cols, height * n_rows), layout="constrained")
     axes = fig.subplots(n_rows, n_cols, squeeze=False, **kw)
     return fig, axes

@@ -98,7 +98,8 @@ class ImpulseResponse:
 
     # -- selection ----------------------------------------------------------------------
     def replace(self, **changes) -> ImpulseResponse:
-        """A copy with some fields replaced (validated again)."""
+        """A copy with some fields replaced (validated again); a keyword that is not a
+        field is a TypeError."""
         kw = dict(
             data=self.data,
             dt=self.dt,
@@ -107,6 +108,7 @@ class ImpulseResponse:
             quantity=self.quantity,
             delay=self.delay,
         )
+        v.keywords("ImpulseResponse.replace", changes, kw)
         kw.update(changes)
         return ImpulseResponse(**kw)
 
@@ -325,7 +327,8 @@ class ImpactTest:
         )
 
     def replace(self, **changes) -> ImpactTest:
-        """A copy with some fields replaced (validated again)."""
+        """A copy with some fields replaced (validated again); a keyword that is not a
+        field is a TypeError."""
         kw = dict(
             forces=self.forces,
             responses=self.responses,
@@ -335,6 +338,7 @@ class ImpactTest:
             quantity=self.quantity,
             units=self.units,
         )
+        v.keywords("ImpactTest.replace", changes, kw)
         kw.update(changes)
         return ImpactTest(**kw)
 

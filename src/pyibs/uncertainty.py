@@ -46,7 +46,7 @@ from types import MappingProxyType
 import numpy as np
 
 from . import metrics
-from ._spread import admissible_settings, choice_curves, resampled_curves
+from ._spread import admissible_settings, check_plan_keywords, choice_curves, resampled_curves
 from .metrics import Extrema
 
 if sys.version_info >= (3, 11):
@@ -502,8 +502,9 @@ def choices_band(
     """The envelope over the recipe's admissible choices (:func:`admissible_settings`).
 
     ``tests``, ``interface``, ``load`` and ``predict_kw`` (``symmetry``, ``duration``,
-    ``n_steps``) are those :func:`pyibs.predict` made ``prediction`` with.
+    ``n_steps``, no other) are those :func:`pyibs.predict` made ``prediction`` with.
     """
+    check_plan_keywords("choices_band", predict_kw)
     level = _level(level)
     t0 = _time.perf_counter()
     curves, used = choice_curves(prediction, tests, interface, load, dof, **predict_kw)
@@ -533,8 +534,9 @@ def bootstrap_band(
     Each resample draws, per part and series, as many impacts as the series holds, with
     replacement (``numpy.random.default_rng(seed)``), and predicts again with the
     prediction's settings fixed; the load stays as it is. Diverged resamples are left
-    out (counted in ``info``).
+    out (counted in ``info``). ``predict_kw`` as for :func:`choices_band`.
     """
+    check_plan_keywords("bootstrap_band", predict_kw)
     level = _level(level)
     if isinstance(resamples, bool) or not isinstance(resamples, int) or resamples < 2:
         raise ValueError(f"resamples={resamples!r} must be an integer >= 2")
@@ -570,8 +572,9 @@ def band(
 
     ``"conformal"`` needs the prediction alone; ``"choices"`` and ``"bootstrap"`` the
     ``tests``, ``interface``, ``load`` and keyword arguments (``symmetry``, ``duration``,
-    ``n_steps``) :func:`pyibs.predict` was given.
+    ``n_steps``) :func:`pyibs.predict` was given (no other keyword, whatever the method).
     """
+    check_plan_keywords("band", predict_kw)
     if method not in METHODS:
         raise ValueError(f"method={method!r} must be one of {METHODS}")
     dof = next(iter(prediction.force)) if dof is None else dof

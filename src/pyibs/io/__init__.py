@@ -33,6 +33,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from .. import _validation as v
 from .csvfile import read_csv, read_force_csv, write_csv
 from .headers import SeriesHeader, read_headers
 from .mat import read_mat, write_mat
@@ -101,13 +102,16 @@ def read(path, **options):
     ----------
     path : str or path-like
     **options
-        Passed to the format's reader (e.g. ``force=`` for UFF and CSV).
+        Passed to the format's reader (e.g. ``force=`` for UFF and CSV); one it does not
+        take is a TypeError.
 
     Returns
     -------
     ImpactTest, ImpulseResponse or Coupled
     """
-    return _READERS[_suffix(path)](path, **options)
+    reader = _READERS[_suffix(path)]
+    v.keywords("read", options, v.keyword_names(reader, skip=("path",)), target=reader.__name__)
+    return reader(path, **options)
 
 
 def write(obj, path, **options) -> Path:
@@ -118,10 +122,14 @@ def write(obj, path, **options) -> Path:
     obj : ImpactTest, ImpulseResponse or Coupled (UFF: ImpactTest or a list of them)
     path : str or path-like
     **options
-        Passed to the format's writer (e.g. ``binary=True`` for UFF 58b).
+        Passed to the format's writer (e.g. ``binary=True`` for UFF 58b); one it does not
+        take is a TypeError.
 
     Returns
     -------
     pathlib.Path
     """
-    return _WRITERS[_suffix(path)](obj, path, **options)
+    writer = _WRITERS[_suffix(path)]
+    takes = v.keyword_names(writer)[2:]  # after the object and the path
+    v.keywords("write", options, takes, target=writer.__name__)
+    return writer(obj, path, **options)

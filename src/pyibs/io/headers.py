@@ -29,9 +29,13 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import _validation as v
 from ..signals import SI_UNITS
 from ._common import UNITS, optional_import, source_path
-from .csvfile import read_csv_header
+from .csvfile import read_csv, read_csv_header
+from .mat import read_mat
+from .native import read_native
+from .uff import read_uff
 
 __all__ = ["SeriesHeader", "read_headers"]
 
@@ -86,8 +90,8 @@ def read_headers(path, **options) -> list[SeriesHeader]:
     **options
         The options of the format's full reader that the headers depend on (UFF:
         ``force``, ``impact_key``, ``quantity``, ``fs``, ``rename``; CSV: ``force``,
-        ``quantity``; MAT: ``fs``, ``outputs``, ``input``, ``quantity``); others are
-        accepted and ignored.
+        ``quantity``; MAT: ``fs``, ``outputs``, ``input``, ``quantity``); its other
+        options are accepted and ignored, a keyword it does not take is a TypeError.
 
     Returns
     -------
@@ -97,6 +101,9 @@ def read_headers(path, **options) -> list[SeriesHeader]:
     reader = _HEADERS.get(p.suffix.lower())
     if reader is None:
         raise ValueError(f"{str(p)!r}: suffix {p.suffix!r} is not one of {tuple(_HEADERS)}")
+    full = _FULL_READERS[p.suffix.lower()]
+    takes = v.keyword_names(full, skip=("path",))
+    v.keywords("read_headers", options, takes, target=full.__name__)
     return reader(p, **options)
 
 
@@ -355,4 +362,14 @@ _HEADERS = {
     ".csv": _csv_headers,
     ".mat": _mat_headers,
     ".npz": _native_headers,
+}
+#: The full reader of each suffix (that of :func:`pyibs.io.read`): the options it takes
+#: are those :func:`read_headers` accepts.
+_FULL_READERS = {
+    ".uff": read_uff,
+    ".unv": read_uff,
+    ".uf": read_uff,
+    ".csv": read_csv,
+    ".mat": read_mat,
+    ".npz": read_native,
 }

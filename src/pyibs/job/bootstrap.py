@@ -32,7 +32,7 @@ from __future__ import annotations
 import dataclasses
 import warnings
 from collections import Counter
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from types import MappingProxyType
 
@@ -161,11 +161,12 @@ class BootstrapResult:
         y = self.full.coupled.response(dof)
         return float(np.mean((y >= self.lower[dof]) & (y <= self.upper[dof])))
 
-    def plot(self, **kw):
-        """The band on the coupled response (see :func:`pyibs.job.bootstrap_report.figure`)."""
+    def plot(self, *, dofs: Sequence[str] | None = None):
+        """The band on the coupled response at ``dofs`` (default: the compared DOFs, or
+        every coupled DOF), see :func:`pyibs.job.bootstrap_report.figure`."""
         from .bootstrap_report import figure
 
-        return figure(self, **kw)
+        return figure(self, dofs=dofs)
 
 
 # ----------------------------------------------------------------------- the task

@@ -89,7 +89,7 @@ def check_job(job: Job, *, progress: Callable[[Path], None] | None = None) -> Jo
     if job.load.source == "file":
         try:
             heads = read_headers(job.load.file, **dict(job.load.read))
-        except ValueError as exc:
+        except (TypeError, ValueError) as exc:  # TypeError: a read option the reader lacks
             raise ValueError(f"{src}load.file: {exc}") from exc
         series["load.file"] = heads
     for what, heads in series.items():

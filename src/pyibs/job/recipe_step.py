@@ -16,7 +16,7 @@ from typing import NamedTuple
 from ..pipeline import Settings
 from ..recipes import Plan, plan
 from .config import RECIPE_KEYS, Bandwidth, IRFSettings, Job, Preprocess
-from .steps import in_context
+from .steps import where
 
 __all__ = [
     "DECISION_KEYS",
@@ -145,17 +145,16 @@ def decide(
     auto = tables.bandwidth.factor == "auto"
     if recipe == "paper" and not auto:
         return Decided(tables, None, {}, frozenset(RECIPE_KEYS))
-    where = f'recipe "{recipe}"' if recipe != "paper" else 'bandwidth.factor = "auto"'
-    p = in_context(
-        where,
-        plan,
-        tests,
-        interface,
-        recipe="recommended",
-        symmetry=symmetry,
-        duration=duration,
-        n_steps=n_steps,
-    )
+    context = f'recipe "{recipe}"' if recipe != "paper" else 'bandwidth.factor = "auto"'
+    with where(context):
+        p = plan(
+            tests,
+            interface,
+            recipe="recommended",
+            symmetry=symmetry,
+            duration=duration,
+            n_steps=n_steps,
+        )
     keep = frozenset(stated) if recipe == "recommended" else frozenset(RECIPE_KEYS)
     if auto:  # "auto": the rule decides the factor
         keep = keep - {"bandwidth.factor"}

@@ -21,8 +21,7 @@ from ..quantities import differentiated, steps_with_tail, uncoupled_response
 from ..signals import Coupled, ImpactTest, ImpulseResponse
 from .config import Bandwidth, Job, Preprocess
 from .recipe_step import apply_recipe
-from .steps import identify, preprocess_test, read_records
-from .steps import in_context as _in
+from .steps import identify, preprocess_test, read_records, where
 from .uncertainty_table import job_band
 
 Progress = Callable[[int, int, str], None]
@@ -140,10 +139,8 @@ def _file_record(role: str, path: Path, raw: ImpactTest, kept=None, **extra) -> 
 def _series(read, job: Job, what: str, integrate: bool = False) -> list[Series]:
     out = []
     for path, raw in read:
-        where = f"{what} file {str(path)!r}"
-        test, kept = _in(
-            where, preprocess_test, raw, job.preprocess, job.bandwidth, integrate=integrate
-        )
+        with where(f"{what} file {str(path)!r}"):
+            test, kept = preprocess_test(raw, job.preprocess, job.bandwidth, integrate=integrate)
         out.append(Series(path, raw, test, kept))
     return out
 
@@ -183,16 +180,18 @@ def read_force(
 def _force_record(path, impact, process, preprocess, bandwidth, read, what):
     """:func:`read_force` and the file's ``meta.files_read`` entry."""
     p = Path(path)
-    where = f"{what} {str(p)!r}"
+    label = f"{what} {str(p)!r}"
     if not p.is_file():
-        raise FileNotFoundError(f"{where} does not exist")
+        raise FileNotFoundError(f"{label} does not exist")
     test = _force_only_csv(p) if p.suffix.lower() == ".csv" else None
     if test is None:
-        test = _in(where, pio.read, p, **dict(read or {}))
+        opts = dict(read or {})
+        with where(label):
+            test = pio.read(p, **opts)
         if not isinstance(test, ImpactTest):
-            raise ValueError(f"{where} holds a {type(test).__name__}, not a force record")
+            raise ValueError(f"{label} holds a {type(test).__name__}, not a force record")
     if not 0 <= impact < test.n_impacts:
-        raise ValueError(f"impact = {impact} but {where} holds {test.n_impacts} impact(s)")
+        raise ValueError(f"impact = {impact} but {label} holds {test.n_impacts} impact(s)")
     record = _file_record("load", p, test, [impact], impact_used=impact)
     record["outputs"] = [o for o in record["outputs"] if o != "_"]  # a force-only CSV
     record["channels"] = 1 + len(record["outputs"])
@@ -200,7 +199,8 @@ def _force_record(path, impact, process, preprocess, bandwidth, read, what):
     test = test.select([impact])
     if process:
         keep = dataclasses.replace(preprocess or Preprocess(), double_impacts="keep")
-        test, _ = _in(where, preprocess_test, test, keep, bandwidth)
+        with where(label):
+            test, _ = preprocess_test(test, keep, bandwidth)
     return np.array(test.forces[0]), test.fs, record
 
 
@@ -275,9 +275,8 @@ def _identify_parts(job: Job, raw, tick) -> tuple[dict, dict, dict]:
             tick(f"{sub.name}: {s.path.name}")
         consistency = None
         if job.vpt is not None and any(p.substructure == sub.name for p in job.vpt.points):
-            h, measured, consistency = _in(
-                what, _vp_identify, job, sub.name, [s.test for s in series]
-            )
+            with where(what):
+                h, measured, consistency = _vp_identify(job, sub.name, [s.test for s in series])
             info[f"{sub.name} channels"] = measured  # back-convolutions; popped by run_job
         else:
             h = identify(
@@ -371,7 +370,9 @@ class _Couplings:
     def index(self, key, force) -> int:
         if key not in self.keys:
             self.keys[key] = len(self.results)
-            self.results.append(_in("coupling", _couple, self.job, self.parts, force, self.n))
+            with where("coupling"):
+                coupled = _couple(self.job, self.parts, force, self.n)
+            self.results.append(coupled)
             self.forces.append(np.asarray(force))
         return self.keys[key]
 
@@ -541,17 +542,16 @@ def _compare(job, dof, ref_dof, ref_test, j, raw_index, res, force, k, irfs) -> 
         )
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)  # a diverged prediction
-        sc = _in(
-            f"reference.compare {dof!r} = {ref_dof!r}",
-            metrics.score,
-            reference,
-            prediction,
-            dt,
-            time_tol=tol,
-            quantity=job.quantity,
-            interface_force=res.interface_forces,
-            applied_force=force,
-            uncoupled=uncoupled,
-            n_valid=res.n_valid,
-        )
+        with where(f"reference.compare {dof!r} = {ref_dof!r}"):
+            sc = metrics.score(
+                reference,
+                prediction,
+                dt,
+                time_tol=tol,
+                quantity=job.quantity,
+                interface_force=res.interface_forces,
+                applied_force=force,
+                uncoupled=uncoupled,
+                n_valid=res.n_valid,
+            )
     return Comparison(dof, ref_dof, res.time, prediction, reference, sc, k, raw_index, tol)

@@ -8,7 +8,8 @@ from __future__ import annotations
 
 import dataclasses
 import inspect
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -35,6 +36,28 @@ _SERIES_READERS = {
 }
 
 
+def _read_options(records: Records, path: Path, label: str) -> tuple:
+    """The series reader of ``path``, its parameters, and the options ``records`` give it
+    (``read``, then ``force`` and ``quantity`` where the reader takes them); a ValueError
+    names ``label`` for an unknown suffix or an option the reader does not take."""
+    reader = _SERIES_READERS.get(path.suffix.lower())
+    if reader is None:
+        raise ValueError(f"{label}: suffix {path.suffix!r} is not one of {pio.SUFFIXES}")
+    params = inspect.signature(reader).parameters
+    opts = dict(records.read)
+    unknown = [k for k in opts if k not in params or k == "path"]
+    if unknown:
+        known = [k for k in params if k != "path"]
+        raise ValueError(
+            f"{label}: read option {unknown[0]!r} is not known to {reader.__name__}, "
+            f"which takes {known}"
+        )
+    for key, val in (("force", records.force), ("quantity", records.quantity)):
+        if val is not None and key in params:
+            opts.setdefault(key, val)
+    return reader, params, opts
+
+
 def read_records(
     records: Records, *, what: str = "records", on_file=None
 ) -> list[tuple[Path, ImpactTest]]:
@@ -53,22 +76,8 @@ def read_records(
     for path in records.files:
         if on_file is not None:
             on_file(f"reading {path.name}")
-        where = f"{what} file {str(path)!r}"
-        reader = _SERIES_READERS.get(path.suffix.lower())
-        if reader is None:
-            raise ValueError(f"{where}: suffix {path.suffix!r} is not one of {pio.SUFFIXES}")
-        params = inspect.signature(reader).parameters
-        opts = dict(records.read)
-        unknown = [k for k in opts if k not in params or k == "path"]
-        if unknown:
-            known = [k for k in params if k != "path"]
-            raise ValueError(
-                f"{where}: read option {unknown[0]!r} is not known to {reader.__name__}, "
-                f"which takes {known}"
-            )
-        for key, val in (("force", records.force), ("quantity", records.quantity)):
-            if val is not None and key in params:
-                opts.setdefault(key, val)
+        label = f"{what} file {str(path)!r}"
+        reader, params, opts = _read_options(records, path, label)
         if records.dofs and "rename" in params:
             opts["rename"] = dict(records.dofs)
         got = reader(path, **opts)
@@ -76,19 +85,19 @@ def read_records(
             if not isinstance(test, ImpactTest):
                 name = type(test).__name__
                 article = "an" if name[:1] in "AEIOU" else "a"
-                raise ValueError(f"{where} holds {article} {name}, not impact records")
+                raise ValueError(f"{label} holds {article} {name}, not impact records")
             if records.dofs and "rename" not in params:
                 test = _rename(test, records.dofs)
             wrong = records.force is not None and test.input != records.force
             if wrong and "force" not in params:
                 raise ValueError(
-                    f"{where}: the force is at {test.input!r}, force = {records.force!r}"
+                    f"{label}: the force is at {test.input!r}, force = {records.force!r}"
                 )
             if records.responses is not None:
                 keep = [o for o in test.outputs if o in records.responses]
                 if not keep:
                     raise ValueError(
-                        f"{where}: none of responses {list(records.responses)} is among "
+                        f"{label}: none of responses {list(records.responses)} is among "
                         f"its outputs {list(test.outputs)}"
                     )
                 test = test.select(outputs=keep)
@@ -107,21 +116,17 @@ def read_record_headers(
     """
     out = []
     for path in records.files:
-        where = f"{what} file {str(path)!r}"
-        opts = dict(records.read)
-        opts.setdefault("force", records.force)
-        opts.setdefault("quantity", records.quantity)
-        try:
+        label = f"{what} file {str(path)!r}"
+        _, _, opts = _read_options(records, path, label)
+        with where(label):
             heads = read_headers(path, **opts)
-        except ValueError as exc:
-            raise ValueError(f"{where}: {exc}") from exc
         for head in heads:
             head = head.renamed(records.dofs) if records.dofs else head
             if records.responses is not None:
                 keep = tuple(o for o in head.outputs if o in records.responses)
                 if not keep:
                     raise ValueError(
-                        f"{where}: none of responses {list(records.responses)} is among "
+                        f"{label}: none of responses {list(records.responses)} is among "
                         f"its outputs {list(head.outputs)}"
                     )
                 head = dataclasses.replace(head, outputs=keep)
@@ -224,10 +229,18 @@ def identify(
     return identify_processed(list(tests), settings, symmetry, name=name)
 
 
-def in_context(where: str, fn, *args, **kw):
-    """Call ``fn``; a ValueError is re-raised with ``where`` in front (a job's messages
-    say which file, substructure or step they come from)."""
+@contextmanager
+def where(context: str) -> Iterator[None]:
+    """Put ``context`` in front of a ValueError raised in the ``with`` block (a job's
+    messages say which file, substructure or step they come from).
+
+    The error is re-raised as a ValueError ``"{context}: {message}"`` chained to the
+    original (``raise ... from``); other exceptions pass unchanged::
+
+        with where("coupling"):
+            result = couple(parts, interface, load, n_steps)
+    """
     try:
-        return fn(*args, **kw)
+        yield
     except ValueError as exc:
-        raise ValueError(f"{where}: {exc}") from exc
+        raise ValueError(f"{context}: {exc}") from exc

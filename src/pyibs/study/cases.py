@@ -4,11 +4,12 @@
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from typing import Literal, NamedTuple, get_args
 
 import numpy as np
 
+from .. import _validation as v
 from .. import metrics
 from ..lab.config import WINDOWS
 from ..pipeline import CROP_MARGIN, IRF_DURATION, ONSET_MARGIN, TRIGGER_LEVEL, WINDOW_THRESHOLD
@@ -363,6 +364,13 @@ _INFO_FIELDS = (
 )
 
 
+#: What :meth:`StudyResult.find` matches: the fields and the properties of a :class:`Case`.
+_CASE_KEYS = (
+    *(f.name for f in fields(Case)),
+    *(name for name, a in vars(Case).items() if isinstance(a, property)),
+)
+
+
 def _finite(x) -> float | None:
     x = float(x)
     return x if np.isfinite(x) else None
@@ -387,5 +395,7 @@ class StudyResult:
         return [r.record() for r in self.results]
 
     def find(self, **kw) -> list[CaseResult]:
-        """Results whose case matches every given field (``n_avg`` as in the case)."""
-        return [r for r in self.results if all(getattr(r.case, k) == v for k, v in kw.items())]
+        """Results whose case matches every given field (``n_avg`` as in the case); a
+        keyword that is no field or property of :class:`Case` is a TypeError."""
+        v.keywords("StudyResult.find", kw, _CASE_KEYS)
+        return [r for r in self.results if all(getattr(r.case, k) == x for k, x in kw.items())]

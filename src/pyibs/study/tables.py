@@ -12,8 +12,10 @@ from collections.abc import Iterable, Sequence
 
 import numpy as np
 
+from .. import _validation as v
 from .._markdown import Table, to_markdown
 from ..metrics import INITIAL, WITHIN, WITHIN_WIDE
+from .records import VARIANT_FIELDS, StudyRecord
 
 __all__ = [
     "DOMAIN_NAMES",
@@ -70,13 +72,21 @@ PAPER_REDUCED = {
 
 
 # --------------------------------------------------------------------------- records
+#: The fields of a study record (:class:`StudyRecord`, its variant fields included):
+#: the keywords :func:`pick` and :func:`first` take.
+RECORD_FIELDS = (*StudyRecord.core_fields(), *VARIANT_FIELDS)
+
+
 def pick(records: Iterable[dict], **kw) -> list[dict]:
-    """The records whose fields equal every given ``field=value``."""
-    return [r for r in records if all(r.get(k) == v for k, v in kw.items())]
+    """The records whose fields equal every given ``field=value``; a keyword that is not
+    one of :data:`RECORD_FIELDS` is a TypeError."""
+    v.keywords("pick", kw, RECORD_FIELDS)
+    return [r for r in records if all(r.get(k) == x for k, x in kw.items())]
 
 
 def first(records, **kw) -> dict | None:
     """The first record :func:`pick` finds, or None."""
+    v.keywords("first", kw, RECORD_FIELDS)
     found = pick(records, **kw)
     return found[0] if found else None
 
