@@ -19,8 +19,7 @@ from ..prediction import predict_irfs
 from ..signals import Coupled, ImpactTest, ImpulseResponse
 from .config import Bandwidth, Job, Preprocess
 from .recipe_step import apply_recipe
-from .steps import identify, preprocess_test, read_records
-from .steps import in_context as _in
+from .steps import identify, preprocess_test, read_records, where
 from .uncertainty_table import job_band
 
 Progress = Callable[[int, int, str], None]
@@ -138,10 +137,8 @@ def _file_record(role: str, path: Path, raw: ImpactTest, kept=None, **extra) -> 
 def _series(read, job: Job, what: str, integrate: bool = False) -> list[Series]:
     out = []
     for path, raw in read:
-        where = f"{what} file {str(path)!r}"
-        test, kept = _in(
-            where, preprocess_test, raw, job.preprocess, job.bandwidth, integrate=integrate
-        )
+        with where(f"{what} file {str(path)!r}"):
+            test, kept = preprocess_test(raw, job.preprocess, job.bandwidth, integrate=integrate)
         out.append(Series(path, raw, test, kept))
     return out
 
@@ -181,16 +178,18 @@ def read_force(
 def _force_record(path, impact, process, preprocess, bandwidth, read, what):
     """:func:`read_force` and the file's ``meta.files_read`` entry."""
     p = Path(path)
-    where = f"{what} {str(p)!r}"
+    label = f"{what} {str(p)!r}"
     if not p.is_file():
-        raise FileNotFoundError(f"{where} does not exist")
+        raise FileNotFoundError(f"{label} does not exist")
     test = _force_only_csv(p) if p.suffix.lower() == ".csv" else None
     if test is None:
-        test = _in(where, pio.read, p, **dict(read or {}))
+        opts = dict(read or {})
+        with where(label):
+            test = pio.read(p, **opts)
         if not isinstance(test, ImpactTest):
-            raise ValueError(f"{where} holds a {type(test).__name__}, not a force record")
+            raise ValueError(f"{label} holds a {type(test).__name__}, not a force record")
     if not 0 <= impact < test.n_impacts:
-        raise ValueError(f"impact = {impact} but {where} holds {test.n_impacts} impact(s)")
+        raise ValueError(f"impact = {impact} but {label} holds {test.n_impacts} impact(s)")
     record = _file_record("load", p, test, [impact], impact_used=impact)
     record["outputs"] = [o for o in record["outputs"] if o != "_"]  # a force-only CSV
     record["channels"] = 1 + len(record["outputs"])
@@ -198,7 +197,8 @@ def _force_record(path, impact, process, preprocess, bandwidth, read, what):
     test = test.select([impact])
     if process:
         keep = dataclasses.replace(preprocess or Preprocess(), double_impacts="keep")
-        test, _ = _in(where, preprocess_test, test, keep, bandwidth)
+        with where(label):
+            test, _ = preprocess_test(test, keep, bandwidth)
     return np.array(test.forces[0]), test.fs, record
 
 
@@ -254,9 +254,8 @@ def _identify_parts(job: Job, raw, tick) -> tuple[dict, dict, dict]:
             tick(f"{sub.name}: {s.path.name}")
         consistency = None
         if job.vpt is not None and any(p.substructure == sub.name for p in job.vpt.points):
-            h, measured, consistency = _in(
-                what, _vp_identify, job, sub.name, [s.test for s in series]
-            )
+            with where(what):
+                h, measured, consistency = _vp_identify(job, sub.name, [s.test for s in series])
             info[f"{sub.name} channels"] = measured  # back-convolutions; popped by run_job
         else:
             h = identify(
@@ -385,20 +384,19 @@ def _couple_and_compare(job: Job, parts, irfs, ref_series, n: int, log: list):
             dof: ref_test.responses[j, ref_test.outputs.index(ref_dof)]
             for dof, ref_dof, ref_test, j, _ in wanted[key]
         }
-        pred = _in(
-            "coupling",
-            predict_irfs,
-            parts,
-            interface,
-            {job.load.dof: force},
-            n,
-            integrated=job.irf.integrate,
-            method=job.coupling.method,
-            shift=job.coupling.shift,
-            warn=True,
-            references=refs,
-            time_tol=tol,
-        )
+        with where("coupling"):
+            pred = predict_irfs(
+                parts,
+                interface,
+                {job.load.dof: force},
+                n,
+                integrated=job.irf.integrate,
+                method=job.coupling.method,
+                shift=job.coupling.shift,
+                warn=True,
+                references=refs,
+                time_tol=tol,
+            )
         results.append(pred.coupled)
         for dof, ref_dof, _, _, raw_index in wanted[key]:
             order[(dof, ref_dof)] = Comparison(
