@@ -317,6 +317,26 @@ def couple(
     pyibs.laws.ConvergenceError
         An interface law's step did not converge (its ``step`` and ``residual`` say
         where and how far).
+
+    Examples
+    --------
+    The README's two rods, S1 (300 mm) and S2 (600 mm): end 2 of S1 joined to end 1 of
+    S2, a 20-sample hammer pulse at the free end of S1.
+
+    >>> import numpy as np
+    >>> import pyibs
+    >>> from pyibs.models import EN_AW_7075, Rod, bar, newmark_irf
+    >>> dt = 1 / 102_400
+    >>> parts = [
+    ...     newmark_irf(bar(name, Rod(EN_AW_7075, length), 20), dt, 512, "acceleration")
+    ...     for name, length in (("S1", 0.3), ("S2", 0.6))
+    ... ]
+    >>> force = np.hanning(20) * 100.0  # N
+    >>> result = pyibs.couple(parts, [("S1:2", "S2:1")], {"S1:1": force})
+    >>> result
+    Coupled(512 steps, dt=9.76563e-06, acceleration, delay=1, stable, DOFs=['S1:1', ...
+    >>> result.stable, result.interface_forces.shape, result.response("S1:1").shape
+    (True, (1, 512), (512,))
     """
     system = build_system(substructures, interface, shift)
     n = _n_steps(system, n_steps)
@@ -379,6 +399,32 @@ def assemble_irf(
         As for :func:`couple`.
     n_samples : int
         Length of the assembled IRF; at most the parts' length.
+
+    Returns
+    -------
+    ImpulseResponse
+        Square, ``(n_dofs, n_dofs, n_samples)``, the parts' DOFs in order.
+
+    Examples
+    --------
+    The IRF matrix of the README's two rods joined end to end, from the parts' IRFs alone:
+
+    >>> import pyibs
+    >>> from pyibs.models import EN_AW_7075, Rod, bar, newmark_irf
+    >>> parts = [
+    ...     newmark_irf(bar(name, Rod(EN_AW_7075, length), 20), 1 / 102_400, 512, "velocity")
+    ...     for name, length in (("S1", 0.3), ("S2", 0.6))
+    ... ]
+    >>> h = pyibs.assemble_irf(parts, [("S1:2", "S2:1")], 256)
+    >>> h.data.shape, h.outputs
+    ((4, 4, 256), ('S1:1', 'S1:2', 'S2:1', 'S2:2'))
+
+    The assembly is reciprocal, as its parts are: ``h[a, b] = h[b, a]``.
+
+    >>> import numpy as np
+    >>> a, b = h.entry("S1:1", "S2:2"), h.entry("S2:2", "S1:1")
+    >>> bool(np.allclose(a, b, rtol=0, atol=1e-9 * np.abs(a).max()))
+    True
     """
     system = build_system(substructures, interface, shift)
     if system.nonlinear:

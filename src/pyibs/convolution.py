@@ -172,6 +172,25 @@ def convolve(
     -------
     dict[str, ndarray]
         ``{output label: y[0 .. n_steps-1]}`` in the IRF's quantity.
+
+    Examples
+    --------
+    The velocities of rod S1 under a hammer pulse at its end 1, by convolution of its
+    Newmark IRFs; they are the Newmark integration's own response to the pulse.
+
+    >>> import numpy as np
+    >>> import pyibs
+    >>> from pyibs.models import EN_AW_7075, Rod, bar, newmark_irf, newmark_response
+    >>> dt = 1 / 102_400
+    >>> model = bar("S1", Rod(EN_AW_7075, 0.3), 20)
+    >>> irf = newmark_irf(model, dt, 512, "velocity")
+    >>> force = {"S1:1": np.hanning(20) * 100.0}  # N
+    >>> y = pyibs.convolve(irf, force)
+    >>> sorted(y), y["S1:2"].shape
+    (['S1:1', 'S1:2'], (512,))
+    >>> exact = newmark_response(model, force, dt, 512, "velocity")["S1:2"]
+    >>> bool(np.allclose(y["S1:2"], exact, rtol=0, atol=1e-9 * np.abs(exact).max()))
+    True
     """
     limit = irf.n_samples + irf.delay
     n = irf.n_samples if n_steps is None else v.positive_int("n_steps", n_steps)

@@ -426,6 +426,28 @@ def estimate_irf(
     ImpulseResponse
         Shape ``(n_outputs, 1, Q)``, outputs ``test.outputs``, input ``test.input``,
         ``dt = 1 / fs``.
+
+    Examples
+    --------
+    Three noise-free impacts of different strength on rod S1, its responses made by
+    convolution with its Newmark IRFs; the square (truncated) form gives those back.
+
+    >>> import numpy as np
+    >>> import pyibs
+    >>> from pyibs.models import EN_AW_7075, Rod, bar, newmark_irf
+    >>> dt = 1 / 102_400
+    >>> truth = newmark_irf(bar("S1", Rod(EN_AW_7075, 0.3), 20), dt, 600, "velocity")
+    >>> pulse = np.sin(np.pi * (np.arange(20) + 0.5) / 20)  # a half sine
+    >>> forces = np.zeros((3, 600))
+    >>> forces[:, :20] = np.outer([80.0, 100.0, 120.0], pulse)  # N
+    >>> responses = np.array([list(pyibs.convolve(truth, {"S1:1": f}).values()) for f in forces])
+    >>> test = pyibs.ImpactTest(forces, responses, 1 / dt, truth.outputs, "S1:1", "velocity")
+    >>> h = pyibs.estimate_irf(test, 256, form="truncated")
+    >>> h.data.shape, h.outputs, h.inputs, h.delay
+    ((2, 1, 256), ('S1:1', 'S1:2'), ('S1:1',), 1)
+    >>> err = np.abs(h.data - truth.select(inputs=["S1:1"]).data[:, :, :256]).max()
+    >>> bool(err < 1e-5 * np.abs(truth.data).max())
+    True
     """
     q, alpha = _settings(
         n_samples, method, form, delay, index, regularization, estimator, noise_ratio

@@ -105,6 +105,26 @@ def lowpass(
     -------
     ImpactTest
         Same sampling frequency and length.
+
+    Examples
+    --------
+    A record holding 1 kHz and 30 kHz: the filter of factor 4 (corner 10.24 kHz at
+    102.4 kHz) keeps the first and removes the second.
+
+    >>> import numpy as np
+    >>> import pyibs
+    >>> t = np.arange(4096) / 102_400
+    >>> slow, fast = np.sin(2 * np.pi * 1e3 * t), np.sin(2 * np.pi * 30e3 * t)
+    >>> test = pyibs.ImpactTest(
+    ...     np.zeros((1, t.size)), (slow + fast)[None, None], 102_400, ("A:1",), "A:1", "velocity"
+    ... )
+    >>> low = pyibs.lowpass(test, 4)
+    >>> low.fs, low.n_samples
+    (102400.0, 4096)
+    >>> inside = slice(500, -500)  # away from the records' ends
+    >>> residual = low.responses[0, 0, inside] - slow[inside]
+    >>> bool(np.abs(residual).max() < 0.02)  # 0.1 dB ripple, ≥ 45 dB down at 30 kHz
+    True
     """
     return lowpass_test(test, _resolve(test, factor), keep_above=keep_above, design=design)
 
@@ -138,5 +158,21 @@ def downsample(
     -------
     ImpactTest
         Sampling frequency ``fs / factor``, ``ceil(n_samples / factor)`` samples.
+
+    Examples
+    --------
+    Two impacts of 1001 samples at 102.4 kHz brought to 25.6 kHz:
+
+    >>> import numpy as np
+    >>> import pyibs
+    >>> forces = np.zeros((2, 1001))
+    >>> forces[:, 100:140] = 100.0 * np.hanning(40)  # N
+    >>> responses = np.cumsum(forces, axis=-1)[:, None] * 1e-6  # a made-up velocity
+    >>> test = pyibs.ImpactTest(forces, responses, 102_400, ("A:1",), "A:1", "velocity")
+    >>> slow = pyibs.downsample(test, 4)
+    >>> slow
+    ImpactTest(2 impacts × 251 samples, fs=25600 Hz, velocity, input='A:1', outputs=['A:1'])
+    >>> slow.forces.shape, slow.responses.shape
+    ((2, 251), (2, 1, 251))
     """
     return downsample_test(test, _resolve(test, factor), keep_above=keep_above, design=design)

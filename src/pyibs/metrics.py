@@ -439,6 +439,25 @@ def score(
     Returns
     -------
     Score
+
+    Examples
+    --------
+    The driving-point acceleration of rod S1 under a hammer pulse, and a prediction 4 %
+    too large everywhere: every reference peak lies within the ±10 % tolerance.
+
+    >>> import numpy as np
+    >>> from pyibs import metrics
+    >>> from pyibs.models import EN_AW_7075, Rod, bar, newmark_response
+    >>> dt, rod = 1 / 102_400, Rod(EN_AW_7075, 0.3)
+    >>> force = np.hanning(20) * 100.0  # N
+    >>> y = newmark_response(bar("S1", rod, 20), {"S1:1": force}, dt, 512, "acceleration")
+    >>> reference = y["S1:1"]
+    >>> tol = metrics.time_tolerance(rod.t_return, dt)
+    >>> s = metrics.score(reference, 1.04 * reference, dt, time_tol=tol, applied_force=force)
+    >>> s.outcome, s.peaks == s.n_reference_peaks > 0, s.initial_peak_wrong, s.diverged_at
+    ('peaks', True, False, None)
+    >>> round(s.error_rms, 3), round(s.error_max, 3), s.symbol  # the paper's ✓ per peak
+    (0.04, 0.04, '✓✓✓✓+')
     """
     ref, pred, tol, ref_max = _score_inputs(reference, prediction, dt, time_tol, quantity)
     lam = None if interface_force is None else np.asarray(interface_force, float)

@@ -141,6 +141,35 @@ def predict(
     Prediction
         A coupling predicted to diverge is returned with ``plan.stable`` False and an
         :class:`~pyibs.assembly.InstabilityWarning`.
+
+    Examples
+    --------
+    The laboratory's rods S1 and S2 (velocity, three impacts per series) predict the
+    assembly's answer to the first impact on the reference rod S0:
+
+    >>> import pyibs
+    >>> from pyibs.lab import Scenario, simulate
+    >>> lab = simulate(Scenario("doc", quantities=("velocity",), n_impacts=3, duration=0.05))
+    >>> tests = {part: lab.series[part]["velocity"] for part in ("S1", "S2")}
+    >>> mirror = {p: {f"{p}:1": f"{p}:2", f"{p}:2": f"{p}:1"} for p in tests}
+    >>> load = {"S1:1": lab.series["S0"]["velocity"][0]}
+    >>> pred = pyibs.predict(tests, [("S1:2", "S2:1")], load, symmetry=mirror, duration=0.002)
+    >>> pred.plan.recipe, pred.plan.stable, pred.announced
+    ('recommended', True, False)
+    >>> [d.setting for d in pred.decisions][:2]
+    ['record_length', 'delay']
+    >>> sorted(pred.irfs), pred.coupled.stable
+    (['S1', 'S2'], True)
+
+    How sure it is: the calibrated 90 % band at the load DOF
+    (:func:`pyibs.uncertainty.band`), whose peak intervals hold the predicted peaks.
+
+    >>> from pyibs.uncertainty import band
+    >>> b = band(pred)
+    >>> b.method, b.level, b.dof, len(b.peaks) > 0
+    ('conformal', 0.9, 'S1:1', True)
+    >>> all(p.lower <= p.value <= p.upper for p in b.peaks)
+    True
     """
     if not isinstance(load, Mapping) or not load:
         raise ValueError("load must map a DOF label to the ImpactTest of its force")

@@ -105,6 +105,21 @@ def align_to_trigger(
     ImpactTest
         Impact i starts at ``trigger_i − pretrigger``; all impacts are cut to the
         shortest remaining length.
+
+    Examples
+    --------
+    Two impacts struck 30 and 50 samples into their records, aligned with two samples
+    of pre-trigger kept:
+
+    >>> import numpy as np
+    >>> import pyibs
+    >>> forces = np.zeros((2, 200))
+    >>> forces[0, 30:40] = forces[1, 50:60] = 100.0 * np.hanning(12)[1:-1]  # N
+    >>> responses = forces[:, None] * 1e-5  # m/s
+    >>> test = pyibs.ImpactTest(forces, responses, 51_200, ("A:1",), "A:1", "velocity")
+    >>> aligned = pyibs.align_to_trigger(test, pretrigger=2)
+    >>> aligned.n_samples, [int(np.argmax(f)) for f in aligned.forces]
+    (152, [6, 6])
     """
     level = _fraction("level", level)
     pre = v.positive_int("pretrigger", pretrigger, minimum=0)

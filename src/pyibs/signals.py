@@ -40,6 +40,26 @@ class ImpulseResponse:
         Index convention (``docs/conventions.md``): 1 is the paper's Cauchy product
         ``y[k] = Σ_{i<k} h[k-1-i] f[i] dt``; 0 the instantaneous form
         ``y[k] = Σ_{i≤k} h[k-i] f[i] dt``.
+
+    Examples
+    --------
+    A 2 × 2 matrix of 8 samples, one column read back, and the same IRF in the
+    instantaneous convention (one zero sample in front):
+
+    >>> import numpy as np
+    >>> from pyibs import ImpulseResponse
+    >>> data = np.arange(32.0).reshape(2, 2, 8)
+    >>> h = ImpulseResponse(data, 1e-4, ("A:1", "A:2"), ("A:1", "A:2"), "velocity")
+    >>> h
+    ImpulseResponse(2×2×8, dt=0.0001, velocity, delay=1, outputs=['A:1', 'A:2'],
+                    inputs=['A:1', 'A:2'])
+    >>> h.entry("A:2", "A:1")[:3], h.is_square
+    (array([16., 17., 18.]), True)
+    >>> h0 = h.with_delay(0)
+    >>> h0.delay, h0.n_samples, h0.entry("A:2", "A:1")[:3]
+    (0, 9, array([ 0., 16., 17.]))
+    >>> h.select(inputs=["A:2"]).data.shape
+    (2, 1, 8)
     """
 
     data: np.ndarray
@@ -257,6 +277,24 @@ class ImpactTest:
     units : dict, optional
         Display units ``{"force": ..., "response": ...}``; the data are SI regardless.
         Default ``{"force": "N", "response": SI_UNITS[quantity]}``.
+
+    Examples
+    --------
+    Three impacts at end 1 of rod S1, its velocity measured at both ends:
+
+    >>> import numpy as np
+    >>> from pyibs import ImpactTest
+    >>> forces = np.zeros((3, 1000))
+    >>> forces[:, 100:120] = np.outer([90.0, 100.0, 110.0], np.hanning(20))  # N
+    >>> responses = np.zeros((3, 2, 1000))  # m/s (at rest, for brevity)
+    >>> test = ImpactTest(forces, responses, 102_400, ("S1:1", "S1:2"), "S1:1", "velocity")
+    >>> test
+    ImpactTest(3 impacts × 1000 samples, fs=102400 Hz, velocity, input='S1:1',
+               outputs=['S1:1', 'S1:2'])
+    >>> test.units, test.dt == 1 / 102_400
+    ({'force': 'N', 'response': 'm/s'}, True)
+    >>> test.first(2).n_impacts, test.select(outputs=["S1:2"]).responses.shape
+    (2, (3, 1, 1000))
     """
 
     forces: np.ndarray

@@ -109,6 +109,24 @@ def check_stability(
     growth_limit : float, optional
         Largest ``growth`` of the reciprocal series still called stable (see the module
         docstring); None applies the coupling's divergence guard alone.
+
+    Returns
+    -------
+    StabilityVerdict
+
+    Examples
+    --------
+    Before coupling the README's two rods: will the coupling stay bounded?
+
+    >>> import pyibs
+    >>> from pyibs.models import EN_AW_7075, Rod, bar, newmark_irf
+    >>> parts = [
+    ...     newmark_irf(bar(name, Rod(EN_AW_7075, length), 20), 1 / 102_400, 512, "velocity")
+    ...     for name, length in (("S1", 0.3), ("S2", 0.6))
+    ... ]
+    >>> verdict = pyibs.check_stability(parts, [("S1:2", "S2:1")])
+    >>> verdict.stable, verdict.diverges_at, verdict.n_steps, verdict.shifted
+    (True, None, 512, False)
     """
     system = build_system(substructures, interface, shift)
     n = system.n_samples if n_steps is None else v.positive_int("n_steps", n_steps)

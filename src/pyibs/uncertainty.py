@@ -570,7 +570,8 @@ def band(
 
     ``"conformal"`` needs the prediction alone; ``"choices"`` and ``"bootstrap"`` the
     ``tests``, ``interface``, ``load`` and keyword arguments (``symmetry``, ``duration``,
-    ``n_steps``) :func:`pyibs.predict` was given.
+    ``n_steps``) :func:`pyibs.predict` was given. The examples of :func:`pyibs.predict`
+    end with the calibrated band of their prediction.
     """
     if method not in METHODS:
         raise ValueError(f"method={method!r} must be one of {METHODS}")

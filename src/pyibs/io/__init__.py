@@ -106,6 +106,24 @@ def read(path, **options):
     Returns
     -------
     ImpactTest, ImpulseResponse or Coupled
+
+    Examples
+    --------
+    The IRF of rod S1 through a native ``.npz`` file and back, losslessly:
+
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> import numpy as np
+    >>> import pyibs.io
+    >>> from pyibs.models import EN_AW_7075, Rod, bar, newmark_irf
+    >>> h = newmark_irf(bar("S1", Rod(EN_AW_7075, 0.3), 20), 1 / 102_400, 256, "velocity")
+    >>> with tempfile.TemporaryDirectory() as folder:
+    ...     path = pyibs.io.write(h, Path(folder) / "S1_irf.npz")
+    ...     back = pyibs.io.read(path)
+    >>> type(back).__name__, back.outputs, back.quantity, back.delay
+    ('ImpulseResponse', ('S1:1', 'S1:2'), 'velocity', 1)
+    >>> bool(np.array_equal(back.data, h.data)) and back.dt == h.dt
+    True
     """
     return _READERS[_suffix(path)](path, **options)
 
@@ -123,5 +141,28 @@ def write(obj, path, **options) -> Path:
     Returns
     -------
     pathlib.Path
+
+    Examples
+    --------
+    Two impacts on rod S1 as an analyser's ASCII UFF 58 file (12 significant digits),
+    read back by :func:`read`:
+
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> import numpy as np
+    >>> import pyibs.io
+    >>> from pyibs import ImpactTest
+    >>> forces = np.zeros((2, 64))
+    >>> forces[:, 4:14] = np.outer([90.0, 110.0], np.hanning(10))  # N
+    >>> responses = np.cumsum(forces, axis=-1)[:, None, :] * [[[1e-4], [-2e-4]]]  # m/s
+    >>> test = ImpactTest(forces, responses, 51_200, ("S1:1", "S1:2"), "S1:1", "velocity")
+    >>> with tempfile.TemporaryDirectory() as folder:
+    ...     path = pyibs.io.write(test, Path(folder) / "S1.uff")
+    ...     back = pyibs.io.read(path)
+    >>> back
+    ImpactTest(2 impacts × 64 samples, fs=51200 Hz, velocity, input='S1:1',
+               outputs=['S1:1', 'S1:2'])
+    >>> bool(np.allclose(back.responses, test.responses, rtol=1e-11, atol=0))
+    True
     """
     return _WRITERS[_suffix(path)](obj, path, **options)

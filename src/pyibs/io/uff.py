@@ -205,6 +205,26 @@ def read_uff(
 
     An error lists the series when the file (or the force DOF) holds several; the other
     options are those of :func:`read_uff_series`.
+
+    Examples
+    --------
+    Three impacts written as binary UFF 58b (float64: exact) and read back:
+
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> import numpy as np
+    >>> from pyibs import ImpactTest
+    >>> from pyibs.io import read_uff, write_uff
+    >>> rng = np.random.default_rng(1)
+    >>> forces, responses = rng.normal(size=(3, 100)), rng.normal(size=(3, 2, 100))
+    >>> test = ImpactTest(forces, responses, 102_400, ("S2:1", "S2:2"), "S2:1", "displacement")
+    >>> with tempfile.TemporaryDirectory() as folder:
+    ...     path = write_uff(test, Path(folder) / "S2.uff", binary=True)
+    ...     back = read_uff(path)
+    >>> back.n_impacts, back.outputs, back.input, back.quantity, back.fs
+    (3, ('S2:1', 'S2:2'), 'S2:1', 'displacement', 102400.0)
+    >>> bool(np.array_equal(back.forces, forces) and np.array_equal(back.responses, responses))
+    True
     """
     tests = read_uff_series(
         path, force=force, impact_key=impact_key, quantity=quantity, fs=fs, rename=rename

@@ -186,6 +186,23 @@ def simulate(scenario: Scenario, *, config: LabConfig | None = None) -> Experime
 
     ``config`` sets everything the scenario does not (the measurement chain's effects);
     the scenario's own fields win.
+
+    Examples
+    --------
+    The paper's rods (S1 300 mm, S2 600 mm, the reference S0 900 mm), their velocity
+    only, two impacts per series in 40 ms records:
+
+    >>> from pyibs.lab import Scenario, simulate
+    >>> scenario = Scenario("doc", quantities=("velocity",), n_impacts=2, duration=0.04)
+    >>> experiment = simulate(scenario)
+    >>> list(experiment.series), scenario.interface
+    (['S1', 'S2', 'S0'], (('S1:2', 'S2:1'),))
+    >>> end_1, end_2 = experiment.series["S1"]["velocity"]  # the laser at each end
+    >>> end_1
+    ImpactTest(2 impacts × 4096 samples, fs=102400 Hz, velocity, input='S1:1',
+               outputs=['S1:1'])
+    >>> end_2.outputs, round(experiment.rods["S0"].length, 6)
+    (('S1:2',), 0.9)
     """
     if not isinstance(scenario, Scenario):
         raise ValueError(f"scenario must be a Scenario, got {type(scenario).__name__}")

@@ -105,6 +105,23 @@ def bar(
         :func:`foam_stiffness`), integrated with the same shape functions as the mass.
     springs : dict[str, float], optional
         Grounding springs in N/m at labelled nodes.
+
+    Returns
+    -------
+    FEModel
+
+    Examples
+    --------
+    The paper's rod S1, 300 mm of EN AW-7075, in 20 elements: 21 nodes, the ends
+    labelled for coupling, the rod's mass in the lumped mass matrix.
+
+    >>> from pyibs.models import EN_AW_7075, Rod, bar
+    >>> rod = Rod(EN_AW_7075, 0.3)
+    >>> model = bar("S1", rod, 20)
+    >>> model.n_coords, model.labels[:2], model.labels[-1]
+    (21, ('S1:1', 'S1:n1'), 'S1:2')
+    >>> round(float(model.M.sum()) / rod.mass, 9)
+    1.0
     """
     n_el = v.positive_int("n_elements", n_elements)
     v.choice("mass", mass, ("lumped", "consistent"))

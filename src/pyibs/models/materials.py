@@ -114,6 +114,15 @@ class Rod:
 
     The default area, a 20 mm diameter, is an assumption of pyibs (the paper does not
     state the diameter); axial wave quantities do not depend on it.
+
+    Examples
+    --------
+    The paper's rod S1: the wave returns to the driving point after 2ℓ/c.
+
+    >>> from pyibs.models import EN_AW_7075, Rod
+    >>> s1 = Rod(EN_AW_7075, 0.3)
+    >>> round(EN_AW_7075.c), round(s1.t_return * 1e6, 1), round(s1.f1), round(s1.mass, 4)
+    (5036, 119.2, 8393, 0.2639)
     """
 
     material: Material

@@ -91,6 +91,25 @@ def newmark_irf(
         ending in ":1" or ":2" (the rod ends).
     delay : {0, 1}
         Index convention of the result (module docstring): the same samples either way.
+
+    Returns
+    -------
+    ImpulseResponse
+        Square over ``dofs``, ``n_samples`` long.
+
+    Examples
+    --------
+    The accelerance of the README's rod S1 at its two ends, the paper's sampling:
+
+    >>> from pyibs.models import EN_AW_7075, Rod, bar, newmark_irf
+    >>> h = newmark_irf(bar("S1", Rod(EN_AW_7075, 0.3), 20), 1 / 102_400, 2048, "acceleration")
+    >>> h
+    ImpulseResponse(2×2×2048, dt=9.76563e-06, acceleration, delay=1, outputs=['S1:1', 'S1:2'],
+                    inputs=['S1:1', 'S1:2'])
+    >>> bool(h.entry("S1:1", "S1:1")[0] > 0)  # the driving point moves first
+    True
+    >>> h.with_delay(0).n_samples  # the instantaneous form: a zero sample in front
+    2049
     """
     dt = v.positive("dt", dt)
     v.choice("delay", delay, (0, 1))
