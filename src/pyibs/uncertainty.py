@@ -569,10 +569,10 @@ def band(
     **predict_kw,
 ) -> Band:
     """The band of a :class:`pyibs.Prediction` at ``dof`` (default: the load DOF).
-
     ``"conformal"`` needs the prediction alone; ``"choices"`` and ``"bootstrap"`` the
     ``tests``, ``interface``, ``load`` and keyword arguments (``symmetry``, ``duration``,
     ``n_steps``) :func:`pyibs.predict` was given (no other keyword, whatever the method).
+    The examples of :func:`pyibs.predict` end with the calibrated band of their prediction.
     """
     check_plan_keywords("band", predict_kw)
     if method not in METHODS:
