@@ -38,8 +38,8 @@ Coupling (pyibs.assembly, pyibs.joints, pyibs.stability)
 
 Recipes (pyibs.recipes)
     predict             measured parts in, prediction and the recipe's decisions out
-    Recipe, RECIPES, Prediction   "recommended" (default: rules from the parts' records)
-                        and "paper" (the study's settings); docs/validation.md
+    Prediction          the result; pyibs.recipes.Recipe, RECIPES: "recommended" (default)
+                        rules from the parts' records, "paper" the study's settings
 
 Prediction bands (pyibs.uncertainty; imported on demand)
     band, calibrated_band   how sure a prediction is: calibrated ("conformal", default),
@@ -92,12 +92,10 @@ from .preprocess import (
     exclude_impacts,
     force_window,
 )
-from .recipes import RECIPES, Recipe
 from .signals import Coupled, ImpactTest, ImpulseResponse
 from .stability import StabilityVerdict, check_stability
 
 __all__ = [
-    "RECIPES",
     "BackConvolution",
     "BandwidthChoice",
     "BandwidthWarning",
@@ -113,7 +111,6 @@ __all__ = [
     "InterfaceLaw",
     "Joint",
     "Prediction",
-    "Recipe",
     "RegularisedFriction",
     "StabilityVerdict",
     "__version__",

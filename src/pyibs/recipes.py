@@ -41,7 +41,15 @@ from .pipeline import IRF_DURATION, ONSET_MARGIN, Part, Settings, identify_part
 from .signals import ImpactTest, ImpulseResponse
 from .stability import StabilityVerdict, check_stability
 
-__all__ = ["GROWTH_LIMIT", "RULES", "Decision", "Plan", "plan"]
+__all__ = [
+    "GROWTH_LIMIT",
+    "RECIPES",
+    "RULES",
+    "Decision",
+    "Plan",
+    "Recipe",
+    "plan",
+]
 
 #: Largest growth of the reciprocal series still predicted stable: the score's own
 #: divergence factor (as :mod:`pyibs.study.variants` uses it).
