@@ -25,9 +25,10 @@ def one_thread(user_api: Literal["blas", "openmp"] | None = "blas"):
 
 
 #: What the worker processes' server imports once (``forkserver``): each worker then
-#: starts as a fork of it instead of importing numpy, scipy and pyibs again (about 1.5 s
-#: of CPU a worker on the 2-core machine).
-WORKER_PRELOAD = ("pyibs",)
+#: starts as a fork of it instead of importing numpy, scipy and pyibs again (pyibs about
+#: 1.1 s, scipy.signal, which the laboratory and the filters import on first use, about
+#: 1.7 s of CPU a worker on the 2-core machine; measured with ``python -X importtime``).
+WORKER_PRELOAD = ("pyibs", "scipy.signal")
 
 
 def worker_context():
