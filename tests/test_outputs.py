@@ -136,6 +136,10 @@ def test_failed_commit_puts_the_previous_result_back(exported, tmp_path):
     assert not [p.name for p in out.iterdir() if p.name.startswith(".")]
 
 
+def _sigint_default() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 @pytest.mark.parametrize("point", ["uff-read", "commit"])
 def test_ctrl_c_leaves_the_previous_result_byte_identical(exported, tmp_path, point):
     """SIGINT to a real ``pyibs run``: while a UFF file is read, and while the outputs
@@ -151,6 +155,9 @@ def test_ctrl_c_leaves_the_previous_result_byte_identical(exported, tmp_path, po
     proc = subprocess.Popen(
         [*PYIBS, "run", str(job), "--quiet"],
         env=env,
+        # as a terminal's Ctrl-C finds it: a run started in the background of a shell
+        # inherits SIGINT ignored, and Python then installs no KeyboardInterrupt handler
+        preexec_fn=_sigint_default,
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
