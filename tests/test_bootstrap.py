@@ -51,6 +51,7 @@ def many(job):
     return pb.bootstrap(_averaging(job, 12), 40, seed=5)
 
 
+@pytest.mark.slow  # the first user of the module's bootstrap fixtures (about 6 s)
 def test_bands_contain_the_full_data_estimate(few, many):
     for boot in (few, many):
         assert boot.n_failed == 0 and boot.n_stable > 0.9 * boot.n_resamples

@@ -23,6 +23,7 @@ def test_couple_rods(capsys):
     assert "driving point S1:1 vs S0:1" in capsys.readouterr().out
 
 
+@pytest.mark.slow  # the tutorial's export and job, 3–5 s each
 @pytest.mark.parametrize("fmt", ["uff", "mat"])
 def test_from_files_tutorial(fmt, capsys):
     """The tutorial (docs/tutorial.md): exported files through a job = the Python API,
