@@ -54,6 +54,8 @@ class Prediction:
     raw : Coupled or None
         The coupling as computed, in the coupled quantity (integrated accelerations
         couple as velocities, :attr:`coupled` is their derivative); None when the same.
+    time_tolerance : float or None
+        The peak time tolerance in s the scores used (with references only).
 
     ``plan`` is None for a prediction from given IRFs (:func:`predict_irfs`).
     """
@@ -64,6 +66,7 @@ class Prediction:
     validation: Mapping[str, metrics.Score] | None = None
     references: Mapping[str, np.ndarray] | None = None
     raw: Coupled | None = None
+    time_tolerance: float | None = None
 
     @property
     def decisions(self) -> tuple[Decision, ...]:
@@ -286,11 +289,19 @@ def predict_irfs(
         if y.size < n:
             raise ValueError(f"references[{dof!r}] holds {y.size} samples, the coupling {n}")
         cut[dof] = y
+    if time_tol is None:
+        time_tol = (
+            metrics.TIME_TOLERANCE_SAMPLES * res.dt
+            if t_return is None
+            else metrics.time_tolerance(v.positive("t_return", t_return), res.dt)
+        )
     scores = {
-        dof: _score(res, irfs, forces, dof, y, integrated, time_tol, t_return, mass)
+        dof: _score(res, irfs, forces, dof, y, integrated, time_tol, mass)
         for dof, y in cut.items()
     }
-    return Prediction(res, None, force_map, MappingProxyType(scores), MappingProxyType(cut), raw)
+    return Prediction(
+        res, None, force_map, MappingProxyType(scores), MappingProxyType(cut), raw, time_tol
+    )
 
 
 def _couple_window(irfs, interface, forces, n, integrated, limit, max_steps, warn, options):
@@ -309,15 +320,9 @@ def _couple_window(irfs, interface, forces, n, integrated, limit, max_steps, war
     return differentiated(res, min(n, res.n_steps)), res
 
 
-def _score(res: Coupled, irfs, forces, dof, y, integrated, time_tol, t_return, mass):
+def _score(res: Coupled, irfs, forces, dof, y, integrated, time_tol, mass):
     """:func:`pyibs.metrics.score` of the prediction at ``dof`` against ``y``."""
     n, off, dt = res.n_steps, res.offset, res.dt
-    if time_tol is None:
-        time_tol = (
-            metrics.TIME_TOLERANCE_SAMPLES * dt
-            if t_return is None
-            else metrics.time_tolerance(v.positive("t_return", t_return), dt)
-        )
     ((load_dof, force),) = list(forces.items())[:1]
     uncoupled = None
     if dof == load_dof:

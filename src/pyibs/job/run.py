@@ -337,17 +337,6 @@ def _back_convolutions(irfs, tests, n: int) -> dict[str, tuple]:
     }
 
 
-def _time_tolerance(job: Job, dt: float) -> float | None:
-    """The job's peak time tolerance in s: stated, else from ``t_return``; None leaves
-    it to :func:`pyibs.prediction.predict_irfs` (two samples)."""
-    ref = job.reference
-    if ref.time_tolerance is not None:
-        return ref.time_tolerance
-    if ref.t_return is not None:
-        return metrics.time_tolerance(ref.t_return, dt)
-    return None
-
-
 def _couple_and_compare(job: Job, parts, irfs, ref_series, n: int, log: list):
     """The couplings (the load file's, then one per reference series used) and the
     comparisons with the reference; the load file's entry is appended to ``log``.
@@ -377,7 +366,7 @@ def _couple_and_compare(job: Job, parts, irfs, ref_series, n: int, log: list):
         forces.setdefault(key, np.asarray(ref_test.forces[j]))
         wanted.setdefault(key, []).append((dof, ref_dof, ref_test, j, int(kept[j])))
     interface = [p.entry() for p in job.interface]
-    tol = _time_tolerance(job, parts[0].dt) if job.reference else None
+    ref = job.reference
     results, comparisons, order = [], [], {}
     for k, (key, force) in enumerate(forces.items()):
         refs = {
@@ -395,7 +384,8 @@ def _couple_and_compare(job: Job, parts, irfs, ref_series, n: int, log: list):
                 shift=job.coupling.shift,
                 warn=True,
                 references=refs,
-                time_tol=tol,
+                time_tol=None if ref is None else ref.time_tolerance,
+                t_return=None if ref is None else ref.t_return,
             )
         results.append(pred.coupled)
         for dof, ref_dof, _, _, raw_index in wanted[key]:
@@ -408,7 +398,7 @@ def _couple_and_compare(job: Job, parts, irfs, ref_series, n: int, log: list):
                 pred.validation[dof],
                 k,
                 raw_index,
-                tol if tol is not None else metrics.TIME_TOLERANCE_SAMPLES * parts[0].dt,
+                pred.time_tolerance,
             )
     for dof, ref_dof in job.reference.compare.items() if job.reference else ():
         comparisons.append(order[(dof, ref_dof)])
