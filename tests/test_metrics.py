@@ -114,7 +114,7 @@ def test_later_divergence_only_ends_the_count(roundoff):
     pred = ref + np.where(t > onset, 1e-3 * np.exp((t - onset) / 1e-5), 0.0)
     s = m.score(ref, pred, DT, time_tol=TOL)
     assert (s.outcome, s.peaks) == ("peaks", 4)
-    holds_anywhere(roundoff, ref, np.where(t > onset, 0.0, pred))  # the 4 peaks before it
+    holds_anywhere(roundoff, ref, pred)
     assert s.diverged_at == pytest.approx(onset, abs=0.2e-3)
 
 

@@ -723,33 +723,29 @@ def score_margin(reference, prediction, dt, *, time_tol, quantity="acceleration"
 
     ref = np.asarray(reference, dtype=float)
     pred = np.asarray(prediction, dtype=float)
+    score = m.score(ref, pred, dt, time_tol=time_tol, quantity=quantity,
+                    interface_force=interface_force, applied_force=applied_force,
+                    uncoupled=uncoupled, rigid_body=rigid_body)  # fmt: skip
+    # as the score sees the prediction: zero after its divergence
+    stop = ref.size if score.diverged_at is None else round(score.diverged_at / dt)
+    safe = np.where(np.isfinite(pred), pred, 0.0)
+    safe[stop:] = 0.0
     scale = float(np.abs(ref).max())
     trend = m._feature_frame(ref, rigid_body, quantity)
     base = ref - trend
     ref_range = float(np.ptp(base))
     margins = [_prominence_margins(base, m.PEAK_PROMINENCE * ref_range, scale)]
-    margins.append(
-        _prominence_margins(
-            np.where(np.isfinite(pred), pred, 0.0) - trend,
-            m.PREDICTION_PROMINENCE * ref_range,
-            scale,
-        )
-    )
+    margins.append(_prominence_margins(safe - trend, m.PREDICTION_PROMINENCE * ref_range, scale))
     ref_x = m.find_extrema(base, m.PEAK_PROMINENCE * ref_range)
     level = np.abs(ref[ref_x.indices])
     margins.append(np.abs(level - m.PEAK_LEVEL * scale) / ((1 + m.PEAK_LEVEL) * scale))
-    score = m.score(ref, pred, dt, time_tol=time_tol, quantity=quantity,
-                    interface_force=interface_force, applied_force=applied_force,
-                    uncoupled=uncoupled, rigid_body=rigid_body)  # fmt: skip
     big = level >= m.PEAK_LEVEL * scale
     values = np.abs(ref[ref_x.indices[big]])
     if values.size:
-        stop = len(values) if score.diverged_at is None else None
-        errors = _matched_errors(ref, pred, trend, ref_x, big, time_tol / dt, m)
-        tols = [m.AMPLITUDE_TOLERANCE, m.AMPLITUDE_TOLERANCE_WIDE]
-        for tol in tols:
-            e = errors[np.isfinite(errors)][:stop]
-            v = values[np.isfinite(errors)][:stop]
+        errors = _matched_errors(ref, safe, trend, ref_x, big, time_tol / dt, stop, m)
+        matched = np.isfinite(errors)
+        e, v = errors[matched], values[matched]
+        for tol in (m.AMPLITUDE_TOLERANCE, m.AMPLITUDE_TOLERANCE_WIDE):
             margins.append(np.abs(e - tol) * v / ((2 + tol) * scale))
         if np.isfinite(errors[0]):
             tol = m.INITIAL_PEAK_TOLERANCE
@@ -769,13 +765,13 @@ def score_margin(reference, prediction, dt, *, time_tol, quantity="acceleration"
     return float(min(np.min(x) for x in margins if np.size(x)))
 
 
-def _matched_errors(ref, pred, trend, ref_x, big, tol_samples, m):
-    """Per scored reference peak, the amplitude error :func:`pyibs.metrics.score` uses."""
-    safe = np.where(np.isfinite(pred), pred, 0.0)
+def _matched_errors(ref, safe, trend, ref_x, big, tol_samples, stop, m):
+    """Per scored reference peak, the amplitude error :func:`pyibs.metrics.score` uses
+    (``safe``: the prediction as the score sees it, zero from ``stop``)."""
     ref_range = float(np.ptp(ref - trend))
     pred_x = m.find_extrema(safe - trend, m.PREDICTION_PROMINENCE * ref_range)
     kept = m.Extrema(ref_x.indices[big], ref_x.kinds[big], ref_x.values[big])
-    return m._match(kept, ref, pred_x, safe, tol_samples, ref.size)
+    return m._match(kept, ref, pred_x, safe, tol_samples, stop)
 
 
 def comparison_margin(result, comparison) -> float:
