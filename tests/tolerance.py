@@ -610,7 +610,7 @@ def newmark_run_ld(
     mass, damp, stiff = (np.asarray(x).astype(dtype) for x in (model.M, model.C, model.K))
     obs = np.asarray(model.observe).astype(dtype)
     inv = inverse_ld(mass + gamma * dt * damp + beta * dt**2 * stiff, dtype)
-    p = np.einsum("lq,lcn->nqc", obs, np.asarray(loads).astype(dtype))
+    p = np.tensordot(obs, np.asarray(loads).astype(dtype), axes=(0, 0)).transpose(2, 0, 1)
     n_steps = loads.shape[2]
     d = np.zeros((n_steps, model.n_coords, loads.shape[1]), dtype=dtype)
     vel, acc = np.zeros_like(d), np.zeros_like(d)
@@ -624,7 +624,7 @@ def newmark_run_ld(
         d[n + 1] = d_pred + beta * dt**2 * acc[n + 1]
         vel[n + 1] = v_pred + gamma * dt * acc[n + 1]
     return {
-        q: np.einsum("lq,nqc->lcn", obs, arr)
+        q: np.tensordot(obs, arr, axes=(1, 1)).transpose(0, 2, 1)
         for q, arr in (("displacement", d), ("velocity", vel), ("acceleration", acc))
     }
 

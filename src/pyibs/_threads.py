@@ -18,10 +18,31 @@ from typing import Literal
 def one_thread(user_api: Literal["blas", "openmp"] | None = "blas"):
     """A context limiting ``user_api`` (None: every pool) to one thread."""
     try:
-        from threadpoolctl import threadpool_limits
+        import threadpoolctl
     except ImportError:  # pragma: no cover - depends on the environment
         return contextlib.nullcontext()
-    return threadpool_limits(limits=1, user_api=user_api)
+    return _controller(threadpoolctl).limit(limits=1, user_api=user_api)
+
+
+_CONTROLLER: list = []  # [(len(sys.modules) when made, ThreadpoolController)]
+
+
+def _controller(threadpoolctl):
+    """The process's ``ThreadpoolController``, made again only when a module was imported.
+
+    Making one scans every loaded shared library: 1.7 ms a ``threadpool_limits`` call
+    on the 2-core machine against 0.1 ms with the controller kept, and one pytest run
+    makes 2 747 of them. A BLAS or OpenMP library arrives with the import of the module
+    that links it, so a change in the number of imported modules is the signal to scan
+    again: the rule of ``get_cached_controller`` in recent threadpoolctl releases (3.5.0
+    has none; the extras allow any 3.x).
+    """
+    import sys
+
+    n = len(sys.modules)
+    if not _CONTROLLER or _CONTROLLER[0][0] != n:
+        _CONTROLLER[:] = [(n, threadpoolctl.ThreadpoolController())]
+    return _CONTROLLER[0][1]
 
 
 #: What the worker processes' server imports once (``forkserver``): each worker then

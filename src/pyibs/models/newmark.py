@@ -49,8 +49,11 @@ def newmark_run(model: FEModel, loads: np.ndarray, dt: float) -> dict[str, np.nd
     if np.any(loads[:, :, 0] != 0):
         raise ValueError("loads at step 0 must be zero: the run starts at rest")
     M, C, K, P = model.M, model.C, model.K, model.observe
-    lu = sla.lu_factor(M + GAMMA * dt * C + BETA * dt**2 * K)
-    p = np.einsum("lq,lcn->nqc", P, loads)  # generalized loads, time first
+    lu, piv = sla.lu_factor(M + GAMMA * dt * C + BETA * dt**2 * K)
+    p = _generalized(P, loads)  # generalized loads, time first
+    # LAPACK's getrs, the routine sla.lu_solve calls, without the 80 µs of checks and
+    # batching scipy wraps around each of these thousands of small solves
+    (getrs,) = sla.get_lapack_funcs(("getrs",), (lu, p))
     n_q = model.n_coords
     d = np.zeros((n_steps, n_q, n_cases))
     vel = np.zeros_like(d)
@@ -58,13 +61,30 @@ def newmark_run(model: FEModel, loads: np.ndarray, dt: float) -> dict[str, np.nd
     for n in range(n_steps - 1):
         d_pred = d[n] + dt * vel[n] + (0.5 - BETA) * dt**2 * acc[n]
         v_pred = vel[n] + (1 - GAMMA) * dt * acc[n]
-        acc[n + 1] = sla.lu_solve(lu, p[n + 1] - C @ v_pred - K @ d_pred, check_finite=False)
+        acc[n + 1], info = getrs(lu, piv, p[n + 1] - C @ v_pred - K @ d_pred)
+        if info:  # pragma: no cover - only for an illegal argument
+            raise ValueError(f"LAPACK getrs: illegal value in argument {-info}")
         d[n + 1] = d_pred + BETA * dt**2 * acc[n + 1]
         vel[n + 1] = v_pred + GAMMA * dt * acc[n + 1]
     return {
-        q: np.einsum("lq,nqc->lcn", P, arr)
+        q: _observed(P, arr)
         for q, arr in (("displacement", d), ("velocity", vel), ("acceleration", acc))
     }
+
+
+def _generalized(P: np.ndarray, loads: np.ndarray) -> np.ndarray:
+    """``p[n, q, c] = Σ_l P[l, q] loads[l, c, n]`` as one matrix product (BLAS).
+
+    ``np.einsum`` without ``optimize`` runs these two contractions as its own loops, 10×
+    slower at 20 000 steps; the product sums in another order (round-off only, and
+    nothing at all for the 0/1 observation matrices of the rods).
+    """
+    return np.ascontiguousarray(np.tensordot(P, loads, axes=(0, 0)).transpose(2, 0, 1))
+
+
+def _observed(P: np.ndarray, coords: np.ndarray) -> np.ndarray:
+    """``y[l, c, n] = Σ_q P[l, q] coords[n, q, c]``, the labelled DOFs' histories."""
+    return np.ascontiguousarray(np.tensordot(P, coords, axes=(1, 1)).transpose(0, 2, 1))
 
 
 def newmark_irf(
