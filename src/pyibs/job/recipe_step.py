@@ -20,12 +20,14 @@ from .steps import where
 
 __all__ = [
     "DECISION_KEYS",
+    "Applied",
     "Decided",
     "Tables",
     "apply_recipe",
     "calibration_check",
     "decide",
     "decided_keys",
+    "plan_parts",
 ]
 
 #: The job key each decision of :func:`pyibs.recipes.plan` sets (``Decision.setting`` →
@@ -208,7 +210,18 @@ def calibration_check(job: Job, target: Mapping[str, object]) -> tuple[bool, str
     return True, ""
 
 
-def apply_recipe(job: Job, raw: Mapping[str, list]) -> tuple[Job, dict, dict]:
+class Applied(NamedTuple):
+    """A job after its recipe: the job, the ``results.json`` entries of the bandwidth and
+    the recipe, and the plan (None when nothing was decided), whose parts' IRFs the job
+    uses where its settings are the plan's (:func:`plan_parts`)."""
+
+    job: Job
+    bandwidth: dict
+    recipe: dict
+    plan: Plan | None = None
+
+
+def apply_recipe(job: Job, raw: Mapping[str, list]) -> Applied:
     """The job with the recipe's decisions for every key the file does not state.
 
     ``recipe = "paper"``: the tables as written (their documented defaults), except that
@@ -216,8 +229,7 @@ def apply_recipe(job: Job, raw: Mapping[str, list]) -> tuple[Job, dict, dict]:
     :func:`pyibs.recipes.plan` on the raw records of every substructure (never the
     reference) decides delay, pretrigger, record length, bandwidth and the treatment of
     accelerations, each unless the file states it (:func:`decide`). All parts, the load
-    and the reference then share the settings (one ``dt``). Returns the job, the
-    bandwidth entry and the recipe entry of ``results.json``.
+    and the reference then share the settings (one ``dt``).
     """
     bw = job.bandwidth
     auto = bw.factor == "auto"
@@ -232,14 +244,16 @@ def apply_recipe(job: Job, raw: Mapping[str, list]) -> tuple[Job, dict, dict]:
         )
         decision = {"setting": "recipe", "value": "tables", "reason": reason}
         why = "a job at virtual points couples transformed IRFs"
-        return job, info, {
+        return Applied(job, info, {
             "name": "recommended", "decisions": [decision], "calibrated": False, "differs": why,
-        }  # fmt: skip
+        })  # fmt: skip
     if job.recipe == "paper" and not auto:
         info = {"mode": bw.mode, "factor": bw.factor, "chosen": False}
         fs = next(iter(raw.values()))[0][1].fs
         ok, why = calibration_check(job, decided_keys(Settings(), fs, job.quantity))
-        return job, info, {"name": "paper", "decisions": [], "calibrated": ok, "differs": why}
+        return Applied(
+            job, info, {"name": "paper", "decisions": [], "calibrated": ok, "differs": why}
+        )
     tests = {s.name: [t for _, t in raw[s.name]] for s in job.substructures}
     symmetry = {s.name: s.symmetry for s in job.substructures if s.symmetry}
     c = job.coupling
@@ -285,4 +299,19 @@ def apply_recipe(job: Job, raw: Mapping[str, list]) -> tuple[Job, dict, dict]:
         "predicted_stable": p.stable,
         "verdict": None if p.verdict is None else str(p.verdict),
     }
-    return job, info_bw, info_recipe
+    return Applied(job, info_bw, info_recipe, p)
+
+
+def plan_parts(applied: Applied) -> Mapping[str, object]:
+    """The plan's parts (IRF, processed series, impacts kept) that the job can use as they
+    are: all of them when the job's merged tables give the plan's own settings and no
+    part is at virtual points, else none (a stated key, or a pretrigger that the job
+    holds in samples where the plan held an onset margin, processes otherwise)."""
+    from .steps import pipeline_settings
+
+    job, p = applied.job, applied.plan
+    if p is None or job.vpt is not None:
+        return {}
+    if pipeline_settings(job.preprocess, job.bandwidth, job.irf, job.delay) != p.settings:
+        return {}
+    return p.parts

@@ -18,7 +18,7 @@ from ..convolution import back_convolution
 from ..prediction import predict_irfs
 from ..signals import Coupled, ImpactTest, ImpulseResponse
 from .config import Bandwidth, Job, Preprocess
-from .recipe_step import apply_recipe
+from .recipe_step import apply_recipe, plan_parts
 from .steps import identify, preprocess_test, read_records, where
 from .uncertainty_table import job_band
 
@@ -244,16 +244,26 @@ def _steps(job: Job, parts, ref_tests) -> tuple[int, int]:
     return want, min(want, limit)
 
 
-def _identify_parts(job: Job, raw, tick) -> tuple[dict, dict, dict]:
-    """The substructures' IRFs, processed series and ``results.json`` entries."""
+def _identify_parts(job: Job, raw, tick, planned) -> tuple[dict, dict, dict]:
+    """The substructures' IRFs, processed series and ``results.json`` entries; a part in
+    ``planned`` (the recipe's, at the job's settings) is taken as the plan identified it."""
     irfs, tests, info = {}, {}, {}
     for sub in job.substructures:
         what = f"substructure {sub.name!r}"
-        series = _series(raw[sub.name], job, what, integrate=job.irf.integrate)
+        done = planned.get(sub.name)
+        if done is None:
+            series = _series(raw[sub.name], job, what, integrate=job.irf.integrate)
+        else:
+            series = [
+                Series(path, r, t, k)
+                for (path, r), t, k in zip(raw[sub.name], done.tests, done.kept, strict=True)
+            ]
         for s in series:
             tick(f"{sub.name}: {s.path.name}")
         consistency = None
-        if job.vpt is not None and any(p.substructure == sub.name for p in job.vpt.points):
+        if done is not None:
+            h = done.irf
+        elif job.vpt is not None and any(p.substructure == sub.name for p in job.vpt.points):
             with where(what):
                 h, measured, consistency = _vp_identify(job, sub.name, [s.test for s in series])
             info[f"{sub.name} channels"] = measured  # back-convolutions; popped by run_job
@@ -460,8 +470,9 @@ def run_job(job: Job, *, progress: Progress | None = None, write: bool = True) -
     raw = {
         s.name: _read(s.records, job, f"substructure {s.name!r}", tick) for s in job.substructures
     }
-    job, info_bandwidth, info_recipe = apply_recipe(job, raw)
-    irfs, tests, info_parts = _identify_parts(job, raw, tick)
+    applied = apply_recipe(job, raw)
+    job, info_bandwidth, info_recipe = applied.job, applied.bandwidth, applied.recipe
+    irfs, tests, info_parts = _identify_parts(job, raw, tick, plan_parts(applied))
     measured = {name: info_parts.pop(f"{name} channels", h) for name, h in irfs.items()}
     t_identify = _time.perf_counter() - t0
     parts = list(irfs.values())
