@@ -140,7 +140,10 @@ def case_task(inputs, params, seed):
             ("bootstrap", bootstrap_band, {"resamples": RESAMPLES, "seed": scenario.seed}),
         ):
             t0 = time.perf_counter()
-            b = fn(pred, tests, scenario.interface, load, DOF, time_tol=tol_s, **kw, **extra)
+            if name == "choices":
+                b = fn(pred, tests, scenario.interface, load, DOF, time_tol=tol_s, **kw)
+            else:  # the bootstrap resamples the prediction's own records
+                b = fn(pred, DOF, time_tol=tol_s, **extra)
             out[name] = {
                 "lower": np.asarray(b.lower),
                 "upper": np.asarray(b.upper),

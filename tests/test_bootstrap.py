@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 
 import pyibs.job.bootstrap as pb
+from pyibs._resampling import draw_of
 from pyibs.cli import main
 from pyibs.job import load_job, run_job
 from pyibs.lab import LabConfig, paper_experiment
@@ -109,14 +110,35 @@ def test_process_pool_gives_the_same_bands(job):
 def test_all_impacts_once_reproduce_the_full_data_coupling(job):
     full = run_job(job, write=False)
     inp = pb._inputs(full)
-    out = pb._evaluate(inp, list(full.irfs.values()), "full")
-    assert out["stable"]
+    out = draw_of(inp, list(full.irfs.values()))
+    assert out.stable
     for k, dof in enumerate(inp.labels):
-        assert np.array_equal(out["y"][k], full.coupled.response(dof))
-    assert np.array_equal(out["lam"], full.coupled.interface_forces)
+        assert np.array_equal(out.responses[k], full.coupled.response(dof))
+    assert np.array_equal(out.interface_forces, full.coupled.interface_forces)
+    for c in full.comparisons:  # the scores of the draw are the job's
+        assert out.symbols[c.coupling][c.dof] == c.score.symbol
+        assert out.matched[c.coupling][c.dof] == tuple(c.score.matched)
     # a prediction beyond the divergence bound counts as diverged
     tight = dataclasses.replace(inp, bound=np.full_like(inp.bound, 1e-12))
-    assert not pb._evaluate(tight, list(full.irfs.values()), "full")["stable"]
+    assert not draw_of(tight, list(full.irfs.values())).stable
+
+
+def test_every_resample_diverged_gives_empty_bands(job, monkeypatch):
+    # a bound no response meets: every resample counts as diverged (as every one of the
+    # paper recipe's acceleration job on the full laboratory does); the bands are NaN
+    # and the counts say why, where the summary once failed to reshape no draws at all
+    full = run_job(job, write=False)
+    monkeypatch.setattr(
+        pb,
+        "divergence_bound",
+        lambda res, labels: np.zeros(99)[: len(labels) + res.interface_forces.shape[0]],
+    )
+    b = pb.bootstrap(job, 3, seed=1, result=full)
+    assert b.n_diverged == 3 and b.n_stable == 0 and b.diverged_fraction == 1.0
+    assert np.isnan(b.lower[job.load.dof]).all() and b.interface_lower.shape[0] == len(
+        job.interface
+    )
+    assert all(np.isnan(p.lower) for p in b.peaks)
 
 
 def test_resample_indices():

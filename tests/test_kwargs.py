@@ -133,22 +133,16 @@ CALLS = {
     "pyibs.study.tables:pick": lambda t, **kw: pick(t.records, material="pom", **kw),
     "pyibs.study.tables:first": lambda t, **kw: first(t.records, tip="steel", **kw),
     "pyibs.uncertainty:band": lambda t, **kw: u.band(
-        t.pred, t.tests, PAIRS, t.load, method="bootstrap", resamples=2, **t.spread, **kw
+        t.pred, t.tests, PAIRS, t.load, method="choices", **t.spread, **kw
     ),
     "pyibs.uncertainty:choices_band": lambda t, **kw: u.choices_band(
         t.pred, t.tests, PAIRS, t.load, "S1:1", **t.spread, **kw
-    ),
-    "pyibs.uncertainty:bootstrap_band": lambda t, **kw: u.bootstrap_band(
-        t.pred, t.tests, PAIRS, t.load, "S1:1", resamples=2, **t.spread, **kw
     ),
     "pyibs._spread:admissible_settings": lambda t, **kw: u.admissible_settings(
         t.pred, t.tests, PAIRS, **t.spread, **kw
     ),
     "pyibs._spread:choice_curves": lambda t, **kw: u.choice_curves(
         t.pred, t.tests, PAIRS, t.load, "S1:1", **t.spread, **kw
-    ),
-    "pyibs._spread:resampled_curves": lambda t, **kw: u.resampled_curves(
-        t.pred, t.tests, PAIRS, t.load, "S1:1", 2, 0, **t.spread, **kw
     ),
 }
 #: Calls that predict again (the choices, the resamples): made with the bogus keyword

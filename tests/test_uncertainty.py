@@ -148,8 +148,11 @@ def test_choices_and_bootstrap_bands_of_a_prediction(lab):
     kw = {"symmetry": sym, "duration": 0.002}
     pred = pyibs.predict(tests, [("S1:2", "S2:1")], load, **kw)
     y = np.asarray(pred.coupled.response("S1:1"))
-    for method, extra in (("choices", {}), ("bootstrap", {"resamples": 2, "seed": 1})):
-        b = u.band(pred, tests, [("S1:2", "S2:1")], load, method=method, **extra, **kw)
+    for method in ("choices", "bootstrap"):
+        if method == "choices":
+            b = u.band(pred, tests, [("S1:2", "S2:1")], load, method=method, **kw)
+        else:  # the prediction keeps its records, interface and symmetry
+            b = u.band(pred, method=method, resamples=2, seed=1)
         assert b.method == method and b.dof == "S1:1" and len(b.peaks) >= 1
         np.testing.assert_array_equal(b.prediction, y)
         for p in b.peaks:  # the prediction lies in its own band
@@ -160,6 +163,29 @@ def test_choices_and_bootstrap_bands_of_a_prediction(lab):
         u.band(pred, method="magic")
     with pytest.raises(ValueError, match="method='choices' needs the tests"):
         u.band(pred, method="choices")
+    with pytest.raises(ValueError, match="method='bootstrap' takes the prediction alone"):
+        u.band(pred, method="bootstrap", **kw)
+
+
+def test_the_bootstrap_band_runs_in_parallel_and_resumes(lab, tmp_path):
+    # one bootstrap (pyibs._resampling, the job's too): a resample's draw depends on the
+    # seed and its index only, so a process pool gives the serial band to the bit, and a
+    # store gives back the resamples it holds
+    series = lab.series
+    tests = {p: series[p]["velocity"] for p in ("S1", "S2")}
+    sym = {p: {f"{p}:1": f"{p}:2", f"{p}:2": f"{p}:1"} for p in tests}
+    load = {"S1:1": series["S0"]["velocity"][0]}
+    pred = pyibs.predict(tests, [("S1:2", "S2:1")], load, symmetry=sym, duration=0.002)
+    serial = u.bootstrap_band(pred, resamples=3, seed=4)
+    pooled = u.bootstrap_band(pred, resamples=3, seed=4, jobs=2)
+    np.testing.assert_array_equal(serial.lower, pooled.lower)
+    np.testing.assert_array_equal(serial.upper, pooled.upper)
+    first = u.bootstrap_band(pred, resamples=2, seed=4, store=tmp_path)
+    again = u.bootstrap_band(pred, resamples=3, seed=4, store=tmp_path)
+    assert first.info["cached"] == 0 and again.info["cached"] == 2
+    np.testing.assert_array_equal(again.upper, serial.upper)
+    with pytest.raises(ValueError, match="made from IRFs"):
+        u.bootstrap_band(dataclasses.replace(pred, plan=None), resamples=2)
 
 
 @pytest.fixture(scope="module")

@@ -1,6 +1,6 @@
 """Alternative predictions of one prediction's records: the admissible processing
-choices and impact resamples, on the prediction's time base (:mod:`pyibs.uncertainty`'s
-"choices" and "bootstrap" bands)."""
+choices, on the prediction's time base (:mod:`pyibs.uncertainty`'s "choices" band; its
+"bootstrap" band resamples through ``pyibs._resampling``)."""
 
 from __future__ import annotations
 
@@ -12,14 +12,12 @@ import numpy as np
 from . import _validation as v
 from .pipeline import Settings
 from .recipes import ALIGNMENTS, LADDER, plan
-from .signals import ImpactTest
 
 __all__ = [
     "PLAN_KEYWORDS",
     "admissible_settings",
     "check_plan_keywords",
     "choice_curves",
-    "resampled_curves",
 ]
 
 _ERRORS = (ValueError, ArithmeticError, np.linalg.LinAlgError)
@@ -104,29 +102,3 @@ def choice_curves(prediction, tests, interface, load, dof, **plan_kw) -> tuple[l
             curves.append(on_time_base(t_main, p.coupled, dof, shift))
             used.append(name)
     return curves, used
-
-
-def resampled_curves(prediction, tests, interface, load, dof, resamples, seed, **plan_kw):
-    """The response at ``dof`` of ``resamples`` impact resamples at the prediction's
-    settings (per part and series, as many impacts as it holds, drawn with replacement
-    by ``numpy.random.default_rng(seed)``), and the number that diverged or failed.
-    ``plan_kw`` are :data:`PLAN_KEYWORDS`."""
-    check_plan_keywords("resampled_curves", plan_kw)
-    t_main = np.asarray(prediction.coupled.time)
-    rng = np.random.default_rng(seed)
-    curves, bad = [], 0
-    for _ in range(resamples):
-        drawn = {}
-        for name, series in tests.items():
-            series = (series,) if isinstance(series, ImpactTest) else tuple(series)
-            drawn[name] = [t.select(rng.integers(0, t.n_impacts, t.n_impacts)) for t in series]
-        try:
-            p = _predict_quiet(drawn, interface, load, prediction.settings, plan_kw)
-        except _ERRORS:
-            bad += 1
-            continue
-        if not p.coupled.stable:
-            bad += 1
-            continue
-        curves.append(on_time_base(t_main, p.coupled, dof))
-    return curves, bad

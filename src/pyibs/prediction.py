@@ -56,6 +56,10 @@ class Prediction:
         couple as velocities, :attr:`coupled` is their derivative); None when the same.
     time_tolerance : float or None
         The peak time tolerance in s the scores used (with references only).
+    interface : tuple of pairs
+        The interface coupled (as given to :func:`pyibs.couple`).
+    symmetry : dict[str, dict[str, str]] or None
+        The parts' symmetry the IRFs were completed with (:func:`predict` only).
 
     ``plan`` is None for a prediction from given IRFs (:func:`predict_irfs`).
     """
@@ -67,6 +71,8 @@ class Prediction:
     references: Mapping[str, np.ndarray] | None = None
     raw: Coupled | None = None
     time_tolerance: float | None = None
+    interface: tuple = ()
+    symmetry: Mapping[str, Mapping[str, str]] | None = None
 
     @property
     def decisions(self) -> tuple[Decision, ...]:
@@ -205,7 +211,8 @@ def predict(
         irfs, interface, forces, p.n_steps, integrated=s.integrate, max_steps=max(n_f, 1),
         references=refs, t_return=t_return, mass=mass,
     )  # fmt: skip
-    return dataclasses.replace(out, plan=p)
+    sym = None if symmetry is None else MappingProxyType({k: dict(m) for k, m in symmetry.items()})
+    return dataclasses.replace(out, plan=p, symmetry=sym)
 
 
 def predict_irfs(
@@ -280,8 +287,9 @@ def predict_irfs(
     res, raw = _couple_window(irfs, interface, forces, n_steps, integrated, limit, max_steps,
                               warn, options)  # fmt: skip
     force_map = MappingProxyType(dict(forces))
+    pairs = tuple(tuple(x) for x in interface)
     if not references:
-        return Prediction(res, None, force_map, raw=raw)
+        return Prediction(res, None, force_map, raw=raw, interface=pairs)
     n, off = res.n_steps, res.offset
     cut = {}
     for dof, y in references.items():
@@ -300,8 +308,9 @@ def predict_irfs(
         for dof, y in cut.items()
     }
     return Prediction(
-        res, None, force_map, MappingProxyType(scores), MappingProxyType(cut), raw, time_tol
-    )
+        res, None, force_map, MappingProxyType(scores), MappingProxyType(cut), raw, time_tol,
+        pairs,
+    )  # fmt: skip
 
 
 def _couple_window(irfs, interface, forces, n, integrated, limit, max_steps, warn, options):

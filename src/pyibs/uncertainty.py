@@ -35,24 +35,27 @@ claim is what the benchmark validates, with the reference in the role of the tru
 
 from __future__ import annotations
 
-import math
-import sys
 import time as _time
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from dataclasses import dataclass
-from importlib import resources
 from types import MappingProxyType
 
 import numpy as np
 
 from . import metrics
-from ._spread import admissible_settings, check_plan_keywords, choice_curves, resampled_curves
+from ._calibration import (
+    CALIBRATED_RECIPES,
+    CALIBRATION_FILE,
+    N_PEAKS,
+    Calibration,
+    check_level,
+    finite_levels,
+    load_calibration,
+    order_statistic,
+)
+from ._resampling import RESAMPLES, of_prediction, run_resamples
+from ._spread import admissible_settings, check_plan_keywords, choice_curves
 from .metrics import Extrema
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover - Python 3.10
-    import tomli as tomllib
 
 __all__ = [
     "CALIBRATED_RECIPES",
@@ -60,6 +63,7 @@ __all__ = [
     "LEVEL",
     "METHODS",
     "N_PEAKS",
+    "RESAMPLES",
     "Band",
     "Calibration",
     "PeakBand",
@@ -79,10 +83,6 @@ __all__ = [
 METHODS = ("conformal", "choices", "bootstrap")
 #: Nominal coverage of the bands (issue 20: 90 %).
 LEVEL = 0.9
-#: Peaks of the prediction given a band (the first five, as the issue scores).
-N_PEAKS = 5
-#: The committed calibration (package data next to this module).
-CALIBRATION_FILE = "uncertainty_calibration.toml"
 
 
 # ------------------------------------------------------------------------ containers
@@ -233,130 +233,6 @@ def peak_values(y: np.ndarray, indices, kinds, tol: int) -> np.ndarray:
     return out
 
 
-# ------------------------------------------------------------------------ calibration
-def order_statistic(scores: Sequence[float], level: float) -> float:
-    """The split-conformal constant: the ⌈(n+1)·level⌉-th smallest of ``n`` scores.
-
-    ``inf`` when ⌈(n+1)·level⌉ > n (too few calibration scores for the level).
-    """
-    level = _level(level)
-    s = np.sort(np.asarray(scores, float))
-    if s.ndim != 1 or not np.isfinite(s).all():
-        raise ValueError("scores must be a 1-D sequence of finite numbers")
-    rank = math.ceil((s.size + 1) * level - 1e-12)
-    return float(s[rank - 1]) if 1 <= rank <= s.size else math.inf
-
-
-@dataclass(frozen=True, eq=False)
-class Calibration:
-    """Split-conformal nonconformity scores of a calibration set, per quantity.
-
-    Attributes
-    ----------
-    peaks : dict[str, tuple of tuple of float]
-        Per quantity and peak number k = 1 … :data:`N_PEAKS`, the scores
-        ``|y_k − ŷ_k| / max |ŷ|`` of the calibration scenarios (those with a k-th peak).
-    time : dict[str, dict[float, float]]
-        Per quantity and level, the time-domain constant ``c_t`` (half-width over
-        max |ŷ|).
-    meta : dict
-        Set, set hash, rules hash, date, command.
-    """
-
-    peaks: Mapping[str, tuple[tuple[float, ...], ...]]
-    time: Mapping[str, Mapping[float, float]]
-    meta: Mapping[str, object]
-
-    def peak_constant(self, quantity: str, k: int, level: float) -> float:
-        rows = self.peaks.get(quantity)
-        if not rows:
-            raise ValueError(f"quantity={quantity!r}: no calibration ({tuple(self.peaks)})")
-        scores = rows[min(k, len(rows)) - 1]
-        return order_statistic(scores, level) if scores else math.inf
-
-    def time_constant(self, quantity: str, level: float) -> float:
-        levels = self.time.get(quantity, {})
-        for lev, c in levels.items():
-            if abs(lev - level) < 1e-9:
-                return c
-        raise ValueError(
-            f"level={level!r}: the time-domain band is calibrated at levels "
-            f"{sorted(levels)} only ({CALIBRATION_FILE})"
-        )
-
-
-#: The recipes the committed calibration holds scores for.
-CALIBRATED_RECIPES = ("recommended", "paper")
-
-
-def load_calibration(path=None, *, recipe: str = "recommended") -> Calibration:
-    """The committed calibration of ``recipe``'s predictions (package data
-    :data:`CALIBRATION_FILE`), or that of a file."""
-    if path is None:
-        text = resources.files(__package__).joinpath(CALIBRATION_FILE).read_text("utf-8")
-        where = CALIBRATION_FILE
-    else:
-        with open(path, encoding="utf-8") as fh:
-            text = fh.read()
-        where = str(path)
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ValueError(f"{where}: not a pyibs uncertainty calibration: {exc}") from None
-    tables = data.get("conformal", {})
-    if recipe not in tables:
-        raise ValueError(
-            f"recipe={recipe!r}: {where} calibrates the predictions of "
-            f"{sorted(tables)} only; a band of another recipe or of fixed settings is not "
-            "calibrated"
-        )
-    try:
-        rec = tables[recipe]
-        peaks = {
-            q: tuple(tuple(float(x) for x in row) for row in t["peak_scores"])
-            for q, t in rec.items()
-        }
-        times = {
-            q: dict(
-                zip(map(float, t["time_levels"]), map(float, t["time_constants"]), strict=True)
-            )
-            for q, t in rec.items()
-        }
-    except (KeyError, TypeError, ValueError, AttributeError) as exc:
-        raise ValueError(f"{where}: conformal.{recipe}: not a calibration table: {exc}") from None
-    if data.get("meta", {}).get("scale") != "window":
-        raise ValueError(f'{where}: meta.scale must be "window" (scores over max |ŷ|)')
-    for q, rows in peaks.items():
-        if len(rows) != N_PEAKS:
-            raise ValueError(
-                f"{where}: conformal.{recipe}.{q}.peak_scores must hold {N_PEAKS} rows"
-            )
-    meta = {**data.get("meta", {}), "recipe": recipe}
-    return Calibration(MappingProxyType(peaks), MappingProxyType(times), meta)
-
-
-def finite_levels(calibration: Calibration, quantity: str | None = None) -> tuple[float, ...]:
-    """The calibrated levels at which every peak's constant is finite, for ``quantity``
-    (default: every quantity): a level needs ⌈(n+1)·level⌉ ≤ n scores at every peak."""
-    levels = sorted({a for q in calibration.time.values() for a in q})
-    qs = tuple(calibration.peaks) if quantity is None else (quantity,)
-    return tuple(
-        a
-        for a in levels
-        if all(
-            q in calibration.peaks and math.isfinite(calibration.peak_constant(q, k, a))
-            for q in qs
-            for k in range(1, N_PEAKS + 1)
-        )
-    )
-
-
-def _level(level) -> float:
-    if isinstance(level, bool) or not isinstance(level, (int, float)) or not 0 < level < 1:
-        raise ValueError(f"level={level!r} must be a number in (0, 1)")
-    return float(level)
-
-
 # ------------------------------------------------------------------------------ bands
 _MEANING = {
     "conformal": (
@@ -418,7 +294,7 @@ def calibrated_band(
     """
     from .prediction import rules_hash
 
-    level = _level(level)
+    level = check_level(level)
     cal = load_calibration(recipe=recipe) if calibration is None else calibration
     q = coupled.quantity
     t, y = _window(coupled, dof)
@@ -505,7 +381,7 @@ def choices_band(
     ``n_steps``, no other) are those :func:`pyibs.predict` made ``prediction`` with.
     """
     check_plan_keywords("choices_band", predict_kw)
-    level = _level(level)
+    level = check_level(level)
     t0 = _time.perf_counter()
     curves, used = choice_curves(prediction, tests, interface, load, dof, **predict_kw)
     info = {"candidates": used, "seconds": _time.perf_counter() - t0}
@@ -517,41 +393,58 @@ def choices_band(
 
 def bootstrap_band(
     prediction,
-    tests,
-    interface,
-    load,
-    dof: str,
+    dof: str | None = None,
     *,
     level: float = LEVEL,
-    resamples: int = 20,
+    resamples: int = RESAMPLES,
     seed: int = 0,
     time_tol: float | None = None,
     rigid_body=None,
-    **predict_kw,
+    jobs: int = 1,
+    executor=None,
+    scheduler: str | None = None,
+    store=None,
+    progress=None,
 ) -> Band:
-    """Percentile band of impact resamples at the prediction's settings.
+    """Percentile band of impact resamples at the prediction's settings (the one bootstrap,
+    :func:`pyibs.job.bootstrap`'s too).
 
     Each resample draws, per part and series, as many impacts as the series holds, with
-    replacement (``numpy.random.default_rng(seed)``), and predicts again with the
-    prediction's settings fixed; the load stays as it is. Diverged resamples are left
-    out (counted in ``info``). ``predict_kw`` as for :func:`choices_band`.
+    replacement, from the prediction's processed records (resample r from its own seed,
+    :func:`pyibs.execution.case_seed`), identifies the parts again at the prediction's
+    settings and IRF lengths, and couples them under the same load and shift decision.
+    Diverged resamples are left out (counted in ``info``). ``jobs``, ``executor``,
+    ``scheduler``, ``store`` and ``progress`` run the resamples in parallel and resumably,
+    as for :func:`pyibs.execution.run_tasks`. ``dof``: default the load DOF.
     """
-    check_plan_keywords("bootstrap_band", predict_kw)
-    level = _level(level)
+    level = check_level(level)
     if isinstance(resamples, bool) or not isinstance(resamples, int) or resamples < 2:
         raise ValueError(f"resamples={resamples!r} must be an integer >= 2")
+    dof = _dof(prediction, dof)
     t0 = _time.perf_counter()
-    curves, bad = resampled_curves(
-        prediction, tests, interface, load, dof, resamples, seed, **predict_kw
-    )
+    inp = of_prediction(prediction)
+    got = run_resamples(
+        inp, resamples, seed, jobs=jobs, executor=executor, scheduler=scheduler, store=store,
+        progress=progress,
+    )  # fmt: skip
+    k = inp.labels.index(dof)
+    curves = [np.nan_to_num(d.responses[k]) for d in got.stable]
     if not curves:
         curves = [np.nan_to_num(np.asarray(prediction.coupled.response(dof), float))]
-    info = {"resamples": resamples, "diverged": bad, "seed": seed}
+    info = {"resamples": resamples, "diverged": len(got.draws) - len(got.stable), "seed": seed}
+    info.update(failed=len(got.errors), cached=got.sweep.n_cached)
     info["seconds"] = _time.perf_counter() - t0
     tol = _tol_samples(prediction, time_tol)
     return _spread_band(
         "bootstrap", prediction, dof, curves, level, info, rigid_body, tol, n=len(curves)
     )
+
+
+def _dof(prediction, dof):
+    dof = next(iter(prediction.force)) if dof is None else dof
+    if dof not in prediction.coupled.responses:
+        raise ValueError(f"dof={dof!r} is not a coupled DOF: {prediction.coupled.labels}")
+    return dof
 
 
 def band(
@@ -563,23 +456,27 @@ def band(
     dof: str | None = None,
     method: str = "conformal",
     level: float = LEVEL,
-    resamples: int = 20,
+    resamples: int = RESAMPLES,
     seed: int = 0,
     time_tol: float | None = None,
     **predict_kw,
 ) -> Band:
     """The band of a :class:`pyibs.Prediction` at ``dof`` (default: the load DOF).
-    ``"conformal"`` needs the prediction alone; ``"choices"`` and ``"bootstrap"`` the
-    ``tests``, ``interface``, ``load`` and keyword arguments (``symmetry``, ``duration``,
-    ``n_steps``) :func:`pyibs.predict` was given (no other keyword, whatever the method).
+    ``"conformal"`` and ``"bootstrap"`` need the prediction alone (it keeps its records);
+    ``"choices"`` the ``tests``, ``interface``, ``load`` and keyword arguments
+    (``symmetry``, ``duration``, ``n_steps``) :func:`pyibs.predict` was given (no other
+    keyword, whatever the method).
     The examples of :func:`pyibs.predict` end with the calibrated band of their prediction.
     """
     check_plan_keywords("band", predict_kw)
     if method not in METHODS:
         raise ValueError(f"method={method!r} must be one of {METHODS}")
-    dof = next(iter(prediction.force)) if dof is None else dof
-    if dof not in prediction.coupled.responses:
-        raise ValueError(f"dof={dof!r} is not a coupled DOF: {prediction.coupled.labels}")
+    dof = _dof(prediction, dof)
+    if method != "choices" and predict_kw:
+        raise ValueError(
+            f"method={method!r} takes the prediction alone (it keeps its records, "
+            f"interface and symmetry); {sorted(predict_kw)} are for method='choices'"
+        )
     if method == "conformal":
         name = prediction.plan.recipe
         if name not in CALIBRATED_RECIPES:
@@ -588,13 +485,12 @@ def band(
                 f"calibrated for the recipes {CALIBRATED_RECIPES} only"
             )
         return calibrated_band(prediction.coupled, dof, recipe=name, level=level)
+    if method == "bootstrap":
+        return bootstrap_band(
+            prediction, dof, level=level, resamples=resamples, seed=seed, time_tol=time_tol
+        )
     if tests is None or interface is None or load is None:
         raise ValueError(f"method={method!r} needs the tests, interface and load of predict")
-    if method == "choices":
-        return choices_band(
-            prediction, tests, interface, load, dof, level=level, time_tol=time_tol, **predict_kw
-        )
-    return bootstrap_band(
-        prediction, tests, interface, load, dof, level=level, resamples=resamples, seed=seed,
-        time_tol=time_tol, **predict_kw,
-    )  # fmt: skip
+    return choices_band(
+        prediction, tests, interface, load, dof, level=level, time_tol=time_tol, **predict_kw
+    )

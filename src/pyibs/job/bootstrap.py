@@ -10,15 +10,16 @@ coupling (the load and the reference stay as measured)::
                 → identify (same IRF length) → couple (same load, steps, shift rule)
                 → ŷ_r, λ_r, peaks of ŷ_r at the reference peaks, score
 
-It returns percentile bands (``level``, default 95 %) of the coupled response at every
-DOF and of the interface forces, an interval per scored reference peak (amplitude and
-time), the share of resamples that predict each peak within ±10 %, the distribution
-of the score symbols, and the fraction of resamples whose coupling diverges (kept out
-of the bands, which describe the stable predictions).
+It returns percentile bands (``level``, default :data:`pyibs.uncertainty.LEVEL`, 90 %)
+of the coupled response at every DOF and of the interface forces, an interval per
+scored reference peak (amplitude and time), the share of resamples that predict each
+peak within ±10 %, the distribution of the score symbols, and the fraction of resamples
+whose coupling diverges (kept out of the bands, which describe the stable predictions).
 
-The resamples are tasks of :func:`pyibs.execution.run_tasks` — serial, a local process
-pool (``jobs``) or Dask (``executor`` / ``scheduler``) — with the processed records sent
-once per worker; a resample's draw depends only on ``seed`` and its index, so the
+The resamples are those of :func:`pyibs.uncertainty.bootstrap_band` (one engine,
+``pyibs._resampling``): tasks of :func:`pyibs.execution.run_tasks` — serial, a local
+process pool (``jobs``) or Dask (``executor`` / ``scheduler``) — with the processed records
+sent once per worker; a resample's draw depends only on ``seed`` and its index, so the
 result is identical whatever runs it, and ``store`` keeps finished resamples for a
 resumed run.
 
@@ -38,8 +39,16 @@ from types import MappingProxyType
 import numpy as np
 
 from .. import _validation as v
-from .. import metrics
-from ..execution import SweepProgress, run_tasks
+from .._resampling import (
+    RESAMPLES,
+    Resampling,
+    divergence_bound,
+    first_impacts,
+    resample_indices,
+    run_resamples,
+)
+from ..execution import SweepProgress
+from ..uncertainty import LEVEL
 
 __all__ = ["BootstrapResult", "PeakInterval", "bootstrap", "resample_indices"]
 
@@ -168,32 +177,57 @@ class BootstrapResult:
         return figure(self, dofs=dofs)
 
 
-# ----------------------------------------------------------------------- the task
-@dataclass(frozen=True, eq=False)
-class _Inputs:
-    """What every resample shares (sent once per worker)."""
+# ------------------------------------------------------------------------ driver
+def _inputs(full) -> Resampling:
+    """The engine's inputs of a job's full-data run (:mod:`pyibs._resampling`)."""
+    from .steps import pipeline_settings
 
-    quantity: str
-    delay: int
-    interface: tuple  # entries of pyibs.couple's interface (joints included)
-    load: str  # the load DOF
-    method: str  # of pyibs.couple
-    shift: bool  # the shift rule, fixed to the full-data decision
-    names: tuple[str, ...]
-    symmetry: tuple  # per substructure, its symmetry dict or None
-    tests: tuple[tuple, ...]  # per substructure, its processed series
-    irf: tuple  # per substructure, IRFSettings with the full-data IRF length
-    forces: tuple[np.ndarray, ...]
-    n_steps: int
-    labels: tuple[str, ...]
-    bound: np.ndarray  # per DOF then per pair: the divergence bound
-    comparisons: tuple  # (dof, coupling, reference, tol, peak indices, kinds, uncoupled?)
-    integrate: bool = False  # IRFs of integrated accelerations (pyibs.quantities)
+    job = full.job
+    res = full.coupled
+    settings = tuple(
+        pipeline_settings(
+            irf=dataclasses.replace(
+                job.irf, n_samples=h.n_samples, duration=None, n_averages=None
+            ),
+            delay=job.delay,
+        )
+        for h in full.irfs.values()
+    )
+    tests = tuple(first_impacts(full.tests[name], job.irf.n_averages) for name in full.irfs)
+    references = [{} for _ in full.forces]
+    tols: list = [None for _ in full.forces]
+    for c in full.comparisons:
+        references[c.coupling][c.dof] = np.asarray(c.reference)
+        if tols[c.coupling] not in (None, c.time_tolerance):  # pragma: no cover - one job
+            raise ValueError(f"coupling {c.coupling}: comparisons with several tolerances")
+        tols[c.coupling] = c.time_tolerance
+    return Resampling(
+        names=tuple(full.irfs),
+        tests=tests,
+        settings=settings,
+        symmetry=tuple(
+            None if s.symmetry is None else dict(s.symmetry) for s in job.substructures
+        ),
+        interface=tuple(p.entry() for p in job.interface),
+        forces=tuple({job.load.dof: np.asarray(f)} for f in full.forces),
+        references=tuple(references),
+        time_tols=tuple(tols),
+        n_steps=res.n_steps,
+        labels=res.labels,
+        bound=divergence_bound(res, res.labels),
+        method=job.coupling.method,
+        shift=bool(res.shifted),
+        integrate=job.irf.integrate,
+    )
 
 
-def resample_indices(rng: np.random.Generator, counts) -> list[np.ndarray]:
-    """Impacts of one resample: ``n`` indices drawn from ``0 … n−1`` per series count ``n``."""
-    return [rng.integers(0, n, n) for n in counts]
+def _peak_spec(c, dt: float) -> tuple[np.ndarray, np.ndarray, int]:
+    """A comparison's reference peaks: sample indices, kinds (+1 max, −1 min), and the
+    time tolerance in samples (``dt``: the coupling's step in s)."""
+    idx = np.rint(np.asarray(c.score.reference_peak_times) / dt).astype(int)
+    ref = np.asarray(c.reference)
+    kinds = np.where(ref[idx] >= ref[np.maximum(idx - 1, 0)], 1, -1)
+    return idx, kinds, int(np.floor(c.time_tolerance / dt + 1e-9))
 
 
 def _peak_values(y: np.ndarray, idx: np.ndarray, kinds: np.ndarray, tol: int):
@@ -207,121 +241,12 @@ def _peak_values(y: np.ndarray, idx: np.ndarray, kinds: np.ndarray, tol: int):
     return vals, where
 
 
-def _evaluate(inp: _Inputs, parts, tag: str) -> dict:
-    """Couple ``parts`` with every load, then the bands' and peaks' quantities (each
-    coupling and its scores: :func:`pyibs.prediction.predict_irfs`, as the job's)."""
-    from ..prediction import predict_irfs
-
-    preds = []
-    for k, f in enumerate(inp.forces):
-        mine = [c for c in inp.comparisons if c[1] == k]
-        tols = {c[3] for c in mine}
-        if len(tols) > 1:  # pragma: no cover - one job, one tolerance
-            raise ValueError(f"coupling {k}: comparisons with several time tolerances {tols}")
-        preds.append(
-            predict_irfs(
-                parts,
-                inp.interface,
-                {inp.load: f},
-                inp.n_steps,
-                integrated=inp.integrate,
-                method=inp.method,
-                shift=inp.shift,
-                references={c[0]: c[2] for c in mine},
-                window_references=True,
-                time_tol=tols.pop() if tols else None,
-            )
-        )
-    couplings = [p.coupled for p in preds]
-    main = couplings[0]
-    y = np.stack([main.response(d) for d in inp.labels])
-    stack = np.concatenate([y, main.interface_forces])
-    stable = (
-        all(c.stable for c in couplings)
-        and bool(np.isfinite(stack).all())
-        and bool((np.abs(stack).max(axis=1) <= inp.bound).all())
-    )
-    comps = []
-    for dof, k, _ref, tol_s, idx, kinds, _load in inp.comparisons:
-        res = couplings[k]
-        tol = int(np.floor(tol_s / res.dt + 1e-9))
-        s = preds[k].validation[dof]
-        vals, where = _peak_values(np.nan_to_num(res.response(dof)), idx, kinds, tol)
-        comps.append({"symbol": s.symbol, "matched": s.matched, "values": vals, "at": where})
-    return {"tag": tag, "y": y, "lam": main.interface_forces, "stable": stable, "comps": comps}
-
-
-def _resample(inp: _Inputs, index: int, seed: int) -> dict:
-    """One bootstrap resample (a task of :func:`pyibs.execution.run_tasks`)."""
-    from .steps import identify
-
-    rng = np.random.default_rng(seed)
-    parts = []
-    for name, tests, irf, sym in zip(inp.names, inp.tests, inp.irf, inp.symmetry, strict=True):
-        picks = resample_indices(rng, [t.n_impacts for t in tests])
-        drawn = [t.select(p) for t, p in zip(tests, picks, strict=True)]
-        parts.append(
-            identify(drawn, irf=irf, delay=inp.delay, symmetry=sym, name=f"substructure {name!r}")
-        )
-    return _evaluate(inp, parts, f"resample {index}")
-
-
-# ------------------------------------------------------------------------ driver
-def _inputs(full) -> _Inputs:
-    job = full.job
-    res = full.coupled
-    irf = tuple(
-        dataclasses.replace(job.irf, n_samples=h.n_samples, duration=None, n_averages=None)
-        for h in full.irfs.values()
-    )
-    n_avg = job.irf.n_averages  # the impacts the full-data estimate averaged: drawn from
-    tests = tuple(
-        tuple(
-            t if n_avg is None else t.select(np.arange(min(n_avg, t.n_impacts)))
-            for t in full.tests[name]
-        )
-        for name in full.irfs
-    )
-    labels = res.labels
-    ymax = np.array([np.abs(res.response(d)).max(initial=0.0) for d in labels])
-    lmax = np.abs(res.interface_forces).max(axis=1, initial=0.0)
-    bound = metrics.DIVERGENCE_FACTOR * np.concatenate([ymax, lmax])
-    bound[bound == 0] = np.inf
-    comps = []
-    for c in full.comparisons:
-        dt = res.dt
-        idx = np.rint(np.asarray(c.score.reference_peak_times) / dt).astype(int)
-        ref = np.asarray(c.reference)
-        kinds = np.where(ref[idx] >= ref[np.maximum(idx - 1, 0)], 1, -1)
-        comps.append((c.dof, c.coupling, ref, c.time_tolerance, idx, kinds, c.dof == job.load.dof))
-    return _Inputs(
-        quantity=job.quantity,
-        delay=job.delay,
-        interface=tuple(p.entry() for p in job.interface),
-        load=job.load.dof,
-        method=job.coupling.method,
-        shift=bool(res.shifted),
-        names=tuple(full.irfs),
-        symmetry=tuple(
-            None if s.symmetry is None else dict(s.symmetry) for s in job.substructures
-        ),
-        tests=tests,
-        irf=irf,
-        forces=tuple(np.asarray(f) for f in full.forces),
-        n_steps=res.n_steps,
-        labels=labels,
-        bound=bound,
-        comparisons=tuple(comps),
-        integrate=job.irf.integrate,
-    )
-
-
 def bootstrap(
     job,
-    n_resamples: int = 200,
+    n_resamples: int = RESAMPLES,
     seed: int = 0,
     *,
-    level: float = 0.95,
+    level: float = LEVEL,
     result=None,
     executor=None,
     jobs: int = 1,
@@ -336,11 +261,12 @@ def bootstrap(
     job : Job
         From :func:`pyibs.job.load_job`.
     n_resamples : int
-        Resamples (200 gives stable 95 % bands).
+        Resamples (default :data:`pyibs.uncertainty.RESAMPLES`).
     seed : int
         Seed of the draws; resample r always draws the same impacts for the same seed.
     level : float
-        Coverage of the percentile bands and intervals, in (0, 1).
+        Coverage of the percentile bands and intervals, in (0, 1) (default
+        :data:`pyibs.uncertainty.LEVEL`, the level of every band of pyibs).
     result : JobResult, optional
         The full-data run of ``job`` (``run_job(job, write=False)`` when not given).
     executor, jobs, scheduler, store, progress
@@ -362,22 +288,17 @@ def bootstrap(
     elif result.job is not job:
         raise ValueError("result must be the full-data run of this job (result.job is job)")
     inp = _inputs(result)
-    sweep = run_tasks(
-        _resample,
-        range(n_resamples),
-        inputs=inp,
-        seed=seed,
+    got = run_resamples(
+        inp,
+        n_resamples,
+        seed,
         jobs=jobs,
         executor=executor,
         scheduler=scheduler,
         store=store,
         progress=progress,
-        name="pyibs.bootstrap",  # the namespace of the store keys and seeds, kept as it was
-        label=lambda k: f"resample {k}",
     )
-    draws = [o.value for o in sweep.outcomes if o.ok]
-    errors = tuple(o.error.strip().splitlines()[-1] for o in sweep.failed)
-    return _summarise(result, inp, draws, errors, n_resamples, seed, level, sweep)
+    return _summarise(result, inp, got, n_resamples, seed, level)
 
 
 def _band(x: np.ndarray, level: float, shape) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -389,16 +310,21 @@ def _band(x: np.ndarray, level: float, shape) -> tuple[np.ndarray, np.ndarray, n
     return v.readonly(lo), v.readonly(mid), v.readonly(hi)
 
 
-def _peak_intervals(c, c_i, spec, res, draws, stable, level) -> list[PeakInterval]:
+def _peak_intervals(c, res, draws, level) -> list[PeakInterval]:
     """The bands of one comparison's reference peaks over the stable resamples."""
-    _, _, ref, tol_s, idx, kinds, _ = spec
-    tol = int(np.floor(tol_s / res.dt + 1e-9))
+    idx, kinds, tol = _peak_spec(c, res.dt)
+    ref = np.asarray(c.reference)
     est, _ = _peak_values(np.nan_to_num(c.prediction), idx, kinds, tol)
-    vals = np.array([d["comps"][c_i]["values"] for d in stable]).reshape(-1, idx.size)
-    at = np.array([d["comps"][c_i]["at"] for d in stable]).reshape(-1, idx.size)
+    found = [
+        _peak_values(np.nan_to_num(d.compared[c.coupling][c.dof]), idx, kinds, tol)
+        for d in draws
+        if d.stable
+    ]
+    vals = np.array([f[0] for f in found]).reshape(-1, idx.size)
+    at = np.array([f[1] for f in found]).reshape(-1, idx.size)
     p_lo, _, p_hi = _band(vals, level, (idx.size,))
     t_lo, _, t_hi = _band((at + res.offset) * res.dt, level, (idx.size,))
-    matched = np.array([d["comps"][c_i]["matched"] for d in draws]).reshape(-1, idx.size)
+    matched = np.array([d.matched[c.coupling][c.dof] for d in draws]).reshape(-1, idx.size)
     share = matched.mean(axis=0) if len(draws) else np.full(idx.size, np.nan)
     return [
         PeakInterval(
@@ -430,27 +356,30 @@ def _sweep_info(sweep, res, inp) -> dict:
         "task_wall_s": sum(o.seconds for o in sweep.outcomes if not o.cached),
         "task_cpu_s": sum(o.cpu_seconds for o in sweep.outcomes if not o.cached),
         "shift": bool(res.shifted),
-        "irf_samples": {name: s.n_samples for name, s in zip(inp.names, inp.irf, strict=True)},
+        "irf_samples": {
+            name: s.n_samples for name, s in zip(inp.names, inp.settings, strict=True)
+        },
     }
 
 
-def _summarise(full, inp, draws, errors, n_resamples, seed, level, sweep) -> BootstrapResult:
+def _summarise(full, inp, got, n_resamples, seed, level) -> BootstrapResult:
     res = full.coupled
-    stable = [d for d in draws if d["stable"]]
+    draws, stable, errors = got.draws, got.stable, got.errors
     n = res.n_steps
-    y = np.array([d["y"] for d in stable]).reshape(len(stable), len(inp.labels), n)
-    lam = np.array([d["lam"] for d in stable]).reshape(len(stable), -1, n)
+    y = np.array([d.responses for d in stable]).reshape(len(stable), len(inp.labels), n)
+    n_pairs = res.interface_forces.shape[0]
+    lam = np.array([d.interface_forces for d in stable]).reshape(len(stable), n_pairs, n)
     lo, mid, hi = _band(y, level, (len(inp.labels), n))
     lam_lo, _, lam_hi = _band(lam, level, lam.shape[1:])
     peaks, scores = [], {}
-    for c_i, (c, spec) in enumerate(zip(full.comparisons, inp.comparisons, strict=True)):
-        peaks += _peak_intervals(c, c_i, spec, res, draws, stable, level)
-        counts = Counter(d["comps"][c_i]["symbol"] for d in draws)
+    for c in full.comparisons:
+        peaks += _peak_intervals(c, res, draws, level)
+        counts = Counter(d.symbols[c.coupling][c.dof] for d in draws)
         scores[c.dof] = MappingProxyType(
             {s: k / len(draws) for s, k in counts.most_common()} if draws else {}
         )
     by_dof = lambda a: MappingProxyType(dict(zip(inp.labels, a, strict=True)))  # noqa: E731
-    info = _sweep_info(sweep, res, inp)
+    info = _sweep_info(got.sweep, res, inp)
     return BootstrapResult(
         full=full,
         n_resamples=n_resamples,
