@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import warnings
 from pathlib import Path
@@ -154,6 +155,44 @@ def test_predict_default_recipe_decides_and_validates():
     assert np.all(np.isfinite(pred.coupled.responses["S1:1"]))
     paper = pyibs.predict(tests, [("S1:2", "S2:1")], {"S1:1": ref}, recipe="paper", symmetry=SYM)
     assert paper.decisions == () and paper.settings == pyibs.pipeline.Settings()
+
+
+def test_the_prediction_keeps_its_inputs_and_serialises_and_plots_itself(tmp_path):
+    import json
+
+    from pyibs.study.report import write_json
+    from pyibs.uncertainty import band
+
+    tests = _rods()
+    ref = _rods((("S0", 60),))["S0"]
+    interface = [("S1:2", "S2:1")]
+    pred = pyibs.predict(
+        tests, interface, {"S1:1": ref}, reference=ref, compare={"S1:1": "S0:1"},
+        symmetry=SYM, duration=0.006,
+    )  # fmt: skip
+    # its inputs: interface, symmetry, the IRFs coupled (the plan's), load, settings
+    assert pred.interface == (("S1:2", "S2:1"),) and pred.symmetry["S1"] == SYM["S1"]
+    assert [h.outputs for h in pred.parts] == [h.outputs for h in pred.irfs.values()]
+    assert all(a is b for a, b in zip(pred.parts, pred.irfs.values(), strict=True))
+    banded = dataclasses.replace(pred, band=band(pred))
+    assert pred.band is None and banded.band.method == "conformal" and banded.band.dof == "S1:1"
+    d = banded.to_dict()
+    assert d["recipe"] == "recommended" and d["settings"]["delay"] == pred.settings.delay
+    assert [x["setting"] for x in d["decisions"]] == [x.setting for x in pred.decisions]
+    assert d["scores"]["S1:1"] == pred.validation["S1:1"].as_dict()
+    assert d["coupling"]["n_steps"] == pred.coupled.n_steps and d["coupling"]["load_dofs"] == [
+        "S1:1"
+    ]
+    assert d["band"]["method"] == "conformal" and len(d["parts"]) == 2
+    back = json.loads(write_json(tmp_path / "p.json", d).read_text(encoding="utf-8"))
+    assert back["scores"]["S1:1"]["symbol"] == pred.validation["S1:1"].symbol
+    fig = banded.plot()
+    (ax,) = fig.axes
+    assert ax.get_xlabel() == "time in ms" and ax.get_ylabel() == "velocity in m/s"
+    labels = [t.get_text() for t in fig.legends[0].get_texts()]
+    assert "reference" in labels and any("conformal 90 % band" in x for x in labels)
+    with pytest.raises(ValueError, match="'S9:1' is not a coupled DOF"):
+        pred.plot(["S9:1"])
 
 
 def test_no_stable_candidate_is_said_plainly():

@@ -201,6 +201,24 @@ class Score:
     def symbol(self) -> str:
         return symbol(self.outcome, self.peaks, self.initial_peak_wrong)
 
+    def as_dict(self) -> dict:
+        """The score as ``results.json`` records it (JSON-ready but for non-finite
+        floats, which the writer turns into null; times in s)."""
+        return {
+            "outcome": self.outcome,
+            "symbol": self.symbol,
+            "peaks": self.peaks,
+            "peaks_15": self.peaks_15,
+            "n_reference_peaks": self.n_reference_peaks,
+            "initial_peak_wrong": self.initial_peak_wrong,
+            "initial_peak_error": self.initial_peak_error,
+            "diverged_at_s": self.diverged_at,
+            "force_ratio": self.force_ratio,
+            "coupling_rule": self.coupling_rule,
+            "error_rms": self.error_rms,
+            "error_max": self.error_max,
+        }
+
 
 def symbol(outcome: str, peaks: int = 0, initial_peak_wrong: bool = False) -> str:
     """The paper's table symbol: ∞, ×, O, ✓ … ✓✓✓✓+, with ¹ for a wrong initial peak."""

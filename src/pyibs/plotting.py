@@ -33,6 +33,7 @@ __all__ = [
     "irf_spectra",
     "irf_start",
     "legends",
+    "prediction",
     "responses",
     "save",
 ]
@@ -136,6 +137,45 @@ def responses(
         ax.plot(t_cut, min(max(y_cut, lo), hi), "x", ms=8, mew=2.0, color=color)
     _label(ax, "time in ms", ylabel, title)
     return ax
+
+
+def prediction(pred, dofs: Sequence[str] | None = None, *, width: float = 6.0) -> Figure:
+    """One panel per DOF of a :class:`pyibs.Prediction` (:meth:`pyibs.Prediction.plot`):
+    the reference where one was scored, the prediction (:func:`responses`: clipped, a
+    divergence marked) and its band where it has one at that DOF; time in ms, the
+    response in the SI unit of its quantity.
+
+    ``dofs``: default the scored DOFs, else the load DOF. Returns the figure.
+    """
+    from .signals import SI_UNITS
+
+    res = pred.coupled
+    refs = dict(pred.references or {})
+    dofs = list(refs or list(pred.force)[:1]) if dofs is None else list(dofs)
+    for dof in dofs:
+        if dof not in res.responses:
+            raise ValueError(f"dofs: {dof!r} is not a coupled DOF: {res.labels}")
+    fig, axes = grid(len(dofs), 1, width=width, height=2.6)
+    t = np.asarray(res.time, float)
+    unit = SI_UNITS[res.quantity].replace("^2", "²")
+    scores = pred.validation or {}
+    for ax, dof in zip(axes[:, 0], dofs, strict=True):
+        score = scores.get(dof)
+        title = dof if score is None else f"{dof}: {score.symbol}"
+        responses(
+            t, None if dof not in refs else np.asarray(refs[dof], float),
+            {"IBS prediction": (t, np.asarray(res.response(dof), float))}, ax=ax,
+            ylabel=f"{res.quantity} in {unit}", title=title, reference_label="reference",
+            peak_times=() if score is None else score.reference_peak_times,
+        )  # fmt: skip
+        b = pred.band
+        if b is not None and b.dof == dof:
+            ax.fill_between(
+                np.asarray(b.time) * _MS, b.lower, b.upper, color="tab:blue", alpha=0.2,
+                lw=0, label=f"{b.method} {100 * b.level:.0f} % band",
+            )  # fmt: skip
+    legends(fig, axes[:, 0])
+    return fig
 
 
 def irf_spectra(

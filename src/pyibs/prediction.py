@@ -60,6 +60,11 @@ class Prediction:
         The interface coupled (as given to :func:`pyibs.couple`).
     symmetry : dict[str, dict[str, str]] or None
         The parts' symmetry the IRFs were completed with (:func:`predict` only).
+    band : pyibs.uncertainty.Band or None
+        A prediction band, when one was attached
+        (``dataclasses.replace(pred, band=pyibs.uncertainty.band(pred))``).
+    parts : tuple of ImpulseResponse
+        The IRFs coupled (the plan's, or those given to :func:`predict_irfs`).
 
     ``plan`` is None for a prediction from given IRFs (:func:`predict_irfs`).
     """
@@ -73,6 +78,8 @@ class Prediction:
     time_tolerance: float | None = None
     interface: tuple = ()
     symmetry: Mapping[str, Mapping[str, str]] | None = None
+    band: object = None
+    parts: tuple[ImpulseResponse, ...] = ()
 
     @property
     def decisions(self) -> tuple[Decision, ...]:
@@ -96,6 +103,60 @@ class Prediction:
         """The coupling stopped, or a validation score found it diverged."""
         scores = self.validation.values() if self.validation else ()
         return (not self.coupled.stable) or any(s.diverged_at is not None for s in scores)
+
+    def plot(self, dofs: Sequence[str] | None = None):
+        """The prediction against its references, with its band
+        (:func:`pyibs.plotting.prediction`); returns the matplotlib Figure."""
+        from .plotting import prediction
+
+        return prediction(self, dofs)
+
+    def to_dict(self) -> dict:
+        """The prediction as JSON-ready data (non-finite floats as they are: the writer,
+        ``pyibs.io`` / results.json, turns them into null): recipe, settings, decisions
+        and verdict, the coupling's facts, the IRFs coupled, the scores and the band."""
+        res, p = self.coupled, self.plan
+        return {
+            "recipe": None if p is None else p.recipe,
+            "settings": None if p is None else dataclasses.asdict(p.settings),
+            "decisions": [d.as_dict() for d in self.decisions],
+            "predicted_stable": None if p is None else p.stable,
+            "verdict": None if p is None or p.verdict is None else str(p.verdict),
+            "parts": [_irf_record(h) for h in self.parts],
+            "coupling": {
+                "interface": [list(x) for x in res.interface],
+                "load_dofs": list(self.force),
+                "quantity": res.quantity,
+                "dt_s": res.dt,
+                "n_steps": res.n_steps,
+                "offset": res.offset,
+                "integrated": self.raw is not None,
+                "shifted": res.shifted,
+                "method": res.method,
+                "stable": res.stable,
+                "n_valid": res.n_valid,
+                "diverged": self.diverged,
+                "max_interface_force_N": [float(np.abs(x).max()) for x in res.interface_forces],
+                "max_load_N": max(
+                    (float(np.abs(f).max(initial=0.0)) for f in self.force.values()), default=0.0
+                ),
+            },
+            "time_tolerance_s": self.time_tolerance,
+            "scores": {dof: s.as_dict() for dof, s in (self.validation or {}).items()},
+            "band": None if self.band is None else self.band.as_dict(),
+        }
+
+
+def _irf_record(h: ImpulseResponse) -> dict:
+    """What :meth:`Prediction.to_dict` says of one IRF coupled."""
+    return {
+        "outputs": list(h.outputs),
+        "inputs": list(h.inputs),
+        "n_samples": h.n_samples,
+        "dt_s": h.dt,
+        "delay": h.delay,
+        "quantity": h.quantity,
+    }
 
 
 def _load_force(value, settings: Settings, dof: str) -> np.ndarray:
@@ -289,7 +350,7 @@ def predict_irfs(
     force_map = MappingProxyType(dict(forces))
     pairs = tuple(tuple(x) for x in interface)
     if not references:
-        return Prediction(res, None, force_map, raw=raw, interface=pairs)
+        return Prediction(res, None, force_map, raw=raw, interface=pairs, parts=tuple(irfs))
     n, off = res.n_steps, res.offset
     cut = {}
     for dof, y in references.items():
@@ -309,7 +370,7 @@ def predict_irfs(
     }
     return Prediction(
         res, None, force_map, MappingProxyType(scores), MappingProxyType(cut), raw, time_tol,
-        pairs,
+        pairs, parts=tuple(irfs),
     )  # fmt: skip
 
 

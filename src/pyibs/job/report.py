@@ -155,25 +155,13 @@ def records(result) -> dict:
     res = result.coupled
     comps = []
     for c in result.comparisons:
-        s = c.score
         comps.append(
             {
                 "dof": c.dof,
                 "reference_dof": c.reference_dof,
                 "reference_impact": c.reference_impact,
                 "coupling": c.coupling,
-                "outcome": s.outcome,
-                "symbol": s.symbol,
-                "peaks": s.peaks,
-                "peaks_15": s.peaks_15,
-                "n_reference_peaks": s.n_reference_peaks,
-                "initial_peak_wrong": s.initial_peak_wrong,
-                "initial_peak_error": s.initial_peak_error,
-                "diverged_at_s": s.diverged_at,
-                "force_ratio": s.force_ratio,
-                "coupling_rule": s.coupling_rule,
-                "error_rms": s.error_rms,
-                "error_max": s.error_max,
+                **c.score.as_dict(),
             }
         )
     coupling = {
