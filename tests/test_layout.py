@@ -80,9 +80,16 @@ MODULES = _modules()
 
 
 @functools.cache
+def _tree(path: Path) -> ast.Module:
+    """The syntax tree of a source file, parsed once for every check of this file (a check
+    reads it and never changes it)."""
+    return ast.parse(path.read_text(encoding="utf-8"))
+
+
+@functools.cache
 def _nodes(name: str) -> tuple[ast.AST, ...]:
     """Every node of module ``name``'s syntax tree, parsed once for all the checks."""
-    return tuple(ast.walk(ast.parse(MODULES[name].read_text(encoding="utf-8"))))
+    return tuple(ast.walk(_tree(MODULES[name])))
 
 
 def _is_package(name: str) -> bool:
@@ -251,11 +258,6 @@ def _private(name: str) -> bool:
 
 def _inside(name: str, package: str) -> bool:
     return name == package or name.startswith(package + ".")
-
-
-@functools.cache
-def _tree(path: Path) -> ast.Module:
-    return ast.parse(path.read_text(encoding="utf-8"))
 
 
 def _top_level(body):

@@ -593,7 +593,7 @@ def inverse_ld(a: np.ndarray, dtype=LD) -> np.ndarray:
 
 
 def newmark_run_ld(
-    model, loads: np.ndarray, dt: float, *, v0=None, dtype=LD
+    model, loads: np.ndarray, dt: float, *, v0=None, dtype=LD, quantities=None, rows=None
 ) -> dict[str, np.ndarray]:
     """:func:`pyibs.models.newmark.newmark_run` in extended precision (``np.longdouble``).
 
@@ -603,12 +603,16 @@ def newmark_run_ld(
     64-bit significand of x87 extended precision (u = 2⁻⁶⁴), so the result is the exact
     answer of the float64 model to ~10⁻¹⁹ κ — a reference against which float64 errors
     of 10⁻¹⁶ κ can be measured. With ``dtype=np.float32`` it is the same computation in
-    float32, for the tightness checks of Newmark bounds.
+    float32, for the tightness checks of Newmark bounds. ``quantities`` (default all
+    three) and ``rows`` (observed DOFs, default all) say what is projected at the end:
+    the recursion is the same, the extended-precision projection of what is not used
+    is left out.
     """
     beta, gamma = dtype(0.25), dtype(0.5)
     dt = dtype(dt)
     mass, damp, stiff = (np.asarray(x).astype(dtype) for x in (model.M, model.C, model.K))
     obs = np.asarray(model.observe).astype(dtype)
+    want = QUANTITIES if quantities is None else tuple(quantities)
     inv = inverse_ld(mass + gamma * dt * damp + beta * dt**2 * stiff, dtype)
     p = np.tensordot(obs, np.asarray(loads).astype(dtype), axes=(0, 0)).transpose(2, 0, 1)
     n_steps = loads.shape[2]
@@ -623,9 +627,11 @@ def newmark_run_ld(
         acc[n + 1] = inv @ (p[n + 1] - damp @ v_pred - stiff @ d_pred)
         d[n + 1] = d_pred + beta * dt**2 * acc[n + 1]
         vel[n + 1] = v_pred + gamma * dt * acc[n + 1]
+    seen = obs if rows is None else obs[np.asarray(rows)]
     return {
-        q: np.tensordot(obs, arr, axes=(1, 1)).transpose(0, 2, 1)
+        q: np.tensordot(seen, arr, axes=(1, 1)).transpose(0, 2, 1)
         for q, arr in (("displacement", d), ("velocity", vel), ("acceleration", acc))
+        if q in want
     }
 
 
@@ -633,7 +639,7 @@ def free_response_ld(model, dt: float, n: int, quantity: str, *, v0: float, dtyp
     """:func:`pyibs.models.newmark_free_response` (uniform ``v0``) in extended precision
     (or in ``dtype``)."""
     loads = np.zeros((len(model.labels), 1, n))
-    y = newmark_run_ld(model, loads, dt, v0=v0, dtype=dtype)[quantity]
+    y = newmark_run_ld(model, loads, dt, v0=v0, dtype=dtype, quantities=(quantity,))[quantity]
     return {lab: y[k, 0].astype(np.float64) for k, lab in enumerate(model.labels)}
 
 
@@ -662,7 +668,7 @@ def _newmark_irf_ld(model, dt: float, n: int, quantity: str, dofs=None) -> Impul
     idx = model.index(dofs)
     loads = np.zeros((len(model.labels), len(dofs), n + 1))
     loads[idx, np.arange(len(dofs)), 1] = 1.0 / dt
-    y = newmark_run_ld(model, loads, dt)[quantity][idx][:, :, 1:]
+    y = newmark_run_ld(model, loads, dt, quantities=(quantity,), rows=idx)[quantity][:, :, 1:]
     return ImpulseResponse(y.astype(np.float64), dt, dofs, dofs, quantity, delay=1)
 
 
@@ -673,7 +679,7 @@ def newmark_response_ld(model, forces, dt: float, n: int, quantity: str) -> dict
         (k,) = model.index([lab])
         f = np.asarray(f, dtype=np.float64)[: n - 1]
         loads[k, 0, 1 : 1 + f.size] = f
-    y = newmark_run_ld(model, loads, dt)[quantity]
+    y = newmark_run_ld(model, loads, dt, quantities=(quantity,))[quantity]
     return {lab: y[k, 0] for k, lab in enumerate(model.labels)}
 
 
