@@ -227,7 +227,7 @@ def test_stability_first_needs_a_stability_callable():
         choose_factor(test, rule="stability")
     with pytest.raises(ValueError, match="rule"):
         choose_factor(test, rule="oracle")
-    out, choice = limit_bandwidth([test], "auto", stability=lambda q: q >= 3, rule="stability")
+    out, choice = limit_bandwidth([test], stability=lambda q: q >= 3, rule="stability")
     assert choice.factor == 3 and out[0].fs == test.fs / 3
 
 
@@ -240,19 +240,23 @@ def test_the_rule_reads_only_the_substructure_measurements():
     assert seen and all(isinstance(q, int) and q in (2, 5) for q in seen)
 
 
-def test_auto_in_downsample_and_lowpass_and_the_companion():
+def test_factors_are_integers_and_auto_is_a_recipe_word_only():
+    # downsample and lowpass take an integer, as scipy.signal.decimate does: the word
+    # "auto" names one rule only, the recipe's (pyibs.recipes), never choose_factor's
     test = elastic_case(0.3e-3)
     q = choose_factor(test).factor
-    down = downsample(test, "auto")
-    assert round(test.fs / down.fs) == q
-    np.testing.assert_array_equal(down.forces, downsample(test, q).forces)
-    np.testing.assert_array_equal(lowpass(test, "auto").responses, lowpass(test, q).responses)
-    out, choice = limit_bandwidth([test, elastic_case(0.3e-3, seed=2)], "auto", mode="lowpass")
+    for fn in (downsample, lowpass):
+        for bad in ("auto", "best", 0, 2.0, True):
+            with pytest.raises(ValueError, match=rf"factor={bad!r} must be an integer >= 1"):
+                fn(test, bad)
+    assert round(test.fs / downsample(test, q).fs) == q
+    out, choice = limit_bandwidth([test, elastic_case(0.3e-3, seed=2)], mode="lowpass")
     assert choice.factor == q and len(out) == 2 and out[0].fs == test.fs
+    np.testing.assert_array_equal(out[0].responses, lowpass(test, q).responses)
     out, choice = limit_bandwidth([test], 3, design="butter")
     assert choice is None and out[0].fs == test.fs / 3
-    with pytest.raises(ValueError, match="factor='best'"):
-        downsample(test, "best")
+    with pytest.raises(ValueError, match="factor='auto' must be an integer >= 1, or None"):
+        limit_bandwidth([test], "auto")
 
 
 def test_pretrigger_noise_levels():

@@ -150,3 +150,29 @@ def test_the_guard_sees_an_aliased_import(tmp_path):
         encoding="utf-8",
     )
     assert _core_only_uses(planted) == ["m.py:1 imports couple", "m.py:4 uses metrics.score"]
+
+
+def test_one_vocabulary_for_what_a_recipe_decides():
+    # the decided settings are Settings fields; the job keys, the flags of pyibs identify
+    # and the decisions' keys and flags are derived from them (pyibs.pipeline.DECIDED)
+    import dataclasses
+
+    from pyibs.cli import build_parser
+    from pyibs.cli.recipe_flags import DECISION_FLAGS, IDENTIFY_KEYS
+    from pyibs.job.config import JOB_KEYS, RECIPE_KEYS
+    from pyibs.job.recipe_step import DECISION_KEYS
+    from pyibs.pipeline import DECIDED, DECIDED_FIELDS, Settings
+
+    fields = {f.name for f in dataclasses.fields(Settings)}
+    assert set(DECIDED_FIELDS) <= fields and {f for fs in DECIDED.values() for f in fs} <= fields
+    assert tuple(JOB_KEYS) == DECIDED_FIELDS and tuple(JOB_KEYS.values()) == RECIPE_KEYS
+    assert tuple(IDENTIFY_KEYS) == DECIDED_FIELDS
+    assert set(DECISION_KEYS) == set(DECISION_FLAGS) == set(DECIDED)
+    identify = build_parser()._subparsers._group_actions[0].choices["identify"]
+    flags = {a.dest: a.option_strings for a in identify._actions}
+    for field in DECIDED_FIELDS:  # one flag per field, named as the field (and its --no-)
+        flag = "--" + field.replace("_", "-")
+        assert flags[field] in ([flag], [flag, "--no-" + flag[2:]]), field
+    for setting, (first, *_) in DECIDED.items():
+        assert DECISION_KEYS[setting] == JOB_KEYS[first]
+        assert DECISION_FLAGS[setting] in flags[first]

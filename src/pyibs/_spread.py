@@ -10,7 +10,7 @@ import warnings
 import numpy as np
 
 from . import _validation as v
-from .pipeline import Settings
+from .pipeline import Settings, bandwidth_mode
 from .recipes import ALIGNMENTS, LADDER, plan
 
 __all__ = [
@@ -60,7 +60,7 @@ def admissible_settings(prediction, tests, interface, **plan_kw) -> list[tuple[s
             if integrate and not acc:
                 continue
             kw = {"pretrigger": 0, "onset_margin": 0.0, **ALIGNMENTS[align]}
-            bw = "original" if factor == 1 else "downsample"
+            bw = bandwidth_mode(factor)
             s = dataclasses.replace(
                 s0, delay=delay, integrate=integrate, bandwidth=bw, factor=factor, **kw
             )

@@ -550,7 +550,7 @@ def _with_stability(factor, window, cand, q_eigen, stability, verdicts, lines) -
 
 def limit_bandwidth(
     tests: Sequence[ImpactTest],
-    factor: int | Literal["auto"] = "auto",
+    factor: int | None = None,
     *,
     mode: Literal["downsample", "lowpass"] = "downsample",
     design: Design = "cheby1",
@@ -561,17 +561,17 @@ def limit_bandwidth(
 ) -> tuple[list[ImpactTest], BandwidthChoice | None]:
     """Limit the bandwidth of several tests by one factor, chosen or given.
 
-    The companion of ``downsample(test, "auto")``: it returns the factor's
-    :class:`BandwidthChoice` with the filtered tests, and one factor serves all tests (the
-    parts of one coupling need one ``dt``).
+    It returns the factor's :class:`BandwidthChoice` with the filtered tests, and one
+    factor serves all tests (the parts of one coupling need one ``dt``).
 
     Parameters
     ----------
     tests : sequence of ImpactTest
         Raw records of the substructures.
-    factor : int or "auto"
-        "auto": :func:`choose_factor` with ``candidates``, ``duration``, ``stability``,
-        ``rule``.
+    factor : int, optional
+        The factor; None (default): :func:`choose_factor` with ``candidates``,
+        ``duration``, ``stability``, ``rule`` (``"auto"`` is a recipe's word only, for
+        the recipe's own rule: :mod:`pyibs.recipes`).
     mode : {"downsample", "lowpass"}
     design : {"cheby1", "butter", "fir"}
         See :mod:`pyibs.filtering`.
@@ -585,11 +585,12 @@ def limit_bandwidth(
     tests = as_tests(tests)
     v.choice("mode", mode, ("downsample", "lowpass"))
     choice = None
-    if isinstance(factor, str):
-        v.choice("factor", factor, ("auto",))
+    if factor is None:
         choice = choose_factor(
             tests, candidates=candidates, duration=duration, stability=stability, rule=rule
         )
         factor = choice.factor
+    elif isinstance(factor, bool) or not isinstance(factor, (int, np.integer)) or factor < 1:
+        raise ValueError(f"factor={factor!r} must be an integer >= 1, or None for choose_factor's")
     apply = downsample_test if mode == "downsample" else lowpass_test
     return [apply(t, factor, design=design) for t in tests], choice

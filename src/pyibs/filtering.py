@@ -25,7 +25,7 @@ alignment and the force window (a filtered force is nowhere exactly zero).
 
 from __future__ import annotations
 
-from typing import Literal
+import numpy as np
 
 from ._filters import (
     BUTTER_ORDER,
@@ -43,7 +43,6 @@ from ._filters import (
     lowpass_test,
     zero_phase_response,
 )
-from .bandwidth import choose_factor
 from .signals import ImpactTest
 
 __all__ = [
@@ -62,17 +61,21 @@ __all__ = [
 ]
 
 
-def _resolve(test: ImpactTest, factor) -> int:
-    if isinstance(factor, str):
-        if factor != "auto":
-            raise ValueError(f"factor={factor!r} must be an integer >= 1 or 'auto'")
-        return choose_factor(test).factor
-    return factor
+def _integer(factor) -> int:
+    """``factor`` as given: an integer ≥ 1, as :func:`scipy.signal.decimate` takes it. A
+    factor to be chosen is chosen explicitly (:func:`pyibs.bandwidth.choose_factor`), or
+    by a recipe (``"auto"`` exists there only: :mod:`pyibs.recipes`)."""
+    if isinstance(factor, bool) or not isinstance(factor, (int, np.integer)) or factor < 1:
+        raise ValueError(
+            f"factor={factor!r} must be an integer >= 1; to choose one, call "
+            "pyibs.bandwidth.choose_factor(test) (or let a recipe decide: pyibs.predict)"
+        )
+    return int(factor)
 
 
 def lowpass(
     test: ImpactTest,
-    factor: int | Literal["auto"],
+    factor: int,
     *,
     keep_above: float | None = None,
     design: Design = "cheby1",
@@ -83,12 +86,11 @@ def lowpass(
     ----------
     test : ImpactTest
         Raw records (with pre-trigger, before the force window).
-    factor : int or "auto"
+    factor : int
         Factor whose anti-aliasing filter is applied (corner ``0.8 fs / (2 factor)`` Hz);
-        1 returns ``test`` unchanged. "auto": the factor of
-        :func:`pyibs.bandwidth.choose_factor` on this test alone, with its defaults; to
-        learn the factor, or to share one factor between the tests of several
-        substructures, use :func:`pyibs.bandwidth.limit_bandwidth`.
+        1 returns ``test`` unchanged. To choose one: :func:`pyibs.bandwidth.choose_factor`
+        (one factor for the tests of several substructures:
+        :func:`pyibs.bandwidth.limit_bandwidth`).
     keep_above : float, optional
         Frequency in Hz that should survive; a :class:`BandwidthWarning` is issued when
         ``fs / (2 factor)`` falls below it (e.g. the first eigenfrequency).
@@ -120,12 +122,12 @@ def lowpass(
     >>> bool(np.abs(residual).max() < 0.02)  # 0.1 dB ripple, ≥ 45 dB down at 30 kHz
     True
     """
-    return lowpass_test(test, _resolve(test, factor), keep_above=keep_above, design=design)
+    return lowpass_test(test, _integer(factor), keep_above=keep_above, design=design)
 
 
 def downsample(
     test: ImpactTest,
-    factor: int | Literal["auto"],
+    factor: int,
     *,
     keep_above: float | None = None,
     design: Design = "cheby1",
@@ -139,9 +141,9 @@ def downsample(
     ----------
     test : ImpactTest
         Raw records (with pre-trigger, before the force window).
-    factor : int or "auto"
-        Integer factor ≥ 1; 1 returns ``test`` unchanged. "auto": see :func:`lowpass`
-        (the chosen factor is ``round(test.fs / result.fs)``).
+    factor : int
+        Integer factor ≥ 1 (as :func:`scipy.signal.decimate` takes it); 1 returns
+        ``test`` unchanged. To choose one: :func:`pyibs.bandwidth.choose_factor`.
     keep_above : float, optional
         Frequency in Hz that should survive; a :class:`BandwidthWarning` is issued when
         the new Nyquist frequency ``fs / (2 factor)`` falls below it.
@@ -169,4 +171,4 @@ def downsample(
     >>> slow.forces.shape, slow.responses.shape
     ((2, 251), (2, 1, 251))
     """
-    return downsample_test(test, _resolve(test, factor), keep_above=keep_above, design=design)
+    return downsample_test(test, _integer(factor), keep_above=keep_above, design=design)

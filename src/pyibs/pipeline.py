@@ -49,10 +49,13 @@ Delay = Literal[0, 1]
 
 __all__ = [
     "CROP_MARGIN",
+    "DECIDED",
+    "DECIDED_FIELDS",
     "IRF_DURATION",
     "ONSET_MARGIN",
     "Part",
     "Settings",
+    "bandwidth_mode",
     "complete",
     "conditioned",
     "crop_records",
@@ -151,6 +154,34 @@ class Settings:
     n_averages: int | None = None
     tail: Literal["fit", "exclude"] = "fit"
     delay: int = 1
+
+
+#: The one vocabulary of what a recipe decides: each decision (``Decision.setting`` of
+#: :mod:`pyibs.recipes`) → the :class:`Settings` fields it sets, the field its job key and
+#: command-line flag state first. A job's keys (:data:`pyibs.job.config.RECIPE_KEYS`) and
+#: ``pyibs identify``'s flags are derived from these fields.
+DECIDED = {
+    "record_length": ("record_length",),
+    "delay": ("delay",),
+    "alignment": ("pretrigger", "onset_margin"),
+    "accelerations": ("integrate",),
+    "factor": ("factor", "bandwidth"),
+}
+#: The :class:`Settings` fields a recipe decides, each unless a job or a flag states it.
+DECIDED_FIELDS = ("delay", "pretrigger", "record_length", "bandwidth", "factor", "integrate")
+
+
+def bandwidth_mode(factor: int, mode: BandwidthMode | None = None) -> BandwidthMode:
+    """The bandwidth mode that goes with ``factor``: "original" for 1 (downsampling or
+    low-passing by 1 returns the records unchanged), else ``mode``, "downsample" where
+    that is None or "original" (the one place this rule is written).
+
+    >>> bandwidth_mode(1, "lowpass"), bandwidth_mode(3), bandwidth_mode(3, "lowpass")
+    ('original', 'downsample', 'lowpass')
+    """
+    if factor == 1:
+        return "original"
+    return "downsample" if mode in (None, "original") else mode
 
 
 def clean_mask(raw: ImpactTest, settings: Settings) -> np.ndarray:

@@ -11,6 +11,9 @@ import argparse
 import math
 import sys
 
+from ..job.config import JOB_KEYS
+from ..pipeline import DECIDED, DECIDED_FIELDS
+
 __all__ = [
     "DECISION_FLAGS",
     "IDENTIFY_KEYS",
@@ -29,24 +32,13 @@ def say(args, text: str) -> None:
         print(text)
 
 
-#: The flags of ``pyibs identify`` a recipe decides when they are not given, and the
-#: job key each one states (:data:`pyibs.job.config.RECIPE_KEYS`).
-IDENTIFY_KEYS = {
-    "delay": "job.delay",
-    "pretrigger": "preprocess.pretrigger",
-    "record_length": "preprocess.record_length",
-    "bandwidth": "bandwidth.mode",
-    "factor": "bandwidth.factor",
-    "integrate": "irf.integrate",
-}
-#: The flag that states each decision of the recipe (``Decision.setting``).
-DECISION_FLAGS = {
-    "record_length": "--record-length",
-    "delay": "--delay",
-    "alignment": "--pretrigger",
-    "accelerations": "--integrate",
-    "factor": "--factor",
-}
+#: The flags of ``pyibs identify`` a recipe decides when they are not given (each named
+#: as its :class:`pyibs.pipeline.Settings` field, :data:`pyibs.pipeline.DECIDED_FIELDS`),
+#: and the job key each one states (:data:`pyibs.job.config.JOB_KEYS`).
+IDENTIFY_KEYS = {field: JOB_KEYS[field] for field in DECIDED_FIELDS}
+#: The flag that states each decision of the recipe (``Decision.setting`` → the flag of
+#: its first field, :data:`pyibs.pipeline.DECIDED`).
+DECISION_FLAGS = {s: "--" + fields[0].replace("_", "-") for s, fields in DECIDED.items()}
 
 
 def identify_tables(args):

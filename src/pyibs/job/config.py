@@ -17,7 +17,7 @@ from typing import Literal
 from .. import io as pio
 from ..estimation import Form, Method
 from ..joints import Joint
-from ..pipeline import BandwidthMode, Delay, DoubleImpacts, Settings
+from ..pipeline import DECIDED_FIELDS, BandwidthMode, Delay, DoubleImpacts, Settings
 from ..recipes import RECIPES
 from ..signals import QUANTITIES
 from .sections import Section, is_kind
@@ -216,9 +216,18 @@ class Job:
     uncertainty: UncertaintySettings = UncertaintySettings()  # noqa: RUF009 - frozen
 
 
-#: The job keys a recipe may decide (table.key), each unless the file states it.
-RECIPE_KEYS = ("job.delay", "preprocess.pretrigger", "preprocess.record_length")
-RECIPE_KEYS += ("bandwidth.mode", "bandwidth.factor", "irf.integrate")
+#: The job key (table.key) of each setting a recipe decides
+#: (:data:`pyibs.pipeline.DECIDED_FIELDS` → where a job file states it).
+JOB_KEYS = {
+    "delay": "job.delay",
+    "pretrigger": "preprocess.pretrigger",
+    "record_length": "preprocess.record_length",
+    "bandwidth": "bandwidth.mode",
+    "factor": "bandwidth.factor",
+    "integrate": "irf.integrate",
+}
+#: The job keys a recipe may decide, each unless the file states it.
+RECIPE_KEYS = tuple(JOB_KEYS[f] for f in DECIDED_FIELDS)
 
 
 def _stated(data: Mapping) -> frozenset[str]:

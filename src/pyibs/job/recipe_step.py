@@ -13,9 +13,9 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import NamedTuple
 
-from ..pipeline import Settings
+from ..pipeline import DECIDED, Settings, bandwidth_mode
 from ..recipes import Plan, plan
-from .config import RECIPE_KEYS, Bandwidth, IRFSettings, Job, Preprocess
+from .config import JOB_KEYS, RECIPE_KEYS, Bandwidth, IRFSettings, Job, Preprocess
 from .steps import where
 
 __all__ = [
@@ -31,14 +31,9 @@ __all__ = [
 ]
 
 #: The job key each decision of :func:`pyibs.recipes.plan` sets (``Decision.setting`` →
-#: key of :data:`~pyibs.job.config.RECIPE_KEYS`).
-DECISION_KEYS = {
-    "record_length": "preprocess.record_length",
-    "delay": "job.delay",
-    "alignment": "preprocess.pretrigger",
-    "accelerations": "irf.integrate",
-    "factor": "bandwidth.factor",
-}
+#: key of :data:`~pyibs.job.config.RECIPE_KEYS`): the job key of the decision's first
+#: field (:data:`pyibs.pipeline.DECIDED`).
+DECISION_KEYS = {setting: JOB_KEYS[fields[0]] for setting, fields in DECIDED.items()}
 
 
 class Tables(NamedTuple):
@@ -101,10 +96,8 @@ def _merged(tables: Tables, s: Settings, stated, fs: float, quantity: str):
     bw = tables.bandwidth
     factor = use.get("bandwidth.factor", bw.factor)
     mode = use.get("bandwidth.mode", bw.mode)
-    if factor == 1 and "bandwidth.mode" not in stated:
-        mode = "original"
-    elif factor != 1 and mode == "original":
-        mode = "downsample"
+    if not (factor == 1 and "bandwidth.mode" in stated):  # a stated mode of factor 1 stays
+        mode = bandwidth_mode(factor, mode)
     pre = tables.preprocess
     merged = Tables(
         delay=use.get("job.delay", tables.delay),
@@ -171,10 +164,7 @@ def _table_keys(job: Job) -> dict[str, object]:
         "job.delay": job.delay,
         "preprocess.pretrigger": job.preprocess.pretrigger,
         "preprocess.record_length": job.preprocess.record_length,
-        # downsampling by 1 returns the records unchanged (filtering.downsample)
-        "bandwidth.mode": "original"
-        if job.bandwidth.factor == 1 and job.bandwidth.mode == "downsample"
-        else job.bandwidth.mode,
+        "bandwidth.mode": bandwidth_mode(job.bandwidth.factor, job.bandwidth.mode),
         "bandwidth.factor": job.bandwidth.factor,
         "irf.integrate": bool(job.irf.integrate and job.quantity == "acceleration"),
     }

@@ -11,6 +11,7 @@ import numpy as np
 
 from .. import plotting
 from ..metrics import WITHIN
+from ..pipeline import bandwidth_mode
 from ..signals import QUANTITIES, SI_UNITS
 
 __all__ = ["MAKERS", "all_figures"]
@@ -221,7 +222,7 @@ def costs(result) -> dict:
                 domain="time",
                 n_avg=None,
                 delay=1,
-                bandwidth="original" if f == 1 else "downsample",
+                bandwidth=bandwidth_mode(f),
                 factor=f,
             )
             for f in factors

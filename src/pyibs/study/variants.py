@@ -87,7 +87,7 @@ from .. import bandwidth, metrics
 from .._filters import cutoff_frequency
 from ..bandwidth import EIGEN_MARGIN, BandwidthChoice
 from ..joints import Joint
-from ..pipeline import ONSET_MARGIN
+from ..pipeline import ONSET_MARGIN, bandwidth_mode
 from ..prediction import coupling_plan
 from ..stability import StabilityVerdict
 from .cases import INTERFACE, Case
@@ -119,7 +119,7 @@ JOINT_MAX_STEPS = 4
 
 def _factor_case(case: Case, factor: int) -> Case:
     """The paper-grid case of this material × tip × quantity × delay at ``factor``."""
-    bw = "original" if factor == 1 else "downsample"
+    bw = bandwidth_mode(factor)
     return dataclasses.replace(
         case, domain="time", bandwidth=bw, factor=factor, interface="rigid", bandwidth_rule="force"
     )
