@@ -176,3 +176,70 @@ def test_one_vocabulary_for_what_a_recipe_decides():
     for setting, (first, *_) in DECIDED.items():
         assert DECISION_KEYS[setting] == JOB_KEYS[first]
         assert DECISION_FLAGS[setting] in flags[first]
+
+
+@pytest.fixture(scope="module")
+def lab_both(tmp_path_factory):
+    """The laboratory's rods, velocities and accelerations as native files and their
+    paper jobs (the accelerations' with ``integrate = true``)."""
+    exp = paper_experiment(
+        "aluminium", "steel", seed=3, config=LabConfig(duration=0.08, n_impacts=4)
+    )
+    folder = tmp_path_factory.mktemp("lab-both")
+    quantities = ("velocity", "acceleration")
+    export_experiment(exp, folder, format="native", quantities=quantities, record_length=RECORD)
+    return exp, folder
+
+
+@pytest.mark.parametrize("quantity", ["velocity", "acceleration"])
+def test_predict_and_the_job_are_one_pipeline(lab_both, tmp_path, quantity):
+    # pyibs.predict with the job's settings gives the job's IRFs, couplings and scores
+    # to the bit: each reference series scored under its own impact (the job couples
+    # once per reference series, predict too), integrated accelerations differentiated
+    # back alike; and the bootstrap of either draws the same resamples
+    import contextlib
+
+    import pyibs
+    import pyibs.job.bootstrap as pb
+    from pyibs._resampling import of_prediction, run_resamples
+    from pyibs.job.steps import pipeline_settings
+
+    exp, folder = lab_both
+    text = (folder / f"job_{quantity}.toml").read_text(encoding="utf-8")
+    text = text.replace(f"results-{quantity}", str(tmp_path / "out"))
+    if quantity == "acceleration":
+        text = text.replace("[irf]\n", "[irf]\nintegrate = true\n")
+    (folder / f"job-{tmp_path.name}.toml").write_text(text, encoding="utf-8")
+    job = load_job(folder / f"job-{tmp_path.name}.toml")
+    full = run_job(job, write=False)
+    assert job.irf.integrate == (quantity == "acceleration") and len(full.comparisons) == 2
+    settings = pipeline_settings(job.preprocess, job.bandwidth, job.irf, job.delay)
+    tests = {p: exp.series[p][quantity] for p in ("S1", "S2")}
+    sym = {p: {f"{p}:1": f"{p}:2", f"{p}:2": f"{p}:1"} for p in tests}
+    ref = exp.series["S0"][quantity]
+    # the paper's settings on these accelerations: predicted, and found, to diverge
+    diverges = quantity == "acceleration"
+    with pytest.warns(pyibs.InstabilityWarning) if diverges else contextlib.nullcontext():
+        pred = pyibs.predict(
+            tests, [p.entry() for p in job.interface], {job.load.dof: ref[0]},
+            recipe=settings, reference=ref, compare=dict(job.reference.compare), symmetry=sym,
+            n_steps=full.coupled.n_steps, t_return=job.reference.t_return,
+        )  # fmt: skip
+    assert pred.announced == diverges
+    for name, h in full.irfs.items():
+        np.testing.assert_array_equal(pred.irfs[name].data, h.data)
+    for c in full.comparisons:
+        coupled = pred.scored_coupling(c.dof)
+        np.testing.assert_array_equal(coupled.response(c.dof), c.prediction)
+        np.testing.assert_array_equal(
+            coupled.interface_forces, full.couplings[c.coupling].interface_forces
+        )
+        np.testing.assert_array_equal(pred.references[c.dof], c.reference)
+        assert repr(pred.validation[c.dof].as_dict()) == repr(c.score.as_dict())
+    assert pred.coupling_of == {c.dof: c.coupling for c in full.comparisons}
+    ours, theirs = of_prediction(pred), pb._inputs(full)
+    a, b = run_resamples(ours, 3, seed=2), run_resamples(theirs, 3, seed=2)
+    assert len(a.draws) == len(b.draws) == 3
+    for x, y in zip(a.draws, b.draws, strict=True):
+        np.testing.assert_array_equal(x.responses, y.responses)
+        assert x.stable == y.stable

@@ -179,7 +179,7 @@ def test_the_prediction_keeps_its_inputs_and_serialises_and_plots_itself(tmp_pat
     d = banded.to_dict()
     assert d["recipe"] == "recommended" and d["settings"]["delay"] == pred.settings.delay
     assert [x["setting"] for x in d["decisions"]] == [x.setting for x in pred.decisions]
-    assert d["scores"]["S1:1"] == pred.validation["S1:1"].as_dict()
+    assert d["scores"]["S1:1"] == {**pred.validation["S1:1"].as_dict(), "coupling": 0}
     assert d["coupling"]["n_steps"] == pred.coupled.n_steps and d["coupling"]["load_dofs"] == [
         "S1:1"
     ]

@@ -272,6 +272,9 @@ def of_prediction(prediction) -> Resampling:
     res = prediction.coupled
     sym = prediction.symmetry or {}
     forces = dict(prediction.force)
+    # the main coupling's references only: a DOF scored under another series' impact
+    # (Prediction.others) is not resampled here
+    refs, of = dict(prediction.references or {}), dict(prediction.coupling_of or {})
     return Resampling(
         names=tuple(p.parts),
         tests=tuple(first_impacts(part.tests, p.settings.n_averages) for part in p.parts.values()),
@@ -279,7 +282,7 @@ def of_prediction(prediction) -> Resampling:
         symmetry=tuple(None if sym.get(n) is None else dict(sym[n]) for n in p.parts),
         interface=tuple(prediction.interface),
         forces=(forces,),
-        references=(dict(prediction.references or {}),),
+        references=({d: y for d, y in refs.items() if of.get(d, 0) == 0},),
         time_tols=(prediction.time_tolerance,),
         n_steps=p.n_steps,
         labels=res.labels,

@@ -164,7 +164,8 @@ def prediction(pred, dofs: Sequence[str] | None = None, *, width: float = 6.0) -
         title = dof if score is None else f"{dof}: {score.symbol}"
         responses(
             t, None if dof not in refs else np.asarray(refs[dof], float),
-            {"IBS prediction": (t, np.asarray(res.response(dof), float))}, ax=ax,
+            {"IBS prediction": (t, np.asarray(pred.scored_coupling(dof).response(dof), float))},
+            ax=ax,
             ylabel=f"{res.quantity} in {unit}", title=title, reference_label="reference",
             peak_times=() if score is None else score.reference_peak_times,
         )  # fmt: skip

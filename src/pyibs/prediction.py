@@ -65,6 +65,11 @@ class Prediction:
         (``dataclasses.replace(pred, band=pyibs.uncertainty.band(pred))``).
     parts : tuple of ImpulseResponse
         The IRFs coupled (the plan's, or those given to :func:`predict_irfs`).
+    others : tuple of Coupled
+        With references recorded in series other than the load's: the coupling under each
+        such series' own first clean impact (as a job couples once per reference series).
+    coupling_of : dict[str, int] or None
+        Scored DOF → the coupling that predicted it (0: :attr:`coupled`, k: ``others[k-1]``).
 
     ``plan`` is None for a prediction from given IRFs (:func:`predict_irfs`).
     """
@@ -80,6 +85,8 @@ class Prediction:
     symmetry: Mapping[str, Mapping[str, str]] | None = None
     band: object = None
     parts: tuple[ImpulseResponse, ...] = ()
+    others: tuple[Coupled, ...] = ()
+    coupling_of: Mapping[str, int] | None = None
 
     @property
     def decisions(self) -> tuple[Decision, ...]:
@@ -100,9 +107,16 @@ class Prediction:
 
     @property
     def diverged(self) -> bool:
-        """The coupling stopped, or a validation score found it diverged."""
+        """A coupling stopped, or a validation score found it diverged."""
         scores = self.validation.values() if self.validation else ()
-        return (not self.coupled.stable) or any(s.diverged_at is not None for s in scores)
+        stopped = not all(c.stable for c in (self.coupled, *self.others))
+        return stopped or any(s.diverged_at is not None for s in scores)
+
+    def scored_coupling(self, dof: str) -> Coupled:
+        """The coupling whose response at ``dof`` was scored (:attr:`coupling_of`; the
+        main one for a DOF not scored)."""
+        k = (self.coupling_of or {}).get(dof, 0)
+        return self.coupled if k == 0 else self.others[k - 1]
 
     def plot(self, dofs: Sequence[str] | None = None):
         """The prediction against its references, with its band
@@ -142,7 +156,11 @@ class Prediction:
                 ),
             },
             "time_tolerance_s": self.time_tolerance,
-            "scores": {dof: s.as_dict() for dof, s in (self.validation or {}).items()},
+            "scores": {
+                dof: {**s.as_dict(), "coupling": (self.coupling_of or {}).get(dof, 0)}
+                for dof, s in (self.validation or {}).items()
+            },
+            "n_couplings": 1 + len(self.others),
             "band": None if self.band is None else self.band.as_dict(),
         }
 
@@ -266,14 +284,45 @@ def predict(
     s = p.settings
     forces = {dof: _load_force(val, s, dof) for dof, val in load.items()}
     irfs = list(p.irfs.values())
-    n_f = min(f.size for f in forces.values())
-    refs = None if reference is None else _reference_records(p, reference, compare)
-    out = predict_irfs(
-        irfs, interface, forces, p.n_steps, integrated=s.integrate, max_steps=max(n_f, 1),
-        references=refs, t_return=t_return, mass=mass,
-    )  # fmt: skip
+    groups = [] if reference is None else _reference_groups(p, reference, compare, load)
+    window = {"integrated": s.integrate, "t_return": t_return, "mass": mass}
+    main_refs = next((refs for series, refs in groups if series is None), None)
+    out = _predict_window(irfs, interface, forces, p.n_steps, main_refs, window)
+    others = []
+    for series, refs in groups:
+        if series is None:
+            continue
+        ((dof, _),) = load.items()  # one load DOF (_reference_groups checked it)
+        f = {dof: _load_force(series, s, dof)}
+        others.append(_predict_window(irfs, interface, f, p.n_steps, refs, window))
     sym = None if symmetry is None else MappingProxyType({k: dict(m) for k, m in symmetry.items()})
-    return dataclasses.replace(out, plan=p, symmetry=sym)
+    of = None if main_refs is None else MappingProxyType(dict.fromkeys(main_refs, 0))
+    out = dataclasses.replace(out, plan=p, symmetry=sym, coupling_of=of)
+    return _with_others(out, others) if others else out
+
+
+def _predict_window(irfs, interface, forces, n_steps, refs, window) -> Prediction:
+    n_f = min(f.size for f in forces.values())
+    return predict_irfs(
+        irfs, interface, forces, n_steps, max_steps=max(n_f, 1), references=refs, **window
+    )
+
+
+def _with_others(out: Prediction, others: list[Prediction]) -> Prediction:
+    """``out`` with the scores of the couplings under the other reference series' own
+    impacts (their DOFs scored there, :attr:`Prediction.coupling_of`)."""
+    scores, refs = dict(out.validation or {}), dict(out.references or {})
+    coupling_of = dict.fromkeys(scores, 0)
+    for k, other in enumerate(others, start=1):
+        scores.update(other.validation)
+        refs.update(other.references)
+        coupling_of.update(dict.fromkeys(other.validation, k))
+    tol = out.time_tolerance if out.time_tolerance is not None else others[0].time_tolerance
+    return dataclasses.replace(
+        out, validation=MappingProxyType(scores), references=MappingProxyType(refs),
+        time_tolerance=tol, others=tuple(o.coupled for o in others),
+        coupling_of=MappingProxyType(coupling_of),
+    )  # fmt: skip
 
 
 def predict_irfs(
@@ -417,18 +466,34 @@ def _score(res: Coupled, irfs, forces, dof, y, integrated, time_tol, mass):
         )
 
 
-def _reference_records(p: Plan, reference, compare) -> dict[str, np.ndarray]:
-    """The reference records at the compared DOFs, processed as the parts' records."""
+def _reference_groups(p: Plan, reference, compare, load) -> list[tuple[object, dict]]:
+    """The reference records at the compared DOFs, processed as the parts' records,
+    grouped by the coupling that predicts them: ``(None, refs)`` for the DOFs recorded in
+    a load series (under the load's impact), ``(series, refs)`` for those recorded in
+    another series only (under that series' own first clean impact: coupled again with
+    it, as a job couples once per reference series)."""
     series = (reference,) if isinstance(reference, ImpactTest) else tuple(reference)
+    loads = [val for val in load.values()]
     s = dataclasses.replace(p.settings, integrate=False)
-    refs = {}
+    groups: dict[int, tuple[object, dict]] = {}
     for dof, ref_dof in compare.items():
         found = [t for t in series if ref_dof in t.outputs]
         if not found:
             raise ValueError(f"compare[{dof!r}] = {ref_dof!r}: no reference series measures it")
-        test, _ = process_series(found[0], s)
-        refs[dof] = test.responses[0, test.outputs.index(ref_dof)]
-    return refs
+        own = next((t for t in found if any(t is x for x in loads)), found[0])
+        main = any(own is x for x in loads)
+        if not main and len(load) > 1:
+            raise ValueError(
+                f"compare[{dof!r}] = {ref_dof!r} is recorded in a series other than the "
+                "load's, under another impact; with a load at several DOFs it cannot be "
+                "coupled under that impact: compare it in a prediction of its own"
+            )
+        test, _ = process_series(own, s)
+        key = 0 if main else 1 + next(k for k, t in enumerate(series) if t is own)
+        groups.setdefault(key, (None if main else own, {}))[1][dof] = test.responses[
+            0, test.outputs.index(ref_dof)
+        ]
+    return [groups[k] for k in sorted(groups)]
 
 
 # ------------------------------------------------------------------ coupling plan

@@ -76,7 +76,7 @@ class Preprocess:
     """Record processing, applied to every series (parts, reference and load).
 
     Order: double impacts out (``"exclude"``), crop to [first trigger −
-    ``filter_margin``, last trigger + ``record_length`` + ``filter_margin``] (s; the
+    ``crop_margin``, last trigger + ``record_length`` + ``crop_margin``] (s; the
     study's crop, :func:`pyibs.pipeline.crop_records`), bandwidth,
     :func:`~pyibs.preprocess.align_to_trigger`, :func:`~pyibs.preprocess.force_window`,
     crop to ``record_length``.
@@ -91,7 +91,7 @@ class Preprocess:
     record_length: float | None = None
     #: the study's margin (one default for one rule): the filter's transients stay
     #: outside the kept records
-    filter_margin: float = _PIPELINE.crop_margin
+    crop_margin: float = _PIPELINE.crop_margin
 
 
 @dataclass(frozen=True)
@@ -323,7 +323,7 @@ def _preprocess_table(top: _Section) -> Preprocess:
         window_threshold=pre.positive("window_threshold", d.window_threshold),
         window_padding=pre.positive("window_padding", d.window_padding, integer=True, zero=True),
         record_length=pre.positive("record_length"),
-        filter_margin=pre.positive("filter_margin", d.filter_margin, zero=True),
+        crop_margin=pre.positive("crop_margin", d.crop_margin, zero=True),
     )
     for key in ("trigger_level", "window_threshold"):
         if getattr(preprocess, key) > 1:

@@ -33,7 +33,7 @@ pretrigger = <default>               # samples kept before the trigger
 window_threshold = <default>      # force window: impulse ends below threshold * peak ...
 window_padding = <default>           # ... plus this many samples
 record_length = 0.05         # s of record after the trigger to use (default: all)
-filter_margin = <default>         # s filtered before the first trigger and beyond record_length
+crop_margin = <default>         # s filtered before the first trigger and beyond record_length
 
 [bandwidth]
 mode = <default>            # <choices>

@@ -161,7 +161,7 @@ def pipeline_settings(
     return Settings(
         double_impacts=pre.double_impacts,
         record_length=pre.record_length,
-        crop_margin=pre.filter_margin,
+        crop_margin=pre.crop_margin,
         integrate=irf.integrate if integrate is None else integrate,
         bandwidth=bw.mode,
         factor=bw.factor,

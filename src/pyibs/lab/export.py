@@ -217,7 +217,7 @@ double_impacts = "exclude"
 trigger_level = {preprocess.TRIGGER_LEVEL!r}
 window_threshold = {preprocess.WINDOW_THRESHOLD!r}
 record_length = {rec!r}
-filter_margin = {pipeline.CROP_MARGIN!r}
+crop_margin = {pipeline.CROP_MARGIN!r}
 
 [bandwidth]
 mode = "original"
