@@ -163,10 +163,10 @@ def test_identify_recommended_applies_the_plan_and_flags_win(native, tmp_path, c
     assert main(_identify_args(native, tmp_path / "h.npz")) == 0  # the default recipe
     printed = capsys.readouterr().out
     raw = [pio.read(native / f"S1_velocity_{k}.npz") for k in (1, 2)]
-    from pyibs.cli.recipe_flags import IDENTIFY_WINDOW
+    from pyibs.prediction import PART_WINDOW
 
     # the rules judge over the window the IRF is for (--window, default 5 ms)
-    p = recipes.plan({"part": raw}, (), symmetry={"part": S1_SYM}, duration=IDENTIFY_WINDOW)
+    p = recipes.plan({"part": raw}, (), symmetry={"part": S1_SYM}, duration=PART_WINDOW)
     for d in p.decisions:  # one line per decision, each applied
         assert f"{d}\n" in printed
     assert "no interface given: stability not checked" in printed

@@ -23,7 +23,14 @@ from .recipes import GROWTH_LIMIT, Decision, Plan, plan
 from .signals import Coupled, ImpactTest, ImpulseResponse
 from .stability import StabilityVerdict, check_stability
 
-__all__ = ["CouplingPlan", "coupling_plan", "predict_irfs", "rules_hash"]
+__all__ = ["PART_WINDOW", "CouplingPlan", "coupling_plan", "predict_irfs", "rules_hash"]
+
+#: The coupling window (s) over which the recommended rules judge a part identified alone
+#: (``pyibs identify``, no coupling known yet): within the laboratory's scenarios' windows
+#: (1.4–10 ms), so that the direct-term share is not measured against the IRF's last
+#: samples. From Python: ``pyibs.recipes.plan({name: series}, (), duration=PART_WINDOW)``
+#: (an empty interface: decided without a stability check).
+PART_WINDOW = 0.005
 
 
 def rules_hash() -> str:

@@ -13,6 +13,7 @@ import sys
 
 from ..job.config import JOB_KEYS
 from ..pipeline import DECIDED, DECIDED_FIELDS
+from ..prediction import PART_WINDOW
 
 __all__ = [
     "DECISION_FLAGS",
@@ -47,7 +48,7 @@ def identify_tables(args):
     from ..job import Bandwidth, IRFSettings, Preprocess
     from ..job.recipe_step import Tables
 
-    window = getattr(args, "window", IDENTIFY_WINDOW)
+    window = getattr(args, "window", PART_WINDOW)
     if not (isinstance(window, float) and math.isfinite(window) and window > 0):
         raise ValueError(f"--window {window!r} must be a duration > 0 in s")
     factor = args.factor
@@ -155,10 +156,6 @@ def plan_coupling(args, parts, interface, n) -> list:
 IDENTIFY_DECIDES = (
     "decides --delay, --pretrigger, --record-length, --bandwidth and --factor where not given"
 )
-#: identify's default coupling window (s) over which the recommended rules judge the
-#: convention: within the laboratory's scenarios' windows (1.4–10 ms), so that the
-#: direct-term share is not measured against the IRF's last samples
-IDENTIFY_WINDOW = 0.005
 
 
 def recipe_argument(
@@ -176,9 +173,9 @@ def recipe_argument(
         p.add_argument(
             "--window",
             type=float,
-            default=IDENTIFY_WINDOW,
+            default=PART_WINDOW,
             metavar="S",
             help="the coupling window the IRF is for, in s: the recommended rules judge "
             f"the convention over it, as a job's coupling duration (default "
-            f"{IDENTIFY_WINDOW:g}; give the later couple --duration)",
+            f"{PART_WINDOW:g}; give the later couple --duration)",
         )
