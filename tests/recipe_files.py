@@ -80,8 +80,9 @@ figures = false
 """
 
 
-def write_files(folder, recipe: str | None = None) -> Path:
-    """The three rods' files and a job with only the required keys (plus ``recipe``)."""
+def write_files(folder, recipe: str | None = None, *, whole: bool = False) -> Path:
+    """The three rods' files and a job with only the required keys (plus ``recipe``, and
+    with ``whole`` the whole records: ``[preprocess] record_length = "whole"``)."""
     from pyibs import ImpactTest
     from pyibs.io import write
 
@@ -91,6 +92,8 @@ def write_files(folder, recipe: str | None = None) -> Path:
         test = ImpactTest(f, y, FS, (f"{name}:1", f"{name}:2"), f"{name}:1", "velocity")
         write(test, folder / f"{name}.npz")
     line = "" if recipe is None else f'recipe = "{recipe}"\n'
+    if whole:
+        line += '\n[preprocess]\nrecord_length = "whole"\n'
     job = folder / "job.toml"
     job.write_text(JOB.format(recipe=line), encoding="utf-8")
     return job

@@ -46,7 +46,11 @@ def test_paper_job_reproduces_130e2ce(tmp_path, roundoff):
         roundoff_bound,
     )
 
-    result = run_job(load_job(write_files(tmp_path, "paper")), write=False)
+    # 130e2ce's paper jobs used the whole records unless told; "paper" now means 50 ms
+    # records everywhere (pyibs.pipeline.Settings), so the job states "whole" (the file
+    # was made at 130e2ce from the same job without that key, which meant the same)
+    result = run_job(load_job(write_files(tmp_path, "paper", whole=True)), write=False)
+    assert result.job.preprocess.record_length is None
     # 130e2ce scored 2 peaks at both DOFs: a count that holds on any machine only while
     # every comparison behind it is farther from its threshold than the round-off
     assert [c.score.peaks for c in result.comparisons] == [2, 2]
@@ -93,9 +97,29 @@ def test_required_keys_job_uses_recommended_and_records_decisions(tmp_path):
     (tmp_path / "paper").mkdir()
     paper = load_job(write_files(tmp_path / "paper", "paper")).preprocess
     decided = {d["setting"]: d["value"] for d in rec["decisions"]}
-    assert (paper.record_length, paper.pretrigger) == (None, 0)  # whole records, no pre
+    assert (paper.record_length, paper.pretrigger) == (0.05, 0)  # the paper's 50 ms, no pre
     assert (decided["record_length"], decided["alignment"]) == (0.05, "pre2")
     assert result.job.preprocess.record_length == 0.05 and result.job.preprocess.pretrigger == 2
+
+
+def test_paper_is_one_settings_object_and_whole_records_are_said(tmp_path):
+    # a job's "paper" is pyibs.pipeline.Settings(), as pyibs.predict(recipe="paper")'s:
+    # 50 ms records unless the file says "whole"; anything else is refused by name
+    from pyibs.job.steps import pipeline_settings
+    from pyibs.pipeline import Settings
+
+    job = load_job(write_files(tmp_path, "paper"))
+    assert pipeline_settings(job.preprocess, job.bandwidth, job.irf, job.delay) == Settings()
+    assert job.preprocess.record_length == Settings().record_length == 0.05
+    result = run_job(job, write=False)
+    assert result.info["recipe"]["calibrated"]  # the calibrated paper predictions' settings
+    (tmp_path / "w").mkdir()
+    whole = load_job(write_files(tmp_path / "w", "paper", whole=True))
+    assert whole.preprocess.record_length is None
+    path = whole.source
+    path.write_text(path.read_text().replace('"whole"', '"all"'))
+    with pytest.raises(ValueError, match=r"preprocess.record_length = 'all' must be"):
+        load_job(path)
 
 
 def test_stated_keys_win_over_the_recipe(tmp_path):

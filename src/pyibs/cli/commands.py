@@ -450,8 +450,9 @@ def _identify_parser(sub) -> None:
     )
     p.add_argument(
         "--record-length",
-        type=float,
-        help="s of record after the trigger (default: the recipe's; paper the whole record)",
+        type=recipe_flags.record_length,
+        help="s of record after the trigger, or whole (default: the recipe's; paper 0.05, "
+        "as pyibs.predict and a job)",
     )
     p.add_argument(
         "--pretrigger",

@@ -11,7 +11,7 @@ import argparse
 import math
 import sys
 
-from ..job.config import JOB_KEYS
+from ..job.config import JOB_KEYS, WHOLE
 from ..pipeline import DECIDED, DECIDED_FIELDS
 from ..prediction import PART_WINDOW
 
@@ -67,11 +67,13 @@ def identify_tables(args):
     # (the file then holds the IRF of their integral, a velocity)
     stated = {key for flag, key in IDENTIFY_KEYS.items() if getattr(args, flag) is not None}
     stated.add("irf.integrate")
+    length = args.record_length  # seconds, "whole" (no cut), or None: the paper's default
     pre = Preprocess(
         double_impacts="keep" if args.keep_double_impacts else "exclude",
-        record_length=args.record_length,
+        record_length=Preprocess().record_length if length is None
+        else None if length == WHOLE else length,
         pretrigger=args.pretrigger or 0,
-    )
+    )  # fmt: skip
     irf = IRFSettings(
         method=args.method,
         form=args.form,
@@ -150,6 +152,19 @@ def plan_coupling(args, parts, interface, n) -> list:
             file=sys.stderr,
         )
     return list(cp.parts)
+
+
+def record_length(text: str):
+    """``--record-length``: seconds > 0, or ``whole`` (the whole record)."""
+    if text == WHOLE:
+        return WHOLE
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"{text!r} must be a duration > 0 in s, or {WHOLE}")
+    return value
 
 
 #: What the recommended recipe decides for ``pyibs identify`` (its --help).

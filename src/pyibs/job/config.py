@@ -87,8 +87,10 @@ class Preprocess:
     pretrigger: int = _PIPELINE.pretrigger
     window_threshold: float = _PIPELINE.window_threshold
     window_padding: int = _PIPELINE.window_padding
-    #: a job uses its whole records unless told (the study: its IRF duration)
-    record_length: float | None = None
+    #: the paper's 50 ms, as :class:`pyibs.pipeline.Settings` (one "paper" everywhere:
+    #: ``pyibs.predict(recipe="paper")``, a job, the calibration); None, written
+    #: ``record_length = "whole"`` in a job file, keeps the whole records
+    record_length: float | None = _PIPELINE.record_length
     #: the study's margin (one default for one rule): the filter's transients stay
     #: outside the kept records
     crop_margin: float = _PIPELINE.crop_margin
@@ -309,6 +311,18 @@ def _job_table(top: _Section, path) -> tuple[str, str, int, str]:
     return name, quantity, delay, recipe
 
 
+#: A job file's word for the whole records (``record_length = "whole"``; TOML has no null).
+WHOLE = "whole"
+
+
+def _record_length(pre: _Section, default):
+    """``preprocess.record_length``: seconds > 0, or ``"whole"`` (None: no cut)."""
+    if pre.data.get("record_length") == WHOLE:
+        pre.get("record_length", None, "str")
+        return None
+    return pre.positive("record_length", default)
+
+
 def _preprocess_table(top: _Section) -> Preprocess:
     pre, d = _table(top, "preprocess"), Preprocess()  # the defaults: the dataclass's
     preprocess = Preprocess(
@@ -322,7 +336,7 @@ def _preprocess_table(top: _Section) -> Preprocess:
         pretrigger=pre.positive("pretrigger", d.pretrigger, integer=True, zero=True),
         window_threshold=pre.positive("window_threshold", d.window_threshold),
         window_padding=pre.positive("window_padding", d.window_padding, integer=True, zero=True),
-        record_length=pre.positive("record_length"),
+        record_length=_record_length(pre, d.record_length),
         crop_margin=pre.positive("crop_margin", d.crop_margin, zero=True),
     )
     for key in ("trigger_level", "window_threshold"):

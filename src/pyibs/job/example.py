@@ -32,7 +32,7 @@ trigger_level = <default>         # align: trigger at |f| >= level * peak, per i
 pretrigger = <default>               # samples kept before the trigger
 window_threshold = <default>      # force window: impulse ends below threshold * peak ...
 window_padding = <default>           # ... plus this many samples
-record_length = 0.05         # s of record after the trigger to use (default: all)
+record_length = 0.05         # s of record after the trigger to use, or "whole"
 crop_margin = <default>         # s filtered before the first trigger and beyond record_length
 
 [bandwidth]
