@@ -243,3 +243,32 @@ def test_predict_and_the_job_are_one_pipeline(lab_both, tmp_path, quantity):
     for x, y in zip(a.draws, b.draws, strict=True):
         np.testing.assert_array_equal(x.responses, y.responses)
         assert x.stable == y.stable
+
+
+def test_identify_and_couple_steps_are_the_job_for_integrated_accelerations(lab_both, tmp_path):
+    # pyibs identify --integrate writes the job's IRFs (those of the accelerations'
+    # integral) to the bit, and pyibs couple over the window and the differentiation's
+    # tail, differentiated back, is the job's acceleration prediction to the bit
+    from pyibs import io as pio
+    from pyibs.cli import main
+    from pyibs.quantities import TAIL, differentiated
+
+    _, folder = lab_both
+    text = (folder / "job_acceleration.toml").read_text(encoding="utf-8")
+    text = text.replace("results-acceleration", str(tmp_path / "out"))
+    (folder / "job-steps.toml").write_text(text.replace("[irf]\n", "[irf]\nintegrate = true\n"))
+    full = run_job(load_job(folder / "job-steps.toml"), write=False)
+    for p in ("S1", "S2"):
+        args = [str(folder / f"{p}_acceleration_1.npz"), "--out", str(tmp_path / f"{p}.npz")]
+        args += ["--symmetry", f"{p}:1={p}:2", "--symmetry", f"{p}:2={p}:1"]
+        assert main(["identify", *args, "--record-length", str(RECORD), "--recipe", "paper",
+                     "--integrate", "-q"]) == 0  # fmt: skip
+        np.testing.assert_array_equal(pio.read(tmp_path / f"{p}.npz").data, full.irfs[p].data)
+    n = full.coupled.n_steps
+    load = f"S1:1={folder / 'S0_acceleration_1.npz'}"
+    assert main(["couple", str(tmp_path / "S1.npz"), str(tmp_path / "S2.npz"), "--pair",
+                 "S1:2", "S2:1", "--load", load, "--process", "--n-steps", str(n + TAIL),
+                 "--out", str(tmp_path / "c.npz"), "--recipe", "paper", "-q"]) == 0  # fmt: skip
+    back = differentiated(pio.read(tmp_path / "c.npz"), n)
+    for dof, y in full.coupled.responses.items():
+        np.testing.assert_array_equal(np.asarray(back.responses[dof]), np.asarray(y))
