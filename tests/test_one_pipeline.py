@@ -201,6 +201,7 @@ def test_predict_and_the_job_are_one_pipeline(lab_both, tmp_path, quantity):
 
     import pyibs
     import pyibs.job.bootstrap as pb
+    from pyibs import uncertainty as u
     from pyibs._resampling import of_prediction, run_resamples
     from pyibs.job.steps import pipeline_settings
 
@@ -237,6 +238,18 @@ def test_predict_and_the_job_are_one_pipeline(lab_both, tmp_path, quantity):
         np.testing.assert_array_equal(pred.references[c.dof], c.reference)
         assert repr(pred.validation[c.dof].as_dict()) == repr(c.score.as_dict())
     assert pred.coupling_of == {c.dof: c.coupling for c in full.comparisons}
+    fig = pred.plot()  # each DOF on the coupling it was scored on
+    assert len(fig.axes) == 2 and [ax.get_title()[:4] for ax in fig.axes] == ["S1:1", "S2:2"]
+    if len(full.couplings) > 1:  # S2:2 scored under the second series' own impact
+        with pytest.raises(ValueError, match="scored under another reference series"):
+            u.band(pred, dof="S2:2")
+        moved = [ref[0], ref[1].replace(input="S0:2")]  # as if hammered at the other end
+        with pytest.raises(ValueError, match=r"hammered at 'S0:2', not where the load's"):
+            pyibs.predict(
+                tests, [p.entry() for p in job.interface], {job.load.dof: ref[0]},
+                recipe=settings, reference=moved, compare=dict(job.reference.compare),
+                symmetry=sym, n_steps=full.coupled.n_steps,
+            )  # fmt: skip
     ours, theirs = of_prediction(pred), pb._inputs(full)
     a, b = run_resamples(ours, 3, seed=2), run_resamples(theirs, 3, seed=2)
     assert len(a.draws) == len(b.draws) == 3

@@ -118,7 +118,12 @@ def test_paper_is_one_settings_object_and_whole_records_are_said(tmp_path):
     assert whole.preprocess.record_length is None
     path = whole.source
     path.write_text(path.read_text().replace('"whole"', '"all"'))
-    with pytest.raises(ValueError, match=r"preprocess.record_length = 'all' must be"):
+    with pytest.raises(
+        ValueError, match=r"record_length = 'all' must be a duration > 0 in s, or 'whole'"
+    ):
+        load_job(path)
+    path.write_text(path.read_text().replace('record_length = "all"', "filter_margin = 0.01"))
+    with pytest.raises(ValueError, match=r"preprocess\.filter_margin is now crop_margin"):
         load_job(path)
 
 

@@ -165,6 +165,8 @@ def test_choices_and_bootstrap_bands_of_a_prediction(lab):
         u.band(pred, method="choices")
     with pytest.raises(ValueError, match="method='bootstrap' takes the prediction alone"):
         u.band(pred, method="bootstrap", **kw)
+    with pytest.raises(ValueError, match=r"alone .*\['tests', 'load'\] are for method='choices'"):
+        u.band(pred, tests, None, load, method="conformal")
 
 
 def test_the_bootstrap_band_runs_in_parallel_and_resumes(lab, tmp_path):

@@ -48,7 +48,7 @@ __all__ = [
     "run_resamples",
 ]
 
-#: Resamples by default (200 give stable 95 % percentile bands).
+#: Resamples by default (200 give stable percentile bands at the 90 % and 95 % levels).
 RESAMPLES = 200
 #: The namespace of the resamples' store keys and seeds (kept as the job's bootstrap
 #: named it, so that its stores and draws stay valid).

@@ -32,11 +32,15 @@ def _controller(threadpoolctl):
 
     Making one scans every loaded shared library: 1.7 ms a ``threadpool_limits`` call
     on the 2-core machine against 0.1 ms with the controller kept, and one pytest run
-    makes 2 747 of them. A BLAS or OpenMP library arrives with the import of the module
-    that links it, so a change in the number of imported modules is the signal to scan
-    again: the rule of ``get_cached_controller`` in recent threadpoolctl releases (3.5.0
-    has none; the extras allow any 3.x).
+    makes 2 747 of them. threadpoolctl's own ``get_cached_controller`` (a lock, and a
+    new scan when FlexiBLAS switches backend) is used where the installed release has
+    it; older 3.x releases get the same rule here: a BLAS or OpenMP library arrives with
+    the import of the module that links it, so a change in the number of imported
+    modules is the signal to scan again.
     """
+    cached = getattr(threadpoolctl, "get_cached_controller", None)
+    if cached is not None:
+        return cached()
     import sys
 
     n = len(sys.modules)

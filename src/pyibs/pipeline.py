@@ -167,7 +167,8 @@ DECIDED = {
     "accelerations": ("integrate",),
     "factor": ("factor", "bandwidth"),
 }
-#: The :class:`Settings` fields a recipe decides, each unless a job or a flag states it.
+#: The :class:`Settings` fields of :data:`DECIDED` that a job file or a flag states (the
+#: onset margin, which the alignment also sets, has no key: a job states its pretrigger).
 DECIDED_FIELDS = ("delay", "pretrigger", "record_length", "bandwidth", "factor", "integrate")
 
 

@@ -156,21 +156,21 @@ def prediction(pred, dofs: Sequence[str] | None = None, *, width: float = 6.0) -
         if dof not in res.responses:
             raise ValueError(f"dofs: {dof!r} is not a coupled DOF: {res.labels}")
     fig, axes = grid(len(dofs), 1, width=width, height=2.6)
-    t = np.asarray(res.time, float)
     unit = SI_UNITS[res.quantity].replace("^2", "²")
     scores = pred.validation or {}
     for ax, dof in zip(axes[:, 0], dofs, strict=True):
+        coupled = pred.scored_coupling(dof)  # the coupling its reference was scored on
+        t = np.asarray(coupled.time, float)
         score = scores.get(dof)
         title = dof if score is None else f"{dof}: {score.symbol}"
         responses(
             t, None if dof not in refs else np.asarray(refs[dof], float),
-            {"IBS prediction": (t, np.asarray(pred.scored_coupling(dof).response(dof), float))},
-            ax=ax,
+            {"IBS prediction": (t, np.asarray(coupled.response(dof), float))}, ax=ax,
             ylabel=f"{res.quantity} in {unit}", title=title, reference_label="reference",
             peak_times=() if score is None else score.reference_peak_times,
         )  # fmt: skip
         b = pred.band
-        if b is not None and b.dof == dof:
+        if b is not None and b.dof == dof and coupled is res:
             ax.fill_between(
                 np.asarray(b.time) * _MS, b.lower, b.upper, color="tab:blue", alpha=0.2,
                 lw=0, label=f"{b.method} {100 * b.level:.0f} % band",

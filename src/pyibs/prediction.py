@@ -495,6 +495,13 @@ def _reference_groups(p: Plan, reference, compare, load) -> list[tuple[object, d
                 "load's, under another impact; with a load at several DOFs it cannot be "
                 "coupled under that impact: compare it in a prediction of its own"
             )
+        hammer = next(iter(load.values())).input
+        if not main and own.input != hammer:
+            raise ValueError(
+                f"compare[{dof!r}] = {ref_dof!r} is recorded only in a series hammered at "
+                f"{own.input!r}, not where the load's series is ({hammer!r}): give that "
+                "series as the load of a prediction of its own"
+            )
         test, _ = process_series(own, s)
         key = 0 if main else 1 + next(k for k, t in enumerate(series) if t is own)
         groups.setdefault(key, (None if main else own, {}))[1][dof] = test.responses[

@@ -427,6 +427,8 @@ def bootstrap_band(
         inp, resamples, seed, jobs=jobs, executor=executor, scheduler=scheduler, store=store,
         progress=progress,
     )  # fmt: skip
+    if got.errors and not got.draws:
+        raise ValueError(f"every one of the {resamples} resamples failed: {got.errors[0]}")
     k = inp.labels.index(dof)
     curves = [np.nan_to_num(d.responses[k]) for d in got.stable]
     if not curves:
@@ -444,6 +446,11 @@ def _dof(prediction, dof):
     dof = next(iter(prediction.force)) if dof is None else dof
     if dof not in prediction.coupled.responses:
         raise ValueError(f"dof={dof!r} is not a coupled DOF: {prediction.coupled.labels}")
+    if (getattr(prediction, "coupling_of", None) or {}).get(dof, 0) != 0:
+        raise ValueError(
+            f"dof={dof!r} was scored under another reference series' impact "
+            "(Prediction.others): a band is given at the DOFs of the load's coupling only"
+        )
     return dof
 
 
@@ -472,6 +479,12 @@ def band(
     if method not in METHODS:
         raise ValueError(f"method={method!r} must be one of {METHODS}")
     dof = _dof(prediction, dof)
+    given = [n for n, x in (("tests", tests), ("interface", interface), ("load", load)) if x]
+    if method != "choices" and given:
+        raise ValueError(
+            f"method={method!r} takes the prediction alone (it keeps its records, "
+            f"interface and symmetry); {given} are for method='choices'"
+        )
     if method != "choices" and predict_kw:
         raise ValueError(
             f"method={method!r} takes the prediction alone (it keeps its records, "

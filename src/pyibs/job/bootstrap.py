@@ -320,11 +320,12 @@ def _peak_intervals(c, res, draws, level) -> list[PeakInterval]:
         for d in draws
         if d.stable
     ]
-    vals = np.array([f[0] for f in found]).reshape(-1, idx.size)
-    at = np.array([f[1] for f in found]).reshape(-1, idx.size)
+    vals = np.array([f[0] for f in found]).reshape(len(found), idx.size)
+    at = np.array([f[1] for f in found]).reshape(len(found), idx.size)
     p_lo, _, p_hi = _band(vals, level, (idx.size,))
     t_lo, _, t_hi = _band((at + res.offset) * res.dt, level, (idx.size,))
-    matched = np.array([d.matched[c.coupling][c.dof] for d in draws]).reshape(-1, idx.size)
+    matched = np.array([d.matched[c.coupling][c.dof] for d in draws])
+    matched = matched.reshape(len(draws), idx.size)
     share = matched.mean(axis=0) if len(draws) else np.full(idx.size, np.nan)
     return [
         PeakInterval(

@@ -317,14 +317,19 @@ WHOLE = "whole"
 
 def _record_length(pre: _Section, default):
     """``preprocess.record_length``: seconds > 0, or ``"whole"`` (None: no cut)."""
-    if pre.data.get("record_length") == WHOLE:
+    value = pre.data.get("record_length")
+    if value == WHOLE:
         pre.get("record_length", None, "str")
         return None
+    if isinstance(value, str):
+        pre.fail("record_length", f"= {value!r} must be a duration > 0 in s, or {WHOLE!r}")
     return pre.positive("record_length", default)
 
 
 def _preprocess_table(top: _Section) -> Preprocess:
     pre, d = _table(top, "preprocess"), Preprocess()  # the defaults: the dataclass's
+    if "filter_margin" in pre.data:  # the key's name before it took Settings' name
+        pre.fail("filter_margin", "is now crop_margin (as pyibs.pipeline.Settings names it)")
     preprocess = Preprocess(
         double_impacts=pre.get(
             "double_impacts",
