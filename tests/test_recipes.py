@@ -127,6 +127,25 @@ def test_paper_is_one_settings_object_and_whole_records_are_said(tmp_path):
         load_job(path)
 
 
+def test_the_job_couples_the_plans_parts_without_identifying_again(tmp_path, monkeypatch):
+    # the recommended recipe's plan identified every part at the job's settings: the job
+    # takes those IRFs (pyibs.job.recipe_step.plan_parts) and never identifies again; a
+    # stated key that changes the processing makes it identify (and so does "paper")
+    import pyibs.job.run as jr
+
+    calls = []
+    original = jr.identify
+    monkeypatch.setattr(jr, "identify", lambda *a, **k: calls.append(k) or original(*a, **k))
+    result = run_job(load_job(write_files(tmp_path)), write=False)
+    assert calls == [] and result.info["recipe"]["name"] == "recommended"
+    (tmp_path / "stated").mkdir()
+    path = write_files(tmp_path / "stated")
+    path.write_text(path.read_text() + "\n[preprocess]\nwindow_padding = 5\n")
+    again = run_job(load_job(path), write=False)
+    assert len(calls) == 2  # one per substructure: the plan's settings are not the job's
+    assert again.info["recipe"]["name"] == "recommended"
+
+
 def test_stated_keys_win_over_the_recipe(tmp_path):
     path = write_files(tmp_path)
     text = path.read_text().replace(
