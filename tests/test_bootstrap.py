@@ -162,11 +162,12 @@ def test_cli_run_with_bootstrap_writes_band_and_table(job, tmp_path, capsys):
     out = tmp_path / "out"
     assert main(["run", str(job.source), "--out", str(out), "--bootstrap", "6"]) == 0
     text = capsys.readouterr().out
-    assert "bootstrap: 6 resamples" in text and "S1:1 peak 1" in text
+    assert "bootstrap: 6 resamples" in text and "S1:1 reference peak 1" in text
     assert (out / "bootstrap.json").is_file() and (out / "figures" / "coupled_band.png").is_file()
     report = (out / "report.md").read_text(encoding="utf-8")
     assert "## Bootstrap" in report and "bootstrap intervals" in report
     assert "![coupled_band.png](figures/coupled_band.png)" in report
+    assert "Files of this section: `bootstrap.json`, `figures/coupled_band.png`" in report
     assert len(list((out / ".bootstrap-cases").glob("*.pkl"))) == 6
     # run again: the section is replaced, not repeated
     assert main(["run", str(job.source), "--out", str(out), "--bootstrap", "6", "-q"]) == 0

@@ -132,10 +132,10 @@ def test_the_job_couples_the_plans_parts_without_identifying_again(tmp_path, mon
     # takes those IRFs (pyibs.job.recipe_step.plan_parts) and never identifies again; a
     # stated key that changes the processing makes it identify (and so does "paper")
     import pyibs.job.run as jr
+    from pyibs.job import identify
 
     calls = []
-    original = jr.identify
-    monkeypatch.setattr(jr, "identify", lambda *a, **k: calls.append(k) or original(*a, **k))
+    monkeypatch.setattr(jr, "identify", lambda *a, **k: calls.append(k) or identify(*a, **k))
     result = run_job(load_job(write_files(tmp_path)), write=False)
     assert calls == [] and result.info["recipe"]["name"] == "recommended"
     (tmp_path / "stated").mkdir()

@@ -119,9 +119,9 @@ def _run(args) -> int:
     for p in result.band.peaks if result.band is not None else ():
         _say(
             args,
-            f"  {result.band.level:.0%} band ({result.band.method}) peak {p.number} at "
-            f"{p.time * 1e3:.4g} ms: {p.value:.4g} [{p.lower:.4g}, {p.upper:.4g}] "
-            f"{SI_UNITS[res.quantity]}",
+            f"  {result.band.level:.0%} band ({result.band.method}) at {result.band.dof}, "
+            f"predicted peak {p.number} at {p.time * 1e3:.4g} ms: {p.value:.4g} "
+            f"[{p.lower:.4g}, {p.upper:.4g}] {SI_UNITS[res.quantity]}",
         )
     _say(args, f"wrote {len(result.written)} files to {output.folder}")
     unc = job.uncertainty
@@ -164,14 +164,14 @@ def _bootstrap(args, job, result, n: int, level: float = 0.9) -> dict[str, Path]
         args,
         f"bootstrap: {boot.n_resamples} resamples, {boot.diverged_fraction:.1%} diverged, "
         f"{boot.n_failed} failed; {boot.level:.0%} band at {job.load.dof} "
-        f"{boot.width():.3g} wide on average",
+        f"{boot.width():.3g} {SI_UNITS[job.quantity]} wide on average; wrote "
+        f"{len(written)} more files",
     )
-    for p in boot.peaks:
-        _say(
-            args,
-            f"  {p.dof} peak {p.number + 1} at {p.time * 1e3:.4g} ms: {p.estimate:.4g} "
-            f"[{p.lower:.4g}, {p.upper:.4g}], reference {p.reference:.4g}",
-        )
+    for p in boot.peaks:  # the scored reference peaks (the bootstrap's intervals are there)
+        at, lo, hi = (1e3 * x for x in (p.time, p.time_lower, p.time_upper))
+        _say(args, f"  {p.dof} reference peak {p.number + 1} at {at:.4g} ms: reference "
+             f"{p.reference:.4g}, estimate {p.estimate:.4g} [{p.lower:.4g}, {p.upper:.4g}] "
+             f"at {lo:.4g}–{hi:.4g} ms")  # fmt: skip
     return written
 
 

@@ -99,11 +99,11 @@ def peak_table(boot) -> Table:
             "DOF",
             "peak",
             "kind",
-            "time ms",
+            "reference time ms",
             "reference",
             "estimate",
             "interval",
-            "time interval ms",
+            "resampled peak times ms",
             f"resamples {WITHIN}",
             f"estimate {WITHIN}",
         ),
@@ -149,6 +149,8 @@ def report_section(boot, figure_name: str | None = FIGURE) -> str:
         parts += ["Failed resamples (first): `" + boot.errors[0] + "`", ""]
     if figure_name:
         parts += [f"![{figure_name}](figures/{figure_name})", ""]
+    files = ["bootstrap.json"] + ([f"figures/{figure_name}"] if figure_name else [])
+    parts += ["Files of this section: " + ", ".join(f"`{f}`" for f in files), ""]
     return "\n".join(parts)
 
 
