@@ -67,7 +67,7 @@ def test_check_passes_and_describes_the_files(tmp_path, capsys):
     assert check.dofs == {"S1": ("S1:1", "S1:2"), "S2": ("S2:1", "S2:2")}
     assert main(["config", "--check", str(path)]) == 0
     out = capsys.readouterr().out
-    assert "ok" in out and "substructure 'S2': 1 file(s), 2 impacts" in out
+    assert "ok" in out and "substructure 'S2': 1 file(s), 2 impacts in all" in out
 
 
 def test_wrong_dof_label_caught_by_check(tmp_path, capsys):

@@ -55,7 +55,8 @@ class JobCheck:
             dofs = sorted({h.input for h in heads} | {o for h in heads for o in h.outputs})
             n = max(h.n_samples for h in heads)
             out.append(
-                f"{what}: {files} file(s), {impacts} impacts, {n} samples, DOFs {', '.join(dofs)}"
+                f"{what}: {files} file(s), {impacts} impacts in all, records of up to {n} "
+                f"samples, DOFs {', '.join(dofs)}"
             )
         return out
 
