@@ -19,11 +19,73 @@ from __future__ import annotations
 
 import time
 import warnings
+from collections.abc import Mapping
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from .._files import atomic_write, write_json, write_text
+
+
+@dataclass(frozen=True)
+class CaseErrors:
+    """Relative RMS errors against the measured assembly at one DOF: IBS, its first
+    5 ms, LM-FBS on the same IRFs, IBS on the exact IRFs."""
+
+    ibs: float
+    ibs_5ms: float
+    fbs: float
+    exact_irf_ibs: float
+
+    def as_dict(self) -> dict:
+        return dict(self.__dict__)
+
+
+@dataclass(frozen=True, eq=False)
+class FrameCase:
+    """One laboratory of the case (all effects, or idealised): the traces at ``labels``
+    (velocities in m/s on ``time`` in s), the errors, the VPT consistency, timings (s)."""
+
+    effects: bool
+    time: np.ndarray
+    labels: tuple[str, ...]
+    truth: Mapping[str, np.ndarray]
+    ibs: Mapping[str, np.ndarray]
+    fbs: Mapping[str, np.ndarray]
+    exact: Mapping[str, np.ndarray]
+    stable: bool
+    n_valid: int
+    consistency: Mapping[str, float]
+    errors: Mapping[str, CaseErrors]
+    fbs_vs_ibs: float
+    seconds: Mapping[str, float]
+
+    @property
+    def kind(self) -> str:
+        return "all effects" if self.effects else "idealised"
+
+    def summary(self) -> dict:
+        """The case's entry of ``frame.json``."""
+        return {
+            "effects": self.effects,
+            "stable": self.stable,
+            "n_valid": self.n_valid,
+            "errors": {lab: e.as_dict() for lab, e in self.errors.items()},
+            "consistency": dict(self.consistency),
+            "fbs_vs_ibs": self.fbs_vs_ibs,
+            "seconds": dict(self.seconds),
+        }
+
+
+@dataclass(frozen=True, eq=False)
+class FrameDemo:
+    """Both laboratories of the case, the files written and the run time in s."""
+
+    cases: tuple[FrameCase, ...]
+    written: Mapping[str, Path]
+    seconds: float
+
 
 #: Laboratory of the case: 25.6 kHz, 50 ms records, plastic tip, 10⁵ m/s² sensors.
 FS = 25600.0
@@ -89,7 +151,9 @@ def _rms(y, ref) -> float:
     return float(np.sqrt(np.mean((np.asarray(y) - ref) ** 2) / np.mean(ref**2)))
 
 
-def run_case(*, seed: int = 0, quick: bool = False, effects: bool = True, config=None) -> dict:
+def run_case(
+    *, seed: int = 0, quick: bool = False, effects: bool = True, config=None
+) -> FrameCase:
     """One laboratory of the case: records, IRFs, VPT, IBS, FBS, the truth (module doc).
 
     ``config`` (a :class:`pyibs.lab.LabConfig`) replaces the case's laboratory."""
@@ -131,47 +195,46 @@ def run_case(*, seed: int = 0, quick: bool = False, effects: bool = True, config
         exact_irfs = _exact_irfs(setup, 1 / FS, n + 1)
         exact = predict_irfs(exact_irfs, setup.interface, force, n, warn=True).coupled
     t_couple = time.perf_counter() - t0 - t_lab - t_irf
-    return {
-        "effects": effects,
-        "time": np.arange(n) / FS,
-        "truth": truth,
-        "ibs": {lab: ibs.responses[lab] for lab in labels},
-        "fbs": {lab: check.fbs[lab][:n] for lab in labels},
-        "exact": {lab: exact.responses[lab] for lab in labels},
-        "stable": bool(ibs.stable),
-        "n_valid": int(ibs.n_valid),
-        "consistency": cons,
-        "errors": {
-            lab: {
-                "ibs": _rms(ibs.responses[lab], truth[lab]),
-                "ibs_5ms": _rms(ibs.responses[lab][:EARLY], truth[lab][:EARLY]),
-                "fbs": _rms(check.fbs[lab][:n], truth[lab]),
-                "exact_irf_ibs": _rms(exact.responses[lab], truth[lab]),
-            }
+    return FrameCase(
+        effects=effects,
+        time=np.arange(n) / FS,
+        labels=tuple(labels),
+        truth=truth,
+        ibs={lab: ibs.responses[lab] for lab in labels},
+        fbs={lab: check.fbs[lab][:n] for lab in labels},
+        exact={lab: exact.responses[lab] for lab in labels},
+        stable=bool(ibs.stable),
+        n_valid=int(ibs.n_valid),
+        consistency=cons,
+        errors={
+            lab: CaseErrors(
+                ibs=_rms(ibs.responses[lab], truth[lab]),
+                ibs_5ms=_rms(ibs.responses[lab][:EARLY], truth[lab][:EARLY]),
+                fbs=_rms(check.fbs[lab][:n], truth[lab]),
+                exact_irf_ibs=_rms(exact.responses[lab], truth[lab]),
+            )
             for lab in labels
         },
-        "fbs_vs_ibs": float(check.worst),
-        "seconds": {"laboratory": t_lab, "irfs": t_irf, "couplings": t_couple},
-        "labels": labels,
-    }
+        fbs_vs_ibs=float(check.worst),
+        seconds={"laboratory": t_lab, "irfs": t_irf, "couplings": t_couple},
+    )
 
 
-def _figure(case: dict, ax_pair) -> None:
-    t = case["time"] * 1e3
-    for ax, lab in zip(ax_pair, case["labels"], strict=True):
-        ax.plot(t, case["truth"][lab], "k", lw=1.6, label="measured truth (assembly)")
-        ax.plot(t, case["ibs"][lab], "C0", lw=1.0, label="IBS at virtual points")
-        ax.plot(t, case["fbs"][lab], "C1--", lw=1.0, label="LM-FBS, same IRFs")
-        ax.plot(t, case["exact"][lab], "C2:", lw=1.0, label="IBS, exact IRFs")
-        scale = 3 * np.abs(case["truth"][lab]).max()
+def _figure(case: FrameCase, ax_pair) -> None:
+    t = case.time * 1e3
+    for ax, lab in zip(ax_pair, case.labels, strict=True):
+        ax.plot(t, case.truth[lab], "k", lw=1.6, label="measured truth (assembly)")
+        ax.plot(t, case.ibs[lab], "C0", lw=1.0, label="IBS at virtual points")
+        ax.plot(t, case.fbs[lab], "C1--", lw=1.0, label="LM-FBS, same IRFs")
+        ax.plot(t, case.exact[lab], "C2:", lw=1.0, label="IBS, exact IRFs")
+        scale = 3 * np.abs(case.truth[lab]).max()
         ax.set_ylim(-scale, scale)
-        kind = "all effects" if case["effects"] else "idealised"
-        ax.set_title(f"{lab} ({kind})", fontsize=9)
+        ax.set_title(f"{lab} ({case.kind})", fontsize=9)
         ax.set_xlabel("time (ms)")
         ax.set_ylabel("velocity (m/s)")
 
 
-def write_case(cases: list[dict], out: Path, *, figures: bool = True, seconds=None) -> dict:
+def write_case(cases: list[FrameCase], out: Path, *, figures: bool = True, seconds=None) -> dict:
     """report.md, results.json and figures/frame_*.png of the case in ``out``."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -194,27 +257,25 @@ def write_case(cases: list[dict], out: Path, *, figures: bool = True, seconds=No
         "24 bits); the VPT reduces them to two virtual points per part; IBS couples",
         "the velocity IRFs (accelerations integrated, onset kept) and predicts the",
         "assembly's response to a measured hit at A's corner. Relative RMS errors",
-        f"against the measured assembly over {len(cases[0]['time'])} steps:",
+        f"against the measured assembly over {len(cases[0].time)} steps:",
         "",
         "| laboratory | DOF | IBS | IBS, first 5 ms | LM-FBS | IBS, exact IRFs | stable "
         "| steps valid |",
         "|---|---|---|---|---|---|---|---|",
     ]
     for c in cases:
-        kind = "all effects" if c["effects"] else "idealised"
-        for lab in c["labels"]:
-            e = c["errors"][lab]
+        for lab in c.labels:
+            e = c.errors[lab]
             lines.append(
-                f"| {kind} | {lab} | {e['ibs']:.2g} | {e['ibs_5ms']:.2g} | {e['fbs']:.2g} | "
-                f"{e['exact_irf_ibs']:.2g} | {c['stable']} | {c['n_valid']} |"
+                f"| {c.kind} | {lab} | {e.ibs:.2g} | {e.ibs_5ms:.2g} | {e.fbs:.2g} | "
+                f"{e.exact_irf_ibs:.2g} | {c.stable} | {c.n_valid} |"
             )
     lines += ["", "VPT consistency (1: the channels and hits move as one rigid body):", ""]
-    lines += ["| laboratory | " + " | ".join(cases[0]["consistency"]) + " |"]
-    lines += ["|---|" + "---|" * len(cases[0]["consistency"])]
+    lines += ["| laboratory | " + " | ".join(cases[0].consistency) + " |"]
+    lines += ["|---|" + "---|" * len(cases[0].consistency)]
     for c in cases:
-        kind = "all effects" if c["effects"] else "idealised"
         lines.append(
-            f"| {kind} | " + " | ".join(f"{x:.4f}" for x in c["consistency"].values()) + " |"
+            f"| {c.kind} | " + " | ".join(f"{x:.4f}" for x in c.consistency.values()) + " |"
         )
     if figures:
         lines += ["", "![prediction](figures/frame_prediction.png)"]
@@ -224,32 +285,15 @@ def write_case(cases: list[dict], out: Path, *, figures: bool = True, seconds=No
     written["report.md"] = write_text(
         report, "# pyibs demo: the frame case\n\n" + "\n".join(lines) + "\n"
     )
-    summary = [
-        {
-            k: c[k]
-            for k in (
-                "effects",
-                "stable",
-                "n_valid",
-                "errors",
-                "consistency",
-                "fbs_vs_ibs",
-                "seconds",
-            )
-        }
-        for c in cases
-    ]
+    summary = [c.summary() for c in cases]
     written["frame.json"] = write_json(out / "frame.json", summary)
     return written
 
 
-def frame_demo(out, *, seed: int = 0, quick: bool = False, figures: bool = True) -> dict:
+def frame_demo(out, *, seed: int = 0, quick: bool = False, figures: bool = True) -> FrameDemo:
     """Run both laboratories of the case and write its report section."""
     t0 = time.perf_counter()
     cases = [run_case(seed=seed, quick=quick, effects=e) for e in (True, False)]
     seconds = time.perf_counter() - t0
-    return {
-        "cases": cases,
-        "written": write_case(cases, out, figures=figures, seconds=seconds),
-        "seconds": seconds,
-    }
+    written = write_case(cases, out, figures=figures, seconds=seconds)
+    return FrameDemo(tuple(cases), written, seconds)

@@ -152,11 +152,10 @@ def _frame_demo(args) -> int:
     if out.exists() and not out.is_dir():
         return _fail(f"--out={args.out} exists and is not a folder")
     result = frame_demo(out, seed=args.seed, quick=args.quick, figures=not args.no_figures)
-    for case in result["cases"]:
-        kind = "all effects" if case["effects"] else "idealised  "
-        errs = ", ".join(f"{lab} {e['ibs']:.2g}" for lab, e in case["errors"].items())
-        print(f"frame, {kind}: IBS rms error {errs}; stable {case['stable']}")
-    print(f"frame case {result['seconds']:.1f} s; wrote {len(result['written'])} files to {out}/")
+    for case in result.cases:
+        errs = ", ".join(f"{lab} {e.ibs:.2g}" for lab, e in case.errors.items())
+        print(f"frame, {case.kind:<11}: IBS rms error {errs}; stable {case.stable}")
+    print(f"frame case {result.seconds:.1f} s; wrote {len(result.written)} files to {out}/")
     return 0
 
 
