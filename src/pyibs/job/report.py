@@ -197,18 +197,18 @@ _VALIDATION_COLUMNS = (
 )
 
 
-def _parts_table(info) -> Table:
+def _parts_table(result) -> Table:
     rows = []
-    for name, p in info["substructures"].items():
-        kept = sum(len(k) for k in p["impacts_kept"])
-        bc = max(v for s in p["back_convolution"] for v in s.values())
+    for name, p in result.parts.items():
+        kept = sum(len(k) for k in p.impacts_kept)
+        bc = max(v for s in p.back_convolution for v in s.values())
         rows.append(
             (
                 name,
-                str(len(p["files"])),
-                f"{kept} of {sum(p['n_impacts_raw'])}",
-                str(p["n_samples"]),
-                ", ".join(p["dofs"]),
+                str(len(p.files)),
+                f"{kept} of {sum(p.n_impacts_raw)}",
+                str(p.n_samples),
+                ", ".join(p.dofs),
                 f"{bc:.2%}",
             )
         )
@@ -269,8 +269,8 @@ def decisions(result) -> list[tuple[str, str, str]]:
     job, info = result.job, result.info
     bw = info["bandwidth"]
     rows = []
-    kept = sum(sum(len(k) for k in p["impacts_kept"]) for p in info["substructures"].values())
-    raw = sum(sum(p["n_impacts_raw"]) for p in info["substructures"].values())
+    kept = sum(sum(len(k) for k in p.impacts_kept) for p in result.parts.values())
+    raw = sum(sum(p.n_impacts_raw) for p in result.parts.values())
     why = (
         "double impacts excluded"
         if job.preprocess.double_impacts == "exclude"
@@ -282,7 +282,7 @@ def decisions(result) -> list[tuple[str, str, str]]:
     else:
         reason = bw.get("reason") if bw.get("chosen") else "the job's setting (bandwidth.factor)"
         rows.append(("bandwidth", f"{bw['mode']} by {bw['factor']}", str(reason)))
-    sub = next(iter(info["substructures"].values()))
+    sub = next(iter(result.parts.values()))
     rec = job.preprocess.record_length
     length = (
         "the job's irf length"
@@ -292,8 +292,8 @@ def decisions(result) -> list[tuple[str, str, str]]:
     rows.append(
         (
             "IRFs",
-            f"{job.irf.method} domain, {sub['n_samples']} samples "
-            f"({sub['n_samples'] / info['fs'] * 1e3:.4g} ms)",
+            f"{job.irf.method} domain, {sub.n_samples} samples "
+            f"({sub.n_samples / sub.fs * 1e3:.4g} ms)",
             f"{length}; records of {'the whole file' if rec is None else f'{rec:g} s'} "
             "after each trigger",
         )
@@ -410,7 +410,7 @@ def report_markdown(result, files, figure_names) -> str:
         f"**{job.quantity}**, index convention delay {job.delay}, fs = {info['fs']:.6g} Hz "
         f"({job.bandwidth.mode}{factor}), IRFs {job.irf.method} domain.",
         "",
-        to_markdown(_parts_table(info)),
+        to_markdown(_parts_table(result)),
         *_files_read(info),
         *_recipe(info),
     ]

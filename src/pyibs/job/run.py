@@ -45,6 +45,37 @@ class Comparison:
     time_tolerance: float
 
 
+@dataclass(frozen=True)
+class PartRecord:
+    """What a job read and identified for one substructure: its files, the impacts kept
+    of each (raw indices) and read, the IRF's sampling frequency (Hz), length and DOFs,
+    the back-convolution error per series and output, and the VPT's consistency (at
+    virtual points only). ``meta.substructures`` of ``results.json`` (:meth:`as_dict`)."""
+
+    files: tuple[str, ...]
+    impacts_kept: tuple[tuple[int, ...], ...]
+    n_impacts_raw: tuple[int, ...]
+    fs: float
+    n_samples: int
+    dofs: tuple[str, ...]
+    back_convolution: tuple[Mapping[str, float], ...] = ()
+    vpt_consistency: Mapping[str, float] | None = None
+
+    def as_dict(self) -> dict:
+        out = {
+            "files": list(self.files),
+            "impacts_kept": [list(k) for k in self.impacts_kept],
+            "n_impacts_raw": list(self.n_impacts_raw),
+            "fs": self.fs,
+            "n_samples": self.n_samples,
+            "dofs": list(self.dofs),
+        }
+        if self.vpt_consistency is not None:
+            out["vpt_consistency"] = dict(self.vpt_consistency)
+        out["back_convolution"] = [dict(x) for x in self.back_convolution]
+        return out
+
+
 @dataclass(frozen=True, eq=False)
 class JobResult:
     """Everything :func:`run_job` computed, and the files it wrote.
@@ -84,6 +115,8 @@ class JobResult:
     written: Mapping[str, Path] = field(default_factory=dict)
     #: the prediction band at the load DOF (``[uncertainty]``; None: none reported)
     band: object = None
+    #: per substructure name, what was read and identified for it
+    parts: Mapping[str, PartRecord] = field(default_factory=dict)
 
 
 def _read(records, job: Job, what: str, tick=None) -> list[tuple[Path, ImpactTest]]:
@@ -244,10 +277,18 @@ def _steps(job: Job, parts, ref_tests) -> tuple[int, int]:
     return want, min(want, limit)
 
 
-def _identify_parts(job: Job, raw, tick, planned) -> tuple[dict, dict, dict]:
-    """The substructures' IRFs, processed series and ``results.json`` entries; a part in
-    ``planned`` (the recipe's, at the job's settings) is taken as the plan identified it."""
-    irfs, tests, info = {}, {}, {}
+class _Identified(NamedTuple):
+    irfs: dict  # name → the IRF coupled
+    tests: dict  # name → its processed series
+    records: dict  # name → PartRecord (no back-convolution yet)
+    measured: dict  # name → the IRF of its measured channels (back-convolutions)
+    reads: list  # the meta.files_read entries of its files
+
+
+def _identify_parts(job: Job, raw, tick, planned) -> _Identified:
+    """The substructures' IRFs, processed series and records; a part in ``planned`` (the
+    recipe's, at the job's settings) is taken as the plan identified it."""
+    out = _Identified({}, {}, {}, {}, [])
     for sub in job.substructures:
         what = f"substructure {sub.name!r}"
         done = planned.get(sub.name)
@@ -266,7 +307,7 @@ def _identify_parts(job: Job, raw, tick, planned) -> tuple[dict, dict, dict]:
         elif job.vpt is not None and any(p.substructure == sub.name for p in job.vpt.points):
             with where(what):
                 h, measured, consistency = _vp_identify(job, sub.name, [s.test for s in series])
-            info[f"{sub.name} channels"] = measured  # back-convolutions; popped by run_job
+            out.measured[sub.name] = measured
         else:
             h = identify(
                 [s.test for s in series],
@@ -275,21 +316,20 @@ def _identify_parts(job: Job, raw, tick, planned) -> tuple[dict, dict, dict]:
                 symmetry=sub.symmetry,
                 name=what,
             )
-        irfs[sub.name] = h
-        tests[sub.name] = tuple(s.test for s in series)
-        read = [_file_record(sub.name, s.path, s.raw, s.kept) for s in series]
-        info[sub.name] = {
-            "read": read,
-            "files": [str(s.path) for s in series],
-            "impacts_kept": [s.kept.tolist() for s in series],
-            "n_impacts_raw": [s.raw.n_impacts for s in series],
-            "fs": h.fs,
-            "n_samples": h.n_samples,
-            "dofs": list(h.inputs),
-        }
-        if consistency is not None:
-            info[sub.name]["vpt_consistency"] = consistency
-    return irfs, tests, info
+        out.irfs[sub.name] = h
+        out.measured.setdefault(sub.name, h)
+        out.tests[sub.name] = tuple(s.test for s in series)
+        out.reads.extend(_file_record(sub.name, s.path, s.raw, s.kept) for s in series)
+        out.records[sub.name] = PartRecord(
+            files=tuple(str(s.path) for s in series),
+            impacts_kept=tuple(tuple(s.kept.tolist()) for s in series),
+            n_impacts_raw=tuple(s.raw.n_impacts for s in series),
+            fs=h.fs,
+            n_samples=h.n_samples,
+            dofs=tuple(h.inputs),
+            vpt_consistency=consistency,
+        )
+    return out
 
 
 def _vp_identify(job: Job, name: str, tests) -> tuple[ImpulseResponse, dict]:
@@ -472,17 +512,18 @@ def run_job(job: Job, *, progress: Progress | None = None, write: bool = True) -
     }
     applied = apply_recipe(job, raw)
     job, info_bandwidth, info_recipe = applied.job, applied.bandwidth, applied.recipe
-    irfs, tests, info_parts = _identify_parts(job, raw, tick, plan_parts(applied))
-    measured = {name: info_parts.pop(f"{name} channels", h) for name, h in irfs.items()}
+    got = _identify_parts(job, raw, tick, plan_parts(applied))
+    irfs, tests = got.irfs, got.tests
     t_identify = _time.perf_counter() - t0
     parts = list(irfs.values())
     ref_series = _reference_series(job, parts[0].fs, tick)
     want, n = _steps(job, parts, [s.test for s in ref_series])
-    bconv = _back_convolutions(measured, tests, n)
-    for name, bcs in bconv.items():
-        info_parts[name]["back_convolution"] = [b.summary for b in bcs]
-    files_read = [r for p in info_parts.values() for r in p.pop("read")]
-    files_read += [_file_record("reference", s.path, s.raw, s.kept) for s in ref_series]
+    bconv = _back_convolutions(got.measured, tests, n)
+    records = {
+        name: dataclasses.replace(rec, back_convolution=tuple(b.summary for b in bconv[name]))
+        for name, rec in got.records.items()
+    }
+    files_read = got.reads + [_file_record("reference", s.path, s.raw, s.kept) for s in ref_series]
     t0 = _time.perf_counter()
     couplings, forces, comparisons = _couple_and_compare(
         job, parts, irfs, ref_series, n, files_read
@@ -493,7 +534,7 @@ def run_job(job: Job, *, progress: Progress | None = None, write: bool = True) -
     extra = {
         "bandwidth": info_bandwidth,
         "recipe": info_recipe,
-        "substructures": info_parts,
+        "substructures": {name: rec.as_dict() for name, rec in records.items()},
         "files_read": files_read,
         "timings_s": timings,
     }
@@ -513,6 +554,7 @@ def run_job(job: Job, *, progress: Progress | None = None, write: bool = True) -
         back_convolutions=MappingProxyType(bconv),
         info=info,
         band=band,
+        parts=MappingProxyType(records),
     )
     if not write:
         tick("done")
