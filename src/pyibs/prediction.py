@@ -319,7 +319,7 @@ def _with_others(out: Prediction, others: list[Prediction]) -> Prediction:
     """``out`` with the scores of the couplings under the other reference series' own
     impacts (their DOFs scored there, :attr:`Prediction.coupling_of`)."""
     scores, refs = dict(out.validation or {}), dict(out.references or {})
-    coupling_of = dict.fromkeys(scores, 0)
+    coupling_of = dict(out.coupling_of or {})
     for k, other in enumerate(others, start=1):
         scores.update(other.validation)
         refs.update(other.references)
@@ -480,9 +480,10 @@ def _reference_groups(p: Plan, reference, compare, load) -> list[tuple[object, d
     another series only (under that series' own first clean impact: coupled again with
     it, as a job couples once per reference series)."""
     series = (reference,) if isinstance(reference, ImpactTest) else tuple(reference)
-    loads = [val for val in load.values()]
+    loads = list(load.values())
     s = dataclasses.replace(p.settings, integrate=False)
     groups: dict[int, tuple[object, dict]] = {}
+    processed: dict[int, ImpactTest] = {}  # each series processed once, whatever it serves
     for dof, ref_dof in compare.items():
         found = [t for t in series if ref_dof in t.outputs]
         if not found:
@@ -502,7 +503,9 @@ def _reference_groups(p: Plan, reference, compare, load) -> list[tuple[object, d
                 f"{own.input!r}, not where the load's series is ({hammer!r}): give that "
                 "series as the load of a prediction of its own"
             )
-        test, _ = process_series(own, s)
+        if id(own) not in processed:
+            processed[id(own)] = process_series(own, s)[0]
+        test = processed[id(own)]
         key = 0 if main else 1 + next(k for k, t in enumerate(series) if t is own)
         groups.setdefault(key, (None if main else own, {}))[1][dof] = test.responses[
             0, test.outputs.index(ref_dof)

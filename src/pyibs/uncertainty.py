@@ -75,6 +75,7 @@ __all__ = [
     "finite_levels",
     "load_calibration",
     "order_statistic",
+    "peak_extremes",
     "peak_values",
     "prediction_peaks",
 ]
@@ -224,13 +225,19 @@ def prediction_peaks(
 
 def peak_values(y: np.ndarray, indices, kinds, tol: int) -> np.ndarray:
     """Per peak: the extreme of the same kind of ``y`` within ``±tol`` samples of it."""
+    return peak_extremes(y, indices, kinds, tol)[0]
+
+
+def peak_extremes(y: np.ndarray, indices, kinds, tol: int) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`peak_values` and the sample of each extreme (``kinds``: +1 maximum, −1
+    minimum, per peak index)."""
     y = np.asarray(y, float)
-    out = np.empty(len(indices))
+    vals, where = np.empty(len(indices)), np.empty(len(indices), int)
     for j, (i, kind) in enumerate(zip(indices, kinds, strict=True)):
         a, b = max(int(i) - tol, 0), min(int(i) + tol + 1, y.size)
-        seg = y[a:b] * kind
-        out[j] = y[a + int(np.argmax(seg))]
-    return out
+        k = a + int(np.argmax(y[a:b] * kind))
+        vals[j], where[j] = y[k], k
+    return vals, where
 
 
 # ------------------------------------------------------------------------------ bands

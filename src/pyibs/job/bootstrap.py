@@ -48,7 +48,7 @@ from .._resampling import (
     run_resamples,
 )
 from ..execution import SweepProgress
-from ..uncertainty import LEVEL
+from ..uncertainty import LEVEL, peak_extremes
 
 __all__ = ["BootstrapResult", "PeakInterval", "bootstrap", "resample_indices"]
 
@@ -230,17 +230,6 @@ def _peak_spec(c, dt: float) -> tuple[np.ndarray, np.ndarray, int]:
     return idx, kinds, int(np.floor(c.time_tolerance / dt + 1e-9))
 
 
-def _peak_values(y: np.ndarray, idx: np.ndarray, kinds: np.ndarray, tol: int):
-    """Per reference peak: the extreme of the same kind of ``y`` within ``±tol`` samples."""
-    vals, where = np.empty(idx.size), np.empty(idx.size)
-    for j, (i, kind) in enumerate(zip(idx, kinds, strict=True)):
-        a, b = max(i - tol, 0), min(i + tol + 1, y.size)
-        seg = y[a:b] * kind
-        k = int(np.argmax(seg))
-        vals[j], where[j] = y[a + k], a + k
-    return vals, where
-
-
 def bootstrap(
     job,
     n_resamples: int = RESAMPLES,
@@ -314,9 +303,9 @@ def _peak_intervals(c, res, draws, level) -> list[PeakInterval]:
     """The bands of one comparison's reference peaks over the stable resamples."""
     idx, kinds, tol = _peak_spec(c, res.dt)
     ref = np.asarray(c.reference)
-    est, _ = _peak_values(np.nan_to_num(c.prediction), idx, kinds, tol)
+    est, _ = peak_extremes(np.nan_to_num(c.prediction), idx, kinds, tol)
     found = [
-        _peak_values(np.nan_to_num(d.compared[c.coupling][c.dof]), idx, kinds, tol)
+        peak_extremes(np.nan_to_num(d.compared[c.coupling][c.dof]), idx, kinds, tol)
         for d in draws
         if d.stable
     ]
