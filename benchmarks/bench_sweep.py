@@ -94,8 +94,12 @@ def _identical(a, b) -> bool:
     for (ra, _, _), (rb, _, _) in zip(a, b, strict=True):
         for x, y in zip(ra, rb, strict=True):
             tx, ty = x.traces, y.traces
-            rec_x = {k: val for k, val in x.record().items() if not k.endswith("time_s")}
-            rec_y = {k: val for k, val in y.record().items() if not k.endswith("time_s")}
+            rec_x = {
+                k: val for k, val in x.study_record().as_dict().items() if not k.endswith("time_s")
+            }
+            rec_y = {
+                k: val for k, val in y.study_record().as_dict().items() if not k.endswith("time_s")
+            }
             if rec_x != rec_y:
                 return False
             for f in ("drive_ibs", "far_ibs", "interface_force"):

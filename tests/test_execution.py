@@ -236,7 +236,8 @@ def test_missing_dask_gives_the_install_hint(monkeypatch):
 
 
 def _study_records(result) -> list[dict]:
-    return [{k: v for k, v in r.items() if not k.endswith("time_s")} for r in result.records()]
+    recs = [r.as_dict() for r in result.records()]
+    return [{k: v for k, v in r.items() if not k.endswith("time_s")} for r in recs]
 
 
 @pytest.mark.slow

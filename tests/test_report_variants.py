@@ -4,17 +4,18 @@ import pytest
 
 from pyibs.study.variant_tables import acceptance, oracle, stability_confusion, variants_table
 from pyibs.study.variants import GROWTH_LIMIT
+from study_records import record, replaced
 
 
 def outcome(verdict_stable, growth, diverged):
     """A record as the study writes it: the guard's verdict, the growth, the outcome."""
     known = verdict_stable is not None
-    return {
-        "verdict_stable": verdict_stable,
-        "predicted_stable": bool(verdict_stable and growth <= GROWTH_LIMIT) if known else None,
-        "stability_growth": growth,
-        "diverged_at_s": 1e-3 if diverged else None,
-    }
+    return record(
+        verdict_stable=verdict_stable,
+        predicted_stable=bool(verdict_stable and growth <= GROWTH_LIMIT) if known else None,
+        stability_growth=growth,
+        diverged_at_s=1e-3 if diverged else None,
+    )
 
 
 def test_confusion_matrix_counts_constructed_outcomes():
@@ -28,16 +29,16 @@ def test_confusion_matrix_counts_constructed_outcomes():
         + [outcome(None, None, True)]  # no verdict: not counted
     )
     g = stability_confusion(recs, "growth")
-    assert (g["tp"], g["fn"], g["fp"], g["tn"], g["n"], g["no_verdict"]) == (5, 1, 2, 4, 12, 1)
-    assert g["tpr"] == pytest.approx(5 / 6) and g["tnr"] == pytest.approx(4 / 6)
+    assert (g.tp, g.fn, g.fp, g.tn, g.n, g.no_verdict) == (5, 1, 2, 4, 12, 1)
+    assert g.tpr == pytest.approx(5 / 6) and g.tnr == pytest.approx(4 / 6)
     v = stability_confusion(recs, "verdict")
-    assert (v["tp"], v["fn"], v["fp"], v["tn"]) == (3, 3, 1, 5)
-    assert v["tpr"] == pytest.approx(0.5) and v["tnr"] == pytest.approx(5 / 6)
+    assert (v.tp, v.fn, v.fp, v.tn) == (3, 3, 1, 5)
+    assert v.tpr == pytest.approx(0.5) and v.tnr == pytest.approx(5 / 6)
 
 
 def test_confusion_rates_are_none_without_cases_of_a_class():
     c = stability_confusion([outcome(True, 1.0, False)])
-    assert c["tpr"] is None and c["tnr"] == 1.0
+    assert c.tpr is None and c.tnr == 1.0
     with pytest.raises(ValueError, match="rule='guess'"):
         stability_confusion([], "guess")
 
@@ -47,14 +48,12 @@ def rec(variant, factor, peaks, *, bandwidth=None, outcome="peaks", quantity="ve
     extended = variant != "paper"
     if bandwidth is None:
         bandwidth = "auto" if extended else ("original" if factor == 1 else "downsample")
-    return {
-        "material": "aluminium", "tip": "steel", "quantity": quantity, "delay": delay,
-        "domain": "time", "n_avg_all": True, "bandwidth": bandwidth, "factor": factor,
-        "variant": variant, "extended": extended, "outcome": outcome, "peaks": peaks,
-        "peaks_15": peaks, "initial_peak_wrong": False, "error_rms": error,
-        "symbol": "✓" * peaks or "O", "predicted_stable": True, "verdict_stable": True,
-        "diverged_at_s": None,
-    }  # fmt: skip
+    return record(
+        quantity=quantity, delay=delay, bandwidth=bandwidth, factor=factor,
+        variant=variant, extended=extended, outcome=outcome, peaks=peaks, peaks_15=peaks,
+        error_rms=error, symbol="✓" * peaks or "O", predicted_stable=True,
+        verdict_stable=True,
+    )  # fmt: skip
 
 
 def grid():
@@ -75,7 +74,7 @@ def grid():
 
 def test_oracle_is_the_best_paper_factor_with_hindsight():
     best = oracle(grid(), "aluminium", "steel", "velocity", 1)
-    assert (best["factor"], best["peaks"]) == (2, 3)
+    assert (best.factor, best.peaks) == (2, 3)
     assert oracle(grid(), "aluminium", "steel", "velocity", 0) is None
 
 
@@ -96,9 +95,7 @@ def test_acceptance_lines_state_the_figures():
     # no single variant reaches 2 peaks in both cells; the best of each cell does
     assert "by one variant in one convention: none (target: at least one; NOT met)" in lines[2]
     assert "best extended variant of each cell: 2 of 2." in lines[3]
-    weak = [
-        r for r in grid() if not (r["variant"] == "auto+joint" and r["quantity"] == "velocity")
-    ]
+    weak = [r for r in grid() if not (r.variant == "auto+joint" and r.quantity == "velocity")]
     assert "short of it: aluminium steel velocity (best 1: auto+gcv" in acceptance(weak)[3]
     strong = [*grid(), rec("auto-stability", 1, 2),
               rec("auto-stability", 1, 3, quantity="acceleration")]  # fmt: skip
@@ -126,10 +123,12 @@ def test_acceptance_states_both_rules_and_the_caveat():
 
 
 def test_acceptance_says_which_criterion_set_the_automatic_factor():
-    recs = grid()
-    for r in recs:
-        if r["variant"] == "auto":  # velocity: the force rule asked for 4 (the largest)
-            r |= {"auto_min_factor_force": r["factor"] + 1, "auto_min_factor_noise": 1}
+    recs = [  # velocity: the force rule asked for 4 (the largest)
+        replaced(r, auto_min_factor_force=r.factor + 1, auto_min_factor_noise=1)
+        if r.variant == "auto"
+        else r
+        for r in grid()
+    ]
     why = [ln for ln in acceptance(recs) if ln.startswith("- why")]
     assert len(why) == 1
     assert "largest candidate factor in 1 of 2 choices" in why[0]
@@ -138,7 +137,7 @@ def test_acceptance_says_which_criterion_set_the_automatic_factor():
 
 
 def test_acceptance_totals_the_whole_grid_over_both_conventions():
-    both = grid() + [dict(r, delay=0) for r in grid()]
+    both = grid() + [replaced(r, delay=0) for r in grid()]
     lines = acceptance(both)
     whole = [ln for ln in lines if "the whole grid" in ln]
     assert len(whole) == 1

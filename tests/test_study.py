@@ -71,7 +71,7 @@ def test_bad_config_names_the_field(kwargs, match):
 def test_quick_study_records_are_complete_and_valid_json(quick, tmp_path):
     recs = quick.records()
     assert len(recs) == len(StudyConfig.quick().cases())
-    path = report.write_json(tmp_path / "r.json", {"cases": recs})
+    path = report.write_json(tmp_path / "r.json", {"cases": [r.as_dict() for r in recs]})
     loaded = json.loads(path.read_text())["cases"]
     assert len(loaded) == len(recs)
     for rec in loaded:
@@ -115,7 +115,7 @@ def test_study_is_deterministic_for_a_seed():
     a = run_paper_study(cfg, lab_config=LAB, seed=5).records()
     b = run_paper_study(cfg, lab_config=LAB, seed=5).records()
     keys = ("outcome", "peaks", "peaks_15", "error_rms", "h0_drive")
-    assert [[r[k] for k in keys] for r in a] == [[r[k] for k in keys] for r in b]
+    assert [[getattr(r, k) for k in keys] for r in a] == [[getattr(r, k) for k in keys] for r in b]
 
 
 def test_run_study_refuses_missing_experiments():
@@ -185,7 +185,9 @@ def test_quick_study_records_the_extended_variants(quick, tmp_path):
     from pyibs.study import variants as sv
 
     cfg = StudyConfig.quick()
-    path = report.write_json(tmp_path / "r.json", {"cases": quick.records()})
+    path = report.write_json(
+        tmp_path / "r.json", {"cases": [r.as_dict() for r in quick.records()]}
+    )
     loaded = json.loads(path.read_text())["cases"]
     ext = [r for r in loaded if r["extended"]]
     assert {r["variant"] for r in ext} == set(VARIANTS)
@@ -228,8 +230,8 @@ def test_onset_and_integrated_variants_act_on_accelerations_only(quick):
     recs = quick.records()
 
     def one(variant, quantity, delay):
-        (r,) = [r for r in recs if r["variant"] == variant and r["quantity"] == quantity
-                and r["delay"] == delay and r["material"] == "aluminium"]  # fmt: skip
+        (r,) = [r for r in recs if r.variant == variant and r.quantity == quantity
+                and r.delay == delay and r.material == "aluminium"]  # fmt: skip
         return r
 
     for d in (0, 1):
@@ -237,29 +239,29 @@ def test_onset_and_integrated_variants_act_on_accelerations_only(quick):
             base = one("auto-stability", q, d)
             for v in ("auto-stability+onset", "auto-stability+onset+integrated"):
                 r = one(v, q, d)
-                assert (r["peaks"], r["error_rms"], r["n_steps"]) == (
-                    base["peaks"], base["error_rms"], base["n_steps"])  # fmt: skip
+                assert (r.peaks, r.error_rms, r.n_steps) == (
+                    base.peaks, base.error_rms, base.n_steps)  # fmt: skip
         onset = one("auto-stability+onset", "acceleration", d)
         integ = one("auto-stability+onset+integrated", "acceleration", d)
         for r in (onset, integ):
-            window = round(StudyConfig.quick().windows["aluminium"] * r["fs"])
-            assert r["n_steps"] == window + round(ONSET_MARGIN * r["fs"])
-        if onset["factor"] == integ["factor"]:
-            assert integ["h0_drive"] != onset["h0_drive"]
+            window = round(StudyConfig.quick().windows["aluminium"] * r.fs)
+            assert r.n_steps == window + round(ONSET_MARGIN * r.fs)
+        if onset.factor == integ.factor:
+            assert integ.h0_drive != onset.h0_drive
 
 
 def test_auto_variant_equals_the_grid_case_at_its_factor(quick):
     """The automatic factor only picks a case; IRFs and coupling are the grid's."""
     recs = quick.records()
-    for r in [r for r in recs if r["variant"] in ("auto", "auto-stability")]:
-        bw = "original" if r["factor"] == 1 else "downsample"
+    for r in [r for r in recs if r.variant in ("auto", "auto-stability")]:
+        bw = "original" if r.factor == 1 else "downsample"
         same = ("material", "tip", "quantity", "delay")
-        grid = [g for g in recs if not g["extended"] and g["domain"] == "time"
-                and g["n_avg_all"] and g["bandwidth"] == bw and g["factor"] == r["factor"]
-                and all(g[k] == r[k] for k in same)]  # fmt: skip
+        grid = [g for g in recs if not g.extended and g.domain == "time"
+                and g.n_avg_all and g.bandwidth == bw and g.factor == r.factor
+                and all(getattr(g, k) == getattr(r, k) for k in same)]  # fmt: skip
         assert len(grid) == 1
         for key in ("peaks", "peaks_15", "outcome", "error_rms", "predicted_stable", "h0_drive"):
-            assert r[key] == grid[0][key], key
+            assert getattr(r, key) == getattr(grid[0], key), key
 
 
 def test_stability_first_takes_the_smallest_factor_predicted_stable(quick):
@@ -268,24 +270,24 @@ def test_stability_first_takes_the_smallest_factor_predicted_stable(quick):
     recs = quick.records()
     cfg = StudyConfig.quick()
     seen = 0
-    for r in [r for r in recs if r["variant"] == "auto-stability"]:
-        cand = (1, *cfg.factors[r["material"]])
-        admissible = [q for q in cand if r["auto_min_factor_noise"] <= q
-                      <= r["auto_max_factor_eigen"]] or [r["auto_max_factor_eigen"]]  # fmt: skip
-        tried = r["auto_factors_checked"]
-        assert tried == admissible[: len(tried)] and r["factor"] in admissible
+    for r in [r for r in recs if r.variant == "auto-stability"]:
+        cand = (1, *cfg.factors[r.material])
+        admissible = [q for q in cand if r.auto_min_factor_noise <= q
+                      <= r.auto_max_factor_eigen] or [r.auto_max_factor_eigen]  # fmt: skip
+        tried = list(r.auto_factors_checked)
+        assert tried == admissible[: len(tried)] and r.factor in admissible
 
         def grid_stable(q, r=r):
             bw = "original" if q == 1 else "downsample"
             same = ("material", "tip", "quantity", "delay")
-            (g,) = [g for g in recs if not g["extended"] and g["domain"] == "time"
-                    and g["n_avg_all"] and g["bandwidth"] == bw and g["factor"] == q
-                    and all(g[k] == r[k] for k in same)]  # fmt: skip
-            return g["predicted_stable"]
+            (g,) = [g for g in recs if not g.extended and g.domain == "time"
+                    and g.n_avg_all and g.bandwidth == bw and g.factor == q
+                    and all(getattr(g, k) == getattr(r, k) for k in same)]  # fmt: skip
+            return g.predicted_stable
 
         assert not any(grid_stable(q) for q in tried[:-1])
-        if grid_stable(r["factor"]):
-            assert tried[-1] == r["factor"]
+        if grid_stable(r.factor):
+            assert tried[-1] == r.factor
             seen += 1
         else:  # none admissible predicted stable: the least unstable (smallest growth)
             assert tried == admissible
@@ -293,13 +295,13 @@ def test_stability_first_takes_the_smallest_factor_predicted_stable(quick):
             def grid_growth(q, r=r):
                 bw = "original" if q == 1 else "downsample"
                 same = ("material", "tip", "quantity", "delay")
-                (g,) = [g for g in recs if not g["extended"] and g["domain"] == "time"
-                        and g["n_avg_all"] and g["bandwidth"] == bw and g["factor"] == q
-                        and all(g[k] == r[k] for k in same)]  # fmt: skip
-                return g["stability_growth"]
+                (g,) = [g for g in recs if not g.extended and g.domain == "time"
+                        and g.n_avg_all and g.bandwidth == bw and g.factor == q
+                        and all(getattr(g, k) == getattr(r, k) for k in same)]  # fmt: skip
+                return g.stability_growth
 
-            assert r["factor"] == min(admissible, key=grid_growth)
-            assert "least unstable" in r["auto_reason"]
+            assert r.factor == min(admissible, key=grid_growth)
+            assert "least unstable" in r.auto_reason
     assert seen > 0
 
 
@@ -309,17 +311,17 @@ def test_joint_follows_its_stated_rule(quick):
     from pyibs.study import variants as sv
 
     area = np.pi * LAB.diameter**2 / 4
-    for r in [r for r in quick.records() if r["variant"] == "auto+joint"]:
-        fs = r["fs"]
-        f_c = cutoff_frequency(fs * r["factor"], r["factor"])
-        k0 = r["joint_stiffness"] * sv.JOINT_STEP ** r["joint_steps"]
+    for r in [r for r in quick.records() if r.variant == "auto+joint"]:
+        fs = r.fs
+        f_c = cutoff_frequency(fs * r.factor, r.factor)
+        k0 = r.joint_stiffness * sv.JOINT_STEP**r.joint_steps
         # the stiffest joint: transmission corner JOINT_RATIO × the filter corner on the
         # trapezoidal frequency axis, for the rods' series impedance
-        mat = MATERIALS[r["material"]]
+        mat = MATERIALS[r.material]
         z_eq = mat.rho * area * mat.c / 2  # S1 and S2: the same impedance ρAc
         assert k0 == pytest.approx(sv.JOINT_RATIO * sv.warped(f_c, fs) * z_eq, rel=1e-3)
-        assert 0 <= r["joint_steps"] <= sv.JOINT_MAX_STEPS
-        assert r["joint_corner_hz"] < fs / 2
+        assert 0 <= r.joint_steps <= sv.JOINT_MAX_STEPS
+        assert r.joint_corner_hz < fs / 2
 
 
 def test_quick_report_has_the_variant_and_stability_tables(quick):
@@ -345,7 +347,7 @@ def test_quick_report_has_the_recipe_section_and_headline(quick):
 
     rows = sr.recipe_rows(quick)
     cfg = StudyConfig.quick()
-    assert [(r["material"], r["tip"], r["quantity"]) for r in rows] == [
+    assert [(r.material, r.tip, r.quantity) for r in rows] == [
         (m, t, q) for m, t in cfg.groups() for q in cfg.quantities
     ]
     text = report.report_markdown(quick, report.tables(quick.records()), [])
@@ -354,13 +356,13 @@ def test_quick_report_has_the_recipe_section_and_headline(quick):
     paper = sr.paper_records(quick.records())
     section = text[text.index("## Recipes: paper, recommended and the oracle") :]
     for r in rows:
-        p = paper[(r["material"], r["tip"], r["quantity"])]
-        cells = f"| {p['peaks']} of {p['n_reference_peaks']} ({p['symbol']}) | {r['peaks']} of "
-        assert f"| {r['material']} | {r['tip']} | {r['quantity']} {cells}" in section
-        assert sr.decisions_line(r["decisions"]) in section
+        p = paper[(r.material, r.tip, r.quantity)]
+        cells = f"| {p.peaks} of {p.n_reference_peaks} ({p.symbol}) | {r.peaks} of "
+        assert f"| {r.material} | {r.tip} | {r.quantity} {cells}" in section
+        assert sr.decisions_line(r.decisions) in section
     jsonschema = pytest.importorskip("jsonschema")  # results.json's meta.recipes
     schema = json.loads((Path(__file__).parents[1] / "docs" / "results.schema.json").read_text())
-    meta = {"schema_version": 1, "n_cases": 0, "recipes": rows}
+    meta = {"schema_version": 1, "n_cases": 0, "recipes": [r.as_dict() for r in rows]}
     data = json.loads(json.dumps({"meta": meta, "cases": []}))
     assert [e.message for e in jsonschema.Draft202012Validator(schema).iter_errors(data)] == []
     for name in (sr.PAPER_FILE, sr.HOLDOUT_FILE):  # as committed, said so when a placeholder
@@ -378,9 +380,9 @@ def test_recipe_rows_are_pyibs_predict_on_the_same_records(quick):
     from pyibs.study import recipes as sr
 
     exp = paper_experiment("aluminium", "steel", seed=3, config=LAB)
-    row = next(r for r in sr.recipe_rows(quick) if r["material"] == "aluminium")
-    ref = list(exp.series["S0"][row["quantity"]])
-    tests = {rod: list(exp.series[rod][row["quantity"]]) for rod in ("S1", "S2")}
+    row = next(r for r in sr.recipe_rows(quick) if r.material == "aluminium")
+    ref = list(exp.series["S0"][row.quantity])
+    tests = {rod: list(exp.series[rod][row.quantity]) for rod in ("S1", "S2")}
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         pred = pyibs.predict(
@@ -395,14 +397,14 @@ def test_recipe_rows_are_pyibs_predict_on_the_same_records(quick):
             mass=exp.rods["S0"].mass,
         )
     score = pred.validation["S1:1"]
-    assert (row["peaks"], row["n_reference_peaks"], row["symbol"]) == (
+    assert (row.peaks, row.n_reference_peaks, row.symbol) == (
         score.peaks,
         score.n_reference_peaks,
         score.symbol,
     )
-    assert row["error_rms"] == score.error_rms
-    assert row["decisions"] == [d.as_dict() for d in pred.decisions]
-    assert row["announced"] == pred.announced and row["diverged"] == pred.diverged
+    assert row.error_rms == score.error_rms
+    assert row.decisions == tuple(pred.decisions)
+    assert row.announced == pred.announced and row.diverged == pred.diverged
 
 
 def test_committed_recipe_tables_name_their_rules_and_warn_when_they_changed():

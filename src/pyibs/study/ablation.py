@@ -15,6 +15,7 @@ import re
 from collections.abc import Sequence
 from importlib import resources
 
+from .records import StudyRecord
 from .tables import paper_comparison
 
 __all__ = ["ABLATION_FILE", "ablation_section", "committed_ablation"]
@@ -46,7 +47,7 @@ def committed_package_file(name: str, tag: str) -> tuple[dict, str] | None:
     return json.loads(found.group(1)), text[found.end() :].strip()
 
 
-def ablation_section(records: Sequence[dict]) -> list[str]:
+def ablation_section(records: Sequence[StudyRecord]) -> list[str]:
     """The report's lines on which effects of the laboratory move which cells.
 
     The committed table with its date and commit, then this run's paper-comparison

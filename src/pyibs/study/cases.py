@@ -327,12 +327,8 @@ class CaseResult:
             **{k: _finite(v) for k, v in self.errors.items()},
             **{k: float(v) for k, v in self.timings.items()},
             **{k: v for k, v in core.items() if k != "n_avg"},
-            variant_fields=info,
+            **{k: tuple(v) if isinstance(v, list) else v for k, v in info.items()},
         )
-
-    def record(self) -> dict:
-        """The JSON record of ``results.json`` (:meth:`study_record` as a dict)."""
-        return self.study_record().as_dict()
 
 
 #: The keys of :attr:`CaseResult.info` every case has (the others are variant fields).
@@ -375,8 +371,9 @@ class StudyResult:
     diagnostics: Mapping[tuple[str, str], dict]
     meta: Mapping[str, object]
 
-    def records(self) -> list[dict]:
-        return [r.record() for r in self.results]
+    def records(self) -> list[StudyRecord]:
+        """The typed record of every case (``results.json``'s ``"cases"``), in order."""
+        return [r.study_record() for r in self.results]
 
     def find(self, **kw) -> list[CaseResult]:
         """Results whose case matches every given field (``n_avg`` as in the case); a

@@ -258,7 +258,7 @@ def stability(result) -> dict:
     """Growth of the reciprocal series (before coupling) against the observed outcome."""
     from .variants import GROWTH_LIMIT
 
-    recs = [r for r in result.records() if r.get("stability_growth") is not None]
+    recs = [r for r in result.records() if r.stability_growth is not None]
     if not recs:
         return {}
     fig, axes = plotting.grid(1, 1, width=7.0, height=2.8)
@@ -269,11 +269,11 @@ def stability(result) -> dict:
             sel = [
                 r
                 for r in recs
-                if (r["diverged_at_s"] is not None) == observed and bool(r.get("extended")) == ext
+                if (r.diverged_at_s is not None) == observed and bool(r.extended) == ext
             ]
             if not sel:
                 continue
-            g = np.array([r["stability_growth"] for r in sel])
+            g = np.array([r.stability_growth for r in sel])
             kind = "extended" if ext else "paper grid"
             y = row + 0.25 * rng.uniform(-1, 1, g.size)
             ax.scatter(g, y, s=10, marker=marker, alpha=0.6, label=f"{label}, {kind}")
@@ -291,7 +291,7 @@ def variants(result) -> dict:
     from .variant_tables import VARIANT_COLUMNS, variant_rows
 
     recs = result.records()
-    delays = sorted({r["delay"] for r in recs if r.get("extended")}, reverse=True)
+    delays = sorted({r.delay for r in recs if r.extended}, reverse=True)
     if not delays:
         return {}
     fig, axes = plotting.grid(len(delays), 1, width=9.0, height=2.8)
@@ -300,7 +300,7 @@ def variants(result) -> dict:
         x = np.arange(len(rows))
         width = 0.8 / len(VARIANT_COLUMNS)
         for j, (_, head) in enumerate(VARIANT_COLUMNS):
-            peaks = [0 if rs[j] is None else rs[j]["peaks"] for _, _, rs in rows]
+            peaks = [0 if rs[j] is None else rs[j].peaks for _, _, rs in rows]
             ax.bar(x + (j - (len(VARIANT_COLUMNS) - 1) / 2) * width, peaks, width, label=head)
         short = {"aluminium": "Al", "pom": "POM"}
         names = [

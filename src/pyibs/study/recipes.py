@@ -32,8 +32,10 @@ import numpy as np
 from .. import metrics
 from ..prediction import predict
 from ..prediction import rules_hash as _rules_hash
+from ..recipes import Decision
 from .ablation import committed_package_file
 from .cases import INTERFACE, mirror
+from .records import RecipeRow, StudyRecord
 
 __all__ = [
     "COMMITTED",
@@ -72,7 +74,7 @@ def _finite(x) -> float | None:
     return float(x) if x is not None and np.isfinite(x) else None
 
 
-def live_rows(experiment, group: tuple[str, str], config) -> list[dict]:
+def live_rows(experiment, group: tuple[str, str], config) -> list[RecipeRow]:
     """The recommended recipe's prediction for each quantity of one group of the study.
 
     Parameters
@@ -85,12 +87,9 @@ def live_rows(experiment, group: tuple[str, str], config) -> list[dict]:
 
     Returns
     -------
-    list of dict
-        Per quantity: ``material``, ``tip``, ``quantity``, the driving-point score
-        (``peaks``, ``n_reference_peaks``, ``symbol``, ``outcome``, ``error_rms``),
-        ``stable`` (the coupling ran to its end), ``diverged``, ``announced`` (the plan
-        said it is predicted to diverge), ``decisions`` (``Decision.as_dict``) and
-        ``seconds``.
+    list of RecipeRow
+        One per quantity: the driving-point score, whether the coupling ran to its end,
+        diverged or was announced to, the recipe's decisions and the seconds it took.
     """
     mat, tip = group
     rod0 = experiment.rods["S0"]
@@ -117,41 +116,40 @@ def live_rows(experiment, group: tuple[str, str], config) -> list[dict]:
             )
         score = pred.validation["S1:1"]
         rows.append(
-            {
-                "material": mat,
-                "tip": tip,
-                "quantity": q,
-                "recipe": "recommended",
-                "peaks": int(score.peaks),
-                "n_reference_peaks": int(score.n_reference_peaks),
-                "symbol": score.symbol,
-                "outcome": score.outcome,
-                "error_rms": _finite(score.error_rms),
-                "stable": bool(pred.coupled.stable),
-                "diverged": bool(pred.diverged),
-                "announced": bool(pred.announced),
-                "decisions": [d.as_dict() for d in pred.decisions],
-                "seconds": time.perf_counter() - t0,
-            }
+            RecipeRow(
+                material=mat,
+                tip=tip,
+                quantity=q,
+                recipe="recommended",
+                peaks=int(score.peaks),
+                n_reference_peaks=int(score.n_reference_peaks),
+                symbol=score.symbol,
+                outcome=score.outcome,
+                error_rms=_finite(score.error_rms),
+                stable=bool(pred.coupled.stable),
+                diverged=bool(pred.diverged),
+                announced=bool(pred.announced),
+                decisions=tuple(pred.decisions),
+                seconds=time.perf_counter() - t0,
+            )
         )
     return rows
 
 
-def recipe_rows(result) -> list[dict]:
+def recipe_rows(result) -> list[RecipeRow]:
     """The live rows of a study result (its groups' diagnostics; empty when the study
     ran on given experiments, :func:`pyibs.study.run_study`, or from an older store)."""
     groups = getattr(result, "diagnostics", {}) or {}
     return [row for diag in groups.values() for row in diag.get("recipes", ())]
 
 
-def paper_records(recs: Sequence[dict]) -> dict[tuple[str, str, str], dict]:
-    """The study's paper cases (time-domain IRFs, full bandwidth, delay 1, all impacts),
-    by (material, tip, quantity): the paper recipe's scores."""
+def paper_records(recs: Sequence[StudyRecord]) -> dict[tuple[str, str, str], StudyRecord]:
+    """The study's paper cases (:attr:`StudyRecord.paper_case`), by (material, tip,
+    quantity): the paper recipe's scores."""
     out = {}
     for r in recs:
-        plain = (r["domain"], r["bandwidth"], r["delay"]) == ("time", "original", 1)
-        if plain and not r.get("averaging") and not r.get("extended"):
-            out.setdefault((r["material"], r["tip"], r["quantity"]), r)
+        if r.paper_case:
+            out.setdefault((r.material, r.tip, r.quantity), r)
     return out
 
 
@@ -222,8 +220,8 @@ def headline(result, recs, paper, scored, names: Mapping[str, str]) -> list[str]
             "",
         ]
         for r in paper:
-            mat = names.get(r["material"], r["material"])
-            lines.append(f"- {mat}, {r['tip']} tip, {r['quantity']}: {scored(r)}")
+            mat = names.get(r.material, r.material)
+            lines.append(f"- {mat}, {r.tip} tip, {r.quantity}: {scored(r)}")
         return lines
     by_cell = paper_records(recs)
     lines = [
@@ -235,15 +233,15 @@ def headline(result, recs, paper, scored, names: Mapping[str, str]) -> list[str]
     ]
     n_rec = n_pap = 0
     for r in rows:
-        p = by_cell.get((r["material"], r["tip"], r["quantity"]))
-        said = "; predicted to diverge, and said so" if r["announced"] else ""
-        mat = names.get(r["material"], r["material"])
+        p = by_cell.get((r.material, r.tip, r.quantity))
+        said = "; predicted to diverge, and said so" if r.announced else ""
+        mat = names.get(r.material, r.material)
         lines.append(
-            f"- {mat}, {r['tip']} tip, {r['quantity']}: recommended {scored(r)}{said}; "
+            f"- {mat}, {r.tip} tip, {r.quantity}: recommended {scored(r)}{said}; "
             f"paper {'not run' if p is None else scored(p)}"
         )
-        n_rec += int(r["peaks"])
-        n_pap += 0 if p is None else int(p.get("peaks") or 0)
+        n_rec += int(r.peaks)
+        n_pap += 0 if p is None else int(p.peaks or 0)
     lines += [
         "",
         f"In all, {n_rec} correct driving-point peaks (±10 %) with the recommended recipe "
@@ -286,18 +284,18 @@ def _cell(peaks: int, n_peaks: int, symbol: str) -> str:
     return f"{peaks} of {n_peaks} ({symbol})"
 
 
-def _value(d: Mapping) -> str:
-    if d["setting"] == "record_length" and isinstance(d["value"], float):
-        return f"{d['value'] * 1e3:g} ms"
-    return str(d["value"])
+def _value(d: Decision) -> str:
+    if d.setting == "record_length" and isinstance(d.value, float):
+        return f"{d.value * 1e3:g} ms"
+    return str(d.value)
 
 
-def decisions_line(decisions: Sequence[Mapping]) -> str:
+def decisions_line(decisions: Sequence[Decision]) -> str:
     """The decisions in short: "record 50 ms; delay 0; alignment trigger; factor 1; ..."."""
-    return "; ".join(f"{_SHORT.get(d['setting'], d['setting'])} {_value(d)}" for d in decisions)
+    return "; ".join(f"{_SHORT.get(d.setting, d.setting)} {_value(d)}" for d in decisions)
 
 
-def recipes_section(result, recs: Sequence[dict]) -> list[str]:
+def recipes_section(result, recs: Sequence[StudyRecord]) -> list[str]:
     """The report's section: the live rows beside the study's paper cases, then the
     committed oracle comparison on the paper's experiments and the holdout summary."""
     rows = recipe_rows(result)
@@ -330,21 +328,21 @@ def recipes_section(result, recs: Sequence[dict]) -> list[str]:
         ]
         total = {"paper": 0, "recommended": 0}
         for r in rows:
-            p = paper.get((r["material"], r["tip"], r["quantity"]))
-            cell_p = "–" if p is None else _cell(p["peaks"], p["n_reference_peaks"], p["symbol"])
-            total["paper"] += 0 if p is None else p["peaks"]
-            total["recommended"] += r["peaks"]
-            flag = " — predicted to diverge, said so" if r["announced"] else ""
-            if r["diverged"] and not r["announced"]:
+            p = paper.get((r.material, r.tip, r.quantity))
+            cell_p = "–" if p is None else _cell(p.peaks, p.n_reference_peaks, p.symbol)
+            total["paper"] += 0 if p is None else p.peaks
+            total["recommended"] += r.peaks
+            flag = " — predicted to diverge, said so" if r.announced else ""
+            if r.diverged and not r.announced:
                 flag = " — diverged without a prediction saying so"
             parts.append(
-                f"| {r['material']} | {r['tip']} | {r['quantity']} | {cell_p} | "
-                f"{_cell(r['peaks'], r['n_reference_peaks'], r['symbol'])}{flag} | "
-                f"{decisions_line(r['decisions'])} |"
+                f"| {r.material} | {r.tip} | {r.quantity} | {cell_p} | "
+                f"{_cell(r.peaks, r.n_reference_peaks, r.symbol)}{flag} | "
+                f"{decisions_line(r.decisions)} |"
             )
-        seconds = sum(r["seconds"] for r in rows)
-        announced = sum(r["announced"] for r in rows)
-        silent = sum(r["diverged"] and not r["announced"] for r in rows)
+        seconds = sum(r.seconds for r in rows)
+        announced = sum(r.announced for r in rows)
+        silent = sum(r.diverged and not r.announced for r in rows)
         parts += [
             "",
             f"In all, {total['recommended']} correct peaks with the recommended recipe and "

@@ -1,19 +1,20 @@
-"""The typed record of one study case: the rows of ``results.json`` (``"cases"``).
+"""The typed records of a study: one per case (the rows of ``results.json``'s ``"cases"``)
+and one per coupling of the recommended recipe run beside it (``meta.recipes``).
 
-:class:`StudyRecord` names every field the study writes for every case; the fields only
-some variants write (the stability verdict, the automatic factor's reasons, the joint)
-travel in :attr:`StudyRecord.variant_fields`. ``docs/results.schema.json`` describes the
-same fields (``tests/test_one_pipeline.py`` checks that the two agree).
+:class:`StudyRecord` names every field the study writes for every case, and the fields
+only some variants write (the automatic factor's reasons, the joint) as optional ones
+that are None where the variant did not write them. Tables, figures and the report read
+these attributes; only the JSON writer calls :meth:`StudyRecord.as_dict`.
+``docs/results.schema.json`` describes the same fields (``tests/test_one_pipeline.py``
+checks that the two agree).
 """
 
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Mapping
-from dataclasses import dataclass, field
-from types import MappingProxyType
+from dataclasses import dataclass
 
-__all__ = ["STABILITY_FIELDS", "VARIANT_FIELDS", "StudyRecord"]
+__all__ = ["STABILITY_FIELDS", "VARIANT_FIELDS", "RecipeRow", "StudyRecord"]
 
 #: The verdict's fields, written after the variant fields (as the runner computes them).
 STABILITY_FIELDS = (
@@ -23,18 +24,19 @@ STABILITY_FIELDS = (
     "stability_growth",
     "stability_margin",
 )
-#: The fields only some variants write, and what they hold.
+#: The fields only some variants write, and what they hold, in the order
+#: ``results.json`` writes them (the joint's, then the automatic factor's).
 VARIANT_FIELDS = {
+    "joint_stiffness": "the joint's stiffness, N/m",
+    "joint_corner_hz": "the joint's corner, Hz",
+    "joint_steps": "times the stiffness was divided",
+    "joint_predicted_stable": "whether the coupling with the joint is predicted stable",
     "auto_reason": "the automatic factor's reason (pyibs.bandwidth.choose_factor)",
     "auto_min_factor_force": "its force-spectrum bound",
     "auto_min_factor_noise": "its noise-floor bound",
     "auto_max_factor_eigen": "its first-eigenfrequency bound",
     "auto_rule": "its rule (force or stability)",
     "auto_factors_checked": "the factors whose stability it checked",
-    "joint_stiffness": "the joint's stiffness, N/m",
-    "joint_corner_hz": "the joint's corner, Hz",
-    "joint_steps": "times the stiffness was divided",
-    "joint_predicted_stable": "whether the coupling with the joint is predicted stable",
 }
 
 
@@ -100,22 +102,71 @@ class StudyRecord:
     predicted_diverges_at_s: float | None
     stability_growth: float | None
     stability_margin: float | None
-    variant_fields: Mapping[str, object] = field(default_factory=dict)
-
-    def __post_init__(self):
-        unknown = set(self.variant_fields) - set(VARIANT_FIELDS)
-        if unknown:
-            raise ValueError(f"variant_fields has unknown keys {sorted(unknown)}")
-        object.__setattr__(self, "variant_fields", MappingProxyType(dict(self.variant_fields)))
+    # the variant fields (VARIANT_FIELDS): None where the case's variant wrote none
+    joint_stiffness: float | None = None
+    joint_corner_hz: float | None = None
+    joint_steps: int | None = None
+    joint_predicted_stable: bool | None = None
+    auto_reason: str | None = None
+    auto_min_factor_force: int | None = None
+    auto_min_factor_noise: int | None = None
+    auto_max_factor_eigen: int | None = None
+    auto_rule: str | None = None
+    auto_factors_checked: tuple[int, ...] | None = None
 
     @classmethod
     def core_fields(cls) -> tuple[str, ...]:
         """The fields every record has."""
-        return tuple(f.name for f in dataclasses.fields(cls) if f.name != "variant_fields")
+        return tuple(f.name for f in dataclasses.fields(cls) if f.name not in VARIANT_FIELDS)
+
+    @property
+    def paper_case(self) -> bool:
+        """Whether this is one of the paper's cases: time-domain IRFs, full bandwidth,
+        delay 1, all impacts averaged, on the paper's grid (not an extended case)."""
+        plain = (self.domain, self.bandwidth, self.delay) == ("time", "original", 1)
+        return plain and not self.averaging and not self.extended
 
     def as_dict(self) -> dict:
-        """The record as ``results.json`` writes it (variant fields after the core ones)."""
+        """The record as ``results.json`` writes it: the core fields, the variant fields
+        the case wrote, then the stability verdict's fields."""
         out = {n: getattr(self, n) for n in self.core_fields() if n not in STABILITY_FIELDS}
-        out.update(self.variant_fields)
+        for name in VARIANT_FIELDS:
+            value = getattr(self, name)
+            if value is not None:
+                out[name] = list(value) if isinstance(value, tuple) else value
         out.update({n: getattr(self, n) for n in STABILITY_FIELDS})
+        return out
+
+
+@dataclass(frozen=True)
+class RecipeRow:
+    """One coupling of the recommended recipe beside the study (``meta.recipes``): the
+    group and quantity, its driving-point score, whether the coupling ran to its end
+    (``stable``), diverged, or was announced to diverge by the plan, the recipe's
+    decisions (:class:`pyibs.recipes.Decision`) and the seconds it took."""
+
+    material: str
+    tip: str
+    quantity: str
+    recipe: str
+    peaks: int
+    n_reference_peaks: int
+    symbol: str
+    outcome: str
+    error_rms: float | None
+    stable: bool
+    diverged: bool
+    announced: bool
+    decisions: tuple
+    seconds: float
+
+    @property
+    def cell(self) -> tuple[str, str, str]:
+        """(material, tip, quantity)."""
+        return (self.material, self.tip, self.quantity)
+
+    def as_dict(self) -> dict:
+        """The row as ``results.json`` writes it (``decisions`` as ``Decision.as_dict``)."""
+        out = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+        out["decisions"] = [d.as_dict() for d in self.decisions]
         return out

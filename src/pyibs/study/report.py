@@ -20,6 +20,7 @@ from .._files import RESULTS_VERSION, atomic_write, write_json, write_text
 from ..signals import QUANTITIES
 from .ablation import ablation_section
 from .recipes import headline, recipe_rows, recipes_section, settings_note
+from .records import RecipeRow, StudyRecord
 from .tables import (
     QUANTITY_ROWS,
     Table,
@@ -85,31 +86,31 @@ def scoring_rules() -> str:
 
 
 # --------------------------------------------------------------------------- report
-def tables(records: Sequence[dict]) -> dict[str, Table]:
+def tables(records: Sequence[StudyRecord]) -> dict[str, Table]:
     """Every table of the report by name (empty tables are left out)."""
     out = {}
-    extended = [r for r in records if r.get("extended")]
-    records = [r for r in records if not r.get("extended")]  # the paper's grid
-    delays = sorted({r["delay"] for r in records}, reverse=True)
+    extended = [r for r in records if r.extended]
+    records = [r for r in records if not r.extended]  # the paper's grid
+    delays = sorted({r.delay for r in records}, reverse=True)
     for d in delays:
         out[f"full_delay{d}"] = full_bandwidth_table(records, d)
     for d in delays:
-        if any(r["bandwidth"] != "original" for r in records):
+        if any(r.bandwidth != "original" for r in records):
             out[f"reduced_delay{d}"] = reduced_bandwidth_table(records, d)
-    if any(r["averaging"] for r in records):
+    if any(r.averaging for r in records):
         out["averaging"] = averaging_table(records)
     if len(delays) > 1:
         out["delays"] = delay_table(records)
     if extended:
         every = records + extended
-        for d in sorted({r["delay"] for r in extended}, reverse=True):
+        for d in sorted({r.delay for r in extended}, reverse=True):
             out[f"variants_delay{d}"] = variants_table(every, d)
-    if any(r.get("predicted_stable") is not None for r in records + extended):
+    if any(r.predicted_stable is not None for r in records + extended):
         out["stability"] = stability_table(records + extended)
     return out
 
 
-def _explanation(records: Sequence[dict]) -> str:
+def _explanation(records: Sequence[StudyRecord]) -> str:
     """Why the conventions differ, with the laboratory's numbers."""
     lines = []
     for q in ("velocity", "acceleration", "displacement"):
@@ -121,11 +122,11 @@ def _explanation(records: Sequence[dict]) -> str:
         )
         if not d1 or not d0:
             continue
-        h1 = np.mean([r["h0_drive"] for r in d1])
-        h0 = np.mean([r["h0_drive"] for r in d0])
-        e1 = np.mean([r["error_rms"] for r in d1 if r["error_rms"] is not None] or [np.nan])
-        e0 = np.mean([r["error_rms"] for r in d0 if r["error_rms"] is not None] or [np.nan])
-        p1, p0 = sum(r["peaks"] for r in d1), sum(r["peaks"] for r in d0)
+        h1 = np.mean([r.h0_drive for r in d1])
+        h0 = np.mean([r.h0_drive for r in d0])
+        e1 = np.mean([r.error_rms for r in d1 if r.error_rms is not None] or [np.nan])
+        e0 = np.mean([r.error_rms for r in d0 if r.error_rms is not None] or [np.nan])
+        p1, p0 = sum(r.peaks for r in d1), sum(r.peaks for r in d0)
         lines.append(
             f"- {q} (full bandwidth, time domain): driving-point H[0], mean over material × tip, "
             f"{h1:.3g} (delay 1) vs {h0:.3g} (delay 0); mean relative RMS error of the "
@@ -134,11 +135,9 @@ def _explanation(records: Sequence[dict]) -> str:
     ahead = {1: [], 0: []}
     for q in QUANTITIES:
         t1 = sum(
-            r["peaks"]
-            for r in pick(records, quantity=q, delay=1)
-            if r["domain"] != "frequency-paper"
+            r.peaks for r in pick(records, quantity=q, delay=1) if r.domain != "frequency-paper"
         )
-        t0 = sum(r["peaks"] for r in pick(records, quantity=q, delay=0))
+        t0 = sum(r.peaks for r in pick(records, quantity=q, delay=0))
         if t1 != t0:
             ahead[1 if t1 > t0 else 0].append(f"{q} ({t1} vs {t0})")
     lines.append(
@@ -152,14 +151,14 @@ def _explanation(records: Sequence[dict]) -> str:
     return "\n".join(lines)
 
 
-def _findings(records: Sequence[dict]) -> str:
+def _findings(records: Sequence[StudyRecord]) -> str:
     """The paper's main qualitative findings, each checked on this run (yes / no + numbers)."""
     lines = []
-    for d in sorted({r["delay"] for r in records}, reverse=True):
+    for d in sorted({r.delay for r in records}, reverse=True):
         full = pick(records, bandwidth="original", n_avg_all=True, delay=d)
-        unst = [r for r in full if r["outcome"] == "unstable"]
-        pom_dv = [r for r in full if r["material"] == "pom" and r["quantity"] != "acceleration"]
-        pom_unst = [r for r in pom_dv if r["outcome"] == "unstable"]
+        unst = [r for r in full if r.outcome == "unstable"]
+        pom_dv = [r for r in full if r.material == "pom" and r.quantity != "acceleration"]
+        pom_unst = [r for r in pom_dv if r.outcome == "unstable"]
         lines.append(
             f"- delay {d}, full bandwidth: {len(unst)} of {len(full)} couplings unstable "
             f"(paper: many, POM displacement and velocity above all); POM d/v unstable in "
@@ -168,9 +167,7 @@ def _findings(records: Sequence[dict]) -> str:
         wins = ties = losses = 0
         for t in pick(full, domain="time"):
             for dom in ("frequency", "frequency-paper"):
-                f = first(
-                    full, material=t["material"], tip=t["tip"], quantity=t["quantity"], domain=dom
-                )
+                f = first(full, material=t.material, tip=t.tip, quantity=t.quantity, domain=dom)
                 if f is None:
                     continue
                 a, b = merit(t)[:4], merit(f)[:4]
@@ -184,9 +181,9 @@ def _findings(records: Sequence[dict]) -> str:
             for f in pick(full, domain="frequency"):
                 p = first(
                     full,
-                    material=f["material"],
-                    tip=f["tip"],
-                    quantity=f["quantity"],
+                    material=f.material,
+                    tip=f.tip,
+                    quantity=f.quantity,
                     domain="frequency-paper",
                 )
                 if p is not None:
@@ -201,11 +198,11 @@ def _findings(records: Sequence[dict]) -> str:
                 )
         reduced = pick(records, domain="time", n_avg_all=True, delay=d)
         goal = []
-        for m in dict.fromkeys(r["material"] for r in reduced):
+        for m in dict.fromkeys(r.material for r in reduced):
             for q, _ in QUANTITY_ROWS:
-                tips = {r["tip"] for r in reduced if r["material"] == m}
+                tips = {r.tip for r in reduced if r.material == m}
                 best = [best_reduced(reduced, m, t, q, d) for t in tips]
-                peaks = max((b["peaks"] for b in best if b is not None), default=None)
+                peaks = max((b.peaks for b in best if b is not None), default=None)
                 if peaks is not None:
                     goal.append((m, q, peaks))
         if goal:
@@ -227,7 +224,7 @@ def _ms(seconds: float) -> str:
     return f"{seconds * 1e3:g} ms"
 
 
-def _intro(result, recs: Sequence[dict]) -> str:
+def _intro(result, recs: Sequence[StudyRecord]) -> str:
     """The report's first paragraph, its lengths taken from the study's configuration."""
     meta, cfg = result.meta, result.config
     windows = " / ".join(
@@ -249,7 +246,7 @@ def _intro(result, recs: Sequence[dict]) -> str:
     )
 
 
-def _full_section(recs: Sequence[dict], tabs: dict[str, Table]) -> list[str]:
+def _full_section(recs: Sequence[StudyRecord], tabs: dict[str, Table]) -> list[str]:
     cmp_table, diffs = paper_comparison(recs)
     parts = ["## Full bandwidth", ""]
     for key in ("full_delay1", "full_delay0"):
@@ -279,7 +276,7 @@ def _full_section(recs: Sequence[dict], tabs: dict[str, Table]) -> list[str]:
     return [*parts, "### The paper's qualitative findings, checked", "", _findings(recs), ""]
 
 
-def _reduced_section(recs: Sequence[dict], tabs: dict[str, Table]) -> list[str]:
+def _reduced_section(recs: Sequence[StudyRecord], tabs: dict[str, Table]) -> list[str]:
     if "reduced_delay1" not in tabs:
         return []
     parts = ["## Reduced bandwidth", "", to_markdown(tabs["reduced_delay1"]), ""]
@@ -300,7 +297,7 @@ def _reduced_section(recs: Sequence[dict], tabs: dict[str, Table]) -> list[str]:
     return parts
 
 
-def _delay_section(recs: Sequence[dict], tabs: dict[str, Table]) -> list[str]:
+def _delay_section(recs: Sequence[StudyRecord], tabs: dict[str, Table]) -> list[str]:
     if "delays" not in tabs:
         return []
     return [
@@ -349,27 +346,27 @@ def peaks_in_words(peaks: int, n_peaks: int) -> str:
     return f"the first {peaks} of {n_peaks} reference peaks"
 
 
-def _scored(r: dict) -> str:
+def _scored(r: StudyRecord | RecipeRow) -> str:
     """A coupling's score in words: peaks, RMS error, stable or not."""
-    rms = r["error_rms"]
+    rms = r.error_rms
     err = "no RMS error"
     if rms is not None and np.isfinite(rms):
         err = f"RMS error {percent(rms)} of the measured RMS"
-    state = "stable" if r["stable"] else "diverged"
+    state = "stable" if r.stable else "diverged"
     return (
-        f"{peaks_in_words(r['peaks'], r['n_reference_peaks'])} predicted within "
+        f"{peaks_in_words(r.peaks, r.n_reference_peaks)} predicted within "
         f"{metrics.WITHIN} ({err}; {state})"
     )
 
 
-def _summary(result, recs: Sequence[dict]) -> list[str]:
+def _summary(result, recs: Sequence[StudyRecord]) -> list[str]:
     """The engineer's summary: what was predicted, how well, stable or not, the settings."""
     cfg = result.config
     paper = [
         r
         for r in recs
-        if r["domain"] == "time" and r["bandwidth"] == "original" and r["delay"] == 1
-        if not r.get("averaging")
+        if r.domain == "time" and r.bandwidth == "original" and r.delay == 1
+        if not r.averaging
     ]
     lines = [
         "## Summary",
@@ -382,10 +379,10 @@ def _summary(result, recs: Sequence[dict]) -> list[str]:
         "",
         *headline(result, recs, paper, _scored, _MATERIAL_NAMES),
     ]
-    unstable = [r for r in recs if not r["stable"]]
+    unstable = [r for r in recs if not r.stable]
     by_domain: dict[str, int] = {}
     for r in unstable:
-        by_domain[r["domain"]] = by_domain.get(r["domain"], 0) + 1
+        by_domain[r.domain] = by_domain.get(r.domain, 0) + 1
     domains = ", ".join(f"{n} {_DOMAIN_WORDS.get(d, d)}" for d, n in by_domain.items())
     lines += [
         "",
@@ -414,7 +411,7 @@ def _summary(result, recs: Sequence[dict]) -> list[str]:
 def report_markdown(result, tabs: dict[str, Table], figures: Sequence[str]) -> str:
     """The text of ``report.md``, generated from the study's records and configuration."""
     every = result.records()
-    recs = [r for r in every if not r.get("extended")]  # the paper's grid
+    recs = [r for r in every if not r.extended]  # the paper's grid
     parts = [
         "# pyibs demo: the paper's study on the virtual laboratory",
         "",
@@ -440,7 +437,7 @@ def report_markdown(result, tabs: dict[str, Table], figures: Sequence[str]) -> s
     return "\n".join(parts)
 
 
-def _beyond(every: Sequence[dict], tabs: dict[str, Table]) -> list[str]:
+def _beyond(every: Sequence[StudyRecord], tabs: dict[str, Table]) -> list[str]:
     """The section on the extended variants and the stability diagnostic."""
     keys = [k for k in ("variants_delay1", "variants_delay0", "stability") if k in tabs]
     if not keys:
@@ -513,8 +510,9 @@ def write_report(result, out_dir, *, figures: bool = True, workers: int = 1) -> 
     names = [n for n in written if n.endswith(".png")]
     meta = {"schema_version": RESULTS_VERSION, **result.meta}
     if recipe_rows(result):  # the recommended recipe's couplings and decisions
-        meta["recipes"] = recipe_rows(result)
-    written["results.json"] = write_json(out / "results.json", {"meta": meta, "cases": recs})
+        meta["recipes"] = [row.as_dict() for row in recipe_rows(result)]
+    cases = [r.as_dict() for r in recs]
+    written["results.json"] = write_json(out / "results.json", {"meta": meta, "cases": cases})
     written["report.md"] = write_text(out / "report.md", report_markdown(result, tabs, names))
     return written
 

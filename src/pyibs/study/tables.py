@@ -1,6 +1,7 @@
-"""The study's result tables (the paper's symbols), built from ``results.json`` records.
+"""The study's result tables (the paper's symbols), built from the study's records.
 
-Each builder takes the list of case records (:meth:`pyibs.study.StudyResult.records`)
+Each builder takes the list of case records (:class:`~pyibs.study.records.StudyRecord`,
+:meth:`pyibs.study.StudyResult.records`)
 and returns a :class:`Table`; :func:`to_markdown` renders one. The paper's own tables are
 kept here as data for the comparison (``tab:exp_results`` and ``tab:exp_results_MKII``
 of the paper).
@@ -77,35 +78,35 @@ PAPER_REDUCED = {
 RECORD_FIELDS = (*StudyRecord.core_fields(), *VARIANT_FIELDS)
 
 
-def pick(records: Iterable[dict], **kw) -> list[dict]:
+def pick(records: Iterable[StudyRecord], **kw) -> list[StudyRecord]:
     """The records whose fields equal every given ``field=value``; a keyword that is not
     one of :data:`RECORD_FIELDS` is a TypeError."""
     v.keywords("pick", kw, RECORD_FIELDS)
-    return [r for r in records if all(r.get(k) == x for k, x in kw.items())]
+    return [r for r in records if all(getattr(r, k) == x for k, x in kw.items())]
 
 
-def first(records, **kw) -> dict | None:
+def first(records, **kw) -> StudyRecord | None:
     """The first record :func:`pick` finds, or None."""
     v.keywords("first", kw, RECORD_FIELDS)
     found = pick(records, **kw)
     return found[0] if found else None
 
 
-def _cell(rec: dict | None) -> str:
-    return "–" if rec is None else rec["symbol"]
+def _cell(rec: StudyRecord | None) -> str:
+    return "–" if rec is None else rec.symbol
 
 
-def merit(rec: dict) -> tuple:
+def merit(rec: StudyRecord) -> tuple:
     """Order of merit: stable > coupling issue; more peaks; more ±15 % peaks; lower error."""
-    stable = rec["outcome"] not in ("unstable", "coupling")
-    err = rec["error_rms"] if rec["error_rms"] is not None else np.inf
-    return (stable, rec["peaks"], rec["peaks_15"], not rec["initial_peak_wrong"], -err)
+    stable = rec.outcome not in ("unstable", "coupling")
+    err = rec.error_rms if rec.error_rms is not None else np.inf
+    return (stable, rec.peaks, rec.peaks_15, not rec.initial_peak_wrong, -err)
 
 
 def material_tips(records):
     """The (material, tip) groups present in ``records``, in their order."""
-    mats = list(dict.fromkeys(r["material"] for r in records))
-    tips = list(dict.fromkeys(r["tip"] for r in records))
+    mats = list(dict.fromkeys(r.material for r in records))
+    tips = list(dict.fromkeys(r.tip for r in records))
     return [(m, t) for m in mats for t in tips if pick(records, material=m, tip=t)]
 
 
@@ -116,10 +117,10 @@ _LEGEND = (
 )
 
 
-def full_bandwidth_table(records: Sequence[dict], delay: int = 1) -> Table:
+def full_bandwidth_table(records: Sequence[StudyRecord], delay: int = 1) -> Table:
     """The paper's first table: full bandwidth, every IRF domain, per material × tip."""
     orig = pick(records, bandwidth="original", n_avg_all=True, delay=delay)
-    domains = list(dict.fromkeys(r["domain"] for r in orig))
+    domains = list(dict.fromkeys(r.domain for r in orig))
     cols = [(m, t, d) for m, t in material_tips(orig) for d in domains]
     header = ("", *[f"{m} {t} {DOMAIN_NAMES[d]}" for m, t, d in cols])
     rows = []
@@ -141,23 +142,24 @@ def full_bandwidth_table(records: Sequence[dict], delay: int = 1) -> Table:
     )
 
 
-def best_reduced(records: Sequence[dict], material: str, tip: str, quantity: str, delay: int):
+def best_reduced(
+    records: Sequence[StudyRecord], material: str, tip: str, quantity: str, delay: int
+):
     """The best reduced-bandwidth record (chosen with the reference: hindsight)."""
     cand = [
         r
         for r in records
-        if r["bandwidth"] != "original"
-        and (r["material"], r["tip"], r["quantity"], r["delay"])
-        == (material, tip, quantity, delay)
+        if r.bandwidth != "original"
+        and (r.material, r.tip, r.quantity, r.delay) == (material, tip, quantity, delay)
     ]
     return max(cand, key=merit) if cand else None
 
 
-def _short(rec: dict) -> str:
-    return {"downsample": "ds", "lowpass": "lp"}[rec["bandwidth"]] + f"×{rec['factor']}"
+def _short(rec: StudyRecord) -> str:
+    return {"downsample": "ds", "lowpass": "lp"}[rec.bandwidth] + f"×{rec.factor}"
 
 
-def reduced_bandwidth_table(records: Sequence[dict], delay: int = 1) -> Table:
+def reduced_bandwidth_table(records: Sequence[StudyRecord], delay: int = 1) -> Table:
     """The paper's second table: original vs best reduced bandwidth (time-domain IRFs)."""
     sel = pick(records, domain="time", n_avg_all=True, delay=delay)
     groups = material_tips(sel)
@@ -170,7 +172,7 @@ def reduced_bandwidth_table(records: Sequence[dict], delay: int = 1) -> Table:
         for m, t in groups:
             cells.append(_cell(first(sel, material=m, tip=t, quantity=q, bandwidth="original")))
             best = best_reduced(sel, m, t, q, delay)
-            cells.append("–" if best is None else f"{best['symbol']} ({_short(best)}){HINDSIGHT}")
+            cells.append("–" if best is None else f"{best.symbol} ({_short(best)}){HINDSIGHT}")
         rows.append((name, *cells))
     conv = "the paper's (delay 1)" if delay == 1 else "instantaneous (delay 0)"
     return Table(
@@ -185,20 +187,20 @@ def reduced_bandwidth_table(records: Sequence[dict], delay: int = 1) -> Table:
     )
 
 
-def averaging_table(records: Sequence[dict]) -> Table:
+def averaging_table(records: Sequence[StudyRecord]) -> Table:
     """The averaging study: symbol and driving-point RMS error per n_avg, tip, delay."""
-    sel = [r for r in records if r["averaging"]]
-    tips = list(dict.fromkeys(r["tip"] for r in sel))
-    delays = sorted({r["delay"] for r in sel}, reverse=True)
-    mats = list(dict.fromkeys(r["material"] for r in sel))
+    sel = [r for r in records if r.averaging]
+    tips = list(dict.fromkeys(r.tip for r in sel))
+    delays = sorted({r.delay for r in sel}, reverse=True)
+    mats = list(dict.fromkeys(r.material for r in sel))
     cols = [(m, t, d) for m in mats for t in tips for d in delays]
     header = ("n_avg", *[f"{m} {t} delay {d}" for m, t, d in cols])
     rows = []
-    for n in sorted({r["n_avg_requested"] for r in sel}):
+    for n in sorted({r.n_avg_requested for r in sel}):
         cells = []
         for m, t, d in cols:
             rec = first(sel, material=m, tip=t, delay=d, n_avg_requested=n)
-            cells.append("–" if rec is None else f"{rec['symbol']} ({_fmt(rec['error_rms'])})")
+            cells.append("–" if rec is None else f"{rec.symbol} ({_fmt(rec.error_rms)})")
         rows.append((str(n), *cells))
     return Table(
         "Averaging study (time-domain IRFs, original bandwidth)",
@@ -208,7 +210,7 @@ def averaging_table(records: Sequence[dict]) -> Table:
     )
 
 
-def delay_table(records: Sequence[dict]) -> Table:
+def delay_table(records: Sequence[StudyRecord]) -> Table:
     """Correct-peak totals per quantity for both conventions."""
     header = (
         "quantity",
@@ -230,10 +232,10 @@ def delay_table(records: Sequence[dict]) -> Table:
         f0 = pick(d0, domain="time", bandwidth="original", n_avg_all=True)
 
         def tot(rs, key="peaks"):
-            return sum(r[key] for r in rs)
+            return sum(getattr(r, key) for r in rs)
 
         def unst(rs):
-            return sum(r["outcome"] == "unstable" for r in rs)
+            return sum(r.outcome == "unstable" for r in rs)
 
         rows.append(
             (
@@ -259,7 +261,7 @@ def delay_table(records: Sequence[dict]) -> Table:
     )
 
 
-def unfiltered_table(records: Sequence[dict], delay: int = 1) -> Table:
+def unfiltered_table(records: Sequence[StudyRecord], delay: int = 1) -> Table:
     """Errors of the best reduced-bandwidth cases against the filtered and raw reference."""
     sel = pick(records, domain="time", n_avg_all=True, delay=delay)
     rows = []
@@ -273,10 +275,10 @@ def unfiltered_table(records: Sequence[dict], delay: int = 1) -> Table:
                 (
                     f"{m} {t}",
                     name,
-                    f"{best['symbol']} ({_short(best)})",
-                    _fmt(orig["error_rms"]),
-                    _fmt(best["error_rms"]),
-                    _fmt(best["error_rms_unfiltered"]),
+                    f"{best.symbol} ({_short(best)})",
+                    _fmt(orig.error_rms),
+                    _fmt(best.error_rms),
+                    _fmt(best.error_rms_unfiltered),
                 )
             )
     return Table(
@@ -298,7 +300,7 @@ def unfiltered_table(records: Sequence[dict], delay: int = 1) -> Table:
     )
 
 
-def paper_comparison(records: Sequence[dict]) -> tuple[Table, list[str]]:
+def paper_comparison(records: Sequence[StudyRecord]) -> tuple[Table, list[str]]:
     """Our full-bandwidth delay-1 symbols next to the paper's, and the disagreements."""
     rows, diffs = [], []
     for (m, t, d), paper in PAPER_FULL.items():
@@ -315,7 +317,7 @@ def paper_comparison(records: Sequence[dict]) -> tuple[Table, list[str]]:
             )
             if rec is None:
                 continue
-            ours = rec["symbol"]
+            ours = rec.symbol
             rows.append((f"{m} {t} {DOMAIN_NAMES[d]}", name, sym, ours))
             if ours != sym:
                 diffs.append(f"{m} {t} {DOMAIN_NAMES[d]} {q}: paper {sym}, pyibs lab {ours}")
@@ -327,7 +329,7 @@ def paper_comparison(records: Sequence[dict]) -> tuple[Table, list[str]]:
     return table, diffs
 
 
-def paper_reduced_comparison(records: Sequence[dict]) -> tuple[int, list[str]]:
+def paper_reduced_comparison(records: Sequence[StudyRecord]) -> tuple[int, list[str]]:
     """Cells of the paper's reduced-bandwidth column against ours (delay 1, best factor)."""
     sel = pick(records, domain="time", n_avg_all=True, delay=1)
     n, diffs = 0, []
@@ -337,10 +339,8 @@ def paper_reduced_comparison(records: Sequence[dict]) -> tuple[int, list[str]]:
             if best is None:
                 continue
             n += 1
-            if best["symbol"] != sym:
-                diffs.append(
-                    f"{m} {t} {q}: paper {sym}, pyibs lab {best['symbol']} ({_short(best)})"
-                )
+            if best.symbol != sym:
+                diffs.append(f"{m} {t} {q}: paper {sym}, pyibs lab {best.symbol} ({_short(best)})")
     return n, diffs
 
 

@@ -31,11 +31,14 @@ prediction rules are counted, both fixed before the study ran:
 
 from __future__ import annotations
 
+from collections import Counter
 from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import Literal
 
 from .. import metrics
 from ..bandwidth import FORCE_DROP_DB as FORCE_DROP
+from .records import StudyRecord
 from .tables import HINDSIGHT, HINDSIGHT_CAVEAT, QUANTITY_ROWS, Table, material_tips, merit, pick
 from .variants import GROWTH_LIMIT
 
@@ -87,7 +90,7 @@ EXTENDED = tuple(v for v, _ in VARIANT_COLUMNS[1:])
 Rule = Literal["verdict", "growth"]
 
 
-def oracle(records: Sequence[dict], material: str, tip: str, quantity: str, delay: int):
+def oracle(records: Sequence[StudyRecord], material: str, tip: str, quantity: str, delay: int):
     """The paper's method with hindsight: the best time-domain factor of ``(1, *factors)``.
 
     Among the paper-grid records (original bandwidth and downsampling, all impacts, rigid
@@ -105,7 +108,7 @@ def oracle(records: Sequence[dict], material: str, tip: str, quantity: str, dela
             domain="time",
             n_avg_all=True,
         )
-        if not r.get("extended") and r["bandwidth"] in ("original", "downsample")
+        if not r.extended and r.bandwidth in ("original", "downsample")
     ]
     return max(cand, key=merit) if cand else None
 
@@ -117,12 +120,12 @@ def _variant(records, m, t, q, d, variant):
     return found[0] if found else None
 
 
-def _factor_text(rec: dict) -> str:
-    return "orig." if rec["factor"] == 1 else f"ds×{rec['factor']}"
+def _factor_text(rec: StudyRecord) -> str:
+    return "orig." if rec.factor == 1 else f"ds×{rec.factor}"
 
 
-def _cell(rec: dict | None) -> str:
-    return "–" if rec is None else f"{rec['symbol']} ({_factor_text(rec)})"
+def _cell(rec: StudyRecord | None) -> str:
+    return "–" if rec is None else f"{rec.symbol} ({_factor_text(rec)})"
 
 
 def variant_rows(records, delay):
@@ -133,13 +136,13 @@ def variant_rows(records, delay):
                 yield f"{m} {t}", name, recs
 
 
-def variants_table(records: Sequence[dict], delay: int = 1) -> Table:
+def variants_table(records: Sequence[StudyRecord], delay: int = 1) -> Table:
     """Paper's method (oracle factor) vs auto vs auto + joint vs auto + GCV vs
     stability-first (alone, + joint), one delay."""
     rows, totals = [], [0] * len(VARIANT_COLUMNS)
     for group, name, recs in variant_rows(records, delay):
         rows.append((group, name, *[_cell(r) for r in recs]))
-        totals = [a + (0 if r is None else r["peaks"]) for a, r in zip(totals, recs, strict=True)]
+        totals = [a + (0 if r is None else r.peaks) for a, r in zip(totals, recs, strict=True)]
     rows.append(("total", "correct peaks", *[str(x) for x in totals]))
     conv = "the paper's (delay 1)" if delay == 1 else "instantaneous (delay 0)"
     return Table(
@@ -160,58 +163,73 @@ def variants_table(records: Sequence[dict], delay: int = 1) -> Table:
     )
 
 
-def _predicted_diverging(rec: dict, rule: Rule) -> bool:
-    return not rec["predicted_stable" if rule == "growth" else "verdict_stable"]
+def _predicted_diverging(rec: StudyRecord, rule: Rule) -> bool:
+    return not (rec.predicted_stable if rule == "growth" else rec.verdict_stable)
 
 
-def stability_confusion(records: Sequence[dict], rule: Rule = "growth") -> dict:
+@dataclass(frozen=True)
+class Confusion:
+    """The stability diagnostic against the observed divergence: ``tp`` (predicted and
+    observed diverging), ``fn``, ``fp``, ``tn``, and ``no_verdict`` (records without a
+    verdict, counted nowhere else)."""
+
+    tp: int = 0
+    fn: int = 0
+    fp: int = 0
+    tn: int = 0
+    no_verdict: int = 0
+
+    @property
+    def n(self) -> int:
+        return self.tp + self.fn + self.fp + self.tn
+
+    @property
+    def tpr(self) -> float | None:
+        """``tp / (tp + fn)``; None when no case diverged."""
+        return self.tp / (self.tp + self.fn) if self.tp + self.fn else None
+
+    @property
+    def tnr(self) -> float | None:
+        """``tn / (tn + fp)``; None when every case diverged."""
+        return self.tn / (self.tn + self.fp) if self.tn + self.fp else None
+
+
+def stability_confusion(records: Sequence[StudyRecord], rule: Rule = "growth") -> Confusion:
     """Confusion matrix of the stability diagnostic against the observed divergence.
 
     Parameters
     ----------
-    records : sequence of dict
+    records : sequence of StudyRecord
         Case records with ``predicted_stable`` (verdict and growth), ``verdict_stable``
         (the guard alone) and ``diverged_at_s``; records without a verdict
-        (``predicted_stable`` None) are counted in ``"no_verdict"`` only.
+        (``predicted_stable`` None) are counted in ``no_verdict`` only.
     rule : {"growth", "verdict"}
         Prediction rule (module docstring).
-
-    Returns
-    -------
-    dict
-        ``tp`` (predicted and observed diverging), ``fn``, ``fp``, ``tn``, ``n``,
-        ``no_verdict``, ``tpr = tp / (tp + fn)`` and ``tnr = tn / (tn + fp)`` (None when
-        their denominator is 0).
     """
     if rule not in ("growth", "verdict"):
         raise ValueError(f"rule={rule!r} must be one of ('growth', 'verdict')")
-    out = dict.fromkeys(("tp", "fn", "fp", "tn", "no_verdict"), 0)
+    counts = Counter()
     for rec in records:
-        if rec.get("predicted_stable") is None:
-            out["no_verdict"] += 1
+        if rec.predicted_stable is None:
+            counts["no_verdict"] += 1
             continue
-        observed = rec["diverged_at_s"] is not None
+        observed = rec.diverged_at_s is not None
         predicted = _predicted_diverging(rec, rule)
-        key = ("tp" if predicted else "fn") if observed else ("fp" if predicted else "tn")
-        out[key] += 1
-    out["n"] = out["tp"] + out["fn"] + out["fp"] + out["tn"]
-    pos, neg = out["tp"] + out["fn"], out["tn"] + out["fp"]
-    out["tpr"] = out["tp"] / pos if pos else None
-    out["tnr"] = out["tn"] / neg if neg else None
-    return out
+        counts[("tp" if predicted else "fn") if observed else ("fp" if predicted else "tn")] += 1
+    return Confusion(**counts)
 
 
 def _rate(x) -> str:
     return "–" if x is None else f"{x:.2f}"
 
 
-def stability_table(records: Sequence[dict]) -> Table:
+def stability_table(records: Sequence[StudyRecord]) -> Table:
     """The confusion matrix per rule, over every case and over the paper's grid alone."""
     rows = []
     subsets = (
         ("all cases", records),
-        ("paper grid", [r for r in records if not r.get("extended")]),
-        ("extended variants", [r for r in records if r.get("extended")]),
+        ("paper grid", [r for r in records if not r.extended]),
+        ("extended variants", [r for r in records if r.extended]),
     )
     for rule, label in (
         ("growth", f"check_stability(growth_limit={GROWTH_LIMIT:g})"),
@@ -225,13 +243,13 @@ def stability_table(records: Sequence[dict]) -> Table:
                 (
                     label,
                     name,
-                    str(c["n"]),
-                    str(c["tp"]),
-                    str(c["fn"]),
-                    str(c["fp"]),
-                    str(c["tn"]),
-                    _rate(c["tpr"]),
-                    _rate(c["tnr"]),
+                    str(c.n),
+                    str(c.tp),
+                    str(c.fn),
+                    str(c.fp),
+                    str(c.tn),
+                    _rate(c.tpr),
+                    _rate(c.tnr),
                 )
             )
     return Table(
@@ -247,29 +265,29 @@ def stability_table(records: Sequence[dict]) -> Table:
     )
 
 
-def acceptance(records: Sequence[dict]) -> list[str]:
+def acceptance(records: Sequence[StudyRecord]) -> list[str]:
     """The issue's acceptance figures on these records, one Markdown bullet each."""
     lines = []
     c = stability_confusion(records, "growth")
     cv = stability_confusion(records, "verdict")
-    met = all(x is not None and x >= 0.8 for x in (c["tpr"], c["tnr"]))
+    met = all(x is not None and x >= 0.8 for x in (c.tpr, c.tnr))
     lines.append(
-        f"- stability diagnostic over {c['n']} cases: TPR {_rate(c['tpr'])}, TNR "
-        f"{_rate(c['tnr'])} (verdict of check_stability(growth_limit={GROWTH_LIMIT:g})); "
-        f"the divergence guard alone: TPR {_rate(cv['tpr'])}, TNR {_rate(cv['tnr'])}. "
+        f"- stability diagnostic over {c.n} cases: TPR {_rate(c.tpr)}, TNR "
+        f"{_rate(c.tnr)} (verdict of check_stability(growth_limit={GROWTH_LIMIT:g})); "
+        f"the divergence guard alone: TPR {_rate(cv.tpr)}, TNR {_rate(cv.tnr)}. "
         "Target both ≥ 0.8: "
         f"{'met' if met else 'NOT met'}."
     )
-    delays = sorted({r["delay"] for r in records if r.get("extended")}, reverse=True)
+    delays = sorted({r.delay for r in records if r.extended}, reverse=True)
     columns = [v for v, _ in VARIANT_COLUMNS]
-    present = {r.get("variant") for r in records}
+    present = {r.variant for r in records}
     rules = [(columns.index(v), v, name) for v, name in RULES if v in present]
     grid = {j: [0, 0] for j, _, _ in rules}  # over both conventions: rule, oracle
     for d in delays:
         totals = dict.fromkeys(range(len(columns)), 0)
         for _, _, recs in variant_rows(records, d):
             for j, r in enumerate(recs):
-                totals[j] += 0 if r is None else r["peaks"]
+                totals[j] += 0 if r is None else r.peaks
         tot_o = totals[0]
         for j, v, name in rules:
             grid[j][0] += totals[j]
@@ -297,7 +315,7 @@ def _ratio_line(what: str, peaks: int, oracle_peaks: int, variant: str) -> str:
     )
 
 
-def _two_peaks(records: Sequence[dict], delays) -> list[str]:
+def _two_peaks(records: Sequence[StudyRecord], delays) -> list[str]:
     """The "≥ 2 correct peaks in every material × tip × quantity" item, read two ways:
     one variant in one convention for every cell (the issue's), and the best of all."""
     cells = [
@@ -316,19 +334,17 @@ def _two_peaks(records: Sequence[dict], delays) -> list[str]:
                 r = [
                     r
                     for r in pick(records, material=m, tip=t, quantity=q)
-                    if r.get("variant") == v and r["delay"] == d
+                    if r.variant == v and r.delay == d
                 ]
-                peaks.append(r[0]["peaks"] if r else 0)
+                peaks.append(r[0].peaks if r else 0)
             if min(peaks) >= 2:
                 whole.append(f"{v} (delay {d}; fewest {min(peaks)})")
     short = []
     for m, t, q in cells:
-        ext = [
-            r for r in pick(records, material=m, tip=t, quantity=q) if r.get("variant") in EXTENDED
-        ]
-        best = max(ext, key=lambda r: r["peaks"]) if ext else None
-        if best is None or best["peaks"] < 2:
-            got = "none" if best is None else f"{best['peaks']}: {best['variant']}"
+        ext = [r for r in pick(records, material=m, tip=t, quantity=q) if r.variant in EXTENDED]
+        best = max(ext, key=lambda r: r.peaks) if ext else None
+        if best is None or best.peaks < 2:
+            got = "none" if best is None else f"{best.peaks}: {best.variant}"
             short.append(f"{m} {t} {q} (best {got})")
     n = len(cells)
     return [
@@ -340,24 +356,20 @@ def _two_peaks(records: Sequence[dict], delays) -> list[str]:
     ]
 
 
-def _why_auto(records: Sequence[dict]) -> list[str]:
+def _why_auto(records: Sequence[StudyRecord]) -> list[str]:
     """Which criterion set the automatic factors, against the hindsight choices."""
-    auto = [r for r in records if r.get("variant") == "auto" and "auto_min_factor_force" in r]
+    auto = [r for r in records if r.variant == "auto" and r.auto_min_factor_force is not None]
     if not auto:
         return []
     top: dict[str, int] = {}  # the largest candidate per material
     for g in records:
-        top[g["material"]] = max(top.get(g["material"], 1), g["factor"])
-    forced = sum(r["auto_min_factor_force"] >= top[r["material"]] for r in auto)
-    at_top = sum(r["factor"] == top[r["material"]] for r in auto)
-    moved = sum(
-        r["factor"] != max(r["auto_min_factor_force"], r["auto_min_factor_noise"]) for r in auto
-    )
-    hind = [oracle(records, r["material"], r["tip"], r["quantity"], r["delay"]) for r in auto]
-    small = sum(h is not None and h["factor"] <= 3 for h in hind)
-    below = sum(
-        h is not None and h["factor"] < r["factor"] for h, r in zip(hind, auto, strict=True)
-    )
+        top[g.material] = max(top.get(g.material, 1), g.factor)
+    forced = sum(r.auto_min_factor_force >= top[r.material] for r in auto)
+    at_top = sum(r.factor == top[r.material] for r in auto)
+    moved = sum(r.factor != max(r.auto_min_factor_force, r.auto_min_factor_noise) for r in auto)
+    hind = [oracle(records, r.material, r.tip, r.quantity, r.delay) for r in auto]
+    small = sum(h is not None and h.factor <= 3 for h in hind)
+    below = sum(h is not None and h.factor < r.factor for h, r in zip(hind, auto, strict=True))
     return [
         f"- why: the force-spectrum criterion of `choose_factor` (the {FORCE_DROP:g} dB drop) "
         f"asked for the largest candidate factor in {forced} of {len(auto)} choices, and "
