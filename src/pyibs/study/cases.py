@@ -14,7 +14,7 @@ from .. import metrics
 from ..lab.config import WINDOWS
 from ..pipeline import IRF_DURATION
 from ..signals import QUANTITIES
-from .records import STABILITY_FIELDS, StudyRecord
+from .records import STABILITY_FIELDS, GroupDiagnostics, StudyRecord
 
 __all__ = ["Variant"]
 
@@ -360,15 +360,16 @@ def _finite(x) -> float | None:
 class StudyResult:
     """All case results, the per-group diagnostics the figures need, and timings.
 
-    ``diagnostics[(material, tip)]`` holds, for the S1 driving point: ``"irf_start"``
-    (first IRF samples per variant), ``"spectra"`` (time-domain IRF spectra and filter
-    corners), ``"backconv"`` (back-convolution traces and errors), ``"drift"`` (the
-    displacement gap at the interface when coupling in velocity or acceleration).
+    ``diagnostics[(material, tip)]`` is that group's
+    :class:`~pyibs.study.records.GroupDiagnostics`: for the S1 driving point, the
+    first IRF samples per variant, the time-domain IRF spectra with the filter corners,
+    the back-convolution traces and errors, the displacement gap at the interface when
+    coupling in velocity or acceleration, and the recommended recipe's couplings.
     """
 
     config: StudyConfig
     results: tuple[CaseResult, ...]
-    diagnostics: Mapping[tuple[str, str], dict]
+    diagnostics: Mapping[tuple[str, str], GroupDiagnostics]
     meta: Mapping[str, object]
 
     def records(self) -> list[StudyRecord]:

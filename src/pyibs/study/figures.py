@@ -139,17 +139,17 @@ def spectra(result) -> dict:
     """FFT of the S1 driving-point IRFs (time domain) with each factor's filter corner."""
     out = {}
     for (mat, tip), diag in result.diagnostics.items():
-        if not diag["spectra"]:
+        if not diag.spectra:
             continue
-        qs = list(diag["spectra"])
+        qs = list(diag.spectra)
         fig, axes = plotting.grid(1, len(qs), width=4.6, height=3.0)
         for ax, q in zip(axes[0], qs, strict=True):
-            s = diag["spectra"][q]
-            marks = {"f1 S0": diag["f1"]["S0"], "f1 S1": diag["f1"]["S1"]}
+            s = diag.spectra[q]
+            marks = {f"f1 {rod}": diag.f1[rod] for rod in ("S0", "S1")}
             plotting.irf_spectra(
-                s["freqs"],
-                {f"S1:1 {q}": s["spectrum"]},
-                s["cutoffs"],
+                s.freqs,
+                {f"S1:1 {q}": s.spectrum},
+                s.cutoffs,
                 ax=ax,
                 title=f"{q}",
                 marks=marks,
@@ -164,12 +164,12 @@ def irf_starts(result) -> dict:
     groups = list(result.diagnostics)
     if not groups:
         return {}
-    qs = list(next(iter(result.diagnostics.values()))["irf_start"])
+    qs = list(next(iter(result.diagnostics.values())).irf_start)
     fig, axes = plotting.grid(len(groups), len(qs), width=4.2, height=2.6)
     for row, g in zip(axes, groups, strict=True):
         for ax, q in zip(row, qs, strict=True):
             plotting.irf_start(
-                result.diagnostics[g]["irf_start"][q],
+                result.diagnostics[g].irf_start[q],
                 ax=ax,
                 title=f"{g[0]} {g[1]} {q}, S1:1",
                 ylabel=plotting.IRF_AXIS[q],
@@ -181,18 +181,18 @@ def irf_starts(result) -> dict:
 
 def back_convolutions(result) -> dict:
     """Back-convolution at the S1 driving point, first impact, time vs frequency IRF."""
-    groups = [g for g, d in result.diagnostics.items() if d["backconv"]]
+    groups = [g for g, d in result.diagnostics.items() if d.backconv]
     if not groups:
         return {}
-    qs = list(result.diagnostics[groups[0]]["backconv"])
+    qs = list(result.diagnostics[groups[0]].backconv)
     fig, axes = plotting.grid(len(groups), len(qs), width=4.2, height=2.6)
     for row, g in zip(axes, groups, strict=True):
         for ax, q in zip(row, qs, strict=True):
-            b = result.diagnostics[g]["backconv"][q]
-            pred = {f"{k} IRF (err {b['errors'][k]:.1%})": y for k, y in b["predicted"].items()}
+            b = result.diagnostics[g].backconv[q]
+            pred = {f"{k} IRF (err {b.errors[k]:.1%})": y for k, y in b.predicted.items()}
             plotting.back_convolution(
-                b["time"],
-                b["measured"],
+                b.time,
+                b.measured,
                 pred,
                 ax=ax,
                 title=f"{g[0]} {g[1]} {q}",
@@ -240,14 +240,14 @@ def costs(result) -> dict:
 
 def drifts(result) -> dict:
     """Interface displacement gap when coupling in velocity or acceleration."""
-    groups = [g for g, d in result.diagnostics.items() if d["drift"]]
+    groups = [g for g, d in result.diagnostics.items() if d.drift]
     if not groups:
         return {}
     n_cols = min(len(groups), 2)
     n_rows = -(-len(groups) // n_cols)
     fig, axes = plotting.grid(n_rows, n_cols, width=5.5, height=3.2)
     for ax, g in zip(axes.ravel(), groups, strict=False):
-        traces = {f"{q} {_CONV[d]}": tr for (q, d), tr in result.diagnostics[g]["drift"].items()}
+        traces = {f"{q} {_CONV[d]}": tr for (q, d), tr in result.diagnostics[g].drift.items()}
         plotting.gap_drift(traces, ax=ax, title=f"{g[0]} {g[1]}")
         ax.legend(fontsize=plotting.LEGEND_SIZE - 1)
     fig.suptitle("Displacement gap S1:2 − S2:1: λ of a v/a coupling through the d-IRFs")

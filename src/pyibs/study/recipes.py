@@ -140,7 +140,7 @@ def recipe_rows(result) -> list[RecipeRow]:
     """The live rows of a study result (its groups' diagnostics; empty when the study
     ran on given experiments, :func:`pyibs.study.run_study`, or from an older store)."""
     groups = getattr(result, "diagnostics", {}) or {}
-    return [row for diag in groups.values() for row in diag.get("recipes", ())]
+    return [row for diag in groups.values() for row in diag.recipes]
 
 
 def paper_records(recs: Sequence[StudyRecord]) -> dict[tuple[str, str, str], StudyRecord]:

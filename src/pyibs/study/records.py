@@ -12,9 +12,20 @@ checks that the two agree).
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Mapping
 from dataclasses import dataclass
 
-__all__ = ["STABILITY_FIELDS", "VARIANT_FIELDS", "RecipeRow", "StudyRecord"]
+import numpy as np
+
+__all__ = [
+    "STABILITY_FIELDS",
+    "VARIANT_FIELDS",
+    "BackConvolutionTrace",
+    "GroupDiagnostics",
+    "IrfSpectrum",
+    "RecipeRow",
+    "StudyRecord",
+]
 
 #: The verdict's fields, written after the variant fields (as the runner computes them).
 STABILITY_FIELDS = (
@@ -170,3 +181,41 @@ class RecipeRow:
         out = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
         out["decisions"] = [d.as_dict() for d in self.decisions]
         return out
+
+
+@dataclass(frozen=True, eq=False)
+class IrfSpectrum:
+    """Magnitude of the S1 driving-point IRF (time domain) over ``freqs`` (Hz), with each
+    downsampling factor's filter corner (``cutoffs``: factor → Hz)."""
+
+    freqs: np.ndarray
+    spectrum: np.ndarray
+    cutoffs: Mapping[int, float]
+
+
+@dataclass(frozen=True, eq=False)
+class BackConvolutionTrace:
+    """The S1 driving point's first impact: the measured response over ``time`` (s)
+    and each IRF domain's back-convolution (``predicted``) with its error."""
+
+    time: np.ndarray
+    measured: np.ndarray
+    predicted: Mapping[str, np.ndarray]
+    errors: Mapping[str, float]
+
+
+@dataclass(frozen=True, eq=False)
+class GroupDiagnostics:
+    """What the figures need of one (material, tip) group, computed where its IRFs and
+    records live: the rods' first eigenfrequencies (``f1``, Hz, by rod), the first IRF
+    samples per quantity and variant (``irf_start``), the IRF spectra and the
+    back-convolutions per quantity, the displacement gap per (quantity, delay) of a
+    velocity or acceleration coupling (``drift``: time, gap), and the recommended
+    recipe's couplings beside the study (``recipes``, empty when it was not run)."""
+
+    f1: Mapping[str, float]
+    irf_start: Mapping[str, Mapping[str, tuple[np.ndarray, np.ndarray]]]
+    spectra: Mapping[str, IrfSpectrum]
+    backconv: Mapping[str, BackConvolutionTrace]
+    drift: Mapping[tuple[str, int], tuple[np.ndarray, np.ndarray]]
+    recipes: tuple[RecipeRow, ...] = ()

@@ -7,6 +7,7 @@ entry points.
 
 from __future__ import annotations
 
+import dataclasses
 import time as _time
 
 import numpy as np
@@ -31,6 +32,7 @@ from .cases import (
     Traces,
     mirror,
 )
+from .records import BackConvolutionTrace, GroupDiagnostics, IrfSpectrum
 
 
 # --------------------------------------------------------------------------- runner
@@ -372,7 +374,8 @@ def lab_group(group, seed, lab_config, config, queue):
 
         results, diags = group_results(runner, group, config, report)
         # the recommended recipe on the same raw records (the report's recipe section)
-        diags["recipes"] = study_recipes.live_rows(exp, group, config)
+        rows = tuple(study_recipes.live_rows(exp, group, config))
+        diags = dataclasses.replace(diags, recipes=rows)
     return results, diags, lab_time
 
 
@@ -391,13 +394,12 @@ def group_task(inputs, group, seed):
 N_START = 6
 
 
-def diagnostics(runner: Runner, group, results) -> dict:
+def diagnostics(runner: Runner, group, results) -> GroupDiagnostics:
     """Figure data of one group, computed where its IRFs and records live."""
     mat, tip = group
     cfg = runner.config
-    out: dict = {"irf_start": {}, "spectra": {}, "backconv": {}, "drift": {}}
+    irf_start, spectra, backconv, drift = {}, {}, {}, {}
     rod0 = runner.experiments[group].rods
-    out["f1"] = {name: float(r.f1) for name, r in rod0.items()}
     variants = [
         (dom, d) for dom in cfg.domains for d in cfg.delays if dom != "frequency-paper" or d == 1
     ]
@@ -406,19 +408,25 @@ def diagnostics(runner: Runner, group, results) -> dict:
         for dom, d in variants:
             h = runner.irf(Case(mat, tip, q, dom, delay=d), "S1")
             start[f"{dom} delay {d}"] = (h.time[:N_START], h.entry("S1:1", "S1:1")[:N_START])
-        out["irf_start"][q] = start
+        irf_start[q] = start
         if "time" in cfg.domains:
-            out["spectra"][q] = _spectra(runner, mat, tip, q)
-            out["backconv"][q] = _backconv(runner, mat, tip, q)
+            spectra[q] = _spectra(runner, mat, tip, q)
+            backconv[q] = _backconv(runner, mat, tip, q)
     for r in results:
         c = r.case
         plain = (c.domain, c.bandwidth, c.n_avg) == ("time", "original", None)
         if plain and c.quantity != "displacement" and "displacement" in cfg.quantities:
-            out["drift"][(c.quantity, c.delay)] = _drift(runner, r)
-    return out
+            drift[(c.quantity, c.delay)] = _drift(runner, r)
+    return GroupDiagnostics(
+        f1={name: float(r.f1) for name, r in rod0.items()},
+        irf_start=irf_start,
+        spectra=spectra,
+        backconv=backconv,
+        drift=drift,
+    )
 
 
-def _spectra(runner, mat, tip, q) -> dict:
+def _spectra(runner, mat, tip, q) -> IrfSpectrum:
     h = runner.irf(Case(mat, tip, q, "time", delay=1), "S1").entry("S1:1", "S1:1")
     dt = runner.irf(Case(mat, tip, q, "time", delay=1), "S1").dt
     n_fft = 1 << int(np.ceil(np.log2(max(h.size, 2))))
@@ -426,14 +434,14 @@ def _spectra(runner, mat, tip, q) -> dict:
     freqs = np.fft.rfftfreq(n_fft, dt)
     keep = max(1, freqs.size // 2048)  # at most ~2k points for the figure
     factors = runner.config.factors.get(mat, ())
-    return {
-        "freqs": freqs[::keep],
-        "spectrum": np.abs(spec[::keep]),
-        "cutoffs": {int(f): cutoff_frequency(1.0 / dt, f) for f in factors},
-    }
+    return IrfSpectrum(
+        freqs=freqs[::keep],
+        spectrum=np.abs(spec[::keep]),
+        cutoffs={int(f): cutoff_frequency(1.0 / dt, f) for f in factors},
+    )
 
 
-def _backconv(runner, mat, tip, q) -> dict:
+def _backconv(runner, mat, tip, q) -> BackConvolutionTrace:
     """Back-convolution of the S1 driving point, series 0, first impact."""
     test = runner.processed(mat, tip, "S1", q, 0, "time", "original", 1)
     n = min(round(runner.config.windows[mat] * 2 / test.dt), test.n_samples)
@@ -444,12 +452,12 @@ def _backconv(runner, mat, tip, q) -> dict:
         traces[dom] = bc.predicted[0, 0]
         errors[dom] = float(bc.summary["S1:1"])
     m = min(t.size for t in traces.values())
-    return {
-        "time": np.arange(m) * test.dt,
-        "measured": test.responses[0, test.outputs.index("S1:1"), :m],
-        "predicted": {k: t[:m] for k, t in traces.items()},
-        "errors": errors,
-    }
+    return BackConvolutionTrace(
+        time=np.arange(m) * test.dt,
+        measured=test.responses[0, test.outputs.index("S1:1"), :m],
+        predicted={k: t[:m] for k, t in traces.items()},
+        errors=errors,
+    )
 
 
 def _drift(runner, r: CaseResult) -> tuple[np.ndarray, np.ndarray]:
