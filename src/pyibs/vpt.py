@@ -536,32 +536,33 @@ def consistency(
     """
     n_fft = irf.n_samples if n_fft is None else v.positive_int("n_fft", n_fft)
     freqs = np.fft.rfftfreq(n_fft, irf.dt)
-    out = {k: {} for k in ("s", "i", "st", "it", "sf", "if")}
+    sensor, sensor_time, sensor_freq = {}, {}, {}
+    impact, impact_time, impact_freq = {}, {}, {}
     if vpt.sensor_groups:
         h = irf.select(outputs=vpt.channels).data
         filt = np.einsum("oq,qin->oin", vpt.sensor_modes @ vpt.displacement, h)
         spec_h, spec_f = np.fft.rfft(h, n_fft), np.fft.rfft(filt, n_fft)
         for name, idx in vpt.sensor_groups.items():
-            out["s"][name] = float(_ratio(_norms(filt[idx], (0, 1, 2)), _norms(h[idx], (0, 1, 2))))
-            out["st"][name] = _ratio(_norms(filt[idx], (0, 1)), _norms(h[idx], (0, 1)))
-            out["sf"][name] = _ratio(_norms(spec_f[idx], (0, 1)), _norms(spec_h[idx], (0, 1)))
+            sensor[name] = float(_ratio(_norms(filt[idx], (0, 1, 2)), _norms(h[idx], (0, 1, 2))))
+            sensor_time[name] = _ratio(_norms(filt[idx], (0, 1)), _norms(h[idx], (0, 1)))
+            sensor_freq[name] = _ratio(_norms(spec_f[idx], (0, 1)), _norms(spec_h[idx], (0, 1)))
     if vpt.impact_groups:
         h = irf.select(inputs=vpt.impacts).data
         filt = np.einsum("oin,ij->ojn", h, vpt.force @ vpt.impact_modes.T)
         spec_h, spec_f = np.fft.rfft(h, n_fft), np.fft.rfft(filt, n_fft)
         for name, idx in vpt.impact_groups.items():
             num, den = filt[:, idx], h[:, idx]
-            out["i"][name] = float(_ratio(_norms(num, (0, 1, 2)), _norms(den, (0, 1, 2))))
-            out["it"][name] = _ratio(_norms(num, (0, 1)), _norms(den, (0, 1)))
-            out["if"][name] = _ratio(
+            impact[name] = float(_ratio(_norms(num, (0, 1, 2)), _norms(den, (0, 1, 2))))
+            impact_time[name] = _ratio(_norms(num, (0, 1)), _norms(den, (0, 1)))
+            impact_freq[name] = _ratio(
                 _norms(spec_f[:, idx], (0, 1)), _norms(spec_h[:, idx], (0, 1))
             )
     return Consistency(
-        sensor=out["s"],
-        impact=out["i"],
-        sensor_time=out["st"],
-        impact_time=out["it"],
-        sensor_frequency=out["sf"],
-        impact_frequency=out["if"],
+        sensor=sensor,
+        impact=impact,
+        sensor_time=sensor_time,
+        impact_time=impact_time,
+        sensor_frequency=sensor_freq,
+        impact_frequency=impact_freq,
         frequencies=freqs,
     )

@@ -177,7 +177,9 @@ def primal_assembly(models: Sequence[FEModel], interface: Sequence[tuple]) -> FE
     for m in models:
         obs[r : r + len(m.labels), c : c + m.n_coords] = m.observe
         r, c = r + len(m.labels), c + m.n_coords
-    block = {k: _block_diag([getattr(m, k) for m in models], n_total) for k in ("M", "C", "K")}
+    M = _block_diag([m.M for m in models], n_total)
+    C = _block_diag([m.C for m in models], n_total)
+    K = _block_diag([m.K for m in models], n_total)
 
     def coord(lab):
         if lab is None:
@@ -195,14 +197,13 @@ def primal_assembly(models: Sequence[FEModel], interface: Sequence[tuple]) -> FE
         ia, ib = coord(a), coord(b)
         if _both(joint) and joint.arrangement == "series":
             im = next(inner)
-            _element(block["K"], ia, im, joint.stiffness)
-            _element(block["C"], im, ib, joint.damping)
+            _element(K, ia, im, joint.stiffness)
+            _element(C, im, ib, joint.damping)
         else:
-            _element(block["K"], ia, ib, joint.stiffness or 0.0)
-            _element(block["C"], ia, ib, joint.damping or 0.0)
+            _element(K, ia, ib, joint.stiffness or 0.0)
+            _element(C, ia, ib, joint.damping or 0.0)
     L = _localisation(n_total, [(coord(a), coord(b)) for a, b in rigid])
-    mats = {k: L.T @ block[k] @ L for k in block}
-    return FEModel(mats["M"], mats["C"], mats["K"], tuple(labels), obs @ L)
+    return FEModel(L.T @ M @ L, L.T @ C @ L, L.T @ K @ L, tuple(labels), obs @ L)
 
 
 def _both(joint) -> bool:

@@ -33,11 +33,27 @@ from ..signals import ImpulseResponse
 
 __all__ = [
     "ContactCaseResult",
+    "ContactSettings",
     "append_contact_section",
     "contact_figure",
     "run_contact_case",
     "write_contact_section",
 ]
+
+
+@dataclass(frozen=True)
+class ContactSettings:
+    """What a contact case was run with: the laboratory seed, the striker's speed (m/s),
+    the contact's clearance (m) and penalty stiffness (N/m), the IRFs' convention, the
+    steps and the striker's length (m)."""
+
+    seed: int
+    v0: float
+    gap: float
+    stiffness: float
+    delay: int
+    n_steps: int
+    striker_length: float
 
 
 @dataclass(frozen=True, eq=False)
@@ -60,8 +76,8 @@ class ContactCaseResult:
         First contact in s.
     separation_time, separation_time_reference : float
         First separation in s (NaN if the parts never separate in the window).
-    settings : dict
-        Seed, v0, gap, stiffness, delay, steps.
+    settings : ContactSettings
+        Seed, v0, gap, stiffness, delay, steps, striker length.
     """
 
     time: np.ndarray
@@ -77,7 +93,7 @@ class ContactCaseResult:
     contact_time_reference: float
     separation_time: float
     separation_time_reference: float
-    settings: dict
+    settings: ContactSettings
 
 
 def _events(force: np.ndarray, dt: float) -> tuple[float, float, float, float]:
@@ -202,7 +218,7 @@ def run_contact_case(
         contact_time_reference=ev_ref[2],
         separation_time=ev[3],
         separation_time_reference=ev_ref[3],
-        settings=dict(
+        settings=ContactSettings(
             seed=seed,
             v0=v0,
             gap=gap,
@@ -220,7 +236,7 @@ def contact_force_plot(result: ContactCaseResult, *, ax=None):
     from ..plotting import axes_or_new
 
     ax = axes_or_new(ax)
-    d = result.settings["delay"]
+    d = result.settings.delay
     dt = result.time[1] - result.time[0]
     t = (result.time + d * dt) * 1e3
     ax.plot(t, result.force_reference, color="0.3", lw=2.0, label="numerical reference")
@@ -290,10 +306,10 @@ def write_contact_section(
         [
             "## Hybrid coupling: a numerical rod striking the measured S1",
             "",
-            f"The measured aluminium rod S1 (virtual laboratory, seed {s['seed']}, velocity "
-            f"IRFs estimated in delay {s['delay']}) is struck at end 1 by a numerical "
-            f"{s['striker_length'] * 1e3:.0f} mm rod arriving at {s['v0']} m/s through a "
-            f"penalty contact ({s['stiffness']:.3g} N/m, clearance {s['gap'] * 1e6:.0f} µm). "
+            f"The measured aluminium rod S1 (virtual laboratory, seed {s.seed}, velocity "
+            f"IRFs estimated in delay {s.delay}) is struck at end 1 by a numerical "
+            f"{s.striker_length * 1e3:.0f} mm rod arriving at {s.v0} m/s through a "
+            f"penalty contact ({s.stiffness:.3g} N/m, clearance {s.gap * 1e6:.0f} µm). "
             "Reference: both rods as FE bars, the same contact, non-linear Newmark.",
             "",
             "| | hybrid IBS | numerical reference | deviation |",

@@ -139,8 +139,7 @@ def live_rows(experiment, group: tuple[str, str], config) -> list[RecipeRow]:
 def recipe_rows(result) -> list[RecipeRow]:
     """The live rows of a study result (its groups' diagnostics; empty when the study
     ran on given experiments, :func:`pyibs.study.run_study`, or from an older store)."""
-    groups = getattr(result, "diagnostics", {}) or {}
-    return [row for diag in groups.values() for row in diag.recipes]
+    return [row for diag in result.diagnostics.values() for row in diag.recipes]
 
 
 def paper_records(recs: Sequence[StudyRecord]) -> dict[tuple[str, str, str], StudyRecord]:
@@ -326,12 +325,12 @@ def recipes_section(result, recs: Sequence[StudyRecord]) -> list[str]:
             "| material | tip | quantity | paper | recommended | recommended's decisions |",
             "|---|---|---|---|---|---|",
         ]
-        total = {"paper": 0, "recommended": 0}
+        total_paper = total_recommended = 0
         for r in rows:
             p = paper.get((r.material, r.tip, r.quantity))
             cell_p = "–" if p is None else _cell(p.peaks, p.n_reference_peaks, p.symbol)
-            total["paper"] += 0 if p is None else p.peaks
-            total["recommended"] += r.peaks
+            total_paper += 0 if p is None else p.peaks
+            total_recommended += r.peaks
             flag = " — predicted to diverge, said so" if r.announced else ""
             if r.diverged and not r.announced:
                 flag = " — diverged without a prediction saying so"
@@ -345,8 +344,8 @@ def recipes_section(result, recs: Sequence[StudyRecord]) -> list[str]:
         silent = sum(r.diverged and not r.announced for r in rows)
         parts += [
             "",
-            f"In all, {total['recommended']} correct peaks with the recommended recipe and "
-            f"{total['paper']} with the paper's over {len(rows)} couplings; the recommended "
+            f"In all, {total_recommended} correct peaks with the recommended recipe and "
+            f"{total_paper} with the paper's over {len(rows)} couplings; the recommended "
             f"recipe said of {announced} that it is predicted to diverge, and "
             f"{silent} diverged without it saying so. Each decision's reason is in "
             f"`results.json` (`meta.recipes`); the rows took {seconds:.1f} s.",
