@@ -128,9 +128,9 @@ def bootstrap_case(client, n: int) -> tuple[list[tuple], str]:
                 )
             )
             first = first or boot
-            wall = boot.info["wall_time_s"]
-            rows.append((name, boot.info["workers"], n, f"{wall:.2f}", f"{wall / n * 1e3:.1f}",
-                         f"{boot.info['task_wall_s']:.2f}", f"{boot.info['task_cpu_s']:.2f}",
+            wall = boot.info.wall_time
+            rows.append((name, boot.info.workers, n, f"{wall:.2f}", f"{wall / n * 1e3:.1f}",
+                         f"{boot.info.task_wall:.2f}", f"{boot.info.task_cpu:.2f}",
                          f"{boot.diverged_fraction:.1%}", same))  # fmt: skip
         from pyibs.job.bootstrap_report import peak_table
         from pyibs.study.tables import to_markdown

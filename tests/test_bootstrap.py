@@ -102,7 +102,7 @@ def test_process_pool_gives_the_same_bands(job):
     full = run_job(job, write=False)
     serial = pb.bootstrap(job, 6, seed=2, result=full)
     pool = pb.bootstrap(job, 6, seed=2, result=full, jobs=2)
-    assert pool.info["executor"] == "processes"
+    assert pool.info.executor == "processes"
     for dof in serial.samples:
         assert np.array_equal(serial.samples[dof], pool.samples[dof])
 
@@ -152,7 +152,7 @@ def test_store_resumes_a_bootstrap(job, tmp_path):
     full = run_job(job, write=False)
     first = pb.bootstrap(job, 4, seed=1, result=full, store=tmp_path)
     again = pb.bootstrap(job, 6, seed=1, result=full, store=tmp_path)
-    assert first.info["n_cached"] == 0 and again.info["n_cached"] == 4
+    assert first.info.n_cached == 0 and again.info.n_cached == 4
     dof = job.load.dof
     assert np.array_equal(again.samples[dof][:4], first.samples[dof])
 

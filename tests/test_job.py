@@ -9,6 +9,7 @@ import pytest
 
 import pyibs.job as pj
 from pyibs import io as pio
+from pyibs.job.records import BandwidthRecord
 from pyibs.job.steps import where
 from pyibs.lab import LabConfig, paper_experiment
 from pyibs.lab.export import export_experiment
@@ -170,12 +171,7 @@ def test_auto_bandwidth_is_chosen_from_the_substructures(exported, tmp_path):
     chosen = plan(raw, pairs, symmetry=sym, duration=job.coupling.duration)
     expected = chosen.settings.factor
     reason = next(str(d) for d in chosen.decisions if d.setting == "factor")
-    assert res.info["bandwidth"] == {
-        "mode": "downsample",
-        "factor": expected,
-        "chosen": True,
-        "reason": reason,
-    }
+    assert res.bandwidth == BandwidthRecord("downsample", expected, True, reason)
     assert res.job.bandwidth.factor == expected
     assert all(h.fs == pytest.approx(raw["S1"][0].fs / expected) for h in res.irfs.values())
 
@@ -302,7 +298,7 @@ def test_integrated_accelerations_in_a_job(tmp_path):
     text_i = text.replace("[irf]\n", "[irf]\nintegrate = true\n")
     job = pj.load_job(_write(tmp_path, text_i, "integrated.toml"))
     res = pj.run_job(job, write=False)
-    assert res.info["integrated"] and res.coupled.quantity == "acceleration"
+    assert res.facts.integrated and res.coupled.quantity == "acceleration"
     assert all(h.quantity == "velocity" for h in res.irfs.values())
     # the same steps by hand
     parts = []
@@ -332,3 +328,28 @@ def test_integrated_accelerations_in_a_job(tmp_path):
     bad = text_i.replace('quantity = "acceleration"', 'quantity = "velocity"')
     with pytest.raises(ValueError, match=r"irf\.integrate = true needs"):
         pj.load_job(_write(tmp_path, bad, "bad.toml"))
+
+
+def test_run_records_give_the_results_json_entries():
+    """The typed records of a run (pyibs.job.records) are the ``meta`` entries of
+    results.json: a recipe without a plan keeps the short entry, one with a plan the full
+    one, in results.json's key order; a decision a stated key
+    overruled says so, in the entry and in its report line."""
+    from pyibs.job.records import DecisionRecord, FileRecord, RecipeRecord, Timings
+    from pyibs.recipes import Decision
+
+    short = RecipeRecord("paper", True, "")
+    assert list(short.as_dict()) == ["name", "decisions", "calibrated", "differs"]
+    kept = DecisionRecord(Decision("delay", np.int64(0), "a direct term"), "job.delay = 1")
+    full = RecipeRecord("recommended", False, "x", (kept,), ("bandwidth.factor",))
+    entry = full.as_dict()
+    assert list(entry)[:4] == ["name", "calibrated", "differs", "decisions"]
+    assert entry["decisions"] == [
+        {"setting": "delay", "value": 0, "reason": "a direct term", "applied": False,
+         "kept": "job.delay = 1"}
+    ]  # fmt: skip
+    assert type(entry["decisions"][0]["value"]) is int and not kept.applied
+    assert str(kept) == "delay 0: a direct term (not applied: the job states job.delay = 1)"
+    f = FileRecord("S1", "a.npz", "S1:1", ("S1:1", "S1:2"), "velocity", 3, 100, 1e3, 3)
+    assert f.channels == 3 and "impact_used" not in f.as_dict()
+    assert list(Timings(1.0, 2.0, 3.0).as_dict()) == ["identify", "couple", "band"]

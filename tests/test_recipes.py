@@ -54,8 +54,7 @@ def test_paper_job_reproduces_130e2ce(tmp_path, roundoff):
     # 130e2ce scored 2 peaks at both DOFs: a count that holds on any machine only while
     # every comparison behind it is farther from its threshold than the round-off
     assert [c.score.peaks for c in result.comparisons] == [2, 2]
-    rec = result.info["recipe"]
-    assert {k: rec[k] for k in ("name", "decisions")} == {"name": "paper", "decisions": []}
+    assert (result.recipe.name, result.recipe.decisions) == ("paper", ())
     old = np.load(AT_130E2CE)
     irf_bound = 0.0
     for name, h in sorted(result.irfs.items()):
@@ -112,7 +111,7 @@ def test_paper_is_one_settings_object_and_whole_records_are_said(tmp_path):
     assert pipeline_settings(job.preprocess, job.bandwidth, job.irf, job.delay) == Settings()
     assert job.preprocess.record_length == Settings().record_length == 0.05
     result = run_job(job, write=False)
-    assert result.info["recipe"]["calibrated"]  # the calibrated paper predictions' settings
+    assert result.recipe.calibrated  # the calibrated paper predictions' settings
     (tmp_path / "w").mkdir()
     whole = load_job(write_files(tmp_path / "w", "paper", whole=True))
     assert whole.preprocess.record_length is None
@@ -137,13 +136,13 @@ def test_the_job_couples_the_plans_parts_without_identifying_again(tmp_path, mon
     calls = []
     monkeypatch.setattr(jr, "identify", lambda *a, **k: calls.append(k) or identify(*a, **k))
     result = run_job(load_job(write_files(tmp_path)), write=False)
-    assert calls == [] and result.info["recipe"]["name"] == "recommended"
+    assert calls == [] and result.recipe.name == "recommended"
     (tmp_path / "stated").mkdir()
     path = write_files(tmp_path / "stated")
     path.write_text(path.read_text() + "\n[preprocess]\nwindow_padding = 5\n")
     again = run_job(load_job(path), write=False)
     assert len(calls) == 2  # one per substructure: the plan's settings are not the job's
-    assert again.info["recipe"]["name"] == "recommended"
+    assert again.recipe.name == "recommended"
 
 
 def test_stated_keys_win_over_the_recipe(tmp_path):
@@ -154,8 +153,8 @@ def test_stated_keys_win_over_the_recipe(tmp_path):
     path.write_text(text)
     result = run_job(load_job(path), write=False)
     assert result.job.delay == 0
-    assert "job.delay" in result.info["recipe"]["stated_in_file"]
-    assert "job.delay" not in result.info["recipe"]["applied"]
+    assert "job.delay" in result.recipe.stated_in_file
+    assert "job.delay" not in result.recipe.applied
 
 
 def test_factor_auto_is_the_recommended_rule(tmp_path):
@@ -163,11 +162,11 @@ def test_factor_auto_is_the_recommended_rule(tmp_path):
     text = path.read_text() + '\n[bandwidth]\nmode = "downsample"\nfactor = "auto"\n'
     path.write_text(text)
     result = run_job(load_job(path), write=False)
-    rec = result.info["recipe"]
-    assert rec["applied"] == ["bandwidth.factor"]  # paper: nothing else changes
-    chosen = next(d for d in rec["decisions"] if d["setting"] == "factor")
-    assert result.info["bandwidth"]["factor"] == chosen["value"]
-    assert result.info["bandwidth"]["chosen"]
+    rec = result.recipe
+    assert rec.applied == ("bandwidth.factor",)  # paper: nothing else changes
+    chosen = next(d.decision for d in rec.decisions if d.decision.setting == "factor")
+    assert result.bandwidth.factor == chosen.value
+    assert result.bandwidth.chosen
 
 
 def _rods(periods=(("S1", 20), ("S2", 40)), flip=()):

@@ -228,8 +228,8 @@ def test_a_job_reports_the_calibrated_band(ran):
     unc = data["uncertainty"]
     assert unc["method"] == "conformal" and unc["dof"] == "S1:1" and unc["level"] == 0.9
     assert 1 <= len(unc["peaks"]) <= u.N_PEAKS
-    recipe = result.info["recipe"]["name"]
-    assert result.info["recipe"]["calibrated"] and unc["recipe"] == recipe == "paper"
+    recipe = result.recipe.name
+    assert result.recipe.calibrated and unc["recipe"] == recipe == "paper"
     expected = u.calibrated_band(result.coupled, "S1:1", recipe=recipe, level=0.9)
     for p, b in zip(unc["peaks"], expected.peaks, strict=True):
         assert _num(p["lower"], -1) == b.lower <= p["value"] == b.value <= _num(p["upper"])
@@ -270,7 +270,7 @@ def test_a_job_processed_otherwise_than_its_recipe_gets_no_calibrated_band(expor
     job = _job(exported, tmp_path, text)
     job = dataclasses.replace(job, bandwidth=pj.Bandwidth("downsample", 2))
     result = pj.run_job(job, write=False)
-    assert result.band is None and result.info["recipe"]["calibrated"] is False
+    assert result.band is None and result.recipe.calibrated is False
     rec = job_records(result)["uncertainty"]
     assert rec["peaks"] == []
     assert "bandwidth.mode = 'downsample' (the recipe's: 'original')" in rec["note"]
@@ -318,8 +318,8 @@ def test_a_recommended_export_runs_the_recipe_and_gets_its_band(lab, tmp_path):
     assert 'recipe = "recommended"' in text
     assert "\ndelay =" not in text and "[bandwidth]" not in text
     result = pj.run_job(_job(folder, tmp_path), write=False)
-    rec = result.info["recipe"]
-    assert rec["name"] == "recommended" and rec["calibrated"] and rec["applied"]
+    rec = result.recipe
+    assert rec.name == "recommended" and rec.calibrated and rec.applied
     assert result.band is not None and result.band.info["recipe"] == "recommended"
     with pytest.raises(ValueError, match="recipe='magic' must be 'paper' or 'recommended'"):
         export_experiment(lab, tmp_path / "x", format="native", recipe="magic")

@@ -108,7 +108,7 @@ def _run(args) -> int:
         f"{'stable' if res.stable else f'diverged at step {res.n_valid}'}"
         f"{', shifted' if res.shifted else ''}",
     )
-    recipe_flags.say_job_decisions(args, result.info.get("recipe") or {})
+    recipe_flags.say_job_decisions(args, result.recipe)
     for c in result.comparisons:
         s = c.score
         _say(

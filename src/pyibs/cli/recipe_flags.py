@@ -112,12 +112,12 @@ def say_decisions(args, decided) -> None:
         say(args, line)
 
 
-def say_job_decisions(args, rec: dict) -> None:
-    """``pyibs run``: the job's recipe decisions, one line each (a decision the job file
+def say_job_decisions(args, rec) -> None:
+    """``pyibs run``: the job's recipe decisions (a
+    :class:`~pyibs.job.records.RecipeRecord`), one line each (a decision the job file
     overrules says so)."""
-    for d in rec.get("decisions", []):
-        kept = f" (not applied: the job states {d['kept']})" if d.get("applied") is False else ""
-        say(args, f"  recipe {rec['name']}: {d['setting']} {d['value']}: {d['reason']}{kept}")
+    for d in rec.decisions:
+        say(args, f"  recipe {rec.name}: {d}")
 
 
 def not_applied(args, setting: str, value) -> str:

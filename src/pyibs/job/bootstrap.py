@@ -50,7 +50,7 @@ from .._resampling import (
 from ..execution import SweepProgress
 from ..uncertainty import LEVEL, peak_extremes
 
-__all__ = ["BootstrapResult", "PeakInterval", "bootstrap", "resample_indices"]
+__all__ = ["BootstrapInfo", "BootstrapResult", "PeakInterval", "bootstrap", "resample_indices"]
 
 
 # --------------------------------------------------------------------- containers
@@ -95,6 +95,35 @@ class PeakInterval:
     estimate_matched: bool
 
 
+@dataclass(frozen=True)
+class BootstrapInfo:
+    """How the resamples of :func:`bootstrap` ran: the executor and its workers, the wall
+    time (s), the resamples read from a store, the resamples' own wall and CPU times (s,
+    those computed), whether the couplings were shifted, and the IRF samples per
+    substructure. ``info`` of ``bootstrap.json`` (:meth:`as_dict`)."""
+
+    executor: str
+    workers: int
+    wall_time: float
+    n_cached: int
+    task_wall: float
+    task_cpu: float
+    shift: bool
+    irf_samples: Mapping[str, int]
+
+    def as_dict(self) -> dict:
+        return {
+            "executor": self.executor,
+            "workers": self.workers,
+            "wall_time_s": self.wall_time,
+            "n_cached": self.n_cached,
+            "task_wall_s": self.task_wall,
+            "task_cpu_s": self.task_cpu,
+            "shift": self.shift,
+            "irf_samples": dict(self.irf_samples),
+        }
+
+
 @dataclass(frozen=True, eq=False)
 class BootstrapResult:
     """Bands and intervals of :func:`bootstrap` (arrays on the coupling's time base).
@@ -120,7 +149,7 @@ class BootstrapResult:
         Resamples whose coupling diverged; resamples whose estimation or coupling raised.
     errors : tuple of str
         Last line of each failure.
-    info : dict
+    info : BootstrapInfo
         Executor, workers, wall time, resamples read from a store.
     """
 
@@ -140,7 +169,7 @@ class BootstrapResult:
     n_diverged: int
     n_failed: int
     errors: tuple[str, ...]
-    info: Mapping[str, object]
+    info: BootstrapInfo
 
     @property
     def diverged_fraction(self) -> float:
@@ -336,20 +365,20 @@ def _peak_intervals(c, res, draws, level) -> list[PeakInterval]:
     ]
 
 
-def _sweep_info(sweep, res, inp) -> dict:
+def _sweep_info(sweep, res, inp) -> BootstrapInfo:
     """How the resamples ran: executor, workers, times, shift and IRF lengths."""
-    return {
-        "executor": sweep.executor,
-        "workers": sweep.workers,
-        "wall_time_s": sweep.wall_time,
-        "n_cached": sweep.n_cached,
-        "task_wall_s": sum(o.seconds for o in sweep.outcomes if not o.cached),
-        "task_cpu_s": sum(o.cpu_seconds for o in sweep.outcomes if not o.cached),
-        "shift": bool(res.shifted),
-        "irf_samples": {
-            name: s.n_samples for name, s in zip(inp.names, inp.settings, strict=True)
-        },
-    }
+    return BootstrapInfo(
+        executor=sweep.executor,
+        workers=sweep.workers,
+        wall_time=sweep.wall_time,
+        n_cached=sweep.n_cached,
+        task_wall=sum(o.seconds for o in sweep.outcomes if not o.cached),
+        task_cpu=sum(o.cpu_seconds for o in sweep.outcomes if not o.cached),
+        shift=bool(res.shifted),
+        irf_samples=MappingProxyType(
+            {name: s.n_samples for name, s in zip(inp.names, inp.settings, strict=True)}
+        ),
+    )
 
 
 def _summarise(full, inp, got, n_resamples, seed, level) -> BootstrapResult:

@@ -121,8 +121,8 @@ def report_section(boot, figure_name: str | None = FIGURE) -> str:
         f"{boot.n_resamples} resamples of the impacts (with replacement, per substructure "
         f"and series; seed {boot.seed}); {boot.n_stable} stable, {boot.n_diverged} diverged "
         f"({boot.diverged_fraction:.1%}), {boot.n_failed} failed. Bands: {boot.level:.0%} "
-        f"percentile bands of the stable resamples; {boot.info['executor']} executor, "
-        f"{boot.info['workers']} worker(s), {boot.info['wall_time_s']:.3g} s.",
+        f"percentile bands of the stable resamples; {boot.info.executor} executor, "
+        f"{boot.info.workers} worker(s), {boot.info.wall_time:.3g} s.",
         "",
     ]
     rows = tuple(
@@ -165,7 +165,7 @@ def records(boot) -> dict:
         "n_failed": boot.n_failed,
         "diverged_fraction": boot.diverged_fraction,
         "errors": list(boot.errors),
-        "info": dict(boot.info),
+        "info": boot.info.as_dict(),
         "time_s": boot.time.tolist(),
         "bands": {
             dof: {

@@ -14,8 +14,9 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 from ..pipeline import DECIDED, Settings, bandwidth_mode
-from ..recipes import Plan, plan
+from ..recipes import Decision, Plan, plan
 from .config import JOB_KEYS, RECIPE_KEYS, Bandwidth, IRFSettings, Job, Preprocess
+from .records import BandwidthRecord, DecisionRecord, RecipeRecord
 from .steps import where
 
 __all__ = [
@@ -201,13 +202,13 @@ def calibration_check(job: Job, target: Mapping[str, object]) -> tuple[bool, str
 
 
 class Applied(NamedTuple):
-    """A job after its recipe: the job, the ``results.json`` entries of the bandwidth and
-    the recipe, and the plan (None when nothing was decided), whose parts' IRFs the job
-    uses where its settings are the plan's (:func:`plan_parts`)."""
+    """A job after its recipe: the job, the records of its bandwidth and its recipe, and
+    the plan (None when nothing was decided), whose parts' IRFs the job uses where its
+    settings are the plan's (:func:`plan_parts`)."""
 
     job: Job
-    bandwidth: dict
-    recipe: dict
+    bandwidth: BandwidthRecord
+    recipe: RecipeRecord
     plan: Plan | None = None
 
 
@@ -226,24 +227,19 @@ def apply_recipe(job: Job, raw: Mapping[str, list]) -> Applied:
     if job.vpt is not None and job.recipe == "recommended" and not auto:
         # the rules judge candidate settings by the coupling's stability, which needs the
         # virtual points' square IRFs: not defined before the transformation
-        info = {"mode": bw.mode, "factor": bw.factor, "chosen": False}
         reason = (
             "not applied: a job at virtual points couples the transformed IRFs, and the "
             "recommended rules (judged by the stability of the coupling) are defined for "
             "point DOFs only; the job's tables apply"
         )
-        decision = {"setting": "recipe", "value": "tables", "reason": reason}
+        decision = DecisionRecord(Decision("recipe", "tables", reason))
         why = "a job at virtual points couples transformed IRFs"
-        return Applied(job, info, {
-            "name": "recommended", "decisions": [decision], "calibrated": False, "differs": why,
-        })  # fmt: skip
+        recipe = RecipeRecord("recommended", False, why, (decision,))
+        return Applied(job, BandwidthRecord(bw.mode, bw.factor), recipe)
     if job.recipe == "paper" and not auto:
-        info = {"mode": bw.mode, "factor": bw.factor, "chosen": False}
         fs = next(iter(raw.values()))[0][1].fs
         ok, why = calibration_check(job, decided_keys(Settings(), fs, job.quantity))
-        return Applied(
-            job, info, {"name": "paper", "decisions": [], "calibrated": ok, "differs": why}
-        )
+        return Applied(job, BandwidthRecord(bw.mode, bw.factor), RecipeRecord("paper", ok, why))
     tests = {s.name: [t for _, t in raw[s.name]] for s in job.substructures}
     symmetry = {s.name: s.symmetry for s in job.substructures if s.symmetry}
     c = job.coupling
@@ -262,34 +258,31 @@ def apply_recipe(job: Job, raw: Mapping[str, list]) -> Applied:
     job = dataclasses.replace(
         job, delay=t.delay, preprocess=t.preprocess, bandwidth=t.bandwidth, irf=t.irf
     )
-    mode, factor = t.bandwidth.mode, t.bandwidth.factor
-    info_bw = {"mode": mode, "factor": factor, "chosen": "bandwidth.factor" in d.applied}
-    if info_bw["chosen"]:
-        info_bw["reason"] = "; ".join(str(x) for x in p.decisions if x.setting == "factor")
+    chosen = "bandwidth.factor" in d.applied
+    reason = "; ".join(str(x) for x in p.decisions if x.setting == "factor") if chosen else None
+    bandwidth = BandwidthRecord(t.bandwidth.mode, t.bandwidth.factor, chosen, reason)
     fs = next(iter(tests.values()))[0].fs
     target = (
         d.proposed if job.recipe == "recommended" else decided_keys(Settings(), fs, job.quantity)
     )
     ok, why = calibration_check(job, target)
+    have = _table_keys(job)
     decisions = []
     for x in p.decisions:
-        entry = x.as_dict()
         key = DECISION_KEYS.get(x.setting)
-        if key is not None and key not in d.applied:
-            entry["applied"] = False
-            entry["kept"] = f"{key} = {_table_keys(job)[key]!r}"
-        decisions.append(entry)
-    info_recipe = {
-        "name": job.recipe,
-        "calibrated": ok,
-        "differs": why,
-        "decisions": decisions,
-        "applied": sorted(d.applied),
-        "stated_in_file": sorted(k for k in RECIPE_KEYS if k in d.stated),
-        "predicted_stable": p.stable,
-        "verdict": None if p.verdict is None else str(p.verdict),
-    }
-    return Applied(job, info_bw, info_recipe, p)
+        kept = f"{key} = {have[key]!r}" if key is not None and key not in d.applied else None
+        decisions.append(DecisionRecord(x, kept))
+    recipe = RecipeRecord(
+        name=job.recipe,
+        calibrated=ok,
+        differs=why,
+        decisions=tuple(decisions),
+        applied=tuple(sorted(d.applied)),
+        stated_in_file=tuple(sorted(k for k in RECIPE_KEYS if k in d.stated)),
+        predicted_stable=p.stable,
+        verdict=None if p.verdict is None else str(p.verdict),
+    )
+    return Applied(job, bandwidth, recipe, p)
 
 
 def plan_parts(applied: Applied) -> Mapping[str, object]:

@@ -172,9 +172,25 @@ def records(result) -> dict:
         "max_interface_force_N": [float(np.abs(x).max()) for x in res.interface_forces],
         "max_load_N": float(np.abs(result.force).max()),
     }
-    meta = {"schema_version": RESULTS_VERSION, "pyibs_version": __version__, **result.info}
-    out = {"meta": meta, "coupling": coupling, "comparisons": comps}
+    out = {"meta": _meta(result), "coupling": coupling, "comparisons": comps}
     return {**out, "uncertainty": band_record(result)}
+
+
+def _meta(result) -> dict:
+    """The ``meta`` of ``results.json``: versions, the job, the run's records."""
+    job = result.job
+    return {
+        "schema_version": RESULTS_VERSION,
+        "pyibs_version": __version__,
+        "pyibs_job": job.name,
+        "job_file": None if job.source is None else str(job.source),
+        **result.facts.as_dict(),
+        "bandwidth": result.bandwidth.as_dict(),
+        "recipe": result.recipe.as_dict(),
+        "substructures": {name: rec.as_dict() for name, rec in result.parts.items()},
+        "files_read": [r.as_dict() for r in result.files_read],
+        "timings_s": result.timings.as_dict(),
+    }
 
 
 #: Column headers of the report's tables.
@@ -215,27 +231,27 @@ def _parts_table(result) -> Table:
     return Table("Substructures", _PART_COLUMNS, tuple(rows))
 
 
-def _files_read(info) -> list[str]:
+def _files_read(result) -> list[str]:
     """The table of what was read from each file (``meta.files_read``), then the impacts
     left out, each with its reason."""
-    entries = info.get("files_read", [])
+    entries = result.files_read
     rows = tuple(
         (
-            Path(r["file"]).name,
-            r["role"],
-            f"{r['impacts_used']} of {r['impacts_read']}",
-            f"{r['input']} → {', '.join(r['outputs']) or '–'}",
-            str(r["samples"]),
-            f"{r['fs_Hz']:.6g}",
+            Path(r.file).name,
+            r.role,
+            f"{r.impacts_used} of {r.impacts_read}",
+            f"{r.input} → {', '.join(r.outputs) or '–'}",
+            str(r.samples),
+            f"{r.fs:.6g}",
         )
         for r in entries
     )
     columns = ("file", "for", "impacts used", "force → responses", "samples", "fs in Hz")
     lines = [to_markdown(Table("Files read", columns, rows))] if rows else []
     for r in entries:
-        lines += [f"- `{Path(r['file']).name}` impact {x['impact']}: {x['reason']}"
-                  for x in r["impacts_excluded"]]  # fmt: skip
-    return [*lines, ""] if any(r["impacts_excluded"] for r in entries) else lines
+        lines += [f"- `{Path(r.file).name}` impact {x.impact}: {x.reason}"
+                  for x in r.impacts_excluded]  # fmt: skip
+    return [*lines, ""] if any(r.impacts_excluded for r in entries) else lines
 
 
 def _validation(result) -> list[str]:
@@ -256,7 +272,7 @@ def _validation(result) -> list[str]:
         to_markdown(table),
         "Scores as in the study (`pyibs.metrics.score`): ∞ unstable, × coupling issue, "
         f"O no peak, ✓ per consecutive reference peak predicted within {WITHIN} in amplitude "
-        f"and {_f(result.info['time_tolerance_s'])} s in time (✓✓✓✓+: five or more); "
+        f"and {_f(result.facts.time_tolerance)} s in time (✓✓✓✓+: five or more); "
         "¹ initial peak wrong. "
         "Errors are relative to the reference's rms and maximum.",
         "",
@@ -266,8 +282,7 @@ def _validation(result) -> list[str]:
 def decisions(result) -> list[tuple[str, str, str]]:
     """The processing settings of a job as ``(setting, value, reason)``, in the order the
     pipeline applies them (a recipe's decisions are listed the same way)."""
-    job, info = result.job, result.info
-    bw = info["bandwidth"]
+    job, bw = result.job, result.bandwidth
     rows = []
     kept = sum(sum(len(k) for k in p.impacts_kept) for p in result.parts.values())
     raw = sum(sum(p.n_impacts_raw) for p in result.parts.values())
@@ -277,11 +292,11 @@ def decisions(result) -> list[tuple[str, str, str]]:
         else "every impact kept (double impacts too)"
     )
     rows.append(("impacts", f"{kept} of {raw} used", f"{why} (preprocess.double_impacts)"))
-    if bw["mode"] == "original":
+    if bw.mode == "original":
         rows.append(("bandwidth", "full (original)", "the job's setting (bandwidth.mode)"))
     else:
-        reason = bw.get("reason") if bw.get("chosen") else "the job's setting (bandwidth.factor)"
-        rows.append(("bandwidth", f"{bw['mode']} by {bw['factor']}", str(reason)))
+        reason = bw.reason if bw.chosen else "the job's setting (bandwidth.factor)"
+        rows.append(("bandwidth", f"{bw.mode} by {bw.factor}", str(reason)))
     sub = next(iter(result.parts.values()))
     rec = job.preprocess.record_length
     length = (
@@ -336,17 +351,16 @@ def _in_words(c) -> str:
 
 def _summary(result) -> list[str]:
     """The engineer's summary at the top of the report."""
-    job, info, res = result.job, result.info, result.coupled
+    job, facts, res = result.job, result.facts, result.coupled
     names = " + ".join(result.irfs)
     pairs = ", ".join(_pair(a, b) for a, b in res.interface)
     src = "the reference impact's force" if job.load.source == "reference" else "the load file"
-    duration = info["n_steps"] * info["dt"]
     lines = [
         "## Summary",
         "",
         f"**What was predicted.** The {job.quantity} of the assembly {names} (interface "
-        f"{pairs}) under {src} at {job.load.dof}, {duration * 1e3:.4g} ms "
-        f"({info['n_steps']} steps of {info['dt'] * 1e6:.4g} µs), from the parts' own "
+        f"{pairs}) under {src} at {job.load.dof}, {facts.duration * 1e3:.4g} ms "
+        f"({facts.n_steps} steps of {facts.dt * 1e6:.4g} µs), from the parts' own "
         "impact tests.",
         "",
     ]
@@ -362,43 +376,37 @@ def _summary(result) -> list[str]:
             "prediction after it is not valid (zeros)."
         )
     lines += ["", "**Settings and why.**", ""]
-    rec = info.get("recipe") or {}
-    if rec and rec.get("decisions"):
-        lines.append(f"- recipe: {rec.get('name')} — its decisions below (## Recipe)")
-    elif rec:
-        lines.append(f"- recipe: {rec.get('name')} — the job's tables as written")
+    rec = result.recipe
+    if rec.decisions:
+        lines.append(f"- recipe: {rec.name} — its decisions below (## Recipe)")
+    else:
+        lines.append(f"- recipe: {rec.name} — the job's tables as written")
     lines += [f"- {name}: {value} — {reason}" for name, value, reason in decisions(result)]
     return [*lines, ""]
 
 
-def _recipe(info) -> list[str]:
-    """The recipe and each of its decisions with the reason (issue 17)."""
-    rec = info.get("recipe") or {}
-    if not rec:
-        return []
-    lines = ["## Recipe", "", f"Recipe **{rec.get('name')}**."]
-    if rec.get("stated_in_file"):
-        lines[-1] += f" Stated in the job file (kept): {', '.join(rec['stated_in_file'])}."
+def _recipe(rec) -> list[str]:
+    """The recipe (a :class:`~pyibs.job.records.RecipeRecord`) and each of its decisions
+    with the reason (issue 17)."""
+    lines = ["## Recipe", "", f"Recipe **{rec.name}**."]
+    if rec.stated_in_file:
+        lines[-1] += f" Stated in the job file (kept): {', '.join(rec.stated_in_file)}."
     lines.append("")
-    for d in rec.get("decisions", []):
-        kept = f" (not applied: the job states {d['kept']})" if d.get("applied") is False else ""
-        lines.append(f"- {d['setting']} {d['value']}: {d['reason']}{kept}")
-    if rec.get("applied") is not None and any(
-        d.get("applied") is False for d in rec.get("decisions", [])
-    ):
+    lines += [f"- {d}" for d in rec.decisions]
+    if not all(d.applied for d in rec.decisions):
         lines += [
             "",
             "The stability verdict above is for the recipe's settings; the coupling ran "
             "with the settings the job states.",
         ]
-    if rec.get("predicted_stable") is False:
+    if rec.predicted_stable is False:
         lines += ["", "**No candidate is predicted stable: the prediction may diverge.**"]
     return [*lines, ""]
 
 
 def report_markdown(result, files, figure_names) -> str:
     """``report.md``: summary, settings, substructures, coupling, validation, files, figures."""
-    job, info, res = result.job, result.info, result.coupled
+    job, facts, res = result.job, result.facts, result.coupled
     factor = "" if job.bandwidth.factor == 1 else f" ×{job.bandwidth.factor}"
     parts = [
         f"# pyibs job: {job.name}",
@@ -406,20 +414,20 @@ def report_markdown(result, files, figure_names) -> str:
         *_summary(result),
         "## Details",
         "",
-        f"Job file `{info['job_file']}`; pyibs {__version__}. Coupled quantity "
-        f"**{job.quantity}**, index convention delay {job.delay}, fs = {info['fs']:.6g} Hz "
+        f"Job file `{job.source}`; pyibs {__version__}. Coupled quantity "
+        f"**{job.quantity}**, index convention delay {job.delay}, fs = {facts.fs:.6g} Hz "
         f"({job.bandwidth.mode}{factor}), IRFs {job.irf.method} domain.",
         "",
         to_markdown(_parts_table(result)),
-        *_files_read(info),
-        *_recipe(info),
+        *_files_read(result),
+        *_recipe(result.recipe),
     ]
     pairs = ", ".join(_pair(a, b) for a, b in res.interface)
     parts += [
         "## Coupling",
         "",
         f"Interface {pairs}; load at {job.load.dof} ({job.load.source}); "
-        f"{info['n_steps']} steps of {info['dt']:.6g} s ({info['n_steps'] * info['dt']:.4g} s); "
+        f"{facts.n_steps} steps of {facts.dt:.6g} s ({facts.duration:.4g} s); "
         f"method {res.method}; shifted: {res.shifted}; stable: {res.stable} "
         f"({res.n_valid} valid steps).",
         "",

@@ -17,8 +17,10 @@ from .. import metrics
 from ..convolution import back_convolution
 from ..prediction import predict_irfs
 from ..signals import Coupled, ImpactTest, ImpulseResponse
+from ..uncertainty import Band
 from .config import Bandwidth, Job, Preprocess
 from .recipe_step import apply_recipe, plan_parts
+from .records import BandwidthRecord, FileRecord, PartRecord, RecipeRecord, RunFacts, Timings
 from .steps import identify, preprocess_test, read_records, where
 from .uncertainty_table import job_band
 
@@ -45,37 +47,6 @@ class Comparison:
     time_tolerance: float
 
 
-@dataclass(frozen=True)
-class PartRecord:
-    """What a job read and identified for one substructure: its files, the impacts kept
-    of each (raw indices) and read, the IRF's sampling frequency (Hz), length and DOFs,
-    the back-convolution error per series and output, and the VPT's consistency (at
-    virtual points only). ``meta.substructures`` of ``results.json`` (:meth:`as_dict`)."""
-
-    files: tuple[str, ...]
-    impacts_kept: tuple[tuple[int, ...], ...]
-    n_impacts_raw: tuple[int, ...]
-    fs: float
-    n_samples: int
-    dofs: tuple[str, ...]
-    back_convolution: tuple[Mapping[str, float], ...] = ()
-    vpt_consistency: Mapping[str, float] | None = None
-
-    def as_dict(self) -> dict:
-        out = {
-            "files": list(self.files),
-            "impacts_kept": [list(k) for k in self.impacts_kept],
-            "n_impacts_raw": list(self.n_impacts_raw),
-            "fs": self.fs,
-            "n_samples": self.n_samples,
-            "dofs": list(self.dofs),
-        }
-        if self.vpt_consistency is not None:
-            out["vpt_consistency"] = dict(self.vpt_consistency)
-        out["back_convolution"] = [dict(x) for x in self.back_convolution]
-        return out
-
-
 @dataclass(frozen=True, eq=False)
 class JobResult:
     """Everything :func:`run_job` computed, and the files it wrote.
@@ -83,6 +54,7 @@ class JobResult:
     Attributes
     ----------
     job : Job
+        As run: the recipe's decisions merged into its tables.
     irfs : dict[str, ImpulseResponse]
         Square IRF matrix per substructure name.
     tests : dict[str, tuple of ImpactTest]
@@ -96,10 +68,25 @@ class JobResult:
     comparisons : tuple of Comparison
     back_convolutions : dict[str, tuple of BackConvolution]
         Per substructure and series, the IRF convolved with the measured forces.
-    info : dict
-        Sizes, impacts kept, timings (JSON-ready).
+    facts : RunFacts
+        The coupling run: quantity, convention, ``fs``, ``dt``, steps, tolerance, verdict.
+    bandwidth : BandwidthRecord
+        The bandwidth processed with, and whether (and why) the recipe chose it.
+    recipe : RecipeRecord
+        The recipe, its decisions and whether the job is processed as it was calibrated.
+    files_read : tuple of FileRecord
+        Every file read (parts, reference, load file), with the impacts used.
+    timings : Timings
+        Wall times of the steps in s.
     written : dict[str, Path]
         Output files by name (empty when nothing was written).
+    band : Band or None
+        The prediction band at the load DOF (``[uncertainty]``; None: none reported).
+    parts : dict[str, PartRecord]
+        Per substructure name, what was read and identified for it.
+
+    The records (:mod:`pyibs.job.records`) are ``results.json``'s ``meta``
+    (:func:`pyibs.job.report.records`).
     """
 
     job: Job
@@ -111,11 +98,13 @@ class JobResult:
     forces: tuple[np.ndarray, ...]
     comparisons: tuple[Comparison, ...]
     back_convolutions: Mapping[str, tuple]
-    info: Mapping[str, object]
+    facts: RunFacts
+    bandwidth: BandwidthRecord
+    recipe: RecipeRecord
+    files_read: tuple[FileRecord, ...]
+    timings: Timings
     written: Mapping[str, Path] = field(default_factory=dict)
-    #: the prediction band at the load DOF (``[uncertainty]``; None: none reported)
-    band: object = None
-    #: per substructure name, what was read and identified for it
+    band: Band | None = None
     parts: Mapping[str, PartRecord] = field(default_factory=dict)
 
 
@@ -138,33 +127,6 @@ class Series(NamedTuple):
     raw: ImpactTest
     test: ImpactTest
     kept: np.ndarray
-
-
-#: Why an impact read from a file was not used (the only rule that drops impacts).
-EXCLUDED_DOUBLE = "double impact: the force rises again after the first hit" + (
-    ' (preprocess.double_impacts = "exclude")'
-)
-
-
-def _file_record(role: str, path: Path, raw: ImpactTest, kept=None, **extra) -> dict:
-    """What was read from one file (one series of it): the ``meta.files_read`` entry of
-    ``results.json`` and the report's table of files."""
-    kept = range(raw.n_impacts) if kept is None else [int(k) for k in kept]
-    excluded = sorted(set(range(raw.n_impacts)) - set(kept))
-    return {
-        "role": role,
-        "file": str(path),
-        "input": raw.input,
-        "outputs": list(raw.outputs),
-        "quantity": raw.quantity,
-        "impacts_read": raw.n_impacts,
-        "channels": 1 + raw.n_outputs,
-        "samples": raw.n_samples,
-        "fs_Hz": raw.fs,
-        "impacts_used": len(kept),
-        "impacts_excluded": [{"impact": i, "reason": EXCLUDED_DOUBLE} for i in excluded],
-        **extra,
-    }
 
 
 def _series(read, job: Job, what: str, integrate: bool = False) -> list[Series]:
@@ -209,7 +171,7 @@ def read_force(
 
 
 def _force_record(path, impact, process, preprocess, bandwidth, read, what):
-    """:func:`read_force` and the file's ``meta.files_read`` entry."""
+    """:func:`read_force` and the file's :class:`FileRecord`."""
     p = Path(path)
     label = f"{what} {str(p)!r}"
     if not p.is_file():
@@ -223,10 +185,12 @@ def _force_record(path, impact, process, preprocess, bandwidth, read, what):
             raise ValueError(f"{label} holds a {type(test).__name__}, not a force record")
     if not 0 <= impact < test.n_impacts:
         raise ValueError(f"impact = {impact} but {label} holds {test.n_impacts} impact(s)")
-    record = _file_record("load", p, test, [impact], impact_used=impact)
-    record["outputs"] = [o for o in record["outputs"] if o != "_"]  # a force-only CSV
-    record["channels"] = 1 + len(record["outputs"])
-    record["impacts_excluded"] = []  # the impact is chosen, the others are not excluded
+    record = dataclasses.replace(
+        FileRecord.of("load", p, test, [impact]),
+        outputs=tuple(o for o in test.outputs if o != "_"),  # a force-only CSV
+        impacts_excluded=(),  # the impact is chosen, the others are not excluded
+        impact_used=impact,
+    )
     test = test.select([impact])
     if process:
         keep = dataclasses.replace(preprocess or Preprocess(), double_impacts="keep")
@@ -282,7 +246,7 @@ class _Identified(NamedTuple):
     tests: dict  # name → its processed series
     records: dict  # name → PartRecord (no back-convolution yet)
     measured: dict  # name → the IRF of its measured channels (back-convolutions)
-    reads: list  # the meta.files_read entries of its files
+    reads: list  # the FileRecord of each of its files
 
 
 def _identify_parts(job: Job, raw, tick, planned) -> _Identified:
@@ -319,7 +283,7 @@ def _identify_parts(job: Job, raw, tick, planned) -> _Identified:
         out.irfs[sub.name] = h
         out.measured.setdefault(sub.name, h)
         out.tests[sub.name] = tuple(s.test for s in series)
-        out.reads.extend(_file_record(sub.name, s.path, s.raw, s.kept) for s in series)
+        out.reads.extend(FileRecord.of(sub.name, s.path, s.raw, s.kept) for s in series)
         out.records[sub.name] = PartRecord(
             files=tuple(str(s.path) for s in series),
             impacts_kept=tuple(tuple(s.kept.tolist()) for s in series),
@@ -389,7 +353,7 @@ def _back_convolutions(irfs, tests, n: int) -> dict[str, tuple]:
 
 def _couple_and_compare(job: Job, parts, irfs, ref_series, n: int, log: list):
     """The couplings (the load file's, then one per reference series used) and the
-    comparisons with the reference; the load file's entry is appended to ``log``.
+    comparisons with the reference; the load file's FileRecord is appended to ``log``.
 
     Each coupling is one :func:`pyibs.prediction.predict_irfs` with the references it
     is compared with."""
@@ -455,25 +419,21 @@ def _couple_and_compare(job: Job, parts, irfs, ref_series, n: int, log: list):
     return results, [np.asarray(f) for f in forces.values()], comparisons
 
 
-def _job_info(job: Job, parts, main: Coupled, want, n, comparisons, extra) -> dict:
-    """The ``meta`` of ``results.json`` (``extra``: bandwidth, substructures, timings)."""
-    return {
-        "pyibs_job": job.name,
-        "job_file": None if job.source is None else str(job.source),
-        "quantity": job.quantity,
-        "delay": job.delay,
-        "integrated": job.irf.integrate,
-        "fs": parts[0].fs,
-        "dt": parts[0].dt,
-        "n_steps_requested": want,
-        "n_steps": n,
-        "time_tolerance_s": comparisons[0].time_tolerance if comparisons else None,
-        "shifted": main.shifted,
-        "stable": main.stable,
-        "n_valid": main.n_valid,
-        "method": main.method,
-        **extra,
-    }
+def _facts(job: Job, parts, main: Coupled, want, n, comparisons) -> RunFacts:
+    return RunFacts(
+        quantity=job.quantity,
+        delay=job.delay,
+        integrated=job.irf.integrate,
+        fs=parts[0].fs,
+        dt=parts[0].dt,
+        n_steps_requested=want,
+        n_steps=n,
+        time_tolerance=comparisons[0].time_tolerance if comparisons else None,
+        shifted=main.shifted,
+        stable=main.stable,
+        n_valid=main.n_valid,
+        method=main.method,
+    )
 
 
 def run_job(job: Job, *, progress: Progress | None = None, write: bool = True) -> JobResult:
@@ -511,7 +471,7 @@ def run_job(job: Job, *, progress: Progress | None = None, write: bool = True) -
         s.name: _read(s.records, job, f"substructure {s.name!r}", tick) for s in job.substructures
     }
     applied = apply_recipe(job, raw)
-    job, info_bandwidth, info_recipe = applied.job, applied.bandwidth, applied.recipe
+    job = applied.job
     got = _identify_parts(job, raw, tick, plan_parts(applied))
     irfs, tests = got.irfs, got.tests
     t_identify = _time.perf_counter() - t0
@@ -523,25 +483,18 @@ def run_job(job: Job, *, progress: Progress | None = None, write: bool = True) -
         name: dataclasses.replace(rec, back_convolution=tuple(b.summary for b in bconv[name]))
         for name, rec in got.records.items()
     }
-    files_read = got.reads + [_file_record("reference", s.path, s.raw, s.kept) for s in ref_series]
+    files_read = got.reads + [
+        FileRecord.of("reference", s.path, s.raw, s.kept) for s in ref_series
+    ]
     t0 = _time.perf_counter()
     couplings, forces, comparisons = _couple_and_compare(
         job, parts, irfs, ref_series, n, files_read
     )
     tick("coupling")
     t_couple = _time.perf_counter() - t0
-    timings = {"identify": t_identify, "couple": t_couple}
-    extra = {
-        "bandwidth": info_bandwidth,
-        "recipe": info_recipe,
-        "substructures": {name: rec.as_dict() for name, rec in records.items()},
-        "files_read": files_read,
-        "timings_s": timings,
-    }
     t0 = _time.perf_counter()
-    band = job_band(job, couplings[0], info_recipe)
-    timings["band"] = _time.perf_counter() - t0
-    info = _job_info(job, parts, couplings[0], want, n, comparisons, extra)
+    band = job_band(job, couplings[0], applied.recipe)
+    timings = Timings(t_identify, t_couple, _time.perf_counter() - t0)
     result = JobResult(
         job=job,
         irfs=MappingProxyType(irfs),
@@ -552,7 +505,11 @@ def run_job(job: Job, *, progress: Progress | None = None, write: bool = True) -
         forces=tuple(forces),
         comparisons=tuple(comparisons),
         back_convolutions=MappingProxyType(bconv),
-        info=info,
+        facts=_facts(job, parts, couplings[0], want, n, comparisons),
+        bandwidth=applied.bandwidth,
+        recipe=applied.recipe,
+        files_read=tuple(files_read),
+        timings=timings,
         band=band,
         parts=MappingProxyType(records),
     )
@@ -561,7 +518,8 @@ def run_job(job: Job, *, progress: Progress | None = None, write: bool = True) -
         return result
     from .report import write_outputs  # figures and files: a leaf of the job
 
-    info["timings_s"]["total_before_writing"] = _time.perf_counter() - t_start
+    before = dataclasses.replace(timings, total_before_writing=_time.perf_counter() - t_start)
+    result = dataclasses.replace(result, timings=before)
     written = write_outputs(result)
     tick("outputs")
-    return JobResult(**{**result.__dict__, "written": MappingProxyType(written)})
+    return dataclasses.replace(result, written=MappingProxyType(written))

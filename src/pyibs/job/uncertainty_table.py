@@ -23,6 +23,7 @@ from ..uncertainty import (
     finite_levels,
     load_calibration,
 )
+from .records import RecipeRecord
 
 __all__ = [
     "UNCERTAINTY_METHODS",
@@ -93,22 +94,21 @@ def parse_uncertainty(data, source: str) -> UncertaintySettings:
     return UncertaintySettings(method, float(level), int(resamples))
 
 
-def job_band(job, coupled, recipe: dict | None = None) -> Band | None:
+def job_band(job, coupled, recipe: RecipeRecord | None = None) -> Band | None:
     """The calibrated band at the load DOF of a job's main coupling, or None: another
     method, a coupling that diverged (no band for a prediction that is not valid), or a
     job that does not process as the recipe's calibrated predictions were made
-    (``recipe``: the recipe entry of ``results.json``, its ``calibrated`` flag)."""
-    settings = getattr(job, "uncertainty", None) or UncertaintySettings()
+    (``recipe``: the job's recipe record, its ``calibrated`` flag)."""
+    settings = job.uncertainty
     if settings.method != "conformal" or not coupled.stable:
         return None
-    recipe = recipe or {}
-    if not recipe.get("calibrated", False):
+    if recipe is None or not recipe.calibrated:
         return None
-    cal = load_calibration(recipe=recipe["name"])
+    cal = load_calibration(recipe=recipe.name)
     if settings.level not in finite_levels(cal, coupled.quantity):
         return None  # too few stable calibration predictions: said by band_record
     band = calibrated_band(
-        coupled, job.load.dof, recipe=recipe["name"], level=settings.level, calibration=cal
+        coupled, job.load.dof, recipe=recipe.name, level=settings.level, calibration=cal
     )
     return band
 
@@ -130,9 +130,8 @@ def _no_band_reason(result, settings) -> str:
         )
     if not result.coupled.stable:
         return "the coupling diverged: no band for a prediction that is not valid"
-    recipe = (result.info or {}).get("recipe", {})
-    name, differs = recipe.get("name", "?"), recipe.get("differs")
-    if recipe.get("calibrated"):  # calibrated, but too few stable calibration predictions
+    name, differs = result.recipe.name, result.recipe.differs
+    if result.recipe.calibrated:  # calibrated, but too few stable calibration predictions
         return (
             f"the {name} recipe's calibration holds too few stable {result.coupled.quantity} "
             f"predictions for a finite {settings.level:.0%} band at every peak"
@@ -158,20 +157,30 @@ def _no_band_reason(result, settings) -> str:
 def band_record(result) -> dict | None:
     """The ``uncertainty`` entry of ``results.json``: per-peak intervals (and, with a
     reference at that DOF, its value at each peak and whether it lies inside)."""
-    band = getattr(result, "band", None)
-    settings = getattr(result.job, "uncertainty", None) or UncertaintySettings()
+    band = result.band
+    settings = result.job.uncertainty
     if band is None:
         reason = _no_band_reason(result, settings)
         return {"method": settings.method, "level": settings.level, "peaks": [], "note": reason}
     out = band.as_dict()
-    c = _comparison(result, band)
-    if c is not None:
-        inside, samples = band.coverage(c.reference, c.time_tolerance)
-        ref_vals = _reference_values(band, c)
+    check = _against_reference(result, band)
+    if check is not None:
+        ref_vals, inside, samples = check
         for p, r, ok in zip(out["peaks"], ref_vals, inside, strict=True):
             p["reference"], p["reference_inside"] = float(r), bool(ok)
         out["reference_samples_inside"] = samples
     return out
+
+
+def _against_reference(result, band: Band):
+    """The reference's value at each peak of ``band``, whether it lies inside, and the
+    share of the reference's samples inside the time band; None without a reference at
+    the band's DOF."""
+    c = _comparison(result, band)
+    if c is None:
+        return None
+    inside, samples = band.coverage(c.reference, c.time_tolerance)
+    return _reference_values(band, c), inside, samples
 
 
 def _reference_values(band: Band, c) -> np.ndarray:
@@ -185,12 +194,13 @@ def _reference_values(band: Band, c) -> np.ndarray:
 
 def band_lines(result) -> list[str]:
     """The report's section on the band."""
-    rec = band_record(result)
     lines = ["## Prediction band", ""]
-    if not rec["peaks"]:
-        note = rec.get("note", "the prediction has no peak")
-        return [*lines, f"No band reported: {note}.", ""]
     band = result.band
+    if band is None:
+        note = _no_band_reason(result, result.job.uncertainty)
+        return [*lines, f"No band reported: {note}.", ""]
+    if not band.peaks:
+        return [*lines, "No band reported: the prediction has no peak.", ""]
     unit = SI_UNITS[result.coupled.quantity]
     lines.append(
         f"{band.level:.0%} band ({band.method}) at the driving point {band.dof}, per "
@@ -202,32 +212,32 @@ def band_lines(result) -> list[str]:
         f"| peak | time (ms) | predicted ({unit}) | interval ({unit}) | reference ({unit}) |",
         "|---|---|---|---|---|",
     ]
-    for p in rec["peaks"]:
-        ref = p.get("reference")
-        flag = "" if ref is None else (" (inside)" if p["reference_inside"] else " (outside)")
-        ref_text = "–" if ref is None else f"{ref:.4g}{flag}"
+    check = _against_reference(result, band)
+    refs = [None] * len(band.peaks) if check is None else zip(*check[:2], strict=True)
+    for p, ref in zip(band.peaks, refs, strict=True):
+        kind = "maximum" if p.kind > 0 else "minimum"
+        ref_text = "–" if ref is None else f"{ref[0]:.4g} ({'inside' if ref[1] else 'outside'})"
         lines.append(
-            f"| {p['peak']} ({p['kind']}) | {p['time_s'] * 1e3:.4g} | {p['value']:.4g} "
-            f"| [{p['lower']:.4g}, {p['upper']:.4g}] | {ref_text} |"
+            f"| {p.number} ({kind}) | {p.time * 1e3:.4g} | {p.value:.4g} "
+            f"| [{p.lower:.4g}, {p.upper:.4g}] | {ref_text} |"
         )
     lines += ["", f"What it means and assumes: {band.meaning}", ""]
-    if "reference_samples_inside" in rec:
+    if check is not None:
         lines += [
-            f"Reference samples inside the time band: {rec['reference_samples_inside']:.0%} "
+            f"Reference samples inside the time band: {check[2]:.0%} "
             f"(the time band claims {band.level:.0%} of a window's samples on average over "
             "scenarios, not in every one).",
             "",
         ]
-    cost = (result.info or {}).get("timings_s", {}).get("band")
-    if cost is not None:
-        lines += [f"The band cost {cost * 1e3:.3g} ms (`meta.timings_s.band`).", ""]
+    cost = result.timings.band
+    lines += [f"The band cost {cost * 1e3:.3g} ms (`meta.timings_s.band`).", ""]
     return lines
 
 
 def shade(ax, result, dof: str) -> None:
     """The band, shaded with a legend entry, on the axes of the comparison at ``dof``
     (drawn by :func:`pyibs.plotting.responses`, whose time axis is in ms)."""
-    band = getattr(result, "band", None)
+    band = result.band
     if band is None or band.dof != dof:
         return
     ms = 1e3
