@@ -550,3 +550,69 @@ def test_api_map_names_each_name_at_its_home():
                 ):
                     bad.append(f"api.md:{number} {name} is not listed in {' / '.join(homes)}")
     assert bad == []
+
+
+# ------------------------------------------------------------------ typed reads
+#: The modules that parse external formats (measurement files, the job file and its
+#: tables, the committed calibration file), where reading a key is the point:
+#: counted apart from the rest.
+PARSERS = (
+    *(name for name in MODULES if name.startswith("pyibs.io.")),
+    "pyibs.job.config",
+    "pyibs.job.sections",
+    "pyibs.job.vpt_table",
+    "pyibs._calibration",
+)
+#: The most string-key reads allowed outside :data:`PARSERS` (issue 26: about 500
+#: before the results were typed, 727 in the issue's first count).
+MAX_STRING_KEY_READS = 150
+
+
+def _string_key_reads(tree: ast.Module) -> int:
+    """Reads by string key in a module, in load context: subscripts, and
+    ``.get``/``.pop``/``getattr`` calls, whose key is a str constant or a module-level
+    name bound to one."""
+    constants = {
+        target.id
+        for node in tree.body
+        if isinstance(node, ast.Assign)
+        and isinstance(node.value, ast.Constant)
+        and isinstance(node.value.value, str)
+        for target in node.targets
+        if isinstance(target, ast.Name)
+    }
+
+    def string_key(node) -> bool:
+        if isinstance(node, ast.Constant):
+            return isinstance(node.value, str)
+        return isinstance(node, ast.Name) and node.id in constants
+
+    count = 0
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Subscript) and isinstance(node.ctx, ast.Load):
+            count += string_key(node.slice)
+        elif isinstance(node, ast.Call) and node.args:
+            f = node.func
+            if isinstance(f, ast.Attribute) and f.attr in ("get", "pop"):
+                count += string_key(node.args[0])
+            elif isinstance(f, ast.Name) and f.id == "getattr" and len(node.args) >= 2:
+                count += string_key(node.args[1])
+    return count
+
+
+def test_string_key_reads_counter_counts_what_it_says():
+    counted = 'K = "a"\nd["x"]\nd.get(K)\nd.pop("z", 0)\ngetattr(o, "y")\n'
+    not_counted = 'd["x"] = 1\nd[0]\nd.get(k)\nd[f"{k}"]\ngetattr(o, name)\no.x\n'
+    assert _string_key_reads(ast.parse(counted)) == 4
+    assert _string_key_reads(ast.parse(not_counted)) == 0
+
+
+def test_few_string_key_reads_outside_the_parsers():
+    """Results are read by attribute: outside the parsers at most
+    :data:`MAX_STRING_KEY_READS` reads by string key (DOF labels and rod names among
+    them)."""
+    counts = {name: _string_key_reads(_tree(path)) for name, path in MODULES.items()}
+    counts = {name: n for name, n in counts.items() if name not in PARSERS}
+    total = sum(counts.values())
+    worst = sorted(counts.items(), key=lambda kv: -kv[1])[:8]
+    assert total <= MAX_STRING_KEY_READS, f"{total} string-key reads; most in {worst}"
