@@ -20,6 +20,7 @@ import numpy as np
 import pytest
 
 import pyibs
+import study_records
 from pyibs import io as pio
 from pyibs import plotting
 from pyibs import uncertainty as u
@@ -105,7 +106,7 @@ def t(tmp_path_factory):
     pred = pyibs.predict(tests, PAIRS, load, recipe="paper", symmetry=SYM, duration=0.002)
     irf = pyibs.ImpulseResponse(np.zeros((1, 1, 4)), 1e-4, ("A:1",), ("A:1",), "velocity")
     csv = pio.write(parts["S1"], folder / "s1.csv")
-    record = {"material": "pom", "tip": "steel", "quantity": "velocity", "delay": 1}
+    record = study_records.record(material="pom", tip="steel", quantity="velocity", delay=1)
     return SimpleNamespace(
         folder=folder,
         test=parts["S1"],
