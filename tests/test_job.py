@@ -353,3 +353,22 @@ def test_run_records_give_the_results_json_entries():
     f = FileRecord("S1", "a.npz", "S1:1", ("S1:1", "S1:2"), "velocity", 3, 100, 1e3, 3)
     assert f.channels == 3 and "impact_used" not in f.as_dict()
     assert list(Timings(1.0, 2.0, 3.0).as_dict()) == ["identify", "couple", "band"]
+
+
+def test_report_opens_with_the_gates_and_hits_are_selected(exported, tmp_path):
+    """The report's first section says whether the data can be trusted (issue 29);
+    ``[preprocess] hits = "outliers"`` drops the hits pyibs.hits rejects, each with its
+    reason in results.json, and an unknown choice names the key."""
+    text = _lab_job(exported).replace("[preprocess]", '[preprocess]\nhits = "outliers"')
+    job = pj.load_job(_write(exported, text, "job_hits.toml"))
+    assert job.preprocess.hits == "outliers"
+    job = pj.Job(**{**job.__dict__, "output": pj.Output(tmp_path / "out", figures=False)})
+    res = pj.run_job(job)
+    report = (tmp_path / "out" / "report.md").read_text(encoding="utf-8")
+    assert report.split("\n## ")[1].startswith("Can this data be trusted?")
+    assert [g.name for g in res.gates][:3] == ["hit quality", "FRF coherence", "reciprocity"]
+    excluded = [e for f in res.files_read if f.role != "load" for e in f.impacts_excluded]
+    assert all(e.reason.startswith("hit selection (preprocess.hits): ") for e in excluded)
+    bad = _lab_job(exported).replace("[preprocess]", '[preprocess]\nhits = "best"')
+    with pytest.raises(ValueError, match=r"preprocess.hits = 'best' must be one of"):
+        pj.load_job(_write(exported, bad, "job_bad.toml"))

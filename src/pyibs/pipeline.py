@@ -28,6 +28,7 @@ import numpy as np
 
 from .estimation import Form, Method, estimate_irf, force_lengths
 from .filtering import downsample, lowpass
+from .hits import hit_quality, select_hits
 from .preprocess import (
     TRIGGER_LEVEL,
     WINDOW_THRESHOLD,
@@ -42,6 +43,9 @@ from .signals import ImpactTest, ImpulseResponse
 
 #: what happens to an impact with a second hit (detect_double_impact)
 DoubleImpacts = Literal["exclude", "keep"]
+#: Hit selection beyond the double impacts: "all" keeps every other hit, "outliers"
+#: drops the hits :func:`pyibs.hits.select_hits` rejects (its stated rule).
+Hits = Literal["all", "outliers"]
 #: how the records are band-limited before the estimate (pyibs.filtering)
 BandwidthMode = Literal["original", "downsample", "lowpass"]
 #: the index conventions (docs/conventions.md)
@@ -62,6 +66,7 @@ __all__ = [
     "crop_window",
     "cropped",
     "estimate_column",
+    "hit_selection",
     "identify_part",
     "identify_processed",
     "irf_samples",
@@ -115,7 +120,10 @@ class Settings:
     """Every choice between the raw records of a part and its IRF (default: the study's).
 
     Records: ``double_impacts`` "exclude" drops the impacts
-    :func:`~pyibs.preprocess.detect_double_impact` flags on the raw records; the crop keeps
+    :func:`~pyibs.preprocess.detect_double_impact` flags on the raw records; ``hits``
+    "outliers" also drops the hits :func:`pyibs.hits.select_hits` rejects by its rule
+    (double hits, clipping, outlying pulse, response or gain), and ``hits_kept`` keeps
+    only that many of the most similar hits left; the crop keeps
     ``[first trigger − crop_margin, last trigger + record_length + crop_margin]`` s
     (``record_length`` None: no crop, no cut); ``integrate`` replaces accelerations by
     their exact running integral (:func:`pyibs.quantities.integrated`) from the crop's
@@ -136,6 +144,8 @@ class Settings:
     """
 
     double_impacts: DoubleImpacts = "exclude"
+    hits: Hits = "all"
+    hits_kept: int | None = None
     record_length: float | None = IRF_DURATION
     crop_margin: float = CROP_MARGIN
     integrate: bool = False
@@ -154,6 +164,16 @@ class Settings:
     n_averages: int | None = None
     tail: Literal["fit", "exclude"] = "fit"
     delay: int = 1
+
+    def __post_init__(self):
+        if self.hits not in ("all", "outliers"):
+            raise ValueError(f"hits={self.hits!r} must be 'all' or 'outliers'")
+        if self.hits_kept is not None and (
+            isinstance(self.hits_kept, bool)
+            or not isinstance(self.hits_kept, int)
+            or self.hits_kept < 1
+        ):
+            raise ValueError(f"hits_kept={self.hits_kept!r} must be None or an integer ≥ 1")
 
 
 #: The one vocabulary of what a recipe decides: each decision (``Decision.setting`` of
@@ -185,8 +205,23 @@ def bandwidth_mode(factor: int, mode: BandwidthMode | None = None) -> BandwidthM
     return "downsample" if mode in (None, "original") else mode
 
 
+def hit_selection(raw: ImpactTest, settings: Settings):
+    """The :class:`pyibs.hits.HitSelection` of a raw series under ``settings.hits`` and
+    ``settings.hits_kept``; None where they select nothing beyond the double impacts."""
+    if settings.hits == "all" and settings.hits_kept is None:
+        return None
+    exclude = settings.double_impacts == "exclude"
+    rule = "outliers" if settings.hits == "outliers" else ("double" if exclude else "none")
+    quality = hit_quality(raw, trigger_level=settings.trigger_level)
+    return select_hits(quality, rule, keep=settings.hits_kept)
+
+
 def clean_mask(raw: ImpactTest, settings: Settings) -> np.ndarray:
-    """The impacts to drop (True): double impacts when ``settings.double_impacts`` says so."""
+    """The impacts to drop (True): double impacts when ``settings.double_impacts`` says so,
+    and the hits :func:`hit_selection` rejects."""
+    selection = hit_selection(raw, settings)
+    if selection is not None:
+        return selection.reject
     if settings.double_impacts == "exclude":
         return detect_double_impact(raw, warn=False)
     return np.zeros(raw.n_impacts, dtype=bool)

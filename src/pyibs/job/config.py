@@ -17,7 +17,7 @@ from typing import Literal
 from .. import io as pio
 from ..estimation import Form, Method
 from ..joints import Joint
-from ..pipeline import DECIDED_FIELDS, BandwidthMode, Delay, DoubleImpacts, Settings
+from ..pipeline import DECIDED_FIELDS, BandwidthMode, Delay, DoubleImpacts, Hits, Settings
 from ..recipes import RECIPES
 from ..signals import QUANTITIES
 from .sections import Section, is_kind
@@ -83,6 +83,10 @@ class Preprocess:
     """
 
     double_impacts: DoubleImpacts = _PIPELINE.double_impacts
+    #: hit selection (:mod:`pyibs.hits`): "outliers" drops the hits its rule rejects;
+    #: ``hits_kept`` keeps only that many of the most similar hits left
+    hits: Hits = _PIPELINE.hits
+    hits_kept: int | None = _PIPELINE.hits_kept
     trigger_level: float = _PIPELINE.trigger_level
     pretrigger: int = _PIPELINE.pretrigger
     window_threshold: float = _PIPELINE.window_threshold
@@ -337,6 +341,8 @@ def _preprocess_table(top: _Section) -> Preprocess:
             "str",
             choices=choices_of(Preprocess, "double_impacts"),
         ),
+        hits=pre.get("hits", d.hits, "str", choices=choices_of(Preprocess, "hits")),
+        hits_kept=pre.positive("hits_kept", d.hits_kept, integer=True),
         trigger_level=pre.positive("trigger_level", d.trigger_level),
         pretrigger=pre.positive("pretrigger", d.pretrigger, integer=True, zero=True),
         window_threshold=pre.positive("window_threshold", d.window_threshold),

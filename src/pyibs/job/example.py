@@ -28,6 +28,8 @@ delay = 1                    # index convention: 1 (the paper's Cauchy product) 
 
 [preprocess]
 double_impacts = <default>   # <choices>   (detected on the raw records)
+hits = <default>                # <choices>: drop the hits pyibs.hits rejects (outliers)
+# hits_kept = 10             # keep only the 10 most similar hits left
 trigger_level = <default>         # align: trigger at |f| >= level * peak, per impact
 pretrigger = <default>               # samples kept before the trigger
 window_threshold = <default>      # force window: impulse ends below threshold * peak ...

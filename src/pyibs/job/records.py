@@ -8,6 +8,7 @@ the ``meta`` of ``results.json`` (``docs/results.schema.json``), called by the J
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -67,11 +68,20 @@ class FileRecord:
     impact_used: int | None = None
 
     @classmethod
-    def of(cls, role: str, path: Path, raw: ImpactTest, kept=None) -> FileRecord:
+    def of(cls, role: str, path: Path, raw: ImpactTest, kept=None, reasons=None) -> FileRecord:
         """The record of series ``raw`` read from ``path``; ``kept``: the raw index of
-        each impact used (default all), the others excluded as double impacts."""
+        each impact used (default all), the others excluded as double impacts, or for
+        ``reasons[i]`` (a hit selection's reasons per raw impact) where given."""
         kept = range(raw.n_impacts) if kept is None else [int(k) for k in kept]
         excluded = sorted(set(range(raw.n_impacts)) - set(kept))
+        if reasons is not None:
+            return dataclasses.replace(
+                cls.of(role, path, raw, kept),
+                impacts_excluded=tuple(
+                    ExcludedImpact(i, f"hit selection (preprocess.hits): {'; '.join(reasons[i])}")
+                    for i in excluded
+                ),
+            )
         return cls(
             role=role,
             file=str(path),

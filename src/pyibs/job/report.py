@@ -28,6 +28,7 @@ from .._markdown import Table, to_markdown
 from .._version import __version__
 from ..metrics import WITHIN
 from ..signals import SI_UNITS
+from .gates import gate_lines
 from .uncertainty_table import band_lines, band_record, shade
 
 __all__ = ["figures", "records", "report_markdown", "write_outputs"]
@@ -405,12 +406,14 @@ def _recipe(rec) -> list[str]:
 
 
 def report_markdown(result, files, figure_names) -> str:
-    """``report.md``: summary, settings, substructures, coupling, validation, files, figures."""
+    """``report.md``: whether the data can be trusted, summary, settings, substructures,
+    coupling, validation, files, figures."""
     job, facts, res = result.job, result.facts, result.coupled
     factor = "" if job.bandwidth.factor == 1 else f" ×{job.bandwidth.factor}"
     parts = [
         f"# pyibs job: {job.name}",
         "",
+        *gate_lines(result.gates),
         *_summary(result),
         "## Details",
         "",

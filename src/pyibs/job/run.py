@@ -15,10 +15,12 @@ import numpy as np
 from .. import io as pio
 from .. import metrics
 from ..convolution import back_convolution
+from ..pipeline import hit_selection
 from ..prediction import predict_irfs
 from ..signals import Coupled, ImpactTest, ImpulseResponse
 from ..uncertainty import Band
 from .config import Bandwidth, Job, Preprocess
+from .gates import job_gates
 from .recipe_step import apply_recipe, plan_parts
 from .records import BandwidthRecord, FileRecord, PartRecord, RecipeRecord, RunFacts, Timings
 from .steps import identify, preprocess_test, read_records, where
@@ -82,6 +84,8 @@ class JobResult:
         Output files by name (empty when nothing was written).
     band : Band or None
         The prediction band at the load DOF (``[uncertainty]``; None: none reported).
+    gates : tuple of pyibs.gates.Gate
+        The data's quality gates (the report's "Can this data be trusted?").
     parts : dict[str, PartRecord]
         Per substructure name, what was read and identified for it.
 
@@ -106,6 +110,8 @@ class JobResult:
     written: Mapping[str, Path] = field(default_factory=dict)
     band: Band | None = None
     parts: Mapping[str, PartRecord] = field(default_factory=dict)
+    #: the quality gates of the data ("Can this data be trusted?", :mod:`pyibs.gates`)
+    gates: tuple = ()
 
 
 def _read(records, job: Job, what: str, tick=None) -> list[tuple[Path, ImpactTest]]:
@@ -283,7 +289,10 @@ def _identify_parts(job: Job, raw, tick, planned) -> _Identified:
         out.irfs[sub.name] = h
         out.measured.setdefault(sub.name, h)
         out.tests[sub.name] = tuple(s.test for s in series)
-        out.reads.extend(FileRecord.of(sub.name, s.path, s.raw, s.kept) for s in series)
+        out.reads.extend(
+            FileRecord.of(sub.name, s.path, s.raw, s.kept, _selection_reasons(job, s.raw))
+            for s in series
+        )
         out.records[sub.name] = PartRecord(
             files=tuple(str(s.path) for s in series),
             impacts_kept=tuple(tuple(s.kept.tolist()) for s in series),
@@ -294,6 +303,15 @@ def _identify_parts(job: Job, raw, tick, planned) -> _Identified:
             vpt_consistency=consistency,
         )
     return out
+
+
+def _selection_reasons(job: Job, raw: ImpactTest):
+    """Why the job's hit selection (``[preprocess] hits``) dropped each hit of a series;
+    None where the job selects nothing beyond the double impacts."""
+    from .steps import pipeline_settings
+
+    selection = hit_selection(raw, pipeline_settings(job.preprocess, job.bandwidth))
+    return None if selection is None else selection.reasons
 
 
 def _vp_identify(job: Job, name: str, tests) -> tuple[ImpulseResponse, dict]:
@@ -484,7 +502,8 @@ def run_job(job: Job, *, progress: Progress | None = None, write: bool = True) -
         for name, rec in got.records.items()
     }
     files_read = got.reads + [
-        FileRecord.of("reference", s.path, s.raw, s.kept) for s in ref_series
+        FileRecord.of("reference", s.path, s.raw, s.kept, _selection_reasons(job, s.raw))
+        for s in ref_series
     ]
     t0 = _time.perf_counter()
     couplings, forces, comparisons = _couple_and_compare(
@@ -513,6 +532,7 @@ def run_job(job: Job, *, progress: Progress | None = None, write: bool = True) -
         band=band,
         parts=MappingProxyType(records),
     )
+    result = dataclasses.replace(result, gates=job_gates(raw, result))
     if not write:
         tick("done")
         return result

@@ -160,6 +160,8 @@ def pipeline_settings(
         raise ValueError('bandwidth.factor = "auto" must be chosen before processing')
     return Settings(
         double_impacts=pre.double_impacts,
+        hits=pre.hits,
+        hits_kept=pre.hits_kept,
         record_length=pre.record_length,
         crop_margin=pre.crop_margin,
         integrate=irf.integrate if integrate is None else integrate,

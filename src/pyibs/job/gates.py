@@ -1,0 +1,72 @@
+"""The job report's first section: "Can this data be trusted?" (:mod:`pyibs.gates`).
+
+:func:`job_gates` judges a run's data before its prediction is read: the hits of every
+series the job read (:func:`pyibs.hits.hit_quality`, judged by the ``"outliers"`` rule
+whether or not the job drops them), the force–response coherence of those series, the
+reciprocity of every part's IRF where a pair was measured both ways, the consistency of
+its virtual points, the passivity certificate (not checked until the coupling computes
+one) and the prediction band.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+from .. import gates
+from .._markdown import Table, to_markdown
+from ..hits import hit_quality, select_hits
+
+__all__ = ["gate_lines", "job_gates"]
+
+
+def job_gates(raw: Mapping[str, list], result) -> tuple[gates.Gate, ...]:
+    """The gates of a run: ``raw[part]`` the ``(path, ImpactTest)`` series as read,
+    ``result`` the :class:`~pyibs.job.JobResult` (its IRFs, parts and band)."""
+    selections, coherence = {}, {}
+    for part, series in raw.items():
+        qualities = [hit_quality(test) for _, test in series]
+        selections[part] = [select_hits(q) for q in qualities]
+        lowest: dict[str, float] = {}
+        for q in qualities:
+            for out, c in q.coherence.items():
+                lowest[out] = min(c, lowest.get(out, c))
+        coherence[part] = lowest
+    consistency = {
+        name: rec.vpt_consistency
+        for name, rec in result.parts.items()
+        if rec.vpt_consistency is not None
+    }
+    handled = ("double hit",) if result.job.preprocess.double_impacts == "exclude" else ()
+    measured = {part: {t.input for t in tests} for part, tests in result.tests.items()}
+    return (
+        gates.hit_gate(selections, handled, dropped=result.job.preprocess.hits == "outliers"),
+        gates.coherence_gate(coherence),
+        gates.reciprocity_gate(result.irfs, measured),
+        gates.consistency_gate(consistency),
+        gates.certificate_gate(None),
+        gates.band_gate(result.band),
+    )
+
+
+def gate_lines(found) -> list[str]:
+    """The report's section: the overall verdict in words, then one row per gate."""
+    if not found:
+        return []
+    verdict = gates.overall(found)
+    words = {
+        "pass": "**Yes, as far as these checks go**: every gate that could be checked passed.",
+        "warn": "**With care**: at least one gate warns; read what it says before the prediction.",
+        "fail": "**No**: at least one gate fails; the prediction below rests on data that "
+        "did not pass it.",
+        "not checked": "**Not checked**: none of the gates could be evaluated.",
+    }
+    table = Table(
+        "Quality gates",
+        ("gate", "status", "figure (worst case)", "what to do"),
+        tuple((g.name, g.status, g.figure, g.advice or "–") for g in found),
+        (
+            "Thresholds are provisional (pyibs.gates.THRESHOLDS): general rules of impact "
+            "testing, to be set on the fault-injection benchmark.",
+        ),
+    )
+    return ["## Can this data be trusted?", "", words[verdict], "", to_markdown(table), ""]

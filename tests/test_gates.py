@@ -1,0 +1,87 @@
+"""The quality gates (pyibs.gates) on constructed inputs: each passes on clean data,
+fails on a fault it is meant to see, says what to do, and "not checked" without data."""
+
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from hit_series import faulted, series
+from pyibs import ImpulseResponse
+from pyibs import gates as g
+from pyibs.hits import hit_quality, select_hits
+
+
+def test_hit_gate_names_the_worst_series_and_its_reasons():
+    clean = select_hits(hit_quality(series()))
+    assert g.hit_gate({"S1": [clean]}).status == "pass"
+    bad = [select_hits(hit_quality(faulted(k))) for k in ("sign flip", "double hit")]
+    many = hit_quality(faulted("sign flip"))
+    worst = select_hits(many, keep=6)  # half the series rejected
+    gate = g.hit_gate({"S1": [clean, *bad], "S2": [worst]})
+    assert gate.status == "fail" and gate.figure.startswith("S2 series 1: 6 of 12 hits")
+    assert "response unlike the series'" in gate.figure and "re-measure" in gate.advice
+    one = g.hit_gate({"S1": bad})  # 1 of 12: between pass (0) and fail (20 %)
+    assert one.status == "warn" and one.advice
+    assert g.hit_gate({"S2": [worst]}, dropped=True).status == "warn"  # half left
+    assert g.hit_gate({"S1": bad}, dropped=True).status == "pass"
+    assert g.hit_gate({}).status == "not checked"
+
+
+def test_coherence_gate_judges_the_lowest_output():
+    assert g.coherence_gate({"S1": hit_quality(series()).coherence}).status == "pass"
+    gate = g.coherence_gate({"S1": {"S1:1": 0.99}, "S2": {"S2:1": 0.7}})
+    assert gate.status == "warn" and gate.figure.startswith("S2 S2:1: coherence 0.7")
+
+
+def _irf(asymmetry: float) -> ImpulseResponse:
+    rng = np.random.default_rng(7)
+    h = rng.standard_normal((2, 2, 64))
+    h[1, 0] = h[0, 1] * (1 + asymmetry)
+    return ImpulseResponse(h, 1e-4, ("P:1", "P:2"), ("P:1", "P:2"), "velocity")
+
+
+@pytest.mark.parametrize(("asymmetry", "status"), [(0.0, "pass"), (0.2, "warn"), (1.0, "fail")])
+def test_reciprocity_gate(asymmetry, status):
+    gate = g.reciprocity_gate({"S1": _irf(asymmetry)})
+    assert gate.status == status and gate.figure.startswith("S1 P:1/P:2")
+    assert g.reciprocity({"S1": _irf(asymmetry)}["S1"])[("P:1", "P:2")] == pytest.approx(
+        asymmetry / (1 + asymmetry)
+    )
+
+
+def test_reciprocity_needs_both_directions():
+    one_way = ImpulseResponse(np.ones((2, 1, 8)), 1e-4, ("P:1", "P:2"), ("P:1",), "velocity")
+    assert g.reciprocity_gate({"S1": one_way}).status == "not checked"
+
+
+def test_consistency_gate_names_the_point():
+    c = {"A:1001": {"sensor": 0.99, "impact": 0.5}, "A:1002": {"sensor": 0.97, "impact": None}}
+    gate = g.consistency_gate({"A": c})
+    assert gate.status == "fail" and "A:1001: impact consistency 0.5" in gate.figure
+    assert "position table" in gate.advice
+    assert g.consistency_gate({}).status == "not checked"
+
+
+def test_certificate_band_and_overall():
+    assert g.certificate_gate(None).status == "not checked"
+    cert = SimpleNamespace(passive=False, summary="S1: -0.3 of the largest at 12 kHz")
+    gate = g.certificate_gate(cert)
+    assert gate.status == "warn" and gate.figure == cert.summary and gate.advice
+    band = SimpleNamespace(method="conformal", dof="S1:1", level=0.9, info={"stale": True})
+    assert g.band_gate(band).status == "warn"
+    assert g.band_gate(None).status == "not checked"
+    gates = [g.band_gate(None), g.coherence_gate({"S1": {"S1:1": 0.99}}), gate]
+    assert g.overall(gates) == "warn"
+    assert g.overall([g.band_gate(None)]) == "not checked"
+    assert gate.as_dict()["status"] == "warn"
+
+
+def test_hits_the_job_drops_and_columns_completed_by_symmetry_do_not_count():
+    doubled = select_hits(hit_quality(faulted("double hit")))
+    assert g.hit_gate({"S1": [doubled]}).status == "warn"
+    gate = g.hit_gate({"S1": [doubled]}, handled=("double hit",))
+    assert gate.status == "pass" and "double hit dropped by the job" in gate.figure
+    h = _irf(1.0)
+    assert g.reciprocity_gate({"S1": h}, {"S1": {"P:1"}}).status == "not checked"
+    assert g.reciprocity_gate({"S1": h}, {"S1": {"P:1", "P:2"}}).status == "fail"
