@@ -31,7 +31,8 @@ Public API
     Scenario             one virtual experiment (frozen); simulate(scenario)
     scenario_set         the committed sets "paper", "development", "holdout"
     receptance           exact (n, 2, 2) end receptances of a Rod on its foam
-    bending_receptance   exact (n, 4, 4) bending end receptances
+    bending_receptance   exact (n, 4, 4) bending end receptances (Euler–Bernoulli)
+    timoshenko_receptance  the same with shear and rotary inertia (Timoshenko)
     ReceptanceConfig     material law (constant Q, Kelvin–Voigt, hysteretic) and foam
     complex_modulus      E*(ω) of one law
     foam_per_length      the foam's stiffness and damping per metre of rod
@@ -49,6 +50,8 @@ from .continuum import (
     foam_per_length,
     receptance,
     sampled_irf,
+    shear_coefficient,
+    timoshenko_receptance,
 )
 from .experiment import (
     PAPER_RODS,
@@ -86,5 +89,7 @@ __all__ = [
     "sampled_irf",
     "scenario_set",
     "set_hash",
+    "shear_coefficient",
     "simulate",
+    "timoshenko_receptance",
 ]

@@ -71,9 +71,14 @@ modulus and the same bed, ``E*I w'''' + (ρA s² + c_f s + k_f) w = 0`` (I = πd
 solved exactly (no modal truncation) with the basis ``cos βx, sin βx, e^{−βx},
 e^{−β(ℓ−x)}``, ``β⁴ = −(ρA s² + c_f s + k_f)/(E*I)`` (the root with ``|arg β| ≤ π/4``,
 so the two exponentials decay into the rod and nothing overflows), and the free-end
-conditions with a lateral force and a moment at each end. Rotary inertia and shear
-(Timoshenko) are neglected: for the paper's 300 mm rods (ℓ/r = 30) they lower the third
-bending frequency by a few per cent; the laboratory states the Euler–Bernoulli roots.
+conditions with a lateral force and a moment at each end. Rotary inertia and shear are
+neglected there. They are not negligible on the paper's rods: for the 300 mm, 40 mm rods
+(ℓ/r = 15) :func:`timoshenko_receptance` (the same bed and modulus with Timoshenko's
+shear and rotary inertia, checked against an independent finite-element Timoshenko
+beam in ``tests/test_timoshenko.py``) puts the first three free-free bending
+frequencies of aluminium 4.5, 11 and 18 % below Euler–Bernoulli's (1.91 / 4.89 /
+8.79 kHz against 2.00 / 5.49 / 10.77 kHz); the laboratory's ``LabConfig.v1()`` keeps
+Euler–Bernoulli so that its committed results stay reproducible.
 
 Everything per test (sensors, the hammer, individual foam pieces) is left out.
 """
@@ -378,6 +383,77 @@ def bending_receptance(
     rhs[0, 1], rhs[1, 0], rhs[2, 3], rhs[3, 2] = -1.0, 1.0, 1.0, -1.0
     coef = np.linalg.solve(a, np.broadcast_to(rhs, (n, 4, 4)))
     ev = np.stack([at0[:, 0], b * at0[:, 1], atl[:, 0], b * atl[:, 1]], -2)
+    return ev @ coef
+
+
+#: Poisson's ratio by material name, for the Timoshenko shear modulus ``G = E/(2(1+ν))``:
+#: aluminium EN AW 7075 0.33 (the alloy's data sheets, e.g. ASM Aerospace Specification
+#: Metals' 7075-T6 sheet: 0.33); POM copolymer 0.35 (polymer handbooks give 0.35–0.40
+#: for acetal; Sustarin C's data sheet states none: range 0.33–0.40). Other materials
+#: take 0.33.
+POISSON = {"EN AW 7075": 0.33, "POM Sustarin C": 0.35}
+
+
+def shear_coefficient(poisson: float) -> float:
+    """Timoshenko's shear coefficient of a solid circular section,
+    ``κ = 6 (1 + ν) / (7 + 6ν)`` (G. R. Cowper, J. Appl. Mech. 33 (1966) 335–340)."""
+    return 6.0 * (1.0 + poisson) / (7.0 + 6.0 * poisson)
+
+
+def timoshenko_receptance(
+    rod: Rod,
+    omega,
+    *,
+    diameter: float,
+    config: ReceptanceConfig | None = None,
+    poisson: float | None = None,
+) -> np.ndarray:
+    """Exact end receptances of the rod in bending with shear and rotary inertia
+    (Timoshenko), one plane, as :func:`bending_receptance` (same bed, same modulus law,
+    ``G* = E*/(2(1+ν))``, ``κ`` of :func:`shear_coefficient`; ``poisson`` default
+    :data:`POISSON` of the material).
+
+    The deflection ``w`` and the section's rotation ``ψ`` obey ``κG*A (w'' − ψ') = m w``
+    and ``E*I ψ'' + κG*A (w' − ψ) = ρI s² ψ`` with ``m = ρA s² + c_f s + k_f``; each of
+    the four roots ``λ`` of ``E*I κG*A λ⁴ − (E*I m + ρI s² κG*A) λ² + (κG*A + ρI s²) m =
+    0`` gives ``w = e^{λx}``, ``ψ = (κG*A λ² − m)/(κG*A λ) e^{λx}`` (taken from the end it
+    decays away from, so nothing overflows). Free ends with the loads: moment ``E*I ψ'``
+    and shear ``κG*A (w' − ψ)``, signed as :func:`bending_receptance`'s. Returns ``(n, 4,
+    4)`` complex, coordinates ``(w₁, ψ₁, w₂, ψ₂)`` (ψ: the section's rotation, what an
+    off-centre axial sensor sees) per loads ``(P₁, M₁, P₂, M₂)``. In the limit
+    ``κG*A → ∞``, ``ρI → 0`` it is :func:`bending_receptance`.
+    """
+    cfg = ReceptanceConfig() if config is None else config
+    d = v.positive("diameter", diameter)
+    if not np.isclose(rod.area, np.pi * d**2 / 4, rtol=1e-9):
+        raise ValueError(f"diameter={d!r} does not give rod.area={rod.area!r}")
+    nu = POISSON.get(rod.material.name, 0.33) if poisson is None else float(poisson)
+    if not 0.0 <= nu < 0.5:
+        raise ValueError(f"poisson={poisson!r} must be in [0, 0.5)")
+    w = _frequencies(np.atleast_1d(omega), analytic=cfg.law != "hysteretic")
+    mat, ell, area = rod.material, rod.length, rod.area
+    e_star = _MODULI[cfg.law](mat.E, cfg.eta(rod), 2 * np.pi * cfg.f_ref, 1j * w)
+    k_f, c_f = foam_per_length(rod, cfg)
+    s = 1j * w
+    inertia = np.pi * d**4 / 64
+    ei, kga = e_star * inertia, shear_coefficient(nu) * e_star / (2 * (1 + nu)) * area
+    m, j = mat.rho * area * s**2 + c_f * s + k_f, mat.rho * inertia * s**2
+    a, b, c = ei * kga, ei * m + j * kga, (kga + j) * m
+    root = np.sqrt(b**2 - 4 * a * c)
+    mu = np.stack([(b + root) / (2 * a), (b - root) / (2 * a)], -1)  # λ² (n, 2)
+    lam = np.concatenate([np.sqrt(mu), -np.sqrt(mu)], -1)  # (n, 4)
+    ratio = (kga[:, None] * lam**2 - m[:, None]) / (kga[:, None] * lam)  # ψ per w
+    # e^{λx} from x = 0 where it decays (Re λ ≤ 0), else e^{λ(x − ℓ)} from x = ℓ
+    grow = lam.real > 0
+    at0 = np.where(grow, np.exp(-lam * ell), 1.0)
+    atl = np.where(grow, 1.0, np.exp(lam * ell))
+    moment = ei[:, None] * ratio * lam  # E*I ψ' per basis value
+    shear = m[:, None] / lam  # κG*A (w' − ψ) = m/λ per basis value
+    rows = np.stack([moment * at0, -shear * at0, moment * atl, -shear * atl], -2)
+    rhs = np.zeros((4, 4))
+    rhs[0, 1], rhs[1, 0], rhs[2, 3], rhs[3, 2] = -1.0, 1.0, 1.0, -1.0
+    coef = np.linalg.solve(rows, np.broadcast_to(rhs, (w.size, 4, 4)))
+    ev = np.stack([at0, ratio * at0, atl, ratio * atl], -2)
     return ev @ coef
 
 

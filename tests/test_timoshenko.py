@@ -1,0 +1,92 @@
+"""The laboratory's Timoshenko bending receptance (pyibs.lab.continuum) against an
+independent model: a free-free Timoshenko beam of linear finite elements (reduced
+integration of the shear term, consistent mass of w and ψ), fine enough that its first
+bending frequencies have converged; and its Euler–Bernoulli limit."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+import scipy.linalg
+
+from pyibs.lab import (
+    ReceptanceConfig,
+    bending_receptance,
+    shear_coefficient,
+    timoshenko_receptance,
+)
+from pyibs.models import EN_AW_7075, POM_SUSTARIN_C, Rod
+
+D = 0.04  # m, the paper's rods
+UNDAMPED = ReceptanceConfig(loss_factor=1e-5, foam_stiffness=0.0, foam_damping=0.0)
+
+
+def _fe_frequencies(rod: Rod, nu: float, n_el: int = 400) -> np.ndarray:
+    """Free-free bending frequencies (Hz) of a Timoshenko beam of ``n_el`` elements."""
+    mat, ell = rod.material, rod.length
+    area, inertia = rod.area, np.pi * D**4 / 64
+    kga = shear_coefficient(nu) * mat.E / (2 * (1 + nu)) * area
+    h = ell / n_el
+    n = 2 * (n_el + 1)  # (w, ψ) per node
+    K, M = np.zeros((n, n)), np.zeros((n, n))
+    # bending: E I ∫ ψ'²; shear at one Gauss point: κGA ∫ (w' − ψ)²
+    kb = mat.E * inertia / h * np.array([[0, 0, 0, 0], [0, 1, 0, -1], [0, 0, 0, 0], [0, -1, 0, 1]])
+    g = np.array([-1 / h, -0.5, 1 / h, -0.5])  # w' − ψ at the element's middle
+    ks = kga * h * np.outer(g, g)
+    lin = h / 6 * np.array([[2, 1], [1, 2]])
+    me = np.zeros((4, 4))
+    me[np.ix_([0, 2], [0, 2])] = mat.rho * area * lin
+    me[np.ix_([1, 3], [1, 3])] = mat.rho * inertia * lin
+    for e in range(n_el):
+        idx = slice(2 * e, 2 * e + 4)
+        K[idx, idx] += kb + ks
+        M[idx, idx] += me
+    lam = scipy.linalg.eigh(K, M, eigvals_only=True)
+    f = np.sqrt(np.clip(lam, 0, None)) / (2 * np.pi)
+    return f[f > 1.0][:4]  # the two rigid-body modes left out
+
+
+def _peaks(receptance, freqs) -> np.ndarray:
+    x = np.abs(receptance[:, 0, 0])
+    i = np.flatnonzero((x[1:-1] > x[:-2]) & (x[1:-1] > x[2:])) + 1
+    return freqs[i]
+
+
+@pytest.mark.parametrize(
+    ("material", "nu", "length"), [(EN_AW_7075, 0.33, 0.3), (POM_SUSTARIN_C, 0.35, 0.3)]
+)
+def test_timoshenko_receptance_resonates_at_the_independent_model(material, nu, length):
+    rod = Rod(material, length, np.pi * D**2 / 4)
+    fe = _fe_frequencies(rod, nu)
+    for k, f in enumerate(fe):  # a fine grid around each FE frequency
+        freqs = np.linspace(0.97 * f, 1.03 * f, 6001)
+        r = timoshenko_receptance(rod, 2 * np.pi * freqs, diameter=D, config=UNDAMPED, poisson=nu)
+        (peak,) = _peaks(r, freqs)
+        assert peak == pytest.approx(f, rel=2e-3), k  # FE discretisation error < 0.1 %
+
+
+def test_euler_bernoulli_is_the_slender_limit_and_reciprocity_holds():
+    rod = Rod(EN_AW_7075, 0.3, np.pi * D**2 / 4)
+    w = 2 * np.pi * np.linspace(200.0, 40_000.0, 400)
+    ti = timoshenko_receptance(rod, w, diameter=D)
+    assert np.abs(ti - ti.transpose(0, 2, 1)).max() <= 1e-12 * np.abs(ti).max()
+    # a rod 20 times longer (same section, same frequencies scaled): shear and rotary
+    # inertia vanish relative to bending, the two theories agree at its first modes
+    long = dataclasses.replace(rod, length=6.0)
+    f_long = np.linspace(1.0, 120.0, 24_001)
+    w_long = 2 * np.pi * f_long
+    eb = _peaks(bending_receptance(long, w_long, diameter=D, config=UNDAMPED), f_long)
+    tl = _peaks(timoshenko_receptance(long, w_long, diameter=D, config=UNDAMPED), f_long)
+    assert len(eb) >= 3 and np.allclose(tl[:3], eb[:3], rtol=1e-3)  # (β r)² ≈ 1e-4
+    # the paper's 300 mm rod: Timoshenko's third bending frequency is far below E-B's
+    freqs = np.linspace(1000.0, 12_000.0, 22_001)
+    cfg = UNDAMPED
+    f_eb = _peaks(bending_receptance(rod, 2 * np.pi * freqs, diameter=D, config=cfg), freqs)
+    f_ti = _peaks(timoshenko_receptance(rod, 2 * np.pi * freqs, diameter=D, config=cfg), freqs)
+    assert f_ti[2] < 0.85 * f_eb[2]  # 8.8 against 10.8 kHz
+
+
+def test_bad_poisson_is_named():
+    rod = Rod(EN_AW_7075, 0.3, np.pi * D**2 / 4)
+    with pytest.raises(ValueError, match=r"poisson=0\.6"):
+        timoshenko_receptance(rod, [1000.0], diameter=D, poisson=0.6)
