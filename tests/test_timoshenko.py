@@ -12,6 +12,7 @@ import scipy.linalg
 from pyibs.lab import (
     ReceptanceConfig,
     bending_receptance,
+    receptance,
     shear_coefficient,
     timoshenko_receptance,
 )
@@ -90,3 +91,20 @@ def test_bad_poisson_is_named():
     rod = Rod(EN_AW_7075, 0.3, np.pi * D**2 / 4)
     with pytest.raises(ValueError, match=r"poisson=0\.6"):
         timoshenko_receptance(rod, [1000.0], diameter=D, poisson=0.6)
+
+
+@pytest.mark.parametrize("material", [EN_AW_7075, POM_SUSTARIN_C])
+def test_rayleigh_love_rod_resonates_at_its_closed_form(material):
+    """Free-free resonances of Rayleigh–Love's rod: ``k_n = nπ/ℓ`` with
+    ``ω² = c₀² k² / (1 + ν² r_p² k²)`` (its dispersion relation, Graff 1975 §2.10)."""
+    rod = Rod(material, 0.9, np.pi * D**2 / 4)
+    cfg = dataclasses.replace(UNDAMPED, rod_theory="rayleigh-love")
+    nu, rp2 = cfg.nu(rod), rod.area / (2 * np.pi)
+    for n in (1, 5, 20):
+        k = n * np.pi / rod.length
+        f = material.c * k / np.sqrt(1 + nu**2 * rp2 * k**2) / (2 * np.pi)
+        freqs = np.linspace(0.99 * f, 1.01 * f, 4001)
+        (peak,) = _peaks(receptance(rod, 2 * np.pi * freqs, config=cfg), freqs)
+        assert peak == pytest.approx(f, rel=1e-4)  # grid and the law's ω^(2γ), η = 1e-5
+    shift = f / (20 * material.c / (2 * rod.length))  # against the elementary rod's
+    assert shift < 0.96  # 0.95 at n = 20 (ν k r_p ≈ 0.33), whatever the material

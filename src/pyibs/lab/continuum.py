@@ -95,17 +95,22 @@ from .. import _validation as v
 from ..models.materials import EN_AW_7075, POM_SUSTARIN_C, Rod, loss_factor
 from ..signals import ImpulseResponse
 
-__all__ = ["GRAVITY", "LAWS", "PAPER_FOAM"]
+__all__ = ["GRAVITY", "LAWS", "PAPER_FOAM", "POISSON", "ROD_THEORIES"]
 
 Law = Literal["constant_q", "kelvin_voigt", "hysteretic"]
 LAWS = ("constant_q", "kelvin_voigt", "hysteretic")
+#: The axial rod theories of :func:`receptance`: the elementary rod (plane sections, no
+#: lateral motion) and Rayleigh–Love's (the lateral inertia of the Poisson contraction).
+ROD_THEORIES = ("elementary", "rayleigh-love")
+
+#: Poisson's ratio by material name (Rayleigh–Love's lateral inertia, Timoshenko's
+#: ``G = E/(2(1+ν))``): aluminium EN AW 7075 0.33 (the alloy's data sheets, e.g. ASM
+#: Aerospace Specification Metals' 7075-T6 sheet: 0.33); POM copolymer 0.35 (polymer
+#: handbooks give 0.35–0.40 for acetal; Sustarin C's data sheet states none: range
+#: 0.33–0.40). Other materials take 0.33.
+POISSON = {"EN AW 7075": 0.33, "POM Sustarin C": 0.35}
 
 _POWERS = {"displacement": 0, "velocity": 1, "acceleration": 2}
-
-
-#: The foam's calibration (rigid-body frequency in Hz of the paper's 40 mm aluminium and
-#: POM rods, the foam's loss factor), :func:`foam_per_length`.
-PAPER_FOAM = (8.5, 10.0, 0.2)
 
 
 #: The foam's calibration (rigid-body frequency in Hz of the paper's 40 mm aluminium and
@@ -134,6 +139,14 @@ class ReceptanceConfig:
         ``c_f`` in N·s/m per m of rod (N·s/m²); None takes the foam law.
     foam : tuple of float
         ``(f_aluminium, f_pom, η_f)``: the foam law's calibration, :data:`PAPER_FOAM`.
+    rod_theory : {"elementary", "rayleigh-love"}
+        The axial theory (:data:`ROD_THEORIES`): Rayleigh–Love adds the lateral inertia
+        of the Poisson contraction, ``E* → E* + ν² ρ r_p² s²`` (``r_p² = A/(2π)``, the
+        polar radius of gyration of the circular section squared), so the bar waves
+        slow down as ``c² = c₀² − ν² r_p² ω²`` (Love, *Mathematical Theory of
+        Elasticity*, 1927, §278; Graff, *Wave Motion in Elastic Solids*, 1975, §2.10).
+    poisson : float, optional
+        Poisson's ratio; None takes :data:`POISSON` of the material.
     """
 
     law: Law = "constant_q"
@@ -142,9 +155,14 @@ class ReceptanceConfig:
     foam_stiffness: float | None = None
     foam_damping: float | None = None
     foam: tuple[float, float, float] = PAPER_FOAM
+    rod_theory: Literal["elementary", "rayleigh-love"] = "elementary"
+    poisson: float | None = None
 
     def __post_init__(self):
         v.choice("law", self.law, LAWS)
+        v.choice("rod_theory", self.rod_theory, ROD_THEORIES)
+        if self.poisson is not None and not 0.0 <= self.poisson < 0.5:
+            raise ValueError(f"poisson={self.poisson!r} must be in [0, 0.5) or None")
         for name in ("loss_factor", "foam_stiffness", "foam_damping"):
             val = getattr(self, name)
             if val is not None and not (np.isfinite(val) and val >= 0):
@@ -165,6 +183,10 @@ class ReceptanceConfig:
     def eta(self, rod: Rod) -> float:
         """Loss factor used for ``rod``'s material."""
         return loss_factor(rod.material) if self.loss_factor is None else self.loss_factor
+
+    def nu(self, rod: Rod) -> float:
+        """Poisson's ratio used for ``rod``'s material (:data:`POISSON`, else 0.33)."""
+        return POISSON.get(rod.material.name, 0.33) if self.poisson is None else self.poisson
 
 
 def complex_modulus(
@@ -245,10 +267,6 @@ def _frequencies(omega, *, analytic: bool) -> np.ndarray:
 GRAVITY = 9.81
 
 
-#: Gravity in m/s² (the foam's load is the rod's weight per metre).
-GRAVITY = 9.81
-
-
 def foam_per_length(rod: Rod, config: ReceptanceConfig | None = None) -> tuple[float, float]:
     """Foam stiffness ``k_f`` (N/m²) and damping ``c_f`` (N·s/m²) per metre of ``rod``.
 
@@ -299,6 +317,8 @@ def receptance(rod: Rod, omega, *, config: ReceptanceConfig | None = None) -> np
         raise ValueError(f"omega must be 1-D, got shape {w.shape}")
     mat = rod.material
     e_star = _MODULI[cfg.law](mat.E, cfg.eta(rod), 2 * np.pi * cfg.f_ref, 1j * w)
+    if cfg.rod_theory == "rayleigh-love":  # the section's lateral inertia
+        e_star = e_star + cfg.nu(rod) ** 2 * mat.rho * rod.area / (2 * np.pi) * (1j * w) ** 2
     k_f, c_f = foam_per_length(rod, cfg)
     return _end_receptance(rod.length, rod.area, mat.rho, e_star, k_f, c_f, 1j * w)
 
@@ -386,14 +406,6 @@ def bending_receptance(
     return ev @ coef
 
 
-#: Poisson's ratio by material name, for the Timoshenko shear modulus ``G = E/(2(1+ν))``:
-#: aluminium EN AW 7075 0.33 (the alloy's data sheets, e.g. ASM Aerospace Specification
-#: Metals' 7075-T6 sheet: 0.33); POM copolymer 0.35 (polymer handbooks give 0.35–0.40
-#: for acetal; Sustarin C's data sheet states none: range 0.33–0.40). Other materials
-#: take 0.33.
-POISSON = {"EN AW 7075": 0.33, "POM Sustarin C": 0.35}
-
-
 def shear_coefficient(poisson: float) -> float:
     """Timoshenko's shear coefficient of a solid circular section,
     ``κ = 6 (1 + ν) / (7 + 6ν)`` (G. R. Cowper, J. Appl. Mech. 33 (1966) 335–340)."""
@@ -411,7 +423,7 @@ def timoshenko_receptance(
     """Exact end receptances of the rod in bending with shear and rotary inertia
     (Timoshenko), one plane, as :func:`bending_receptance` (same bed, same modulus law,
     ``G* = E*/(2(1+ν))``, ``κ`` of :func:`shear_coefficient`; ``poisson`` default
-    :data:`POISSON` of the material).
+    ``config.nu(rod)``).
 
     The deflection ``w`` and the section's rotation ``ψ`` obey ``κG*A (w'' − ψ') = m w``
     and ``E*I ψ'' + κG*A (w' − ψ) = ρI s² ψ`` with ``m = ρA s² + c_f s + k_f``; each of
@@ -427,7 +439,7 @@ def timoshenko_receptance(
     d = v.positive("diameter", diameter)
     if not np.isclose(rod.area, np.pi * d**2 / 4, rtol=1e-9):
         raise ValueError(f"diameter={d!r} does not give rod.area={rod.area!r}")
-    nu = POISSON.get(rod.material.name, 0.33) if poisson is None else float(poisson)
+    nu = cfg.nu(rod) if poisson is None else float(poisson)
     if not 0.0 <= nu < 0.5:
         raise ValueError(f"poisson={poisson!r} must be in [0, 0.5)")
     w = _frequencies(np.atleast_1d(omega), analytic=cfg.law != "hysteretic")
