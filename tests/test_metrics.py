@@ -274,3 +274,84 @@ def test_a_count_on_a_knife_edge_is_caught():
     heights = np.ones(8)
     heights[2] = 1.1
     assert score_margin(ref, pulse_train(heights=heights), DT, time_tol=TOL) < SIGNAL_BOUND
+
+
+# -- the paper's count -------------------------------------------------------------------
+def ringing_returns(n=N, lag=0.0, heights=None, ring=0.6):
+    """Unipolar pulses, one per T_RETURN from 0.3 ms, each carrying a ringing of ``ring``
+    of its height at 1/(0.12 T_RETURN): several same-sign extrema inside the time
+    tolerance of every peak, the largest at the pulse's centre."""
+    t = np.arange(n) * DT
+    heights = np.ones(8) if heights is None else np.asarray(heights, float)
+    y = np.zeros(n)
+    for k, h in enumerate(heights):
+        c = 0.3e-3 + k * T_RETURN + lag
+        y += (
+            h
+            * np.exp(-0.5 * ((t - c) / 3e-5) ** 2)
+            * (1 + ring * np.cos(2 * np.pi * (t - c) / (0.12 * T_RETURN)))
+        )
+    return y
+
+
+def test_paper_peaks_are_one_per_return():
+    ref = ringing_returns()
+    peaks = m.paper_peaks(ref, DT, T_RETURN)
+    expected = np.round((0.3e-3 + np.arange(8) * T_RETURN) / DT).astype(int)
+    window_returns = N * DT / T_RETURN  # 8 returns in the 4 ms window
+    assert len(peaks) == window_returns
+    np.testing.assert_array_equal(peaks.indices, expected[: len(peaks)])
+    assert set(peaks.kinds) == {1}
+    # the raw rule counts the ringing's extrema too
+    assert len(m.find_extrema(ref, m.PEAK_PROMINENCE * np.ptp(ref))) > 3 * len(peaks)
+
+
+def test_paper_score_cannot_pick_a_neighbour():
+    """A same-sign extremum 30 % above the peak, three samples after it (inside the time
+    tolerance): the raw rule's most extreme candidate is that neighbour and misses every
+    peak; the nearest one is the peak itself. Against itself every peak is matched."""
+    ref = ringing_returns()
+    same = m.paper_score(ref, ref, DT, t_return=T_RETURN)
+    assert same.peaks == same.n_reference_peaks == 8 and not same.initial_peak_wrong
+    assert all(lag == 0 for lag in same.time_lags)
+    pred = ref.copy()
+    for i in same.reference_peak_times:
+        k = round(i / DT) + 3
+        pred[k] = 1.3 * ref[k - 3]
+    assert TOL / DT >= 3
+    assert m.paper_score(ref, pred, DT, t_return=T_RETURN).peaks == 8
+    assert m.score(ref, pred, DT, time_tol=TOL).peaks == 0
+
+
+def test_paper_count_runs_from_the_second_peak_when_the_first_is_wrong():
+    """5 % low everywhere, the first peak 30 % low: counted from the second (the paper's ✓¹)."""
+    ref = ringing_returns()
+    pred = 0.95 * ref
+    pred[: round(0.45e-3 / DT)] *= 0.7
+    s = m.paper_score(ref, pred, DT, t_return=T_RETURN)
+    assert s.initial_peak_wrong and s.matched[0] is False
+    assert s.peaks == 7 and s.n_matched == 7
+
+
+def test_paper_score_time_tolerance_and_divergence():
+    ref = ringing_returns(ring=0.0)
+    late = ringing_returns(ring=0.0, lag=2 * TOL)  # beyond the time tolerance
+    assert m.paper_score(ref, late, DT, t_return=T_RETURN).n_matched == 0
+    near = ringing_returns(ring=0.0, lag=0.5 * TOL)
+    assert m.paper_score(ref, near, DT, t_return=T_RETURN).peaks == 8
+    bad = ref.copy()
+    bad[round(2.05e-3 / DT) :] = 1e3  # diverges after the fourth peak
+    s = m.paper_score(ref, bad, DT, t_return=T_RETURN)
+    assert s.peaks == 4 and s.matched[4:] == (False,) * 4
+    # a coupling stopped by its guard at 1 ms: the peaks at 0.3 and 0.8 ms count
+    assert m.paper_score(ref, ref, DT, t_return=T_RETURN, n_valid=100).peaks == 2
+
+
+def test_paper_score_refuses_bad_arguments():
+    ref = ringing_returns()
+    with pytest.raises(ValueError, match="t_return"):
+        m.paper_score(ref, ref, DT, t_return=-1.0)
+    with pytest.raises(ValueError, match="quantity"):
+        m.paper_peaks(ref, DT, T_RETURN, quantity="strain")
+    with pytest.raises(ValueError, match="shape"):
+        m.paper_score(ref, ref[:-1], DT, t_return=T_RETURN)

@@ -50,6 +50,10 @@ The rules, in the order they are applied by :func:`score`:
 5. **Initial peak** — flagged wrong when the first reference peak is not matched within
    ±:data:`INITIAL_PEAK_TOLERANCE` (or not at all).
 
+The paper's own count (:func:`paper_score`, beside :func:`score`, not instead of it) keeps
+one peak per wave return, the paper's "6-7 response peaks" per window
+(:func:`paper_peaks`), and matches each to the prediction's nearest extremum, one to one.
+
 Arrays are 1-D samples ``y[0 .. n-1]`` on a common time base ``k dt``.
 """
 
@@ -60,7 +64,9 @@ from typing import Literal
 
 import numpy as np
 
+from . import _paper_peaks as pp
 from . import _validation as v
+from ._paper_peaks import PaperScore
 
 __all__ = [
     "AMPLITUDE_TOLERANCE",
@@ -70,6 +76,8 @@ __all__ = [
     "DIVERGENCE_FACTOR",
     "INITIAL",
     "INITIAL_PEAK_TOLERANCE",
+    "PAPER_PEAK_LEVEL",
+    "PAPER_PEAK_SEPARATION",
     "PEAK_LEVEL",
     "PEAK_PROMINENCE",
     "PREDICTION_PROMINENCE",
@@ -80,9 +88,12 @@ __all__ = [
     "WITHIN",
     "WITHIN_WIDE",
     "Extrema",
+    "PaperScore",
     "Score",
     "find_extrema",
     "max_error",
+    "paper_peaks",
+    "paper_score",
     "percent",
     "rigid_body_motion",
     "rms_error",
@@ -512,3 +523,68 @@ def score(
         matched=tuple(bool(e <= AMPLITUDE_TOLERANCE) for e in errors),
         reference_peak_times=tuple(float(i * dt) for i in ref_x.indices),
     )
+
+
+#: A paper peak reaches this fraction of the window's largest excursion (feature frame).
+PAPER_PEAK_LEVEL = 0.2
+#: Paper peaks lie at least this fraction of the wave-return time apart: one per return.
+PAPER_PEAK_SEPARATION = 0.5
+
+
+def paper_peaks(y, dt, t_return, *, quantity="acceleration", rigid_body=None) -> Extrema:
+    """The paper's response peaks of ``y``: one per wave return, "6-7" per window.
+
+    In the feature frame of :func:`score` (:data:`DETREND`, ``rigid_body`` as there): the
+    local extrema of the dominant sign (that of the largest excursion: the impact's
+    direction) reaching :data:`PAPER_PEAK_LEVEL` × the largest excursion, largest first,
+    each at least :data:`PAPER_PEAK_SEPARATION` × ``t_return`` (s) from those kept. A
+    return's ringing or noise adds no peak; under a contact longer than the return time
+    the returns of a displacement or velocity merge into the rigid-body ramp, as the
+    paper says of its vinyl-tip aluminium displacements ("mostly the rigid body
+    translation is visible"), and fewer are counted. Values are in the original frame.
+    """
+    ref, _, _, _ = _score_inputs(y, y, dt, dt, quantity)
+    trend = _feature_frame(ref, rigid_body, quantity)
+    sep = PAPER_PEAK_SEPARATION * v.positive("t_return", t_return) / dt
+    idx, sign = pp.peak_indices(ref - trend, PAPER_PEAK_LEVEL, sep)
+    kinds = np.full(idx.size, sign, dtype=int)
+    return Extrema(v.readonly(idx), v.readonly(kinds), v.readonly(ref[idx]))
+
+
+def paper_score(reference, prediction, dt, *, t_return, time_tol=None,
+                quantity="acceleration", rigid_body=None, n_valid=None) -> PaperScore:  # fmt: skip
+    """Count the reference's paper peaks (:func:`paper_peaks`) the prediction predicts.
+
+    Each reference peak is matched, one to one, to the prediction's local extremum of
+    the same sign nearest in time within ``time_tol`` (s; default
+    :func:`time_tolerance` of ``t_return``), so a neighbouring extremum never stands in
+    for it; it is predicted when that extremum's value lies within
+    ±:data:`AMPLITUDE_TOLERANCE` of the peak's (original frame). The paper gives no
+    numbers for its "reasonable tolerance"; these are the project's. Nothing after a
+    divergence (:func:`score`'s rule 2, without the interface force) is matched. The
+    count runs from the first peak, or from the second when the first is missed (the
+    paper's ✓¹). A reference scored against itself gets all its peaks.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from pyibs import metrics
+    >>> t = np.arange(400) * 1e-5  # four returns of 1 ms, each ringing
+    >>> y = sum(np.exp(-(((t - c) / 4e-5) ** 2)) for c in (5e-4, 1.5e-3, 2.5e-3, 3.5e-3))
+    >>> y = y * (1 + 0.6 * np.cos(2 * np.pi * t / 6e-5))
+    >>> s = metrics.paper_score(y, y, 1e-5, t_return=1e-3)
+    >>> s.n_reference_peaks, s.peaks, s.initial_peak_wrong
+    (4, 4, False)
+    >>> metrics.paper_score(y, 1.2 * y, 1e-5, t_return=1e-3).peaks
+    0
+    """
+    ref, pred, _, ref_max = _score_inputs(reference, prediction, dt, dt, quantity)
+    tol = (
+        time_tolerance(t_return, dt) if time_tol is None else v.positive("time_tol", time_tol)
+    ) / dt
+    stop = _divergence(pred, ref_max, None, 0.0, n_valid)
+    safe = np.where(np.isfinite(pred), pred, 0.0)
+    safe[stop:] = 0.0
+    peaks = paper_peaks(ref, dt, t_return, quantity=quantity, rigid_body=rigid_body)
+    trend = _feature_frame(ref, rigid_body, quantity)
+    return pp.score_peaks(peaks, safe, safe - trend, stop, tol, AMPLITUDE_TOLERANCE, dt)

@@ -21,7 +21,7 @@ from . import hammer as hm
 from .acquisition import ANALYSERS
 from .continuum import LAWS, ReceptanceConfig, foam_per_length
 
-__all__ = ["POISSON", "TIPS", "WINDOWS", "coupling_window"]
+__all__ = ["PAPER_VALUES", "POISSON", "TIPS", "WINDOWS", "coupling_window"]
 
 MaterialName = Literal["aluminium", "pom", "steel", "brass", "pmma"]
 TipName = Literal["steel", "plastic", "vinyl"]
@@ -64,6 +64,14 @@ class LabConfig:
 
     Every effect of the measurement chain is on by default where the paper's experiment
     has it; :data:`EFFECTS` lists how to switch each off.
+
+    Named laboratories: :meth:`v1` is the default ``LabConfig()`` (the values below, the
+    laboratory every committed result was computed on; the default stays v1 until the
+    calibration of issue 27 is done); :meth:`paper` the sourced chain of
+    ``docs/laboratory.md`` at its nominal values (its calibration parameters marked
+    there); :meth:`ideal` no measurement chain at all. Each value's source, nominal
+    value and range is tabled in ``docs/laboratory.md`` ("Sources"), whose values are
+    those of :data:`PAPER_VALUES` and this docstring.
 
     Acquisition (:mod:`pyibs.lab.acquisition`)
         fs = 102 400 Hz, duration = 1.2 s: the paper's LMS SCADAS settings (§5); a shorter
@@ -118,9 +126,16 @@ class LabConfig:
         "The responses are measured off-center to allow for an impact at the center"
         (the paper): sensor_radius = 12 mm, the distance of the laser spot and of the
         accelerometers from the axis on the 40 mm end faces (assumed; 0 puts them on the
-        axis). angle_scatter = 3° (σ of the hand's angle from the axis, uniformly random
-        azimuth: a lateral force ``F sin θ``), offset_scatter = 1 mm (σ of the impact
-        point's distance from the axis in each direction: a moment ``F cos θ · e``).
+        axis). angle_scatter: the radial rms of the hand's tilt θ from the axis (each of
+        its two components normal with σ = angle_scatter/√2: a lateral force
+        ``F sin θ`` in a uniformly random direction); offset_scatter: the radial rms of
+        the impact point's distance e from the axis (σ = offset_scatter/√2 per
+        direction: a moment ``F cos θ · e``). Default (v1): 3°·√2 = 4.24° and 1 mm·√2 =
+        1.41 mm, which are the draws of the laboratory's first version, stated there as
+        "3° and 1 mm" but drawn as σ per axis (issue 27); :meth:`paper` gives the
+        stated 3° and 1 mm as radial rms. The hits of :mod:`pyibs.lab.frame_tests`
+        draw their tilt and miss with rms angle_scatter/√2 and offset_scatter/√2 (their
+        v1 draws unchanged).
         bending = True: lateral force and moment excite the rod's Euler–Bernoulli
         bending modes on the foam; an off-centre sensor sees the end face's rotation,
         an accelerometer also its lateral motion through its cross-axis sensitivity.
@@ -185,8 +200,8 @@ class LabConfig:
     force_sensor_resonance: float | None = 22e3
     force_sensor_damping: float = 0.05
     sensor_radius: float = 0.012
-    angle_scatter: float = float(np.deg2rad(3.0))
-    offset_scatter: float = 1e-3
+    angle_scatter: float = float(np.deg2rad(3.0) * np.sqrt(2))
+    offset_scatter: float = float(1e-3 * np.sqrt(2))
     bending: bool = True
     force_noise: float = 0.02
     force_range: float = 2224.0
@@ -302,6 +317,25 @@ class LabConfig:
         """Record samples before the trigger sample."""
         return round(self.pretrigger * self.fs)
 
+    @classmethod
+    def v1(cls, **changes) -> LabConfig:
+        """The laboratory's first version, ``LabConfig()``: every committed result's."""
+        return cls(**changes)
+
+    @classmethod
+    def paper(cls, **changes) -> LabConfig:
+        """The sourced laboratory: v1 with :data:`PAPER_VALUES` (``docs/laboratory.md``,
+        "Sources"), calibration parameters at their sourced nominal values."""
+        return cls(**{**PAPER_VALUES, **changes})
+
+    @classmethod
+    def ideal(cls, **changes) -> LabConfig:
+        """No measurement chain: every effect of :data:`EFFECTS` off, no double impacts
+        (the analyser, sampling, the rods on one per-length foam and the hand's velocity
+        scatter stay). Its records are the closed-form rod's, band-limited."""
+        base = cls(**{f"double_impact_rate_{tip}": 0.0 for tip in TIPS})
+        return dataclasses.replace(base.without(*EFFECTS), **changes)
+
     def without(self, *effects: str) -> LabConfig:
         """This config with the named effects of :data:`EFFECTS` switched off
         (``without(*EFFECTS)``: every one, the idealised laboratory)."""
@@ -388,6 +422,17 @@ EFFECTS: dict[str, tuple[str, dict]] = {
         },
     ),
     "foam_pieces": ("each rod on its own foam pieces", {"foam_piece_spread": 0.0}),
+}
+
+
+#: What :meth:`LabConfig.paper` changes from v1, each with its source (docs/laboratory.md):
+PAPER_VALUES = {
+    # the stated 3° and 1 mm of the hand's scatter, now as radial rms (assumed values)
+    "angle_scatter": float(np.deg2rad(3.0)),
+    "offset_scatter": 1e-3,
+    # "the displacement responses are acquired from the velocity responses through a
+    # time integration in the Laservibrometer controller" (the paper, conclusions)
+    "displacement_decoder": False,
 }
 
 

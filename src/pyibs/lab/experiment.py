@@ -220,10 +220,11 @@ class _Geometry:
 
 
 def _geometry(cfg: LabConfig, rng: np.random.Generator, n_imp: int, n_ends: int, sensor):
-    tilt = cfg.angle_scatter * rng.standard_normal((n_imp, 2))
+    # angle_scatter and offset_scatter are radial rms: σ per axis is theirs over √2
+    tilt = cfg.angle_scatter / np.sqrt(2) * rng.standard_normal((n_imp, 2))
     theta = np.hypot(tilt[:, 0], tilt[:, 1])
     direction = tilt / np.where(theta > 0, theta, 1.0)[:, None]
-    offset = cfg.offset_scatter * rng.standard_normal((n_imp, 2))
+    offset = cfg.offset_scatter / np.sqrt(2) * rng.standard_normal((n_imp, 2))
     az = rng.uniform(0, 2 * np.pi, n_ends)
     position = cfg.sensor_radius * np.stack([np.cos(az), np.sin(az)], axis=1)
     cross = np.zeros((n_ends, 2))

@@ -368,10 +368,11 @@ def measure_frame(
         for _ in range(cfg.n_impacts):
             e, p = e0, p0
             if cfg.bending:  # the rods' bending effect: the hand's tilt and miss
-                tilt = np.tan(cfg.angle_scatter * abs(rng.standard_normal()))
+                tilt = np.tan(cfg.angle_scatter / np.sqrt(2) * abs(rng.standard_normal()))
                 e = e0 + _across(rng, e0, tilt)
                 e = e / np.linalg.norm(e)
-                p = p0 + _across(rng, e0, cfg.offset_scatter * abs(rng.standard_normal()))
+                miss = cfg.offset_scatter / np.sqrt(2) * abs(rng.standard_normal())
+                p = p0 + _across(rng, e0, miss)
             loads.append(_point_rows(model, part.nodes, node, p, e)[0])
         c_phi = reads @ phi  # (n_ch, n_modes)
         b_phi = np.array(loads) @ phi  # (n_imp, n_modes)

@@ -1,0 +1,154 @@
+"""The named laboratories (ideal, paper, v1) and the paper's peak count on their records.
+
+``LabConfig.ideal()`` has no measurement chain: its reference records are the closed-form
+rod's, so the paper's response peaks (:func:`pyibs.metrics.paper_peaks`) are its wave
+returns, ``window · c / 2ℓ`` of them (± 1). Every reference scored against itself gets
+all its paper peaks, at every bandwidth the project uses, for every quantity.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from pyibs import downsample, metrics
+from pyibs.lab import EFFECTS, LabConfig, ReceptanceConfig, RodScenario, measure_rod
+from pyibs.lab.config import PAPER_VALUES, TIPS, coupling_window
+from pyibs.models import MATERIAL_TABLE
+from pyibs.study import PAPER_FACTORS
+
+QUANTITIES = ("displacement", "velocity", "acceleration")
+NAMED = {"v1": LabConfig.v1, "paper": LabConfig.paper, "ideal": LabConfig.ideal}
+
+
+def _reference(material, tip, cfg, seed=0, length=0.9, factor=1):
+    """The S0 driving-point records of one impact from its onset over the paper's window,
+    downsampled by ``factor``: ``{quantity: (y, rigid-body motion)}``, the rod, the window
+    (s, as :func:`~pyibs.lab.config.coupling_window` states it) and the step."""
+    scen = RodScenario("S0", length, material, tip, cfg)
+    rod = scen.rod
+    out = measure_rod("S0", length, material, tip, seed=seed, config=cfg)
+    dt = factor / cfg.fs
+    window = coupling_window(material, rod)
+    n = round(window / dt)
+    series = {}
+    for q in QUANTITIES:
+        test = downsample(out[q][0], factor)
+        f = test.forces[0]
+        k0 = max(int(np.flatnonzero(np.abs(f) > cfg.trigger_level)[0]) - 3, 0)
+        y = test.responses[0, 0, k0 : k0 + n]
+        rigid = None
+        if q != "acceleration":
+            rigid = metrics.rigid_body_motion(f[k0:], rod.mass, dt, n, q)
+        series[q] = (y, rigid)
+    return series, rod, window, dt
+
+
+# -- the named laboratories ------------------------------------------------------------
+def test_v1_is_the_default_and_draws_as_before():
+    assert LabConfig.v1() == LabConfig()
+    # the first version's tilt and offset: σ per axis 3° and 1 mm, to the bit
+    cfg = LabConfig.v1()
+    assert cfg.angle_scatter / np.sqrt(2) == float(np.deg2rad(3.0))
+    assert cfg.offset_scatter / np.sqrt(2) == 1e-3
+
+
+def test_paper_changes_only_its_sourced_values():
+    paper, v1 = LabConfig.paper(), LabConfig.v1()
+    changed = {
+        f.name
+        for f in dataclasses.fields(LabConfig)
+        if getattr(paper, f.name) != getattr(v1, f.name)
+    }
+    assert changed == set(PAPER_VALUES)
+    assert np.rad2deg(paper.angle_scatter) == pytest.approx(3.0)  # radial rms
+    assert paper.offset_scatter == pytest.approx(1e-3)
+    assert not paper.displacement_decoder  # integrated velocity, as the paper's controller
+    assert LabConfig.paper(n_impacts=3).n_impacts == 3
+
+
+def test_ideal_has_no_chain():
+    ideal = LabConfig.ideal()
+    for _, off in EFFECTS.values():
+        for name, value in off.items():
+            assert getattr(ideal, name) == value, name
+    assert all(ideal.double_impact_rate(tip) == 0 for tip in TIPS)
+
+
+def test_every_named_laboratory_has_the_checked_truth():
+    """S1 + S2 = S0 (``test_receptance.py``, every material, round-off policy) is a
+    property of the truth's material law and foam: every named laboratory has that one."""
+    for make in NAMED.values():
+        assert make().receptance_config() == ReceptanceConfig()
+
+
+def test_tilt_and_offset_scatter_are_radial_rms():
+    """Over many impacts, the drawn tilt's and offset's rms about the axis is the stated
+    value (σ per axis is the value over √2)."""
+    from pyibs.lab import experiment as ex
+
+    cfg = LabConfig.paper()
+    rng = np.random.default_rng(27)
+    geom = ex._geometry(cfg, rng, 20_000, 1, "laser")
+    theta = np.arcsin(np.hypot(*geom.lateral.T))
+    offset = np.hypot(*geom.moment.T) / geom.axial
+    n = theta.size  # the rms of n draws has a relative standard error ≈ 1/(2√n)·√2
+    assert np.sqrt(np.mean(theta**2)) == pytest.approx(cfg.angle_scatter, rel=6 / np.sqrt(n))
+    assert np.sqrt(np.mean(offset**2)) == pytest.approx(cfg.offset_scatter, rel=6 / np.sqrt(n))
+
+
+# -- the paper's peaks -------------------------------------------------------------------
+SHORT = dict(duration=0.05, n_impacts=1)
+
+
+@pytest.mark.parametrize("material", sorted(MATERIAL_TABLE))
+def test_ideal_counts_the_wave_returns(material):
+    """window · c / 2ℓ ± 1 paper peaks for every tip and quantity; where the contact lasts
+    longer than a wave return, a displacement's or velocity's returns merge into the
+    rigid-body ramp (the paper: "mostly the rigid body translation is visible") and fewer,
+    never more, are counted."""
+    cfg = LabConfig.ideal(**SHORT)
+    for tip in TIPS:
+        series, rod, window, dt = _reference(material, tip, cfg)
+        returns = round(window / rod.t_return, 9)  # 6.000000000000001 for 6 returns
+        contact = RodScenario("S0", 0.9, material, tip, cfg).nominal_pulse()[1]
+        for q, (y, rigid) in series.items():
+            n = len(metrics.paper_peaks(y, dt, rod.t_return, quantity=q, rigid_body=rigid))
+            if q == "acceleration" or contact < rod.t_return:
+                assert abs(n - returns) <= 1, (tip, q, n, returns)
+            else:
+                assert 1 <= n <= returns + 1, (tip, q, n, returns)
+
+
+CASES = [
+    ("aluminium", "steel", "v1"),
+    ("pom", "vinyl", "v1"),
+    ("aluminium", "vinyl", "paper"),
+    ("pom", "steel", "ideal"),
+]
+
+
+@pytest.mark.parametrize(("material", "tip", "lab"), CASES)
+def test_a_reference_scored_against_itself_gets_all_its_peaks(material, tip, lab):
+    cfg = NAMED[lab](**SHORT)
+    for factor in (1, *PAPER_FACTORS[material]):  # the study's bandwidths
+        series, rod, _, dt = _reference(material, tip, cfg, seed=1, factor=factor)
+        for q, (y, rigid) in series.items():
+            s = metrics.paper_score(y, y, dt, t_return=rod.t_return, quantity=q, rigid_body=rigid)
+            assert s.n_reference_peaks >= 1, (factor, q)
+            assert s.peaks == s.n_matched == s.n_reference_peaks, (factor, q, s)
+            assert not s.initial_peak_wrong
+
+
+def test_ringing_reference_gets_one_peak_per_return():
+    """v1's accelerometer resonance (30 kHz, ζ = 0.017) rings at half the peak: the raw
+    rule counts the ringing, the paper's rule the returns (window · c / 2ℓ ± 1)."""
+    cfg = LabConfig.v1(**SHORT)
+    series, rod, window, dt = _reference("aluminium", "steel", cfg)
+    y, _ = series["acceleration"]
+    raw = metrics.score(y, y, dt, time_tol=metrics.time_tolerance(rod.t_return, dt))
+    paper = metrics.paper_score(y, y, dt, t_return=rod.t_return)
+    assert raw.n_reference_peaks > 3 * paper.n_reference_peaks
+    assert abs(paper.n_reference_peaks - window / rod.t_return) <= 1
