@@ -66,7 +66,6 @@ def test_paper_changes_only_its_sourced_values():
     assert np.rad2deg(paper.angle_scatter) == pytest.approx(3.0)  # radial rms
     assert paper.offset_scatter == pytest.approx(1e-3)
     assert not paper.displacement_decoder  # integrated velocity, as the paper's controller
-    assert LabConfig.paper(n_impacts=3).n_impacts == 3
 
 
 def test_ideal_has_no_chain():
@@ -109,7 +108,7 @@ def test_ideal_counts_the_wave_returns(material):
     longer than a wave return, a displacement's or velocity's returns merge into the
     rigid-body ramp (the paper: "mostly the rigid body translation is visible") and fewer,
     never more, are counted."""
-    cfg = LabConfig.ideal(**SHORT)
+    cfg = dataclasses.replace(LabConfig.ideal(), **SHORT)
     for tip in TIPS:
         series, rod, window, dt = _reference(material, tip, cfg)
         returns = round(window / rod.t_return, 9)  # 6.000000000000001 for 6 returns
@@ -132,7 +131,7 @@ CASES = [
 
 @pytest.mark.parametrize(("material", "tip", "lab"), CASES)
 def test_a_reference_scored_against_itself_gets_all_its_peaks(material, tip, lab):
-    cfg = NAMED[lab](**SHORT)
+    cfg = dataclasses.replace(NAMED[lab](), **SHORT)
     for factor in (1, *PAPER_FACTORS[material]):  # the study's bandwidths
         series, rod, _, dt = _reference(material, tip, cfg, seed=1, factor=factor)
         for q, (y, rigid) in series.items():
@@ -145,7 +144,7 @@ def test_a_reference_scored_against_itself_gets_all_its_peaks(material, tip, lab
 def test_ringing_reference_gets_one_peak_per_return():
     """v1's accelerometer resonance (30 kHz, ζ = 0.017) rings at half the peak: the raw
     rule counts the ringing, the paper's rule the returns (window · c / 2ℓ ± 1)."""
-    cfg = LabConfig.v1(**SHORT)
+    cfg = dataclasses.replace(LabConfig.v1(), **SHORT)
     series, rod, window, dt = _reference("aluminium", "steel", cfg)
     y, _ = series["acceleration"]
     raw = metrics.score(y, y, dt, time_tol=metrics.time_tolerance(rod.t_return, dt))

@@ -71,7 +71,14 @@ class LabConfig:
     ``docs/laboratory.md`` at its nominal values (its calibration parameters marked
     there); :meth:`ideal` no measurement chain at all. Each value's source, nominal
     value and range is tabled in ``docs/laboratory.md`` ("Sources"), whose values are
-    those of :data:`PAPER_VALUES` and this docstring.
+    those of :data:`PAPER_VALUES` and this docstring. Calibration parameters (there,
+    "Calibration and validation"): diameter, impact_velocity_* (the force levels read
+    off the paper's plot limits: aluminium ≈ 40 mm, POM 44–46 mm; Al steel ≈ 600–660 N,
+    Al vinyl ≈ 280–310 N, POM steel ≈ 340–375 N, POM vinyl ≈ 300–330 N) and
+    foam_frequency_* (7–10 Hz, 8–12 Hz); every other value keeps its sourced nominal
+    value. "Data-sheet class" values below were not verified against the sheets (PCB
+    356A03 and 086B03, Polytec RSV-150: not found in issue 27's search); their ranges
+    (e.g. accelerometer resonance 20–90 kHz, ζ 0.01–0.10) are tabled there.
 
     Acquisition (:mod:`pyibs.lab.acquisition`)
         fs = 102 400 Hz, duration = 1.2 s: the paper's LMS SCADAS settings (§5); a shorter
@@ -318,23 +325,26 @@ class LabConfig:
         return round(self.pretrigger * self.fs)
 
     @classmethod
-    def v1(cls, **changes) -> LabConfig:
-        """The laboratory's first version, ``LabConfig()``: every committed result's."""
-        return cls(**changes)
+    def v1(cls) -> LabConfig:
+        """The laboratory's first version, ``LabConfig()``: every committed result's.
+
+        Other settings on top: ``dataclasses.replace(LabConfig.v1(), duration=0.1)``.
+        """
+        return cls()
 
     @classmethod
-    def paper(cls, **changes) -> LabConfig:
+    def paper(cls) -> LabConfig:
         """The sourced laboratory: v1 with :data:`PAPER_VALUES` (``docs/laboratory.md``,
         "Sources"), calibration parameters at their sourced nominal values."""
-        return cls(**{**PAPER_VALUES, **changes})
+        return cls(**PAPER_VALUES)
 
     @classmethod
-    def ideal(cls, **changes) -> LabConfig:
+    def ideal(cls) -> LabConfig:
         """No measurement chain: every effect of :data:`EFFECTS` off, no double impacts
         (the analyser, sampling, the rods on one per-length foam and the hand's velocity
         scatter stay). Its records are the closed-form rod's, band-limited."""
         base = cls(**{f"double_impact_rate_{tip}": 0.0 for tip in TIPS})
-        return dataclasses.replace(base.without(*EFFECTS), **changes)
+        return base.without(*EFFECTS)
 
     def without(self, *effects: str) -> LabConfig:
         """This config with the named effects of :data:`EFFECTS` switched off
