@@ -151,3 +151,34 @@ def test_ringing_reference_gets_one_peak_per_return():
     paper = metrics.paper_score(y, y, dt, t_return=rod.t_return)
     assert raw.n_reference_peaks > 3 * paper.n_reference_peaks
     assert abs(paper.n_reference_peaks - window / rod.t_return) <= 1
+
+
+def test_every_development_reference_gets_all_its_peaks():
+    """The acceptance's check on the committed development set (v1, its scenarios' rates,
+    analysers, diameters and chains; one impact, 50 ms): every reference (S0's driving
+    point, each measured quantity) against itself, at full bandwidth and downsampled by
+    the study's factors (POM's for POM, aluminium's for the other materials)."""
+    from pyibs.lab import experiment as ex
+    from pyibs.lab import scenario_set
+
+    for scen in scenario_set("development"):
+        cfg = dataclasses.replace(scen.config(LabConfig.v1()), **SHORT)
+        length = round(sum(scen.lengths), 9)
+        ratio = ex.foam_ratios(["S0"], [length], scen.material, scen.seed, cfg.foam_piece_spread)
+        rod = RodScenario("S0", length, scen.material, scen.tip, cfg, ratio["S0"]).rod
+        out = measure_rod("S0", length, scen.material, scen.tip, seed=scen.seed, config=cfg,
+                          foam_ratio=ratio["S0"], quantities=scen.quantities)  # fmt: skip
+        for q in scen.quantities:
+            for factor in (1, *PAPER_FACTORS.get(scen.material, PAPER_FACTORS["aluminium"])):
+                test = downsample(out[q][0], factor)
+                dt = 1 / test.fs
+                n = round(scen.window / dt)
+                k0 = max(int(np.flatnonzero(test.forces[0] > cfg.trigger_level)[0]) - 3, 0)
+                y = test.responses[0, 0, k0 : k0 + n]
+                rigid = None
+                if q != "acceleration":
+                    rigid = metrics.rigid_body_motion(test.forces[0, k0:], rod.mass, dt, n, q)
+                s = metrics.paper_score(
+                    y, y, dt, t_return=rod.t_return, quantity=q, rigid_body=rigid
+                )
+                assert s.peaks == s.n_reference_peaks >= 1, (scen.name, q, factor, s)
