@@ -31,11 +31,14 @@ def job_gates(raw: Mapping[str, list], result) -> tuple[gates.Gate, ...]:
             for out, c in q.coherence.items():
                 lowest[out] = min(c, lowest.get(out, c))
         coherence[part] = lowest
-    consistency = {
-        name: rec.vpt_consistency
-        for name, rec in result.parts.items()
-        if rec.vpt_consistency is not None
-    }
+    consistency = {}
+    for name, rec in result.parts.items():
+        if rec.vpt_consistency is not None:  # {"A:1001 sensors": x, "A:1001 impacts": y}
+            points: dict[str, dict[str, float]] = {}
+            for key, x in rec.vpt_consistency.items():
+                point, side = key.rsplit(" ", 1)
+                points.setdefault(point, {})[side.rstrip("s")] = x
+            consistency[name] = points
     handled = ("double hit",) if result.job.preprocess.double_impacts == "exclude" else ()
     measured = {part: {t.input for t in tests} for part, tests in result.tests.items()}
     return (
