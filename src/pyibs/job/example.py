@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import dataclasses
 
+from ..pipeline import IRF_DURATION
+from ..recipes import DIRECT_SHARE
 from .config import Bandwidth, CouplingSettings, IRFSettings, Output, Preprocess, choices_of
 from .uncertainty_table import UncertaintySettings
 
@@ -22,22 +24,30 @@ _TEMPLATE = """\
 [job]
 name = "rods S1 + S2"
 quantity = "velocity"        # required: displacement | velocity | acceleration
-recipe = "recommended"       # recommended (rules decide every processing key this file
-                             # does not state; docs/validation.md) | paper (as stated)
-delay = 1                    # index convention: 1 (the paper's Cauchy product) or 0
+recipe = "recommended"       # recommended: its rules decide each key marked "recipe"
+                             # below, left commented out here (docs/validation.md); a
+                             # key you state overrules its rule | paper: the values shown
+# delay = 1                  # index convention: 1 (the paper's Cauchy product) or 0;
+                             # recipe: 0 where every part's driving-point IRF has a
+                             # direct term (|h[0]| >= <direct_share> max |h|), else 1
 
 [preprocess]
 double_impacts = <default>   # <choices>   (detected on the raw records)
 trigger_level = <default>         # align: trigger at |f| >= level * peak, per impact
-pretrigger = <default>               # samples kept before the trigger
+# pretrigger = <default>             # samples kept before the trigger; recipe: 2 for
+                             # velocities and accelerations, 0 for displacements
 window_threshold = <default>      # force window: impulse ends below threshold * peak ...
 window_padding = <default>           # ... plus this many samples
-record_length = 0.05         # s of record after the trigger to use, or "whole"
+# record_length = <default>        # s of record after the trigger to use, or "whole";
+                             # recipe: max(<irf_duration> s, 4 x coupling.duration)
 crop_margin = <default>         # s filtered before the first trigger and beyond record_length
 
 [bandwidth]
-mode = <default>            # <choices>
-factor = <default>                   # integer >= 1 (scipy.signal.decimate's filter), or "auto"
+# mode = <default>          # <choices>; recipe: original at
+                             # factor 1, else downsample
+# factor = <default>                 # integer >= 1 (scipy.signal.decimate's filter), or
+                             # "auto"; recipe: the first of 1, 2, 3, ... (its order per
+                             # quantity) predicted stable (pyibs.check_stability)
 
 [irf]
 method = <default>              # time (least squares, averaged) | frequency (IFFT of H1)
@@ -46,7 +56,9 @@ n_samples = <default>           # integer, or "auto": the longest the records de
 # duration = 0.02            # instead of n_samples: IRF length in s
 # regularization = 0.0       # Tikhonov weight, relative
 # n_averages = 10            # use only the first impacts of each series
-# integrate = true           # accelerations: identify and couple their exact integral
+# integrate = <default>            # accelerations: identify and couple their exact
+                             # integral; recipe: true unless no integrated candidate
+                             # is predicted stable
 # tail = "exclude"           # fit (default, the paper's) | exclude the rows holding the
                              # response beyond the IRF's end (no spike at its last samples)
 
@@ -124,18 +136,23 @@ def _fill(template: str) -> str:
         "output": Output,
         "uncertainty": UncertaintySettings,
     }
+    constants = {"<direct_share>": f"{DIRECT_SHARE:g}", "<irf_duration>": f"{IRF_DURATION:g}"}
     lines, cls = [], None
     for line in template.split("\n"):
         if line.startswith("["):
             cls = tables.get(line.split("]")[0].strip("[]"))
+        for token, text in constants.items():
+            line = line.replace(token, text)
         if cls is not None and ("<default>" in line or "<choices>" in line):
-            key, rest = line.split(" = ", 1)
+            # a key the recipe decides is commented out ("# key = default  # ...")
+            lead = "# " if line.startswith("# ") else ""
+            key, rest = line.removeprefix(lead).split(" = ", 1)
             field = {f.name: f for f in dataclasses.fields(cls)}[key]
             value, comment = rest.split("#", 1)
             value = value.strip().replace("<default>", _toml(field.default))
             if "<choices>" in comment:
                 comment = comment.replace("<choices>", " | ".join(choices_of(cls, key)))
-            line = f"{key} = {value}".ljust(29) + "#" + comment
+            line = f"{lead}{key} = {value}".ljust(29) + "#" + comment
         lines.append(line)
     return "\n".join(lines)
 
