@@ -50,3 +50,66 @@ def test_template_job_runs_with_every_rule_applied(csv_lab, capsys):
     assert "not applied" not in printed.out + printed.err
     report = (csv_lab / "res" / "report.md").read_text(encoding="utf-8")
     assert "not applied" not in report and "remove that key" not in report
+
+
+# ------------------------------------------ durations checked against the records
+def _job_with(folder, old, new, name="job_units.toml"):
+    text = (folder / "job.toml").read_text(encoding="utf-8")
+    assert old in text
+    path = folder / name
+    path.write_text(text.replace(old, new, 1), encoding="utf-8")
+    return path
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "message"),
+    [
+        # meant 0.002 s: passed config --check, then run shortened it to the records and
+        # diverged, exit status 0
+        ("duration = 0.002", "duration = 2", "coupling.duration = 2 s is longer than the"),
+        ("duration = 0.002", "n_steps = 900000", "coupling.n_steps = 900000 is more steps"),
+        ("record_length = 0.05", "record_length = 50", "preprocess.record_length = 50 s"),
+        ("crop_margin = 0.01", "crop_margin = 10", "preprocess.crop_margin = 10 s"),
+        ('n_samples = "auto"', "duration = 20", "irf.duration = 20 s"),
+        ("t_return = 0.00035", "t_return = 0.35", "reference.t_return = 0.35"),
+    ],
+)
+def test_a_duration_in_the_wrong_unit_is_refused_by_check_and_run(
+    csv_lab, capsys, old, new, message
+):
+    job = _job_with(csv_lab, old, new)
+    assert main(["config", "--check", str(job)]) == 1
+    err = capsys.readouterr().err
+    assert message in err and "job_units.toml" in err and "S1_velocity_1.csv" in err[:300]
+    assert main(["run", str(job), "--no-figures", "-q"]) == 1
+    assert message in capsys.readouterr().err
+    assert not (csv_lab / "results-velocity").exists()
+
+
+def test_durations_within_the_records_pass_the_check(csv_lab):
+    job = pj.load_job(_job_with(csv_lab, "duration = 0.002", "duration = 0.004"))
+    assert pj.check_job(job).fs == 102400.0
+
+
+# ------------------------------------------------------ each demo case its own folder
+def test_each_demo_case_has_its_own_default_folder():
+    from pyibs.cli.main import _demo_out, build_parser
+
+    parse = build_parser().parse_args
+    assert str(_demo_out(parse(["demo"]))) == "pyibs-demo"
+    assert str(_demo_out(parse(["demo", "--case", "frame"]))) == "pyibs-demo-frame"
+
+
+@pytest.mark.parametrize(
+    ("case", "other_marker"), [(["--case", "frame"], "results.json"), ([], "frame.json")]
+)
+def test_a_demo_refuses_a_folder_of_the_other_case(tmp_path, capsys, case, other_marker):
+    """Before, ``pyibs demo`` then ``pyibs demo --case frame`` both wrote ``pyibs-demo/``:
+    the frame's report replaced the study's, whose figures and results.json were left
+    orphaned. Refused before any work, the other case's files untouched."""
+    (tmp_path / other_marker).write_text("{}", encoding="utf-8")
+    (tmp_path / "report.md").write_text("# the other case", encoding="utf-8")
+    assert main(["demo", *case, "--quick", "--no-figures", "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert f"holds the {'paper' if case else 'frame'} demo's outputs ({other_marker})" in err
+    assert (tmp_path / "report.md").read_text(encoding="utf-8") == "# the other case"

@@ -41,7 +41,11 @@ def build_parser() -> argparse.ArgumentParser:
             "print the result tables and write report.md, results.json and figures/."
         ),
     )
-    demo.add_argument("--out", default="pyibs-demo", help="output folder (default: %(default)s)")
+    demo.add_argument(
+        "--out",
+        help="output folder (default: pyibs-demo, with --case frame pyibs-demo-frame: each "
+        "case writes its own; a folder holding the other case's outputs is refused)",
+    )
     demo.add_argument("--quick", action="store_true", help="reduced grid, short records")
     demo.add_argument("--seed", type=int, default=0, help="laboratory seed (default: 0)")
     demo.add_argument(
@@ -105,6 +109,31 @@ def _print_tables(console, recs) -> None:
                 console.print(note, style="dim", markup=False)
 
 
+#: Each case of ``pyibs demo``: its default folder and the file that marks its outputs.
+_DEMO_CASES = {
+    "paper": ("pyibs-demo", "results.json"),
+    "frame": ("pyibs-demo-frame", "frame.json"),
+}
+
+
+def _demo_out(args) -> Path:
+    """The case's output folder (``--out`` or its default); ValueError where it is not a
+    folder or holds the other case's outputs (each case writes its own folder: the frame
+    case's report would replace the study's and orphan its figures and results.json)."""
+    folder, _ = _DEMO_CASES[args.case]
+    out = Path(args.out if args.out is not None else folder)
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out={out} exists and is not a folder")
+    for case, (_, marker) in _DEMO_CASES.items():
+        if case != args.case and (out / marker).exists():
+            raise ValueError(
+                f"--out={out} holds the {case} demo's outputs ({marker}); the {args.case} "
+                f"demo writes its own folder (default {folder}/): give another --out or "
+                "remove that folder"
+            )
+    return out
+
+
 def _demo(args) -> tuple[int, Any]:
     """``pyibs demo``: the exit status and the study it ran (None where it ran none)."""
     from rich.console import Console
@@ -115,14 +144,12 @@ def _demo(args) -> tuple[int, Any]:
 
     if args.seed < 0:
         return _fail(f"--seed={args.seed} must be >= 0"), None
+    out = _demo_out(args)
     if args.case == "frame":
-        return _frame_demo(args), None
+        return _frame_demo(args, out), None
     workers = _demo_workers(args)
     if workers < 1:
         return _fail(f"--workers={workers} must be >= 1"), None
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        return _fail(f"--out={args.out} exists and is not a folder"), None
     config = StudyConfig.quick() if args.quick else StudyConfig()
     lab = LabConfig(duration=0.1) if args.quick else None
 
@@ -145,12 +172,9 @@ def _demo(args) -> tuple[int, Any]:
     return 0, result
 
 
-def _frame_demo(args) -> int:
+def _frame_demo(args, out: Path) -> int:
     from .frame import frame_demo
 
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        return _fail(f"--out={args.out} exists and is not a folder")
     result = frame_demo(out, seed=args.seed, quick=args.quick, figures=not args.no_figures)
     for case in result.cases:
         errs = ", ".join(f"{lab} {e.ibs:.2g}" for lab, e in case.errors.items())

@@ -5,8 +5,9 @@ no data block is read, so it takes a fraction of a second and passes on files wh
 samples are damaged) and checks the job against them: the DOF labels of the interface,
 the load, the symmetries and the reference mapping exist; every file holds records of
 the job's quantity at one sampling rate; every series has impacts; the bandwidth factor
-leaves enough samples. Messages name the job file, the substructure by its name, the
-key and the file.
+leaves enough samples; the coupling fits in the records and every key in seconds is a
+plausible number of seconds (:func:`_durations`). Messages name the job file, the
+substructure by its name, the key, its value and the file.
 """
 
 from __future__ import annotations
@@ -19,11 +20,16 @@ from ..io.headers import SeriesHeader, read_headers
 from .config import Job
 from .steps import read_record_headers
 
-__all__ = ["MIN_SAMPLES"]
+__all__ = ["MIN_SAMPLES", "UNIT_SLACK"]
 
 #: Fewest samples a record may keep after the bandwidth factor: below it neither a force
 #: window nor an IRF worth coupling is left.
 MIN_SAMPLES = 32
+#: Factor by which a key in seconds other than the coupling's may exceed the longest
+#: record of the job before it is refused as a unit slip: the paper's 50 ms record length
+#: on records of 49.75 ms is clipped to the record (:func:`pyibs.pipeline.crop_window`),
+#: while a duration written in ms as if in s (2 for 0.002) is 1000 times too long.
+UNIT_SLACK = 2.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -105,6 +111,7 @@ def check_job(job: Job, *, progress: Callable[[Path], None] | None = None) -> Jo
             dofs[p.substructure] = (*dofs[p.substructure], *vp_labels(p.name))
     _labels(src, job, dofs, series.get("reference", []))
     _bandwidth(src, job, series, fs)
+    _durations(src, job, series)
     return JobCheck(job, series, fs, dofs)
 
 
@@ -220,3 +227,50 @@ def _bandwidth(src, job: Job, series, fs: float) -> None:
                     f"at least {MIN_SAMPLES} are needed, so the factor can be at most "
                     f"{max(n // MIN_SAMPLES, 1)}"
                 )
+
+
+def _seconds_keys(job: Job) -> dict[str, float]:
+    """The job's keys in seconds other than ``coupling.duration``, those given."""
+    ref = job.reference
+    keys = {
+        "preprocess.record_length": job.preprocess.record_length,
+        "preprocess.crop_margin": job.preprocess.crop_margin,
+        "irf.duration": job.irf.duration,
+        "reference.t_return": None if ref is None else ref.t_return,
+        "reference.time_tolerance": None if ref is None else ref.time_tolerance,
+    }
+    return {k: float(x) for k, x in keys.items() if x is not None}
+
+
+def _durations(src, job: Job, series) -> None:
+    """The coupling within the shortest record (``coupling.duration`` in s, or
+    ``coupling.n_steps``); every other key in seconds at most :data:`UNIT_SLACK` times the
+    longest record. A value beyond is a unit slip (ms written as s) or a wrong file."""
+    spans = [
+        (h.n_samples / h.fs, f"{what} file {h.path.name!r} ({h.n_samples} samples at "
+         f"{h.fs:.6g} Hz)", h)
+        for what, heads in series.items() if what != "load.file" for h in heads
+    ]  # fmt: skip
+    if not spans:
+        return
+    short, what, head = min(spans, key=lambda s: s[0])
+    longest, where, _ = max(spans, key=lambda s: s[0])
+    c = job.coupling
+    if c.duration is not None and c.duration > short:
+        raise ValueError(
+            f"{src}coupling.duration = {c.duration:g} s is longer than the records: "
+            f"{what} holds {short * 1e3:.4g} ms; durations are in s (2 ms is 0.002)"
+        )
+    factor = job.bandwidth.factor if isinstance(job.bandwidth.factor, int) else 1
+    if c.n_steps is not None and c.n_steps > head.n_samples // factor:
+        raise ValueError(
+            f"{src}coupling.n_steps = {c.n_steps} is more steps than the records hold: "
+            f"{what}: at most {head.n_samples // factor} steps at the coupling's rate"
+        )
+    for key, value in _seconds_keys(job).items():
+        if value > UNIT_SLACK * longest:
+            raise ValueError(
+                f"{src}{key} = {value:g} s is more than {UNIT_SLACK:g} times the longest "
+                f"record, {where}: {longest * 1e3:.4g} ms; durations are in s (2 ms is "
+                "0.002)"
+            )
