@@ -2,9 +2,14 @@
 
 from __future__ import annotations
 
+import re
+
+import numpy as np
 import pytest
 
 import pyibs.job as pj
+from pyibs import ImpactTest
+from pyibs import io as pio
 from pyibs.cli import main
 from pyibs.job.config import JOB_KEYS
 from pyibs.lab import LabConfig, paper_experiment
@@ -93,7 +98,8 @@ def test_durations_within_the_records_pass_the_check(csv_lab):
 
 # ------------------------------------------------------ each demo case its own folder
 def test_each_demo_case_has_its_own_default_folder():
-    from pyibs.cli.main import _demo_out, build_parser
+    from pyibs.cli import build_parser
+    from pyibs.cli.main import _demo_out
 
     parse = build_parser().parse_args
     assert str(_demo_out(parse(["demo"]))) == "pyibs-demo"
@@ -113,3 +119,64 @@ def test_a_demo_refuses_a_folder_of_the_other_case(tmp_path, capsys, case, other
     err = capsys.readouterr().err
     assert f"holds the {'paper' if case else 'frame'} demo's outputs ({other_marker})" in err
     assert (tmp_path / "report.md").read_text(encoding="utf-8") == "# the other case"
+
+
+# ------------------------------------------------------------- truncated files
+def _series(n_impacts=3, n=64) -> ImpactTest:
+    rng = np.random.default_rng(29)
+    f, r = rng.standard_normal((n_impacts, n)), rng.standard_normal((n_impacts, 1, n))
+    return ImpactTest(f, r, 1024.0, ("S1:2",), "S1:1", "velocity")
+
+
+def _both_readers(path) -> list[str]:
+    """The messages of the full reader and of the header reader (``config --check``)."""
+    said = []
+    for read in (pio.read, pio.read_headers):
+        with pytest.raises(ValueError) as info:
+            read(path)
+        said.append(str(info.value))
+    return said
+
+
+@pytest.mark.parametrize("where", ["inside a row", "at a line end", "inside a number"])
+def test_a_csv_cut_short_is_named_truncated_at_its_real_line(tmp_path, where):
+    """Before, ``head -c`` on a CSV was reported at "line 3 (data row 3) ... a ragged
+    row" by the header check (the broken line was 102351) and "truncated" never said."""
+    whole = pio.write(_series(), tmp_path / "whole.csv").read_bytes()
+    line_ends = [m.end() for m in re.finditer(b"\n", whole)]
+    cut = {
+        "inside a row": line_ends[150] + 5,  # "1,0.0" of a 4-value row
+        "at a line end": line_ends[150],
+        "inside a number": line_ends[150] - 4,
+    }[where]
+    path = tmp_path / "cut.csv"
+    path.write_bytes(whole[:cut])
+    last_line = whole[:cut].count(b"\n") + (not whole[:cut].endswith(b"\n"))
+    for message in _both_readers(path):
+        assert "cut.csv" in message and "truncated" in message, message
+        assert f"line {last_line}" in message, message
+
+
+def test_a_uff_cut_inside_a_record_is_named_truncated(tmp_path):
+    """Before: "cannot group the records into impacts" from the header check."""
+    whole = pio.write(_series(), tmp_path / "whole.uff").read_bytes()
+    path = tmp_path / "cut.uff"
+    path.write_bytes(whole[: len(whole) // 2 + 1000])
+    for message in _both_readers(path):
+        assert re.search(r"'.*cut.uff' ends inside data set #\d .* truncated", message), message
+
+
+def test_a_uff_cut_between_records_is_caught_by_config_check(csv_lab, capsys):
+    """A file cut at a data set's end: the record numbers pyibs writes (``set=k/N``) say
+    how many to expect. Before, ``config --check`` said "ok" (15 impacts of 20) and only
+    ``pyibs run`` refused."""
+    test = pio.read(csv_lab / "S1_velocity_1.csv")
+    whole = pio.write(test, csv_lab / "S1_whole.uff").read_bytes()
+    closes = [m.end() for m in re.finditer(b"\n    -1\n", whole)]
+    assert len(closes) == 2 * test.n_impacts  # a force and a response record per impact
+    (csv_lab / "S1_cut.uff").write_bytes(whole[: closes[3]])
+    job = _job_with(csv_lab, "S1_velocity_1.csv", "S1_cut.uff", name="job_cut.toml")
+    assert main(["config", "--check", str(job)]) == 1
+    err = capsys.readouterr().err
+    assert "'S1_cut.uff'" in err or "S1_cut.uff" in err
+    assert "ends after record 4 of the 6 pyibs wrote" in err and "truncated" in err

@@ -45,7 +45,9 @@ Read as an :class:`ImpactTest` of one impact (or several with an ``impact`` colu
 
 Every row is checked: a row with more or fewer values than the header has columns, an
 empty cell, text that is not a number or a value that is not finite is an error naming
-the file, the line, the data row and the column.
+the file, the line, the data row and the column. A file cut short (its broken row its
+last, with no line end; or its last impact shorter than its first) is named truncated,
+at its last line, by :func:`read_csv` and by the header check alike.
 
 ``ImpulseResponse``: ``time [s]`` holds ``(j + delay) dt``; one column per entry,
 named ``<output><-<input>`` with unit ``m/(N*s)``, ``(m/s)/(N*s)`` or
@@ -77,6 +79,7 @@ from ._common import (
     source_path,
     unit_to_si,
 )
+from ._csv_rows import check_blocks, check_sampled_blocks, data_rows, values
 
 #: Published by :mod:`pyibs.io`, the one public home of this module's names.
 __all__: list[str] = []
@@ -87,7 +90,6 @@ _PAREN = re.compile(r"^\s*(?P<name>.*?)\s*\((?P<unit>[^()]*)\)\s*$")
 _TIME_UNITS = {"s": 1.0, "sec": 1.0, "ms": 1e-3}
 #: Separators told from the header row, in order of preference.
 _SEPARATORS = (";", "\t", ",")
-_SEP_NAMES = {";": "';'", "\t": "tab", ",": "','"}
 
 
 # -- writing ---------------------------------------------------------------------------
@@ -175,11 +177,14 @@ def read_csv(
         Response quantity of an impact test where the units do not tell it.
     """
     p = source_path(path, what="CSV file")
-    meta, columns, table, _ = _read_table(p)
+    meta, columns, table, extent = _read_table(p)
     kind = meta.get("kind", "ImpactTest")
     if kind not in _READERS:
         raise ValueError(f"{str(p)!r}: unknown kind {kind!r} in the '# pyibs' line")
     where = repr(str(p))
+    imp = [i for i, (name, *_) in enumerate(columns) if name.lower() == "impact"]
+    if kind == "ImpactTest" and imp:
+        check_blocks(where, table[:, imp[0]], extent)  # a file cut short: truncated
     try:
         return _READERS[kind](where, meta, columns, table, force=force, quantity=quantity)
     except ValueError as exc:
@@ -230,9 +235,11 @@ def _read_table(
     the number of data rows.
 
     ``sample``: only the first two and the last data rows are parsed (the header check
-    of :func:`read_csv_header`); the table then has those three rows.
+    of :func:`read_csv_header`); the table then has those three rows. Rows are named by
+    their line in the file either way (:mod:`pyibs.io._csv_rows`).
     """
-    lines = _text(p).splitlines()
+    text = _text(p)
+    lines = text.splitlines()
     meta, k = {}, 0
     while k < len(lines) and (lines[k].startswith("#") or not lines[k].strip()):
         if lines[k].startswith("# pyibs "):
@@ -258,16 +265,15 @@ def _read_table(
     columns = [
         _parse_column(p, n, None if units is None else units[i]) for i, n in enumerate(names)
     ]
-    n_rows = sum(1 for ln in lines[k:] if ln.strip() and not ln.lstrip().startswith("#"))
+    rows, extent = data_rows(text, lines, k)
     if sample:
-        data = [ln for ln in lines[k:] if ln.strip() and not ln.lstrip().startswith("#")]
-        lines, k = data[:2] + data[-1:], 0
-    table = _values(p, lines, k, sep, names, trailing)
+        rows = rows[:2] + rows[-1:]
+    table = values(p, rows, sep, names, trailing, extent.cut)
     if table.shape[0] < 2:
         raise ValueError(
             f"{str(p)!r}: need at least 2 rows of {len(names)} values, got {table.shape[0]}"
         )
-    return meta, columns, table, n_rows
+    return meta, columns, table, extent
 
 
 def _cells(line: str, sep: str, trailing: bool) -> list[str]:
@@ -283,77 +289,6 @@ def _is_units_row(line: str, sep: str, n: int, trailing: bool) -> bool:
     if len(cells) != n or not any(cells):
         return False
     return all(not c or c in UNITS or c in _TIME_UNITS for c in cells)
-
-
-def _values(p: Path, lines, k: int, sep: str, names, trailing: bool) -> np.ndarray:
-    """The numbers of the data rows ``lines[k:]``; any bad cell is an error naming the
-    line, the data row and the column."""
-    comma = sep != "," and any("," in ln for ln in lines[k : k + 50])
-    table = _load(_clean(lines[k:], sep, comma, trailing), sep)  # the fast path
-    if table is not None and table.shape[1] == len(names) and np.isfinite(table).all():
-        return table
-    # the slow path, for the error message: rows numbered, blank and comment lines out
-    rows = [
-        (i + 1, ln)
-        for i, ln in enumerate(lines)
-        if i >= k and ln.strip() and not ln.lstrip().startswith("#")
-    ]
-    body = _clean([ln for _, ln in rows], sep, comma, trailing)
-    table = _load(body, sep)
-    if table is None or table.shape[1] != len(names):
-        _explain(p, rows, body, sep, names)
-    bad = ~np.isfinite(table)
-    if bad.any():
-        r, c = (int(i[0]) for i in np.nonzero(bad))
-        line, _ = rows[r]
-        cell = body[r].split(sep)[c].strip()
-        raise ValueError(
-            f"{str(p)!r} line {line} (data row {r + 1}), column {names[c]!r}: "
-            f"{cell!r} is not a finite number"
-        )
-    return table
-
-
-def _clean(lines, sep: str, comma: bool, trailing: bool) -> list[str]:
-    """Data lines with a decimal comma made a point and a closing separator dropped."""
-    if comma:
-        lines = [ln.replace(",", ".") for ln in lines]
-    if trailing:
-        lines = [ln.rstrip()[: -len(sep)] if ln.rstrip().endswith(sep) else ln for ln in lines]
-    return lines
-
-
-def _load(lines, sep: str) -> np.ndarray | None:
-    if not lines:
-        return None
-    try:
-        return np.loadtxt(lines, delimiter=sep, ndmin=2, dtype=float, comments="#")
-    except ValueError:
-        return None
-
-
-def _explain(p: Path, rows, body, sep: str, names) -> None:
-    """Raise the error of the first bad row or cell (or of an empty table)."""
-    if not rows:
-        raise ValueError(f"{str(p)!r}: need at least 2 rows of {len(names)} values, got 0")
-    for r, ((line, _), text) in enumerate(zip(rows, body, strict=True)):
-        cells = text.split(sep)
-        where = f"{str(p)!r} line {line} (data row {r + 1})"
-        if len(cells) != len(names):
-            raise ValueError(
-                f"{where} has {len(cells)} values, the header has {len(names)} columns "
-                f"({', '.join(names)}; separator {_SEP_NAMES[sep]}): a ragged row"
-            )
-        for name, cell in zip(names, cells, strict=True):
-            if not cell.strip():
-                raise ValueError(f"{where}, column {name!r} is empty (a missing value)")
-            try:
-                float(cell)
-            except ValueError:
-                raise ValueError(
-                    f"{where}, column {name!r}: {cell.strip()!r} is not a number"
-                ) from None
-    raise ValueError(f"{str(p)!r}: cannot read the values")  # pragma: no cover
 
 
 def _parse_column(p: Path, name: str, unit_row: str | None = None) -> tuple[str, str | None, str]:
@@ -467,7 +402,7 @@ def read_csv_header(path, *, force: str | None = None, quantity: Quantity | None
     "fs": Hz, "n_impacts": ..., "n_samples": per impact}``.
     """
     p = source_path(path, what="CSV file")
-    meta, columns, table, n_rows = _read_table(p, sample=True)
+    meta, columns, table, extent = _read_table(p, sample=True)
     where = repr(str(p))
     if meta.get("kind", "ImpactTest") != "ImpactTest":
         raise ValueError(f"{where} holds a {meta['kind']}, not impact records")
@@ -478,13 +413,15 @@ def read_csv_header(path, *, force: str | None = None, quantity: Quantity | None
     fs_meta = meta.get("fs")
     fs = float(fs_meta) if fs_meta is not None else 1.0 / (t[1] - t[0])
     n_impacts = int(table[-1, imp[0]]) + 1 if imp else 1
+    if imp:
+        check_sampled_blocks(where, table, imp[0], ti, fs, extent)
     return {
         "force": label,
         "outputs": tuple(outs),
         "quantity": qty,
         "fs": fs,
         "n_impacts": n_impacts,
-        "n_rows": n_rows,
+        "n_rows": extent.n_rows,
     }
 
 

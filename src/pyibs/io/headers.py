@@ -32,6 +32,7 @@ import numpy as np
 from .. import _validation as v
 from ..signals import SI_UNITS
 from ._common import UNITS, optional_import, source_path
+from ._uff_checks import check_complete, check_numbering
 from .csvfile import read_csv, read_csv_header
 from .mat import read_mat
 from .native import read_native
@@ -114,6 +115,7 @@ _DIRS.update({-k: "-" + s[1:] for k, s in list(_DIRS.items())})
 #: UFF specific data type → dimension
 _SPEC = {8: "displacement", 11: "velocity", 12: "acceleration", 13: "force", 9: "force"}
 _FS_TAG = re.compile(r"pyibs fs=(\S+)")
+_SET_TAG = re.compile(r"\bset=(\d+)/(\d+)\b")  # as pyibs.io.uff writes it
 
 
 def _uff_headers(
@@ -127,6 +129,7 @@ def _uff_headers(
     **_,
 ) -> list[SeriesHeader]:
     pyuff = optional_import("pyuff", "uff")
+    check_complete(p)  # a file cut inside a data set is named truncated, as read_uff does
     try:
         uff = pyuff.UFF(str(p))
         types = [int(t) for t in uff.get_set_types()]
@@ -137,6 +140,9 @@ def _uff_headers(
     if not idx:
         raise ValueError(f"{str(p)!r} holds no UFF data set 58 (function at nodal DOF)")
     heads = [_uff_record(p, n, d, rename or {}) for n, d in zip(idx, _listed(sets), strict=True)]
+    # the record numbers pyibs writes (set=k/N) say how many records to expect: a file cut
+    # between data sets is refused here, before the data blocks are read
+    check_numbering(p, [_Numbered(p, h) for h in heads])
     impacts = _uff_impacts(p, heads, force, impact_key)
     series: dict[tuple, list] = {}
     for frc, resp in impacts:
@@ -161,6 +167,19 @@ def _uff_headers(
     return out
 
 
+class _Numbered:
+    """A record header as :func:`~pyibs.io._uff_checks.check_numbering` reads it."""
+
+    def __init__(self, p: Path, head: dict):
+        d = head["d"]
+        self.name = (
+            f"data set #{head['index'] + 1} (58, DOF {head['label']}, {d.get('id1', '')!r})"
+        )
+        self.where = f"{str(p)!r}: {self.name}"
+        match = _SET_TAG.search(str(d.get("id5", "")))
+        self.set_tag = (int(match.group(1)), int(match.group(2))) if match else None
+
+
 def _listed(sets) -> list:
     return [sets] if isinstance(sets, dict) else list(sets)
 
@@ -181,6 +200,7 @@ def _uff_record(p: Path, index: int, d: dict, rename: Mapping[str, str]) -> dict
     if tag is not None and abs(float(tag.group(1)) * inc - 1.0) < 1e-5:
         rate = float(tag.group(1))
     return {
+        "index": index,
         "label": rename.get(raw, raw),
         "dim": dim,
         "n": int(d.get("num_pts", 0)),
