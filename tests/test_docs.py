@@ -25,8 +25,10 @@ the marker cannot hide any other command.
 runs: a bare ``pyibs demo`` gets the output folder of the suite's one quick demo
 (``tests/conftest.py``: ``pyibs demo --quick --seed 3 --workers 2``, run once per pytest
 run, in-process, and checked by ``tests/test_cli.py``; the full study takes 43 s on an
-idle 2-core machine, minutes under load). Everything else, export sizes included, runs
-as written: the documents use small exports.
+idle 2-core machine, minutes under load); the README's ``pyibs run ... --bootstrap 200``
+runs 5 resamples, and its warning that 5 are too few for a 90 % band is checked.
+Everything else, export sizes included, runs as written: the documents use small
+exports.
 
 **Checks** (:data:`CHECKS`) after some blocks look at what the block wrote; the
 tutorial's ``identify`` / ``couple`` block must reproduce the job's ``irf_S1.npz``,
@@ -83,6 +85,12 @@ SUBSTITUTIONS = (
         "block gets the output of the suite's one quick demo (tests/conftest.py: pyibs demo "
         "--quick --seed 3 --workers 2, the same code on a reduced grid, run once per pytest "
         "run and checked by tests/test_cli.py)",
+    ),
+    (
+        re.compile(r"^(pyibs run \S+ --bootstrap) 200\b", re.MULTILINE),
+        r"\1 5 2>> bootstrap-stderr.txt",
+        "200 resamples (the count a 90 % band needs) take minutes; 5 run the same code, and "
+        "the warning that they are too few is checked",
     ),
 )
 
@@ -155,6 +163,12 @@ def _halves_match_the_job(cwd: Path) -> None:
     np.testing.assert_array_equal(a.interface_forces, b.interface_forces)
 
 
+def _warned_of_few_resamples(cwd: Path) -> None:
+    _exists("job.toml", "data/results-velocity/report.md")(cwd)
+    err = (cwd / "bootstrap-stderr.txt").read_text(encoding="utf-8")
+    assert "--bootstrap 5 gives 5 resamples: too few for a 90% percentile band" in err, err
+
+
 def _exists(*names: str):
     def check(cwd: Path) -> None:
         for name in names:
@@ -167,8 +181,7 @@ def _exists(*names: str):
 #: each pattern matches exactly one block (test_every_check_and_substitution_has_its_block).
 CHECKS = (
     ("README.md", r"^pyibs demo", _exists("pyibs-demo/report.md", "pyibs-demo/results.json")),
-    ("README.md", r"^pyibs run data/job.toml --bootstrap",
-     _exists("job.toml", "data/results-velocity/report.md")),
+    ("README.md", r"^pyibs run data/job.toml --bootstrap", _warned_of_few_resamples),
     ("docs/tutorial.md", r"^pyibs lab export", _exists("data/job.toml", "data/S1_velocity_2.uff")),
     ("docs/tutorial.md", r"^pyibs plot data/results-velocity/coupled.npz",
      _exists("data/results-velocity/coupled.png")),

@@ -180,3 +180,24 @@ def test_a_uff_cut_between_records_is_caught_by_config_check(csv_lab, capsys):
     err = capsys.readouterr().err
     assert "'S1_cut.uff'" in err or "S1_cut.uff" in err
     assert "ends after record 4 of the 6 pyibs wrote" in err and "truncated" in err
+
+
+# ----------------------------------------------- --bootstrap N below its level's count
+def test_the_resample_count_rule():
+    from pyibs._resampling import RESAMPLES, min_resamples, too_few_resamples
+
+    assert [min_resamples(level) for level in (0.8, 0.9, 0.95)] == [100, 200, 400]
+    assert min_resamples(0.9) == RESAMPLES  # the default meets the rule at the default level
+    assert too_few_resamples(200, 0.9, "--bootstrap 200") is None
+    assert "needs at least 400" in too_few_resamples(200, 0.95, "uncertainty.resamples")
+
+
+def test_run_bootstrap_warns_below_the_count_its_level_needs(csv_lab, capsys):
+    """Before: ``pyibs run --bootstrap 5`` (the README's example) reported a "90 % band"
+    from 5 resamples without a word. The warning comes first and again last."""
+    out = csv_lab / "boot"
+    argv = ["run", str(csv_lab / "job.toml"), "--no-figures", "--bootstrap", "3"]
+    assert main([*argv, "--out", str(out)]) == 0
+    err = capsys.readouterr().err
+    warning = "--bootstrap 3 gives 3 resamples: too few for a 90% percentile band"
+    assert err.count(warning) == 2 and "needs at least 200" in err

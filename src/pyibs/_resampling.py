@@ -35,21 +35,63 @@ from .pipeline import Settings, identify_processed
 from .signals import Coupled, ImpactTest
 
 __all__ = [
+    "RECOMMENDED_RESAMPLES",
     "RESAMPLES",
+    "TAIL_RESAMPLES",
     "Draw",
     "Resampled",
     "Resampling",
     "divergence_bound",
     "draw_of",
     "fixed_length",
+    "min_resamples",
     "of_prediction",
     "resample",
     "resample_indices",
     "run_resamples",
+    "too_few_resamples",
 ]
 
 #: Resamples by default (200 give stable percentile bands at the 90 % and 95 % levels).
 RESAMPLES = 200
+#: Fewest resamples beyond each end of a two-sided percentile interval: its ends are
+#: then order statistics at least this deep in each tail, so the count beyond an end
+#: (binomial, mean (1 − level)/2 · N) is known to about 1/√10 ≈ 30 %; with fewer the end
+#: is the most extreme resamples, not a percentile. At level 0.9 this asks for
+#: :data:`RESAMPLES` = 200 (0.8: 100; 0.95: 400).
+TAIL_RESAMPLES = 10
+#: The count the bootstrap literature recommends for percentile intervals: about 1000
+#: (Efron & Tibshirani, An Introduction to the Bootstrap, 1993: B ≈ 1000 a rough minimum
+#: for percentile intervals, against 25–200 for a standard error; Davison & Hinkley,
+#: Bootstrap Methods and their Application, 1997: R = 999 for 90–95 % intervals).
+RECOMMENDED_RESAMPLES = 1000
+
+
+def min_resamples(level: float) -> int:
+    """Fewest resamples for a two-sided percentile interval at ``level``: ``(1 − level)/2
+    · N ≥`` :data:`TAIL_RESAMPLES` (200 at 0.9).
+
+    >>> min_resamples(0.9), min_resamples(0.95)
+    (200, 400)
+    """
+    return int(np.ceil(TAIL_RESAMPLES / ((1.0 - level) / 2) - 1e-9))
+
+
+def too_few_resamples(n: int, level: float, what: str) -> str | None:
+    """The warning for ``n`` resamples at ``level`` (``what``: where ``n`` was given), or
+    None where ``n`` meets :func:`min_resamples`."""
+    need = min_resamples(level)
+    if n >= need:
+        return None
+    return (
+        f"{what} gives {n} resamples: too few for a {level:.0%} percentile band, which "
+        f"needs at least {need} ((1 − {level:g})/2 · N ≥ {TAIL_RESAMPLES} resamples beyond "
+        f"each end; about {RECOMMENDED_RESAMPLES} recommended, Efron & Tibshirani 1993, "
+        f"Davison & Hinkley 1997): its band and intervals are the extremes of {n} "
+        "predictions, not percentiles"
+    )
+
+
 #: The namespace of the resamples' store keys and seeds (kept as the job's bootstrap
 #: named it, so that its stores and draws stay valid).
 NAME = "pyibs.bootstrap"

@@ -87,9 +87,16 @@ def _pairs(items, name: str) -> dict[str, str]:
 
 # ----------------------------------------------------------------------------- run
 def _run(args) -> int:
+    from .._resampling import too_few_resamples
     from ..job import load_job, run_job
 
     job = load_job(args.job)
+    unc = job.uncertainty
+    n_boot = args.bootstrap or (unc.resamples if unc.method == "bootstrap" else 0)
+    what = f"--bootstrap {args.bootstrap}" if args.bootstrap else "uncertainty.resamples"
+    few = too_few_resamples(n_boot, unc.level, what) if n_boot else None
+    if few and not args.quiet:  # said first: the run and the resamples take a while
+        print(f"pyibs: warning: {few}", file=sys.stderr)
     output = job.output
     if args.out is not None:
         output = dataclasses.replace(output, folder=Path(args.out).resolve())
@@ -122,10 +129,10 @@ def _run(args) -> int:
             f"[{p.lower:.4g}, {p.upper:.4g}] {SI_UNITS[res.quantity]}",
         )
     _say(args, f"wrote {len(result.written)} files to {output.folder}")
-    unc = job.uncertainty
-    n_boot = args.bootstrap or (unc.resamples if unc.method == "bootstrap" else 0)
     if n_boot:
         _bootstrap(args, job, result, n_boot, unc.level)  # the job's level, as its band
+    if few and not args.quiet:  # and again last, under the band it qualifies
+        print(f"pyibs: warning: {few}", file=sys.stderr)
     return 0
 
 
@@ -319,7 +326,8 @@ def _run_parser(sub) -> None:
         default=0,
         metavar="N",
         help="N bootstrap resamples of the impacts: bands and peak intervals at the "
-        "job's [uncertainty] level (default 90 %%)",
+        "job's [uncertainty] level (default 90 %%); warned below (1 - level)/2 * N >= 10, "
+        "200 at 90 %%, about 1000 recommended",
     )
     p.add_argument("--seed", type=int, default=0, help="seed of the bootstrap draws (default 0)")
     p.add_argument(
