@@ -250,8 +250,17 @@ def test_study_grid_through_the_execution_layer(tmp_path, dask_client, monkeypat
         domains=("time",), delays=(1,), bandwidths=(), averages=(), irf_duration=0.02,
     )  # fmt: skip
     lab = LabConfig(duration=0.05, n_impacts=3)
-    here = run_paper_study(config, lab_config=lab, seed=1)
-    pool = run_paper_study(config, lab_config=lab, seed=1, workers=2)
+    seen = {"here": [], "pool": []}
+    here = run_paper_study(
+        config, lab_config=lab, seed=1, progress=lambda *c: seen["here"].append(c)
+    )
+    pool = run_paper_study(
+        config, lab_config=lab, seed=1, workers=2, progress=lambda *c: seen["pool"].append(c)
+    )
+    # progress from the start (0 done, its total known), then once per unit: each
+    # laboratory and case in this process, each group on workers (issue 29: "study 0/?")
+    for calls, total in ((seen["here"], len(config.cases()) + 2), (seen["pool"], 2)):
+        assert [(d, t) for d, t, _ in calls] == [(k, total) for k in range(total + 1)]
     dask = run_paper_study(config, lab_config=lab, seed=1, executor=dask_client)
     assert pool.meta["workers"] == dask.meta["workers"] == 2
     assert _study_records(here) == _study_records(pool) == _study_records(dask)

@@ -114,15 +114,30 @@ def test_bad_input_names_the_value(setup):
 
 
 @pytest.mark.slow
-def test_demo_frame_case_writes_its_section(tmp_path, capsys):
+def test_demo_frame_case_writes_its_section(tmp_path, capsys, monkeypatch):
     """``pyibs demo --case frame --quick``: both laboratories, the report section, the
     summary; on the idealised records IBS and LM-FBS on the same IRFs agree and the
-    prediction is stable."""
+    prediction is stable. Its progress (a recording callback in place of the terminal's)
+    reports once at the start and once per stage of each laboratory and the figure (it
+    printed nothing for 100 s on a first run, issue 29)."""
+    import contextlib
+    import importlib
     import json
 
     from pyibs.cli import main
+    from pyibs.cli.frame import STAGES
 
+    calls = []
+
+    @contextlib.contextmanager
+    def recording(console, title, **_):
+        yield lambda done, total, label: calls.append((done, total, label))
+
+    cli = importlib.import_module("pyibs.cli.main")  # the module (pyibs.cli.main: main)
+    monkeypatch.setattr(cli, "progress_lines", recording)
     assert main(["demo", "--case", "frame", "--quick", "--out", str(tmp_path)]) == 0
+    total = 2 * len(STAGES) + 1
+    assert [(d, t) for d, t, _ in calls] == [(k, total) for k in range(total + 1)]
     report = (tmp_path / "report.md").read_text()
     assert "frame and beam at two virtual points" in report
     assert (tmp_path / "figures" / "frame_prediction.png").stat().st_size > 10_000

@@ -184,7 +184,8 @@ def test_a_uff_cut_between_records_is_caught_by_config_check(csv_lab, capsys):
 
 # ----------------------------------------------- --bootstrap N below its level's count
 def test_the_resample_count_rule():
-    from pyibs._resampling import RESAMPLES, min_resamples, too_few_resamples
+    from pyibs._resampling import min_resamples, too_few_resamples
+    from pyibs.uncertainty import RESAMPLES
 
     assert [min_resamples(level) for level in (0.8, 0.9, 0.95)] == [100, 200, 400]
     assert min_resamples(0.9) == RESAMPLES  # the default meets the rule at the default level
@@ -201,3 +202,24 @@ def test_run_bootstrap_warns_below_the_count_its_level_needs(csv_lab, capsys):
     err = capsys.readouterr().err
     warning = "--bootstrap 3 gives 3 resamples: too few for a 90% percentile band"
     assert err.count(warning) == 2 and "needs at least 200" in err
+
+
+# --------------------------------------------- progress: once per unit of each stage
+def test_the_report_figures_report_progress_once_per_figure_group(monkeypatch):
+    """The demo's figures (about 30 s, silent before): ``write_report``'s progress after
+    each figure group of ``MAKERS``, here two stand-in makers."""
+    import matplotlib.figure
+
+    import pyibs.study.figures as figures
+    from pyibs.study.report import _render_figures
+
+    def maker(name):
+        return lambda result: {f"{name}.png": matplotlib.figure.Figure(figsize=(1, 1))}
+
+    monkeypatch.setattr(figures, "MAKERS", ("first", "second"))
+    monkeypatch.setattr(figures, "first", maker("a"), raising=False)
+    monkeypatch.setattr(figures, "second", maker("b"), raising=False)
+    calls = []
+    pngs = _render_figures(object(), 1, lambda *c: calls.append(c))
+    assert list(pngs) == ["a.png", "b.png"]
+    assert calls == [(1, 2, "figures: first"), (2, 2, "figures: second")]

@@ -151,12 +151,17 @@ def _rms(y, ref) -> float:
     return float(np.sqrt(np.mean((np.asarray(y) - ref) ** 2) / np.mean(ref**2)))
 
 
+#: The stages of :func:`run_case`, each reported once to its ``tick``.
+STAGES = ("laboratory", "IRFs and VPT", "IBS and LM-FBS", "exact IRFs (Newmark) and IBS")
+
+
 def run_case(
-    *, seed: int = 0, quick: bool = False, effects: bool = True, config=None
+    *, seed: int = 0, quick: bool = False, effects: bool = True, config=None, tick=None
 ) -> FrameCase:
     """One laboratory of the case: records, IRFs, VPT, IBS, FBS, the truth (module doc).
 
-    ``config`` (a :class:`pyibs.lab.LabConfig`) replaces the case's laboratory."""
+    ``config`` (a :class:`pyibs.lab.LabConfig`) replaces the case's laboratory;
+    ``tick(label)`` is called after each of :data:`STAGES`."""
     from .. import InstabilityWarning, fbs, pipeline
     from ..lab import EFFECTS, frame_and_beam_setup, measure_frame
     from ..lab.frame_tests import assembled
@@ -180,10 +185,13 @@ def run_case(
         seed=seed + 1,
     )[setup.load]
     t_lab = time.perf_counter() - t0
+    tick = tick or (lambda label: None)
+    tick(STAGES[0])
     settings = _settings(quick)
     irfs, cons = _vp_irfs(setup, tests, settings)
     ref = pipeline.process_series(raw, settings)[0]
     t_irf = time.perf_counter() - t0 - t_lab
+    tick(STAGES[1])
     n = min(256 if quick else N_STEPS, min(h.n_samples for h in irfs) - 1)
     force = {setup.load: ref.forces[0]}
     labels = [setup.load, setup.response]
@@ -192,9 +200,11 @@ def run_case(
         warnings.simplefilter("ignore", InstabilityWarning)  # reported, not raised
         ibs = predict_irfs(irfs, setup.interface, force, n, outputs=labels, check=True).coupled
         check = fbs.cross_check(irfs, setup.interface, force, n)
+        tick(STAGES[2])
         exact_irfs = _exact_irfs(setup, 1 / FS, n + 1)
         exact = predict_irfs(exact_irfs, setup.interface, force, n, warn=True).coupled
     t_couple = time.perf_counter() - t0 - t_lab - t_irf
+    tick(STAGES[3])
     return FrameCase(
         effects=effects,
         time=np.arange(n) / FS,
@@ -234,8 +244,11 @@ def _figure(case: FrameCase, ax_pair) -> None:
         ax.set_ylabel("velocity (m/s)")
 
 
-def write_case(cases: list[FrameCase], out: Path, *, figures: bool = True, seconds=None) -> dict:
-    """report.md, results.json and figures/frame_*.png of the case in ``out``."""
+def write_case(
+    cases: list[FrameCase], out: Path, *, figures: bool = True, seconds=None, tick=None
+) -> dict:
+    """report.md, results.json and figures/frame_*.png of the case in ``out``
+    (``tick(label)`` after the figure)."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     written = {}
@@ -249,6 +262,8 @@ def write_case(cases: list[FrameCase], out: Path, *, figures: bool = True, secon
         axes[0, 0].legend(fontsize=7)
         path = out / "figures" / "frame_prediction.png"
         written["frame_prediction.png"] = atomic_write(path, fig.savefig, parents=True)
+        if tick is not None:
+            tick("figure")
     lines = [
         "## The 3-D case: frame and beam at two virtual points",
         "",
@@ -290,10 +305,29 @@ def write_case(cases: list[FrameCase], out: Path, *, figures: bool = True, secon
     return written
 
 
-def frame_demo(out, *, seed: int = 0, quick: bool = False, figures: bool = True) -> FrameDemo:
-    """Run both laboratories of the case and write its report section."""
+def frame_demo(
+    out, *, seed: int = 0, quick: bool = False, figures: bool = True, progress=None
+) -> FrameDemo:
+    """Run both laboratories of the case and write its report section.
+
+    ``progress(done, total, label)``: once at the start (0 done), then after each of the
+    :data:`STAGES` of each laboratory and after the figure."""
     t0 = time.perf_counter()
-    cases = [run_case(seed=seed, quick=quick, effects=e) for e in (True, False)]
+    total = 2 * len(STAGES) + bool(figures)
+    done = [0]
+
+    def tick(label: str) -> None:
+        done[0] += 1
+        if progress is not None:
+            progress(done[0], total, label)
+
+    if progress is not None:
+        progress(0, total, "the laboratory with all effects")
+    cases = [
+        run_case(seed=seed, quick=quick, effects=e, tick=lambda s, e=e: tick(f"{s}, "
+                 f"{'all effects' if e else 'idealised'}"))
+        for e in (True, False)
+    ]  # fmt: skip
     seconds = time.perf_counter() - t0
-    written = write_case(cases, out, figures=figures, seconds=seconds)
+    written = write_case(cases, out, figures=figures, seconds=seconds, tick=tick)
     return FrameDemo(tuple(cases), written, seconds)

@@ -159,7 +159,10 @@ def _demo(args) -> tuple[int, Any]:
     t_study = time.perf_counter() - t0
     recs = result.records()
     _print_tables(console, recs)
-    written = write_report(result, out, figures=not args.no_figures, workers=workers)
+    with progress_lines(console, "report") as progress:  # the figures: a while
+        written = write_report(
+            result, out, figures=not args.no_figures, workers=workers, progress=progress
+        )
     if not args.no_figures:  # hybrid contact case (pyibs.study.contact), a section of its own
         from ..study.contact import append_contact_section
 
@@ -173,9 +176,14 @@ def _demo(args) -> tuple[int, Any]:
 
 
 def _frame_demo(args, out: Path) -> int:
+    from rich.console import Console
+
     from .frame import frame_demo
 
-    result = frame_demo(out, seed=args.seed, quick=args.quick, figures=not args.no_figures)
+    with progress_lines(Console(stderr=False), "frame", quiet_start=False) as progress:
+        result = frame_demo(
+            out, seed=args.seed, quick=args.quick, figures=not args.no_figures, progress=progress
+        )
     for case in result.cases:
         errs = ", ".join(f"{lab} {e.ibs:.2g}" for lab, e in case.errors.items())
         print(f"frame, {case.kind:<11}: IBS rms error {errs}; stable {case.stable}")

@@ -484,7 +484,9 @@ def _beyond(every: Sequence[dict], tabs: dict[str, Table]) -> list[str]:
     return parts
 
 
-def write_report(result, out_dir, *, figures: bool = True, workers: int = 1) -> dict[str, Path]:
+def write_report(
+    result, out_dir, *, figures: bool = True, workers: int = 1, progress=None
+) -> dict[str, Path]:
     """Write ``results.json``, ``report.md`` and ``figures/*.png`` under ``out_dir``.
 
     Parameters
@@ -497,6 +499,9 @@ def write_report(result, out_dir, *, figures: bool = True, workers: int = 1) -> 
     workers : int
         Processes rendering the figures (matplotlib is single-threaded; > 1 renders
         the figure groups side by side).
+    progress : callable, optional
+        ``progress(done, total, description)`` after each figure group (``MAKERS`` of
+        :mod:`pyibs.study.figures`) is rendered.
 
     Returns
     -------
@@ -508,7 +513,7 @@ def write_report(result, out_dir, *, figures: bool = True, workers: int = 1) -> 
     tabs = tables(recs)
     written: dict[str, Path] = {}
     if figures:
-        for name, png in _render_figures(result, workers).items():
+        for name, png in _render_figures(result, workers, progress).items():
             written[name] = _atomic_bytes(out / "figures" / name, png)
     names = [n for n in written if n.endswith(".png")]
     meta = {"schema_version": RESULTS_VERSION, **result.meta}
@@ -548,12 +553,20 @@ def _render(maker: str, result=None) -> dict[str, bytes]:
 FIGURE_DPI = 90
 
 
-def _render_figures(result, workers: int) -> dict[str, bytes]:
+def _render_figures(result, workers: int, progress=None) -> dict[str, bytes]:
     from .figures import MAKERS
 
+    def tick(k: int, maker: str) -> None:
+        if progress is not None:
+            progress(k, len(MAKERS), f"figures: {maker}")
+
     if workers <= 1:
-        return {k: png for m in MAKERS for k, png in _render(m, result).items()}
-    from concurrent.futures import ProcessPoolExecutor
+        parts = []
+        for k, maker in enumerate(MAKERS):
+            parts.append(_render(maker, result))
+            tick(k + 1, maker)
+        return {name: png for part in parts for name, png in part.items()}
+    from concurrent.futures import ProcessPoolExecutor, as_completed
 
     from ..execution import worker_context
 
@@ -561,5 +574,7 @@ def _render_figures(result, workers: int) -> dict[str, bytes]:
     with ProcessPoolExecutor(
         workers, mp_context=ctx, initializer=_init_worker, initargs=(result,)
     ) as pool:
-        parts = list(pool.map(_render, MAKERS))
-    return {k: png for part in parts for k, png in part.items()}
+        futures = {pool.submit(_render, maker): maker for maker in MAKERS}
+        for k, done in enumerate(as_completed(futures)):
+            tick(k + 1, futures[done])
+    return {name: png for fut in futures for name, png in fut.result().items()}

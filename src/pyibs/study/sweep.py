@@ -87,8 +87,9 @@ def run_paper_study(
         ``workers > 1`` (each worker single-threaded in BLAS, so that two small
         factorisations do not fight over the cores).
     progress : callable, optional
-        ``progress(done, total, description)`` after each laboratory run and case (in
-        this process); with workers, a cluster or a store, after each group.
+        ``progress(done, total, description)`` once at the start (0 done), then after
+        each laboratory run and case (in this process); with workers, a cluster or a
+        store, after each group.
     executor, scheduler, store
         As :func:`pyibs.execution.run_tasks`, which runs the groups whenever
         ``workers > 1`` or one of these is given: a ``dask.distributed.Client`` or a
@@ -106,7 +107,11 @@ def run_paper_study(
     total = len(config.cases()) + len(groups)
     t0 = _time.perf_counter()
     in_process = executor is None and scheduler is None and store is None
-    if in_process and (workers == 1 or len(groups) == 1):
+    here = in_process and (workers == 1 or len(groups) == 1)
+    if progress is not None:  # from the start, with its total: a group takes a while
+        what = f"{len(groups)} laboratory group(s), {len(config.cases())} cases"
+        progress(0, total if here else len(groups), f"started: {what}")
+    if here:
         outputs = _groups_here(config, seed, lab_config, progress, total)
     else:
         outputs, workers = _groups_on_workers(
