@@ -31,7 +31,7 @@ def run() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         data = Path(tmp) / "data"
         args = ["lab", "export", "--out", str(data), "--format", "uff", "--quantity"]
-        main([*args, "velocity", "--duration", "0.2", "--impacts", "10", "-q"])
+        main([*args, "velocity", "--acquisition-time", "0.2", "--impacts", "10", "-q"])
         job_file = data / "job.toml"
         job = load_job(job_file)
         size = sum(f.stat().st_size for f in data.glob("*.uff")) / 2**20

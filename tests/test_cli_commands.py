@@ -15,7 +15,7 @@ from pyibs.job import read_force
 from pyibs.lab import LabConfig, paper_experiment
 from pyibs.study import StudyConfig, run_study
 
-LAB = ["--material", "aluminium", "--tip", "steel", "--seed", "1", "--duration", "0.08",
+LAB = ["--material", "aluminium", "--tip", "steel", "--seed", "1", "--acquisition-time", "0.08",
        "--impacts", "4", "--quantity", "velocity", "--record-length", "0.02"]  # fmt: skip
 #: Native, MAT and CSV (17 significant digits) store float64 exactly: the job on their
 #: files is the study's computation on the same numbers, bit for bit. ASCII UFF 58 keeps

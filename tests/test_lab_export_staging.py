@@ -15,7 +15,7 @@ import pytest
 import pyibs.io
 from pyibs.cli import main
 
-LAB = ["--duration", "0.04", "--impacts", "2", "--quantity", "velocity", "-q"]
+LAB = ["--acquisition-time", "0.04", "--impacts", "2", "--quantity", "velocity", "-q"]
 
 
 def _tree(folder):

@@ -223,3 +223,69 @@ def test_the_report_figures_report_progress_once_per_figure_group(monkeypatch):
     pngs = _render_figures(object(), 1, lambda *c: calls.append(c))
     assert list(pngs) == ["a.png", "b.png"]
     assert calls == [(1, 2, "figures: first"), (2, 2, "figures: second")]
+
+
+# ----------------------------------------------- one meaning of --duration, short reprs
+@pytest.mark.parametrize(
+    ("argv", "new"),
+    [
+        (["identify", "a.uff", "--out", "h.npz", "--duration", "0.02"], "--irf-duration"),
+        (["lab", "export", "--out", "d", "--format", "csv", "--duration", "0.1"],
+         "--acquisition-time"),
+    ],
+)  # fmt: skip
+def test_duration_has_one_meaning_across_commands(argv, new, capsys):
+    """``--duration`` was the IRF length (identify), the coupling duration (couple) and
+    the record simulated (lab export); now the coupling's only, the others renamed and
+    their old spelling refused, never read with another meaning."""
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert "--duration means the coupling duration in s" in err and new in err
+    from pyibs.cli import build_parser
+
+    couple = build_parser().parse_args(
+        ["couple", "h.npz", "--pair", "A", "B", "--load", "A=f.csv", "--duration", "0.002",
+         "--out", "c.npz"]
+    )  # fmt: skip
+    assert couple.duration == 0.002
+
+
+@pytest.fixture(scope="module")
+def job_run(csv_lab):
+    job = pj.load_job(csv_lab / "job.toml")
+    return job, pj.run_job(job, write=False)
+
+
+def _frame_case():
+    from pyibs.cli.frame import CaseErrors, FrameCase, FrameDemo
+
+    trace = {"A:301+Z": np.zeros(4000), "B:311+Z": np.ones(4000)}
+    errors = {lab: CaseErrors(0.1, 0.1, 0.1, 0.1) for lab in trace}
+    consistency = {f"c{k}": 1.0 for k in range(40)}
+    case = FrameCase(True, np.arange(4000.0), tuple(trace), trace, trace, trace, trace, True,
+                     4000, consistency, errors, 0.0, {"lab": 1.0})  # fmt: skip
+    return case, FrameDemo((case, case), {}, 1.0)
+
+
+def test_every_result_has_a_short_repr(job_run, quick_demo):
+    """``repr(JobResult)`` was 55 KB (every sample); each result type's repr is a line or
+    two: its fields as briefs (arrays by shape, mappings by size)."""
+    from pyibs.job.bootstrap import bootstrap
+
+    job, res = job_run
+    boot = bootstrap(job, 2, seed=1, result=res)
+    tests = {
+        rod: [pio.read(job.source.parent / f"{rod}_velocity_{k}.csv") for k in (1, 2)]
+        for rod in ("S1", "S2")
+    }
+    mirror = {r: {f"{r}:1": f"{r}:2", f"{r}:2": f"{r}:1"} for r in tests}
+    load = {"S1:1": pio.read(job.source.parent / "S0_velocity_1.csv")}
+    import pyibs
+
+    pred = pyibs.predict(tests, [("S1:2", "S2:1")], load, symmetry=mirror, duration=0.002)
+    study = quick_demo.study
+    results = [res, boot, res.band, pj.check_job(job), pred, *_frame_case(), study,
+               study.results[0], study.results[0].study_record()]  # fmt: skip
+    for obj in results:
+        text = repr(obj)
+        assert text.startswith(type(obj).__name__ + "(") and len(text) < 2000, text[:300]

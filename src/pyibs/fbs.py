@@ -51,6 +51,7 @@ from scipy import fft as sfft
 
 from . import _validation as v
 from ._interface import boolean_matrices
+from ._repr import compact_repr
 from .assembly import SINGULAR_CONDITION, couple
 from .convolution import force_matrix
 from .signals import Coupled, ImpulseResponse, Quantity
@@ -301,6 +302,8 @@ class CrossCheck:
     amplification : float
         ``e^{α (K−1)}``: how much removing the window amplifies round-off.
     """
+
+    __repr__ = compact_repr  # a line, not the data (pyibs._repr)
 
     ibs: Coupled
     fbs: dict

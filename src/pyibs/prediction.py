@@ -15,6 +15,7 @@ import numpy as np
 from . import _validation as v
 from . import metrics
 from . import recipes as _recipes_module
+from ._repr import compact_repr
 from .assembly import InstabilityWarning, couple
 from .pipeline import Settings, process_series
 from .preprocess import detect_double_impact
@@ -80,6 +81,8 @@ class Prediction:
 
     ``plan`` is None for a prediction from given IRFs (:func:`predict_irfs`).
     """
+
+    __repr__ = compact_repr  # a line, not the data (pyibs._repr)
 
     coupled: Coupled
     plan: Plan | None

@@ -53,6 +53,7 @@ from ._calibration import (
     load_calibration,
     order_statistic,
 )
+from ._repr import compact_repr
 from ._resampling import RESAMPLES, of_prediction, run_resamples
 from ._spread import admissible_settings, check_plan_keywords, choice_curves
 from .metrics import Extrema
@@ -147,6 +148,8 @@ class Band:
     info : dict
         Method details (calibration hashes, candidates, resamples, seconds).
     """
+
+    __repr__ = compact_repr  # a line, not the data (pyibs._repr)
 
     method: str
     level: float

@@ -22,6 +22,7 @@ __all__ = ["add_commands"]
 from ..job.config import Bandwidth, CouplingSettings, IRFSettings, choices_of
 from ..signals import QUANTITIES, SI_UNITS
 from . import recipe_flags
+from ._flags import moved_flag
 from .lab import lab_parser
 from .plot import plot_parser
 from .terminal import progress_lines
@@ -387,7 +388,8 @@ def _identify_parser(sub) -> None:
         "(default: the recipe's; paper 1)",
     )
     p.add_argument("--n-samples", type=int, help="IRF length (default: the longest possible)")
-    p.add_argument("--duration", type=float, help="IRF length in s")
+    p.add_argument("--irf-duration", type=float, metavar="S", help="IRF length in s")
+    moved_flag(p, "--duration", "--irf-duration S", "the IRF length")
     p.add_argument(
         "--bandwidth",
         choices=choices_of(Bandwidth, "mode"),
@@ -453,7 +455,9 @@ def _couple_parser(sub) -> None:
         help="process the force as the job's records are: align to the trigger, force window",
     )
     p.add_argument("--n-steps", type=int, help="steps (default: as long as the IRFs allow)")
-    p.add_argument("--duration", type=float, help="steps as a duration in s")
+    p.add_argument(
+        "--duration", type=float, metavar="S", help="steps as a duration in s (the coupling's)"
+    )
     p.add_argument(
         "--method",
         choices=choices_of(CouplingSettings, "method"),

@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from .._files import atomic_write, write_json, write_text
+from .._repr import compact_repr
 
 
 @dataclass(frozen=True)
@@ -46,6 +47,8 @@ class CaseErrors:
 class FrameCase:
     """One laboratory of the case (all effects, or idealised): the traces at ``labels``
     (velocities in m/s on ``time`` in s), the errors, the VPT consistency, timings (s)."""
+
+    __repr__ = compact_repr  # a line, not the data (pyibs._repr)
 
     effects: bool
     time: np.ndarray
@@ -81,6 +84,8 @@ class FrameCase:
 @dataclass(frozen=True, eq=False)
 class FrameDemo:
     """Both laboratories of the case, the files written and the run time in s."""
+
+    __repr__ = compact_repr  # a line, not the data (pyibs._repr)
 
     cases: tuple[FrameCase, ...]
     written: Mapping[str, Path]

@@ -8,6 +8,7 @@ from ..lab.config import MaterialName, TipName
 from ..lab.export import Format
 from ..signals import QUANTITIES
 from . import recipe_flags
+from ._flags import moved_flag
 
 __all__ = ["lab_parser"]
 
@@ -19,7 +20,8 @@ def _say(args, text: str) -> None:
 
 # ----------------------------------------------------------------------- lab export
 def _named_scenario(name: str, args):
-    """The committed scenario ``name``, with ``--duration`` / ``--impacts`` applied."""
+    """The committed scenario ``name``, with ``--acquisition-time`` / ``--impacts``
+    applied."""
     import dataclasses
 
     from ..lab import scenario_set
@@ -30,8 +32,8 @@ def _named_scenario(name: str, args):
             f"--scenario {name!r} is not in the committed sets; known: {sorted(found)}"
         )
     kw = {}
-    if args.duration is not None:
-        kw["duration"] = args.duration
+    if args.acquisition_time is not None:
+        kw["duration"] = args.acquisition_time
     if args.impacts is not None:
         kw["n_impacts"] = args.impacts
     return dataclasses.replace(found[name], **kw)
@@ -41,7 +43,7 @@ def _lab_export(args, _progress) -> int:
     from ..lab import LabConfig, paper_experiment, simulate
     from ..lab.export import export_experiment
 
-    given = (("duration", args.duration), ("n_impacts", args.impacts))
+    given = (("duration", args.acquisition_time), ("n_impacts", args.impacts))
     config = LabConfig(**{k: val for k, val in given if val is not None})
     quantities = tuple(args.quantity) if args.quantity else QUANTITIES
     scenario = None if args.scenario is None else _named_scenario(args.scenario, args)
@@ -102,7 +104,13 @@ def lab_parser(sub, common, progress) -> None:
         help="a scenario of the committed sets (development, holdout), e.g. dev-01-pom; "
         "replaces --material, --tip and --seed",
     )
-    p.add_argument("--duration", type=float, help="record length in s (default 1.2)")
+    p.add_argument(
+        "--acquisition-time",
+        type=float,
+        metavar="S",
+        help="s recorded per impact, pretrigger included (default 1.2, the paper's)",
+    )
+    moved_flag(p, "--duration", "--acquisition-time S", "the time recorded per impact")
     p.add_argument("--impacts", type=int, help="impacts per series (default 20)")
     p.add_argument(
         "--quantity",

@@ -79,7 +79,7 @@ def identify_tables(args):
         form=args.form,
         tail=args.tail,
         n_samples=args.n_samples if args.n_samples else "auto",
-        duration=args.duration,
+        duration=args.irf_duration,
         integrate=bool(args.integrate),
     )
     bw = Bandwidth(args.bandwidth or "original", 1 if factor is None else factor)

@@ -39,6 +39,7 @@ from types import MappingProxyType
 import numpy as np
 
 from .. import _validation as v
+from .._repr import compact_repr
 from .._resampling import (
     RESAMPLES,
     Resampling,
@@ -123,6 +124,8 @@ class BootstrapResult:
     info : dict
         Executor, workers, wall time, resamples read from a store.
     """
+
+    __repr__ = compact_repr  # a line, not the data (pyibs._repr)
 
     full: object
     n_resamples: int

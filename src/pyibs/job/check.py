@@ -16,6 +16,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+from .._repr import compact_repr
 from ..io.headers import SeriesHeader, read_headers
 from .config import Job
 from .steps import read_record_headers
@@ -46,6 +47,8 @@ class JobCheck:
     dofs : dict[str, tuple of str]
         Substructure name → its DOF labels (hammer and response DOFs of its files).
     """
+
+    __repr__ = compact_repr  # a line, not the data (pyibs._repr)
 
     job: Job
     series: dict[str, list[SeriesHeader]]

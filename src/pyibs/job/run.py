@@ -14,6 +14,7 @@ import numpy as np
 
 from .. import io as pio
 from .. import metrics
+from .._repr import compact_repr
 from ..convolution import back_convolution
 from ..prediction import predict_irfs
 from ..signals import Coupled, ImpactTest, ImpulseResponse
@@ -101,6 +102,8 @@ class JobResult:
     written : dict[str, Path]
         Output files by name (empty when nothing was written).
     """
+
+    __repr__ = compact_repr  # a line, not the data (pyibs._repr)
 
     job: Job
     irfs: Mapping[str, ImpulseResponse]

@@ -11,6 +11,7 @@ import numpy as np
 
 from .. import _validation as v
 from .. import metrics
+from .._repr import compact_repr
 from ..lab.config import WINDOWS
 from ..pipeline import IRF_DURATION
 from ..signals import QUANTITIES
@@ -283,6 +284,8 @@ class Traces:
 class CaseResult:
     """Score, error figures, timings and traces of one case."""
 
+    __repr__ = compact_repr  # a line, not the data (pyibs._repr)
+
     case: Case
     score: metrics.Score
     errors: Mapping[str, float]
@@ -369,6 +372,8 @@ class StudyResult:
     corners), ``"backconv"`` (back-convolution traces and errors), ``"drift"`` (the
     displacement gap at the interface when coupling in velocity or acceleration).
     """
+
+    __repr__ = compact_repr  # a line, not the data (pyibs._repr)
 
     config: StudyConfig
     results: tuple[CaseResult, ...]

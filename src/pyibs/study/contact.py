@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._repr import compact_repr
 from ..estimation import estimate_irf
 from ..lab import LabConfig, RodScenario, measure_rod
 from ..laws import Contact
@@ -63,6 +64,8 @@ class ContactCaseResult:
     settings : dict
         Seed, v0, gap, stiffness, delay, steps.
     """
+
+    __repr__ = compact_repr  # a line, not the data (pyibs._repr)
 
     time: np.ndarray
     force: np.ndarray

@@ -13,6 +13,8 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
 
+from .._repr import compact_repr
+
 __all__ = ["STABILITY_FIELDS", "VARIANT_FIELDS", "StudyRecord"]
 
 #: The verdict's fields, written after the variant fields (as the runner computes them).
@@ -45,6 +47,8 @@ class StudyRecord:
     Floats that are not finite are None (JSON null). ``factor`` of an automatic case is
     the chosen one.
     """
+
+    __repr__ = compact_repr  # a line, not the data (pyibs._repr)
 
     # the case
     material: str

@@ -1,0 +1,29 @@
+"""One meaning per flag across the commands: ``--duration`` is the coupling duration in s
+(``pyibs couple --duration``, a job's ``coupling.duration``). Where it meant something
+else before (``identify``: the IRF length, now ``--irf-duration``; ``lab export``: the
+record length simulated, now ``--acquisition-time``), it is refused with the new name,
+never read with another meaning."""
+
+from __future__ import annotations
+
+import argparse
+
+__all__ = ["moved_flag"]
+
+
+class _Moved(argparse.Action):
+    def __init__(self, option_strings, dest, *, new: str, meaning: str, **kw):
+        super().__init__(option_strings, dest, nargs="?", help=argparse.SUPPRESS, **kw)
+        self.new, self.meaning = new, meaning
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        parser.error(
+            f"{option_string} means the coupling duration in s (pyibs couple --duration, "
+            f"a job's coupling.duration); for {self.meaning} give {self.new}"
+        )
+
+
+def moved_flag(parser: argparse.ArgumentParser, old: str, new: str, meaning: str) -> None:
+    """``old`` on ``parser``: refused (exit status 2) with ``new``, the flag of ``meaning``."""
+    parser.add_argument(old, action=_Moved, dest=f"moved_{old.strip('-')}", new=new,
+                        meaning=meaning)  # fmt: skip
