@@ -16,7 +16,15 @@ from typing import NamedTuple
 
 import numpy as np
 
-__all__ = ["Extent", "Row", "check_blocks", "check_sampled_blocks", "data_rows", "values"]
+__all__ = [
+    "Extent",
+    "Row",
+    "check_blocks",
+    "check_sampled_blocks",
+    "data_rows",
+    "extent",
+    "values",
+]
 
 _SEP_NAMES = {";": "';'", "\t": "tab", ",": "','"}
 
@@ -39,21 +47,44 @@ class Extent(NamedTuple):
     cut: bool
 
 
-def data_rows(text: str, lines: list[str], k: int) -> tuple[list[Row], Extent]:
-    """The data rows of ``lines[k:]`` (blank and comment lines out) and their extent."""
+def _is_data(line: str) -> bool:
+    return bool(line.strip()) and not line.lstrip().startswith("#")
+
+
+def extent(text: str, lines: list[str], k: int) -> Extent:
+    """The extent of the data rows ``lines[k:]`` (blank and comment lines out)."""
+    n = sum(1 for ln in lines[k:] if _is_data(ln))
+    last = next((i + 1 for i in range(len(lines) - 1, k - 1, -1) if _is_data(lines[i])), k)
+    return Extent(n, last, bool(text) and not text.endswith(("\n", "\r")))
+
+
+def data_rows(lines: list[str], k: int, *, sample: bool = False) -> list[Row]:
+    """The data rows of ``lines[k:]`` numbered; ``sample``: the first two and the last."""
     rows = []
     for i in range(k, len(lines)):
-        ln = lines[i]
-        if ln.strip() and not ln.lstrip().startswith("#"):
-            rows.append(Row(i + 1, len(rows) + 1, ln))
-    cut = bool(text) and not text.endswith(("\n", "\r"))
-    return rows, Extent(len(rows), rows[-1].line if rows else k, cut)
+        if _is_data(lines[i]):
+            rows.append(Row(i + 1, len(rows) + 1, lines[i]))
+            if sample and len(rows) == 2:
+                break
+    if sample:
+        last = extent("", lines, k)
+        if last.n_rows > len(rows):
+            rows.append(Row(last.last_line, last.n_rows, lines[last.last_line - 1]))
+    return rows
 
 
-def values(p: Path, rows: list[Row], sep: str, names, trailing: bool, cut: bool) -> np.ndarray:
-    """The numbers of ``rows``; any bad cell is an error naming the line, the data row
-    and the column (the file truncated where it is the last row of a ``cut`` file)."""
-    comma = sep != "," and any("," in r.text for r in rows[:50])
+def values(
+    p: Path, lines, k: int, sep: str, names, trailing: bool, cut: bool, rows=None
+) -> np.ndarray:
+    """The numbers of the data rows ``lines[k:]`` (or of ``rows``, numbered); any bad cell
+    is an error naming the line, the data row and the column (the file truncated where it
+    is the last row of a ``cut`` file)."""
+    comma = sep != "," and any("," in ln for ln in lines[k : k + 50])
+    if rows is None:  # the fast path: loadtxt skips blank and comment lines itself
+        table = _load(_clean(lines[k:], sep, comma, trailing), sep)
+        if table is not None and table.shape[1] == len(names) and np.isfinite(table).all():
+            return table
+        rows = data_rows(lines, k)  # the slow path, for the error message
     body = _clean([r.text for r in rows], sep, comma, trailing)
     table = _load(body, sep)
     if table is None or table.shape[1] != len(names):

@@ -79,7 +79,7 @@ from ._common import (
     source_path,
     unit_to_si,
 )
-from ._csv_rows import check_blocks, check_sampled_blocks, data_rows, values
+from ._csv_rows import check_blocks, check_sampled_blocks, data_rows, extent, values
 
 #: Published by :mod:`pyibs.io`, the one public home of this module's names.
 __all__: list[str] = []
@@ -177,14 +177,14 @@ def read_csv(
         Response quantity of an impact test where the units do not tell it.
     """
     p = source_path(path, what="CSV file")
-    meta, columns, table, extent = _read_table(p)
+    meta, columns, table, span = _read_table(p)
     kind = meta.get("kind", "ImpactTest")
     if kind not in _READERS:
         raise ValueError(f"{str(p)!r}: unknown kind {kind!r} in the '# pyibs' line")
     where = repr(str(p))
     imp = [i for i, (name, *_) in enumerate(columns) if name.lower() == "impact"]
     if kind == "ImpactTest" and imp:
-        check_blocks(where, table[:, imp[0]], extent)  # a file cut short: truncated
+        check_blocks(where, table[:, imp[0]], span)  # a file cut short: truncated
     try:
         return _READERS[kind](where, meta, columns, table, force=force, quantity=quantity)
     except ValueError as exc:
@@ -265,15 +265,14 @@ def _read_table(
     columns = [
         _parse_column(p, n, None if units is None else units[i]) for i, n in enumerate(names)
     ]
-    rows, extent = data_rows(text, lines, k)
-    if sample:
-        rows = rows[:2] + rows[-1:]
-    table = values(p, rows, sep, names, trailing, extent.cut)
+    span = extent(text, lines, k)
+    rows = data_rows(lines, k, sample=True) if sample else None
+    table = values(p, lines, k, sep, names, trailing, span.cut, rows)
     if table.shape[0] < 2:
         raise ValueError(
             f"{str(p)!r}: need at least 2 rows of {len(names)} values, got {table.shape[0]}"
         )
-    return meta, columns, table, extent
+    return meta, columns, table, span
 
 
 def _cells(line: str, sep: str, trailing: bool) -> list[str]:
@@ -402,7 +401,7 @@ def read_csv_header(path, *, force: str | None = None, quantity: Quantity | None
     "fs": Hz, "n_impacts": ..., "n_samples": per impact}``.
     """
     p = source_path(path, what="CSV file")
-    meta, columns, table, extent = _read_table(p, sample=True)
+    meta, columns, table, span = _read_table(p, sample=True)
     where = repr(str(p))
     if meta.get("kind", "ImpactTest") != "ImpactTest":
         raise ValueError(f"{where} holds a {meta['kind']}, not impact records")
@@ -414,14 +413,14 @@ def read_csv_header(path, *, force: str | None = None, quantity: Quantity | None
     fs = float(fs_meta) if fs_meta is not None else 1.0 / (t[1] - t[0])
     n_impacts = int(table[-1, imp[0]]) + 1 if imp else 1
     if imp:
-        check_sampled_blocks(where, table, imp[0], ti, fs, extent)
+        check_sampled_blocks(where, table, imp[0], ti, fs, span)
     return {
         "force": label,
         "outputs": tuple(outs),
         "quantity": qty,
         "fs": fs,
         "n_impacts": n_impacts,
-        "n_rows": extent.n_rows,
+        "n_rows": span.n_rows,
     }
 
 
