@@ -14,6 +14,7 @@ import numpy as np
 
 from .. import io as pio
 from .. import metrics
+from .._repr import compact_repr
 from ..convolution import back_convolution
 from ..pipeline import hit_selection
 from ..prediction import predict_irfs
@@ -92,6 +93,8 @@ class JobResult:
     The records (:mod:`pyibs.job.records`) are ``results.json``'s ``meta``
     (:func:`pyibs.job.report.records`).
     """
+
+    __repr__ = compact_repr  # a line, not the data (pyibs._repr)
 
     job: Job
     irfs: Mapping[str, ImpulseResponse]

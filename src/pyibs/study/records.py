@@ -17,6 +17,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._repr import compact_repr
+
 __all__ = [
     "STABILITY_FIELDS",
     "VARIANT_FIELDS",
@@ -58,6 +60,8 @@ class StudyRecord:
     Floats that are not finite are None (JSON null). ``factor`` of an automatic case is
     the chosen one.
     """
+
+    __repr__ = compact_repr  # a line, not the data (pyibs._repr)
 
     # the case
     material: str
