@@ -78,9 +78,11 @@ def test_ideal_has_no_chain():
 
 def test_every_named_laboratory_has_the_checked_truth():
     """S1 + S2 = S0 (``test_receptance.py``, every material, round-off policy) is a
-    property of the truth's material law and foam: every named laboratory has that one."""
+    property of the truth's material law and foam: every named laboratory has that one
+    (its bending theory, Timoshenko in ``paper()``, is not part of the axial identity)."""
     for make in NAMED.values():
-        assert make().receptance_config() == ReceptanceConfig()
+        axial = dataclasses.replace(make().receptance_config(), bending_theory="euler-bernoulli")
+        assert axial == ReceptanceConfig()
 
 
 def test_tilt_and_offset_scatter_are_radial_rms():

@@ -10,8 +10,10 @@ import pytest
 import scipy.linalg
 
 from pyibs.lab import (
+    LabConfig,
     ReceptanceConfig,
     bending_receptance,
+    measure_rod,
     receptance,
     shear_coefficient,
     timoshenko_receptance,
@@ -108,3 +110,25 @@ def test_rayleigh_love_rod_resonates_at_its_closed_form(material):
         assert peak == pytest.approx(f, rel=1e-4)  # grid and the law's ω^(2γ), η = 1e-5
     shift = f / (20 * material.c / (2 * rod.length))  # against the elementary rod's
     assert shift < 0.96  # 0.95 at n = 20 (ν k r_p ≈ 0.33), whatever the material
+
+
+def test_the_paper_laboratory_bends_as_timoshenko():
+    """``LabConfig.paper()`` measures Timoshenko's bending: the off-centre laser at S1's
+    far end sees the first bending mode of the 300 mm aluminium rod at 1.9 kHz (Euler–
+    Bernoulli: 2.0 kHz), on otherwise idealised records with a large tilt."""
+    assert LabConfig.paper().receptance_config().bending_theory == "timoshenko"
+    assert LabConfig.v1().bending_theory == "euler-bernoulli"
+    base = dataclasses.replace(
+        LabConfig.ideal(), bending=True, sensor_radius=0.012,
+        angle_scatter=float(np.deg2rad(20.0)), duration=0.05, n_impacts=3,
+    )  # fmt: skip
+    peak = {}
+    for theory in ("euler-bernoulli", "timoshenko"):
+        cfg = dataclasses.replace(base, bending_theory=theory)
+        far = measure_rod("S1", 0.3, "aluminium", "steel", seed=1, config=cfg,
+                          quantities=("velocity",))["velocity"][1]  # fmt: skip
+        f = np.fft.rfftfreq(far.n_samples, far.dt)
+        spectrum = np.abs(np.fft.rfft(far.responses[:, 0], axis=1)).mean(axis=0)
+        band = (f > 1500) & (f < 2300)
+        peak[theory] = f[band][np.argmax(spectrum[band])]
+    assert peak == {"euler-bernoulli": 2000.0, "timoshenko": 1900.0}  # 20 Hz lines

@@ -19,7 +19,7 @@ from .. import _validation as v
 from ..models.materials import MATERIAL_TABLE, Material, Rod
 from . import hammer as hm
 from .acquisition import ANALYSERS
-from .continuum import LAWS, ReceptanceConfig, foam_per_length
+from .continuum import BENDING_THEORIES, LAWS, POISSON_RATIOS, ReceptanceConfig, foam_per_length
 
 __all__ = ["PAPER_VALUES", "POISSON", "TIPS", "WINDOWS", "coupling_window"]
 
@@ -27,9 +27,10 @@ MaterialName = Literal["aluminium", "pom", "steel", "brass", "pmma"]
 TipName = Literal["steel", "plastic", "vinyl"]
 TIPS = ("steel", "plastic", "vinyl")
 
-#: Poisson's ratio of each rod material (handbook values; it enters only the Hertz
-#: contact of the tip): EN AW 7075 0.33, acetal 0.35, steel 0.29, brass 0.34, PMMA 0.37.
-POISSON = {"aluminium": 0.33, "pom": 0.35, "steel": 0.29, "brass": 0.34, "pmma": 0.37}
+#: Poisson's ratio of each rod material by short name (the values and their sources:
+#: :data:`pyibs.lab.continuum.POISSON_RATIOS`; the Hertz contact of the tip, and
+#: Timoshenko's shear modulus where ``bending_theory`` is "timoshenko").
+POISSON = {name: POISSON_RATIOS[m.name] for name, m in MATERIAL_TABLE.items()}
 
 #: IBS window per material in s: the paper's 2 ms (aluminium) and 8 ms (POM), METHOD.md §5.
 WINDOWS = {"aluminium": 2e-3, "pom": 8e-3}
@@ -143,9 +144,13 @@ class LabConfig:
         stated 3° and 1 mm as radial rms. The hits of :mod:`pyibs.lab.frame_tests`
         draw their tilt and miss with rms angle_scatter/√2 and offset_scatter/√2 (their
         v1 draws unchanged).
-        bending = True: lateral force and moment excite the rod's Euler–Bernoulli
-        bending modes on the foam; an off-centre sensor sees the end face's rotation,
-        an accelerometer also its lateral motion through its cross-axis sensitivity.
+        bending = True: lateral force and moment excite the rod's bending modes on the
+        foam; an off-centre sensor sees the end face's rotation, an accelerometer also
+        its lateral motion through its cross-axis sensitivity. bending_theory:
+        "euler-bernoulli" (v1) or "timoshenko" (:meth:`paper`: shear with Cowper's
+        coefficient and rotary inertia, :func:`pyibs.lab.continuum.timoshenko_receptance`;
+        on the 300 mm, 40 mm rods Euler–Bernoulli puts the first three bending
+        frequencies 4.5–18 % too high, since kr reaches 0.5–1.3 in POM's 5–40 kHz).
     Sensors
         force_noise = 0.02 N rms, force_range = 2224 N (086B03, ±500 lbf).
         Laser vibrometer (Polytec RSV-150): laser_velocity_noise = 5e-5 m/s rms over the
@@ -210,6 +215,7 @@ class LabConfig:
     angle_scatter: float = float(np.deg2rad(3.0) * np.sqrt(2))
     offset_scatter: float = float(1e-3 * np.sqrt(2))
     bending: bool = True
+    bending_theory: Literal["euler-bernoulli", "timoshenko"] = "euler-bernoulli"
     force_noise: float = 0.02
     force_range: float = 2224.0
     laser_velocity_noise: float = 5e-5
@@ -291,6 +297,7 @@ class LabConfig:
         for name in ("force_sensor_resonance", "accelerometer_resonance", "laser_bandwidth"):
             if getattr(self, name) is not None:
                 v.positive(name, getattr(self, name))
+        v.choice("bending_theory", self.bending_theory, BENDING_THEORIES)
         for name in ("bending", "displacement_decoder"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"{name}={getattr(self, name)!r} must be True or False")
@@ -368,6 +375,7 @@ class LabConfig:
                 self.foam_frequency_pom,
                 self.foam_loss_factor,
             ),
+            bending_theory=self.bending_theory,
         )
 
     def loss_factor_of(self, material: str) -> float:
@@ -443,6 +451,9 @@ PAPER_VALUES = {
     # "the displacement responses are acquired from the velocity responses through a
     # time integration in the Laservibrometer controller" (the paper, conclusions)
     "displacement_decoder": False,
+    # kr reaches 0.5–1.3 in POM's 5–40 kHz: Euler–Bernoulli is out of its range there
+    # (issue 27); Timoshenko with Cowper's shear coefficient (Cowper 1966)
+    "bending_theory": "timoshenko",
 }
 
 

@@ -95,20 +95,30 @@ from .. import _validation as v
 from ..models.materials import EN_AW_7075, POM_SUSTARIN_C, Rod, loss_factor
 from ..signals import ImpulseResponse
 
-__all__ = ["GRAVITY", "LAWS", "PAPER_FOAM", "POISSON", "ROD_THEORIES"]
+__all__ = ["BENDING_THEORIES", "GRAVITY", "LAWS", "PAPER_FOAM", "POISSON_RATIOS", "ROD_THEORIES"]
 
 Law = Literal["constant_q", "kelvin_voigt", "hysteretic"]
 LAWS = ("constant_q", "kelvin_voigt", "hysteretic")
 #: The axial rod theories of :func:`receptance`: the elementary rod (plane sections, no
 #: lateral motion) and Rayleigh–Love's (the lateral inertia of the Poisson contraction).
 ROD_THEORIES = ("elementary", "rayleigh-love")
+#: The bending theories of the laboratory's rods: Euler–Bernoulli
+#: (:func:`bending_receptance`) and Timoshenko (:func:`timoshenko_receptance`).
+BENDING_THEORIES = ("euler-bernoulli", "timoshenko")
 
-#: Poisson's ratio by material name (Rayleigh–Love's lateral inertia, Timoshenko's
-#: ``G = E/(2(1+ν))``): aluminium EN AW 7075 0.33 (the alloy's data sheets, e.g. ASM
-#: Aerospace Specification Metals' 7075-T6 sheet: 0.33); POM copolymer 0.35 (polymer
-#: handbooks give 0.35–0.40 for acetal; Sustarin C's data sheet states none: range
-#: 0.33–0.40). Other materials take 0.33.
-POISSON = {"EN AW 7075": 0.33, "POM Sustarin C": 0.35}
+#: Poisson's ratio by material name (the Hertz contact, Rayleigh–Love's lateral inertia,
+#: Timoshenko's ``G = E/(2(1+ν))``): aluminium EN AW 7075 0.33 (the alloy's data sheets,
+#: e.g. ASM Aerospace Specification Metals' 7075-T6 sheet: 0.33); POM copolymer 0.35
+#: (polymer handbooks give 0.35–0.40 for acetal; Sustarin C's data sheet states none:
+#: range 0.33–0.40); steel 0.29, brass 0.34, PMMA 0.37 (handbook values). Another
+#: material takes 0.33.
+POISSON_RATIOS = {
+    "EN AW 7075": 0.33,
+    "POM Sustarin C": 0.35,
+    "Steel": 0.29,
+    "Brass CuZn37": 0.34,
+    "PMMA": 0.37,
+}
 
 _POWERS = {"displacement": 0, "velocity": 1, "acceleration": 2}
 
@@ -146,7 +156,9 @@ class ReceptanceConfig:
         slow down as ``c² = c₀² − ν² r_p² ω²`` (Love, *Mathematical Theory of
         Elasticity*, 1927, §278; Graff, *Wave Motion in Elastic Solids*, 1975, §2.10).
     poisson : float, optional
-        Poisson's ratio; None takes :data:`POISSON` of the material.
+        Poisson's ratio; None takes :data:`POISSON_RATIOS` of the material.
+    bending_theory : {"euler-bernoulli", "timoshenko"}
+        The laboratory's bending receptance (:data:`BENDING_THEORIES`).
     """
 
     law: Law = "constant_q"
@@ -157,10 +169,12 @@ class ReceptanceConfig:
     foam: tuple[float, float, float] = PAPER_FOAM
     rod_theory: Literal["elementary", "rayleigh-love"] = "elementary"
     poisson: float | None = None
+    bending_theory: Literal["euler-bernoulli", "timoshenko"] = "euler-bernoulli"
 
     def __post_init__(self):
         v.choice("law", self.law, LAWS)
         v.choice("rod_theory", self.rod_theory, ROD_THEORIES)
+        v.choice("bending_theory", self.bending_theory, BENDING_THEORIES)
         if self.poisson is not None and not 0.0 <= self.poisson < 0.5:
             raise ValueError(f"poisson={self.poisson!r} must be in [0, 0.5) or None")
         for name in ("loss_factor", "foam_stiffness", "foam_damping"):
@@ -185,8 +199,10 @@ class ReceptanceConfig:
         return loss_factor(rod.material) if self.loss_factor is None else self.loss_factor
 
     def nu(self, rod: Rod) -> float:
-        """Poisson's ratio used for ``rod``'s material (:data:`POISSON`, else 0.33)."""
-        return POISSON.get(rod.material.name, 0.33) if self.poisson is None else self.poisson
+        """Poisson's ratio used for ``rod``'s material (:data:`POISSON_RATIOS`, else 0.33)."""
+        return (
+            POISSON_RATIOS.get(rod.material.name, 0.33) if self.poisson is None else self.poisson
+        )
 
 
 def complex_modulus(

@@ -79,7 +79,7 @@ from .acquisition import (
     second_order,
 )
 from .config import LabConfig, RodScenario, TipName
-from .continuum import bending_receptance, receptance
+from .continuum import bending_receptance, receptance, timoshenko_receptance
 
 __all__ = ["simulate_series"]
 
@@ -197,7 +197,8 @@ def _truth_of(rod, rc, bending, diameter, mass, grid: _Grid) -> _Truth:
     axial = receptance(rod, w, config=rc)
     bend = None
     if bending:
-        bend = bending_receptance(rod, w, diameter=diameter, config=rc)
+        theory = timoshenko_receptance if rc.bending_theory == "timoshenko" else bending_receptance
+        bend = theory(rod, w, diameter=diameter, config=rc)
     loaded = None
     m = mass
     if m > 0:
