@@ -49,6 +49,7 @@ __all__ = [
     "fir_taps",
     "quantise",
     "second_order",
+    "sensor_transfer",
 ]
 
 ANALYSERS = ("delta_sigma", "analog")
@@ -207,3 +208,32 @@ def quantise(x: np.ndarray, limit: float, bits: int | None) -> np.ndarray:
         lsb = 2.0 * limit / 2.0**bits
         np.multiply(np.round(x / lsb), lsb, out=x)
     return x
+
+
+def sensor_transfer(config, sensor: str, s, *, tip: str = "steel") -> np.ndarray:
+    """The known dynamics of a sensor of the laboratory's chain on the Laplace variables
+    ``s`` (rad/s): what a calibrated transfer function lets a user equalise (divide out
+    of the record's spectrum) before identifying. ``sensor``: ``"accelerometer"`` (its
+    mounted resonance, :func:`second_order`), ``"laser"`` (the vibrometer decoder's
+    low-pass, :func:`butterworth`) or ``"force"`` (the hammer's crystal under the tip's
+    mass, :meth:`~pyibs.lab.LabConfig.force_sensor`); 1 where ``config`` switches it
+    off. The laboratory's records are made with these very functions.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from pyibs.lab import LabConfig
+    >>> h = sensor_transfer(LabConfig(), "accelerometer", 2j * np.pi * np.array([0.0, 30e3]))
+    >>> np.round(np.abs(h), 1)  # unit static gain, 1/(2ζ) at the 30 kHz resonance
+    array([ 1. , 29.4])
+    """
+    s = np.asarray(s, dtype=complex)
+    if sensor == "accelerometer" and config.accelerometer_resonance is not None:
+        return second_order(s, config.accelerometer_resonance, config.accelerometer_damping)
+    if sensor == "laser" and config.laser_bandwidth is not None:
+        return butterworth(s, config.laser_bandwidth, config.laser_filter_order)
+    if sensor == "force" and config.force_sensor(tip) is not None:
+        return second_order(s, *config.force_sensor(tip))
+    if sensor not in ("accelerometer", "laser", "force"):
+        raise ValueError(f"sensor={sensor!r} must be 'accelerometer', 'laser' or 'force'")
+    return np.ones(s.shape, dtype=complex)

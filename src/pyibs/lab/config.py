@@ -146,7 +146,11 @@ class LabConfig:
         v1 draws unchanged).
         bending = True: lateral force and moment excite the rod's bending modes on the
         foam; an off-centre sensor sees the end face's rotation, an accelerometer also
-        its lateral motion through its cross-axis sensitivity. bending_theory:
+        its lateral motion through its cross-axis sensitivity. opposed_sensors =
+        True: two sensors per rod end at opposite azimuths, recorded as their mean (the
+        end's translation: the rotation cancels; two accelerometers' mass per end,
+        each its own cross-axis, the noise /√2): an option against the dominant error
+        (issue 27, item 5; off in v1 and paper). bending_theory:
         "euler-bernoulli" (v1) or "timoshenko" (:meth:`paper`: shear with Cowper's
         coefficient and rotary inertia, :func:`pyibs.lab.continuum.timoshenko_receptance`;
         on the 300 mm, 40 mm rods Euler–Bernoulli puts the first three bending
@@ -216,6 +220,7 @@ class LabConfig:
     offset_scatter: float = float(1e-3 * np.sqrt(2))
     bending: bool = True
     bending_theory: Literal["euler-bernoulli", "timoshenko"] = "euler-bernoulli"
+    opposed_sensors: bool = False
     force_noise: float = 0.02
     force_range: float = 2224.0
     laser_velocity_noise: float = 5e-5
@@ -298,7 +303,7 @@ class LabConfig:
             if getattr(self, name) is not None:
                 v.positive(name, getattr(self, name))
         v.choice("bending_theory", self.bending_theory, BENDING_THEORIES)
-        for name in ("bending", "displacement_decoder"):
+        for name in ("bending", "displacement_decoder", "opposed_sensors"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"{name}={getattr(self, name)!r} must be True or False")
         for tip in TIPS:

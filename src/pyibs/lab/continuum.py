@@ -75,7 +75,7 @@ conditions with a lateral force and a moment at each end. Rotary inertia and she
 neglected there. They are not negligible on the paper's rods: for the 300 mm, 40 mm rods
 (ℓ/r = 15) :func:`timoshenko_receptance` (the same bed and modulus with Timoshenko's
 shear and rotary inertia, checked against an independent finite-element Timoshenko
-beam in ``tests/test_timoshenko.py``) puts the first three free-free bending
+beam in ``tests/test_lab_physics.py``) puts the first three free-free bending
 frequencies of aluminium 4.5, 11 and 18 % below Euler–Bernoulli's (1.91 / 4.89 /
 8.79 kHz against 2.00 / 5.49 / 10.77 kHz); the laboratory's ``LabConfig.v1()`` keeps
 Euler–Bernoulli so that its committed results stay reproducible.

@@ -73,10 +73,9 @@ from . import hammer as hm
 from .acquisition import (
     analyser_response,
     band_noise_spectrum,
-    butterworth,
     clip,
     quantise,
-    second_order,
+    sensor_transfer,
 )
 from .config import LabConfig, RodScenario, TipName
 from .continuum import bending_receptance, receptance, timoshenko_receptance
@@ -187,7 +186,8 @@ def _with_masses(r: np.ndarray, rows, mass: float, s: np.ndarray) -> np.ndarray:
 def _truth(scenario: RodScenario, grid: _Grid) -> _Truth:
     cfg = scenario.config
     key = (scenario.rod, scenario.receptance_config(), cfg.bending, cfg.diameter)
-    return _truth_of(*key, cfg.accelerometer_mass, grid)
+    per_end = 2 if cfg.opposed_sensors else 1  # two accelerometers per end
+    return _truth_of(*key, per_end * cfg.accelerometer_mass, grid)
 
 
 @lru_cache(maxsize=8)
@@ -228,11 +228,15 @@ def _geometry(cfg: LabConfig, rng: np.random.Generator, n_imp: int, n_ends: int,
     offset = cfg.offset_scatter / np.sqrt(2) * rng.standard_normal((n_imp, 2))
     az = rng.uniform(0, 2 * np.pi, n_ends)
     position = cfg.sensor_radius * np.stack([np.cos(az), np.sin(az)], axis=1)
+    if cfg.opposed_sensors:  # the mean of sensors at ±position: the rotation cancels
+        position = np.zeros_like(position)
     cross = np.zeros((n_ends, 2))
     if sensor == "accelerometer":
-        c_az = rng.uniform(0, 2 * np.pi, n_ends)
-        c_mag = cfg.cross_axis * rng.random(n_ends)
-        cross = c_mag[:, None] * np.stack([np.cos(c_az), np.sin(c_az)], axis=1)
+        for _ in range(2 if cfg.opposed_sensors else 1):  # each sensor its own, averaged
+            c_az = rng.uniform(0, 2 * np.pi, n_ends)
+            c_mag = cfg.cross_axis * rng.random(n_ends)
+            each = c_mag[:, None] * np.stack([np.cos(c_az), np.sin(c_az)], axis=1)
+            cross = cross + each / (2 if cfg.opposed_sensors else 1)
     return _Geometry(
         np.cos(theta),
         np.sin(theta)[:, None] * direction,
@@ -355,7 +359,7 @@ def simulate_series(
 
     x = _force_spectra(imp, grid, cfg.analyser)  # fs · G F on the damped line
     hammer = cfg.force_sensor(scenario.tip)
-    spec_f = x if hammer is None else x * second_order(grid.s, *hammer)
+    spec_f = x if hammer is None else x * sensor_transfer(cfg, "force", grid.s, tip=scenario.tip)
     forces = _records(spec_f, grid) + _noise(rng, (n_imp,), grid, cfg.force_noise)
     forces = quantise(clip(forces, cfg.force_range), cfg.force_range, cfg.adc_bits)
 
@@ -374,13 +378,12 @@ def simulate_series(
         if quantity == "displacement" and not cfg.displacement_decoder:
             continue
         chain = grid.s**power
-        if sensor == "accelerometer" and cfg.accelerometer_resonance is not None:
-            chain = chain * second_order(
-                grid.s, cfg.accelerometer_resonance, cfg.accelerometer_damping
-            )
-        if sensor == "laser" and cfg.laser_bandwidth is not None:
-            chain = chain * butterworth(grid.s, cfg.laser_bandwidth, cfg.laser_filter_order)
+        if (sensor == "accelerometer" and cfg.accelerometer_resonance is not None) or (
+            sensor == "laser" and cfg.laser_bandwidth is not None
+        ):
+            chain = chain * sensor_transfer(cfg, sensor, grid.s)
         rms, limit = _NOISE_RANGE[quantity](cfg)
+        rms = rms / np.sqrt(2) if cfg.opposed_sensors else rms  # the mean of two sensors
         y = _records(rod_response * chain, grid) + _noise(rng, (n_imp, len(ends)), grid, rms)
         out[quantity] = quantise(clip(y, limit), limit, cfg.adc_bits)
     if sensor == "laser" and not cfg.displacement_decoder:

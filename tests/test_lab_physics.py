@@ -1,7 +1,10 @@
-"""The laboratory's Timoshenko bending receptance (pyibs.lab.continuum) against an
-independent model: a free-free Timoshenko beam of linear finite elements (reduced
-integration of the shear term, consistent mass of w and ψ), fine enough that its first
-bending frequencies have converged; and its Euler–Bernoulli limit."""
+"""The laboratory's new physics (issue 27, items 3 and 5), each against a closed form or an
+independent model: the Timoshenko bending receptance (pyibs.lab.continuum) against a
+free-free Timoshenko beam of linear finite elements (reduced integration of the shear
+term, consistent mass of w and ψ), fine enough that its first bending frequencies have
+converged, and its Euler–Bernoulli limit; Rayleigh–Love's rod against its closed-form
+resonances; the paper laboratory's bending; two opposed sensors per end; the sensors'
+known transfer functions."""
 
 import dataclasses
 
@@ -132,3 +135,41 @@ def test_the_paper_laboratory_bends_as_timoshenko():
         band = (f > 1500) & (f < 2300)
         peak[theory] = f[band][np.argmax(spectrum[band])]
     assert peak == {"euler-bernoulli": 2000.0, "timoshenko": 1900.0}  # 20 Hz lines
+
+
+def test_opposed_sensors_read_the_ends_translation():
+    """Two sensors per end at opposite azimuths, recorded as their mean (issue 27, item
+    5): the end face's rotation cancels, so on noise-free records the pair reads what a
+    sensor on the axis reads; accelerometers then weigh twice on each end."""
+    base = dataclasses.replace(
+        LabConfig.ideal(), bending=True, angle_scatter=float(np.deg2rad(20.0)),
+        offset_scatter=2e-3, duration=0.05, n_impacts=2, cross_axis=0.0,
+    )  # fmt: skip
+
+    def records(**changes):
+        cfg = dataclasses.replace(base, **changes)
+        out = measure_rod("S1", 0.3, "pom", "steel", seed=4, config=cfg,
+                          quantities=("velocity", "acceleration"))  # fmt: skip
+        return out["velocity"][1].responses, out["acceleration"][0].responses
+
+    v_pair, a_pair = records(sensor_radius=0.012, opposed_sensors=True, accelerometer_mass=1.5e-3)
+    v_axis, a_axis = records(sensor_radius=0.0, accelerometer_mass=3e-3)
+    v_off, _ = records(sensor_radius=0.012, accelerometer_mass=1.5e-3)
+    np.testing.assert_array_equal(v_pair, v_axis)  # one process, the same arithmetic
+    np.testing.assert_array_equal(a_pair, a_axis)
+    assert np.abs(v_off - v_axis).max() > 1e-3 * np.abs(v_axis).max()  # one sensor: rotation
+
+
+def test_sensor_transfer_is_the_chain_the_records_are_made_with():
+    from pyibs.lab.acquisition import sensor_transfer
+
+    cfg, s = LabConfig(), 2j * np.pi * np.array([0.0, 1e3, 30e3])
+    acc = sensor_transfer(cfg, "accelerometer", s)
+    assert acc[0] == 1 and abs(acc[2]) == pytest.approx(1 / (2 * cfg.accelerometer_damping))
+    assert abs(sensor_transfer(cfg, "laser", 2j * np.pi * np.array([100e3]))[0]) == (
+        pytest.approx(2**-0.5)
+    )  # the decoder's −3 dB corner
+    off = dataclasses.replace(cfg, accelerometer_resonance=None)
+    np.testing.assert_array_equal(sensor_transfer(off, "accelerometer", s), 1.0)
+    with pytest.raises(ValueError, match="sensor='strain'"):
+        sensor_transfer(cfg, "strain", s)
