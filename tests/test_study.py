@@ -1,6 +1,7 @@
 """The study runner and its report on the quick grid of the virtual laboratory."""
 
 import json
+import re
 import warnings
 from pathlib import Path
 
@@ -11,6 +12,7 @@ from pyibs import estimate_irf
 from pyibs.lab import LabConfig, paper_experiment
 from pyibs.pipeline import ONSET_MARGIN
 from pyibs.study import VARIANTS, Case, StudyConfig, mirror, report, run_paper_study, run_study
+from pyibs.study.recipes import recipe_rows
 from pyibs.study.runner import Runner
 from pyibs.study.tables import HINDSIGHT, to_markdown
 from pyibs.study.variant_tables import VARIANT_COLUMNS
@@ -425,3 +427,18 @@ def test_committed_recipe_tables_name_their_rules_and_warn_when_they_changed():
     assert "**Not yet measured.**" in placeholder
     with pytest.raises(ValueError, match=r"name='x\.md'"):
         sr.committed_recipes("x.md")
+
+
+def test_demo_headline_has_its_figure_and_counts_both_recipes_on_paper_peaks(quick_demo):
+    """Issue 29's trap: the headline had no figure and counted the two recipes against
+    different peak sets ("3 of 9" against "none of 78" for one measurement); now both are
+    counted on the paper's peaks, one per wave return, and the figure shows them."""
+    text = (quick_demo.out / "report.md").read_text(encoding="utf-8")
+    summary = text[: text.index("## The study")]
+    assert "![headline.png](figures/headline.png)" in summary
+    assert (quick_demo.out / "figures" / "headline.png").stat().st_size > 10_000
+    rows = [ln for ln in summary.splitlines() if re.match(r"- .*: recommended \d+ of", ln)]
+    assert len(rows) == len(recipe_rows(quick_demo.study))
+    for line in rows:  # every reference count is a handful of returns, not every extremum
+        counts = [int(n) for n in re.findall(r"\d+ of (\d+)", line)]
+        assert len(counts) == 2 and all(3 <= n <= 9 for n in counts), line

@@ -292,6 +292,9 @@ class CaseResult:
     timings: Mapping[str, float]
     info: Mapping[str, object]
     traces: Traces
+    #: the paper-style score at the driving point (:func:`pyibs.paper_validation`):
+    #: one reference peak per wave return, the same set at every bandwidth
+    paper: object = None
 
     def study_record(self) -> StudyRecord:
         """The typed record of this case (a row of ``results.json``)."""

@@ -13,6 +13,7 @@ from .. import plotting
 from ..metrics import WITHIN
 from ..pipeline import bandwidth_mode
 from ..signals import QUANTITIES, SI_UNITS
+from .recipes import paper_case, paper_records, recipe_rows
 
 __all__ = ["MAKERS", "all_figures"]
 
@@ -133,6 +134,36 @@ def bandwidth_grids(result) -> dict:
         fig.suptitle(f"Downsampling vs low-pass only, {mat}, {tip} tip, driving point")
         out[f"bandwidth_{mat}_{tip}.png"] = fig
     return out
+
+
+def headline(result) -> dict:
+    """The report's headline: per coupling, the reference's wave-return peaks predicted
+    by the recommended recipe and by the paper's settings, on one set of peaks."""
+    rows = recipe_rows(result)
+    by_cell = paper_records(result.records())
+    cases = [paper_case(result, by_cell[r.cell]) if r.cell in by_cell else None for r in rows]
+    if not rows:
+        return {}
+    fig, axes = plotting.grid(1, 1, width=7.0, height=3.4)
+    ax = axes[0, 0]
+    x = np.arange(len(rows))
+    rec = [r.paper_peaks or 0 for r in rows]
+    pap = [0 if c is None else c.paper.peaks for c in cases]
+    ref = [r.paper_n_reference_peaks or 0 for r in rows]
+    ref_p = [0 if c is None else c.paper.n_reference_peaks for c in cases]
+    ax.bar(x - 0.2, rec, 0.4, color="C0", label="recommended recipe")
+    ax.bar(x + 0.2, pap, 0.4, color="0.6", label="the paper's settings")
+    ax.plot(x - 0.2, ref, "k_", markersize=12, markeredgewidth=2, label="reference peaks")
+    ax.plot(x + 0.2, ref_p, "k_", markersize=12, markeredgewidth=2)
+    ax.set_xticks(x, [f"{r.material} {r.tip}\n{r.quantity}" for r in rows], fontsize=7)
+    ax.set_ylabel("reference peaks predicted\n(±10 %, in a row)")
+    ax.set_title(
+        f"recommended {sum(rec)} of {sum(ref)}, paper {sum(pap)} of {sum(ref_p)}: one "
+        "reference peak per wave return (pyibs.paper_validation)",
+        fontsize=plotting.LEGEND_SIZE + 1,
+    )
+    ax.legend(fontsize=plotting.LEGEND_SIZE - 1)
+    return {"headline.png": fig}
 
 
 def spectra(result) -> dict:
@@ -316,6 +347,7 @@ def variants(result) -> dict:
 
 #: The figure makers, most expensive first (the report renders them side by side).
 MAKERS = (
+    "headline",
     "case_grids",
     "bandwidth_grids",
     "spectra",

@@ -30,6 +30,7 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 
 from .. import metrics
+from ..paper_validation import paper_validation
 from ..prediction import predict
 from ..prediction import rules_hash as _rules_hash
 from ..recipes import Decision
@@ -47,6 +48,7 @@ __all__ = [
     "decisions_line",
     "headline",
     "live_rows",
+    "paper_case",
     "paper_records",
     "recipe_rows",
     "recipes_section",
@@ -115,6 +117,7 @@ def live_rows(experiment, group: tuple[str, str], config) -> list[RecipeRow]:
                 mass=rod0.mass,
             )
         score = pred.validation["S1:1"]
+        paper = paper_validation(pred, t_return=rod0.t_return, mass=rod0.mass)["S1:1"]
         rows.append(
             RecipeRow(
                 material=mat,
@@ -131,6 +134,8 @@ def live_rows(experiment, group: tuple[str, str], config) -> list[RecipeRow]:
                 announced=bool(pred.announced),
                 decisions=tuple(pred.decisions),
                 seconds=time.perf_counter() - t0,
+                paper_peaks=paper.peaks,
+                paper_n_reference_peaks=paper.n_reference_peaks,
             )
         )
     return rows
@@ -227,28 +232,51 @@ def headline(result, recs, paper, scored, names: Mapping[str, str]) -> list[str]
         f"**How well, with the recommended recipe** ({len(rows)} couplings; the default of "
         "`pyibs.predict`, `pyibs run`, `identify` and `couple`: rules that decide from the "
         "parts' records alone, section 'Recipes' below), **and with the paper's settings** "
-        "(time-domain IRFs, full bandwidth, the paper's index convention):",
+        "(time-domain IRFs, full bandwidth, the paper's index convention), both counted on "
+        "one set of reference peaks: the paper's, one per wave return "
+        "(`pyibs.paper_validation`; figure `headline.png`):",
         "",
     ]
-    n_rec = n_pap = 0
+    n_rec = n_pap = n_ref = n_ref_p = 0
     for r in rows:
         p = by_cell.get((r.material, r.tip, r.quantity))
+        pc = None if p is None else paper_case(result, p)
         said = "; predicted to diverge, and said so" if r.announced else ""
         mat = names.get(r.material, r.material)
+        paper_words = "not run" if pc is None else _of(pc.paper.peaks, pc.paper.n_reference_peaks)
         lines.append(
-            f"- {mat}, {r.tip} tip, {r.quantity}: recommended {scored(r)}{said}; "
-            f"paper {'not run' if p is None else scored(p)}"
+            f"- {mat}, {r.tip} tip, {r.quantity}: recommended "
+            f"{_of(r.paper_peaks, r.paper_n_reference_peaks)}{said}; paper {paper_words}"
         )
-        n_rec += int(r.peaks)
-        n_pap += 0 if p is None else int(p.peaks or 0)
+        n_rec += int(r.paper_peaks or 0)
+        n_pap += 0 if pc is None else int(pc.paper.peaks)
+        n_ref_p += 0 if pc is None else int(pc.paper.n_reference_peaks)
+        n_ref += int(r.paper_n_reference_peaks or 0)
     lines += [
         "",
-        f"In all, {n_rec} correct driving-point peaks (±10 %) with the recommended recipe "
-        f"against {n_pap} with the paper's settings. How it does on experiments it was "
-        "not tuned on is the holdout table of section 'Recipes': there it is measured "
-        "against the hindsight oracle (the issue's target: 90 % of its peaks).",
+        f"In all, {n_rec} of the {n_ref} reference peaks predicted (±10 %, in a row) with "
+        f"the recommended recipe against {n_pap} of {n_ref_p} with the paper's settings "
+        "(the wave returns are the same peaks at every bandwidth; a downsampled reference "
+        "can lose one whose low-passed height falls under the rule's level). The raw count "
+        "of every extremum is in section 'Recipes'. How it does on experiments it was not "
+        "tuned on is the holdout table there: it is measured against the hindsight oracle "
+        "(the issue's target: 90 % of its peaks).",
     ]
     return lines
+
+
+def _of(peaks, n) -> str:
+    return "–" if peaks is None else f"{peaks} of {n}"
+
+
+def paper_case(result, record):
+    """The :class:`~pyibs.study.cases.CaseResult` of a paper-case record (its traces and
+    paper-style score), or None."""
+    found = result.find(
+        material=record.material, tip=record.tip, quantity=record.quantity, domain="time",
+        bandwidth="original", delay=1, n_avg=None, variant="paper",
+    )  # fmt: skip
+    return found[0] if found and found[0].paper is not None else None
 
 
 def settings_note(result) -> list[str]:

@@ -158,7 +158,8 @@ class RecipeRow:
     """One coupling of the recommended recipe beside the study (``meta.recipes``): the
     group and quantity, its driving-point score, whether the coupling ran to its end
     (``stable``), diverged, or was announced to diverge by the plan, the recipe's
-    decisions (:class:`pyibs.recipes.Decision`) and the seconds it took."""
+    decisions (:class:`pyibs.recipes.Decision`), the seconds it took, and the
+    paper-style count."""
 
     material: str
     tip: str
@@ -174,6 +175,10 @@ class RecipeRow:
     announced: bool
     decisions: tuple
     seconds: float
+    #: the paper-style count (:func:`pyibs.paper_validation`): predicted of the
+    #: reference's wave-return peaks, the set the paper case is counted against too
+    paper_peaks: int | None = None
+    paper_n_reference_peaks: int | None = None
 
     @property
     def cell(self) -> tuple[str, str, str]:

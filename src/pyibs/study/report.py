@@ -359,8 +359,9 @@ def _scored(r: StudyRecord | RecipeRow) -> str:
     )
 
 
-def _summary(result, recs: Sequence[StudyRecord]) -> list[str]:
-    """The engineer's summary: what was predicted, how well, stable or not, the settings."""
+def _summary(result, recs: Sequence[StudyRecord], figures: Sequence[str] = ()) -> list[str]:
+    """The engineer's summary: what was predicted, how well (with the headline figure
+    where it was drawn), stable or not, the settings."""
     cfg = result.config
     paper = [
         r
@@ -379,6 +380,8 @@ def _summary(result, recs: Sequence[StudyRecord]) -> list[str]:
         "",
         *headline(result, recs, paper, _scored, _MATERIAL_NAMES),
     ]
+    if "headline.png" in figures:
+        lines += ["", "![headline.png](figures/headline.png)"]
     unstable = [r for r in recs if not r.stable]
     by_domain: dict[str, int] = {}
     for r in unstable:
@@ -415,7 +418,7 @@ def report_markdown(result, tabs: dict[str, Table], figures: Sequence[str]) -> s
     parts = [
         "# pyibs demo: the paper's study on the virtual laboratory",
         "",
-        *_summary(result, recs),
+        *_summary(result, recs, figures),
         "## The study",
         "",
         _intro(result, recs),

@@ -17,6 +17,7 @@ from .._filters import cutoff_frequency
 from .._threads import one_thread
 from ..convolution import back_convolution, convolve
 from ..estimation import estimate_irf
+from ..paper_validation import paper_validation
 from ..pipeline import ONSET_MARGIN, Settings, complete, conditioned, cropped, estimate_column
 from ..prediction import predict_irfs
 from ..preprocess import detect_double_impact
@@ -253,7 +254,8 @@ class Runner:
             gap=gap,
             drive_raw=raw_drive,
         )
-        return CaseResult(case, score, errors, timings, info, tr)
+        paper = paper_validation(pred, t_return=rod0.t_return, mass=rod0.mass)["S1:1"]
+        return CaseResult(case, score, errors, timings, info, tr, paper)
 
     def _steps(self, c: Case, drive_part: ImpulseResponse, y_drive) -> tuple[int, int]:
         """The window's steps ``n`` and the most steps the IRFs and the reference allow
