@@ -78,7 +78,7 @@ def dask_client():
             n_workers=2,
             threads_per_worker=1,
             processes=True,
-            dashboard_address=None,
+            dashboard_address=":0",  # a free port: a dashboard elsewhere on 8787 must not fail it
             silence_logs=logging.ERROR,
         ) as cluster,
         distributed.Client(cluster) as client,
