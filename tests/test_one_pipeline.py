@@ -212,14 +212,16 @@ def test_predict_and_the_job_are_one_pipeline(lab_both, tmp_path, quantity):
         text = text.replace("[irf]\n", "[irf]\nintegrate = true\n")
     (folder / f"job-{tmp_path.name}.toml").write_text(text, encoding="utf-8")
     job = load_job(folder / f"job-{tmp_path.name}.toml")
-    full = run_job(job, write=False)
+    # the paper's settings on these accelerations: predicted, and found, to diverge
+    # (the coupling's guard stops it: its multipliers grow tenfold, issue 28)
+    diverges = quantity == "acceleration"
+    with pytest.warns(pyibs.InstabilityWarning) if diverges else contextlib.nullcontext():
+        full = run_job(job, write=False)
     assert job.irf.integrate == (quantity == "acceleration") and len(full.comparisons) == 2
     settings = pipeline_settings(job.preprocess, job.bandwidth, job.irf, job.delay)
     tests = {p: exp.series[p][quantity] for p in ("S1", "S2")}
     sym = {p: {f"{p}:1": f"{p}:2", f"{p}:2": f"{p}:1"} for p in tests}
     ref = exp.series["S0"][quantity]
-    # the paper's settings on these accelerations: predicted, and found, to diverge
-    diverges = quantity == "acceleration"
     with pytest.warns(pyibs.InstabilityWarning) if diverges else contextlib.nullcontext():
         pred = pyibs.predict(
             tests, [p.entry() for p in job.interface], {job.load.dof: ref[0]},
@@ -262,6 +264,7 @@ def test_identify_and_couple_steps_are_the_job_for_integrated_accelerations(lab_
     # pyibs identify --integrate writes the job's IRFs (those of the accelerations'
     # integral) to the bit, and pyibs couple over the window and the differentiation's
     # tail, differentiated back, is the job's acceleration prediction to the bit
+    import pyibs
     from pyibs import io as pio
     from pyibs.cli import main
     from pyibs.quantities import TAIL, differentiated
@@ -270,7 +273,8 @@ def test_identify_and_couple_steps_are_the_job_for_integrated_accelerations(lab_
     text = (folder / "job_acceleration.toml").read_text(encoding="utf-8")
     text = text.replace("results-acceleration", str(tmp_path / "out"))
     (folder / "job-steps.toml").write_text(text.replace("[irf]\n", "[irf]\nintegrate = true\n"))
-    full = run_job(load_job(folder / "job-steps.toml"), write=False)
+    with pytest.warns(pyibs.InstabilityWarning, match="diverged"):  # the paper's settings: diverge
+        full = run_job(load_job(folder / "job-steps.toml"), write=False)
     for p in ("S1", "S2"):
         args = [str(folder / f"{p}_acceleration_1.npz"), "--out", str(tmp_path / f"{p}.npz")]
         args += ["--symmetry", f"{p}:1={p}:2", "--symmetry", f"{p}:2={p}:1"]

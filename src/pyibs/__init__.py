@@ -34,6 +34,8 @@ Coupling (pyibs.assembly, pyibs.joints, pyibs.stability)
     InterfaceLaw, CubicSpring, Contact, RegularisedFriction   non-linear pair laws
     ConvergenceError    a non-linear interface step did not converge
     check_stability, StabilityVerdict   will the coupling diverge? (before coupling)
+    certify_passivity, PassivityCertificate, PartPassivity   is each part's interface
+                        kernel passive in the recursion's form? (sufficient for stability)
     InstabilityWarning  the coupling is expected to diverge, or did
 
 Recipes (pyibs.recipes)
@@ -82,6 +84,7 @@ from .estimation import choose_regularization, estimate_frf, estimate_irf
 from .filtering import downsample, lowpass
 from .joints import Joint
 from .laws import Contact, ConvergenceError, CubicSpring, InterfaceLaw, RegularisedFriction
+from .passivity import PartPassivity, PassivityCertificate, certify_passivity
 from .prediction import Prediction, predict
 from .preprocess import (
     ClippingWarning,
@@ -110,6 +113,8 @@ __all__ = [
     "InstabilityWarning",
     "InterfaceLaw",
     "Joint",
+    "PartPassivity",
+    "PassivityCertificate",
     "Prediction",
     "RegularisedFriction",
     "StabilityVerdict",
@@ -118,6 +123,7 @@ __all__ = [
     "assemble_irf",
     "back_convolution",
     "boolean_matrices",
+    "certify_passivity",
     "check_stability",
     "choose_factor",
     "choose_regularization",

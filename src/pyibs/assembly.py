@@ -48,6 +48,16 @@ __all__ = ["FAST_MIN_STEPS", "NONLINEAR_FAST_MIN_STEPS", "interface_kernel"]
 
 Method = Literal["auto", "stepping", "fast"]
 
+#: Growth of the multipliers over the largest of the first half of their history (or of
+#: the applied force) at which a coupling is declared diverging: the score's own
+#: divergence factor, :data:`pyibs.metrics.DIVERGENCE_FACTOR` (an interface force ten
+#: times the applied one). The guard's lenient default (10⁴, which the reciprocal series
+#: of :func:`pyibs.check_stability` keeps) let the frame case's exponential growth
+#: (λ 0.5 → 70 × the applied force within 15 ms, a relative error of 8 against the
+#: assembly) through as "stable"; 10 still tolerates polynomial growth of degree below
+#: log₂ 10 ≈ 3.3 (``benchmarks/bench_guard.py`` measures its alarms on agreeing couplings).
+COUPLING_GROWTH = 10.0
+
 #: Condition number of ``Σ B H[0] Bᵀ`` above which it counts as singular.
 SINGULAR_CONDITION = 1e12
 
@@ -135,7 +145,7 @@ def _solve(
         floor = max(floor, float(np.abs(g0).max()) / (dt * float(np.abs(y[0]).max())))
         if closer is not None:
             floor = max(floor, closer.free_force_scale())
-    guard = DivergenceGuard(floor=floor)
+    guard = DivergenceGuard(floor=floor, growth=COUPLING_GROWTH)
     if closer is not None:
         sol: VolterraSolution = solve_nonlinear(name, y, rhs, guard, closer)
     else:

@@ -16,6 +16,8 @@ from . import _validation as v
 from . import metrics
 from . import recipes as _recipes_module
 from .assembly import InstabilityWarning, couple
+from .laws import InterfaceLaw
+from .passivity import PassivityCertificate, certify_passivity
 from .pipeline import Settings, process_series
 from .preprocess import detect_double_impact
 from .quantities import differentiated, steps_with_tail, uncoupled_response
@@ -77,6 +79,9 @@ class Prediction:
         such series' own first clean impact (as a job couples once per reference series).
     coupling_of : dict[str, int] or None
         Scored DOF → the coupling that predicted it (0: :attr:`coupled`, k: ``others[k-1]``).
+    certificate : PassivityCertificate or None
+        :func:`pyibs.certify_passivity` of the parts over the coupled steps (:func:`predict`;
+        :func:`predict_irfs` with ``certify``; None with interface laws).
 
     ``plan`` is None for a prediction from given IRFs (:func:`predict_irfs`).
     """
@@ -94,6 +99,7 @@ class Prediction:
     parts: tuple[ImpulseResponse, ...] = ()
     others: tuple[Coupled, ...] = ()
     coupling_of: Mapping[str, int] | None = None
+    certificate: PassivityCertificate | None = None
 
     @property
     def decisions(self) -> tuple[Decision, ...]:
@@ -169,6 +175,7 @@ class Prediction:
             },
             "n_couplings": 1 + len(self.others),
             "band": None if self.band is None else self.band.as_dict(),
+            "passivity": None if self.certificate is None else self.certificate.as_dict(),
         }
 
 
@@ -294,7 +301,7 @@ def predict(
     groups = [] if reference is None else _reference_groups(p, reference, compare, load)
     window = {"integrated": s.integrate, "t_return": t_return, "mass": mass}
     main_refs = next((refs for series, refs in groups if series is None), None)
-    out = _predict_window(irfs, interface, forces, p.n_steps, main_refs, window)
+    out = _predict_window(irfs, interface, forces, p.n_steps, main_refs, window | {"certify": 1})
     others = []
     for series, refs in groups:
         if series is None:
@@ -352,6 +359,7 @@ def predict_irfs(
     check: bool | float = False,
     outputs: Sequence[str] | None = None,
     free_responses: Mapping[str, np.ndarray] | None = None,
+    certify: bool = False,
 ) -> Prediction:
     """The one path after the IRFs: couple, differentiate back, score against references.
 
@@ -391,6 +399,9 @@ def predict_irfs(
     check, outputs, free_responses
         As for :func:`pyibs.couple` (the stability check first; the DOFs returned;
         free responses of parts in motion).
+    certify : bool
+        Attach the passivity certificate of the parts over the coupled steps
+        (:attr:`Prediction.certificate`).
 
     Returns
     -------
@@ -405,8 +416,10 @@ def predict_irfs(
                               warn, options)  # fmt: skip
     force_map = MappingProxyType(dict(forces))
     pairs = tuple(tuple(x) for x in interface)
+    cert = _certificate(irfs, pairs, raw or res, shift) if certify else None
     if not references:
-        return Prediction(res, None, force_map, raw=raw, interface=pairs, parts=tuple(irfs))
+        return Prediction(res, None, force_map, raw=raw, interface=pairs, parts=tuple(irfs),
+                          certificate=cert)  # fmt: skip
     n, off = res.n_steps, res.offset
     cut = {}
     for dof, y in references.items():
@@ -426,8 +439,14 @@ def predict_irfs(
     }
     return Prediction(
         res, None, force_map, MappingProxyType(scores), MappingProxyType(cut), raw, time_tol,
-        pairs, parts=tuple(irfs),
+        pairs, parts=tuple(irfs), certificate=cert,
     )  # fmt: skip
+
+
+def _certificate(irfs, pairs, coupled: Coupled, shift) -> PassivityCertificate | None:
+    """The parts' passivity certificate over the steps coupled (None with laws)."""
+    laws = any(len(p) == 3 and isinstance(p[2], InterfaceLaw) for p in pairs)
+    return None if laws else certify_passivity(irfs, pairs, max(coupled.n_steps, 1), shift=shift)
 
 
 def _couple_window(irfs, interface, forces, n, integrated, limit, max_steps, warn, options):

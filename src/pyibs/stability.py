@@ -37,6 +37,7 @@ import numpy as np
 from . import _validation as v
 from ._interface import build_system, system_kernel
 from ._volterra import DivergenceGuard, choose_solver
+from .passivity import PassivityCertificate, certificate_of
 from .signals import ImpulseResponse
 
 #: Published by :mod:`pyibs`, the one public home of this module's names.
@@ -66,6 +67,9 @@ class StabilityVerdict:
         The limit on ``growth`` the verdict applied (None: the divergence guard alone).
     guard_stable : bool
         The divergence guard's verdict alone (``stable`` when ``growth_limit`` is None).
+    passivity : PassivityCertificate or None
+        The passivity certificate of the parts' kernels (``certify=True``): sufficient,
+        not necessary — "not certified" is not "diverges".
     """
 
     stable: bool
@@ -76,6 +80,7 @@ class StabilityVerdict:
     shifted: bool
     growth_limit: float | None = None
     guard_stable: bool = True
+    passivity: PassivityCertificate | None = None
 
     def __str__(self) -> str:
         if self.stable:
@@ -85,9 +90,10 @@ class StabilityVerdict:
         limit = "" if self.growth_limit is None else f" of at most {self.growth_limit:.3g}"
         # the margin is a sufficient test only: a negative one decides nothing
         margin = f", margin {self.margin:.3g}" if self.margin > 0 else ""
+        cert = "" if self.passivity is None else f"; {self.passivity.summary}"
         return (
             f"{word} (growth {self.growth:.3g}{limit}{margin}, over "
-            f"{self.n_steps} steps{', shifted' if self.shifted else ''})"
+            f"{self.n_steps} steps{', shifted' if self.shifted else ''}){cert}"
         )
 
 
@@ -98,6 +104,7 @@ def check_stability(
     *,
     shift: Literal["auto"] | bool = "auto",
     growth_limit: float | None = None,
+    certify: bool = False,
 ) -> StabilityVerdict:
     """Predict from the IRFs whether coupling them diverges within ``n_steps``.
 
@@ -110,6 +117,9 @@ def check_stability(
     growth_limit : float, optional
         Largest ``growth`` of the reciprocal series still called stable (see the module
         docstring); None applies the coupling's divergence guard alone.
+    certify : bool
+        Add the passivity certificate of each part's interface kernel
+        (:func:`pyibs.certify_passivity`, same horizon and shift) as ``passivity``.
 
     Returns
     -------
@@ -135,10 +145,12 @@ def check_stability(
         raise ValueError(f"n_steps={n} is longer than the IRFs ({system.n_samples} samples)")
     if growth_limit is not None:
         growth_limit = v.positive("growth_limit", growth_limit)
-    return verdict_of(system, n, growth_limit)
+    return verdict_of(system, n, growth_limit, certify=certify)
 
 
-def verdict_of(system, n: int, growth_limit: float | None = None) -> StabilityVerdict:
+def verdict_of(
+    system, n: int, growth_limit: float | None = None, *, certify: bool = False
+) -> StabilityVerdict:
     """The verdict for an already validated system (see :func:`check_stability`)."""
     y = system_kernel(system, n)
     p = y.shape[1]
@@ -165,4 +177,5 @@ def verdict_of(system, n: int, growth_limit: float | None = None) -> StabilityVe
         shifted=system.shifted,
         growth_limit=growth_limit,
         guard_stable=sol.stable,
+        passivity=certificate_of(system, n) if certify else None,
     )

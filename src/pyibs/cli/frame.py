@@ -60,6 +60,7 @@ class FrameCase:
     errors: Mapping[str, CaseErrors]
     fbs_vs_ibs: float
     seconds: Mapping[str, float]
+    certificate: object = None  # pyibs.PassivityCertificate of the estimated IRFs
 
     @property
     def kind(self) -> str:
@@ -75,6 +76,7 @@ class FrameCase:
             "consistency": dict(self.consistency),
             "fbs_vs_ibs": self.fbs_vs_ibs,
             "seconds": dict(self.seconds),
+            "passivity": None if self.certificate is None else self.certificate.as_dict(),
         }
 
 
@@ -190,7 +192,8 @@ def run_case(
     truth = {lab: ref.responses[0, ref.outputs.index(lab), :n] for lab in labels}
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", InstabilityWarning)  # reported, not raised
-        ibs = predict_irfs(irfs, setup.interface, force, n, outputs=labels, check=True).coupled
+        pred = predict_irfs(irfs, setup.interface, force, n, outputs=labels, certify=True)
+        ibs = pred.coupled
         check = fbs.cross_check(irfs, setup.interface, force, n)
         exact_irfs = _exact_irfs(setup, 1 / FS, n + 1)
         exact = predict_irfs(exact_irfs, setup.interface, force, n, warn=True).coupled
@@ -217,6 +220,7 @@ def run_case(
         },
         fbs_vs_ibs=float(check.worst),
         seconds={"laboratory": t_lab, "irfs": t_irf, "couplings": t_couple},
+        certificate=pred.certificate,
     )
 
 
@@ -232,6 +236,27 @@ def _figure(case: FrameCase, ax_pair) -> None:
         ax.set_title(f"{lab} ({case.kind})", fontsize=9)
         ax.set_xlabel("time (ms)")
         ax.set_ylabel("velocity (m/s)")
+
+
+def _certificate_lines(cases: list[FrameCase]) -> list[str]:
+    """The passivity certificate of each laboratory's estimated IRFs (issue 28)."""
+    lines = [
+        "",
+        "Passivity of each part's 12 × 12 interface mobility kernel, in the form the",
+        "recursion evaluates (`pyibs.certify_passivity`; sufficient for stability, not",
+        "necessary: *not certified* is not *diverges*). Ratio: smallest eigenvalue of the",
+        "Hermitian part over the largest, on the grid; lower: the certified bound.",
+        "",
+        "| laboratory | part | status | ratio | lower | at kHz | DOFs |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for c in cases:
+        for p in () if c.certificate is None else c.certificate.parts:
+            lines.append(
+                f"| {c.kind} | {p.part} | {p.status} | {p.ratio:.3g} | {p.lower:.3g} | "
+                f"{p.worst_hz / 1e3:.4g} | {' / '.join(p.worst_dofs)} |"
+            )
+    return lines
 
 
 def write_case(cases: list[FrameCase], out: Path, *, figures: bool = True, seconds=None) -> dict:
@@ -270,6 +295,7 @@ def write_case(cases: list[FrameCase], out: Path, *, figures: bool = True, secon
                 f"| {c.kind} | {lab} | {e.ibs:.2g} | {e.ibs_5ms:.2g} | {e.fbs:.2g} | "
                 f"{e.exact_irf_ibs:.2g} | {c.stable} | {c.n_valid} |"
             )
+    lines += _certificate_lines(cases)
     lines += ["", "VPT consistency (1: the channels and hits move as one rigid body):", ""]
     lines += ["| laboratory | " + " | ".join(cases[0].consistency) + " |"]
     lines += ["|---|" + "---|" * len(cases[0].consistency)]

@@ -154,7 +154,10 @@ def _frame_demo(args) -> int:
     result = frame_demo(out, seed=args.seed, quick=args.quick, figures=not args.no_figures)
     for case in result.cases:
         errs = ", ".join(f"{lab} {e.ibs:.2g}" for lab, e in case.errors.items())
-        print(f"frame, {case.kind:<11}: IBS rms error {errs}; stable {case.stable}")
+        state = "stable" if case.stable else f"diverged at step {case.n_valid}"
+        print(f"frame, {case.kind:<11}: IBS rms error {errs}; {state}")
+        if case.certificate is not None:
+            print(f"  passivity: {case.certificate.summary}")
     print(f"frame case {result.seconds:.1f} s; wrote {len(result.written)} files to {out}/")
     return 0
 
