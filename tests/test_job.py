@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import os
+import warnings
 
 import numpy as np
 import pytest
 
 import pyibs.job as pj
+from pyibs import InstabilityWarning
 from pyibs import io as pio
 from pyibs.job.steps import where
 from pyibs.lab import LabConfig, paper_experiment
@@ -301,7 +303,9 @@ def test_integrated_accelerations_in_a_job(tmp_path):
     text = text.replace("delay = 1", "delay = 0") if "delay = 1" in text else text
     text_i = text.replace("[irf]\n", "[irf]\nintegrate = true\n")
     job = pj.load_job(_write(tmp_path, text_i, "integrated.toml"))
-    res = pj.run_job(job, write=False)
+    # the differentiation's tail, beyond the window, diverges (growth 3, issue 28)
+    with pytest.warns(InstabilityWarning, match="diverged at step 216 of 269"):
+        res = pj.run_job(job, write=False)
     assert res.info["integrated"] and res.coupled.quantity == "acceleration"
     assert all(h.quantity == "velocity" for h in res.irfs.values())
     # the same steps by hand
@@ -312,16 +316,20 @@ def test_integrated_accelerations_in_a_job(tmp_path):
         parts.append(pj.identify(series, irf=job.irf, delay=job.delay, symmetry=sub.symmetry))
     n = res.coupled.n_steps
     n_c = min(n + TAIL, min(p.n_samples for p in parts) - 1)
-    by_hand = differentiated(
-        couple(parts, [p.entry() for p in job.interface], {job.load.dof: res.force}, n_c), n
-    )
+    with warnings.catch_warnings():  # the differentiation's tail diverges (growth 3, issue 28)
+        warnings.simplefilter("ignore", InstabilityWarning)
+        raw = couple(parts, [p.entry() for p in job.interface], {job.load.dof: res.force}, n_c)
+    by_hand = differentiated(raw, n)
     np.testing.assert_array_equal(by_hand.response("S1:1"), res.coupled.response("S1:1"))
     assert res.coupled.stable and res.comparisons[0].score.n_reference_peaks >= 5
     # the bootstrap resamples the integrated records and differentiates the same way
     from pyibs.job.bootstrap import bootstrap
 
     boot = bootstrap(job, 4, seed=1, result=res)
-    assert boot.samples["S1:1"].shape == (4, n)
+    # resamples whose coupling (its differentiation tail included) grows threefold count
+    # as diverged (the coupling's guard, issue 28): the others are kept
+    kept = boot.samples["S1:1"].shape[0]
+    assert kept + boot.n_diverged == 4 and kept >= 2 and boot.samples["S1:1"].shape[1] == n
     assert np.all(np.isfinite(boot.samples["S1:1"]))
     # resampled impacts scatter (off-axis impacts, noise), but the first peak of the
     # differentiated prediction stays where the full data put it

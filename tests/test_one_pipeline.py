@@ -77,7 +77,7 @@ def test_results_json_follow_the_schema(lab, tmp_path):
     run_job(load_job(folder / "job-schema.toml"))
     for out in (tmp_path / "study", tmp_path / "job"):
         data = json.loads((out / "results.json").read_text(encoding="utf-8"))
-        assert data["meta"]["schema_version"] == 1
+        assert data["meta"]["schema_version"] == 2
         errors = [e.message for e in validator.iter_errors(data)]
         assert errors == [], out.name
 

@@ -89,11 +89,15 @@ def test_growth_limit_tightens_the_verdict():
 def test_couple_check_takes_a_growth_limit():
     parts, interface = grounded([1.0, -1.9, 0.9])  # X grows towards 10, guard-stable
     load = {"P:2": np.ones(5)}
-    with warnings.catch_warnings():
-        warnings.simplefilter("error")
-        couple(parts, interface, load, check=True)
-        couple(parts, interface, load, check=20.0)
-    with pytest.warns(InstabilityWarning, match="of at most 5"):
+    for check in (True, 20.0):  # no prediction of divergence (the coupling's own guard,
+        # growth 3, stops multipliers that settle at ten times the load: issue 28)
+        with warnings.catch_warnings(record=True) as seen:
+            warnings.simplefilter("always")
+            couple(parts, interface, load, check=check)
+        assert not [w for w in seen if "predicted to diverge" in str(w.message)]
+    with warnings.catch_warnings(record=True) as seen:
+        warnings.simplefilter("always")
         couple(parts, interface, load, check=5.0)
+    assert any("of at most 5" in str(w.message) for w in seen)
     with pytest.raises(ValueError, match="check"):
         couple(parts, interface, load, check=-1.0)

@@ -360,7 +360,7 @@ def test_quick_report_has_the_recipe_section_and_headline(quick):
         assert sr.decisions_line(r["decisions"]) in section
     jsonschema = pytest.importorskip("jsonschema")  # results.json's meta.recipes
     schema = json.loads((Path(__file__).parents[1] / "docs" / "results.schema.json").read_text())
-    meta = {"schema_version": 1, "n_cases": 0, "recipes": rows}
+    meta = {"schema_version": 2, "n_cases": 0, "recipes": rows}
     data = json.loads(json.dumps({"meta": meta, "cases": []}))
     assert [e.message for e in jsonschema.Draft202012Validator(schema).iter_errors(data)] == []
     for name in (sr.PAPER_FILE, sr.HOLDOUT_FILE):  # as committed, said so when a placeholder

@@ -44,7 +44,7 @@ __all__ = [
 
 #: Version of the layout of ``results.json`` (the study's and the jobs'), described by
 #: ``docs/results.schema.json``; raise it with any change of a field's meaning or type.
-RESULTS_VERSION = 1
+RESULTS_VERSION = 2  # 2: the job's meta.passivity (issue 28)
 
 
 def atomic_write(path, writer: Callable[[Path], None], *, parents: bool = False) -> Path:

@@ -49,14 +49,20 @@ __all__ = ["FAST_MIN_STEPS", "NONLINEAR_FAST_MIN_STEPS", "interface_kernel"]
 Method = Literal["auto", "stepping", "fast"]
 
 #: Growth of the multipliers over the largest of the first half of their history (or of
-#: the applied force) at which a coupling is declared diverging: the score's own
-#: divergence factor, :data:`pyibs.metrics.DIVERGENCE_FACTOR` (an interface force ten
-#: times the applied one). The guard's lenient default (10⁴, which the reciprocal series
-#: of :func:`pyibs.check_stability` keeps) let the frame case's exponential growth
-#: (λ 0.5 → 70 × the applied force within 15 ms, a relative error of 8 against the
-#: assembly) through as "stable"; 10 still tolerates polynomial growth of degree below
-#: log₂ 10 ≈ 3.3 (``benchmarks/bench_guard.py`` measures its alarms on agreeing couplings).
-COUPLING_GROWTH = 10.0
+#: the applied force) at which a coupling is declared diverging, per coupled quantity.
+#: The guard's lenient default (10⁴, which the reciprocal series of
+#: :func:`pyibs.check_stability` keeps) let the frame case's exponential growth (λ 0.5 →
+#: 70 × the applied force within 15 ms, a relative error of 8 against the assembly)
+#: through as "stable". Measured on the quick study's 620 couplings over seeds 0–4
+#: (``benchmarks/bench_guard.py``, benchmarks/RESULTS.md): velocity and acceleration
+#: couplings within 1.5 × LM-FBS and an error below 1 reach at most 2.3, those off by
+#: more than 3 reach 2.2–10⁴ (all but one ≥ 3): 3 tolerates polynomial growth of degree
+#: below log₂ 3 ≈ 1.6 (resonant build-up under a sustained load). Displacement
+#: multipliers of free-free parts grow without harm to the responses (Newmark's double
+#: zero at z = −1, :mod:`pyibs._volterra`): up to 3.4 on a coupling within 1 % of its
+#: reference, so they keep the score's divergence factor,
+#: :data:`pyibs.metrics.DIVERGENCE_FACTOR`.
+COUPLING_GROWTH = {"displacement": 10.0, "velocity": 3.0, "acceleration": 3.0}
 
 #: Condition number of ``Σ B H[0] Bᵀ`` above which it counts as singular.
 SINGULAR_CONDITION = 1e12
@@ -145,7 +151,7 @@ def _solve(
         floor = max(floor, float(np.abs(g0).max()) / (dt * float(np.abs(y[0]).max())))
         if closer is not None:
             floor = max(floor, closer.free_force_scale())
-    guard = DivergenceGuard(floor=floor, growth=COUPLING_GROWTH)
+    guard = DivergenceGuard(floor=floor, growth=COUPLING_GROWTH[system.parts[0].quantity])
     if closer is not None:
         sol: VolterraSolution = solve_nonlinear(name, y, rhs, guard, closer)
     else:

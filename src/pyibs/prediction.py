@@ -262,7 +262,7 @@ def predict(
     >>> tests = {part: lab.series[part]["velocity"] for part in ("S1", "S2")}
     >>> mirror = {p: {f"{p}:1": f"{p}:2", f"{p}:2": f"{p}:1"} for p in tests}
     >>> load = {"S1:1": lab.series["S0"]["velocity"][0]}
-    >>> pred = pyibs.predict(tests, [("S1:2", "S2:1")], load, symmetry=mirror, duration=0.002)
+    >>> pred = pyibs.predict(tests, [("S1:2", "S2:1")], load, symmetry=mirror, duration=0.001)
     >>> pred.plan.recipe, pred.plan.stable, pred.announced
     ('recommended', True, False)
     >>> [d.setting for d in pred.decisions][:2]

@@ -361,6 +361,11 @@ def _summary(result) -> list[str]:
             f"**Stability.** The coupling diverged at step {res.n_valid} ({t:.4g} ms); the "
             "prediction after it is not valid (zeros)."
         )
+    cert = info.get("passivity")
+    if cert:  # sufficient for stability, not necessary: "not certified" is not "diverges"
+        lines[-1] += (
+            f" Passivity of the parts' interface kernels: {cert['verdict']} ({cert['reason']})."
+        )
     lines += ["", "**Settings and why.**", ""]
     rec = info.get("recipe") or {}
     if rec and rec.get("decisions"):

@@ -417,7 +417,7 @@ def _couple_and_compare(job: Job, parts, irfs, ref_series, n: int, log: list):
         wanted.setdefault(key, []).append((dof, ref_dof, ref_test, j, int(kept[j])))
     interface = [p.entry() for p in job.interface]
     ref = job.reference
-    results, comparisons, order = [], [], {}
+    results, comparisons, order, certificate = [], [], {}, None
     for k, (key, force) in enumerate(forces.items()):
         refs = {
             dof: ref_test.responses[j, ref_test.outputs.index(ref_dof)]
@@ -436,8 +436,10 @@ def _couple_and_compare(job: Job, parts, irfs, ref_series, n: int, log: list):
                 references=refs,
                 time_tol=None if ref is None else ref.time_tolerance,
                 t_return=None if ref is None else ref.t_return,
+                certify=k == 0,
             )
         results.append(pred.coupled)
+        certificate = certificate or pred.certificate
         for dof, ref_dof, _, _, raw_index in wanted[key]:
             order[(dof, ref_dof)] = Comparison(
                 dof,
@@ -452,7 +454,7 @@ def _couple_and_compare(job: Job, parts, irfs, ref_series, n: int, log: list):
             )
     for dof, ref_dof in job.reference.compare.items() if job.reference else ():
         comparisons.append(order[(dof, ref_dof)])
-    return results, [np.asarray(f) for f in forces.values()], comparisons
+    return results, [np.asarray(f) for f in forces.values()], comparisons, certificate
 
 
 def _job_info(job: Job, parts, main: Coupled, want, n, comparisons, extra) -> dict:
@@ -525,7 +527,7 @@ def run_job(job: Job, *, progress: Progress | None = None, write: bool = True) -
     }
     files_read = got.reads + [_file_record("reference", s.path, s.raw, s.kept) for s in ref_series]
     t0 = _time.perf_counter()
-    couplings, forces, comparisons = _couple_and_compare(
+    couplings, forces, comparisons, certificate = _couple_and_compare(
         job, parts, irfs, ref_series, n, files_read
     )
     tick("coupling")
@@ -537,6 +539,7 @@ def run_job(job: Job, *, progress: Progress | None = None, write: bool = True) -
         "substructures": {name: rec.as_dict() for name, rec in records.items()},
         "files_read": files_read,
         "timings_s": timings,
+        "passivity": None if certificate is None else certificate.as_dict(),
     }
     t0 = _time.perf_counter()
     band = job_band(job, couplings[0], info_recipe)
