@@ -76,7 +76,7 @@ from .signals import ImpulseResponse
 __all__: list[str] = []
 
 #: Samples of a kernel evaluated on the grid; later ones count by their norms (module doc).
-HEAD = 2048
+HEAD = 1024
 #: Grid points per sample of the head (the between-grid bound is (π²/2)/OVERSAMPLE² of ρ).
 OVERSAMPLE = 32
 #: Grid points per sample of the first, coarse pass (a negative minimum there ends it).
@@ -264,7 +264,7 @@ def certificate_of(
         if not cols:
             continue
         dofs = tuple(part.inputs[c] for c in cols)
-        kernel = np.ascontiguousarray(part.data[np.ix_(cols, cols)].transpose(2, 0, 1))
+        kernel = part.data[np.ix_(cols, cols)]  # (q, q, N): lag last, as the IRF
         name = _part_name(part, s)
         parts.append(_judge(name, dofs, kernel, n, part, oversample, tolerance))
     d = system.delay
@@ -282,12 +282,12 @@ def _part_name(part: ImpulseResponse, s: int) -> str:
 
 
 def _judge(name, dofs, kernel, n, part, oversample, tolerance) -> PartPassivity:
-    """Figures and status of one part's kernel (N, q, q) over the horizon n."""
+    """Figures and status of one part's kernel (q, q, N) over the horizon n."""
     kernel = velocity_kernel(kernel, part.quantity, part.dt)
-    q = kernel.shape[1]
+    q = kernel.shape[0]
     if n * q <= TOEPLITZ_ROWS:
         grid = _grid(kernel, oversample)
-        exact, vec = _toeplitz(kernel[:n])
+        exact, vec = _toeplitz(kernel[..., :n])
         rho = max(grid["rho"], exact[1])
         lower = upper = exact[0] / rho
         if lower < -tolerance:  # the failing direction's band and DOFs
@@ -302,7 +302,7 @@ def _judge(name, dofs, kernel, n, part, oversample, tolerance) -> PartPassivity:
     lower = (grid["min"] - grid["slack"] - grid["tail"]) / rho
     upper = np.inf
     if lower < -tolerance:
-        upper = _fejer(kernel[:n], COARSE, rho) / rho
+        upper = _fejer(kernel[..., :n], COARSE, rho) / rho
     return _record(name, dofs, grid, rho, lower, upper, "grid", n, part, tolerance)
 
 
@@ -347,18 +347,24 @@ def _record(name, dofs, grid, rho, lower, upper, method, n, part, tol) -> PartPa
 
 
 def velocity_kernel(kernel: np.ndarray, quantity: str, dt: float) -> np.ndarray:
-    """The velocity kernel (N, q, q) of a kernel of ``quantity`` (time first), through
-    the bilinear relation from rest (module docstring)."""
+    """The velocity kernel (q, q, N) of a kernel of ``quantity`` (lag last), through the
+    bilinear relation from rest (module docstring)."""
     if quantity == "velocity":
         return kernel
     if quantity == "displacement":
-        return lfilter([2.0 / dt, -2.0 / dt], [1.0, 1.0], kernel, axis=0)
-    return lfilter([0.5 * dt, 0.5 * dt], [1.0, -1.0], kernel, axis=0)
+        return lfilter([2.0 / dt, -2.0 / dt], [1.0, 1.0], kernel, axis=-1)
+    return lfilter([0.5 * dt, 0.5 * dt], [1.0, -1.0], kernel, axis=-1)
+
+
+def _norms(x: np.ndarray) -> np.ndarray:
+    """Frobenius norm of each lag of a (q, q, n) kernel (≥ its spectral norm)."""
+    return np.sqrt(np.einsum("abj,abj->j", x, x))
 
 
 def _hermitian_part(coef: np.ndarray, n_grid: int, extra=None) -> np.ndarray:
-    """``Herm(Σ_j coef[j] e^{−iωj}) + extra`` on ``ω = 2π k / n_grid``, k ≤ n_grid/2."""
-    spec = np.fft.rfft(coef, n_grid, axis=0)
+    """``Herm(Σ_j coef[:, :, j] e^{−iωj}) + extra`` on ``ω = 2π k / n_grid``, k ≤ n_grid/2,
+    shape (n_grid/2 + 1, q, q)."""
+    spec = np.fft.rfft(coef, n_grid, axis=-1).transpose(2, 0, 1)
     herm = 0.5 * (spec + np.conj(spec.transpose(0, 2, 1)))
     if extra is not None:
         herm += extra
@@ -367,26 +373,30 @@ def _hermitian_part(coef: np.ndarray, n_grid: int, extra=None) -> np.ndarray:
 
 def _rigid_line(kernel: np.ndarray) -> np.ndarray:
     """The continuation's constant ``r ⪰ 0``, or zero (module docstring)."""
-    zero = np.zeros(kernel.shape[1:])
-    if kernel.shape[0] < 20:
+    n = kernel.shape[-1]
+    zero = np.zeros(kernel.shape[:2])
+    if n < 20:
         return zero
-    end = kernel[-max(2, kernel.shape[0] // 10) :]
-    mean = end.mean(axis=0)
+    mean = kernel[..., -max(2, n // 10) :].mean(axis=-1)
     w, vec = np.linalg.eigh(0.5 * (mean + mean.T))
     r = (vec * np.clip(w, 0.0, None)) @ vec.T
-    late = kernel[kernel.shape[0] // 2 :]
-    fits = np.linalg.norm(late - r, axis=(1, 2)).sum() < np.linalg.norm(late, axis=(1, 2)).sum()
+    # which continuation fits the end better: judged on at most ~1024 lags of the late
+    # half (either is a valid continuation; this only picks the tighter bound)
+    late = kernel[..., n // 2 :: max(1, n // 2048)]
+    fits = _norms(late - r[..., None]).sum() < _norms(late).sum()
     return r if fits else zero
 
 
 def _grid(kernel: np.ndarray, oversample: int) -> dict:
     """The continuation's symbol on the grid: its extremes, slack and the tail bound."""
     r = _rigid_line(kernel)
-    coef = kernel - r
-    head = min(coef.shape[0], HEAD)
+    n = kernel.shape[-1]
+    head = min(n, HEAD)
     n_grid = oversample * head
-    tail = float(np.linalg.norm(coef[head:], axis=(1, 2)).sum())  # Frobenius ≥ spectral
-    herm = _hermitian_part(coef[:head], n_grid, 0.5 * r if r.any() else None)
+    coef = kernel[..., :head] - r[..., None]
+    rest = kernel[..., head:] - r[..., None] if r.any() else kernel[..., head:]
+    tail = float(_norms(rest).sum()) if n > head else 0.0
+    herm = _hermitian_part(coef, n_grid, 0.5 * r if r.any() else None)
     w = np.linalg.eigvalsh(herm)
     lo = w[:, 0]
     rho_grid = float(np.abs(w).max())
@@ -405,7 +415,7 @@ def _grid(kernel: np.ndarray, oversample: int) -> dict:
         "n_grid": n_grid,
     }
     if oversample < OVERSAMPLE and lo[k] < 0:
-        _refine(out, coef[:head], 0.5 * r, OVERSAMPLE // oversample)
+        _refine(out, coef, 0.5 * r, OVERSAMPLE // oversample)
     return out
 
 
@@ -418,8 +428,9 @@ def _refine(grid: dict, coef: np.ndarray, extra: np.ndarray, factor: int) -> Non
     minima = minima[np.argsort(lo[minima.astype(int)])][:REFINE].astype(int)
     steps = np.arange(-factor, factor + 1) / factor
     f = np.clip((minima[:, None] + steps[None, :]).ravel(), 0, n_grid / 2) / n_grid
-    phase = np.exp(-2j * np.pi * f[:, None] * np.arange(coef.shape[0])[None, :])
-    spec = (phase @ coef.reshape(coef.shape[0], -1)).reshape(f.size, *coef.shape[1:])
+    q, _, h = coef.shape
+    phase = np.exp(-2j * np.pi * f[:, None] * np.arange(h)[None, :])
+    spec = (phase @ coef.reshape(q * q, h).T).reshape(f.size, q, q)
     w, vec = np.linalg.eigh(0.5 * (spec + np.conj(spec.transpose(0, 2, 1))) + extra)
     k = int(np.argmin(w[:, 0]))
     if w[k, 0] < grid["min"]:
@@ -447,20 +458,21 @@ def _fejer(kernel: np.ndarray, oversample: int, rho: float) -> float:
     """Upper bound of ``λ_min(Herm T_K)``: the Fejér mean's minimum over the grid, the
     samples beyond :data:`HEAD` added by their norms (not evaluated, +inf, when they
     alone exceed ``rho``: no proof can come out)."""
-    n = kernel.shape[0]
+    n = kernel.shape[-1]
     weights = 1.0 - np.arange(n) / n
-    coef = kernel * weights[:, None, None]
     head = min(n, HEAD)
-    tail = float(np.linalg.norm(coef[head:], axis=(1, 2)).sum())
+    tail = float((_norms(kernel[..., head:]) * weights[head:]).sum()) if n > head else 0.0
     if tail >= rho:
         return np.inf
-    w = np.linalg.eigvalsh(_hermitian_part(coef[:head], oversample * head))
+    coef = kernel[..., :head] * weights[:head]
+    w = np.linalg.eigvalsh(_hermitian_part(coef, oversample * head))
     return float(w[:, 0].min()) + tail
 
 
 def _toeplitz(kernel: np.ndarray):
     """``(λ_min, λ_max)`` of ``Herm T_K`` of a velocity kernel and the eigenvector of
-    ``λ_min``."""
+    ``λ_min`` (the kernel (q, q, n), lag last)."""
+    kernel = kernel.transpose(2, 0, 1)
     n, q, _ = kernel.shape
     lag = np.arange(n)[:, None] - np.arange(n)[None, :]
     blocks = np.where((lag >= 0)[:, :, None, None], kernel[np.clip(lag, 0, n - 1)], 0.0)
