@@ -10,7 +10,9 @@ kernel is *passive* over the horizon — for a velocity kernel, the interface ab
 energy it is given. The condition is modular: each part's collocated interface kernel
 ``H^(s)`` at its interface DOFs passive makes ``Y`` passive, since ``B ⋅ Bᵀ`` keeps the
 sign. It is sufficient, not necessary: a kernel that fails it may still couple stably
-(:func:`pyibs.check_stability` decides that), but one that passes cannot diverge.
+(:func:`pyibs.check_stability` decides that); one that passes with a positive margin
+cannot diverge, and at a zero margin (lossless parts, to round-off) the interface still
+never gives back more energy than it took.
 
 The form it certifies
 ---------------------
@@ -26,6 +28,8 @@ Newmark's average-acceleration scheme is, exactly: their velocity kernel, from r
 certified (``Y_d = c Y_v``, ``Y_v = c Y_a`` with ``c(z) = (dt/2)(1 + z^{−1})/(1 − z^{−1})``:
 the displacement and acceleration recursions are the velocity one with the marginal root
 of ``c`` at z = −1 or z = 1 — the polynomial drift the divergence guard tolerates).
+Linear joints (:mod:`pyibs.joints`) add their compliance to ``Y`` outside the parts and
+are not judged here.
 
 How it is evaluated
 -------------------
@@ -54,9 +58,9 @@ A part is ``"passive"`` when ``lower ≥ −tolerance``, ``"not passive"`` when 
 has not decayed within its record, whose truncation ripple the continuation does not
 remove). Small horizons (``K × q ≤`` :data:`TOEPLITZ_ROWS`) are decided exactly instead, by
 the eigenvalues of ``Herm T_K`` itself. ``tolerance`` (default :data:`TOLERANCE`) admits the
-round-off of the samples: a Newmark IRF is exact to about 1e-12 relative, and sums of up to
-10⁵ such samples stay below 1e-9 of ρ; 1e-6 leaves three decades (measured on the suite's
-exact parts: ratios ≥ −1e-10).
+round-off of the samples, a stated range: the suite's exact Newmark parts reach ratios of
+−1e-10 at worst (round-off), the laboratory's estimated kernels fail by 0.07–0.85
+(``benchmarks/RESULTS.md``); 1e-6 sits four decades from the one and five from the other.
 """
 
 from __future__ import annotations
@@ -259,8 +263,8 @@ def certificate_of(
     """The certificate for an already validated system (see :func:`certify_passivity`)."""
     parts = []
     for s, (part, b) in enumerate(zip(system.parts, system.booleans, strict=True)):
-        cols = [int(np.flatnonzero(b[r])[0]) for r in range(b.shape[0]) if b[r].any()]
-        cols = list(dict.fromkeys(cols))
+        # the part's DOFs in the pairs, in pair order (both, for a pair within the part)
+        cols = list(dict.fromkeys(int(c) for row in b for c in np.flatnonzero(row)))
         if not cols:
             continue
         dofs = tuple(part.inputs[c] for c in cols)
