@@ -30,8 +30,7 @@ import numpy as np
 import pyibs
 from pyibs import vpt
 from pyibs.lab import EFFECTS, LabConfig, frame_and_beam_setup
-from pyibs.models import newmark_irf
-from pyibs.models.frame import frame_and_beam
+from pyibs.models import frame_and_beam, newmark_irf
 
 FS = 25600.0
 N_IRF = 747  # the case's IRF length (30 ms records less the onset margin)

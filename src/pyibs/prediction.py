@@ -574,25 +574,25 @@ def coupling_plan(
     decides it per part): the delay-1 IRFs are then converted to delay 0, which is exact
     (:meth:`~pyibs.ImpulseResponse.with_delay`: a zero ``h[0]``, the same convolution).
     The coupling is then checked (:func:`pyibs.check_stability` with the recipe's
-    :data:`~pyibs.recipes.GROWTH_LIMIT`) over ``n_steps`` (at most the shortest IRF).
-    ``names`` label the parts in the decision's reason (default their order).
-    """
+    :data:`~pyibs.recipes.GROWTH_LIMIT`, the passivity certificate included) over
+    ``n_steps`` (at most the shortest IRF). ``names`` label the parts in the decision's
+    reason (default their order)."""
     parts = list(parts)
     names = [f"part {k + 1}" for k in range(len(parts))] if names is None else list(names)
     decisions = []
     if len({h.delay for h in parts}) > 1:
         ones = ", ".join(names[k] for k, h in enumerate(parts) if h.delay == 1)
-        why = (
-            f"the IRFs' conventions differ; the delay-1 ones ({ones}) converted exactly to "
-            "delay 0 (a zero h[0] prepended: the same convolution)"
-        )
+        why = (f"the IRFs' conventions differ; the delay-1 ones ({ones}) converted exactly "
+               "to delay 0 (a zero h[0] prepended: the same convolution)")  # fmt: skip
         decisions.append(Decision("delay", 0, why))
         parts = [h.with_delay(0) for h in parts]
     horizon = None if n_steps is None else min(n_steps, min(h.n_samples for h in parts))
     try:
         with warnings.catch_warnings(), np.errstate(all="ignore"):
             warnings.simplefilter("ignore")
-            verdict = check_stability(parts, interface, horizon, growth_limit=GROWTH_LIMIT)
+            verdict = check_stability(
+                parts, interface, horizon, growth_limit=GROWTH_LIMIT, certify=True
+            )
     except (ValueError, np.linalg.LinAlgError) as exc:
         return CouplingPlan(tuple(parts), tuple(decisions), None, str(exc))
     value = "predicted stable" if verdict.stable else "predicted to DIVERGE"
