@@ -65,7 +65,7 @@ def test_consistency_gate_names_the_point():
 
 def test_certificate_band_and_overall():
     assert g.certificate_gate(None).status == "not checked"
-    cert = SimpleNamespace(passive=False, summary="S1: -0.3 of the largest at 12 kHz")
+    cert = SimpleNamespace(certified=False, summary="S1: -0.3 of the largest at 12 kHz")
     gate = g.certificate_gate(cert)
     assert gate.status == "warn" and gate.figure == cert.summary and gate.advice
     band = SimpleNamespace(method="conformal", dof="S1:1", level=0.9, info={"stale": True})

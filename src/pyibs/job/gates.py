@@ -4,8 +4,8 @@
 series the job read (:func:`pyibs.hits.hit_quality`, judged by the ``"outliers"`` rule
 whether or not the job drops them), the force–response coherence of those series, the
 reciprocity of every part's IRF where a pair was measured both ways, the consistency of
-its virtual points, the passivity certificate (not checked until the coupling computes
-one) and the prediction band.
+its virtual points, the passivity certificate of the parts' interface kernels
+(:mod:`pyibs.passivity`) and the prediction band.
 """
 
 from __future__ import annotations
@@ -46,7 +46,7 @@ def job_gates(raw: Mapping[str, list], result) -> tuple[gates.Gate, ...]:
         gates.coherence_gate(coherence),
         gates.reciprocity_gate(result.irfs, measured),
         gates.consistency_gate(consistency),
-        gates.certificate_gate(None),
+        gates.certificate_gate(result.certificate),
         gates.band_gate(result.band),
     )
 

@@ -191,6 +191,7 @@ def _meta(result) -> dict:
         "substructures": {name: rec.as_dict() for name, rec in result.parts.items()},
         "files_read": [r.as_dict() for r in result.files_read],
         "timings_s": result.timings.as_dict(),
+        "passivity": None if result.certificate is None else result.certificate.as_dict(),
     }
 
 
@@ -376,6 +377,9 @@ def _summary(result) -> list[str]:
             f"**Stability.** The coupling diverged at step {res.n_valid} ({t:.4g} ms); the "
             "prediction after it is not valid (zeros)."
         )
+    cert = result.certificate
+    if cert is not None:  # sufficient for stability, not necessary: not "diverges"
+        lines[-1] += f" Passivity of the parts' interface kernels: {cert.verdict} ({cert.reason})."
     lines += ["", "**Settings and why.**", ""]
     rec = result.recipe
     if rec.decisions:
