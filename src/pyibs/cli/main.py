@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from .._version import __version__
-from . import commands, fbs_check
+from . import commands, fbs_check, plan
 from .terminal import progress_lines
 
 
@@ -70,6 +70,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     commands.add_commands(sub)  # run, identify, couple, plot, config, lab export
     fbs_check.add_parser(sub)  # IBS against LM-FBS on a job's IRFs
+    plan.add_parser(sub)  # before the test: the virtual points' conditioning
     return parser
 
 
