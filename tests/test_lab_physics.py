@@ -173,3 +173,30 @@ def test_sensor_transfer_is_the_chain_the_records_are_made_with():
     np.testing.assert_array_equal(sensor_transfer(off, "accelerometer", s), 1.0)
     with pytest.raises(ValueError, match="sensor='strain'"):
         sensor_transfer(cfg, "strain", s)
+
+
+def test_the_mounted_resonance_drifts_over_a_series():
+    """``mount_drift`` (slow non-stationarity, issue 27): the accelerometers' resonance
+    moves linearly from the first impact of a series to the last (±10 % here), seen as
+    the peak of each impact's acceleration-per-force FRF near 30 kHz on idealised POM
+    records; without it every impact resonates at 29.6–29.7 kHz."""
+    base = dataclasses.replace(
+        LabConfig.ideal(), accelerometer_resonance=30e3, duration=0.05, n_impacts=5
+    )
+
+    def peaks(cfg):
+        acc = measure_rod("S1", 0.3, "pom", "steel", seed=2, config=cfg,
+                          quantities=("acceleration",))["acceleration"][0]  # fmt: skip
+        f = np.fft.rfftfreq(acc.n_samples, acc.dt)
+        frf = np.abs(np.fft.rfft(acc.responses[:, 0], axis=1) / np.fft.rfft(acc.forces, axis=1))
+        smooth = np.array([np.convolve(h, np.ones(101) / 101, mode="same") for h in frf])
+        band = (f > 15e3) & (f < 40e3)
+        return f[band][np.argmax(smooth[:, band], axis=1)]
+
+    steady, drifting = peaks(base), peaks(dataclasses.replace(base, mount_drift=0.2))
+    assert np.ptp(steady) < 100.0
+    assert np.all(np.diff(drifting) > 0)  # one way, impact by impact
+    # 0.9 and 1.1 times the resonance; the rod's modes beside it move the peak by ~2 %
+    assert drifting[-1] / drifting[0] == pytest.approx(1.1 / 0.9, rel=0.03)
+    with pytest.raises(ValueError, match=r"mount_drift=0\.7"):
+        dataclasses.replace(base, mount_drift=0.7)

@@ -173,7 +173,10 @@ class LabConfig:
         = 0.017 (Q ≈ 30; piezoelectric accelerometers have Q ≈ 15–50); cross_axis = 0.05:
         transverse sensitivity ≤ 5 % (data sheet), each sensor's drawn uniformly up to it
         with a random direction; accelerometer_noise = 0.1 m/s² rms, accelerometer_range
-        = 4905 m/s² (±500 g).
+        = 4905 m/s² (±500 g). mount_drift: the mounted resonance's relative change from
+        the first to the last impact of a series, linear (the adhesive or wax softening
+        as a series goes on: slow non-stationarity, issue 27; no data sheet states it:
+        range 0–0.05, 0 in v1 and paper until the sensitivity table is run).
     """
 
     fs: float = 102400.0
@@ -233,6 +236,7 @@ class LabConfig:
     accelerometer_mass: float = 1.5e-3
     accelerometer_resonance: float | None = 30e3
     accelerometer_damping: float = 0.017
+    mount_drift: float = 0.0
     cross_axis: float = 0.05
     accelerometer_noise: float = 0.1
     accelerometer_range: float = 4905.0
@@ -299,6 +303,8 @@ class LabConfig:
         v.choice("law", self.law, tuple(x for x in LAWS if x != "hysteretic"))
         if self.adc_bits is not None:
             v.positive_int("adc_bits", self.adc_bits, minimum=8)
+        if not (np.isfinite(self.mount_drift) and abs(self.mount_drift) < 0.5):
+            raise ValueError(f"mount_drift={self.mount_drift!r} must be finite, |x| < 0.5")
         for name in ("force_sensor_resonance", "accelerometer_resonance", "laser_bandwidth"):
             if getattr(self, name) is not None:
                 v.positive(name, getattr(self, name))

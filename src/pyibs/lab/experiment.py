@@ -75,6 +75,7 @@ from .acquisition import (
     band_noise_spectrum,
     clip,
     quantise,
+    second_order,
     sensor_transfer,
 )
 from .config import LabConfig, RodScenario, TipName
@@ -378,7 +379,16 @@ def simulate_series(
         if quantity == "displacement" and not cfg.displacement_decoder:
             continue
         chain = grid.s**power
-        if (sensor == "accelerometer" and cfg.accelerometer_resonance is not None) or (
+        if (
+            sensor == "accelerometer"
+            and cfg.accelerometer_resonance is not None
+            and (cfg.mount_drift)
+        ):  # the resonance drifts linearly over the series, impact by impact
+            drift = cfg.mount_drift * (np.arange(n_imp) / max(n_imp - 1, 1) - 0.5)
+            f_r, zeta = cfg.accelerometer_resonance, cfg.accelerometer_damping
+            chain = chain * np.stack([second_order(grid.s, f_r * (1 + d), zeta) for d in drift])
+            chain = chain[:, None, :]
+        elif (sensor == "accelerometer" and cfg.accelerometer_resonance is not None) or (
             sensor == "laser" and cfg.laser_bandwidth is not None
         ):
             chain = chain * sensor_transfer(cfg, sensor, grid.s)
