@@ -367,6 +367,10 @@ def test_report_opens_with_the_gates_and_hits_are_selected(exported, tmp_path):
     report = (tmp_path / "out" / "report.md").read_text(encoding="utf-8")
     assert report.split("\n## ")[1].startswith("Can this data be trusted?")
     assert [g.name for g in res.gates][:3] == ["hit quality", "FRF coherence", "reciprocity"]
+    channel = ("driving-point sign", "arrival order", "offset and drift", "resonances")
+    assert {g.name: g.status for g in res.gates if g.name in channel} == dict.fromkeys(
+        channel, "pass"
+    )  # the laboratory's clean series, every effect on
     excluded = [e for f in res.files_read if f.role != "load" for e in f.impacts_excluded]
     assert all(e.reason.startswith("hit selection (preprocess.hits): ") for e in excluded)
     bad = _lab_job(exported).replace("[preprocess]", '[preprocess]\nhits = "best"')

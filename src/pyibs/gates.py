@@ -36,18 +36,25 @@ from typing import Literal
 
 import numpy as np
 
+from .channels import peak_shift
+
 __all__ = [
     "STATUSES",
     "THRESHOLDS",
     "Gate",
+    "arrival_gate",
     "band_gate",
     "certificate_gate",
     "coherence_gate",
     "consistency_gate",
     "hit_gate",
+    "mass_gate",
+    "offset_gate",
     "overall",
     "reciprocity",
     "reciprocity_gate",
+    "resonance_gate",
+    "sign_gate",
 ]
 
 Status = Literal["pass", "warn", "fail", "not checked"]
@@ -68,6 +75,12 @@ THRESHOLDS = {
     # the consistencies are 1 for rigid virtual points; estimated IRFs give 0.86-0.99 on
     # idealised records (docs/vpt.md): 0.8 passes, below 0.6 fails (pyibs's choice)
     "consistency": (0.8, 0.6),
+    # provisional until set on bench_faults' development set
+    "work": (0.5, 0.0),
+    "arrival": (1.0, 2.0),
+    "offset": (1.0, 3.0),
+    "resonance": (0.004, 0.01),
+    "mass": (1.1, 1.5),
 }
 
 
@@ -283,3 +296,190 @@ def band_gate(band=None) -> Gate:
             "recalibrate (benchmarks/bench_uncertainty.py --calibrate)",
         )
     return Gate("band", "pass", figure)
+
+
+# -- whole-channel gates (pyibs.channels): faults every hit of a channel shares ---------
+
+
+def _series(checks: Mapping[str, Sequence]):
+    """``(part, series number, ChannelChecks)`` of every series."""
+    return [(p, k, c) for p, cs in checks.items() for k, c in enumerate(cs)]
+
+
+def sign_gate(checks: Mapping[str, Sequence]) -> Gate:
+    """Driving-point sign: ``checks[part]`` the :class:`pyibs.channels.ChannelChecks` of
+    the part's series; every output that is its series' input is judged by the median,
+    over the hits, of the work the force does on it (positive at a passive driving
+    point). A sign flip of the channel, or of the force, makes it negative."""
+    rows = [
+        (p, k, out, float(np.median(c.work[:, j])))
+        for p, k, c in _series(checks)
+        for j, out in enumerate(c.outputs)
+        if out == c.input
+    ]
+    if not rows:
+        return Gate("driving-point sign", "not checked", "no driving point measured")
+    part, k, out, w = min(rows, key=lambda r: r[3])
+    status = _judge(w, "work", True)
+    advice = (
+        ""
+        if status == "pass"
+        else (
+            f"{out} moves against the force: check the sign of its sensitivity and of the "
+            "force's, and the sensor's mounting direction"
+        )
+    )
+    figure = f"{part} series {k + 1} {out}: driving-point work {w:.2f} {_limits('work', True)}"
+    return Gate("driving-point sign", status, figure, advice)
+
+
+def _onsets(checks) -> dict:
+    """Per part: ``(series, output, median onset in samples, is driving point)``."""
+    out: dict[str, list] = {}
+    for p, k, c in _series(checks):
+        for j, label in enumerate(c.outputs):
+            onset = float(np.median(c.onset[:, j]))
+            out.setdefault(p, []).append((k, label, onset, label == c.input))
+    return out
+
+
+def arrival_gate(checks: Mapping[str, Sequence], dt: Mapping[str, float]) -> Gate:
+    """Arrival order: a point away from the hit starts moving after the driving point
+    (the wave must travel there). Per part (``dt[part]`` its sampling interval), the
+    largest lead, in samples, of any other output's median onset over a driving point's
+    (:attr:`pyibs.channels.ChannelChecks.onset`). Swapped channels, or a hit DOF that
+    names another point, make the "driving point" start late."""
+    worst = None
+    for part, rows in _onsets(checks).items():
+        for kd, dp, t_dp, is_dp in rows:
+            if not is_dp:
+                continue
+            for ko, other, t_o, o_dp in rows:
+                if o_dp or other == dp:
+                    continue
+                lead = (t_dp - t_o) / dt[part]
+                if worst is None or lead > worst[0]:
+                    worst = (lead, part, kd, dp, ko, other)
+    if worst is None:
+        return Gate("arrival order", "not checked", "no driving point and other DOF measured")
+    lead, part, kd, dp, ko, other = worst
+    status = _judge(lead, "arrival", False)
+    advice = (
+        ""
+        if status == "pass"
+        else (
+            f"{other} starts before the driving point {dp}: check for swapped channels and "
+            "the DOF labels of the hit and the sensors"
+        )
+    )
+    figure = (
+        f"{part} {other} (series {ko + 1}) leads {dp} (series {kd + 1}) by {lead:.1f} "
+        f"samples {_limits('arrival', False)}"
+    )
+    return Gate("arrival order", status, figure, advice)
+
+
+def offset_gate(checks: Mapping[str, Sequence]) -> Gate:
+    """DC offset and drift before the trigger: per series and channel (the force too),
+    the larger of the medians, over the hits, of the pre-trigger mean and of its change
+    along the window, each over the pre-trigger noise
+    (:attr:`pyibs.channels.ChannelChecks.offset`, ``drift``)."""
+    rows = []
+    for p, k, c in _series(checks):
+        for j, label in enumerate(c.channels):
+            off, dri = float(np.median(c.offset[:, j])), float(np.median(c.drift[:, j]))
+            if np.isfinite(off) and np.isfinite(dri):
+                rows.append((p, k, label, off, dri))
+    if not rows:
+        return Gate("offset and drift", "not checked", "no pre-trigger samples")
+    part, k, label, off, dri = max(rows, key=lambda r: max(r[3], r[4]))
+    status = _judge(max(off, dri), "offset", False)
+    advice = (
+        ""
+        if status == "pass"
+        else (
+            f"{label} does not rest at zero before the hit: check the sensor's bias and "
+            "cable, let AC coupling settle, remove the pre-trigger mean"
+        )
+    )
+    figure = (
+        f"{part} series {k + 1} {label}: offset {off:.2g}, drift {dri:.2g} × the "
+        f"pre-trigger noise {_limits('offset', False)}"
+    )
+    return Gate("offset and drift", status, figure, advice)
+
+
+def resonance_gate(checks: Mapping[str, Sequence]) -> Gate:
+    """Resonances: every channel of a part shows the part's resonances at the same
+    frequencies; per part, the largest :func:`pyibs.channels.peak_shift` between two of
+    its channels (over all its series), of their peaks in the band both were sought in.
+    A loose sensor, or one whose mass loads the part, moves its channel's peaks."""
+    worst = None
+    for part, cs in checks.items():
+        peaks = [(k, out, c.peaks[out], c.band) for k, c in enumerate(cs) for out in c.outputs]
+        for i, (ka, a, pa, band_a) in enumerate(peaks):
+            for kb, b, pb, band_b in peaks[i + 1 :]:
+                lo, hi = max(band_a[0], band_b[0]), min(band_a[1], band_b[1])
+                shift = peak_shift(pa[(pa >= lo) & (pa <= hi)], pb[(pb >= lo) & (pb <= hi)])
+                if np.isfinite(shift) and (worst is None or shift > worst[0]):
+                    worst = (shift, part, ka, a, kb, b)
+    if worst is None:
+        return Gate("resonances", "not checked", "no resonance peak in the hammer's band")
+    shift, part, ka, a, kb, b = worst
+    status = _judge(shift, "resonance", False)
+    advice = (
+        ""
+        if status == "pass"
+        else (
+            f"{a} and {b} see the part's resonances at different frequencies: check each "
+            "sensor's mounting (a loose sensor adds a resonance, a heavy one moves the "
+            "part's)"
+        )
+    )
+    figure = (
+        f"{part} {a} (series {ka + 1}) vs {b} (series {kb + 1}): peaks {100 * shift:.2g} % "
+        f"apart (pass ≤ {100 * THRESHOLDS['resonance'][0]:g} %, fail > "
+        f"{100 * THRESHOLDS['resonance'][1]:g} %)"
+    )
+    return Gate("resonances", status, figure, advice)
+
+
+def mass_gate(checks: Mapping[str, Sequence], masses: Mapping[str, float] | None = None) -> Gate:
+    """Apparent mass: a free part takes an impulse as the momentum of its rigid body, so
+    every DOF along the hit's line moves at ``J / m`` on average
+    (:attr:`pyibs.channels.ChannelChecks.mass`). Per part, the ratio of the largest to
+    the smallest apparent mass of its outputs (median over the series measuring each),
+    and of each to ``masses[part]`` where given: a channel whose sensitivity is off by a
+    factor shows that factor. Only for parts measured along one line (a rod's axis)."""
+    masses = {} if masses is None else masses
+    rows = []
+    for part, cs in checks.items():
+        per: dict[str, list] = {}
+        for c in cs:
+            for out, m in c.mass.items():
+                if np.isfinite(m) and m > 0:
+                    per.setdefault(out, []).append(m)
+        apparent = {out: float(np.median(ms)) for out, ms in per.items()}
+        if part in masses:
+            apparent["stated mass"] = float(masses[part])
+        if len(apparent) >= 2:
+            hi = max(apparent, key=apparent.get)
+            lo = min(apparent, key=apparent.get)
+            rows.append((apparent[hi] / apparent[lo], part, hi, lo, apparent))
+    if not rows:
+        return Gate("apparent mass", "not checked", "fewer than two DOFs of one part")
+    ratio, part, hi, lo, apparent = max(rows, key=lambda r: r[0])
+    status = _judge(ratio, "mass", False)
+    advice = (
+        ""
+        if status == "pass"
+        else (
+            f"{hi} and {lo} disagree on the part's mass by {ratio:.3g} ×: check the "
+            "sensitivities (units, mV/g against mV/(m/s²)) of the channels and the hammer"
+        )
+    )
+    figure = (
+        f"{part} {hi} {apparent[hi]:.3g} kg vs {lo} {apparent[lo]:.3g} kg: ratio {ratio:.3g} "
+        f"{_limits('mass', False)}"
+    )
+    return Gate("apparent mass", status, figure, advice)

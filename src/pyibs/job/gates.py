@@ -5,7 +5,11 @@ series the job read (:func:`pyibs.hits.hit_quality`, judged by the ``"outliers"`
 whether or not the job drops them), the force–response coherence of those series, the
 reciprocity of every part's IRF where a pair was measured both ways, the consistency of
 its virtual points, the passivity certificate (not checked until the coupling computes
-one) and the prediction band.
+one) and the prediction band; and the whole-channel checks of every series
+(:func:`pyibs.channels.channel_checks`): the driving point's sign, the arrival order,
+offset and drift, the resonances across a part's channels, and the apparent mass of
+parts measured along one line (DOF labels without a direction, ``"S1:2"`` not
+``"A:12+X"``: there a free part's rigid body moves every DOF alike).
 """
 
 from __future__ import annotations
@@ -14,6 +18,7 @@ from collections.abc import Mapping
 
 from .. import gates
 from .._markdown import Table, to_markdown
+from ..channels import channel_checks
 from ..hits import hit_quality, select_hits
 
 __all__ = ["gate_lines", "job_gates"]
@@ -22,8 +27,10 @@ __all__ = ["gate_lines", "job_gates"]
 def job_gates(raw: Mapping[str, list], result) -> tuple[gates.Gate, ...]:
     """The gates of a run: ``raw[part]`` the ``(path, ImpactTest)`` series as read,
     ``result`` the :class:`~pyibs.job.JobResult` (its IRFs, parts and band)."""
-    selections, coherence = {}, {}
+    selections, coherence, checks, dt = {}, {}, {}, {}
     for part, series in raw.items():
+        checks[part] = [channel_checks(test) for _, test in series]
+        dt[part] = series[0][1].dt if series else 1.0
         qualities = [hit_quality(test) for _, test in series]
         selections[part] = [select_hits(q) for q in qualities]
         lowest: dict[str, float] = {}
@@ -43,9 +50,20 @@ def job_gates(raw: Mapping[str, list], result) -> tuple[gates.Gate, ...]:
         gates.coherence_gate(coherence),
         gates.reciprocity_gate(result.irfs, measured),
         gates.consistency_gate(consistency),
+        gates.sign_gate(checks),
+        gates.arrival_gate(checks, dt),
+        gates.offset_gate(checks),
+        gates.resonance_gate(checks),
+        gates.mass_gate({p: cs for p, cs in checks.items() if _one_line(cs)}),
         gates.certificate_gate(None),
         gates.band_gate(result.band),
     )
+
+
+def _one_line(checks) -> bool:
+    """Whether every DOF of a part's series is labelled without a direction."""
+    labels = {c.input for c in checks} | {o for c in checks for o in c.outputs}
+    return bool(labels) and not any(("+" in x or "-" in x.split(":")[-1]) for x in labels)
 
 
 def gate_lines(found) -> list[str]:
