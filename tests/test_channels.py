@@ -78,6 +78,12 @@ def test_swapped_channels_and_a_mislabelled_hit_fail_the_arrival_order():
         and "swapped" in gate.advice
     )
     assert _gates(t.replace(input="P:2"))["arrival"].status == "fail"
+    far = t.replace(responses=t.responses[:, 1:], outputs=("P:2",))
+    mislabelled = far.replace(outputs=("P:1",))  # a file of the far end labelled P:1
+    checks = {"P": [channel_checks(x) for x in (t, mislabelled)]}
+    gate = g.arrival_gate(checks, {"P": t.dt})
+    assert gate.status == "fail" and "P:1 (series 2) starts apart from P:1" in gate.figure
+    assert gate.value > 2
     alone = t.replace(responses=t.responses[:, :1], outputs=("P:1",))
     assert _gates(alone)["arrival"].status == "not checked"
 

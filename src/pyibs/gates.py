@@ -87,12 +87,14 @@ THRESHOLDS = {
 @dataclass(frozen=True)
 class Gate:
     """One gate's verdict: ``name``, ``status``, the ``figure`` it judged (words and
-    number, the worst case first) and ``advice`` (what to do; empty when it passes)."""
+    number, the worst case first), ``advice`` (what to do; empty when it passes) and
+    ``value``, the number the thresholds judged (NaN where none was)."""
 
     name: str
     status: Status
     figure: str
     advice: str = ""
+    value: float = float("nan")
 
     def as_dict(self) -> dict:
         return {
@@ -158,7 +160,7 @@ def hit_gate(
     if dropped:
         status = "warn" if too_many else "pass"
         advice = "" if status == "pass" else "re-measure: too few good hits are left to average"
-        return Gate("hit quality", status, figure, advice)
+        return Gate("hit quality", status, figure, advice, share)
     status = "pass" if not flagged else ("fail" if too_many else "warn")
     advice = (
         ""
@@ -168,7 +170,7 @@ def hit_gate(
             '(`[preprocess] hits = "outliers"`)'
         )
     )
-    return Gate("hit quality", status, figure, advice)
+    return Gate("hit quality", status, figure, advice, share)
 
 
 def coherence_gate(coherence: Mapping[str, Mapping[str, float]]) -> Gate:
@@ -192,6 +194,7 @@ def coherence_gate(coherence: Mapping[str, Mapping[str, float]]) -> Gate:
         status,
         f"{part} {out}: coherence {c:.2g} {_limits('coherence', True)}",
         advice,
+        c,
     )
 
 
@@ -234,7 +237,7 @@ def reciprocity_gate(irfs: Mapping, measured: Mapping | None = None) -> Gate:
         )
     )
     figure = f"{part} {a}/{b}: relative difference {e:.2g} {_limits('reciprocity', False)}"
-    return Gate("reciprocity", status, figure, advice)
+    return Gate("reciprocity", status, figure, advice, e)
 
 
 def consistency_gate(consistency: Mapping[str, Mapping[str, Mapping[str, float | None]]]) -> Gate:
@@ -261,7 +264,7 @@ def consistency_gate(consistency: Mapping[str, Mapping[str, Mapping[str, float |
         )
     )
     figure = f"{part} {point}: {kind} consistency {x:.2g} {_limits('consistency', True)}"
-    return Gate("virtual-point consistency", status, figure, advice)
+    return Gate("virtual-point consistency", status, figure, advice, x)
 
 
 def certificate_gate(certificate=None) -> Gate:
@@ -330,7 +333,7 @@ def sign_gate(checks: Mapping[str, Sequence]) -> Gate:
         )
     )
     figure = f"{part} series {k + 1} {out}: driving-point work {w:.2f} {_limits('work', True)}"
-    return Gate("driving-point sign", status, figure, advice)
+    return Gate("driving-point sign", status, figure, advice, w)
 
 
 def _onsets(checks) -> dict:
@@ -343,40 +346,49 @@ def _onsets(checks) -> dict:
     return out
 
 
+def _leads(rows, dt: float):
+    """``(samples, series a, DOF a, series b, DOF b)``: how much earlier b starts than
+    the driving point a, and how far apart two series of one DOF start."""
+    for i, (ka, a, t_a, a_dp) in enumerate(rows):
+        for kb, b, t_b, b_dp in rows:
+            if a_dp and not b_dp and b != a:
+                yield (t_a - t_b) / dt, ka, a, kb, b
+        for kb, b, t_b, _ in rows[i + 1 :]:
+            if b == a:
+                yield abs(t_a - t_b) / dt, ka, a, kb, b
+
+
 def arrival_gate(checks: Mapping[str, Sequence], dt: Mapping[str, float]) -> Gate:
     """Arrival order: a point away from the hit starts moving after the driving point
-    (the wave must travel there). Per part (``dt[part]`` its sampling interval), the
-    largest lead, in samples, of any other output's median onset over a driving point's
-    (:attr:`pyibs.channels.ChannelChecks.onset`). Swapped channels, or a hit DOF that
-    names another point, make the "driving point" start late."""
-    worst = None
-    for part, rows in _onsets(checks).items():
-        for kd, dp, t_dp, is_dp in rows:
-            if not is_dp:
-                continue
-            for ko, other, t_o, o_dp in rows:
-                if o_dp or other == dp:
-                    continue
-                lead = (t_dp - t_o) / dt[part]
-                if worst is None or lead > worst[0]:
-                    worst = (lead, part, kd, dp, ko, other)
-    if worst is None:
-        return Gate("arrival order", "not checked", "no driving point and other DOF measured")
-    lead, part, kd, dp, ko, other = worst
+    (the wave must travel there), and a DOF starts at one time whichever series measured
+    it. Per part (``dt[part]`` its sampling interval), the largest lead, in samples, of
+    another output's median onset over a driving point's
+    (:attr:`pyibs.channels.ChannelChecks.onset`), or difference between two series of one
+    DOF. Swapped channels, or a DOF label naming another point, make a "driving point"
+    start late or one DOF start at two times."""
+    found = [
+        (*lead, part) for part, rows in _onsets(checks).items() for lead in _leads(rows, dt[part])
+    ]
+    if not found:
+        return Gate(
+            "arrival order", "not checked", "no DOF measured with a driving point or twice"
+        )
+    lead, ka, a, kb, b, part = max(found, key=lambda r: r[0])
     status = _judge(lead, "arrival", False)
     advice = (
         ""
         if status == "pass"
         else (
-            f"{other} starts before the driving point {dp}: check for swapped channels and "
-            "the DOF labels of the hit and the sensors"
+            f"{b} and {a} start in the wrong order: check for swapped channels and the DOF "
+            "labels of the hit and the sensors"
         )
     )
+    how = "starts apart from" if a == b else "leads"
     figure = (
-        f"{part} {other} (series {ko + 1}) leads {dp} (series {kd + 1}) by {lead:.1f} "
+        f"{part} {b} (series {kb + 1}) {how} {a} (series {ka + 1}) by {lead:.1f} "
         f"samples {_limits('arrival', False)}"
     )
-    return Gate("arrival order", status, figure, advice)
+    return Gate("arrival order", status, figure, advice, lead)
 
 
 def offset_gate(checks: Mapping[str, Sequence]) -> Gate:
@@ -406,7 +418,7 @@ def offset_gate(checks: Mapping[str, Sequence]) -> Gate:
         f"{part} series {k + 1} {label}: offset {off:.2g}, drift {dri:.2g} × the "
         f"pre-trigger noise {_limits('offset', False)}"
     )
-    return Gate("offset and drift", status, figure, advice)
+    return Gate("offset and drift", status, figure, advice, max(off, dri))
 
 
 def resonance_gate(checks: Mapping[str, Sequence]) -> Gate:
@@ -441,7 +453,7 @@ def resonance_gate(checks: Mapping[str, Sequence]) -> Gate:
         f"apart (pass ≤ {100 * THRESHOLDS['resonance'][0]:g} %, fail > "
         f"{100 * THRESHOLDS['resonance'][1]:g} %)"
     )
-    return Gate("resonances", status, figure, advice)
+    return Gate("resonances", status, figure, advice, shift)
 
 
 def mass_gate(checks: Mapping[str, Sequence], masses: Mapping[str, float] | None = None) -> Gate:
@@ -482,4 +494,4 @@ def mass_gate(checks: Mapping[str, Sequence], masses: Mapping[str, float] | None
         f"{part} {hi} {apparent[hi]:.3g} kg vs {lo} {apparent[lo]:.3g} kg: ratio {ratio:.3g} "
         f"{_limits('mass', False)}"
     )
-    return Gate("apparent mass", status, figure, advice)
+    return Gate("apparent mass", status, figure, advice, ratio)
