@@ -30,8 +30,8 @@ def test_hit_gate_names_the_worst_series_and_its_reasons():
 
 def test_coherence_gate_judges_the_lowest_output():
     assert g.coherence_gate({"S1": hit_quality(series()).coherence}).status == "pass"
-    gate = g.coherence_gate({"S1": {"S1:1": 0.99}, "S2": {"S2:1": 0.7}})
-    assert gate.status == "warn" and gate.figure.startswith("S2 S2:1: coherence 0.7")
+    gate = g.coherence_gate({"S1": {"S1:1": 0.99}, "S2": {"S2:1": 0.6}})
+    assert gate.status == "warn" and gate.figure.startswith("S2 S2:1: coherence 0.6")
 
 
 def _irf(asymmetry: float) -> ImpulseResponse:

@@ -67,6 +67,7 @@ from .preprocess import TRIGGER_LEVEL, trigger_samples
 from .signals import ImpactTest
 
 __all__ = [
+    "MAX_SHIFT",
     "MOMENTUM_WINDOW",
     "N_PEAKS",
     "ONSET_LEVEL",
@@ -91,6 +92,10 @@ PRE_FRACTION = 0.75
 #: against the period of a soft suspension, 100 ms at 10 Hz; 5–20 ms give the same
 #: ratios on the laboratory's rods within 2 %).
 MOMENTUM_WINDOW = 0.01
+#: Two channels' peaks further apart than this (relative) are different modes, not one
+#: mode shifted (pyibs's choice: a sensor's mass or a loose mounting moves a lightly
+#: damped part's resonances by a few per cent; the laboratory's modes lie 10–100 % apart).
+MAX_SHIFT = 0.1
 #: Resonance peaks kept per channel (pyibs's choice).
 N_PEAKS = 3
 #: A peak stands at least this factor (20 dB) above the lower of its flanks' minima
@@ -266,9 +271,10 @@ def channel_checks(raw: ImpactTest, *, trigger_level: float = TRIGGER_LEVEL) -> 
 def peak_shift(peaks, others) -> float:
     """How far two channels' resonances of one part lie apart: the relative distance
     ``|f − g| / g`` of each one's strongest peak (the first) to the nearest of the
-    other's peaks, the larger of the two (NaN when either has none). The strongest peak
-    of each side must be found on the other: a weak extra peak (a bending mode one
-    sensor sees) does not count, a shift of every peak (a sensor's mass) does.
+    other's peaks, the larger of the two (NaN when either has none). A distance beyond
+    :data:`MAX_SHIFT` is a mode the other channel does not see (a node, a bending mode
+    one sensor sees), not a shift, and is left out. A weak extra peak does not count; a
+    shift of every peak (a sensor's mass) does.
 
     >>> peak_shift(np.array([1010.0, 3000.0]), np.array([1000.0, 2000.0]))
     0.01
@@ -276,6 +282,8 @@ def peak_shift(peaks, others) -> float:
     a, b = np.asarray(peaks, float), np.asarray(others, float)
     if a.size == 0 or b.size == 0:
         return float("nan")
-    ab = abs(a[0] - b[np.argmin(np.abs(b - a[0]))]) / b[np.argmin(np.abs(b - a[0]))]
-    ba = abs(b[0] - a[np.argmin(np.abs(a - b[0]))]) / b[0]
-    return float(np.round(max(ab, ba), 12))
+    near_a = b[np.argmin(np.abs(b - a[0]))]
+    near_b = a[np.argmin(np.abs(a - b[0]))]
+    both = [abs(a[0] - near_a) / near_a, abs(b[0] - near_b) / b[0]]
+    kept = [x for x in both if x <= MAX_SHIFT]
+    return float(np.round(max(kept), 12)) if kept else float("nan")

@@ -12,18 +12,26 @@ reciprocity               ``‖H_ij − H_ji‖ / max(‖H_ij‖, ‖H_ji‖)`` 
 virtual-point consistency the sensor and impact consistency of :func:`pyibs.vpt.consistency`
 passivity                 the coupling-horizon certificate (``not checked`` without one)
 band                      whether the prediction band is calibrated for this recipe
+driving-point sign        the work of the force on a driving point (:mod:`pyibs.channels`)
+arrival order             how much earlier than the driving point another DOF starts
+offset and drift          the pre-trigger mean and its change over the pre-trigger noise
+resonances                how far apart two channels of a part see its resonances
+apparent mass             the ratio of a part's apparent masses along one line
 ========================  ==========================================================
 
-**The thresholds are provisional** (:data:`THRESHOLDS`, each ``(pass at or beyond, fail
-beyond)``): general rules of impact testing, not yet set on the fault-injection
-benchmark's development set (issue 29, item 4), which will replace them and say so here.
-Where no source is named the value is pyibs's choice.
+The thresholds (:data:`THRESHOLDS`, each ``(pass at or beyond, fail beyond)``) of the
+hit quality, coherence and whole-channel gates were set on the development set of the
+fault-injection benchmark (``benchmarks/bench_faults.py``, issue 29, item 4; the
+protocol, the figures on clean and faulted cases and the margins in ``docs/gates.md``),
+and measured once on its fresh set (``benchmarks/faults_log.md``). Reciprocity and
+virtual-point consistency, which the benchmark's rods cannot exercise (one hit DOF, no
+virtual point), keep pyibs's stated choices.
 
 Examples
 --------
->>> g = coherence_gate({"S1": {"S1:1": 0.97, "S1:2": 0.55}})
+>>> g = coherence_gate({"S1": {"S1:1": 0.97, "S1:2": 0.45}})
 >>> g.status, g.figure
-('fail', 'S1 S1:2: coherence 0.55 (pass ≥ 0.8, fail < 0.6)')
+('fail', 'S1 S1:2: coherence 0.45 (pass ≥ 0.7, fail < 0.5)')
 >>> reciprocity_gate({}).status
 'not checked'
 """
@@ -60,27 +68,38 @@ __all__ = [
 Status = Literal["pass", "warn", "fail", "not checked"]
 #: From best to worst; :func:`overall` is the worst of the checked gates.
 STATUSES: tuple[Status, ...] = ("pass", "warn", "fail", "not checked")
-#: ``(pass, fail)`` per gate (provisional, module docstring): a higher-is-better figure
+#: ``(pass, fail)`` per gate (module docstring; set on bench_faults' development set,
+#: seeds 0–3, the figures and margins below): a higher-is-better figure
 #: passes at or above the first and fails below the second; a lower-is-better one (hits
 #: rejected, reciprocity) passes at or below the first and fails above the second.
 THRESHOLDS = {
     # share of a series' hits flagged: none passes, more than a fifth (and two) fails
     # (a fifth of a 20-hit series is 4 hits; pyibs's choice)
     "hits": (0.0, 0.2),
-    # coherence near 1 in the excited band is the usual sign of a clean FRF estimate;
-    # 0.8 and 0.6 are pyibs's choice
-    "coherence": (0.8, 0.6),
+    # coherence near 1 in the excited band is the usual sign of a clean FRF estimate; the
+    # laboratory's clean series (every effect on) give 0.80-0.94 on the development set,
+    # so 0.7 passes and below 0.5 fails (0.8 warned on a clean case)
+    "coherence": (0.7, 0.5),
     # relative difference: 10 % passes, above 30 % fails (pyibs's choice)
     "reciprocity": (0.1, 0.3),
     # the consistencies are 1 for rigid virtual points; estimated IRFs give 0.86-0.99 on
     # idealised records (docs/vpt.md): 0.8 passes, below 0.6 fails (pyibs's choice)
     "consistency": (0.8, 0.6),
-    # provisional until set on bench_faults' development set
-    "work": (0.5, 0.0),
+    # driving-point work: clean 0.73-0.99 on the development set, sign flips -1.0 to
+    # -0.73; passes at 0.3 (0.43 below the clean minimum), fails below 0
+    "work": (0.3, 0.0),
+    # lead in samples: clean -21 to -3.1 (the far end later), swapped channels and
+    # mislabelled DOFs +3.0 to +42; 1 passes, above 2 fails
     "arrival": (1.0, 2.0),
-    "offset": (1.0, 3.0),
+    # offset or drift over the pre-trigger noise: clean 0.14-0.24, 2 x noise gives
+    # 1.4-2.1, 30 x gives 22-30; 0.6 passes (2.5 x the clean maximum), above 3 fails
+    "offset": (0.6, 3.0),
+    # resonances apart (relative): clean up to 0.33 % (the two laser series of a POM rod),
+    # a 0.5 % shift gives 0.48-0.6 %, 3 % gives 2.8-3.1 %; 0.4 % passes, above 1 % fails
     "resonance": (0.004, 0.01),
-    "mass": (1.1, 1.5),
+    # apparent-mass ratio: clean 1.001-1.015, 20 % sensitivity 1.19-1.22, 10 x 9.9-10.1;
+    # 1.05 passes, above 1.5 fails
+    "mass": (1.05, 1.5),
 }
 
 

@@ -26,14 +26,18 @@ hits and the hits whose pulse error, response difference (``√(2 (1 − similar
 relative RMS difference of unit-norm responses) or ``|log gain ratio|`` is an outlier of
 the series by the modified z-score of Iglewicz & Hoaglin (*How to Detect and Handle
 Outliers*, ASQC 1993: ``0.6745 (x − median) / MAD > 3.5``), at least :data:`MIN_EXCESS`
-times the series' median, *and* beyond an absolute floor (:data:`MIN_DIFFERENCE` for the
-shapes, a factor :data:`MIN_EXCESS` for the gain): a series of nearly identical hits,
+times the series' median, *and* beyond an absolute floor (:data:`MIN_PULSE_ERROR` for the
+pulse, :data:`MIN_DIFFERENCE` for the responses, a factor :data:`MIN_EXCESS` for the
+gain): a series of nearly identical hits,
 whose MAD is tiny, does not lose a hit to a harmless difference. ``keep=k`` then keeps the
 k most similar of the hits left. ``"double"`` rejects double hits only (the pipeline's
 default, :attr:`pyibs.pipeline.Settings.double_impacts`).
 
-The thresholds are the literature's general-purpose outlier rule, not tuned on pyibs's
-laboratory; the fault-injection benchmark (issue 29) measures their rates.
+The z-score is the literature's general-purpose outlier rule; :data:`MIN_EXCESS` and
+:data:`MIN_PULSE_ERROR` were set on the development set of the fault-injection benchmark
+(``benchmarks/bench_faults.py``, ``docs/gates.md``): with the former 2 and 0.05 the
+laboratory's clean series (hand velocity scatter 15 %, tilt 3°, every effect on) lost a
+hit in 59 % of the cases, a harder hit's shorter pulse counted as another shape.
 
 Examples
 --------
@@ -71,6 +75,7 @@ __all__ = [
     "FORCE_BAND_DB",
     "MIN_DIFFERENCE",
     "MIN_EXCESS",
+    "MIN_PULSE_ERROR",
     "OUTLIER_Z",
     "HitQuality",
     "HitSelection",
@@ -81,12 +86,18 @@ __all__ = [
 #: The modified z-score beyond which a value is an outlier (Iglewicz & Hoaglin 1993).
 OUTLIER_Z = 3.5
 #: An outlier is also at least this many times the series' median pulse error or
-#: response difference, and a gain at least this factor off the median (pyibs's choice).
-MIN_EXCESS = 2.0
-#: ... and a pulse error or response difference (relative RMS) above this: half the
-#: paper's ±10 % amplitude tolerance of a correct peak (METHOD.md), below which a hit's
-#: difference cannot move a peak out of it.
+#: response difference, and a gain at least this factor off the median (set on
+#: bench_faults' development set, range 2–3: at 2 the laboratory's clean series lost a
+#: hit in 38 % of the cases for the responses' scatter, at 3 in none).
+MIN_EXCESS = 3.0
+#: ... and a response difference (relative RMS) above this: half the paper's ±10 %
+#: amplitude tolerance of a correct peak (METHOD.md), below which a hit's difference
+#: cannot move a peak out of it.
 MIN_DIFFERENCE = 0.05
+#: ... and a pulse error above this (set on bench_faults' development set: the
+#: laboratory's clean hits reach 0.29, a hand's 15 % velocity scatter changing the
+#: contact time; a glancing blow three times as long gives 1.4, tests/hit_series.py).
+MIN_PULSE_ERROR = 0.3
 #: The coherence is averaged where the force's auto-spectrum is within this many dB of
 #: its maximum (the band the hammer excites; 20 dB is the usual usable-band criterion of
 #: impact testing, e.g. Avitabile, *Modal Testing*, Wiley 2017, ch. 4).
@@ -254,7 +265,7 @@ def select_hits(quality: HitQuality, rule: Rule = "outliers", *, keep: int | Non
         for i in np.flatnonzero(q.clipped):
             reasons[i].append("clipped")
         med_e = float(np.median(q.pulse_error))
-        for i in np.flatnonzero(_outliers(q.pulse_error, MIN_DIFFERENCE)):
+        for i in np.flatnonzero(_outliers(q.pulse_error, MIN_PULSE_ERROR)):
             reasons[i].append(f"pulse shape (error {q.pulse_error[i]:.3f}, median {med_e:.3f})")
         diff = np.sqrt(2.0 * np.clip(1.0 - q.similarity, 0.0, None))
         med_s = float(np.median(q.similarity))

@@ -83,8 +83,9 @@ def gate_lines(found) -> list[str]:
         ("gate", "status", "figure (worst case)", "what to do"),
         tuple((g.name, g.status, g.figure, g.advice or "–") for g in found),
         (
-            "Thresholds are provisional (pyibs.gates.THRESHOLDS): general rules of impact "
-            "testing, to be set on the fault-injection benchmark.",
+            "Thresholds (pyibs.gates.THRESHOLDS) set on the development set of the "
+            "fault-injection benchmark (benchmarks/bench_faults.py, docs/gates.md); "
+            "reciprocity and virtual-point consistency are pyibs's choice.",
         ),
     )
     return ["## Can this data be trusted?", "", words[verdict], "", to_markdown(table), ""]
