@@ -19,17 +19,18 @@ from .. import _validation as v
 from ..models.materials import MATERIAL_TABLE, Material, Rod
 from . import hammer as hm
 from .acquisition import ANALYSERS
-from .continuum import LAWS, ReceptanceConfig, foam_per_length
+from .continuum import BENDING_THEORIES, LAWS, POISSON_RATIOS, ReceptanceConfig, foam_per_length
 
-__all__ = ["POISSON", "TIPS", "WINDOWS", "coupling_window"]
+__all__ = ["PAPER_VALUES", "POISSON", "TIPS", "WINDOWS", "coupling_window"]
 
 MaterialName = Literal["aluminium", "pom", "steel", "brass", "pmma"]
 TipName = Literal["steel", "plastic", "vinyl"]
 TIPS = ("steel", "plastic", "vinyl")
 
-#: Poisson's ratio of each rod material (handbook values; it enters only the Hertz
-#: contact of the tip): EN AW 7075 0.33, acetal 0.35, steel 0.29, brass 0.34, PMMA 0.37.
-POISSON = {"aluminium": 0.33, "pom": 0.35, "steel": 0.29, "brass": 0.34, "pmma": 0.37}
+#: Poisson's ratio of each rod material by short name (the values and their sources:
+#: :data:`pyibs.lab.continuum.POISSON_RATIOS`; the Hertz contact of the tip, and
+#: Timoshenko's shear modulus where ``bending_theory`` is "timoshenko").
+POISSON = {name: POISSON_RATIOS[m.name] for name, m in MATERIAL_TABLE.items()}
 
 #: IBS window per material in s: the paper's 2 ms (aluminium) and 8 ms (POM), METHOD.md §5.
 WINDOWS = {"aluminium": 2e-3, "pom": 8e-3}
@@ -64,6 +65,21 @@ class LabConfig:
 
     Every effect of the measurement chain is on by default where the paper's experiment
     has it; :data:`EFFECTS` lists how to switch each off.
+
+    Named laboratories: :meth:`v1` is the default ``LabConfig()`` (the values below, the
+    laboratory every committed result was computed on; the default stays v1 until the
+    calibration of issue 27 is done); :meth:`paper` the sourced chain of
+    ``docs/laboratory.md`` at its nominal values (its calibration parameters marked
+    there); :meth:`ideal` no measurement chain at all. Each value's source, nominal
+    value and range is tabled in ``docs/laboratory.md`` ("Sources"), whose values are
+    those of :data:`PAPER_VALUES` and this docstring. Calibration parameters (there,
+    "Calibration and validation"): diameter, impact_velocity_* (the force levels read
+    off the paper's plot limits: aluminium ≈ 40 mm, POM 44–46 mm; Al steel ≈ 600–660 N,
+    Al vinyl ≈ 280–310 N, POM steel ≈ 340–375 N, POM vinyl ≈ 300–330 N) and
+    foam_frequency_* (7–10 Hz, 8–12 Hz); every other value keeps its sourced nominal
+    value. "Data-sheet class" values below were not verified against the sheets (PCB
+    356A03 and 086B03, Polytec RSV-150: not found in issue 27's search); their ranges
+    (e.g. accelerometer resonance 20–90 kHz, ζ 0.01–0.10) are tabled there.
 
     Acquisition (:mod:`pyibs.lab.acquisition`)
         fs = 102 400 Hz, duration = 1.2 s: the paper's LMS SCADAS settings (§5); a shorter
@@ -118,12 +134,27 @@ class LabConfig:
         "The responses are measured off-center to allow for an impact at the center"
         (the paper): sensor_radius = 12 mm, the distance of the laser spot and of the
         accelerometers from the axis on the 40 mm end faces (assumed; 0 puts them on the
-        axis). angle_scatter = 3° (σ of the hand's angle from the axis, uniformly random
-        azimuth: a lateral force ``F sin θ``), offset_scatter = 1 mm (σ of the impact
-        point's distance from the axis in each direction: a moment ``F cos θ · e``).
-        bending = True: lateral force and moment excite the rod's Euler–Bernoulli
-        bending modes on the foam; an off-centre sensor sees the end face's rotation,
-        an accelerometer also its lateral motion through its cross-axis sensitivity.
+        axis). angle_scatter: the radial rms of the hand's tilt θ from the axis (each of
+        its two components normal with σ = angle_scatter/√2: a lateral force
+        ``F sin θ`` in a uniformly random direction); offset_scatter: the radial rms of
+        the impact point's distance e from the axis (σ = offset_scatter/√2 per
+        direction: a moment ``F cos θ · e``). Default (v1): 3°·√2 = 4.24° and 1 mm·√2 =
+        1.41 mm, which are the draws of the laboratory's first version, stated there as
+        "3° and 1 mm" but drawn as σ per axis (issue 27); :meth:`paper` gives the
+        stated 3° and 1 mm as radial rms. The hits of :mod:`pyibs.lab.frame_tests`
+        draw their tilt and miss with rms angle_scatter/√2 and offset_scatter/√2 (their
+        v1 draws unchanged).
+        bending = True: lateral force and moment excite the rod's bending modes on the
+        foam; an off-centre sensor sees the end face's rotation, an accelerometer also
+        its lateral motion through its cross-axis sensitivity. opposed_sensors =
+        True: two sensors per rod end at opposite azimuths, recorded as their mean (the
+        end's translation: the rotation cancels; two accelerometers' mass per end,
+        each its own cross-axis, the noise /√2): an option against the dominant error
+        (issue 27, item 5; off in v1 and paper). bending_theory:
+        "euler-bernoulli" (v1) or "timoshenko" (:meth:`paper`: shear with Cowper's
+        coefficient and rotary inertia, :func:`pyibs.lab.continuum.timoshenko_receptance`;
+        on the 300 mm, 40 mm rods Euler–Bernoulli puts the first three bending
+        frequencies 4.5–18 % too high, since kr reaches 0.5–1.3 in POM's 5–40 kHz).
     Sensors
         force_noise = 0.02 N rms, force_range = 2224 N (086B03, ±500 lbf).
         Laser vibrometer (Polytec RSV-150): laser_velocity_noise = 5e-5 m/s rms over the
@@ -185,9 +216,11 @@ class LabConfig:
     force_sensor_resonance: float | None = 22e3
     force_sensor_damping: float = 0.05
     sensor_radius: float = 0.012
-    angle_scatter: float = float(np.deg2rad(3.0))
-    offset_scatter: float = 1e-3
+    angle_scatter: float = float(np.deg2rad(3.0) * np.sqrt(2))
+    offset_scatter: float = float(1e-3 * np.sqrt(2))
     bending: bool = True
+    bending_theory: Literal["euler-bernoulli", "timoshenko"] = "euler-bernoulli"
+    opposed_sensors: bool = False
     force_noise: float = 0.02
     force_range: float = 2224.0
     laser_velocity_noise: float = 5e-5
@@ -269,7 +302,8 @@ class LabConfig:
         for name in ("force_sensor_resonance", "accelerometer_resonance", "laser_bandwidth"):
             if getattr(self, name) is not None:
                 v.positive(name, getattr(self, name))
-        for name in ("bending", "displacement_decoder"):
+        v.choice("bending_theory", self.bending_theory, BENDING_THEORIES)
+        for name in ("bending", "displacement_decoder", "opposed_sensors"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"{name}={getattr(self, name)!r} must be True or False")
         for tip in TIPS:
@@ -302,6 +336,28 @@ class LabConfig:
         """Record samples before the trigger sample."""
         return round(self.pretrigger * self.fs)
 
+    @classmethod
+    def v1(cls) -> LabConfig:
+        """The laboratory's first version, ``LabConfig()``: every committed result's.
+
+        Other settings on top: ``dataclasses.replace(LabConfig.v1(), duration=0.1)``.
+        """
+        return cls()
+
+    @classmethod
+    def paper(cls) -> LabConfig:
+        """The sourced laboratory: v1 with :data:`PAPER_VALUES` (``docs/laboratory.md``,
+        "Sources"), calibration parameters at their sourced nominal values."""
+        return cls(**PAPER_VALUES)
+
+    @classmethod
+    def ideal(cls) -> LabConfig:
+        """No measurement chain: every effect of :data:`EFFECTS` off, no double impacts
+        (the analyser, sampling, the rods on one per-length foam and the hand's velocity
+        scatter stay). Its records are the closed-form rod's, band-limited."""
+        base = cls(**{f"double_impact_rate_{tip}": 0.0 for tip in TIPS})
+        return base.without(*EFFECTS)
+
     def without(self, *effects: str) -> LabConfig:
         """This config with the named effects of :data:`EFFECTS` switched off
         (``without(*EFFECTS)``: every one, the idealised laboratory)."""
@@ -324,6 +380,7 @@ class LabConfig:
                 self.foam_frequency_pom,
                 self.foam_loss_factor,
             ),
+            bending_theory=self.bending_theory,
         )
 
     def loss_factor_of(self, material: str) -> float:
@@ -388,6 +445,20 @@ EFFECTS: dict[str, tuple[str, dict]] = {
         },
     ),
     "foam_pieces": ("each rod on its own foam pieces", {"foam_piece_spread": 0.0}),
+}
+
+
+#: What :meth:`LabConfig.paper` changes from v1, each with its source (docs/laboratory.md):
+PAPER_VALUES = {
+    # the stated 3° and 1 mm of the hand's scatter, now as radial rms (assumed values)
+    "angle_scatter": float(np.deg2rad(3.0)),
+    "offset_scatter": 1e-3,
+    # "the displacement responses are acquired from the velocity responses through a
+    # time integration in the Laservibrometer controller" (the paper, conclusions)
+    "displacement_decoder": False,
+    # kr reaches 0.5–1.3 in POM's 5–40 kHz: Euler–Bernoulli is out of its range there
+    # (issue 27); Timoshenko with Cowper's shear coefficient (Cowper 1966)
+    "bending_theory": "timoshenko",
 }
 
 

@@ -1,0 +1,175 @@
+"""The laboratory's new physics (issue 27, items 3 and 5), each against a closed form or an
+independent model: the Timoshenko bending receptance (pyibs.lab.continuum) against a
+free-free Timoshenko beam of linear finite elements (reduced integration of the shear
+term, consistent mass of w and ψ), fine enough that its first bending frequencies have
+converged, and its Euler–Bernoulli limit; Rayleigh–Love's rod against its closed-form
+resonances; the paper laboratory's bending; two opposed sensors per end; the sensors'
+known transfer functions."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+import scipy.linalg
+
+from pyibs.lab import (
+    LabConfig,
+    ReceptanceConfig,
+    bending_receptance,
+    measure_rod,
+    receptance,
+    shear_coefficient,
+    timoshenko_receptance,
+)
+from pyibs.models import EN_AW_7075, POM_SUSTARIN_C, Rod
+
+D = 0.04  # m, the paper's rods
+UNDAMPED = ReceptanceConfig(loss_factor=1e-5, foam_stiffness=0.0, foam_damping=0.0)
+
+
+def _fe_frequencies(rod: Rod, nu: float, n_el: int = 400) -> np.ndarray:
+    """Free-free bending frequencies (Hz) of a Timoshenko beam of ``n_el`` elements."""
+    mat, ell = rod.material, rod.length
+    area, inertia = rod.area, np.pi * D**4 / 64
+    kga = shear_coefficient(nu) * mat.E / (2 * (1 + nu)) * area
+    h = ell / n_el
+    n = 2 * (n_el + 1)  # (w, ψ) per node
+    K, M = np.zeros((n, n)), np.zeros((n, n))
+    # bending: E I ∫ ψ'²; shear at one Gauss point: κGA ∫ (w' − ψ)²
+    kb = mat.E * inertia / h * np.array([[0, 0, 0, 0], [0, 1, 0, -1], [0, 0, 0, 0], [0, -1, 0, 1]])
+    g = np.array([-1 / h, -0.5, 1 / h, -0.5])  # w' − ψ at the element's middle
+    ks = kga * h * np.outer(g, g)
+    lin = h / 6 * np.array([[2, 1], [1, 2]])
+    me = np.zeros((4, 4))
+    me[np.ix_([0, 2], [0, 2])] = mat.rho * area * lin
+    me[np.ix_([1, 3], [1, 3])] = mat.rho * inertia * lin
+    for e in range(n_el):
+        idx = slice(2 * e, 2 * e + 4)
+        K[idx, idx] += kb + ks
+        M[idx, idx] += me
+    lam = scipy.linalg.eigh(K, M, eigvals_only=True)
+    f = np.sqrt(np.clip(lam, 0, None)) / (2 * np.pi)
+    return f[f > 1.0][:4]  # the two rigid-body modes left out
+
+
+def _peaks(receptance, freqs) -> np.ndarray:
+    x = np.abs(receptance[:, 0, 0])
+    i = np.flatnonzero((x[1:-1] > x[:-2]) & (x[1:-1] > x[2:])) + 1
+    return freqs[i]
+
+
+@pytest.mark.parametrize(
+    ("material", "nu", "length"), [(EN_AW_7075, 0.33, 0.3), (POM_SUSTARIN_C, 0.35, 0.3)]
+)
+def test_timoshenko_receptance_resonates_at_the_independent_model(material, nu, length):
+    rod = Rod(material, length, np.pi * D**2 / 4)
+    fe = _fe_frequencies(rod, nu)
+    for k, f in enumerate(fe):  # a fine grid around each FE frequency
+        freqs = np.linspace(0.97 * f, 1.03 * f, 6001)
+        r = timoshenko_receptance(rod, 2 * np.pi * freqs, diameter=D, config=UNDAMPED, poisson=nu)
+        (peak,) = _peaks(r, freqs)
+        assert peak == pytest.approx(f, rel=2e-3), k  # FE discretisation error < 0.1 %
+
+
+def test_euler_bernoulli_is_the_slender_limit_and_reciprocity_holds():
+    rod = Rod(EN_AW_7075, 0.3, np.pi * D**2 / 4)
+    w = 2 * np.pi * np.linspace(200.0, 40_000.0, 400)
+    ti = timoshenko_receptance(rod, w, diameter=D)
+    assert np.abs(ti - ti.transpose(0, 2, 1)).max() <= 1e-12 * np.abs(ti).max()
+    # a rod 20 times longer (same section, same frequencies scaled): shear and rotary
+    # inertia vanish relative to bending, the two theories agree at its first modes
+    long = dataclasses.replace(rod, length=6.0)
+    f_long = np.linspace(1.0, 120.0, 24_001)
+    w_long = 2 * np.pi * f_long
+    eb = _peaks(bending_receptance(long, w_long, diameter=D, config=UNDAMPED), f_long)
+    tl = _peaks(timoshenko_receptance(long, w_long, diameter=D, config=UNDAMPED), f_long)
+    assert len(eb) >= 3 and np.allclose(tl[:3], eb[:3], rtol=1e-3)  # (β r)² ≈ 1e-4
+    # the paper's 300 mm rod: Timoshenko's third bending frequency is far below E-B's
+    freqs = np.linspace(1000.0, 12_000.0, 22_001)
+    cfg = UNDAMPED
+    f_eb = _peaks(bending_receptance(rod, 2 * np.pi * freqs, diameter=D, config=cfg), freqs)
+    f_ti = _peaks(timoshenko_receptance(rod, 2 * np.pi * freqs, diameter=D, config=cfg), freqs)
+    assert f_ti[2] < 0.85 * f_eb[2]  # 8.8 against 10.8 kHz
+
+
+def test_bad_poisson_is_named():
+    rod = Rod(EN_AW_7075, 0.3, np.pi * D**2 / 4)
+    with pytest.raises(ValueError, match=r"poisson=0\.6"):
+        timoshenko_receptance(rod, [1000.0], diameter=D, poisson=0.6)
+
+
+@pytest.mark.parametrize("material", [EN_AW_7075, POM_SUSTARIN_C])
+def test_rayleigh_love_rod_resonates_at_its_closed_form(material):
+    """Free-free resonances of Rayleigh–Love's rod: ``k_n = nπ/ℓ`` with
+    ``ω² = c₀² k² / (1 + ν² r_p² k²)`` (its dispersion relation, Graff 1975 §2.10)."""
+    rod = Rod(material, 0.9, np.pi * D**2 / 4)
+    cfg = dataclasses.replace(UNDAMPED, rod_theory="rayleigh-love")
+    nu, rp2 = cfg.nu(rod), rod.area / (2 * np.pi)
+    for n in (1, 5, 20):
+        k = n * np.pi / rod.length
+        f = material.c * k / np.sqrt(1 + nu**2 * rp2 * k**2) / (2 * np.pi)
+        freqs = np.linspace(0.99 * f, 1.01 * f, 4001)
+        (peak,) = _peaks(receptance(rod, 2 * np.pi * freqs, config=cfg), freqs)
+        assert peak == pytest.approx(f, rel=1e-4)  # grid and the law's ω^(2γ), η = 1e-5
+    shift = f / (20 * material.c / (2 * rod.length))  # against the elementary rod's
+    assert shift < 0.96  # 0.95 at n = 20 (ν k r_p ≈ 0.33), whatever the material
+
+
+def test_the_paper_laboratory_bends_as_timoshenko():
+    """``LabConfig.paper()`` measures Timoshenko's bending: the off-centre laser at S1's
+    far end sees the first bending mode of the 300 mm aluminium rod at 1.9 kHz (Euler–
+    Bernoulli: 2.0 kHz), on otherwise idealised records with a large tilt."""
+    assert LabConfig.paper().receptance_config().bending_theory == "timoshenko"
+    assert LabConfig.v1().bending_theory == "euler-bernoulli"
+    base = dataclasses.replace(
+        LabConfig.ideal(), bending=True, sensor_radius=0.012,
+        angle_scatter=float(np.deg2rad(20.0)), duration=0.05, n_impacts=3,
+    )  # fmt: skip
+    peak = {}
+    for theory in ("euler-bernoulli", "timoshenko"):
+        cfg = dataclasses.replace(base, bending_theory=theory)
+        far = measure_rod("S1", 0.3, "aluminium", "steel", seed=1, config=cfg,
+                          quantities=("velocity",))["velocity"][1]  # fmt: skip
+        f = np.fft.rfftfreq(far.n_samples, far.dt)
+        spectrum = np.abs(np.fft.rfft(far.responses[:, 0], axis=1)).mean(axis=0)
+        band = (f > 1500) & (f < 2300)
+        peak[theory] = f[band][np.argmax(spectrum[band])]
+    assert peak == {"euler-bernoulli": 2000.0, "timoshenko": 1900.0}  # 20 Hz lines
+
+
+def test_opposed_sensors_read_the_ends_translation():
+    """Two sensors per end at opposite azimuths, recorded as their mean (issue 27, item
+    5): the end face's rotation cancels, so on noise-free records the pair reads what a
+    sensor on the axis reads; accelerometers then weigh twice on each end."""
+    base = dataclasses.replace(
+        LabConfig.ideal(), bending=True, angle_scatter=float(np.deg2rad(20.0)),
+        offset_scatter=2e-3, duration=0.05, n_impacts=2, cross_axis=0.0,
+    )  # fmt: skip
+
+    def records(**changes):
+        cfg = dataclasses.replace(base, **changes)
+        out = measure_rod("S1", 0.3, "pom", "steel", seed=4, config=cfg,
+                          quantities=("velocity", "acceleration"))  # fmt: skip
+        return out["velocity"][1].responses, out["acceleration"][0].responses
+
+    v_pair, a_pair = records(sensor_radius=0.012, opposed_sensors=True, accelerometer_mass=1.5e-3)
+    v_axis, a_axis = records(sensor_radius=0.0, accelerometer_mass=3e-3)
+    v_off, _ = records(sensor_radius=0.012, accelerometer_mass=1.5e-3)
+    np.testing.assert_array_equal(v_pair, v_axis)  # one process, the same arithmetic
+    np.testing.assert_array_equal(a_pair, a_axis)
+    assert np.abs(v_off - v_axis).max() > 1e-3 * np.abs(v_axis).max()  # one sensor: rotation
+
+
+def test_sensor_transfer_is_the_chain_the_records_are_made_with():
+    from pyibs.lab.acquisition import sensor_transfer
+
+    cfg, s = LabConfig(), 2j * np.pi * np.array([0.0, 1e3, 30e3])
+    acc = sensor_transfer(cfg, "accelerometer", s)
+    assert acc[0] == 1 and abs(acc[2]) == pytest.approx(1 / (2 * cfg.accelerometer_damping))
+    assert abs(sensor_transfer(cfg, "laser", 2j * np.pi * np.array([100e3]))[0]) == (
+        pytest.approx(2**-0.5)
+    )  # the decoder's −3 dB corner
+    off = dataclasses.replace(cfg, accelerometer_resonance=None)
+    np.testing.assert_array_equal(sensor_transfer(off, "accelerometer", s), 1.0)
+    with pytest.raises(ValueError, match="sensor='strain'"):
+        sensor_transfer(cfg, "strain", s)
