@@ -84,6 +84,9 @@ def test_swapped_channels_and_a_mislabelled_hit_fail_the_arrival_order():
     gate = g.arrival_gate(checks, {"P": t.dt})
     assert gate.status == "fail" and "P:1 (series 2) starts apart from P:1" in gate.figure
     assert gate.value > 2
+    elsewhere = far.replace(input="P:3")  # P:2 hit at another point: not compared
+    checks = {"P": [channel_checks(x) for x in (t, elsewhere)]}
+    assert g.arrival_gate(checks, {"P": t.dt}).status == "pass"
     alone = t.replace(responses=t.responses[:, :1], outputs=("P:1",))
     assert _gates(alone)["arrival"].status == "not checked"
 

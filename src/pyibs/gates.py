@@ -356,12 +356,13 @@ def sign_gate(checks: Mapping[str, Sequence]) -> Gate:
 
 
 def _onsets(checks) -> dict:
-    """Per part: ``(series, output, median onset in samples, is driving point)``."""
-    out: dict[str, list] = {}
+    """Per part and hit DOF: ``(series, output, median onset in s, is driving point)``
+    (onsets of series hit at other points are not comparable)."""
+    out: dict[tuple[str, str], list] = {}
     for p, k, c in _series(checks):
         for j, label in enumerate(c.outputs):
             onset = float(np.median(c.onset[:, j]))
-            out.setdefault(p, []).append((k, label, onset, label == c.input))
+            out.setdefault((p, c.input), []).append((k, label, onset, label == c.input))
     return out
 
 
@@ -383,10 +384,12 @@ def arrival_gate(checks: Mapping[str, Sequence], dt: Mapping[str, float]) -> Gat
     it. Per part (``dt[part]`` its sampling interval), the largest lead, in samples, of
     another output's median onset over a driving point's
     (:attr:`pyibs.channels.ChannelChecks.onset`), or difference between two series of one
-    DOF. Swapped channels, or a DOF label naming another point, make a "driving point"
-    start late or one DOF start at two times."""
+    DOF, among the series hit at one DOF. Swapped channels, or a DOF label naming another
+    point, make a "driving point" start late or one DOF start at two times."""
     found = [
-        (*lead, part) for part, rows in _onsets(checks).items() for lead in _leads(rows, dt[part])
+        (*lead, part)
+        for (part, _), rows in _onsets(checks).items()
+        for lead in _leads(rows, dt[part])
     ]
     if not found:
         return Gate(

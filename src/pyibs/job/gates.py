@@ -7,13 +7,16 @@ reciprocity of every part's IRF where a pair was measured both ways, the consist
 its virtual points, the passivity certificate (not checked until the coupling computes
 one) and the prediction band; and the whole-channel checks of every series
 (:func:`pyibs.channels.channel_checks`): the driving point's sign, the arrival order,
-offset and drift, the resonances across a part's channels, and the apparent mass of
-parts measured along one line (DOF labels without a direction, ``"S1:2"`` not
-``"A:12+X"``: there a free part's rigid body moves every DOF alike).
+offset and drift; and, for parts measured along one line (DOF labels without a
+direction, ``"S1:2"`` not ``"A:12+X"``), the resonances across a part's channels and the
+apparent mass: along a rod's axis every channel sees the same modes and a free part's
+rigid body moves every DOF alike; a 3-D part's channels in X, Y and Z see different
+modes most strongly, and its rigid body rotates.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Mapping
 
 from .. import gates
@@ -46,6 +49,7 @@ def job_gates(raw: Mapping[str, list], result) -> tuple[gates.Gate, ...]:
                 point, side = key.rsplit(" ", 1)
                 points.setdefault(point, {})[side.rstrip("s")] = x
             consistency[name] = points
+    line = {p: cs for p, cs in checks.items() if _one_line(cs)}
     handled = ("double hit",) if result.job.preprocess.double_impacts == "exclude" else ()
     measured = {part: {t.input for t in tests} for part, tests in result.tests.items()}
     return (
@@ -56,11 +60,18 @@ def job_gates(raw: Mapping[str, list], result) -> tuple[gates.Gate, ...]:
         gates.sign_gate(checks),
         gates.arrival_gate(checks, dt),
         gates.offset_gate(checks),
-        gates.resonance_gate(checks),
-        gates.mass_gate({p: cs for p, cs in checks.items() if _one_line(cs)}),
+        _along_a_line(gates.resonance_gate(line), checks, line),
+        _along_a_line(gates.mass_gate(line), checks, line),
         gates.certificate_gate(None),
         gates.band_gate(result.band),
     )
+
+
+def _along_a_line(gate: gates.Gate, checks, line) -> gates.Gate:
+    """``gate``, saying why it was not checked where every part is a 3-D one."""
+    if checks and not line:
+        return dataclasses.replace(gate, figure="3-D parts only (DOF labels with directions)")
+    return gate
 
 
 def _one_line(checks) -> bool:
