@@ -287,11 +287,12 @@ def consistency_gate(consistency: Mapping[str, Mapping[str, Mapping[str, float |
 
 
 def certificate_gate(certificate=None) -> Gate:
-    """Passivity of the parts' interface kernels: ``certificate`` is the coupling-horizon
-    certificate (None: not checked) with ``passive`` (bool) and ``summary`` (words)."""
+    """Passivity of the parts' interface kernels: ``certificate`` is the
+    :class:`pyibs.passivity.PassivityCertificate` of the coupling (None: not checked);
+    "not certified" warns (the certificate is sufficient for stability, not necessary)."""
     if certificate is None:
         return Gate("passivity", "not checked", "no certificate computed")
-    passive = bool(certificate.passive)
+    passive = bool(certificate.certified)
     advice = (
         ""
         if passive

@@ -17,6 +17,7 @@ from . import metrics
 from . import recipes as _recipes_module
 from ._repr import compact_repr
 from .assembly import InstabilityWarning, couple
+from .passivity import PassivityCertificate, certify_coupling
 from .pipeline import Settings, process_series
 from .preprocess import detect_double_impact
 from .quantities import differentiated, steps_with_tail, uncoupled_response
@@ -78,6 +79,9 @@ class Prediction:
         such series' own first clean impact (as a job couples once per reference series).
     coupling_of : dict[str, int] or None
         Scored DOF → the coupling that predicted it (0: :attr:`coupled`, k: ``others[k-1]``).
+    certificate : PassivityCertificate or None
+        :func:`pyibs.certify_passivity` of the parts over the coupled steps (:func:`predict`;
+        :func:`predict_irfs` with ``certify``; None with interface laws).
 
     ``plan`` is None for a prediction from given IRFs (:func:`predict_irfs`).
     """
@@ -97,6 +101,7 @@ class Prediction:
     parts: tuple[ImpulseResponse, ...] = ()
     others: tuple[Coupled, ...] = ()
     coupling_of: Mapping[str, int] | None = None
+    certificate: PassivityCertificate | None = None
 
     @property
     def decisions(self) -> tuple[Decision, ...]:
@@ -172,6 +177,7 @@ class Prediction:
             },
             "n_couplings": 1 + len(self.others),
             "band": None if self.band is None else self.band.as_dict(),
+            "passivity": None if self.certificate is None else self.certificate.as_dict(),
         }
 
 
@@ -258,7 +264,7 @@ def predict(
     >>> tests = {part: lab.series[part]["velocity"] for part in ("S1", "S2")}
     >>> mirror = {p: {f"{p}:1": f"{p}:2", f"{p}:2": f"{p}:1"} for p in tests}
     >>> load = {"S1:1": lab.series["S0"]["velocity"][0]}
-    >>> pred = pyibs.predict(tests, [("S1:2", "S2:1")], load, symmetry=mirror, duration=0.002)
+    >>> pred = pyibs.predict(tests, [("S1:2", "S2:1")], load, symmetry=mirror, duration=0.001)
     >>> pred.plan.recipe, pred.plan.stable, pred.announced
     ('recommended', True, False)
     >>> [d.setting for d in pred.decisions][:2]
@@ -297,7 +303,7 @@ def predict(
     groups = [] if reference is None else _reference_groups(p, reference, compare, load)
     window = {"integrated": s.integrate, "t_return": t_return, "mass": mass}
     main_refs = next((refs for series, refs in groups if series is None), None)
-    out = _predict_window(irfs, interface, forces, p.n_steps, main_refs, window)
+    out = _predict_window(irfs, interface, forces, p.n_steps, main_refs, window | {"certify": 1})
     others = []
     for series, refs in groups:
         if series is None:
@@ -355,6 +361,7 @@ def predict_irfs(
     check: bool | float = False,
     outputs: Sequence[str] | None = None,
     free_responses: Mapping[str, np.ndarray] | None = None,
+    certify: bool = False,
 ) -> Prediction:
     """The one path after the IRFs: couple, differentiate back, score against references.
 
@@ -394,6 +401,9 @@ def predict_irfs(
     check, outputs, free_responses
         As for :func:`pyibs.couple` (the stability check first; the DOFs returned;
         free responses of parts in motion).
+    certify : bool
+        Attach the passivity certificate of the parts over the coupled steps
+        (:attr:`Prediction.certificate`).
 
     Returns
     -------
@@ -408,8 +418,10 @@ def predict_irfs(
                               warn, options)  # fmt: skip
     force_map = MappingProxyType(dict(forces))
     pairs = tuple(tuple(x) for x in interface)
+    cert = certify_coupling(irfs, pairs, (raw or res).n_steps, shift=shift) if certify else None
     if not references:
-        return Prediction(res, None, force_map, raw=raw, interface=pairs, parts=tuple(irfs))
+        return Prediction(res, None, force_map, raw=raw, interface=pairs, parts=tuple(irfs),
+                          certificate=cert)  # fmt: skip
     n, off = res.n_steps, res.offset
     cut = {}
     for dof, y in references.items():
@@ -429,7 +441,7 @@ def predict_irfs(
     }
     return Prediction(
         res, None, force_map, MappingProxyType(scores), MappingProxyType(cut), raw, time_tol,
-        pairs, parts=tuple(irfs),
+        pairs, parts=tuple(irfs), certificate=cert,
     )  # fmt: skip
 
 
@@ -558,25 +570,25 @@ def coupling_plan(
     decides it per part): the delay-1 IRFs are then converted to delay 0, which is exact
     (:meth:`~pyibs.ImpulseResponse.with_delay`: a zero ``h[0]``, the same convolution).
     The coupling is then checked (:func:`pyibs.check_stability` with the recipe's
-    :data:`~pyibs.recipes.GROWTH_LIMIT`) over ``n_steps`` (at most the shortest IRF).
-    ``names`` label the parts in the decision's reason (default their order).
-    """
+    :data:`~pyibs.recipes.GROWTH_LIMIT`, the passivity certificate included) over
+    ``n_steps`` (at most the shortest IRF). ``names`` label the parts in the decision's
+    reason (default their order)."""
     parts = list(parts)
     names = [f"part {k + 1}" for k in range(len(parts))] if names is None else list(names)
     decisions = []
     if len({h.delay for h in parts}) > 1:
         ones = ", ".join(names[k] for k, h in enumerate(parts) if h.delay == 1)
-        why = (
-            f"the IRFs' conventions differ; the delay-1 ones ({ones}) converted exactly to "
-            "delay 0 (a zero h[0] prepended: the same convolution)"
-        )
+        why = (f"the IRFs' conventions differ; the delay-1 ones ({ones}) converted exactly "
+               "to delay 0 (a zero h[0] prepended: the same convolution)")  # fmt: skip
         decisions.append(Decision("delay", 0, why))
         parts = [h.with_delay(0) for h in parts]
     horizon = None if n_steps is None else min(n_steps, min(h.n_samples for h in parts))
     try:
         with warnings.catch_warnings(), np.errstate(all="ignore"):
             warnings.simplefilter("ignore")
-            verdict = check_stability(parts, interface, horizon, growth_limit=GROWTH_LIMIT)
+            verdict = check_stability(
+                parts, interface, horizon, growth_limit=GROWTH_LIMIT, certify=True
+            )
     except (ValueError, np.linalg.LinAlgError) as exc:
         return CouplingPlan(tuple(parts), tuple(decisions), None, str(exc))
     value = "predicted stable" if verdict.stable else "predicted to DIVERGE"

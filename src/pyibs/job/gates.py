@@ -4,8 +4,8 @@
 series the job read (:func:`pyibs.hits.hit_quality`, judged by the ``"outliers"`` rule
 whether or not the job drops them), the force–response coherence of those series, the
 reciprocity of every part's IRF where a pair was measured both ways, the consistency of
-its virtual points, the passivity certificate (not checked until the coupling computes
-one) and the prediction band; and the whole-channel checks of every series
+its virtual points, the passivity certificate of the parts' interface kernels
+(:mod:`pyibs.passivity`) and the prediction band; and the whole-channel checks of every series
 (:func:`pyibs.channels.channel_checks`): the driving point's sign, the arrival order,
 offset and drift; and, for parts measured along one line (DOF labels without a
 direction, ``"S1:2"`` not ``"A:12+X"``), the resonances across a part's channels and the
@@ -62,7 +62,7 @@ def job_gates(raw: Mapping[str, list], result) -> tuple[gates.Gate, ...]:
         gates.offset_gate(checks),
         _along_a_line(gates.resonance_gate(line), checks, line),
         _along_a_line(gates.mass_gate(line), checks, line),
-        gates.certificate_gate(None),
+        gates.certificate_gate(result.certificate),
         gates.band_gate(result.band),
     )
 

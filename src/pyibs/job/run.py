@@ -114,6 +114,8 @@ class JobResult:
     band: Band | None = None
     parts: Mapping[str, PartRecord] = field(default_factory=dict)
     #: the quality gates of the data ("Can this data be trusted?", :mod:`pyibs.gates`)
+    #: the passivity certificate of the parts' interface kernels (pyibs.passivity)
+    certificate: object = None
     gates: tuple = ()
 
 
@@ -402,7 +404,7 @@ def _couple_and_compare(job: Job, parts, irfs, ref_series, n: int, log: list):
         wanted.setdefault(key, []).append((dof, ref_dof, ref_test, j, int(kept[j])))
     interface = [p.entry() for p in job.interface]
     ref = job.reference
-    results, comparisons, order = [], [], {}
+    results, comparisons, order, certificate = [], [], {}, None
     for k, (key, force) in enumerate(forces.items()):
         refs = {
             dof: ref_test.responses[j, ref_test.outputs.index(ref_dof)]
@@ -421,8 +423,10 @@ def _couple_and_compare(job: Job, parts, irfs, ref_series, n: int, log: list):
                 references=refs,
                 time_tol=None if ref is None else ref.time_tolerance,
                 t_return=None if ref is None else ref.t_return,
+                certify=k == 0,
             )
         results.append(pred.coupled)
+        certificate = certificate or pred.certificate
         for dof, ref_dof, _, _, raw_index in wanted[key]:
             order[(dof, ref_dof)] = Comparison(
                 dof,
@@ -437,7 +441,7 @@ def _couple_and_compare(job: Job, parts, irfs, ref_series, n: int, log: list):
             )
     for dof, ref_dof in job.reference.compare.items() if job.reference else ():
         comparisons.append(order[(dof, ref_dof)])
-    return results, [np.asarray(f) for f in forces.values()], comparisons
+    return results, [np.asarray(f) for f in forces.values()], comparisons, certificate
 
 
 def _facts(job: Job, parts, main: Coupled, want, n, comparisons) -> RunFacts:
@@ -509,7 +513,7 @@ def run_job(job: Job, *, progress: Progress | None = None, write: bool = True) -
         for s in ref_series
     ]
     t0 = _time.perf_counter()
-    couplings, forces, comparisons = _couple_and_compare(
+    couplings, forces, comparisons, certificate = _couple_and_compare(
         job, parts, irfs, ref_series, n, files_read
     )
     tick("coupling")
@@ -534,6 +538,7 @@ def run_job(job: Job, *, progress: Progress | None = None, write: bool = True) -
         timings=timings,
         band=band,
         parts=MappingProxyType(records),
+        certificate=certificate,
     )
     result = dataclasses.replace(result, gates=job_gates(raw, result))
     if not write:
