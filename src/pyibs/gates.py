@@ -12,18 +12,26 @@ reciprocity               ``‖H_ij − H_ji‖ / max(‖H_ij‖, ‖H_ji‖)`` 
 virtual-point consistency the sensor and impact consistency of :func:`pyibs.vpt.consistency`
 passivity                 the coupling-horizon certificate (``not checked`` without one)
 band                      whether the prediction band is calibrated for this recipe
+driving-point sign        the work of the force on a driving point (:mod:`pyibs.channels`)
+arrival order             how much earlier than the driving point another DOF starts
+offset and drift          the pre-trigger mean and its change over the pre-trigger noise
+resonances                how far apart two channels of a part see its resonances
+apparent mass             the ratio of a part's apparent masses along one line
 ========================  ==========================================================
 
-**The thresholds are provisional** (:data:`THRESHOLDS`, each ``(pass at or beyond, fail
-beyond)``): general rules of impact testing, not yet set on the fault-injection
-benchmark's development set (issue 29, item 4), which will replace them and say so here.
-Where no source is named the value is pyibs's choice.
+The thresholds (:data:`THRESHOLDS`, each ``(pass at or beyond, fail beyond)``) of the
+hit quality, coherence and whole-channel gates were set on the development set of the
+fault-injection benchmark (``benchmarks/bench_faults.py``, issue 29, item 4; the
+protocol, the figures on clean and faulted cases and the margins in ``docs/gates.md``),
+and measured once on its fresh set (``benchmarks/faults_log.md``). Reciprocity and
+virtual-point consistency, which the benchmark's rods cannot exercise (one hit DOF, no
+virtual point), keep pyibs's stated choices.
 
 Examples
 --------
->>> g = coherence_gate({"S1": {"S1:1": 0.97, "S1:2": 0.55}})
+>>> g = coherence_gate({"S1": {"S1:1": 0.97, "S1:2": 0.45}})
 >>> g.status, g.figure
-('fail', 'S1 S1:2: coherence 0.55 (pass ≥ 0.8, fail < 0.6)')
+('fail', 'S1 S1:2: coherence 0.45 (pass ≥ 0.7, fail < 0.5)')
 >>> reciprocity_gate({}).status
 'not checked'
 """
@@ -36,50 +44,76 @@ from typing import Literal
 
 import numpy as np
 
+from .channels import peak_shift
+
 __all__ = [
     "STATUSES",
     "THRESHOLDS",
     "Gate",
+    "arrival_gate",
     "band_gate",
     "certificate_gate",
     "coherence_gate",
     "consistency_gate",
     "hit_gate",
+    "mass_gate",
+    "offset_gate",
     "overall",
     "reciprocity",
     "reciprocity_gate",
+    "resonance_gate",
+    "sign_gate",
 ]
 
 Status = Literal["pass", "warn", "fail", "not checked"]
 #: From best to worst; :func:`overall` is the worst of the checked gates.
 STATUSES: tuple[Status, ...] = ("pass", "warn", "fail", "not checked")
-#: ``(pass, fail)`` per gate (provisional, module docstring): a higher-is-better figure
+#: ``(pass, fail)`` per gate (module docstring; set on bench_faults' development set,
+#: seeds 0–3, the figures and margins below): a higher-is-better figure
 #: passes at or above the first and fails below the second; a lower-is-better one (hits
 #: rejected, reciprocity) passes at or below the first and fails above the second.
 THRESHOLDS = {
     # share of a series' hits flagged: none passes, more than a fifth (and two) fails
     # (a fifth of a 20-hit series is 4 hits; pyibs's choice)
     "hits": (0.0, 0.2),
-    # coherence near 1 in the excited band is the usual sign of a clean FRF estimate;
-    # 0.8 and 0.6 are pyibs's choice
-    "coherence": (0.8, 0.6),
+    # coherence near 1 in the excited band is the usual sign of a clean FRF estimate; the
+    # laboratory's clean series (every effect on) give 0.80-0.94 on the development set,
+    # so 0.7 passes and below 0.5 fails (0.8 warned on a clean case)
+    "coherence": (0.7, 0.5),
     # relative difference: 10 % passes, above 30 % fails (pyibs's choice)
     "reciprocity": (0.1, 0.3),
     # the consistencies are 1 for rigid virtual points; estimated IRFs give 0.86-0.99 on
     # idealised records (docs/vpt.md): 0.8 passes, below 0.6 fails (pyibs's choice)
     "consistency": (0.8, 0.6),
+    # driving-point work: clean 0.73-0.99 on the development set, sign flips -1.0 to
+    # -0.73; passes at 0.3 (0.43 below the clean minimum), fails below 0
+    "work": (0.3, 0.0),
+    # lead in samples: clean -21 to -3.1 (the far end later), swapped channels and
+    # mislabelled DOFs +3.0 to +42; 1 passes, above 2 fails
+    "arrival": (1.0, 2.0),
+    # offset or drift over the pre-trigger noise: clean 0.14-0.24, 2 x noise gives
+    # 1.4-2.1, 30 x gives 22-30; 0.6 passes (2.5 x the clean maximum), above 3 fails
+    "offset": (0.6, 3.0),
+    # resonances apart (relative): clean up to 0.33 % (the two laser series of a POM rod),
+    # a 0.5 % shift gives 0.48-0.6 %, 3 % gives 2.8-3.1 %; 0.4 % passes, above 1 % fails
+    "resonance": (0.004, 0.01),
+    # apparent-mass ratio: clean 1.001-1.015, 20 % sensitivity 1.19-1.22, 10 x 9.9-10.1;
+    # 1.05 passes, above 1.5 fails
+    "mass": (1.05, 1.5),
 }
 
 
 @dataclass(frozen=True)
 class Gate:
     """One gate's verdict: ``name``, ``status``, the ``figure`` it judged (words and
-    number, the worst case first) and ``advice`` (what to do; empty when it passes)."""
+    number, the worst case first), ``advice`` (what to do; empty when it passes) and
+    ``value``, the number the thresholds judged (NaN where none was)."""
 
     name: str
     status: Status
     figure: str
     advice: str = ""
+    value: float = float("nan")
 
     def as_dict(self) -> dict:
         return {
@@ -145,7 +179,7 @@ def hit_gate(
     if dropped:
         status = "warn" if too_many else "pass"
         advice = "" if status == "pass" else "re-measure: too few good hits are left to average"
-        return Gate("hit quality", status, figure, advice)
+        return Gate("hit quality", status, figure, advice, share)
     status = "pass" if not flagged else ("fail" if too_many else "warn")
     advice = (
         ""
@@ -155,7 +189,7 @@ def hit_gate(
             '(`[preprocess] hits = "outliers"`)'
         )
     )
-    return Gate("hit quality", status, figure, advice)
+    return Gate("hit quality", status, figure, advice, share)
 
 
 def coherence_gate(coherence: Mapping[str, Mapping[str, float]]) -> Gate:
@@ -179,6 +213,7 @@ def coherence_gate(coherence: Mapping[str, Mapping[str, float]]) -> Gate:
         status,
         f"{part} {out}: coherence {c:.2g} {_limits('coherence', True)}",
         advice,
+        c,
     )
 
 
@@ -221,7 +256,7 @@ def reciprocity_gate(irfs: Mapping, measured: Mapping | None = None) -> Gate:
         )
     )
     figure = f"{part} {a}/{b}: relative difference {e:.2g} {_limits('reciprocity', False)}"
-    return Gate("reciprocity", status, figure, advice)
+    return Gate("reciprocity", status, figure, advice, e)
 
 
 def consistency_gate(consistency: Mapping[str, Mapping[str, Mapping[str, float | None]]]) -> Gate:
@@ -248,7 +283,7 @@ def consistency_gate(consistency: Mapping[str, Mapping[str, Mapping[str, float |
         )
     )
     figure = f"{part} {point}: {kind} consistency {x:.2g} {_limits('consistency', True)}"
-    return Gate("virtual-point consistency", status, figure, advice)
+    return Gate("virtual-point consistency", status, figure, advice, x)
 
 
 def certificate_gate(certificate=None) -> Gate:
@@ -284,3 +319,202 @@ def band_gate(band=None) -> Gate:
             "recalibrate (benchmarks/bench_uncertainty.py --calibrate)",
         )
     return Gate("band", "pass", figure)
+
+
+# -- whole-channel gates (pyibs.channels): faults every hit of a channel shares ---------
+
+
+def _series(checks: Mapping[str, Sequence]):
+    """``(part, series number, ChannelChecks)`` of every series."""
+    return [(p, k, c) for p, cs in checks.items() for k, c in enumerate(cs)]
+
+
+def sign_gate(checks: Mapping[str, Sequence]) -> Gate:
+    """Driving-point sign: ``checks[part]`` the :class:`pyibs.channels.ChannelChecks` of
+    the part's series; every output that is its series' input is judged by the median,
+    over the hits, of the work the force does on it (positive at a passive driving
+    point). A sign flip of the channel, or of the force, makes it negative."""
+    rows = [
+        (p, k, out, float(np.median(c.work[:, j])))
+        for p, k, c in _series(checks)
+        for j, out in enumerate(c.outputs)
+        if out == c.input
+    ]
+    if not rows:
+        return Gate("driving-point sign", "not checked", "no driving point measured")
+    part, k, out, w = min(rows, key=lambda r: r[3])
+    status = _judge(w, "work", True)
+    advice = (
+        ""
+        if status == "pass"
+        else (
+            f"{out} moves against the force: check the sign of its sensitivity and of the "
+            "force's, and the sensor's mounting direction"
+        )
+    )
+    figure = f"{part} series {k + 1} {out}: driving-point work {w:.2f} {_limits('work', True)}"
+    return Gate("driving-point sign", status, figure, advice, w)
+
+
+def _onsets(checks) -> dict:
+    """Per part and hit DOF: ``(series, output, median onset in s, is driving point)``
+    (onsets of series hit at other points are not comparable)."""
+    out: dict[tuple[str, str], list] = {}
+    for p, k, c in _series(checks):
+        for j, label in enumerate(c.outputs):
+            onset = float(np.median(c.onset[:, j]))
+            out.setdefault((p, c.input), []).append((k, label, onset, label == c.input))
+    return out
+
+
+def _leads(rows, dt: float):
+    """``(samples, series a, DOF a, series b, DOF b)``: how much earlier b starts than
+    the driving point a, and how far apart two series of one DOF start."""
+    for i, (ka, a, t_a, a_dp) in enumerate(rows):
+        for kb, b, t_b, b_dp in rows:
+            if a_dp and not b_dp and b != a:
+                yield (t_a - t_b) / dt, ka, a, kb, b
+        for kb, b, t_b, _ in rows[i + 1 :]:
+            if b == a:
+                yield abs(t_a - t_b) / dt, ka, a, kb, b
+
+
+def arrival_gate(checks: Mapping[str, Sequence], dt: Mapping[str, float]) -> Gate:
+    """Arrival order: a point away from the hit starts moving after the driving point
+    (the wave must travel there), and a DOF starts at one time whichever series measured
+    it. Per part (``dt[part]`` its sampling interval), the largest lead, in samples, of
+    another output's median onset over a driving point's
+    (:attr:`pyibs.channels.ChannelChecks.onset`), or difference between two series of one
+    DOF, among the series hit at one DOF. Swapped channels, or a DOF label naming another
+    point, make a "driving point" start late or one DOF start at two times."""
+    found = [
+        (*lead, part)
+        for (part, _), rows in _onsets(checks).items()
+        for lead in _leads(rows, dt[part])
+    ]
+    if not found:
+        return Gate(
+            "arrival order", "not checked", "no DOF measured with a driving point or twice"
+        )
+    lead, ka, a, kb, b, part = max(found, key=lambda r: r[0])
+    status = _judge(lead, "arrival", False)
+    advice = (
+        ""
+        if status == "pass"
+        else (
+            f"{b} and {a} start in the wrong order: check for swapped channels and the DOF "
+            "labels of the hit and the sensors"
+        )
+    )
+    how = "starts apart from" if a == b else "leads"
+    figure = (
+        f"{part} {b} (series {kb + 1}) {how} {a} (series {ka + 1}) by {lead:.1f} "
+        f"samples {_limits('arrival', False)}"
+    )
+    return Gate("arrival order", status, figure, advice, lead)
+
+
+def offset_gate(checks: Mapping[str, Sequence]) -> Gate:
+    """DC offset and drift before the trigger: per series and channel (the force too),
+    the larger of the medians, over the hits, of the pre-trigger mean and of its change
+    along the window, each over the pre-trigger noise
+    (:attr:`pyibs.channels.ChannelChecks.offset`, ``drift``)."""
+    rows = []
+    for p, k, c in _series(checks):
+        for j, label in enumerate(c.channels):
+            off, dri = float(np.median(c.offset[:, j])), float(np.median(c.drift[:, j]))
+            if np.isfinite(off) and np.isfinite(dri):
+                rows.append((p, k, label, off, dri))
+    if not rows:
+        return Gate("offset and drift", "not checked", "no pre-trigger samples")
+    part, k, label, off, dri = max(rows, key=lambda r: max(r[3], r[4]))
+    status = _judge(max(off, dri), "offset", False)
+    advice = (
+        ""
+        if status == "pass"
+        else (
+            f"{label} does not rest at zero before the hit: check the sensor's bias and "
+            "cable, let AC coupling settle, remove the pre-trigger mean"
+        )
+    )
+    figure = (
+        f"{part} series {k + 1} {label}: offset {off:.2g}, drift {dri:.2g} × the "
+        f"pre-trigger noise {_limits('offset', False)}"
+    )
+    return Gate("offset and drift", status, figure, advice, max(off, dri))
+
+
+def resonance_gate(checks: Mapping[str, Sequence]) -> Gate:
+    """Resonances: every channel of a part shows the part's resonances at the same
+    frequencies; per part, the largest :func:`pyibs.channels.peak_shift` between two of
+    its channels (over all its series), of their peaks in the band both were sought in.
+    A loose sensor, or one whose mass loads the part, moves its channel's peaks."""
+    worst = None
+    for part, cs in checks.items():
+        peaks = [(k, out, c.peaks[out], c.band) for k, c in enumerate(cs) for out in c.outputs]
+        for i, (ka, a, pa, band_a) in enumerate(peaks):
+            for kb, b, pb, band_b in peaks[i + 1 :]:
+                lo, hi = max(band_a[0], band_b[0]), min(band_a[1], band_b[1])
+                shift = peak_shift(pa[(pa >= lo) & (pa <= hi)], pb[(pb >= lo) & (pb <= hi)])
+                if np.isfinite(shift) and (worst is None or shift > worst[0]):
+                    worst = (shift, part, ka, a, kb, b)
+    if worst is None:
+        return Gate("resonances", "not checked", "no resonance peak in the hammer's band")
+    shift, part, ka, a, kb, b = worst
+    status = _judge(shift, "resonance", False)
+    advice = (
+        ""
+        if status == "pass"
+        else (
+            f"{a} and {b} see the part's resonances at different frequencies: check each "
+            "sensor's mounting (a loose sensor adds a resonance, a heavy one moves the "
+            "part's)"
+        )
+    )
+    figure = (
+        f"{part} {a} (series {ka + 1}) vs {b} (series {kb + 1}): peaks {100 * shift:.2g} % "
+        f"apart (pass ≤ {100 * THRESHOLDS['resonance'][0]:g} %, fail > "
+        f"{100 * THRESHOLDS['resonance'][1]:g} %)"
+    )
+    return Gate("resonances", status, figure, advice, shift)
+
+
+def mass_gate(checks: Mapping[str, Sequence], masses: Mapping[str, float] | None = None) -> Gate:
+    """Apparent mass: a free part takes an impulse as the momentum of its rigid body, so
+    every DOF along the hit's line moves at ``J / m`` on average
+    (:attr:`pyibs.channels.ChannelChecks.mass`). Per part, the ratio of the largest to
+    the smallest apparent mass of its outputs (median over the series measuring each),
+    and of each to ``masses[part]`` where given: a channel whose sensitivity is off by a
+    factor shows that factor. Only for parts measured along one line (a rod's axis)."""
+    masses = {} if masses is None else masses
+    rows = []
+    for part, cs in checks.items():
+        per: dict[str, list] = {}
+        for c in cs:
+            for out, m in c.mass.items():
+                if np.isfinite(m) and m > 0:
+                    per.setdefault(out, []).append(m)
+        apparent = {out: float(np.median(ms)) for out, ms in per.items()}
+        if part in masses:
+            apparent["stated mass"] = float(masses[part])
+        if len(apparent) >= 2:
+            hi = max(apparent, key=apparent.get)
+            lo = min(apparent, key=apparent.get)
+            rows.append((apparent[hi] / apparent[lo], part, hi, lo, apparent))
+    if not rows:
+        return Gate("apparent mass", "not checked", "fewer than two DOFs of one part")
+    ratio, part, hi, lo, apparent = max(rows, key=lambda r: r[0])
+    status = _judge(ratio, "mass", False)
+    advice = (
+        ""
+        if status == "pass"
+        else (
+            f"{hi} and {lo} disagree on the part's mass by {ratio:.3g} ×: check the "
+            "sensitivities (units, mV/g against mV/(m/s²)) of the channels and the hammer"
+        )
+    )
+    figure = (
+        f"{part} {hi} {apparent[hi]:.3g} kg vs {lo} {apparent[lo]:.3g} kg: ratio {ratio:.3g} "
+        f"{_limits('mass', False)}"
+    )
+    return Gate("apparent mass", status, figure, advice, ratio)

@@ -5,15 +5,23 @@ series the job read (:func:`pyibs.hits.hit_quality`, judged by the ``"outliers"`
 whether or not the job drops them), the force–response coherence of those series, the
 reciprocity of every part's IRF where a pair was measured both ways, the consistency of
 its virtual points, the passivity certificate of the parts' interface kernels
-(:mod:`pyibs.passivity`) and the prediction band.
+(:mod:`pyibs.passivity`) and the prediction band; and the whole-channel checks of every series
+(:func:`pyibs.channels.channel_checks`): the driving point's sign, the arrival order,
+offset and drift; and, for parts measured along one line (DOF labels without a
+direction, ``"S1:2"`` not ``"A:12+X"``), the resonances across a part's channels and the
+apparent mass: along a rod's axis every channel sees the same modes and a free part's
+rigid body moves every DOF alike; a 3-D part's channels in X, Y and Z see different
+modes most strongly, and its rigid body rotates.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Mapping
 
 from .. import gates
 from .._markdown import Table, to_markdown
+from ..channels import channel_checks
 from ..hits import hit_quality, select_hits
 
 __all__ = ["gate_lines", "job_gates"]
@@ -22,8 +30,10 @@ __all__ = ["gate_lines", "job_gates"]
 def job_gates(raw: Mapping[str, list], result) -> tuple[gates.Gate, ...]:
     """The gates of a run: ``raw[part]`` the ``(path, ImpactTest)`` series as read,
     ``result`` the :class:`~pyibs.job.JobResult` (its IRFs, parts and band)."""
-    selections, coherence = {}, {}
+    selections, coherence, checks, dt = {}, {}, {}, {}
     for part, series in raw.items():
+        checks[part] = [channel_checks(test) for _, test in series]
+        dt[part] = series[0][1].dt if series else 1.0
         qualities = [hit_quality(test) for _, test in series]
         selections[part] = [select_hits(q) for q in qualities]
         lowest: dict[str, float] = {}
@@ -39,6 +49,7 @@ def job_gates(raw: Mapping[str, list], result) -> tuple[gates.Gate, ...]:
                 point, side = key.rsplit(" ", 1)
                 points.setdefault(point, {})[side.rstrip("s")] = x
             consistency[name] = points
+    line = {p: cs for p, cs in checks.items() if _one_line(cs)}
     handled = ("double hit",) if result.job.preprocess.double_impacts == "exclude" else ()
     measured = {part: {t.input for t in tests} for part, tests in result.tests.items()}
     return (
@@ -46,9 +57,27 @@ def job_gates(raw: Mapping[str, list], result) -> tuple[gates.Gate, ...]:
         gates.coherence_gate(coherence),
         gates.reciprocity_gate(result.irfs, measured),
         gates.consistency_gate(consistency),
+        gates.sign_gate(checks),
+        gates.arrival_gate(checks, dt),
+        gates.offset_gate(checks),
+        _along_a_line(gates.resonance_gate(line), checks, line),
+        _along_a_line(gates.mass_gate(line), checks, line),
         gates.certificate_gate(result.certificate),
         gates.band_gate(result.band),
     )
+
+
+def _along_a_line(gate: gates.Gate, checks, line) -> gates.Gate:
+    """``gate``, saying why it was not checked where every part is a 3-D one."""
+    if checks and not line:
+        return dataclasses.replace(gate, figure="3-D parts only (DOF labels with directions)")
+    return gate
+
+
+def _one_line(checks) -> bool:
+    """Whether every DOF of a part's series is labelled without a direction."""
+    labels = {c.input for c in checks} | {o for c in checks for o in c.outputs}
+    return bool(labels) and not any(("+" in x or "-" in x.split(":")[-1]) for x in labels)
 
 
 def gate_lines(found) -> list[str]:
@@ -68,8 +97,9 @@ def gate_lines(found) -> list[str]:
         ("gate", "status", "figure (worst case)", "what to do"),
         tuple((g.name, g.status, g.figure, g.advice or "–") for g in found),
         (
-            "Thresholds are provisional (pyibs.gates.THRESHOLDS): general rules of impact "
-            "testing, to be set on the fault-injection benchmark.",
+            "Thresholds (pyibs.gates.THRESHOLDS) set on the development set of the "
+            "fault-injection benchmark (benchmarks/bench_faults.py, docs/gates.md); "
+            "reciprocity and virtual-point consistency are pyibs's choice.",
         ),
     )
     return ["## Can this data be trusted?", "", words[verdict], "", to_markdown(table), ""]
