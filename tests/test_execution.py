@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 from threadpoolctl import threadpool_limits
 
-import pyibs.execution as ex
+import pyibs._dask as dask_executor
 from pyibs.execution import CaseStore, case_seed, content_hash, run_tasks
 
 N = 120  # size of the task's linear system: large enough for BLAS to matter
@@ -231,8 +231,8 @@ def test_missing_dask_gives_the_install_hint(monkeypatch):
     with pytest.raises(ImportError, match=r"pyibs\[distributed\]"):
         run_tasks(solve_task, GRID, inputs=_inputs(), scheduler="tcp://127.0.0.1:1")
     with pytest.raises(ImportError) as info:
-        ex._client("tcp://127.0.0.1:1")
-    assert str(info.value) == ex.INSTALL_HINT
+        dask_executor.open_client("tcp://127.0.0.1:1")
+    assert str(info.value) == dask_executor.INSTALL_HINT
 
 
 def _study_records(result) -> list[dict]:

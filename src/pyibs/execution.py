@@ -42,6 +42,7 @@ from typing import Any, Literal
 import numpy as np
 
 from . import _validation as v
+from ._dask import is_client, open_client, run_dask
 from ._threads import one_thread, worker_context
 from ._version import __version__
 
@@ -60,12 +61,6 @@ Task = Callable[[Any, Any, int], Any]
 ExecutorName = Literal["serial", "processes"]
 #: Thread-count variables of BLAS and OpenMP set to 1 for the worker processes.
 THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
-
-
-INSTALL_HINT = (
-    "the Dask executor needs the optional extra: pip install 'pyibs[distributed]' "
-    "(or pip install 'dask[distributed]')"
-)
 
 
 # ------------------------------------------------------------------------- hashing
@@ -359,45 +354,6 @@ def _result(fut) -> tuple[bool, Any, float, float]:
         return False, f"{type(exc).__name__}: {exc}", 0.0, 0.0
 
 
-def _dask(fn, inputs, todo, finish, client) -> int:
-    import uuid
-
-    try:
-        from distributed import as_completed
-    except ImportError as exc:  # pragma: no cover - guarded by _client
-        raise ImportError(INSTALL_HINT) from exc
-
-    [shared] = client.scatter([inputs], broadcast=True, hash=False)
-    tag = uuid.uuid4().hex[:8]
-    futures = {}
-    try:
-        for i, params, seed in todo:
-            fut = client.submit(
-                _dask_call, fn, shared, params, seed, key=f"pyibs-{tag}-{i}", pure=False
-            )
-            futures[fut] = i
-        for fut in as_completed(list(futures)):
-            finish(futures.pop(fut), _result(fut))
-    except BaseException:
-        client.cancel(list(futures))
-        raise
-    finally:
-        client.cancel([shared])
-    return len(client.nthreads()) or 1
-
-
-def _client(scheduler: str):
-    try:
-        from distributed import Client
-    except ImportError as exc:
-        raise ImportError(INSTALL_HINT) from exc
-    return Client(scheduler)
-
-
-def _is_dask_client(obj) -> bool:
-    return type(obj).__module__.split(".")[0] == "distributed" and hasattr(obj, "scatter")
-
-
 # ----------------------------------------------------------------------------- run
 def run_tasks(
     fn: Task,
@@ -548,7 +504,7 @@ def _check_executor(executor, scheduler) -> None:
         raise ValueError(f"scheduler={scheduler!r} and executor={executor!r} exclude each other")
     if isinstance(executor, str) and executor not in ("serial", "processes"):
         raise ValueError(f"executor={executor!r} must be 'serial', 'processes' or a Dask Client")
-    if executor is not None and not isinstance(executor, str) and not _is_dask_client(executor):
+    if executor is not None and not isinstance(executor, str) and not is_client(executor):
         raise ValueError(f"executor={executor!r} is not a dask.distributed.Client")
 
 
@@ -572,10 +528,10 @@ def _execute(kind, fn, inputs, todo, finish, jobs, scheduler, executor) -> int:
     if kind == "processes":
         return _processes(fn, inputs, todo, finish, jobs)
     if scheduler is None:
-        return _dask(fn, inputs, todo, finish, executor)
-    client = _client(scheduler)
+        return run_dask(_dask_call, _result, fn, inputs, todo, finish, executor)
+    client = open_client(scheduler)
     try:
-        return _dask(fn, inputs, todo, finish, client)
+        return run_dask(_dask_call, _result, fn, inputs, todo, finish, client)
     finally:
         client.close()
 
