@@ -30,7 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import metrics
-from .execution import Sweep, SweepProgress, run_tasks
+from .execution import DASK_TIMEOUT, Sweep, SweepProgress, run_tasks
 from .pipeline import Settings, identify_processed
 from .signals import Coupled, ImpactTest
 
@@ -266,9 +266,11 @@ def run_resamples(
     scheduler: str | None = None,
     store=None,
     progress: Callable[[SweepProgress], None] | None = None,
+    dask_timeout: float = DASK_TIMEOUT,
 ) -> Resampled:
     """Run resamples ``0 … n_resamples − 1`` of ``inp``: ``jobs``, ``executor``,
-    ``scheduler``, ``store`` and ``progress`` as for :func:`pyibs.execution.run_tasks`."""
+    ``scheduler``, ``store``, ``progress`` and ``dask_timeout`` as for
+    :func:`pyibs.execution.run_tasks`."""
     sweep = run_tasks(
         resample,
         range(n_resamples),
@@ -279,6 +281,7 @@ def run_resamples(
         scheduler=scheduler,
         store=store,
         progress=progress,
+        dask_timeout=dask_timeout,
         name=NAME,
         label=lambda k: f"resample {k}",
     )

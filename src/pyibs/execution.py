@@ -18,6 +18,11 @@ order, and whether it is computed now or read back from the store:
   the seed and the hash of the inputs); a later sweep reads what is stored and computes
   only the rest. A task that raises is recorded with its error and the sweep goes on.
 - **progress**: ``progress(SweepProgress)`` after each case: done, failed, remaining.
+- **no silent hang** on Dask: a worker that leaves is reported and its tasks rescheduled
+  (tasks whose inputs it held are submitted again); no worker, or no task finishing
+  while the workers holding them are silent, for ``dask_timeout`` s
+  (:data:`DASK_TIMEOUT`) stops the sweep with a :class:`TimeoutError` naming what was
+  lost (the finished cases stay in the store: a rerun computes only the rest).
 
 Dask is the optional extra ``pyibs[distributed]``, imported only when used.
 
@@ -42,11 +47,12 @@ from typing import Any, Literal
 import numpy as np
 
 from . import _validation as v
-from ._dask import is_client, open_client, run_dask
+from ._dask import DASK_TIMEOUT, is_client, open_client, run_dask
 from ._threads import one_thread, worker_context
 from ._version import __version__
 
 __all__ = [
+    "DASK_TIMEOUT",
     "CaseOutcome",
     "CaseStore",
     "Sweep",
@@ -249,7 +255,9 @@ class SweepProgress:
     """State of a sweep, handed to the progress callback after each case.
 
     ``done`` counts finished cases (read from the store ones included, ``cached`` of
-    them), ``failed`` the cases whose task raised, ``label`` names the last case.
+    them), ``failed`` the cases whose task raised, ``label`` names the last case;
+    ``note`` is a message about the cluster (a worker left, joined, went silent; empty
+    otherwise: then the call is for a case).
     """
 
     done: int
@@ -257,6 +265,7 @@ class SweepProgress:
     total: int
     cached: int = 0
     label: str = ""
+    note: str = ""
 
     @property
     def remaining(self) -> int:
@@ -350,7 +359,7 @@ def _result(fut) -> tuple[bool, Any, float, float]:
     """A future's ``_call`` triple; a lost worker becomes a failure of its case."""
     try:
         return fut.result()
-    except Exception as exc:  # e.g. BrokenProcessPool, a killed Dask worker
+    except Exception as exc:  # e.g. BrokenProcessPool
         return False, f"{type(exc).__name__}: {exc}", 0.0, 0.0
 
 
@@ -369,6 +378,7 @@ def run_tasks(
     retry_failed: bool = True,
     name: str | None = None,
     label: Callable[[Any], str] = str,
+    dask_timeout: float = DASK_TIMEOUT,
 ) -> Sweep:
     """Run ``fn(inputs, params, seed)`` for every case's ``params``.
 
@@ -405,6 +415,10 @@ def run_tasks(
         The pyibs version is part of every address.
     label : callable
         ``label(params)``: the text naming a case in the progress.
+    dask_timeout : float
+        s a Dask sweep waits, with no worker, or with no task finishing while the workers
+        holding them are silent, before it stops (default :data:`DASK_TIMEOUT`, its
+        reason there); changes of the cluster reach ``progress`` as notes.
 
     Returns
     -------
@@ -415,9 +429,13 @@ def run_tasks(
     ------
     KeyboardInterrupt
         Passed on (pending work cancelled); the cases finished so far are in the store.
+    TimeoutError
+        A Dask sweep stopped by ``dask_timeout``: the message names the workers lost and
+        the cases pending; the finished ones are in the store.
     """
     t_start = _time.perf_counter()
     jobs = v.positive_int("jobs", jobs)
+    dask_timeout = v.positive("dask_timeout", dask_timeout)
     seed = int(seed)
     _check_executor(executor, scheduler)
     cases = list(cases)
@@ -434,9 +452,10 @@ def run_tasks(
     counts = {"done": sum(r["ok"] for r in records.values())}
     counts["failed"] = len(records) - counts["done"]
 
-    def report(text: str) -> None:
+    def report(text: str, note: str = "") -> None:
         if progress is not None:
-            progress(SweepProgress(counts["done"], counts["failed"], total, len(cached), text))
+            state = counts["done"], counts["failed"], total, len(cached)
+            progress(SweepProgress(*state, text, note))
 
     if records:
         report(f"{len(records)} read from the store")
@@ -450,7 +469,8 @@ def run_tasks(
         report(label(cases[i]))
 
     executor, kind = _executor_kind(executor, jobs, scheduler)
-    workers = _execute(kind, fn, inputs, todo, finish, jobs, scheduler, executor) if todo else 0
+    watched = {"timeout": dask_timeout, "note": lambda t: report(t, t), "store": store}
+    workers = _execute(kind, fn, inputs, todo, finish, jobs, scheduler, executor, watched)
     outcomes = tuple(
         _outcome(cases[i], key, seeds[i], records[key], key in cached)
         for i, key in enumerate(keys)
@@ -521,17 +541,20 @@ def _stored(cs, keys, retry_failed: bool) -> tuple[dict[str, dict], set[str]]:
     return records, cached
 
 
-def _execute(kind, fn, inputs, todo, finish, jobs, scheduler, executor) -> int:
-    """Run ``todo`` where ``kind`` says; the number of workers used."""
+def _execute(kind, fn, inputs, todo, finish, jobs, scheduler, executor, watched) -> int:
+    """Run ``todo`` where ``kind`` says; the number of workers used (``watched``: the
+    Dask watchdog's keywords)."""
+    if not todo:
+        return 0
     if kind == "serial":
         return _serial(fn, inputs, todo, finish)
     if kind == "processes":
         return _processes(fn, inputs, todo, finish, jobs)
     if scheduler is None:
-        return run_dask(_dask_call, _result, fn, inputs, todo, finish, executor)
+        return run_dask(_dask_call, fn, inputs, todo, finish, executor, **watched)
     client = open_client(scheduler)
     try:
-        return run_dask(_dask_call, _result, fn, inputs, todo, finish, client)
+        return run_dask(_dask_call, fn, inputs, todo, finish, client, **watched)
     finally:
         client.close()
 

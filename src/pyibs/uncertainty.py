@@ -56,6 +56,7 @@ from ._calibration import (
 from ._repr import compact_repr
 from ._resampling import RESAMPLES, of_prediction, run_resamples
 from ._spread import admissible_settings, check_plan_keywords, choice_curves
+from .execution import DASK_TIMEOUT
 from .metrics import Extrema
 
 __all__ = [
@@ -415,6 +416,7 @@ def bootstrap_band(
     scheduler: str | None = None,
     store=None,
     progress=None,
+    dask_timeout: float = DASK_TIMEOUT,
 ) -> Band:
     """Percentile band of impact resamples at the prediction's settings (the one bootstrap,
     :func:`pyibs.job.bootstrap`'s too).
@@ -424,8 +426,9 @@ def bootstrap_band(
     :func:`pyibs.execution.case_seed`), identifies the parts again at the prediction's
     settings and IRF lengths, and couples them under the same load and shift decision.
     Diverged resamples are left out (counted in ``info``). ``jobs``, ``executor``,
-    ``scheduler``, ``store`` and ``progress`` run the resamples in parallel and resumably,
-    as for :func:`pyibs.execution.run_tasks`. ``dof``: default the load DOF.
+    ``scheduler``, ``store``, ``progress`` and ``dask_timeout`` run the resamples in
+    parallel and resumably, as for :func:`pyibs.execution.run_tasks`. ``dof``: default
+    the load DOF.
     """
     level = check_level(level)
     if isinstance(resamples, bool) or not isinstance(resamples, int) or resamples < 2:
@@ -435,7 +438,7 @@ def bootstrap_band(
     inp = of_prediction(prediction)
     got = run_resamples(
         inp, resamples, seed, jobs=jobs, executor=executor, scheduler=scheduler, store=store,
-        progress=progress,
+        progress=progress, dask_timeout=dask_timeout,
     )  # fmt: skip
     if got.errors and not got.draws:
         raise ValueError(f"every one of the {resamples} resamples failed: {got.errors[0]}")

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import argparse
 
-__all__ = ["moved_flag"]
+__all__ = ["dask_timeout_flag", "moved_flag"]
 
 
 class _Moved(argparse.Action):
@@ -27,3 +27,28 @@ def moved_flag(parser: argparse.ArgumentParser, old: str, new: str, meaning: str
     """``old`` on ``parser``: refused (exit status 2) with ``new``, the flag of ``meaning``."""
     parser.add_argument(old, action=_Moved, dest=f"moved_{old.strip('-')}", new=new,
                         meaning=meaning)  # fmt: skip
+
+
+def dask_timeout_flag(parser: argparse.ArgumentParser) -> None:
+    """``--dask-timeout S`` beside ``--scheduler``: how long a run on a Dask cluster waits
+    for a lost or silent worker before it stops, naming it (``run_tasks(dask_timeout=)``)."""
+    from ..execution import DASK_TIMEOUT
+
+    parser.add_argument(
+        "--dask-timeout",
+        type=_seconds,
+        default=DASK_TIMEOUT,
+        metavar="S",
+        help=f"with --scheduler: stop after S s with no worker, or with no task finishing "
+        f"while the workers holding them are silent, naming what was lost (default "
+        f"{DASK_TIMEOUT:g}); a worker that leaves is reported and its tasks rescheduled, "
+        f"and a rerun resumes from the finished ones",
+    )
+
+
+def _seconds(text: str) -> float:
+    """A positive, finite number of seconds (argparse names the flag on refusal)."""
+    value = float(text)
+    if not 0 < value < float("inf"):
+        raise argparse.ArgumentTypeError(f"{text!r} must be a positive number of s")
+    return value

@@ -22,7 +22,7 @@ __all__ = ["add_commands"]
 from ..job.config import Bandwidth, CouplingSettings, IRFSettings, choices_of
 from ..signals import QUANTITIES, SI_UNITS
 from . import recipe_flags
-from ._flags import moved_flag
+from ._flags import dask_timeout_flag, moved_flag
 from .lab import lab_parser
 from .plot import plot_parser
 from .terminal import progress_lines
@@ -142,7 +142,9 @@ def _bootstrap(args, job, result, n: int, level: float = 0.9) -> dict[str, Path]
     the job just run, add its outputs.
 
     Finished resamples are kept in ``<output folder>/.bootstrap-cases`` (content
-    addressed): an interrupted run resumes where it stopped.
+    addressed): an interrupted run resumes where it stopped. On a Dask cluster the
+    cluster's changes (a worker left: its tasks rescheduled) are printed as they happen,
+    and a run that lost its workers stops after ``--dask-timeout`` s, saying so.
     """
     from ..job.bootstrap import bootstrap
     from ..job.bootstrap_report import write_bootstrap
@@ -151,6 +153,8 @@ def _bootstrap(args, job, result, n: int, level: float = 0.9) -> dict[str, Path]
     with _progress(args, "bootstrap") as bar:
 
         def progress(p) -> None:
+            if p.note and not args.quiet:
+                print(f"pyibs: dask: {p.note}", file=sys.stderr, flush=True)
             if bar is not None:
                 bar(p.done + p.failed, p.total, f"{p.failed} failed, {p.remaining} left")
 
@@ -164,6 +168,7 @@ def _bootstrap(args, job, result, n: int, level: float = 0.9) -> dict[str, Path]
             scheduler=args.scheduler,
             store=store,
             progress=progress,
+            dask_timeout=args.dask_timeout,
         )
     written = write_bootstrap(boot, figures=job.output.figures)
     _say(
@@ -335,6 +340,7 @@ def _run_parser(sub) -> None:
         "--jobs", type=int, default=1, metavar="N", help="bootstrap on N local processes"
     )
     p.add_argument("--scheduler", metavar="ADDRESS", help="bootstrap on a Dask cluster")
+    dask_timeout_flag(p)
     _common(p, _run)
 
 

@@ -13,6 +13,7 @@ from typing import Any
 
 from .._version import __version__
 from . import commands, fbs_check
+from ._flags import dask_timeout_flag
 from .terminal import progress_lines
 
 
@@ -61,6 +62,7 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="ADDRESS",
         help="run the groups on a Dask cluster (pyibs[distributed])",
     )
+    dask_timeout_flag(demo)
     demo.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     demo.add_argument(
         "--case",
@@ -91,6 +93,7 @@ def _study_with_bar(console, config, lab, workers: int, args):
             workers=workers,
             progress=progress,
             scheduler=args.scheduler,
+            dask_timeout=args.dask_timeout,
         )
 
 

@@ -48,7 +48,7 @@ from .._resampling import (
     resample_indices,
     run_resamples,
 )
-from ..execution import SweepProgress
+from ..execution import DASK_TIMEOUT, SweepProgress
 from ..uncertainty import LEVEL, peak_extremes
 
 __all__ = ["BootstrapInfo", "BootstrapResult", "PeakInterval", "bootstrap", "resample_indices"]
@@ -274,6 +274,7 @@ def bootstrap(
     scheduler: str | None = None,
     store=None,
     progress: Callable[[SweepProgress], None] | None = None,
+    dask_timeout: float = DASK_TIMEOUT,
 ) -> BootstrapResult:
     """Bootstrap the impacts of a coupling job: bands, peak intervals, divergence rate.
 
@@ -290,9 +291,10 @@ def bootstrap(
         :data:`pyibs.uncertainty.LEVEL`, the level of every band of pyibs).
     result : JobResult, optional
         The full-data run of ``job`` (``run_job(job, write=False)`` when not given).
-    executor, jobs, scheduler, store, progress
+    executor, jobs, scheduler, store, progress, dask_timeout
         As :func:`pyibs.execution.run_tasks`: a Dask ``Client``, local processes, a
-        Dask scheduler address, a folder of finished resamples, a progress callback.
+        Dask scheduler address, a folder of finished resamples, a progress callback, the
+        s a Dask run waits for a lost or silent worker before it stops.
 
     Returns
     -------
@@ -318,6 +320,7 @@ def bootstrap(
         scheduler=scheduler,
         store=store,
         progress=progress,
+        dask_timeout=dask_timeout,
     )
     return _summarise(result, inp, got, n_resamples, seed, level)
 

@@ -8,7 +8,7 @@ from collections.abc import Mapping
 
 from .. import _validation as v
 from .._threads import one_thread
-from ..execution import run_tasks
+from ..execution import DASK_TIMEOUT, run_tasks
 from . import runner
 from .cases import Progress, StudyConfig, StudyResult
 
@@ -71,6 +71,7 @@ def run_paper_study(
     executor=None,
     scheduler: str | None = None,
     store=None,
+    dask_timeout: float = DASK_TIMEOUT,
 ) -> StudyResult:
     """Laboratory and study together: :func:`pyibs.lab.paper_experiment` per group.
 
@@ -95,6 +96,9 @@ def run_paper_study(
         ``workers > 1`` or one of these is given: a ``dask.distributed.Client`` or a
         Dask scheduler address, and a folder keeping each finished group (a rerun
         computes only the groups missing).
+    dask_timeout : float
+        As :func:`pyibs.execution.run_tasks`: s a Dask run waits for a lost or silent
+        worker before it stops (default :data:`pyibs.execution.DASK_TIMEOUT`).
 
     Returns
     -------
@@ -115,8 +119,9 @@ def run_paper_study(
         outputs = _groups_here(config, seed, lab_config, progress, total)
     else:
         outputs, workers = _groups_on_workers(
-            config, seed, lab_config, workers, progress, executor, scheduler, store
-        )
+            config, seed, lab_config, workers, progress, executor, scheduler, store,
+            dask_timeout,
+        )  # fmt: skip
     results, diags = [], {}
     for g in groups:
         res, diags[g], _ = outputs[g]
@@ -147,7 +152,9 @@ def _groups_here(config: StudyConfig, seed: int, lab_config, progress, total: in
     }
 
 
-def _groups_on_workers(config, seed, lab_config, workers, progress, executor, scheduler, store):
+def _groups_on_workers(
+    config, seed, lab_config, workers, progress, executor, scheduler, store, dask_timeout
+):
     """Every group as a task of :func:`run_tasks`: ``(outputs per group, workers used)``."""
     # longest first (most cases), so that the workers finish together
     order = sorted(config.groups(), key=lambda g: -len(config.cases(g)))
@@ -165,6 +172,7 @@ def _groups_on_workers(config, seed, lab_config, workers, progress, executor, sc
         scheduler=scheduler,
         store=store,
         progress=group_done,
+        dask_timeout=dask_timeout,
         name="pyibs.study.group",
         label=lambda g: f"{g[0]} {g[1]} done",
     )
