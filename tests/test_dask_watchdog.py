@@ -55,6 +55,15 @@ def test_no_worker_for_the_timeout_stops():
     assert "\n" not in text  # one line: the command line prints the first
 
 
+def test_a_worker_that_joins_ends_the_wait():
+    w = Watch(T, now=0.0)
+    w.look(0.5, {A: 1.0}, {A: 1}, {A}, 5)
+    w.look(1.0, {}, {}, set(), 5)
+    assert w.look(9.0, {B: 9.0}, {}, {B}, 5) == ([f"worker {B} joined"], None)
+    assert w.look(12.0, {}, {}, set(), 5)[1] is None  # a new wait from 12 s
+    assert w.look(22.0, {}, {}, set(), 5)[1] == "no worker for 10 s"
+
+
 def test_a_worker_listed_but_silent_stalls_the_run():
     """An orphaned worker (its nanny killed): listed, holding the tasks, no heartbeat."""
     w = Watch(T, now=0.0)

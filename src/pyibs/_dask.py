@@ -76,6 +76,7 @@ class Watch:
     last_done: float = 0.0
     alone_since: float | None = None
     scheduler_heard: float = 0.0
+    looked: bool = False
 
     def __post_init__(self) -> None:
         self.last_done = self.scheduler_heard = self.now
@@ -133,8 +134,9 @@ class Watch:
                 else f"none remains: waiting up to {self.timeout:g} s for one"
             )
             notes.append(f"{_names(gone)} left ({pending} tasks pending): {where}")
-        if self.seen:
+        if self.looked:
             notes += [f"worker {w} joined" for w in sorted(workers.keys() - self.seen.keys())]
+        self.looked = True
         for w, last in workers.items():
             if self.seen.get(w) != last:
                 self.heard[w] = now
@@ -190,10 +192,10 @@ def run_dask(
     left = {i: (params, seed) for i, params, seed in todo}
     watch = Watch(float(timeout), _time.monotonic())
     run = _Run(client, watch, note or (lambda text: None), len(left), store)
-    run.look("", len(left))  # the workers there at the start
+    run.look("")  # the workers there at the start
     n_round = 0
     while left:
-        shared = run.scatter(inputs, len(left))
+        shared = run.scatter(inputs)
         tag = f"pyibs-{uuid.uuid4().hex[:8]}-{n_round}-"
         futures = {}
         try:
@@ -203,6 +205,8 @@ def run_dask(
             lost = run.collect(futures, tag, lambda i, got: (left.pop(i), finish(i, got)))
         finally:
             client.cancel([*futures, shared])
+        if lost and _time.monotonic() - watch.last_done >= watch.timeout:
+            run.stop(f"no task finished for {watch.timeout:g} s, {lost} cancelled again")
         if lost:
             run.say(
                 f"the inputs were lost with the workers that held them ({lost} tasks "
@@ -221,6 +225,8 @@ class _Run:
     say: Note
     total: int
     store: object
+    finished: int = 0
+    last_look: float = 0.0
 
     def collect(self, futures: dict, tag: str, finished) -> int:
         """Wait for ``futures`` (``finished(i, outcome)`` for each that finishes or errs),
@@ -230,7 +236,6 @@ class _Run:
         for fut in futures:  # called in a thread of distributed's as each is done
             fut.add_done_callback(ready.put)
         pending, stale, lost = set(futures), set(), 0
-        last_look = _time.monotonic()
         while pending:
             batch = _drain(ready, POLL) + [f for f in stale if f.status in _DONE]
             for fut in batch:
@@ -246,16 +251,18 @@ class _Run:
                     lost += 1
                 else:
                     finished(futures[fut], got)
+                    self.finished += 1
                     self.watch.done(_time.monotonic())
+            if _time.monotonic() - self.last_look >= POLL:
+                self.look(tag)
             if lost:
                 return lost
-            if _time.monotonic() - last_look >= POLL:
-                self.look(tag, len(pending))
-                last_look = _time.monotonic()
         return 0
 
-    def look(self, tag: str, pending: int) -> None:
-        """One look at the cluster: notes said, a stop raised."""
+    def look(self, tag: str) -> None:
+        """One look at the cluster (``tag``: the keys of this round): notes said, a stop
+        raised."""
+        self.last_look, pending = _time.monotonic(), self.total - self.finished
         try:
             info, processing = self.client.scheduler_info(), self.client.processing()
             workers = {w: float(d.get("last_seen", 0.0)) for w, d in info["workers"].items()}
@@ -267,12 +274,17 @@ class _Run:
         for text in notes:
             self.say(text)
         if reason is not None:
-            address = getattr(self.client.scheduler, "address", "?")
-            raise TimeoutError(
-                stop_message(address, self.watch, reason, pending, self.total, self.store)
-            )
+            self.stop(reason)
 
-    def scatter(self, inputs, pending: int):
+    def stop(self, reason: str):
+        """Raise the :class:`TimeoutError` of a stop."""
+        pending = self.total - self.finished
+        address = getattr(self.client.scheduler, "address", "?")
+        raise TimeoutError(
+            stop_message(address, self.watch, reason, pending, self.total, self.store)
+        )
+
+    def scatter(self, inputs):
         """The inputs on every worker, waiting for one to be there (the watch's rules)."""
         while True:
             if self.client.scheduler_info()["workers"]:
@@ -283,7 +295,7 @@ class _Run:
                     return shared
                 except (TimeoutError, asyncio.TimeoutError, OSError):
                     pass  # the workers left meanwhile: look again
-            self.look("", pending)
+            self.look("")
             _time.sleep(POLL)
 
 
