@@ -77,3 +77,26 @@ def test_the_pipeline_drops_what_the_rule_rejects():
         Settings(hits="best")
     with pytest.raises(ValueError, match="hits_kept=0"):
         Settings(hits_kept=0)
+
+
+def test_review_cases_double_hits_kept_one_impact_and_offsets():
+    """From the review: "outliers" keeps double hits where the settings keep them, a
+    single (chosen) impact is not selected among, one impact has no coherence, and a
+    force offset over the record does not move the gain ratio."""
+    from pyibs.gates import coherence_gate
+    from pyibs.pipeline import Settings, process_series
+
+    doubled = faulted("double hit")
+    keep = Settings(record_length=None, double_impacts="keep", hits="outliers")
+    _, kept = process_series(doubled, keep)
+    assert 4 in kept
+    _, kept = process_series(doubled.select([4]), keep)  # a chosen load impact
+    assert list(kept) == [0]
+    one = hit_quality(series().select([0]))
+    assert all(np.isnan(c) for c in one.coherence.values())
+    assert coherence_gate({"S1": one.coherence}).status == "not checked"
+    t = series()
+    offset = t.replace(forces=t.forces + np.where(np.arange(N_IMPACTS) == 4, 1.0, 0.0)[:, None])
+    assert np.abs(hit_quality(offset).gain_ratio[4] - 1).max() < 0.1  # 1 N: was 0.46
+    with pytest.raises(ValueError, match="trigger_level=5"):
+        hit_quality(t, trigger_level=5)

@@ -195,9 +195,9 @@ def hit_gate(
 def coherence_gate(coherence: Mapping[str, Mapping[str, float]]) -> Gate:
     """FRF coherence: ``coherence[part][output]`` (:attr:`pyibs.hits.HitQuality.coherence`,
     the lowest over the part's series)."""
-    rows = [(p, o, c) for p, outs in coherence.items() for o, c in outs.items()]
-    if not rows:
-        return Gate("FRF coherence", "not checked", "no series")
+    rows = [(p, o, c) for p, outs in coherence.items() for o, c in outs.items() if c == c]
+    if not rows:  # no series, or single-impact series only (NaN: one average is 1)
+        return Gate("FRF coherence", "not checked", "no series of two impacts or more")
     part, out, c = min(rows, key=lambda r: r[2])
     status = _judge(c, "coherence", True)
     advice = (
@@ -211,7 +211,7 @@ def coherence_gate(coherence: Mapping[str, Mapping[str, float]]) -> Gate:
     return Gate(
         "FRF coherence",
         status,
-        f"{part} {out}: coherence {c:.2g} {_limits('coherence', True)}",
+        f"{part} {out}: coherence {c:.3g} {_limits('coherence', True)}",
         advice,
         c,
     )
@@ -255,7 +255,7 @@ def reciprocity_gate(irfs: Mapping, measured: Mapping | None = None) -> Gate:
             "orientation and sensitivity at both DOFs"
         )
     )
-    figure = f"{part} {a}/{b}: relative difference {e:.2g} {_limits('reciprocity', False)}"
+    figure = f"{part} {a}/{b}: relative difference {e:.3g} {_limits('reciprocity', False)}"
     return Gate("reciprocity", status, figure, advice, e)
 
 
@@ -282,7 +282,7 @@ def consistency_gate(consistency: Mapping[str, Mapping[str, Mapping[str, float |
             "and directions in the position table, and the rigidity of the point's region"
         )
     )
-    figure = f"{part} {point}: {kind} consistency {x:.2g} {_limits('consistency', True)}"
+    figure = f"{part} {point}: {kind} consistency {x:.3g} {_limits('consistency', True)}"
     return Gate("virtual-point consistency", status, figure, advice, x)
 
 

@@ -90,9 +90,9 @@ OUTLIER_Z = 3.5
 #: bench_faults' development set, range 2–3: at 2 the laboratory's clean series lost a
 #: hit in 38 % of the cases for the responses' scatter, at 3 in none).
 MIN_EXCESS = 3.0
-#: ... and a response difference (relative RMS) above this: half the paper's ±10 %
-#: amplitude tolerance of a correct peak (METHOD.md), below which a hit's difference
-#: cannot move a peak out of it.
+#: ... and a response difference (relative RMS) above this: pyibs's choice, half of
+#: pyibs's ±10 % amplitude tolerance of a correct peak (:data:`pyibs.metrics.
+#: AMPLITUDE_TOLERANCE`; the paper states none); range 0.02–0.1.
 MIN_DIFFERENCE = 0.05
 #: ... and a pulse error above this (set on bench_faults' development set: the
 #: laboratory's clean hits reach 0.29, a hand's 15 % velocity scatter changing the
@@ -181,8 +181,29 @@ def _similarity(responses: np.ndarray, trig: np.ndarray) -> np.ndarray:
     return np.median(others, axis=1)
 
 
+def _gain(raw: ImpactTest, trig: np.ndarray) -> np.ndarray:
+    """Per impact and output: the response's RMS from the trigger over a common window,
+    per unit impulse of the pulse (its baseline, the pre-trigger mean, removed): a force
+    offset over a long record does not enter."""
+    n = raw.n_samples
+    start = np.maximum(trig - _PULSE_BEFORE, 0)
+    pulse = int(max(8, 4 * np.median(np.argmax(np.abs(raw.forces), axis=1) - trig + 1)))
+    pulse = min(pulse, n - int(start.max()))
+    length = n - int(trig.max())
+    gain = np.empty((raw.n_impacts, len(raw.outputs)))
+    for i, (s, t) in enumerate(zip(start, trig, strict=True)):
+        base = raw.forces[i, :s].mean() if s > 0 else 0.0
+        impulse = abs(float(np.sum(raw.forces[i, s : s + pulse] - base))) * raw.dt
+        rms = np.sqrt(np.mean(raw.responses[i, :, t : t + length] ** 2, axis=1))
+        gain[i] = rms / max(impulse, 1e-300)
+    return gain
+
+
 def _coherence(test: ImpactTest) -> dict:
-    """Per output, the band mean of the ordinary coherence over the impacts."""
+    """Per output, the band mean of the ordinary coherence over the impacts (NaN with
+    one impact: a single average's coherence is 1 whatever the data)."""
+    if test.n_impacts < 2:
+        return dict.fromkeys(test.outputs, float("nan"))
     f = np.fft.rfft(test.forces, axis=-1)
     y = np.fft.rfft(test.responses, axis=-1)
     gff = np.mean(np.abs(f) ** 2, axis=0)
@@ -208,15 +229,19 @@ def hit_quality(raw: ImpactTest, *, trigger_level: float = TRIGGER_LEVEL) -> Hit
     """
     if not isinstance(raw, ImpactTest):
         raise TypeError(f"raw must be an ImpactTest, got {type(raw).__name__}")
-    trig = trigger_samples(raw.forces, trigger_level)
+    level = v.positive("trigger_level", trigger_level)
+    if level > 1:
+        raise ValueError(f"trigger_level={trigger_level!r} must be in (0, 1]")
+    zero = np.flatnonzero(np.abs(raw.forces).max(axis=1) == 0)
+    if zero.size:
+        raise ValueError(f"the force of impact(s) {zero.tolist()} is zero everywhere")
+    trig = trigger_samples(raw.forces, level)
     pulses = _pulses(raw.forces, trig)
     median = np.median(pulses, axis=0)
     ref = np.linalg.norm(median)
     error = np.linalg.norm(pulses - median, axis=1) / (ref if ref > 0 else 1.0)
     peaks = np.abs(raw.forces).max(axis=1)
-    impulse = np.abs(raw.forces.sum(axis=1)) * raw.dt
-    rms = np.sqrt(np.mean(raw.responses**2, axis=2))
-    gain = rms / np.maximum(impulse, 1e-300)[:, None]
+    gain = _gain(raw, trig)
     return HitQuality(
         input=raw.input,
         outputs=tuple(raw.outputs),
@@ -238,7 +263,9 @@ def _outliers(x: np.ndarray, floor: float) -> np.ndarray:
     return (z > OUTLIER_Z) & (x > MIN_EXCESS * med) & (x > floor)
 
 
-def select_hits(quality: HitQuality, rule: Rule = "outliers", *, keep: int | None = None):
+def select_hits(
+    quality: HitQuality, rule: Rule = "outliers", *, keep: int | None = None, double: bool = True
+):
     """The impacts to reject by ``rule`` (module docstring), then at most ``keep`` kept.
 
     Parameters
@@ -247,6 +274,9 @@ def select_hits(quality: HitQuality, rule: Rule = "outliers", *, keep: int | Non
     rule : {"outliers", "double", "none"}
     keep : int, optional
         Keep the ``keep`` most similar of the hits the rule leaves (all when fewer).
+    double : bool
+        Whether "outliers" rejects double hits too (False where the caller keeps them:
+        ``Settings.double_impacts = "keep"``).
 
     Returns
     -------
@@ -258,7 +288,7 @@ def select_hits(quality: HitQuality, rule: Rule = "outliers", *, keep: int | Non
         keep = v.positive_int("keep", keep)
     q = quality
     reasons: list[list[str]] = [[] for _ in range(q.n_impacts)]
-    if rule != "none":
+    if rule == "double" or (rule == "outliers" and double):
         for i in np.flatnonzero(q.double_hit):
             reasons[i].append("double hit")
     if rule == "outliers":

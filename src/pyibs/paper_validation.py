@@ -6,8 +6,9 @@ response peaks (about 6–7 per window, one per wave return) matched one to one.
 count of :func:`pyibs.metrics.score` takes every extremum of the reference, so two
 recipes run at different bandwidths are counted against different peak sets (a
 full-bandwidth acceleration has dozens of ringing extrema, a downsampled one a handful);
-the wave returns are the same at every bandwidth, so this count compares recipes on one
-set of peaks.
+the wave returns are the same physical peaks at every bandwidth, so this count compares
+recipes nearly on one set (each recipe's reference is still processed at its own
+bandwidth: a low-passed return can fall under the rule's level and drop out).
 
 Examples
 --------

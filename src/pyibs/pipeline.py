@@ -208,12 +208,12 @@ def bandwidth_mode(factor: int, mode: BandwidthMode | None = None) -> BandwidthM
 def hit_selection(raw: ImpactTest, settings: Settings):
     """The :class:`pyibs.hits.HitSelection` of a raw series under ``settings.hits`` and
     ``settings.hits_kept``; None where they select nothing beyond the double impacts."""
-    if settings.hits == "all" and settings.hits_kept is None:
-        return None
+    if (settings.hits == "all" and settings.hits_kept is None) or raw.n_impacts < 2:
+        return None  # one impact (a chosen load impact): nothing to select among
     exclude = settings.double_impacts == "exclude"
     rule = "outliers" if settings.hits == "outliers" else ("double" if exclude else "none")
     quality = hit_quality(raw, trigger_level=settings.trigger_level)
-    return select_hits(quality, rule, keep=settings.hits_kept)
+    return select_hits(quality, rule, keep=settings.hits_kept, double=exclude)
 
 
 def clean_mask(raw: ImpactTest, settings: Settings) -> np.ndarray:

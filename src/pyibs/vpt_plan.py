@@ -79,7 +79,7 @@ class PointConditioning:
         return self.rank == 6 and self.condition <= CONDITION_LIMIT
 
     @property
-    def weakest(self) -> str:
+    def most_needed(self) -> str:
         """The channel whose loss costs the most (largest contribution)."""
         return self.labels[int(np.argmax(self.contributions))]
 

@@ -71,7 +71,7 @@ def plan(args) -> int:
             else ("NOT determined: rank < 6" if c.rank < 6 else f"poor: above {CONDITION_LIMIT:g}")
         )
         print(f"{c.point:<12} {c.side:<8} {len(c.labels):>8} {c.rank:>4} {c.condition:>9.3g}  "
-              f"{verdict}; the most needed: {c.weakest}")  # fmt: skip
+              f"{verdict}; the most needed: {c.most_needed}")  # fmt: skip
     if not args.no_figure:
         out = Path(args.out) if args.out else path.parent
         fig, axes = plotting.grid(len(found), 1, width=7.0, height=1.9)

@@ -36,6 +36,11 @@ def job_gates(raw: Mapping[str, list], result) -> tuple[gates.Gate, ...]:
         dt[part] = series[0][1].dt if series else 1.0
         qualities = [hit_quality(test) for _, test in series]
         selections[part] = [select_hits(q) for q in qualities]
+        if result.job.preprocess.hits == "outliers":  # judge the hits the job kept
+            qualities = [
+                hit_quality(test.select(~s.reject)) if s.reject.any() else q
+                for (_, test), q, s in zip(series, qualities, selections[part], strict=True)
+            ]
         lowest: dict[str, float] = {}
         for q in qualities:
             for out, c in q.coherence.items():
@@ -51,7 +56,11 @@ def job_gates(raw: Mapping[str, list], result) -> tuple[gates.Gate, ...]:
             consistency[name] = points
     line = {p: cs for p, cs in checks.items() if _one_line(cs)}
     handled = ("double hit",) if result.job.preprocess.double_impacts == "exclude" else ()
-    measured = {part: {t.input for t in tests} for part, tests in result.tests.items()}
+    # a part at virtual points: every VP input comes from measured impacts
+    measured = {
+        part: None if result.parts[part].vpt_consistency is not None else {t.input for t in tests}
+        for part, tests in result.tests.items()
+    }
     return (
         gates.hit_gate(selections, handled, dropped=result.job.preprocess.hits == "outliers"),
         gates.coherence_gate(coherence),

@@ -217,7 +217,8 @@ def sensor_transfer(config, sensor: str, s, *, tip: str = "steel") -> np.ndarray
     mounted resonance, :func:`second_order`), ``"laser"`` (the vibrometer decoder's
     low-pass, :func:`butterworth`) or ``"force"`` (the hammer's crystal under the tip's
     mass, :meth:`~pyibs.lab.LabConfig.force_sensor`); 1 where ``config`` switches it
-    off. The laboratory's records are made with these very functions.
+    off. The laboratory's records are made with these very functions (but for
+    ``config.mount_drift``, which moves the accelerometer's resonance impact by impact).
 
     Examples
     --------

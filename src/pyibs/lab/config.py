@@ -174,9 +174,10 @@ class LabConfig:
         transverse sensitivity ≤ 5 % (data sheet), each sensor's drawn uniformly up to it
         with a random direction; accelerometer_noise = 0.1 m/s² rms, accelerometer_range
         = 4905 m/s² (±500 g). mount_drift: the mounted resonance's relative change from
-        the first to the last impact of a series, linear (the adhesive or wax softening
-        as a series goes on: slow non-stationarity, issue 27; no data sheet states it:
-        range 0–0.05, 0 in v1 and paper until the sensitivity table is run).
+        the first to the last impact of a series, linear (negative: an adhesive or wax
+        mount softening as a series goes on; positive: stiffening; slow
+        non-stationarity, issue 27; no data sheet states it: range −0.05–0.05, 0 in v1
+        and paper until the sensitivity table is run).
     """
 
     fs: float = 102400.0

@@ -233,9 +233,18 @@ def _geometry(cfg: LabConfig, rng: np.random.Generator, n_imp: int, n_ends: int,
         position = np.zeros_like(position)
     cross = np.zeros((n_ends, 2))
     if sensor == "accelerometer":
-        for _ in range(2 if cfg.opposed_sensors else 1):  # each sensor its own, averaged
-            c_az = rng.uniform(0, 2 * np.pi, n_ends)
-            c_mag = cfg.cross_axis * rng.random(n_ends)
+        # each sensor its own, averaged; the second from a generator spawned off the
+        # series' (the series' own stream, and so its hits and noise, stay the same)
+        gens = [rng]
+        if cfg.opposed_sensors:
+            gens.append(
+                np.random.Generator(
+                    type(rng.bit_generator)(rng.bit_generator.seed_seq.spawn(1)[0])
+                )
+            )
+        for g in gens:
+            c_az = g.uniform(0, 2 * np.pi, n_ends)
+            c_mag = cfg.cross_axis * g.random(n_ends)
             each = c_mag[:, None] * np.stack([np.cos(c_az), np.sin(c_az)], axis=1)
             cross = cross + each / (2 if cfg.opposed_sensors else 1)
     return _Geometry(

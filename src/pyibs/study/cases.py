@@ -293,7 +293,7 @@ class CaseResult:
     info: Mapping[str, object]
     traces: Traces
     #: the paper-style score at the driving point (:func:`pyibs.paper_validation`):
-    #: one reference peak per wave return, the same set at every bandwidth
+    #: one reference peak per wave return, the same rule at every bandwidth
     paper: object = None
 
     def study_record(self) -> StudyRecord:

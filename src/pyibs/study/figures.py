@@ -138,7 +138,8 @@ def bandwidth_grids(result) -> dict:
 
 def headline(result) -> dict:
     """The report's headline: per coupling, the reference's wave-return peaks predicted
-    by the recommended recipe and by the paper's settings, on one set of peaks."""
+    by the recommended recipe and by the paper's settings (one rule, each recipe's
+    reference at its own bandwidth: the black marks)."""
     rows = recipe_rows(result)
     by_cell = paper_records(result.records())
     cases = [paper_case(result, by_cell[r.cell]) if r.cell in by_cell else None for r in rows]

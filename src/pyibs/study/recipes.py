@@ -232,9 +232,10 @@ def headline(result, recs, paper, scored, names: Mapping[str, str]) -> list[str]
         f"**How well, with the recommended recipe** ({len(rows)} couplings; the default of "
         "`pyibs.predict`, `pyibs run`, `identify` and `couple`: rules that decide from the "
         "parts' records alone, section 'Recipes' below), **and with the paper's settings** "
-        "(time-domain IRFs, full bandwidth, the paper's index convention), both counted on "
-        "one set of reference peaks: the paper's, one per wave return "
-        "(`pyibs.paper_validation`; figure `headline.png`):",
+        "(time-domain IRFs, full bandwidth, the paper's index convention), both counted by "
+        "one rule: the paper's reference peaks, one per wave return, each recipe's "
+        "reference at its own bandwidth (`pyibs.paper_validation`; figure "
+        "`headline.png`):",
         "",
     ]
     n_rec = n_pap = n_ref = n_ref_p = 0
@@ -248,10 +249,11 @@ def headline(result, recs, paper, scored, names: Mapping[str, str]) -> list[str]
             f"- {mat}, {r.tip} tip, {r.quantity}: recommended "
             f"{_of(r.paper_peaks, r.paper_n_reference_peaks)}{said}; paper {paper_words}"
         )
-        n_rec += int(r.paper_peaks or 0)
-        n_pap += 0 if pc is None else int(pc.paper.peaks)
-        n_ref_p += 0 if pc is None else int(pc.paper.n_reference_peaks)
-        n_ref += int(r.paper_n_reference_peaks or 0)
+        if pc is not None:  # both totals over the cells where both ran
+            n_rec += int(r.paper_peaks or 0)
+            n_ref += int(r.paper_n_reference_peaks or 0)
+            n_pap += int(pc.paper.peaks)
+            n_ref_p += int(pc.paper.n_reference_peaks)
     lines += [
         "",
         f"In all, {n_rec} of the {n_ref} reference peaks predicted (±10 %, in a row) with "

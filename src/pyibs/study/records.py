@@ -176,7 +176,7 @@ class RecipeRow:
     decisions: tuple
     seconds: float
     #: the paper-style count (:func:`pyibs.paper_validation`): predicted of the
-    #: reference's wave-return peaks, the set the paper case is counted against too
+    #: reference's wave-return peaks, the rule the paper case is counted by too
     paper_peaks: int | None = None
     paper_n_reference_peaks: int | None = None
 
