@@ -65,6 +65,7 @@ round-off of the samples, a stated range: the suite's exact Newmark parts reach 
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Literal
@@ -293,18 +294,19 @@ def _judge(name, dofs, kernel, n, part, oversample, tolerance) -> PartPassivity:
     if n * q <= TOEPLITZ_ROWS:
         grid = _grid(kernel, oversample)
         exact, vec = _toeplitz(kernel[..., :n])
-        rho = max(grid["rho"], exact[1])
+        rho = max(grid.rho, exact[1])
         lower = upper = exact[0] / rho
         if lower < -tolerance:  # the failing direction's band and DOFs
             spec = np.abs(np.fft.rfft(vec.reshape(n, q), 8 * n, axis=0)) ** 2
-            grid = dict(grid, worst=np.argmax(spec.sum(axis=1)) / (8 * n), vec=spec.sum(0))
+            worst = float(np.argmax(spec.sum(axis=1)) / (8 * n))
+            grid = dataclasses.replace(grid, worst=worst, vec=spec.sum(0))
         return _record(name, dofs, grid, rho, lower, upper, "toeplitz", n, part, tolerance)
     # a coarse grid first: a negative minimum there already rules out a certificate
     grid = _grid(kernel, COARSE)
-    if grid["min"] >= -tolerance * grid["rho"] and oversample > COARSE:
+    if grid.min >= -tolerance * grid.rho and oversample > COARSE:
         grid = _grid(kernel, oversample)
-    rho = grid["rho"]
-    lower = (grid["min"] - grid["slack"] - grid["tail"]) / rho
+    rho = grid.rho
+    lower = (grid.min - grid.slack - grid.tail) / rho
     upper = np.inf
     if lower < -tolerance:
         upper = _fejer(kernel[..., :n], COARSE, rho) / rho
@@ -314,10 +316,10 @@ def _judge(name, dofs, kernel, n, part, oversample, tolerance) -> PartPassivity:
 def _record(name, dofs, grid, rho, lower, upper, method, n, part, tol) -> PartPassivity:
     """The :class:`PartPassivity` of one part's figures, with its status and reason."""
     fs = 1.0 / part.dt
-    ratio = grid["min"] / rho
-    worst_hz = float(grid["worst"] * fs)
+    ratio = grid.min / rho
+    worst_hz = float(grid.worst * fs)
     band = _band(grid, fs)
-    w = np.abs(grid["vec"])
+    w = np.abs(grid.vec)
     worst_dofs = tuple(dofs[k] for k in np.argsort(w)[::-1][: min(2, len(dofs))])
     at = " / ".join(worst_dofs)
     if lower >= -tol:
@@ -333,20 +335,20 @@ def _record(name, dofs, grid, rho, lower, upper, method, n, part, tol) -> PartPa
         status = "not certified"
         cause = (
             "the kernel has not decayed within its record (truncation ripple)"
-            if grid["min"] < -tol * rho or grid["tail"] > grid["slack"]
+            if grid.min < -tol * rho or grid.tail > grid.slack
             else "the margin is below the grid's resolution"
         )
         why = (
             f"{name}: not certified, lower bound {lower:.3g} of the largest (grid minimum "
             f"{ratio:.3g} at {worst_hz:.4g} Hz, {at}; between grid points "
-            f"{grid['slack'] / rho:.2g}, beyond the first {HEAD} samples "
-            f"{grid['tail'] / rho:.2g}), not proved otherwise (Fejér mean {upper:.3g}): "
+            f"{grid.slack / rho:.2g}, beyond the first {HEAD} samples "
+            f"{grid.tail / rho:.2g}), not proved otherwise (Fejér mean {upper:.3g}): "
             f"{cause}"
         )
     return PartPassivity(
         part=name, dofs=dofs, status=status, ratio=float(ratio), lower=float(lower),
         upper=float(upper), worst_hz=worst_hz, band_hz=band,
-        negative_share=float(np.mean(grid["lo"] < -tol * rho)), worst_dofs=worst_dofs,
+        negative_share=float(np.mean(grid.lo < -tol * rho)), worst_dofs=worst_dofs,
         method=method, reason=why,
     )  # fmt: skip
 
@@ -392,7 +394,24 @@ def _rigid_line(kernel: np.ndarray) -> np.ndarray:
     return r if fits else zero
 
 
-def _grid(kernel: np.ndarray, oversample: int) -> dict:
+@dataclass
+class _Scan:
+    """The symbol's scan on a grid: the smallest eigenvalue (``min``) at ``worst``
+    (cycles per sample) with its eigenvector, the largest magnitude ``rho``, the
+    between-point ``slack`` and the ``tail`` bound, the smallest eigenvalue per grid
+    point ``lo`` over ``n_grid`` points (refined in place by :func:`_refine`)."""
+
+    min: float
+    rho: float
+    slack: float
+    tail: float
+    worst: float
+    vec: np.ndarray
+    lo: np.ndarray
+    n_grid: int
+
+
+def _grid(kernel: np.ndarray, oversample: int) -> _Scan:
     """The continuation's symbol on the grid: its extremes, slack and the tail bound."""
     r = _rigid_line(kernel)
     n = kernel.shape[-1]
@@ -409,25 +428,25 @@ def _grid(kernel: np.ndarray, oversample: int) -> dict:
     shrink = (np.pi * (head - 1) / n_grid) ** 2 / 2
     rho = rho_grid / (1 - shrink) if shrink < 1 else np.inf
     k = int(np.argmin(lo))
-    out = {
-        "min": float(lo[k]),
-        "rho": rho_grid if rho_grid > 0 else 1.0,  # what the ratios are relative to
-        "slack": shrink * rho,
-        "tail": tail,
-        "worst": k / n_grid,  # cycles per sample
-        "vec": np.linalg.eigh(herm[k])[1][:, 0],
-        "lo": lo,
-        "n_grid": n_grid,
-    }
+    out = _Scan(
+        min=float(lo[k]),
+        rho=rho_grid if rho_grid > 0 else 1.0,  # what the ratios are relative to
+        slack=shrink * rho,
+        tail=tail,
+        worst=k / n_grid,  # cycles per sample
+        vec=np.linalg.eigh(herm[k])[1][:, 0],
+        lo=lo,
+        n_grid=n_grid,
+    )
     if oversample < OVERSAMPLE and lo[k] < 0:
         _refine(out, coef, 0.5 * r, OVERSAMPLE // oversample)
     return out
 
 
-def _refine(grid: dict, coef: np.ndarray, extra: np.ndarray, factor: int) -> None:
+def _refine(grid: _Scan, coef: np.ndarray, extra: np.ndarray, factor: int) -> None:
     """The coarse grid's worst figure at the fine grid's resolution, evaluated directly
     around its :data:`REFINE` lowest local minima (in place: min, worst, vec)."""
-    lo, n_grid = grid["lo"], grid["n_grid"]
+    lo, n_grid = grid.lo, grid.n_grid
     inner = (lo[1:-1] <= lo[:-2]) & (lo[1:-1] <= lo[2:])
     minima = np.r_[[0] if lo[0] <= lo[1] else [], 1 + np.flatnonzero(inner), [lo.size - 1]]
     minima = minima[np.argsort(lo[minima.astype(int)])][:REFINE].astype(int)
@@ -438,15 +457,15 @@ def _refine(grid: dict, coef: np.ndarray, extra: np.ndarray, factor: int) -> Non
     spec = (phase @ coef.reshape(q * q, h).T).reshape(f.size, q, q)
     w, vec = np.linalg.eigh(0.5 * (spec + np.conj(spec.transpose(0, 2, 1))) + extra)
     k = int(np.argmin(w[:, 0]))
-    if w[k, 0] < grid["min"]:
-        grid.update(min=float(w[k, 0]), worst=float(f[k]), vec=vec[k, :, 0])
+    if w[k, 0] < grid.min:
+        grid.min, grid.worst, grid.vec = float(w[k, 0]), float(f[k]), vec[k, :, 0]
 
 
-def _band(grid: dict, fs: float) -> tuple[float, float] | None:
+def _band(grid: _Scan, fs: float) -> tuple[float, float] | None:
     """The contiguous band around the worst point where the smallest eigenvalue is below
     half its minimum (the core of the failure; None when nothing is negative)."""
-    lo, n_grid = grid["lo"], grid["n_grid"]
-    k = round(grid["worst"] * n_grid)
+    lo, n_grid = grid.lo, grid.n_grid
+    k = round(grid.worst * n_grid)
     if k >= lo.size or lo[k] >= 0:
         return None
     below = lo < 0.5 * lo[k]
