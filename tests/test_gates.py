@@ -81,7 +81,22 @@ def test_hits_the_job_drops_and_columns_completed_by_symmetry_do_not_count():
     doubled = select_hits(hit_quality(faulted("double hit")))
     assert g.hit_gate({"S1": [doubled]}).status == "warn"
     gate = g.hit_gate({"S1": [doubled]}, handled=("double hit",))
-    assert gate.status == "pass" and "double hit dropped by the job" in gate.figure
+    assert gate.status == "pass" and "double hit: dropped by the job" in gate.figure
     h = _irf(1.0)
     assert g.reciprocity_gate({"S1": h}, {"S1": {"P:1"}}).status == "not checked"
     assert g.reciprocity_gate({"S1": h}, {"S1": {"P:1", "P:2"}}).status == "fail"
+
+
+def test_coupling_and_band_against_the_reference():
+    """From a fresh reader's trial: a diverged coupling fails its gate, and a band that
+    misses the reference at more peaks than its level makes likely warns."""
+    stable = SimpleNamespace(stable=True, n_steps=200, n_valid=200, dt=1e-5)
+    assert g.coupling_gate(stable).status == "pass"
+    broke = SimpleNamespace(stable=False, n_steps=200, n_valid=64, dt=1e-5)
+    gate = g.coupling_gate(broke)
+    assert gate.status == "fail" and "diverged at step 64 of 200 (0.64 ms)" in gate.figure
+    band = SimpleNamespace(method="conformal", dof="S1:1", level=0.9, info={})
+    assert g.band_gate(band, inside=[True] * 5 + [False]).status == "pass"  # 1 of 6: 47 %
+    miss = g.band_gate(band, inside=[True, True, True, False, False, False])
+    assert miss.status == "warn" and "inside at 3 of 6 peaks" in miss.figure
+    assert "diverged" in g.band_gate(None, reason="the coupling diverged").figure

@@ -38,6 +38,7 @@ Examples
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Literal
@@ -55,6 +56,7 @@ __all__ = [
     "certificate_gate",
     "coherence_gate",
     "consistency_gate",
+    "coupling_gate",
     "hit_gate",
     "mass_gate",
     "offset_gate",
@@ -172,8 +174,12 @@ def hit_gate(
         f"{part} series {k + 1}: {len(flagged)} of {worst.reject.size} hits flagged"
         + (f" ({', '.join(reasons)})" if reasons else "")
         + ("; dropped by the job" if dropped and flagged else "")
-        + (f"; {', '.join(handled)} dropped by the job" if handled and not dropped else "")
-        + f" {_limits('hits', False)}"
+        + (
+            f" ({', '.join(handled)}: dropped by the job, not counted)"
+            if handled and not dropped
+            else ""
+        )
+        + f" (pass: none; fail: over {THRESHOLDS['hits'][1]:.0%} and at least two)"
     )
     too_many = share > THRESHOLDS["hits"][1] and len(flagged) >= 2
     if dropped:
@@ -304,13 +310,49 @@ def certificate_gate(certificate=None) -> Gate:
     return Gate("passivity", "pass" if passive else "warn", str(certificate.summary), advice)
 
 
-def band_gate(band=None) -> Gate:
-    """The prediction band: calibrated for this recipe and its rules (pass), stale
-    (warn), none reported (not checked)."""
+def coupling_gate(coupled) -> Gate:
+    """The coupling itself: stable over its steps (pass) or diverged inside them (fail:
+    the prediction after the divergence is zeros)."""
+    if coupled.stable:
+        return Gate("coupling", "pass", f"stable over all {coupled.n_steps} steps")
+    t = coupled.n_valid * coupled.dt * 1e3
+    return Gate(
+        "coupling",
+        "fail",
+        f"diverged at step {coupled.n_valid} of {coupled.n_steps} ({t:.4g} ms): zeros after it",
+        "do not use the prediction past the divergence: downsample (bandwidth.factor), "
+        "shorten the window, and read the passivity gate",
+    )
+
+
+def _outside_unlikely(n_out: int, n: int, level: float) -> bool:
+    """Whether ``n_out`` or more of ``n`` peaks outside a band of nominal ``level`` has
+    less than a 5 % chance (binomial, the peaks taken as independent)."""
+    p = 1.0 - level
+    tail = sum(math.comb(n, k) * p**k * (1 - p) ** (n - k) for k in range(n_out, n + 1))
+    return tail < 0.05
+
+
+def band_gate(band=None, *, reason: str = "", inside: Sequence[bool] = ()) -> Gate:
+    """The prediction band: calibrated for this recipe and its rules and, with a
+    reference, holding it at its peaks about as often as its level says (pass); stale, or
+    the reference outside at more peaks than the level makes likely (warn); none
+    reported (not checked, with ``reason``). ``inside``: per peak, whether the reference
+    lies in the band."""
     if band is None:
-        return Gate("band", "not checked", "no band reported")
+        return Gate("band", "not checked", f"no band reported{': ' + reason if reason else ''}")
     stale = bool(band.info.get("stale", False))
     figure = f"{band.method} band at {band.dof}, level {band.level:g}"
+    n_out = sum(not ok for ok in inside)
+    if inside:
+        figure += f"; the reference inside at {len(inside) - n_out} of {len(inside)} peaks"
+    if inside and _outside_unlikely(n_out, len(inside), band.level):
+        return Gate(
+            "band",
+            "warn",
+            figure + " (under 5 % likely at this level)",
+            "the band is too narrow for this case: treat the intervals as optimistic",
+        )
     if stale:
         return Gate(
             "band",

@@ -23,6 +23,7 @@ from .. import gates
 from .._markdown import Table, to_markdown
 from ..channels import channel_checks
 from ..hits import hit_quality, select_hits
+from .uncertainty_table import band_record
 
 __all__ = ["gate_lines", "job_gates"]
 
@@ -71,8 +72,9 @@ def job_gates(raw: Mapping[str, list], result) -> tuple[gates.Gate, ...]:
         gates.offset_gate(checks),
         _along_a_line(gates.resonance_gate(line), checks, line),
         _along_a_line(gates.mass_gate(line), checks, line),
+        gates.coupling_gate(result.coupled),
         gates.certificate_gate(result.certificate),
-        gates.band_gate(result.band),
+        _band_gate(result),
     )
 
 
@@ -87,6 +89,16 @@ def _one_line(checks) -> bool:
     """Whether every DOF of a part's series is labelled without a direction."""
     labels = {c.input for c in checks} | {o for c in checks for o in c.outputs}
     return bool(labels) and not any(("+" in x or "-" in x.split(":")[-1]) for x in labels)
+
+
+def _band_gate(result) -> gates.Gate:
+    """The band's gate with the reason a job reports none, and the reference's place at
+    each peak where the job has one."""
+    rec = band_record(result)
+    if result.band is None:
+        return gates.band_gate(None, reason=rec.get("note", "") if rec else "")
+    inside = [p["reference_inside"] for p in rec["peaks"] if "reference_inside" in p]
+    return gates.band_gate(result.band, inside=inside)
 
 
 def gate_lines(found) -> list[str]:
