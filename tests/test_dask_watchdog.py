@@ -129,7 +129,7 @@ def test_a_killed_nanny_resumes_or_stops_the_run_with_the_message(tmp_path):
         started.append(subprocess.Popen(cmd, env=env, start_new_session=True, **kw))
         return started[-1]
 
-    timeout = 10  # s, the run's --dask-timeout
+    timeout = 4  # s, the run's --dask-timeout (short: the test waits for it)
     store = tmp_path / "data" / "results-velocity" / ".bootstrap-cases"
     try:
         host, port = address.removeprefix("tcp://").split(":")

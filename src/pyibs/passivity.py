@@ -71,7 +71,6 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
-from scipy.signal import lfilter
 
 from . import _validation as v
 from ._interface import System, build_system
@@ -356,6 +355,8 @@ def _record(name, dofs, grid, rho, lower, upper, method, n, part, tol) -> PartPa
 def velocity_kernel(kernel: np.ndarray, quantity: str, dt: float) -> np.ndarray:
     """The velocity kernel (q, q, N) of a kernel of ``quantity`` (lag last), through the
     bilinear relation from rest (module docstring)."""
+    from scipy.signal import lfilter  # scipy.signal costs 0.5 s at import: only here
+
     if quantity == "velocity":
         return kernel
     if quantity == "displacement":
