@@ -17,3 +17,18 @@ def test_api_map_lists_every_public_name():
     for name in pyibs.__all__:
         if not name.startswith("_"):
             assert name in doc, name
+
+
+def test_the_command_line_starts_without_the_heavy_modules():
+    """``pyibs --help`` and every command's start import neither matplotlib nor
+    scipy.signal (0.5 s each per process, paid by every CLI call and every docs block):
+    they are imported where a figure is drawn or a filter designed."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, pyibs.cli.main; "
+        "print(sorted(m for m in ('matplotlib', 'scipy.signal') if m in sys.modules))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"

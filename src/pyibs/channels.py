@@ -60,7 +60,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.signal import find_peaks
 
 from .hits import FORCE_BAND_DB
 from .preprocess import TRIGGER_LEVEL, trigger_samples
@@ -208,6 +207,8 @@ def _masses(test: ImpactTest, vel: np.ndarray, trig: np.ndarray) -> dict:
 
 
 def _peaks(test: ImpactTest) -> tuple[dict, tuple[float, float]]:
+    from scipy.signal import find_peaks  # scipy.signal costs 0.5 s at import
+
     n_fft = _PADDING * test.n_samples
     f = np.fft.rfft(test.forces, n=n_fft, axis=-1)
     y = np.fft.rfft(test.responses, n=n_fft, axis=-1)

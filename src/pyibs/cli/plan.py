@@ -13,7 +13,6 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from .. import plotting
 from ..io import read_positions
 from ..job.vpt_table import parse_vpt
 from ..vpt import VirtualPoint
@@ -73,6 +72,8 @@ def plan(args) -> int:
         print(f"{c.point:<12} {c.side:<8} {len(c.labels):>8} {c.rank:>4} {c.condition:>9.3g}  "
               f"{verdict}; the most needed: {c.most_needed}")  # fmt: skip
     if not args.no_figure:
+        from .. import plotting  # matplotlib: only when drawing
+
         out = Path(args.out) if args.out else path.parent
         fig, axes = plotting.grid(len(found), 1, width=7.0, height=1.9)
         for ax, c in zip(axes[:, 0], found, strict=True):
