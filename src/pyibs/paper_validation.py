@@ -39,7 +39,18 @@ import numpy as np
 
 from . import metrics
 
-__all__ = ["paper_validation"]
+__all__ = ["paper_validation", "rigid_frame"]
+
+
+def rigid_frame(coupled, force, mass: float | None):
+    """The rigid-body motion of the reference under the load over the coupling's window
+    (:func:`pyibs.metrics.rigid_body_motion` from the load's first sample, cut at the
+    coupling's offset), the frame both scores remove from displacements and velocities;
+    None for accelerations or without a ``mass``."""
+    if mass is None or coupled.quantity == "acceleration":
+        return None
+    n, off = coupled.n_steps, coupled.offset
+    return metrics.rigid_body_motion(force, mass, coupled.dt, off + n, coupled.quantity)[off:]
 
 
 def paper_validation(prediction, *, t_return: float, mass: float | None = None) -> dict:
@@ -67,10 +78,8 @@ def paper_validation(prediction, *, t_return: float, mass: float | None = None) 
         return {}
     res = prediction.coupled
     (force, *_) = prediction.force.values()
-    n, off, dt = res.n_steps, res.offset, res.dt
-    rigid = None
-    if mass is not None and res.quantity != "acceleration":
-        rigid = metrics.rigid_body_motion(force, mass, dt, off + n, res.quantity)[off:]
+    rigid = rigid_frame(res, force, mass)
+    dt = res.dt
     out = {}
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)  # a diverged prediction

@@ -17,6 +17,7 @@ from . import metrics
 from . import recipes as _recipes_module
 from ._repr import compact_repr
 from .assembly import InstabilityWarning, couple
+from .paper_validation import rigid_frame
 from .passivity import PassivityCertificate, certify_coupling
 from .pipeline import Settings, process_series
 from .preprocess import detect_double_impact
@@ -469,9 +470,7 @@ def _score(res: Coupled, irfs, forces, dof, y, integrated, time_tol, mass):
     if dof == load_dof:
         part = next(h for h in irfs if dof in h.inputs)
         uncoupled = uncoupled_response(part, dof, force, n, offset=off, integrated=integrated)
-    rigid = None
-    if mass is not None and res.quantity != "acceleration":
-        rigid = metrics.rigid_body_motion(force, mass, dt, off + n, res.quantity)[off:]
+    rigid = rigid_frame(res, force, mass)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)  # a diverged prediction
         return metrics.score(
