@@ -305,3 +305,15 @@ def test_run_bad_job_exits_1(tmp_path, capsys):
     p.write_text('[job]\nquantity = "velocity"\nfoo = 1\n', encoding="utf-8")
     assert main(["run", str(p)]) == 1
     assert "unknown key 'job.foo'" in capsys.readouterr().err
+
+
+def test_couple_refuses_a_duration_in_the_wrong_unit_before_any_verdict(tmp_path, capsys):
+    """From a fresh reader's trial: ``--duration 2`` (meant 2 ms) said "predicted to
+    DIVERGE ... written" and then failed on the step count without naming the flag."""
+    names, path = _rod_irfs(tmp_path, flip=True)  # a pair predicted to diverge
+    args = ["couple", *names, "--pair", "S1:2", "S2:1", "--load", f"S1:1={path}",
+            "--duration", "2", "--out", str(tmp_path / "c.npz")]  # fmt: skip
+    assert main(args) == 1  # the command's error status
+    err = capsys.readouterr().err
+    assert "--duration 2 asks for" in err and "durations are in s (2 ms is 0.002)" in err
+    assert "DIVERGE" not in err and not (tmp_path / "c.npz").exists()

@@ -261,6 +261,13 @@ def _couple(args) -> int:
     n = args.n_steps
     if args.duration is not None:
         n = round(args.duration / parts[0].dt)
+    room = min(h.n_samples for h in parts)  # checked before any stability verdict
+    if n is not None and n > room:
+        given = f"--duration {args.duration:g}" if args.duration is not None else f"--n-steps {n}"
+        raise ValueError(
+            f"{given} asks for {n} steps; the IRFs hold {room} samples "
+            f"({room * parts[0].dt * 1e3:.4g} ms); durations are in s (2 ms is 0.002)"
+        )
     if args.recipe == "recommended":
         parts = recipe_flags.plan_coupling(args, parts, interface, n)
     res = predict_irfs(parts, interface, {dof: force}, n, method=args.method, warn=True).coupled
