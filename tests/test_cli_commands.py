@@ -317,3 +317,15 @@ def test_couple_refuses_a_duration_in_the_wrong_unit_before_any_verdict(tmp_path
     err = capsys.readouterr().err
     assert "--duration 2 asks for" in err and "durations are in s (2 ms is 0.002)" in err
     assert "DIVERGE" not in err and not (tmp_path / "c.npz").exists()
+
+
+def test_identify_refuses_seconds_in_the_wrong_unit(native, tmp_path, capsys):
+    """From a fresh reader's trial: ``--record-length 50`` (meant 50 ms) was accepted,
+    where a job's ``record_length = 50`` is refused."""
+    files = [str(native / f"S1_velocity_{k}.npz") for k in (1, 2)]
+    args = ["identify", *files, "--symmetry", "S1:1=S1:2", "--symmetry", "S1:2=S1:1",
+            "--record-length", "50", "--out", str(tmp_path / "h.npz")]  # fmt: skip
+    assert main(args) == 1
+    err = capsys.readouterr().err
+    assert "--record-length 50 s is more than 2 times the longest record" in err
+    assert not (tmp_path / "h.npz").exists()

@@ -206,6 +206,7 @@ def _identify(args) -> int:
         tests = []
         series = read_records(records, what="input")
         raw = [r for _, r in series]
+        _seconds_within(args, max(r.n_samples * r.dt for r in raw))
         decided = decide(
             args.recipe,
             tables,
@@ -234,6 +235,20 @@ def _identify(args) -> int:
         f"{len(tests)} series → {out}",
     )
     return 0
+
+
+def _seconds_within(args, longest: float) -> None:
+    """The flags in seconds against the longest record read, as ``config --check``
+    judges a job's keys (:data:`pyibs.job.check.UNIT_SLACK` times it at most)."""
+    from ..job.check import UNIT_SLACK
+
+    for flag, value in (("--record-length", args.record_length), ("--irf-duration",
+                        args.irf_duration), ("--window", args.window)):  # fmt: skip
+        if isinstance(value, float) and value > UNIT_SLACK * longest:
+            raise ValueError(
+                f"{flag} {value:g} s is more than {UNIT_SLACK:g} times the longest record "
+                f"({longest * 1e3:.4g} ms); durations are in s (2 ms is 0.002)"
+            )
 
 
 # -------------------------------------------------------------------------- couple
