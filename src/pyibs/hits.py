@@ -155,12 +155,17 @@ class HitSelection:
         return f"HitSelection({self.rule!r}, keep={self.keep}, rejected {self.n_rejected})"
 
 
-def _pulses(forces: np.ndarray, trig: np.ndarray) -> np.ndarray:
-    """Each impact's force around its trigger, scaled to unit peak, on a common length."""
-    n = forces.shape[1]
+def _pulse_window(forces: np.ndarray, trig: np.ndarray) -> tuple[np.ndarray, int]:
+    """Each impact's pulse start (:data:`_PULSE_BEFORE` samples before its trigger) and
+    the common length: four times the median rise from trigger to peak, at least 8."""
     start = np.maximum(trig - _PULSE_BEFORE, 0)
     length = int(max(8, 4 * np.median(np.argmax(np.abs(forces), axis=1) - trig + 1)))
-    length = min(length, n - int(start.max()))
+    return start, min(length, forces.shape[1] - int(start.max()))
+
+
+def _pulses(forces: np.ndarray, trig: np.ndarray) -> np.ndarray:
+    """Each impact's force around its trigger, scaled to unit peak, on a common length."""
+    start, length = _pulse_window(forces, trig)
     out = np.stack([forces[i, s : s + length] for i, s in enumerate(start)])
     return out / np.abs(out).max(axis=1, keepdims=True)
 
@@ -185,11 +190,8 @@ def _gain(raw: ImpactTest, trig: np.ndarray) -> np.ndarray:
     """Per impact and output: the response's RMS from the trigger over a common window,
     per unit impulse of the pulse (its baseline, the pre-trigger mean, removed): a force
     offset over a long record does not enter."""
-    n = raw.n_samples
-    start = np.maximum(trig - _PULSE_BEFORE, 0)
-    pulse = int(max(8, 4 * np.median(np.argmax(np.abs(raw.forces), axis=1) - trig + 1)))
-    pulse = min(pulse, n - int(start.max()))
-    length = n - int(trig.max())
+    start, pulse = _pulse_window(raw.forces, trig)
+    length = raw.n_samples - int(trig.max())
     gain = np.empty((raw.n_impacts, len(raw.outputs)))
     for i, (s, t) in enumerate(zip(start, trig, strict=True)):
         base = raw.forces[i, :s].mean() if s > 0 else 0.0

@@ -8,7 +8,6 @@ the ``meta`` of ``results.json`` (``docs/results.schema.json``), called by the J
 
 from __future__ import annotations
 
-import dataclasses
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -74,14 +73,12 @@ class FileRecord:
         ``reasons[i]`` (a hit selection's reasons per raw impact) where given."""
         kept = range(raw.n_impacts) if kept is None else [int(k) for k in kept]
         excluded = sorted(set(range(raw.n_impacts)) - set(kept))
-        if reasons is not None:
-            return dataclasses.replace(
-                cls.of(role, path, raw, kept),
-                impacts_excluded=tuple(
-                    ExcludedImpact(i, f"hit selection (preprocess.hits): {'; '.join(reasons[i])}")
-                    for i in excluded
-                ),
-            )
+        why = [
+            EXCLUDED_DOUBLE
+            if reasons is None
+            else f"hit selection (preprocess.hits): {'; '.join(reasons[i])}"
+            for i in excluded
+        ]
         return cls(
             role=role,
             file=str(path),
@@ -92,7 +89,9 @@ class FileRecord:
             samples=raw.n_samples,
             fs=raw.fs,
             impacts_used=len(kept),
-            impacts_excluded=tuple(ExcludedImpact(i) for i in excluded),
+            impacts_excluded=tuple(
+                ExcludedImpact(i, w) for i, w in zip(excluded, why, strict=True)
+            ),
         )
 
     @property
