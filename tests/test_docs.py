@@ -4,10 +4,12 @@ Each documented file is a script: its blocks run in order, in one temporary work
 directory per file (so the tutorial's ``data/`` export is there for its later blocks),
 one test per block, named ``FILE:LINE`` (the line of the opening fence).
 
-- ``bash`` blocks run with ``bash -e -o pipefail -c BLOCK``, with the folder of this
-  interpreter first on ``PATH``: ``pyibs`` is the installed console script (a shim
-  calling :func:`pyibs.cli.main` with this interpreter where none is installed), and
-  ``>``, ``&&``, ``\\`` continuations work as in a terminal.
+- ``bash`` blocks run with ``bash -e -o pipefail -c BLOCK``, and ``>``, ``&&``, ``\\``
+  continuations work as in a terminal. ``pyibs`` there is a warm command line
+  (``tests/warm_cli.py``): each command runs :func:`pyibs.cli.main` with its arguments,
+  standard streams, working directory and environment in a fork of one process that
+  imported the command line once (1.4 s of CPU per command saved, some fifteen times);
+  the console script's own start-up is ``tests/test_package.py``'s.
 - ``python`` blocks run with this interpreter, ``python -W error -c BLOCK``.
 - ``toml`` blocks are parsed; the tutorial's job must agree with the ``job.toml`` its
   export wrote (every key it shows, with the value shown; floats as rounded there).
@@ -60,6 +62,8 @@ except ModuleNotFoundError:  # Python < 3.11
     import tomli as tomllib
 
 from pyibs import io as pio
+
+import warm_cli
 
 ROOT = Path(__file__).resolve().parents[1]
 DOCUMENTS = ("README.md", "docs/tutorial.md")
@@ -271,14 +275,11 @@ class Session:
 
 
 def _bin_folder(tmp: Path) -> Path:
-    """The folder holding ``pyibs`` for this interpreter (a shim where none is installed)."""
-    here = Path(sys.executable).parent
-    if os.access(here / "pyibs", os.X_OK):
-        return here
-    scripts = {
-        "pyibs": "-c 'import sys; from pyibs.cli import main; sys.exit(main())' ",
-        "python": "",
-    }
+    """A folder holding ``pyibs`` (the warm command line's client) and ``python`` (this
+    interpreter)."""
+    client = tmp / "warm_cli_client.py"
+    client.write_text(warm_cli.client_script(), encoding="utf-8")
+    scripts = {"pyibs": f"-S {shlex.quote(str(client))} ", "python": ""}
     for name, args in scripts.items():
         shim = tmp / name
         shim.write_text(
@@ -293,6 +294,9 @@ def sessions(tmp_path_factory, request):
     bin_dir = _bin_folder(tmp_path_factory.mktemp("bin"))
     env = dict(os.environ, MPLBACKEND="Agg")
     env["PATH"] = f"{bin_dir}{os.pathsep}{env.get('PATH', '')}"
+    server, socket_path = warm_cli.start(tmp_path_factory.mktemp("warm"))
+    request.addfinalizer(lambda: warm_cli.stop(server))
+    env[warm_cli.SOCKET_VARIABLE] = str(socket_path)
 
     def shared_demo() -> Path:
         demo = request.getfixturevalue("quick_demo")

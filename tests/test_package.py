@@ -32,3 +32,18 @@ def test_the_command_line_starts_without_the_heavy_modules():
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"
+
+
+def test_the_console_script_runs():
+    """The installed ``pyibs`` itself (the documentation test runs its commands through a
+    warm fork of the command line, ``tests/warm_cli.py``, so this is where the console
+    script's start-up is run): the entry point named in pyproject.toml starts, answers and
+    exits 0."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    script = Path(sys.executable).with_name("pyibs")
+    assert script.is_file(), f"no console script {script}: install pyibs (README) first"
+    out = subprocess.run([str(script), "--version"], capture_output=True, text=True, check=True)
+    assert pyibs.__version__ in out.stdout
