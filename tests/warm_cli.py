@@ -119,6 +119,10 @@ def start(folder: Path) -> tuple[subprocess.Popen, Path]:
     """Start a server in its own session (so that it and every child it forked can be ended
     together: ``os.killpg``) and wait until it listens; returns it and its socket."""
     path = folder / "pyibs.sock"
+    if len(os.fsencode(path)) > 100:  # a Unix socket's path holds at most 107 bytes
+        import tempfile
+
+        path = Path(tempfile.mkdtemp(prefix="pyibs-warm-")) / "pyibs.sock"
     proc = subprocess.Popen(
         [sys.executable, __file__, str(path)],
         stdout=subprocess.PIPE,
