@@ -60,6 +60,10 @@ def install(commit: str, folder: Path) -> Path:
 def run_suite(python: Path, folder: Path, name: str) -> tuple[float, float, str, bool]:
     """The suite once: (CPU s, wall s, its last line, whether the cgroup measured it)."""
     env = dict(os.environ, **ENV)
+    # as on CI's fresh clone: bytecode may be written, and none of the tests' is there yet
+    env.pop("PYTHONDONTWRITEBYTECODE", None)
+    for cache in folder.glob("tests/**/__pycache__"):
+        shutil.rmtree(cache)
     cmd = [str(python), "-m", "pytest", "-q", "-p", "no:cacheprovider"]
     group = CGROUP / f"pyibs_suite_{name}_{time.time_ns()}"
     use_group = CGROUP.is_dir() and os.access(CGROUP, os.W_OK)
