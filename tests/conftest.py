@@ -15,6 +15,7 @@ import pytest
 from pyibs.models import EN_AW_7075, Rod, bar
 
 import tolerance
+import warm_cli
 
 DT = 1.0 / 102_400  # the paper's sampling interval, s
 
@@ -108,3 +109,15 @@ def pytest_collection_modifyitems(config, items):
             item.add_marker(pytest.mark.roundoff)
         if "quick_demo" in names:  # the shared quick demo runs for ~25 s first
             item.add_marker(pytest.mark.slow)
+
+
+# ------------------------------------------------------------- the warm command line
+@pytest.fixture(scope="session")
+def warm_pyibs(tmp_path_factory):
+    """``(server, socket path)`` of the suite's one warm command line (tests/warm_cli.py):
+    the documentation test runs its ``pyibs`` commands through it, tests/test_warm_cli.py
+    checks how it runs and ends them."""
+    server, path = warm_cli.start(tmp_path_factory.mktemp("warm"))
+    yield server, path
+    warm_cli.stop(server)
+    assert server.returncode == 0, f"the warm command line ended with {server.returncode}"

@@ -6,10 +6,10 @@ one test per block, named ``FILE:LINE`` (the line of the opening fence).
 
 - ``bash`` blocks run with ``bash -e -o pipefail -c BLOCK``, and ``>``, ``&&``, ``\\``
   continuations work as in a terminal. ``pyibs`` there is a warm command line
-  (``tests/warm_cli.py``): each command runs :func:`pyibs.cli.main` with its arguments,
+  (``tests/warm_cli.py``): each command runs ``sys.exit(main())`` with its arguments,
   standard streams, working directory and environment in a fork of one process that
-  imported the command line once (1.4 s of CPU per command saved, some fifteen times);
-  the console script's own start-up is ``tests/test_package.py``'s.
+  imported the command line once (about 1.5 s of CPU saved per command, 12 commands);
+  the installed console script's own start-up is run by ``tests/test_package.py``.
 - ``python`` blocks run with this interpreter, ``python -W error -c BLOCK``.
 - ``toml`` blocks are parsed; the tutorial's job must agree with the ``job.toml`` its
   export wrote (every key it shows, with the value shown; floats as rounded there).
@@ -278,7 +278,7 @@ def _bin_folder(tmp: Path) -> Path:
     """A folder holding ``pyibs`` (the warm command line's client) and ``python`` (this
     interpreter)."""
     client = tmp / "warm_cli_client.py"
-    client.write_text(warm_cli.client_script(), encoding="utf-8")
+    client.write_text(warm_cli.CLIENT, encoding="utf-8")
     scripts = {"pyibs": f"-S {shlex.quote(str(client))} ", "python": ""}
     for name, args in scripts.items():
         shim = tmp / name
@@ -290,13 +290,11 @@ def _bin_folder(tmp: Path) -> Path:
 
 
 @pytest.fixture(scope="module")
-def sessions(tmp_path_factory, request):
+def sessions(tmp_path_factory, request, warm_pyibs):
     bin_dir = _bin_folder(tmp_path_factory.mktemp("bin"))
     env = dict(os.environ, MPLBACKEND="Agg")
     env["PATH"] = f"{bin_dir}{os.pathsep}{env.get('PATH', '')}"
-    server, socket_path = warm_cli.start(tmp_path_factory.mktemp("warm"))
-    request.addfinalizer(lambda: warm_cli.stop(server))
-    env[warm_cli.SOCKET_VARIABLE] = str(socket_path)
+    env[warm_cli.SOCKET_VARIABLE] = str(warm_pyibs[1])
 
     def shared_demo() -> Path:
         demo = request.getfixturevalue("quick_demo")

@@ -35,15 +35,18 @@ def test_the_command_line_starts_without_the_heavy_modules():
 
 
 def test_the_console_script_runs():
-    """The installed ``pyibs`` itself (the documentation test runs its commands through a
-    warm fork of the command line, ``tests/warm_cli.py``, so this is where the console
-    script's start-up is run): the entry point named in pyproject.toml starts, answers and
-    exits 0."""
+    """The installed ``pyibs`` itself, in its own process (the documentation test runs its
+    commands through a warm fork of the command line, ``tests/warm_cli.py``): the entry
+    point pyproject.toml names starts, answers ``--version`` (argparse's, before any
+    command's imports) and exits 0."""
+    import shutil
     import subprocess
     import sys
+    import sysconfig
     from pathlib import Path
 
-    script = Path(sys.executable).with_name("pyibs")
-    assert script.is_file(), f"no console script {script}: install pyibs (README) first"
-    out = subprocess.run([str(script), "--version"], capture_output=True, text=True, check=True)
+    folders = (sysconfig.get_path("scripts"), str(Path(sys.executable).parent))
+    script = shutil.which("pyibs", path=":".join(folders))
+    assert script, f"no console script pyibs in {folders}: install pyibs (README) first"
+    out = subprocess.run([script, "--version"], capture_output=True, text=True, check=True)
     assert pyibs.__version__ in out.stdout
