@@ -34,3 +34,12 @@ def test_a_count_ended_by_a_minor_peak_says_so():
     c = _comparison([1.0, 0.9, 0.06], [1, 0, 1], peaks=1)
     assert "count ended" not in count_note(c) and "1 of the 2 major" in count_note(c)
     assert count_note(_comparison([1.0, 0.9], [1, 0], peaks=1)) == ""
+
+
+def test_the_reports_major_peaks_column_counts_the_major_peaks_predicted():
+    from pyibs.job.report import _major
+
+    # matched anywhere in the window: peak 5 missed, the two 6 % bumps left out by name
+    c = _comparison([1.0, 0.06, -0.06, 0.95, 1.0, 0.97], [1, 0, 0, 1, 0, 1], peaks=1)
+    assert _major(c) == "3 of 4 (2 minor left out)"
+    assert _major(_comparison([1.0, 0.9], [1, 0], peaks=1)) == "1 of 2"  # none minor: no words
