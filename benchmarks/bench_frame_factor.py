@@ -20,7 +20,9 @@ comparison with the unfiltered truth would add to every error.
 Per factor: IBS, IBS with the repair (``predict_irfs(repair=True)``), LM-FBS on the same
 IRFs, IBS on the exact (Newmark, ``dt = factor / fs``) IRFs; relative RMS errors at
 A:301+Z and B:311+Z over 15 ms and over the first 5 ms; the passivity certificate's
-ratio per part; the repair's time. Other choices of the estimate: ``--delay`` (the index
+ratio per part; the repair's time; IBS's response growth (the largest magnitude over the
+window's second half over the first half's, no reference: the truth's beside it). Other
+choices of the estimate: ``--delay`` (the index
 convention, ``pipeline.Settings.delay``; the exact IRFs follow it), ``--padding`` (the
 force window's padding in samples), ``--regularization`` (Tikhonov α or a rule,
 ``pipeline.Settings.regularization``); ``--horizon`` repairs only the window's ``n + 1``
@@ -123,6 +125,15 @@ def errors(resp, truth, labels, early, stable) -> list:
     ]
 
 
+def growth(result, label) -> float:
+    """Largest magnitude over the second half of the (valid) window over the first half's:
+    a reference-free figure (a coupling's or the truth's; NaN for a stop before half)."""
+    y = np.asarray(result[label] if isinstance(result, dict) else result.responses[label])
+    valid = y.size if isinstance(result, dict) else result.n_valid
+    half = y.size // 2
+    return float(np.abs(y[half:valid]).max() / np.abs(y[:half]).max()) if valid > half else np.nan
+
+
 def _fmt(vals) -> str:
     return " / ".join(f"{x:.3f}" for x in vals[:4]) + f", stable {vals[4]}"
 
@@ -135,6 +146,10 @@ def variants(case, interface, repair: bool, horizon: bool = False):
         warnings.simplefilter("ignore", pyibs.InstabilityWarning)
         pred = predict_irfs(irfs, interface, force, n, outputs=labels, certify=True)
         rows["IBS"] = errors(pred.coupled.responses, truth, labels, early, pred.coupled.stable)
+        grown = " / ".join(f"{growth(pred.coupled, lab):.2f}" for lab in labels)
+        grown_truth = " / ".join(f"{growth(truth, lab):.2f}" for lab in labels)
+        notes.append(f"IBS response growth (max over the second half / first half) {grown}, "
+                     f"truth {grown_truth}")  # fmt: skip
         parts = pred.certificate.parts
         notes.append("certificate " + ", ".join(
             f"{p.part} {p.status} {p.ratio:.3f} at {p.worst_hz / 1e3:.2f} kHz" for p in parts
