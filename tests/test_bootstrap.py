@@ -10,6 +10,7 @@ impacts differ by their noise and their force level only, the premise of that 1/
 from __future__ import annotations
 
 import dataclasses
+import json
 
 import numpy as np
 import pytest
@@ -170,6 +171,9 @@ def test_cli_run_with_bootstrap_writes_band_and_table(job, tmp_path, capsys):
     assert "![coupled_band.png](figures/coupled_band.png)" in report
     assert "Files of this section: `bootstrap.json`, `figures/coupled_band.png`" in report
     assert not (out / ".bootstrap-cases").exists()  # every resample done: nothing to resume
+    # the data's verdict in the terminal, as results.json gives it
+    meta = json.loads((out / "results.json").read_text(encoding="utf-8"))["meta"]
+    assert f"can the data be trusted: {meta['gates']['verdict']}" in text
     # run again: the section is replaced, not repeated (no figures: they were checked)
     again = ["run", str(job.source), "--out", str(out), "--bootstrap", "6", "-q", "--no-figures"]
     assert main(again) == 0

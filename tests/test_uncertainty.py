@@ -287,6 +287,28 @@ def test_the_band_is_numbered_as_the_reference_peaks(ran):
     assert len(rows) == len(named) + 1  # the header
 
 
+def test_the_band_gate_and_results_json_judge_the_reference_peaks_listed(ran):
+    """results.json names each band peak's reference peak as the report does, and the
+    band's gate counts the reference at those peaks only (not at a trough of the
+    prediction that is no reference peak)."""
+    from pyibs.gates import overall
+    from pyibs.job.peaks import band_numbers
+    from pyibs.job.uncertainty_table import numbered_peaks
+
+    result, out = ran
+    data = json.loads((out / "results.json").read_text(encoding="utf-8"))
+    c = next(c for c in result.comparisons if c.dof == result.band.dof)
+    numbers = band_numbers(result.band, c)
+    assert [p["reference_peak"] for p in data["uncertainty"]["peaks"]] == numbers
+    listed = [p for p in data["uncertainty"]["peaks"] if p["reference_peak"]]
+    assert len(listed) == len(numbered_peaks(result)) < len(numbers)  # one left out here
+    (gate,) = [g for g in result.gates if g.name == "band"]
+    inside = sum(p["reference_inside"] for p in listed)
+    assert f"the reference inside at {inside} of its {len(listed)} peaks" in gate.figure
+    assert data["meta"]["gates"] == {"verdict": overall(result.gates),
+                                     "gates": [g.as_dict() for g in result.gates]}  # fmt: skip
+
+
 def test_the_figure_shows_the_band(ran):
     import matplotlib.pyplot as plt
 

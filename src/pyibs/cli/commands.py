@@ -115,6 +115,7 @@ def _pairs(items, name: str) -> dict[str, str]:
 def _run(args) -> int:
     from .._resampling import too_few_resamples
     from ..job import load_job, run_job
+    from ..job.gates import verdict_line
     from ..job.peaks import count_note
     from ..job.uncertainty_table import left_out, numbered_peaks
 
@@ -146,6 +147,7 @@ def _run(args) -> int:
         f"{'stable' if res.stable else f'diverged at step {res.n_valid}'}"
         f"{', shifted' if res.shifted else ''}",
     )
+    _say(args, verdict_line(result.gates) + " (report.md: the gates, what each judged)")
     recipe_flags.say_job_decisions(args, result.recipe)
     for c in result.comparisons:
         s = c.score

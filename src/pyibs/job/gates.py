@@ -23,9 +23,9 @@ from .. import gates
 from .._markdown import Table, to_markdown
 from ..channels import channel_checks
 from ..hits import hit_quality, select_hits
-from .uncertainty_table import band_record
+from .uncertainty_table import band_record, numbered_peaks
 
-__all__ = ["gate_lines", "job_gates"]
+__all__ = ["gate_lines", "gates_record", "job_gates", "verdict_line"]
 
 
 def job_gates(
@@ -102,8 +102,25 @@ def _band_gate(result) -> gates.Gate:
     rec = band_record(result)
     if result.band is None:
         return gates.band_gate(None, reason=rec.get("note", "") if rec else "")
-    inside = [p["reference_inside"] for p in rec["peaks"] if "reference_inside" in p]
+    listed = [p for _, p in numbered_peaks(result)]  # on the reference's peaks, as reported
+    inside = [
+        p["reference_inside"]
+        for p, peak in zip(rec["peaks"], result.band.peaks, strict=True)
+        if "reference_inside" in p and peak in listed
+    ]
     return gates.band_gate(result.band, inside=inside)
+
+
+def gates_record(found) -> dict:
+    """``meta.gates`` of ``results.json``: the overall verdict and every gate's."""
+    return {"verdict": gates.overall(found), "gates": [g.as_dict() for g in found]}
+
+
+def verdict_line(found) -> str:
+    """One line for the terminal: the overall verdict and the gates that set it."""
+    verdict = gates.overall(found)
+    named = [f"{g.name} {g.status}s" for g in found if g.status in ("warn", "fail")]
+    return f"can the data be trusted: {verdict}" + (f" ({', '.join(named)})" if named else "")
 
 
 def gate_lines(found) -> list[str]:

@@ -29,7 +29,7 @@ from .._version import __version__
 from ..metrics import AMPLITUDE_TOLERANCE, PEAK_LEVEL, WITHIN
 from ..pipeline import Vocabulary
 from ..signals import SI_UNITS
-from .gates import gate_lines
+from .gates import gate_lines, gates_record
 from .peaks import MINOR_PEAK, count_note, minor_peaks
 from .uncertainty_table import band_lines, band_record, shade
 
@@ -194,6 +194,7 @@ def _meta(result) -> dict:
         "files_read": [r.as_dict() for r in result.files_read],
         "timings_s": result.timings.as_dict(),
         "passivity": None if result.certificate is None else result.certificate.as_dict(),
+        "gates": gates_record(result.gates),
     }
 
 

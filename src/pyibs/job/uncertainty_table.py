@@ -160,7 +160,8 @@ def _no_band_reason(result, settings) -> str:
 
 def band_record(result) -> dict | None:
     """The ``uncertainty`` entry of ``results.json``: per-peak intervals (and, with a
-    reference at that DOF, its value at each peak and whether it lies inside)."""
+    reference at that DOF, its value at each peak, whether it lies inside, and the
+    number of the reference peak the peak falls on, as the report names it, or None)."""
     band = result.band
     settings = result.job.uncertainty
     if band is None:
@@ -170,8 +171,10 @@ def band_record(result) -> dict | None:
     check = _against_reference(result, band)
     if check is not None:
         ref_vals, inside, samples = check
-        for p, r, ok in zip(out["peaks"], ref_vals, inside, strict=True):
+        numbers = band_numbers(band, _comparison(result, band))
+        for p, r, ok, n in zip(out["peaks"], ref_vals, inside, numbers, strict=True):
             p["reference"], p["reference_inside"] = float(r), bool(ok)
+            p["reference_peak"] = int(n) if n else None
         out["reference_samples_inside"] = samples
     return out
 
