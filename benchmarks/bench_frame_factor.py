@@ -40,29 +40,12 @@ import warnings
 import numpy as np
 
 import pyibs
-from pyibs import fbs, pipeline, vpt
+from bench_frame_horizon import measure, vp_irfs  # the frame case's one measurement
+from pyibs import fbs, pipeline
 from pyibs.filtering import lowpass_array
-from pyibs.lab import LabConfig, frame_and_beam_setup, measure_frame
-from pyibs.lab.frame_tests import assembled
-from pyibs.models import frame_and_beam, newmark_irf
 from pyibs.prediction import predict_irfs
 
-FS = 25600.0
 WINDOW, EARLY = 0.015, 0.005  # s
-RAYLEIGH = (30.0, 1e-7)
-
-
-def measure(seed: int):
-    """The setup, the parts' raw series and the assembly's raw load series of one seed."""
-    cfg = LabConfig(fs=FS, duration=0.05, pretrigger=0.005, n_impacts=5,
-                    accelerometer_range=1e5)  # fmt: skip
-    setup = frame_and_beam_setup(frame_and_beam(rayleigh=RAYLEIGH), config=cfg)
-    tests = {n: measure_frame(p, config=cfg, tip="plastic", seed=seed)
-             for n, p in setup.parts.items()}  # fmt: skip
-    truth_part = assembled(list(setup.parts.values()), setup.node_interface)
-    raw = measure_frame(truth_part, hits=[setup.load], channels=[setup.load, setup.response],
-                        config=cfg, tip="plastic", seed=seed + 1)[setup.load]  # fmt: skip
-    return setup, tests, raw
 
 
 def settings_for(
@@ -79,21 +62,7 @@ def process(setup, tests, raw, settings):
     ref = pipeline.process_series(raw, settings)[0]
     fs = ref.fs
     n, early = round(WINDOW * fs), round(EARLY * fs)
-    irfs, exact = [], []
-    for name, part in setup.parts.items():
-        cols = [
-            pipeline.estimate_column(pipeline.process_series(t, settings)[0], settings)
-            for t in tests[name].values()
-        ]
-        keep = [setup.load] if name == "A" else [setup.response]
-        tr = vpt.transformation(setup.points[name], part.sensors, part.impacts, keep=keep)
-        irfs.append(vpt.transform(pyibs.ImpulseResponse.from_blocks(cols), tr))
-        dofs = list(dict.fromkeys(tr.channels + tr.impacts))
-        exact.append(
-            vpt.transform(
-                newmark_irf(part.model, 1 / fs, n + 1, "velocity", dofs, delay=settings.delay), tr
-            )
-        )
+    irfs, exact = vp_irfs(setup, tests, settings, fs, n + 1, delay=settings.delay)
     labels = [setup.load, setup.response]
     truth = {lab: ref.responses[0, ref.outputs.index(lab), :n] for lab in labels}
     return irfs, exact, {setup.load: ref.forces[0]}, truth, labels, n, early

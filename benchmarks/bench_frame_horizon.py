@@ -55,8 +55,9 @@ EARLY = round(0.005 * FS)
 RAYLEIGH = (30.0, 1e-7)
 
 
-def case(seed: int):
-    """IRFs at the virtual points, exact IRFs, load, truth and interface of one seed."""
+def measure(seed: int):
+    """The setup, the parts' raw series and the assembly's raw load series of one seed
+    (``benchmarks/bench_frame_factor.py`` measures its cases here too)."""
     cfg = LabConfig(fs=FS, duration=0.05, pretrigger=0.005, n_impacts=5,
                     accelerometer_range=1e5)  # fmt: skip
     setup = frame_and_beam_setup(frame_and_beam(rayleigh=RAYLEIGH), config=cfg)
@@ -65,10 +66,25 @@ def case(seed: int):
     truth_part = assembled(list(setup.parts.values()), setup.node_interface)
     raw = measure_frame(truth_part, hits=[setup.load], channels=[setup.load, setup.response],
                         config=cfg, tip="plastic", seed=seed + 1)[setup.load]  # fmt: skip
+    return setup, tests, raw
+
+
+def case(seed: int):
+    """IRFs at the virtual points, exact IRFs, load, truth and interface of one seed."""
+    setup, tests, raw = measure(seed)
     settings = pipeline.Settings(record_length=0.03, onset_margin=pipeline.ONSET_MARGIN,
                                  integrate=True)  # fmt: skip
+    irfs, exact = vp_irfs(setup, tests, settings, FS, N_STEPS + 1)
+    ref = pipeline.process_series(raw, settings)[0]
+    labels = [setup.load, setup.response]
+    truth = {lab: ref.responses[0, ref.outputs.index(lab), :N_STEPS] for lab in labels}
+    return irfs, exact, {setup.load: ref.forces[0]}, truth, setup.interface, labels
+
+
+def vp_irfs(setup, tests, settings, fs: float, n_exact: int, delay: int = 1):
+    """Each part's IRFs at its virtual points, estimated from ``tests`` at ``settings``,
+    and the exact (Newmark) ones at sampling rate ``fs``, ``n_exact`` samples."""
     irfs, exact = [], []
-    n_exact = N_STEPS + 1
     for name, part in setup.parts.items():
         cols = [
             pipeline.estimate_column(pipeline.process_series(t, settings)[0], settings)
@@ -78,11 +94,9 @@ def case(seed: int):
         tr = vpt.transformation(setup.points[name], part.sensors, part.impacts, keep=keep)
         irfs.append(vpt.transform(pyibs.ImpulseResponse.from_blocks(cols), tr))
         dofs = list(dict.fromkeys(tr.channels + tr.impacts))
-        exact.append(vpt.transform(newmark_irf(part.model, 1 / FS, n_exact, "velocity", dofs), tr))
-    ref = pipeline.process_series(raw, settings)[0]
-    labels = [setup.load, setup.response]
-    truth = {lab: ref.responses[0, ref.outputs.index(lab), :N_STEPS] for lab in labels}
-    return irfs, exact, {setup.load: ref.forces[0]}, truth, setup.interface, labels
+        h = newmark_irf(part.model, 1 / fs, n_exact, "velocity", dofs, delay=delay)
+        exact.append(vpt.transform(h, tr))
+    return irfs, exact
 
 
 def rms(y, ref, n=None) -> float:
