@@ -232,7 +232,8 @@ def _intro(result, recs: Sequence[StudyRecord]) -> str:
     )
     wall = meta.get("wall_time_s", meta.get("study_time_s", float("nan")))
     return (
-        f"{len(recs)} couplings (cases), laboratory seed {meta.get('seed', '–')}, "
+        f"{len(recs)} couplings of the paper's grid ({len(result.records())} cases in all, "
+        f"the extended variants included), laboratory seed {meta.get('seed', '–')}, "
         f"wall time {wall:.1f} s "
         f"with {meta.get('workers', 1)} worker(s). Every case: bandwidth limit (if any) on "
         "the raw records, trigger alignment, force window, IRFs of S1 and S2 (time domain: "

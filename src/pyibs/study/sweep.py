@@ -113,8 +113,13 @@ def run_paper_study(
     in_process = executor is None and scheduler is None and store is None
     here = in_process and (workers == 1 or len(groups) == 1)
     if progress is not None:  # from the start, with its total: a group takes a while
-        what = f"{len(groups)} laboratory group(s), {len(config.cases())} cases"
-        progress(0, total if here else len(groups), f"started: {what}")
+        n_groups, n_cases = len(groups), len(config.cases())
+        steps = (
+            f"{total} steps: {n_groups} laboratory group(s) and {n_cases} cases"
+            if here
+            else f"{n_groups} steps: laboratory groups of {n_cases} cases in all"
+        )
+        progress(0, total if here else n_groups, f"started: {steps}")
     if here:
         outputs = _groups_here(config, seed, lab_config, progress, total)
     else:
