@@ -8,7 +8,8 @@ one test per block, named ``FILE:LINE`` (the line of the opening fence).
   continuations work as in a terminal. ``pyibs`` there is a warm command line
   (``tests/warm_cli.py``): each command runs ``sys.exit(main())`` with its arguments,
   standard streams, working directory and environment in a fork of one process that
-  imported the command line once (about 1.5 s of CPU saved per command, 12 commands);
+  imported the command line once (1.5 s of imports avoided per command, 12 commands; the
+  file's CPU 40.3 → 33.5 s, its quick demo included);
   the installed console script's own start-up is run by ``tests/test_package.py``.
 - ``python`` blocks run with this interpreter, ``python -W error -c BLOCK``.
 - ``toml`` blocks are parsed; the tutorial's job must agree with the ``job.toml`` its
@@ -45,6 +46,7 @@ from __future__ import annotations
 import os
 import re
 import shlex
+import signal
 import stat
 import subprocess
 import sys
@@ -255,19 +257,21 @@ class Session:
             cmd = ["bash", "-e", "-o", "pipefail", "-c", code]
         else:
             cmd = [sys.executable, "-W", "error", "-c", code]
-        proc = subprocess.run(
-            cmd,
-            cwd=self.cwd,
-            env=env,
-            capture_output=True,
-            text=True,
-            timeout=TIMEOUT,
-            check=False,
-        )
+        # in a process group of its own: at the timeout every command of the block ends
+        # (a warm pyibs's client among them, and with it the command it runs)
+        pipe = subprocess.PIPE
+        proc = subprocess.Popen(cmd, cwd=self.cwd, env=env, stdout=pipe, stderr=pipe,
+                                text=True, start_new_session=True)  # fmt: skip
+        try:
+            out, err = proc.communicate(timeout=TIMEOUT)
+        except subprocess.TimeoutExpired:
+            os.killpg(proc.pid, signal.SIGKILL)
+            out, err = proc.communicate()
+            return f"timed out after {TIMEOUT} s\n--- block (as run) ---\n{code}"
         if proc.returncode != 0:
             return (
                 f"exit status {proc.returncode}\n--- block (as run) ---\n{code}"
-                f"--- stdout ---\n{proc.stdout[-3000:]}\n--- stderr ---\n{proc.stderr[-3000:]}"
+                f"--- stdout ---\n{out[-3000:]}\n--- stderr ---\n{err[-3000:]}"
             )
         for check in _checks_for(block):
             check(self.cwd)

@@ -117,5 +117,5 @@ def test_coupling_and_band_against_the_reference():
     band = SimpleNamespace(method="conformal", dof="S1:1", level=0.9, info={})
     assert g.band_gate(band, inside=[True] * 5 + [False]).status == "pass"  # 1 of 6: 47 %
     miss = g.band_gate(band, inside=[True, True, True, False, False, False])
-    assert miss.status == "warn" and "inside at 3 of its 6 peaks" in miss.figure
+    assert miss.status == "warn" and "inside at 3 of the band's 6 peaks" in miss.figure
     assert "diverged" in g.band_gate(None, reason="the coupling diverged").figure

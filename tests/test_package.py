@@ -39,6 +39,7 @@ def test_the_console_script_runs():
     commands through a warm fork of the command line, ``tests/warm_cli.py``): the entry
     point pyproject.toml names starts, answers ``--version`` (argparse's, before any
     command's imports) and exits 0."""
+    import os
     import shutil
     import subprocess
     import sys
@@ -46,7 +47,7 @@ def test_the_console_script_runs():
     from pathlib import Path
 
     folders = (sysconfig.get_path("scripts"), str(Path(sys.executable).parent))
-    script = shutil.which("pyibs", path=":".join(folders))
+    script = shutil.which("pyibs", path=os.pathsep.join(folders))
     assert script, f"no console script pyibs in {folders}: install pyibs (README) first"
     out = subprocess.run([script, "--version"], capture_output=True, text=True, check=True)
     assert pyibs.__version__ in out.stdout

@@ -287,26 +287,27 @@ def test_the_band_is_numbered_as_the_reference_peaks(ran):
     assert len(rows) == len(named) + 1  # the header
 
 
-def test_the_band_gate_and_results_json_judge_the_reference_peaks_listed(ran):
-    """results.json names each band peak's reference peak as the report does, and the
-    band's gate counts the reference at those peaks only (not at a trough of the
-    prediction that is no reference peak)."""
-    from pyibs.gates import overall
-    from pyibs.job.peaks import band_numbers
-    from pyibs.job.uncertainty_table import numbered_peaks
-
-    result, out = ran
+def test_results_json_and_the_band_gate_name_the_reference_peaks_as_the_report(ran):
+    """results.json names each band peak's reference peak as the report's band table
+    does; the band's gate judges every peak of the band (its claim is about each predicted
+    peak) and says how many fall on the reference's peaks; the verdict in results.json is
+    the report's."""
+    _, out = ran
     data = json.loads((out / "results.json").read_text(encoding="utf-8"))
-    c = next(c for c in result.comparisons if c.dof == result.band.dof)
-    numbers = band_numbers(result.band, c)
-    assert [p["reference_peak"] for p in data["uncertainty"]["peaks"]] == numbers
-    listed = [p for p in data["uncertainty"]["peaks"] if p["reference_peak"]]
-    assert len(listed) == len(numbered_peaks(result)) < len(numbers)  # one left out here
-    (gate,) = [g for g in result.gates if g.name == "band"]
-    inside = sum(p["reference_inside"] for p in listed)
-    assert f"the reference inside at {inside} of its {len(listed)} peaks" in gate.figure
-    assert data["meta"]["gates"] == {"verdict": overall(result.gates),
-                                     "gates": [g.as_dict() for g in result.gates]}  # fmt: skip
+    peaks = data["uncertainty"]["peaks"]
+    report = (out / "report.md").read_text(encoding="utf-8")
+    table = report.split("## Prediction band")[1].split("## ")[0]
+    rows = [line for line in table.splitlines() if "imum) |" in line]  # (maximum), (minimum)
+    named = [int(row.split("|")[1].split()[0]) for row in rows]  # "| 2 (maximum) | …"
+    assert named and [p["reference_peak"] for p in peaks if p["reference_peak"]] == named
+    assert len(named) < len(peaks)  # extrema of the prediction on no reference peak
+    (gate,) = [g for g in data["meta"]["gates"]["gates"] if g["gate"] == "band"]
+    inside = sum(p["reference_inside"] for p in peaks)
+    assert (f"inside at {inside} of the band's {len(peaks)} peaks ({len(named)} on the "
+            "reference's peaks") in gate["figure"]  # fmt: skip
+    words = {"pass": "**Yes", "warn": "**With care", "fail": "**No"}
+    verdict = data["meta"]["gates"]["verdict"]
+    assert report.split("## Can this data be trusted?")[1].lstrip().startswith(words[verdict])
 
 
 def test_the_figure_shows_the_band(ran):

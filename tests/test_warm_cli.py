@@ -4,6 +4,7 @@ commands as a real process would: statuses, streams, signals, a client that goes
 from __future__ import annotations
 
 import os
+import shlex
 import signal
 import socket
 import subprocess
@@ -25,7 +26,8 @@ class Warm:
 
     def command(self, args: str, *, prefix: str = "") -> list[str]:
         client = self.folder / "client.py"
-        return ["bash", "-c", f"{prefix}exec {sys.executable} -S {client} {args}"]
+        python, client = shlex.quote(sys.executable), shlex.quote(str(client))
+        return ["bash", "-c", f"{prefix}exec {python} -S {client} {args}"]
 
     def run(self, args: str, *, prefix: str = "") -> subprocess.CompletedProcess:
         return subprocess.run(self.command(args, prefix=prefix), capture_output=True,
@@ -102,3 +104,33 @@ def test_a_client_killed_at_a_timeout_takes_its_command_with_it(warm):
     proc.kill()  # as subprocess.run does at its timeout: the client cannot forward it
     proc.wait(timeout=30)
     assert _settled(warm) == []
+
+
+def test_a_command_killed_outright_kills_its_client_alike(warm):
+    proc = _started(warm)
+    (command,) = [p for p in warm.running() if _parent(p) != warm.server.pid]  # not a supervisor
+    os.kill(command, signal.SIGKILL)  # as the out-of-memory killer would
+    assert proc.wait(timeout=30) == -signal.SIGKILL
+    assert _settled(warm) == []
+
+
+def test_a_client_gone_before_it_heard_the_commands_id_takes_it_with_it(warm):
+    import json
+    import struct
+
+    request = {"argv": ["demo", "--out", str(warm.folder / "demo2")], "cwd": str(warm.folder),
+               "env": warm.env, "fds": [1, 2]}  # fmt: skip
+    payload = json.dumps(request).encode()
+    with open(os.devnull, "w") as sink, socket.socket(socket.AF_UNIX) as s:
+        s.connect(str(warm.socket))
+        socket.send_fds(s, [struct.pack(warm_cli.HEADER.format, len(payload))],
+                        [sink.fileno(), sink.fileno()])  # fmt: skip
+        s.sendall(payload)
+        deadline = time.monotonic() + 30
+        while len(warm.running()) < 2 and time.monotonic() < deadline:
+            time.sleep(0.02)
+    assert _settled(warm) == []  # closed with the id unread: the supervisor ends the command
+
+
+def _parent(pid: int) -> int:
+    return int((Path("/proc") / str(pid) / "stat").read_text().rsplit(")", 1)[1].split()[1])

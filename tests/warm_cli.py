@@ -20,14 +20,17 @@ the documents hold 12 such commands. Here one server process imports those modul
 The client exits with the command's status, or kills itself with the command's signal.
 Each command starts from the server's state, in which no command ever ran, so one cannot
 leak into the next. What differs from a cold start: the preloaded modules were imported
-with the server's environment (the test's, which the blocks also get, plus ``PATH``) and
-working directory, and the console script's own start-up is not run here:
-``tests/test_package.py`` runs the installed script, and checks that ``pyibs.cli.main``
-imports neither ``scipy.signal`` nor matplotlib.
+with the server's environment (the test's, which the blocks also get, with ``PATH``,
+``MPLBACKEND`` and the socket's variable set) and working directory, and the console
+script's own start-up is not run here: ``tests/test_package.py`` runs the installed
+script, and checks that ``pyibs.cli.main`` imports neither ``scipy.signal`` nor
+matplotlib.
 
-Used by ``tests/test_docs.py`` (:func:`start`, :func:`stop`, :data:`CLIENT`); run as a
-script it is the server: ``python tests/warm_cli.py SOCKET`` (it ends when its standard
-input closes, and takes every process it started with it).
+``tests/conftest.py`` starts one server for the session (:func:`start`, :func:`stop`:
+fixture ``warm_pyibs``); ``tests/test_docs.py`` runs its blocks' ``pyibs`` through
+:data:`CLIENT`; ``tests/test_warm_cli.py`` checks it. Run as a script it is the server:
+``python tests/warm_cli.py SOCKET`` (it ends when its standard input closes, and takes
+every process it started with it).
 """
 
 from __future__ import annotations
@@ -109,15 +112,17 @@ def _become(request: dict, fds: list[int]) -> None:
 
 
 def _supervise(conn: socket.socket, child: int) -> None:
-    """In the supervisor: report ``child``'s id and end; end it if the client goes."""
+    """In the supervisor: report ``child``'s id and end; end it if the client goes (its
+    connection closed or broken: any error on it counts as gone)."""
+    status = None
     try:
         conn.sendall(STATUS.pack(child))
         gone = None  # when the client went away
-        while True:
-            pid, status = os.waitpid(child, os.WNOHANG)
+        while status is None:
+            pid, waited = os.waitpid(child, os.WNOHANG)
             if pid:
-                break
-            if gone is None:
+                status = waited
+            elif gone is None:
                 ready, _, _ = select.select([conn], [], [], POLL)
                 if ready and not conn.recv(1):
                     gone = time.monotonic()
@@ -126,9 +131,20 @@ def _supervise(conn: socket.socket, child: int) -> None:
                 time.sleep(POLL)
                 if time.monotonic() - gone > GRACE:
                     os.kill(child, signal.SIGKILL)
-        with contextlib.suppress(OSError):
-            conn.sendall(STATUS.pack(os.waitstatus_to_exitcode(status)))
+        conn.sendall(STATUS.pack(os.waitstatus_to_exitcode(status)))
+    except OSError:  # the client is gone
+        pass
     finally:
+        if status is None:  # not reaped yet: the command ends with its supervisor
+            with contextlib.suppress(OSError):
+                os.kill(child, signal.SIGTERM)
+                deadline = time.monotonic() + GRACE
+                while not os.waitpid(child, os.WNOHANG)[0]:
+                    if time.monotonic() > deadline:
+                        os.kill(child, signal.SIGKILL)
+                        os.waitpid(child, 0)
+                        break
+                    time.sleep(POLL)
         os._exit(0)
 
 
@@ -165,12 +181,14 @@ def serve(path: str) -> None:
         if server not in ready:
             continue
         conn, _ = server.accept()
+        conn.settimeout(10.0)  # a client that connects and stalls does not hold the server
         try:
             request, fds = _receive(conn)
         except Exception as exc:  # a client that failed: the next command still runs
             print(f"warm_cli: request refused: {exc!r}", file=sys.stderr, flush=True)
             conn.close()
             continue
+        conn.settimeout(None)
         supervisor = os.fork()
         if supervisor == 0:
             server.close()
@@ -276,14 +294,18 @@ for number in pending:
     os.kill(child, number)
 status = received()
 if status < 0:  # killed by a signal: so is this process
-    signal.signal(-status, signal.SIG_DFL)
+    try:
+        signal.signal(-status, signal.SIG_DFL)
+    except OSError:  # SIGKILL, SIGSTOP: no handler to reset
+        pass
     os.kill(os.getpid(), -status)
 sys.exit(status)
 '''
 
 
 if __name__ == "__main__":
-    sys.path.pop(0)  # tests/: a command imports what an installed pyibs would
+    here = os.path.dirname(os.path.abspath(__file__))
+    sys.path[:] = [p for p in sys.path if os.path.abspath(p or ".") != here]  # not tests/
     serve(sys.argv[1])
     from pyibs.cli import main
 

@@ -361,15 +361,16 @@ def band_gate(band=None, *, reason: str = "", inside: Sequence[bool] = ()) -> Ga
     """The prediction band: calibrated for this recipe and its rules and, with a
     reference, holding it at its peaks about as often as its level says (pass); stale, or
     the reference outside at more peaks than the level makes likely (warn); none
-    reported (not checked, with ``reason``). ``inside``: per reference peak the band
-    holds a peak at (the peaks a job's outputs list), whether the reference lies in it."""
+    reported (not checked, with ``reason``). ``inside``: per peak of the band, whether the
+    reference lies in it."""
     if band is None:
         return Gate("band", "not checked", f"no band reported{': ' + reason if reason else ''}")
     stale = bool(band.info.get("stale", False))
     figure = f"{band.method} band at {band.dof}, level {band.level:g}"
     n_out = sum(not ok for ok in inside)
     if inside:
-        figure += f"; the reference inside at {len(inside) - n_out} of its {len(inside)} peaks"
+        n_in = len(inside) - n_out
+        figure += f"; the reference inside at {n_in} of the band's {len(inside)} peaks"
     if inside and _outside_unlikely(n_out, len(inside), band.level):
         return Gate(
             "band",

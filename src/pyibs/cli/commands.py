@@ -141,13 +141,13 @@ def _run(args) -> int:
     with _progress(args, job.name) as progress:
         result = run_job(job, progress=progress)
     res = result.coupled
+    _say(args, verdict_line(result.gates) + "; report.md says what each gate judged")
     _say(
         args,
         f"{job.name}: {res.n_steps} steps of {res.dt:.6g} s, "
         f"{'stable' if res.stable else f'diverged at step {res.n_valid}'}"
         f"{', shifted' if res.shifted else ''}",
     )
-    _say(args, verdict_line(result.gates) + " (report.md: the gates, what each judged)")
     recipe_flags.say_job_decisions(args, result.recipe)
     for c in result.comparisons:
         s = c.score

@@ -98,17 +98,19 @@ def _one_line(checks) -> bool:
 
 def _band_gate(result) -> gates.Gate:
     """The band's gate with the reason a job reports none, and the reference's place at
-    each peak where the job has one."""
+    each of the band's peaks where the job has one (every peak: the band's claim is about
+    each predicted peak; the figure says how many fall on the reference's peaks, the ones
+    the report's table lists)."""
     rec = band_record(result)
     if result.band is None:
         return gates.band_gate(None, reason=rec.get("note", "") if rec else "")
-    listed = [p for _, p in numbered_peaks(result)]  # on the reference's peaks, as reported
-    inside = [
-        p["reference_inside"]
-        for p, peak in zip(rec["peaks"], result.band.peaks, strict=True)
-        if "reference_inside" in p and peak in listed
-    ]
-    return gates.band_gate(result.band, inside=inside)
+    inside = [p["reference_inside"] for p in rec["peaks"] if "reference_inside" in p]
+    gate = gates.band_gate(result.band, inside=inside)
+    listed = len(numbered_peaks(result))
+    if inside and listed < len(inside):
+        on = f"{listed} on the reference's peaks (the report's table), the others in results.json"
+        gate = dataclasses.replace(gate, figure=f"{gate.figure} ({on})")
+    return gate
 
 
 def gates_record(found) -> dict:
