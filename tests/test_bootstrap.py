@@ -171,6 +171,15 @@ def test_cli_run_with_bootstrap_writes_band_and_table(job, tmp_path, capsys):
     assert "![coupled_band.png](figures/coupled_band.png)" in report
     assert "Files of this section: `bootstrap.json`, `figures/coupled_band.png`" in report
     assert not (out / ".bootstrap-cases").exists()  # every resample done: nothing to resume
+    # the band table counts the reference peaks inside their intervals (bootstrap.json)
+    boot = json.loads((out / "bootstrap.json").read_text(encoding="utf-8"))
+    for dof in boot["bands"]:
+        peaks = [q for q in boot["peaks"] if q["dof"] == dof]
+        inside = sum(q["lower"] <= q["reference"] <= q["upper"] for q in peaks)
+        expected = f"{inside} of {len(peaks)}" if peaks else "–"
+        table = report.split("**Band per coupled DOF**")[1].split("**")[0]
+        (row,) = [r for r in table.splitlines() if r.startswith(f"| {dof} | ")]
+        assert row.split(" | ")[2] == expected, row
     # the data's verdict in the terminal, as results.json gives it
     meta = json.loads((out / "results.json").read_text(encoding="utf-8"))["meta"]
     assert f"can the data be trusted: {meta['gates']['verdict']}" in text

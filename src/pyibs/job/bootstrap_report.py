@@ -71,6 +71,13 @@ def figure(boot, *, dofs=None):
     return fig
 
 
+def _reference_inside(boot, dof: str) -> str:
+    """``"k of n"``: the scored reference peaks at ``dof`` inside their interval."""
+    peaks = [p for p in boot.peaks if p.dof == dof and np.isfinite([p.lower, p.upper]).all()]
+    inside = sum(p.lower <= p.reference <= p.upper for p in peaks)
+    return f"{inside} of {len(peaks)}" if peaks else "–"
+
+
 def _g(x) -> str:
     return "–" if x is None or not np.isfinite(x) else f"{x:.4g}"
 
@@ -126,17 +133,16 @@ def report_section(boot, figure_name: str | None = FIGURE) -> str:
         "",
     ]
     rows = tuple(
-        (dof, f"{boot.width(dof):.4g}", f"{boot.coverage(dof):.1%}") for dof in boot.lower
+        (dof, f"{boot.width(dof):.4g}", _reference_inside(boot, dof), f"{boot.coverage(dof):.1%}")
+        for dof in boot.lower
     )
-    parts.append(
-        to_markdown(
-            Table(
-                "Band per coupled DOF",
-                ("DOF", f"mean width ({unit})", "estimate inside the band"),
-                rows,
-            )
-        )
-    )
+    columns = ("DOF", f"mean width ({unit})", "reference inside at its peaks",
+               "estimate inside the band")  # fmt: skip
+    notes = ("The reference column counts the scored reference peaks whose value lies in "
+             "their bootstrap interval (the peak table below); the estimate's share is a "
+             "check of the band's construction (it is built around the estimate), not of "
+             "the prediction.",)  # fmt: skip
+    parts.append(to_markdown(Table("Band per coupled DOF", columns, rows, notes)))
     if boot.scores:
         rows = tuple(
             (dof, ", ".join(f"{s} {f:.0%}" for s, f in dist.items()) or "–")
