@@ -159,11 +159,12 @@ def headline(result) -> dict:
     ax.set_xticks(x, [f"{r.material} {r.tip}\n{r.quantity}" for r in rows], fontsize=7)
     ax.set_ylabel("reference peaks predicted\n(±10 %, in a row)")
     ax.set_title(
-        f"recommended {sum(rec)} of {sum(ref)}, paper {sum(pap)} of {sum(ref_p)}: one "
-        "reference peak per wave return (pyibs.paper_validation)",
+        f"reference peaks predicted: recommended {sum(rec)} of {sum(ref)}, paper {sum(pap)} of "
+        f"{sum(ref_p)}\n(one reference peak per wave return: pyibs.paper_validation)",
         fontsize=plotting.LEGEND_SIZE + 1,
     )
-    ax.legend(fontsize=plotting.LEGEND_SIZE - 1)
+    ax.set_ylim(0, max([*ref, *ref_p, 1]) * 1.35)  # room for the legend above the bars
+    ax.legend(fontsize=plotting.LEGEND_SIZE - 1, loc="upper center", ncol=3)
     return {"headline.png": fig}
 
 
