@@ -415,6 +415,9 @@ def _recipe(rec) -> list[str]:
     """The recipe (a :class:`~pyibs.job.records.RecipeRecord`) and each of its decisions
     with the reason (issue 17)."""
     lines = ["## Recipe", "", f"Recipe **{rec.name}**."]
+    if not rec.decisions:  # the paper recipe: nothing decided from the records
+        lines[-1] += (" It decides nothing from the records: the settings are the job's "
+                      "tables as written (Summary, \"Settings and why\").")  # fmt: skip
     if rec.stated_in_file:
         lines[-1] += f" Stated in the job file (kept): {', '.join(rec.stated_in_file)}."
     lines.append("")
