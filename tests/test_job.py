@@ -157,12 +157,11 @@ def test_run_job_writes_everything(exported, tmp_path, roundoff):
     assert [x.dof for x in res.comparisons] == ["S1:1", "S2:2"]
     score = res.comparisons[0].score
     assert score.n_reference_peaks >= 5 and not score.initial_peak_wrong
-    assert res.recipe.name == "paper" and not res.recipe.decisions  # the export's recipe
-    if True:  # a recipe that decides nothing says so in its section
-        section = (
-            (tmp_path / "out" / "report.md").read_text(encoding="utf-8").split("## Recipe")[1]
-        )
-        assert "It decides nothing from the records" in section.split("## ")[0]
+    # the export's recipe, the paper's, decides nothing, and its section says so
+    assert res.recipe.name == "paper" and not res.recipe.decisions
+    report = (tmp_path / "out" / "report.md").read_text(encoding="utf-8")
+    section = report.split("## Recipe")[1].split("## ")[0]
+    assert "It decides nothing from the records" in section
 
 
 def test_auto_bandwidth_is_chosen_from_the_substructures(exported, tmp_path):
