@@ -76,7 +76,7 @@ def test_a_closed_stdin_and_a_bad_request_leave_the_server_serving(warm):
 
 def _started(warm: Warm) -> subprocess.Popen:
     """A long command (the full demo), once its process runs."""
-    proc = subprocess.Popen(warm.command(f"demo --out {warm.folder / 'demo'}"), env=warm.env,
+    proc = subprocess.Popen(warm.command(f"demo --quick --out {warm.folder / 'demo'}"), env=warm.env,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)  # fmt: skip
     deadline = time.monotonic() + 30
     while len(warm.running()) < 2 and time.monotonic() < deadline:  # supervisor, command
@@ -108,7 +108,9 @@ def test_a_client_killed_at_a_timeout_takes_its_command_with_it(warm):
 
 def test_a_command_killed_outright_kills_its_client_alike(warm):
     proc = _started(warm)
-    (command,) = [p for p in warm.running() if _parent(p) != warm.server.pid]  # not a supervisor
+    running = warm.running()
+    supervisors = {p for p in running if _parent(p) == warm.server.pid}
+    (command,) = [p for p in running if _parent(p) in supervisors]  # the supervisor's child
     os.kill(command, signal.SIGKILL)  # as the out-of-memory killer would
     assert proc.wait(timeout=30) == -signal.SIGKILL
     assert _settled(warm) == []
@@ -118,7 +120,7 @@ def test_a_client_gone_before_it_heard_the_commands_id_takes_it_with_it(warm):
     import json
     import struct
 
-    request = {"argv": ["demo", "--out", str(warm.folder / "demo2")], "cwd": str(warm.folder),
+    request = {"argv": ["demo", "--quick", "--out", str(warm.folder / "demo2")], "cwd": str(warm.folder),
                "env": warm.env, "fds": [1, 2]}  # fmt: skip
     payload = json.dumps(request).encode()
     with open(os.devnull, "w") as sink, socket.socket(socket.AF_UNIX) as s:
