@@ -75,9 +75,10 @@ def test_a_closed_stdin_and_a_bad_request_leave_the_server_serving(warm):
 
 
 def _started(warm: Warm) -> subprocess.Popen:
-    """A long command (the full demo), once its process runs."""
-    proc = subprocess.Popen(warm.command(f"demo --quick --out {warm.folder / 'demo'}"), env=warm.env,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)  # fmt: skip
+    """A long command (the quick demo: one process, some seconds), once its process runs."""
+    command = warm.command(f"demo --quick --out {warm.folder / 'demo'}")
+    proc = subprocess.Popen(command, env=warm.env, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)  # fmt: skip
     deadline = time.monotonic() + 30
     while len(warm.running()) < 2 and time.monotonic() < deadline:  # supervisor, command
         time.sleep(0.02)
@@ -120,8 +121,8 @@ def test_a_client_gone_before_it_heard_the_commands_id_takes_it_with_it(warm):
     import json
     import struct
 
-    request = {"argv": ["demo", "--quick", "--out", str(warm.folder / "demo2")], "cwd": str(warm.folder),
-               "env": warm.env, "fds": [1, 2]}  # fmt: skip
+    argv = ["demo", "--quick", "--out", str(warm.folder / "demo2")]
+    request = {"argv": argv, "cwd": str(warm.folder), "env": warm.env, "fds": [1, 2]}
     payload = json.dumps(request).encode()
     with open(os.devnull, "w") as sink, socket.socket(socket.AF_UNIX) as s:
         s.connect(str(warm.socket))
