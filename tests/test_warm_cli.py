@@ -68,6 +68,8 @@ def test_status_and_streams_are_the_commands(warm):
 
 
 def test_a_closed_stdin_and_a_bad_request_leave_the_server_serving(warm):
+    # a client started with stdin closed is served (this only shows it does not break:
+    # --version reads no stdin, so a socket passed as fd 0 would pass as well)
     assert warm.run("--version", prefix="exec 0<&-; ").returncode == 0
     with socket.socket(socket.AF_UNIX) as s:  # a client that connects and sends nothing
         s.connect(str(warm.socket))
