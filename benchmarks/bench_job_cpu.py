@@ -33,11 +33,11 @@ def main() -> None:
     parser.add_argument("--recommended", action="store_true")
     parser.add_argument("--no-gates", action="store_true")
     opts = parser.parse_args()
-    if opts.no_gates:
-        import pyibs.job.run as job_run
+    if opts.no_gates:  # where run_job looks them up, as a test's monkeypatch does
+        from unittest import mock
 
-        job_run.job_gates = lambda *args, **kw: ()
-        job_run._quality = lambda job, raw: None
+        mock.patch("pyibs.job.run.job_gates", lambda *args, **kw: ()).start()
+        mock.patch("pyibs.job.run._quality", lambda job, raw: None).start()
     path = opts.job
     if opts.recommended:
         text = re.sub(r'(?m)^recipe = "paper".*\n', "", path.read_text(encoding="utf-8"))
